@@ -1,0 +1,49 @@
+"""Argument checks that raise a ``ValueError`` naming the parameter and its allowed range."""
+from __future__ import annotations
+
+import math
+import numbers
+
+__all__ = ["check_finite", "check_positive", "check_int", "check_same_ts"]
+
+
+def check_finite(value, name: str) -> float:
+    """Return ``float(value)``; raise if it is not a finite real number."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ValueError(f"{name} must be a finite real number, got {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return value
+
+
+def check_positive(value, name: str) -> float:
+    """Return ``float(value)``; raise unless it is finite and ``> 0``."""
+    value = check_finite(value, name)
+    if value <= 0:
+        raise ValueError(f"{name} must be > 0, got {value!r}")
+    return value
+
+
+def check_int(value, name: str, minimum: int | None = None) -> int:
+    """Return ``int(value)``; raise unless it is an integer ``>= minimum``."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        if isinstance(value, numbers.Real) and float(value).is_integer():
+            value = int(value)
+        else:
+            raise ValueError(f"{name} must be an integer, got {value!r}")
+    value = int(value)
+    if minimum is not None and value < minimum:
+        raise ValueError(f"{name} must be >= {minimum}, got {value}")
+    return value
+
+
+def check_same_ts(rel_tol: float = 1e-12, **periods) -> float:
+    """Check that every sampling period given by keyword is the same; return it."""
+    items = list(periods.items())
+    ref_name, ref = items[0]
+    for name, ts in items[1:]:
+        if not math.isclose(ts, ref, rel_tol=rel_tol, abs_tol=0.0):
+            listing = ", ".join(f"{n}.Ts = {t}" for n, t in items)
+            raise ValueError(f"mismatched sampling periods: {listing}; they must all be equal")
+    return ref

@@ -1,0 +1,49 @@
+"""``repswitch simulate``: run one scheme of the paper on a named scenario and write a CSV."""
+from __future__ import annotations
+
+import json
+
+from ..filters import paper_q, unit_q
+from ..plants import endoscope_axis
+from ..prc import RepetitiveController
+from ..scenarios import SCENARIOS, get_scenario
+from ..schemes import SCHEMES, simulate
+from ..switching import DEFAULT_KAPPA, DEFAULT_NOISE_STD, SwitchingLaw, default_sigma
+
+
+def register(sub) -> None:
+    p = sub.add_parser("simulate", help="simulate a scheme on a scenario (Figs. 2, 5, 11, 12)",
+                       description="Simulate one architecture of the paper on the endoscope axis "
+                                   "Ts z^-4/(1 - z^-1), Ts = 0.04 s, and write every signal to a CSV.")
+    p.add_argument("--scheme", choices=SCHEMES, default="switching")
+    p.add_argument("--scenario", choices=sorted(SCENARIOS), default="fig5")
+    p.add_argument("--delta", type=float, default=0.0, help="gain error of the plant, P = (1 + delta) P̂")
+    p.add_argument("--C", type=float, default=4.0, help="standard feedback gain (paper: 4)")
+    p.add_argument("--cref", type=float, default=4.0, help="feedforward gain (paper: 4)")
+    p.add_argument("--N", type=int, default=None, help="samples per period (default: scenario period / Ts)")
+    p.add_argument("--q", choices=("paper", "unit"), default="paper", help="robustness filter Q")
+    p.add_argument("--sigma", type=float, default=None,
+                   help=f"switch threshold on |S| (px samples); default {DEFAULT_KAPPA:g} standard deviations "
+                        f"of S in steady state under {DEFAULT_NOISE_STD:g} px measurement noise")
+    p.add_argument("--hold", choices=("period", "level"), default="period",
+                   help="switch closed one period per detection (default) or while |S| > sigma")
+    p.add_argument("--noise-std", type=float, default=None, help="measurement noise (px) added to Yd")
+    p.add_argument("--out", required=True, help="output CSV file")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    changes = {} if args.noise_std is None else {"noise_std": args.noise_std}
+    scenario = get_scenario(args.scenario, **changes)
+    N = scenario.N if args.N is None else args.N
+    prc = RepetitiveController(endoscope_axis(scenario.Ts), N, paper_q() if args.q == "paper" else unit_q())
+    sigma = default_sigma(prc) if args.sigma is None else args.sigma
+    law = SwitchingLaw(sigma, args.hold)
+    res = simulate(args.scheme, scenario, prc, delta=args.delta, C=args.C, Cref=args.cref, switching=law)
+    res.to_csv(args.out)
+    summary = {"out": args.out, "scheme": args.scheme, "scenario": args.scenario, "delta": args.delta, "N": N,
+               "samples": int(res.t.size), "peak_error_px": float(abs(res.error).max())}
+    if args.scheme == "switching":
+        summary["sigma"] = sigma
+    print(json.dumps(summary))
+    return 0

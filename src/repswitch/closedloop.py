@@ -1,0 +1,141 @@
+"""Closed-loop state space of the switched scheme, paper Figs. 9 and 10, eqs. (14)-(20).
+
+The loops are built by interconnecting the component realisations with
+python-control's :func:`control.interconnect` (no hand transcription of (17)-(20)):
+
+* ``P``   plant ``(1 + delta) P̂``         input ``u``,  output ``yp``   (state ``Xp``)
+* ``Cr``  PRC, minimal realisation       input ``e``,  output ``ur``   (state ``Xr``)
+* ``L``   learning part ``P̂^-1 Q z^-N``   input ``e``,  output ``url``  (state ``Xl``)
+* ``P̂``   model                          input ``um``, output ``ym``   (state ``Xp̂``)
+* ``C``   standard feedback controller   input ``ec``, output ``uc``   (state ``Xc``)
+
+with ``Yd = yp + D``, PRC input ``e = ym - Yd`` (model output minus measured output,
+eq. (7)), ``ec = R - Yd``, and
+
+* mode 1 (switch open):   ``u = uc + ur``,        ``um = uc``;
+* mode 2 (switch closed): ``u = uc + ur - url``,  ``um = uc - url``.
+
+Inputs ``[R, D]``, outputs ``[Yd, E]`` with ``E = R - Yd`` (eq. (18)); the state is
+ordered ``[Xp; Xr; Xl; Xp̂; Xc]`` as in the paper.  As in Figs. 9-10 the reference
+enters ``C`` directly (no feedforward model): ``R`` plays the role of ``Yth``.
+"""
+from __future__ import annotations
+
+import numbers
+
+import numpy as np
+
+from ._validate import check_finite
+from .filters import ZeroPhaseFIR, paper_q
+from .plants import DiscretePlant, endoscope_axis
+from .prc import RepetitiveController
+
+__all__ = ["controller_ss", "switched_loop", "prc_loop", "mode_matrices", "spectral_radius"]
+
+
+def controller_ss(C, Ts: float, inputs: str, outputs: str, name: str):
+    """A python-control ``StateSpace`` for a gain or a discrete LTI controller with ``dt = Ts``."""
+    import control
+
+    if isinstance(C, numbers.Real) and not isinstance(C, bool):
+        gain = check_finite(C, name)
+        return control.ss(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), [[gain]], Ts,
+                          inputs=inputs, outputs=outputs, name=name)
+    if isinstance(C, (control.TransferFunction, control.StateSpace)):
+        if C.ninputs != 1 or C.noutputs != 1:
+            raise ValueError(f"{name} must be SISO, got {C.ninputs} inputs and {C.noutputs} outputs")
+        if not C.isdtime() or not np.isclose(C.dt, Ts):
+            raise ValueError(f"{name} must be discrete with dt = Ts = {Ts}, got dt = {C.dt}")
+        s = control.ss(C)
+        return control.ss(s.A, s.B, s.C, s.D, Ts, inputs=inputs, outputs=outputs, name=name)
+    raise ValueError(f"{name} must be a real gain or a python-control LTI system, got {type(C).__name__}")
+
+
+def _plant_ss(plant: DiscretePlant, name, u, y, gain_at):
+    import control
+
+    return control.ss(*plant.state_space(gain_at), plant.Ts, inputs=u, outputs=y, name=name)
+
+
+def switched_loop(prc: RepetitiveController, C, delta: float, mode: int, gain_at: str = "input"):
+    """Closed loop of Fig. 9 (``mode=1``) or Fig. 10 (``mode=2``) as a python-control ``StateSpace``.
+
+    Parameters
+    ----------
+    prc : RepetitiveController
+        PRC built on the model ``P̂``.
+    C : float or LTI
+        Standard feedback controller ``C(z^-1)``.
+    delta : float
+        Gain error of the true plant ``P = (1 + delta) P̂``, eq. (21).
+    mode : {1, 2}
+        Switch open (1) or closed (2).
+    gain_at : {"input", "output"}
+        Where ``1 + delta`` enters the plant realisation (same transfer function).
+    """
+    import control
+
+    if mode not in (1, 2):
+        raise ValueError(f"mode must be 1 (switch open) or 2 (switch closed), got {mode!r}")
+    delta = check_finite(delta, "delta")
+    Ts = prc.Ts
+    P = _plant_ss(prc.model.with_gain_error(delta), "P", "u", "yp", gain_at)
+    Cr = prc.to_ss("repetitive")
+    L = prc.to_ss("learning")
+    M = _plant_ss(prc.model, "P_hat", "um", "ym", "input")
+    Cc = controller_ss(C, Ts, "ec", "uc", "C")
+    sj = control.summing_junction
+    url = ["-url"] if mode == 2 else []
+    blocks = [
+        P, Cr, L, M, Cc,
+        sj(["yp", "d"], "yd", name="sum_yd"),
+        sj(["ym", "-yd"], "e", name="sum_e"),
+        sj(["r", "-yd"], "ec", name="sum_ec"),
+        sj(["uc", "ur"] + url, "u", name="sum_u"),
+        sj(["uc"] + url, "um", name="sum_um"),
+        sj(["r", "-yd"], "et", name="sum_et"),
+    ]
+    return control.interconnect(blocks, inputs=["r", "d"], outputs=["yd", "et"],
+                                name=f"mode{mode}", check_unused=False)
+
+
+def prc_loop(prc: RepetitiveController, delta: float, gain_at: str = "input"):
+    """PRC alone (Fig. 1): ``E = R - Yd``, ``U = Cr E``; inputs ``[R, D]``, outputs ``[Yd, E]``."""
+    import control
+
+    delta = check_finite(delta, "delta")
+    P = _plant_ss(prc.model.with_gain_error(delta), "P", "u", "yp", gain_at)
+    Cr = control.ss(*prc.repetitive_ss(), prc.Ts, inputs="e", outputs="u", name="Cr")
+    sj = control.summing_junction
+    blocks = [P, Cr, sj(["yp", "d"], "yd", name="sum_yd"), sj(["r", "-yd"], "e", name="sum_e")]
+    return control.interconnect(blocks, inputs=["r", "d"], outputs=["yd", "e"], name="prc_loop",
+                                check_unused=False)
+
+
+def mode_matrices(N: int, C, delta: float, q: ZeroPhaseFIR | None = None,
+                  model: DiscretePlant | None = None, gain_at: str = "input"):
+    """The two closed-loop state matrices ``(A1, A2)`` (Figs. 9, 10) as numpy arrays.
+
+    Entry point for the robustness analysis: ``A_i(delta)`` is affine in ``delta``.
+
+    Parameters
+    ----------
+    N : int
+        Samples per period of the PRC.
+    C : float or LTI
+        Standard feedback controller.
+    delta : float
+        Gain error, eq. (21).
+    q : ZeroPhaseFIR, default paper's ``Q``
+    model : DiscretePlant, default :func:`~repswitch.plants.endoscope_axis`
+    gain_at : {"input", "output"}
+    """
+    prc = RepetitiveController(model if model is not None else endoscope_axis(), N,
+                               q if q is not None else paper_q())
+    return tuple(np.asarray(switched_loop(prc, C, delta, m, gain_at).A) for m in (1, 2))
+
+
+def spectral_radius(A) -> float:
+    """``max |eig(A)|`` of a square matrix (Schur stability iff < 1)."""
+    A = np.asarray(A)
+    return float(np.max(np.abs(np.linalg.eigvals(A)))) if A.size else 0.0

@@ -1,0 +1,202 @@
+"""The prototype repetitive controller (PRC), paper §II-A, eqs. (2) and (10).
+
+For a model ``P̂ = z^-d B/A`` (minimum phase, stable or with integral effect), the
+robust PRC is
+
+    Cr = P̂^-1 Q z^-N / (1 - Q z^-N),                       (2) with Q
+
+and its learning part (the action that learns from last period's residual) is
+
+    Url = L E,      L = P̂^-1 Q z^-N = z^-(N-m-d) A Q_c / B,
+
+so that ``Ur = Q z^-N Ur + Url``: the per-sample law (10), repeat last period's
+action and learn from last period's error.  ``Q z^-N = z^-(N-m) Q_c`` is causal
+because the period delay absorbs the ``m`` non-causal samples of ``Q``.
+
+Exact cancellation at ``z = 1``: for an integral plant ``A = (1 - z^-1) A'`` and, when
+``Q(1) = 1``, ``1 - Q_c z^-(N-m) = (1 - z^-1) D(z^-1)``.  :meth:`RepetitiveController.repetitive_tf`
+divides both exactly, so the realisation of ``Cr`` is minimal (no closed-loop
+eigenvalue at 1).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._validate import check_int
+from .difference import DifferenceEquation, sparse_terms
+from .filters import ZeroPhaseFIR, paper_q
+from .plants import DiscretePlant, _divide_by_one_minus_z
+
+__all__ = ["RepetitiveController", "RepetitiveLaw", "direct_form_ss"]
+
+
+def direct_form_ss(num, den):
+    """Realisation ``(A, B, C, D)`` of ``num(z^-1)/den(z^-1)`` as a shift register.
+
+    The state holds the past values ``w[k-1], ..., w[k-n]`` of ``w = u / den``
+    (controllable canonical form): a delay line whose only dense part is the first
+    row ``-den[1:]``.  ``den`` must be monic; ``len(num) <= len(den)``.  For a
+    pure FIR (``den = [1]``) the state is the delay line of past inputs.
+    """
+    num = np.asarray(num, dtype=float)
+    den = np.asarray(den, dtype=float)
+    n = max(den.size, num.size) - 1
+    a = np.zeros(n + 1)
+    a[: den.size] = den
+    b = np.zeros(n + 1)
+    b[: num.size] = num
+    A = np.zeros((n, n))
+    if n:
+        A[0, :] = -a[1:]
+        A[1:, :-1] = np.eye(n - 1)
+    B = np.zeros((n, 1))
+    if n:
+        B[0, 0] = 1.0
+    C = (b[1:] - b[0] * a[1:]).reshape(1, n)
+    D = np.array([[b[0]]])
+    return A, B, C, D
+
+
+@dataclass(frozen=True)
+class RepetitiveController:
+    """Prototype repetitive controller ``Cr = P̂^-1 Q z^-N / (1 - Q z^-N)``.
+
+    Parameters
+    ----------
+    model : DiscretePlant
+        The model ``P̂ = z^-d B/A`` (eq. (1)); minimum phase, stable or with integral effect.
+    N : int
+        Samples per disturbance period, ``N = T / Ts``; ``N >= m + d`` so that
+        ``Q z^-N P̂^-1`` is causal.
+    q : ZeroPhaseFIR, default :func:`~repswitch.filters.paper_q`
+        Zero-phase robustness filter; ``Q = 1`` gives eq. (2).
+
+    Raises
+    ------
+    ValueError
+        If the model is non-minimum phase or unstable (other than integrators), or
+        ``N`` is too small for ``Q`` and the delay.
+    """
+
+    model: DiscretePlant
+    N: int
+    q: ZeroPhaseFIR = None
+
+    def __post_init__(self):
+        if self.q is None:
+            object.__setattr__(self, "q", paper_q())
+        if not isinstance(self.model, DiscretePlant):
+            raise ValueError(f"model must be a DiscretePlant, got {type(self.model).__name__}")
+        if not isinstance(self.q, ZeroPhaseFIR):
+            raise ValueError(f"q must be a ZeroPhaseFIR, got {type(self.q).__name__}")
+        N = check_int(self.N, "N", minimum=1)
+        object.__setattr__(self, "N", N)
+        if not self.model.is_minimum_phase():
+            raise ValueError(
+                "model must be minimum phase for the plain PRC (|zeros of B| < 1), zeros are "
+                f"{np.round(self.model.zeros, 4).tolist()}; use a ZPETC or FIR approximate inverse"
+            )
+        if not self.model.is_stable_or_integral():
+            raise ValueError(
+                "model must be stable or have integral effect (poles inside the unit circle or at "
+                f"z = 1), poles are {np.round(self.model.poles, 4).tolist()}"
+            )
+        if self.model.gain != 1.0:
+            raise ValueError("model must be the nominal P̂ (gain 1); put delta into the true plant")
+        if N < self.q.m + self.model.d:
+            raise ValueError(
+                f"N must be >= m + d = {self.q.m} + {self.model.d} = {self.q.m + self.model.d} so that "
+                f"P̂^-1 Q z^-N is causal, got N = {N}"
+            )
+        self.q.check_dc_gain()
+
+    # -------------------------------------------------------------- basics
+    @property
+    def Ts(self) -> float:
+        """Sampling period of the model."""
+        return self.model.Ts
+
+    @property
+    def learning_delay(self) -> int:
+        """``N - m - d``: the pure delay of ``L = P̂^-1 Q z^-N``."""
+        return self.N - self.q.m - self.model.d
+
+    def learning_tf(self):
+        """``(num, den)`` of ``L = Url / E = z^-(N-m-d) A Q_c / B`` in ascending powers of ``z^-1``.
+
+        ``den`` is ``B / b0`` (monic); for the endoscope axis ``den = [1]`` (an FIR).
+        """
+        b0 = self.model.b[0]
+        num = np.concatenate([np.zeros(self.learning_delay), np.convolve(self.model.a, self.q.causal_taps)])
+        return num / b0, self.model.b / b0
+
+    def repetitive_tf(self):
+        """``(num, den)`` of the minimal ``Cr = L / (1 - Q_c z^-(N-m))`` in powers of ``z^-1``.
+
+        One factor ``1 - z^-1`` is divided out of both ``A`` and ``1 - Q_c z^-(N-m)``
+        exactly when the model has integral effect and ``Q(1) = 1``.
+        """
+        b0 = self.model.b[0]
+        rep = np.zeros(self.N + self.q.m + 1)
+        rep[0] = 1.0
+        rep[self.N - self.q.m :] -= self.q.causal_taps
+        a = self.model.a
+        if self.model.has_integral_effect() and abs(self.q.dc_gain - 1.0) <= 1e-12:
+            a = _divide_by_one_minus_z(a)
+            rep = _divide_by_one_minus_z(rep)
+        num = np.concatenate([np.zeros(self.learning_delay), np.convolve(a, self.q.causal_taps)]) / b0
+        den = np.convolve(rep, self.model.b / b0)
+        return num, den
+
+    # -------------------------------------------------------- realisations
+    def repetitive_ss(self):
+        """Minimal realisation ``(Ar, Br, Cr, Dr)`` of ``Cr`` (Figs. 9-10, subscript r)."""
+        return direct_form_ss(*self.repetitive_tf())
+
+    def learning_ss(self):
+        """Realisation ``(Al, Bl, Cl, Dl)`` of the learning part ``L`` (subscript l)."""
+        return direct_form_ss(*self.learning_tf())
+
+    def to_ss(self, part: str = "repetitive"):
+        """python-control ``StateSpace`` of ``Cr`` (``part='repetitive'``) or ``L`` (``'learning'``)."""
+        import control
+
+        if part == "repetitive":
+            mats, out = self.repetitive_ss(), "ur"
+        elif part == "learning":
+            mats, out = self.learning_ss(), "url"
+        else:
+            raise ValueError(f"part must be 'repetitive' or 'learning', got {part!r}")
+        return control.ss(*mats, self.Ts, inputs="e", outputs=out, name="Cr" if out == "ur" else "L")
+
+    def frequency_response(self, omega):
+        """``Cr(e^{j omega Ts})`` from the (exact) transfer-function factors, omega in rad/s."""
+        zinv = np.exp(-1j * np.asarray(omega, dtype=float) * self.Ts)
+        num, den = self.repetitive_tf()
+        return np.polyval(num[::-1], zinv) / np.polyval(den[::-1], zinv)
+
+    def law(self) -> "RepetitiveLaw":
+        """A fresh per-sample law (10) with zero memory."""
+        return RepetitiveLaw(self)
+
+
+class RepetitiveLaw:
+    """Per-sample update law (10): ``Ur[k] = Q Ur[k-N] + Url[k]``, ``Url = P̂^-1 Q z^-N E``.
+
+    Two ring buffers, no polynomial of order ``N``: the repetition reads
+    ``Ur[k-N+m .. k-N-m]`` and the learning reads ``E[k-N+m+d ..]``.
+    """
+
+    def __init__(self, prc: RepetitiveController):
+        lnum, lden = prc.learning_tf()
+        self._learning = DifferenceEquation(sparse_terms(lnum), sparse_terms(lden[1:], offset=1))
+        rep = sparse_terms(-prc.q.causal_taps, offset=prc.N - prc.q.m)
+        self._repetition = DifferenceEquation([(0, 1.0)], rep)
+
+    def step(self, e):
+        """Return ``(ur, url)`` at sample ``k`` for the PRC input ``e = E[k]`` and advance."""
+        url = self._learning.step(e)
+        ur = self._repetition.step(url)
+        return ur, url

@@ -1,0 +1,248 @@
+"""The four architectures of the paper as one sample-by-sample simulator.
+
+``scheme`` selects the block diagram:
+
+* ``"prc"`` (Fig. 1): ``E = R - Yd``, ``U = Ur``;
+* ``"feedforward"`` (Fig. 3): ``Uref = Cref (R - Yth)``, ``Yth = P̂ Uref`` (the ideal
+  response), ``U = Uref + Ur``, ``E = Yth - Yd``: a reference change is invisible to
+  the PRC;
+* ``"feedback"`` (Fig. 4, eqs. (6)-(7)): ``Yth`` as above, ``Uc = C (Yth - Yd)`` sent to
+  the plant and to a second model ``Ŷ = P̂ Uc``, ``U = Uc + Ur``, ``E = Ŷ - Yd``;
+* ``"switching"`` (Fig. 6): as ``"feedback"``, and while the switch is closed
+  ``U = Uc + Ur - Url`` and ``Ŷ = P̂ (Uc - Url)``.
+
+In every scheme ``E`` is "model output minus measured output" and drives the PRC
+law (10) from the activation time on; ``Yd`` is the measured output (plant output
++ disturbance + noise).  All signals of the block diagrams are returned.
+
+``delta`` may be a 1-D array: the runs for all its values are then simulated
+together (the per-sample arithmetic works on arrays), which costs far less than one
+run per value.
+"""
+from __future__ import annotations
+
+import csv
+import numbers
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ._validate import check_same_ts
+from .difference import DifferenceEquation, sparse_terms
+from .plants import DiscretePlant
+from .prc import RepetitiveController
+from .scenarios import Scenario
+from .switching import SwitchingLaw, default_sigma, detector_filter
+
+__all__ = ["SCHEMES", "SimulationResult", "simulate", "CSV_COLUMNS"]
+
+SCHEMES = ("prc", "feedforward", "feedback", "switching")
+
+#: Columns written by :meth:`SimulationResult.to_csv`, in order.
+CSV_COLUMNS = ("t", "r", "d", "y", "yth", "yhat", "e", "u", "uref", "uc", "ur", "url", "detector", "switch")
+
+
+@dataclass
+class SimulationResult:
+    """Every signal of the block diagrams, as numpy arrays (shape ``(n,)`` or ``(n_delta, n)``).
+
+    Attributes
+    ----------
+    t : time (s); r : reference ``R``; d : output disturbance ``D``;
+    y : measured output ``Yd``; yth : ideal response ``Yth`` of the feedforward model
+    (``R`` for the PRC alone); yhat : the model output the PRC error is formed with
+    (``e = yhat - y``); e : PRC error ``E``; u : plant input ``U``; uref : feedforward
+    action; uc : feedback action ``Uc``; ur : PRC output ``Ur``; url : learning part
+    ``Url``; detector : ``S`` (11); switch : 1 while the switch is closed.
+    """
+
+    t: np.ndarray
+    r: np.ndarray
+    d: np.ndarray
+    y: np.ndarray
+    yth: np.ndarray
+    yhat: np.ndarray
+    e: np.ndarray
+    u: np.ndarray
+    uref: np.ndarray
+    uc: np.ndarray
+    ur: np.ndarray
+    url: np.ndarray
+    detector: np.ndarray
+    switch: np.ndarray
+    scheme: str = ""
+    delta: object = 0.0
+    settings: dict = field(default_factory=dict)
+
+    @property
+    def error(self) -> np.ndarray:
+        """Tracking error ``Yd - R`` (px): what the surgeon sees move."""
+        return self.y - self.r
+
+    def select(self, i: int) -> "SimulationResult":
+        """The ``i``-th run of a batch over ``delta``."""
+        if np.ndim(self.y) == 1:
+            raise ValueError("select() applies to a batch result (delta given as an array)")
+        sig = {c: (getattr(self, c) if np.ndim(getattr(self, c)) == 1 else getattr(self, c)[i])
+               for c in CSV_COLUMNS}
+        return SimulationResult(**sig, scheme=self.scheme, delta=float(np.asarray(self.delta)[i]),
+                                settings=dict(self.settings))
+
+    def window(self, t0: float, t1: float) -> np.ndarray:
+        """Boolean mask of the samples with ``t0 <= t < t1``."""
+        return (self.t >= t0 - 1e-9) & (self.t < t1 - 1e-9)
+
+    def peak_error(self, t0: float, t1: float) -> np.ndarray:
+        """``max |Yd - R|`` over ``[t0, t1)`` (per run for a batch)."""
+        return np.max(np.abs(self.error[..., self.window(t0, t1)]), axis=-1)
+
+    def to_csv(self, path) -> None:
+        """Write the columns :data:`CSV_COLUMNS` (one run) with full float precision."""
+        if np.ndim(self.y) != 1:
+            raise ValueError("to_csv writes one run; use select(i) on a batch result")
+        cols = [np.asarray(getattr(self, c), dtype=float) for c in CSV_COLUMNS]
+        with open(path, "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(CSV_COLUMNS)
+            for row in zip(*cols):
+                w.writerow([repr(float(x)) for x in row])
+
+
+def _as_difference(C, Ts: float, name: str) -> DifferenceEquation:
+    """A gain or a discrete SISO python-control system as a per-sample filter."""
+    if isinstance(C, numbers.Real) and not isinstance(C, bool):
+        if not np.isfinite(C):
+            raise ValueError(f"{name} must be finite, got {C!r}")
+        return DifferenceEquation([(0, float(C))])
+    import control
+
+    if not isinstance(C, (control.TransferFunction, control.StateSpace)):
+        raise ValueError(f"{name} must be a real gain or a python-control LTI system, got {type(C).__name__}")
+    if C.ninputs != 1 or C.noutputs != 1 or not C.isdtime() or not np.isclose(C.dt, Ts):
+        raise ValueError(f"{name} must be SISO and discrete with dt = Ts = {Ts}")
+    tf = control.tf(C)
+    num = np.atleast_1d(np.squeeze(tf.num[0][0]))
+    den = np.atleast_1d(np.squeeze(tf.den[0][0]))
+    if num.size > den.size:
+        raise ValueError(f"{name} must be proper (deg num <= deg den)")
+    num = np.concatenate([np.zeros(den.size - num.size), num]) / den[0]
+    den = den / den[0]
+    return DifferenceEquation(sparse_terms(num), sparse_terms(den[1:], offset=1))
+
+
+def _plant_difference(plant: DiscretePlant, gain) -> DifferenceEquation:
+    """``gain * z^-d B/A`` as a per-sample filter (``gain`` may be an array)."""
+    num = [(l, gain * c) for l, c in sparse_terms(plant.b * plant.gain, offset=plant.d)]
+    return DifferenceEquation(num, sparse_terms(plant.a[1:], offset=1))
+
+
+def simulate(scheme: str, scenario: Scenario, prc: RepetitiveController, *, delta=0.0,
+             plant: DiscretePlant | None = None, C=4.0, Cref=4.0,
+             switching: SwitchingLaw | None = None) -> SimulationResult:
+    """Simulate one architecture of the paper sample by sample.
+
+    Parameters
+    ----------
+    scheme : {"prc", "feedforward", "feedback", "switching"}
+        Block diagram: Fig. 1, 3, 4 or 6.
+    scenario : Scenario
+        Time grid, reference, output disturbance, PRC activation time.
+    prc : RepetitiveController
+        The PRC, built on the model ``P̂`` (also used as the simulated models).
+    delta : float or 1-D array
+        Gain error of the true plant, ``P = (1 + delta) plant`` (eq. (21)); an array
+        runs a batch.  Values outside ``(-1, 1)`` are allowed (instability is shown).
+    plant : DiscretePlant, optional
+        The true plant before the gain error; defaults to the model.
+    C, Cref : float or discrete SISO LTI
+        Standard feedback and feedforward controllers (the paper uses gains 4).
+    switching : SwitchingLaw, optional
+        Switch rule for ``scheme="switching"``; default threshold from
+        :func:`~repswitch.switching.default_sigma`.
+    """
+    if scheme not in SCHEMES:
+        raise ValueError(f"scheme must be one of {SCHEMES}, got {scheme!r}")
+    if not isinstance(scenario, Scenario):
+        raise ValueError(f"scenario must be a Scenario, got {type(scenario).__name__}")
+    if not isinstance(prc, RepetitiveController):
+        raise ValueError(f"prc must be a RepetitiveController, got {type(prc).__name__}")
+    plant = prc.model if plant is None else plant
+    if not isinstance(plant, DiscretePlant):
+        raise ValueError(f"plant must be a DiscretePlant, got {type(plant).__name__}")
+    Ts = check_same_ts(plant=plant.Ts, model=prc.Ts, scenario=scenario.Ts)
+    delta_arr = np.asarray(delta, dtype=float)
+    if delta_arr.ndim > 1 or delta_arr.size == 0:
+        raise ValueError(f"delta must be a number or a non-empty 1-D array, got shape {delta_arr.shape}")
+    if not np.all(np.isfinite(delta_arr)):
+        raise ValueError(f"delta must be finite, got {delta!r}")
+    batch = delta_arr.ndim == 1
+    gain = (1.0 + delta_arr) if batch else 1.0 + float(delta_arr)
+    if scheme == "switching":
+        switching = switching if switching is not None else SwitchingLaw(default_sigma(prc))
+        if not isinstance(switching, SwitchingLaw):
+            raise ValueError(f"switching must be a SwitchingLaw, got {type(switching).__name__}")
+
+    t = scenario.t
+    r_sig = scenario.reference()
+    d_sig = scenario.disturbance()
+    noise = scenario.noise()
+    n = t.size
+    k_on = scenario.k_on
+
+    true_plant = _plant_difference(plant, gain)
+    law = prc.law()
+    detector = detector_filter(prc.N, prc.model.d)
+    switch = switching.runner(prc.N) if scheme == "switching" else None
+    uses_ref_model = scheme != "prc"
+    uses_fb = scheme in ("feedback", "switching")
+    ref_model = _plant_difference(prc.model, 1.0)
+    cref = _as_difference(Cref, Ts, "Cref") if uses_ref_model else None
+    fb_model = _plant_difference(prc.model, 1.0)
+    cfb = _as_difference(C, Ts, "C") if uses_fb else None
+
+    names = CSV_COLUMNS[1:]
+    rec = {c: [0.0] * n for c in names}
+    zero = 0.0
+    for k in range(n):
+        r = r_sig[k]
+        yp = true_plant.output()
+        y = yp + d_sig[k] + noise[k]
+        if uses_ref_model:
+            yth = ref_model.output()
+            uref = cref.step(r - yth)
+            ref_model.push(uref, yth)
+        else:
+            yth, uref = r, zero
+        if uses_fb:
+            yhat = fb_model.output()
+            uc = cfb.step(yth - y)
+        else:
+            yhat, uc = yth, zero
+        e = yhat - y
+        e_prc = e if k >= k_on else zero
+        ur, url = law.step(e_prc)
+        s = detector.step(e_prc)
+        closed = switch.step(s) if switch is not None else False
+        u_plant = uc + ur - closed * url + (uref if scheme == "feedforward" else zero)
+        true_plant.push(u_plant, yp)
+        if uses_fb:
+            fb_model.push(uc - closed * url, yhat)
+        for c, v in zip(names, (r, d_sig[k], y, yth, yhat, e, u_plant, uref, uc, ur, url, s, closed)):
+            rec[c][k] = v
+
+    width = delta_arr.size if batch else None
+    out = {}
+    for c in names:
+        if batch:
+            out[c] = np.array([np.broadcast_to(v, (width,)) for v in rec[c]], dtype=float).T.copy()
+        else:
+            out[c] = np.asarray(rec[c], dtype=float)
+    out["r"], out["d"] = r_sig.copy(), d_sig.copy()
+    settings = {"scheme": scheme, "scenario": scenario.name, "N": prc.N, "Ts": Ts,
+                "q_taps": prc.q.taps.tolist(), "C": C if isinstance(C, numbers.Real) else repr(C),
+                "Cref": Cref if isinstance(Cref, numbers.Real) else repr(Cref),
+                "t_on": scenario.t_on, "noise_std": scenario.noise_std, "seed": scenario.seed}
+    if switch is not None:
+        settings.update(sigma=switching.sigma, hold=switching.hold)
+    return SimulationResult(t=t.copy(), **out, scheme=scheme,
+                            delta=delta_arr.copy() if batch else float(delta_arr), settings=settings)
