@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: venv reproduce test bench clean
+.PHONY: venv reproduce test bench data clean
 
 venv: $(STAMP)
 
@@ -30,3 +30,7 @@ bench: $(STAMP)
 
 clean:
 	rm -rf out book/_build book/executed
+
+# Regenerate the recorded emulator traces in data/ bit for bit (see data/README.md).
+data: $(STAMP)
+	$(VENV)/bin/repswitch record-traces --out data
