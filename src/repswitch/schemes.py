@@ -34,7 +34,7 @@ from .prc import RepetitiveController
 from .scenarios import Scenario
 from .switching import SwitchingLaw, default_sigma, detector_filter
 
-__all__ = ["SCHEMES", "SimulationResult", "simulate", "CSV_COLUMNS"]
+__all__ = ["SCHEMES", "SchemeController", "SimulationResult", "simulate", "CSV_COLUMNS"]
 
 SCHEMES = ("prc", "feedforward", "feedback", "switching")
 
@@ -136,6 +136,87 @@ def _plant_difference(plant: DiscretePlant, gain) -> DifferenceEquation:
     return DifferenceEquation(num, sparse_terms(plant.a[1:], offset=1))
 
 
+class SchemeController:
+    """Everything of a block diagram except the plant, run one sample at a time.
+
+    ``step(r, y, active)`` takes the reference ``R[k]`` and the measured output
+    ``Yd[k]`` and returns the plant input and every internal signal; ``active`` is
+    False before the PRC's activation (it then neither acts nor learns).  The
+    simulator below and the test-bed emulator drive the same object.
+
+    Parameters
+    ----------
+    scheme, prc, C, Cref, switching
+        As in :func:`simulate`.
+    """
+
+    #: Names of the values returned by :meth:`step`, in order.
+    SIGNALS = ("u", "yth", "yhat", "e", "uref", "uc", "ur", "url", "detector", "switch")
+
+    def __init__(self, scheme: str, prc: RepetitiveController, C=4.0, Cref=4.0,
+                 switching: SwitchingLaw | None = None):
+        if scheme not in SCHEMES:
+            raise ValueError(f"scheme must be one of {SCHEMES}, got {scheme!r}")
+        if not isinstance(prc, RepetitiveController):
+            raise ValueError(f"prc must be a RepetitiveController, got {type(prc).__name__}")
+        Ts = prc.Ts
+        if scheme == "switching":
+            switching = switching if switching is not None else SwitchingLaw(default_sigma(prc))
+            if not isinstance(switching, SwitchingLaw):
+                raise ValueError(f"switching must be a SwitchingLaw, got {type(switching).__name__}")
+        else:
+            switching = None
+        self.scheme, self.prc, self.switching = scheme, prc, switching
+        self.C, self.Cref = C, Cref
+        self._law = prc.law()
+        self._detector = detector_filter(prc.N, prc.model.d)
+        self._switch = switching.runner(prc.N) if switching is not None else None
+        self._ref = scheme != "prc"
+        self._fb = scheme in ("feedback", "switching")
+        self._ff_to_plant = scheme == "feedforward"
+        self._ref_model = _plant_difference(prc.model, 1.0)
+        self._cref = _as_difference(Cref, Ts, "Cref") if self._ref else None
+        self._fb_model = _plant_difference(prc.model, 1.0)
+        self._c = _as_difference(C, Ts, "C") if self._fb else None
+
+    def step(self, r, y, active=True):
+        """One sample: returns the values named by :attr:`SIGNALS`."""
+        if self._ref:
+            yth = self._ref_model.output()
+            uref = self._cref.step(r - yth)
+            self._ref_model.push(uref, yth)
+        else:
+            yth, uref = r, 0.0
+        if self._fb:
+            yhat = self._fb_model.output()
+            uc = self._c.step(yth - y)
+        else:
+            yhat, uc = yth, 0.0
+        e = yhat - y
+        e_prc = e if active else 0.0
+        ur, url = self._law.step(e_prc)
+        s = self._detector.step(e_prc)
+        closed = self._switch.step(s) if self._switch is not None else False
+        u = uc + ur - closed * url
+        if self._ff_to_plant:
+            u = u + uref
+        if self._fb:
+            self._fb_model.push(uc - closed * url, yhat)
+        return u, yth, yhat, e, uref, uc, ur, url, s, closed
+
+    def settings(self) -> dict:
+        """The controller's settings, JSON-serialisable."""
+        out = {"scheme": self.scheme, "N": self.prc.N, "Ts": self.prc.Ts, "q_taps": self.prc.q.taps.tolist(),
+               "C": _describe(self.C), "Cref": _describe(self.Cref)}
+        if self.switching is not None:
+            out.update(sigma=self.switching.sigma, hold=self.switching.hold)
+        return out
+
+
+def _describe(C):
+    return float(C) if isinstance(C, numbers.Real) else repr(C)
+
+
 def simulate(scheme: str, scenario: Scenario, prc: RepetitiveController, *, delta=0.0,
              plant: DiscretePlant | None = None, C=4.0, Cref=4.0,
              switching: SwitchingLaw | None = None) -> SimulationResult:
@@ -160,12 +241,9 @@ def simulate(scheme: str, scenario: Scenario, prc: RepetitiveController, *, delt
         Switch rule for ``scheme="switching"``; default threshold from
         :func:`~repswitch.switching.default_sigma`.
     """
-    if scheme not in SCHEMES:
-        raise ValueError(f"scheme must be one of {SCHEMES}, got {scheme!r}")
+    controller = SchemeController(scheme, prc, C, Cref, switching)
     if not isinstance(scenario, Scenario):
         raise ValueError(f"scenario must be a Scenario, got {type(scenario).__name__}")
-    if not isinstance(prc, RepetitiveController):
-        raise ValueError(f"prc must be a RepetitiveController, got {type(prc).__name__}")
     plant = prc.model if plant is None else plant
     if not isinstance(plant, DiscretePlant):
         raise ValueError(f"plant must be a DiscretePlant, got {type(plant).__name__}")
@@ -177,72 +255,30 @@ def simulate(scheme: str, scenario: Scenario, prc: RepetitiveController, *, delt
         raise ValueError(f"delta must be finite, got {delta!r}")
     batch = delta_arr.ndim == 1
     gain = (1.0 + delta_arr) if batch else 1.0 + float(delta_arr)
-    if scheme == "switching":
-        switching = switching if switching is not None else SwitchingLaw(default_sigma(prc))
-        if not isinstance(switching, SwitchingLaw):
-            raise ValueError(f"switching must be a SwitchingLaw, got {type(switching).__name__}")
 
-    t = scenario.t
     r_sig = scenario.reference()
     d_sig = scenario.disturbance()
     noise = scenario.noise()
-    n = t.size
     k_on = scenario.k_on
-
     true_plant = _plant_difference(plant, gain)
-    law = prc.law()
-    detector = detector_filter(prc.N, prc.model.d)
-    switch = switching.runner(prc.N) if scheme == "switching" else None
-    uses_ref_model = scheme != "prc"
-    uses_fb = scheme in ("feedback", "switching")
-    ref_model = _plant_difference(prc.model, 1.0)
-    cref = _as_difference(Cref, Ts, "Cref") if uses_ref_model else None
-    fb_model = _plant_difference(prc.model, 1.0)
-    cfb = _as_difference(C, Ts, "C") if uses_fb else None
-
-    names = CSV_COLUMNS[1:]
-    rec = {c: [0.0] * n for c in names}
-    zero = 0.0
-    for k in range(n):
-        r = r_sig[k]
+    step = controller.step
+    rows = []
+    for k in range(r_sig.size):
         yp = true_plant.output()
         y = yp + d_sig[k] + noise[k]
-        if uses_ref_model:
-            yth = ref_model.output()
-            uref = cref.step(r - yth)
-            ref_model.push(uref, yth)
-        else:
-            yth, uref = r, zero
-        if uses_fb:
-            yhat = fb_model.output()
-            uc = cfb.step(yth - y)
-        else:
-            yhat, uc = yth, zero
-        e = yhat - y
-        e_prc = e if k >= k_on else zero
-        ur, url = law.step(e_prc)
-        s = detector.step(e_prc)
-        closed = switch.step(s) if switch is not None else False
-        u_plant = uc + ur - closed * url + (uref if scheme == "feedforward" else zero)
-        true_plant.push(u_plant, yp)
-        if uses_fb:
-            fb_model.push(uc - closed * url, yhat)
-        for c, v in zip(names, (r, d_sig[k], y, yth, yhat, e, u_plant, uref, uc, ur, url, s, closed)):
-            rec[c][k] = v
+        sig = step(r_sig[k], y, k >= k_on)
+        true_plant.push(sig[0], yp)
+        rows.append((y,) + sig)
 
-    width = delta_arr.size if batch else None
-    out = {}
-    for c in names:
-        if batch:
-            out[c] = np.array([np.broadcast_to(v, (width,)) for v in rec[c]], dtype=float).T.copy()
-        else:
-            out[c] = np.asarray(rec[c], dtype=float)
-    out["r"], out["d"] = r_sig.copy(), d_sig.copy()
-    settings = {"scheme": scheme, "scenario": scenario.name, "N": prc.N, "Ts": Ts,
-                "q_taps": prc.q.taps.tolist(), "C": C if isinstance(C, numbers.Real) else repr(C),
-                "Cref": Cref if isinstance(Cref, numbers.Real) else repr(Cref),
-                "t_on": scenario.t_on, "noise_std": scenario.noise_std, "seed": scenario.seed}
-    if switch is not None:
-        settings.update(sigma=switching.sigma, hold=switching.hold)
-    return SimulationResult(t=t.copy(), **out, scheme=scheme,
+    names = ("y",) + SchemeController.SIGNALS
+    if batch:
+        width = delta_arr.size
+        cols = [np.array([np.broadcast_to(v, (width,)) for v in col], dtype=float).T.copy()
+                for col in zip(*rows)]
+    else:
+        cols = np.array(rows, dtype=float).T
+    out = dict(zip(names, cols))
+    settings = controller.settings()
+    settings.update(scenario=scenario.name, t_on=scenario.t_on, noise_std=scenario.noise_std, seed=scenario.seed)
+    return SimulationResult(t=scenario.t.copy(), r=r_sig, d=d_sig, **out, scheme=scheme,
                             delta=delta_arr.copy() if batch else float(delta_arr), settings=settings)
