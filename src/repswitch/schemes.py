@@ -32,7 +32,7 @@ from .difference import DifferenceEquation, sparse_terms
 from .plants import DiscretePlant
 from .prc import RepetitiveController
 from .scenarios import Scenario
-from .switching import SwitchingLaw, default_sigma, detector_filter
+from .switching import FixedMode, SwitchingLaw, default_sigma, detector_filter
 
 __all__ = ["SCHEMES", "SchemeController", "SimulationResult", "simulate", "CSV_COLUMNS"]
 
@@ -162,8 +162,8 @@ class SchemeController:
         Ts = prc.Ts
         if scheme == "switching":
             switching = switching if switching is not None else SwitchingLaw(default_sigma(prc))
-            if not isinstance(switching, SwitchingLaw):
-                raise ValueError(f"switching must be a SwitchingLaw, got {type(switching).__name__}")
+            if not isinstance(switching, (SwitchingLaw, FixedMode)):
+                raise ValueError(f"switching must be a SwitchingLaw or FixedMode, got {type(switching).__name__}")
         else:
             switching = None
         self.scheme, self.prc, self.switching = scheme, prc, switching
@@ -208,8 +208,10 @@ class SchemeController:
         """The controller's settings, JSON-serialisable."""
         out = {"scheme": self.scheme, "N": self.prc.N, "Ts": self.prc.Ts, "q_taps": self.prc.q.taps.tolist(),
                "C": _describe(self.C), "Cref": _describe(self.Cref)}
-        if self.switching is not None:
+        if isinstance(self.switching, SwitchingLaw):
             out.update(sigma=self.switching.sigma, hold=self.switching.hold)
+        elif self.switching is not None:
+            out.update(fixed_mode=self.switching.mode)
         return out
 
 
@@ -237,9 +239,10 @@ def simulate(scheme: str, scenario: Scenario, prc: RepetitiveController, *, delt
         The true plant before the gain error; defaults to the model.
     C, Cref : float or discrete SISO LTI
         Standard feedback and feedforward controllers (the paper uses gains 4).
-    switching : SwitchingLaw, optional
+    switching : SwitchingLaw or FixedMode, optional
         Switch rule for ``scheme="switching"``; default threshold from
-        :func:`~repswitch.switching.default_sigma`.
+        :func:`~repswitch.switching.default_sigma`.  ``FixedMode(1 or 2)`` holds the
+        switch open or closed (the loops of Figs. 9 and 10).
     """
     controller = SchemeController(scheme, prc, C, Cref, switching)
     if not isinstance(scenario, Scenario):

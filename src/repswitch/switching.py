@@ -34,7 +34,7 @@ from ._validate import check_positive
 from .difference import DifferenceEquation
 from .prc import RepetitiveController
 
-__all__ = ["SwitchingLaw", "detector_window", "detector_filter", "detector_noise_level", "default_sigma",
+__all__ = ["SwitchingLaw", "FixedMode", "detector_window", "detector_filter", "detector_noise_level", "default_sigma",
            "DEFAULT_NOISE_STD", "DEFAULT_KAPPA"]
 
 #: Feature-tracking noise (px, one standard deviation) the default threshold is designed for.
@@ -103,6 +103,33 @@ class SwitchingLaw:
     def runner(self, N: int) -> "_SwitchRunner":
         """Per-sample state machine for a PRC of period ``N``."""
         return _SwitchRunner(self.sigma, N if self.hold == "period" else 0)
+
+
+@dataclass(frozen=True)
+class FixedMode:
+    """The switch held in one position: mode 1 (open) or mode 2 (closed) of Figs. 9-10.
+
+    Runs the loop of one mode only, e.g. to compare the simulator with the state
+    space of that mode.
+    """
+
+    mode: int
+
+    def __post_init__(self):
+        if self.mode not in (1, 2):
+            raise ValueError(f"mode must be 1 (switch open) or 2 (switch closed), got {self.mode!r}")
+
+    def runner(self, N: int) -> "_FixedRunner":
+        """Per-sample "state machine" returning the fixed position."""
+        return _FixedRunner(self.mode == 2)
+
+
+class _FixedRunner:
+    def __init__(self, closed: bool):
+        self.closed = closed
+
+    def step(self, s):
+        return self.closed
 
 
 class _SwitchRunner:
