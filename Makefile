@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: venv reproduce test bench data clean
+.PHONY: venv reproduce book-html mathjax test bench data clean
 
 venv: $(STAMP)
 
@@ -14,13 +14,27 @@ $(STAMP): pyproject.toml constraints.txt
 	$(PY) -m pip install --quiet -c constraints.txt -e '.[book,test]'
 	touch $@
 
-# Until the notebooks land: the scenarios of Figs. 2, 5, 11 and 12 through the CLI.
-reproduce: $(STAMP)
-	mkdir -p out
-	$(VENV)/bin/repswitch simulate --scheme prc       --scenario fig2  --out out/fig2.csv
-	for d in -0.3 0 0.3; do $(VENV)/bin/repswitch simulate --scheme feedback --scenario fig5 --delta $$d --out out/fig5_delta$$d.csv; done
-	$(VENV)/bin/repswitch simulate --scheme switching --scenario fig11 --delta 0   --out out/fig11.csv
-	$(VENV)/bin/repswitch simulate --scheme switching --scenario fig12 --delta 0.3 --out out/fig12.csv
+EXEC    := book/executed
+MATHJAX := $(EXEC)/_static/mathjax/tex-chtml.js
+
+# Main job: every notebooks/NN_*.md -> .ipynb (jupytext pairing) -> papermill into book/executed/
+# (working directory book/executed/, per-notebook wall time printed and kept for the status page),
+# then jupyter-book build book -W -n --keep-going.  FAST=1 uses each notebook's fast parameters.
+reproduce: $(STAMP) $(MATHJAX)
+	@start=$$(date +%s); \
+	$(VENV)/bin/jupytext --to ipynb --update notebooks/[0-9][0-9]_*.md && \
+	$(PY) -m repswitch.notebooks run $(if $(FAST),--fast) --out $(EXEC) && \
+	$(PY) -m repswitch.notebooks book --out $(EXEC) && \
+	echo "make reproduce$(if $(FAST), FAST=1): $$(( $$(date +%s) - start )) s in total"
+
+# The book alone from the notebooks already executed in book/executed/.
+book-html: $(STAMP) $(MATHJAX)
+	$(PY) -m repswitch.notebooks book --out $(EXEC)
+
+# MathJax served locally by the book (npm package, cached outside the repository).
+mathjax: $(MATHJAX)
+$(MATHJAX):
+	tools/mathjax.sh $(EXEC)/_static/mathjax
 
 test: $(STAMP)
 	$(VENV)/bin/pytest -q

@@ -1,0 +1,43 @@
+# Jupyter Book v1 (Sphinx).  The notebooks are executed by papermill beforehand
+# (make reproduce), never by the book; the build must work with no network.
+title: "repswitch: repetitive control with a switching law"
+author: repswitch contributors
+copyright: "2026"
+only_build_toc_files: true
+
+execute:
+  execute_notebooks: "off"
+
+parse:
+  myst_enable_extensions:
+    - dollarmath
+    - amsmath
+    - colon_fence
+
+html:
+  use_repository_button: false
+  use_issues_button: false
+  use_edit_page_button: false
+  home_page_in_navbar: true
+
+launch_buttons:
+  notebook_interface: classic
+  binderhub_url: ""
+  jupyterhub_url: ""
+  thebe: false
+  colab_url: ""
+
+latex:
+  latex_documents:
+    targetname: book.tex
+
+sphinx:
+  config:
+    # MathJax 3 served from the book itself (npm package `mathjax`, unpacked by `make mathjax`
+    # into book/executed/_static/mathjax, copied by Sphinx to _build/html/_static/mathjax).
+    html_static_path: ["executed/_static"]
+    mathjax_path: mathjax/tex-chtml.js
+    # No intersphinx, no remote inventories: the build must be offline.
+    intersphinx_mapping: {}
+    suppress_warnings: ["mystnb.unknown_mime_type"]
+    nb_merge_streams: true

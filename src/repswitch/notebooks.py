@@ -1,0 +1,216 @@
+"""Run the paper's notebooks: jupytext (MyST ``.md`` -> ``.ipynb``) then papermill.
+
+Every ``notebooks/NN_name.md`` present is picked up (notebooks written by other
+issues included), so nothing here lists them.  See ``CONTRIBUTING.md`` for the
+conventions: one cell tagged ``parameters`` whose defaults are the paper's full
+settings, fast parameters in the front matter (``jupyter: repswitch:
+fast_parameters: {...}``, which jupytext exposes as ``metadata["repswitch"]``), and a
+last cell writing ``results_json`` into the working directory.
+
+Command line (``python -m repswitch.notebooks``)::
+
+    run [NAME ...] [--fast] [-p KEY=YAML ...] [--out book/executed]   execute notebooks
+    pages [--out book/executed]                                        book pages + toc
+    book [--out book/executed]                  pages, then jupyter-book build book -W -n --keep-going
+
+``run`` prints the wall time of each notebook and records it in ``timings.json``
+next to the executed notebooks (the book's status page reads it).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+__all__ = ["ROOT", "NOTEBOOK_DIR", "notebook_paths", "read_notebook", "fast_parameters",
+           "parameters_cell", "to_ipynb", "execute", "run_all", "build_book", "main", "NOTEBOOK_PATTERN"]
+
+#: Repository root (``src/repswitch/notebooks.py`` -> three levels up).
+ROOT = Path(__file__).resolve().parents[2]
+NOTEBOOK_DIR = ROOT / "notebooks"
+#: ``NN_name.md``: two digits, an underscore, a lowercase name.
+NOTEBOOK_PATTERN = re.compile(r"^(\d\d)_[a-z0-9_]+$")
+TIMINGS = "timings.json"
+
+
+def notebook_paths(directory: Path | str = NOTEBOOK_DIR) -> list[Path]:
+    """The notebooks ``NN_name.md`` present in ``directory``, in order."""
+    directory = Path(directory)
+    return sorted(p for p in directory.glob("*.md") if NOTEBOOK_PATTERN.match(p.stem))
+
+
+def read_notebook(md: Path | str):
+    """The notebook object of a MyST Markdown notebook (jupytext)."""
+    import jupytext
+
+    return jupytext.read(Path(md), fmt="md:myst")
+
+
+def fast_parameters(nb) -> dict:
+    """The fast parameters of a notebook (front matter ``jupyter: repswitch: fast_parameters``)."""
+    meta = nb.metadata.get("repswitch") or nb.metadata.get("jupyter", {}).get("repswitch") or {}
+    fast = meta.get("fast_parameters", {})
+    if not isinstance(fast, dict):
+        raise ValueError(f"fast_parameters must be a mapping, got {type(fast).__name__}")
+    return dict(fast)
+
+
+def parameters_cell(nb):
+    """The cell tagged ``parameters`` (``ValueError`` unless there is exactly one)."""
+    cells = [c for c in nb.cells if "parameters" in c.get("metadata", {}).get("tags", [])]
+    if len(cells) != 1:
+        raise ValueError(f"a notebook needs exactly one cell tagged 'parameters', found {len(cells)}")
+    return cells[0]
+
+
+def to_ipynb(md: Path | str, ipynb: Path | str | None = None) -> Path:
+    """Write the ``.ipynb`` twin of ``md`` (default: next to it, as the pairing does)."""
+    import jupytext
+
+    md = Path(md)
+    ipynb = Path(ipynb) if ipynb is not None else md.with_suffix(".ipynb")
+    nb = read_notebook(md)
+    parameters_cell(nb)
+    jupytext.write(nb, ipynb, fmt="ipynb")
+    return ipynb
+
+
+def execute(md: Path | str, out_dir: Path | str, parameters: dict | None = None, fast: bool = False,
+            kernel_name: str = "python3") -> dict:
+    """Execute one notebook into ``out_dir`` (also its working directory).
+
+    Returns a record ``{"notebook", "seconds", "mode", "parameters", "ok", "error"}``.
+    """
+    import papermill
+
+    md = Path(md)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    nb = read_notebook(md)
+    params = fast_parameters(nb) if fast else {}
+    params.update(parameters or {})
+    t0 = time.perf_counter()
+    error = None
+    with tempfile.TemporaryDirectory(prefix="repswitch-nb-") as tmp:
+        # papermill's input: a fresh .ipynb from the .md (the paired copy in notebooks/ is left alone)
+        ipynb = to_ipynb(md, Path(tmp) / f"{md.stem}.ipynb")
+        try:
+            papermill.execute_notebook(str(ipynb), str(out_dir / ipynb.name), parameters=params,
+                                       cwd=str(out_dir), kernel_name=kernel_name, progress_bar=False,
+                                       log_output=False)
+        except Exception as exc:  # papermill raises PapermillExecutionError on a cell error
+            lines = str(exc).strip().splitlines()
+            error = f"{type(exc).__name__}: {lines[-1] if lines else ''}"
+    seconds = time.perf_counter() - t0
+    return {"notebook": md.stem, "seconds": round(seconds, 2), "mode": "fast" if fast else "full",
+            "parameters": params, "ok": error is None, "error": error}
+
+
+def run_all(names=None, out_dir: Path | str = ROOT / "book" / "executed", fast: bool = False,
+            parameters: dict | None = None, directory: Path | str = NOTEBOOK_DIR, stream=sys.stdout) -> list[dict]:
+    """Execute the notebooks (all present, or those named) and record ``timings.json``."""
+    paths = notebook_paths(directory)
+    if names:
+        wanted = {n.removesuffix(".md") for n in names}
+        unknown = wanted - {p.stem for p in paths}
+        if unknown:
+            raise ValueError(f"no such notebook(s) {sorted(unknown)}; present: {[p.stem for p in paths]}")
+        paths = [p for p in paths if p.stem in wanted]
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    records = []
+    t0 = time.perf_counter()
+    for p in paths:
+        rec = execute(p, out_dir, parameters=parameters, fast=fast)
+        records.append(rec)
+        flag = "ok" if rec["ok"] else f"FAILED ({rec['error']})"
+        print(f"{rec['notebook']:<32s} {rec['seconds']:7.2f} s  [{rec['mode']}] {flag}", file=stream, flush=True)
+    total = time.perf_counter() - t0
+    print(f"{'all notebooks':<32s} {total:7.2f} s", file=stream, flush=True)
+    timings_path = out_dir / TIMINGS
+    old = json.loads(timings_path.read_text()) if timings_path.exists() else {}
+    # a partial run (names given) keeps the other notebooks' previous records
+    by_name = {r["notebook"]: r for r in old.get("notebooks", [])} if names else {}
+    by_name.update({r["notebook"]: r for r in records})
+    timings = {"notebooks": [by_name[k] for k in sorted(by_name)], "total_seconds": round(total, 2),
+               "mode": "fast" if fast else "full", "cpu_count": os.cpu_count(),
+               "finished": time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime())}
+    timings_path.write_text(json.dumps(timings, indent=1, ensure_ascii=False) + "\n")
+    return records
+
+
+def build_book(book_dir: Path | str = ROOT / "book", out: Path | str | None = None, stream=sys.stdout) -> int:
+    """Generate the pages, run ``jupyter-book build book -W -n --keep-going`` and time it.
+
+    The build time is written to the status page, which is then rebuilt incrementally
+    (only that page changes).  Returns the exit status of the build.
+    """
+    import subprocess
+
+    from .report import write_pages
+
+    book_dir = Path(book_dir)
+    out = Path(out) if out is not None else book_dir / "executed"
+    jb = Path(sys.executable).with_name("jupyter-book")
+    cmd = [str(jb) if jb.exists() else "jupyter-book", "build", str(book_dir), "-W", "-n", "--keep-going",
+           "--toc", str(out / "_toc.yml")]
+    write_pages(out)
+    t0 = time.perf_counter()
+    rc = subprocess.run(cmd).returncode
+    seconds = time.perf_counter() - t0
+    print(f"{'book build':<32s} {seconds:7.2f} s  (exit {rc})", file=stream, flush=True)
+    if rc == 0:
+        write_pages(out, build_seconds=seconds)
+        rc = subprocess.run(cmd, stdout=subprocess.DEVNULL).returncode
+    return rc
+
+
+def _parse_assignments(items) -> dict:
+    """``["N=100", "deltas=[0.2]"]`` -> ``{"N": 100, "deltas": [0.2]}`` (values read as YAML)."""
+    import yaml
+
+    out = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key.isidentifier():
+            raise ValueError(f"parameter must be KEY=VALUE with KEY a Python name, got {item!r}")
+        out[key] = yaml.safe_load(value)
+    return out
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m repswitch.notebooks", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("run", help="execute notebooks with papermill")
+    r.add_argument("names", nargs="*", help="notebook names (default: every notebooks/NN_*.md)")
+    r.add_argument("--fast", action="store_true", help="use each notebook's fast parameters")
+    r.add_argument("-p", "--parameter", action="append", metavar="KEY=VALUE",
+                   help="override a parameter (value read as YAML), e.g. -p N=100 -p 'deltas=[0.2]'")
+    r.add_argument("--out", default=str(ROOT / "book" / "executed"), help="output and working directory")
+    g = sub.add_parser("pages", help="write the generated book pages and the table of contents")
+    g.add_argument("--out", default=str(ROOT / "book" / "executed"))
+    g.add_argument("--build-seconds", type=float, default=None, help="book build time to record")
+    b = sub.add_parser("book", help="pages, then jupyter-book build book -W -n --keep-going (timed)")
+    b.add_argument("--out", default=str(ROOT / "book" / "executed"))
+    args = parser.parse_args(argv)
+    if args.command == "run":
+        try:
+            records = run_all(args.names, args.out, fast=args.fast, parameters=_parse_assignments(args.parameter))
+        except ValueError as exc:
+            parser.exit(2, f"error: {exc}\n")
+        return 0 if all(r["ok"] for r in records) else 1
+    if args.command == "book":
+        return build_book(ROOT / "book", Path(args.out))
+    from .report import write_pages
+
+    write_pages(Path(args.out), build_seconds=args.build_seconds)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,268 @@
+"""The notebooks' results JSON (CONTRIBUTING.md) and the book pages generated from it.
+
+Each notebook's last cell calls :func:`write_results`; ``make reproduce`` then calls
+:func:`write_pages`, which collects every ``book/executed/*.json`` into
+
+* ``report.md``: one row per claim of the paper (quantity, paper, ours, difference,
+  status ✓/≈/✗, where it is shown) and one row per setting the paper does not give;
+* ``status.md``: package versions, per-notebook wall time, the performance goals;
+* ``_toc.yml``: the table of contents of the notebooks present (slots of notebooks
+  not written yet get a placeholder page, so the book builds whether they exist or not).
+
+Only the standard library is used here (no numpy needed to build the report).
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import platform
+import subprocess
+import sys
+from importlib import metadata
+from pathlib import Path
+
+__all__ = ["STATUSES", "claim", "setting", "write_results", "load_results", "report_markdown",
+           "status_markdown", "toc_yaml", "write_pages", "SLOTS"]
+
+STATUSES = ("✓", "≈", "✗")
+#: The book's notebook slots (issue 3: 01-05; issue 4: 06; issue 5: 07).
+SLOTS = {
+    "01": "PRC derivation", "02": "PRC stability", "03": "Feedforward decoupling",
+    "04": "Feedback decoupling", "05": "Switching law", "06": "LMI robustness map (issue 4)",
+    "07": "Emulated robot traces (issue 5)",
+}
+TIMINGS = "timings.json"
+BUILD = "build.json"
+#: Performance goals (s) on a 2-core machine, issue 3.
+GOALS = {"full": 180.0, "fast": 60.0}
+VERSIONS = ("numpy", "scipy", "control", "cvxpy", "clarabel", "scs", "matplotlib", "sympy", "jupytext",
+            "papermill", "nbclient", "ipykernel", "jupyter-book", "sphinx", "myst-nb", "myst-parser",
+            "sphinx-book-theme", "repswitch")
+
+
+def _plain(x):
+    """numpy scalars/arrays -> JSON-friendly Python values (non-finite floats -> strings)."""
+    if hasattr(x, "tolist"):
+        x = x.tolist()
+    if isinstance(x, dict):
+        return {str(k): _plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_plain(v) for v in x]
+    if isinstance(x, float) and not math.isfinite(x):
+        return str(x)
+    return x
+
+
+def _fmt(x) -> str:
+    """A value for a table cell: numbers to 4 significant digits, the rest as text."""
+    if isinstance(x, bool):
+        return str(x)
+    if isinstance(x, (int, float)) or hasattr(x, "dtype"):
+        x = float(x)
+        return f"{x:.4g}" if x != 0 else "0"
+    return str(x)
+
+
+def claim(id: str, quantity: str, paper, ours, difference, status: str, where: str, note: str = "") -> dict:
+    """One row of the reproduction report (shape of CONTRIBUTING.md); values become text."""
+    if status not in STATUSES:
+        raise ValueError(f"status must be one of {STATUSES}, got {status!r}")
+    return {"id": id, "quantity": quantity, "paper": _fmt(paper), "ours": _fmt(ours),
+            "difference": _fmt(difference), "status": status, "where": where, "note": note}
+
+
+def setting(name: str, value, why: str) -> dict:
+    """One row of the table of settings the paper does not give."""
+    return {"setting": name, "value": _fmt(value) if not isinstance(value, (list, tuple)) else str(_plain(value)),
+            "why": why}
+
+
+def write_results(path, notebook: str, parameters: dict, results: dict, claims: list, unspecified_settings: list):
+    """Write a notebook's results JSON (validated) and return the dict written."""
+    for c in claims:
+        if c.get("status") not in STATUSES:
+            raise ValueError(f"claim {c.get('id')!r}: status must be one of {STATUSES}")
+    data = {"notebook": notebook, "parameters": _plain(dict(parameters)), "results": _plain(dict(results)),
+            "claims": list(claims), "unspecified_settings": list(unspecified_settings)}
+    Path(path).write_text(json.dumps(data, indent=1, ensure_ascii=False) + "\n", encoding="utf-8")
+    return data
+
+
+def load_results(directory) -> list[dict]:
+    """Every results JSON in ``directory`` (files with a ``notebook`` and ``claims`` key), in order."""
+    out = []
+    for p in sorted(Path(directory).glob("*.json")):
+        try:
+            data = json.loads(p.read_text(encoding="utf-8"))
+        except (OSError, json.JSONDecodeError):
+            continue
+        if isinstance(data, dict) and "notebook" in data and "claims" in data:
+            out.append(data)
+    return out
+
+
+def _cell(text) -> str:
+    return str(text).replace("|", "\\|").replace("\n", " ")
+
+
+def _where(where: str, pages: set) -> str:
+    """A link to the notebook page when ``where`` starts with a notebook name present."""
+    head, sep, rest = str(where).partition(" ")
+    doc = head.split("#")[0]
+    if doc in pages:
+        return f"[{_cell(doc)}]({doc}.ipynb)" + (f" {_cell(rest)}" if sep else "")
+    return _cell(where)
+
+
+def report_markdown(results: list[dict], pages: set | None = None) -> str:
+    """The reproduction report page (MyST Markdown) from the notebooks' results."""
+    pages = set(pages if pages is not None else (r["notebook"] for r in results))
+    claims = [c for r in results for c in r.get("claims", [])]
+    counts = {s: sum(c.get("status") == s for c in claims) for s in STATUSES}
+    lines = ["# Reproduction report", "",
+             "Generated by `repswitch.report` from the results JSON written by the last cell of each "
+             "executed notebook (`book/executed/*.json`); one row per claim of the paper. "
+             "Status: ✓ reproduced within the stated tolerance, ≈ reproduced qualitatively or with a "
+             "documented difference, ✗ not reproduced.", "",
+             f"**{len(claims)} claims**: {counts['✓']} ✓, {counts['≈']} ≈, {counts['✗']} ✗ "
+             f"(from {len(results)} notebook(s)).", "",
+             "## Claims", "",
+             "| id | quantity | paper | ours | difference | status | where | note |",
+             "|---|---|---|---|---|---|---|---|"]
+    for c in claims:
+        lines.append("| " + " | ".join([_cell(c.get("id", "")), _cell(c.get("quantity", "")), _cell(c.get("paper", "")),
+                                         _cell(c.get("ours", "")), _cell(c.get("difference", "")),
+                                         _cell(c.get("status", "")), _where(c.get("where", ""), pages),
+                                         _cell(c.get("note", ""))]) + " |")
+    lines += ["", "## Settings the paper does not give", "",
+              "| setting | value chosen | why | notebook |", "|---|---|---|---|"]
+    for r in results:
+        for s in r.get("unspecified_settings", []):
+            lines.append("| " + " | ".join([_cell(s.get("setting", "")), _cell(s.get("value", "")),
+                                             _cell(s.get("why", "")), _where(r["notebook"], pages)]) + " |")
+    lines += ["", "## Parameters of the executed notebooks", ""]
+    for r in results:
+        params = ", ".join(f"`{k} = {json.dumps(v, ensure_ascii=False)}`" for k, v in r.get("parameters", {}).items())
+        lines.append(f"- {_where(r['notebook'], pages)}: {params}")
+    return "\n".join(lines) + "\n"
+
+
+def _versions() -> list[tuple[str, str]]:
+    rows = [("python", platform.python_version())]
+    for name in VERSIONS:
+        try:
+            rows.append((name, metadata.version(name)))
+        except metadata.PackageNotFoundError:
+            rows.append((name, "not installed"))
+    return rows
+
+
+def _git_commit(root: Path) -> str:
+    try:
+        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True,
+                              text=True, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=root,
+                               capture_output=True, text=True, check=True).stdout.strip()
+        return head + (" (with uncommitted changes)" if dirty else "")
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def status_markdown(timings: dict, build: dict | None, mathjax: str, root: Path | None = None) -> str:
+    """The environment/status page: versions, per-notebook wall time, performance goals."""
+    root = root or Path(__file__).resolve().parents[2]
+    lines = ["# Environment and status", "",
+             f"Machine: {platform.system()} {platform.machine()}, {os.cpu_count()} CPU core(s); "
+             f"repository commit `{_git_commit(root)}`; notebooks executed {timings.get('finished', '?')}.", "",
+             "## Execution time", "",
+             f"Mode of the last run: **{timings.get('mode', '?')}** parameters "
+             "(`make reproduce` = paper settings, `make reproduce FAST=1` = each notebook's fast parameters).", "",
+             "| notebook | mode | wall time (s) | status |", "|---|---|---|---|"]
+    recs = timings.get("notebooks", [])
+    for r in recs:
+        lines.append(f"| {r['notebook']} | {r.get('mode', '')} | {r['seconds']:.1f} | "
+                     f"{'ok' if r.get('ok') else _cell('FAILED: ' + str(r.get('error')))} |")
+    nb_total = sum(r["seconds"] for r in recs)
+    lines.append(f"| **all notebooks** | | **{nb_total:.1f}** | |")
+    if build:
+        lines += ["", f"Book build (`jupyter-book build book -W -n --keep-going`): {build.get('seconds', float('nan')):.1f} s."]
+        mode = timings.get("mode", "full")
+        total = nb_total + build.get("seconds", 0.0)
+        goal = GOALS.get(mode)
+        if goal:
+            verdict = "met" if total < goal else "**not met**"
+            lines += ["", f"Notebooks + book: **{total:.1f} s** against the goal of {goal:.0f} s for the {mode} "
+                          f"run on 2 cores: {verdict} (environment creation not counted)."]
+    lines += ["", "## Package versions", "", "| package | version |", "|---|---|"]
+    lines += [f"| {n} | {v} |" for n, v in _versions()]
+    lines += ["", "## Maths rendering", "", mathjax, ""]
+    return "\n".join(lines) + "\n"
+
+
+def _placeholder(num: str, title: str, reason: str) -> str:
+    return (f"# {num} — {title}\n\n*{reason}*\n\nThis slot of the table of contents is kept so that the book's "
+            "structure does not change when the notebook lands; its claims will appear in the "
+            "{doc}`report` as soon as its results JSON exists.\n")
+
+
+def toc_yaml(pages: list[str]) -> str:
+    """The jupyter-book v1 table of contents (paths relative to ``book/``)."""
+    lines = ["# Generated by repswitch.report.write_pages (make reproduce): do not edit.",
+             "format: jb-book", "root: intro", "parts:", "  - caption: Notebooks", "    chapters:"]
+    lines += [f"      - file: executed/{p}" for p in pages]
+    lines += ["  - caption: Results", "    chapters:", "      - file: executed/report",
+              "      - file: executed/status"]
+    return "\n".join(lines) + "\n"
+
+
+def _mathjax_note(out: Path) -> str:
+    src = out / "_static" / "mathjax" / "SOURCE"
+    if src.exists():
+        return src.read_text(encoding="utf-8").strip()
+    return ("MathJax was not found in `book/executed/_static/mathjax/` (run `make mathjax`); "
+            "equations are shown as TeX source.")
+
+
+def write_pages(out: Path, build_seconds: float | None = None, notebook_dir: Path | None = None) -> list[str]:
+    """Write ``report.md``, ``status.md``, placeholders and ``_toc.yml`` into ``out``; return the pages."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    root = Path(__file__).resolve().parents[2]
+    notebook_dir = Path(notebook_dir) if notebook_dir is not None else root / "notebooks"
+    from .notebooks import notebook_paths
+
+    present = {p.stem: p for p in notebook_paths(notebook_dir)}
+    slots = {name[:2]: name for name in present}
+    pages = []
+    for num in sorted(set(SLOTS) | set(slots)):
+        if num in slots:
+            name = slots[num]
+            (out / f"{num}_pending.md").unlink(missing_ok=True)
+            if (out / f"{name}.ipynb").exists():
+                (out / f"{name}.md").unlink(missing_ok=True)  # stale placeholder: one source per page
+                pages.append(name)
+                continue
+            page = f"{name}"
+            text = _placeholder(num, SLOTS.get(num, name[3:].replace("_", " ")),
+                                "Notebook present but not executed yet: run `make reproduce`.")
+        else:
+            page = f"{num}_pending"
+            text = _placeholder(num, SLOTS[num], "Notebook not written yet.")
+        (out / f"{page}.md").write_text(text, encoding="utf-8")
+        pages.append(page)
+    results = load_results(out)
+    (out / "report.md").write_text(report_markdown(results, set(pages)), encoding="utf-8")
+    timings_path = out / TIMINGS
+    timings = json.loads(timings_path.read_text()) if timings_path.exists() else {}
+    build_path = out / BUILD
+    if build_seconds is not None:
+        build_path.write_text(json.dumps({"seconds": round(build_seconds, 2)}) + "\n")
+    build = json.loads(build_path.read_text()) if build_path.exists() else None
+    (out / "status.md").write_text(status_markdown(timings, build, _mathjax_note(out), root), encoding="utf-8")
+    (out / "_toc.yml").write_text(toc_yaml(pages), encoding="utf-8")
+    return pages
+
+
+if __name__ == "__main__":  # pragma: no cover
+    write_pages(Path(sys.argv[1]) if len(sys.argv) > 1 else Path("book/executed"))
