@@ -131,3 +131,19 @@ def test_cli_reports_bad_input_without_traceback(tmp_path, capsys):
         main(["simulate", "--N", "5", "--out", str(tmp_path / "x.csv")])
     assert exc.value.code == 2
     assert "N must be >= m + d" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("N", [15, 125])
+@pytest.mark.parametrize("scheme", ["prc", "feedforward", "feedback", "switching"])
+def test_block_simulator_equals_the_per_sample_controller(N, scheme):
+    import control
+
+    prc = RepetitiveController(endoscope_axis(), N, paper_q())
+    sc = get_scenario("fig5", period=N * 0.04, noise_std=0.5, seed=2, t_on=5.02)
+    C = control.tf([3.0, -2.4], [1.0, -0.5], 0.04)  # a dynamic C as well as the paper's gain
+    for delta, c in ((-0.3, 4.0), (0.3, C)):
+        a = simulate(scheme, sc, prc, delta=delta, C=c, Cref=c, method="block")
+        b = simulate(scheme, sc, prc, delta=delta, C=c, Cref=c, method="sample")
+        assert np.array_equal(a.switch, b.switch)
+        for col in CSV_COLUMNS:
+            assert np.max(np.abs(getattr(a, col) - getattr(b, col))) < 1e-9, col

@@ -42,12 +42,14 @@ class DifferenceEquation:
             raise ValueError("numerator lags must be >= 0 and denominator lags >= 1")
         lags = [l for l, _ in self.num] + [l for l, _ in self.den] + [0]
         self.size = max(lags) + 1
+        self._direct = sum((c for l, c in self.num if l == 0), 0.0)
+        # (buffer selector, lag, signed coefficient): 0 reads past inputs, 1 past outputs
+        self._terms = [(0, l, c) for l, c in self.num if l > 0] + [(1, l, -c) for l, c in self.den]
         self.reset()
 
     def reset(self):
         """Zero initial conditions."""
-        self._u = [0.0] * self.size
-        self._y = [0.0] * self.size
+        self._bufs = ([0.0] * self.size, [0.0] * self.size)
         self._k = 0
 
     @property
@@ -57,23 +59,28 @@ class DifferenceEquation:
 
     def output(self, u=0.0):
         """``y[k]`` given the current input ``u[k]``."""
-        k, n, ub, yb = self._k, self.size, self._u, self._y
-        acc = 0.0
-        for lag, c in self.num:
-            acc = acc + c * (u if lag == 0 else ub[(k - lag) % n])
-        for lag, c in self.den:
-            acc = acc - c * yb[(k - lag) % n]
+        k, n, bufs = self._k, self.size, self._bufs
+        acc = self._direct * u
+        for which, lag, c in self._terms:
+            acc = acc + c * bufs[which][(k - lag) % n]
         return acc
 
     def push(self, u, y):
         """Store ``u[k]`` and ``y[k]`` and advance to ``k + 1``."""
         i = self._k % self.size
-        self._u[i] = u
-        self._y[i] = y
+        self._bufs[0][i] = u
+        self._bufs[1][i] = y
         self._k += 1
 
     def step(self, u):
         """``y[k]`` for input ``u[k]``, then advance."""
-        y = self.output(u)
-        self.push(u, y)
-        return y
+        k, n = self._k, self.size
+        ub, yb = self._bufs
+        acc = self._direct * u
+        for which, lag, c in self._terms:
+            acc = acc + c * self._bufs[which][(k - lag) % n]
+        i = k % n
+        ub[i] = u
+        yb[i] = acc
+        self._k = k + 1
+        return acc

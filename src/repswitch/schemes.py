@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ._validate import check_same_ts
+from .blocksim import simulate_blocks
 from .difference import DifferenceEquation, sparse_terms
 from .plants import DiscretePlant
 from .prc import RepetitiveController
@@ -108,12 +109,12 @@ class SimulationResult:
                 w.writerow([repr(float(x)) for x in row])
 
 
-def _as_difference(C, Ts: float, name: str) -> DifferenceEquation:
-    """A gain or a discrete SISO python-control system as a per-sample filter."""
+def _lti_zinv(C, Ts: float, name: str):
+    """``(num, den)`` in ascending powers of ``z^-1`` (``den[0] = 1``) of a gain or discrete SISO system."""
     if isinstance(C, numbers.Real) and not isinstance(C, bool):
         if not np.isfinite(C):
             raise ValueError(f"{name} must be finite, got {C!r}")
-        return DifferenceEquation([(0, float(C))])
+        return np.array([float(C)]), np.array([1.0])
     import control
 
     if not isinstance(C, (control.TransferFunction, control.StateSpace)):
@@ -126,7 +127,12 @@ def _as_difference(C, Ts: float, name: str) -> DifferenceEquation:
     if num.size > den.size:
         raise ValueError(f"{name} must be proper (deg num <= deg den)")
     num = np.concatenate([np.zeros(den.size - num.size), num]) / den[0]
-    den = den / den[0]
+    return num, den / den[0]
+
+
+def _as_difference(C, Ts: float, name: str) -> DifferenceEquation:
+    """A gain or a discrete SISO python-control system as a per-sample filter."""
+    num, den = _lti_zinv(C, Ts, name)
     return DifferenceEquation(sparse_terms(num), sparse_terms(den[1:], offset=1))
 
 
@@ -219,9 +225,28 @@ def _describe(C):
     return float(C) if isinstance(C, numbers.Real) else repr(C)
 
 
+def _simulate_samples(controller: SchemeController, plant: DiscretePlant, gain, r_sig, dn, k_on, width):
+    """Drive the per-sample controller with the true plant; signals as arrays."""
+    true_plant = _plant_difference(plant, gain)
+    step = controller.step
+    rows = []
+    for k in range(r_sig.size):
+        yp = true_plant.output()
+        y = yp + dn[k]
+        sig = step(r_sig[k], y, k >= k_on)
+        true_plant.push(sig[0], yp)
+        rows.append((y,) + sig)
+    names = ("y",) + SchemeController.SIGNALS
+    if width is not None:
+        cols = [np.array([np.broadcast_to(v, (width,)) for v in col], dtype=float).T.copy() for col in zip(*rows)]
+    else:
+        cols = np.array(rows, dtype=float).T
+    return dict(zip(names, cols))
+
+
 def simulate(scheme: str, scenario: Scenario, prc: RepetitiveController, *, delta=0.0,
              plant: DiscretePlant | None = None, C=4.0, Cref=4.0,
-             switching: SwitchingLaw | None = None) -> SimulationResult:
+             switching: SwitchingLaw | None = None, method: str = "block") -> SimulationResult:
     """Simulate one architecture of the paper sample by sample.
 
     Parameters
@@ -243,7 +268,13 @@ def simulate(scheme: str, scenario: Scenario, prc: RepetitiveController, *, delt
         Switch rule for ``scheme="switching"``; default threshold from
         :func:`~repswitch.switching.default_sigma`.  ``FixedMode(1 or 2)`` holds the
         switch open or closed (the loops of Figs. 9 and 10).
+    method : {"block", "sample"}
+        ``"block"`` (default): :func:`~repswitch.blocksim.simulate_blocks`, the PRC
+        computed a block at a time and the fast loop by ``lfilter``; ``"sample"``:
+        the per-sample :class:`SchemeController` (the reference implementation).
     """
+    if method not in ("block", "sample"):
+        raise ValueError(f"method must be 'block' or 'sample', got {method!r}")
     controller = SchemeController(scheme, prc, C, Cref, switching)
     if not isinstance(scenario, Scenario):
         raise ValueError(f"scenario must be a Scenario, got {type(scenario).__name__}")
@@ -261,26 +292,15 @@ def simulate(scheme: str, scenario: Scenario, prc: RepetitiveController, *, delt
 
     r_sig = scenario.reference()
     d_sig = scenario.disturbance()
-    noise = scenario.noise()
-    k_on = scenario.k_on
-    true_plant = _plant_difference(plant, gain)
-    step = controller.step
-    rows = []
-    for k in range(r_sig.size):
-        yp = true_plant.output()
-        y = yp + d_sig[k] + noise[k]
-        sig = step(r_sig[k], y, k >= k_on)
-        true_plant.push(sig[0], yp)
-        rows.append((y,) + sig)
-
-    names = ("y",) + SchemeController.SIGNALS
-    if batch:
-        width = delta_arr.size
-        cols = [np.array([np.broadcast_to(v, (width,)) for v in col], dtype=float).T.copy()
-                for col in zip(*rows)]
+    dn = d_sig + scenario.noise()
+    if method == "block":
+        gains = np.atleast_1d(gain)
+        out = simulate_blocks(scheme, prc, plant, gains, _lti_zinv(C, Ts, "C"), _lti_zinv(Cref, Ts, "Cref"),
+                              controller.switching, r_sig, dn, scenario.k_on)
+        if not batch:
+            out = {c: v[0] for c, v in out.items()}
     else:
-        cols = np.array(rows, dtype=float).T
-    out = dict(zip(names, cols))
+        out = _simulate_samples(controller, plant, gain, r_sig, dn, scenario.k_on, delta_arr.size if batch else None)
     settings = controller.settings()
     settings.update(scenario=scenario.name, t_on=scenario.t_on, noise_std=scenario.noise_std, seed=scenario.seed)
     return SimulationResult(t=scenario.t.copy(), r=r_sig, d=d_sig, **out, scheme=scheme,
