@@ -1,0 +1,127 @@
+"""Replay a recorded open-loop target motion through any scheme of the paper.
+
+The recorded displacement (the emulator's, or a user's own CSV of time and
+displacement) is resampled to the loop rate and used as the output disturbance ``D``
+of the control model ``Yd = (1 + delta) P̂ U + D`` with ``P̂ = Ts z^-4 / (1 - z^-1)``
+(§III-A, eq. (21)); the controller is :class:`repswitch.schemes.SchemeController`.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ._validate import check_finite, check_positive
+from .difference import DifferenceEquation, sparse_terms
+from .plants import endoscope_axis
+from .prc import RepetitiveController
+from .schemes import SchemeController, SimulationResult
+from .switching import DEFAULT_NOISE_STD, SwitchingLaw, default_sigma
+
+__all__ = ["resample", "estimate_period", "replay", "rms_before_after"]
+
+
+def resample(t, x, Ts: float):
+    """Linear interpolation of ``x(t)`` on ``t[0] + k Ts`` over the recorded span; returns ``(t_k, x_k)``.
+
+    Time in s, strictly increasing; ``x`` finite.
+    """
+    t = np.asarray(t, dtype=float)
+    x = np.asarray(x, dtype=float)
+    Ts = check_positive(Ts, "Ts")
+    if t.ndim != 1 or x.shape != t.shape or t.size < 2:
+        raise ValueError(f"t and x must be 1-D arrays of the same length >= 2, got {t.shape} and {x.shape}")
+    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(x))):
+        raise ValueError("t and x must be finite (no NaN)")
+    if np.any(np.diff(t) <= 0):
+        raise ValueError("t must increase strictly")
+    n = int(np.floor((t[-1] - t[0]) / Ts + 1e-9)) + 1
+    grid = t[0] + np.arange(n) * Ts
+    return grid - t[0], np.interp(grid, t, x)
+
+
+def estimate_period(x, Ts: float, min_period: float = 1.0, max_period: float = 20.0) -> float:
+    """Dominant period (s) of ``x`` from its autocorrelation over lags ``[min_period, max_period]``.
+
+    The multiples of the period correlate as well as the period itself, so the shortest
+    lag whose local maximum reaches 90 % of the highest one is taken, refined by
+    parabolic interpolation.  ``max_period`` is shortened to half the record.
+    """
+    x = np.asarray(x, dtype=float) - np.mean(x)
+    Ts = check_positive(Ts, "Ts")
+    lo = max(1, int(np.ceil(min_period / Ts)))
+    hi = min(int(max_period / Ts), x.size // 2)
+    if hi <= lo + 1:
+        raise ValueError(f"the record ({x.size * Ts:g} s) is too short to estimate a period >= {min_period} s")
+    lags = np.arange(lo - 1, hi + 2)
+    ac = np.array([np.dot(x[: x.size - l], x[l:]) / (x.size - l) for l in lags])
+    inner = np.arange(1, ac.size - 1)
+    peaks = inner[(ac[inner] >= ac[inner - 1]) & (ac[inner] >= ac[inner + 1])]
+    if peaks.size == 0 or ac[peaks].max() <= 0:
+        raise ValueError(f"no periodicity found between {min_period} s and {hi * Ts:g} s; give the period")
+    i = int(peaks[np.argmax(ac[peaks] >= 0.9 * ac[peaks].max())])
+    den = ac[i - 1] - 2 * ac[i] + ac[i + 1]
+    shift = 0.5 * (ac[i - 1] - ac[i + 1]) / den if den < 0 else 0.0
+    return float((lags[i] + shift) * Ts)
+
+
+def replay(d, Ts: float, scheme: str, period: float, *, t_on: float | None = None, delta: float = 0.0,
+           C=4.0, Cref=4.0, switching: SwitchingLaw | None = None, noise_std: float = DEFAULT_NOISE_STD,
+           reference=None) -> SimulationResult:
+    """Close the loop of ``scheme`` on the model with the motion ``d`` (px, sampled at ``Ts``) as ``D``.
+
+    Parameters
+    ----------
+    d : 1-D array
+        Output disturbance (px) at the loop rate.
+    Ts : float
+        Loop sampling period, s.
+    scheme : {"prc", "feedforward", "feedback", "switching"}
+    period : float
+        Period given to the PRC, s: ``N = round(period / Ts)``.
+    t_on : float, optional
+        Activation of the PRC, s; default one period.
+    delta : float
+        Gain error of the plant, eq. (21).
+    C, Cref : float
+        Feedback and feedforward gains.
+    switching : SwitchingLaw, optional
+        Default: threshold from ``noise_std`` (px), see :func:`~repswitch.switching.default_sigma`.
+    reference : 1-D array, optional
+        Reference ``R`` (px); default 0.
+    """
+    d = np.asarray(d, dtype=float)
+    period = check_positive(period, "period")
+    N = int(round(period / Ts))
+    if d.ndim != 1 or d.size < 2 * N:
+        raise ValueError(f"d must be 1-D and cover at least two periods ({2 * N} samples), got shape {d.shape}")
+    model = endoscope_axis(Ts)
+    prc = RepetitiveController(model, N)
+    if switching is None and scheme == "switching":
+        switching = SwitchingLaw(default_sigma(prc, check_positive(noise_std, "noise_std")))
+    ctrl = SchemeController(scheme, prc, C, Cref, switching)
+    gain = (1.0 + check_finite(delta, "delta")) * model.b
+    plant = DifferenceEquation(sparse_terms(gain, offset=model.d), sparse_terms(model.a[1:], offset=1))
+    r = np.zeros_like(d) if reference is None else np.asarray(reference, dtype=float)
+    if r.shape != d.shape:
+        raise ValueError(f"reference must have the shape of d {d.shape}, got {r.shape}")
+    k_on = int(round((period if t_on is None else check_finite(t_on, "t_on")) / Ts))
+    rows = []
+    for k in range(d.size):
+        yp = plant.output()
+        y = yp + d[k]
+        sig = ctrl.step(r[k], y, k >= k_on)
+        plant.push(sig[0], yp)
+        rows.append((y,) + tuple(float(v) for v in sig))
+    cols = dict(zip(("y",) + SchemeController.SIGNALS, np.array(rows, dtype=float).T))
+    settings = dict(ctrl.settings(), t_on=k_on * Ts, delta=delta)
+    return SimulationResult(t=np.arange(d.size) * Ts, r=r, d=d, **cols, scheme=scheme, delta=delta,
+                            settings=settings)
+
+
+def rms_before_after(result: SimulationResult, t0: float) -> tuple[float, float]:
+    """RMS (px) of the motion about its mean, and of the error ``Yd - R`` under control, over ``t >= t0``."""
+    m = result.t >= t0 - 1e-9
+    if m.sum() < 2:
+        raise ValueError(f"no data after t0 = {t0} s")
+    before = float(np.std(result.d[m]))
+    after = float(np.sqrt(np.mean(result.error[m] ** 2)))
+    return before, after

@@ -1,0 +1,76 @@
+"""Metrics on hand-made signals with known answers."""
+import numpy as np
+import pytest
+
+from repswitch import metrics
+
+Ts = 0.04
+
+
+def grid(duration):
+    return np.arange(int(round(duration / Ts)) + 1) * Ts
+
+
+def test_peak_and_rms_of_a_sine_over_whole_periods():
+    t = grid(20.0)
+    x = 3.0 * np.sin(2 * np.pi * t / 4.0)  # 100 samples per period: the peaks are samples
+    assert metrics.rms(t, x, 0.0, 20.0) == pytest.approx(3.0 / np.sqrt(2), rel=1e-9)
+    assert metrics.peak(t, x, 0.0, 20.0) == pytest.approx(3.0, rel=1e-6)
+    assert metrics.residual_rms(t, x, 4.0, 16.0) == pytest.approx(3.0 / np.sqrt(2), rel=1e-9)
+
+
+def test_push_overshoot_is_the_peak_in_the_period_of_the_push():
+    t = grid(40.0)
+    bump = np.interp(t, [10.0, 10.4, 11.0], [0.0, -80.0, 0.0])  # a push rejected at once
+    echo = np.interp(t, [15.0, 15.4, 16.0], [0.0, -30.0, 0.0])  # its repetition one period later
+    e = bump + echo
+    assert metrics.push_overshoot(t, e, 10.0, 5.0) == pytest.approx(80.0)
+    np.testing.assert_allclose(metrics.period_peaks(t, e, 10.0, 5.0), [80.0, 30.0, 0.0, 0.0, 0.0, 0.0], atol=1e-9)
+
+
+def test_period_peaks_and_rms_count_only_full_periods():
+    t = grid(23.0)
+    level = np.floor(t / 5.0 + 1e-9) + 1.0  # 1 in the first period, 2 in the second, ...
+    np.testing.assert_allclose(metrics.period_peaks(t, level, 0.0, 5.0), [1, 2, 3, 4])
+    np.testing.assert_allclose(metrics.period_rms(t, -level, 0.0, 5.0), [1, 2, 3, 4])
+
+
+def test_convergence_time_of_an_exponential():
+    t = grid(30.0)
+    t_on, tau, tol = 5.0, 2.0, 0.5
+    e = np.where(t >= t_on, 10.0 * np.exp(-(t - t_on) / tau), 10.0)
+    expected = tau * np.log(10.0 / tol)  # |e| = tol
+    assert metrics.convergence_time(t, e, t_on, tol) == pytest.approx(expected, abs=Ts)
+    assert metrics.convergence_time(t, 0.1 * np.ones_like(t), t_on, tol) == 0.0
+    assert metrics.convergence_time(t, np.ones_like(t), t_on, tol) == np.inf
+
+
+def test_rise_time_of_a_ramp_and_a_first_order_response():
+    t = grid(10.0)
+    ramp = np.clip((t - 2.0) / 1.0, 0.0, 1.0) * 50.0 + 10.0  # 10 -> 60 px in 1 s
+    assert metrics.rise_time(t, ramp, 2.0, 10.0, 60.0) == pytest.approx(0.8, abs=1e-9)
+    tau = 0.25
+    first = np.where(t >= 2.0, 1.0 - np.exp(-(t - 2.0) / tau), 0.0)
+    assert metrics.rise_time(t, first, 2.0, 0.0, 1.0) == pytest.approx(tau * np.log(9.0), abs=5e-3)
+    assert metrics.rise_time(t, 0.5 * first, 2.0, 0.0, 1.0) == np.inf
+
+
+def test_switch_closings_and_rate():
+    t = grid(60.0)
+    sw = np.zeros_like(t)
+    for t0 in (5.0, 20.0, 41.0):
+        sw[metrics.window(t, t0, t0 + 5.0)] = 1
+    np.testing.assert_allclose(metrics.switch_closings(t, sw), [5.0, 20.0, 41.0])
+    assert metrics.closings_per_minute(t, sw, 0.0, 30.0) == pytest.approx(4.0)  # 2 in half a minute
+
+
+def test_bad_input_names_the_problem():
+    t = grid(10.0)
+    with pytest.raises(ValueError, match="no sample in the window"):
+        metrics.peak(t, t, 20.0, 30.0)
+    with pytest.raises(ValueError, match="same length"):
+        metrics.rms(t, t[:-1], 0.0, 5.0)
+    with pytest.raises(ValueError, match="period must be > 0"):
+        metrics.push_overshoot(t, t, 1.0, 0.0)
+    with pytest.raises(ValueError, match="y1 must differ"):
+        metrics.rise_time(t, t, 1.0, 2.0, 2.0)

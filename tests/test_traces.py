@@ -1,0 +1,172 @@
+"""Recorded traces: checksums, loading, bad files rejected, replay through the switching scheme."""
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from repswitch.cli import main
+from repswitch.replay import estimate_period, replay, resample, rms_before_after
+from repswitch.schemes import CSV_COLUMNS
+from repswitch.traces import check_manifest, data_dir, load_motion, load_trace, save_trace
+
+DATA = data_dir()
+CLOSED_LOOP = {"fig13a_prc": "prc", "fig13b_feedback": "feedback", "fig13c_switching": "switching"}
+
+
+def test_every_file_matches_the_manifest_and_every_trace_is_listed():
+    assert check_manifest(DATA) == []
+    listed = {line.split()[1] for line in (DATA / "MANIFEST").read_text().splitlines()}
+    assert {p.name for p in DATA.glob("*.csv")} | {p.name for p in DATA.glob("*.json")} == listed
+
+
+def test_a_modified_file_fails_its_checksum(tmp_path):
+    for p in DATA.iterdir():
+        shutil.copy(p, tmp_path / p.name)
+    with open(tmp_path / "open_loop_device.csv", "a") as fh:
+        fh.write("60.04,0.000,0.000,0.000,0.000\n")
+    assert check_manifest(tmp_path) == ["open_loop_device.csv"]
+
+
+@pytest.mark.parametrize("name", sorted(p.stem for p in DATA.glob("*.csv")))
+def test_each_trace_loads_with_its_sidecar(name):
+    trace = load_trace(DATA / f"{name}.csv", Ts=0.04)
+    meta = trace.metadata
+    assert meta["synthetic"] is True and "record-traces" in meta["regenerate"]
+    assert meta["emulator"]["version"] and meta["period_s"] == 5.0
+    assert list(trace.columns) == meta["columns"]
+    np.testing.assert_allclose(np.diff(trace.t), 0.04, atol=1e-9)
+    if name in CLOSED_LOOP:
+        assert meta["controller"]["scheme"] == CLOSED_LOOP[name]
+        for ax in "xy":
+            res = trace.axis(ax)
+            assert all(np.asarray(getattr(res, c)).shape == trace.t.shape for c in CSV_COLUMNS)
+        assert meta["units"]["u_y"] == "px/s" and meta["units"]["switch_x"] == "1"
+
+
+def _copy(tmp_path, name="open_loop_device"):
+    for suffix in (".csv", ".json"):
+        shutil.copy(DATA / f"{name}{suffix}", tmp_path / f"{name}{suffix}")
+    return tmp_path / f"{name}.csv"
+
+
+def _edit_csv(path, edit):
+    lines = path.read_text().splitlines()
+    path.write_text("\n".join(edit(lines)) + "\n")
+
+
+def _edit_json(path, edit):
+    side = path.with_suffix(".json")
+    meta = json.loads(side.read_text())
+    edit(meta)
+    side.write_text(json.dumps(meta))
+
+
+def test_missing_column_is_named(tmp_path):
+    p = _copy(tmp_path)
+    _edit_csv(p, lambda ls: [",".join(line.split(",")[:-1]) for line in ls])  # drop d_y
+    with pytest.raises(ValueError, match="missing column 'd_y'"):
+        load_trace(p)
+
+
+def test_nan_is_named(tmp_path):
+    p = _copy(tmp_path)
+    _edit_csv(p, lambda ls: ls[:10] + [ls[10].rsplit(",", 1)[0] + ",nan"] + ls[11:])
+    with pytest.raises(ValueError, match="column 'd_y' has 1 NaN.*row 11"):
+        load_trace(p)
+
+
+def test_non_numeric_cell_is_named(tmp_path):
+    p = _copy(tmp_path)
+    _edit_csv(p, lambda ls: ls[:5] + ["0.16,abc," + ls[5].split(",", 2)[2]] + ls[6:])
+    with pytest.raises(ValueError, match="column 'y_x', row 6: 'abc' is not a number"):
+        load_trace(p)
+
+
+def test_non_uniform_sampling_is_rejected(tmp_path):
+    p = _copy(tmp_path)
+    _edit_csv(p, lambda ls: ls[:20] + ls[21:])  # one frame missing
+    with pytest.raises(ValueError, match="non-uniform sampling: step 0.08 s at t = 0.72 s"):
+        load_trace(p)
+
+
+def test_wrong_sampling_period_is_rejected(tmp_path):
+    p = _copy(tmp_path)
+    _edit_json(p, lambda m: m.update(sampling_period_s=0.05))
+    with pytest.raises(ValueError, match="wrong sampling period: the time column has 0.04 s, expected 0.05 s"):
+        load_trace(p)
+    with pytest.raises(ValueError, match="wrong sampling period"):
+        load_trace(_copy(tmp_path / ".." / tmp_path.name), Ts=0.02)
+
+
+def test_unknown_unit_is_rejected(tmp_path):
+    p = _copy(tmp_path)
+    _edit_json(p, lambda m: m["units"].update(y_x="mm"))
+    with pytest.raises(ValueError, match="unknown unit 'mm' for column 'y_x'"):
+        load_trace(p)
+
+
+def test_missing_sidecar_is_named(tmp_path):
+    p = _copy(tmp_path)
+    p.with_suffix(".json").unlink()
+    with pytest.raises(ValueError, match="sidecar not found"):
+        load_trace(p)
+
+
+def test_save_and_load_round_trip_in_milliseconds(tmp_path):
+    t = np.arange(50) * 40.0
+    cols = {"t": t, "y_x": np.sin(t / 300.0) * 12.3456789, "switch_x": (t > 1000).astype(float)}
+    save_trace(tmp_path / "a.csv", cols, {"t": "ms", "y_x": "px", "switch_x": "1"}, {"synthetic": True})
+    tr = load_trace(tmp_path / "a.csv", Ts=0.04)
+    np.testing.assert_allclose(tr.t, t / 1000.0)
+    np.testing.assert_allclose(tr["y_x"], np.round(cols["y_x"], 3), atol=1e-12)
+    assert tr.metadata["sampling_period_s"] == 0.04
+    with pytest.raises(ValueError, match="unknown unit 'furlong'"):
+        save_trace(tmp_path / "b.csv", cols, {"t": "ms", "y_x": "furlong", "switch_x": "1"}, {})
+
+
+def test_resample_and_period_estimate_on_known_signals():
+    t = np.sort(np.random.default_rng(0).uniform(0.0, 30.0, 3000))
+    tk, x = resample(t, 2.0 * t + 1.0, 0.04)  # linear: interpolation is exact
+    np.testing.assert_allclose(x, 2.0 * (tk + t[0]) + 1.0, rtol=1e-12)
+    tt = np.arange(0, 60, 0.04)
+    wave = np.sin(2 * np.pi * tt / 4.3) + 0.5 * np.sin(4 * np.pi * tt / 4.3 + 1.0)
+    assert estimate_period(wave, 0.04) == pytest.approx(4.3, abs=0.01)
+
+
+def test_replay_of_the_open_loop_recording_through_the_switching_scheme():
+    trace = load_trace(DATA / "open_loop_device.csv")
+    res = replay(trace["y_y"], 0.04, "switching", 5.0, noise_std=0.577)
+    before, after = rms_before_after(res, 15.0)
+    assert before == pytest.approx(np.std(trace["y_y"][trace.t >= 15.0]))
+    assert before / after > 30.0  # measured 42 (emulator 1.0.0)
+    assert after > 0.5  # the measurement noise (0.58 px) is not cancelled, only the motion
+    assert np.all(res.switch[res.t >= 15.0] == 0)  # no false switch on the strictly periodic device
+
+
+def test_replay_cli_on_a_user_csv_in_ms_and_mm(tmp_path, capsys):
+    trace = load_trace(DATA / "open_loop_device.csv")
+    user = tmp_path / "motion.csv"
+    with open(user, "w") as fh:
+        fh.write("time_ms,disp_mm\n")
+        for ti, yi in zip(trace.t * 1000.0, trace["y_y"] / 10.0):
+            fh.write(f"{ti:.1f},{yi:.4f}\n")
+    out = tmp_path / "out.csv"
+    argv = ["replay", "--trace", str(user), "--time-column", "time_ms", "--time-unit", "ms", "--scale", "10",
+            "--scheme", "switching", "--out", str(out)]
+    assert main(argv) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["period_s"] == pytest.approx(5.0, abs=0.02)  # estimated from the data
+    assert summary["rms_before_px"] / summary["rms_after_px"] == pytest.approx(summary["reduction_factor"], rel=1e-3)
+    assert summary["reduction_factor"] > 20.0
+    assert out.read_text().splitlines()[0].split(",") == list(CSV_COLUMNS)
+    t, x = load_motion(user, "time_ms", "disp_mm", "ms", 10.0)
+    np.testing.assert_allclose(x, trace["y_y"], atol=1e-3)
+
+
+def test_replay_cli_rejects_a_bad_trace(tmp_path, capsys):
+    p = _copy(tmp_path)
+    _edit_json(p, lambda m: m["units"].update(t="h"))
+    with pytest.raises(SystemExit) as exc:
+        main(["replay", "--trace", str(p), "--out", str(tmp_path / "o.csv")])
+    assert exc.value.code == 2 and "unknown unit 'h' for column 't'" in capsys.readouterr().err
