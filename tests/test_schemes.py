@@ -147,3 +147,14 @@ def test_block_simulator_equals_the_per_sample_controller(N, scheme):
         assert np.array_equal(a.switch, b.switch)
         for col in CSV_COLUMNS:
             assert np.max(np.abs(getattr(a, col) - getattr(b, col))) < 1e-9, col
+
+
+def test_python_dash_m_runs_the_cli(tmp_path):
+    import subprocess
+    import sys
+
+    out = tmp_path / "fig2.csv"
+    proc = subprocess.run([sys.executable, "-m", "repswitch", "simulate", "--scheme", "prc", "--scenario", "fig2",
+                           "--out", str(out)], capture_output=True, text=True, check=True)
+    assert json.loads(proc.stdout)["samples"] == 2501
+    assert out.read_text().splitlines()[0] == ",".join(CSV_COLUMNS)

@@ -7,7 +7,10 @@
   response), ``U = Uref + Ur``, ``E = Yth - Yd``: a reference change is invisible to
   the PRC;
 * ``"feedback"`` (Fig. 4, eqs. (6)-(7)): ``Yth`` as above, ``Uc = C (Yth - Yd)`` sent to
-  the plant and to a second model ``Ŷ = P̂ Uc``, ``U = Uc + Ur``, ``E = Ŷ - Yd``;
+  the plant and to a second model ``Ŷ = P̂ Uc``, ``U = Uc + Ur``, ``E = Ŷ - Yd``.  The
+  figure itself is not in our copy of the paper; eq. (7) has no ``P Uref`` term, so
+  here ``Uref`` drives the reference model only and the plant tracks ``Yth`` through
+  ``C`` (hence ``Yd = PC/(1+PC) Yth`` in (9));
 * ``"switching"`` (Fig. 6): as ``"feedback"``, and while the switch is closed
   ``U = Uc + Ur - Url`` and ``Ŷ = P̂ (Uc - Url)``.
 
