@@ -28,6 +28,22 @@ def test_push_overshoot_is_the_peak_in_the_period_of_the_push():
     np.testing.assert_allclose(metrics.period_peaks(t, e, 10.0, 5.0), [80.0, 30.0, 0.0, 0.0, 0.0, 0.0], atol=1e-9)
 
 
+def test_fig13_summary_of_a_hand_made_push_and_echo():
+    from repswitch.testbed.analysis import summarize
+
+    t = grid(60.0)
+    e = np.interp(t, [30.0, 30.4, 31.0], [0.0, 80.0, 0.0]) + np.interp(t, [35.0, 35.4, 36.0], [0.0, -60.0, 0.0])
+    e += 0.5 * np.sin(2 * np.pi * t / 0.4)  # steady residual, RMS 0.5 / sqrt(2)
+    sw = metrics.window(t, 33.0, 38.0).astype(float)
+    s = summarize(t, e, sw, {"t_on": 5.0, "steps": [10.0, 20.0], "pushes": [30.0], "period": 5.0}, tol=1.0)
+    assert s["overshoot_px"] == pytest.approx(80.0, abs=0.5)
+    assert s["next_period_peak_px"] == pytest.approx(60.0, abs=0.5)
+    assert s["max_next_periods_px"] == pytest.approx(60.0, abs=0.5)
+    assert s["one_period_later_px"] == pytest.approx(0.5 * np.sin(0.4 * np.pi), abs=1e-9)  # 10 samples a cycle
+    assert s["residual_rms_px"] == pytest.approx(0.5 / np.sqrt(2), rel=1e-6)
+    assert s["convergence_time_s"] == 0.0 and s["switch_closings_s"] == pytest.approx([33.0])
+
+
 def test_period_peaks_and_rms_count_only_full_periods():
     t = grid(23.0)
     level = np.floor(t / 5.0 + 1e-9) + 1.0  # 1 in the first period, 2 in the second, ...
@@ -62,6 +78,7 @@ def test_switch_closings_and_rate():
         sw[metrics.window(t, t0, t0 + 5.0)] = 1
     np.testing.assert_allclose(metrics.switch_closings(t, sw), [5.0, 20.0, 41.0])
     assert metrics.closings_per_minute(t, sw, 0.0, 30.0) == pytest.approx(4.0)  # 2 in half a minute
+    assert metrics.closed_fraction(t, sw, 0.0, 60.0) == pytest.approx(15.0 / 60.0, abs=1e-3)
 
 
 def test_bad_input_names_the_problem():

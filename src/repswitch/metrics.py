@@ -10,7 +10,8 @@ import numpy as np
 from ._validate import check_finite, check_positive
 
 __all__ = ["window", "peak", "rms", "push_overshoot", "period_peaks", "period_rms", "residual_rms",
-           "convergence_time", "rise_time", "switch_closings", "closings_per_minute"]
+           "convergence_time", "rise_time", "switch_closings", "closings_per_minute",
+           "closed_fraction"]
 
 _EPS = 1e-9
 
@@ -139,3 +140,8 @@ def closings_per_minute(t, switch, t0: float, t1: float) -> float:
         raise ValueError(f"need t1 > t0, got [{t0}, {t1})")
     tc = switch_closings(t, switch)
     return float(np.sum(window(tc, t0, t1)) * 60.0 / (t1 - t0))
+
+
+def closed_fraction(t, switch, t0: float, t1: float) -> float:
+    """Fraction of the samples of ``[t0, t1)`` during which the switch is closed (0 to 1)."""
+    return float(np.mean(_in(t, np.asarray(switch, dtype=float) > 0.5, t0, t1)))
