@@ -28,7 +28,7 @@ import time
 from pathlib import Path
 
 __all__ = ["ROOT", "NOTEBOOK_DIR", "notebook_paths", "read_notebook", "fast_parameters",
-           "parameters_cell", "to_ipynb", "execute", "run_all", "build_book", "main", "NOTEBOOK_PATTERN"]
+           "parameters_cell", "parameter_names", "check_notebook", "to_ipynb", "execute", "run_all", "build_book", "main", "NOTEBOOK_PATTERN"]
 
 #: Repository root (``src/repswitch/notebooks.py`` -> three levels up).
 ROOT = Path(__file__).resolve().parents[2]
@@ -68,6 +68,63 @@ def parameters_cell(nb):
     return cells[0]
 
 
+def parameter_names(nb) -> set[str]:
+    """Names assigned in the ``parameters`` cell."""
+    import ast
+
+    tree = ast.parse(parameters_cell(nb)["source"])
+    return {t.id for node in tree.body if isinstance(node, (ast.Assign, ast.AnnAssign))
+            for t in (node.targets if isinstance(node, ast.Assign) else [node.target]) if isinstance(t, ast.Name)}
+
+
+def _cells(nb) -> list[tuple[str, str, tuple]]:
+    return [(c["cell_type"], c["source"].strip(), tuple(c.get("metadata", {}).get("tags", []))) for c in nb.cells]
+
+
+def check_notebook(md: Path | str, ipynb: Path | str | None = None) -> list[str]:
+    """Problems with a notebook and its ``.ipynb`` twin (an empty list when all is well).
+
+    Checks: exactly one cell tagged ``parameters``, defining ``results_json``; fast parameters
+    that are all defined in that cell; the jupytext round trip ``.md -> .ipynb -> .md``
+    keeps every cell and the fast parameters; and, when ``ipynb`` exists (default: the
+    paired file next to ``md``), its cells and fast parameters equal those of the ``.md``.
+    """
+    import jupytext
+    import nbformat
+
+    md = Path(md)
+    problems = []
+    nb = read_notebook(md)
+    try:
+        names = parameter_names(nb)
+    except (ValueError, SyntaxError) as exc:
+        return [f"{md.name}: {exc}"]
+    if "results_json" not in names:
+        problems.append(f"{md.name}: the parameters cell does not define results_json")
+    extra = set(fast_parameters(nb)) - names
+    if extra:
+        problems.append(f"{md.name}: fast parameters {sorted(extra)} are not defined in the parameters cell")
+    from jupytext.config import load_jupytext_config
+
+    # jupytext.toml (the notebook's, else the repository's) keeps the fast parameters
+    config = load_jupytext_config(str(md.parent)) or load_jupytext_config(str(ROOT))
+    twin = nbformat.reads(jupytext.writes(nb, fmt="ipynb"), as_version=4)
+    back = jupytext.reads(jupytext.writes(twin, fmt="md:myst", config=config), fmt="md:myst")
+    if _cells(back) != _cells(nb) or fast_parameters(back) != fast_parameters(nb):
+        problems.append(f"{md.name}: the jupytext round trip .md -> .ipynb -> .md changes the notebook")
+    ipynb = Path(ipynb) if ipynb is not None else md.with_suffix(".ipynb")
+    if ipynb.exists():
+        other = nbformat.read(ipynb, as_version=4)
+        if _cells(other) != _cells(nb):
+            diff = next((i for i, (a, b) in enumerate(zip(_cells(other), _cells(nb))) if a != b),
+                        min(len(other.cells), len(nb.cells)))
+            problems.append(f"{md.name} and {ipynb.name} disagree (first differing cell: {diff}); "
+                            f"regenerate with `jupytext --to ipynb {md}` or sync the .md")
+        elif fast_parameters(other) != fast_parameters(nb):
+            problems.append(f"{md.name} and {ipynb.name} have different fast parameters")
+    return problems
+
+
 def to_ipynb(md: Path | str, ipynb: Path | str | None = None) -> Path:
     """Write the ``.ipynb`` twin of ``md`` (default: next to it, as the pairing does)."""
     import jupytext
@@ -86,8 +143,12 @@ def execute(md: Path | str, out_dir: Path | str, parameters: dict | None = None,
 
     Returns a record ``{"notebook", "seconds", "mode", "parameters", "ok", "error"}``.
     """
+    import logging
+
     import papermill
 
+    # papermill's type inference of the parameters cell warns about every commented line
+    logging.getLogger("papermill").setLevel(logging.ERROR)
     md = Path(md)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -112,8 +173,13 @@ def execute(md: Path | str, out_dir: Path | str, parameters: dict | None = None,
 
 
 def run_all(names=None, out_dir: Path | str = ROOT / "book" / "executed", fast: bool = False,
-            parameters: dict | None = None, directory: Path | str = NOTEBOOK_DIR, stream=sys.stdout) -> list[dict]:
-    """Execute the notebooks (all present, or those named) and record ``timings.json``."""
+            parameters: dict | None = None, directory: Path | str = NOTEBOOK_DIR, stream=sys.stdout,
+            jobs: int = 1) -> list[dict]:
+    """Execute the notebooks (all present, or those named) and record ``timings.json``.
+
+    ``jobs > 1`` runs that many notebooks at a time (one kernel each); the wall time of
+    each notebook is then measured while others run.
+    """
     paths = notebook_paths(directory)
     if names:
         wanted = {n.removesuffix(".md") for n in names}
@@ -123,13 +189,21 @@ def run_all(names=None, out_dir: Path | str = ROOT / "book" / "executed", fast: 
         paths = [p for p in paths if p.stem in wanted]
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    records = []
     t0 = time.perf_counter()
-    for p in paths:
+
+    def one(p):
         rec = execute(p, out_dir, parameters=parameters, fast=fast)
-        records.append(rec)
         flag = "ok" if rec["ok"] else f"FAILED ({rec['error']})"
         print(f"{rec['notebook']:<32s} {rec['seconds']:7.2f} s  [{rec['mode']}] {flag}", file=stream, flush=True)
+        return rec
+
+    if jobs > 1 and len(paths) > 1:  # each notebook runs in its own kernel process
+        from concurrent.futures import ThreadPoolExecutor
+
+        with ThreadPoolExecutor(max_workers=jobs) as pool:
+            records = list(pool.map(one, paths))
+    else:
+        records = [one(p) for p in paths]
     total = time.perf_counter() - t0
     print(f"{'all notebooks':<32s} {total:7.2f} s", file=stream, flush=True)
     timings_path = out_dir / TIMINGS
@@ -137,7 +211,7 @@ def run_all(names=None, out_dir: Path | str = ROOT / "book" / "executed", fast: 
     # a partial run (names given) keeps the other notebooks' previous records
     by_name = {r["notebook"]: r for r in old.get("notebooks", [])} if names else {}
     by_name.update({r["notebook"]: r for r in records})
-    timings = {"notebooks": [by_name[k] for k in sorted(by_name)], "total_seconds": round(total, 2),
+    timings = {"notebooks": [by_name[k] for k in sorted(by_name)], "total_seconds": round(total, 2), "jobs": jobs,
                "mode": "fast" if fast else "full", "cpu_count": os.cpu_count(),
                "finished": time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime())}
     timings_path.write_text(json.dumps(timings, indent=1, ensure_ascii=False) + "\n")
@@ -192,6 +266,7 @@ def main(argv=None) -> int:
     r.add_argument("-p", "--parameter", action="append", metavar="KEY=VALUE",
                    help="override a parameter (value read as YAML), e.g. -p N=100 -p 'deltas=[0.2]'")
     r.add_argument("--out", default=str(ROOT / "book" / "executed"), help="output and working directory")
+    r.add_argument("-j", "--jobs", type=int, default=1, help="notebooks executed at a time (default 1)")
     g = sub.add_parser("pages", help="write the generated book pages and the table of contents")
     g.add_argument("--out", default=str(ROOT / "book" / "executed"))
     g.add_argument("--build-seconds", type=float, default=None, help="book build time to record")
@@ -200,7 +275,8 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     if args.command == "run":
         try:
-            records = run_all(args.names, args.out, fast=args.fast, parameters=_parse_assignments(args.parameter))
+            records = run_all(args.names, args.out, fast=args.fast, parameters=_parse_assignments(args.parameter),
+                              jobs=max(1, args.jobs))
         except ValueError as exc:
             parser.exit(2, f"error: {exc}\n")
         return 0 if all(r["ok"] for r in records) else 1

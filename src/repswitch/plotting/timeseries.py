@@ -25,10 +25,16 @@ def paper_axes(ax, t_range=(0.0, 100.0), ylabel: str = YLABEL, xlabel: str = "ti
 
 
 def mark_events(ax, scenario, color: str = "0.5"):
-    """Dotted vertical lines at the PRC activation and at every reference/disturbance step."""
+    """Dotted vertical lines at the PRC activation and at every reference/disturbance step.
+
+    Call it after the time range is set: events outside ``ax.get_xlim()`` are skipped.
+    """
     events = [(scenario.t_on, "on")] + [(t, "R") for t, _ in scenario.reference_steps] + \
              [(t, "D") for t, _ in scenario.disturbance_steps]
+    lo, hi = ax.get_xlim()
     for t, label in events:
+        if not lo <= t <= hi:
+            continue
         ax.axvline(t, color=color, ls=":", lw=0.8)
         ax.annotate(label, (t, 1.0), xycoords=("data", "axes fraction"), fontsize=7, color=color,
                     ha="left", va="top")

@@ -1,0 +1,199 @@
+"""The notebooks: pairing and parameters cell (fast), execution with fast parameters (marker
+``notebook``) with assertions on the numbers of their results JSON, and the book pages
+generated from those files.
+
+Every ``notebooks/NN_*.md`` present is executed (notebooks of other issues included); the
+numerical assertions below are for the notebooks of issue 3 and skip when one is absent.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from repswitch import notebooks as nbrun
+from repswitch.report import STATUSES, SLOTS, load_results, write_pages
+
+PATHS = nbrun.notebook_paths()
+NAMES = [p.stem for p in PATHS]
+
+
+# ----------------------------------------------------------------- pairing and parameters
+@pytest.mark.parametrize("md", PATHS, ids=NAMES)
+def test_notebook_is_consistent_with_its_ipynb_and_has_a_parameters_cell(md, tmp_path):
+    assert nbrun.check_notebook(md) == []
+    ipynb = nbrun.to_ipynb(md, tmp_path / f"{md.stem}.ipynb")       # the generated twin
+    assert nbrun.check_notebook(md, ipynb) == []
+    nb = nbrun.read_notebook(md)
+    assert "results_json" in nbrun.parameter_names(nb)
+    assert nbrun.fast_parameters(nb), "fast parameters belong in the front matter (CONTRIBUTING.md)"
+
+
+def _write(path, text):
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+HEADER = """---
+jupytext:
+  text_representation:
+    extension: .md
+    format_name: myst
+kernelspec:
+  display_name: Python 3
+  language: python
+  name: python3
+jupyter:
+  repswitch:
+    fast_parameters: {N: 25}
+---
+
+# A notebook
+"""
+
+
+def test_check_detects_a_missing_parameters_cell(tmp_path):
+    md = _write(tmp_path / "98_bad.md", HEADER + "\n```{code-cell} ipython3\nN = 125\nresults_json = 'x.json'\n```\n")
+    problems = nbrun.check_notebook(md)
+    assert problems and "parameters" in problems[0]
+    with pytest.raises(ValueError, match="parameters"):
+        nbrun.to_ipynb(md)
+
+
+def test_check_detects_an_ipynb_that_disagrees_with_its_md(tmp_path):
+    good = HEADER + "\n```{code-cell} ipython3\n:tags: [parameters]\n\nN = 125\nresults_json = 'x.json'\n```\n"
+    md = _write(tmp_path / "98_ok.md", good)
+    assert nbrun.check_notebook(md) == []
+    ipynb = nbrun.to_ipynb(md)                                      # paired twin next to it
+    assert nbrun.check_notebook(md) == []
+    _write(md, good.replace("N = 125", "N = 100"))                  # .md edited, twin stale
+    problems = nbrun.check_notebook(md, ipynb)
+    assert problems and "disagree" in problems[0]
+    _write(md, good.replace("{N: 25}", "{N: 25, T: 1}"))            # fast parameter not in the cell
+    assert any("not defined in the parameters cell" in p for p in nbrun.check_notebook(md, ipynb))
+
+
+def test_assignments_are_read_as_yaml():
+    assert nbrun._parse_assignments(["N=100", "deltas=[0.2]", "q_fig2=paper"]) == \
+        {"N": 100, "deltas": [0.2], "q_fig2": "paper"}
+    with pytest.raises(ValueError, match="KEY=VALUE"):
+        nbrun._parse_assignments(["N"])
+
+
+# -------------------------------------------------------------------- execution (fast)
+@pytest.fixture(scope="session")
+def executed(tmp_path_factory):
+    """Every notebook present, executed once with its fast parameters (two at a time)."""
+    out = tmp_path_factory.mktemp("executed")
+    records = nbrun.run_all(out_dir=out, fast=True, jobs=2)
+    return out, {r["notebook"]: r for r in records}
+
+
+def _results(executed, name):
+    out, records = executed
+    if name not in records:
+        pytest.skip(f"{name} not present")
+    rec = records[name]
+    assert rec["ok"], f"{name} failed: {rec['error']}"
+    return json.loads((out / f"{name}.json").read_text(encoding="utf-8"))
+
+
+@pytest.mark.notebook
+@pytest.mark.parametrize("name", NAMES)
+def test_notebook_runs_and_writes_its_results(executed, name):
+    data = _results(executed, name)
+    assert data["notebook"] == name
+    assert set(data) >= {"parameters", "results", "claims", "unspecified_settings"}
+    assert data["claims"], "each notebook reproduces at least one claim"
+    for c in data["claims"]:
+        assert set(c) >= {"id", "quantity", "paper", "ours", "difference", "status", "where"}
+        assert c["status"] in STATUSES
+    fast = nbrun.fast_parameters(nbrun.read_notebook(nbrun.NOTEBOOK_DIR / f"{name}.md"))
+    for k, v in fast.items():                   # the fast parameters really were used
+        if k in data["parameters"]:
+            assert data["parameters"][k] == v
+
+
+def _claims(data):
+    return {c["id"]: c for c in data["claims"]}
+
+
+@pytest.mark.notebook
+def test_01_prc_cancels_the_periodic_disturbance_after_one_period(executed):
+    r = _results(executed, "01_prc_derivation")["results"]
+    assert r["residual_after_one_period_px"] < 1e-9              # Q = 1, exact model
+    assert 0.1 < r["residual_after_one_period_paper_q_px"] < 1.0  # the paper's Q: small residual
+    assert r["reference_wait_error_px"] == pytest.approx(50.0, abs=0.01)
+    assert r["error_after_reference_period_px"] < 1e-9
+    assert r["period_ratio_minus_abs_delta_max"] < 1e-6          # transient x |delta| per period
+    assert r["law_vs_state_space_px"] < 1e-9
+    assert r["learning_delay_samples"] == 125 - 3 - 4
+    assert r["eigenvalue_distance_to_1"] > 1e-3                  # 1 - z^-1 cancelled exactly
+    assert all(c["status"] == "✓" for c in _results(executed, "01_prc_derivation")["claims"])
+
+
+@pytest.mark.notebook
+def test_02_stability_interval_and_pole_radius(executed):
+    r = _results(executed, "02_prc_stability")["results"]
+    lo, hi = r["stable_interval_q1"]
+    assert lo == pytest.approx(-1.0, abs=2e-3) and hi == pytest.approx(1.0, abs=2e-3)
+    lo, hi = r["stable_interval_paper_q"]
+    assert lo <= -0.99 and hi >= 0.99
+    assert r["pole_radius_max_error"] < 1e-9
+    f = r["error_factor_per_period"]
+    assert f["-0.95"] < 1 and f["+0.95"] < 1 and f["-1.05"] > 1 and f["+1.05"] > 1
+
+
+@pytest.mark.notebook
+def test_03_reference_change_is_invisible_to_the_prc(executed):
+    r = _results(executed, "03_feedforward_decoupling")["results"]
+    assert r["prc_error_after_step_px"] - r["prc_error_before_step_px"] < 1e-6
+    assert r["off_yd_minus_d_minus_yth_px"] < 1e-9 and r["yth_vs_transfer_function_px"] < 1e-9
+    assert r["prc_alone_error_after_step_px"] > 49.0
+    assert min(r["prc_error_after_step_with_gain_error_px"].values()) > 1.0
+
+
+@pytest.mark.notebook
+def test_04_feedback_repeats_the_push_one_period_later(executed):
+    r = _results(executed, "04_feedback_decoupling")["results"]
+    assert 0.9 < r["repetition_ratio"]["0"] < 1.0                # Fig. 5: repeated on the next period
+    assert r["repetition_ratio"]["0.3"] > 1.0
+    assert r["second_repetition_peak_px"]["0"] < 0.5 < r["second_repetition_peak_px"]["0.3"]
+    assert r["eq8_max_deviation"] < 1e-9 and r["simulator_vs_state_space_px"] < 1e-9
+    conv = r["convergence_time_s"]
+    assert conv["0.3"] > conv["0"] and conv["-0.3"] > conv["0"]
+
+
+@pytest.mark.notebook
+def test_05_switching_removes_the_repetition(executed):
+    data = _results(executed, "05_switching_law")
+    r = data["results"]
+    for d in ("0", "0.3"):
+        assert r["repetition_ratio_switching"][d] < 0.01
+        assert r["repetition_ratio_switching"][d] < r["repetition_ratio_feedback"][d] / 50
+    assert r["reference_repetition_switching_px"]["0.3"] < 0.2 * r["reference_repetition_feedback_px"]["0.3"]
+    assert r["reinjection_two_periods_later_level_rule_px"]["0"] > 20.0   # literal rule re-injects
+    assert r["sigma"] == pytest.approx(63.0, abs=0.1)
+    assert r["false_closures_under_noise"] == 0
+    assert r["detector_std_simulated"] == pytest.approx(r["detector_std_predicted"], rel=0.1)
+    assert r["convergence_time_switching_s"]["0"] > r["convergence_time_feedback_s"]["0"]
+    assert _claims(data)["fig11-no-repetition"]["status"] == "✓"
+
+
+@pytest.mark.notebook
+def test_book_pages_are_generated_from_the_results(executed):
+    out, _ = executed
+    pages = write_pages(out)
+    results = load_results(out)
+    report = (out / "report.md").read_text(encoding="utf-8")
+    n_claims = sum(len(r["claims"]) for r in results)
+    assert report.count("\n| ") >= n_claims + 1
+    for r in results:
+        for c in r["claims"]:
+            assert c["id"] in report
+    toc = (out / "_toc.yml").read_text(encoding="utf-8")
+    for num in SLOTS:                               # every slot, written or pending
+        assert any(p.startswith(num) for p in pages) and f"executed/{num}" in toc
+    status = (out / "status.md").read_text(encoding="utf-8")
+    assert "wall time" in status and "numpy" in status
