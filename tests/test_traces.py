@@ -170,3 +170,18 @@ def test_replay_cli_rejects_a_bad_trace(tmp_path, capsys):
     with pytest.raises(SystemExit) as exc:
         main(["replay", "--trace", str(p), "--out", str(tmp_path / "o.csv")])
     assert exc.value.code == 2 and "unknown unit 'h' for column 't'" in capsys.readouterr().err
+
+
+def test_fig13_figure_has_one_panel_per_experiment_with_its_events():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from repswitch.plotting.traces import fig13
+
+    runs = {k: load_trace(DATA / f"{k}.csv") for k in CLOSED_LOOP}
+    fig = fig13(runs)
+    axes = fig.axes
+    assert len(axes) == 3
+    # (c): activation at 8 s, steps at 64 s and 87 s, push at 118 s (the paper's timings), as dotted lines
+    vlines = sorted(line.get_xdata()[0] for line in axes[2].lines if line.get_linestyle() == ":")
+    assert vlines == [8.0, 64.0, 87.0, 118.0]

@@ -183,12 +183,25 @@ def _format(values: np.ndarray, decimals: int):
     return [f"{v:.{decimals}f}" for v in rounded]
 
 
+def _round_floats(obj, digits: int = 12):
+    """Floats of a JSON-like object to ``digits`` significant digits (last-bit noise of BLAS/libm removed)."""
+    if isinstance(obj, float):
+        return float(f"{obj:.{digits}g}")
+    if isinstance(obj, dict):
+        return {k: _round_floats(v, digits) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_round_floats(v, digits) for v in obj]
+    return obj
+
+
 def save_trace(path, columns: dict, units: dict, metadata: dict) -> tuple[Path, Path]:
     """Write ``columns`` to ``path`` (CSV, fixed decimals per unit) and the sidecar; return both paths.
 
     ``metadata`` is completed with ``columns``, ``units`` and ``sampling_period_s`` (from
-    the time column ``metadata.get("time_column", "t")``, which must be uniform).
-    The output is byte-for-byte reproducible for the same arrays.
+    the time column ``metadata.get("time_column", "t")``, which must be uniform); its
+    floats are written with 12 significant digits.  The output is byte-for-byte
+    reproducible for the same arrays, and insensitive to last-bit differences between
+    machines.
     """
     path = Path(path)
     names = list(columns)
@@ -207,7 +220,7 @@ def save_trace(path, columns: dict, units: dict, metadata: dict) -> tuple[Path, 
             fh.write(",".join(row) + "\n")
     meta = dict(metadata, columns=names, units={n: units[n] for n in names}, sampling_period_s=Ts)
     side = sidecar_path(path)
-    side.write_text(json.dumps(meta, indent=1, sort_keys=True) + "\n")
+    side.write_text(json.dumps(_round_floats(meta), indent=1, sort_keys=True) + "\n")
     return path, side
 
 

@@ -8,14 +8,12 @@ breathing human) and pushed by hand.
 
 Modules: :mod:`.motion` (target motion), :mod:`.robot` (actuation and Jacobians),
 :mod:`.camera` (measurement), :mod:`.experiment` (the closed loop, frame by frame),
-:mod:`.fig13` (the paper's three experiments and the open-loop recording).
+:mod:`.fig13` (the paper's three experiments and the open-loop recordings of ``data/``),
+:mod:`.analysis` (Fig. 13's numbers, the imperfection study, the breathing-variability sweep).
 """
-#: Version of the emulator; bump it whenever a change alters any recorded sample.
-EMULATOR_VERSION = "1.0.0"
-
-from .camera import Camera  # noqa: E402
-from .experiment import AXES, Experiment, Recording, TestBed, run_experiment  # noqa: E402
-from .motion import DeviceMotion, HumanBreathing, Push, TargetMotion, breathing_shape  # noqa: E402
+from .camera import Camera
+from .experiment import AXES, EMULATOR_VERSION, Experiment, Recording, TestBed, run_experiment
+from .motion import DeviceMotion, HumanBreathing, Push, TargetMotion, breathing_shape
 
 __all__ = ["EMULATOR_VERSION", "AXES", "Camera", "TestBed", "Experiment", "Recording", "run_experiment",
            "DeviceMotion", "HumanBreathing", "Push", "TargetMotion", "breathing_shape"]

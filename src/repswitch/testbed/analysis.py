@@ -14,7 +14,7 @@ from .camera import Camera
 from .experiment import Experiment, TestBed, run_experiment
 from .motion import DeviceMotion, HumanBreathing
 
-__all__ = ["events", "summarize", "summarize_recording", "IMPERFECTIONS", "imperfection_beds", "device",
+__all__ = ["events", "summarize", "summarize_recording", "imperfection_beds", "device",
            "imperfection_study",
            "variability_run", "variability_sweep", "markdown_table"]
 
@@ -69,13 +69,14 @@ def summarize_recording(trace, axis: str = "y", tol: float = 5.0) -> dict:
     return out
 
 
-#: Imperfections added one at a time to the control model, and what each changes.
-IMPERFECTIONS = ("control model", "Jacobian error and coupling", "drive lag and saturation",
-                 "quantisation", "detection noise", "dropped frames", "device period 5.04 s", "all (emulator)")
-
-
 def imperfection_beds(full: TestBed = TestBed()) -> dict:
-    """``name -> (TestBed, period of the device in s)``: the control model plus one imperfection each."""
+    """``name -> (TestBed, period of the device in s)``: the control model plus one imperfection each.
+
+    In order: the control model (exact decoupling, instantaneous unsaturated drives, ideal
+    camera with the 3-frame latency, T = N Ts), then the Jacobian error and coupling, the
+    drive lag and saturation, quantisation, detection noise, dropped frames, a device period
+    one frame longer than ``N Ts``, and everything together (``full``).
+    """
     ideal_cam = Camera(latency=full.camera.latency, pixel_size=0.0, noise_std=0.0, drop_rate=0.0)
     ideal = replace(full, jacobian_true=full.jacobian_estimate, actuator_time_constant=1e-12,
                     joint_velocity_limit=1e12, camera=ideal_cam)

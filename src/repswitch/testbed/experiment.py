@@ -29,7 +29,10 @@ from .camera import Camera
 from .motion import DeviceMotion, HumanBreathing, Push, TargetMotion
 from .robot import JointDrives, check_jacobian, coupling
 
-__all__ = ["AXES", "TestBed", "Experiment", "Recording", "run_experiment"]
+__all__ = ["EMULATOR_VERSION", "AXES", "TestBed", "Experiment", "Recording", "run_experiment"]
+
+#: Version of the emulator; bump it whenever a change alters any recorded sample.
+EMULATOR_VERSION = "1.0.0"
 
 #: Image axes, in column order.
 AXES = ("x", "y")
@@ -235,8 +238,6 @@ def run_experiment(bed: TestBed, exp: Experiment) -> Recording:
         columns.update({f"r_{ax}": ref[:, a] for a, ax in enumerate(AXES)})
     for name in out:
         columns.update({f"{name}_{ax}": out[name][:, a] for a, ax in enumerate(AXES)})
-    from . import EMULATOR_VERSION
-
     meta = {"experiment": exp.describe(), "controller": settings,
             "emulator": {"name": "repswitch.testbed", "version": EMULATOR_VERSION, "parameters": bed.describe()},
             "decoupling": coupling(bed.jacobian_true, bed.jacobian_estimate),

@@ -14,8 +14,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..traces import save_trace, write_manifest
-from . import EMULATOR_VERSION
-from .experiment import AXES, Experiment, TestBed, run_experiment
+from .experiment import AXES, EMULATOR_VERSION, Experiment, TestBed, run_experiment
 from .motion import DeviceMotion, HumanBreathing, Push
 
 __all__ = ["PAPER_TIMINGS", "EXPERIMENTS", "SEEDS", "fig13_experiment", "record", "column_units"]
