@@ -15,7 +15,7 @@ from .experiment import Experiment, TestBed, run_experiment
 from .motion import DeviceMotion, HumanBreathing
 
 __all__ = ["events", "summarize", "summarize_recording", "imperfection_beds", "device",
-           "imperfection_study",
+           "run_and_summarize", "imperfection_study",
            "variability_run", "variability_sweep", "markdown_table"]
 
 
@@ -94,6 +94,14 @@ def imperfection_beds(full: TestBed = TestBed()) -> dict:
     }
 
 
+def run_and_summarize(bed: TestBed, exp: Experiment, axis: str = "y") -> dict:
+    """Run a Fig. 13-type experiment (two reference steps, one push) and :func:`summarize` one axis."""
+    c = run_experiment(bed, exp).columns
+    ev = {"t_on": exp.t_on, "steps": [st[0] for st in exp.reference_steps], "pushes": [exp.pushes[0].time],
+          "period": exp.N * bed.Ts}
+    return summarize(c["t"], c[f"y_{axis}"] - c[f"r_{axis}"], c[f"switch_{axis}"], ev)
+
+
 def imperfection_study(schemes=("feedback", "switching"), full: TestBed = TestBed()) -> dict:
     """``scheme -> imperfection -> summary``: each Fig. 13 experiment on the beds of :func:`imperfection_beds`.
 
@@ -106,16 +114,10 @@ def imperfection_study(schemes=("feedback", "switching"), full: TestBed = TestBe
     from .fig13 import fig13_experiment
 
     sigma = default_sigma(RepetitiveController(endoscope_axis(full.Ts), 125), full.camera.equivalent_noise_std)
-    out = {}
-    for scheme in schemes:
-        out[scheme] = {}
-        for name, (bed, period) in imperfection_beds(full).items():
-            exp = replace(fig13_experiment(scheme, breathing=device(period)), sigma=sigma)
-            c = run_experiment(replace(bed, seed=full.seed), exp).columns
-            ev = {"t_on": exp.t_on, "steps": [st[0] for st in exp.reference_steps],
-                  "pushes": [exp.pushes[0].time], "period": 5.0}
-            out[scheme][name] = summarize(c["t"], c["y_y"] - c["r_y"], c["switch_y"], ev)
-    return out
+    return {scheme: {name: run_and_summarize(replace(bed, seed=full.seed),
+                                             replace(fig13_experiment(scheme, breathing=device(period)), sigma=sigma))
+                     for name, (bed, period) in imperfection_beds(full).items()}
+            for scheme in schemes}
 
 
 def variability_run(period_cv: float, seed: int, scheme: str = "switching", duration: float = 100.0,
