@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 from ..replay import estimate_period, replay, resample, rms_before_after
@@ -78,6 +79,8 @@ def _motion(args):
 
 
 def run_replay(args) -> int:
+    if not (math.isfinite(args.scale) and args.scale != 0):
+        raise ValueError(f"--scale must be a finite non-zero number, got {args.scale}")
     t, x, period, noise = _motion(args)
     tk, d = resample(t, x, args.Ts)
     period = args.period or period or estimate_period(d, args.Ts)
@@ -87,7 +90,7 @@ def run_replay(args) -> int:
     t0 = res.settings["t_on"] + 2 * period
     before, after = rms_before_after(res, t0)
     print(json.dumps({"out": args.out, "scheme": args.scheme, "period_s": period, "N": res.settings["N"],
-                      "samples": int(d.size), "rms_window_s": [t0, float(res.t[-1])],
+                      "samples": int(d.size), "rms_window_s": [round(t0, 6), round(float(res.t[-1]), 6)],
                       "rms_before_px": round(before, 4), "rms_after_px": round(after, 4),
                       "reduction_factor": round(before / after, 3) if after > 0 else None}))
     return 0

@@ -44,7 +44,7 @@ def summarize(t, error, switch, ev: dict, tol: float = 5.0) -> dict:
     tol : float
         Error band (px) of the convergence time after activation.
     """
-    T, t_on, (s1, s2), t_push = ev["period"], ev["t_on"], ev["steps"][:2], ev["pushes"][0]
+    T, t_on, s1, t_push = ev["period"], ev["t_on"], ev["steps"][0], ev["pushes"][0]
     after = metrics.period_peaks(t, error, t_push, T)
     return {
         "overshoot_px": metrics.push_overshoot(t, error, t_push, T),
