@@ -39,6 +39,8 @@ def test_fig13_summary_of_a_hand_made_push_and_echo():
     assert s["overshoot_px"] == pytest.approx(80.0, abs=0.5)
     assert s["next_period_peak_px"] == pytest.approx(60.0, abs=0.5)
     assert s["max_next_periods_px"] == pytest.approx(60.0, abs=0.5)
+    # RMS of a triangle of height h over 1 s in a 5 s period: h / sqrt(3 * 5), with the sine's on top
+    np.testing.assert_allclose(s["rms_after_push_px"][:2], np.array([80.0, 60.0]) / np.sqrt(15), rtol=0.005)
     assert s["one_period_later_px"] == pytest.approx(0.5 * np.sin(0.4 * np.pi), abs=1e-9)  # 10 samples a cycle
     assert s["residual_rms_px"] == pytest.approx(0.5 / np.sqrt(2), rel=1e-6)
     assert s["convergence_time_s"] == 0.0 and s["switch_closings_s"] == pytest.approx([33.0])

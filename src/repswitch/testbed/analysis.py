@@ -29,8 +29,9 @@ def events(meta: dict) -> dict:
 def summarize(t, error, switch, ev: dict, tol: float = 5.0) -> dict:
     """Fig. 13's numbers for one axis: push overshoot, error in the following periods, residual, timings.
 
-    ``peaks_after_push_px`` are the peaks in the periods ``[t_push + i T, t_push + (i+1) T)``:
-    the first is the overshoot, the second holds the repetition of Fig. 5 / 13(b).
+    ``peaks_after_push_px`` (``rms_after_push_px``) are the peaks (RMS) in the periods
+    ``[t_push + i T, t_push + (i+1) T)``: the first is the overshoot, the second holds the
+    repetition of Fig. 5 / 13(b).
     ``one_period_later_px`` is the peak over ``[t_push + T + 1 s, t_push + 2 T)``: what is left
     once the PRC's correction, one period after the push, has been applied (the figure of
     merit of the PRC alone, whose error lasts a whole period).
@@ -52,6 +53,7 @@ def summarize(t, error, switch, ev: dict, tol: float = 5.0) -> dict:
         "max_next_periods_px": float(after[1:].max()),
         "one_period_later_px": metrics.peak(t, error, t_push + T + 1.0, t_push + 2 * T),
         "peaks_after_push_px": after.tolist(),
+        "rms_after_push_px": metrics.period_rms(t, error, t_push, T).tolist(),
         "residual_rms_px": metrics.residual_rms(t, error, t_push - 3 * T, t_push),
         "convergence_time_s": metrics.convergence_time(t, error, t_on, tol, s1),
         "switch_closings_s": metrics.switch_closings(t, switch).tolist(),

@@ -55,7 +55,8 @@ class TestBed:
     actuator_time_constant : float
         Time constant of each joint's velocity loop, s (bandwidth about 3.2 Hz at 0.05 s).
     joint_velocity_limit : float
-        Saturation of each joint's velocity, rad/s (0.6 rad/s is about 300 px/s here).
+        Saturation of each joint's velocity, rad/s (0.6 rad/s: 360 px/s on x, 264 px/s on y
+        with the default true Jacobian).
     camera : Camera
         Latency (frames), quantisation step (px), detection noise (px), drop rate.
     seed : int
