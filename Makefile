@@ -15,15 +15,17 @@ $(STAMP): pyproject.toml constraints.txt
 	touch $@
 
 EXEC    := book/executed
+JOBS    ?= 2
 MATHJAX := $(EXEC)/_static/mathjax/tex-chtml.js
 
 # Main job: every notebooks/NN_*.md -> .ipynb (jupytext pairing) -> papermill into book/executed/
 # (working directory book/executed/, per-notebook wall time printed and kept for the status page),
-# then jupyter-book build book -W -n --keep-going.  FAST=1 uses each notebook's fast parameters.
+# then jupyter-book build book -W -n --keep-going.  FAST=1 uses each notebook's fast parameters;
+# JOBS notebooks run at a time (one kernel each; 2 for a 2-core machine).
 reproduce: $(STAMP) $(MATHJAX)
 	@start=$$(date +%s); \
 	$(VENV)/bin/jupytext --to ipynb --update notebooks/[0-9][0-9]_*.md && \
-	$(PY) -m repswitch.notebooks run $(if $(FAST),--fast) --out $(EXEC) && \
+	$(PY) -m repswitch.notebooks run $(if $(FAST),--fast) -j $(JOBS) --out $(EXEC) && \
 	$(PY) -m repswitch.notebooks book --out $(EXEC) && \
 	echo "make reproduce$(if $(FAST), FAST=1): $$(( $$(date +%s) - start )) s in total"
 

@@ -36,6 +36,8 @@ NOTEBOOK_DIR = ROOT / "notebooks"
 #: ``NN_name.md``: two digits, an underscore, a lowercase name.
 NOTEBOOK_PATTERN = re.compile(r"^(\d\d)_[a-z0-9_]+$")
 TIMINGS = "timings.json"
+#: Environment variables set to 1 (unless already set) for the notebook kernels.
+BLAS_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
 def notebook_paths(directory: Path | str = NOTEBOOK_DIR) -> list[Path]:
@@ -149,8 +151,12 @@ def execute(md: Path | str, out_dir: Path | str, parameters: dict | None = None,
 
     # papermill's type inference of the parameters cell warns about every commented line
     logging.getLogger("papermill").setLevel(logging.ERROR)
-    md = Path(md)
-    out_dir = Path(out_dir)
+    # one BLAS thread per kernel: the matrices are small (a few hundred states) and a threaded
+    # OpenBLAS on a busy 2-core machine is up to 100x slower (eigvals of 260 x 260: 1.7 s vs 15 ms)
+    for var in BLAS_THREAD_VARS:
+        os.environ.setdefault(var, "1")
+    md = Path(md).resolve()
+    out_dir = Path(out_dir).resolve()
     out_dir.mkdir(parents=True, exist_ok=True)
     nb = read_notebook(md)
     params = fast_parameters(nb) if fast else {}
@@ -187,23 +193,26 @@ def run_all(names=None, out_dir: Path | str = ROOT / "book" / "executed", fast: 
         if unknown:
             raise ValueError(f"no such notebook(s) {sorted(unknown)}; present: {[p.stem for p in paths]}")
         paths = [p for p in paths if p.stem in wanted]
-    out_dir = Path(out_dir)
+    out_dir = Path(out_dir).resolve()
     out_dir.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
 
-    def one(p):
-        rec = execute(p, out_dir, parameters=parameters, fast=fast)
+    def show(rec):
         flag = "ok" if rec["ok"] else f"FAILED ({rec['error']})"
         print(f"{rec['notebook']:<32s} {rec['seconds']:7.2f} s  [{rec['mode']}] {flag}", file=stream, flush=True)
         return rec
 
-    if jobs > 1 and len(paths) > 1:  # each notebook runs in its own kernel process
-        from concurrent.futures import ThreadPoolExecutor
+    if jobs > 1 and len(paths) > 1:
+        # worker processes, not threads: papermill changes the working directory (process-wide)
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor, as_completed
 
-        with ThreadPoolExecutor(max_workers=jobs) as pool:
-            records = list(pool.map(one, paths))
+        with ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
+            futures = [pool.submit(execute, p, out_dir, parameters, fast) for p in paths]
+            done = {id(f): show(f.result()) for f in as_completed(futures)}
+        records = [done[id(f)] for f in futures]
     else:
-        records = [one(p) for p in paths]
+        records = [show(execute(p, out_dir, parameters=parameters, fast=fast)) for p in paths]
     total = time.perf_counter() - t0
     print(f"{'all notebooks':<32s} {total:7.2f} s", file=stream, flush=True)
     timings_path = out_dir / TIMINGS
@@ -213,6 +222,7 @@ def run_all(names=None, out_dir: Path | str = ROOT / "book" / "executed", fast: 
     by_name.update({r["notebook"]: r for r in records})
     timings = {"notebooks": [by_name[k] for k in sorted(by_name)], "total_seconds": round(total, 2), "jobs": jobs,
                "mode": "fast" if fast else "full", "cpu_count": os.cpu_count(),
+               "blas_threads": {v: os.environ.get(v, "1") for v in BLAS_THREAD_VARS},
                "finished": time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime())}
     timings_path.write_text(json.dumps(timings, indent=1, ensure_ascii=False) + "\n")
     return records
@@ -221,15 +231,15 @@ def run_all(names=None, out_dir: Path | str = ROOT / "book" / "executed", fast: 
 def build_book(book_dir: Path | str = ROOT / "book", out: Path | str | None = None, stream=sys.stdout) -> int:
     """Generate the pages, run ``jupyter-book build book -W -n --keep-going`` and time it.
 
-    The build time is written to the status page, which is then rebuilt incrementally
-    (only that page changes).  Returns the exit status of the build.
+    The build time is then written into the built status page (no second build).
+    Returns the exit status of the build.
     """
     import subprocess
 
-    from .report import write_pages
+    from .report import fill_build_time, write_pages
 
     book_dir = Path(book_dir)
-    out = Path(out) if out is not None else book_dir / "executed"
+    out = (Path(out) if out is not None else book_dir / "executed").resolve()
     jb = Path(sys.executable).with_name("jupyter-book")
     cmd = [str(jb) if jb.exists() else "jupyter-book", "build", str(book_dir), "-W", "-n", "--keep-going",
            "--toc", str(out / "_toc.yml")]
@@ -239,8 +249,7 @@ def build_book(book_dir: Path | str = ROOT / "book", out: Path | str | None = No
     seconds = time.perf_counter() - t0
     print(f"{'book build':<32s} {seconds:7.2f} s  (exit {rc})", file=stream, flush=True)
     if rc == 0:
-        write_pages(out, build_seconds=seconds)
-        rc = subprocess.run(cmd, stdout=subprocess.DEVNULL).returncode
+        fill_build_time(book_dir / "_build" / "html", out, seconds)
     return rc
 
 

@@ -23,7 +23,7 @@ from importlib import metadata
 from pathlib import Path
 
 __all__ = ["STATUSES", "claim", "setting", "write_results", "load_results", "report_markdown",
-           "status_markdown", "toc_yaml", "write_pages", "SLOTS"]
+           "status_markdown", "toc_yaml", "write_pages", "fill_build_time", "build_sentence", "SLOTS"]
 
 STATUSES = ("✓", "≈", "✗")
 #: The book's notebook slots (issue 3: 01-05; issue 4: 06; issue 5: 07).
@@ -183,21 +183,60 @@ def status_markdown(timings: dict, build: dict | None, mathjax: str, root: Path 
     for r in recs:
         lines.append(f"| {r['notebook']} | {r.get('mode', '')} | {r['seconds']:.1f} | "
                      f"{'ok' if r.get('ok') else _cell('FAILED: ' + str(r.get('error')))} |")
-    nb_total = sum(r["seconds"] for r in recs)
-    lines.append(f"| **all notebooks** | | **{nb_total:.1f}** | |")
-    if build:
-        lines += ["", f"Book build (`jupyter-book build book -W -n --keep-going`): {build.get('seconds', float('nan')):.1f} s."]
-        mode = timings.get("mode", "full")
-        total = nb_total + build.get("seconds", 0.0)
-        goal = GOALS.get(mode)
-        if goal:
-            verdict = "met" if total < goal else "**not met**"
-            lines += ["", f"Notebooks + book: **{total:.1f} s** against the goal of {goal:.0f} s for the {mode} "
-                          f"run on 2 cores: {verdict} (environment creation not counted)."]
+    nb_sum = sum(r["seconds"] for r in recs)
+    jobs = timings.get("jobs", 1)
+    wall = timings.get("total_seconds", nb_sum)
+    lines.append(f"| **sum** | | **{nb_sum:.1f}** | |")
+    lines += ["", f"Notebooks executed {jobs} at a time (one kernel each, BLAS threads "
+                  f"{timings.get('blas_threads', {}).get('OPENBLAS_NUM_THREADS', '?')} per kernel): "
+                  f"**{wall:.1f} s** wall-clock for all of them (each row is that notebook's own wall time, "
+                  "kernel start included, measured while the other job ran)."]
+    lines += ["", build_sentence(timings, build) if build else BUILD_MARKER]
     lines += ["", "## Package versions", "", "| package | version |", "|---|---|"]
     lines += [f"| {n} | {v} |" for n, v in _versions()]
     lines += ["", "## Maths rendering", "", mathjax, ""]
     return "\n".join(lines) + "\n"
+
+
+#: Stands for the book build time in ``status.md``; replaced in the built HTML (no second build).
+BUILD_MARKER = "BOOK-BUILD-TIME-PENDING"
+
+
+def build_sentence(timings: dict, build: dict) -> str:
+    """Book build time, total and verdict against the performance goal (Markdown)."""
+    nb_wall = timings.get("total_seconds", sum(r["seconds"] for r in timings.get("notebooks", [])))
+    seconds = build.get("seconds", float("nan"))
+    text = f"Book build (`jupyter-book build book -W -n --keep-going`): {seconds:.1f} s."
+    mode = timings.get("mode", "full")
+    goal = GOALS.get(mode)
+    if goal:
+        total = nb_wall + seconds
+        verdict = "met" if total < goal else "**not met**"
+        text += (f" Notebooks + book: **{total:.1f} s** against the goal of {goal:.0f} s for the {mode} run "
+                 f"on 2 cores: {verdict} (environment creation not counted).")
+    return text
+
+
+def fill_build_time(html_dir, out, seconds: float) -> bool:
+    """Write ``build.json`` and put the build time into the built status page (HTML)."""
+    import html as _html
+    import re
+
+    out = Path(out)
+    (out / BUILD).write_text(json.dumps({"seconds": round(seconds, 2)}) + "\n")
+    page = Path(html_dir) / "executed" / "status.html"
+    if not page.exists():
+        return False
+    timings = json.loads((out / TIMINGS).read_text()) if (out / TIMINGS).exists() else {}
+    md = build_sentence(timings, {"seconds": seconds})
+    text = _html.escape(md)
+    text = re.sub(r"\*\*(.+?)\*\*", r"<strong>\1</strong>", text)
+    text = re.sub(r"`(.+?)`", r'<code class="docutils literal notranslate"><span class="pre">\1</span></code>', text)
+    content = page.read_text(encoding="utf-8")
+    if BUILD_MARKER not in content:
+        return False
+    page.write_text(content.replace(BUILD_MARKER, text), encoding="utf-8")
+    return True
 
 
 def _placeholder(num: str, title: str, reason: str) -> str:
@@ -255,10 +294,10 @@ def write_pages(out: Path, build_seconds: float | None = None, notebook_dir: Pat
     (out / "report.md").write_text(report_markdown(results, set(pages)), encoding="utf-8")
     timings_path = out / TIMINGS
     timings = json.loads(timings_path.read_text()) if timings_path.exists() else {}
-    build_path = out / BUILD
+    build = None  # the build time of this build is filled into the HTML afterwards (fill_build_time)
     if build_seconds is not None:
-        build_path.write_text(json.dumps({"seconds": round(build_seconds, 2)}) + "\n")
-    build = json.loads(build_path.read_text()) if build_path.exists() else None
+        (out / BUILD).write_text(json.dumps({"seconds": round(build_seconds, 2)}) + "\n")
+        build = {"seconds": build_seconds}
     (out / "status.md").write_text(status_markdown(timings, build, _mathjax_note(out), root), encoding="utf-8")
     (out / "_toc.yml").write_text(toc_yaml(pages), encoding="utf-8")
     return pages
