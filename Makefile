@@ -24,7 +24,7 @@ MATHJAX := $(EXEC)/_static/mathjax/tex-chtml.js
 # JOBS notebooks run at a time (one kernel each; 2 for a 2-core machine).
 reproduce: $(STAMP) $(MATHJAX)
 	@start=$$(date +%s); \
-	$(VENV)/bin/jupytext --to ipynb --update notebooks/[0-9][0-9]_*.md && \
+	$(VENV)/bin/jupytext --to ipynb notebooks/[0-9][0-9]_*.md && \
 	$(PY) -m repswitch.notebooks run $(if $(FAST),--fast) -j $(JOBS) --out $(EXEC) && \
 	$(PY) -m repswitch.notebooks book --out $(EXEC) && \
 	echo "make reproduce$(if $(FAST), FAST=1): $$(( $$(date +%s) - start )) s in total"
