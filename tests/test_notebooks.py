@@ -74,6 +74,13 @@ def test_check_detects_an_ipynb_that_disagrees_with_its_md(tmp_path):
     assert any("not defined in the parameters cell" in p for p in nbrun.check_notebook(md, ipynb))
 
 
+def test_check_detects_a_parameter_line_papermill_cannot_read(tmp_path):
+    md = _write(tmp_path / "98_eq.md", HEADER + "\n```{code-cell} ipython3\n:tags: [parameters]\n\n"
+                "N = 125  # T = N Ts\nresults_json = 'x.json'\n```\n")
+    problems = nbrun.check_notebook(md)
+    assert problems and "papermill cannot read" in problems[0] and "'N'" in problems[0]
+
+
 def test_assignments_are_read_as_yaml():
     assert nbrun._parse_assignments(["N=100", "deltas=[0.2]", "q_fig2=paper"]) == \
         {"N": 100, "deltas": [0.2], "q_fig2": "paper"}

@@ -86,7 +86,8 @@ def _cells(nb) -> list[tuple[str, str, tuple]]:
 def check_notebook(md: Path | str, ipynb: Path | str | None = None) -> list[str]:
     """Problems with a notebook and its ``.ipynb`` twin (an empty list when all is well).
 
-    Checks: exactly one cell tagged ``parameters``, defining ``results_json``; fast parameters
+    Checks: exactly one cell tagged ``parameters``, defining ``results_json``, every line of
+    which papermill can read (``papermill --help-notebook``, overrides); fast parameters
     that are all defined in that cell; the jupytext round trip ``.md -> .ipynb -> .md``
     keeps every cell and the fast parameters; and, when ``ipynb`` exists (default: the
     paired file next to ``md``), its cells and fast parameters equal those of the ``.md``.
@@ -103,6 +104,15 @@ def check_notebook(md: Path | str, ipynb: Path | str | None = None) -> list[str]
         return [f"{md.name}: {exc}"]
     if "results_json" not in names:
         problems.append(f"{md.name}: the parameters cell does not define results_json")
+    import logging
+
+    from papermill.translators import PythonTranslator
+
+    logging.getLogger("papermill").setLevel(logging.ERROR)
+    seen = {p.name for p in PythonTranslator.inspect(parameters_cell(nb))}
+    if names - seen:  # e.g. a '=' in a comment: papermill then calls the parameter unknown
+        problems.append(f"{md.name}: papermill cannot read the parameter line(s) of {sorted(names - seen)} "
+                        "(keep one 'name = value  # comment' per line, no '=' in the comment)")
     extra = set(fast_parameters(nb)) - names
     if extra:
         problems.append(f"{md.name}: fast parameters {sorted(extra)} are not defined in the parameters cell")
