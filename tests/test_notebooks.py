@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from repswitch import notebooks as nbrun
-from repswitch.report import STATUSES, SLOTS, load_results, write_pages
+from repswitch.report import STATUSES, SLOTS, claim, load_results, report_markdown, write_pages
 
 PATHS = nbrun.notebook_paths()
 NAMES = [p.stem for p in PATHS]
@@ -204,3 +204,15 @@ def test_book_pages_are_generated_from_the_results(executed):
         assert any(p.startswith(num) for p in pages) and f"executed/{num}" in toc
     status = (out / "status.md").read_text(encoding="utf-8")
     assert "wall time" in status and "numpy" in status
+
+
+def test_report_links_claims_to_their_notebook_page():
+    rows = [claim("a", "q", 1.0, 1.0004, 4e-4, "✓", "06_lmi_robustness_map, Fig. 8"),
+            claim("b", "q", "x", "y", "—", "≈", "06_lmi_robustness_map#sec-map"),
+            claim("c", "q | pipe", "x", "y", "—", "✗", "somewhere else")]
+    md = report_markdown([{"notebook": "06_lmi_robustness_map", "claims": rows, "unspecified_settings": []}],
+                         {"06_lmi_robustness_map"})
+    assert md.count("[06_lmi_robustness_map](06_lmi_robustness_map.ipynb)") == 3  # 2 claims + parameters list
+    assert "q \\| pipe" in md and "somewhere else" in md and "1 ✓, 1 ≈, 1 ✗" in md
+    with pytest.raises(ValueError, match="status"):
+        claim("d", "q", 1, 1, 0, "ok", "x")

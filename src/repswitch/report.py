@@ -108,10 +108,13 @@ def _cell(text) -> str:
 
 def _where(where: str, pages: set) -> str:
     """A link to the notebook page when ``where`` starts with a notebook name present."""
-    head, sep, rest = str(where).partition(" ")
-    doc = head.split("#")[0]
-    if doc in pages:
-        return f"[{_cell(doc)}]({doc}.ipynb)" + (f" {_cell(rest)}" if sep else "")
+    import re
+
+    m = re.match(r"(\d\d_[A-Za-z0-9_]+)", str(where))
+    if m and m.group(1) in pages:
+        doc, rest = m.group(1), str(where)[m.end():]
+        rest = re.sub(r"^#[\w-]*", "", rest)  # section anchors are not checked: link the page
+        return f"[{_cell(doc)}]({doc}.ipynb)" + (f" {_cell(rest.strip())}" if rest.strip() else "")
     return _cell(where)
 
 
