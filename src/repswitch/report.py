@@ -293,7 +293,7 @@ def write_pages(out: Path, build_seconds: float | None = None, notebook_dir: Pat
             text = _placeholder(num, SLOTS[num], "Notebook not written yet.")
         (out / f"{page}.md").write_text(text, encoding="utf-8")
         pages.append(page)
-    results = load_results(out)
+    results = [r for r in load_results(out) if r["notebook"] in pages]  # no stale JSON of removed notebooks
     (out / "report.md").write_text(report_markdown(results, set(pages)), encoding="utf-8")
     timings_path = out / TIMINGS
     timings = json.loads(timings_path.read_text()) if timings_path.exists() else {}
