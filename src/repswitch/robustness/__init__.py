@@ -1,0 +1,22 @@
+"""Robust stability of the uncertain switched loop, paper §III-B and Fig. 8.
+
+* :mod:`.polytope` — ``A_i(delta) = A_i0 + delta A_id``, vertices, Lyapunov state scaling;
+* :mod:`.conditions` — the inequalities of the quadratic test (16) and of the switched
+  (mode-dependent) test of Daafouz, Riedinger and Iung (2002);
+* :mod:`.certificate` — verdicts and the independent ``eigvalsh`` re-check;
+* :mod:`.lmi` — the LMIs in cvxpy (reference, small ``N``);
+* :mod:`.firstorder` — a fast common-Lyapunov search with primal and dual certificates;
+* :mod:`.search` — the paper's linear search and a bisection on the same path;
+* :mod:`.region` — Fig. 8 map over gains and the certified region of the plane;
+* :mod:`.spectral` — exact per-mode stability intervals (necessary);
+* :mod:`.falsify` — destabilising switching sequences (outer bounds).
+"""
+from .certificate import CERTIFIED, INCONCLUSIVE, NOT_CERTIFIED, LyapunovResult, recheck
+from .firstorder import FirstOrderTest
+from .lmi import DEFAULT_MARGIN, LMITest
+from .polytope import AffineModes, loop_polytope
+from .search import SearchResult, bisection_search, linear_search, search_interval
+
+__all__ = ["CERTIFIED", "INCONCLUSIVE", "NOT_CERTIFIED", "LyapunovResult", "recheck", "FirstOrderTest",
+           "DEFAULT_MARGIN", "LMITest", "AffineModes", "loop_polytope", "SearchResult", "bisection_search",
+           "linear_search", "search_interval"]

@@ -1,0 +1,132 @@
+"""Verdicts of a Lyapunov test and the independent re-check of its certificate.
+
+cvxpy has no strict inequalities, so a test asks for a normalised margin ``eps``:
+with the certificate scaled to a mean eigenvalue ``trace(P)/n = 1`` every matrix that must be positive
+definite must have its smallest eigenvalue ``>= eps``.  Whatever a solver claims, a
+test is *certified* only when :func:`recheck` (``numpy.linalg.eigvalsh`` on the returned
+matrices) confirms this margin; a solver answer that is inaccurate, failed, or that does
+not survive the re-check is *inconclusive*; an accurate answer that the margin cannot be
+reached is *not certified*.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["CERTIFIED", "NOT_CERTIFIED", "INCONCLUSIVE", "LyapunovResult", "recheck", "decide"]
+
+CERTIFIED = "certified"
+NOT_CERTIFIED = "not certified"
+INCONCLUSIVE = "inconclusive"
+
+#: Solver statuses that count as an accurate answer (cvxpy's names).
+ACCURATE = ("optimal",)
+
+
+@dataclass
+class LyapunovResult:
+    """Outcome of one Lyapunov test (quadratic (16), switched, vertex-dependent).
+
+    Attributes
+    ----------
+    verdict : str
+        ``"certified"``, ``"not certified"`` or ``"inconclusive"``.
+    margin : float
+        Required normalised margin ``eps``.
+    solver_margin : float or None
+        The margin the solver claims (its optimal ``t``); ``None`` if it returned none.
+    checked_margin : float or None
+        The margin measured by :func:`recheck` on the returned certificate.
+    solver : str
+        Solver or method name.
+    solver_status : str
+        Status string of the solver (cvxpy's, or the first-order method's).
+    P : list of ndarray
+        The certificate (one matrix for the quadratic test, one per mode or per
+        mode and vertex otherwise), in the coordinates the test was run in.
+    seconds : float
+        Wall-clock time of the solve.
+    interval : tuple of float
+        ``(delta_min, delta_max)`` tested.
+    message : str
+        Why the verdict is what it is.
+    """
+
+    verdict: str
+    margin: float
+    solver_margin: float | None
+    checked_margin: float | None
+    solver: str
+    solver_status: str
+    P: list = field(repr=False, default_factory=list)
+    seconds: float = 0.0
+    interval: tuple = (0.0, 0.0)
+    message: str = ""
+    iterations: int | None = None
+
+    @property
+    def certified(self) -> bool:
+        """True only for a certificate that passed the independent re-check."""
+        return self.verdict == CERTIFIED
+
+    def summary(self) -> dict:
+        """JSON-friendly fields (no matrices)."""
+        return {"certified": self.certified, "verdict": self.verdict, "margin": self.margin,
+                "solver_margin": self.solver_margin, "checked_margin": self.checked_margin,
+                "solver": self.solver, "solver_status": self.solver_status, "seconds": self.seconds,
+                "delta_min": self.interval[0], "delta_max": self.interval[1],
+                "iterations": self.iterations, "message": self.message}
+
+
+def recheck(Ps, conditions) -> float:
+    """Smallest normalised eigenvalue of a Lyapunov certificate, by ``numpy.linalg.eigvalsh``.
+
+    Parameters
+    ----------
+    Ps : sequence of (n, n) arrays
+        Candidate matrices ``P_k`` (symmetrised here).
+    conditions : iterable of (i, A, j)
+        Each triple requires ``P_i - A' P_j A > 0``; the quadratic test (16) uses
+        ``i = j = 0`` for every vertex ``A_ij``; the switched test of Daafouz, Riedinger and
+        Iung (2002) uses ``P_i - A_i' P_j A_i > 0`` for all modes ``i, j``.
+
+    Returns
+    -------
+    float
+        ``min(min_k lambda_min(P_k), min_c lambda_min(P_i - A' P_j A)) / s`` with the
+        normalisation ``s = sum_k trace(P_k) / (K n)`` (mean eigenvalue); positive iff every
+        inequality holds strictly; ``-inf`` for non-finite input or ``s <= 0``.
+    """
+    Ps = [0.5 * (np.asarray(P, dtype=float) + np.asarray(P, dtype=float).T) for P in Ps]
+    if not Ps or not all(np.all(np.isfinite(P)) for P in Ps):
+        return -np.inf
+    scale = sum(np.trace(P) for P in Ps) / (len(Ps) * Ps[0].shape[0])
+    if not scale > 0:
+        return -np.inf
+    worst = min(np.linalg.eigvalsh(P)[0] for P in Ps)
+    for i, A, j in conditions:
+        M = Ps[i] - A.T @ Ps[j] @ A
+        worst = min(worst, np.linalg.eigvalsh(0.5 * (M + M.T))[0])
+    return float(worst / scale)
+
+
+def decide(status: str, solver_margin, checked_margin, margin: float) -> tuple[str, str]:
+    """Verdict and explanation from a solver status and the re-checked margin.
+
+    * accurate status and re-checked margin ``>= margin``: certified;
+    * accurate status and solver margin ``< margin``: not certified (the LMIs with this
+      margin are infeasible: the best achievable margin is below it);
+    * anything else (inaccurate, failed, or a claim the re-check refutes): inconclusive.
+    """
+    if status not in ACCURATE:
+        return INCONCLUSIVE, f"solver status {status!r} is not an accurate answer: nothing is certified"
+    if solver_margin is None or not np.isfinite(solver_margin):
+        return INCONCLUSIVE, "the solver returned no margin"
+    if solver_margin < margin:
+        return NOT_CERTIFIED, (f"LMIs infeasible at margin {margin:g}: the best margin is "
+                               f"{solver_margin:.3g}")
+    if checked_margin is not None and checked_margin >= margin:
+        return CERTIFIED, f"certificate re-checked by eigvalsh: margin {checked_margin:.3g} >= {margin:g}"
+    return INCONCLUSIVE, (f"solver claims margin {solver_margin:.3g} but the eigvalsh re-check gives "
+                          f"{checked_margin if checked_margin is None else format(checked_margin, '.3g')}")

@@ -1,0 +1,140 @@
+"""The uncertain switched loop as a polytope of matrices, paper §III-B.
+
+The gain error ``delta`` of ``P = (1 + delta) P̂`` (eq. (21)) enters the closed-loop
+state matrices of both switch modes affinely, ``A_i(delta) = A_i0 + delta A_id``, so for
+``delta`` in ``[delta_min, delta_max]`` each ``A_i`` lies in the segment (polytope) spanned
+by its two vertices ``A_i(delta_min)`` and ``A_i(delta_max)``: the LMIs (16) are written at
+the ``2 x 2`` vertices.
+"""
+from __future__ import annotations
+
+import numbers
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from .._validate import check_finite, check_int
+
+__all__ = ["AffineModes", "loop_polytope", "check_interval"]
+
+
+def check_interval(delta_min, delta_max) -> tuple[float, float]:
+    """Validate an uncertainty interval ``delta_min <= delta_max``; return it as floats."""
+    lo = check_finite(delta_min, "delta_min")
+    hi = check_finite(delta_max, "delta_max")
+    if lo > hi:
+        raise ValueError(f"delta_min must be <= delta_max, got delta_min = {lo} > delta_max = {hi}")
+    return lo, hi
+
+
+@dataclass(frozen=True)
+class AffineModes:
+    """Switch modes ``A_i(delta) = A0[i] + delta * Ad[i]`` of an uncertain switched system.
+
+    Parameters
+    ----------
+    A0 : tuple of (n, n) arrays
+        Mode matrices at ``delta = 0`` (for the endoscope loop: switch open, closed).
+    Ad : tuple of (n, n) arrays
+        Their derivatives with respect to ``delta`` (zero for a certain system).
+    """
+
+    A0: tuple
+    Ad: tuple
+
+    def __post_init__(self):
+        A0 = tuple(np.array(a, dtype=float) for a in self.A0)
+        Ad = tuple(np.array(a, dtype=float) for a in self.Ad)
+        if not A0 or len(A0) != len(Ad):
+            raise ValueError(f"A0 and Ad must be non-empty and of equal length, got {len(A0)} and {len(Ad)}")
+        n = A0[0].shape[0]
+        for a in A0 + Ad:
+            if a.shape != (n, n):
+                raise ValueError(f"every mode matrix must be {n}x{n}, got {a.shape}")
+            if not np.all(np.isfinite(a)):
+                raise ValueError("mode matrices must be finite")
+        object.__setattr__(self, "A0", A0)
+        object.__setattr__(self, "Ad", Ad)
+
+    @classmethod
+    def certain(cls, *matrices) -> "AffineModes":
+        """Modes that do not depend on ``delta`` (e.g. a plain matrix pair)."""
+        return cls(tuple(matrices), tuple(np.zeros_like(np.asarray(m, dtype=float)) for m in matrices))
+
+    @property
+    def n(self) -> int:
+        """State dimension."""
+        return self.A0[0].shape[0]
+
+    @property
+    def n_modes(self) -> int:
+        """Number of switch modes."""
+        return len(self.A0)
+
+    def at(self, delta: float) -> list[np.ndarray]:
+        """``[A_1(delta), A_2(delta), ...]``."""
+        delta = check_finite(delta, "delta")
+        return [a0 + delta * ad for a0, ad in zip(self.A0, self.Ad)]
+
+    def vertices(self, delta_min: float, delta_max: float) -> list[np.ndarray]:
+        """The ``A_ij`` of (16): every mode ``i`` at both ends ``j`` of the interval."""
+        lo, hi = check_interval(delta_min, delta_max)
+        return [a for d in ((lo,) if lo == hi else (lo, hi)) for a in self.at(d)]
+
+    def transformed(self, S: np.ndarray) -> "AffineModes":
+        """The same system in the coordinates ``z = S x``: ``A -> S A S^-1``."""
+        S = np.asarray(S, dtype=float)
+        Sinv = np.linalg.inv(S)
+        return AffineModes(tuple(S @ a @ Sinv for a in self.A0), tuple(S @ a @ Sinv for a in self.Ad))
+
+    def lyapunov_scaled(self, delta: float = 0.0) -> tuple["AffineModes", np.ndarray]:
+        """Rescale the state by the nominal modes' Lyapunov function.
+
+        ``P0 = sum_i X_i`` with ``A_i(delta)' X_i A_i(delta) - X_i = -I`` is a Lyapunov
+        matrix of the nominal switched loop (when one exists it is a common one as soon
+        as the modes are close); ``S = P0^(1/2)`` makes ``P = I`` the starting guess and
+        keeps the certificate ``P`` of (16) well conditioned (in the raw coordinates its
+        trace under ``P >= I`` is ~1e5).  Definiteness is invariant under the congruence
+        ``P_raw = S' P S``.  Returns the scaled modes and ``S``.
+        """
+        P0 = sum(scipy.linalg.solve_discrete_lyapunov(a.T, np.eye(self.n)) for a in self.at(delta))
+        w, V = np.linalg.eigh(0.5 * (P0 + P0.T))
+        if w.min() <= 0:
+            raise ValueError(f"the modes at delta = {delta} are not all Schur stable: no Lyapunov scaling")
+        S = (V * np.sqrt(w)) @ V.T
+        return self.transformed(S), S
+
+
+def loop_polytope(N: int, C, q=None, model=None, gain_at: str = "input") -> AffineModes:
+    """The endoscope loop's modes (Figs. 9, 10) as an :class:`AffineModes`.
+
+    Built from two evaluations of :func:`repswitch.closedloop.mode_matrices` (``delta = 0``
+    and ``delta = 1``); affinity is checked at a third point.
+
+    Parameters
+    ----------
+    N : int
+        Samples per period of the PRC (the paper's LMI map uses ``N = 15``).
+    C : float or LTI
+        Standard feedback controller (a gain in Fig. 8).
+    q, model : optional
+        ``Q`` filter and plant model (default: paper's ``Q``, endoscope axis).
+    gain_at : {"input", "output"}
+        Where ``1 + delta`` enters the plant realisation (same transfer function).
+    """
+    from ..closedloop import mode_matrices
+
+    N = check_int(N, "N", minimum=1)
+    if gain_at not in ("input", "output"):
+        raise ValueError(f"gain_at must be 'input' or 'output', got {gain_at!r}")
+    if isinstance(C, numbers.Real):
+        check_finite(C, "C")
+    A0 = mode_matrices(N, C, 0.0, q, model, gain_at)
+    A1 = mode_matrices(N, C, 1.0, q, model, gain_at)
+    modes = AffineModes(A0, tuple(b - a for a, b in zip(A0, A1)))
+    check = mode_matrices(N, C, -0.5, q, model, gain_at)
+    err = max(np.abs(c - m).max() for c, m in zip(check, modes.at(-0.5)))
+    if err > 1e-9 * max(1.0, max(np.abs(a).max() for a in A0)):
+        raise ValueError(f"the closed loop is not affine in delta (residual {err:.2e})")
+    return modes
