@@ -1,0 +1,107 @@
+"""``repswitch lmi-map`` and ``repswitch certify``: robust stability of the switched loop (§III-B, Fig. 8)."""
+from __future__ import annotations
+
+import json
+import sys
+import time
+
+from .._validate import check_finite, check_int
+
+
+def _gains(text: str) -> list[float]:
+    try:
+        gains = [float(g) for g in text.split(",") if g.strip()]
+    except ValueError:
+        raise ValueError(f"--gains must be a comma-separated list of numbers, got {text!r}") from None
+    if not gains:
+        raise ValueError("--gains must list at least one gain")
+    return [check_finite(g, "--gains entry") for g in gains]
+
+
+def _progress(line: str) -> None:
+    print(line, file=sys.stderr, flush=True)
+
+
+def _common(p) -> None:
+    p.add_argument("--N", type=int, default=15, help="samples per period of the PRC (paper's Fig. 8: 15)")
+    p.add_argument("--gain-at", choices=("input", "output"), default="input",
+                   help="where 1 + delta enters the plant realisation (same transfer function)")
+    p.add_argument("--backend", choices=("first-order", "cvxpy"), default="first-order",
+                   help="fast first-order search (default) or interior point through cvxpy (small N)")
+    p.add_argument("--margin", type=float, default=1e-6,
+                   help="normalised LMI margin: smallest eigenvalue / mean eigenvalue of P")
+    p.add_argument("--json", required=True, help="output JSON file")
+
+
+def register(sub) -> None:
+    p = sub.add_parser("lmi-map", help="largest certified delta interval for several gains C (Fig. 8)",
+                       description="For each feedback gain C, search the largest interval [delta_min, "
+                                   "delta_max] on which the Lyapunov test certifies the switched loop.")
+    _common(p)
+    p.add_argument("--gains", type=_gains, default=_gains("1,2,3,4,5,6,7,8,9,10"),
+                   help="comma-separated gains C (default 1,...,10)")
+    p.add_argument("--method", choices=("linear", "bisection"), default="bisection",
+                   help="paper's fixed-step search or bisection along the same path")
+    p.add_argument("--test", choices=("quadratic", "switched"), default="quadratic",
+                   help="common P (16) or switched P_i (Daafouz et al. 2002)")
+    p.add_argument("--step", type=float, default=0.025, help="step of the linear search (paper: 0.025)")
+    p.add_argument("--tol", type=float, default=0.001, help="resolution of the bisection")
+    p.set_defaults(func=run_map)
+
+    c = sub.add_parser("certify", help="certify quadratic stability (16) for one gain and interval",
+                       description="Quadratic-stability certificate of the switched loop on "
+                                   "[delta_min, delta_max], re-checked by eigvalsh.")
+    _common(c)
+    c.set_defaults(N=125)
+    c.add_argument("--C", type=float, default=4.0, help="feedback gain (paper: 4)")
+    c.add_argument("--delta-min", type=float, default=-0.325)
+    c.add_argument("--delta-max", type=float, default=0.3)
+    c.add_argument("--test", choices=("quadratic", "switched"), default="quadratic")
+    c.set_defaults(func=run_certify)
+
+
+def run_map(args) -> int:
+    from ..robustness.region import gain_map
+
+    N = check_int(args.N, "--N", minimum=1)
+    start = time.perf_counter()
+    rows = gain_map(N, args.gains, method=args.method, kind=args.test, gain_at=args.gain_at,
+                    backend=args.backend, margin=args.margin, step=args.step, tol=args.tol, progress=_progress)
+    out = {"N": N, "method": args.method, "test": args.test, "gain_at": args.gain_at, "backend": args.backend,
+           "margin": args.margin, "step": args.step, "tol": args.tol, "gains": rows,
+           "seconds": time.perf_counter() - start}
+    best = max((r for r in rows if r["certified_nominal"]), key=lambda r: r["delta_max"] - r["delta_min"],
+               default=None)
+    out["best"] = None if best is None else {k: best[k] for k in ("C", "delta_min", "delta_max")}
+    with open(args.json, "w") as fh:
+        json.dump(out, fh, indent=1)
+    print(json.dumps({"json": args.json, "best": out["best"], "seconds": out["seconds"]}))
+    return 0
+
+
+def run_certify(args) -> int:
+    import numpy as np
+
+    from ..robustness.polytope import check_interval, loop_polytope
+    from ..robustness.region import make_test
+
+    N = check_int(args.N, "--N", minimum=1)
+    C = check_finite(args.C, "--C")
+    lo, hi = check_interval(args.delta_min, args.delta_max)
+    start = time.perf_counter()
+    _progress(f"building the N = {N} loop (C = {C:g}, delta in [{lo:g}, {hi:g}], gain at {args.gain_at})")
+    modes = loop_polytope(N, C, gain_at=args.gain_at)
+    _progress(f"closed-loop order {modes.n}: {modes.n * (modes.n + 1) // 2} unknowns per P; solving")
+    result = make_test(modes, args.test, args.backend, args.margin)(lo, hi)
+    rho = {f"mode{m + 1}_delta{d:+g}": float(np.max(np.abs(np.linalg.eigvals(A))))
+           for d in (lo, hi) for m, A in enumerate(modes.at(d))}
+    out = result.summary()
+    out.update({"N": N, "C": C, "order": modes.n, "gain_at": args.gain_at, "test": args.test,
+                "backend": args.backend, "dual_bound": getattr(result, "dual_bound", None),
+                "vertex_spectral_radius": rho, "seconds": time.perf_counter() - start,
+                "solve_seconds": result.seconds})
+    with open(args.json, "w") as fh:
+        json.dump(out, fh, indent=1)
+    _progress(f"{result.verdict}: {result.message}")
+    print(json.dumps({k: out[k] for k in ("certified", "verdict", "margin", "solver_status", "seconds")}))
+    return 0

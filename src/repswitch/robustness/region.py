@@ -1,0 +1,119 @@
+"""The Fig. 8 map over feedback gains and the certified region of the ``(delta_min, delta_max)`` plane.
+
+For each gain ``C`` the loop's polytope (:func:`~.polytope.loop_polytope`) is built at the
+requested ``N`` (the paper: ``N = 15``, its ``Q``), the per-mode spectral-radius interval
+(:mod:`.spectral`) bounds the search from outside, and the search of :mod:`.search` finds the
+largest certified interval.  :func:`region_boundary` traces, for one gain, the whole boundary of
+the certified region: for each upper bound ``delta_max`` on a grid, the lowest certifiable
+``delta_min``.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from .._validate import check_positive
+from .firstorder import FirstOrderTest
+from .lmi import DEFAULT_MARGIN, LMITest
+from .polytope import AffineModes, loop_polytope
+from .search import _bisection_leg, _Recorder, search_interval
+from .spectral import mode_intervals
+
+__all__ = ["BACKENDS", "make_test", "search_limits", "gain_map", "region_boundary"]
+
+BACKENDS = ("first-order", "cvxpy")
+
+
+def make_test(modes: AffineModes, kind: str = "quadratic", backend: str = "first-order",
+              margin: float = DEFAULT_MARGIN, **options):
+    """A Lyapunov test callable ``test(delta_min, delta_max)``.
+
+    ``backend="first-order"`` is :class:`~.firstorder.FirstOrderTest` (fast, any ``N``),
+    ``"cvxpy"`` is :class:`~.lmi.LMITest` (interior point, small ``N``, the reference).
+    """
+    if backend == "first-order":
+        return FirstOrderTest(modes, kind, margin, **options)
+    if backend == "cvxpy":
+        return LMITest(modes, kind, margin, **options)
+    raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+
+
+def search_limits(modes: AffineModes) -> tuple[float, float]:
+    """Intersection of the per-mode spectral-radius intervals (clipped to ``[-1.5, 1.5]``)."""
+    intervals = mode_intervals(modes, reach=1.5)
+    lo = max(a for a, _ in intervals)
+    hi = min(b for _, b in intervals)
+    return (max(lo, -1.5), min(hi, 1.5))
+
+
+def gain_map(N: int, gains, method: str = "bisection", kind: str = "quadratic", q=None,
+             gain_at: str = "input", backend: str = "first-order", margin: float = DEFAULT_MARGIN,
+             step: float = 0.025, tol: float = 0.001, progress=None, **options) -> list[dict]:
+    """Largest certified interval for every gain: the data behind Fig. 8.
+
+    Returns
+    -------
+    list of dict
+        One per gain: ``C``, ``delta_min``, ``delta_max``, ``solves``, ``seconds``,
+        ``spectral_min``, ``spectral_max`` (necessary bounds), ``certified_nominal``.
+    """
+    gains = [float(C) for C in gains]
+    if not gains:
+        raise ValueError("gains must contain at least one gain")
+    rows = []
+    for C in gains:
+        if progress is not None:
+            progress(f"C = {C:g}:")
+        start = time.perf_counter()
+        modes = loop_polytope(N, C, q=q, gain_at=gain_at)
+        try:
+            limits = search_limits(modes)
+        except ValueError as exc:  # nominal loop unstable: nothing to certify
+            rows.append({"C": C, "delta_min": 0.0, "delta_max": 0.0, "solves": 0,
+                         "seconds": time.perf_counter() - start, "spectral_min": 0.0, "spectral_max": 0.0,
+                         "certified_nominal": False, "note": str(exc)})
+            continue
+        test = make_test(modes, kind, backend, margin, **options)
+        res = search_interval(test, method, step=step, tol=tol, limits=limits, progress=progress)
+        row = res.summary()
+        row.update({"C": C, "seconds": time.perf_counter() - start, "spectral_min": limits[0],
+                    "spectral_max": limits[1]})
+        rows.append(row)
+        if progress is not None:
+            progress(f"C = {C:g}: [{row['delta_min']:+.4f}, {row['delta_max']:+.4f}] "
+                     f"({row['solves']} solves, {row['seconds']:.1f} s)")
+    return rows
+
+
+def region_boundary(test, limits, uppers, tol: float = 0.001, progress=None) -> list[tuple[float, float]]:
+    """Boundary of the certified region in the ``(delta_min, delta_max)`` plane.
+
+    Parameters
+    ----------
+    test : callable
+        ``test(delta_min, delta_max)`` (:func:`make_test`).
+    limits : (float, float)
+        Necessary bounds (:func:`search_limits`).
+    uppers : sequence of float
+        Grid of ``delta_max >= 0`` values.
+    tol : float
+        Resolution of each bisection.
+
+    Returns
+    -------
+    list of (delta_max, lowest certified delta_min)
+        Stops at the first ``delta_max`` for which ``[0, delta_max]`` is not certified.
+    """
+    tol = check_positive(tol, "tol")
+    check = _Recorder(test, progress)
+    boundary = []
+    for b in sorted(float(u) for u in uppers):
+        if b < 0 or b >= limits[1]:
+            raise ValueError(f"uppers must lie in [0, {limits[1]:.4f}) (the spectral bound), got {b}")
+        ok, _ = check(0.0, b, "corner")
+        if not ok:
+            break
+        a = _bisection_leg(check, lambda h, b=b: (-h, b), tol, "boundary", -limits[0])
+        boundary.append((b, -a))
+    return boundary
