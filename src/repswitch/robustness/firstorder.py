@@ -27,6 +27,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
+import scipy.linalg
 import scipy.optimize
 
 from .certificate import CERTIFIED, INCONCLUSIVE, NOT_CERTIFIED, LyapunovResult, recheck
@@ -99,11 +100,16 @@ class FirstOrderTest:
         First smoothing level.
     warm_start : bool
         Start each test from the previous certificate (consecutive intervals of a search).
+    start : {"nominal", "vertices"}
+        Coordinates the ascent starts from ``P = I`` in: the nominal loop's Lyapunov function
+        (fixed, allows warm starts), or, recomputed for each interval, the sum of the
+        trace-normalised Lyapunov functions of the vertex matrices (better conditioned when
+        the vertices are close to the unit circle, e.g. ``N = 125``; no warm start).
     """
 
     def __init__(self, modes: AffineModes, kind: str = "quadratic", margin: float = DEFAULT_MARGIN,
                  scale: bool = True, rounds: int = 7, max_iter: int = 200, beta0: float = 20.0,
-                 warm_start: bool = True):
+                 warm_start: bool = True, start: str = "nominal"):
         self.margin = check_margin(margin)
         self.kind = kind
         self.modes, self.scaling = prepared_modes(modes, scale)
@@ -113,7 +119,10 @@ class FirstOrderTest:
         if not (isinstance(beta0, (int, float)) and beta0 > 0):
             raise ValueError(f"beta0 must be > 0, got {beta0!r}")
         self.beta0 = float(beta0)
-        self.warm_start = bool(warm_start)
+        if start not in ("nominal", "vertices"):
+            raise ValueError(f"start must be 'nominal' or 'vertices', got {start!r}")
+        self.start = start
+        self.warm_start = bool(warm_start) and start == "nominal"
         self._x = None
         self.solver = f"first-order/{kind}"
 
@@ -124,6 +133,15 @@ class FirstOrderTest:
                 if rho >= 1.0:
                     return m, d, rho
         return None
+
+    def _vertex_scaled(self, lo, hi):
+        """The modes in coordinates where ``sum_v X_v / trace(X_v)`` is ``I`` (``A_v' X_v A_v - X_v = -I``)."""
+        n = self.modes.n
+        P0 = sum(X / np.trace(X) for X in
+                 (scipy.linalg.solve_discrete_lyapunov(A.T, np.eye(n)) for A in self.modes.vertices(lo, hi)))
+        w, V = np.linalg.eigh(0.5 * (P0 + P0.T))
+        S = (V * np.sqrt(w)) @ V.T
+        return self.modes.transformed(S), S
 
     def __call__(self, delta_min: float, delta_max: float) -> LyapunovResult:
         """Test the interval ``[delta_min, delta_max]``."""
@@ -136,7 +154,8 @@ class FirstOrderTest:
                                   time.perf_counter() - start, (lo, hi),
                                   f"mode {m + 1} is unstable at delta = {d:g} (spectral radius {rho:.6f}): "
                                   "no Lyapunov function exists", 0)
-        conds = vertex_conditions(self.modes, self.kind, lo, hi)
+        modes, S = (self.modes, None) if self.start == "nominal" else self._vertex_scaled(lo, hi)
+        conds = vertex_conditions(modes, self.kind, lo, hi)
         soft = _SoftMargin(conds, self.K, self.modes.n)
         size = self.K * self.modes.n ** 2
         x = self._x if (self.warm_start and self._x is not None and self._x.size == size) else np.zeros(size)
@@ -156,6 +175,8 @@ class FirstOrderTest:
         seconds = time.perf_counter() - start
         self._x = x
         Ps = soft.certificates(x)
+        if S is not None:  # back to the coordinates of self.modes
+            Ps = [S.T @ P @ S for P in Ps]
         if primal >= self.margin:
             verdict, msg, status = CERTIFIED, f"certificate re-checked by eigvalsh: margin {primal:.3g}", "optimal"
         elif dual < self.margin:

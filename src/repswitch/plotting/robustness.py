@@ -1,0 +1,87 @@
+"""Robust stability figures: the Fig. 8 map over gains and the certified region (§III-B)."""
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["plot_gain_map", "plot_region", "PAPER_FIG8"]
+
+#: The paper's Fig. 8 result: best gain and its interval (N = 15, step 0.025).
+PAPER_FIG8 = {"C": 4.0, "delta_min": -0.325, "delta_max": 0.3}
+
+
+def _column(rows, key):
+    return np.array([np.nan if r.get(key) is None else r[key] for r in rows], dtype=float)
+
+
+def plot_gain_map(ax, maps: dict, paper: dict | None = PAPER_FIG8, necessary=None, falsified=None):
+    """Certified ``delta_min`` and ``delta_max`` against the gain ``C`` (the paper's Fig. 8).
+
+    Parameters
+    ----------
+    ax : matplotlib Axes
+    maps : dict
+        ``label -> rows`` of :func:`repswitch.robustness.region.gain_map` (e.g. quadratic
+        linear, quadratic bisection, switched), one line style each.
+    paper : dict, optional
+        The paper's best point (drawn as an error bar).
+    necessary : rows, optional
+        Rows with ``spectral_min``/``spectral_max``: per-mode spectral-radius bounds (shaded).
+    falsified : list of (C, delta_lo, delta_hi), optional
+        Outer bounds from destabilising switching sequences (crosses).
+    """
+    if necessary is not None:
+        C = _column(necessary, "C")
+        ax.fill_between(C, _column(necessary, "spectral_min"), _column(necessary, "spectral_max"),
+                        color="0.9", label="each mode stable (necessary)")
+    for k, (label, rows) in enumerate(maps.items()):
+        C = _column(rows, "C")
+        style = dict(color=f"C{k}", marker="os^dv"[k % 5], ms=4)
+        ax.plot(C, _column(rows, "delta_max"), "-", label=label, **style)
+        ax.plot(C, _column(rows, "delta_min"), "-", **style)
+    if falsified:
+        f = np.array([(c, np.nan if lo is None else lo, np.nan if hi is None else hi) for c, lo, hi in falsified],
+                     dtype=float)
+        ax.plot(f[:, 0], f[:, 1], "kx", label="destabilising switching found")
+        ax.plot(f[:, 0], f[:, 2], "kx")
+    if paper is not None:
+        ax.errorbar([paper["C"]], [0.5 * (paper["delta_min"] + paper["delta_max"])],
+                    yerr=[[0.5 * (paper["delta_max"] - paper["delta_min"])]] * 2, fmt="none", ecolor="k",
+                    capsize=6, lw=2, label=f"paper: C = {paper['C']:g}, [{paper['delta_min']}, {paper['delta_max']}]")
+    ax.axhline(0, color="k", lw=0.5)
+    ax.set_xlabel("feedback gain C")
+    ax.set_ylabel("certified δ bounds")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7, loc="best")
+    return ax
+
+
+def plot_region(ax, boundaries: dict, points: dict | None = None, paper: dict | None = PAPER_FIG8,
+                necessary=None):
+    """Boundary of the certified region in the ``(delta_min, delta_max)`` plane.
+
+    Parameters
+    ----------
+    boundaries : dict
+        ``label -> [(delta_max, lowest delta_min), ...]`` of
+        :func:`repswitch.robustness.region.region_boundary`.
+    points : dict, optional
+        ``label -> (delta_min, delta_max)`` (search results) drawn as markers.
+    necessary : (float, float), optional
+        Spectral-radius limits, drawn as a dashed box.
+    """
+    for k, (label, pts) in enumerate(boundaries.items()):
+        p = np.array(pts, dtype=float)
+        ax.plot(p[:, 1], p[:, 0], "-", color=f"C{k}", label=label)
+        ax.fill_betweenx(p[:, 0], p[:, 1], 0, color=f"C{k}", alpha=0.12)
+    for k, (label, (lo, hi)) in enumerate((points or {}).items()):
+        ax.plot([lo], [hi], "os^dv"[k % 5], color="k", mfc="none", label=label)
+    if paper is not None:
+        ax.plot([paper["delta_min"]], [paper["delta_max"]], "r*", ms=10, label="paper (Fig. 8)")
+    if necessary is not None:
+        lo, hi = necessary
+        ax.plot([lo, lo, 0], [0, hi, hi], "k--", lw=0.8, label="spectral-radius limit")
+    ax.set_xlabel("δmin")
+    ax.set_ylabel("δmax")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7, loc="best")
+    return ax
