@@ -3,17 +3,16 @@
 The recorded displacement (the emulator's, or a user's own CSV of time and
 displacement) is resampled to the loop rate and used as the output disturbance ``D``
 of the control model ``Yd = (1 + delta) P̂ U + D`` with ``P̂ = Ts z^-4 / (1 - z^-1)``
-(§III-A, eq. (21)); the controller is :class:`repswitch.schemes.SchemeController`.
+(§III-A, eq. (21)) and simulated by :func:`repswitch.schemes.simulate_signals`.
 """
 from __future__ import annotations
 
 import numpy as np
 
 from ._validate import check_finite, check_positive
-from .difference import DifferenceEquation, sparse_terms
 from .plants import endoscope_axis
 from .prc import RepetitiveController
-from .schemes import SchemeController, SimulationResult
+from .schemes import SimulationResult, simulate_signals
 from .switching import DEFAULT_NOISE_STD, SwitchingLaw, default_sigma
 
 __all__ = ["resample", "estimate_period", "replay", "rms_before_after"]
@@ -97,24 +96,14 @@ def replay(d, Ts: float, scheme: str, period: float, *, t_on: float | None = Non
     prc = RepetitiveController(model, N)
     if switching is None and scheme == "switching":
         switching = SwitchingLaw(default_sigma(prc, check_positive(noise_std, "noise_std")))
-    ctrl = SchemeController(scheme, prc, C, Cref, switching)
-    gain = (1.0 + check_finite(delta, "delta")) * model.b
-    plant = DifferenceEquation(sparse_terms(gain, offset=model.d), sparse_terms(model.a[1:], offset=1))
     r = np.zeros_like(d) if reference is None else np.asarray(reference, dtype=float)
     if r.shape != d.shape:
         raise ValueError(f"reference must have the shape of d {d.shape}, got {r.shape}")
     k_on = int(round((period if t_on is None else check_finite(t_on, "t_on")) / Ts))
-    rows = []
-    for k in range(d.size):
-        yp = plant.output()
-        y = yp + d[k]
-        sig = ctrl.step(r[k], y, k >= k_on)
-        plant.push(sig[0], yp)
-        rows.append((y,) + tuple(float(v) for v in sig))
-    cols = dict(zip(("y",) + SchemeController.SIGNALS, np.array(rows, dtype=float).T))
-    settings = dict(ctrl.settings(), t_on=k_on * Ts, delta=delta)
-    return SimulationResult(t=np.arange(d.size) * Ts, r=r, d=d, **cols, scheme=scheme, delta=delta,
-                            settings=settings)
+    res = simulate_signals(scheme, prc, r, d, Ts=Ts, k_on=k_on, delta=check_finite(delta, "delta"), C=C, Cref=Cref,
+                           switching=switching)
+    res.settings["delta"] = delta
+    return res
 
 
 def rms_before_after(result: SimulationResult, t0: float) -> tuple[float, float]:

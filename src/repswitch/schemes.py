@@ -38,7 +38,7 @@ from .prc import RepetitiveController
 from .scenarios import Scenario
 from .switching import FixedMode, SwitchingLaw, default_sigma, detector_filter
 
-__all__ = ["SCHEMES", "SchemeController", "SimulationResult", "simulate", "CSV_COLUMNS"]
+__all__ = ["SCHEMES", "SchemeController", "SimulationResult", "simulate", "simulate_signals", "CSV_COLUMNS"]
 
 SCHEMES = ("prc", "feedforward", "feedback", "switching")
 
@@ -250,7 +250,7 @@ def _simulate_samples(controller: SchemeController, plant: DiscretePlant, gain, 
 def simulate(scheme: str, scenario: Scenario, prc: RepetitiveController, *, delta=0.0,
              plant: DiscretePlant | None = None, C=4.0, Cref=4.0,
              switching: SwitchingLaw | None = None, method: str = "block") -> SimulationResult:
-    """Simulate one architecture of the paper sample by sample.
+    """Simulate one architecture of the paper sample by sample on a scenario.
 
     Parameters
     ----------
@@ -276,15 +276,40 @@ def simulate(scheme: str, scenario: Scenario, prc: RepetitiveController, *, delt
         computed a block at a time and the fast loop by ``lfilter``; ``"sample"``:
         the per-sample :class:`SchemeController` (the reference implementation).
     """
+    if not isinstance(scenario, Scenario):
+        raise ValueError(f"scenario must be a Scenario, got {type(scenario).__name__}")
+    Ts = check_same_ts(model=prc.Ts, scenario=scenario.Ts) if isinstance(prc, RepetitiveController) else None
+    res = simulate_signals(scheme, prc, scenario.reference(), scenario.disturbance(), Ts=Ts, k_on=scenario.k_on,
+                           noise=scenario.noise(), delta=delta, plant=plant, C=C, Cref=Cref, switching=switching,
+                           method=method)
+    res.settings.update(scenario=scenario.name, t_on=scenario.t_on, noise_std=scenario.noise_std,
+                        seed=scenario.seed)
+    return res
+
+
+def simulate_signals(scheme: str, prc: RepetitiveController, r, d, *, Ts: float | None = None, k_on: int = 0,
+                     noise=None, delta=0.0, plant: DiscretePlant | None = None, C=4.0, Cref=4.0,
+                     switching: SwitchingLaw | None = None, method: str = "block") -> SimulationResult:
+    """Simulate a scheme on given signals ``R[k]`` and ``D[k]`` (e.g. a recorded motion).
+
+    ``r`` and ``d`` (px) are sampled at ``Ts`` (default: the model's); the PRC acts and
+    learns from sample ``k_on``; ``noise`` (px) is added to the measured output.  The
+    other parameters are those of :func:`simulate`.
+    """
     if method not in ("block", "sample"):
         raise ValueError(f"method must be 'block' or 'sample', got {method!r}")
     controller = SchemeController(scheme, prc, C, Cref, switching)
-    if not isinstance(scenario, Scenario):
-        raise ValueError(f"scenario must be a Scenario, got {type(scenario).__name__}")
     plant = prc.model if plant is None else plant
     if not isinstance(plant, DiscretePlant):
         raise ValueError(f"plant must be a DiscretePlant, got {type(plant).__name__}")
-    Ts = check_same_ts(plant=plant.Ts, model=prc.Ts, scenario=scenario.Ts)
+    Ts = check_same_ts(plant=plant.Ts, model=prc.Ts, signals=prc.Ts if Ts is None else Ts)
+    r_sig = np.asarray(r, dtype=float)
+    d_sig = np.asarray(d, dtype=float)
+    if d_sig.ndim != 1 or r_sig.shape != d_sig.shape or not np.all(np.isfinite(d_sig)) \
+            or not np.all(np.isfinite(r_sig)):
+        raise ValueError(f"r and d must be finite 1-D arrays of the same length, got shapes {r_sig.shape}, "
+                         f"{d_sig.shape}")
+    dn = d_sig if noise is None else d_sig + np.asarray(noise, dtype=float)
     delta_arr = np.asarray(delta, dtype=float)
     if delta_arr.ndim > 1 or delta_arr.size == 0:
         raise ValueError(f"delta must be a number or a non-empty 1-D array, got shape {delta_arr.shape}")
@@ -292,19 +317,13 @@ def simulate(scheme: str, scenario: Scenario, prc: RepetitiveController, *, delt
         raise ValueError(f"delta must be finite, got {delta!r}")
     batch = delta_arr.ndim == 1
     gain = (1.0 + delta_arr) if batch else 1.0 + float(delta_arr)
-
-    r_sig = scenario.reference()
-    d_sig = scenario.disturbance()
-    dn = d_sig + scenario.noise()
     if method == "block":
-        gains = np.atleast_1d(gain)
-        out = simulate_blocks(scheme, prc, plant, gains, _lti_zinv(C, Ts, "C"), _lti_zinv(Cref, Ts, "Cref"),
-                              controller.switching, r_sig, dn, scenario.k_on)
+        out = simulate_blocks(scheme, prc, plant, np.atleast_1d(gain), _lti_zinv(C, Ts, "C"),
+                              _lti_zinv(Cref, Ts, "Cref"), controller.switching, r_sig, dn, k_on)
         if not batch:
             out = {c: v[0] for c, v in out.items()}
     else:
-        out = _simulate_samples(controller, plant, gain, r_sig, dn, scenario.k_on, delta_arr.size if batch else None)
-    settings = controller.settings()
-    settings.update(scenario=scenario.name, t_on=scenario.t_on, noise_std=scenario.noise_std, seed=scenario.seed)
-    return SimulationResult(t=scenario.t.copy(), r=r_sig, d=d_sig, **out, scheme=scheme,
+        out = _simulate_samples(controller, plant, gain, r_sig, dn, k_on, delta_arr.size if batch else None)
+    settings = dict(controller.settings(), t_on=k_on * Ts)
+    return SimulationResult(t=np.arange(r_sig.size) * Ts, r=r_sig.copy(), d=d_sig.copy(), **out, scheme=scheme,
                             delta=delta_arr.copy() if batch else float(delta_arr), settings=settings)
