@@ -73,12 +73,12 @@ def main(argv=None):
             print(f"     C = {r['C']:4g}  [{r['delta_min']:+.4f}, {r['delta_max']:+.4f}]  {r['solves']:3d} solves "
                   f"{r['seconds']:6.1f} s")
 
-    print("== cost against N: one quadratic test on [-0.325, 0.3], C = 4 (first-order, vertex start)")
+    print("== cost against N: one quadratic test on [-0.325, 0.3], C = 4 (first-order)")
     print(f"  {'N':>4s} {'order':>6s} {'unknowns':>9s} {'verdict':>14s} {'margin':>10s} {'seconds':>8s} {'peak MiB':>9s}")
     table = []
     for N in (int(n) for n in args.ns.split(",")):
         modes = loop_polytope(N, 4.0)
-        r, s, mem = timed_test(FirstOrderTest(modes, start="vertices"))
+        r, s, mem = timed_test(FirstOrderTest(modes))
         unknowns = modes.n * (modes.n + 1) // 2
         table.append({"N": N, "order": modes.n, "unknowns": unknowns, "verdict": r.verdict,
                       "margin": r.checked_margin, "seconds": s, "peak_mib": mem})

@@ -50,10 +50,15 @@ def _rho(M) -> float:
     return float(np.max(np.abs(np.linalg.eigvals(M))))
 
 
-def worst_sequence(modes: AffineModes, delta: float, max_length: int = 6, max_dwell: int = 30) -> Destabiliser:
-    """Largest ``rho(product)^(1/L)`` over the sequences of the module docstring at ``delta``."""
+def worst_sequence(modes: AffineModes, delta: float, max_length: int = 6, max_dwell: int = 30,
+                   dwell_step: int = 1) -> Destabiliser:
+    """Largest ``rho(product)^(1/L)`` over the sequences of the module docstring at ``delta``.
+
+    Dwell times ``a, b`` run over ``1, 1 + dwell_step, ...`` up to ``max_dwell``.
+    """
     max_length = check_int(max_length, "max_length", minimum=1)
     max_dwell = check_int(max_dwell, "max_dwell", minimum=1)
+    dwell_step = check_int(dwell_step, "dwell_step", minimum=1)
     A = modes.at(delta)
     best = Destabiliser(delta, -np.inf, ())
     products = {(): np.eye(modes.n)}
@@ -74,7 +79,7 @@ def worst_sequence(modes: AffineModes, delta: float, max_length: int = 6, max_dw
         for m in (0, 1):
             for _ in range(max_dwell):
                 powers[m].append(A[m] @ powers[m][-1])
-        for a, b in itertools.product(range(1, max_dwell + 1), repeat=2):
+        for a, b in itertools.product(range(1, max_dwell + 1, dwell_step), repeat=2):
             g = _rho(powers[1][b] @ powers[0][a]) ** (1.0 / (a + b))
             if g > best.growth:
                 best = Destabiliser(delta, g, (0,) * a + (1,) * b)

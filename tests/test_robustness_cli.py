@@ -1,0 +1,52 @@
+"""``repswitch lmi-map`` and ``repswitch certify`` at a small N (fast)."""
+import json
+
+import pytest
+
+from repswitch.cli import main
+
+
+def test_lmi_map_json(tmp_path, capsys):
+    out = tmp_path / "map.json"
+    assert main(["lmi-map", "--N", "7", "--gains", "4,6", "--method", "linear", "--test", "quadratic",
+                 "--json", str(out)]) == 0
+    data = json.loads(out.read_text())
+    assert [g["C"] for g in data["gains"]] == [4.0, 6.0]
+    for g in data["gains"]:
+        assert {"C", "delta_min", "delta_max", "solves", "seconds"} <= set(g)
+        assert g["delta_min"] < 0 < g["delta_max"]
+        assert g["spectral_min"] <= g["delta_min"] and g["delta_max"] <= g["spectral_max"]
+        # linear search: bounds on the 0.025 grid
+        assert abs(g["delta_max"] / 0.025 - round(g["delta_max"] / 0.025)) < 1e-9
+    assert "C = 4" in capsys.readouterr().err  # progress on the terminal
+
+
+def test_certify_json(tmp_path):
+    out = tmp_path / "cert.json"
+    assert main(["certify", "--N", "7", "--C", "4", "--delta-min", "-0.325", "--delta-max", "0.3",
+                 "--json", str(out)]) == 0
+    data = json.loads(out.read_text())
+    assert data["certified"] is True and data["verdict"] == "certified"
+    assert data["checked_margin"] >= data["margin"] and data["solver_status"] == "optimal"
+    assert {"seconds", "N", "order"} <= set(data)
+    assert max(data["vertex_spectral_radius"].values()) < 1
+
+
+def test_certify_refutes_beyond_the_spectral_limit(tmp_path):
+    out = tmp_path / "cert.json"
+    main(["certify", "--N", "7", "--C", "4", "--delta-min", "-0.3", "--delta-max", "0.8", "--json", str(out)])
+    data = json.loads(out.read_text())
+    assert data["certified"] is False and data["verdict"] == "not certified"
+
+
+@pytest.mark.parametrize("argv, word", [
+    (["certify", "--N", "7", "--delta-min", "0.3", "--delta-max", "-0.3"], "delta_min must be <= delta_max"),
+    (["certify", "--N", "7", "--C", "nan"], "--C"),
+    (["certify", "--N", "2"], "N must be"),
+    (["lmi-map", "--N", "7", "--gains", "4,x"], "--gains"),
+])
+def test_bad_input_is_a_clean_error(tmp_path, capsys, argv, word):
+    with pytest.raises(SystemExit) as exc:
+        main(argv + ["--json", str(tmp_path / "x.json")])
+    assert exc.value.code == 2
+    assert word in capsys.readouterr().err
