@@ -39,6 +39,7 @@ def main(argv=None):
     ap.add_argument("--ns", default="15,25,50,75,100,125")
     ap.add_argument("--reference", action=argparse.BooleanOptionalAction, default=True,
                     help="also time the interior-point (cvxpy/Clarabel) test at N = 15")
+    ap.add_argument("--maps-json", default=None, help="also write the rows of both maps to this JSON file")
     args = ap.parse_args(argv)
     gains = [float(g) for g in args.gains.split(",")]
     out = {}
@@ -59,9 +60,11 @@ def main(argv=None):
         out["test_n15_clarabel_verdict"] = r.verdict
 
     print(f"== Fig. 8 map, N = 15, {len(gains)} gains")
+    all_rows = {}
     for method in ("bisection", "linear"):
         start = time.perf_counter()
         rows = gain_map(15, gains, method=method)
+        all_rows[method] = rows
         s = time.perf_counter() - start
         out[f"map_{method}_s"] = s
         out[f"map_{method}_solves"] = sum(r["solves"] for r in rows)
@@ -73,6 +76,9 @@ def main(argv=None):
             print(f"     C = {r['C']:4g}  [{r['delta_min']:+.4f}, {r['delta_max']:+.4f}]  {r['solves']:3d} solves "
                   f"{r['seconds']:6.1f} s")
 
+    if args.maps_json:
+        with open(args.maps_json, "w") as fh:
+            json.dump(all_rows, fh, indent=1)
     print("== cost against N: one quadratic test on [-0.325, 0.3], C = 4 (first-order)")
     print(f"  {'N':>4s} {'order':>6s} {'unknowns':>9s} {'verdict':>14s} {'margin':>10s} {'seconds':>8s} {'peak MiB':>9s}")
     table = []

@@ -97,7 +97,7 @@ def run_certify(args) -> int:
            for d in (lo, hi) for m, A in enumerate(modes.at(d))}
     out = result.summary()
     out.update({"N": N, "C": C, "order": modes.n, "gain_at": args.gain_at, "test": args.test,
-                "backend": args.backend, "dual_bound": getattr(result, "dual_bound", None),
+                "backend": args.backend,
                 "vertex_spectral_radius": rho, "seconds": time.perf_counter() - start,
                 "solve_seconds": result.seconds})
     with open(args.json, "w") as fh:

@@ -6,6 +6,7 @@
 * :mod:`.certificate` — verdicts and the independent ``eigvalsh`` re-check;
 * :mod:`.lmi` — the LMIs in cvxpy (reference, small ``N``);
 * :mod:`.firstorder` — a fast common-Lyapunov search with primal and dual certificates;
+* :mod:`.piecewise` — certificates per sub-interval for a constant ``delta`` (vertex-dependent);
 * :mod:`.search` — the paper's linear search and a bisection on the same path;
 * :mod:`.region` — Fig. 8 map over gains and the certified region of the plane;
 * :mod:`.spectral` — exact per-mode stability intervals (necessary);

@@ -51,6 +51,10 @@ class LyapunovResult:
         ``(delta_min, delta_max)`` tested.
     message : str
         Why the verdict is what it is.
+    iterations : int or None
+        Solver iterations.
+    dual_bound : float or None
+        Upper bound on the best achievable margin from a dual certificate (first-order test).
     """
 
     verdict: str
@@ -64,6 +68,7 @@ class LyapunovResult:
     interval: tuple = (0.0, 0.0)
     message: str = ""
     iterations: int | None = None
+    dual_bound: float | None = None
 
     @property
     def certified(self) -> bool:
@@ -76,7 +81,7 @@ class LyapunovResult:
                 "solver_margin": self.solver_margin, "checked_margin": self.checked_margin,
                 "solver": self.solver, "solver_status": self.solver_status, "seconds": self.seconds,
                 "delta_min": self.interval[0], "delta_max": self.interval[1],
-                "iterations": self.iterations, "message": self.message}
+                "iterations": self.iterations, "dual_bound": self.dual_bound, "message": self.message}
 
 
 def recheck(Ps, conditions) -> float:

@@ -186,7 +186,5 @@ class FirstOrderTest:
         else:
             verdict, status = INCONCLUSIVE, "max_rounds"
             msg = f"margin in [{primal:.3g}, {dual:.3g}] after {self.rounds} rounds: undecided"
-        result = LyapunovResult(verdict, self.margin, primal, primal, self.solver, status, Ps, seconds, (lo, hi),
-                                msg, iterations)
-        result.dual_bound = dual
-        return result
+        return LyapunovResult(verdict, self.margin, primal, primal, self.solver, status, Ps, seconds, (lo, hi),
+                              msg, iterations, float(dual))

@@ -113,9 +113,7 @@ class LMITest:
 
     def result(self, status, t, Ps, interval, seconds) -> LyapunovResult:
         """The verdict from a solver answer; the certificate is re-checked by eigvalsh."""
-        stats = self.problem.solver_stats if status.startswith(("optimal", "infeasible", "unbounded",
-                                                                 "user_limit")) else None
-        iterations = getattr(stats, "num_iters", None)
+        iterations = getattr(getattr(self.problem, "solver_stats", None), "num_iters", None)
         name = f"cvxpy/{self.solver}"
         if any(P is None for P in Ps):
             return LyapunovResult(INCONCLUSIVE, self.margin, None, None, name, status, [], seconds,

@@ -89,7 +89,6 @@ def _linear_leg(check, point, step, leg, limit):
 
 def _bisection_leg(check, point, tol, leg, limit):
     """Largest certified ``s`` to within ``tol`` on ``[0, limit]`` (``point(0)`` certified)."""
-    lo, m_lo = 0.0, None
     if tol > limit:
         return 0.0
     ok, m = check(*point(tol), leg)
