@@ -179,3 +179,9 @@ def test_bad_interval():
         FirstOrderTest(STABLE_PAIR)(0.3, -0.3)
     with pytest.raises(ValueError, match="delta_max"):
         FirstOrderTest(STABLE_PAIR)(0.0, float("nan"))
+
+
+def test_marginal_mode_is_not_called_destabilising():
+    marginal = AffineModes.certain(np.array([[1.0, 0.0], [0.0, 0.5]]), np.array([[0.5, 0.0], [0.0, 1.0]]))
+    w = worst_sequence(marginal, 0.0, max_length=3, max_dwell=3)
+    assert w.growth == pytest.approx(1.0) and not w.destabilising

@@ -21,7 +21,10 @@ import numpy as np
 from .._validate import check_int, check_positive
 from .polytope import AffineModes
 
-__all__ = ["Destabiliser", "worst_sequence", "falsification_interval"]
+__all__ = ["Destabiliser", "worst_sequence", "falsification_interval", "GROWTH_TOL"]
+
+#: Growth per sample that counts as destabilising: ``rho^(1/L) > 1 + GROWTH_TOL``.
+GROWTH_TOL = 1e-9
 
 
 @dataclass
@@ -43,7 +46,8 @@ class Destabiliser:
 
     @property
     def destabilising(self) -> bool:
-        return self.growth > 1.0
+        """Growth above 1 beyond rounding (``1 + 1e-9``): a marginal mode is not counted."""
+        return self.growth > 1.0 + GROWTH_TOL
 
 
 def _rho(M) -> float:
