@@ -57,6 +57,8 @@ def register(sub) -> None:
     c.add_argument("--delta-min", type=float, default=-0.325)
     c.add_argument("--delta-max", type=float, default=0.3)
     c.add_argument("--test", choices=("quadratic", "switched"), default="quadratic")
+    c.add_argument("--rounds", type=int, default=7, help="first-order: smoothing levels (budget)")
+    c.add_argument("--max-iter", type=int, default=200, help="first-order: L-BFGS iterations per level")
     c.set_defaults(func=run_certify)
 
 
@@ -92,7 +94,8 @@ def run_certify(args) -> int:
     _progress(f"building the N = {N} loop (C = {C:g}, delta in [{lo:g}, {hi:g}], gain at {args.gain_at})")
     modes = loop_polytope(N, C, gain_at=args.gain_at)
     _progress(f"closed-loop order {modes.n}: {modes.n * (modes.n + 1) // 2} unknowns per P; solving")
-    result = make_test(modes, args.test, args.backend, args.margin)(lo, hi)
+    budget = {"rounds": args.rounds, "max_iter": args.max_iter} if args.backend == "first-order" else {}
+    result = make_test(modes, args.test, args.backend, args.margin, **budget)(lo, hi)
     rho = {f"mode{m + 1}_delta{d:+g}": float(np.max(np.abs(np.linalg.eigvals(A))))
            for d in (lo, hi) for m, A in enumerate(modes.at(d))}
     out = result.summary()
