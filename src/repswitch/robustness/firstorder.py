@@ -53,7 +53,7 @@ class _SoftMargin:
         return [np.eye(self.n) * (1.0 - shift) + S[k] for k in range(self.K)]
 
     def evaluate(self, x, beta):
-        """``(f_beta, [G_k], min eigenvalue)`` at ``x``."""
+        """``(f_beta, [G_k])`` at ``x``: the smoothed margin and its gradient per certificate."""
         Ps = self.certificates(x)
         eigs = []
         for i, A, j in self.conditions:
@@ -68,10 +68,10 @@ class _SoftMargin:
             W = (U * (w / Z)) @ U.T
             G[i] += W
             G[j] -= A @ W @ A.T
-        return f, G, lowest
+        return f, G
 
     def objective(self, x, beta):
-        f, G, _ = self.evaluate(x, beta)
+        f, G = self.evaluate(x, beta)
         grad = np.stack([0.5 * (g + g.T) for g in G])
         grad -= np.eye(self.n) * (np.trace(grad, axis1=1, axis2=2).sum() / (self.K * self.n))
         return -f, -grad.ravel()
@@ -167,7 +167,7 @@ class FirstOrderTest:
             x, iterations = res.x, iterations + res.nit
             Ps = soft.certificates(x)
             primal = recheck(Ps, conds)
-            _, G, _ = soft.evaluate(x, beta)
+            _, G = soft.evaluate(x, beta)
             dual = self.K * self.modes.n * max(np.linalg.eigvalsh(0.5 * (g + g.T))[-1] for g in G)
             if primal >= self.margin or dual < self.margin:
                 break

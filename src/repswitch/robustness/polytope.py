@@ -91,9 +91,9 @@ class AffineModes:
     def lyapunov_scaled(self, delta: float = 0.0) -> tuple["AffineModes", np.ndarray]:
         """Rescale the state by the nominal modes' Lyapunov function.
 
-        ``P0 = sum_i X_i`` with ``A_i(delta)' X_i A_i(delta) - X_i = -I`` is a Lyapunov
-        matrix of the nominal switched loop (when one exists it is a common one as soon
-        as the modes are close); ``S = P0^(1/2)`` makes ``P = I`` the starting guess and
+        ``P0 = sum_i X_i`` with ``A_i(delta)' X_i A_i(delta) - X_i = -I`` sums the modes'
+        Lyapunov matrices (not necessarily a common one); ``S = P0^(1/2)`` makes ``P = I`` the
+        starting guess and
         keeps the certificate ``P`` of (16) well conditioned (in the raw coordinates its
         trace under ``P >= I`` is ~1e5).  Definiteness is invariant under the congruence
         ``P_raw = S' P S``.  Returns the scaled modes and ``S``.
