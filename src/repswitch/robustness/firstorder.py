@@ -99,7 +99,7 @@ class FirstOrderTest:
     beta0 : float
         First smoothing level.
     warm_start : bool
-        Start each test from the previous certificate (consecutive intervals of a search).
+        Start each test from the last certificate found (consecutive intervals of a search).
     start : {"nominal", "vertices"}
         Coordinates the ascent starts from ``P = I`` in: the nominal loop's Lyapunov function
         (fixed, allows warm starts), or, recomputed for each interval, the sum of the
@@ -158,6 +158,7 @@ class FirstOrderTest:
         conds = vertex_conditions(modes, self.kind, lo, hi)
         soft = _SoftMargin(conds, self.K, self.modes.n)
         size = self.K * self.modes.n ** 2
+        # warm start from the last *certified* point: a refuted interval's iterate is a poor start
         x = self._x if (self.warm_start and self._x is not None and self._x.size == size) else np.zeros(size)
         beta, iterations = self.beta0, 0
         primal = dual = -np.inf
@@ -173,7 +174,8 @@ class FirstOrderTest:
                 break
             beta *= 8.0
         seconds = time.perf_counter() - start
-        self._x = x
+        if primal >= self.margin:
+            self._x = x
         Ps = soft.certificates(x)
         if S is not None:  # back to the coordinates of self.modes
             Ps = [S.T @ P @ S for P in Ps]
