@@ -3,6 +3,10 @@ PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
+# One BLAS thread per process: on 2 cores, threaded BLAS makes the small dense matrices of the
+# closed loops up to 10x slower (measured); override with `make ... OPENBLAS_NUM_THREADS=2`.
+OPENBLAS_NUM_THREADS ?= 1
+export OPENBLAS_NUM_THREADS
 
 .PHONY: venv reproduce book-html mathjax test bench data clean
 
@@ -41,8 +45,10 @@ $(MATHJAX):
 test: $(STAMP)
 	$(VENV)/bin/pytest -q
 
+# Benchmarks print their figures, the last line of each is one JSON object (lmi.py takes ~15-30 min).
 bench: $(STAMP)
 	$(PY) benchmarks/simulate.py
+	$(PY) benchmarks/lmi.py
 
 clean:
 	rm -rf out book/_build book/executed
