@@ -176,8 +176,9 @@ class DiscretePlant:
     def to_tf(self):
         """python-control ``TransferFunction`` with ``dt = Ts`` (low order only).
 
-        Built from the polynomials in ``z``: ``P(z) = gain * z^(n-d-nb+1) ...``; safe
-        for the plant itself (order ``deg + d``), never used for the long PRC delays.
+        Both polynomials are multiplied by ``z^n``, ``n = max(na, nb + d)``, to give
+        ``P(z) = gain * sum b_i z^(n-d-i) / sum a_i z^(n-i)``.  Safe for the plant itself
+        (low order); the long PRC delays are never built this way.
         """
         import control
 

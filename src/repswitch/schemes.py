@@ -183,9 +183,9 @@ class SchemeController:
         self._ref = scheme != "prc"
         self._fb = scheme in ("feedback", "switching")
         self._ff_to_plant = scheme == "feedforward"
-        self._ref_model = _plant_difference(prc.model, 1.0)
+        self._ref_model = _plant_difference(prc.model, 1.0) if self._ref else None
         self._cref = _as_difference(Cref, Ts, "Cref") if self._ref else None
-        self._fb_model = _plant_difference(prc.model, 1.0)
+        self._fb_model = _plant_difference(prc.model, 1.0) if self._fb else None
         self._c = _as_difference(C, Ts, "C") if self._fb else None
 
     def step(self, r, y, active=True):
