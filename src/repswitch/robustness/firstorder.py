@@ -36,9 +36,6 @@ from .lmi import DEFAULT_MARGIN, check_margin, prepared_modes
 from .polytope import AffineModes, check_interval
 from .._validate import check_int
 
-#: L-BFGS iterations between two eigvalsh re-checks of the current iterate (early stop).
-_CHECK_EVERY = 5
-
 __all__ = ["FirstOrderTest"]
 
 
@@ -165,17 +162,8 @@ class FirstOrderTest:
         x = self._x if (self.warm_start and self._x is not None and self._x.size == size) else np.zeros(size)
         beta, iterations = self.beta0, 0
         primal = dual = -np.inf
-        def stop_when_certified(xk):
-            # a feasible P is all that is needed: stop as soon as the eigvalsh re-check passes
-            nonlocal checked
-            checked += 1
-            if checked % _CHECK_EVERY == 0 and recheck(soft.certificates(xk), conds) >= self.margin:
-                raise StopIteration
-
         for _ in range(self.rounds):
-            checked = 0
             res = scipy.optimize.minimize(soft.objective, x, args=(beta,), jac=True, method="L-BFGS-B",
-                                          callback=stop_when_certified,
                                           options={"maxiter": self.max_iter, "gtol": 1e-12, "ftol": 1e-15})
             x, iterations = res.x, iterations + res.nit
             Ps = soft.certificates(x)
