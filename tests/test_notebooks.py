@@ -8,7 +8,6 @@ numerical assertions below are for the notebooks of issue 3 and skip when one is
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import pytest
 

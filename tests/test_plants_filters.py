@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from repswitch.filters import ZeroPhaseFIR, paper_q, unit_q
-from repswitch.plants import DiscretePlant, endoscope_axis
+from repswitch.plants import DiscretePlant
 
 W = np.linspace(0.05, 78.0, 57)  # rad/s, below the Nyquist frequency pi/Ts = 78.5 rad/s
 

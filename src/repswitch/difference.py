@@ -52,11 +52,6 @@ class DifferenceEquation:
         self._bufs = ([0.0] * self.size, [0.0] * self.size)
         self._k = 0
 
-    @property
-    def strictly_proper(self) -> bool:
-        """No lag-0 term in the numerator."""
-        return all(l > 0 for l, _ in self.num)
-
     def output(self, u=0.0):
         """``y[k]`` given the current input ``u[k]``."""
         k, n, bufs = self._k, self.size, self._bufs
@@ -74,13 +69,6 @@ class DifferenceEquation:
 
     def step(self, u):
         """``y[k]`` for input ``u[k]``, then advance."""
-        k, n = self._k, self.size
-        ub, yb = self._bufs
-        acc = self._direct * u
-        for which, lag, c in self._terms:
-            acc = acc + c * self._bufs[which][(k - lag) % n]
-        i = k % n
-        ub[i] = u
-        yb[i] = acc
-        self._k = k + 1
-        return acc
+        y = self.output(u)
+        self.push(u, y)
+        return y

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import time
 
-import numpy as np
 
 from .._validate import check_positive
 from .firstorder import FirstOrderTest
