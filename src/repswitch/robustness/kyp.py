@@ -1,0 +1,253 @@
+"""Quadratic stability (16) through a multiplier and the KYP lemma: no ``n x n`` unknown to search.
+
+Both uncertainties of the switched loop are scalar and enter through rank-one channels:
+``A(delta, s) = A0 + B Delta (I - D Delta)^-1 C`` with ``Delta = diag(delta, s)``, ``s = 0``
+switch open (Fig. 9), ``s = 1`` closed (Fig. 10).  With ``z = C x + D w`` and ``w = Delta z``,
+a symmetric multiplier ``Pi`` (4 x 4, on ``(z, w)``) with
+
+* ``[I; Delta]' Pi [I; Delta] >= 0`` at the four vertices of the box
+  ``[delta_min, delta_max] x [0, 1]`` and ``(Pi_ww)_ii <= 0`` (concave along each parameter, so
+  the vertices suffice: ``(z, w)' Pi (z, w) >= 0`` for every admissible pair), and
+* the frequency-domain inequality ``[G; I]* Pi [G; I] < 0`` on the unit circle, ``G(z) = C (zI -
+  A0)^-1 B + D``,
+
+gives, by the KYP lemma, a ``P`` with ``[A0 B; I 0]' diag(P, -P) [A0 B; I 0] + [C D; 0 I]' Pi
+[C D; 0 I] < 0``, hence ``V(x+) - V(x) < -(z, w)' Pi (z, w) <= 0``: ``P`` is a common Lyapunov
+function of *every* ``A(delta, s)`` of the box, in particular of the four vertices of (16).
+This is the full-block S-procedure (Scherer, 2001) with a concavity restriction: a *sufficient*
+condition for (16), with 10 unknowns instead of ``n (n + 1) / 2`` (34 000 at ``N = 125``).
+
+:class:`MultiplierTest` finds ``Pi`` by maximising the frequency-domain margin ``gamma`` on a
+grid (a second-order-cone programme in cvxpy), constructs ``P`` from the stabilising solution
+of the discrete Riccati equation of that KYP inequality (``scipy.linalg.solve_discrete_are``,
+``O(n^3)``), and certifies only if :func:`~.certificate.recheck` (``eigvalsh``) confirms the
+four vertex LMIs of (16) with the required margin: the frequency grid, the solver's accuracy
+and the Riccati solver are never trusted.  A failure (``gamma <= 0``) means that no multiplier
+of this class exists on the grid; it does not refute (16).
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import cvxpy as cp
+import numpy as np
+import scipy.linalg
+
+from .._validate import check_int
+from .certificate import CERTIFIED, INCONCLUSIVE, NOT_CERTIFIED, LyapunovResult, recheck
+from .conditions import vertex_conditions
+from .lmi import DEFAULT_MARGIN, check_margin, prepared_modes
+from .polytope import AffineModes, check_interval
+
+__all__ = ["UncertainLFT", "loop_lft", "frequency_grid", "MultiplierTest"]
+
+#: Riccati strictness terms tried, largest first (``V(x+) - V(x) <= -eta |x|^2``).
+ETAS = tuple(10.0 ** (-k / 2) for k in range(2, 19))
+
+
+@dataclass(frozen=True)
+class UncertainLFT:
+    """``x+ = A x + B w``, ``z = C x + D w``, ``w = diag(delta, s) z`` (two scalar channels)."""
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+
+    def closed(self, delta: float, s: float) -> np.ndarray:
+        """``A + B Delta (I - D Delta)^-1 C``: the state matrix at ``(delta, s)``."""
+        Delta = np.diag([delta, s])
+        return self.A + self.B @ Delta @ np.linalg.solve(np.eye(2) - self.D @ Delta, self.C)
+
+    def frequency_response(self, w: np.ndarray, chunk: int = 64) -> np.ndarray:
+        """``G(e^{jw}) = C (e^{jw} I - A)^-1 B + D`` for every ``w``: an array ``(len(w), 2, 2)``.
+
+        Evaluated on the Hessenberg form of ``A`` (one orthogonal similarity, then a batched
+        solve per chunk of frequencies): accurate where an eigendecomposition of the nearly
+        defective loop is not.
+        """
+        H, Z = scipy.linalg.hessenberg(self.A, calc_q=True)
+        ZB, CZ = Z.T @ self.B, self.C @ Z
+        n = self.A.shape[0]
+        out = np.empty((len(w), 2, 2), dtype=complex)
+        for k in range(0, len(w), chunk):
+            z = np.exp(1j * np.asarray(w[k:k + chunk]))
+            M = z[:, None, None] * np.eye(n) - H
+            out[k:k + chunk] = CZ @ np.linalg.solve(M, np.broadcast_to(ZB, (len(z),) + ZB.shape)) + self.D
+        return out
+
+
+def _rank_one(M: np.ndarray, what: str):
+    U, s, Vt = np.linalg.svd(M)
+    if s[0] == 0 or (len(s) > 1 and s[1] > 1e-9 * s[0]):
+        raise ValueError(f"the {what} direction of the loop must have rank one, singular values {s[:3]}")
+    r = np.sqrt(s[0])
+    return U[:, 0] * r, Vt[0] * r
+
+
+def loop_lft(modes: AffineModes) -> UncertainLFT:
+    """The LFT of a two-mode loop whose gain error and switch enter through rank-one channels.
+
+    ``A_mode(delta) = A0[mode] + delta Ad[mode]`` with ``Ad[0] = b1 c1'`` (gain error),
+    ``A0[1] - A0[0] = b2 c2'`` (switch) and a possible cross term ``Ad[1] - Ad[0] =
+    d12 b1 c2'`` (the gain error also scales the switched signal when ``delta`` sits at the
+    plant input); reconstructed exactly or rejected.
+    """
+    if not isinstance(modes, AffineModes) or modes.n_modes != 2:
+        raise ValueError("modes must be an AffineModes with two switch modes")
+    b1, c1 = _rank_one(modes.Ad[0], "gain-error")
+    b2, c2 = _rank_one(modes.A0[1] - modes.A0[0], "switch")
+    cross = modes.Ad[1] - modes.Ad[0]
+    d12 = float(b1 @ cross @ c2) / float((b1 @ b1) * (c2 @ c2))
+    lft = UncertainLFT(modes.A0[0], np.column_stack([b1, b2]), np.vstack([c1, c2]),
+                       np.array([[0.0, d12], [0.0, 0.0]]))
+    scale = max(1.0, max(np.abs(a).max() for a in modes.A0 + modes.Ad))
+    for delta in (-0.5, 0.5):
+        for s in (0, 1):
+            err = np.abs(lft.closed(delta, s) - modes.at(delta)[s]).max()
+            if err > 1e-9 * scale:
+                raise ValueError(f"the loop is not an LFT in (delta, switch) of this form (residual {err:.2e})")
+    return lft
+
+
+def frequency_grid(A: np.ndarray, points: int) -> np.ndarray:
+    """``points`` uniform frequencies in ``[0, pi]`` plus the pole angles of ``A`` and their neighbours."""
+    points = check_int(points, "points", minimum=2)
+    ang = np.abs(np.angle(np.linalg.eigvals(A)))
+    near = [np.clip(ang + d, 0.0, np.pi) for d in (-1e-4, 0.0, 1e-4)]
+    return np.unique(np.concatenate([np.linspace(0.0, np.pi, points)] + near))
+
+
+def _symmetric_basis(m: int):
+    """Basis ``E_k`` of the symmetric ``m x m`` matrices and the index ``k`` of each entry ``(i, j)``."""
+    basis, index = [], {}
+    for i in range(m):
+        for j in range(i, m):
+            E = np.zeros((m, m))
+            E[i, j] = E[j, i] = 1.0
+            index[i, j] = index[j, i] = len(basis)
+            basis.append(E)
+    return np.array(basis), index
+
+
+def _psd2(p00, p11, p01):
+    """``[[p00, p01], [p01, p11]] >= 0`` as one second-order cone (vectorised over rows)."""
+    return cp.SOC(p00 + p11, cp.vstack([2 * p01, p00 - p11]), axis=0)
+
+
+class MultiplierTest:
+    """Quadratic-stability test (16) by a full-block multiplier, the KYP lemma and a Riccati equation.
+
+    Same interface and verdicts as :class:`~repswitch.robustness.lmi.LMITest` (``kind`` is
+    always ``"quadratic"``); see the module docstring.  The frequency response and the
+    multiplier programme are built once per loop; each interval only changes two cvxpy
+    parameters.
+
+    Parameters
+    ----------
+    modes : AffineModes
+        The two switch modes ``A_i(delta)`` (rank-one gain-error and switch channels).
+    margin : float
+        Normalised margin the re-checked certificate must reach.
+    points : int, optional
+        Uniform frequency points in ``[0, pi]`` (default ``12 n``), plus the pole angles.
+    solver : str
+        cvxpy conic solver of the multiplier programme.
+    """
+
+    kind = "quadratic"
+
+    def __init__(self, modes: AffineModes, margin: float = DEFAULT_MARGIN, points: int | None = None,
+                 solver: str = "CLARABEL"):
+        self.margin = check_margin(margin)
+        if solver not in cp.installed_solvers():
+            raise ValueError(f"solver must be one of {cp.installed_solvers()}, got {solver!r}")
+        self.solver = solver
+        self.modes, self.scaling = prepared_modes(modes, True)
+        self.lft = loop_lft(self.modes)
+        self.frequencies = frequency_grid(self.lft.A, 12 * self.modes.n if points is None else points)
+        self._build(self.lft.frequency_response(self.frequencies))
+
+    def _build(self, G):
+        basis, k = _symmetric_basis(4)
+        T = np.concatenate([G, np.broadcast_to(np.eye(2), G.shape)], axis=1)  # [G; I], (F, 4, 2)
+        H = np.einsum("fai,kab,fbj->fijk", np.conj(T), basis, T)  # [G; I]* E_k [G; I], (F, 2, 2, 10)
+        pi, gamma = cp.Variable(len(basis), name="pi"), cp.Variable(name="gamma")
+        # -([G; I]* Pi [G; I] + gamma I) >= 0 at every frequency: Hermitian 2 x 2 as a cone
+        a, b = -(H[:, 0, 0].real @ pi) - gamma, -(H[:, 1, 1].real @ pi) - gamma
+        c = -(H[:, 0, 1] @ pi)
+        cons = [cp.SOC(a + b, cp.vstack([2 * cp.real(c), 2 * cp.imag(c), a - b]), axis=0),
+                pi[k[2, 2]] <= 0, pi[k[3, 3]] <= 0, cp.norm(pi) <= 1]
+        self._d, self._d2 = cp.Parameter(2, name="delta_ends"), cp.Parameter(2, name="delta_ends_squared")
+        P = lambda i, j: pi[k[i, j]]  # noqa: E731
+        for e in range(2):
+            d, d2 = self._d[e], self._d2[e]
+            for s in (0.0, 1.0):
+                # [I; Delta]' Pi [I; Delta] >= 0 at the vertex Delta = diag(d, s)
+                f00 = P(0, 0) + 2 * d * P(0, 2) + d2 * P(2, 2)
+                f11 = P(1, 1) + 2 * s * P(1, 3) + s * s * P(3, 3)
+                f01 = P(0, 1) + s * P(0, 3) + d * P(1, 2) + s * d * P(2, 3)
+                cons.append(_psd2(f00, f11, f01))
+        self._pi, self._gamma, self._basis = pi, gamma, basis
+        self._problem = cp.Problem(cp.Maximize(gamma), cons)
+
+    def _riccati(self, Pi):
+        """Largest-strictness ``P`` of the KYP inequality whose (16) re-check passes, and its margin."""
+        A, B, C, D = self.lft.A, self.lft.B, self.lft.C, self.lft.D
+        n = A.shape[0]
+        CD = np.block([[C, D], [np.zeros((2, n)), np.eye(2)]])
+        Th = CD.T @ Pi @ CD
+        Q, S, R = Th[:n, :n], Th[:n, n:], Th[n:, n:]
+        best = (None, -np.inf, None)
+        for eta in ETAS:
+            try:
+                # A'XA - X - (A'XB + S)(B'XB + R)^-1(B'XA + S') + Q + eta I = 0 in scipy's sign
+                # convention with X = -P (the "maximising w" Riccati of the KYP inequality)
+                X = scipy.linalg.solve_discrete_are(A, B, -(Q + eta * np.eye(n)), -R, s=-S)
+            except (np.linalg.LinAlgError, ValueError):
+                continue
+            P = -0.5 * (X + X.T)
+            m = recheck([P], self._conditions)
+            if m > best[1]:
+                best = (P, m, eta)
+            if m >= self.margin:
+                break
+        return best
+
+    def __call__(self, delta_min: float, delta_max: float) -> LyapunovResult:
+        """Test the interval ``[delta_min, delta_max]``."""
+        lo, hi = check_interval(delta_min, delta_max)
+        start = time.perf_counter()
+        self._d.value = np.array([lo, hi])
+        self._d2.value = np.array([lo * lo, hi * hi])
+        name = f"kyp/{self.solver}"
+        try:
+            self._problem.solve(solver=self.solver)
+            status = str(self._problem.status)
+        except cp.error.SolverError as exc:
+            status = f"solver_error: {exc}"
+        gamma = self._gamma.value
+        if self._pi.value is None or gamma is None:
+            return LyapunovResult(INCONCLUSIVE, self.margin, None, None, name, status, [],
+                                  time.perf_counter() - start, (lo, hi),
+                                  f"multiplier programme status {status!r}: no multiplier returned")
+        gamma = float(gamma)
+        if gamma <= 0:
+            verdict = NOT_CERTIFIED if status == "optimal" else INCONCLUSIVE
+            return LyapunovResult(verdict, self.margin, gamma, None, name, status, [], time.perf_counter() - start,
+                                  (lo, hi), f"no multiplier on the {len(self.frequencies)}-point grid "
+                                  f"(best frequency margin {gamma:.3g}, status {status!r}); the multiplier "
+                                  "test is sufficient only: (16) is not refuted")
+        self._conditions = vertex_conditions(self.modes, "quadratic", lo, hi)
+        Pi = np.tensordot(self._pi.value, self._basis, axes=1)
+        P, checked, eta = self._riccati(Pi)
+        seconds = time.perf_counter() - start
+        if P is not None and checked >= self.margin:
+            return LyapunovResult(CERTIFIED, self.margin, gamma, checked, name, status, [P], seconds, (lo, hi),
+                                  f"Riccati certificate (eta = {eta:.1e}) re-checked by eigvalsh on the four "
+                                  f"vertex LMIs (16): margin {checked:.3g} (multiplier status {status!r})")
+        return LyapunovResult(INCONCLUSIVE, self.margin, gamma, None if P is None else checked, name, status,
+                              [] if P is None else [P], seconds, (lo, hi),
+                              f"multiplier found (frequency margin {gamma:.3g}) but no Riccati solution passes "
+                              f"the eigvalsh re-check (best {checked:.3g}): not certified")
