@@ -26,8 +26,9 @@ def _common(p) -> None:
     p.add_argument("--N", type=int, default=15, help="samples per period of the PRC (paper's Fig. 8: 15)")
     p.add_argument("--gain-at", choices=("input", "output"), default="input",
                    help="where 1 + delta enters the plant realisation (same transfer function)")
-    p.add_argument("--backend", choices=("first-order", "cvxpy"), default="first-order",
-                   help="fast first-order search (default) or interior point through cvxpy (small N)")
+    p.add_argument("--backend", choices=("kyp", "first-order", "cvxpy"), default=None,
+                   help="multiplier + KYP Riccati certificate (default for --test quadratic), first-order "
+                        "Lyapunov search (default for --test switched), or interior point through cvxpy (small N)")
     p.add_argument("--margin", type=float, default=1e-6,
                    help="normalised LMI margin: smallest eigenvalue / mean eigenvalue of P")
     p.add_argument("--json", required=True, help="output JSON file")
@@ -62,10 +63,17 @@ def register(sub) -> None:
     c.set_defaults(func=run_certify)
 
 
+def _backend(args) -> str:
+    if args.backend is not None:
+        return args.backend
+    return "kyp" if args.test == "quadratic" else "first-order"
+
+
 def run_map(args) -> int:
     from ..robustness.region import gain_map
 
     N = check_int(args.N, "--N", minimum=1)
+    args.backend = _backend(args)
     start = time.perf_counter()
     rows = gain_map(N, args.gains, method=args.method, kind=args.test, gain_at=args.gain_at,
                     backend=args.backend, margin=args.margin, step=args.step, tol=args.tol, progress=_progress)
@@ -88,6 +96,7 @@ def run_certify(args) -> int:
     from ..robustness.region import make_test
 
     N = check_int(args.N, "--N", minimum=1)
+    args.backend = _backend(args)
     C = check_finite(args.C, "--C")
     lo, hi = check_interval(args.delta_min, args.delta_max)
     start = time.perf_counter()

@@ -55,6 +55,10 @@ class LyapunovResult:
         Solver iterations.
     dual_bound : float or None
         Upper bound on the best achievable margin from a dual certificate (first-order test).
+    signed_margin : float or None
+        A margin that is continuous in the interval and changes sign where the test starts to
+        fail (multiplier test: the frequency-domain margin ``gamma``); the bisection's secant
+        step uses it when present, else ``checked_margin``.
     """
 
     verdict: str
@@ -69,6 +73,7 @@ class LyapunovResult:
     message: str = ""
     iterations: int | None = None
     dual_bound: float | None = None
+    signed_margin: float | None = None
 
     @property
     def certified(self) -> bool:
@@ -81,7 +86,8 @@ class LyapunovResult:
                 "solver_margin": self.solver_margin, "checked_margin": self.checked_margin,
                 "solver": self.solver, "solver_status": self.solver_status, "seconds": self.seconds,
                 "delta_min": self.interval[0], "delta_max": self.interval[1],
-                "iterations": self.iterations, "dual_bound": self.dual_bound, "message": self.message}
+                "iterations": self.iterations, "dual_bound": self.dual_bound,
+                "signed_margin": self.signed_margin, "message": self.message}
 
 
 def recheck(Ps, conditions) -> float:

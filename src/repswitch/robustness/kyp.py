@@ -18,7 +18,9 @@ This is the full-block S-procedure (Scherer, 2001) with a concavity restriction:
 condition for (16), with 10 unknowns instead of ``n (n + 1) / 2`` (34 000 at ``N = 125``).
 
 :class:`MultiplierTest` finds ``Pi`` by maximising the frequency-domain margin ``gamma`` on a
-grid (a second-order-cone programme in cvxpy), constructs ``P`` from the stabilising solution
+grid (a second-order-cone programme in cvxpy; ``Pi`` is normalised by ``trace Pi_ww = -1``, so
+that ``gamma`` is a *signed* margin, continuous in the interval, which the bisection's secant
+step uses, and ``||pi|| <= 1000``), constructs ``P`` from the stabilising solution
 of the discrete Riccati equation of that KYP inequality (``scipy.linalg.solve_discrete_are``,
 ``O(n^3)``), and certifies only if :func:`~.certificate.recheck` (``eigvalsh``) confirms the
 four vertex LMIs of (16) with the required margin: the frequency grid, the solver's accuracy
@@ -42,8 +44,14 @@ from .polytope import AffineModes, check_interval
 
 __all__ = ["UncertainLFT", "loop_lft", "frequency_grid", "MultiplierTest"]
 
+#: Bound on ``||pi||`` that keeps the multiplier programme bounded (with ``trace Pi_ww = -1``).
+PI_BOUND = 1e3
+
 #: Riccati strictness terms tried, largest first (``V(x+) - V(x) <= -eta |x|^2``).
 ETAS = tuple(10.0 ** (-k / 2) for k in range(2, 19))
+
+#: Bisection steps on ``log(eta)`` between the largest solvable and smallest unsolvable grid ``eta``.
+REFINE = 3
 
 
 @dataclass(frozen=True)
@@ -178,7 +186,7 @@ class MultiplierTest:
         a, b = -(H[:, 0, 0].real @ pi) - gamma, -(H[:, 1, 1].real @ pi) - gamma
         c = -(H[:, 0, 1] @ pi)
         cons = [cp.SOC(a + b, cp.vstack([2 * cp.real(c), 2 * cp.imag(c), a - b]), axis=0),
-                pi[k[2, 2]] <= 0, pi[k[3, 3]] <= 0, cp.norm(pi) <= 1]
+                pi[k[2, 2]] <= 0, pi[k[3, 3]] <= 0, pi[k[2, 2]] + pi[k[3, 3]] == -1, cp.norm(pi) <= PI_BOUND]
         self._d, self._d2 = cp.Parameter(2, name="delta_ends"), cp.Parameter(2, name="delta_ends_squared")
         P = lambda i, j: pi[k[i, j]]  # noqa: E731
         for e in range(2):
@@ -192,27 +200,57 @@ class MultiplierTest:
         self._pi, self._gamma, self._basis = pi, gamma, basis
         self._problem = cp.Problem(cp.Maximize(gamma), cons)
 
+    def _solve(self, Q, S, R, eta):
+        """``(P, re-checked margin)`` from the Riccati equation with strictness ``eta``; ``(None, -inf)`` if unsolvable."""
+        A, B = self.lft.A, self.lft.B
+        try:
+            # A'XA - X - (A'XB + S)(B'XB + R)^-1 (B'XA + S') + Q + eta I = 0 in scipy's sign
+            # convention with X = -P (the "maximising w" Riccati equation of the KYP inequality)
+            X = scipy.linalg.solve_discrete_are(A, B, -(Q + eta * np.eye(A.shape[0])), -R, s=-S)
+        except (np.linalg.LinAlgError, ValueError):
+            return None, -np.inf
+        P = -0.5 * (X + X.T)
+        return P, recheck([P], self._conditions)
+
     def _riccati(self, Pi):
-        """Largest-strictness ``P`` of the KYP inequality whose (16) re-check passes, and its margin."""
-        A, B, C, D = self.lft.A, self.lft.B, self.lft.C, self.lft.D
-        n = A.shape[0]
+        """``(P, re-checked margin, eta)`` for the largest strictness ``eta`` that gives a valid ``P``."""
+        C, D = self.lft.C, self.lft.D
+        n = C.shape[1]
         CD = np.block([[C, D], [np.zeros((2, n)), np.eye(2)]])
         Th = CD.T @ Pi @ CD
         Q, S, R = Th[:n, :n], Th[:n, n:], Th[n:, n:]
-        best = (None, -np.inf, None)
-        for eta in ETAS:
-            try:
-                # A'XA - X - (A'XB + S)(B'XB + R)^-1(B'XA + S') + Q + eta I = 0 in scipy's sign
-                # convention with X = -P (the "maximising w" Riccati of the KYP inequality)
-                X = scipy.linalg.solve_discrete_are(A, B, -(Q + eta * np.eye(n)), -R, s=-S)
-            except (np.linalg.LinAlgError, ValueError):
-                continue
-            P = -0.5 * (X + X.T)
-            m = recheck([P], self._conditions)
-            if m > best[1]:
-                best = (P, m, eta)
-            if m >= self.margin:
-                break
+        tried = {}
+
+        def attempt(k):
+            if k not in tried:
+                P, m = self._solve(Q, S, R, ETAS[k])
+                tried[k] = (P, m, ETAS[k])
+            return tried[k][0] is not None
+
+        # the certificate's margin grows with eta up to the largest eta for which the (stricter)
+        # Riccati equation is still solvable: bisect for that eta on the grid ETAS (smallest last)
+        lo, hi = 0, len(ETAS) - 1  # ETAS[hi] is the smallest eta
+        if attempt(hi):
+            while hi - lo > 1:
+                mid = (lo + hi) // 2
+                if attempt(mid):
+                    hi = mid
+                else:
+                    lo = mid
+            attempt(lo)
+        best = max(tried.values(), key=lambda r: r[1])
+        if best[0] is not None and lo in tried and tried[lo][0] is None:
+            # refine between the largest solvable and the smallest unsolvable eta of the grid
+            good, bad = np.log(ETAS[hi]), np.log(ETAS[lo])
+            for _ in range(REFINE):
+                mid = 0.5 * (good + bad)
+                P, m = self._solve(Q, S, R, float(np.exp(mid)))
+                if P is None:
+                    bad = mid
+                    continue
+                good = mid
+                if m > best[1]:
+                    best = (P, m, float(np.exp(mid)))
         return best
 
     def __call__(self, delta_min: float, delta_max: float) -> LyapunovResult:
@@ -231,12 +269,12 @@ class MultiplierTest:
         if self._pi.value is None or gamma is None:
             return LyapunovResult(INCONCLUSIVE, self.margin, None, None, name, status, [],
                                   time.perf_counter() - start, (lo, hi),
-                                  f"multiplier programme status {status!r}: no multiplier returned")
+                                  message=f"multiplier programme status {status!r}: no multiplier returned")
         gamma = float(gamma)
         if gamma <= 0:
             verdict = NOT_CERTIFIED if status == "optimal" else INCONCLUSIVE
             return LyapunovResult(verdict, self.margin, gamma, None, name, status, [], time.perf_counter() - start,
-                                  (lo, hi), f"no multiplier on the {len(self.frequencies)}-point grid "
+                                  (lo, hi), signed_margin=gamma, message=f"no multiplier on the {len(self.frequencies)}-point grid "
                                   f"(best frequency margin {gamma:.3g}, status {status!r}); the multiplier "
                                   "test is sufficient only: (16) is not refuted")
         self._conditions = vertex_conditions(self.modes, "quadratic", lo, hi)
@@ -245,9 +283,9 @@ class MultiplierTest:
         seconds = time.perf_counter() - start
         if P is not None and checked >= self.margin:
             return LyapunovResult(CERTIFIED, self.margin, gamma, checked, name, status, [P], seconds, (lo, hi),
-                                  f"Riccati certificate (eta = {eta:.1e}) re-checked by eigvalsh on the four "
+                                  signed_margin=gamma, message=f"Riccati certificate (eta = {eta:.1e}) re-checked by eigvalsh on the four "
                                   f"vertex LMIs (16): margin {checked:.3g} (multiplier status {status!r})")
         return LyapunovResult(INCONCLUSIVE, self.margin, gamma, None if P is None else checked, name, status,
-                              [] if P is None else [P], seconds, (lo, hi),
-                              f"multiplier found (frequency margin {gamma:.3g}) but no Riccati solution passes "
+                              [] if P is None else [P], seconds, (lo, hi), signed_margin=gamma,
+                              message=f"multiplier found (frequency margin {gamma:.3g}) but no Riccati solution passes "
                               f"the eigvalsh re-check (best {checked:.3g}): not certified")

@@ -14,6 +14,7 @@ import time
 
 from .._validate import check_positive
 from .firstorder import FirstOrderTest
+from .kyp import MultiplierTest
 from .lmi import DEFAULT_MARGIN, LMITest
 from .polytope import AffineModes, loop_polytope
 from .search import _bisection_leg, _Recorder, search_interval
@@ -21,16 +22,24 @@ from .spectral import mode_intervals
 
 __all__ = ["BACKENDS", "make_test", "search_limits", "gain_map", "region_boundary"]
 
-BACKENDS = ("first-order", "cvxpy")
+BACKENDS = ("kyp", "first-order", "cvxpy")
 
 
-def make_test(modes: AffineModes, kind: str = "quadratic", backend: str = "first-order",
+def make_test(modes: AffineModes, kind: str = "quadratic", backend: str = "kyp",
               margin: float = DEFAULT_MARGIN, **options):
     """A Lyapunov test callable ``test(delta_min, delta_max)``.
 
-    ``backend="first-order"`` is :class:`~.firstorder.FirstOrderTest` (fast, any ``N``),
-    ``"cvxpy"`` is :class:`~.lmi.LMITest` (interior point, small ``N``, the reference).
+    ``backend="kyp"`` is :class:`~.kyp.MultiplierTest` (quadratic test only: a multiplier on
+    the frequency response and a Riccati certificate; fast at any ``N``),
+    ``"first-order"`` is :class:`~.firstorder.FirstOrderTest` (quadratic or switched, any ``N``,
+    slow to decide near the boundary), ``"cvxpy"`` is :class:`~.lmi.LMITest` (interior point,
+    small ``N``, the reference).
     """
+    if backend == "kyp":
+        if kind != "quadratic":
+            raise ValueError(f"the kyp backend tests the quadratic condition (16) only, got kind {kind!r}; "
+                             "use backend 'first-order' or 'cvxpy' for the switched test")
+        return MultiplierTest(modes, margin, **options)
     if backend == "first-order":
         return FirstOrderTest(modes, kind, margin, **options)
     if backend == "cvxpy":
@@ -47,7 +56,7 @@ def search_limits(modes: AffineModes) -> tuple[float, float]:
 
 
 def gain_map(N: int, gains, method: str = "bisection", kind: str = "quadratic", q=None,
-             gain_at: str = "input", backend: str = "first-order", margin: float = DEFAULT_MARGIN,
+             gain_at: str = "input", backend: str = "kyp", margin: float = DEFAULT_MARGIN,
              step: float = 0.025, tol: float = 0.001, progress=None, **options) -> list[dict]:
     """Largest certified interval for every gain: the data behind Fig. 8.
 
@@ -110,9 +119,9 @@ def region_boundary(test, limits, uppers, tol: float = 0.001, progress=None) -> 
     for b in sorted(float(u) for u in uppers):
         if b < 0 or b >= limits[1]:
             raise ValueError(f"uppers must lie in [0, {limits[1]:.4f}) (the spectral bound), got {b}")
-        ok, _ = check(0.0, b, "corner")
+        ok, m = check(0.0, b, "corner")
         if not ok:
             break
-        a = _bisection_leg(check, lambda h, b=b: (-h, b), tol, "boundary", -limits[0])
+        a = _bisection_leg(check, lambda h, b=b: (-h, b), tol, "boundary", -limits[0], m)
         boundary.append((b, -a))
     return boundary

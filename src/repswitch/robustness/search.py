@@ -11,10 +11,11 @@ therefore follow the same explicit path from the nominal point ``(0, 0)``:
 3. *upper side*: then raise the upper bound alone (lower bound kept) until it fails.
 
 ``linear`` walks each leg in the paper's fixed steps (0.025); ``bisection`` brackets each leg
-between its last certified point and a failed one (first failure probe one tolerance away,
-then the spectral-radius bound of :mod:`.spectral` as the far end) and halves the bracket to
-the tolerance (0.001), taking a secant step on the signed margin instead of the midpoint when
-it falls well inside the bracket.  A certified interval is downward closed along every leg,
+between its last certified point and a failed one (the far end is the spectral-radius bound of
+:mod:`.spectral`) and shrinks the bracket to the tolerance (0.001) by safeguarded secant steps
+on the test's signed margin (:attr:`~.certificate.LyapunovResult.signed_margin`, else the
+re-checked margin), each confirmed one tolerance beyond, and by halving when the margins say
+nothing.  A certified interval is downward closed along every leg,
 so both converge to the same boundary point of each leg, to within their resolution.
 """
 from __future__ import annotations
@@ -65,12 +66,16 @@ class SearchResult:
 class _Recorder:
     def __init__(self, test, progress):
         self.test, self.progress, self.history = test, progress, []
+        self.last_certified = None  # margin of the last certified interval (start of the next leg)
 
     def __call__(self, lo, hi, leg):
         r = self.test(lo, hi)
-        margin = r.checked_margin if r.checked_margin is not None else -np.inf
+        margin = r.signed_margin if r.signed_margin is not None else r.checked_margin
+        margin = -np.inf if margin is None else margin
         self.history.append({"delta_min": lo, "delta_max": hi, "verdict": r.verdict, "margin": margin,
                              "seconds": r.seconds, "leg": leg})
+        if r.certified:
+            self.last_certified = margin
         if self.progress is not None:
             self.progress(f"  [{leg:8s}] [{lo:+.4f}, {hi:+.4f}] {r.verdict} (margin {margin:.2e}, {r.seconds:.2f} s)")
         return r.certified, margin
@@ -87,25 +92,56 @@ def _linear_leg(check, point, step, leg, limit):
     return s
 
 
-def _bisection_leg(check, point, tol, leg, limit):
-    """Largest certified ``s`` to within ``tol`` on ``[0, limit]`` (``point(0)`` certified)."""
-    if tol > limit:
-        return 0.0
-    ok, m = check(*point(tol), leg)
-    if not ok:
-        return 0.0
-    lo, m_lo, hi, m_hi = tol, m, limit, None
+def _root_guess(lo, m_lo, hi, m_hi, prev):
+    """Secant estimate of the sign change of the margin: regula falsi inside the bracket, else
+    extrapolation from the last two certified points; ``None`` when the margins say nothing."""
+    if m_hi is not None and np.isfinite(m_hi) and m_lo > m_hi:
+        return lo + (hi - lo) * m_lo / (m_lo - m_hi)
+    if prev is not None and np.isfinite(prev[1]) and prev[1] > m_lo:
+        return lo + m_lo * (lo - prev[0]) / (prev[1] - m_lo)
+    return None
+
+
+def _bisection_leg(check, point, tol, leg, limit, m_start):
+    """Largest certified ``s`` to within ``tol`` on ``[0, limit]``; ``point(0)`` is certified with margin ``m_start``.
+
+    The first probe is one tolerance out (it gives a slope); then each step tests the secant
+    estimate of where the margin changes sign (extrapolated from the last two certified points
+    until a failure brackets the sign change, and kept half a tolerance inside the bracket),
+    and after a bracketed secant step also the point one tolerance beyond it on the other side,
+    which closes the bracket when the estimate was within ``tol``.  The midpoint is taken when
+    there is no estimate or after two steps that did not halve the bracket.  ``limit`` itself is
+    never certifiable (the spectral bound) and is not tested.
+    """
+    lo, m_lo, hi, m_hi, prev, slow = 0.0, m_start, limit, None, None, 0
     while hi - lo > tol:
-        mid = 0.5 * (lo + hi)
-        if m_lo is not None and m_hi is not None and np.isfinite(m_hi) and m_lo > m_hi:
-            secant = lo + (hi - lo) * m_lo / (m_lo - m_hi)
-            if lo + 0.1 * (hi - lo) < secant < hi - 0.1 * (hi - lo):
-                mid = secant
-        ok, m = check(*point(mid), leg)
+        if prev is None and m_hi is None:  # first probe: one tolerance out, for a slope
+            ok, m = check(*point(tol), leg)
+            if not ok:
+                return lo
+            prev, lo, m_lo = (lo, m_lo), tol, m
+            continue
+        bracketed = m_hi is not None and np.isfinite(m_hi) and m_lo > m_hi
+        x = None if slow >= 2 else _root_guess(lo, m_lo, hi, m_hi, prev)
+        if x is None or not np.isfinite(x):
+            x, bracketed, slow = 0.5 * (lo + hi), False, 0
+        else:  # keep a secant step at least half a tolerance inside the bracket
+            x = min(max(x, lo + 0.5 * tol), hi - 0.5 * tol)
+        width = hi - lo
+        ok, m = check(*point(x), leg)
         if ok:
-            lo, m_lo = mid, m
+            prev, lo, m_lo = (lo, m_lo), x, m
+            y = lo + tol
         else:
-            hi, m_hi = mid, m
+            hi, m_hi = x, m
+            y = hi - tol
+        if bracketed and lo < y < hi:
+            ok, m = check(*point(y), leg)
+            if ok:
+                prev, lo, m_lo = (lo, m_lo), y, m
+            else:
+                hi, m_hi = y, m
+        slow = slow + 1 if hi - lo > 0.5 * width else 0  # two slow secant steps: bisect once
     return lo
 
 
@@ -145,7 +181,7 @@ def search_interval(test, method: str = "bisection", step: float = 0.025, tol: f
     if method == "linear":
         leg = lambda point, leg, limit: _linear_leg(check, point, step, leg, limit)  # noqa: E731
     else:
-        leg = lambda point, leg, limit: _bisection_leg(check, point, tol, leg, limit)  # noqa: E731
+        leg = lambda point, leg, limit: _bisection_leg(check, point, tol, leg, limit, check.last_certified)  # noqa: E731
     s = leg(lambda s: (-s, s), "diagonal", min(-lower, upper))
     a = s + leg(lambda h: (-s - h, s), "lower", -lower - s)
     b = s + leg(lambda h: (-a, s + h), "upper", upper - s)
