@@ -1,8 +1,17 @@
 """Cost of the robust-stability tests (issue 4): one test, the Fig. 8 map, cost against N.
 
 Run: ``.venv/bin/python benchmarks/lmi.py [--gains 1,...,10] [--ns 15,25,50,75,100,125]``.
-Prints a table and, on its last line, one JSON object with ``test_n15_s``, ``map_bisection_s``,
-``map_linear_s``, ``n125_s`` (and more).  Wall-clock figures depend on the machine and its load.
+Prints tables and, on its last line, one JSON object with ``test_n15_s``, ``map_bisection_s``,
+``map_linear_s``, ``n125_s`` (and more).  All methods run side by side in this one process;
+the ratios are what carries over to another machine, wall-clock figures depend on its load.
+
+* one quadratic test (16) at ``N = 15``, ``C = 4``, on the paper's interval: the multiplier /
+  KYP test (:class:`~repswitch.robustness.kyp.MultiplierTest`, the default backend), the
+  first-order Lyapunov search and, with ``--reference``, interior point (cvxpy/Clarabel);
+* the Fig. 8 map over ``--gains`` by the paper's linear search (step 0.025) and by bisection to
+  0.001, both with the default backend, for each realisation of the gain error;
+* cost against ``N``: time of building the loop and the test and of running it, and the peak
+  memory traced by ``tracemalloc`` in a second, traced, run (tracing slows Python down).
 """
 from __future__ import annotations
 
@@ -17,20 +26,99 @@ import time  # noqa: E402
 import tracemalloc  # noqa: E402
 
 from repswitch.robustness import FirstOrderTest, LMITest, loop_polytope  # noqa: E402
+from repswitch.robustness.kyp import MultiplierTest  # noqa: E402
 from repswitch.robustness.region import gain_map  # noqa: E402
 
 PAPER = (-0.325, 0.3)
 
 
-def timed_test(test, interval=PAPER):
-    """(result, seconds, peak MiB) of one test."""
+def timed(fn):
+    """``(value, seconds)`` of ``fn()`` (no memory tracing: tracemalloc slows Python code down)."""
+    start = time.perf_counter()
+    value = fn()
+    return value, time.perf_counter() - start
+
+
+def measured(fn):
+    """``(value, seconds, peak MiB)`` of ``fn()``, memory traced by tracemalloc."""
     tracemalloc.start()
     start = time.perf_counter()
-    r = test(*interval)
+    value = fn()
     seconds = time.perf_counter() - start
     peak = tracemalloc.get_traced_memory()[1] / 2 ** 20
     tracemalloc.stop()
-    return r, seconds, peak
+    return value, seconds, peak
+
+
+def one_test(out, reference):
+    print("== one quadratic test (16), N = 15, C = 4, delta in [-0.325, 0.3] (delta at the plant output)")
+    modes = loop_polytope(15, 4.0, gain_at="output")
+    tests = [("kyp (multiplier + Riccati)", "kyp", lambda: MultiplierTest(modes)),
+             ("first-order (L-BFGS)", "first_order", lambda: FirstOrderTest(modes, warm_start=False))]
+    if reference:
+        tests.append(("cvxpy/CLARABEL (interior point)", "clarabel", lambda: LMITest(modes)))
+    for label, key, make in tests:
+        test, build = timed(make)
+        r, s = timed(lambda: test(*PAPER))
+        margin = "none" if r.checked_margin is None else f"{r.checked_margin:.2e}"
+        print(f"  {label:32s} {r.verdict:14s} margin {margin:>9s}  build {build:6.2f} s  test {s:7.2f} s "
+              f"({r.solver_status})")
+        out[f"test_n15_{key}_s"], out[f"test_n15_{key}_build_s"] = s, build
+        out[f"test_n15_{key}_verdict"] = r.verdict
+    out["test_n15_s"] = out["test_n15_kyp_s"]
+    out["test_n15_verdict"] = out["test_n15_kyp_verdict"]
+    if "test_n15_first_order_s" in out:
+        out["test_n15_ratio_first_order_over_kyp"] = out["test_n15_first_order_s"] / out["test_n15_kyp_s"]
+
+
+def maps(out, gains, maps_json):
+    rows_all = {}
+    for gain_at in ("output", "input"):
+        print(f"== Fig. 8 map, N = 15, {len(gains)} gains, delta at the plant {gain_at}")
+        for method in ("bisection", "linear"):
+            rows, s = timed(lambda: gain_map(15, gains, method=method, gain_at=gain_at))
+            rows_all[f"{method}, {gain_at}"] = rows
+            best = max(rows, key=lambda r: r["delta_max"] - r["delta_min"])
+            solves = sum(r["solves"] for r in rows)
+            print(f"  {method:9s} {s:7.1f} s  {solves:4d} solves   best C = {best['C']:g}: "
+                  f"[{best['delta_min']:+.4f}, {best['delta_max']:+.4f}]")
+            for r in rows:
+                print(f"     C = {r['C']:4g}  [{r['delta_min']:+.4f}, {r['delta_max']:+.4f}]  {r['solves']:3d} solves "
+                      f"{r['seconds']:6.2f} s")
+            suffix = "" if gain_at == "output" else "_input"
+            out[f"map_{method}{suffix}_s"] = s
+            out[f"map_{method}{suffix}_solves"] = solves
+            out[f"map_{method}{suffix}_best"] = {k: best[k] for k in ("C", "delta_min", "delta_max")}
+        out[f"map_ratio_linear_over_bisection{'' if gain_at == 'output' else '_input'}"] = (
+            out[f"map_linear{'' if gain_at == 'output' else '_input'}_s"]
+            / out[f"map_bisection{'' if gain_at == 'output' else '_input'}_s"])
+    if maps_json:
+        with open(maps_json, "w") as fh:
+            json.dump(rows_all, fh, indent=1)
+
+
+def cost_against_n(out, ns):
+    print("== cost against N: one quadratic test (kyp) on [-0.325, 0.3], C = 4, delta at the plant input")
+    print(f"  {'N':>4s} {'order':>6s} {'unknowns':>9s} {'verdict':>14s} {'margin':>10s} {'build s':>8s} "
+          f"{'test s':>8s} {'peak MiB':>9s}")
+    table = []
+    for N in ns:
+        modes, poly_s = timed(lambda: loop_polytope(N, 4.0, gain_at="input"))
+        test, build = timed(lambda: MultiplierTest(modes))
+        r, s = timed(lambda: test(*PAPER))
+        _, _, mem = measured(lambda: MultiplierTest(modes)(*PAPER))  # again, memory traced
+        unknowns = modes.n * (modes.n + 1) // 2
+        margin = float("nan") if r.checked_margin is None else r.checked_margin
+        row = {"N": N, "order": modes.n, "unknowns_in_P": unknowns, "verdict": r.verdict, "margin": margin,
+               "polytope_s": poly_s, "build_s": build, "test_s": s, "seconds": poly_s + build + s,
+               "peak_mib": mem, "frequencies": len(test.frequencies)}
+        table.append(row)
+        print(f"  {N:4d} {modes.n:6d} {unknowns:9d} {r.verdict:>14s} {margin:10.2e} {poly_s + build:8.2f} "
+              f"{s:8.2f} {row['peak_mib']:9.1f}")
+        if N == 125:
+            out["n125_s"], out["n125_verdict"], out["n125_peak_mib"] = row["seconds"], r.verdict, row["peak_mib"]
+            out["n125_margin"] = margin
+    out["cost_vs_N"] = table
 
 
 def main(argv=None):
@@ -38,60 +126,13 @@ def main(argv=None):
     ap.add_argument("--gains", default="1,2,3,4,5,6,7,8,9,10")
     ap.add_argument("--ns", default="15,25,50,75,100,125")
     ap.add_argument("--reference", action=argparse.BooleanOptionalAction, default=True,
-                    help="also time the interior-point (cvxpy/Clarabel) test at N = 15")
-    ap.add_argument("--maps-json", default=None, help="also write the rows of both maps to this JSON file")
+                    help="also time the interior-point (cvxpy/Clarabel) test at N = 15 (~20 s)")
+    ap.add_argument("--maps-json", default=None, help="also write the rows of the maps to this JSON file")
     args = ap.parse_args(argv)
-    gains = [float(g) for g in args.gains.split(",")]
     out = {}
-
-    print("== one quadratic test (16), N = 15, C = 4, delta in [-0.325, 0.3]")
-    modes = loop_polytope(15, 4.0)
-    for label, test in (("first-order (nominal start)", FirstOrderTest(modes)),
-                        ("first-order (vertex start)", FirstOrderTest(modes, start="vertices"))):
-        r, s, mem = timed_test(test)
-        print(f"  {label:34s} {r.verdict:14s} margin {r.checked_margin:.2e}  {s:7.2f} s  {mem:7.1f} MiB")
-        out.setdefault("test_n15_s", s)
-        out.setdefault("test_n15_verdict", r.verdict)
-    if args.reference:
-        r, s, mem = timed_test(LMITest(modes))
-        print(f"  {'cvxpy/CLARABEL (reference)':34s} {r.verdict:14s} margin {r.checked_margin:.2e}  {s:7.2f} s  "
-              f"{mem:7.1f} MiB  ({r.solver_status}, {r.iterations} IP iterations)")
-        out["test_n15_clarabel_s"] = s
-        out["test_n15_clarabel_verdict"] = r.verdict
-
-    print(f"== Fig. 8 map, N = 15, {len(gains)} gains")
-    all_rows = {}
-    for method in ("bisection", "linear"):
-        start = time.perf_counter()
-        rows = gain_map(15, gains, method=method)
-        all_rows[method] = rows
-        s = time.perf_counter() - start
-        out[f"map_{method}_s"] = s
-        out[f"map_{method}_solves"] = sum(r["solves"] for r in rows)
-        best = max(rows, key=lambda r: r["delta_max"] - r["delta_min"])
-        out[f"map_{method}_best"] = {k: best[k] for k in ("C", "delta_min", "delta_max")}
-        print(f"  {method:9s} {s:7.1f} s  {out[f'map_{method}_solves']:4d} solves   best C = {best['C']:g}: "
-              f"[{best['delta_min']:+.4f}, {best['delta_max']:+.4f}]")
-        for r in rows:
-            print(f"     C = {r['C']:4g}  [{r['delta_min']:+.4f}, {r['delta_max']:+.4f}]  {r['solves']:3d} solves "
-                  f"{r['seconds']:6.1f} s")
-
-    if args.maps_json:
-        with open(args.maps_json, "w") as fh:
-            json.dump(all_rows, fh, indent=1)
-    print("== cost against N: one quadratic test on [-0.325, 0.3], C = 4 (first-order)")
-    print(f"  {'N':>4s} {'order':>6s} {'unknowns':>9s} {'verdict':>14s} {'margin':>10s} {'seconds':>8s} {'peak MiB':>9s}")
-    table = []
-    for N in (int(n) for n in args.ns.split(",")):
-        modes = loop_polytope(N, 4.0)
-        r, s, mem = timed_test(FirstOrderTest(modes))
-        unknowns = modes.n * (modes.n + 1) // 2
-        table.append({"N": N, "order": modes.n, "unknowns": unknowns, "verdict": r.verdict,
-                      "margin": r.checked_margin, "seconds": s, "peak_mib": mem})
-        print(f"  {N:4d} {modes.n:6d} {unknowns:9d} {r.verdict:>14s} {r.checked_margin:10.2e} {s:8.2f} {mem:9.1f}")
-        if N == 125:
-            out["n125_s"], out["n125_verdict"], out["n125_peak_mib"] = s, r.verdict, mem
-    out["cost_vs_N"] = table
+    one_test(out, args.reference)
+    maps(out, [float(g) for g in args.gains.split(",")], args.maps_json)
+    cost_against_n(out, [int(n) for n in args.ns.split(",")])
     print(json.dumps(out))
 
 

@@ -161,6 +161,23 @@ def test_03_reference_change_is_invisible_to_the_prc(executed):
 
 
 @pytest.mark.notebook
+def test_06_fig8_map_reproduced_by_certified_multiplier_tests(executed):
+    data = _results(executed, "06_lmi_robustness_map")
+    r = data["results"]
+    assert r["paper_interval_c4_verdict"] == "certified" and r["paper_interval_c4_margin"] >= 1e-6
+    assert r["c4_output_linear"] == pytest.approx([-0.325, 0.3], abs=1e-9)     # Fig. 8, exactly
+    assert r["best_C_output_linear"] == 4.0
+    lo, hi = r["c4_output_bisection"]                                           # same region, finer path
+    assert -0.325 - 1e-9 < lo < -0.3 and 0.3 <= hi < 0.325
+    assert r["c4_input_linear"] == pytest.approx([-0.375, 0.35], abs=1e-9)     # the other realisation
+    assert r["spectral_limits_c4"][1] == pytest.approx(0.5016, abs=1e-3)
+    ref = r["cross_check_n_reference"]                                          # interior point vs multiplier
+    assert ref["kyp"][0] == "certified" and ref["kyp"][1] != "certified"
+    assert _claims(data)["fig8-best-gain"]["status"] == "✓"
+    assert _claims(data)["fig8-interval-c4"]["status"] == "✓"
+
+
+@pytest.mark.notebook
 def test_04_feedback_repeats_the_push_one_period_later(executed):
     r = _results(executed, "04_feedback_decoupling")["results"]
     assert 0.9 < r["repetition_ratio"]["0"] < 1.0                # Fig. 5: repeated on the next period

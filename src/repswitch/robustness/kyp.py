@@ -50,8 +50,8 @@ PI_BOUND = 1e3
 #: Riccati strictness terms tried, largest first (``V(x+) - V(x) <= -eta |x|^2``).
 ETAS = tuple(10.0 ** (-k / 2) for k in range(2, 19))
 
-#: Bisection steps on ``log(eta)`` between the largest solvable and smallest unsolvable grid ``eta``.
-REFINE = 3
+#: Refinement steps on ``log(eta)`` around the best grid ``eta``.
+REFINE = 2
 
 
 @dataclass(frozen=True)
@@ -98,18 +98,26 @@ def loop_lft(modes: AffineModes) -> UncertainLFT:
     """The LFT of a two-mode loop whose gain error and switch enter through rank-one channels.
 
     ``A_mode(delta) = A0[mode] + delta Ad[mode]`` with ``Ad[0] = b1 c1'`` (gain error),
-    ``A0[1] - A0[0] = b2 c2'`` (switch) and a possible cross term ``Ad[1] - Ad[0] =
-    d12 b1 c2'`` (the gain error also scales the switched signal when ``delta`` sits at the
-    plant input); reconstructed exactly or rejected.
+    ``A0[1] - A0[0] = b2 c2'`` (switch) and a possible cross term ``Ad[1] - Ad[0]``, either
+    ``d12 b1 c2'`` (the gain error also scales the switched signal: ``delta`` at the plant
+    input) or ``d21 b2 c1'`` (the switched signal sees the gain error through a feedthrough of
+    the learning filter, ``N = m + d``); reconstructed exactly or rejected.
     """
     if not isinstance(modes, AffineModes) or modes.n_modes != 2:
         raise ValueError("modes must be an AffineModes with two switch modes")
     b1, c1 = _rank_one(modes.Ad[0], "gain-error")
     b2, c2 = _rank_one(modes.A0[1] - modes.A0[0], "switch")
     cross = modes.Ad[1] - modes.Ad[0]
-    d12 = float(b1 @ cross @ c2) / float((b1 @ b1) * (c2 @ c2))
-    lft = UncertainLFT(modes.A0[0], np.column_stack([b1, b2]), np.vstack([c1, c2]),
-                       np.array([[0.0, d12], [0.0, 0.0]]))
+    # the cross term is d12 b1 c2' (z1 = c1' x + d12 w2) or d21 b2 c1' (z2 = c2' x + d21 w1):
+    # one of the two, or A would not be affine in delta
+    fits = []
+    for u, v, at in ((b1, c2, (0, 1)), (b2, c1, (1, 0))):
+        d = float(u @ cross @ v) / float((u @ u) * (v @ v))
+        fits.append((np.abs(cross - d * np.outer(u, v)).max(), d, at))
+    _, d, at = min(fits, key=lambda f: f[0])
+    D = np.zeros((2, 2))
+    D[at] = d
+    lft = UncertainLFT(modes.A0[0], np.column_stack([b1, b2]), np.vstack([c1, c2]), D)
     scale = max(1.0, max(np.abs(a).max() for a in modes.A0 + modes.Ad))
     for delta in (-0.5, 0.5):
         for s in (0, 1):
@@ -213,44 +221,32 @@ class MultiplierTest:
         return P, recheck([P], self._conditions)
 
     def _riccati(self, Pi):
-        """``(P, re-checked margin, eta)`` for the largest strictness ``eta`` that gives a valid ``P``."""
+        """``(P, re-checked margin, eta)`` of the best Riccati certificate over the strictness ``eta``."""
         C, D = self.lft.C, self.lft.D
         n = C.shape[1]
         CD = np.block([[C, D], [np.zeros((2, n)), np.eye(2)]])
         Th = CD.T @ Pi @ CD
         Q, S, R = Th[:n, :n], Th[:n, n:], Th[n:, n:]
-        tried = {}
-
-        def attempt(k):
-            if k not in tried:
-                P, m = self._solve(Q, S, R, ETAS[k])
-                tried[k] = (P, m, ETAS[k])
-            return tried[k][0] is not None
-
-        # the certificate's margin grows with eta up to the largest eta for which the (stricter)
-        # Riccati equation is still solvable: bisect for that eta on the grid ETAS (smallest last)
-        lo, hi = 0, len(ETAS) - 1  # ETAS[hi] is the smallest eta
-        if attempt(hi):
-            while hi - lo > 1:
-                mid = (lo + hi) // 2
-                if attempt(mid):
-                    hi = mid
-                else:
-                    lo = mid
-            attempt(lo)
-        best = max(tried.values(), key=lambda r: r[1])
-        if best[0] is not None and lo in tried and tried[lo][0] is None:
-            # refine between the largest solvable and the smallest unsolvable eta of the grid
-            good, bad = np.log(ETAS[hi]), np.log(ETAS[lo])
+        # The re-checked margin is ~ eta for small eta, and for too large an eta the Riccati
+        # equation is unsolvable or its solution is no certificate (B'XB + R no longer < 0), not
+        # always in that order: scan ETAS from the largest down and stop once the margin of valid
+        # certificates starts to fall; then refine around the best eta on a log scale.
+        best, prev = (None, -np.inf, None), -np.inf
+        for eta in ETAS:
+            P, m = self._solve(Q, S, R, eta)
+            if m > best[1]:
+                best = (P, m, eta)
+            if best[1] >= self.margin and m < prev:
+                break
+            prev = m
+        if best[0] is not None and best[1] > 0:
+            step = 0.5 * np.log(10.0) / 2  # a quarter decade, halved REFINE times
             for _ in range(REFINE):
-                mid = 0.5 * (good + bad)
-                P, m = self._solve(Q, S, R, float(np.exp(mid)))
-                if P is None:
-                    bad = mid
-                    continue
-                good = mid
-                if m > best[1]:
-                    best = (P, m, float(np.exp(mid)))
+                for eta in (best[2] * np.exp(step), best[2] * np.exp(-step)):
+                    P, m = self._solve(Q, S, R, float(eta))
+                    if m > best[1]:
+                        best = (P, m, float(eta))
+                step /= 2
         return best
 
     def __call__(self, delta_min: float, delta_max: float) -> LyapunovResult:
@@ -263,8 +259,10 @@ class MultiplierTest:
         try:
             self._problem.solve(solver=self.solver)
             status = str(self._problem.status)
-        except cp.error.SolverError as exc:
-            status = f"solver_error: {exc}"
+        except cp.error.SolverError as exc:  # the variables may still hold another interval's values
+            return LyapunovResult(INCONCLUSIVE, self.margin, None, None, name, f"solver_error: {exc}", [],
+                                  time.perf_counter() - start, (lo, hi),
+                                  message=f"multiplier programme failed ({exc}): nothing is certified")
         gamma = self._gamma.value
         if self._pi.value is None or gamma is None:
             return LyapunovResult(INCONCLUSIVE, self.margin, None, None, name, status, [],

@@ -1,0 +1,567 @@
+"""The multiplier / KYP test of quadratic stability (16): LFT, frequency response, certificates,
+agreement with the exact LMI, forced failures, bad arguments, and the paper's Fig. 8 interval."""
+import cvxpy as cp
+import numpy as np
+import pytest
+import scipy.linalg
+
+from repswitch.robustness import (CERTIFIED, INCONCLUSIVE, NOT_CERTIFIED, AffineModes, LMITest, loop_polytope,
+                                  search_interval)
+from repswitch.robustness import kyp
+from repswitch.robustness.kyp import MultiplierTest, UncertainLFT, frequency_grid, loop_lft
+from repswitch.robustness.region import make_test, search_limits
+
+# The paper's Fig. 8 result at C = 4, N = 15 (linear search in steps of 0.025).
+PAPER = (-0.325, 0.3)
+
+
+# --------------------------------------------------------------------------------------------
+# fixtures: the N = 15 loop (~1 s to build) and its tests (~0.05 s to build, ~0.1 s a call)
+# --------------------------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def output15():
+    return loop_polytope(15, 4.0, gain_at="output")
+
+
+@pytest.fixture(scope="module")
+def input15():
+    return loop_polytope(15, 4.0, gain_at="input")
+
+
+@pytest.fixture(scope="module")
+def out_test(output15):
+    return MultiplierTest(output15)
+
+
+@pytest.fixture(scope="module")
+def in_test(input15):
+    return MultiplierTest(input15)
+
+
+@pytest.fixture(scope="module")
+def paper_result(out_test):
+    return out_test(*PAPER)
+
+
+@pytest.fixture
+def fresh_out(output15):
+    """A test object of its own (no state left by other tests, safe to monkeypatch)."""
+    return MultiplierTest(output15)
+
+
+def normalised_margin(P, matrices):
+    """min(lambda_min(P), lambda_min(P - A'PA)) / (trace(P) / n) by eigvalsh, written independently."""
+    P = 0.5 * (P + P.T)
+    scale = np.trace(P) / P.shape[0]
+    if not scale > 0:
+        return -np.inf
+    worst = np.linalg.eigvalsh(P)[0]
+    for A in matrices:
+        M = P - A.T @ P @ A
+        worst = min(worst, np.linalg.eigvalsh(0.5 * (M + M.T))[0])
+    return worst / scale
+
+
+def dense_response(lft, w):
+    """C (e^{jw} I - A)^-1 B + D by one dense solve per frequency."""
+    n = lft.A.shape[0]
+    return np.array([lft.C @ np.linalg.solve(np.exp(1j * x) * np.eye(n) - lft.A, lft.B) + lft.D for x in w])
+
+
+# --------------------------------------------------------------------------------------------
+# 1. the LFT
+# --------------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("gain_at", ["input", "output"])
+@pytest.mark.parametrize("scaled", [False, True], ids=["raw", "scaled"])
+def test_lft_reproduces_the_modes_at_any_delta(gain_at, scaled, input15, output15, in_test, out_test):
+    modes = {"input": input15, "output": output15}[gain_at]
+    if scaled:  # the coordinates MultiplierTest works in
+        test = {"input": in_test, "output": out_test}[gain_at]
+        modes, lft = test.modes, test.lft
+    else:
+        lft = loop_lft(modes)
+    assert isinstance(lft, UncertainLFT)
+    assert lft.A.shape == (40, 40) and lft.B.shape == (40, 2) and lft.C.shape == (2, 40) and lft.D.shape == (2, 2)
+    # loop_lft itself only checks delta = +-0.5: check elsewhere, beyond the interval of interest too
+    for delta in (-0.7, -0.325, -0.2, 0.0, 0.13, 0.3, 0.45, 1.3):
+        for mode in (0, 1):
+            want = modes.at(delta)[mode]
+            err = np.abs(lft.closed(delta, mode) - want).max()
+            assert err <= 1e-12 * np.abs(want).max(), (delta, mode, err)
+    # the channels themselves: gain error b1 c1', switch b2 c2', cross term D[0,1] b1 c2'
+    b1, b2, c1, c2 = lft.B[:, 0], lft.B[:, 1], lft.C[0], lft.C[1]
+    tol = 1e-12 * max(np.abs(a).max() for a in modes.A0)
+    np.testing.assert_allclose(np.outer(b1, c1), modes.Ad[0], rtol=0, atol=tol)
+    np.testing.assert_allclose(np.outer(b2, c2), modes.A0[1] - modes.A0[0], rtol=0, atol=tol)
+    np.testing.assert_allclose(lft.D[0, 1] * np.outer(b1, c2), modes.Ad[1] - modes.Ad[0], rtol=0, atol=tol)
+    assert lft.D[0, 0] == lft.D[1, 0] == lft.D[1, 1] == 0.0
+    if gain_at == "input":  # delta at the plant input also scales the switched signal
+        assert abs(lft.D[0, 1]) > 0.1
+    else:
+        assert abs(lft.D[0, 1]) <= 1e-12
+
+
+def rank2_modes():
+    A = np.diag([0.5, 0.4, 0.3])
+    return AffineModes((A, A + 0.1 * np.outer([0, 0, 1], [1, 0, 0])), (np.diag([0.1, 0.1, 0.0]),) * 2)
+
+
+def cross_modes(u, v):
+    """Gain error e1 e1', switch e2 e3', cross term 0.2 u v' (u, v indices of unit vectors)."""
+    A, e = np.diag([0.5, 0.4, 0.3]), np.eye(3)
+    gain = np.outer(e[0], e[0])
+    return AffineModes((A, A + np.outer(e[1], e[2])), (gain, gain + 0.2 * np.outer(e[u], e[v])))
+
+
+@pytest.mark.parametrize("u, v, at", [(0, 2, (0, 1)), (1, 0, (1, 0))], ids=["d12-b1c2", "d21-b2c1"])
+def test_both_orientations_of_the_cross_term_are_modelled(u, v, at):
+    modes = cross_modes(u, v)
+    lft = loop_lft(modes)
+    assert lft.D[at] == pytest.approx(0.2) and np.count_nonzero(lft.D) == 1
+    for delta in (-0.7, 0.3, 1.1):
+        for mode in (0, 1):
+            assert np.abs(lft.closed(delta, mode) - modes.at(delta)[mode]).max() < 1e-14
+
+
+@pytest.mark.parametrize("modes, word", [
+    (AffineModes.certain(0.5 * np.eye(2)), "two switch modes"),
+    (AffineModes.certain(0.5 * np.eye(2), 0.4 * np.eye(2), 0.3 * np.eye(2)), "two switch modes"),
+    ((0.5 * np.eye(2), 0.4 * np.eye(2)), "AffineModes"),
+    (rank2_modes(), "gain-error direction of the loop must have rank one"),
+    # no gain error at all: Ad = 0
+    (AffineModes.certain(np.diag([0.5, 0.4]), np.diag([0.5, 0.4]) + np.outer([1, 0], [0, 1])), "gain-error"),
+    # switch that changes nothing, and a rank-two switch
+    (AffineModes((np.diag([0.5, 0.4]),) * 2, (np.outer([1, 0], [0, 1]),) * 2), "switch direction"),
+    (AffineModes((np.diag([0.5, 0.4]), np.diag([0.1, 0.2])), (np.outer([1, 0], [0, 1]),) * 2), "switch direction"),
+    # cross term b1 c1' (the switch changes the size of the gain error): no LFT of this form
+    (cross_modes(0, 0), "not an LFT"),
+], ids=["one-mode", "three-modes", "tuple", "rank-2-gain", "no-gain-error", "no-switch", "rank-2-switch", "cross-b1c1"])
+def test_loop_lft_rejects_what_it_cannot_represent(modes, word):
+    with pytest.raises(ValueError, match=word):
+        loop_lft(modes)
+
+
+def test_rank_two_gain_error_on_the_real_loop_is_rejected(output15):
+    E = 1e-3 * np.outer(np.eye(40)[0], np.eye(40)[1])
+    modes = AffineModes(output15.A0, tuple(a + E for a in output15.Ad))
+    with pytest.raises(ValueError, match="gain-error direction .* rank one"):
+        loop_lft(modes)
+    with pytest.raises(ValueError, match="rank one"):
+        MultiplierTest(modes)
+
+
+def test_lft_of_the_n7_output_loop():
+    modes = loop_polytope(7, 4.0, gain_at="output")
+    lft = loop_lft(modes)
+    for delta in (-0.5, 0.2):
+        for mode in (0, 1):
+            want = modes.at(delta)[mode]
+            assert np.abs(lft.closed(delta, mode) - want).max() <= 1e-12 * np.abs(want).max()
+
+
+# --------------------------------------------------------------------------------------------
+# 2. the frequency response and grid
+# --------------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("which", ["input", "output"])
+def test_frequency_response_matches_a_dense_evaluation(which, in_test, out_test):
+    lft = {"input": in_test, "output": out_test}[which].lft
+    poles = np.angle(np.linalg.eigvals(lft.A))
+    w = np.array([0.0, 0.03, 0.4, 1.0, 2.2, 3.0, np.pi, np.abs(poles).max() + 1e-3])
+    for chunk in (64, 3):  # one chunk, and chunks that do not divide len(w)
+        G = lft.frequency_response(w, chunk=chunk)
+        assert G.shape == (len(w), 2, 2)
+        ref = dense_response(lft, w)
+        for g, r in zip(G, ref):
+            assert np.linalg.norm(g - r) <= 1e-10 * np.linalg.norm(r)
+    # real at w = 0 and w = pi (real system), conjugate symmetric in w
+    G = lft.frequency_response(np.array([0.0, np.pi, 0.7, -0.7]))
+    assert np.abs(G[0].imag).max() <= 1e-10 * np.abs(G[0]).max()
+    assert np.abs(G[1].imag).max() <= 1e-10 * np.abs(G[1]).max()
+    np.testing.assert_allclose(G[3], np.conj(G[2]), rtol=1e-10)
+
+
+def test_frequency_grid_contains_the_uniform_grid_and_the_pole_angles(out_test):
+    A = out_test.lft.A
+    w = frequency_grid(A, 7)
+    assert np.all(np.diff(w) > 0) and w[0] == 0.0 and w[-1] == np.pi
+    for x in np.linspace(0.0, np.pi, 7):
+        assert np.min(np.abs(w - x)) == 0.0
+    for x in np.abs(np.angle(np.linalg.eigvals(A))):
+        assert np.min(np.abs(w - x)) <= 1e-15
+    # the test's default grid: 12 n uniform points plus the poles
+    assert len(out_test.frequencies) >= 12 * 40
+    with pytest.raises(ValueError, match="points"):
+        frequency_grid(A, 1)
+
+
+# --------------------------------------------------------------------------------------------
+# 3. the certificate verifies independently
+# --------------------------------------------------------------------------------------------
+
+def test_paper_interval_certificate_verifies_independently(out_test, output15, paper_result):
+    r = paper_result
+    assert r.verdict == CERTIFIED and r.certified
+    assert r.interval == PAPER and r.solver_status == "optimal" and r.solver.startswith("kyp/")
+    assert len(r.P) == 1
+    P = r.P[0]
+    n = output15.n
+    np.testing.assert_allclose(P, P.T, rtol=0, atol=1e-14 * np.abs(P).max())
+    scale = np.trace(P) / n
+    vertices = out_test.modes.vertices(*PAPER)  # the (scaled) coordinates of the certificate
+    assert len(vertices) == 4
+    assert np.linalg.eigvalsh(P)[0] > r.margin * scale
+    for A in vertices:
+        assert np.linalg.eigvalsh(P - A.T @ P @ A)[0] >= r.margin * scale
+    m = normalised_margin(P, vertices)
+    assert m >= r.margin and m == pytest.approx(r.checked_margin, rel=1e-9)
+    assert m > 1e-4  # a real margin, not rounding (it is ~1e-3)
+    # back to the raw loop_polytope coordinates: z = S x, P_raw = S' P S
+    S = out_test.scaling
+    P_raw = S.T @ P @ S
+    raw_vertices = output15.vertices(*PAPER)
+    size = np.linalg.norm(P_raw, 2)
+    assert np.linalg.eigvalsh(P_raw)[0] > 1e-8 * size
+    np.linalg.cholesky(P_raw)
+    for A in raw_vertices:
+        M = P_raw - A.T @ P_raw @ A
+        M = 0.5 * (M + M.T)
+        assert np.linalg.eigvalsh(M)[0] > 1e-8 * size
+        np.linalg.cholesky(M)
+    # and the vertices of the two coordinate systems are similar: A_scaled S = S A_raw
+    for A, B in zip(vertices, raw_vertices):
+        np.testing.assert_allclose(A @ S, S @ B, rtol=0, atol=1e-9 * np.abs(S).max())
+
+
+def test_certificate_of_the_nominal_point_and_a_small_interval(out_test, in_test):
+    for test, iv in ((out_test, (0.0, 0.0)), (in_test, (-0.1, 0.1))):
+        r = test(*iv)
+        assert r.certified
+        assert len(test.modes.vertices(*iv)) == (2 if iv[0] == iv[1] else 4)
+        assert normalised_margin(r.P[0], test.modes.vertices(*iv)) >= r.margin
+
+
+# --------------------------------------------------------------------------------------------
+# 4. agreement with the exact LMI
+# --------------------------------------------------------------------------------------------
+
+# Optimal LMI margins t* of (16) (trace P = n normalisation, same Lyapunov-scaled coordinates as
+# MultiplierTest), computed by the interior-point reference LMITest (cvxpy/Clarabel) in an earlier
+# run at C = 4, N = 15.  Clarabel takes ~15-20 s per interval at N = 15, too slow for the suite, so
+# they are stored here.  t* > 0: (16) feasible; t* < 0: infeasible.
+LMI_REFERENCE = [
+    ("output", (-0.325, 0.3), +2.2e-3),
+    ("output", (-0.325, 0.325), -5.6e-5),
+    ("output", (-0.35, 0.3), -5.2e-5),
+    ("input", (-0.36, 0.36), -1.7e-5),
+    ("input", (-0.4, 0.35), -8.9e-6),
+]
+
+
+@pytest.mark.parametrize("which, interval, t_star", LMI_REFERENCE,
+                         ids=[f"{w}{iv}" for w, iv, _ in LMI_REFERENCE])
+def test_agreement_with_stored_lmi_optimum(which, interval, t_star, in_test, out_test):
+    r = {"input": in_test, "output": out_test}[which](*interval)
+    if t_star > 0:
+        assert r.verdict == CERTIFIED
+        # no certificate can beat the LMI optimum in the same normalisation and coordinates
+        assert 0 < r.checked_margin <= t_star * 1.05
+    else:
+        # a sufficient test: certifying an infeasible interval would be a bug
+        assert not r.certified
+        assert r.verdict == NOT_CERTIFIED and r.signed_margin < 0
+
+
+@pytest.mark.filterwarnings("ignore:Solution may be inaccurate")
+def test_live_agreement_with_interior_point_lmi_at_n7():
+    # N = 7 (order 24): Clarabel ~1.3 s per interval (plus ~3 s to compile).  The input realisation (the
+    # output one at N = 7 is rejected by loop_lft, see test_lft_of_the_n7_output_loop).
+    modes = loop_polytope(7, 4.0, gain_at="input")
+    exact, fast = LMITest(modes), MultiplierTest(modes)
+    np.testing.assert_allclose(exact.scaling, fast.scaling)  # same coordinates, comparable margins
+    # well inside: the interior point is decisive (status optimal, t* ~ 0.026)
+    e, f = exact(-0.3, 0.3), fast(-0.3, 0.3)
+    assert e.solver_margin > 1e-2
+    if e.solver_status == "optimal":
+        assert e.verdict == CERTIFIED
+    assert f.verdict == CERTIFIED
+    assert f.checked_margin <= e.solver_margin + 1e-6  # feasible point vs optimum
+    assert normalised_margin(f.P[0], fast.modes.vertices(-0.3, 0.3)) >= f.margin
+    # well outside (beyond the LMI boundary ~0.37, inside the spectral bound 0.517): Clarabel ends
+    # optimal_inaccurate with t* slightly below 0 (P going singular): compare the sign only
+    e, f = exact(-0.5, 0.5), fast(-0.5, 0.5)
+    assert e.solver_margin is not None and e.solver_margin < 0 and not e.certified
+    assert f.verdict == NOT_CERTIFIED and f.signed_margin < -0.05
+
+
+def small_loop():
+    """A 5-state loop of the same structure: gain error b1 c1', switch b2 c2', cross term 0.7 b1 c2'."""
+    rng = np.random.default_rng(2)
+    A = rng.standard_normal((5, 5))
+    A *= 0.7 / np.max(np.abs(np.linalg.eigvals(A)))
+    b1, c1, b2, c2 = (v / np.linalg.norm(v) for v in (rng.standard_normal(5) for _ in range(4)))
+    gain = 1.5 * np.outer(b1, c1)
+    return AffineModes((A, A + 0.3 * np.outer(b2, c2)), (gain, gain + 1.05 * np.outer(b1, c2)))
+
+
+def test_live_agreement_with_interior_point_lmi_on_a_small_loop():
+    # milliseconds per solve: a grid of intervals, both sides of the LMI boundary (~0.45 on the diagonal)
+    modes = small_loop()
+    exact, fast = LMITest(modes), MultiplierTest(modes)
+    assert abs(fast.lft.D[0, 1]) > 0.1  # the cross term is exercised
+    decided = {True: 0, False: 0}
+    for iv in ((-0.1, 0.1), (-0.3, 0.3), (-0.4, 0.4), (-0.6, 0.2), (-0.5, 0.5), (-0.7, 0.7), (-0.2, 0.6)):
+        e, f = exact(*iv), fast(*iv)
+        assert e.solver_status == "optimal" and abs(e.solver_margin) > 5e-4, (iv, e.solver_margin)
+        if f.certified:  # sufficient: never certifies an infeasible interval, never beats the optimum
+            assert e.solver_margin > 0 and f.checked_margin <= e.solver_margin + 1e-6
+            assert normalised_margin(f.P[0], fast.modes.vertices(*iv)) >= f.margin
+        # and here it is exact: the same verdict on every interval
+        assert f.certified == e.certified, (iv, e.solver_margin, f.signed_margin)
+        decided[e.certified] += 1
+    assert decided[True] >= 3 and decided[False] >= 3
+    # (-0.5, 0.5) is infeasible although every vertex is Schur stable: not a spectral-radius artefact
+    assert max(np.max(np.abs(np.linalg.eigvals(A))) for A in modes.vertices(-0.5, 0.5)) < 0.9
+
+
+# --------------------------------------------------------------------------------------------
+# 5. the signed margin
+# --------------------------------------------------------------------------------------------
+
+def test_signed_margin_decreases_along_the_diagonal(out_test):
+    rs = [out_test(-s, s) for s in (0.1, 0.2, 0.3, 0.33)]
+    gammas = [r.signed_margin for r in rs]
+    assert all(a > b for a, b in zip(gammas, gammas[1:])), gammas
+    assert [r.verdict for r in rs] == [CERTIFIED] * 3 + [NOT_CERTIFIED]
+    for r in rs:
+        assert (r.signed_margin > 0) == r.certified
+        assert r.solver_margin == r.signed_margin  # the multiplier programme's optimum gamma
+    assert gammas[0] == pytest.approx(0.180, abs=2e-3) and gammas[-1] == pytest.approx(-0.018, abs=2e-3)
+
+
+def test_signed_margin_is_monotone_under_inclusion(in_test):
+    # the vertex constraints of a larger box imply those of a smaller one (concavity): gamma can only drop
+    chain = [(-0.1, 0.05), (-0.2, 0.25), (-0.34, 0.25), (-0.45, 0.4)]
+    gammas = [in_test(*iv).signed_margin for iv in chain]
+    assert all(a >= b - 1e-7 for a, b in zip(gammas, gammas[1:])), gammas
+    assert gammas[0] > 0 > gammas[-1]
+
+
+# --------------------------------------------------------------------------------------------
+# 6. forced failures are never certified
+# --------------------------------------------------------------------------------------------
+
+def test_riccati_failure_is_inconclusive(fresh_out, monkeypatch):
+    calls = []
+
+    def failing(*args, **kwargs):
+        calls.append(1)
+        raise np.linalg.LinAlgError("forced failure")
+
+    monkeypatch.setattr(kyp.scipy.linalg, "solve_discrete_are", failing)
+    r = fresh_out(*PAPER)
+    assert calls  # the Riccati step was reached (gamma > 0) ...
+    assert r.signed_margin > 0
+    assert r.verdict == INCONCLUSIVE and not r.certified  # ... and its failure is not a certificate
+    assert r.P == [] and r.checked_margin is None
+
+
+def test_riccati_value_error_is_inconclusive(fresh_out, monkeypatch):
+    def failing(*args, **kwargs):
+        raise ValueError("forced failure")
+
+    monkeypatch.setattr(kyp.scipy.linalg, "solve_discrete_are", failing)
+    r = fresh_out(*PAPER)
+    assert r.verdict == INCONCLUSIVE and not r.certified
+
+
+@pytest.mark.parametrize("X", [
+    lambda n: np.eye(n),                                   # P = -I: negative definite
+    lambda n: -np.diag(np.r_[np.ones(n - 1), -1.0]),       # P indefinite
+    lambda n: np.full((n, n), np.nan),                     # garbage
+    lambda n: -np.eye(n),                                  # P = I: positive, but no Lyapunov function here
+    lambda n: -1e6 * np.eye(n),                            # same, huge
+], ids=["minus-identity", "indefinite", "nan", "identity", "huge-identity"])
+def test_wrong_riccati_solution_is_not_certified(X, fresh_out, monkeypatch):
+    n = fresh_out.modes.n
+    monkeypatch.setattr(kyp.scipy.linalg, "solve_discrete_are", lambda *a, **k: X(n))
+    r = fresh_out(*PAPER)
+    assert not r.certified and r.verdict == INCONCLUSIVE
+    P = -X(n)
+    if np.all(np.isfinite(P)):  # and it is right not to: the matrix fails the vertex LMIs (independent check)
+        assert normalised_margin(P, fresh_out.modes.vertices(*PAPER)) < 0
+
+
+def test_certificate_of_a_smaller_interval_is_not_accepted_for_a_larger_one(fresh_out, monkeypatch):
+    small = fresh_out(-0.1, 0.1)
+    assert small.certified
+    P_small = small.P[0]
+    assert normalised_margin(P_small, fresh_out.modes.vertices(*PAPER)) < 0  # not a certificate of PAPER
+    monkeypatch.setattr(kyp.scipy.linalg, "solve_discrete_are", lambda *a, **k: -P_small)
+    r = fresh_out(*PAPER)
+    assert r.signed_margin > 0 and not r.certified and r.verdict == INCONCLUSIVE
+    assert r.checked_margin < 0
+
+
+def test_solver_error_is_inconclusive(fresh_out, monkeypatch):
+    def failing(*args, **kwargs):
+        raise cp.error.SolverError("forced failure")
+
+    monkeypatch.setattr(fresh_out._problem, "solve", failing)
+    r = fresh_out(*PAPER)
+    assert r.verdict == INCONCLUSIVE and not r.certified
+    assert "forced failure" in r.solver_status and r.P == [] and r.signed_margin is None
+
+
+def test_no_multiplier_returned_is_inconclusive(fresh_out, monkeypatch):
+    monkeypatch.setattr(fresh_out._problem, "solve", lambda *a, **k: None)  # leaves every value None
+    r = fresh_out(*PAPER)
+    assert r.verdict == INCONCLUSIVE and not r.certified and r.P == []
+
+
+def test_solver_error_after_an_earlier_solve_is_inconclusive(fresh_out, monkeypatch):
+    assert fresh_out(*PAPER).certified  # leaves its multiplier in the cvxpy variables
+
+    def failing(*args, **kwargs):
+        raise cp.error.SolverError("forced failure")
+
+    monkeypatch.setattr(fresh_out._problem, "solve", failing)
+    r = fresh_out(-0.1, 0.1)
+    assert r.verdict == INCONCLUSIVE and not r.certified
+    assert r.signed_margin is None
+
+
+def test_inaccurate_failure_is_inconclusive_not_refuted(fresh_out, monkeypatch):
+    original = fresh_out._problem.solve
+
+    def inaccurate(*args, **kwargs):
+        original(*args, **kwargs)
+        fresh_out._problem._status = "optimal_inaccurate"
+
+    monkeypatch.setattr(fresh_out._problem, "solve", inaccurate)
+    r = fresh_out(-0.325, 0.325)  # gamma < 0
+    assert r.signed_margin < 0 and r.solver_status == "optimal_inaccurate"
+    assert r.verdict == INCONCLUSIVE
+
+
+def test_unreachable_margin_is_not_certified(output15, out_test):
+    strict = MultiplierTest(output15, margin=0.5)
+    r = strict(*PAPER)
+    assert out_test(*PAPER).certified  # feasible with the default margin ...
+    assert not r.certified and r.verdict == INCONCLUSIVE  # ... but not with margin 0.5
+    assert r.margin == 0.5 and r.checked_margin < 0.5
+
+
+# --------------------------------------------------------------------------------------------
+# 7. bad parameters
+# --------------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("kwargs, word", [({"margin": 0}, "margin"), ({"margin": 1.5}, "margin"),
+                                          ({"margin": True}, "margin"), ({"solver": "NOPE"}, "solver"),
+                                          ({"points": 1}, "points"), ({"points": 2.5}, "points")])
+def test_bad_multiplier_test_arguments(kwargs, word, output15):
+    with pytest.raises(ValueError, match=word):
+        MultiplierTest(output15, **kwargs)
+
+
+def test_bad_interval(out_test):
+    with pytest.raises(ValueError, match="delta_min"):
+        out_test(0.3, -0.3)
+    with pytest.raises(ValueError, match="delta_max"):
+        out_test(0.0, float("nan"))
+
+
+def test_make_test_kyp_backend(output15):
+    with pytest.raises(ValueError, match="quadratic"):
+        make_test(output15, kind="switched", backend="kyp")
+    assert isinstance(make_test(output15), MultiplierTest)  # the default backend
+    assert make_test(output15, margin=1e-4).margin == 1e-4
+
+
+# --------------------------------------------------------------------------------------------
+# 8. the searches: the paper's Fig. 8 interval
+# --------------------------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def bisection(out_test, output15):
+    return search_interval(out_test, "bisection", tol=0.001, limits=search_limits(output15))
+
+
+def test_linear_search_gives_the_paper_interval(out_test, output15):
+    res = search_interval(out_test, "linear", step=0.025, limits=search_limits(output15))
+    assert res.certified_nominal
+    assert res.delta_min == pytest.approx(-0.325, abs=1e-12) and res.delta_max == pytest.approx(0.3, abs=1e-12)
+    legs = [(h["leg"], h["verdict"]) for h in res.history]
+    # diagonal 0.025 ... 0.3 certified, 0.325 not; lower -0.325 yes, -0.35 no; upper 0.325 no
+    assert legs == ([("nominal", CERTIFIED)] + [("diagonal", CERTIFIED)] * 12 + [("diagonal", NOT_CERTIFIED)]
+                    + [("lower", CERTIFIED), ("lower", NOT_CERTIFIED), ("upper", NOT_CERTIFIED)])
+
+
+def test_bisection_brackets_the_paper_interval(bisection, out_test, output15):
+    res, tol = bisection, 0.001
+    assert res.certified_nominal
+    hist = res.history
+    diag = [h for h in hist if h["leg"] == "diagonal"]
+    s_star = max(h["delta_max"] for h in diag if h["verdict"] == CERTIFIED)
+    # the linear search's diagonal stops at 0.3 (certified) before 0.325 (not certified):
+    # the bisection's diagonal boundary lies between them
+    assert 0.3 <= s_star < 0.325
+    # ... and is bracketed to the tolerance by a failed diagonal point
+    assert any(h["verdict"] != CERTIFIED and s_star < h["delta_max"] <= s_star + tol + 1e-12 for h in diag)
+    a, b = -res.delta_min, res.delta_max
+    assert a >= s_star and b >= s_star  # lower, then upper leg start from [-s*, s*]
+    assert a < 0.35  # [-0.35, 0.3] is infeasible (LMI reference): so is [-0.35, s*]
+    # the final interval is certified when re-tested, and not when grown by 2 tolerances
+    again = out_test(-a, b)
+    assert again.certified
+    assert normalised_margin(again.P[0], out_test.modes.vertices(-a, b)) >= again.margin
+    assert not out_test(-a - 2 * tol, b).certified
+    assert not out_test(-a, b + 2 * tol).certified
+    # The bisection does not contain the linear result: its diagonal goes beyond 0.3 (to s* ~ 0.316), so
+    # its lower leg starts from a larger upper bound and stops earlier (a ~ 0.317 < 0.325).  Both end on
+    # the boundary of the (downward-closed) certified region, so their union is not certified.
+    assert res.delta_max >= PAPER[1]
+    assert not out_test(min(-a, PAPER[0]), max(b, PAPER[1])).certified
+    assert res.solves == len(hist) < 30
+
+
+# --------------------------------------------------------------------------------------------
+# the Riccati strictness search
+# --------------------------------------------------------------------------------------------
+
+# input realisation: just inside the LMI boundary (the reference t* < 0 at [-0.36, 0.36])
+NEAR_INPUT_BOUNDARY = (-0.35836, 0.35836)
+
+
+def riccati_family(test, Pi, etas):
+    """Independent sweep: P from the KYP Riccati equation of multiplier Pi for every eta, with its margin."""
+    lft = test.lft
+    n = lft.A.shape[0]
+    CD = np.block([[lft.C, lft.D], [np.zeros((2, n)), np.eye(2)]])
+    Th = CD.T @ Pi @ CD
+    Q, S, R = Th[:n, :n], Th[:n, n:], Th[n:, n:]
+    out = []
+    for eta in etas:
+        try:
+            X = scipy.linalg.solve_discrete_are(lft.A, lft.B, -(Q + eta * np.eye(n)), -R, s=-S)
+        except np.linalg.LinAlgError:
+            continue
+        out.append((eta, normalised_margin(-X, test.modes.vertices(*NEAR_INPUT_BOUNDARY))))
+    return out
+
+
+def test_riccati_family_contains_a_certificate_near_the_input_boundary(in_test):
+    r = in_test(*NEAR_INPUT_BOUNDARY)
+    assert r.signed_margin > 1e-4  # a multiplier exists with a clear frequency margin
+    Pi = np.tensordot(in_test._pi.value, in_test._basis, axes=1)
+    family = riccati_family(in_test, Pi, kyp.ETAS)
+    best_eta, best = max(family, key=lambda e: e[1])
+    assert best >= 10 * in_test.margin  # a valid certificate of (16) at eta ~ 3e-6 (margin ~ 3e-5) ...
+    # ... but the margin is not monotone in eta: larger solvable etas give invalid P
+    assert any(eta > best_eta and m < 0 for eta, m in family)
+
+
+def test_riccati_search_finds_the_certificate_near_the_input_boundary(in_test):
+    assert in_test(*NEAR_INPUT_BOUNDARY).certified
