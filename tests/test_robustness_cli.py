@@ -30,6 +30,15 @@ def test_certify_json(tmp_path):
     assert data["checked_margin"] >= data["margin"] and data["solver_status"] == "optimal"
     assert {"seconds", "N", "order"} <= set(data)
     assert max(data["vertex_spectral_radius"].values()) < 1
+    assert data["backend"] == "kyp" and data["solver"].startswith("kyp/")  # the default for (16)
+
+
+def test_backend_follows_the_test_kind(tmp_path):
+    out = tmp_path / "map.json"
+    assert main(["lmi-map", "--N", "7", "--gains", "4", "--method", "linear", "--test", "switched",
+                 "--step", "0.1", "--json", str(out)]) == 0
+    data = json.loads(out.read_text())
+    assert data["backend"] == "first-order" and data["gains"][0]["delta_max"] > 0
 
 
 def test_certify_refutes_beyond_the_spectral_limit(tmp_path):
@@ -44,6 +53,7 @@ def test_certify_refutes_beyond_the_spectral_limit(tmp_path):
     (["certify", "--N", "7", "--C", "nan"], "--C"),
     (["certify", "--N", "2"], "N must be"),
     (["lmi-map", "--N", "7", "--gains", "4,x"], "--gains"),
+    (["lmi-map", "--N", "7", "--gains", "4", "--test", "switched", "--backend", "kyp"], "quadratic"),
 ])
 def test_bad_input_is_a_clean_error(tmp_path, capsys, argv, word):
     with pytest.raises(SystemExit) as exc:
