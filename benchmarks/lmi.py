@@ -71,27 +71,31 @@ def one_test(out, reference):
         out["test_n15_ratio_first_order_over_kyp"] = out["test_n15_first_order_s"] / out["test_n15_kyp_s"]
 
 
-def maps(out, gains, maps_json):
+def maps(out, gains, maps_json, repeats):
+    """The Fig. 8 map by both searches: best of ``repeats`` runs each, alternating (the machine is shared)."""
     rows_all = {}
     for gain_at in ("output", "input"):
-        print(f"== Fig. 8 map, N = 15, {len(gains)} gains, delta at the plant {gain_at}")
-        for method in ("bisection", "linear"):
-            rows, s = timed(lambda: gain_map(15, gains, method=method, gain_at=gain_at))
-            rows_all[f"{method}, {gain_at}"] = rows
+        print(f"== Fig. 8 map, N = 15, {len(gains)} gains, delta at the plant {gain_at} (best of {repeats})")
+        suffix = "" if gain_at == "output" else "_input"
+        seconds = {"bisection": [], "linear": []}
+        for _ in range(repeats):
+            for method in seconds:
+                rows, s = timed(lambda: gain_map(15, gains, method=method, gain_at=gain_at))
+                rows_all[f"{method}, {gain_at}"] = rows
+                seconds[method].append(s)
+        for method, times in seconds.items():
+            rows, s = rows_all[f"{method}, {gain_at}"], min(times)
             best = max(rows, key=lambda r: r["delta_max"] - r["delta_min"])
             solves = sum(r["solves"] for r in rows)
             print(f"  {method:9s} {s:7.1f} s  {solves:4d} solves   best C = {best['C']:g}: "
-                  f"[{best['delta_min']:+.4f}, {best['delta_max']:+.4f}]")
+                  f"[{best['delta_min']:+.4f}, {best['delta_max']:+.4f}]   (runs: {', '.join(f'{t:.1f}' for t in times)} s)")
             for r in rows:
                 print(f"     C = {r['C']:4g}  [{r['delta_min']:+.4f}, {r['delta_max']:+.4f}]  {r['solves']:3d} solves "
                       f"{r['seconds']:6.2f} s")
-            suffix = "" if gain_at == "output" else "_input"
             out[f"map_{method}{suffix}_s"] = s
             out[f"map_{method}{suffix}_solves"] = solves
             out[f"map_{method}{suffix}_best"] = {k: best[k] for k in ("C", "delta_min", "delta_max")}
-        out[f"map_ratio_linear_over_bisection{'' if gain_at == 'output' else '_input'}"] = (
-            out[f"map_linear{'' if gain_at == 'output' else '_input'}_s"]
-            / out[f"map_bisection{'' if gain_at == 'output' else '_input'}_s"])
+        out[f"map_ratio_linear_over_bisection{suffix}"] = out[f"map_linear{suffix}_s"] / out[f"map_bisection{suffix}_s"]
     if maps_json:
         with open(maps_json, "w") as fh:
             json.dump(rows_all, fh, indent=1)
@@ -127,11 +131,12 @@ def main(argv=None):
     ap.add_argument("--ns", default="15,25,50,75,100,125")
     ap.add_argument("--reference", action=argparse.BooleanOptionalAction, default=True,
                     help="also time the interior-point (cvxpy/Clarabel) test at N = 15 (~20 s)")
+    ap.add_argument("--repeats", type=int, default=2, help="runs of each map (the best is reported)")
     ap.add_argument("--maps-json", default=None, help="also write the rows of the maps to this JSON file")
     args = ap.parse_args(argv)
     out = {}
     one_test(out, args.reference)
-    maps(out, [float(g) for g in args.gains.split(",")], args.maps_json)
+    maps(out, [float(g) for g in args.gains.split(",")], args.maps_json, args.repeats)
     cost_against_n(out, [int(n) for n in args.ns.split(",")])
     print(json.dumps(out))
 

@@ -47,8 +47,8 @@ __all__ = ["UncertainLFT", "loop_lft", "frequency_grid", "MultiplierTest"]
 #: Bound on ``||pi||`` that keeps the multiplier programme bounded (with ``trace Pi_ww = -1``).
 PI_BOUND = 1e3
 
-#: Riccati strictness terms tried, largest first (``V(x+) - V(x) <= -eta |x|^2``).
-ETAS = tuple(10.0 ** (-k / 2) for k in range(2, 19))
+#: Riccati strictness terms, a grid of decades (``V(x+) - V(x) <= -eta |x|^2``).
+ETAS = tuple(10.0 ** -k for k in range(1, 10))
 
 #: Refinement steps on ``log(eta)`` around the best grid ``eta``.
 REFINE = 2
@@ -183,6 +183,7 @@ class MultiplierTest:
         self.modes, self.scaling = prepared_modes(modes, True)
         self.lft = loop_lft(self.modes)
         self.frequencies = frequency_grid(self.lft.A, 12 * self.modes.n if points is None else points)
+        self._last_eta = None
         self._build(self.lft.frequency_response(self.frequencies))
 
     def _build(self, G):
@@ -221,7 +222,7 @@ class MultiplierTest:
         return P, recheck([P], self._conditions)
 
     def _riccati(self, Pi):
-        """``(P, re-checked margin, eta)`` of the best Riccati certificate over the strictness ``eta``."""
+        """``(P, re-checked margin, eta)``: the first Riccati certificate that passes, else the best one."""
         C, D = self.lft.C, self.lft.D
         n = C.shape[1]
         CD = np.block([[C, D], [np.zeros((2, n)), np.eye(2)]])
@@ -229,25 +230,40 @@ class MultiplierTest:
         Q, S, R = Th[:n, :n], Th[:n, n:], Th[n:, n:]
         # The re-checked margin is ~ eta for small eta, and for too large an eta the Riccati
         # equation is unsolvable or its solution is no certificate (B'XB + R no longer < 0), not
-        # always in that order: scan ETAS from the largest down and stop once the margin of valid
-        # certificates starts to fall; then refine around the best eta on a log scale.
-        best, prev = (None, -np.inf, None), -np.inf
-        for eta in ETAS:
+        # always in that order.  Order of the attempts: the eta of the last certificate
+        # (consecutive intervals of a search are alike; else the largest), then the smaller etas
+        # of the grid ETAS, then the larger ones; if none reaches the margin, refine around the best eta on a log scale.  If
+        # the first attempt is unsolvable and so is the smallest eta, stop: solvability only
+        # shrinks as eta grows (the frequency inequality fails between grid points).
+        best = [None, -np.inf, None]
+
+        def attempt(eta):
             P, m = self._solve(Q, S, R, eta)
             if m > best[1]:
-                best = (P, m, eta)
-            if best[1] >= self.margin and m < prev:
-                break
-            prev = m
-        if best[0] is not None and best[1] > 0:
-            step = 0.5 * np.log(10.0) / 2  # a quarter decade, halved REFINE times
+                best[:] = [P, m, eta]
+            if m >= self.margin:
+                self._last_eta = eta
+                return True
+            return False
+
+        first = self._last_eta if self._last_eta is not None else ETAS[0]
+        if attempt(first):
+            return tuple(best)
+        if best[0] is None and (first == ETAS[-1] or self._solve(Q, S, R, ETAS[-1])[0] is None):
+            return tuple(best)
+        # near a boundary the next certificate needs a smaller eta than the last one
+        rest = [e for e in ETAS if e < first] + [e for e in reversed(ETAS) if e > first]
+        for eta in rest:
+            if attempt(eta):
+                return tuple(best)
+        if best[1] > 0:
+            step = np.log(10.0) / 2  # half a grid step, halved REFINE times
             for _ in range(REFINE):
                 for eta in (best[2] * np.exp(step), best[2] * np.exp(-step)):
-                    P, m = self._solve(Q, S, R, float(eta))
-                    if m > best[1]:
-                        best = (P, m, float(eta))
+                    if attempt(float(eta)):
+                        return tuple(best)
                 step /= 2
-        return best
+        return tuple(best)
 
     def __call__(self, delta_min: float, delta_max: float) -> LyapunovResult:
         """Test the interval ``[delta_min, delta_max]``."""

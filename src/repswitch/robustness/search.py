@@ -108,9 +108,10 @@ def _bisection_leg(check, point, tol, leg, limit, m_start):
     The first probe is one tolerance out (it gives a slope); then each step tests the secant
     estimate of where the margin changes sign (extrapolated from the last two certified points
     until a failure brackets the sign change, and kept half a tolerance inside the bracket),
-    and after a bracketed secant step also the point one tolerance beyond it on the other side,
-    which closes the bracket when the estimate was within ``tol``.  The midpoint is taken when
-    there is no estimate or after two steps that did not halve the bracket.  ``limit`` itself is
+    and, when the bracket's slope puts the sign change within ``tol`` of that point, also the
+    point one tolerance beyond it on the other side, which then closes the bracket.  The
+    midpoint is taken when there is no estimate or after two steps that did not halve the
+    bracket.  ``limit`` itself is
     never certifiable (the spectral bound) and is not tested.
     """
     lo, m_lo, hi, m_hi, prev, slow = 0.0, m_start, limit, None, None, 0
@@ -135,7 +136,9 @@ def _bisection_leg(check, point, tol, leg, limit, m_start):
         else:
             hi, m_hi = x, m
             y = hi - tol
-        if bracketed and lo < y < hi:
+        # confirm one tolerance beyond only when the local slope puts the sign change that close
+        near = bracketed and np.isfinite(m) and abs(m) * (hi - lo) < tol * max(m_lo - m_hi, 1e-300)
+        if near and lo < y < hi:
             ok, m = check(*point(y), leg)
             if ok:
                 prev, lo, m_lo = (lo, m_lo), y, m
