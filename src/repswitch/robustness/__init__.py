@@ -4,6 +4,9 @@
 * :mod:`.conditions` — the inequalities of the quadratic test (16) and of the switched
   (mode-dependent) test of Daafouz, Riedinger and Iung (2002);
 * :mod:`.certificate` — verdicts and the independent ``eigvalsh`` re-check;
+* :mod:`.kyp` — the quadratic test (16) by a full-block multiplier on the frequency response
+  and a KYP Riccati certificate (10 unknowns at any ``N``: the default, and the one that
+  reaches ``N = 125``);
 * :mod:`.lmi` — the LMIs in cvxpy (reference, small ``N``);
 * :mod:`.firstorder` — a fast common-Lyapunov search with primal and dual certificates;
 * :mod:`.piecewise` — certificates per sub-interval for a constant ``delta`` (vertex-dependent);
@@ -14,10 +17,11 @@
 """
 from .certificate import CERTIFIED, INCONCLUSIVE, NOT_CERTIFIED, LyapunovResult, recheck
 from .firstorder import FirstOrderTest
+from .kyp import MultiplierTest
 from .lmi import DEFAULT_MARGIN, LMITest
 from .polytope import AffineModes, loop_polytope
 from .search import SearchResult, bisection_search, linear_search, search_interval
 
-__all__ = ["CERTIFIED", "INCONCLUSIVE", "NOT_CERTIFIED", "LyapunovResult", "recheck", "FirstOrderTest",
+__all__ = ["CERTIFIED", "INCONCLUSIVE", "NOT_CERTIFIED", "LyapunovResult", "recheck", "FirstOrderTest", "MultiplierTest",
            "DEFAULT_MARGIN", "LMITest", "AffineModes", "loop_polytope", "SearchResult", "bisection_search",
            "linear_search", "search_interval"]

@@ -11,11 +11,13 @@ a symmetric multiplier ``Pi`` (4 x 4, on ``(z, w)``) with
 * the frequency-domain inequality ``[G; I]* Pi [G; I] < 0`` on the unit circle, ``G(z) = C (zI -
   A0)^-1 B + D``,
 
-gives, by the KYP lemma, a ``P`` with ``[A0 B; I 0]' diag(P, -P) [A0 B; I 0] + [C D; 0 I]' Pi
+gives, by the KYP lemma (Rantzer, Systems & Control Letters 28(1), 1996), a ``P`` with ``[A0 B; I 0]' diag(P, -P) [A0 B; I 0] + [C D; 0 I]' Pi
 [C D; 0 I] < 0``, hence ``V(x+) - V(x) < -(z, w)' Pi (z, w) <= 0``: ``P`` is a common Lyapunov
 function of *every* ``A(delta, s)`` of the box, in particular of the four vertices of (16).
-This is the full-block S-procedure (Scherer, 2001) with a concavity restriction: a *sufficient*
-condition for (16), with 10 unknowns instead of ``n (n + 1) / 2`` (34 000 at ``N = 125``).
+This is the full-block S-procedure (Scherer, Automatica 37(3), 2001) with a concavity
+restriction: a *sufficient* condition for (16), with 10 unknowns instead of ``n (n + 1) / 2``
+(34 000 at ``N = 125``), whatever the state dimension.  The gain error ``delta`` is the one of
+eq. (21); the switch enters through the learning output ``Url`` of Fig. 10.
 
 :class:`MultiplierTest` finds ``Pi`` by maximising the frequency-domain margin ``gamma`` on a
 grid (a second-order-cone programme in cvxpy; ``Pi`` is normalised by ``trace Pi_ww = -1``, so
@@ -209,8 +211,11 @@ class MultiplierTest:
         self._pi, self._gamma, self._basis = pi, gamma, basis
         self._problem = cp.Problem(cp.Maximize(gamma), cons)
 
-    def _solve(self, Q, S, R, eta):
-        """``(P, re-checked margin)`` from the Riccati equation with strictness ``eta``; ``(None, -inf)`` if unsolvable."""
+    def _solve(self, Q, S, R, eta, conditions):
+        """``(P, margin re-checked on conditions)`` from the Riccati equation with strictness ``eta``.
+
+        ``(None, -inf)`` if the equation has no stabilising solution.
+        """
         A, B = self.lft.A, self.lft.B
         try:
             # A'XA - X - (A'XB + S)(B'XB + R)^-1 (B'XA + S') + Q + eta I = 0 in scipy's sign
@@ -219,10 +224,11 @@ class MultiplierTest:
         except (np.linalg.LinAlgError, ValueError):
             return None, -np.inf
         P = -0.5 * (X + X.T)
-        return P, recheck([P], self._conditions)
+        return P, recheck([P], conditions)
 
-    def _riccati(self, Pi):
-        """``(P, re-checked margin, eta)``: the first Riccati certificate that passes, else the best one."""
+    def _riccati(self, Pi, conditions):
+        """``(P, re-checked margin, eta)``: the first Riccati certificate of the vertex ``conditions``
+        of (16) that passes, else the best one found."""
         C, D = self.lft.C, self.lft.D
         n = C.shape[1]
         CD = np.block([[C, D], [np.zeros((2, n)), np.eye(2)]])
@@ -232,13 +238,14 @@ class MultiplierTest:
         # equation is unsolvable or its solution is no certificate (B'XB + R no longer < 0), not
         # always in that order.  Order of the attempts: the eta of the last certificate
         # (consecutive intervals of a search are alike; else the largest), then the smaller etas
-        # of the grid ETAS, then the larger ones; if none reaches the margin, refine around the best eta on a log scale.  If
-        # the first attempt is unsolvable and so is the smallest eta, stop: solvability only
-        # shrinks as eta grows (the frequency inequality fails between grid points).
+        # of the grid ETAS, then the larger ones; if none reaches the margin, refine around the
+        # best eta on a log scale.  If the first attempt is unsolvable and so is the smallest
+        # eta, stop: solvability only shrinks as eta grows (the frequency inequality then fails
+        # between grid points).
         best = [None, -np.inf, None]
 
         def attempt(eta):
-            P, m = self._solve(Q, S, R, eta)
+            P, m = self._solve(Q, S, R, eta, conditions)
             if m > best[1]:
                 best[:] = [P, m, eta]
             if m >= self.margin:
@@ -249,7 +256,7 @@ class MultiplierTest:
         first = self._last_eta if self._last_eta is not None else ETAS[0]
         if attempt(first):
             return tuple(best)
-        if best[0] is None and (first == ETAS[-1] or self._solve(Q, S, R, ETAS[-1])[0] is None):
+        if best[0] is None and (first == ETAS[-1] or self._solve(Q, S, R, ETAS[-1], conditions)[0] is None):
             return tuple(best)
         # near a boundary the next certificate needs a smaller eta than the last one
         rest = [e for e in ETAS if e < first] + [e for e in reversed(ETAS) if e > first]
@@ -265,35 +272,42 @@ class MultiplierTest:
                 step /= 2
         return tuple(best)
 
+    def _multiplier(self, lo, hi):
+        """Solve the multiplier programme on ``[lo, hi]``: ``(status, gamma or None)``."""
+        self._d.value = np.array([lo, hi])
+        self._d2.value = np.array([lo * lo, hi * hi])
+        try:
+            self._problem.solve(solver=self.solver)
+        except cp.error.SolverError as exc:  # the variables may still hold another interval's values
+            return f"solver_error: {exc}", None
+        status = str(self._problem.status)
+        if self._pi.value is None or self._gamma.value is None:
+            return status, None
+        return status, float(self._gamma.value)
+
     def __call__(self, delta_min: float, delta_max: float) -> LyapunovResult:
         """Test the interval ``[delta_min, delta_max]``."""
         lo, hi = check_interval(delta_min, delta_max)
         start = time.perf_counter()
-        self._d.value = np.array([lo, hi])
-        self._d2.value = np.array([lo * lo, hi * hi])
         name = f"kyp/{self.solver}"
-        try:
-            self._problem.solve(solver=self.solver)
-            status = str(self._problem.status)
-        except cp.error.SolverError as exc:  # the variables may still hold another interval's values
-            return LyapunovResult(INCONCLUSIVE, self.margin, None, None, name, f"solver_error: {exc}", [],
+        status, gamma = self._multiplier(lo, hi)
+        if status.startswith("solver_error"):
+            return LyapunovResult(INCONCLUSIVE, self.margin, None, None, name, status, [],
                                   time.perf_counter() - start, (lo, hi),
-                                  message=f"multiplier programme failed ({exc}): nothing is certified")
-        gamma = self._gamma.value
-        if self._pi.value is None or gamma is None:
+                                  message=f"multiplier programme failed ({status}): nothing is certified")
+        if gamma is None:
             return LyapunovResult(INCONCLUSIVE, self.margin, None, None, name, status, [],
                                   time.perf_counter() - start, (lo, hi),
                                   message=f"multiplier programme status {status!r}: no multiplier returned")
-        gamma = float(gamma)
         if gamma <= 0:
             verdict = NOT_CERTIFIED if status == "optimal" else INCONCLUSIVE
             return LyapunovResult(verdict, self.margin, gamma, None, name, status, [], time.perf_counter() - start,
-                                  (lo, hi), signed_margin=gamma, message=f"no multiplier on the {len(self.frequencies)}-point grid "
-                                  f"(best frequency margin {gamma:.3g}, status {status!r}); the multiplier "
-                                  "test is sufficient only: (16) is not refuted")
-        self._conditions = vertex_conditions(self.modes, "quadratic", lo, hi)
+                                  (lo, hi), signed_margin=gamma,
+                                  message=f"no multiplier on the {len(self.frequencies)}-point grid (best frequency "
+                                  f"margin {gamma:.3g}, status {status!r}); the multiplier test is sufficient "
+                                  "only: (16) is not refuted")
         Pi = np.tensordot(self._pi.value, self._basis, axes=1)
-        P, checked, eta = self._riccati(Pi)
+        P, checked, eta = self._riccati(Pi, vertex_conditions(self.modes, "quadratic", lo, hi))
         seconds = time.perf_counter() - start
         if P is not None and checked >= self.margin:
             return LyapunovResult(CERTIFIED, self.margin, gamma, checked, name, status, [P], seconds, (lo, hi),
