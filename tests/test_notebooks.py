@@ -178,6 +178,19 @@ def test_06_fig8_map_reproduced_by_certified_multiplier_tests(executed):
 
 
 @pytest.mark.notebook
+def test_08_real_design_certificate_is_checked_twice(executed):
+    data = _results(executed, "08_real_design_n125")
+    r = data["results"]
+    run = r["runs"]["input"]
+    assert run["verdict"] == "certified" and run["checked_margin"] >= 1e-6
+    assert run["order"] == 2 * r["N"] + 10
+    assert min(r["certificate_checks"]["scaled"]) >= 1e-6            # the notebook's own eigvalsh check
+    assert min(r["certificate_checks"]["raw"]) > 0                   # and in the plant's coordinates
+    assert not any(f["destabilising"] for f in r["falsification"].values())
+    assert _claims(data)["n125-quadratic"]["status"] in ("≈", "✓")
+
+
+@pytest.mark.notebook
 def test_04_feedback_repeats_the_push_one_period_later(executed):
     r = _results(executed, "04_feedback_decoupling")["results"]
     assert 0.9 < r["repetition_ratio"]["0"] < 1.0                # Fig. 5: repeated on the next period

@@ -26,11 +26,11 @@ __all__ = ["STATUSES", "claim", "setting", "write_results", "load_results", "rep
            "status_markdown", "toc_yaml", "write_pages", "fill_build_time", "build_sentence", "SLOTS"]
 
 STATUSES = ("✓", "≈", "✗")
-#: The book's notebook slots (issue 3: 01-05; issue 4: 06; issue 5: 07).
+#: The book's notebook slots (issue 3: 01-05; issue 4: 06, 08; issue 5: 07).
 SLOTS = {
     "01": "PRC derivation", "02": "PRC stability", "03": "Feedforward decoupling",
     "04": "Feedback decoupling", "05": "Switching law", "06": "LMI robustness map (issue 4)",
-    "07": "Emulated robot traces (issue 5)",
+    "07": "Emulated robot traces (issue 5)", "08": "The real design, N = 125 (issue 4)",
 }
 TIMINGS = "timings.json"
 BUILD = "build.json"
