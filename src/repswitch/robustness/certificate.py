@@ -7,6 +7,11 @@ test is *certified* only when :func:`recheck` (``numpy.linalg.eigvalsh`` on the 
 matrices) confirms this margin; a solver answer that is inaccurate, failed, or that does
 not survive the re-check is *inconclusive*; an accurate answer that the margin cannot be
 reached is *not certified*.
+
+What *not certified* proves depends on the test: for the LMIs in ``P`` (:mod:`.lmi`) and the
+first-order test's dual certificate (:mod:`.firstorder`) it means that no Lyapunov function of
+the test's form reaches the margin; for the multiplier test (:mod:`.kyp`), which is sufficient
+only, it means that no multiplier of its class exists, and (16) itself is not refuted.
 """
 from __future__ import annotations
 

@@ -13,7 +13,11 @@ a symmetric multiplier ``Pi`` (4 x 4, on ``(z, w)``) with
 
 gives, by the KYP lemma (Rantzer, Systems & Control Letters 28(1), 1996), a ``P`` with ``[A0 B; I 0]' diag(P, -P) [A0 B; I 0] + [C D; 0 I]' Pi
 [C D; 0 I] < 0``, hence ``V(x+) - V(x) < -(z, w)' Pi (z, w) <= 0``: ``P`` is a common Lyapunov
-function of *every* ``A(delta, s)`` of the box, in particular of the four vertices of (16).
+function of *every* ``A(delta, s)`` of the box, in particular of the four vertices of (16)
+(``P > 0`` follows because the box contains a Schur-stable matrix, the nominal loop, and the
+re-check tests ``lambda_min(P)`` anyway).  Concavity is needed along ``delta`` only (``s``
+takes the values 0 and 1); ``(Pi_ww)_22 <= 0`` is kept so that the certificate also covers
+every convex combination of the two modes, and was inactive in every case measured.
 This is the full-block S-procedure (Scherer, Automatica 37(3), 2001) with a concavity
 restriction: a *sufficient* condition for (16), with 10 unknowns instead of ``n (n + 1) / 2``
 (34 000 at ``N = 125``), whatever the state dimension.  The gain error ``delta`` is the one of
@@ -22,12 +26,16 @@ eq. (21); the switch enters through the learning output ``Url`` of Fig. 10.
 :class:`MultiplierTest` finds ``Pi`` by maximising the frequency-domain margin ``gamma`` on a
 grid (a second-order-cone programme in cvxpy; ``Pi`` is normalised by ``trace Pi_ww = -1``, so
 that ``gamma`` is a *signed* margin, continuous in the interval, which the bisection's secant
-step uses, and ``||pi|| <= 1000``), constructs ``P`` from the stabilising solution
+step uses; no loss of generality, since with ``(Pi_ww)_ii <= 0`` a valid multiplier with zero
+trace can be perturbed into one with negative trace.  The class is restricted by the bound
+``||pi|| <= 1000`` that keeps the programme bounded: a failure at that bound is reported as
+inconclusive), constructs ``P`` from the stabilising solution
 of the discrete Riccati equation of that KYP inequality (``scipy.linalg.solve_discrete_are``,
 ``O(n^3)``), and certifies only if :func:`~.certificate.recheck` (``eigvalsh``) confirms the
 four vertex LMIs of (16) with the required margin: the frequency grid, the solver's accuracy
-and the Riccati solver are never trusted.  A failure (``gamma <= 0``) means that no multiplier
-of this class exists on the grid; it does not refute (16).
+and the Riccati solver are never trusted.  A failure (``gamma <= 0``, verdict *not certified*)
+means that no multiplier of this class exists on the grid (hence none on the unit circle); it
+does not refute (16).
 """
 from __future__ import annotations
 
@@ -110,8 +118,9 @@ def loop_lft(modes: AffineModes) -> UncertainLFT:
     b1, c1 = _rank_one(modes.Ad[0], "gain-error")
     b2, c2 = _rank_one(modes.A0[1] - modes.A0[0], "switch")
     cross = modes.Ad[1] - modes.Ad[0]
-    # the cross term is d12 b1 c2' (z1 = c1' x + d12 w2) or d21 b2 c1' (z2 = c2' x + d21 w1):
-    # one of the two, or A would not be affine in delta
+    # the cross term is d12 b1 c2' (z1 = c1' x + d12 w2) or d21 b2 c1' (z2 = c2' x + d21 w1);
+    # in this two-channel LFT not both (1 / (1 - d12 d21 delta s) is not affine in delta), and
+    # any other cross term (e.g. b1 c1') is no such LFT: the residual check below rejects it
     fits = []
     for u, v, at in ((b1, c2, (0, 1)), (b2, c1, (1, 0))):
         d = float(u @ cross @ v) / float((u @ u) * (v @ v))
@@ -218,8 +227,9 @@ class MultiplierTest:
         """
         A, B = self.lft.A, self.lft.B
         try:
-            # A'XA - X - (A'XB + S)(B'XB + R)^-1 (B'XA + S') + Q + eta I = 0 in scipy's sign
-            # convention with X = -P (the "maximising w" Riccati equation of the KYP inequality)
+            # P solves A'PA - P - (A'PB + S)(B'PB + R)^-1 (B'PA + S') + Q + eta I = 0 with
+            # B'PB + R < 0 (the KYP inequality made an equation); scipy's X = -P solves its DARE
+            # A'XA - X - (A'XB + s)(r + B'XB)^-1 (B'XA + s') + q = 0 with (q, r, s) = (-(Q + eta I), -R, -S)
             X = scipy.linalg.solve_discrete_are(A, B, -(Q + eta * np.eye(A.shape[0])), -R, s=-S)
         except (np.linalg.LinAlgError, ValueError):
             return None, -np.inf
@@ -235,7 +245,7 @@ class MultiplierTest:
         Th = CD.T @ Pi @ CD
         Q, S, R = Th[:n, :n], Th[:n, n:], Th[n:, n:]
         # The re-checked margin is ~ eta for small eta, and for too large an eta the Riccati
-        # equation is unsolvable or its solution is no certificate (B'XB + R no longer < 0), not
+        # equation is unsolvable or its solution is no certificate (B'PB + R no longer < 0), not
         # always in that order.  Order of the attempts: the eta of the last certificate
         # (consecutive intervals of a search are alike; else the largest), then the smaller etas
         # of the grid ETAS, then the larger ones; if none reaches the margin, refine around the
@@ -244,19 +254,24 @@ class MultiplierTest:
         # between grid points).
         best = [None, -np.inf, None]
 
+        solved = {}
+
         def attempt(eta):
-            P, m = self._solve(Q, S, R, eta, conditions)
+            if eta not in solved:
+                solved[eta] = self._solve(Q, S, R, eta, conditions)
+            P, m = solved[eta]
             if m > best[1]:
                 best[:] = [P, m, eta]
             if m >= self.margin:
-                self._last_eta = eta
+                if eta in ETAS:  # only grid values: the refinement below never depends on history
+                    self._last_eta = eta
                 return True
             return False
 
         first = self._last_eta if self._last_eta is not None else ETAS[0]
         if attempt(first):
             return tuple(best)
-        if best[0] is None and (first == ETAS[-1] or self._solve(Q, S, R, ETAS[-1], conditions)[0] is None):
+        if best[0] is None and not attempt(ETAS[-1]) and solved[ETAS[-1]][0] is None:
             return tuple(best)
         # near a boundary the next certificate needs a smaller eta than the last one
         rest = [e for e in ETAS if e < first] + [e for e in reversed(ETAS) if e > first]
@@ -300,12 +315,14 @@ class MultiplierTest:
                                   time.perf_counter() - start, (lo, hi),
                                   message=f"multiplier programme status {status!r}: no multiplier returned")
         if gamma <= 0:
-            verdict = NOT_CERTIFIED if status == "optimal" else INCONCLUSIVE
+            capped = np.linalg.norm(self._pi.value) >= 0.99 * PI_BOUND
+            verdict = NOT_CERTIFIED if status == "optimal" and not capped else INCONCLUSIVE
             return LyapunovResult(verdict, self.margin, gamma, None, name, status, [], time.perf_counter() - start,
                                   (lo, hi), signed_margin=gamma,
-                                  message=f"no multiplier on the {len(self.frequencies)}-point grid (best frequency "
-                                  f"margin {gamma:.3g}, status {status!r}); the multiplier test is sufficient "
-                                  "only: (16) is not refuted")
+                                  message=f"no multiplier of this class (||pi|| <= {PI_BOUND:g}"
+                                  f"{', bound reached' if capped else ''}) on the {len(self.frequencies)}-point "
+                                  f"grid, hence none on the unit circle (best frequency margin {gamma:.3g}, status "
+                                  f"{status!r}); the multiplier test is sufficient only: (16) is not refuted")
         Pi = np.tensordot(self._pi.value, self._basis, axes=1)
         P, checked, eta = self._riccati(Pi, vertex_conditions(self.modes, "quadratic", lo, hi))
         seconds = time.perf_counter() - start

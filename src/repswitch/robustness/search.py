@@ -72,6 +72,8 @@ class _Recorder:
         r = self.test(lo, hi)
         margin = r.signed_margin if r.signed_margin is not None else r.checked_margin
         margin = -np.inf if margin is None else margin
+        if not r.certified:  # a failed test with a positive margin (no certificate found) counts as 0
+            margin = min(margin, 0.0)
         self.history.append({"delta_min": lo, "delta_max": hi, "verdict": r.verdict, "margin": margin,
                              "seconds": r.seconds, "leg": leg})
         if r.certified:
