@@ -131,7 +131,7 @@ def main(argv=None):
     ap.add_argument("--ns", default="15,25,50,75,100,125")
     ap.add_argument("--reference", action=argparse.BooleanOptionalAction, default=True,
                     help="also time the interior-point (cvxpy/Clarabel) test at N = 15 (~20 s)")
-    ap.add_argument("--repeats", type=int, default=2, help="runs of each map (the best is reported)")
+    ap.add_argument("--repeats", type=int, default=3, help="runs of each map (the best is reported)")
     ap.add_argument("--maps-json", default=None, help="also write the rows of the maps to this JSON file")
     args = ap.parse_args(argv)
     out = {}

@@ -117,7 +117,7 @@ def _bisection_leg(check, point, tol, leg, limit, m_start):
     never certifiable (the spectral bound) and is not tested.
     """
     lo, m_lo, hi, m_hi, prev, slow = 0.0, m_start, limit, None, None, 0
-    while hi - lo > tol:
+    while hi - lo > tol * (1 + 1e-9):  # a bracket of one tolerance, up to rounding, is closed
         if prev is None and m_hi is None:  # first probe: one tolerance out, for a slope
             ok, m = check(*point(tol), leg)
             if not ok:
