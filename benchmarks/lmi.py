@@ -22,6 +22,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import argparse  # noqa: E402
 import json  # noqa: E402
+import resource  # noqa: E402
 import time  # noqa: E402
 import tracemalloc  # noqa: E402
 
@@ -138,6 +139,8 @@ def main(argv=None):
     one_test(out, args.reference)
     maps(out, [float(g) for g in args.gains.split(",")], args.maps_json, args.repeats)
     cost_against_n(out, [int(n) for n in args.ns.split(",")])
+    out["process_peak_rss_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # Linux: KiB
+    print(f"== peak resident memory of this process: {out['process_peak_rss_mib']:.0f} MiB")
     print(json.dumps(out))
 
 
