@@ -64,9 +64,10 @@ def register(sub) -> None:
 
 
 def _backend(args) -> str:
-    if args.backend is not None:
-        return args.backend
-    return "kyp" if args.test == "quadratic" else "first-order"
+    """The backend named on the command line, else the default for the test."""
+    from ..robustness.region import default_backend
+
+    return args.backend if args.backend is not None else default_backend(args.test)
 
 
 def run_map(args) -> int:

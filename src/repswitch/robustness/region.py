@@ -20,14 +20,21 @@ from .polytope import AffineModes, loop_polytope
 from .search import _bisection_leg, _Recorder, search_interval
 from .spectral import mode_intervals
 
-__all__ = ["BACKENDS", "make_test", "search_limits", "gain_map", "region_boundary"]
+__all__ = ["BACKENDS", "default_backend", "make_test", "search_limits", "gain_map", "region_boundary"]
 
 BACKENDS = ("kyp", "first-order", "cvxpy")
 
 
-def make_test(modes: AffineModes, kind: str = "quadratic", backend: str = "kyp",
+def default_backend(kind: str) -> str:
+    """``"kyp"`` for the quadratic test (16), ``"first-order"`` for the switched test."""
+    return "kyp" if kind == "quadratic" else "first-order"
+
+
+def make_test(modes: AffineModes, kind: str = "quadratic", backend: str | None = None,
               margin: float = DEFAULT_MARGIN, **options):
     """A Lyapunov test callable ``test(delta_min, delta_max)``.
+
+    ``backend=None`` is :func:`default_backend` of ``kind``.
 
     ``backend="kyp"`` is :class:`~.kyp.MultiplierTest` (quadratic test only: a multiplier on
     the frequency response and a Riccati certificate; fast at any ``N``),
@@ -35,6 +42,8 @@ def make_test(modes: AffineModes, kind: str = "quadratic", backend: str = "kyp",
     slow to decide near the boundary), ``"cvxpy"`` is :class:`~.lmi.LMITest` (interior point,
     small ``N``, the reference).
     """
+    if backend is None:
+        backend = default_backend(kind)
     if backend == "kyp":
         if kind != "quadratic":
             raise ValueError(f"the kyp backend tests the quadratic condition (16) only, got kind {kind!r}; "
@@ -56,7 +65,7 @@ def search_limits(modes: AffineModes) -> tuple[float, float]:
 
 
 def gain_map(N: int, gains, method: str = "bisection", kind: str = "quadratic", q=None,
-             gain_at: str = "input", backend: str = "kyp", margin: float = DEFAULT_MARGIN,
+             gain_at: str = "input", backend: str | None = None, margin: float = DEFAULT_MARGIN,
              step: float = 0.025, tol: float = 0.001, progress=None, **options) -> list[dict]:
     """Largest certified interval for every gain: the data behind Fig. 8.
 
