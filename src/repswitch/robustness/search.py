@@ -14,9 +14,10 @@ therefore follow the same explicit path from the nominal point ``(0, 0)``:
 between its last certified point and a failed one (the far end is the spectral-radius bound of
 :mod:`.spectral`) and shrinks the bracket to the tolerance (0.001) by safeguarded secant steps
 on the test's signed margin (:attr:`~.certificate.LyapunovResult.signed_margin`, else the
-re-checked margin), each confirmed one tolerance beyond, and by halving when the margins say
-nothing.  A certified interval is downward closed along every leg,
-so both converge to the same boundary point of each leg, to within their resolution.
+re-checked margin), confirmed one tolerance beyond when the slope puts the sign change that
+close, and by halving when the margins say nothing.  A certified interval is downward closed
+along every leg, so both converge to the same boundary point of each leg, to within their
+resolution.
 """
 from __future__ import annotations
 
@@ -113,8 +114,7 @@ def _bisection_leg(check, point, tol, leg, limit, m_start):
     and, when the bracket's slope puts the sign change within ``tol`` of that point, also the
     point one tolerance beyond it on the other side, which then closes the bracket.  The
     midpoint is taken when there is no estimate or after two steps that did not halve the
-    bracket.  ``limit`` itself is
-    never certifiable (the spectral bound) and is not tested.
+    bracket.  ``limit`` itself is never certifiable (the spectral bound) and is not tested.
     """
     lo, m_lo, hi, m_hi, prev, slow = 0.0, m_start, limit, None, None, 0
     while hi - lo > tol * (1 + 1e-9):  # a bracket of one tolerance, up to rounding, is closed
