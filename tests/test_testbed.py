@@ -114,6 +114,11 @@ def test_bad_parameters_are_named():
 
 def test_record_traces_reproduces_data_bit_for_bit(tmp_path):
     assert main(["record-traces", "--out", str(tmp_path)]) == 0
-    names = [line.split()[1] for line in (data_dir() / "MANIFEST").read_text().splitlines()] + ["MANIFEST"]
+    regenerated = (tmp_path / "MANIFEST").read_text().splitlines()
+    names = [line.split()[1] for line in regenerated]
+    assert len(names) == 10                                   # 5 traces, CSV + JSON each
     match, mismatch, errors = filecmp.cmpfiles(data_dir(), tmp_path, names, shallow=False)
     assert mismatch == [] and errors == [] and len(match) == len(names)
+    # data/MANIFEST lists the same digests for these files (and also the real recordings)
+    listed = set((data_dir() / "MANIFEST").read_text().splitlines())
+    assert set(regenerated) <= listed

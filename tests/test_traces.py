@@ -28,7 +28,7 @@ def test_a_modified_file_fails_its_checksum(tmp_path):
     assert check_manifest(tmp_path) == ["open_loop_device.csv"]
 
 
-@pytest.mark.parametrize("name", sorted(p.stem for p in DATA.glob("*.csv")))
+@pytest.mark.parametrize("name", sorted(p.stem for p in DATA.glob("*.csv") if not p.name.startswith("extmarker_")))
 def test_each_trace_loads_with_its_sidecar(name):
     trace = load_trace(DATA / f"{name}.csv", Ts=0.04)
     meta = trace.metadata

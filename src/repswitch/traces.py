@@ -257,11 +257,21 @@ def _sha256(path: Path) -> str:
 
 
 def write_manifest(directory, names) -> Path:
-    """``MANIFEST`` in ``sha256sum`` format (``sha256  name`` per line, sorted by name)."""
+    """``MANIFEST`` in ``sha256sum`` format (``sha256  name`` per line, sorted by name).
+
+    The entries of ``names`` are (re)computed; entries of other files already listed and still
+    present (e.g. the real recordings next to regenerated emulator traces) are kept.
+    """
     directory = Path(directory)
-    lines = [f"{_sha256(directory / n)}  {n}\n" for n in sorted(names)]
     out = directory / "MANIFEST"
-    out.write_text("".join(lines))
+    entries = {}
+    if out.is_file():
+        for line in out.read_text().splitlines():
+            parts = line.split(maxsplit=1)
+            if len(parts) == 2 and (directory / parts[1]).is_file():
+                entries[parts[1]] = parts[0]
+    entries.update({n: _sha256(directory / n) for n in names})
+    out.write_text("".join(f"{entries[n]}  {n}\n" for n in sorted(entries)))
     return out
 
 

@@ -1,0 +1,298 @@
+"""Real breathing recordings (ExtMarker): shipped files, every format quirk, resampling, scaling to px."""
+import hashlib
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from repswitch.breathing import (load_breathing, load_extmarker, pixel_scale, recordings, resample,
+                                 robust_peak_to_peak, to_pixels)
+from repswitch.traces import data_dir
+
+DATA = data_dir()
+# sha256 of the source files (SHA256SUMS of the copy received; the files must stay byte-identical)
+SOURCE_SHA256 = {
+    "extmarker_201205101519-LAC-1-T-222-6.csv": "fbab2db89dfabbb92dc6b9c597023baee0a453a3bef9bec74cccc21da930b6eb",
+    "extmarker_201205101522-LAC-1-N-138-6.csv": "4272c024a35fc76ed0314aa8113dfb3b26acf955f9b369c368a0ae85b635db9f",
+    "extmarker_201205181211-LAC-1-N-320-6.csv": "8bf621f603f5fc6a59d80d43fbe1748d166de32c956f00cc658324e9646502b5",
+}
+# rows (terminator excluded), duration (s), repaired data rows
+SHIPPED = {
+    "extmarker_201205101519-LAC-1-T-222-6.csv": (2220, 221.95, ()),
+    "extmarker_201205101522-LAC-1-N-138-6.csv": (1383, 138.317, ()),
+    "extmarker_201205181211-LAC-1-N-320-6.csv": (3199, 319.983, (3072,)),
+}
+LONG = DATA / "extmarker_201205181211-LAC-1-N-320-6.csv"
+
+
+@pytest.mark.parametrize("name", sorted(SHIPPED))
+def test_shipped_recording_is_the_source_file_and_loads(name):
+    path = DATA / name
+    assert hashlib.sha256(path.read_bytes()).hexdigest() == SOURCE_SHA256[name]
+    rows, duration, repaired = SHIPPED[name]
+    rec = load_extmarker(path)
+    assert rec.t.size == rows and rec.terminator is True and rec.repaired_rows == repaired
+    assert rec.t[0] == 0.0 and rec.t[-1] == pytest.approx(duration, abs=1e-9)
+    assert np.all(np.diff(rec.t) > 0) and rec.sampling_period == pytest.approx(0.1, abs=1e-9)
+    assert all(rec.axis(a).shape == (rows,) for a in "xyz")
+    meta = rec.metadata
+    assert meta["synthetic"] is False and meta["format"] == "extmarker" and meta["licence"] == "CC BY 4.0"
+    assert meta["sha256"] == SOURCE_SHA256[name] and meta["rows"] == rows and meta["duration_s"] == duration
+    assert [r["data_row"] for r in meta["quirks"]["repaired_timestamps"]] == list(repaired)
+    assert meta["quirks"]["terminator_row"] is True and meta["primary_axis"] == "z"
+    assert meta["nominal_sampling_period_s"] == 0.1 and meta["columns"] == ["Frame", "Timestamp", "x", "y", "z"]
+    assert meta["source"]["snapshot"] == "051dc384964ede156128cb6127c4fe9a75b85d79"
+    assert len(meta["attribution"]) == 2 and "Krilavicius" in meta["attribution"][0]
+    assert "Pohl" in meta["attribution"][1]
+    assert meta["z_robust_peak_to_peak_mm"] == pytest.approx(robust_peak_to_peak(rec.axis("z")), abs=1e-3)
+
+
+def test_the_glitched_stamp_of_the_320_s_file_is_rebuilt():
+    rec = load_extmarker(LONG)
+    assert rec.repaired_rows == (3072,)
+    assert rec.t[3072] == pytest.approx(307.333, abs=1e-6)  # the file has 614.67 ms; Frame 18440 gives 307,333 ms
+    assert rec.t[3071] == 307.233 and rec.t[3073] == 307.45
+
+
+def test_the_manifest_lists_the_recordings_and_their_sidecars():
+    listed = dict(line.split()[::-1] for line in (DATA / "MANIFEST").read_text().splitlines())
+    for name, digest in SOURCE_SHA256.items():
+        assert listed[name] == digest
+        side = name.replace(".csv", ".json")
+        assert listed[side] == hashlib.sha256((DATA / side).read_bytes()).hexdigest()
+    assert [p.name for p in recordings()] == sorted(SOURCE_SHA256)
+    assert (DATA / "LICENSE-extmarker.md").is_file()
+
+
+@pytest.mark.parametrize("name", sorted(SHIPPED))
+def test_real_recording_through_load_breathing(name):
+    t, d = load_breathing(DATA / name)
+    np.testing.assert_allclose(np.diff(t), 0.04, atol=1e-9)
+    assert t[0] == 0.0 and t[-1] > SHIPPED[name][1] - 0.1 - 0.04  # up to the last native sample
+    assert robust_peak_to_peak(d) == pytest.approx(100.0) and abs(d.mean()) < 1e-9
+    spectrum = np.abs(np.fft.rfft(d))
+    f = np.fft.rfftfreq(d.size, 0.04)
+    assert 3.0 < 1.0 / f[1 + np.argmax(spectrum[1:])] < 7.0  # measured 4.7, 6.6, 5.9 s
+
+
+# -- synthetic files with each quirk --------------------------------------------------------------
+
+HEADER = '"Frame";"Timestamp";"x";"y";"z"'
+
+
+def _rows(n=100):
+    """Frame (60 Hz clock, 6 per row), Timestamp (ms), x, y, z of a 5 s breathing."""
+    frame = 6.0 * np.arange(n)
+    ts = frame * 1000.0 / 60.0
+    z = 60.0 + 10.0 * np.sin(2 * np.pi * ts / 5000.0)
+    return np.column_stack([frame, ts, np.full(n, -490.5), np.full(n, 4.25), z])
+
+
+def _write(path, rows, header=HEADER, comma=True, terminator=True):
+    lines = [header] + [";".join(f"{v:.6g}" for v in r) for r in rows] + (["0;0;0;0;0"] if terminator else [])
+    text = "\r\n".join(lines) + "\r\n"
+    path.write_text(text.replace(".", ",") if comma else text)
+    return path
+
+
+def test_decimal_comma_and_dot_give_the_same_recording(tmp_path):
+    a = load_extmarker(_write(tmp_path / "a.csv", _rows(), comma=True))
+    b = load_extmarker(_write(tmp_path / "b.csv", _rows(), comma=False, terminator=False))
+    assert a.terminator is True and b.terminator is False
+    np.testing.assert_array_equal(a.t, b.t)
+    np.testing.assert_allclose(a.t, np.arange(100) * 0.1, atol=1e-12)
+    assert a.axis("x")[0] == -490.5 and a.axis("y")[0] == 4.25
+    np.testing.assert_array_equal(a.axis("z"), b.axis("z"))
+    assert a.repaired_rows == () and a.metadata == {}
+
+
+def test_header_without_quotes_and_with_spaces_is_accepted(tmp_path):
+    rec = load_extmarker(_write(tmp_path / "a.csv", _rows(), header=" Frame ; Timestamp;x ;y; z"))
+    assert rec.t.size == 100
+
+
+def test_one_glitched_stamp_is_repaired_and_reported(tmp_path):
+    rows = _rows(200)  # 1 % of the rows may be repaired: 2
+    rows[30, 1] = 5.0  # like 614.67 in the 320 s file
+    rows[199, 1] = 1.0  # and the last row
+    rec = load_extmarker(_write(tmp_path / "a.csv", rows))
+    assert rec.repaired_rows == (30, 199)
+    assert rec.t[30] == pytest.approx(3.0, abs=1e-9) and rec.t[199] == pytest.approx(19.9, abs=1e-9)
+
+
+def test_a_glitched_frame_counter_does_not_move_a_good_stamp(tmp_path):
+    rows = _rows()
+    rows[30, 0] += 4.0  # still increasing
+    assert load_extmarker(_write(tmp_path / "a.csv", rows)).repaired_rows == ()
+
+
+def test_two_consecutive_glitches_are_an_error(tmp_path):
+    rows = _rows()
+    rows[30:32, 1] = [5.0, 7.0]
+    with pytest.raises(ValueError, match=r"line 32 \(data row 30\) and the next row: two consecutive"):
+        load_extmarker(_write(tmp_path / "a.csv", rows))
+
+
+def test_many_glitches_are_an_error(tmp_path):
+    rows = _rows()
+    rows[[10, 40, 70], 1] = 1.0
+    with pytest.raises(ValueError, match=r"3 time stamps out of line \(data rows \[10, 40, 70\]\), at most 1"):
+        load_extmarker(_write(tmp_path / "a.csv", rows))
+
+
+def test_time_going_back_for_good_is_an_error(tmp_path):
+    rows = _rows()
+    rows[50:, 1] -= 3000.0  # a clock reset: a step, not a glitch
+    with pytest.raises(ValueError, match=r"line 52 \(data row 50\): Timestamp 2000 ms is not after"):
+        load_extmarker(_write(tmp_path / "a.csv", rows))
+
+
+def test_a_gap_is_an_error_naming_where(tmp_path):
+    rows = np.delete(_rows(), np.s_[40:50], axis=0)  # 1 s missing
+    with pytest.raises(ValueError, match=r"line 41 \(data row 39\): gap of 1.1 s after t = 3.9 s"):
+        load_extmarker(_write(tmp_path / "a.csv", rows))
+
+
+def test_time_in_seconds_is_an_error(tmp_path):
+    rows = _rows()
+    rows[:, 1] /= 1000.0
+    with pytest.raises(ValueError, match="median Timestamp spacing is 0.1 per row; Timestamp must be in ms"):
+        load_extmarker(_write(tmp_path / "a.csv", rows))
+
+
+def test_terminator_row_in_the_middle_is_an_error(tmp_path):
+    rows = _rows()
+    rows[60] = 0.0
+    with pytest.raises(ValueError, match=r"line 62 \(data row 60\): the all-zero row 0;0;0;0;0 is only allowed"):
+        load_extmarker(_write(tmp_path / "a.csv", rows))
+
+
+def test_frame_counter_not_increasing_is_an_error(tmp_path):
+    rows = _rows()
+    rows[20, 0] = rows[19, 0]
+    with pytest.raises(ValueError, match=r"line 22 \(data row 20\): Frame 114 is not after the previous one"):
+        load_extmarker(_write(tmp_path / "a.csv", rows))
+
+
+@pytest.mark.parametrize("edit, message", [
+    (lambda ls: ['"Frame";"Time";"x";"y";"z"'] + ls[1:], r"line 1: the header must be"),
+    (lambda ls: [ls[0].replace(";", ",")] + ls[1:], r"line 1: the header must be"),
+    (lambda ls: ls[:5] + [ls[5] + ";1"] + ls[6:], r"line 6 \(data row 4\): 6 field\(s\), expected 5"),
+    (lambda ls: ls[:5] + ["24;400;abc;1;2"] + ls[6:], r"line 6 \(data row 4\), column 'x': 'abc' is not a number"),
+    (lambda ls: ls[:5] + ["24;400;1,2,3;1;2"] + ls[6:], r"column 'x': '1,2,3' is not a number"),
+    (lambda ls: ls[:5] + ["24;400;1;NaN;2"] + ls[6:], r"line 6 \(data row 4\), column 'y': 'NaN' is NaN/infinite"),
+    (lambda ls: ls[:5] + ["24;400;1;2;-inf"] + ls[6:], r"column 'z': '-inf' is NaN/infinite"),
+    (lambda ls: ls[:19], r"18 sample\(s\), at least 20 needed"),
+    (lambda ls: [], r"empty file"),
+])
+def test_bad_files_are_named(tmp_path, edit, message):
+    path = _write(tmp_path / "bad.csv", _rows())
+    path.write_text("\n".join(edit(path.read_text().splitlines())))
+    with pytest.raises(ValueError, match=message) as exc:
+        load_extmarker(path)
+    assert str(path) in str(exc.value)
+
+
+def test_missing_file_and_unknown_axis_are_named(tmp_path):
+    with pytest.raises(ValueError, match="recording not found"):
+        load_extmarker(tmp_path / "none.csv")
+    rec = load_extmarker(_write(tmp_path / "a.csv", _rows()))
+    with pytest.raises(ValueError, match=r"axis must be one of \['x', 'y', 'z'\], got 'w'"):
+        rec.axis("w")
+    with pytest.raises(ValueError, match="axis must be one of"):
+        load_breathing(tmp_path / "a.csv", axis="w")
+
+
+def test_a_tampered_copy_is_refused_where_the_manifest_lists_it(tmp_path):
+    (tmp_path / "repo").mkdir()
+    copy = tmp_path / "repo" / LONG.name
+    shutil.copy(LONG, copy)
+    shutil.copy(DATA / "MANIFEST", tmp_path / "repo" / "MANIFEST")
+    assert load_extmarker(copy).repaired_rows == (3072,)
+    copy.write_bytes(LONG.read_bytes().replace(b"129,65", b"129,75"))
+    with pytest.raises(ValueError, match="file differs from MANIFEST"):
+        load_extmarker(copy)
+    (tmp_path / "repo" / "MANIFEST").write_text("0" * 64 + "  other.csv\n")  # not listed: a user's own file
+    assert load_extmarker(copy).t.size == 3199
+
+
+def test_recordings_are_the_csv_files_with_an_extmarker_sidecar(tmp_path):
+    for name in ("b.csv", "a.csv", "c.csv"):
+        _write(tmp_path / name, _rows())
+    (tmp_path / "a.json").write_text(json.dumps({"format": "extmarker"}))
+    (tmp_path / "b.json").write_text(json.dumps({"format": "extmarker"}))
+    (tmp_path / "c.json").write_text(json.dumps({"synthetic": True}))
+    assert [p.name for p in recordings(tmp_path)] == ["a.csv", "b.csv"]
+    assert load_extmarker(tmp_path / "a.csv").metadata == {"format": "extmarker"}
+    with pytest.raises(ValueError, match="data_dir must be a directory"):
+        recordings(tmp_path / "nowhere")
+
+
+# -- resampling and scaling -----------------------------------------------------------------------
+
+def test_upsampling_irregular_10_hz_to_25_hz_matches_the_sine():
+    rng = np.random.default_rng(1)
+    t = np.arange(600) * 0.1 + rng.uniform(-0.02, 0.02, 600)
+    tk, xk = resample(t, 3.0 * np.sin(2 * np.pi * 0.2 * t), 0.04)
+    np.testing.assert_allclose(np.diff(tk), 0.04, atol=1e-12)
+    assert tk[0] == t[0] and t[-1] - 0.1 < tk[-1] <= t[-1]
+    inner = (tk > t[0] + 3.0) & (tk < t[-1] - 3.0)
+    assert np.max(np.abs(xk - 3.0 * np.sin(2 * np.pi * 0.2 * tk))[inner]) < 1e-3 * 3.0
+
+
+def test_downsampling_25_hz_to_10_hz_removes_what_would_alias():
+    t = np.arange(1500) * 0.04
+    slow, fast = np.sin(2 * np.pi * 0.2 * t), 0.5 * np.sin(2 * np.pi * 8.0 * t + 0.3)  # 8 Hz > 5 Hz (new Nyquist)
+    tk, xk = resample(t, 20.0 + slow + fast, 0.1)
+    np.testing.assert_allclose(np.diff(tk), 0.1, atol=1e-12)
+    inner = (tk > 3.0) & (tk < t[-1] - 3.0)
+    residual = (xk - 20.0 - np.sin(2 * np.pi * 0.2 * tk))[inner]
+    assert np.max(np.abs(residual)) < 1e-3  # the 0.2 Hz part kept, and the 8 Hz part gone (< 2 % of 0.5)
+    naive = np.interp(tk, t, 20.0 + slow + fast) - 20.0 - np.sin(2 * np.pi * 0.2 * tk)
+    assert np.max(np.abs(naive[inner])) > 0.3  # plain interpolation aliases it to 2 Hz
+
+
+def test_resampling_keeps_a_trend_without_edge_transient():
+    t = np.arange(200) * 0.1
+    tk, xk = resample(t, 100.0 + 2.0 * t, 0.04)
+    np.testing.assert_allclose(xk, 100.0 + 2.0 * tk, atol=1e-9)
+
+
+@pytest.mark.parametrize("Ts, message", [
+    (0.0, "Ts must be > 0"), (-0.04, "Ts must be > 0"), (float("nan"), "Ts must be finite"),
+    ("0.04", "Ts must be a finite real number"), (True, "Ts must be a finite real number"),
+    (0.1 / 60, r"Ts must be in \[0.002, 5\] s \(up- or downsampling at most 50x"),
+    (6.0, r"Ts must be in \[0.002, 5\] s"),
+])
+def test_bad_sampling_period_is_named(Ts, message):
+    t = np.arange(100) * 0.1
+    with pytest.raises(ValueError, match=message):
+        resample(t, np.sin(t), Ts)
+
+
+def test_bad_samples_are_named():
+    t = np.arange(10) * 0.1
+    with pytest.raises(ValueError, match="same length >= 4"):
+        resample(t, np.ones(9), 0.04)
+    with pytest.raises(ValueError, match="same length >= 4"):
+        resample(t[:3], np.ones(3), 0.04)
+    with pytest.raises(ValueError, match="finite"):
+        resample(t, np.where(t > 0.5, np.nan, 1.0), 0.04)
+    with pytest.raises(ValueError, match=r"t must increase strictly, but t\[5\]"):
+        resample(np.r_[t[:5], t[4], t[6:]], np.ones(10), 0.04)
+
+
+def test_to_pixels_gives_a_robust_peak_to_peak_of_100_px():
+    x = 60.0 + 10.0 * np.sin(np.linspace(0, 40 * np.pi, 4000))
+    x[[100, 2000]] = [500.0, -300.0]  # tracker spikes do not set the scale
+    d = to_pixels(x)
+    assert robust_peak_to_peak(d) == pytest.approx(100.0, rel=1e-12) and abs(d.mean()) < 1e-9
+    assert robust_peak_to_peak(x) == pytest.approx(20.0, rel=1e-3)
+    assert pixel_scale(x, 50.0) == pytest.approx(50.0 / robust_peak_to_peak(x), rel=1e-12)
+    with pytest.raises(ValueError, match="x is constant"):
+        to_pixels(np.full(50, 64.7))
+    with pytest.raises(ValueError, match="peak_to_peak must be > 0"):
+        to_pixels(x, peak_to_peak=0.0)
+    with pytest.raises(ValueError, match="finite 1-D array"):
+        to_pixels([1.0, np.inf, 2.0])
