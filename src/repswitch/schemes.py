@@ -112,7 +112,7 @@ class SimulationResult:
                 w.writerow([repr(float(x)) for x in row])
 
 
-def _lti_zinv(C, Ts: float, name: str):
+def lti_zinv(C, Ts: float, name: str):
     """``(num, den)`` in ascending powers of ``z^-1`` (``den[0] = 1``) of a gain or discrete SISO system."""
     if isinstance(C, numbers.Real) and not isinstance(C, bool):
         if not np.isfinite(C):
@@ -133,13 +133,13 @@ def _lti_zinv(C, Ts: float, name: str):
     return num, den / den[0]
 
 
-def _as_difference(C, Ts: float, name: str) -> DifferenceEquation:
+def as_difference(C, Ts: float, name: str) -> DifferenceEquation:
     """A gain or a discrete SISO python-control system as a per-sample filter."""
-    num, den = _lti_zinv(C, Ts, name)
+    num, den = lti_zinv(C, Ts, name)
     return DifferenceEquation(sparse_terms(num), sparse_terms(den[1:], offset=1))
 
 
-def _plant_difference(plant: DiscretePlant, gain) -> DifferenceEquation:
+def plant_difference(plant: DiscretePlant, gain) -> DifferenceEquation:
     """``gain * z^-d B/A`` as a per-sample filter (``gain`` may be an array)."""
     num = [(l, gain * c) for l, c in sparse_terms(plant.b * plant.gain, offset=plant.d)]
     return DifferenceEquation(num, sparse_terms(plant.a[1:], offset=1))
@@ -183,10 +183,10 @@ class SchemeController:
         self._ref = scheme != "prc"
         self._fb = scheme in ("feedback", "switching")
         self._ff_to_plant = scheme == "feedforward"
-        self._ref_model = _plant_difference(prc.model, 1.0) if self._ref else None
-        self._cref = _as_difference(Cref, Ts, "Cref") if self._ref else None
-        self._fb_model = _plant_difference(prc.model, 1.0) if self._fb else None
-        self._c = _as_difference(C, Ts, "C") if self._fb else None
+        self._ref_model = plant_difference(prc.model, 1.0) if self._ref else None
+        self._cref = as_difference(Cref, Ts, "Cref") if self._ref else None
+        self._fb_model = plant_difference(prc.model, 1.0) if self._fb else None
+        self._c = as_difference(C, Ts, "C") if self._fb else None
 
     def step(self, r, y, active=True):
         """One sample: returns the values named by :attr:`SIGNALS`."""
@@ -230,7 +230,7 @@ def _describe(C):
 
 def _simulate_samples(controller: SchemeController, plant: DiscretePlant, gain, r_sig, dn, k_on, width):
     """Drive the per-sample controller with the true plant; signals as arrays."""
-    true_plant = _plant_difference(plant, gain)
+    true_plant = plant_difference(plant, gain)
     step = controller.step
     rows = []
     for k in range(r_sig.size):
@@ -318,8 +318,8 @@ def simulate_signals(scheme: str, prc: RepetitiveController, r, d, *, Ts: float 
     batch = delta_arr.ndim == 1
     gain = (1.0 + delta_arr) if batch else 1.0 + float(delta_arr)
     if method == "block":
-        out = simulate_blocks(scheme, prc, plant, np.atleast_1d(gain), _lti_zinv(C, Ts, "C"),
-                              _lti_zinv(Cref, Ts, "Cref"), controller.switching, r_sig, dn, k_on)
+        out = simulate_blocks(scheme, prc, plant, np.atleast_1d(gain), lti_zinv(C, Ts, "C"),
+                              lti_zinv(Cref, Ts, "Cref"), controller.switching, r_sig, dn, k_on)
         if not batch:
             out = {c: v[0] for c, v in out.items()}
     else:

@@ -1,0 +1,142 @@
+"""A switching law for real motion: events detected on the prediction residual, robust threshold.
+
+The paper's law (:mod:`repswitch.switching`) closes the switch at a rising crossing of ``|S|``
+over a fixed ``sigma`` and holds it for ``N`` samples.  On real breathing it is closed most of the
+time (``sigma`` is set for white noise, breathing leaves a non-periodic residual of several px)
+and it misses the release of a push (a second event while it is still closed).  This law keeps
+the paper's idea — a non-periodic event must not be learnt by the predictor — and changes what
+is measured and when:
+
+* **Statistic.** ``S_w[k] = sum_{i<w} r̃[k - i]`` with ``r̃ = Δ Yd - Δ P̂ Uc`` the increment of the
+  prediction residual (``-Δ E`` in the paper's notation): the change of the residual over the
+  last ``w`` samples.  On increments a *held* push is invisible once it is held; only its
+  transitions (push and release) are events.  White measurement noise ``n`` gives
+  ``S_w = n[k] - n[k-w]``, of standard deviation ``sqrt(2) sigma_n`` whatever ``w``.
+* **Threshold.** ``sigma[k] = max(kappa * s[k], sigma_floor)`` with ``s`` a robust scale
+  (1.4826 × median absolute deviation) of ``S_w`` over the last ``scale_window`` samples at which
+  the switch was open, re-estimated every ``update`` samples, and
+  ``sigma_floor = kappa sqrt(2) noise_std``: the threshold follows the measured non-periodic
+  level of breathing, not a noise model alone.
+* **Rule.** Closed while ``|S_w| > sigma`` and for ``hold`` samples after the last sample over
+  it (re-armed by every new crossing: a release or a repeated push is detected while the switch
+  is still closed from the previous event), but never more than ``max_closed`` samples in a
+  row: then it opens, and closes again only at a new upward crossing of ``sigma`` (a change that
+  lasts is the new normal, to be learnt, not an event).
+
+Dwell times: each closing lasts between ``hold + 1`` and ``max_closed`` samples.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._validate import check_finite, check_int, check_positive
+
+__all__ = ["EventSwitch", "MAD_TO_STD"]
+
+#: 1.4826 MAD is the standard deviation of a normal distribution.
+MAD_TO_STD = 1.4826
+
+
+@dataclass(frozen=True)
+class EventSwitch:
+    """Event-triggered switch with a robust, adaptive threshold (see the module docstring).
+
+    Parameters
+    ----------
+    kappa : float
+        Threshold in robust standard deviations of ``S_w`` (> 0, default 5).
+    window : int
+        ``w``, samples summed by the statistic (>= 1, default 4 = the plant delay ``d``).
+    hold : int
+        Samples the switch stays closed after the last sample over the threshold (>= 0).
+    scale_window : int
+        Samples of open-switch history the robust scale is taken over (>= 10).
+    update : int
+        The scale is re-estimated every ``update`` samples (>= 1).
+    noise_std : float
+        Measurement noise (px, >= 0) that sets the floor of the threshold.
+    max_closed : int
+        Longest closing, samples (>= hold + 1).
+    """
+
+    kappa: float = 5.0
+    window: int = 4
+    hold: int = 10
+    scale_window: int = 375
+    update: int = 25
+    noise_std: float = 0.5
+    max_closed: int = 50
+
+    def __post_init__(self):
+        object.__setattr__(self, "kappa", check_positive(self.kappa, "kappa"))
+        object.__setattr__(self, "window", check_int(self.window, "window", minimum=1))
+        object.__setattr__(self, "hold", check_int(self.hold, "hold", minimum=0))
+        object.__setattr__(self, "scale_window", check_int(self.scale_window, "scale_window", minimum=10))
+        object.__setattr__(self, "update", check_int(self.update, "update", minimum=1))
+        ns = check_finite(self.noise_std, "noise_std")
+        if ns < 0:
+            raise ValueError(f"noise_std must be >= 0 px, got {ns}")
+        object.__setattr__(self, "noise_std", ns)
+        mc = check_int(self.max_closed, "max_closed", minimum=1)
+        if mc < self.hold + 1:
+            raise ValueError(f"max_closed must be >= hold + 1 = {self.hold + 1} samples, got {mc}")
+        object.__setattr__(self, "max_closed", mc)
+
+    @property
+    def sigma_floor(self) -> float:
+        """``kappa sqrt(2) noise_std`` (px): the threshold never goes below white noise's level."""
+        return self.kappa * np.sqrt(2.0) * self.noise_std
+
+    def runner(self) -> "_EventRunner":
+        """Per-sample state machine."""
+        return _EventRunner(self)
+
+    def describe(self) -> dict:
+        return {"law": "event", "kappa": self.kappa, "window": self.window, "hold": self.hold,
+                "scale_window": self.scale_window, "update": self.update, "noise_std": self.noise_std,
+                "max_closed": self.max_closed}
+
+
+class _EventRunner:
+    """``step(r̃) -> (S_w, sigma, closed)``."""
+
+    def __init__(self, law: EventSwitch):
+        self.law = law
+        self._res = np.zeros(law.window)
+        self._hist = np.zeros(law.scale_window)
+        self._n_hist = 0
+        self._k = 0
+        self._since_over = law.hold + 1
+        self._closed_for = 0
+        self._was_over = False
+        self.sigma = max(law.sigma_floor, 1e-12)
+        self._scale_known = False
+
+    def step(self, residual_increment: float):
+        law = self.law
+        self._res[self._k % law.window] = residual_increment
+        s = float(self._res.sum())
+        self._k += 1
+        over = abs(s) > self.sigma if self._scale_known else False
+        rising = over and not self._was_over
+        self._was_over = over
+        if self._closed_for >= law.max_closed and not rising:
+            over = False                                        # forced open until a new crossing
+            self._since_over = law.hold + 1
+        elif over:
+            self._since_over = 0
+        else:
+            self._since_over += 1
+        closed = self._since_over <= law.hold
+        self._closed_for = self._closed_for + 1 if closed else 0
+        if not closed:
+            self._hist[self._n_hist % law.scale_window] = s
+            self._n_hist += 1
+            if self._n_hist % law.update == 0 and self._n_hist >= min(law.scale_window, 4 * law.update):
+                h = self._hist[:min(self._n_hist, law.scale_window)]
+                scale = MAD_TO_STD * float(np.median(np.abs(h - np.median(h))))
+                self.sigma = max(law.kappa * scale, law.sigma_floor, 1e-12)
+                self._scale_known = True
+        return s, self.sigma, closed

@@ -1,0 +1,83 @@
+"""Closing a per-sample controller on a plant through a measurement model (noise, quantisation).
+
+Any controller with ``step(r, y, active)`` returning the plant input first and the names of its
+returned values in ``SIGNALS`` (:class:`repswitch.schemes.SchemeController`,
+:class:`repswitch.predictive.PredictiveController`) is driven sample by sample:
+
+    Yd[k] = q( (1 + delta) P U [k] + D[k] + n[k] ),     q = rounding to the pixel grid,
+
+the measurement model of the test bed's camera (§III-A: 0.5 px noise, 1 px quantisation).  The
+block simulator of :mod:`repswitch.blocksim` is faster but linear: it has no quantisation.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ._validate import check_finite
+from .plants import DiscretePlant
+
+__all__ = ["close_loop"]
+
+#: Beyond this |Yd| (px) a run is declared diverged.
+DIVERGED_PX = 1e9
+
+
+def close_loop(controller, plant: DiscretePlant, r, d, *, noise=None, delta: float = 0.0, pixel_size: float = 0.0,
+               k_on: int = 0) -> dict:
+    """Run ``controller`` on ``(1 + delta) plant``; return ``{"y": Yd, name: signal, ...}`` (arrays).
+
+    Parameters
+    ----------
+    controller
+        Per-sample controller (``step`` and ``SIGNALS``).
+    plant : DiscretePlant
+        True plant before the gain error.
+    r, d : 1-D arrays
+        Reference and output disturbance (px).
+    noise : 1-D array, optional
+        Measurement noise (px).
+    delta : float
+        Gain error, eq. (21).
+    pixel_size : float
+        Quantisation step of the measurement, px (0: none).
+    k_on : int
+        First sample at which the controller's PRC / predictor acts.
+
+    Raises
+    ------
+    ValueError
+        Bad arguments, or a run that diverges (``|Yd| > 1e9`` px or not finite), naming the time.
+    """
+    from .schemes import plant_difference
+
+    if not isinstance(plant, DiscretePlant):
+        raise ValueError(f"plant must be a DiscretePlant, got {type(plant).__name__}")
+    r = np.asarray(r, dtype=float)
+    d = np.asarray(d, dtype=float)
+    if d.ndim != 1 or r.shape != d.shape or not (np.all(np.isfinite(r)) and np.all(np.isfinite(d))):
+        raise ValueError(f"r and d must be finite 1-D arrays of the same length, got shapes {r.shape}, {d.shape}")
+    n = d.size
+    noise = np.zeros(n) if noise is None else np.asarray(noise, dtype=float)
+    if noise.shape != d.shape or not np.all(np.isfinite(noise)):
+        raise ValueError(f"noise must be a finite 1-D array of the shape of d {d.shape}")
+    delta = check_finite(delta, "delta")
+    q = check_finite(pixel_size, "pixel_size")
+    if q < 0:
+        raise ValueError(f"pixel_size must be >= 0 px, got {q}")
+    true_plant = plant_difference(plant, 1.0 + delta)
+    step = controller.step
+    names = ("y",) + tuple(controller.SIGNALS)
+    rows = np.empty((n, len(names)))
+    for k in range(n):
+        yp = true_plant.output()
+        y = yp + d[k] + noise[k]
+        if q:
+            y = np.round(y / q) * q
+        if not abs(y) < DIVERGED_PX:
+            raise ValueError(f"the loop diverged at t = {k * plant.Ts:.2f} s (|Yd| = {abs(y):.3g} px) with "
+                             f"delta = {delta}: outside the stable range of this design")
+        sig = step(r[k], y, k >= k_on)
+        true_plant.push(sig[0], yp)
+        rows[k, 0] = y
+        rows[k, 1:] = sig
+    return dict(zip(names, rows.T))

@@ -1,0 +1,187 @@
+"""Recursive least-squares autoregressive predictor of the disturbance, ``h`` samples ahead.
+
+Direct multi-step regression on increments: the predicted change over the horizon is
+
+    c[k] = theta' phi[k],     phi_j[k] = d̂[k] - d̂[k - l_j] = v[k] + ... + v[k - l_j + 1],
+
+the changes of the disturbance estimate over the last ``l_j`` samples, for a set of lags
+``l_1 < ... < l_n`` (default multi-scale, 1 to 125 samples: from the last increment to the last
+breath; ``lags = 1..n`` is the plain AR on increments), learnt online from the pairs
+``(phi[k-h], d̂[k] - d̂[k-h])`` by
+recursive least squares with exponential forgetting ``lam`` (memory ``1 / (1 - lam)`` samples, a
+few breaths), so the model follows the breath-to-breath changes of real breathing.  On increments
+``F(1) = 1`` exactly: a constant offset (a held push, a baseline drift) is predicted exactly.
+
+Weighted fit.  What the loop leaves in the image is not the prediction error ``eps`` itself but
+``S eps`` with ``S = 1 / (1 + P̂ C)`` the sensitivity of the feedback loop (at ``delta = 0``,
+``Yd = S (D - z^-d p)``): ``S`` is small at the breathing frequency and near 1 above.  With
+``weight = (num, den)`` of ``S`` the fit minimises ``sum lam^(k-i) (S eps)[i]^2``: the targets
+and every regressor are filtered by ``S`` before the update (a linear predictor's error filtered
+by an LTI ``S`` is the error of the filtered regression).  The prediction itself is unchanged.
+
+Bounded adaptation (what keeps the frozen loop certifiable and the adaptation from winding up):
+with a :class:`~.bound.FeedbackBound` the parameters used for prediction are the learnt ones
+scaled by the largest ``t <= 1`` that keeps ``delta_bar |T_F| < 1`` (re-evaluated every
+``bound_every`` samples), so every frozen snapshot is robust to ``|delta| <= delta_bar``;
+``theta`` is projected onto the ball ``||theta - theta0||_2 <= radius`` after every update, the
+covariance trace is capped (no blow-up when the data stop exciting), and a sample is learnt from
+only after ``clean`` consecutive samples were learnt from (``learn=True``: the switching law
+keeps non-periodic events out of what is learnt).  Nor does an event enter the regressors: its
+increments are stored as zero ("no breathing change seen"), so a push is neither extrapolated
+nor repeated when it leaves the longest lag; the level of the prediction, ``p = d̂[k] + c[k]``,
+still follows the measurement, so the push is cancelled ``h`` samples after it is seen.  The
+two frozen modes differ by that gating of the regressors' input, a rank-one change.
+Cost: ``O(n^2 + l_n)`` per sample.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from scipy import signal
+
+from .._validate import check_finite, check_int, check_positive
+from .base import ChangePredictor, change_to_increment, fir_ss
+from .bound import FeedbackBound
+
+__all__ = ["RLSPredictor"]
+
+
+def _check_weight(weight):
+    try:
+        num, den = (np.atleast_1d(np.asarray(w, dtype=float)) for w in weight)
+    except (TypeError, ValueError):
+        raise ValueError(f"weight must be (num, den) coefficient arrays, got {weight!r}") from None
+    if num.ndim != 1 or den.ndim != 1 or not num.size or not den.size or den[0] != 1.0 \
+            or not (np.all(np.isfinite(num)) and np.all(np.isfinite(den))):
+        raise ValueError("weight must be (num, den) finite 1-D coefficient arrays with den[0] = 1")
+    if den.size > 1 and np.max(np.abs(np.roots(den))) >= 1.0:
+        raise ValueError("the weighting filter must be stable (roots of den inside the unit circle)")
+    return num, den
+
+
+class RLSPredictor(ChangePredictor):
+    """Online least-squares AR predictor on increments (see the module docstring).
+
+    Parameters
+    ----------
+    horizon : int
+        ``h``, samples ahead.
+    lags : sequence of int
+        ``l_j``, strictly increasing, >= 1 (default ``(1, 2, 4, 8, 16, 32, 64, 125)``).
+    lam : float
+        Forgetting factor in ``(0, 1]`` (default 0.999: a memory of 1000 samples, 40 s at 25 Hz).
+    p0 : float
+        Initial covariance ``P = p0 I`` (> 0).
+    radius : float
+        Projection radius of ``theta`` around ``theta0`` (> 0).
+    theta0 : array_like, optional
+        Initial parameters and centre of the projection ball (default 0: "no change expected").
+    max_trace : float
+        Cap on ``trace(P)``.
+    weight : (array_like, array_like), optional
+        ``(num, den)`` in powers of ``z^-1`` of the weighting filter of the fit (``den[0] = 1``),
+        e.g. the loop's sensitivity (:func:`repswitch.predictive.sensitivity_weight`).
+    bound : FeedbackBound, optional
+        Projection of the predictor used (see the module docstring).
+    bound_every : int
+        Samples between two evaluations of the bound.
+    clean : int, optional
+        A pair is learnt from only after ``clean`` consecutive learnt samples (default ``2 h``:
+        the target window and the shortest regressors; the long regressors may still hold an
+        old event, which the fit then sees only as one more slow change).
+    """
+
+    def __init__(self, horizon: int, lags=(1, 2, 4, 8, 16, 32, 64, 125), lam: float = 0.999, p0: float = 1.0,
+                 radius: float = 20.0, theta0=None, max_trace: float = 1e3, weight=None,
+                 bound: FeedbackBound | None = None, bound_every: int = 25, clean: int | None = None):
+        super().__init__(horizon)
+        try:
+            lags = tuple(check_int(l, "lags", minimum=1) for l in lags)
+        except TypeError:
+            raise ValueError(f"lags must be a sequence of integers >= 1, got {lags!r}") from None
+        if not lags or any(b <= a for a, b in zip(lags, lags[1:])):
+            raise ValueError(f"lags must be a non-empty, strictly increasing sequence of integers >= 1, got {lags}")
+        self.lags = np.array(lags)
+        self.order = len(lags)
+        self.lam = check_finite(lam, "lam")
+        if not 0.0 < self.lam <= 1.0:
+            raise ValueError(f"lam must lie in (0, 1], got {self.lam}")
+        self.p0 = check_positive(p0, "p0")
+        self.radius = check_positive(radius, "radius")
+        self.max_trace = check_positive(max_trace, "max_trace")
+        self.weight = None if weight is None else _check_weight(weight)
+        if bound is not None and not isinstance(bound, FeedbackBound):
+            raise ValueError(f"bound must be a FeedbackBound, got {type(bound).__name__}")
+        self.bound = bound
+        self.bound_every = check_int(bound_every, "bound_every", minimum=1)
+        self.clean = 2 * self.horizon if clean is None else check_int(clean, "clean", minimum=self.horizon)
+        theta0 = np.zeros(self.order) if theta0 is None else np.asarray(theta0, dtype=float)
+        if theta0.shape != (self.order,) or not np.all(np.isfinite(theta0)):
+            raise ValueError(f"theta0 must be {self.order} finite numbers, got shape {theta0.shape}")
+        self.theta0 = theta0
+        self.reset()
+
+    def reset(self):
+        super().reset()
+        self._measured = 0                  # consecutive samples learnt from
+        self.theta = self.theta0.copy()
+        self.P = self.p0 * np.eye(self.order)
+        self.scale = 1.0                    # t of the bound: theta used = scale * theta
+        self._since_bound = 0
+        self._v = np.zeros(self.lags[-1] + self.horizon)   # v[k], v[k-1], ...
+        if self.weight is not None:
+            self._zi = np.zeros((self.order + 1, max(len(self.weight[0]), len(self.weight[1])) - 1))
+        self.updates = 0
+
+    def change(self, v, learn):
+        self._v[1:] = self._v[:-1]
+        self._v[0] = v if learn else 0.0
+        self._measured = self._measured + 1 if learn else 0
+        h, lags = self.horizon, self.lags
+        if learn and self.adapt and self._measured >= self.clean:
+            past = np.cumsum(self._v[h:])
+            pair = np.r_[past[lags - 1], self._v[:h].sum()]
+            if self.weight is not None:
+                pair, self._zi = signal.lfilter(*self.weight, pair[:, None], axis=1, zi=self._zi)
+                pair = pair[:, 0]
+            self._update(pair[:-1], float(pair[-1]))
+        if self.bound is not None:
+            self._since_bound += 1
+            if self._since_bound >= self.bound_every and self.adapt:
+                self._since_bound = 0
+                self.scale = self.bound.scale(self._taps(self.theta))
+        return float(self.scale * (self.theta @ np.cumsum(self._v[:lags[-1]])[lags - 1]))
+
+    def _update(self, phi, target):
+        Pphi = self.P @ phi
+        gain = Pphi / (self.lam + phi @ Pphi)
+        self.theta = self.theta + gain * (target - self.theta @ phi)
+        self.P = (self.P - np.outer(gain, Pphi)) / self.lam
+        self.P = 0.5 * (self.P + self.P.T)
+        tr = np.trace(self.P)
+        if tr > self.max_trace:
+            self.P *= self.max_trace / tr
+        dev = self.theta - self.theta0
+        norm = np.linalg.norm(dev)
+        if norm > self.radius:
+            self.theta = self.theta0 + dev * (self.radius / norm)
+        self.updates += 1
+
+    def _taps(self, theta):
+        return np.cumsum(np.bincount(self.lags - 1, weights=theta, minlength=self.lags[-1])[::-1])[::-1]
+
+    def fir(self) -> np.ndarray:
+        """Taps ``g_i = scale * sum_{l_j > i} theta_j`` of the frozen ``c = G(z^-1) v`` (as used)."""
+        return self.scale * self._taps(self.theta)
+
+    def frozen(self, event=False):
+        A, B, C, D = fir_ss(self.fir())
+        if event:                       # the regressors' delay line receives 0 instead of v
+            B, D = np.zeros_like(B), np.zeros_like(D)
+        return change_to_increment(self.horizon, A, B, C, D, name=f"RLS-AR (frozen{', event' if event else ''})")
+
+    def describe(self):
+        return dict(super().describe(), lags=self.lags.tolist(), lam=self.lam, p0=self.p0, radius=self.radius,
+                    max_trace=self.max_trace, clean=self.clean,
+                    weight=None if self.weight is None else [w.tolist() for w in self.weight],
+                    delta_bar=None if self.bound is None else self.bound.delta_bar, scale=self.scale)
