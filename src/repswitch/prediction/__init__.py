@@ -8,36 +8,36 @@ that role explicit and offers predictors that learn online, all with one interfa
 * :mod:`.base` — the contract (increments in, predicted increments out), frozen LTI snapshots;
 * :mod:`.memory` — :class:`PeriodMemory`, the PRC's memory ``Q z^-(N-h)`` (reduces the
   predictive scheme to the paper's PRC + C exactly);
-* :mod:`.rls` — :class:`RLSPredictor`, a recursive least-squares autoregressive predictor;
+* :mod:`.rls` — :class:`RLSPredictor`, a recursive least-squares autoregressive predictor
+  (weighted by the loop's sensitivity, bounded for robustness);
 * :mod:`.harmonic` — :class:`HarmonicKalman`, a Kalman filter on a harmonic oscillator whose
   frequency is tracked online (extended Kalman filter);
 * :mod:`.bound` — the loop the predictor works in: the sensitivity that weights the RLS fit and
-  a small-gain bound that keeps every frozen snapshot robust to the gain error;
-* :mod:`.combined` — :class:`MemoryWithCorrection`, the period memory plus a short-horizon
-  correction learnt on its residual.
+  a bound that keeps every frozen snapshot stable for a constant gain error in an interval;
+* the combination of the period memory with a short-horizon correction is the RLS predictor
+  given the period (``"rls+memory"``): the memory is one of its regressors, weighed online.
 """
 from .base import LinearPredictor, Predictor, ZeroPredictor
 from .bound import FeedbackBound, sensitivity
-from .combined import MemoryWithCorrection
 from .harmonic import HarmonicKalman
 from .memory import PeriodMemory
 from .rls import RLSPredictor
 
 __all__ = ["Predictor", "LinearPredictor", "ZeroPredictor", "FeedbackBound", "sensitivity", "PeriodMemory", "RLSPredictor", "HarmonicKalman",
-           "MemoryWithCorrection", "PREDICTORS", "make_predictor"]
+           "PREDICTORS", "make_predictor"]
 
 #: Names accepted by :func:`make_predictor` (and the CLI / benchmark).
-PREDICTORS = ("none", "memory", "rls", "kalman", "memory+rls")
+PREDICTORS = ("none", "memory", "rls", "rls+memory", "kalman")
 
 
 def make_predictor(name: str, horizon: int, N: int | None = None, q=None, loop=None, **options) -> Predictor:
-    """A fresh predictor by name: ``"none"`` (C alone), ``"memory"`` (needs ``N``), ``"rls"``,
-    ``"kalman"`` or ``"memory+rls"`` (needs ``N``); ``options`` go to its constructor.
+    """A fresh predictor by name: ``"none"`` (C alone), ``"memory"`` (the PRC's, needs ``N``),
+    ``"rls"``, ``"rls+memory"`` (needs ``N``) or ``"kalman"``; ``options`` go to its constructor.
 
     ``loop=(model, C)``: the RLS fit is weighted by the loop's sensitivity and bounded by
-    :class:`FeedbackBound` (``delta_bar`` 0.4), the default of the predictive scheme.
+    :class:`FeedbackBound` (``delta`` in ``[-0.4, 0.4]``), the default of the predictive scheme.
     """
-    if loop is not None and name in ("rls", "memory+rls"):
+    if loop is not None and name in ("rls", "rls+memory"):
         model, C = loop
         options = dict(dict(weight=sensitivity(model, C), bound=FeedbackBound(model, C)), **options)
     if name == "none":
@@ -46,9 +46,10 @@ def make_predictor(name: str, horizon: int, N: int | None = None, q=None, loop=N
         return RLSPredictor(horizon, **options)
     if name == "kalman":
         return HarmonicKalman(horizon, **options)
-    if name in ("memory", "memory+rls"):
+    if name in ("memory", "rls+memory"):
         if N is None:
             raise ValueError(f"predictor {name!r} needs the period N (samples)")
-        mem = PeriodMemory(N, horizon, q)
-        return mem if name == "memory" else MemoryWithCorrection(mem, RLSPredictor(horizon, **options))
+        if name == "memory":
+            return PeriodMemory(N, horizon, q, **options)
+        return RLSPredictor(horizon, period=N, q=q, **options)
     raise ValueError(f"predictor must be one of {PREDICTORS}, got {name!r}")

@@ -6,15 +6,18 @@ With the predictor frozen, ``p̃ = F v``, the switch-open loop has the character
 
     T_F = (P̂ C + F z^-d) / (1 + P̂ C).
 
-By the small-gain theorem the loop stays stable for every (even complex) ``|delta| <= delta_bar``
-if ``delta_bar |T_F(e^jw)| < 1`` at all frequencies.  For a change predictor
-``F = 1 + (1 - z^-1) G`` the map ``G -> T_F`` is affine, ``T_F = T_0 + T_1(G)``, where ``T_0`` (the
-"hold" predictor ``F = 1``) has ``max |T_0| ≈ 2.01`` for the endoscope loop with ``C = 4`` (so any
-``delta_bar < 0.496`` is reachable).  :meth:`FeedbackBound.scale` returns the largest ``t`` in
-``[0, 1]`` with ``delta_bar |T_0 + t T_1(G)| <= 1 - slack`` on a frequency grid: scaling the
-learnt ``G`` by ``t`` is a projection onto a convex set along the segment to the hold predictor.
-The grid only shapes the predictor; stability of a snapshot is certified exactly by the
-multiplier test of :mod:`repswitch.robustness.kyp` on the frozen loop's state space.
+The nominal loop (``delta = 0``) is stable; as a *real* ``delta`` grows from 0, a root reaches the
+unit circle only where ``1 + delta T_F(e^jw) = 0``, i.e. where ``T_F`` is real and equal to
+``-1 / delta``.  So if ``-1 / delta_max < Re T_F(e^jw) < 1 / |delta_min|`` at every frequency
+(a vertical strip, a convex set) the frozen loop is stable for every constant
+``delta in [delta_min, delta_max]``.  For a change predictor ``F = 1 + (1 - z^-1) G`` the map
+``G -> T_F`` is affine, ``T_F = T_0 + T_1(G)``, with ``T_0`` the "hold" predictor ``F = 1``.
+:meth:`FeedbackBound.scale` returns the largest ``t`` in ``[0, 1]`` that keeps
+``T_0 + t T_1(G)`` in the strip shrunk by ``1 - slack`` on a frequency grid: scaling the learnt
+``G`` by ``t`` is a projection onto a convex set along the segment to the hold predictor.  The
+grid only shapes the predictor; a snapshot's stability (also under switching and a time-varying
+``delta``) is certified exactly by the multiplier test of :mod:`repswitch.robustness.kyp` on the
+frozen loop's state space.
 """
 from __future__ import annotations
 
@@ -44,7 +47,7 @@ def sensitivity(model, C):
 
 
 class FeedbackBound:
-    """Small-gain bound ``delta_bar |T_F| <= 1 - slack`` for change predictors (module docstring).
+    """Strip bound ``-1/delta_max < Re T_F < 1/|delta_min|`` for change predictors (module docstring).
 
     Parameters
     ----------
@@ -52,20 +55,24 @@ class FeedbackBound:
         ``P̂``.
     C : float or discrete SISO LTI
         Feedback controller.
-    delta_bar : float
-        Gain-error radius to keep every snapshot robust to, in ``(0, 1)``.
+    delta_min, delta_max : float
+        Gain-error interval every frozen snapshot must stay stable in, ``-1 < delta_min < 0 <
+        delta_max``.
     points : int
         Frequency grid on ``(0, pi]``.
     slack : float
-        Safety factor in ``[0, 0.5)``.
+        Safety factor in ``[0, 0.5)``: the strip is shrunk to ``1 - slack`` of its width.
     """
 
-    def __init__(self, model, C, delta_bar: float = 0.4, points: int = 512, slack: float = 0.05):
+    def __init__(self, model, C, delta_min: float = -0.4, delta_max: float = 0.4, points: int = 512,
+                 slack: float = 0.05):
         from ..schemes import lti_zinv
 
-        self.delta_bar = check_finite(delta_bar, "delta_bar")
-        if not 0.0 < self.delta_bar < 1.0:
-            raise ValueError(f"delta_bar must lie in (0, 1), got {self.delta_bar}")
+        self.delta_min = check_finite(delta_min, "delta_min")
+        self.delta_max = check_finite(delta_max, "delta_max")
+        if not -1.0 < self.delta_min < 0.0 < self.delta_max:
+            raise ValueError(f"the interval must satisfy -1 < delta_min < 0 < delta_max, got "
+                             f"[{self.delta_min}, {self.delta_max}]")
         self.slack = check_finite(slack, "slack")
         if not 0.0 <= self.slack < 0.5:
             raise ValueError(f"slack must lie in [0, 0.5), got {self.slack}")
@@ -75,13 +82,13 @@ class FeedbackBound:
         nc, dc = lti_zinv(C, model.Ts, "C")
         PC = model.frequency_response(self.omega / model.Ts) * np.polyval(nc[::-1], zi) / np.polyval(dc[::-1], zi)
         self._zi = zi
-        self._T0 = (PC + zi ** model.d) / (1.0 + PC)
+        self._T0 = ((PC + zi ** model.d) / (1.0 + PC)).real
         self._T1_unit = (1.0 - zi) * zi ** model.d / (1.0 + PC)      # times G(e^jw)
-        self.limit = (1.0 - self.slack) / self.delta_bar
-        worst = float(np.abs(self._T0).max())
-        if worst >= self.limit:
-            raise ValueError(f"delta_bar = {self.delta_bar} is out of reach for this loop: even the hold predictor "
-                             f"has max |T_F| = {worst:.3f}; delta_bar must be < {(1 - self.slack) / worst:.3f}")
+        self.lower = -(1.0 - self.slack) / self.delta_max
+        self.upper = (1.0 - self.slack) / -self.delta_min
+        if not (self.lower < self._T0.min() and self._T0.max() < self.upper):
+            raise ValueError(f"[{self.delta_min}, {self.delta_max}] is out of reach for this loop: even the hold "
+                             f"predictor has Re T_F in [{self._T0.min():.3f}, {self._T0.max():.3f}]")
         self._powers = {}
 
     def _G(self, taps):
@@ -90,16 +97,14 @@ class FeedbackBound:
             self._powers[n] = self._zi[:, None] ** np.arange(n)[None, :]
         return self._powers[n] @ taps
 
-    def gain(self, taps) -> float:
-        """``max_w |T_F(e^jw)|`` for the change predictor ``G = sum taps[i] z^-i``."""
-        return float(np.abs(self._T0 + self._T1_unit * self._G(np.asarray(taps, dtype=float))).max())
+    def real_part(self, taps) -> np.ndarray:
+        """``Re T_F(e^jw)`` on the grid for the change predictor ``G = sum taps[i] z^-i``."""
+        return self._T0 + (self._T1_unit * self._G(np.asarray(taps, dtype=float))).real
 
     def scale(self, taps) -> float:
-        """Largest ``t`` in ``[0, 1]`` with ``|T_0 + t T_1(G)| <= limit`` on the grid."""
-        T1 = self._T1_unit * self._G(np.asarray(taps, dtype=float))
-        a = np.abs(T1) ** 2
-        b = np.real(self._T0 * np.conj(T1))
-        c = np.abs(self._T0) ** 2 - self.limit ** 2                    # < 0
+        """Largest ``t`` in ``[0, 1]`` with ``lower <= Re(T_0 + t T_1(G)) <= upper`` on the grid."""
+        r1 = (self._T1_unit * self._G(np.asarray(taps, dtype=float))).real
         with np.errstate(divide="ignore", invalid="ignore"):
-            roots = np.where(a > 0, (-b + np.sqrt(np.maximum(b * b - a * c, 0.0))) / a, np.inf)
-        return float(min(1.0, roots.min()))
+            t_up = np.where(r1 > 0, (self.upper - self._T0) / r1, np.inf)
+            t_lo = np.where(r1 < 0, (self.lower - self._T0) / r1, np.inf)
+        return float(min(1.0, t_up.min(), t_lo.min()))

@@ -6,7 +6,12 @@ Direct multi-step regression on increments: the predicted change over the horizo
 
 the changes of the disturbance estimate over the last ``l_j`` samples, for a set of lags
 ``l_1 < ... < l_n`` (default multi-scale, 1 to 125 samples: from the last increment to the last
-breath; ``lags = 1..n`` is the plain AR on increments), learnt online from the pairs
+breath; ``lags = 1..n`` is the plain AR on increments).  Given the period ``N``, one more
+regressor is the period memory of the PRC: ``phi_m[k] = sum_j q_j (d̂[k] - d̂[k - N + h - j])``,
+whose coefficient ``-1`` (all others 0) is exactly the prediction ``Q z^-(N-h) d̂`` of the
+PRC.  The fit then weighs the period memory against the short-horizon terms online: close to
+the PRC on periodic motion, close to the plain AR when the cycle length jitters.  The
+parameters are learnt online from the pairs
 ``(phi[k-h], d̂[k] - d̂[k-h])`` by
 recursive least squares with exponential forgetting ``lam`` (memory ``1 / (1 - lam)`` samples, a
 few breaths), so the model follows the breath-to-breath changes of real breathing.  On increments
@@ -21,8 +26,9 @@ by an LTI ``S`` is the error of the filtered regression).  The prediction itself
 
 Bounded adaptation (what keeps the frozen loop certifiable and the adaptation from winding up):
 with a :class:`~.bound.FeedbackBound` the parameters used for prediction are the learnt ones
-scaled by the largest ``t <= 1`` that keeps ``delta_bar |T_F| < 1`` (re-evaluated every
-``bound_every`` samples), so every frozen snapshot is robust to ``|delta| <= delta_bar``;
+scaled by the largest ``t <= 1`` that keeps ``Re T_F`` in the bound's strip (re-evaluated every
+``bound_every`` samples), so every frozen snapshot is stable for every constant gain error in
+the bound's interval;
 ``theta`` is projected onto the ball ``||theta - theta0||_2 <= radius`` after every update, the
 covariance trace is capped (no blow-up when the data stop exciting), and a sample is learnt from
 only after ``clean`` consecutive samples were learnt from (``learn=True``: the switching law
@@ -40,6 +46,7 @@ import numpy as np
 from scipy import signal
 
 from .._validate import check_finite, check_int, check_positive
+from ..filters import ZeroPhaseFIR, paper_q
 from .base import ChangePredictor, change_to_increment, fir_ss
 from .bound import FeedbackBound
 
@@ -68,6 +75,10 @@ class RLSPredictor(ChangePredictor):
         ``h``, samples ahead.
     lags : sequence of int
         ``l_j``, strictly increasing, >= 1 (default ``(1, 2, 4, 8, 16, 32, 64, 125)``).
+    period : int, optional
+        ``N`` (samples): adds the period-memory regressor (``N >= m + h``).
+    q : ZeroPhaseFIR, optional
+        ``Q`` of the period-memory regressor (default the paper's).
     lam : float
         Forgetting factor in ``(0, 1]`` (default 0.999: a memory of 1000 samples, 40 s at 25 Hz).
     p0 : float
@@ -75,7 +86,8 @@ class RLSPredictor(ChangePredictor):
     radius : float
         Projection radius of ``theta`` around ``theta0`` (> 0).
     theta0 : array_like, optional
-        Initial parameters and centre of the projection ball (default 0: "no change expected").
+        Initial parameters and centre of the projection ball (default 0, "no change expected";
+        with ``period``, the PRC: coefficient ``-1`` on the period-memory regressor).
     max_trace : float
         Cap on ``trace(P)``.
     weight : (array_like, array_like), optional
@@ -91,7 +103,8 @@ class RLSPredictor(ChangePredictor):
         old event, which the fit then sees only as one more slow change).
     """
 
-    def __init__(self, horizon: int, lags=(1, 2, 4, 8, 16, 32, 64, 125), lam: float = 0.999, p0: float = 1.0,
+    def __init__(self, horizon: int, lags=(1, 2, 4, 8, 16, 32, 64, 125), period: int | None = None, q=None,
+                 lam: float = 0.999, p0: float = 1.0,
                  radius: float = 20.0, theta0=None, max_trace: float = 1e3, weight=None,
                  bound: FeedbackBound | None = None, bound_every: int = 25, clean: int | None = None):
         super().__init__(horizon)
@@ -102,7 +115,23 @@ class RLSPredictor(ChangePredictor):
         if not lags or any(b <= a for a, b in zip(lags, lags[1:])):
             raise ValueError(f"lags must be a non-empty, strictly increasing sequence of integers >= 1, got {lags}")
         self.lags = np.array(lags)
-        self.order = len(lags)
+        self.period = None if period is None else check_int(period, "period", minimum=1)
+        rows = [np.eye(lags[-1])[l - 1] for l in lags]            # phi = W cs, cs_i = d̂[k] - d̂[k-1-i]
+        if self.period is not None:
+            self.q = paper_q() if q is None else q
+            if not isinstance(self.q, ZeroPhaseFIR):
+                raise ValueError(f"q must be a ZeroPhaseFIR, got {type(self.q).__name__}")
+            m, h = self.q.m, self.horizon
+            if self.period < m + h + 1:
+                raise ValueError(f"period must be >= m + h + 1 = {m + h + 1} samples, got {self.period}")
+            L = max(lags[-1], self.period - h + m)
+            rows = [np.r_[r, np.zeros(L - r.size)] for r in rows]
+            mem = np.zeros(L)
+            mem[self.period - h - m - 1:self.period - h + m] = self.q.taps
+            rows.append(mem)
+        self._W = np.array(rows)
+        self._L = self._W.shape[1]
+        self.order = self._W.shape[0]
         self.lam = check_finite(lam, "lam")
         if not 0.0 < self.lam <= 1.0:
             raise ValueError(f"lam must lie in (0, 1], got {self.lam}")
@@ -115,7 +144,11 @@ class RLSPredictor(ChangePredictor):
         self.bound = bound
         self.bound_every = check_int(bound_every, "bound_every", minimum=1)
         self.clean = 2 * self.horizon if clean is None else check_int(clean, "clean", minimum=self.horizon)
-        theta0 = np.zeros(self.order) if theta0 is None else np.asarray(theta0, dtype=float)
+        if theta0 is None:
+            theta0 = np.zeros(self.order)
+            if self.period is not None:
+                theta0[-1] = -1.0
+        theta0 = np.asarray(theta0, dtype=float)
         if theta0.shape != (self.order,) or not np.all(np.isfinite(theta0)):
             raise ValueError(f"theta0 must be {self.order} finite numbers, got shape {theta0.shape}")
         self.theta0 = theta0
@@ -124,11 +157,12 @@ class RLSPredictor(ChangePredictor):
     def reset(self):
         super().reset()
         self._measured = 0                  # consecutive samples learnt from
+        self._seen = 0                      # samples since reset (no fit before the regressors are filled)
         self.theta = self.theta0.copy()
         self.P = self.p0 * np.eye(self.order)
         self.scale = 1.0                    # t of the bound: theta used = scale * theta
         self._since_bound = 0
-        self._v = np.zeros(self.lags[-1] + self.horizon)   # v[k], v[k-1], ...
+        self._v = np.zeros(self._L + self.horizon)   # v[k], v[k-1], ...
         if self.weight is not None:
             self._zi = np.zeros((self.order + 1, max(len(self.weight[0]), len(self.weight[1])) - 1))
         self.updates = 0
@@ -137,10 +171,10 @@ class RLSPredictor(ChangePredictor):
         self._v[1:] = self._v[:-1]
         self._v[0] = v if learn else 0.0
         self._measured = self._measured + 1 if learn else 0
-        h, lags = self.horizon, self.lags
-        if learn and self.adapt and self._measured >= self.clean:
-            past = np.cumsum(self._v[h:])
-            pair = np.r_[past[lags - 1], self._v[:h].sum()]
+        self._seen += 1
+        if learn and self.adapt and self._measured >= self.clean and self._seen > self._L + self.horizon:
+            past = np.cumsum(self._v[self.horizon:])
+            pair = np.r_[self._W @ past, self._v[:self.horizon].sum()]
             if self.weight is not None:
                 pair, self._zi = signal.lfilter(*self.weight, pair[:, None], axis=1, zi=self._zi)
                 pair = pair[:, 0]
@@ -150,7 +184,7 @@ class RLSPredictor(ChangePredictor):
             if self._since_bound >= self.bound_every and self.adapt:
                 self._since_bound = 0
                 self.scale = self.bound.scale(self._taps(self.theta))
-        return float(self.scale * (self.theta @ np.cumsum(self._v[:lags[-1]])[lags - 1]))
+        return float(self.scale * (self.theta @ (self._W @ np.cumsum(self._v[:self._L]))))
 
     def _update(self, phi, target):
         Pphi = self.P @ phi
@@ -168,10 +202,10 @@ class RLSPredictor(ChangePredictor):
         self.updates += 1
 
     def _taps(self, theta):
-        return np.cumsum(np.bincount(self.lags - 1, weights=theta, minlength=self.lags[-1])[::-1])[::-1]
+        return np.cumsum((self._W.T @ theta)[::-1])[::-1]
 
     def fir(self) -> np.ndarray:
-        """Taps ``g_i = scale * sum_{l_j > i} theta_j`` of the frozen ``c = G(z^-1) v`` (as used)."""
+        """Taps of the frozen ``c = G(z^-1) v`` (as used): ``g_i = scale sum_{l >= i} (W' theta)_l``."""
         return self.scale * self._taps(self.theta)
 
     def frozen(self, event=False):
@@ -181,7 +215,8 @@ class RLSPredictor(ChangePredictor):
         return change_to_increment(self.horizon, A, B, C, D, name=f"RLS-AR (frozen{', event' if event else ''})")
 
     def describe(self):
-        return dict(super().describe(), lags=self.lags.tolist(), lam=self.lam, p0=self.p0, radius=self.radius,
+        return dict(super().describe(), lags=self.lags.tolist(), period=self.period, lam=self.lam, p0=self.p0, radius=self.radius,
                     max_trace=self.max_trace, clean=self.clean,
                     weight=None if self.weight is None else [w.tolist() for w in self.weight],
-                    delta_bar=None if self.bound is None else self.bound.delta_bar, scale=self.scale)
+                    bound=None if self.bound is None else [self.bound.delta_min, self.bound.delta_max],
+                    scale=self.scale)
