@@ -250,3 +250,23 @@ def test_bad_input_is_refused_with_a_clear_message():
         make_predictor("memory", 4)
     with pytest.raises(ValueError, match="diverged"):
         simulate_predictive(PredictiveController(MODEL, ZeroPredictor(4)), np.zeros(500), np.ones(500), delta=5.0)
+
+
+# ------------------------------------------------------------------ command line
+def test_replay_runs_the_predictive_scheme_on_a_recording_with_period_auto(tmp_path, capsys):
+    import json
+
+    from repswitch.cli import main
+
+    rec = str(recordings()[1])
+    out = {}
+    for scheme in ("c-alone", "prc+c", "predictive"):
+        assert main(["replay", "--trace", rec, "--scheme", scheme, "--period", "auto", "--t-on", "5",
+                     "--out", str(tmp_path / f"{scheme}.csv")]) == 0
+        out[scheme] = json.loads(capsys.readouterr().out)
+    assert out["predictive"]["N"] == out["prc+c"]["N"] and 150 <= out["predictive"]["N"] <= 190   # ~6.7 s breaths
+    assert out["predictive"]["rms_after_px"] < 0.4 * out["c-alone"]["rms_after_px"]
+    assert out["prc+c"]["rms_after_px"] > 0.8 * out["c-alone"]["rms_after_px"]          # the paper's PRC + C: no gain
+    with pytest.raises(SystemExit):
+        main(["replay", "--trace", rec, "--period", "abc", "--out", str(tmp_path / "x.csv")])
+    assert "--period must be a number of seconds > 0 or 'auto'" in capsys.readouterr().err

@@ -45,7 +45,7 @@ from .traces import data_dir as _data_dir
 from .traces import sidecar_path
 
 __all__ = ["BreathingRecording", "load_extmarker", "resample", "robust_peak_to_peak", "pixel_scale",
-           "to_pixels", "load_breathing", "recordings", "HEADER", "AXES"]
+           "to_pixels", "load_breathing", "recordings", "cycle_lengths", "HEADER", "AXES"]
 
 #: Column names of the header line.
 HEADER = ("Frame", "Timestamp", "x", "y", "z")
@@ -374,3 +374,22 @@ def recordings(data_dir=None) -> list[Path]:
         raise ValueError(f"data_dir must be a directory, got {directory}")
     return [p for p in sorted(directory.glob("*.csv"))
             if sidecar_path(p).is_file() and _read_sidecar(sidecar_path(p)).get("format") == "extmarker"]
+
+
+def cycle_lengths(d, Ts: float, band=(0.1, 0.8)) -> np.ndarray:
+    """Lengths (s) of the breathing cycles of ``d``: rising zero crossings of ``d`` band-passed to
+    ``band`` Hz (zero-phase Butterworth, order 2; an analysis tool, not causal)."""
+    from scipy import signal
+
+    d = _signal(d)
+    Ts = check_positive(Ts, "Ts")
+    lo, hi = (check_positive(f, "band") for f in band)
+    if not lo < hi < 0.5 / Ts:
+        raise ValueError(f"band must satisfy 0 < low < high < the Nyquist frequency {0.5 / Ts:g} Hz, got {band}")
+    if d.size < 3 * int(1 / (lo * Ts)):
+        raise ValueError(f"d is too short ({d.size * Ts:g} s) for cycles longer than 1/{lo:g} s")
+    sos = signal.butter(2, [lo, hi], btype="band", fs=1 / Ts, output="sos")
+    x = signal.sosfiltfilt(sos, d - np.mean(d))
+    up = np.flatnonzero((x[:-1] < 0) & (x[1:] >= 0))
+    crossings = (up + x[up] / (x[up] - x[up + 1])) * Ts       # linear interpolation of the crossing
+    return np.diff(crossings)

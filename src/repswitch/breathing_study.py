@@ -34,7 +34,8 @@ from .switching import SwitchingLaw, default_sigma
 from .testbed.motion import HumanBreathing
 
 __all__ = ["SCHEMES", "LABELS", "PUSHES", "NOISE_STD", "PIXEL_SIZE", "T_SCORE", "T_ON", "build_controller",
-           "synthetic_breathing", "push_profile", "run", "score", "push_echo", "signals", "study"]
+           "synthetic_breathing", "push_profile", "run", "score", "push_echo", "signals", "study", "GOALS",
+           "goals_met"]
 
 #: Scheme names, in the order they are reported.
 SCHEMES = ("c-alone", "prc+c", "prc+c+switch", "predictive-rls", "predictive-rls-noswitch", "predictive-kalman",
@@ -53,6 +54,11 @@ LABELS = {
 
 #: Push cases: name -> hold time (s) before the release; ``None`` is held to the end.
 PUSHES = {"push-1s": 1.0, "push-3s": 3.0, "held": None}
+
+#: Goals of issue 9 on the summary figures (:func:`study`): name -> (comparison, bound).
+GOALS = {"median_R": ("<=", 0.3), "worst_R": ("<=", 0.5), "median_R_gain_error": ("<=", 0.5),
+         "worst_R_gain_error": ("<=", 0.8), "max_push_echo_px": ("<=", 5.0), "periodic_R": ("<=", 0.01),
+         "switch_closed_fraction": ("<", 0.2)}
 
 #: Measurement model of the test bed (px): detection noise and quantisation step.
 NOISE_STD, PIXEL_SIZE = 0.5, 1.0
@@ -197,8 +203,9 @@ def study(sigs: dict, schemes=SCHEMES, deltas=(-0.3, 0.0, 0.3), pushes=PUSHES, t
     ``median_R``, ``worst_R`` (recordings, ``delta = 0``), ``median_R_gain_error``,
     ``worst_R_gain_error`` (recordings, ``delta = ±0.3``), ``max_push_echo_px`` (every push on
     every signal), ``periodic_R``, ``switch_closed_fraction`` (largest over the recordings without
-    push) and ``us_per_sample``.  ``best`` is the scheme other than the baselines with the lowest
-    ``median_R``.  Runs are independent and seeded: the result does not depend on ``workers``.
+    push) and ``us_per_sample``.  ``best`` is the scheme other than the paper's and the baseline
+    that meets most :data:`GOALS` (:func:`goals_met`), the lowest ``median_R`` among equals.  Runs
+    are independent and seeded: the result does not depend on ``workers``.
     """
     from concurrent.futures import ProcessPoolExecutor
 
@@ -222,7 +229,8 @@ def study(sigs: dict, schemes=SCHEMES, deltas=(-0.3, 0.0, 0.3), pushes=PUSHES, t
             results = dict(pool.map(_task, tasks, chunksize=1))
     rows = []
     for (scheme, name, delta, case), res in results.items():
-        row = dict(scheme=scheme, signal=name, kind=sigs[name]["kind"], delta=delta, case=case, **score(res),
+        row = dict(scheme=scheme, signal=name, kind=sigs[name]["kind"], spread=sigs[name].get("spread"), delta=delta,
+                   case=case, **score(res),
                    us_per_sample=1e6 * res["seconds_per_sample"])
         base = results[("c-alone", name, delta, case)]
         row["R"] = row["rms_px"] / score(base)["rms_px"]
@@ -232,8 +240,14 @@ def study(sigs: dict, schemes=SCHEMES, deltas=(-0.3, 0.0, 0.3), pushes=PUSHES, t
         rows.append(row)
     summary = {s: _summary([r for r in rows if r["scheme"] == s]) for s in schemes}
     candidates = [s for s in schemes if s not in ("c-alone", "prc+c", "prc+c+switch")]
-    best = min(candidates, key=lambda s: summary[s]["median_R"]) if candidates else None
+    best = min(candidates, key=lambda s: (-len(goals_met(summary[s])), summary[s]["median_R"])) if candidates else None
     return {"runs": rows, "summary": summary, "best": best}
+
+
+def goals_met(summary: dict) -> list[str]:
+    """The names of :data:`GOALS` that a scheme's summary meets."""
+    ok = {"<=": lambda a, b: a <= b, "<": lambda a, b: a < b}
+    return [k for k, (op, bound) in GOALS.items() if k in summary and ok[op](summary[k], bound)]
 
 
 def _summary(rows) -> dict:

@@ -32,7 +32,7 @@ from .prediction import LinearPredictor, Predictor
 from .predictive import check_predictive_model
 from .robustness.polytope import AffineModes
 
-__all__ = ["frozen_modes", "predictive_loop", "predictive_polytope"]
+__all__ = ["frozen_modes", "predictive_loop", "predictive_polytope", "certified_interval"]
 
 
 def frozen_modes(predictor: Predictor) -> tuple[LinearPredictor, LinearPredictor]:
@@ -108,3 +108,24 @@ def predictive_polytope(model: DiscretePlant, predictor: Predictor, C, gain_at: 
     if err > 1e-9 * max(1.0, max(np.abs(a).max() for a in A0)):
         raise ValueError(f"the closed loop is not affine in delta (residual {err:.2e})")
     return modes
+
+
+def certified_interval(model: DiscretePlant, predictor: Predictor, C, method: str = "bisection",
+                       gain_at: str = "input", tol: float = 0.001, progress=None):
+    """Largest ``[delta_min, delta_max]`` on which the frozen loop is certified quadratically stable.
+
+    The quadratic test (16) of the paper on both switch modes of the frozen predictive loop, by the
+    multiplier / KYP test (:class:`repswitch.robustness.kyp.MultiplierTest`, every certificate
+    re-checked by ``eigvalsh``), searched along the path of :func:`repswitch.robustness.search_interval`
+    inside the per-mode spectral-radius limits.  Covers a gain error that may even vary in time
+    within the interval and any switching between the two modes, *with the predictor's
+    parameters frozen*; the adaptation itself is not covered.  Returns the
+    :class:`~repswitch.robustness.search.SearchResult`.
+    """
+    from .robustness.kyp import MultiplierTest
+    from .robustness.region import search_limits
+    from .robustness.search import search_interval
+
+    modes = predictive_polytope(model, predictor, C, gain_at)
+    return search_interval(MultiplierTest(modes), method=method, tol=tol, limits=search_limits(modes),
+                           progress=progress)

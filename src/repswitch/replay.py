@@ -15,7 +15,7 @@ from .prc import RepetitiveController
 from .schemes import SimulationResult, simulate_signals
 from .switching import DEFAULT_NOISE_STD, SwitchingLaw, default_sigma
 
-__all__ = ["resample", "estimate_period", "replay", "rms_before_after"]
+__all__ = ["resample", "estimate_period", "replay", "replay_predictive", "rms_before_after"]
 
 
 def resample(t, x, Ts: float):
@@ -103,6 +103,49 @@ def replay(d, Ts: float, scheme: str, period: float, *, t_on: float | None = Non
     res = simulate_signals(scheme, prc, r, d, Ts=Ts, k_on=k_on, delta=check_finite(delta, "delta"), C=C, Cref=Cref,
                            switching=switching)
     res.settings["delta"] = delta
+    return res
+
+
+def replay_predictive(d, Ts: float, period: float | None = None, *, predictor: str = "rls+memory",
+                      t_on: float | None = None, delta: float = 0.0, C=4.0, Cref=4.0,
+                      switching: str = "event", noise_std: float = 0.5, reference=None):
+    """Close the loop of the predictive scheme (:mod:`repswitch.predictive`) on the motion ``d``.
+
+    Parameters
+    ----------
+    d : 1-D array
+        Output disturbance (px) at the loop rate.
+    Ts : float
+        Loop sampling period, s.
+    period : float, optional
+        Period for the predictors that use one (``"memory"``, ``"rls+memory"``), s.
+    predictor : str
+        One of :data:`repswitch.prediction.PREDICTORS`.
+    t_on : float, optional
+        Activation of the predictor, s (default 5 s).
+    delta, C, Cref, reference
+        As for :func:`replay`.
+    switching : {"event", "none"}
+        The event law of :mod:`repswitch.eventswitch` (threshold floor from ``noise_std`` px), or none.
+    """
+    from .eventswitch import EventSwitch
+    from .prediction import make_predictor
+    from .predictive import PredictiveController, simulate_predictive
+
+    d = np.asarray(d, dtype=float)
+    Ts = check_positive(Ts, "Ts")
+    if switching not in ("event", "none"):
+        raise ValueError(f"switching must be 'event' or 'none', got {switching!r}")
+    model = endoscope_axis(Ts)
+    N = None if period is None else int(round(check_positive(period, "period") / Ts))
+    options = {"Ts": Ts} if predictor == "kalman" else {}
+    pred = make_predictor(predictor, model.d, N=N, loop=(model, C), **options)
+    law = EventSwitch(noise_std=check_finite(noise_std, "noise_std")) if switching == "event" else None
+    ctrl = PredictiveController(model, pred, C, Cref, law)
+    r = np.zeros_like(d) if reference is None else np.asarray(reference, dtype=float)
+    k_on = int(round((5.0 if t_on is None else check_finite(t_on, "t_on")) / Ts))
+    res = simulate_predictive(ctrl, r, d, delta=check_finite(delta, "delta"), k_on=k_on, Ts=Ts)
+    res.settings.update(t_on=k_on * Ts, N=N)
     return res
 
 

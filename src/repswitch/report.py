@@ -22,7 +22,7 @@ import sys
 from importlib import metadata
 from pathlib import Path
 
-__all__ = ["STATUSES", "claim", "setting", "write_results", "load_results", "report_markdown",
+__all__ = ["STATUSES", "claim", "extension", "setting", "write_results", "load_results", "report_markdown",
            "status_markdown", "toc_yaml", "write_pages", "fill_build_time", "build_sentence", "SLOTS"]
 
 STATUSES = ("✓", "≈", "✗")
@@ -31,6 +31,7 @@ SLOTS = {
     "01": "PRC derivation", "02": "PRC stability", "03": "Feedforward decoupling",
     "04": "Feedback decoupling", "05": "Switching law", "06": "LMI robustness map (issue 4)",
     "07": "Emulated robot traces (issue 5)", "08": "The real design, N = 125 (issue 4)",
+    "09": "Real breathing (beyond the paper)",
 }
 TIMINGS = "timings.json"
 BUILD = "build.json"
@@ -72,19 +73,35 @@ def claim(id: str, quantity: str, paper, ours, difference, status: str, where: s
             "difference": _fmt(difference), "status": status, "where": where, "note": note}
 
 
+def extension(id: str, quantity: str, goal, ours, status: str, where: str, note: str = "") -> dict:
+    """One row of the report's *beyond the paper* table: a goal of this repository, not a claim of
+    the paper (✓ met, ≈ nearly or partly, ✗ missed); kept apart from the paper's claims."""
+    if status not in STATUSES:
+        raise ValueError(f"status must be one of {STATUSES}, got {status!r}")
+    return {"id": id, "quantity": quantity, "goal": _fmt(goal), "ours": _fmt(ours), "status": status,
+            "where": where, "note": note}
+
+
 def setting(name: str, value, why: str) -> dict:
     """One row of the table of settings the paper does not give."""
     return {"setting": name, "value": _fmt(value) if not isinstance(value, (list, tuple)) else str(_plain(value)),
             "why": why}
 
 
-def write_results(path, notebook: str, parameters: dict, results: dict, claims: list, unspecified_settings: list):
-    """Write a notebook's results JSON (validated) and return the dict written."""
-    for c in claims:
+def write_results(path, notebook: str, parameters: dict, results: dict, claims: list, unspecified_settings: list,
+                  extensions: list = ()):
+    """Write a notebook's results JSON (validated) and return the dict written.
+
+    ``extensions`` (:func:`extension` rows) are results beyond the paper: they are reported in
+    their own table and never counted as claims of the paper.
+    """
+    for c in list(claims) + list(extensions):
         if c.get("status") not in STATUSES:
             raise ValueError(f"claim {c.get('id')!r}: status must be one of {STATUSES}")
     data = {"notebook": notebook, "parameters": _plain(dict(parameters)), "results": _plain(dict(results)),
             "claims": list(claims), "unspecified_settings": list(unspecified_settings)}
+    if extensions:
+        data["extensions"] = list(extensions)
     Path(path).write_text(json.dumps(data, indent=1, ensure_ascii=False) + "\n", encoding="utf-8")
     return data
 
@@ -138,6 +155,17 @@ def report_markdown(results: list[dict], pages: set | None = None) -> str:
                                          _cell(c.get("ours", "")), _cell(c.get("difference", "")),
                                          _cell(c.get("status", "")), _where(c.get("where", ""), pages),
                                          _cell(c.get("note", ""))]) + " |")
+    ext = [e for r in results for e in r.get("extensions", [])]
+    if ext:
+        lines += ["", "## Beyond the paper (extensions, not claims of the paper)", "",
+                  "Goals this repository sets itself where the paper stops (real breathing, pushes that are "
+                  "released); ✓ goal met, ≈ nearly, ✗ missed. Not counted in the claims above.", "",
+                  "| id | quantity | goal | ours | status | where | note |", "|---|---|---|---|---|---|---|"]
+        for e in ext:
+            lines.append("| " + " | ".join([_cell(e.get("id", "")), _cell(e.get("quantity", "")),
+                                             _cell(e.get("goal", "")), _cell(e.get("ours", "")),
+                                             _cell(e.get("status", "")), _where(e.get("where", ""), pages),
+                                             _cell(e.get("note", ""))]) + " |")
     lines += ["", "## Settings the paper does not give", "",
               "| setting | value chosen | why | notebook |", "|---|---|---|---|"]
     for r in results:

@@ -38,9 +38,13 @@ from .prc import RepetitiveController
 from .scenarios import Scenario
 from .switching import FixedMode, SwitchingLaw, default_sigma, detector_filter
 
-__all__ = ["SCHEMES", "SchemeController", "SimulationResult", "simulate", "simulate_signals", "CSV_COLUMNS"]
+__all__ = ["SCHEMES", "SCHEME_ALIASES", "SchemeController", "SimulationResult", "simulate", "simulate_signals", "CSV_COLUMNS"]
 
 SCHEMES = ("prc", "feedforward", "feedback", "switching")
+
+#: Names nobody can misread for the paper's two feedback schemes ("feedback" is PRC + C of Fig. 4,
+#: without switching): accepted wherever a scheme name is.
+SCHEME_ALIASES = {"prc+c": "feedback", "prc+c+switch": "switching"}
 
 #: Columns written by :meth:`SimulationResult.to_csv`, in order.
 CSV_COLUMNS = ("t", "r", "d", "y", "yth", "yhat", "e", "u", "uref", "uc", "ur", "url", "detector", "switch")
@@ -164,6 +168,7 @@ class SchemeController:
 
     def __init__(self, scheme: str, prc: RepetitiveController, C=4.0, Cref=4.0,
                  switching: SwitchingLaw | None = None):
+        scheme = SCHEME_ALIASES.get(scheme, scheme)
         if scheme not in SCHEMES:
             raise ValueError(f"scheme must be one of {SCHEMES}, got {scheme!r}")
         if not isinstance(prc, RepetitiveController):
@@ -255,7 +260,8 @@ def simulate(scheme: str, scenario: Scenario, prc: RepetitiveController, *, delt
     Parameters
     ----------
     scheme : {"prc", "feedforward", "feedback", "switching"}
-        Block diagram: Fig. 1, 3, 4 or 6.
+        Block diagram: Fig. 1, 3, 4 or 6 (``"prc+c"`` and ``"prc+c+switch"`` are the same as
+        ``"feedback"`` and ``"switching"``, see :data:`SCHEME_ALIASES`).
     scenario : Scenario
         Time grid, reference, output disturbance, PRC activation time.
     prc : RepetitiveController
@@ -298,6 +304,7 @@ def simulate_signals(scheme: str, prc: RepetitiveController, r, d, *, Ts: float 
     """
     if method not in ("block", "sample"):
         raise ValueError(f"method must be 'block' or 'sample', got {method!r}")
+    scheme = SCHEME_ALIASES.get(scheme, scheme)
     controller = SchemeController(scheme, prc, C, Cref, switching)
     plant = prc.model if plant is None else plant
     if not isinstance(plant, DiscretePlant):

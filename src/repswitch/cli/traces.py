@@ -5,8 +5,9 @@ import json
 import math
 from pathlib import Path
 
-from ..replay import estimate_period, replay, resample, rms_before_after
-from ..schemes import SCHEMES
+from ..prediction import PREDICTORS
+from ..replay import estimate_period, replay, replay_predictive, resample, rms_before_after
+from ..schemes import SCHEME_ALIASES, SCHEMES
 from ..switching import DEFAULT_NOISE_STD
 from ..traces import load_motion, load_trace, sidecar_path
 
@@ -30,9 +31,17 @@ def register(sub) -> None:
     p.add_argument("--time-unit", choices=("s", "ms"), default=None,
                    help="unit of the time column for a CSV without sidecar (default s)")
     p.add_argument("--scale", type=float, default=1.0, help="factor from the value's unit to px (default 1)")
-    p.add_argument("--period", type=float, default=None,
-                   help="period of the motion, s (default: the sidecar's, else estimated by autocorrelation)")
-    p.add_argument("--scheme", choices=SCHEMES, default="switching")
+    p.add_argument("--period", default=None,
+                   help="period of the motion, s, or 'auto' (estimated by autocorrelation from the first 30 s); "
+                        "default: the sidecar's, else estimated from the whole record")
+    p.add_argument("--scheme", choices=SCHEMES + tuple(SCHEME_ALIASES) + ("c-alone", "predictive"), default="switching",
+                   help="the paper's schemes (feedback = prc+c: PRC + C, Fig. 4; switching = prc+c+switch: "
+                        "Fig. 6), c-alone (C alone, the baseline) or predictive (repswitch.predictive)")
+    p.add_argument("--predictor", choices=PREDICTORS, default="rls+memory",
+                   help="predictor of the predictive scheme (default rls+memory)")
+    p.add_argument("--axis", default="z", help="axis of an ExtMarker recording (default z)")
+    p.add_argument("--peak-to-peak", type=float, default=100.0,
+                   help="robust peak to peak (px) an ExtMarker recording is scaled to (default 100)")
     p.add_argument("--delta", type=float, default=0.0, help="gain error of the plant, P = (1 + delta) P̂")
     p.add_argument("--t-on", type=float, default=None, help="activation of the PRC, s (default: one period)")
     p.add_argument("--Ts", type=float, default=0.04, help="loop sampling period, s (default 0.04)")
@@ -59,9 +68,27 @@ def _sidecar_noise(meta) -> float | None:
     return (par["detection_noise_std_px"] ** 2 + par.get("pixel_size_px", 0.0) ** 2 / 12) ** 0.5
 
 
+def _is_extmarker(path: Path) -> bool:
+    side = sidecar_path(path)
+    if side.is_file():
+        try:
+            return json.loads(side.read_text()).get("format") == "extmarker"
+        except (OSError, json.JSONDecodeError):
+            return False
+    with open(path, "rb") as fh:
+        return fh.readline().replace(b'"', b"").strip().startswith(b"Frame;Timestamp;")
+
+
 def _motion(args):
     """``(t s, displacement px, period s or None, noise px or None)`` from the trace file."""
     path = Path(args.trace)
+    if not path.is_file():
+        raise ValueError(f"--trace: file not found: {path}")
+    if _is_extmarker(path):
+        from ..breathing import load_breathing
+
+        t, x = load_breathing(path, Ts=args.Ts, axis=args.axis, peak_to_peak=args.peak_to_peak)
+        return t, x, None, None
     if not sidecar_path(path).is_file():
         t, x = load_motion(path, args.time_column or "t", args.value_column, args.time_unit or "s", args.scale)
         return t, x, None, None
@@ -78,14 +105,35 @@ def _motion(args):
     return trace.t, trace[vcol] * args.scale, meta.get("period_s"), _sidecar_noise(meta)
 
 
+def _period(arg, sidecar_period, d, Ts) -> float:
+    """``--period``: a number of s, ``auto`` (first 30 s), or the default (sidecar's, else the record)."""
+    if arg is None:
+        return sidecar_period or estimate_period(d, Ts)
+    if str(arg).strip().lower() == "auto":
+        return estimate_period(d[:int(round(30.0 / Ts))], Ts)
+    try:
+        value = float(arg)
+    except ValueError:
+        raise ValueError(f"--period must be a number of seconds > 0 or 'auto', got {arg!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise ValueError(f"--period must be a number of seconds > 0 or 'auto', got {arg!r}")
+    return value
+
+
 def run_replay(args) -> int:
     if not (math.isfinite(args.scale) and args.scale != 0):
         raise ValueError(f"--scale must be a finite non-zero number, got {args.scale}")
     t, x, period, noise = _motion(args)
-    tk, d = resample(t, x, args.Ts)
-    period = args.period or period or estimate_period(d, args.Ts)
+    tk, d = resample(t, x, args.Ts) if not _is_extmarker(Path(args.trace)) else (t, x)
+    period = _period(args.period, period, d, args.Ts)
     noise_std = args.noise_std or noise or DEFAULT_NOISE_STD
-    res = replay(d, args.Ts, args.scheme, period, t_on=args.t_on, delta=args.delta, noise_std=noise_std)
+    scheme = SCHEME_ALIASES.get(args.scheme, args.scheme)
+    if scheme in ("predictive", "c-alone"):
+        res = replay_predictive(d, args.Ts, period, predictor="none" if scheme == "c-alone" else args.predictor,
+                                t_on=args.t_on, delta=args.delta, noise_std=noise_std,
+                                switching="none" if scheme == "c-alone" else "event")
+    else:
+        res = replay(d, args.Ts, scheme, period, t_on=args.t_on, delta=args.delta, noise_std=noise_std)
     res.to_csv(args.out)
     t0 = res.settings["t_on"] + 2 * period
     before, after = rms_before_after(res, t0)
