@@ -111,7 +111,8 @@ def test_notebook_runs_and_writes_its_results(executed, name):
     data = _results(executed, name)
     assert data["notebook"] == name
     assert set(data) >= {"parameters", "results", "claims", "unspecified_settings"}
-    assert data["claims"], "each notebook reproduces at least one claim"
+    assert data["claims"] or data.get("extensions"), \
+        "each notebook reproduces at least one claim of the paper or reports a result beyond it"
     for c in data["claims"]:
         assert set(c) >= {"id", "quantity", "paper", "ours", "difference", "status", "where"}
         assert c["status"] in STATUSES
@@ -188,6 +189,22 @@ def test_08_real_design_certificate_is_checked_twice(executed):
     assert min(r["certificate_checks"]["raw"]) > 0                   # and in the plant's coordinates
     assert not any(f["destabilising"] for f in r["falsification"].values())
     assert _claims(data)["n125-quadratic"]["status"] in ("≈", "✓")
+
+
+@pytest.mark.notebook
+def test_09_predictive_scheme_beats_c_alone_on_real_breathing_and_is_certified(executed):
+    data = _results(executed, "09_real_breathing")
+    r = data["results"]
+    s, best = r["summary"], r["best"]
+    assert best == "predictive-rls+memory"
+    assert s[best]["median_R"] < 0.35                                # the 138 s recording: about 0.23
+    assert min(s["prc+c"]["median_R"], s["prc+c+switch"]["median_R"]) > 0.8      # the paper's: no gain
+    assert s[best]["max_push_echo_px"] <= 5 < s["prc+c+switch"]["max_push_echo_px"]
+    assert s[best]["periodic_R"] <= 0.01 and s[best]["switch_closed_fraction"] < 0.2
+    assert s["prc+c+switch"]["switch_closed_fraction"] > 0.5
+    cert = r["certificates"][0]
+    assert cert["delta_min"] <= -0.325 and cert["delta_max"] >= 0.3
+    assert not data["claims"] and {e["id"] for e in data["extensions"]} >= {"real-median-R", "frozen-certificate"}
 
 
 @pytest.mark.notebook

@@ -81,7 +81,6 @@ class FeedbackBound:
         zi = np.exp(-1j * self.omega)
         nc, dc = lti_zinv(C, model.Ts, "C")
         PC = model.frequency_response(self.omega / model.Ts) * np.polyval(nc[::-1], zi) / np.polyval(dc[::-1], zi)
-        self._zi = zi
         self._T0 = ((PC + zi ** model.d) / (1.0 + PC)).real
         self._T1_unit = (1.0 - zi) * zi ** model.d / (1.0 + PC)      # times G(e^jw)
         self.lower = -(1.0 - self.slack) / self.delta_max
@@ -92,10 +91,14 @@ class FeedbackBound:
         self._powers = {}
 
     def _G(self, taps):
+        """``G(e^jw)`` on the grid (real and imaginary parts as two real products: fast BLAS)."""
         n = taps.size
         if n not in self._powers:
-            self._powers[n] = self._zi[:, None] ** np.arange(n)[None, :]
-        return self._powers[n] @ taps
+            k = np.arange(n)[None, :]
+            self._powers[n] = (np.ascontiguousarray(np.cos(self.omega[:, None] * k)),
+                               np.ascontiguousarray(-np.sin(self.omega[:, None] * k)))
+        re, im = self._powers[n]
+        return re @ taps + 1j * (im @ taps)
 
     def real_part(self, taps) -> np.ndarray:
         """``Re T_F(e^jw)`` on the grid for the change predictor ``G = sum taps[i] z^-i``."""

@@ -32,12 +32,17 @@ the bound's interval;
 ``theta`` is projected onto the ball ``||theta - theta0||_2 <= radius`` after every update, the
 covariance trace is capped (no blow-up when the data stop exciting), and a sample is learnt from
 only after ``clean`` consecutive samples were learnt from (``learn=True``: the switching law
-keeps non-periodic events out of what is learnt).  Nor does an event enter the regressors: its
-increments are stored as zero ("no breathing change seen"), so a push is neither extrapolated
-nor repeated when it leaves the longest lag; the level of the prediction, ``p = d̂[k] + c[k]``,
-still follows the measurement, so the push is cancelled ``h`` samples after it is seen.  The
-two frozen modes differ by that gating of the regressors' input, a rank-one change.
-Cost: ``O(n^2 + l_n)`` per sample.
+keeps non-periodic events out of what is learnt).
+
+Events.  Nor does an event enter the regressors: the history they are built from stores, for an
+event sample, the increment expected from the period memory, ``w = lam sum_j q_j w[k - N - j]``
+(0 without a period), not the measured one; so a push is neither extrapolated nor repeated
+when it leaves the longest lag or comes round again one period later (the one or two samples
+the switching law needs to see an event do enter: measured, they leave echoes of 2-4 px).  The
+level of the prediction, ``p = d̂[k] + c[k]``, still follows the
+measurement, so a push is cancelled ``h`` samples after it is seen.  The two frozen modes differ
+by what enters the history, ``w = v`` or ``w = lam Q z^-N w``: a rank-one change; ``lam < 1``
+keeps the event mode strictly stable.  Cost: ``O(n^2 + l_n)`` per sample.
 """
 from __future__ import annotations
 
@@ -47,7 +52,7 @@ from scipy import signal
 
 from .._validate import check_finite, check_int, check_positive
 from ..filters import ZeroPhaseFIR, paper_q
-from .base import ChangePredictor, change_to_increment, fir_ss
+from .base import ChangePredictor, LinearPredictor
 from .bound import FeedbackBound
 
 __all__ = ["RLSPredictor"]
@@ -97,6 +102,8 @@ class RLSPredictor(ChangePredictor):
         Projection of the predictor used (see the module docstring).
     bound_every : int
         Samples between two evaluations of the bound.
+    event_decay : float
+        ``lam`` in ``[0, 1)``, the scale of the period memory's expectation stored for an event.
     clean : int, optional
         A pair is learnt from only after ``clean`` consecutive learnt samples (default ``2 h``:
         the target window and the shortest regressors; the long regressors may still hold an
@@ -106,7 +113,8 @@ class RLSPredictor(ChangePredictor):
     def __init__(self, horizon: int, lags=(1, 2, 4, 8, 16, 32, 64, 125), period: int | None = None, q=None,
                  lam: float = 0.999, p0: float = 1.0,
                  radius: float = 20.0, theta0=None, max_trace: float = 1e3, weight=None,
-                 bound: FeedbackBound | None = None, bound_every: int = 25, clean: int | None = None):
+                 bound: FeedbackBound | None = None, bound_every: int = 25, event_decay: float = 0.5,
+                 clean: int | None = None):
         super().__init__(horizon)
         try:
             lags = tuple(check_int(l, "lags", minimum=1) for l in lags)
@@ -143,6 +151,13 @@ class RLSPredictor(ChangePredictor):
             raise ValueError(f"bound must be a FeedbackBound, got {type(bound).__name__}")
         self.bound = bound
         self.bound_every = check_int(bound_every, "bound_every", minimum=1)
+        self.event_decay = check_finite(event_decay, "event_decay")
+        if not 0.0 <= self.event_decay < 1.0:
+            raise ValueError(f"event_decay must lie in [0, 1), got {self.event_decay}")
+        # expectation of an event increment: lam sum_j q_j w[k - N - j], read from the history w[k-1], ...
+        self._expect = np.zeros(0 if self.period is None else self.period + self.q.m)
+        if self.period is not None:
+            self._expect[self.period - self.q.m - 1:] = self.event_decay * self.q.taps
         self.clean = 2 * self.horizon if clean is None else check_int(clean, "clean", minimum=self.horizon)
         if theta0 is None:
             theta0 = np.zeros(self.order)
@@ -162,19 +177,25 @@ class RLSPredictor(ChangePredictor):
         self.P = self.p0 * np.eye(self.order)
         self.scale = 1.0                    # t of the bound: theta used = scale * theta
         self._since_bound = 0
-        self._v = np.zeros(self._L + self.horizon)   # v[k], v[k-1], ...
+        self._v = np.zeros(max(self._L + self.horizon, self._expect.size))   # stored increments w[k], w[k-1], ...
         if self.weight is not None:
             self._zi = np.zeros((self.order + 1, max(len(self.weight[0]), len(self.weight[1])) - 1))
         self.updates = 0
 
+    def _expected(self, hist):
+        """The stored value for an event sample, from the history ``hist = [w[k-1], w[k-2], ...]``."""
+        n = self._expect.size
+        return float(self._expect @ hist[:n]) if n else 0.0
+
     def change(self, v, learn):
+        w = v if learn else self._expected(self._v)
         self._v[1:] = self._v[:-1]
-        self._v[0] = v if learn else 0.0
+        self._v[0] = w
         self._measured = self._measured + 1 if learn else 0
         self._seen += 1
-        if learn and self.adapt and self._measured >= self.clean and self._seen > self._L + self.horizon:
-            past = np.cumsum(self._v[self.horizon:])
-            pair = np.r_[self._W @ past, self._v[:self.horizon].sum()]
+        h, L = self.horizon, self._L
+        if learn and self.adapt and self._measured >= self.clean and self._seen > L + h:
+            pair = np.r_[self._W @ np.cumsum(self._v[h:h + L]), self._v[:h].sum()]
             if self.weight is not None:
                 pair, self._zi = signal.lfilter(*self.weight, pair[:, None], axis=1, zi=self._zi)
                 pair = pair[:, 0]
@@ -184,7 +205,7 @@ class RLSPredictor(ChangePredictor):
             if self._since_bound >= self.bound_every and self.adapt:
                 self._since_bound = 0
                 self.scale = self.bound.scale(self._taps(self.theta))
-        return float(self.scale * (self.theta @ (self._W @ np.cumsum(self._v[:self._L]))))
+        return float(self.scale * (self.theta @ (self._W @ np.cumsum(self._v[:L]))))
 
     def _update(self, phi, target):
         Pphi = self.P @ phi
@@ -209,14 +230,31 @@ class RLSPredictor(ChangePredictor):
         return self.scale * self._taps(self.theta)
 
     def frozen(self, event=False):
-        A, B, C, D = fir_ss(self.fir())
-        if event:                       # the regressors' delay line receives 0 instead of v
-            B, D = np.zeros_like(B), np.zeros_like(D)
-        return change_to_increment(self.horizon, A, B, C, D, name=f"RLS-AR (frozen{', event' if event else ''})")
+        """State ``[w[k-1], ..., w[k-n]; c[k-1]]`` in both modes; ``w = v`` (learnt) or
+        ``w = lam Q z^-N w`` (event), ``c = G w``, ``p̃ = v + c - c[k-1]``."""
+        g = self.fir()
+        n = max(g.size - 1, self._expect.size)
+        a = np.zeros(n)                                          # w[k] = gv v + a . x (event)
+        gv = 1.0
+        if event:
+            gv = 0.0
+            a[:self._expect.size] = self._expect
+        gx = np.zeros(n)
+        gx[:g.size - 1] = g[1:]                                   # c = g0 w[k] + gx . x
+        A = np.zeros((n + 1, n + 1))
+        A[0, :n] = a
+        A[1:n, :n - 1] = np.eye(n - 1)
+        A[n, :n] = g[0] * a + gx
+        B = np.zeros((n + 1, 1))
+        B[0, 0] = gv
+        B[n, 0] = g[0] * gv
+        C = np.r_[g[0] * a + gx, -1.0].reshape(1, -1)
+        D = np.array([[1.0 + g[0] * gv]])
+        return LinearPredictor(self.horizon, A, B, C, D, name=f"RLS-AR (frozen{', event' if event else ''})")
 
     def describe(self):
         return dict(super().describe(), lags=self.lags.tolist(), period=self.period, lam=self.lam, p0=self.p0, radius=self.radius,
-                    max_trace=self.max_trace, clean=self.clean,
+                    max_trace=self.max_trace, clean=self.clean, event_decay=self.event_decay,
                     weight=None if self.weight is None else [w.tolist() for w in self.weight],
                     bound=None if self.bound is None else [self.bound.delta_min, self.bound.delta_max],
                     scale=self.scale)
