@@ -49,6 +49,7 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(PY) benchmarks/simulate.py
 	$(PY) benchmarks/lmi.py
+	$(PY) benchmarks/breathing.py
 
 clean:
 	rm -rf out book/_build book/executed

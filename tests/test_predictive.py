@@ -124,8 +124,7 @@ def test_state_space_of_both_modes_matches_the_simulated_loop_under_switching(na
             Scripted.k += 1
             return 0.0, 0.0, closed
 
-    ctrl = PredictiveController(MODEL, _zero_signal_state(p), 4.0, 4.0)
-    ctrl.predictor = _zero_signal_state(p)      # reset() in the constructor zeroed the parameters' memory
+    ctrl = PredictiveController(MODEL, _zero_signal_state(p), 4.0, 4.0, reset_predictor=False)
     ctrl._runner = Scripted()
     sim = simulate_predictive(ctrl, r, d, delta=0.2)
     # the reference enters C directly in the state space (R plays Yth): feed it Yth
@@ -230,6 +229,44 @@ def test_frozen_predictive_loop_is_certified_on_the_papers_interval():
         assert np.linalg.eigvalsh(P - A.T @ P @ A).min() > 0
 
 
+def test_the_bound_holds_at_every_sample_on_a_fine_grid_and_for_long_memories():
+    from repswitch.predictive_loop import predictive_polytope
+
+    bound = FeedbackBound(MODEL, 4.0)
+    _, d = load_breathing(recordings()[0])
+    for name, N in (("rls", None), ("rls+memory", 250)):                 # a 10 s memory: 250 taps
+        p = make_predictor(name, 4, N=N, loop=(MODEL, 4.0))
+        ctrl = PredictiveController(MODEL, p, switching=EventSwitch())
+        worst = []
+        for k, x in enumerate(d[:1800]):
+            ctrl.step(0.0, x + np.sin(k), k >= 125)
+            if k % 97 == 0 and k > 600:                                  # not aligned with any period
+                g = p.fir()
+                fine = np.linspace(1e-3, np.pi, 20 * g.size)
+                zi = np.exp(-1j * fine)
+                T0, R = FeedbackBound(MODEL, 4.0, points=fine.size).real_map(g[:, None])
+                worst.append((T0 + R[:, 0]).min() * 0.4 > -1 and (T0 + R[:, 0]).max() * 0.4 < 1)
+        assert all(worst)
+        modes = predictive_polytope(MODEL, p, 4.0)
+        assert max(spectral_radius(a) for a in (modes.at(-0.4)[0], modes.at(0.4)[0])) < 1.0
+
+
+def test_event_switch_cut_at_max_closed_stays_open_until_the_statistic_falls():
+    law = EventSwitch(hold=5, max_closed=20, scale_window=100, update=25)
+    runner = law.runner()
+    rng = np.random.default_rng(0)
+    closed = [runner.step(x)[2] for x in rng.normal(0, 0.3, 200)]          # learn the scale
+    assert not any(closed[100:])
+    closed = [runner.step(3.0)[2] for _ in range(200)]                     # a lasting change
+    runs = np.diff(np.flatnonzero(np.diff(np.r_[0, closed, 0])))[::2]
+    assert any(closed[:2]) and max(runs) <= 20 and sum(closed) <= 60        # cut at max_closed, mostly open
+    closed = [runner.step(x)[2] for x in rng.normal(0, 0.3, 50)]
+    closed += [runner.step(x)[2] for x in (8.0, 8.0)]                      # a new event after it fell
+    assert closed[-1]
+    with pytest.raises(ValueError, match="finite"):
+        runner.step(float("nan"))
+
+
 # ------------------------------------------------------------------ bad input
 def test_bad_input_is_refused_with_a_clear_message():
     with pytest.raises(ValueError, match="horizon"):
@@ -248,6 +285,16 @@ def test_bad_input_is_refused_with_a_clear_message():
         RLSPredictor(4, weight=([1.0], [2.0]))
     with pytest.raises(ValueError, match="period"):
         make_predictor("memory", 4)
+    with pytest.raises(ValueError, match="C = -1"):
+        FeedbackBound(MODEL, -1.0)
+    with pytest.raises(ValueError, match="finite"):
+        PredictiveController(MODEL, ZeroPredictor(4)).step(0.0, float("nan"))
+    with pytest.raises(ValueError, match="k_on"):
+        simulate_predictive(PredictiveController(MODEL, ZeroPredictor(4)), np.zeros(50), np.ones(50), k_on=2.5)
+    with pytest.raises(ValueError, match="period"):
+        RLSPredictor(4, q=PeriodMemory(20, 4).q)
+    with pytest.raises(ValueError, match="rls"):
+        make_predictor("rls", 4, unknown_option=1)
     with pytest.raises(ValueError, match="diverged"):
         simulate_predictive(PredictiveController(MODEL, ZeroPredictor(4)), np.zeros(500), np.ones(500), delta=5.0)
 

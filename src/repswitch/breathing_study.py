@@ -84,7 +84,7 @@ def build_controller(scheme: str, N: int, C=4.0, Cref=4.0, noise_std: float = NO
         return PredictiveController(model, make_predictor("rls", d, loop=(model, C)), C, Cref,
                                     law if scheme == "predictive-rls" else None)
     if scheme == "predictive-kalman":
-        return PredictiveController(model, make_predictor("kalman", d, Ts=model.Ts), C, Cref, law)
+        return PredictiveController(model, make_predictor("kalman", d, N=N, Ts=model.Ts), C, Cref, law)
     if scheme == "predictive-rls+memory":
         return PredictiveController(model, make_predictor("rls+memory", d, N=N, loop=(model, C)), C, Cref, law)
     raise ValueError(f"scheme must be one of {SCHEMES}, got {scheme!r}")
@@ -107,6 +107,8 @@ def push_profile(t, t_push: float, hold: float | None, amplitude: float = PUSH_A
     """A minimum-jerk push of ``amplitude`` px from ``t_push``, released after ``hold`` s (``None``: held)."""
     t = np.asarray(t, dtype=float)
     check_positive(ramp, "ramp")
+    check_finite(t_push, "t_push")
+    check_finite(amplitude, "amplitude")
 
     def mj(x):
         s = np.clip(x, 0.0, 1.0)
@@ -122,6 +124,8 @@ def run(scheme: str, d, N: int, *, delta: float = 0.0, seed: int = 0, noise_std:
         pixel_size: float = PIXEL_SIZE, Ts: float = 0.04) -> dict:
     """One closed-loop run of ``scheme`` on the disturbance ``d`` (px): error, switch, seconds per sample."""
     d = np.asarray(d, dtype=float)
+    if check_finite(noise_std, "noise_std") < 0:
+        raise ValueError(f"noise_std must be >= 0 px, got {noise_std}")
     controller = build_controller(scheme, N, noise_std=max(noise_std, 1e-3))
     noise = np.random.default_rng(seed).normal(0.0, noise_std, d.size) if noise_std else None
     start = time.perf_counter()

@@ -16,17 +16,22 @@ is measured and when:
   (1.4826 × median absolute deviation) of ``S_w`` over the last ``scale_window`` samples at which
   the switch was open, re-estimated every ``update`` samples, and
   ``sigma_floor = kappa sqrt(2) noise_std``: the threshold follows the measured non-periodic
-  level of breathing, not a noise model alone.
+  level of breathing, not a noise model alone.  Until a first scale is known (``4 update``
+  samples after activation, or ``scale_window`` if shorter) the switch stays open: the law
+  cannot call anything non-periodic before it has seen what periodic looks like, and the
+  predictor must learn from those first samples.
 * **Rule.** Closed while ``|S_w| > sigma`` and for ``hold`` samples after the last sample over
   it (re-armed by every new crossing: a release or a repeated push is detected while the switch
   is still closed from the previous event), but never more than ``max_closed`` samples in a
-  row: then it opens, and closes again only at a new upward crossing of ``sigma`` (a change that
+  row: then it opens and stays open until ``|S_w|`` has fallen below ``sigma`` (a change that
   lasts is the new normal, to be learnt, not an event).
 
-Dwell times: each closing lasts between ``hold + 1`` and ``max_closed`` samples.
+Dwell times: each closing lasts at most ``max_closed`` samples, and at least ``hold + 1`` unless
+it is cut at ``max_closed``; after a cut the switch is open for at least one sample.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -110,7 +115,7 @@ class _EventRunner:
         self._k = 0
         self._since_over = law.hold + 1
         self._closed_for = 0
-        self._was_over = False
+        self._forced_open = False
         self.sigma = max(law.sigma_floor, 1e-12)
         self._scale_known = False
 
@@ -119,11 +124,13 @@ class _EventRunner:
         self._res[self._k % law.window] = residual_increment
         s = float(self._res.sum())
         self._k += 1
+        if not math.isfinite(s):
+            raise ValueError(f"the residual increment must be finite, got {residual_increment!r}")
         over = abs(s) > self.sigma if self._scale_known else False
-        rising = over and not self._was_over
-        self._was_over = over
-        if self._closed_for >= law.max_closed and not rising:
-            over = False                                        # forced open until a new crossing
+        if self._closed_for >= law.max_closed:
+            self._forced_open = True                              # cut: open until |S| falls below sigma
+        if self._forced_open:
+            self._forced_open = over
             self._since_over = law.hold + 1
         elif over:
             self._since_over = 0

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._validate import check_finite
+from ._validate import check_finite, check_int
 from .plants import DiscretePlant
 
 __all__ = ["close_loop"]
@@ -61,6 +61,7 @@ def close_loop(controller, plant: DiscretePlant, r, d, *, noise=None, delta: flo
     if noise.shape != d.shape or not np.all(np.isfinite(noise)):
         raise ValueError(f"noise must be a finite 1-D array of the shape of d {d.shape}")
     delta = check_finite(delta, "delta")
+    k_on = check_int(k_on, "k_on", minimum=0)
     q = check_finite(pixel_size, "pixel_size")
     if q < 0:
         raise ValueError(f"pixel_size must be >= 0 px, got {q}")

@@ -22,11 +22,15 @@ so the controller holds no integrator and the closed loop has no hidden mode at 
 loop characteristic factor with the predictor frozen, ``p̃ = F v``, is
 ``1 + (1 + delta) P̂ C + delta F z^-d`` (switch open): the prediction enters the stability of the
 loop only through the gain error.  With ``F = Q z^-(N-d)`` (the period memory) this is the
-paper's eq. (8) denominator, and the scheme *is* the PRC + C of Fig. 4 (tested to rounding).
+paper's eq. (8) denominator, and the scheme *is* the PRC + C of Fig. 4 (tested to rounding)
+when both start at ``k = 0``.  With a later activation they differ by design: the PRC's ``E`` is
+forced to 0 before activation, so it then sees a jump of ``E[k_on]``, learns it as a step and
+repeats it one period later; on increments the predictive scheme starts bumpless.
 """
 from __future__ import annotations
 
 import csv
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -72,11 +76,15 @@ class PredictiveController:
     switching : EventSwitch, FixedMode or None
         ``None``: never closed; ``FixedMode(1 | 2)``: held open / closed (the two loops of the
         state space); ``EventSwitch``: the law for real motion.
+    reset_predictor : bool
+        Reset the predictor (signal memory and parameters) first; ``False`` keeps what it learnt
+        (e.g. to run a frozen, trained predictor).
     """
 
     SIGNALS = ("u", "yth", "uref", "uc", "ur", "v", "p_inc", "residual", "detector", "sigma", "switch")
 
-    def __init__(self, model: DiscretePlant, predictor: Predictor, C=4.0, Cref=4.0, switching=None):
+    def __init__(self, model: DiscretePlant, predictor: Predictor, C=4.0, Cref=4.0, switching=None,
+                 reset_predictor: bool = True):
         a_red = check_predictive_model(model)
         if not isinstance(predictor, Predictor):
             raise ValueError(f"predictor must be a repswitch.prediction.Predictor, got {type(predictor).__name__}")
@@ -87,7 +95,8 @@ class PredictiveController:
         self.model, self.predictor, self.switching = model, predictor, switching
         self.C, self.Cref = C, Cref
         Ts, d, b0 = model.Ts, model.d, model.b[0]
-        predictor.reset()
+        if reset_predictor:
+            predictor.reset()
         self._ref_model = plant_difference(model, 1.0)
         self._cref = as_difference(Cref, Ts, "Cref")
         self._c = as_difference(C, Ts, "C")
@@ -104,6 +113,8 @@ class PredictiveController:
 
     def step(self, r, y, active=True):
         """One sample: the values named by :attr:`SIGNALS` for reference ``R[k]``, measurement ``Yd[k]``."""
+        if not (math.isfinite(r) and math.isfinite(y)):
+            raise ValueError(f"the reference r and the measurement y must be finite, got r = {r!r}, y = {y!r}")
         yth = self._ref_model.output()
         uref = self._cref.step(r - yth)
         self._ref_model.push(uref, yth)

@@ -40,11 +40,20 @@ def make_predictor(name: str, horizon: int, N: int | None = None, q=None, loop=N
     if loop is not None and name in ("rls", "rls+memory"):
         model, C = loop
         options = dict(dict(weight=sensitivity(model, C), bound=FeedbackBound(model, C)), **options)
+    try:
+        return _make(name, horizon, N, q, options)
+    except TypeError as exc:                    # an option the predictor does not have
+        raise ValueError(f"predictor {name!r}: {exc}") from None
+
+
+def _make(name, horizon, N, q, options):
     if name == "none":
         return ZeroPredictor(horizon)
     if name == "rls":
         return RLSPredictor(horizon, **options)
     if name == "kalman":
+        if N is not None:                       # the period is the filter's initial guess
+            options = dict(dict(period=N * options.get("Ts", 0.04)), **options)
         return HarmonicKalman(horizon, **options)
     if name in ("memory", "rls+memory"):
         if N is None:

@@ -34,16 +34,28 @@ def sensitivity(model, C):
     The weighting of the RLS fit (:class:`~.rls.RLSPredictor`): at ``delta = 0`` the image error
     is ``S`` times the prediction error.
     """
+    num, den = _loop_polynomials(model, C)
+    return num / den[0], den / den[0]
+
+
+def _loop_polynomials(model, C):
+    """``(A Dc, A Dc + z^-d B Nc)``; raises unless the nominal loop ``1 / (1 + P̂ C)`` is stable."""
+    from ..plants import DiscretePlant
     from ..schemes import lti_zinv
 
+    if not isinstance(model, DiscretePlant):
+        raise ValueError(f"model must be a DiscretePlant, got {type(model).__name__}")
     nc, dc = lti_zinv(C, model.Ts, "C")
     num = np.convolve(model.a, dc)
-    bz = np.r_[np.zeros(model.d), model.b]
-    other = np.convolve(bz, nc)
+    other = np.convolve(np.r_[np.zeros(model.d), model.b], nc)
     den = np.zeros(max(num.size, other.size))
     den[:num.size] += num
     den[:other.size] += other
-    return num / den[0], den / den[0]
+    roots = np.roots(den) if den.size > 1 else np.array([])
+    if roots.size and np.max(np.abs(roots)) >= 1.0:
+        raise ValueError(f"the feedback loop with C = {C!r} is not stable (closed-loop pole of modulus "
+                         f"{np.max(np.abs(roots)):.4f}); C must stabilise P̂ on its own")
+    return num, den
 
 
 class FeedbackBound:
@@ -54,20 +66,21 @@ class FeedbackBound:
     model : DiscretePlant
         ``P̂``.
     C : float or discrete SISO LTI
-        Feedback controller.
+        Feedback controller; the loop ``1 / (1 + P̂ C)`` must be stable.
     delta_min, delta_max : float
         Gain-error interval every frozen snapshot must stay stable in, ``-1 < delta_min < 0 <
         delta_max``.
     points : int
-        Frequency grid on ``(0, pi]``.
+        Frequencies on ``(0, pi]`` per check, at least; a FIR of ``n`` taps is checked on at least
+        ``8 n`` (its response cannot turn between grid points by more than the slack covers).
     slack : float
         Safety factor in ``[0, 0.5)``: the strip is shrunk to ``1 - slack`` of its width.
     """
 
     def __init__(self, model, C, delta_min: float = -0.4, delta_max: float = 0.4, points: int = 512,
                  slack: float = 0.05):
-        from ..schemes import lti_zinv
-
+        _loop_polynomials(model, C)                                  # nominal stability, or a clear error
+        self.model, self.C = model, C
         self.delta_min = check_finite(delta_min, "delta_min")
         self.delta_max = check_finite(delta_max, "delta_max")
         if not -1.0 < self.delta_min < 0.0 < self.delta_max:
@@ -76,38 +89,58 @@ class FeedbackBound:
         self.slack = check_finite(slack, "slack")
         if not 0.0 <= self.slack < 0.5:
             raise ValueError(f"slack must lie in [0, 0.5), got {self.slack}")
-        points = check_int(points, "points", minimum=16)
-        self.omega = np.linspace(np.pi / points, np.pi, points)
-        zi = np.exp(-1j * self.omega)
-        nc, dc = lti_zinv(C, model.Ts, "C")
-        PC = model.frequency_response(self.omega / model.Ts) * np.polyval(nc[::-1], zi) / np.polyval(dc[::-1], zi)
-        self._T0 = ((PC + zi ** model.d) / (1.0 + PC)).real
-        self._T1_unit = (1.0 - zi) * zi ** model.d / (1.0 + PC)      # times G(e^jw)
+        self.points = check_int(points, "points", minimum=16)
         self.lower = -(1.0 - self.slack) / self.delta_max
         self.upper = (1.0 - self.slack) / -self.delta_min
-        if not (self.lower < self._T0.min() and self._T0.max() < self.upper):
+        T0, _, _ = self._grid(self.points)
+        if not (self.lower < T0.min() and T0.max() < self.upper):
             raise ValueError(f"[{self.delta_min}, {self.delta_max}] is out of reach for this loop: even the hold "
-                             f"predictor has Re T_F in [{self._T0.min():.3f}, {self._T0.max():.3f}]")
-        self._powers = {}
+                             f"predictor has Re T_F in [{T0.min():.3f}, {T0.max():.3f}]")
+        self._cache = {}
 
-    def _G(self, taps):
-        """``G(e^jw)`` on the grid (real and imaginary parts as two real products: fast BLAS)."""
-        n = taps.size
-        if n not in self._powers:
-            k = np.arange(n)[None, :]
-            self._powers[n] = (np.ascontiguousarray(np.cos(self.omega[:, None] * k)),
-                               np.ascontiguousarray(-np.sin(self.omega[:, None] * k)))
-        re, im = self._powers[n]
-        return re @ taps + 1j * (im @ taps)
+    def _grid(self, points):
+        """``(Re T_0, T_1 per unit G, omega)`` on ``points`` frequencies of ``(0, pi]``."""
+        from ..schemes import lti_zinv
+
+        omega = np.linspace(np.pi / points, np.pi, points)
+        zi = np.exp(-1j * omega)
+        nc, dc = lti_zinv(self.C, self.model.Ts, "C")
+        PC = self.model.frequency_response(omega / self.model.Ts) * np.polyval(nc[::-1], zi) / np.polyval(dc[::-1], zi)
+        d = self.model.d
+        return ((PC + zi ** d) / (1.0 + PC)).real, (1.0 - zi) * zi ** d / (1.0 + PC), omega
+
+    def real_map(self, M) -> tuple[np.ndarray, np.ndarray]:
+        """``(Re T_0, R)`` with ``Re T_F = Re T_0 + R theta`` for the taps ``g = M theta`` (``M``: taps x
+        parameters), on a grid of ``max(points, 8 len(g))`` frequencies."""
+        M = np.atleast_2d(np.asarray(M, dtype=float))
+        if M.ndim != 2 or not np.all(np.isfinite(M)):
+            raise ValueError("M must be a finite 2-D array (taps x parameters)")
+        n = M.shape[0]
+        T0, T1, omega = self._grid(max(self.points, 8 * n))
+        k = np.arange(n)[None, :]
+        re = np.cos(omega[:, None] * k) @ M                          # G(e^jw) = (cos - j sin) M theta
+        im = -np.sin(omega[:, None] * k) @ M
+        return T0, T1.real[:, None] * re - T1.imag[:, None] * im
+
+    def scale_of(self, T0, r1) -> float:
+        """Largest ``t`` in ``[0, 1]`` with ``lower <= T0 + t r1 <= upper`` at every grid point."""
+        if not np.all(np.isfinite(r1)):
+            raise ValueError("the predictor's parameters must be finite")
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t_up = np.where(r1 > 0, (self.upper - T0) / r1, np.inf)
+            t_lo = np.where(r1 < 0, (self.lower - T0) / r1, np.inf)
+        return float(min(1.0, t_up.min(), t_lo.min()))
 
     def real_part(self, taps) -> np.ndarray:
         """``Re T_F(e^jw)`` on the grid for the change predictor ``G = sum taps[i] z^-i``."""
-        return self._T0 + (self._T1_unit * self._G(np.asarray(taps, dtype=float))).real
+        taps = np.asarray(taps, dtype=float)
+        T0, R = self.real_map(taps[:, None])
+        return T0 + R[:, 0]
 
     def scale(self, taps) -> float:
         """Largest ``t`` in ``[0, 1]`` with ``lower <= Re(T_0 + t T_1(G)) <= upper`` on the grid."""
-        r1 = (self._T1_unit * self._G(np.asarray(taps, dtype=float))).real
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t_up = np.where(r1 > 0, (self.upper - self._T0) / r1, np.inf)
-            t_lo = np.where(r1 < 0, (self.lower - self._T0) / r1, np.inf)
-        return float(min(1.0, t_up.min(), t_lo.min()))
+        taps = np.asarray(taps, dtype=float)
+        if taps.ndim != 1 or not np.all(np.isfinite(taps)):
+            raise ValueError("taps must be a finite 1-D array")
+        T0, R = self.real_map(taps[:, None])
+        return self.scale_of(T0, R[:, 0])

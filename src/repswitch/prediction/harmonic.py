@@ -113,17 +113,18 @@ class HarmonicKalman(Predictor):
         n = 2 * self.harmonics
         Phi = self._phi(self.omega)
         xp = Phi @ self.x
-        if learn and not self.adapt:
-            self.x = xp + self.K * (v - self._H @ xp)
-        elif learn:
-            J = np.zeros((n + 1, n + 1))                    # Jacobian of the transition in [x, omega]
-            J[:n, :n] = Phi
-            J[n, n] = 1.0
-            for i in range(self.harmonics):
-                c, s = np.cos((i + 1) * self.omega), np.sin((i + 1) * self.omega)
-                dR = (i + 1) * self.rho * np.array([[-s, -c], [c, -s]])
-                J[2 * i:2 * i + 2, n] = dR @ self.x[2 * i:2 * i + 2]
-            P = J @ self.P @ J.T + self._Q
+        if not self.adapt:
+            self.x = xp + self.K * (v - self._H @ xp) if learn else xp
+            return float(self._horizon_row(self.omega) @ self.x)
+        J = np.zeros((n + 1, n + 1))                        # Jacobian of the transition in [x, omega]
+        J[:n, :n] = Phi
+        J[n, n] = 1.0
+        for i in range(self.harmonics):
+            c, s = np.cos((i + 1) * self.omega), np.sin((i + 1) * self.omega)
+            dR = (i + 1) * self.rho * np.array([[-s, -c], [c, -s]])
+            J[2 * i:2 * i + 2, n] = dR @ self.x[2 * i:2 * i + 2]
+        P = J @ self.P @ J.T + self._Q                      # time update (also for an event sample)
+        if learn:
             Hf = np.r_[self._H, 0.0]
             PH = P @ Hf
             gain = PH / (Hf @ PH + self.r ** 2)
@@ -134,6 +135,7 @@ class HarmonicKalman(Predictor):
             self.omega = float(np.clip(state[n], *self.omega_range))
             self.K = gain[:n]
         else:
+            self.P = 0.5 * (P + P.T)
             self.x = xp
         return float(self._horizon_row(self.omega) @ self.x)
 

@@ -26,9 +26,10 @@ by an LTI ``S`` is the error of the filtered regression).  The prediction itself
 
 Bounded adaptation (what keeps the frozen loop certifiable and the adaptation from winding up):
 with a :class:`~.bound.FeedbackBound` the parameters used for prediction are the learnt ones
-scaled by the largest ``t <= 1`` that keeps ``Re T_F`` in the bound's strip (re-evaluated every
-``bound_every`` samples), so every frozen snapshot is stable for every constant gain error in
-the bound's interval;
+scaled by the largest ``t <= 1`` that keeps ``Re T_F`` in the bound's strip on its grid
+(re-evaluated after every update, on at least 8 frequencies per tap), so every frozen snapshot
+in use is stable, up to the grid, for every constant gain error in the bound's interval (each
+one certified exactly on request: :func:`repswitch.predictive_loop.certified_interval`);
 ``theta`` is projected onto the ball ``||theta - theta0||_2 <= radius`` after every update, the
 covariance trace is capped (no blow-up when the data stop exciting), and a sample is learnt from
 only after ``clean`` consecutive samples were learnt from (``learn=True``: the switching law
@@ -42,7 +43,7 @@ the switching law needs to see an event do enter: measured, they leave echoes of
 level of the prediction, ``p = d̂[k] + c[k]``, still follows the
 measurement, so a push is cancelled ``h`` samples after it is seen.  The two frozen modes differ
 by what enters the history, ``w = v`` or ``w = lam Q z^-N w``: a rank-one change; ``lam < 1``
-keeps the event mode strictly stable.  Cost: ``O(n^2 + l_n)`` per sample.
+keeps the event mode strictly stable.  Cost: ``O(n L)`` per sample (``L`` the longest lag).
 """
 from __future__ import annotations
 
@@ -97,11 +98,9 @@ class RLSPredictor(ChangePredictor):
         Cap on ``trace(P)``.
     weight : (array_like, array_like), optional
         ``(num, den)`` in powers of ``z^-1`` of the weighting filter of the fit (``den[0] = 1``),
-        e.g. the loop's sensitivity (:func:`repswitch.predictive.sensitivity_weight`).
+        e.g. the loop's sensitivity (:func:`repswitch.prediction.sensitivity`).
     bound : FeedbackBound, optional
         Projection of the predictor used (see the module docstring).
-    bound_every : int
-        Samples between two evaluations of the bound.
     event_decay : float
         ``lam`` in ``[0, 1)``, the scale of the period memory's expectation stored for an event.
     clean : int, optional
@@ -113,7 +112,7 @@ class RLSPredictor(ChangePredictor):
     def __init__(self, horizon: int, lags=(1, 2, 4, 8, 16, 32, 64, 125), period: int | None = None, q=None,
                  lam: float = 0.999, p0: float = 1.0,
                  radius: float = 20.0, theta0=None, max_trace: float = 1e3, weight=None,
-                 bound: FeedbackBound | None = None, bound_every: int = 25, event_decay: float = 0.5,
+                 bound: FeedbackBound | None = None, event_decay: float = 0.5,
                  clean: int | None = None):
         super().__init__(horizon)
         try:
@@ -124,7 +123,9 @@ class RLSPredictor(ChangePredictor):
             raise ValueError(f"lags must be a non-empty, strictly increasing sequence of integers >= 1, got {lags}")
         self.lags = np.array(lags)
         self.period = None if period is None else check_int(period, "period", minimum=1)
-        rows = [np.eye(lags[-1])[l - 1] for l in lags]            # phi = W cs, cs_i = d̂[k] - d̂[k-1-i]
+        rows = [np.r_[np.zeros(l - 1), 1.0, np.zeros(lags[-1] - l)] for l in lags]   # phi = W cs, cs_i = d̂[k] - d̂[k-1-i]
+        if self.period is None and q is not None:
+            raise ValueError("q is the filter of the period-memory regressor: give the period too")
         if self.period is not None:
             self.q = paper_q() if q is None else q
             if not isinstance(self.q, ZeroPhaseFIR):
@@ -150,7 +151,8 @@ class RLSPredictor(ChangePredictor):
         if bound is not None and not isinstance(bound, FeedbackBound):
             raise ValueError(f"bound must be a FeedbackBound, got {type(bound).__name__}")
         self.bound = bound
-        self.bound_every = check_int(bound_every, "bound_every", minimum=1)
+        if bound is not None:                       # Re T_F = T0 + R (scale theta): checked after every update
+            self._bound_T0, self._bound_R = bound.real_map(self._taps_matrix())
         self.event_decay = check_finite(event_decay, "event_decay")
         if not 0.0 <= self.event_decay < 1.0:
             raise ValueError(f"event_decay must lie in [0, 1), got {self.event_decay}")
@@ -175,8 +177,7 @@ class RLSPredictor(ChangePredictor):
         self._seen = 0                      # samples since reset (no fit before the regressors are filled)
         self.theta = self.theta0.copy()
         self.P = self.p0 * np.eye(self.order)
-        self.scale = 1.0                    # t of the bound: theta used = scale * theta
-        self._since_bound = 0
+        self.scale = 1.0 if self.bound is None else self.bound.scale_of(self._bound_T0, self._bound_R @ self.theta)
         self._v = np.zeros(max(self._L + self.horizon, self._expect.size))   # stored increments w[k], w[k-1], ...
         if self.weight is not None:
             self._zi = np.zeros((self.order + 1, max(len(self.weight[0]), len(self.weight[1])) - 1))
@@ -200,11 +201,6 @@ class RLSPredictor(ChangePredictor):
                 pair, self._zi = signal.lfilter(*self.weight, pair[:, None], axis=1, zi=self._zi)
                 pair = pair[:, 0]
             self._update(pair[:-1], float(pair[-1]))
-        if self.bound is not None:
-            self._since_bound += 1
-            if self._since_bound >= self.bound_every and self.adapt:
-                self._since_bound = 0
-                self.scale = self.bound.scale(self._taps(self.theta))
         return float(self.scale * (self.theta @ (self._W @ np.cumsum(self._v[:L]))))
 
     def _update(self, phi, target):
@@ -220,10 +216,16 @@ class RLSPredictor(ChangePredictor):
         norm = np.linalg.norm(dev)
         if norm > self.radius:
             self.theta = self.theta0 + dev * (self.radius / norm)
+        if self.bound is not None:
+            self.scale = self.bound.scale_of(self._bound_T0, self._bound_R @ self.theta)
         self.updates += 1
 
+    def _taps_matrix(self) -> np.ndarray:
+        """``M`` with taps ``g = M theta``: ``g_i = sum_{l >= i} (W' theta)_l``."""
+        return np.cumsum(self._W.T[::-1], axis=0)[::-1]
+
     def _taps(self, theta):
-        return np.cumsum((self._W.T @ theta)[::-1])[::-1]
+        return self._taps_matrix() @ theta
 
     def fir(self) -> np.ndarray:
         """Taps of the frozen ``c = G(z^-1) v`` (as used): ``g_i = scale sum_{l >= i} (W' theta)_l``."""
