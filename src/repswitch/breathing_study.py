@@ -35,7 +35,7 @@ from .testbed.motion import HumanBreathing
 
 __all__ = ["SCHEMES", "LABELS", "PUSHES", "NOISE_STD", "PIXEL_SIZE", "T_SCORE", "T_ON", "build_controller",
            "synthetic_breathing", "push_profile", "run", "score", "push_echo", "signals", "study", "GOALS",
-           "goals_met"]
+           "goals_met", "oracle_linear_R"]
 
 #: Scheme names, in the order they are reported.
 SCHEMES = ("c-alone", "prc+c", "prc+c+switch", "predictive-rls", "predictive-rls-noswitch", "predictive-kalman",
@@ -269,3 +269,42 @@ def _summary(rows) -> dict:
             "periodic_R": float(exact[0]) if exact else nan,
             "switch_closed_fraction": float(np.max(closed)) if closed else nan,
             "us_per_sample": float(np.mean([r["us_per_sample"] for r in rows]))}
+
+
+def oracle_linear_R(d, N: int, seed: int = 0, Ts: float = 0.04) -> dict:
+    """What the best *fixed* predictor of the ``rls+memory`` structure would reach on ``d``.
+
+    The regression of :class:`repswitch.prediction.RLSPredictor` (same regressors, same
+    sensitivity weighting) is fitted by least squares on the whole record at once, with the
+    *clean* future as target: a non-causal oracle, no adaptation, no robustness bound.  It is then
+    frozen in the scheme and run under the study's measurement model.  Returns ``R`` (against C
+    alone), the bound's ``scale`` that this predictor would need, and the fitted ``theta``: a
+    reference for what is lost to causality, adaptation and the bound.
+    """
+    from scipy import signal as sps
+
+    from .prediction import sensitivity
+    from .predictive import simulate_predictive
+
+    d = np.asarray(d, dtype=float)
+    model = endoscope_axis(Ts)
+    pred = make_predictor("rls+memory", model.d, N=check_int(N, "N", minimum=1), loop=(model, 4.0))
+    noise = np.random.default_rng(seed).normal(0.0, NOISE_STD, d.size)
+    measured = np.round((d + noise) / PIXEL_SIZE) * PIXEL_SIZE
+    v = np.r_[measured[0], np.diff(measured)]
+    h, L = model.d, pred._L
+    ks = np.arange(L + h + 1, d.size)
+    if ks.size < 10 * pred.order:
+        raise ValueError(f"d is too short for the oracle fit ({d.size} samples for {L} lags)")
+    X = np.array([pred._W @ np.cumsum(v[k - h - np.arange(L)]) for k in ks])
+    Y = d[ks] - d[ks - h]
+    S = sensitivity(model, 4.0)
+    theta, *_ = np.linalg.lstsq(sps.lfilter(*S, X, axis=0), sps.lfilter(*S, Y), rcond=None)
+    scale = pred.bound.scale_of(pred._bound_T0, pred._bound_R @ theta)
+    pred.theta, pred.scale, pred.adapt = theta, 1.0, False
+    rms = {}
+    for name, p in (("oracle", pred), ("c-alone", make_predictor("none", h))):
+        ctrl = PredictiveController(model, p, reset_predictor=False)
+        res = simulate_predictive(ctrl, np.zeros_like(d), d, noise=noise, pixel_size=PIXEL_SIZE, Ts=Ts)
+        rms[name] = score({"t": res.t, "error": res.error, "switch": res.switch})["rms_px"]
+    return {"R": rms["oracle"] / rms["c-alone"], "scale_needed": scale, "theta": theta.tolist()}
