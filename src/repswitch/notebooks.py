@@ -53,10 +53,22 @@ def read_notebook(md: Path | str):
     return jupytext.read(Path(md), fmt="md:myst")
 
 
+def _repswitch_meta(nb) -> dict:
+    return nb.metadata.get("repswitch") or nb.metadata.get("jupyter", {}).get("repswitch") or {}
+
+
+def expected_seconds(nb) -> float:
+    """The notebook's announced cost at full settings (front matter ``expected_seconds``, default 5 s):
+    :func:`run_all` starts the longest first, so that two kernels finish together."""
+    value = _repswitch_meta(nb).get("expected_seconds", 5.0)
+    if not isinstance(value, (int, float)) or value < 0:
+        raise ValueError(f"expected_seconds must be a number >= 0, got {value!r}")
+    return float(value)
+
+
 def fast_parameters(nb) -> dict:
     """The fast parameters of a notebook (front matter ``jupyter: repswitch: fast_parameters``)."""
-    meta = nb.metadata.get("repswitch") or nb.metadata.get("jupyter", {}).get("repswitch") or {}
-    fast = meta.get("fast_parameters", {})
+    fast = _repswitch_meta(nb).get("fast_parameters", {})
     if not isinstance(fast, dict):
         raise ValueError(f"fast_parameters must be a mapping, got {type(fast).__name__}")
     return dict(fast)
@@ -217,10 +229,11 @@ def run_all(names=None, out_dir: Path | str = ROOT / "book" / "executed", fast: 
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor, as_completed
 
+        order = sorted(paths, key=lambda p: -expected_seconds(read_notebook(p)))   # longest first
         with ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
-            futures = [pool.submit(execute, p, out_dir, parameters, fast) for p in paths]
+            futures = [pool.submit(execute, p, out_dir, parameters, fast) for p in order]
             done = {id(f): show(f.result()) for f in as_completed(futures)}
-        records = [done[id(f)] for f in futures]
+        records = sorted((done[id(f)] for f in futures), key=lambda r: r["notebook"])
     else:
         records = [show(execute(p, out_dir, parameters=parameters, fast=fast)) for p in paths]
     total = time.perf_counter() - t0
