@@ -317,3 +317,24 @@ def test_replay_runs_the_predictive_scheme_on_a_recording_with_period_auto(tmp_p
     with pytest.raises(SystemExit):
         main(["replay", "--trace", rec, "--period", "abc", "--out", str(tmp_path / "x.csv")])
     assert "--period must be a number of seconds > 0 or 'auto'" in capsys.readouterr().err
+
+
+def test_short_benchmark_run_prints_the_goals_of_the_issue_as_one_json_line():
+    import json
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[1] / "benchmarks" / "breathing.py"
+    out = subprocess.run([sys.executable, str(script), "--quick", "--workers", "2"], capture_output=True, text=True,
+                         check=True, env=dict(os.environ, OPENBLAS_NUM_THREADS="1")).stdout
+    line = json.loads(out.strip().splitlines()[-1])
+    assert line["best"] == "predictive-rls+memory"
+    for key in ("median_R", "worst_R", "median_R_gain_error", "worst_R_gain_error", "max_push_echo_px", "periodic_R",
+                "switch_closed_fraction", "seconds"):
+        assert key in line
+    assert line["median_R"] < 0.3 and line["max_push_echo_px"] <= 5 and line["periodic_R"] <= 0.01
+    paper = line["schemes"]["prc+c+switch"]
+    assert paper["median_R"] > 1.0 and paper["switch_closed_fraction"] > 0.5     # the issue's measurement
+    assert line["schemes"]["c-alone"]["median_R"] == 1.0
