@@ -13,7 +13,14 @@ switch position are known before the block starts.  Within the block only the
 (``P = g z^-d B/A`` with ``g = 1 + delta``, ``C = Nc/Dc``, ``dn`` = disturbance +
 noise, ``up = Ur - s Url``, ``uq = -s Url``, ``uff`` the feedforward action in
 Fig. 3), run with :func:`scipy.signal.lfilter` carrying the filter states from block
-to block.  ``Yth`` depends on ``R`` only and is filtered once.  The result equals the
+to block.
+
+At the smallest periods a PRC path has no delay (``N = m + d``: ``Url[k]`` reads ``E[k]``;
+``N <= 2 d``: ``S[k]`` reads ``E[k]``) and ``B`` would be 0.  The fast loop is delayed too
+(it reads ``up`` at lags ``>= d`` of the plant and ``uq`` at lags ``>= d`` of the model),
+so the order is then reversed: blocks of ``min(d_plant, d_model)`` samples, the fast loop
+first and the PRC and the detector after it, on the errors of the block just computed.
+Whichever order allows the longer block is used (:func:`block_length`).  ``Yth`` depends on ``R`` only and is filtered once.  The result equals the
 per-sample :class:`~repswitch.schemes.SchemeController` to rounding (tests check
 1e-9) at a fraction of the cost.
 """
@@ -40,10 +47,31 @@ def _delayed(p, d):
     return np.concatenate([np.zeros(d), p])
 
 
-def block_length(prc: RepetitiveController) -> int:
-    """``B = min(N - m - d, N - d - floor(N/2))``, at least 1."""
+def _schedule(prc: RepetitiveController, plant: DiscretePlant | None = None) -> tuple[int, bool]:
+    """``(B, prc_first)``: the block length and whether the PRC is computed before the fast loop."""
     lo = detector_window(prc.N, prc.model.d)[0]
-    return max(1, min(prc.learning_delay, lo))
+    b_prc = min(prc.learning_delay, lo)
+    b_fast = min(prc.model.d, prc.model.d if plant is None else plant.d)
+    return (b_prc, True) if b_prc >= b_fast else (b_fast, False)
+
+
+def block_length(prc: RepetitiveController, plant: DiscretePlant | None = None) -> int:
+    """Samples computed at a time by :func:`simulate_blocks`, at least 1.
+
+    Parameters
+    ----------
+    prc : RepetitiveController
+        The PRC (and its model ``P̂``).
+    plant : DiscretePlant, optional
+        The true plant; defaults to the model.
+
+    Returns
+    -------
+    int
+        ``max(min(N - m - d, N - d - floor(N/2)), min(d_plant, d_model))``: the PRC
+        computed before the fast loop when the first term is the larger, after it otherwise.
+    """
+    return _schedule(prc, plant)[0]
 
 
 def simulate_blocks(scheme: str, prc: RepetitiveController, plant: DiscretePlant, gains, C_nd, Cref_nd,
@@ -94,19 +122,19 @@ def simulate_blocks(scheme: str, prc: RepetitiveController, plant: DiscretePlant
     pad = 2 * N + gnum.size + fir_up.size + 2           # zeros before k = 0: no index checks
     hist = lambda dtype=float: np.zeros((runs, pad + n), dtype=dtype)  # noqa: E731
     ge, e_prc, ur_h, url_h, up_h = hist(), hist(), hist(), hist(), hist()
+    uc_h, cu_h = hist(), hist()                         # Uc and s Url: the model's input is Uc - s Url
     trig = np.zeros((runs, pad + n + 1))
     over_h = hist(bool)
     out = {name: np.zeros((runs, n)) for name in ("y", "yhat", "e", "uc", "detector", "switch", "u")}
     zi_y = [np.zeros(dd.size - 1) for dd in dens]
-    zi_m = np.zeros((runs, max(bz.size, model.a.size) - 1))
+    zi_m = np.zeros((runs, max(model.b.size, model.a.size) - 1))
     zi_c = np.zeros((runs, max(nc.size, dc.size) - 1))
     zi_g = np.zeros((runs, max(gnum.size, lden.size) - 1))
     esum = np.zeros((runs, pad + n + 1))                # esum[:, pad + j] = sum of e_prc before sample j
-    B = block_length(prc)
-    for k0 in range(0, n, B):
-        k1 = min(n, k0 + B)
+
+    def prc_part(k0, k1):
+        """``Ur``, ``Url``, ``S`` and the switch on ``[k0, k1)``; reads ``E`` up to the lags of the PRC."""
         p0, p1 = pad + k0, pad + k1
-        # --- PRC, learning part, detector and switch: only samples before k0 are read
         url = ge[:, p0 - Ld: p1 - Ld]
         ur = url.copy()
         for j, c in enumerate(q):
@@ -125,9 +153,17 @@ def simulate_blocks(scheme: str, prc: RepetitiveController, plant: DiscretePlant
                 closed = over
         else:
             closed = np.zeros((runs, k1 - k0), dtype=bool)
-        up = ur - closed * url
-        up_h[:, p0:p1] = up + uff[k0:k1]
-        # --- fast loop: FIR part of up (it reads up at lags >= d), then 1 / Delta per run
+        up_h[:, p0:p1] = ur - closed * url + uff[k0:k1]
+        cu_h[:, p0:p1] = closed * url
+        ur_h[:, p0:p1] = ur
+        url_h[:, p0:p1] = url
+        return s, closed
+
+    def fast_part(k0, k1):
+        """``Yd``, ``Uc``, ``Ŷ``, ``E`` on ``[k0, k1)``; reads ``up`` and ``s Url`` at lags ``>= d``."""
+        nonlocal zi_c, zi_m
+        p0, p1 = pad + k0, pad + k1
+        # FIR part of up (it reads up at lags >= d), then 1 / Delta per run
         v = known[:, k0:k1].copy()
         for i, c in enumerate(fir_up):
             if c:
@@ -141,11 +177,19 @@ def simulate_blocks(scheme: str, prc: RepetitiveController, plant: DiscretePlant
                 uc = nc[0] * err
             else:
                 uc, zi_c = signal.lfilter(nc, dc, err, axis=1, zi=zi_c)
-            yhat, zi_m = signal.lfilter(bz, model.a, uc - closed * url, axis=1, zi=zi_m)
+            uc_h[:, p0:p1] = uc
+            d = model.d                                 # P̂ = z^-d B/A: its input d samples back
+            yhat, zi_m = signal.lfilter(model.b, model.a, uc_h[:, p0 - d: p1 - d] - cu_h[:, p0 - d: p1 - d],
+                                        axis=1, zi=zi_m)
         else:
             uc = np.zeros_like(y)
             yhat = np.broadcast_to(yth[k0:k1], y.shape)
-        e = yhat - y
+        return y, uc, yhat, yhat - y
+
+    def learn(k0, k1, e):
+        """Store ``E`` on ``[k0, k1)``: its running sum (detector) and the learning filter's output."""
+        nonlocal zi_g
+        p0, p1 = pad + k0, pad + k1
         e_prc[:, p0:p1] = e if k0 >= k_on else np.where(np.arange(k0, k1) >= k_on, e, 0.0)
         esum[:, p0 + 1: p1 + 1] = esum[:, p0: p0 + 1] + np.cumsum(e_prc[:, p0:p1], axis=1)
         if lden.size == 1:
@@ -155,8 +199,19 @@ def simulate_blocks(scheme: str, prc: RepetitiveController, plant: DiscretePlant
             ge[:, p0:p1] = g
         else:
             ge[:, p0:p1], zi_g = signal.lfilter(gnum, lden, e_prc[:, p0:p1], axis=1, zi=zi_g)
-        ur_h[:, p0:p1] = ur
-        url_h[:, p0:p1] = url
+
+    B, prc_first = _schedule(prc, plant)
+    for k0 in range(0, n, B):
+        k1 = min(n, k0 + B)
+        if prc_first:      # the PRC reads E before k0 only
+            s, closed = prc_part(k0, k1)
+            y, uc, yhat, e = fast_part(k0, k1)
+            learn(k0, k1, e)
+        else:              # a PRC path without delay: the fast loop reads nothing of this block
+            y, uc, yhat, e = fast_part(k0, k1)
+            learn(k0, k1, e)
+            s, closed = prc_part(k0, k1)
+        p0, p1 = pad + k0, pad + k1
         for name, val in (("y", y), ("yhat", yhat), ("e", e), ("uc", uc), ("detector", s),
                           ("switch", closed), ("u", uc + up_h[:, p0:p1])):
             out[name][:, k0:k1] = val

@@ -13,8 +13,8 @@ show the same numbers:
 * **measurement** of the test bed's camera: 0.5 px noise and 1 px quantisation (seeded);
 * **metrics**: RMS and 95th percentile of the image error after 60 s, ``R`` = RMS / RMS of
   ``c-alone`` on the same signal, gain error and noise; the echo of a push one and two periods
-  later (largest change of the error that the push causes in those windows, against the same run
-  without the push); the time the switch is closed; the time per sample.
+  later (largest change of the error that the push causes in each of those periods, against the
+  same run without the push); the time the switch is closed; the time per sample.
 """
 from __future__ import annotations
 
@@ -146,21 +146,21 @@ def score(res: dict, t0: float = T_SCORE) -> dict:
             "switch_closed": float(np.mean(res["switch"][k]))}
 
 
-def push_echo(res_push: dict, res_ref: dict, t_push: float, hold: float | None, period: float,
-              ramp: float = PUSH_RAMP) -> dict:
+def push_echo(res_push: dict, res_ref: dict, t_push: float, period: float) -> dict:
     """Push peak and its echo one and two periods later, px: ``max |e_push - e_ref|`` per window.
 
-    The window of the push covers its movement, hold and release plus 0.6 s; the echo windows
-    are the same window shifted by one and two periods.
+    The windows are the period that starts with the push, ``[t_push, t_push + T)``, and the two
+    periods after it: whatever the push (and its release) changes in the image error, against the
+    same run without the push (same noise), anywhere in those periods.
     """
     diff = np.abs(res_push["error"] - res_ref["error"])
     t = res_push["t"]
-    span = (hold if hold is not None else 0.0) + 2 * ramp + 0.6
+    period = check_positive(period, "period")
     out = {}
     for j, name in enumerate(("push_peak_px", "echo_1_px", "echo_2_px")):
-        w = (t >= t_push + j * period - 1e-9) & (t < t_push + j * period + span - 1e-9)
-        if not w.any():
-            raise ValueError(f"the run ends before the window {name} ({t_push + j * period:.1f} s)")
+        w = (t >= t_push + j * period - 1e-9) & (t < t_push + (j + 1) * period - 1e-9)
+        if not w.any() or t[-1] < t_push + (j + 1) * period - 2 * (t[1] - t[0]):
+            raise ValueError(f"the run ends before the window {name} ends ({t_push + (j + 1) * period:.1f} s)")
         out[name] = float(diff[w].max())
     return out
 
@@ -239,8 +239,7 @@ def study(sigs: dict, schemes=SCHEMES, deltas=(-0.3, 0.0, 0.3), pushes=PUSHES, t
         base = results[("c-alone", name, delta, case)]
         row["R"] = row["rms_px"] / score(base)["rms_px"]
         if case in pushes:
-            row.update(push_echo(res, results[(scheme, name, 0.0, "none")], t_push, pushes[case],
-                                 sigs[name]["period"]))
+            row.update(push_echo(res, results[(scheme, name, 0.0, "none")], t_push, sigs[name]["period"]))
         rows.append(row)
     summary = {s: _summary([r for r in rows if r["scheme"] == s]) for s in schemes}
     candidates = [s for s in schemes if s not in ("c-alone", "prc+c", "prc+c+switch")]

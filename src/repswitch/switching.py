@@ -44,11 +44,31 @@ DEFAULT_KAPPA = 4.0
 
 
 def detector_window(N: int, d: int) -> np.ndarray:
-    """Lags (samples) of ``E`` summed by ``S`` (11): ``N - d - floor(N/2) ... N - d + floor(N/2)``."""
+    """Lags (samples) of ``E`` summed by ``S`` (11): ``N - d - floor(N/2) ... N - d + floor(N/2)``.
+
+    Parameters
+    ----------
+    N : int
+        Samples per period.
+    d : int
+        Delay of the model ``P̂``.
+
+    Returns
+    -------
+    ndarray
+        The lags, ascending.  The smallest is ``ceil(N/2) - d``; it is 0 (``S[k]`` reads
+        ``E[k]``, known at sample ``k``) for ``N = 2 d - 1`` and ``N = 2 d``.
+
+    Raises
+    ------
+    ValueError
+        If ``N < 2 d - 1``: ``S`` would read ``E`` after sample ``k`` (not causal).
+    """
     h = N // 2
     lo = N - d - h
     if lo < 0:
-        raise ValueError(f"N must be >= 2 d for a causal detector S (11): N = {N}, d = {d}")
+        raise ValueError(f"N must be >= 2 d - 1 = {2 * d - 1} for a causal detector S (11) (its window "
+                         f"must not read E after sample k), got N = {N} with d = {d}")
     return np.arange(lo, N - d + h + 1)
 
 

@@ -135,16 +135,32 @@ def load_trace(path, required=(), Ts: float | None = None) -> Trace:
     Ts : float, optional
         Expected sampling period in s (checked against the sidecar and the time column).
 
+    Notes
+    -----
+    When the directory of ``path`` has a ``MANIFEST`` (``data/`` does), the CSV and its
+    sidecar are checked against the sha256 it lists for them; a file it does not list, or
+    a file in a directory without ``MANIFEST``, is a user's own file and loads unchecked.
+
     Raises
     ------
     ValueError
         Missing file, sidecar, or column; non-numeric cell, NaN; unknown unit;
-        non-uniform sampling or a sampling period other than the sidecar's or ``Ts``.
+        non-uniform sampling or a sampling period other than the sidecar's or ``Ts``;
+        a file whose sha256 differs from the ``MANIFEST`` of its directory, or a malformed
+        ``MANIFEST``.
     """
     path = Path(path)
     side = sidecar_path(path)
     if not side.is_file():
         raise ValueError(f"sidecar not found: {side} (use load_motion for a CSV without sidecar)")
+    listed = _read_manifest(path.parent)
+    for f in (path, side):
+        if listed and f.name in listed and f.is_file():
+            actual = _sha256(f)
+            if actual != listed[f.name]:
+                raise ValueError(f"{f}: the file differs from {path.parent / 'MANIFEST'}: sha256 expected "
+                                 f"{listed[f.name]}, actual {actual} (modified or corrupted; restore it, or "
+                                 f"regenerate the data and its MANIFEST)")
     try:
         meta = json.loads(side.read_text())
     except json.JSONDecodeError as exc:
@@ -275,16 +291,62 @@ def write_manifest(directory, names) -> Path:
     return out
 
 
-def check_manifest(directory) -> list[str]:
-    """Names of the files of ``directory/MANIFEST`` whose checksum differs (or that are missing)."""
-    directory = Path(directory)
-    manifest = directory / "MANIFEST"
+def _read_manifest(directory: Path) -> dict | None:
+    """``{name: sha256}`` of ``directory/MANIFEST``, or ``None`` when the directory has none.
+
+    Raises
+    ------
+    ValueError
+        An empty ``MANIFEST``; a blank or malformed line (not ``<64 hex digits>  <name>``,
+        the ``sha256sum`` format), named by its line number; a name listed twice.
+    """
+    manifest = Path(directory) / "MANIFEST"
     if not manifest.is_file():
+        return None
+    entries = {}
+    for number, line in enumerate(manifest.read_text().splitlines(), start=1):
+        digest, sep, name = line.partition("  ")
+        if not line.strip():
+            raise ValueError(f"{manifest}: line {number} is blank; every line must be '<sha256>  <name>'")
+        if not (sep and len(digest) == 64 and all(c in "0123456789abcdef" for c in digest.lower())
+                and name and name == name.strip()):
+            raise ValueError(f"{manifest}: line {number} is malformed, {line!r}; expected '<sha256>  <name>' "
+                             "(64 hex digits, two spaces, a file name)")
+        if name in entries:
+            raise ValueError(f"{manifest}: line {number} lists {name!r} a second time")
+        entries[name] = digest.lower()
+    if not entries:
+        raise ValueError(f"{manifest}: the MANIFEST is empty; it must list every data file (*.csv, *.json) of "
+                         f"{directory}")
+    return entries
+
+
+def check_manifest(directory) -> list[str]:
+    """Names of the data files of ``directory`` that do not match its ``MANIFEST``.
+
+    Parameters
+    ----------
+    directory : str or Path
+        A directory with a ``MANIFEST`` in ``sha256sum`` format (e.g. :func:`data_dir`).
+
+    Returns
+    -------
+    list of str
+        Empty when everything matches.  Otherwise, in ``MANIFEST`` order, the listed files
+        whose sha256 differs or that are missing, then, sorted, the data files
+        (``*.csv``, ``*.json``) of ``directory`` that the ``MANIFEST`` does not list.
+
+    Raises
+    ------
+    ValueError
+        No ``MANIFEST``, an empty one, or a blank or malformed line (named by its number).
+    """
+    directory = Path(directory)
+    listed = _read_manifest(directory)
+    if listed is None:
         raise ValueError(f"no MANIFEST in {directory}")
-    bad = []
-    for line in manifest.read_text().splitlines():
-        digest, name = line.split(maxsplit=1)
-        f = directory / name
-        if not f.is_file() or _sha256(f) != digest:
-            bad.append(name)
-    return bad
+    bad = [name for name, digest in listed.items()
+           if not (directory / name).is_file() or _sha256(directory / name) != digest]
+    unlisted = sorted(p.name for pattern in ("*.csv", "*.json") for p in directory.glob(pattern)
+                      if p.is_file() and p.name not in listed)
+    return bad + unlisted

@@ -37,7 +37,7 @@ class PeriodMemory(Predictor):
         ``lam`` in ``[0, 1]``, the scale of the expectation stored for an event sample.
     """
 
-    def __init__(self, N: int, horizon: int, q: ZeroPhaseFIR | None = None, event_decay: float = 0.5):
+    def __init__(self, N: int, horizon: int, q: ZeroPhaseFIR | None = None, event_decay: float = 0.8):
         super().__init__(horizon)
         self.event_decay = check_finite(event_decay, "event_decay")
         if not 0.0 <= self.event_decay <= 1.0:

@@ -112,7 +112,7 @@ class RLSPredictor(ChangePredictor):
     def __init__(self, horizon: int, lags=(1, 2, 4, 8, 16, 32, 64, 125), period: int | None = None, q=None,
                  lam: float = 0.999, p0: float = 1.0,
                  radius: float = 20.0, theta0=None, max_trace: float = 1e3, weight=None,
-                 bound: FeedbackBound | None = None, event_decay: float = 0.5,
+                 bound: FeedbackBound | None = None, event_decay: float = 0.8,
                  clean: int | None = None):
         super().__init__(horizon)
         try:
@@ -195,12 +195,13 @@ class RLSPredictor(ChangePredictor):
         self._measured = self._measured + 1 if learn else 0
         self._seen += 1
         h, L = self.horizon, self._L
-        if learn and self.adapt and self._measured >= self.clean and self._seen > L + h:
+        if self._seen > L + h:
             pair = np.r_[self._W @ np.cumsum(self._v[h:h + L]), self._v[:h].sum()]
-            if self.weight is not None:
+            if self.weight is not None:             # filtered at every sample: no transient after a gap
                 pair, self._zi = signal.lfilter(*self.weight, pair[:, None], axis=1, zi=self._zi)
                 pair = pair[:, 0]
-            self._update(pair[:-1], float(pair[-1]))
+            if learn and self.adapt and self._measured >= self.clean:
+                self._update(pair[:-1], float(pair[-1]))
         return float(self.scale * (self.theta @ (self._W @ np.cumsum(self._v[:L]))))
 
     def _update(self, phi, target):

@@ -19,7 +19,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["CERTIFIED", "NOT_CERTIFIED", "INCONCLUSIVE", "LyapunovResult", "recheck", "decide"]
+__all__ = ["CERTIFIED", "NOT_CERTIFIED", "INCONCLUSIVE", "LyapunovResult", "recheck", "decide",
+           "MIN_MARGIN", "SPECTRAL_TOL", "unstable_vertex", "unstable_vertex_message"]
 
 CERTIFIED = "certified"
 NOT_CERTIFIED = "not certified"
@@ -27,6 +28,16 @@ INCONCLUSIVE = "inconclusive"
 
 #: Solver statuses that count as an accurate answer (cvxpy's names).
 ACCURATE = ("optimal",)
+
+#: Smallest normalised margin a test may ask for.  :func:`recheck` measures eigenvalues of
+#: matrices of mean eigenvalue 1 (``trace(P)/n = 1``), whose rounding errors are of order
+#: ``n eps ||A||^2`` (1e-16 .. 1e-12 here): a margin below this floor could be passed by rounding
+#: alone, e.g. by a rotation (spectral radius exactly 1).
+MIN_MARGIN = 1e-9
+
+#: A vertex whose spectral radius is ``>= 1 - SPECTRAL_TOL`` (``sqrt(eps)``, about 1.5e-8) is
+#: never certified: :func:`numpy.linalg.eigvals` cannot tell it from an unstable one.
+SPECTRAL_TOL = float(np.sqrt(np.finfo(float).eps))
 
 
 @dataclass
@@ -125,6 +136,37 @@ def recheck(Ps, conditions) -> float:
         M = Ps[i] - A.T @ Ps[j] @ A
         worst = min(worst, np.linalg.eigvalsh(0.5 * (M + M.T))[0])
     return float(worst / scale)
+
+
+def unstable_vertex(modes, delta_min: float, delta_max: float):
+    """The first vertex matrix that no test may certify, or ``None``.
+
+    Parameters
+    ----------
+    modes : AffineModes
+        The switch modes ``A_i(delta)``.
+    delta_min, delta_max : float
+        The interval tested; its ends are the vertices.
+
+    Returns
+    -------
+    tuple or None
+        ``(mode index, delta, spectral radius)`` of the first vertex whose spectral radius is
+        ``>= 1 - SPECTRAL_TOL`` (unstable, marginally stable, or too close to tell).
+    """
+    for d in sorted({delta_min, delta_max}):
+        for m, A in enumerate(modes.at(d)):
+            rho = float(np.max(np.abs(np.linalg.eigvals(A))))
+            if not rho < 1.0 - SPECTRAL_TOL:  # also catches NaN
+                return m, d, rho
+    return None
+
+
+def unstable_vertex_message(bad) -> str:
+    """Why a vertex returned by :func:`unstable_vertex` cannot be certified."""
+    m, d, rho = bad
+    return (f"mode {m + 1} is unstable or marginally stable at delta = {d:g} (spectral radius {rho:.12g} "
+            f">= 1 - {SPECTRAL_TOL:.1e}): no Lyapunov certificate is accepted")
 
 
 def decide(status: str, solver_margin, checked_margin, margin: float) -> tuple[str, str]:

@@ -30,7 +30,8 @@ import numpy as np
 import scipy.linalg
 import scipy.optimize
 
-from .certificate import CERTIFIED, INCONCLUSIVE, NOT_CERTIFIED, LyapunovResult, recheck
+from .certificate import (CERTIFIED, INCONCLUSIVE, NOT_CERTIFIED, LyapunovResult, recheck, unstable_vertex,
+                          unstable_vertex_message)
 from .conditions import n_certificates, vertex_conditions
 from .lmi import DEFAULT_MARGIN, check_margin, prepared_modes
 from .polytope import AffineModes, check_interval
@@ -126,14 +127,6 @@ class FirstOrderTest:
         self._x = None
         self.solver = f"first-order/{kind}"
 
-    def _unstable_vertex(self, lo, hi):
-        for d in sorted({lo, hi}):
-            for m, A in enumerate(self.modes.at(d)):
-                rho = float(np.max(np.abs(np.linalg.eigvals(A))))
-                if rho >= 1.0:
-                    return m, d, rho
-        return None
-
     def _vertex_scaled(self, lo, hi):
         """The modes in coordinates where ``sum_v X_v / trace(X_v)`` is ``I`` (``A_v' X_v A_v - X_v = -I``)."""
         n = self.modes.n
@@ -147,13 +140,10 @@ class FirstOrderTest:
         """Test the interval ``[delta_min, delta_max]``."""
         lo, hi = check_interval(delta_min, delta_max)
         start = time.perf_counter()
-        bad = self._unstable_vertex(lo, hi)
+        bad = unstable_vertex(self.modes, lo, hi)
         if bad is not None:
-            m, d, rho = bad
             return LyapunovResult(NOT_CERTIFIED, self.margin, None, None, self.solver, "unstable_vertex", [],
-                                  time.perf_counter() - start, (lo, hi),
-                                  f"mode {m + 1} is unstable at delta = {d:g} (spectral radius {rho:.6f}): "
-                                  "no Lyapunov function exists", 0)
+                                  time.perf_counter() - start, (lo, hi), unstable_vertex_message(bad), 0)
         modes, S = (self.modes, None) if self.start == "nominal" else self._vertex_scaled(lo, hi)
         conds = vertex_conditions(modes, self.kind, lo, hi)
         soft = _SoftMargin(conds, self.K, self.modes.n)

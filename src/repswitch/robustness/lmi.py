@@ -22,7 +22,8 @@ import time
 import cvxpy as cp
 import numpy as np
 
-from .certificate import INCONCLUSIVE, LyapunovResult, decide, recheck
+from .certificate import (INCONCLUSIVE, MIN_MARGIN, NOT_CERTIFIED, LyapunovResult, decide, recheck,
+                          unstable_vertex, unstable_vertex_message)
 from .conditions import lyapunov_conditions, n_certificates, vertex_conditions
 from .polytope import AffineModes, check_interval
 
@@ -33,9 +34,26 @@ DEFAULT_MARGIN = 1e-6
 
 
 def check_margin(margin) -> float:
-    """Validate a normalised margin in ``(0, 1)``."""
-    if isinstance(margin, bool) or not isinstance(margin, (int, float)) or not 0 < margin < 1:
-        raise ValueError(f"margin must be a number in (0, 1), got {margin!r}")
+    """Validate a normalised margin.
+
+    Parameters
+    ----------
+    margin : float
+        Smallest eigenvalue over mean eigenvalue of the certificate, in ``[MIN_MARGIN, 1)``
+        (:data:`~.certificate.MIN_MARGIN` = 1e-9: a smaller margin could be reached by rounding).
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    ValueError
+        If ``margin`` is not a number in ``[MIN_MARGIN, 1)``.
+    """
+    if isinstance(margin, bool) or not isinstance(margin, (int, float)) or not MIN_MARGIN <= margin < 1:
+        raise ValueError(f"margin must be a number in [{MIN_MARGIN:g}, 1) (smaller margins are within "
+                         f"rounding of the eigvalsh re-check), got {margin!r}")
     return float(margin)
 
 
@@ -99,6 +117,10 @@ class LMITest:
     def __call__(self, delta_min: float, delta_max: float) -> LyapunovResult:
         """Test the interval ``[delta_min, delta_max]``."""
         lo, hi = check_interval(delta_min, delta_max)
+        bad = unstable_vertex(self.modes, lo, hi)
+        if bad is not None:
+            return LyapunovResult(NOT_CERTIFIED, self.margin, None, None, f"cvxpy/{self.solver}", "unstable_vertex",
+                                  [], 0.0, (lo, hi), unstable_vertex_message(bad), 0)
         self._delta.value = np.array([lo, hi])
         self._delta2.value = np.array([lo * lo, hi * hi])
         start = time.perf_counter()
