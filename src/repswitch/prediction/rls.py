@@ -39,7 +39,7 @@ Events.  Nor does an event enter the regressors: the history they are built from
 event sample, the increment expected from the period memory, ``w = lam sum_j q_j w[k - N - j]``
 (0 without a period), not the measured one; so a push is neither extrapolated nor repeated
 when it leaves the longest lag or comes round again one period later (the one or two samples
-the switching law needs to see an event do enter: measured, they leave echoes of 2-4 px).  The
+the switching law needs to see an event do enter: measured, they leave echoes of up to 5 px).  The
 level of the prediction, ``p = d̂[k] + c[k]``, still follows the
 measurement, so a push is cancelled ``h`` samples after it is seen.  The two frozen modes differ
 by what enters the history, ``w = v`` or ``w = lam Q z^-N w``: a rank-one change; ``lam < 1``
