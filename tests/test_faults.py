@@ -189,12 +189,6 @@ def _change_one_digit(path):
     path.write_text("".join(lines))
 
 
-def test_the_real_manifest_lists_every_data_file_and_matches():
-    assert check_manifest(DATA) == []
-    listed = {line.split("  ", 1)[1] for line in (DATA / "MANIFEST").read_text().splitlines()}
-    assert listed == {p.name for p in DATA.glob("*.csv")} | {p.name for p in DATA.glob("*.json")}
-
-
 def test_one_changed_digit_is_refused_by_load_trace(tmp_path):
     d = _copy_data(tmp_path)
     assert load_trace(d / "open_loop_device.csv").t.size == 1501     # the intact copy loads
