@@ -7,6 +7,17 @@ import numpy as np
 __all__ = ["plot_recordings", "plot_errors", "plot_spread_sweep", "plot_push_effect", "plot_delta_grid"]
 
 
+def _finish_R(fig, ax, xlabel):
+    """Axes of a figure of the ratio ``R`` (log scale) against ``xlabel``."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("R = RMS / RMS of C alone")
+    ax.set_yscale("log")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
 def plot_recordings(traces: dict, cycles: dict, window: float = 60.0, figsize=(10, 2.4)):
     """Per recording: the motion (px) over the first ``window`` s, and the histogram of its cycle lengths."""
     fig, axes = plt.subplots(len(traces), 2, figsize=(figsize[0], figsize[1] * len(traces)), squeeze=False,
@@ -56,13 +67,7 @@ def plot_spread_sweep(rows: list, labels: dict, figsize=(6, 3.5)):
         pts = sorted((r["spread"], r["R"]) for r in rows if r["scheme"] == scheme)
         if pts:
             ax.plot(*zip(*[(100 * s, R) for s, R in pts]), "o-", label=label)
-    ax.set_xlabel("cycle-length spread (%)")
-    ax.set_ylabel("R = RMS / RMS of C alone")
-    ax.set_yscale("log")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    return fig
+    return _finish_R(fig, ax, "cycle-length spread (%)")
 
 
 def plot_push_effect(effects: dict, t_push: float, period: float, figsize=(10, 3.2)):
@@ -91,10 +96,4 @@ def plot_delta_grid(deltas, R: dict, certified: tuple | None = None, paper=(-0.3
         ax.axvspan(*certified, color="C2", alpha=0.15, label="certified (frozen predictor)")
     ax.axvline(paper[0], color="k", ls="--", lw=0.8)
     ax.axvline(paper[1], color="k", ls="--", lw=0.8, label="paper's interval (Fig. 8)")
-    ax.set_xlabel("gain error δ")
-    ax.set_ylabel("R = RMS / RMS of C alone")
-    ax.set_yscale("log")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    return fig
+    return _finish_R(fig, ax, "gain error δ")
