@@ -188,9 +188,11 @@ class PredictiveResult:
         return self.y - self.r
 
     def to_csv(self, path) -> None:
-        """Write :attr:`COLUMNS` with full float precision."""
+        """Write :attr:`COLUMNS` with full float precision, atomically (:mod:`repswitch.output`)."""
         cols = [np.asarray(getattr(self, c), dtype=float) for c in self.COLUMNS]
-        with open(path, "w", newline="") as fh:
+        from .output import atomic_open
+
+        with atomic_open(path, "w", newline="") as fh:  # temporary file + os.replace
             w = csv.writer(fh)
             w.writerow(self.COLUMNS)
             for row in zip(*cols):

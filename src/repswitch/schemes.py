@@ -105,11 +105,13 @@ class SimulationResult:
         return np.max(np.abs(self.error[..., self.window(t0, t1)]), axis=-1)
 
     def to_csv(self, path) -> None:
-        """Write the columns :data:`CSV_COLUMNS` (one run) with full float precision."""
+        """Write the columns :data:`CSV_COLUMNS` (one run) with full float precision, atomically."""
         if np.ndim(self.y) != 1:
             raise ValueError("to_csv writes one run; use select(i) on a batch result")
         cols = [np.asarray(getattr(self, c), dtype=float) for c in CSV_COLUMNS]
-        with open(path, "w", newline="") as fh:
+        from .output import atomic_open
+
+        with atomic_open(path, "w", newline="") as fh:  # temporary file + os.replace
             w = csv.writer(fh)
             w.writerow(CSV_COLUMNS)
             for row in zip(*cols):

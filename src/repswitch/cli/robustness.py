@@ -1,21 +1,48 @@
 """``repswitch lmi-map`` and ``repswitch certify``: robust stability of the switched loop (§III-B, Fig. 8)."""
 from __future__ import annotations
 
-import json
+import argparse
+import math
 import sys
 import time
 
 from .._validate import check_finite, check_int
+from ..output import check_output_path, dumps, write_json
 
 
 def _gains(text: str) -> list[float]:
+    """``--gains``: comma-separated finite numbers (an ``argparse`` type: the message reaches the user)."""
     try:
         gains = [float(g) for g in text.split(",") if g.strip()]
     except ValueError:
-        raise ValueError(f"--gains must be a comma-separated list of numbers, got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"--gains must be a comma-separated list of numbers, got {text!r}") from None
     if not gains:
-        raise ValueError("--gains must list at least one gain")
-    return [check_finite(g, "--gains entry") for g in gains]
+        raise argparse.ArgumentTypeError(f"--gains must list at least one gain, got {text!r}")
+    try:
+        return [check_finite(g, "--gains entry") for g in gains]
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+#: largest bisection resolution accepted by ``lmi-map --tol``: the search interval is (-1, 1)
+#: at most, so a resolution above 0.1 would return a handful of points (``--tol 10``: [0, 0])
+MAX_TOL = 0.1
+
+
+def _check_tol(tol) -> float:
+    """``--tol`` in ``(0, MAX_TOL]``."""
+    if not (math.isfinite(tol) and 0.0 < tol <= MAX_TOL):
+        raise ValueError(f"--tol must be in (0, {MAX_TOL:g}] (resolution of the bisection on delta in (-1, 1)), "
+                         f"got {tol!r}")
+    return float(tol)
+
+
+def _check_step(step) -> float:
+    """``--step`` in ``(0, MAX_TOL]`` for the same reason."""
+    if not (math.isfinite(step) and 0.0 < step <= MAX_TOL):
+        raise ValueError(f"--step must be in (0, {MAX_TOL:g}] (step of the linear search on delta in (-1, 1)), "
+                         f"got {step!r}")
+    return float(step)
 
 
 def _progress(line: str) -> None:
@@ -45,8 +72,8 @@ def register(sub) -> None:
                    help="paper's fixed-step search or bisection along the same path")
     p.add_argument("--test", choices=("quadratic", "switched"), default="quadratic",
                    help="common P (16) or switched P_i (Daafouz et al. 2002)")
-    p.add_argument("--step", type=float, default=0.025, help="step of the linear search (paper: 0.025)")
-    p.add_argument("--tol", type=float, default=0.001, help="resolution of the bisection")
+    p.add_argument("--step", type=float, default=0.025, help="step of the linear search, in (0, 0.1] (paper: 0.025)")
+    p.add_argument("--tol", type=float, default=0.001, help="resolution of the bisection, in (0, 0.1] (default 0.001)")
     p.set_defaults(func=run_map)
 
     c = sub.add_parser("certify", help="certify quadratic stability (16) for one gain and interval",
@@ -74,6 +101,9 @@ def run_map(args) -> int:
     from ..robustness.region import gain_map
 
     N = check_int(args.N, "--N", minimum=1)
+    check_output_path(args.json, "--json")           # before any computation
+    _check_tol(args.tol)
+    _check_step(args.step)
     args.backend = _backend(args)
     start = time.perf_counter()
     rows = gain_map(N, args.gains, method=args.method, kind=args.test, gain_at=args.gain_at,
@@ -84,9 +114,8 @@ def run_map(args) -> int:
     best = max((r for r in rows if r["certified_nominal"]), key=lambda r: r["delta_max"] - r["delta_min"],
                default=None)
     out["best"] = None if best is None else {k: best[k] for k in ("C", "delta_min", "delta_max")}
-    with open(args.json, "w") as fh:
-        json.dump(out, fh, indent=1)
-    print(json.dumps({"json": args.json, "best": out["best"], "seconds": out["seconds"]}))
+    write_json(args.json, out)                       # atomic; non-finite numbers as null
+    print(dumps({"json": args.json, "best": out["best"], "seconds": out["seconds"]}))
     return 0
 
 
@@ -97,6 +126,7 @@ def run_certify(args) -> int:
     from ..robustness.region import make_test
 
     N = check_int(args.N, "--N", minimum=1)
+    check_output_path(args.json, "--json")           # before any computation
     args.backend = _backend(args)
     C = check_finite(args.C, "--C")
     lo, hi = check_interval(args.delta_min, args.delta_max)
@@ -113,8 +143,7 @@ def run_certify(args) -> int:
                 "backend": args.backend,
                 "vertex_spectral_radius": rho, "seconds": time.perf_counter() - start,
                 "solve_seconds": result.seconds})
-    with open(args.json, "w") as fh:
-        json.dump(out, fh, indent=1)
+    write_json(args.json, out)                       # atomic; non-finite numbers as null
     _progress(f"{result.verdict}: {result.message}")
-    print(json.dumps({k: out[k] for k in ("certified", "verdict", "margin", "solver_status", "seconds")}))
+    print(dumps({k: out[k] for k in ("certified", "verdict", "margin", "solver_status", "seconds")}))
     return 0

@@ -1,13 +1,15 @@
 """``repswitch simulate``: run one scheme of the paper on a named scenario and write a CSV."""
 from __future__ import annotations
 
-import json
+
+import numpy as np
 
 from ..filters import paper_q, unit_q
 from ..plants import endoscope_axis
 from ..prc import RepetitiveController
 from ..scenarios import SCENARIOS, get_scenario
-from ..schemes import SCHEMES, simulate
+from ..output import check_finite_columns, check_output_path, dumps
+from ..schemes import CSV_COLUMNS, SCHEMES, simulate
 from ..switching import DEFAULT_KAPPA, DEFAULT_NOISE_STD, SwitchingLaw, default_sigma
 
 
@@ -33,17 +35,22 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
+    check_output_path(args.out, "--out")              # before any computation
     changes = {} if args.noise_std is None else {"noise_std": args.noise_std}
     scenario = get_scenario(args.scenario, **changes)
     N = scenario.N if args.N is None else args.N
     prc = RepetitiveController(endoscope_axis(scenario.Ts), N, paper_q() if args.q == "paper" else unit_q())
     sigma = default_sigma(prc) if args.sigma is None else args.sigma
     law = SwitchingLaw(sigma, args.hold)
-    res = simulate(args.scheme, scenario, prc, delta=args.delta, C=args.C, Cref=args.cref, switching=law)
+    with np.errstate(over="ignore", invalid="ignore"):   # a diverged loop is reported below, once
+        res = simulate(args.scheme, scenario, prc, delta=args.delta, C=args.C, Cref=args.cref, switching=law)
+    noise = getattr(scenario, "noise_std", args.noise_std)
+    check_finite_columns(res, CSV_COLUMNS, f"--scheme {args.scheme}, --C {args.C:g}, --delta {args.delta:g}, "
+                                           f"--noise-std {noise:g}, --N {N}")
     res.to_csv(args.out)
     summary = {"out": args.out, "scheme": args.scheme, "scenario": args.scenario, "delta": args.delta, "N": N,
                "samples": int(res.t.size), "peak_error_px": float(abs(res.error).max())}
     if args.scheme == "switching":
         summary["sigma"] = sigma
-    print(json.dumps(summary))
+    print(dumps(summary))
     return 0

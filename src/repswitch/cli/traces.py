@@ -5,9 +5,12 @@ import json
 import math
 from pathlib import Path
 
+import numpy as np
+
+from ..output import check_finite_columns, check_output_path, dumps
 from ..prediction import PREDICTORS
 from ..replay import estimate_period, replay, replay_predictive, resample, rms_before_after
-from ..schemes import SCHEME_ALIASES, SCHEMES
+from ..schemes import CSV_COLUMNS, SCHEME_ALIASES, SCHEMES
 from ..switching import DEFAULT_NOISE_STD
 from ..traces import load_motion, load_trace, sidecar_path
 
@@ -123,22 +126,28 @@ def _period(arg, sidecar_period, d, Ts) -> float:
 def run_replay(args) -> int:
     if not (math.isfinite(args.scale) and args.scale != 0):
         raise ValueError(f"--scale must be a finite non-zero number, got {args.scale}")
+    check_output_path(args.out, "--out", inputs=[args.trace])   # not the trace, its sidecar nor data/
     t, x, period, noise = _motion(args)
     tk, d = resample(t, x, args.Ts) if not _is_extmarker(Path(args.trace)) else (t, x)
     period = _period(args.period, period, d, args.Ts)
     noise_std = args.noise_std or noise or DEFAULT_NOISE_STD
     scheme = SCHEME_ALIASES.get(args.scheme, args.scheme)
-    if scheme in ("predictive", "c-alone"):
-        res = replay_predictive(d, args.Ts, period, predictor="none" if scheme == "c-alone" else args.predictor,
-                                t_on=args.t_on, delta=args.delta, noise_std=noise_std,
-                                switching="none" if scheme == "c-alone" else "event")
-    else:
-        res = replay(d, args.Ts, scheme, period, t_on=args.t_on, delta=args.delta, noise_std=noise_std)
+    with np.errstate(over="ignore", invalid="ignore"):   # a diverged loop is reported below, once
+        if scheme in ("predictive", "c-alone"):
+            res = replay_predictive(d, args.Ts, period, predictor="none" if scheme == "c-alone" else args.predictor,
+                                    t_on=args.t_on, delta=args.delta, noise_std=noise_std,
+                                    switching="none" if scheme == "c-alone" else "event")
+        else:
+            res = replay(d, args.Ts, scheme, period, t_on=args.t_on, delta=args.delta, noise_std=noise_std)
+    # the predictive threshold `sigma` is NaN by design until the detector has a scale
+    columns = [c for c in getattr(res, "COLUMNS", CSV_COLUMNS) if not (scheme in ("predictive", "c-alone") and c == "sigma")]
+    check_finite_columns(res, columns, f"--scheme {args.scheme}, --delta {args.delta:g}, --noise-std {noise_std:g}, "
+                                       f"--period {period:g} s, --scale {args.scale:g}")
     res.to_csv(args.out)
     t0 = res.settings["t_on"] + 2 * period
     before, after = rms_before_after(res, t0)
-    print(json.dumps({"out": args.out, "scheme": args.scheme, "period_s": period, "N": res.settings["N"],
-                      "samples": int(d.size), "rms_window_s": [round(t0, 6), round(float(res.t[-1]), 6)],
-                      "rms_before_px": round(before, 4), "rms_after_px": round(after, 4),
-                      "reduction_factor": round(before / after, 3) if after > 0 else None}))
+    print(dumps({"out": args.out, "scheme": args.scheme, "period_s": period, "N": res.settings["N"],
+                 "samples": int(d.size), "rms_window_s": [round(t0, 6), round(float(res.t[-1]), 6)],
+                 "rms_before_px": round(before, 4), "rms_after_px": round(after, 4),
+                 "reduction_factor": round(before / after, 3) if after > 0 else None}))
     return 0
