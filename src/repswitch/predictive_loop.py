@@ -111,7 +111,7 @@ def predictive_polytope(model: DiscretePlant, predictor: Predictor, C, gain_at: 
 
 
 def certified_interval(model: DiscretePlant, predictor: Predictor, C, method: str = "bisection",
-                       gain_at: str = "input", tol: float = 0.001, progress=None):
+                       gain_at: str = "input", tol: float = 0.001, progress=None, modes=None, intervals=None):
     """Largest ``[delta_min, delta_max]`` on which the frozen loop is certified quadratically stable.
 
     The quadratic test (16) of the paper on both switch modes of the frozen predictive loop, by the
@@ -120,12 +120,14 @@ def certified_interval(model: DiscretePlant, predictor: Predictor, C, method: st
     inside the per-mode spectral-radius limits.  Covers a gain error that may even vary in time
     within the interval and any switching between the two modes, *with the predictor's
     parameters frozen*; the adaptation itself is not covered.  Returns the
-    :class:`~repswitch.robustness.search.SearchResult`.
+    :class:`~repswitch.robustness.search.SearchResult`.  ``modes`` (:func:`predictive_polytope`) and
+    ``intervals`` (:func:`repswitch.robustness.spectral.mode_intervals`, ``reach=1.5``) may be passed
+    when already computed.
     """
     from .robustness.kyp import MultiplierTest
     from .robustness.region import search_limits
     from .robustness.search import search_interval
 
-    modes = predictive_polytope(model, predictor, C, gain_at)
-    return search_interval(MultiplierTest(modes), method=method, tol=tol, limits=search_limits(modes),
+    modes = predictive_polytope(model, predictor, C, gain_at) if modes is None else modes
+    return search_interval(MultiplierTest(modes), method=method, tol=tol, limits=search_limits(modes, intervals),
                            progress=progress)

@@ -56,9 +56,13 @@ def make_test(modes: AffineModes, kind: str = "quadratic", backend: str | None =
     raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
 
 
-def search_limits(modes: AffineModes) -> tuple[float, float]:
-    """Intersection of the per-mode spectral-radius intervals (clipped to ``[-1.5, 1.5]``)."""
-    intervals = mode_intervals(modes, reach=1.5)
+def search_limits(modes: AffineModes, intervals=None) -> tuple[float, float]:
+    """Intersection of the per-mode spectral-radius intervals (clipped to ``[-1.5, 1.5]``).
+
+    ``intervals``: the per-mode intervals if already computed (``mode_intervals(modes, reach=1.5)``).
+    """
+    if intervals is None:
+        intervals = mode_intervals(modes, reach=1.5)
     lo = max(a for a, _ in intervals)
     hi = min(b for _, b in intervals)
     return (max(lo, -1.5), min(hi, 1.5))
