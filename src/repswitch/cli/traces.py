@@ -83,18 +83,18 @@ def _is_extmarker(path: Path) -> bool:
 
 
 def _motion(args):
-    """``(t s, displacement px, period s or None, noise px or None)`` from the trace file."""
+    """``(displacement px on the loop grid, period s or None, noise px or None)`` from the trace file."""
     path = Path(args.trace)
     if not path.is_file():
         raise ValueError(f"--trace: file not found: {path}")
     if _is_extmarker(path):
         from ..breathing import load_breathing
 
-        t, x = load_breathing(path, Ts=args.Ts, axis=args.axis, peak_to_peak=args.peak_to_peak)
-        return t, x, None, None
+        _, d = load_breathing(path, Ts=args.Ts, axis=args.axis, peak_to_peak=args.peak_to_peak)   # resampled
+        return d, None, None
     if not sidecar_path(path).is_file():
         t, x = load_motion(path, args.time_column or "t", args.value_column, args.time_unit or "s", args.scale)
-        return t, x, None, None
+        return resample(t, x, args.Ts)[1], None, None
     trace = load_trace(path)  # validated; its time column is converted to s
     meta = trace.metadata
     tcol = meta.get("time_column", "t")
@@ -105,7 +105,7 @@ def _motion(args):
     vcol = args.value_column or meta.get("primary_column")
     if vcol is None:
         raise ValueError(f"give --value-column (one of {meta['columns']})")
-    return trace.t, trace[vcol] * args.scale, meta.get("period_s"), _sidecar_noise(meta)
+    return resample(trace.t, trace[vcol] * args.scale, args.Ts)[1], meta.get("period_s"), _sidecar_noise(meta)
 
 
 def _period(arg, sidecar_period, d, Ts) -> float:
@@ -127,8 +127,7 @@ def run_replay(args) -> int:
     if not (math.isfinite(args.scale) and args.scale != 0):
         raise ValueError(f"--scale must be a finite non-zero number, got {args.scale}")
     check_output_path(args.out, "--out", inputs=[args.trace])   # not the trace, its sidecar nor data/
-    t, x, period, noise = _motion(args)
-    tk, d = resample(t, x, args.Ts) if not _is_extmarker(Path(args.trace)) else (t, x)
+    d, period, noise = _motion(args)
     period = _period(args.period, period, d, args.Ts)
     noise_std = args.noise_std or noise or DEFAULT_NOISE_STD
     scheme = SCHEME_ALIASES.get(args.scheme, args.scheme)
