@@ -14,6 +14,7 @@
 """
 from __future__ import annotations
 
+import csv
 import json
 import math
 import os
@@ -23,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["OutputPathError", "DivergedError", "check_output_path", "atomic_open", "write_text",
+__all__ = ["OutputPathError", "DivergedError", "check_output_path", "atomic_open", "write_columns", "write_text",
            "write_json", "json_safe", "dumps", "check_finite_columns", "DIVERGENCE_FACTOR"]
 
 
@@ -117,6 +118,16 @@ def atomic_open(path, mode: str = "w", **kwargs):
         except OSError:
             pass
         raise
+
+
+def write_columns(path, names, columns) -> None:
+    """Write equal-length columns as a CSV (header ``names``, full float precision), atomically."""
+    cols = [np.asarray(c, dtype=float) for c in columns]
+    with atomic_open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(names)
+        for row in zip(*cols):
+            w.writerow([repr(float(x)) for x in row])
 
 
 def write_text(path, text: str) -> None:

@@ -29,7 +29,6 @@ repeats it one period later; on increments the predictive scheme starts bumpless
 """
 from __future__ import annotations
 
-import csv
 import math
 from dataclasses import dataclass, field
 
@@ -41,7 +40,7 @@ from .eventswitch import EventSwitch
 from .plants import DiscretePlant, _divide_by_one_minus_z
 from .prediction import Predictor
 from .loop import close_loop
-from .schemes import as_difference, plant_difference
+from .schemes import as_difference, describe_gain, plant_difference
 from .switching import FixedMode
 
 __all__ = ["PredictiveController", "PredictiveResult", "simulate_predictive", "check_predictive_model"]
@@ -140,17 +139,13 @@ class PredictiveController:
 
     def settings(self) -> dict:
         """JSON-serialisable settings."""
-        out = {"scheme": "predictive", "Ts": self.model.Ts, "d": self.model.d, "C": _describe(self.C),
-               "Cref": _describe(self.Cref), **self.predictor.describe()}
+        out = {"scheme": "predictive", "Ts": self.model.Ts, "d": self.model.d, "C": describe_gain(self.C),
+               "Cref": describe_gain(self.Cref), **self.predictor.describe()}
         if isinstance(self.switching, EventSwitch):
             out["switching"] = self.switching.describe()
         elif isinstance(self.switching, FixedMode):
             out["switching"] = {"fixed_mode": self.switching.mode}
         return out
-
-
-def _describe(C):
-    return float(C) if isinstance(C, (int, float)) else repr(C)
 
 
 @dataclass
@@ -189,14 +184,9 @@ class PredictiveResult:
 
     def to_csv(self, path) -> None:
         """Write :attr:`COLUMNS` with full float precision, atomically (:mod:`repswitch.output`)."""
-        cols = [np.asarray(getattr(self, c), dtype=float) for c in self.COLUMNS]
-        from .output import atomic_open
+        from .output import write_columns
 
-        with atomic_open(path, "w", newline="") as fh:  # temporary file + os.replace
-            w = csv.writer(fh)
-            w.writerow(self.COLUMNS)
-            for row in zip(*cols):
-                w.writerow([repr(float(x)) for x in row])
+        write_columns(path, self.COLUMNS, [getattr(self, c) for c in self.COLUMNS])
 
 
 def simulate_predictive(controller: PredictiveController, r, d, *, noise=None, delta: float = 0.0,

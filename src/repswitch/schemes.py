@@ -24,7 +24,6 @@ run per value.
 """
 from __future__ import annotations
 
-import csv
 import numbers
 from dataclasses import dataclass, field
 
@@ -108,14 +107,9 @@ class SimulationResult:
         """Write the columns :data:`CSV_COLUMNS` (one run) with full float precision, atomically."""
         if np.ndim(self.y) != 1:
             raise ValueError("to_csv writes one run; use select(i) on a batch result")
-        cols = [np.asarray(getattr(self, c), dtype=float) for c in CSV_COLUMNS]
-        from .output import atomic_open
+        from .output import write_columns
 
-        with atomic_open(path, "w", newline="") as fh:  # temporary file + os.replace
-            w = csv.writer(fh)
-            w.writerow(CSV_COLUMNS)
-            for row in zip(*cols):
-                w.writerow([repr(float(x)) for x in row])
+        write_columns(path, CSV_COLUMNS, [getattr(self, c) for c in CSV_COLUMNS])
 
 
 def lti_zinv(C, Ts: float, name: str):
@@ -223,7 +217,7 @@ class SchemeController:
     def settings(self) -> dict:
         """The controller's settings, JSON-serialisable."""
         out = {"scheme": self.scheme, "N": self.prc.N, "Ts": self.prc.Ts, "q_taps": self.prc.q.taps.tolist(),
-               "C": _describe(self.C), "Cref": _describe(self.Cref)}
+               "C": describe_gain(self.C), "Cref": describe_gain(self.Cref)}
         if isinstance(self.switching, SwitchingLaw):
             out.update(sigma=self.switching.sigma, hold=self.switching.hold)
         elif self.switching is not None:
@@ -231,7 +225,8 @@ class SchemeController:
         return out
 
 
-def _describe(C):
+def describe_gain(C):
+    """A controller for JSON settings: a gain as a float, an LTI system as its repr."""
     return float(C) if isinstance(C, numbers.Real) else repr(C)
 
 
