@@ -87,6 +87,64 @@ def test_assignments_are_read_as_yaml():
         nbrun._parse_assignments(["N"])
 
 
+def test_assignment_that_is_not_yaml_is_one_line_error():
+    with pytest.raises(ValueError, match=r"parameter deltas: '\[0.2' is not a YAML value"):
+        nbrun._parse_assignments(["deltas=[0.2"])
+
+
+TINY = HEADER + """
+```{code-cell} ipython3
+:tags: [parameters]
+
+N = 125                # samples per period
+deltas = [0.1, 0.2]    # gain errors
+label = "a"            # a name
+fail = False           # raise in the next cell
+results_json = "98_tiny.json"
+```
+
+```{code-cell} ipython3
+import json
+assert not fail, "asked to fail"
+json.dump({"notebook": "98_tiny", "claims": [], "N": N}, open(results_json, "w"))
+```
+"""
+
+
+@pytest.mark.parametrize("overrides, message", [
+    ({"Nn": 100}, r"98_tiny has no parameter 'Nn'; its parameters are N, deltas, fail, label, results_json"),
+    ({"deltas": 0.2}, r"parameter deltas of 98_tiny must be a list .*write -p 'deltas=\[0.2\]'"),
+    ({"N": 12.5}, r"parameter N of 98_tiny must be an integer \(default 125\), got 12.5"),
+    ({"N": "many"}, r"parameter N of 98_tiny must be a number"),
+    ({"fail": 1}, r"parameter fail of 98_tiny must be a bool"),
+    ({"label": [1]}, r"parameter label of 98_tiny must be a string"),
+])
+def test_runner_refuses_an_override_the_notebook_cannot_take(tmp_path, overrides, message):
+    _write(tmp_path / "98_tiny.md", TINY)
+    out = tmp_path / "out"
+    with pytest.raises(ValueError, match=message):
+        nbrun.run_all(["98_tiny"], out, parameters=overrides, directory=tmp_path)
+    assert not out.exists() or not any(out.iterdir())           # refused before any kernel started
+    nb = nbrun.read_notebook(tmp_path / "98_tiny.md")
+    nbrun.check_parameters(nb, {"N": 100.0, "deltas": [0.3], "label": "b", "fail": True})  # accepted
+
+
+def test_failed_run_leaves_no_results_behind(tmp_path):
+    md = _write(tmp_path / "98_tiny.md", TINY)
+    out = tmp_path / "out"
+    ok = nbrun.execute(md, out)
+    assert ok["ok"] and json.loads((out / "98_tiny.json").read_text())["N"] == 125
+    failed = nbrun.execute(md, out, parameters={"fail": True, "N": 7})
+    assert not failed["ok"] and "asked to fail" in failed["error"]
+    assert not (out / "98_tiny.json").exists()                  # the report cannot read the old run
+
+
+def test_unreadable_front_matter_is_one_line_error(tmp_path):
+    md = _write(tmp_path / "98_bad.md", TINY.replace("extension: .md", "extension: : .md"))
+    with pytest.raises(ValueError, match=r"98_bad.md: cannot read the notebook \(.*line"):
+        nbrun.read_notebook(md)
+
+
 # -------------------------------------------------------------------- execution (fast)
 @pytest.fixture(scope="session")
 def executed(tmp_path_factory):

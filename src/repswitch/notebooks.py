@@ -28,7 +28,7 @@ import time
 from pathlib import Path
 
 __all__ = ["ROOT", "NOTEBOOK_DIR", "notebook_paths", "read_notebook", "fast_parameters",
-           "parameters_cell", "parameter_names", "check_notebook", "to_ipynb", "execute", "run_all", "build_book", "main", "NOTEBOOK_PATTERN"]
+           "parameters_cell", "parameter_names", "parameter_defaults", "check_parameters", "check_notebook", "to_ipynb", "execute", "run_all", "build_book", "main", "NOTEBOOK_PATTERN"]
 
 #: Repository root (``src/repswitch/notebooks.py`` -> three levels up).
 ROOT = Path(__file__).resolve().parents[2]
@@ -50,7 +50,15 @@ def read_notebook(md: Path | str):
     """The notebook object of a MyST Markdown notebook (jupytext)."""
     import jupytext
 
-    return jupytext.read(Path(md), fmt="md:myst")
+    try:
+        return jupytext.read(Path(md), fmt="md:myst")
+    except Exception as exc:  # jupytext raises its own MystMetadataParsingError, yaml errors, ...
+        if isinstance(exc, OSError):
+            raise
+        lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
+        where = next((ln for ln in lines if ln.startswith("in ")), "")
+        raise ValueError(f"{Path(md).name}: cannot read the notebook ({lines[0] if lines else type(exc).__name__}"
+                         f"{'; ' + where if where else ''})") from None
 
 
 def _repswitch_meta(nb) -> dict:
@@ -91,6 +99,60 @@ def parameter_names(nb) -> set[str]:
             for t in (node.targets if isinstance(node, ast.Assign) else [node.target]) if isinstance(t, ast.Name)}
 
 
+def parameter_defaults(nb) -> dict:
+    """The literal default of each name assigned in the ``parameters`` cell (names whose value is
+    not a Python literal are left out)."""
+    import ast
+
+    out = {}
+    for node in ast.parse(parameters_cell(nb)["source"]).body:
+        if isinstance(node, ast.Assign) and len(node.targets) == 1 and isinstance(node.targets[0], ast.Name):
+            try:
+                out[node.targets[0].id] = ast.literal_eval(node.value)
+            except ValueError:
+                continue
+    return out
+
+
+def _kind(value) -> str:
+    if isinstance(value, bool):
+        return "bool"
+    if isinstance(value, (int, float)):
+        return "number"
+    if isinstance(value, (list, tuple)):
+        return "list"
+    if isinstance(value, dict):
+        return "mapping"
+    if value is None:
+        return "none"
+    return "string"
+
+
+def check_parameters(nb, parameters: dict, name: str = "notebook") -> None:
+    """Refuse overrides the notebook cannot take: a name its ``parameters`` cell does not assign
+    (papermill would inject it and the run would ignore it), or a value of another kind than the
+    default (a number where the default is a list, ...; ``None`` defaults accept anything, and an
+    integer default wants an integer).  Raises ``ValueError`` naming the parameter."""
+    names = parameter_names(nb)
+    unknown = sorted(set(parameters) - names)
+    if unknown:
+        raise ValueError(f"{name} has no parameter {', '.join(map(repr, unknown))}; its parameters are "
+                         f"{', '.join(sorted(names))}")
+    defaults = parameter_defaults(nb)
+    for key, value in parameters.items():
+        if key not in defaults or defaults[key] is None:
+            continue
+        want, got = _kind(defaults[key]), _kind(value)
+        if want != got:
+            hint = f"; write -p '{key}=[{value}]'" if want == "list" and got != "list" else ""
+            raise ValueError(f"parameter {key} of {name} must be a {want} like its default "
+                             f"{defaults[key]!r}, got {value!r}{hint}")
+        if (isinstance(defaults[key], int) and not isinstance(defaults[key], bool)
+                and not float(value).is_integer()):
+            raise ValueError(f"parameter {key} of {name} must be an integer (default {defaults[key]!r}), "
+                             f"got {value!r}")
+
+
 def _cells(nb) -> list[tuple[str, str, tuple]]:
     return [(c["cell_type"], c["source"].strip(), tuple(c.get("metadata", {}).get("tags", []))) for c in nb.cells]
 
@@ -128,6 +190,11 @@ def check_notebook(md: Path | str, ipynb: Path | str | None = None) -> list[str]
     extra = set(fast_parameters(nb)) - names
     if extra:
         problems.append(f"{md.name}: fast parameters {sorted(extra)} are not defined in the parameters cell")
+    else:
+        try:
+            check_parameters(nb, fast_parameters(nb), md.name)
+        except ValueError as exc:
+            problems.append(f"fast parameters: {exc}")
     from jupytext.config import load_jupytext_config
 
     # jupytext.toml (the notebook's, else the repository's) keeps the fast parameters
@@ -183,6 +250,11 @@ def execute(md: Path | str, out_dir: Path | str, parameters: dict | None = None,
     nb = read_notebook(md)
     params = fast_parameters(nb) if fast else {}
     params.update(parameters or {})
+    check_parameters(nb, params, md.stem)
+    # a run that fails must not leave the previous run's results behind for the report to read
+    results_json = params.get("results_json", parameter_defaults(nb).get("results_json"))
+    for stale in ([out_dir / results_json] if isinstance(results_json, str) else []) + [out_dir / f"{md.stem}.ipynb"]:
+        stale.unlink(missing_ok=True)
     t0 = time.perf_counter()
     error = None
     with tempfile.TemporaryDirectory(prefix="repswitch-nb-") as tmp:
@@ -215,6 +287,9 @@ def run_all(names=None, out_dir: Path | str = ROOT / "book" / "executed", fast: 
         if unknown:
             raise ValueError(f"no such notebook(s) {sorted(unknown)}; present: {[p.stem for p in paths]}")
         paths = [p for p in paths if p.stem in wanted]
+    for p in paths:  # every override checked before the first kernel starts
+        nb = read_notebook(p)
+        check_parameters(nb, {**(fast_parameters(nb) if fast else {}), **(parameters or {})}, p.stem)
     out_dir = Path(out_dir).resolve()
     out_dir.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
@@ -285,7 +360,12 @@ def _parse_assignments(items) -> dict:
         key, sep, value = item.partition("=")
         if not sep or not key.isidentifier():
             raise ValueError(f"parameter must be KEY=VALUE with KEY a Python name, got {item!r}")
-        out[key] = yaml.safe_load(value)
+        try:
+            out[key] = yaml.safe_load(value)
+        except yaml.YAMLError as exc:
+            where = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+            raise ValueError(f"parameter {key}: {value!r} is not a YAML value ({where}); "
+                             f"quote lists and strings, e.g. -p '{key}=[0.2, 0.3]'") from None
     return out
 
 
