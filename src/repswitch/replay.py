@@ -15,14 +15,19 @@ from .prc import RepetitiveController
 from .schemes import SimulationResult, simulate_signals
 from .switching import DEFAULT_NOISE_STD, SwitchingLaw, default_sigma
 
-__all__ = ["resample", "estimate_period", "replay", "replay_predictive", "rms_before_after"]
+__all__ = ["resample", "lag_correlation", "estimate_period", "MIN_CORRELATION", "MIN_PROMINENCE", "WEAK_CORRELATION", "replay", "replay_predictive", "rms_before_after"]
 
 
 def resample(t, x, Ts: float):
     """Linear interpolation of ``x(t)`` on ``t[0] + k Ts`` over the recorded span; returns ``(t_k, x_k)``.
 
-    Time in s, strictly increasing; ``x`` finite.
+    Time in s, strictly increasing; ``x`` finite.  Interpolation makes up samples, so it is
+    refused where it would make up much: a step of more than :data:`repswitch.breathing.MAX_GAP`
+    median spacings and loop periods (a hole in the recording), or a median spacing of more than
+    :data:`repswitch.breathing.MAX_FACTOR` loop periods (usually a time in ms read as s).
     """
+    from .breathing import MAX_FACTOR, MAX_GAP
+
     t = np.asarray(t, dtype=float)
     x = np.asarray(x, dtype=float)
     Ts = check_positive(Ts, "Ts")
@@ -30,36 +35,102 @@ def resample(t, x, Ts: float):
         raise ValueError(f"t and x must be 1-D arrays of the same length >= 2, got {t.shape} and {x.shape}")
     if not (np.all(np.isfinite(t)) and np.all(np.isfinite(x))):
         raise ValueError("t and x must be finite (no NaN)")
-    if np.any(np.diff(t) <= 0):
-        raise ValueError("t must increase strictly")
+    dt = np.diff(t)
+    if np.any(dt <= 0):
+        i = int(np.argmax(dt <= 0)) + 1
+        raise ValueError(f"t must increase strictly, but t[{i}] = {t[i]:g} <= t[{i - 1}] = {t[i - 1]:g}")
+    spacing = float(np.median(dt))
+    if spacing > MAX_FACTOR * Ts:
+        raise ValueError(f"the time column's median spacing is {spacing:g} s, {spacing / Ts:.0f} loop periods "
+                         f"(Ts = {Ts:g} s; at most {MAX_FACTOR:g}): is the time in ms? give its unit "
+                         "(--time-unit ms)")
+    longest = MAX_GAP * max(spacing, Ts)
+    if dt.max() > longest:
+        i = int(np.argmax(dt > longest))
+        raise ValueError(f"gap of {dt[i]:g} s after t = {t[i]:g} s, more than {MAX_GAP:g} median spacings "
+                         f"and loop periods ({longest:g} s): the recording has a hole; cut it into pieces "
+                         "without gaps")
     n = int(np.floor((t[-1] - t[0]) / Ts + 1e-9)) + 1
     grid = t[0] + np.arange(n) * Ts
     return grid - t[0], np.interp(grid, t, x)
 
 
-def estimate_period(x, Ts: float, min_period: float = 1.0, max_period: float = 20.0) -> float:
-    """Dominant period (s) of ``x`` from its autocorrelation over lags ``[min_period, max_period]``.
+#: A lag correlation peak is taken as a periodicity when it reaches :data:`MIN_CORRELATION` and
+#: rises :data:`MIN_PROMINENCE` above the troughs around it (``scipy.signal.find_peaks``).  A
+#: clean breathing trace gives about (0.95, 1.8), the most irregular ExtMarker recording
+#: (0.34, 0.55) over its first 30 s; white, low-pass filtered noise and random walks of 30 s stay
+#: below (see ``tests/test_traces.py``).
+MIN_CORRELATION = 0.25
+MIN_PROMINENCE = 0.4
+#: Below this peak correlation the periodicity is weak: 30 s of low-pass noise can reach it, so
+#: the command line warns that the period is uncertain (the first 30 s of the irregular
+#: ExtMarker recording give 0.34).
+WEAK_CORRELATION = 0.75
 
-    The multiples of the period correlate as well as the period itself, so the shortest
-    lag whose local maximum reaches 90 % of the highest one is taken, refined by
-    parabolic interpolation.  ``max_period`` is shortened to half the record.
+
+def lag_correlation(x, lags) -> np.ndarray:
+    """Correlation coefficient of ``x[:n-l]`` and ``x[l:]`` for each lag ``l`` (each segment with its
+    own mean and energy, so that neither the record's length nor its drift biases the peak)."""
+    x = np.asarray(x, dtype=float)
+    out = np.empty(len(lags))
+    for j, lag in enumerate(lags):
+        a = x[: x.size - lag] - x[: x.size - lag].mean()
+        b = x[lag:] - x[lag:].mean()
+        den = np.sqrt(np.dot(a, a) * np.dot(b, b))
+        out[j] = np.dot(a, b) / den if den > 0 else 0.0
+    return out
+
+
+def estimate_period(x, Ts: float, min_period: float = 1.0, max_period: float = 20.0, full_output: bool = False):
+    """Dominant period (s) of ``x`` from its lag correlation over lags ``[min_period, max_period]``.
+
+    The correlation coefficient of the record with itself shifted by ``l`` samples
+    (:func:`lag_correlation`) is 1 at the period of an exactly periodic record whatever its
+    length.  The multiples of the period correlate as well as the period itself, so the
+    shortest lag whose local maximum reaches 90 % of the highest one is taken, refined by
+    parabolic interpolation.  Lags up to half the record are searched (a period is seen twice).
+
+    Returns
+    -------
+    float or (float, float)
+        The period, s; with ``full_output`` also the lag correlation at that period (below
+        :data:`WEAK_CORRELATION` the period is uncertain).
+
+    Raises
+    ------
+    ValueError
+        If the record is shorter than two ``min_period``, or no lag correlation peak reaches
+        :data:`MIN_CORRELATION` with a prominence of :data:`MIN_PROMINENCE` (no periodicity:
+        give the period instead).
     """
-    x = np.asarray(x, dtype=float) - np.mean(x)
+    x = np.asarray(x, dtype=float)
     Ts = check_positive(Ts, "Ts")
+    if x.ndim != 1 or not np.all(np.isfinite(x)):
+        raise ValueError(f"x must be a finite 1-D record, got shape {x.shape}")
     lo = max(1, int(np.ceil(min_period / Ts)))
     hi = min(int(max_period / Ts), x.size // 2)
     if hi <= lo + 1:
-        raise ValueError(f"the record ({x.size * Ts:g} s) is too short to estimate a period >= {min_period} s")
-    lags = np.arange(lo - 1, hi + 2)
-    ac = np.array([np.dot(x[: x.size - l], x[l:]) / (x.size - l) for l in lags])
-    inner = np.arange(1, ac.size - 1)
-    peaks = inner[(ac[inner] >= ac[inner - 1]) & (ac[inner] >= ac[inner + 1])]
-    if peaks.size == 0 or ac[peaks].max() <= 0:
-        raise ValueError(f"no periodicity found between {min_period} s and {hi * Ts:g} s; give the period")
+        raise ValueError(f"the record ({x.size * Ts:g} s) is too short to estimate a period >= {min_period:g} s: "
+                         f"it must last at least two periods")
+    from scipy.signal import find_peaks
+
+    lags = np.arange(0, hi + 2)             # from lag 0, so the first trough counts in the prominence
+    ac = lag_correlation(x, lags)
+    peaks, _ = find_peaks(ac, height=MIN_CORRELATION, prominence=MIN_PROMINENCE)
+    keep = (lags[peaks] >= lo) & (lags[peaks] <= hi)
+    peaks = peaks[keep]
+    if peaks.size == 0:
+        found, _ = find_peaks(ac[: hi + 1])
+        found = found[lags[found] >= lo]
+        best = f"highest peak {ac[found].max():.2f}" if found.size else "no peak"
+        raise ValueError(f"no periodicity found between {min_period:g} s and {hi * Ts:g} s ({best}; a period needs a "
+                         f"lag correlation >= {MIN_CORRELATION} standing {MIN_PROMINENCE} above its troughs); "
+                         "give the period")
     i = int(peaks[np.argmax(ac[peaks] >= 0.9 * ac[peaks].max())])
     den = ac[i - 1] - 2 * ac[i] + ac[i + 1]
     shift = 0.5 * (ac[i - 1] - ac[i + 1]) / den if den < 0 else 0.0
-    return float((lags[i] + shift) * Ts)
+    period = float((lags[i] + shift) * Ts)
+    return (period, float(ac[i])) if full_output else period
 
 
 def replay(d, Ts: float, scheme: str, period: float, *, t_on: float | None = None, delta: float = 0.0,

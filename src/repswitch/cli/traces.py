@@ -3,13 +3,14 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
 
 from ..output import check_finite_columns, check_output_path, dumps
 from ..prediction import PREDICTORS
-from ..replay import estimate_period, replay, replay_predictive, resample, rms_before_after
+from ..replay import WEAK_CORRELATION, estimate_period, replay, replay_predictive, resample, rms_before_after
 from ..schemes import CSV_COLUMNS, SCHEME_ALIASES, SCHEMES
 from ..switching import DEFAULT_NOISE_STD
 from ..traces import load_motion, load_trace, sidecar_path
@@ -35,7 +36,7 @@ def register(sub) -> None:
                    help="unit of the time column for a CSV without sidecar (default s)")
     p.add_argument("--scale", type=float, default=1.0, help="factor from the value's unit to px (default 1)")
     p.add_argument("--period", default=None,
-                   help="period of the motion, s, or 'auto' (estimated by autocorrelation from the first 30 s); "
+                   help="period of the motion, s, or 'auto' (lag correlation of the first 30 s, periods up to 15 s); "
                         "default: the sidecar's, else estimated from the whole record")
     p.add_argument("--scheme", choices=SCHEMES + tuple(SCHEME_ALIASES) + ("c-alone", "predictive"), default="switching",
                    help="the paper's schemes (feedback = prc+c: PRC + C, Fig. 4; switching = prc+c+switch: "
@@ -108,19 +109,45 @@ def _motion(args):
     return resample(trace.t, trace[vcol] * args.scale, args.Ts)[1], meta.get("period_s"), _sidecar_noise(meta)
 
 
-def _period(arg, sidecar_period, d, Ts) -> float:
-    """``--period``: a number of s, ``auto`` (first 30 s), or the default (sidecar's, else the record)."""
-    if arg is None:
-        return sidecar_period or estimate_period(d, Ts)
-    if str(arg).strip().lower() == "auto":
-        return estimate_period(d[:int(round(30.0 / Ts))], Ts)
+AUTO_WINDOW_S = 30.0
+
+
+def _period(arg, sidecar_period, d, Ts) -> tuple[float, str, float | None]:
+    """``--period``: a number of s, ``auto`` (first 30 s), or the default (sidecar's, else the record).
+
+    Returns the period, where it came from and, when estimated, its lag correlation.
+    """
+    if arg is None and sidecar_period:
+        return float(sidecar_period), "sidecar", None
+    if arg is None or str(arg).strip().lower() == "auto":
+        window = d if arg is None else d[:int(round(AUTO_WINDOW_S / Ts))]
+        source = "estimated from the whole record" if arg is None else f"estimated from the first {AUTO_WINDOW_S:g} s"
+        try:
+            period, corr = estimate_period(window, Ts, full_output=True)
+        except ValueError as exc:
+            raise ValueError(f"--period {arg or '(default)'}: {exc} with --period SECONDS") from None
+        if corr < WEAK_CORRELATION:
+            print(f"warning: weak periodicity, the period {period:.3f} s {source} has a lag correlation of only "
+                  f"{corr:.2f} (< {WEAK_CORRELATION}); check it or give --period", file=sys.stderr)
+        return period, source, corr
     try:
         value = float(arg)
     except ValueError:
         raise ValueError(f"--period must be a number of seconds > 0 or 'auto', got {arg!r}") from None
     if not (math.isfinite(value) and value > 0):
         raise ValueError(f"--period must be a number of seconds > 0 or 'auto', got {arg!r}")
-    return value
+    return value, "given", None
+
+
+def _noise_std(arg, sidecar_noise, scheme: str) -> float:
+    """``--noise-std`` as given (0 included), else the sidecar's, else the default."""
+    value = arg if arg is not None else (sidecar_noise if sidecar_noise is not None else DEFAULT_NOISE_STD)
+    if not (math.isfinite(value) and value >= 0):
+        raise ValueError(f"--noise-std must be a finite number of px >= 0, got {value:g}")
+    if value == 0 and scheme == "switching":
+        raise ValueError("--noise-std must be > 0 px for the switching scheme (prc+c+switch): its threshold "
+                         "sigma = kappa std(S) is designed from the noise level, got 0")
+    return float(value)
 
 
 def run_replay(args) -> int:
@@ -128,9 +155,9 @@ def run_replay(args) -> int:
         raise ValueError(f"--scale must be a finite non-zero number, got {args.scale}")
     check_output_path(args.out, "--out", inputs=[args.trace])   # not the trace, its sidecar nor data/
     d, period, noise = _motion(args)
-    period = _period(args.period, period, d, args.Ts)
-    noise_std = args.noise_std or noise or DEFAULT_NOISE_STD
     scheme = SCHEME_ALIASES.get(args.scheme, args.scheme)
+    noise_std = _noise_std(args.noise_std, noise, scheme)
+    period, period_source, period_corr = _period(args.period, period, d, args.Ts)
     with np.errstate(over="ignore", invalid="ignore"):   # a diverged loop is reported below, once
         if scheme in ("predictive", "c-alone"):
             res = replay_predictive(d, args.Ts, period, predictor="none" if scheme == "c-alone" else args.predictor,
@@ -145,7 +172,8 @@ def run_replay(args) -> int:
     res.to_csv(args.out)
     t0 = res.settings["t_on"] + 2 * period
     before, after = rms_before_after(res, t0)
-    print(dumps({"out": args.out, "scheme": args.scheme, "period_s": period, "N": res.settings["N"],
+    print(dumps({"out": args.out, "scheme": args.scheme, "period_s": period, "period_source": period_source,
+                 "period_lag_correlation": None if period_corr is None else round(period_corr, 3), "N": res.settings["N"],
                  "samples": int(d.size), "rms_window_s": [round(t0, 6), round(float(res.t[-1]), 6)],
                  "rms_before_px": round(before, 4), "rms_after_px": round(after, 4),
                  "reduction_factor": round(before / after, 3) if after > 0 else None}))
