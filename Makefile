@@ -8,7 +8,7 @@ STAMP  := $(VENV)/.installed
 OPENBLAS_NUM_THREADS ?= 1
 export OPENBLAS_NUM_THREADS
 
-.PHONY: venv reproduce book-html mathjax test bench data clean
+.PHONY: venv reproduce book-html book-check browser mathjax test bench data clean
 
 venv: $(STAMP)
 
@@ -36,6 +36,17 @@ reproduce: $(STAMP) $(MATHJAX)
 # The book alone from the notebooks already executed in book/executed/.
 book-html: $(STAMP) $(MATHJAX)
 	$(PY) -m repswitch.notebooks book --out $(EXEC)
+
+# The built book in headless Chromium (tools/book_check.py): on every page, maths rendered, nothing
+# wider than the content area, images loaded, internal links and anchors resolved, no console
+# error; screenshots of each page in book/_build/screens/.  Run after `make reproduce` (or
+# `make book-html`); needs Chromium, chromedriver and selenium (`make browser` installs them).
+book-check: $(STAMP)
+	$(PY) tools/book_check.py book/_build/html --screens book/_build/screens
+
+# Chromium + chromedriver (Debian packages, apt) and selenium (pinned, tools/browser-requirements.txt).
+browser: $(STAMP)
+	PY=$(PY) tools/install-browser.sh
 
 # MathJax served locally by the book (npm package, cached outside the repository).
 mathjax: $(MATHJAX)

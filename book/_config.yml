@@ -19,6 +19,8 @@ html:
   use_issues_button: false
   use_edit_page_button: false
   home_page_in_navbar: true
+  # an icon of the book's own: without one, browsers ask for /favicon.ico and log a 404
+  favicon: _ext/favicon.svg
 
 launch_buttons:
   notebook_interface: classic
@@ -32,6 +34,10 @@ latex:
     targetname: book.tex
 
 sphinx:
+  # book/_ext/repswitch_book.py: MathJax on every page (the navigation shows maths), figure
+  # captions and anchors from the notebooks' cell metadata, the book's stylesheet.
+  local_extensions:
+    repswitch_book: _ext
   config:
     # MathJax 3 served from the book itself (npm package `mathjax`, unpacked by `make mathjax`
     # into book/executed/_static/mathjax, copied by Sphinx to _build/html/_static/mathjax).
@@ -41,3 +47,10 @@ sphinx:
     intersphinx_mapping: {}
     suppress_warnings: ["mystnb.unknown_mime_type"]
     nb_merge_streams: true
+    # Markdown the notebooks display (display(Markdown(table))) is parsed as MyST, whose tables
+    # and maths CommonMark (the default) does not know: the tables of notebooks 07 and 09.
+    nb_render_markdown_format: myst
+    # The theme's colour mode for a first visit: without it, pydata-sphinx-theme 0.17 logs a
+    # console error ("Got invalid theme mode") on every page until the reader picks one.
+    html_context:
+      default_mode: light

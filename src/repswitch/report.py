@@ -3,11 +3,19 @@
 Each notebook's last cell calls :func:`write_results`; ``make reproduce`` then calls
 :func:`write_pages`, which collects every ``book/executed/*.json`` into
 
-* ``report.md``: one row per claim of the paper (quantity, paper, ours, difference,
-  status ✓/≈/✗, where it is shown) and one row per setting the paper does not give;
+* ``report.md``: a compact table, one row per claim of the paper (status ✓/≈/✗, claim, paper,
+  ours, a link to the figure or cell of the notebook that shows it), the detail of each claim
+  (difference, note, where) folded below it, the same for the results beyond the paper, the
+  settings the paper does not give (folded per notebook) and the parameters of each notebook;
+* ``summary.md``: the reproduction score and the results beyond the paper, included by the
+  book's landing page (``book/intro.md``);
 * ``status.md``: package versions, per-notebook wall time, the performance goals;
 * ``_toc.yml``: the table of contents of the notebooks present (slots of notebooks
   not written yet get a placeholder page, so the book builds whether they exist or not).
+
+The links to the evidence come from the notebooks' cell metadata (``repswitch: figures:``
+entries and cell labels, each listing the claim ids it shows; see ``book/_ext/repswitch_book.py``,
+which turns the same metadata into the figures' captions and anchors).
 
 Only the standard library is used here (no numpy needed to build the report).
 """
@@ -23,7 +31,8 @@ from importlib import metadata
 from pathlib import Path
 
 __all__ = ["STATUSES", "claim", "extension", "setting", "write_results", "load_results", "report_markdown",
-           "status_markdown", "toc_yaml", "write_pages", "fill_build_time", "build_sentence", "SLOTS"]
+           "status_markdown", "toc_yaml", "write_pages", "fill_build_time", "build_sentence", "SLOTS",
+           "evidence_anchors", "score", "score_sentence", "summary_markdown"]
 
 STATUSES = ("✓", "≈", "✗")
 #: The book's notebook slots (issue 3: 01-05; issue 4: 06, 08; issue 5: 07).
@@ -135,48 +144,181 @@ def _where(where: str, pages: set) -> str:
     return _cell(where)
 
 
-def report_markdown(results: list[dict], pages: set | None = None) -> str:
-    """The reproduction report page (MyST Markdown) from the notebooks' results."""
-    pages = set(pages if pages is not None else (r["notebook"] for r in results))
+def _role_text(text) -> str:
+    """Text safe inside a role's explicit title (``{ref}`text <label>```)."""
+    return str(text).replace("`", "'").replace("<", "‹").replace(">", "›")
+
+
+def evidence_anchors(directory) -> dict[str, dict[str, tuple[str, str]]]:
+    """Where each claim is shown: ``{notebook: {claim id: (label, link text)}}``.
+
+    Read from the ``repswitch`` metadata of the code cells of the executed notebooks in
+    ``directory`` (``NN_name.ipynb``): every ``figures`` entry and the cell's own ``label`` list
+    the claim ids they show.  The book's extension (``book/_ext/repswitch_book.py``) makes each
+    of those labels an anchor (the figure, or the cell when the figure was not drawn), so a link
+    to it always resolves.  Malformed metadata is skipped here (the book build warns about it).
+    """
+    out: dict[str, dict[str, tuple[str, str]]] = {}
+    for path in sorted(Path(directory).glob("[0-9][0-9]_*.ipynb")):
+        try:
+            cells = json.loads(path.read_text(encoding="utf-8")).get("cells", [])
+        except (OSError, json.JSONDecodeError, AttributeError):
+            continue
+        found: dict[str, tuple[str, str]] = {}
+        for cell in cells:
+            meta = cell.get("metadata", {}).get("repswitch") if isinstance(cell, dict) else None
+            if not isinstance(meta, dict):
+                continue
+            figures = meta.get("figures") if isinstance(meta.get("figures"), list) else []
+            for entry in [f for f in figures if isinstance(f, dict)] + [meta]:
+                label, short, claims = entry.get("label"), entry.get("short"), entry.get("claims", [])
+                if isinstance(label, str) and isinstance(short, str) and isinstance(claims, list):
+                    for c in claims:
+                        found.setdefault(str(c), (label, f"{path.stem[:2]} · {short}"))
+        out[path.stem] = found
+    return out
+
+
+def _shown_in(row: dict, notebook: str, pages: set, anchors: dict) -> str:
+    """The link to the evidence of a row: its figure or cell when known, else its notebook page."""
+    label = anchors.get(notebook, {}).get(str(row.get("id", "")))
+    if label is not None and notebook in pages:
+        return f"{{ref}}`{_role_text(label[1])} <{label[0]}>`"
+    return _where(row.get("where", ""), pages)
+
+
+def _status_link(row: dict, prefix: str) -> str:
+    return f"{{ref}}`{row.get('status', '')} <{prefix}-{_slug(row.get('id', ''))}>`"
+
+
+def _slug(text) -> str:
+    import re
+
+    return re.sub(r"[^a-z0-9]+", "-", str(text).lower()).strip("-") or "row"
+
+
+def score(results: list[dict]) -> dict:
+    """Counts of the paper's claims (``claims``) and of the goals beyond it (``extensions``) by status."""
     claims = [c for r in results for c in r.get("claims", [])]
-    counts = {s: sum(c.get("status") == s for c in claims) for s in STATUSES}
-    lines = ["# Reproduction report", "",
-             "Generated by `repswitch.report` from the results JSON written by the last cell of each "
-             "executed notebook (`book/executed/*.json`); one row per claim of the paper. "
-             "Status: ✓ reproduced within the stated tolerance, ≈ reproduced qualitatively or with a "
-             "documented difference, ✗ not reproduced.", "",
-             f"**{len(claims)} claims**: {counts['✓']} ✓, {counts['≈']} ≈, {counts['✗']} ✗ "
-             f"(from {len(results)} notebook(s)).", "",
-             "## Claims", "",
-             "| id | quantity | paper | ours | difference | status | where | note |",
-             "|---|---|---|---|---|---|---|---|"]
-    for c in claims:
-        lines.append("| " + " | ".join([_cell(c.get("id", "")), _cell(c.get("quantity", "")), _cell(c.get("paper", "")),
-                                         _cell(c.get("ours", "")), _cell(c.get("difference", "")),
-                                         _cell(c.get("status", "")), _where(c.get("where", ""), pages),
-                                         _cell(c.get("note", ""))]) + " |")
     ext = [e for r in results for e in r.get("extensions", [])]
+    return {"claims": len(claims), **{s: sum(c.get("status") == s for c in claims) for s in STATUSES},
+            "extensions": len(ext),
+            "extensions_by_status": {s: sum(e.get("status") == s for e in ext) for s in STATUSES}}
+
+
+def score_sentence(results: list[dict]) -> str:
+    """``"30 claims: 26 reproduced, 4 with a documented difference, 0 not reproduced"``."""
+    n = score(results)
+    return (f"{n['claims']} claim{'s' if n['claims'] != 1 else ''}: {n['✓']} reproduced, "
+            f"{n['≈']} with a documented difference, {n['✗']} not reproduced")
+
+
+def _details(rows: list[tuple[dict, str]], prefix: str, fields: list[tuple[str, str]], pages: set,
+             anchors: dict) -> list[str]:
+    """One folded block per row: its full record (the table above keeps only what is read at a glance)."""
+    lines = []
+    for row, notebook in rows:
+        title = f"{row.get('status', '')} `{row.get('id', '')}` · {_cell(row.get('quantity', ''))}"
+        lines += [f"::::{{dropdown}} {title}", f":name: {prefix}-{_slug(row.get('id', ''))}",
+                  ":class-container: repswitch-detail", ""]
+        lines += [f"- **{name}:** {_cell(row.get(key, '')) or '—'}" for key, name in fields]
+        shown = anchors.get(notebook, {}).get(str(row.get("id", "")))
+        where = _cell(row.get("where", "")) or "—"
+        if shown is not None and notebook in pages:
+            where += f" — shown in {{ref}}`{_role_text(shown[1])} <{shown[0]}>`"
+        lines += [f"- **where:** {where}", "::::", ""]
+    return lines
+
+
+def report_markdown(results: list[dict], pages: set | None = None, anchors: dict | None = None) -> str:
+    """The reproduction report page (MyST Markdown) from the notebooks' results.
+
+    ``anchors`` (:func:`evidence_anchors`) links each claim to the figure or cell that shows it;
+    without it (or for a claim it does not list) the link goes to the notebook's page.
+    """
+    pages = set(pages if pages is not None else (r["notebook"] for r in results))
+    anchors = anchors or {}
+    claims = [(c, r["notebook"]) for r in results for c in r.get("claims", [])]
+    n = score(results)
+    # no right-hand "Contents" column on this page: the claim tables get the full width
+    # (book/_ext/static/repswitch.css); the sections are listed under the title instead
+    lines = ["---", "html_theme.sidebar_secondary.remove: true", "---", "", "# Reproduction report", "",
+             "Generated by `repswitch.report` from the results JSON written by the last cell of each "
+             "executed notebook (`book/executed/*.json`); one row per claim of the paper.", "",
+             f"**{n['claims']} claims**: {n['✓']} ✓, {n['≈']} ≈, {n['✗']} ✗ "
+             f"(from {len(results)} notebook(s)).", "",
+             "Status: ✓ reproduced within the stated tolerance, ≈ reproduced qualitatively or with a "
+             "documented difference, ✗ not reproduced. *Shown in* links to the figure or cell of the notebook "
+             "that shows the number; a claim's status links to its details (difference, note, where it is "
+             "measured) in {ref}`the claims in detail <report-claim-details>`.", "",
+             "On this page: {ref}`claims of the paper <report-claims>`"
+             + (" · {ref}`beyond the paper <report-extensions>`" if any(r.get("extensions") for r in results) else "")
+             + " · {ref}`claims in detail <report-claim-details>` · {ref}`settings the paper does not give "
+             "<report-settings>` · {ref}`parameters <report-parameters>`.", "",
+             "(report-claims)=", "## Claims of the paper", "",
+             ":::{container} repswitch-claims", "",
+             "| | claim | paper | ours | shown in |", "|:-:|---|---|---|---|"]
+    for c, nb in claims:
+        lines.append("| " + " | ".join([_status_link(c, "claim"), _cell(c.get("quantity", "")),
+                                         _cell(c.get("paper", "")), _cell(c.get("ours", "")),
+                                         _shown_in(c, nb, pages, anchors)]) + " |")
+    lines += ["", ":::", ""]
+    ext = [(e, r["notebook"]) for r in results for e in r.get("extensions", [])]
     if ext:
-        lines += ["", "## Beyond the paper (extensions, not claims of the paper)", "",
+        lines += ["(report-extensions)=", "## Beyond the paper (extensions, not claims of the paper)", "",
                   "Goals this repository sets itself where the paper stops (real breathing, pushes that are "
                   "released); ✓ goal met, ≈ nearly, ✗ missed. Not counted in the claims above.", "",
-                  "| id | quantity | goal | ours | status | where | note |", "|---|---|---|---|---|---|---|"]
-        for e in ext:
-            lines.append("| " + " | ".join([_cell(e.get("id", "")), _cell(e.get("quantity", "")),
+                  ":::{container} repswitch-claims", "",
+                  "| | quantity | goal | ours | shown in |", "|:-:|---|---|---|---|"]
+        for e, nb in ext:
+            lines.append("| " + " | ".join([_status_link(e, "extension"), _cell(e.get("quantity", "")),
                                              _cell(e.get("goal", "")), _cell(e.get("ours", "")),
-                                             _cell(e.get("status", "")), _where(e.get("where", ""), pages),
-                                             _cell(e.get("note", ""))]) + " |")
-    lines += ["", "## Settings the paper does not give", "",
-              "| setting | value chosen | why | notebook |", "|---|---|---|---|"]
+                                             _shown_in(e, nb, pages, anchors)]) + " |")
+        lines += ["", ":::", ""]
+    lines += ["(report-claim-details)=", "## The claims in detail", "",
+              "One folded block per claim, in the order of the table: everything its notebook recorded.", ""]
+    lines += _details(claims, "claim", [("paper", "paper"), ("ours", "ours"), ("difference", "difference"),
+                                        ("note", "note")], pages, anchors)
+    if ext:
+        lines += ["### Beyond the paper", ""]
+        lines += _details(ext, "extension", [("goal", "goal"), ("ours", "ours"), ("note", "note")], pages, anchors)
+    lines += ["(report-settings)=", "## Settings the paper does not give", "",
+              "The values chosen where the paper is silent, and why; one folded block per notebook.", ""]
     for r in results:
-        for s in r.get("unspecified_settings", []):
-            lines.append("| " + " | ".join([_cell(s.get("setting", "")), _cell(s.get("value", "")),
-                                             _cell(s.get("why", "")), _where(r["notebook"], pages)]) + " |")
-    lines += ["", "## Parameters of the executed notebooks", ""]
+        rows = r.get("unspecified_settings", [])
+        if not rows:
+            continue
+        lines += [f"::::{{dropdown}} {_cell(r['notebook'])}: {len(rows)} setting{'s' if len(rows) != 1 else ''}",
+                  ":class-container: repswitch-detail", "", f"Notebook: {_where(r['notebook'], pages)}", "",
+                  "| setting | value chosen | why |", "|---|---|---|"]
+        lines += ["| " + " | ".join([_cell(s.get("setting", "")), _cell(s.get("value", "")), _cell(s.get("why", ""))])
+                  + " |" for s in rows]
+        lines += ["", "::::", ""]
+    lines += ["(report-parameters)=", "## Parameters of the executed notebooks", ""]
     for r in results:
         params = ", ".join(f"`{k} = {json.dumps(v, ensure_ascii=False)}`" for k, v in r.get("parameters", {}).items())
         lines.append(f"- {_where(r['notebook'], pages)}: {params}")
     return "\n".join(lines) + "\n"
+
+
+def summary_markdown(results: list[dict], pages: set | None = None) -> str:
+    """The landing page's summary, included by ``book/intro.md``: the reproduction score, computed
+    from the report's claims, then (after a ``% beyond`` line, where the page includes the rest)
+    the goals beyond the paper, from its extensions."""
+    pages = set(pages if pages is not None else (r["notebook"] for r in results))
+    n = score(results)
+    lines = [f"**Reproduced: {score_sentence(results)}**, each linked to the figure or cell that shows "
+             "it in the {doc}`reproduction report </executed/report>`.", "", "% beyond", ""]
+    beyond = sorted({r["notebook"] for r in results if r.get("extensions")})
+    if n["extensions"]:
+        by = n["extensions_by_status"]
+        links = ", ".join(f"{{doc}}`notebook {nb[:2]} </executed/{nb}>`" for nb in beyond if nb in pages)
+        lines += [f"{n['extensions']} goal{'s' if n['extensions'] != 1 else ''} this repository sets itself "
+                  f"beyond the paper ({links}): **{by['✓']} met, {by['≈']} nearly, {by['✗']} missed** "
+                  "({ref}`table <report-extensions>`).", ""]
+    else:
+        lines += ["No notebook with results beyond the paper was executed for this build.", ""]
+    return "\n".join(lines)
 
 
 def _versions() -> list[tuple[str, str]]:
@@ -295,7 +437,8 @@ def _mathjax_note(out: Path) -> str:
 
 
 def write_pages(out: Path, build_seconds: float | None = None, notebook_dir: Path | None = None) -> list[str]:
-    """Write ``report.md``, ``status.md``, placeholders and ``_toc.yml`` into ``out``; return the pages."""
+    """Write ``report.md``, ``summary.md``, ``status.md``, placeholders and ``_toc.yml`` into ``out``;
+    return the pages."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     root = Path(__file__).resolve().parents[2]
@@ -322,7 +465,9 @@ def write_pages(out: Path, build_seconds: float | None = None, notebook_dir: Pat
         (out / f"{page}.md").write_text(text, encoding="utf-8")
         pages.append(page)
     results = [r for r in load_results(out) if r["notebook"] in pages]  # no stale JSON of removed notebooks
-    (out / "report.md").write_text(report_markdown(results, set(pages)), encoding="utf-8")
+    anchors = evidence_anchors(out)
+    (out / "report.md").write_text(report_markdown(results, set(pages), anchors), encoding="utf-8")
+    (out / "summary.md").write_text(summary_markdown(results, set(pages)), encoding="utf-8")
     timings_path = out / TIMINGS
     timings = json.loads(timings_path.read_text()) if timings_path.exists() else {}
     build = None  # the build time of this build is filled into the HTML afterwards (fill_build_time)

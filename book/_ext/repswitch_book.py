@@ -1,0 +1,207 @@
+"""Sphinx extension of the repswitch book (loaded by ``book/_config.yml``, ``sphinx: local_extensions``).
+
+What it does to the book, and why:
+
+* **MathJax on every page.** Sphinx loads MathJax only on pages that contain maths; the
+  navigation (left sidebar, previous / next links) shows the notebooks' titles, some of which
+  contain maths (``02 — Stability of the PRC loop for $\\delta \\in (-1, 1)$``), so pages
+  without maths of their own (the report, the status page, the index) would show raw TeX
+  there.  The HTML assets policy is set to ``"always"``.
+* **Figure captions and anchors from the notebooks' cell metadata.**  A code cell may carry::
+
+      ---
+      repswitch:
+        figures:                      # one entry per image the cell outputs, in order
+        - label: nb01-fig2            # Sphinx label (unique in the book), the figure's anchor
+          paper: Fig. 2               # the paper's figure it reproduces, or null (none)
+          short: Fig. 2               # link text used by the reproduction report
+          caption: What it shows ($\\delta$ maths allowed).
+          claims: [fig2-one-period]   # report claims whose evidence is this figure
+        label: nb01-law10             # (optional) anchor of the cell itself ...
+        short: law (10) vs state space
+        claims: [law10-vs-ss]         # ... for claims shown by its printed output
+      ---
+
+  Each image output is wrapped in a figure with that caption (starting with the paper's
+  figure it reproduces), an ``alt`` text, and the label.  A label whose image is absent (fast
+  parameters draw no figures) becomes an anchor at the cell, so that links to it still
+  resolve.  An image output without a caption, and malformed metadata, are build warnings
+  (the book is built with ``-W``), so every figure of the book has a caption.
+  ``repswitch.report`` reads the same metadata to link each claim to its evidence.
+* **No figure numbers of the book's own.**  The captions name the paper's figure they reproduce
+  ("Reproduces the paper's Fig. 2."); a second numbering ("Fig. 1" for it) would only confuse.
+  ``sphinx_jupyterbook_latex`` forces ``numfig = True`` when the configuration is read, so it is
+  switched off again here, later.
+* **Each script once.**  sphinx-thebe and sphinx-togglebutton add inline configuration scripts
+  (no file) once the builder exists; Sphinx keeps each twice (as file ``None`` and as file
+  ``""``, so its own de-duplication misses them), and the second ``const THEBE_JS_URL = ...`` is
+  a JavaScript error on every page.  The page's script and stylesheet lists are de-duplicated.
+* **The book's stylesheet and script** ``static/repswitch.css`` (long code lines wrap, compact
+  report tables, captions, the landing page's summary box) and ``static/repswitch.js`` (a link
+  to a folded block opens it).  They are not kept in ``book/_static``: once that folder exists,
+  jupyter-book adds every ``.js`` file of the static paths as a script of every page, which
+  would load each of MathJax's component files (served from ``executed/_static/mathjax``).
+"""
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+from docutils import nodes
+from sphinx.transforms import SphinxTransform
+from sphinx.util import logging
+
+logger = logging.getLogger(__name__)
+
+STATIC = Path(__file__).resolve().parent / "static"
+LABEL = re.compile(r"^[a-z0-9][a-z0-9-]*$")
+FIGURE_KEYS = {"label", "paper", "short", "caption", "claims"}
+CELL_KEYS = {"figures", "label", "short", "claims"}
+_MATH = re.compile(r"(?<!\\)\$(.+?)(?<!\\)\$")
+
+
+def caption_nodes(text: str) -> list[nodes.Node]:
+    """Plain text with inline ``$...$`` maths -> docutils nodes (``\\$`` is a literal dollar)."""
+    out, pos = [], 0
+    for m in _MATH.finditer(text):
+        if m.start() > pos:
+            out.append(nodes.Text(text[pos:m.start()].replace("\\$", "$")))
+        out.append(nodes.math(m.group(1), m.group(1)))
+        pos = m.end()
+    if pos < len(text):
+        out.append(nodes.Text(text[pos:].replace("\\$", "$")))
+    return out
+
+
+def plain(text: str) -> str:
+    """The caption as plain text (``alt`` of the image): maths delimiters and backslashes dropped."""
+    text = _MATH.sub(lambda m: m.group(1), text)
+    text = re.sub(r"\\([A-Za-z]+)", r"\1", text).replace("{", "").replace("}", "").replace("\\$", "$")
+    return re.sub(r"\s+", " ", text).strip()
+
+
+def paper_phrase(paper) -> str:
+    return f"Reproduces the paper's {paper}." if paper else "Not a figure of the paper."
+
+
+def _problems(meta) -> list[str]:
+    """What is wrong with a cell's ``repswitch`` metadata (empty when it is well formed)."""
+    if not isinstance(meta, dict):
+        return ["metadata 'repswitch' must be a mapping"]
+    bad = [f"unknown key {k!r} (allowed: {sorted(CELL_KEYS)})" for k in meta if k not in CELL_KEYS]
+    entries = meta.get("figures", [])
+    if not isinstance(entries, list):
+        return bad + ["'figures' must be a list"]
+    for i, fig in enumerate(entries):
+        if not isinstance(fig, dict):
+            bad.append(f"figures[{i}] must be a mapping")
+            continue
+        bad += [f"figures[{i}]: unknown key {k!r} (allowed: {sorted(FIGURE_KEYS)})"
+                for k in fig if k not in FIGURE_KEYS]
+        for key in ("label", "caption", "short"):
+            if not isinstance(fig.get(key), str) or not fig.get(key).strip():
+                bad.append(f"figures[{i}]: {key!r} is required (a non-empty string)")
+        if "paper" not in fig:
+            bad.append(f"figures[{i}]: 'paper' is required (the paper's figure it reproduces, or null)")
+    labelled = [f for f in entries if isinstance(f, dict)] + ([meta] if "label" in meta or "claims" in meta else [])
+    for entry in labelled:
+        label = entry.get("label")
+        if not isinstance(label, str) or not LABEL.match(label):
+            bad.append(f"label {label!r} must be lowercase letters, digits and '-'")
+        claims = entry.get("claims", [])
+        if not isinstance(claims, list) or not all(isinstance(c, str) for c in claims):
+            bad.append(f"{label}: 'claims' must be a list of claim ids")
+    if ("label" in meta) != ("short" in meta):
+        bad.append("a cell 'label' needs a 'short' link text, and the other way round")
+    return bad
+
+
+def _is_image_bundle(node) -> bool:
+    return (isinstance(node, nodes.container) and node.get("nb_element") == "mime_bundle"
+            and any(str(c.get("mime_type", "")).startswith("image/") for c in node.children))
+
+
+class NotebookFigures(SphinxTransform):
+    """Captions, labels and ``alt`` texts for the notebooks' figures (before the labels are collected)."""
+
+    default_priority = 500          # after myst-nb built the cells, before ``doctree-read`` (880)
+
+    def _target(self, label: str) -> nodes.target:
+        target = nodes.target("", "", names=[label])
+        self.document.note_explicit_target(target, target)
+        return target
+
+    def apply(self, **kwargs) -> None:
+        for cell in list(self.document.findall(nodes.container)):
+            if cell.get("nb_element") != "cell_code":
+                continue
+            where = f"{self.env.docname}, cell {cell.get('cell_index')}"
+            images = [b for b in cell.findall(nodes.container) if _is_image_bundle(b)]
+            meta = (cell.get("cell_metadata") or {}).get("repswitch")
+            if meta is None:
+                if images:
+                    logger.warning(f"{where}: {len(images)} figure(s) without a caption: add 'repswitch: figures:' "
+                                   "to the cell's metadata (book/_ext/repswitch_book.py)", location=cell)
+                continue
+            problems = _problems(meta)
+            if problems:
+                for p in problems:
+                    logger.warning(f"{where}: {p}", location=cell)
+                continue
+            entries = meta.get("figures", [])
+            if len(images) > len(entries):
+                logger.warning(f"{where}: {len(images)} figures but {len(entries)} caption(s) in 'repswitch: figures:'",
+                               location=cell)
+            anchors = [self._target(meta["label"])] if "label" in meta else []
+            for k, entry in enumerate(entries):
+                if k >= len(images):                 # not drawn (fast parameters): anchor the cell instead
+                    anchors.append(self._target(entry["label"]))
+                    continue
+                bundle = images[k]
+                figure = nodes.figure(classes=["repswitch-figure"])
+                figure["names"].append(entry["label"])
+                self.document.note_explicit_target(figure, figure)
+                bundle.replace_self(figure)
+                figure += bundle
+                caption = nodes.caption("", "", nodes.strong("", paper_phrase(entry.get("paper"))), nodes.Text(" "),
+                                        *caption_nodes(entry["caption"].strip()))
+                figure += caption
+                alt = f"{paper_phrase(entry.get('paper'))} {plain(entry['caption'])}"
+                for image in bundle.findall(nodes.image):
+                    image["alt"] = alt
+            for target in reversed(anchors):
+                cell.insert(0, target)
+
+
+def _add_static_path(app) -> None:
+    if str(STATIC) not in app.config.html_static_path:
+        app.config.html_static_path.append(str(STATIC))
+
+
+def _unique_assets(app, pagename, templatename, context, doctree) -> None:
+    """Drop repeated scripts and stylesheets (same file or inline body, same attributes)."""
+    for key in ("script_files", "css_files"):
+        seen, unique = set(), []
+        for asset in context.get(key) or []:
+            ident = (str(getattr(asset, "filename", asset) or ""),
+                     tuple(sorted((getattr(asset, "attributes", None) or {}).items())))
+            if ident not in seen:
+                seen.add(ident)
+                unique.append(asset)
+        if key in context:
+            context[key] = unique
+
+
+def _no_figure_numbers(app, config) -> None:
+    config.numfig = False
+
+
+def setup(app):
+    app.set_html_assets_policy("always")
+    app.connect("config-inited", _no_figure_numbers, priority=900)   # after sphinx_jupyterbook_latex (500)
+    app.connect("builder-inited", _add_static_path)
+    app.add_css_file("repswitch.css")
+    app.add_js_file("repswitch.js")
+    app.connect("html-page-context", _unique_assets, priority=900)   # after every extension added its own
+    app.add_transform(NotebookFigures)
+    return {"version": "1", "parallel_read_safe": True, "parallel_write_safe": True}
