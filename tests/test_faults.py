@@ -260,3 +260,52 @@ def test_data_files_the_manifest_does_not_list_are_reported(tmp_path):
     assert check_manifest(d) == ["extra.csv", "extra.json", "fig13b_feedback.csv", "fig13b_feedback.json"]
     (d / "open_loop_human.json").unlink()
     assert check_manifest(d)[0] == "open_loop_human.json"  # listed but missing
+
+
+# ------------------------------------------------------------------ 4. sizes checked up front
+def test_detector_noise_level_is_the_direct_convolution_and_scales_to_long_periods():
+    from repswitch.switching import detector_noise_level
+
+    for N in (7, 15, 125):
+        prc = RepetitiveController(endoscope_axis(), N, paper_q())
+        lags = detector_window(N, prc.model.d)
+        w = np.zeros(lags[-1] + 1)
+        w[lags] = 1.0
+        s = np.zeros(N + prc.q.m + 1)
+        s[0] = 1.0
+        s[N - prc.q.m:] -= prc.q.causal_taps
+        assert detector_noise_level(prc) == pytest.approx(np.linalg.norm(np.convolve(w, s)), rel=1e-13)
+    big = RepetitiveController(endoscope_axis(), 2_000_000, paper_q())   # O(N^2) before: hours
+    assert np.isfinite(detector_noise_level(big))
+
+
+def test_a_period_longer_than_the_run_is_refused():
+    prc = RepetitiveController(endoscope_axis(), 200, paper_q())
+    with pytest.raises(ValueError, match=r"N = 200 must be smaller than the run's 200 samples"):
+        simulate_signals("feedback", prc, np.zeros(200), np.ones(200), k_on=0)
+
+
+def test_cli_simulate_refuses_n_beyond_the_run_before_allocating(tmp_path, capsys):
+    with pytest.raises(SystemExit) as info:
+        main(["simulate", "--N", "10000000", "--out", str(tmp_path / "o.csv")])
+    err = capsys.readouterr().err
+    assert info.value.code == 2 and "--N must be smaller than the run's 2501 samples" in err
+    assert not (tmp_path / "o.csv").exists()
+
+
+@pytest.mark.parametrize("backend", ["kyp", "first-order", "cvxpy"])
+def test_c_zero_leaves_the_integrator_and_is_not_certified_by_any_backend(backend):
+    modes = loop_polytope(15, 0.0)
+    result = make_test(modes, "quadratic", backend)(-0.325, 0.3)
+    assert result.verdict == NOT_CERTIFIED and not result.certified
+    assert "spectral radius 1" in result.message
+
+
+def test_kyp_with_an_unstable_nominal_loop_certifies_nothing():
+    """An interval away from delta = 0 whose ends are stable, around a nominal loop that is not:
+    the multiplier test (built around delta = 0) must not answer."""
+    modes = loop_polytope(15, 4.0)
+    result = make_test(modes, "quadratic", "kyp")
+    result.nominal_radius = 1.0                     # as if mode 1 at delta = 0 were marginal
+    out = result(-0.1, 0.1)
+    assert out.verdict != CERTIFIED and "built around mode 1 at delta = 0" in out.message

@@ -313,6 +313,9 @@ def simulate_signals(scheme: str, prc: RepetitiveController, r, d, *, Ts: float 
             or not np.all(np.isfinite(r_sig)):
         raise ValueError(f"r and d must be finite 1-D arrays of the same length, got shapes {r_sig.shape}, "
                          f"{d_sig.shape}")
+    if prc.N >= d_sig.size:
+        raise ValueError(f"N = {prc.N} must be smaller than the run's {d_sig.size} samples: the PRC would never "
+                         "repeat a period; lengthen the run or lower N")
     dn = d_sig if noise is None else d_sig + np.asarray(noise, dtype=float)
     delta_arr = np.asarray(delta, dtype=float)
     if delta_arr.ndim > 1 or delta_arr.size == 0:

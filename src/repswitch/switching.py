@@ -29,6 +29,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.signal import fftconvolve
 
 from ._validate import check_positive
 from .difference import DifferenceEquation
@@ -90,7 +91,7 @@ def detector_noise_level(prc: RepetitiveController, noise_std: float = DEFAULT_N
     s = np.zeros(prc.N + prc.q.m + 1)
     s[0] = 1.0
     s[prc.N - prc.q.m:] -= prc.q.causal_taps
-    return float(noise_std * np.linalg.norm(np.convolve(w, s)))
+    return float(noise_std * np.linalg.norm(fftconvolve(w, s)))   # O(N log N): N may be large
 
 
 def default_sigma(prc: RepetitiveController, noise_std: float = DEFAULT_NOISE_STD,

@@ -1,9 +1,9 @@
 """``repswitch simulate``: run one scheme of the paper on a named scenario and write a CSV."""
 from __future__ import annotations
 
-
 import numpy as np
 
+from .._validate import check_int
 from ..filters import paper_q, unit_q
 from ..plants import endoscope_axis
 from ..prc import RepetitiveController
@@ -38,7 +38,12 @@ def run(args) -> int:
     check_output_path(args.out, "--out")              # before any computation
     changes = {} if args.noise_std is None else {"noise_std": args.noise_std}
     scenario = get_scenario(args.scenario, **changes)
-    N = scenario.N if args.N is None else args.N
+    N = scenario.N if args.N is None else check_int(args.N, "--N", minimum=1)
+    samples = int(round(scenario.duration / scenario.Ts)) + 1
+    if N >= samples:   # checked before the PRC's memory of N samples is allocated
+        raise ValueError(f"--N must be smaller than the run's {samples} samples (scenario {args.scenario}: "
+                         f"{scenario.duration:g} s at Ts = {scenario.Ts:g} s), got {N}: the PRC would never "
+                         "repeat a period")
     prc = RepetitiveController(endoscope_axis(scenario.Ts), N, paper_q() if args.q == "paper" else unit_q())
     sigma = default_sigma(prc) if args.sigma is None else args.sigma
     law = SwitchingLaw(sigma, args.hold)

@@ -47,7 +47,8 @@ import numpy as np
 import scipy.linalg
 
 from .._validate import check_int
-from .certificate import CERTIFIED, INCONCLUSIVE, NOT_CERTIFIED, LyapunovResult, recheck
+from .certificate import (CERTIFIED, INCONCLUSIVE, NOT_CERTIFIED, SPECTRAL_TOL, LyapunovResult, recheck, unstable_vertex,
+                          unstable_vertex_message)
 from .conditions import vertex_conditions
 from .lmi import DEFAULT_MARGIN, check_margin, prepared_modes
 from .polytope import AffineModes, check_interval
@@ -195,7 +196,10 @@ class MultiplierTest:
         self.lft = loop_lft(self.modes)
         self.frequencies = frequency_grid(self.lft.A, 12 * self.modes.n if points is None else points)
         self._last_eta = None
-        self._build(self.lft.frequency_response(self.frequencies))
+        # the LFT is closed around delta = 0 in mode 1: its frequency response needs that loop stable
+        self.nominal_radius = float(np.max(np.abs(np.linalg.eigvals(self.lft.A))))
+        if self.nominal_radius < 1.0 - SPECTRAL_TOL:
+            self._build(self.lft.frequency_response(self.frequencies))
 
     def _build(self, G):
         basis, k = _symmetric_basis(4)
@@ -305,6 +309,16 @@ class MultiplierTest:
         lo, hi = check_interval(delta_min, delta_max)
         start = time.perf_counter()
         name = f"kyp/{self.solver}"
+        bad = unstable_vertex(self.modes, lo, hi)
+        if bad is not None:
+            return LyapunovResult(NOT_CERTIFIED, self.margin, None, None, name, "unstable_vertex", [],
+                                  time.perf_counter() - start, (lo, hi), unstable_vertex_message(bad), 0)
+        if not self.nominal_radius < 1.0 - SPECTRAL_TOL:
+            return LyapunovResult(INCONCLUSIVE, self.margin, None, None, name, "unstable_nominal", [],
+                                  time.perf_counter() - start, (lo, hi),
+                                  message=f"the multiplier test is built around mode 1 at delta = 0, whose loop "
+                                  f"has spectral radius {self.nominal_radius:.12g} >= 1 - {SPECTRAL_TOL:.1e}: "
+                                  "nothing is certified (use the first-order or cvxpy backend)")
         status, gamma = self._multiplier(lo, hi)
         if status.startswith("solver_error"):
             return LyapunovResult(INCONCLUSIVE, self.margin, None, None, name, status, [],

@@ -1,0 +1,67 @@
+"""Issue 10, item 7: a robustness request is sized before any work (repswitch.robustness.budget)."""
+from __future__ import annotations
+
+import pytest
+
+from repswitch.robustness.budget import (COSTS, MAX_SECONDS, check_budget, endoscope_loop_states, estimate,
+                                         max_bytes)
+from repswitch.robustness.polytope import loop_polytope
+
+
+@pytest.mark.parametrize("N", [7, 15, 31])
+@pytest.mark.parametrize("gain_at", ["input", "output"])
+def test_state_count_is_that_of_the_loop_built(N, gain_at):
+    assert endoscope_loop_states(N) == loop_polytope(N, 4.0, gain_at=gain_at).n
+
+
+@pytest.mark.parametrize("backend", sorted(COSTS))
+def test_estimates_grow_with_the_loop_and_the_switched_test_costs_more(backend):
+    small, big = estimate(40, backend), estimate(400, backend)
+    assert big[0] > 10 * small[0] and big[1] > small[1]
+    assert estimate(100, backend, "switched")[0] > estimate(100, backend)[0]
+
+
+def test_estimates_reproduce_the_measured_reference_points():
+    """The runs the constants come from (module docstring), within the model's rounding."""
+    assert estimate(endoscope_loop_states(125), "kyp", build=False) == pytest.approx((30.0, 0.4e9))
+    assert estimate(endoscope_loop_states(15), "cvxpy", build=False) == pytest.approx((39.0, 1.1e9))
+    assert estimate(endoscope_loop_states(20), "cvxpy", build=False)[0] == pytest.approx(116, rel=0.25)
+    # N = 250 timed out at 15 min on the loaded machine where N = 125 took 78 s (2.6 x the reference)
+    assert 78.0 / 30.0 * estimate(endoscope_loop_states(250), "kyp", build=False)[0] > 900
+    assert estimate(endoscope_loop_states(2000), "kyp")[0] > estimate(endoscope_loop_states(2000), "kyp",
+                                                                    build=False)[0] + 250   # 5 min to build
+
+
+def test_the_paper_settings_are_within_the_limits():
+    for backend in COSTS:
+        seconds, nbytes = check_budget(15, backend)
+        assert seconds < MAX_SECONDS and nbytes < max_bytes()
+    check_budget(125, "kyp")                            # the N = 125 certificate of notebook 08
+
+
+@pytest.mark.parametrize("N, backend, largest", [(2000, "kyp", 424), (125, "cvxpy", 36), (2000, "first-order", 378)])
+def test_a_request_beyond_the_limits_is_refused_with_the_estimate_and_the_largest_N(N, backend, largest):
+    with pytest.raises(ValueError) as info:
+        check_budget(N, backend, max_memory=12e9)
+    msg = str(info.value)
+    assert msg.startswith(f"--N {N}: the quadratic test with the {backend} backend")
+    assert " GB" in msg and "the limits are 60 min and 12 GB" in msg and f"--N <= {largest} " in msg
+    check_budget(largest, backend, max_memory=12e9)     # the largest N it names is accepted
+    with pytest.raises(ValueError):
+        check_budget(largest + 1, backend, max_memory=12e9)
+
+
+def test_many_tests_share_the_time_limit():
+    one, _ = check_budget(125, "kyp")
+    with pytest.raises(ValueError, match=r"--N 125: 200 quadratic tests"):
+        check_budget(125, "kyp", tests=200)
+    assert one * 200 > MAX_SECONDS
+
+
+@pytest.mark.parametrize("kwargs, match", [({"N": 0, "backend": "kyp"}, "N must be >= 1"),
+                                           ({"N": 15, "backend": "scs"}, "backend must be one of"),
+                                           ({"N": 15, "backend": "kyp", "kind": "dwell"}, "kind must be"),
+                                           ({"N": 15, "backend": "kyp", "max_seconds": 0}, "max_seconds must be > 0")])
+def test_bad_arguments_name_the_parameter(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        check_budget(**kwargs)
