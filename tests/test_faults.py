@@ -309,3 +309,38 @@ def test_kyp_with_an_unstable_nominal_loop_certifies_nothing():
     result.nominal_radius = 1.0                     # as if mode 1 at delta = 0 were marginal
     out = result(-0.1, 0.1)
     assert out.verdict != CERTIFIED and "built around mode 1 at delta = 0" in out.message
+
+
+# ------------------------------------------------------------------ 5. the "also" list of issue 10
+def test_save_trace_refuses_columns_of_different_lengths(tmp_path):
+    from repswitch.traces import save_trace
+
+    cols = {"t": np.arange(5) * 0.04, "y_x": np.zeros(4)}
+    with pytest.raises(ValueError, match=r"same length .*'t': 5, 'y_x': 4"):
+        save_trace(tmp_path / "a.csv", cols, {"t": "s", "y_x": "px"}, {})
+    assert not (tmp_path / "a.csv").exists()
+
+
+def test_a_q_of_peak_gain_above_one_warns_with_the_delta_it_still_covers():
+    from repswitch.filters import ZeroPhaseFIR
+
+    with pytest.warns(UserWarning, match=r"peak gain 5 > 1: .*\|delta\| < 0.2,"):
+        RepetitiveController(endoscope_axis(), 15, ZeroPhaseFIR([5.0]))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        RepetitiveController(endoscope_axis(), 15, paper_q())      # peak gain 1 (at DC): silent
+        RepetitiveController(endoscope_axis(), 15, unit_q())
+
+
+@pytest.mark.parametrize("a, order, stable", [([1.0, -1.0], 1, True), ([1.0, -2.0, 1.0], 2, True),
+                                              ([1.0, -1.5, 0.5], 1, True), ([1.0, -(1 + 1e-5)], 0, False),
+                                              ([1.0, -(1 - 1e-5)], 0, True), ([1.0, -0.9], 0, True)])
+def test_integrators_are_exact_factors_not_poles_near_one(a, order, stable):
+    plant = DiscretePlant(b=[0.04], a=a, d=4, Ts=0.04)
+    assert plant.integrator_order() == order and plant.is_stable_or_integral() == stable
+
+
+def test_a_pole_just_outside_one_is_named_by_the_prc():
+    plant = DiscretePlant(b=[0.04], a=[1.0, -(1 + 1e-5)], d=4, Ts=0.04)
+    with pytest.raises(ValueError, match=r"pole\(s\) 1.00001 on or outside the unit circle"):
+        RepetitiveController(plant, 15)

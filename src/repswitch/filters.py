@@ -71,6 +71,18 @@ class ZeroPhaseFIR:
         """``max_w |Q(e^{jw})|`` on a dense grid of ``[0, pi]`` (small-gain bound, §II-A)."""
         return float(np.max(np.abs(self.frequency_response(np.linspace(0, np.pi, n)))))
 
+    def check_peak_gain(self, tol: float = 1e-9) -> None:
+        """Warn when ``max |Q(e^{jw})| > 1``: the PRC's characteristic factor is ``1 + delta Q z^-N``
+        and ``|delta| max |Q| < 1`` (§II-A) then covers less than ``delta in (-1, 1)``."""
+        peak = self.max_gain()
+        if peak > 1.0 + tol:
+            warnings.warn(
+                f"Q has peak gain {peak:.6g} > 1: the sufficient condition |delta| max|Q| < 1 of the PRC "
+                f"(§II-A) holds only for |delta| < {1.0 / peak:.4g}, not for every delta in (-1, 1)",
+                UserWarning,
+                stacklevel=3,
+            )
+
     def check_dc_gain(self, tol: float = 1e-12) -> None:
         """Warn when ``Q(1) != 1``: exact cancellation at ``z = 1`` is then lost."""
         if abs(self.dc_gain - 1.0) > tol:

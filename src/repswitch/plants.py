@@ -95,18 +95,27 @@ class DiscretePlant:
         """All zeros of ``B`` strictly inside the unit circle."""
         return bool(np.all(np.abs(self.zeros) < 1 - tol))
 
-    def integrator_order(self, tol: float = 1e-9) -> int:
-        """Number of poles of ``1/A`` at ``z = 1`` (integral effect)."""
-        return int(np.sum(np.abs(self.poles - 1.0) < np.sqrt(tol)))
+    def integrator_order(self) -> int:
+        """Number of factors ``1 - z^-1`` of ``A`` (poles at ``z = 1``, integral effect).
+
+        Counted exactly, by dividing ``A`` by ``1 - z^-1`` while ``A(1)`` (the sum of its
+        coefficients) vanishes to rounding, not from the roots of ``A``: a pole at
+        ``1 + 1e-5`` is an unstable pole, not an integrator.
+        """
+        a, k = self.a, 0
+        while a.size > 1 and _vanishes_at_one(a):
+            a, k = _divide_by_one_minus_z(a), k + 1
+        return k
 
     def has_integral_effect(self) -> bool:
         """``A(1) = 0``: the plant contains a discrete integrator ``1/(1 - z^-1)``."""
         return self.integrator_order() > 0
 
     def is_stable_or_integral(self, tol: float = 1e-9) -> bool:
-        """Poles strictly inside the unit circle, apart from integrators at ``z = 1``."""
-        p = self.poles
-        p = p[np.abs(p - 1.0) >= np.sqrt(tol)]
+        """Poles strictly inside the unit circle, apart from the integrators at ``z = 1``
+        (:meth:`integrator_order`): the roots of the reduced denominator are checked."""
+        a = self.reduced_denominator()
+        p = np.roots(a) if a.size > 1 else np.array([])
         return bool(np.all(np.abs(p) < 1 - tol))
 
     def reduced_denominator(self) -> np.ndarray:
@@ -196,6 +205,11 @@ class DiscretePlant:
         return self.gain * zinv**self.d * np.polyval(self.b[::-1], zinv) / np.polyval(self.a[::-1], zinv)
 
 
+def _vanishes_at_one(p: np.ndarray) -> bool:
+    """``p(1) = 0`` to rounding (relative to the size of the coefficients)."""
+    return abs(float(np.sum(p))) <= 1e-12 * max(1.0, float(np.abs(p).sum()))
+
+
 def _divide_by_one_minus_z(p: np.ndarray) -> np.ndarray:
     """Exact division of ``p(z^-1)`` by ``1 - z^-1`` (requires ``p(1) = 0``).
 
@@ -203,7 +217,7 @@ def _divide_by_one_minus_z(p: np.ndarray) -> np.ndarray:
     total sum, which must vanish.
     """
     q = np.cumsum(p)
-    if abs(q[-1]) > 1e-12 * max(1.0, np.abs(p).sum()):
+    if not _vanishes_at_one(p):
         raise ValueError(f"polynomial does not vanish at z = 1 (p(1) = {q[-1]:.3g})")
     return q[:-1]
 

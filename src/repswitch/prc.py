@@ -99,9 +99,12 @@ class RepetitiveController:
                 f"{np.round(self.model.zeros, 4).tolist()}; use a ZPETC or FIR approximate inverse"
             )
         if not self.model.is_stable_or_integral():
+            a = self.model.reduced_denominator()
+            bad = [complex(z) for z in (np.roots(a) if a.size > 1 else []) if abs(z) >= 1 - 1e-9]
+            shown = ", ".join(f"{z.real + 0.0:.8g}" if z.imag == 0 else f"{z.real + 0.0:.8g}{z.imag:+.8g}j" for z in bad)
             raise ValueError(
-                "model must be stable or have integral effect (poles inside the unit circle or at "
-                f"z = 1), poles are {np.round(self.model.poles, 4).tolist()}"
+                "model must be stable or have integral effect (poles inside the unit circle or exact "
+                f"factors 1 - z^-1 of A), it has the pole(s) {shown} on or outside the unit circle"
             )
         if self.model.gain != 1.0:
             raise ValueError("model must be the nominal P̂ (gain 1); put delta into the true plant")
@@ -111,6 +114,7 @@ class RepetitiveController:
                 f"P̂^-1 Q z^-N is causal, got N = {N}"
             )
         self.q.check_dc_gain()
+        self.q.check_peak_gain()
 
     # -------------------------------------------------------------- basics
     @property
