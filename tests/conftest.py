@@ -23,3 +23,10 @@ def prc125():
 @pytest.fixture
 def prc_unit125():
     return RepetitiveController(endoscope_axis(), 125, unit_q())
+
+
+# hypothesis (tests/test_properties.py): derandomised, so that every run draws the same examples
+from hypothesis import settings as _hypothesis_settings  # noqa: E402
+
+_hypothesis_settings.register_profile("ci", derandomize=True, deadline=None, print_blob=True)
+_hypothesis_settings.load_profile("ci")

@@ -1,7 +1,7 @@
 """Faults of issue 10: no false certificate, no silently wrong block simulation, no tampered data.
 
-``hypothesis`` is not installed in the venv, so the property tests are seeded loops over
-random draws (each failure message names the draw).
+The seeded loops over random draws here (each failure message names the draw) sweep fixed
+grids; ``tests/test_properties.py`` searches the same properties with ``hypothesis``.
 """
 import json
 import shutil
