@@ -83,8 +83,13 @@ def _read_csv(path: Path):
     """Header and float matrix of a CSV; errors name the row and column."""
     if not path.is_file():
         raise ValueError(f"trace file not found: {path}")
-    with open(path, newline="") as fh:
-        rows = list(csv.reader(fh))
+    try:
+        with open(path, newline="", encoding="utf-8") as fh:
+            rows = list(csv.reader(fh))
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{path}: not a text CSV file (byte {exc.start} is not UTF-8 text)") from None
+    except csv.Error as exc:
+        raise ValueError(f"{path}: not a readable CSV file ({exc})") from None
     if len(rows) < 3:
         raise ValueError(f"{path}: a trace needs a header line and at least two rows")
     header = [h.strip() for h in rows[0]]
