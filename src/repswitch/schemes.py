@@ -32,6 +32,7 @@ import numpy as np
 from ._validate import check_same_ts
 from .blocksim import simulate_blocks
 from .difference import DifferenceEquation, sparse_terms
+from .metrics import window
 from .plants import DiscretePlant
 from .prc import RepetitiveController
 from .scenarios import Scenario
@@ -96,8 +97,8 @@ class SimulationResult:
                                 settings=dict(self.settings))
 
     def window(self, t0: float, t1: float) -> np.ndarray:
-        """Boolean mask of the samples with ``t0 <= t < t1``."""
-        return (self.t >= t0 - 1e-9) & (self.t < t1 - 1e-9)
+        """Boolean mask of the samples with ``t0 <= t < t1`` (:func:`repswitch.metrics.window`)."""
+        return window(self.t, t0, t1)
 
     def peak_error(self, t0: float, t1: float) -> np.ndarray:
         """``max |Yd - R|`` over ``[t0, t1)`` (per run for a batch)."""
