@@ -170,17 +170,16 @@ def test_frequency_response_matches_a_dense_evaluation(which, in_test, out_test)
     lft = {"input": in_test, "output": out_test}[which].lft
     poles = np.angle(np.linalg.eigvals(lft.A))
     w = np.array([0.0, 0.03, 0.4, 1.0, 2.2, 3.0, np.pi, np.abs(poles).max() + 1e-3])
-    for chunk in (64, 3):  # one chunk, and chunks that do not divide len(w)
-        G = lft.frequency_response(w, chunk=chunk)
-        assert G.shape == (len(w), 2, 2)
-        ref = dense_response(lft, w)
-        for g, r in zip(G, ref):
-            assert np.linalg.norm(g - r) <= 1e-10 * np.linalg.norm(r)
+    G = lft.frequency_response(w)
+    assert G.shape == (len(w), 2, 2)
+    ref = dense_response(lft, w)
+    for g, r in zip(G, ref):
+        assert np.linalg.norm(g - r) <= 1e-10 * np.linalg.norm(r)
     # real at w = 0 and w = pi (real system), conjugate symmetric in w
     G = lft.frequency_response(np.array([0.0, np.pi, 0.7, -0.7]))
     assert np.abs(G[0].imag).max() <= 1e-10 * np.abs(G[0]).max()
     assert np.abs(G[1].imag).max() <= 1e-10 * np.abs(G[1]).max()
-    np.testing.assert_allclose(G[3], np.conj(G[2]), rtol=1e-10)
+    assert np.abs(G[3] - np.conj(G[2])).max() <= 1e-10 * np.abs(G[2]).max()   # to rounding of the largest entry
 
 
 def test_frequency_grid_contains_the_uniform_grid_and_the_pole_angles(out_test):

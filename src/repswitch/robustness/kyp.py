@@ -79,21 +79,19 @@ class UncertainLFT:
         Delta = np.diag([delta, s])
         return self.A + self.B @ Delta @ np.linalg.solve(np.eye(2) - self.D @ Delta, self.C)
 
-    def frequency_response(self, w: np.ndarray, chunk: int = 64) -> np.ndarray:
+    def frequency_response(self, w: np.ndarray) -> np.ndarray:
         """``G(e^{jw}) = C (e^{jw} I - A)^-1 B + D`` for every ``w``: an array ``(len(w), 2, 2)``.
 
-        Evaluated on the Hessenberg form of ``A`` (one orthogonal similarity, then a batched
-        solve per chunk of frequencies): accurate where an eigendecomposition of the nearly
-        defective loop is not.
+        Evaluated on the complex Schur form ``A = Z T Z^H`` (one unitary similarity, then a
+        triangular solve per frequency, ``O(n^2)`` instead of ``O(n^3)``): backward stable, and
+        accurate where an eigendecomposition of the nearly defective loop is not.
         """
-        H, Z = scipy.linalg.hessenberg(self.A, calc_q=True)
-        ZB, CZ = Z.T @ self.B, self.C @ Z
-        n = self.A.shape[0]
+        T, Z = scipy.linalg.schur(self.A, output="complex")
+        ZB, CZ = Z.conj().T @ self.B, self.C @ Z
+        eye = np.eye(T.shape[0])
         out = np.empty((len(w), 2, 2), dtype=complex)
-        for k in range(0, len(w), chunk):
-            z = np.exp(1j * np.asarray(w[k:k + chunk]))
-            M = z[:, None, None] * np.eye(n) - H
-            out[k:k + chunk] = CZ @ np.linalg.solve(M, np.broadcast_to(ZB, (len(z),) + ZB.shape)) + self.D
+        for k, z in enumerate(np.exp(1j * np.asarray(w, dtype=float))):
+            out[k] = CZ @ scipy.linalg.solve_triangular(z * eye - T, ZB, check_finite=False) + self.D
         return out
 
 
