@@ -8,7 +8,7 @@ STAMP  := $(VENV)/.installed
 OPENBLAS_NUM_THREADS ?= 1
 export OPENBLAS_NUM_THREADS
 
-.PHONY: venv reproduce book-html book-check browser mathjax test bench data clean
+.PHONY: venv reproduce book-html book-check browser install-check mathjax test bench data clean
 
 venv: $(STAMP)
 
@@ -29,13 +29,13 @@ MATHJAX := $(EXEC)/_static/mathjax/tex-chtml.js
 reproduce: $(STAMP) $(MATHJAX)
 	@start=$$(date +%s); \
 	$(VENV)/bin/jupytext --to ipynb notebooks/[0-9][0-9]_*.md && \
-	$(PY) -m repswitch.notebooks run $(if $(FAST),--fast) -j $(JOBS) --out $(EXEC) && \
-	$(PY) -m repswitch.notebooks book --out $(EXEC) && \
+	$(VENV)/bin/repswitch book run $(if $(FAST),--fast) -j $(JOBS) --out $(EXEC) && \
+	$(VENV)/bin/repswitch book build --out $(EXEC) && \
 	echo "make reproduce$(if $(FAST), FAST=1): $$(( $$(date +%s) - start )) s in total"
 
 # The book alone from the notebooks already executed in book/executed/.
 book-html: $(STAMP) $(MATHJAX)
-	$(PY) -m repswitch.notebooks book --out $(EXEC)
+	$(VENV)/bin/repswitch book build --out $(EXEC)
 
 # The built book in headless Chromium (tools/book_check.py): on every page, maths rendered, nothing
 # wider than the content area, images loaded, internal links and anchors resolved, no console
@@ -47,6 +47,11 @@ book-check: $(STAMP)
 # Chromium + chromedriver (Debian packages, apt) and selenium (pinned, tools/browser-requirements.txt).
 browser: $(STAMP)
 	PY=$(PY) tools/install-browser.sh
+
+# `pip install .` (not editable) into a fresh venv, then every command from a folder outside the
+# repository, on explicit paths (tools/check_install.sh).
+install-check:
+	PYTHON=$(PYTHON) tools/check_install.sh
 
 # MathJax served locally by the book (npm package, cached outside the repository).
 mathjax: $(MATHJAX)

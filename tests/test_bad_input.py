@@ -12,11 +12,11 @@ from __future__ import annotations
 import hashlib
 import shutil
 from collections import Counter
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from repswitch import notebooks as nbrun
 from repswitch.breathing import load_breathing, recordings
 from repswitch.cli import main
 from repswitch.eventswitch import EventSwitch
@@ -32,6 +32,7 @@ from repswitch.switching import SwitchingLaw
 from repswitch.traces import data_dir
 
 DATA = data_dir()
+NOTEBOOKS = Path(__file__).resolve().parents[1] / "notebooks"
 TRACE = "open_loop_human"
 EXT = recordings()[1].name          # the 138 s ExtMarker recording
 
@@ -162,12 +163,12 @@ def test_command_line_bad_input_is_one_line_exit_2_and_writes_nothing(work, caps
 
 # ----------------------------------------------------------------------- notebook runner
 RUNNER = [
-    ("notebook runner", ["run", "02_prc_stability", "-p", "Nn=100"], ["no parameter 'Nn'"]),
-    ("notebook runner", ["run", "02_prc_stability", "-p", "pole_deltas=0.2"], ["must be a list", "pole_deltas=[0.2]"]),
-    ("notebook runner", ["run", "02_prc_stability", "-p", "N=12.5"], ["must be an integer"]),
-    ("notebook runner", ["run", "02_prc_stability", "-p", "pole_deltas=[0.2"], ["not a YAML value"]),
-    ("notebook runner", ["run", "02_prc_stability", "-p", "N"], ["KEY=VALUE"]),
-    ("notebook runner", ["run", "99_nothing"], ["no such notebook"]),
+    ("notebook runner", ["book", "run", "02_prc_stability", "-p", "Nn=100"], ["no parameter 'Nn'"]),
+    ("notebook runner", ["book", "run", "02_prc_stability", "-p", "pole_deltas=0.2"], ["must be a list", "pole_deltas=[0.2]"]),
+    ("notebook runner", ["book", "run", "02_prc_stability", "-p", "N=12.5"], ["must be an integer"]),
+    ("notebook runner", ["book", "run", "02_prc_stability", "-p", "pole_deltas=[0.2"], ["not a YAML value"]),
+    ("notebook runner", ["book", "run", "02_prc_stability", "-p", "N"], ["KEY=VALUE"]),
+    ("notebook runner", ["book", "run", "99_nothing"], ["no such notebook"]),
 ]
 
 
@@ -175,7 +176,7 @@ RUNNER = [
 def test_notebook_runner_bad_input_is_one_line_before_any_kernel(tmp_path, capsys, cls, argv, words):
     out_dir = tmp_path / "out"
     with pytest.raises(SystemExit) as exc:
-        nbrun.main(argv + ["--out", str(out_dir)])
+        main(argv + ["--out", str(out_dir), "--notebooks", str(NOTEBOOKS)])
     err = capsys.readouterr().err.strip().splitlines()
     assert exc.value.code == 2 and len(err) == 1 and "Traceback" not in err[0]
     for word in words:

@@ -11,10 +11,15 @@ import json
 
 import pytest
 
-from repswitch import notebooks as nbrun
-from repswitch.report import STATUSES, SLOTS, claim, load_results, report_markdown, write_pages
+from pathlib import Path
 
-PATHS = nbrun.notebook_paths()
+from repswitch.book import runner as nbrun
+from repswitch.book.pages import SLOTS, report_markdown, write_pages
+from repswitch.book.results import STATUSES, claim, load_results
+
+NOTEBOOKS = Path(__file__).resolve().parents[1] / "notebooks"
+
+PATHS = nbrun.notebook_paths(NOTEBOOKS)
 NAMES = [p.stem for p in PATHS]
 
 
@@ -81,15 +86,15 @@ def test_check_detects_a_parameter_line_papermill_cannot_read(tmp_path):
 
 
 def test_assignments_are_read_as_yaml():
-    assert nbrun._parse_assignments(["N=100", "deltas=[0.2]", "q_fig2=paper"]) == \
+    assert nbrun.parse_assignments(["N=100", "deltas=[0.2]", "q_fig2=paper"]) == \
         {"N": 100, "deltas": [0.2], "q_fig2": "paper"}
     with pytest.raises(ValueError, match="KEY=VALUE"):
-        nbrun._parse_assignments(["N"])
+        nbrun.parse_assignments(["N"])
 
 
 def test_assignment_that_is_not_yaml_is_one_line_error():
     with pytest.raises(ValueError, match=r"parameter deltas: '\[0.2' is not a YAML value"):
-        nbrun._parse_assignments(["deltas=[0.2"])
+        nbrun.parse_assignments(["deltas=[0.2"])
 
 
 TINY = HEADER + """
@@ -123,7 +128,7 @@ def test_runner_refuses_an_override_the_notebook_cannot_take(tmp_path, overrides
     _write(tmp_path / "98_tiny.md", TINY)
     out = tmp_path / "out"
     with pytest.raises(ValueError, match=message):
-        nbrun.run_all(["98_tiny"], out, parameters=overrides, directory=tmp_path)
+        nbrun.run_all(["98_tiny"], out, tmp_path, parameters=overrides)
     assert not out.exists() or not any(out.iterdir())           # refused before any kernel started
     nb = nbrun.read_notebook(tmp_path / "98_tiny.md")
     nbrun.check_parameters(nb, {"N": 100.0, "deltas": [0.3], "label": "b", "fail": True})  # accepted
@@ -150,7 +155,7 @@ def test_unreadable_front_matter_is_one_line_error(tmp_path):
 def executed(tmp_path_factory):
     """Every notebook present, executed once with its fast parameters (two at a time)."""
     out = tmp_path_factory.mktemp("executed")
-    records = nbrun.run_all(out_dir=out, fast=True, jobs=2)
+    records = nbrun.run_all(None, out, NOTEBOOKS, fast=True, jobs=2)
     return out, {r["notebook"]: r for r in records}
 
 
@@ -174,7 +179,7 @@ def test_notebook_runs_and_writes_its_results(executed, name):
     for c in data["claims"]:
         assert set(c) >= {"id", "quantity", "paper", "ours", "difference", "status", "where"}
         assert c["status"] in STATUSES
-    fast = nbrun.fast_parameters(nbrun.read_notebook(nbrun.NOTEBOOK_DIR / f"{name}.md"))
+    fast = nbrun.fast_parameters(nbrun.read_notebook(NOTEBOOKS / f"{name}.md"))
     for k, v in fast.items():                   # the fast parameters really were used
         if k in data["parameters"]:
             assert data["parameters"][k] == v
@@ -295,7 +300,7 @@ def test_05_switching_removes_the_repetition(executed):
 @pytest.mark.notebook
 def test_book_pages_are_generated_from_the_results(executed):
     out, _ = executed
-    pages = write_pages(out)
+    pages = write_pages(out, NOTEBOOKS)
     results = load_results(out)
     report = (out / "report.md").read_text(encoding="utf-8")
     n_claims = sum(len(r["claims"]) for r in results)

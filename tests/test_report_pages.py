@@ -1,4 +1,4 @@
-"""The book's generated pages (``repswitch.report``) and the evidence behind each claim (issue 13).
+"""The book's generated pages (``repswitch.book.pages``) and the evidence behind each claim (issue 13).
 
 * the reproduction report: a compact claims table (status, claim, paper, ours, shown in) with
   the detail of each claim folded below it, linked to the figure or cell that shows it;
@@ -18,12 +18,13 @@ from pathlib import Path
 
 import pytest
 
-from repswitch import notebooks as nbrun
-from repswitch.report import (claim, evidence_anchors, extension, report_markdown, score, score_sentence, setting,
-                              summary_markdown, write_pages)
+from repswitch.book import runner as nbrun
+from repswitch.book.pages import (evidence_anchors, report_markdown, score, score_sentence, summary_markdown,
+                                  write_pages)
+from repswitch.book.results import claim, extension, setting
 
 ROOT = Path(__file__).resolve().parents[1]
-PATHS = nbrun.notebook_paths()
+PATHS = nbrun.notebook_paths(ROOT / "notebooks")
 
 
 def _results():

@@ -27,7 +27,7 @@ What it does to the book, and why:
   parameters draw no figures) becomes an anchor at the cell, so that links to it still
   resolve.  An image output without a caption, and malformed metadata, are build warnings
   (the book is built with ``-W``), so every figure of the book has a caption.
-  ``repswitch.report`` reads the same metadata to link each claim to its evidence.
+  ``repswitch.book.pages`` reads the same metadata to link each claim to its evidence.
 * **No figure numbers of the book's own.**  The captions name the paper's figure they reproduce
   ("Reproduces the paper's Fig. 2."); a second numbering ("Fig. 1" for it) would only confuse.
   ``sphinx_jupyterbook_latex`` forces ``numfig = True`` when the configuration is read, so it is

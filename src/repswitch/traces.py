@@ -20,6 +20,7 @@ import csv
 import hashlib
 import json
 import math
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -42,10 +43,18 @@ def sidecar_path(path) -> Path:
 
 
 def data_dir() -> Path:
-    """The repository's ``data/`` directory (next to ``src/``), where the recorded traces live."""
-    here = Path(__file__).resolve().parents[2] / "data"
+    """The folder of the recorded traces: ``$REPSWITCH_DATA`` if set, else the repository's
+    ``data/`` (next to ``src/``) when the package runs from a source checkout.
+
+    An installed package has no repository around it: set ``REPSWITCH_DATA`` or pass the
+    files' paths explicitly.
+    """
+    env = os.environ.get("REPSWITCH_DATA")
+    here = Path(env) if env else Path(__file__).resolve().parents[2] / "data"
     if not here.is_dir():
-        raise ValueError(f"data directory not found at {here}; pass its location explicitly (data_dir parameter)")
+        where = "REPSWITCH_DATA" if env else "the source checkout"
+        raise ValueError(f"data directory not found at {here} ({where}); set REPSWITCH_DATA to the repository's "
+                         "data/ folder or pass the files' paths explicitly")
     return here
 
 

@@ -1,7 +1,7 @@
-"""The notebooks' results JSON (CONTRIBUTING.md) and the book pages generated from it.
+"""The book pages generated from the notebooks' results JSON (:mod:`repswitch.book.results`).
 
-Each notebook's last cell calls :func:`write_results`; ``make reproduce`` then calls
-:func:`write_pages`, which collects every ``book/executed/*.json`` into
+``repswitch book build`` (``make reproduce``) calls :func:`write_pages`, which collects every
+``book/executed/*.json`` into
 
 * ``report.md``: a compact table, one row per claim of the paper (status ✓/≈/✗, claim, paper,
   ours, a link to the figure or cell of the notebook that shows it), the detail of each claim
@@ -22,110 +22,31 @@ Only the standard library is used here (no numpy needed to build the report).
 from __future__ import annotations
 
 import json
-import math
 import os
 import platform
 import subprocess
-import sys
 from importlib import metadata
 from pathlib import Path
 
-__all__ = ["STATUSES", "claim", "extension", "setting", "write_results", "load_results", "report_markdown",
-           "status_markdown", "toc_yaml", "write_pages", "fill_build_time", "build_sentence", "SLOTS",
+from .results import STATUSES, load_results
+
+__all__ = ["report_markdown", "status_markdown", "toc_yaml", "write_pages", "fill_build_time", "build_sentence", "SLOTS",
            "evidence_anchors", "score", "score_sentence", "summary_markdown"]
 
-STATUSES = ("✓", "≈", "✗")
-#: The book's notebook slots (issue 3: 01-05; issue 4: 06, 08; issue 5: 07).
+#: The book's notebook slots: a missing notebook keeps its place with a placeholder page.
 SLOTS = {
     "01": "PRC derivation", "02": "PRC stability", "03": "Feedforward decoupling",
-    "04": "Feedback decoupling", "05": "Switching law", "06": "LMI robustness map (issue 4)",
-    "07": "Emulated robot traces (issue 5)", "08": "The real design, N = 125 (issue 4)",
+    "04": "Feedback decoupling", "05": "Switching law", "06": "LMI robustness map",
+    "07": "Emulated robot traces", "08": "The real design, N = 125",
     "09": "Real breathing (beyond the paper)",
 }
 TIMINGS = "timings.json"
 BUILD = "build.json"
-#: Performance goals (s) on a 2-core machine, issue 3.
+#: Performance goals (s) of ``make reproduce`` on a 2-core machine.
 GOALS = {"full": 180.0, "fast": 60.0}
 VERSIONS = ("numpy", "scipy", "control", "cvxpy", "clarabel", "scs", "matplotlib", "sympy", "jupytext",
             "papermill", "nbclient", "ipykernel", "jupyter-book", "sphinx", "myst-nb", "myst-parser",
             "sphinx-book-theme", "repswitch")
-
-
-def _plain(x):
-    """numpy scalars/arrays -> JSON-friendly Python values (non-finite floats -> strings)."""
-    if hasattr(x, "tolist"):
-        x = x.tolist()
-    if isinstance(x, dict):
-        return {str(k): _plain(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_plain(v) for v in x]
-    if isinstance(x, float) and not math.isfinite(x):
-        return str(x)
-    return x
-
-
-def _fmt(x) -> str:
-    """A value for a table cell: numbers to 4 significant digits, the rest as text."""
-    if isinstance(x, bool):
-        return str(x)
-    if isinstance(x, (int, float)) or hasattr(x, "dtype"):
-        x = float(x)
-        return f"{x:.4g}" if x != 0 else "0"
-    return str(x)
-
-
-def claim(id: str, quantity: str, paper, ours, difference, status: str, where: str, note: str = "") -> dict:
-    """One row of the reproduction report (shape of CONTRIBUTING.md); values become text."""
-    if status not in STATUSES:
-        raise ValueError(f"status must be one of {STATUSES}, got {status!r}")
-    return {"id": id, "quantity": quantity, "paper": _fmt(paper), "ours": _fmt(ours),
-            "difference": _fmt(difference), "status": status, "where": where, "note": note}
-
-
-def extension(id: str, quantity: str, goal, ours, status: str, where: str, note: str = "") -> dict:
-    """One row of the report's *beyond the paper* table: a goal of this repository, not a claim of
-    the paper (✓ met, ≈ nearly or partly, ✗ missed); kept apart from the paper's claims."""
-    if status not in STATUSES:
-        raise ValueError(f"status must be one of {STATUSES}, got {status!r}")
-    return {"id": id, "quantity": quantity, "goal": _fmt(goal), "ours": _fmt(ours), "status": status,
-            "where": where, "note": note}
-
-
-def setting(name: str, value, why: str) -> dict:
-    """One row of the table of settings the paper does not give."""
-    return {"setting": name, "value": _fmt(value) if not isinstance(value, (list, tuple)) else str(_plain(value)),
-            "why": why}
-
-
-def write_results(path, notebook: str, parameters: dict, results: dict, claims: list, unspecified_settings: list,
-                  extensions: list = ()):
-    """Write a notebook's results JSON (validated) and return the dict written.
-
-    ``extensions`` (:func:`extension` rows) are results beyond the paper: they are reported in
-    their own table and never counted as claims of the paper.
-    """
-    for c in list(claims) + list(extensions):
-        if c.get("status") not in STATUSES:
-            raise ValueError(f"claim {c.get('id')!r}: status must be one of {STATUSES}")
-    data = {"notebook": notebook, "parameters": _plain(dict(parameters)), "results": _plain(dict(results)),
-            "claims": list(claims), "unspecified_settings": list(unspecified_settings)}
-    if extensions:
-        data["extensions"] = list(extensions)
-    Path(path).write_text(json.dumps(data, indent=1, ensure_ascii=False) + "\n", encoding="utf-8")
-    return data
-
-
-def load_results(directory) -> list[dict]:
-    """Every results JSON in ``directory`` (files with a ``notebook`` and ``claims`` key), in order."""
-    out = []
-    for p in sorted(Path(directory).glob("*.json")):
-        try:
-            data = json.loads(p.read_text(encoding="utf-8"))
-        except (OSError, json.JSONDecodeError):
-            continue
-        if isinstance(data, dict) and "notebook" in data and "claims" in data:
-            out.append(data)
-    return out
 
 
 def _cell(text) -> str:
@@ -243,7 +164,7 @@ def report_markdown(results: list[dict], pages: set | None = None, anchors: dict
     # no right-hand "Contents" column on this page: the claim tables get the full width
     # (book/_ext/static/repswitch.css); the sections are listed under the title instead
     lines = ["---", "html_theme.sidebar_secondary.remove: true", "---", "", "# Reproduction report", "",
-             "Generated by `repswitch.report` from the results JSON written by the last cell of each "
+             "Generated by `repswitch.book.pages` from the results JSON written by the last cell of each "
              "executed notebook (`book/executed/*.json`); one row per claim of the paper.", "",
              f"**{n['claims']} claims**: {n['✓']} ✓, {n['≈']} ≈, {n['✗']} ✗ "
              f"(from {len(results)} notebook(s)).", "",
@@ -342,9 +263,9 @@ def _git_commit(root: Path) -> str:
         return "unknown"
 
 
-def status_markdown(timings: dict, build: dict | None, mathjax: str, root: Path | None = None) -> str:
-    """The environment/status page: versions, per-notebook wall time, performance goals."""
-    root = root or Path(__file__).resolve().parents[2]
+def status_markdown(timings: dict, build: dict | None, mathjax: str, root: Path) -> str:
+    """The environment/status page: versions, per-notebook wall time, performance goals
+    (``root``: the repository, for its commit)."""
     lines = ["# Environment and status", "",
              f"Machine: {platform.system()} {platform.machine()}, {os.cpu_count()} CPU core(s); "
              f"repository commit `{_git_commit(root)}`; notebooks executed {timings.get('finished', '?')}.", "",
@@ -420,7 +341,7 @@ def _placeholder(num: str, title: str, reason: str) -> str:
 
 def toc_yaml(pages: list[str]) -> str:
     """The jupyter-book v1 table of contents (paths relative to ``book/``)."""
-    lines = ["# Generated by repswitch.report.write_pages (make reproduce): do not edit.",
+    lines = ["# Generated by repswitch.book.pages.write_pages (make reproduce): do not edit.",
              "format: jb-book", "root: intro", "parts:", "  - caption: Notebooks", "    chapters:"]
     lines += [f"      - file: executed/{p}" for p in pages]
     lines += ["  - caption: Results", "    chapters:", "      - file: executed/report",
@@ -436,14 +357,16 @@ def _mathjax_note(out: Path) -> str:
             "equations are shown as TeX source.")
 
 
-def write_pages(out: Path, build_seconds: float | None = None, notebook_dir: Path | None = None) -> list[str]:
-    """Write ``report.md``, ``summary.md``, ``status.md``, placeholders and ``_toc.yml`` into ``out``;
-    return the pages."""
+def write_pages(out: Path, notebook_dir: Path, build_seconds: float | None = None) -> list[str]:
+    """Write ``report.md``, ``summary.md``, ``status.md``, placeholders and ``_toc.yml`` into ``out``
+    (the executed notebooks' folder) for the notebooks of ``notebook_dir``; return the pages."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    root = Path(__file__).resolve().parents[2]
-    notebook_dir = Path(notebook_dir) if notebook_dir is not None else root / "notebooks"
-    from .notebooks import notebook_paths
+    notebook_dir = Path(notebook_dir)
+    if not notebook_dir.is_dir():
+        raise ValueError(f"notebook folder not found: {notebook_dir}")
+    root = notebook_dir.resolve().parent
+    from .runner import notebook_paths
 
     present = {p.stem: p for p in notebook_paths(notebook_dir)}
     slots = {name[:2]: name for name in present}
@@ -477,7 +400,3 @@ def write_pages(out: Path, build_seconds: float | None = None, notebook_dir: Pat
     (out / "status.md").write_text(status_markdown(timings, build, _mathjax_note(out), root), encoding="utf-8")
     (out / "_toc.yml").write_text(toc_yaml(pages), encoding="utf-8")
     return pages
-
-
-if __name__ == "__main__":  # pragma: no cover
-    write_pages(Path(sys.argv[1]) if len(sys.argv) > 1 else Path("book/executed"))

@@ -1,24 +1,17 @@
 """Run the paper's notebooks: jupytext (MyST ``.md`` -> ``.ipynb``) then papermill.
 
-Every ``notebooks/NN_name.md`` present is picked up (notebooks written by other
-issues included), so nothing here lists them.  See ``CONTRIBUTING.md`` for the
-conventions: one cell tagged ``parameters`` whose defaults are the paper's full
-settings, fast parameters in the front matter (``jupyter: repswitch:
-fast_parameters: {...}``, which jupytext exposes as ``metadata["repswitch"]``), and a
-last cell writing ``results_json`` into the working directory.
+Every ``NN_name.md`` of the notebook folder is picked up, so nothing here lists them.  See
+``CONTRIBUTING.md`` for the conventions: one cell tagged ``parameters`` whose defaults are the
+paper's full settings, fast parameters in the front matter (``jupyter: repswitch:
+fast_parameters: {...}``, which jupytext exposes as ``metadata["repswitch"]``), and a last
+cell writing ``results_json`` into the working directory.
 
-Command line (``python -m repswitch.notebooks``)::
-
-    run [NAME ...] [--fast] [-p KEY=YAML ...] [--out book/executed]   execute notebooks
-    pages [--out book/executed]                                        book pages + toc
-    book [--out book/executed]                  pages, then jupyter-book build book -W -n --keep-going
-
-``run`` prints the wall time of each notebook and records it in ``timings.json``
-next to the executed notebooks (the book's status page reads it).
+Reached through ``repswitch book run | pages | build`` (:mod:`repswitch.cli.book`); every
+folder is passed explicitly.  :func:`run_all` prints the wall time of each notebook and records
+it in ``timings.json`` next to the executed notebooks (the book's status page reads it).
 """
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import re
@@ -27,12 +20,9 @@ import tempfile
 import time
 from pathlib import Path
 
-__all__ = ["ROOT", "NOTEBOOK_DIR", "notebook_paths", "read_notebook", "fast_parameters",
-           "parameters_cell", "parameter_names", "parameter_defaults", "check_parameters", "check_notebook", "to_ipynb", "execute", "run_all", "build_book", "main", "NOTEBOOK_PATTERN"]
+__all__ = ["notebook_paths", "read_notebook", "fast_parameters",
+           "parameters_cell", "parameter_names", "parameter_defaults", "check_parameters", "parse_assignments", "check_notebook", "to_ipynb", "execute", "run_all", "build_book", "NOTEBOOK_PATTERN"]
 
-#: Repository root (``src/repswitch/notebooks.py`` -> three levels up).
-ROOT = Path(__file__).resolve().parents[2]
-NOTEBOOK_DIR = ROOT / "notebooks"
 #: ``NN_name.md``: two digits, an underscore, a lowercase name.
 NOTEBOOK_PATTERN = re.compile(r"^(\d\d)_[a-z0-9_]+$")
 TIMINGS = "timings.json"
@@ -40,9 +30,11 @@ TIMINGS = "timings.json"
 BLAS_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
-def notebook_paths(directory: Path | str = NOTEBOOK_DIR) -> list[Path]:
+def notebook_paths(directory: Path | str) -> list[Path]:
     """The notebooks ``NN_name.md`` present in ``directory``, in order."""
     directory = Path(directory)
+    if not directory.is_dir():
+        raise ValueError(f"notebook folder not found: {directory}")
     return sorted(p for p in directory.glob("*.md") if NOTEBOOK_PATTERN.match(p.stem))
 
 
@@ -195,10 +187,12 @@ def check_notebook(md: Path | str, ipynb: Path | str | None = None) -> list[str]
             check_parameters(nb, fast_parameters(nb), md.name)
         except ValueError as exc:
             problems.append(f"fast parameters: {exc}")
-    from jupytext.config import load_jupytext_config
+    from jupytext.config import JupytextConfiguration, load_jupytext_config
 
-    # jupytext.toml (the notebook's, else the repository's) keeps the fast parameters
-    config = load_jupytext_config(str(md.parent)) or load_jupytext_config(str(ROOT))
+    # jupytext.toml (the notebook folder's or its parent's: the repository's) keeps the fast
+    # parameters; a notebook elsewhere gets the same filter (metadata "repswitch" kept)
+    config = (load_jupytext_config(str(md.parent)) or load_jupytext_config(str(md.resolve().parent.parent))
+              or JupytextConfiguration(notebook_metadata_filter="repswitch"))
     twin = nbformat.reads(jupytext.writes(nb, fmt="ipynb"), as_version=4)
     back = jupytext.reads(jupytext.writes(twin, fmt="md:myst", config=config), fmt="md:myst")
     if _cells(back) != _cells(nb) or fast_parameters(back) != fast_parameters(nb):
@@ -272,10 +266,10 @@ def execute(md: Path | str, out_dir: Path | str, parameters: dict | None = None,
             "parameters": params, "ok": error is None, "error": error}
 
 
-def run_all(names=None, out_dir: Path | str = ROOT / "book" / "executed", fast: bool = False,
-            parameters: dict | None = None, directory: Path | str = NOTEBOOK_DIR, stream=sys.stdout,
-            jobs: int = 1) -> list[dict]:
-    """Execute the notebooks (all present, or those named) and record ``timings.json``.
+def run_all(names, out_dir: Path | str, directory: Path | str, fast: bool = False,
+            parameters: dict | None = None, stream=sys.stdout, jobs: int = 1) -> list[dict]:
+    """Execute the notebooks of ``directory`` (all, or those named) into ``out_dir`` and record
+    ``timings.json`` there.
 
     ``jobs > 1`` runs that many notebooks at a time (one kernel each); the wall time of
     each notebook is then measured while others run.
@@ -326,22 +320,25 @@ def run_all(names=None, out_dir: Path | str = ROOT / "book" / "executed", fast: 
     return records
 
 
-def build_book(book_dir: Path | str = ROOT / "book", out: Path | str | None = None, stream=sys.stdout) -> int:
-    """Generate the pages, run ``jupyter-book build book -W -n --keep-going`` and time it.
+def build_book(book_dir: Path | str, out: Path | str, notebook_dir: Path | str, stream=sys.stdout) -> int:
+    """Generate the pages into ``out`` (the executed notebooks' folder), run
+    ``jupyter-book build book_dir -W -n --keep-going`` and time it.
 
     The build time is then written into the built status page (no second build).
     Returns the exit status of the build.
     """
     import subprocess
 
-    from .report import fill_build_time, write_pages
+    from .pages import fill_build_time, write_pages
 
     book_dir = Path(book_dir)
-    out = (Path(out) if out is not None else book_dir / "executed").resolve()
+    if not (book_dir / "_config.yml").is_file():
+        raise ValueError(f"--book: no Jupyter Book at {book_dir} (no _config.yml)")
+    out = Path(out).resolve()
     jb = Path(sys.executable).with_name("jupyter-book")
     cmd = [str(jb) if jb.exists() else "jupyter-book", "build", str(book_dir), "-W", "-n", "--keep-going",
            "--toc", str(out / "_toc.yml")]
-    write_pages(out)
+    write_pages(out, notebook_dir)
     t0 = time.perf_counter()
     rc = subprocess.run(cmd).returncode
     seconds = time.perf_counter() - t0
@@ -351,7 +348,7 @@ def build_book(book_dir: Path | str = ROOT / "book", out: Path | str | None = No
     return rc
 
 
-def _parse_assignments(items) -> dict:
+def parse_assignments(items) -> dict:
     """``["N=100", "deltas=[0.2]"]`` -> ``{"N": 100, "deltas": [0.2]}`` (values read as YAML)."""
     import yaml
 
@@ -367,38 +364,3 @@ def _parse_assignments(items) -> dict:
             raise ValueError(f"parameter {key}: {value!r} is not a YAML value ({where}); "
                              f"quote lists and strings, e.g. -p '{key}=[0.2, 0.3]'") from None
     return out
-
-
-def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m repswitch.notebooks", description=__doc__.splitlines()[0])
-    sub = parser.add_subparsers(dest="command", required=True)
-    r = sub.add_parser("run", help="execute notebooks with papermill")
-    r.add_argument("names", nargs="*", help="notebook names (default: every notebooks/NN_*.md)")
-    r.add_argument("--fast", action="store_true", help="use each notebook's fast parameters")
-    r.add_argument("-p", "--parameter", action="append", metavar="KEY=VALUE",
-                   help="override a parameter (value read as YAML), e.g. -p N=100 -p 'deltas=[0.2]'")
-    r.add_argument("--out", default=str(ROOT / "book" / "executed"), help="output and working directory")
-    r.add_argument("-j", "--jobs", type=int, default=1, help="notebooks executed at a time (default 1)")
-    g = sub.add_parser("pages", help="write the generated book pages and the table of contents")
-    g.add_argument("--out", default=str(ROOT / "book" / "executed"))
-    g.add_argument("--build-seconds", type=float, default=None, help="book build time to record")
-    b = sub.add_parser("book", help="pages, then jupyter-book build book -W -n --keep-going (timed)")
-    b.add_argument("--out", default=str(ROOT / "book" / "executed"))
-    args = parser.parse_args(argv)
-    if args.command == "run":
-        try:
-            records = run_all(args.names, args.out, fast=args.fast, parameters=_parse_assignments(args.parameter),
-                              jobs=max(1, args.jobs))
-        except ValueError as exc:
-            parser.exit(2, f"error: {exc}\n")
-        return 0 if all(r["ok"] for r in records) else 1
-    if args.command == "book":
-        return build_book(ROOT / "book", Path(args.out))
-    from .report import write_pages
-
-    write_pages(Path(args.out), build_seconds=args.build_seconds)
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
