@@ -26,8 +26,8 @@ def test_estimates_reproduce_the_measured_reference_points():
     assert estimate(endoscope_loop_states(125), "kyp", build=False) == pytest.approx((30.0, 0.4e9))
     assert estimate(endoscope_loop_states(15), "cvxpy", build=False) == pytest.approx((39.0, 1.1e9))
     assert estimate(endoscope_loop_states(20), "cvxpy", build=False)[0] == pytest.approx(116, rel=0.25)
-    # N = 250 timed out at 15 min on the loaded machine where N = 125 took 78 s (2.6 x the reference)
-    assert 78.0 / 30.0 * estimate(endoscope_loop_states(250), "kyp", build=False)[0] > 900
+    # N = 250: 418 s on a machine loaded about 2x
+    assert estimate(endoscope_loop_states(250), "kyp", build=False)[0] == pytest.approx(418 / 2, rel=0.3)
     assert estimate(endoscope_loop_states(2000), "kyp")[0] > estimate(endoscope_loop_states(2000), "kyp",
                                                                     build=False)[0] + 250   # 5 min to build
 
@@ -39,7 +39,7 @@ def test_the_paper_settings_are_within_the_limits():
     check_budget(125, "kyp")                            # the N = 125 certificate of notebook 08
 
 
-@pytest.mark.parametrize("N, backend, largest", [(2000, "kyp", 424), (125, "cvxpy", 36), (2000, "first-order", 378)])
+@pytest.mark.parametrize("N, backend, largest", [(2000, "kyp", 504), (125, "cvxpy", 36), (2000, "first-order", 378)])
 def test_a_request_beyond_the_limits_is_refused_with_the_estimate_and_the_largest_N(N, backend, largest):
     with pytest.raises(ValueError) as info:
         check_budget(N, backend, max_memory=12e9)

@@ -8,8 +8,8 @@ an exponent that depends on the backend:
 ============  ==========================  =============================================
 backend       time                        memory
 ============  ==========================  =============================================
-kyp           ``n^4`` (frequency response ``n^1.5``
-              at ``12 n`` frequencies)
+kyp           ``n^3.5`` (Riccati equations ``n``
+              of order ``n``, QZ)
 cvxpy         ``n^5`` (interior point on  ``n^3.3`` (dense KKT systems)
               ``n (n + 1) / 2`` unknowns)
 first-order   ``n^2`` (iterations of      ``n^1.2``
@@ -17,8 +17,8 @@ first-order   ``n^2`` (iterations of      ``n^1.2``
 ============  ==========================  =============================================
 
 The reference points were measured with ``repswitch certify`` on the 2-core machine of this
-repository (1 BLAS thread; kyp: 30 s and 0.4 GB at ``N = 125``; under a load that made that 78 s,
-more than 15 min at ``N = 250``; cvxpy: 39 s and 1.1 GB at ``N = 15``, 116 s and 2.2 GB at ``N = 20``, 8.7 GB and
+repository (1 BLAS thread; kyp: 30 s and 0.4 GB at ``N = 125``, 418 s and 0.4 GB at ``N = 250``
+under a load of about 2x; cvxpy: 39 s and 1.1 GB at ``N = 15``, 116 s and 2.2 GB at ``N = 20``, 8.7 GB and
 still running after 5 min at ``N = 30``; first-order: 28 s at ``N = 15``, 103 s at ``N = 60``, more
 than 10 min at ``N = 125``, 0.2 GB),
 and building the loop itself takes 1.4 s at ``N = 125``, 13 s at ``N = 500`` and 5 min at
@@ -57,7 +57,7 @@ class Cost:
 
 #: Measured cost of one test of each backend (see the module docstring), quadratic kind.
 COSTS = {
-    "kyp": Cost(260, 30.0, 4.0, 0.4e9, 1.5),
+    "kyp": Cost(260, 30.0, 3.5, 0.4e9, 1.0),
     "cvxpy": Cost(40, 39.0, 5.0, 1.1e9, 3.3),
     "first-order": Cost(130, 103.0, 2.0, 0.18e9, 1.2),
 }
