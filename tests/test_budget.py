@@ -26,8 +26,8 @@ def test_estimates_reproduce_the_measured_reference_points():
     assert estimate(endoscope_loop_states(125), "kyp", build=False) == pytest.approx((30.0, 0.4e9))
     assert estimate(endoscope_loop_states(15), "cvxpy", build=False) == pytest.approx((39.0, 1.1e9))
     assert estimate(endoscope_loop_states(20), "cvxpy", build=False)[0] == pytest.approx(116, rel=0.25)
-    # N = 250: 418 s on a machine loaded about 2x
-    assert estimate(endoscope_loop_states(250), "kyp", build=False)[0] == pytest.approx(418 / 2, rel=0.3)
+    # N = 250: 418 s on a machine busy with about one other job per core (at most 2x slower)
+    assert 418 / 2 <= estimate(endoscope_loop_states(250), "kyp", build=False)[0] <= 418
     assert estimate(endoscope_loop_states(2000), "kyp")[0] > estimate(endoscope_loop_states(2000), "kyp",
                                                                     build=False)[0] + 250   # 5 min to build
 
