@@ -15,8 +15,8 @@ from repswitch.filters import paper_q, unit_q
 from repswitch.plants import DiscretePlant, endoscope_axis
 from repswitch.prc import RepetitiveController
 from repswitch.robustness import FirstOrderTest, LMITest
-from repswitch.robustness.certificate import CERTIFIED, MIN_MARGIN, NOT_CERTIFIED, SPECTRAL_TOL
-from repswitch.robustness.lmi import DEFAULT_MARGIN, check_margin
+from repswitch.robustness.certificate import (CERTIFIED, DEFAULT_MARGIN, MIN_MARGIN, NOT_CERTIFIED, SPECTRAL_TOL,
+                                              check_margin)
 from repswitch.robustness.polytope import AffineModes, loop_polytope
 from repswitch.robustness.region import make_test, search_limits
 from repswitch.scenarios import get_scenario

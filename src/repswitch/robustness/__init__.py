@@ -18,7 +18,8 @@
 from .certificate import CERTIFIED, INCONCLUSIVE, NOT_CERTIFIED, LyapunovResult, recheck
 from .firstorder import FirstOrderTest
 from .kyp import MultiplierTest
-from .lmi import DEFAULT_MARGIN, LMITest
+from .certificate import DEFAULT_MARGIN
+from .lmi import LMITest
 from .polytope import AffineModes, loop_polytope
 from .search import SearchResult, bisection_search, linear_search, search_interval
 

@@ -12,6 +12,13 @@ What *not certified* proves depends on the test: for the LMIs in ``P`` (:mod:`.l
 first-order test's dual certificate (:mod:`.firstorder`) it means that no Lyapunov function of
 the test's form reaches the margin; for the multiplier test (:mod:`.kyp`), which is sufficient
 only, it means that no multiplier of its class exists, and (16) itself is not refuted.
+
+This module is the protocol every backend (:mod:`.lmi`, :mod:`.kyp`, :mod:`.firstorder`, ...)
+shares, so that backends are leaves that import nothing from each other: a test is a callable
+``test(delta_min, delta_max) -> LyapunovResult``, built from :class:`~.polytope.AffineModes`
+(:func:`prepared_modes`) with a margin checked by :func:`check_margin` (default
+:data:`DEFAULT_MARGIN`); it refuses a vertex that :func:`unstable_vertex` flags and reports
+*certified* only when :func:`recheck` confirms the margin on the matrices it returns.
 """
 from __future__ import annotations
 
@@ -19,8 +26,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .polytope import AffineModes
+
 __all__ = ["CERTIFIED", "NOT_CERTIFIED", "INCONCLUSIVE", "LyapunovResult", "recheck", "decide",
-           "MIN_MARGIN", "SPECTRAL_TOL", "unstable_vertex", "unstable_vertex_message"]
+           "MIN_MARGIN", "DEFAULT_MARGIN", "check_margin", "prepared_modes", "SPECTRAL_TOL", "unstable_vertex",
+           "unstable_vertex_message"]
 
 CERTIFIED = "certified"
 NOT_CERTIFIED = "not certified"
@@ -38,6 +48,46 @@ MIN_MARGIN = 1e-9
 #: A vertex whose spectral radius is ``>= 1 - SPECTRAL_TOL`` (``sqrt(eps)``, about 1.5e-8) is
 #: never certified: :func:`numpy.linalg.eigvals` cannot tell it from an unstable one.
 SPECTRAL_TOL = float(np.sqrt(np.finfo(float).eps))
+
+
+#: Normalised margin a certificate must reach (smallest eigenvalue / mean eigenvalue of P).
+DEFAULT_MARGIN = 1e-6
+
+
+def check_margin(margin) -> float:
+    """Validate a normalised margin.
+
+    Parameters
+    ----------
+    margin : float
+        Smallest eigenvalue over mean eigenvalue of the certificate, in ``[MIN_MARGIN, 1)``
+        (:data:`~.certificate.MIN_MARGIN` = 1e-9: a smaller margin could be reached by rounding).
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    ValueError
+        If ``margin`` is not a number in ``[MIN_MARGIN, 1)``.
+    """
+    if isinstance(margin, bool) or not isinstance(margin, (int, float)) or not MIN_MARGIN <= margin < 1:
+        raise ValueError(f"margin must be a number in [{MIN_MARGIN:g}, 1) (smaller margins are within "
+                         f"rounding of the eigvalsh re-check), got {margin!r}")
+    return float(margin)
+
+
+def prepared_modes(modes: AffineModes, scale: bool):
+    """The modes the test works on and the scaling ``S`` (``z = S x``)."""
+    if not isinstance(modes, AffineModes):
+        raise ValueError(f"modes must be an AffineModes, got {type(modes).__name__}")
+    if not scale:
+        return modes, np.eye(modes.n)
+    try:
+        return modes.lyapunov_scaled()
+    except ValueError:  # nominal loop unstable: nothing to scale by
+        return modes, np.eye(modes.n)
 
 
 @dataclass

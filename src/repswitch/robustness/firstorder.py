@@ -30,10 +30,9 @@ import numpy as np
 import scipy.linalg
 import scipy.optimize
 
-from .certificate import (CERTIFIED, INCONCLUSIVE, NOT_CERTIFIED, LyapunovResult, recheck, unstable_vertex,
-                          unstable_vertex_message)
+from .certificate import (CERTIFIED, DEFAULT_MARGIN, INCONCLUSIVE, NOT_CERTIFIED, LyapunovResult, check_margin,
+                          prepared_modes, recheck, unstable_vertex, unstable_vertex_message)
 from .conditions import n_certificates, vertex_conditions
-from .lmi import DEFAULT_MARGIN, check_margin, prepared_modes
 from .polytope import AffineModes, check_interval
 from .._validate import check_int
 

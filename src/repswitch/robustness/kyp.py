@@ -47,10 +47,9 @@ import numpy as np
 import scipy.linalg
 
 from .._validate import check_int
-from .certificate import (CERTIFIED, INCONCLUSIVE, NOT_CERTIFIED, SPECTRAL_TOL, LyapunovResult, recheck, unstable_vertex,
-                          unstable_vertex_message)
+from .certificate import (CERTIFIED, DEFAULT_MARGIN, INCONCLUSIVE, NOT_CERTIFIED, SPECTRAL_TOL, LyapunovResult,
+                          check_margin, prepared_modes, recheck, unstable_vertex, unstable_vertex_message)
 from .conditions import vertex_conditions
-from .lmi import DEFAULT_MARGIN, check_margin, prepared_modes
 from .polytope import AffineModes, check_interval
 
 __all__ = ["UncertainLFT", "loop_lft", "frequency_grid", "MultiplierTest"]

@@ -22,52 +22,12 @@ import time
 import cvxpy as cp
 import numpy as np
 
-from .certificate import (INCONCLUSIVE, MIN_MARGIN, NOT_CERTIFIED, LyapunovResult, decide, recheck,
-                          unstable_vertex, unstable_vertex_message)
+from .certificate import (DEFAULT_MARGIN, INCONCLUSIVE, NOT_CERTIFIED, LyapunovResult, check_margin, decide,
+                          prepared_modes, recheck, unstable_vertex, unstable_vertex_message)
 from .conditions import lyapunov_conditions, n_certificates, vertex_conditions
 from .polytope import AffineModes, check_interval
 
-__all__ = ["LMITest", "DEFAULT_MARGIN", "check_margin"]
-
-#: Normalised margin a certificate must reach (smallest eigenvalue / mean eigenvalue of P).
-DEFAULT_MARGIN = 1e-6
-
-
-def check_margin(margin) -> float:
-    """Validate a normalised margin.
-
-    Parameters
-    ----------
-    margin : float
-        Smallest eigenvalue over mean eigenvalue of the certificate, in ``[MIN_MARGIN, 1)``
-        (:data:`~.certificate.MIN_MARGIN` = 1e-9: a smaller margin could be reached by rounding).
-
-    Returns
-    -------
-    float
-
-    Raises
-    ------
-    ValueError
-        If ``margin`` is not a number in ``[MIN_MARGIN, 1)``.
-    """
-    if isinstance(margin, bool) or not isinstance(margin, (int, float)) or not MIN_MARGIN <= margin < 1:
-        raise ValueError(f"margin must be a number in [{MIN_MARGIN:g}, 1) (smaller margins are within "
-                         f"rounding of the eigvalsh re-check), got {margin!r}")
-    return float(margin)
-
-
-def prepared_modes(modes: AffineModes, scale: bool):
-    """The modes the test works on and the scaling ``S`` (``z = S x``)."""
-    if not isinstance(modes, AffineModes):
-        raise ValueError(f"modes must be an AffineModes, got {type(modes).__name__}")
-    if not scale:
-        return modes, np.eye(modes.n)
-    try:
-        return modes.lyapunov_scaled()
-    except ValueError:  # nominal loop unstable: nothing to scale by
-        return modes, np.eye(modes.n)
-
+__all__ = ["LMITest"]
 
 class LMITest:
     """Compiled Lyapunov test (quadratic (16) or switched) solved with cvxpy.

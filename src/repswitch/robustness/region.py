@@ -15,9 +15,10 @@ import time
 from .._validate import check_positive
 from .firstorder import FirstOrderTest
 from .kyp import MultiplierTest
-from .lmi import DEFAULT_MARGIN, LMITest
+from .certificate import DEFAULT_MARGIN
+from .lmi import LMITest
 from .polytope import AffineModes, loop_polytope
-from .search import _bisection_leg, _Recorder, search_interval
+from .search import Recorder, bisection_leg, search_interval
 from .spectral import mode_intervals
 
 __all__ = ["BACKENDS", "default_backend", "make_test", "search_limits", "gain_map", "region_boundary"]
@@ -127,7 +128,7 @@ def region_boundary(test, limits, uppers, tol: float = 0.001, progress=None) -> 
         Stops at the first ``delta_max`` for which ``[0, delta_max]`` is not certified.
     """
     tol = check_positive(tol, "tol")
-    check = _Recorder(test, progress)
+    check = Recorder(test, progress)
     boundary = []
     for b in sorted(float(u) for u in uppers):
         if b < 0 or b >= limits[1]:
@@ -135,6 +136,6 @@ def region_boundary(test, limits, uppers, tol: float = 0.001, progress=None) -> 
         ok, m = check(0.0, b, "corner")
         if not ok:
             break
-        a = _bisection_leg(check, lambda h, b=b: (-h, b), tol, "boundary", -limits[0], m)
+        a = bisection_leg(check, lambda h, b=b: (-h, b), tol, "boundary", -limits[0], m)
         boundary.append((b, -a))
     return boundary

@@ -28,7 +28,8 @@ import numpy as np
 
 from .._validate import check_positive
 
-__all__ = ["SearchResult", "linear_search", "bisection_search", "search_interval", "METHODS"]
+__all__ = ["SearchResult", "Recorder", "bisection_leg", "linear_search", "bisection_search", "search_interval",
+           "METHODS"]
 
 METHODS = ("linear", "bisection")
 
@@ -64,7 +65,10 @@ class SearchResult:
                 "seconds": self.seconds, "method": self.method, "certified_nominal": self.certified_nominal}
 
 
-class _Recorder:
+class Recorder:
+    """A test that records every interval it is asked (``history``), reports each to ``progress``
+    and remembers the margin of the last certified one (the start of the next bisection leg)."""
+
     def __init__(self, test, progress):
         self.test, self.progress, self.history = test, progress, []
         self.last_certified = None  # margin of the last certified interval (start of the next leg)
@@ -105,7 +109,7 @@ def _root_guess(lo, m_lo, hi, m_hi, prev):
     return None
 
 
-def _bisection_leg(check, point, tol, leg, limit, m_start):
+def bisection_leg(check, point, tol, leg, limit, m_start):
     """Largest certified ``s`` to within ``tol`` on ``[0, limit]``; ``point(0)`` is certified with margin ``m_start``.
 
     The first probe is one tolerance out (it gives a slope); then each step tests the secant
@@ -179,14 +183,14 @@ def search_interval(test, method: str = "bisection", step: float = 0.025, tol: f
     if not lower < 0.0 < upper:
         raise ValueError(f"limits must satisfy lower < 0 < upper, got {limits!r}")
     start = time.perf_counter()
-    check = _Recorder(test, progress)
+    check = Recorder(test, progress)
     ok, _ = check(0.0, 0.0, "nominal")
     if not ok:
         return SearchResult(0.0, 0.0, 1, time.perf_counter() - start, method, False, check.history)
     if method == "linear":
         leg = lambda point, leg, limit: _linear_leg(check, point, step, leg, limit)  # noqa: E731
     else:
-        leg = lambda point, leg, limit: _bisection_leg(check, point, tol, leg, limit, check.last_certified)  # noqa: E731
+        leg = lambda point, leg, limit: bisection_leg(check, point, tol, leg, limit, check.last_certified)  # noqa: E731
     s = leg(lambda s: (-s, s), "diagonal", min(-lower, upper))
     a = s + leg(lambda h: (-s - h, s), "lower", -lower - s)
     b = s + leg(lambda h: (-a, s + h), "upper", upper - s)
