@@ -143,9 +143,7 @@ class RepetitiveController:
         exactly when the model has integral effect and ``Q(1) = 1``.
         """
         b0 = self.model.b[0]
-        rep = np.zeros(self.N + self.q.m + 1)
-        rep[0] = 1.0
-        rep[self.N - self.q.m :] -= self.q.causal_taps
+        rep = self.memory_polynomial()
         a = self.model.a
         if self.model.has_integral_effect() and abs(self.q.dc_gain - 1.0) <= 1e-12:
             a = _divide_by_one_minus_z(a)
@@ -153,6 +151,15 @@ class RepetitiveController:
         num = np.concatenate([np.zeros(self.learning_delay), np.convolve(a, self.q.causal_taps)]) / b0
         den = np.convolve(rep, self.model.b / b0)
         return num, den
+
+    def memory_polynomial(self) -> np.ndarray:
+        """Coefficients of ``1 - Q_c(z^-1) z^-(N-m)`` (``= 1 - Q z^-N`` made causal), ascending
+        powers of ``z^-1``: the denominator of the PRC (2) and, in steady state, the error's
+        filter of the measurement noise."""
+        rep = np.zeros(self.N + self.q.m + 1)
+        rep[0] = 1.0
+        rep[self.N - self.q.m:] -= self.q.causal_taps
+        return rep
 
     # -------------------------------------------------------- realisations
     def repetitive_ss(self):

@@ -88,10 +88,7 @@ def detector_noise_level(prc: RepetitiveController, noise_std: float = DEFAULT_N
     lags = detector_window(prc.N, prc.model.d)
     w = np.zeros(lags[-1] + 1)
     w[lags] = 1.0
-    s = np.zeros(prc.N + prc.q.m + 1)
-    s[0] = 1.0
-    s[prc.N - prc.q.m:] -= prc.q.causal_taps
-    return float(noise_std * np.linalg.norm(fftconvolve(w, s)))   # O(N log N): N may be large
+    return float(noise_std * np.linalg.norm(fftconvolve(w, prc.memory_polynomial())))   # O(N log N): N may be large
 
 
 def default_sigma(prc: RepetitiveController, noise_std: float = DEFAULT_NOISE_STD,

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..closedloop import spectral_radius
 from .polytope import AffineModes
 
 __all__ = ["CERTIFIED", "NOT_CERTIFIED", "INCONCLUSIVE", "LyapunovResult", "recheck", "decide",
@@ -206,7 +207,7 @@ def unstable_vertex(modes, delta_min: float, delta_max: float):
     """
     for d in sorted({delta_min, delta_max}):
         for m, A in enumerate(modes.at(d)):
-            rho = float(np.max(np.abs(np.linalg.eigvals(A))))
+            rho = spectral_radius(A)
             if not rho < 1.0 - SPECTRAL_TOL:  # also catches NaN
                 return m, d, rho
     return None

@@ -47,6 +47,7 @@ import numpy as np
 import scipy.linalg
 
 from .._validate import check_int
+from ..closedloop import spectral_radius
 from .certificate import (CERTIFIED, DEFAULT_MARGIN, INCONCLUSIVE, NOT_CERTIFIED, SPECTRAL_TOL, LyapunovResult,
                           check_margin, prepared_modes, recheck, unstable_vertex, unstable_vertex_message)
 from .conditions import vertex_conditions
@@ -194,7 +195,7 @@ class MultiplierTest:
         self.frequencies = frequency_grid(self.lft.A, 12 * self.modes.n if points is None else points)
         self._last_eta = None
         # the LFT is closed around delta = 0 in mode 1: its frequency response needs that loop stable
-        self.nominal_radius = float(np.max(np.abs(np.linalg.eigvals(self.lft.A))))
+        self.nominal_radius = spectral_radius(self.lft.A)
         if self.nominal_radius < 1.0 - SPECTRAL_TOL:
             self._build(self.lft.frequency_response(self.frequencies))
 

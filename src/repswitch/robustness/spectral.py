@@ -12,6 +12,7 @@ import numpy as np
 import scipy.optimize
 
 from .._validate import check_positive
+from ..closedloop import spectral_radius
 from .polytope import AffineModes
 
 __all__ = ["spectral_radius_at", "mode_interval", "mode_intervals"]
@@ -19,7 +20,7 @@ __all__ = ["spectral_radius_at", "mode_interval", "mode_intervals"]
 
 def spectral_radius_at(modes: AffineModes, mode: int, delta: float) -> float:
     """``rho(A_mode(delta))``."""
-    return float(np.max(np.abs(np.linalg.eigvals(modes.at(delta)[mode]))))
+    return spectral_radius(modes.at(delta)[mode])
 
 
 def _crossing(f, direction, step, reach, xtol):
