@@ -24,18 +24,19 @@ import numpy as np
 
 from ._validate import check_finite, check_int, check_positive
 from .eventswitch import EventSwitch
-from .loop import close_loop
+from .loop import close_loop, close_loop_batch
 from .plants import endoscope_axis
 from .prc import RepetitiveController
 from .prediction import make_predictor
-from .predictive import PredictiveController
+from .predictive import PredictiveBatch, PredictiveController
 from .schemes import SchemeController
 from .switching import SwitchingLaw, default_sigma
 from .testbed.motion import HumanBreathing
 
 __all__ = ["SCHEMES", "LABELS", "PUSHES", "NOISE_STD", "PIXEL_SIZE", "T_SCORE", "T_ON", "build_controller",
            "synthetic_breathing", "push_profile", "run", "score", "push_echo", "signals", "study", "GOALS",
-           "goals_met", "oracle_linear_R"]
+           "goals_met", "oracle_linear_R", "run_batch", "BATCHED", "stored_run", "delta_sweep", "frozen_certificate",
+           "frozen_certificates"]
 
 #: Scheme names, in the order they are reported.
 SCHEMES = ("c-alone", "prc+c", "prc+c+switch", "predictive-rls", "predictive-rls-noswitch", "predictive-kalman",
@@ -133,7 +134,65 @@ def run(scheme: str, d, N: int, *, delta: float = 0.0, seed: int = 0, noise_std:
                      pixel_size=pixel_size, k_on=int(round(T_ON / Ts)))
     seconds = time.perf_counter() - start
     return {"t": np.arange(d.size) * Ts, "error": sig["y"], "switch": np.asarray(sig["switch"], dtype=float),
-            "seconds_per_sample": seconds / d.size}
+            "seconds_per_sample": seconds / d.size, "N": N}
+
+
+#: Schemes :func:`run_batch` runs together (the predictive ones and C alone; the paper's are cheap).
+BATCHED = ("c-alone", "predictive-rls", "predictive-rls-noswitch", "predictive-kalman", "predictive-rls+memory")
+
+
+def _predictor(scheme: str, N: int, model, C):
+    """The fresh predictor and law of ``scheme`` (as :func:`build_controller`; law without its noise)."""
+    d = model.d
+    if scheme == "c-alone":
+        return make_predictor("none", d), None
+    if scheme in ("predictive-rls", "predictive-rls-noswitch"):
+        return make_predictor("rls", d, loop=(model, C)), EventSwitch() if scheme == "predictive-rls" else None
+    if scheme == "predictive-kalman":
+        return make_predictor("kalman", d, N=N, Ts=model.Ts), EventSwitch()
+    if scheme == "predictive-rls+memory":
+        return make_predictor("rls+memory", d, N=N, loop=(model, C)), EventSwitch()
+    raise ValueError(f"run_batch runs the schemes {BATCHED}, got {scheme!r}")
+
+
+def run_batch(scheme: str, d, N: int, *, delta=0.0, seed=0, noise_std=NOISE_STD, pixel_size=PIXEL_SIZE,
+              Ts: float = 0.04, errors: str = "raise") -> list:
+    """:func:`run` of ``scheme`` (one of :data:`BATCHED`) for every row of ``d`` (``(B, n)`` px), all at once.
+
+    ``delta``, ``seed``, ``noise_std`` and ``pixel_size`` are one value per row or one for all.  The
+    runs are stepped together (:class:`repswitch.predictive.PredictiveBatch`,
+    :func:`repswitch.loop.close_loop_batch`): each result has the arrays :func:`run` returns for
+    that row alone, the same numbers, in about half the time per run.  A run that
+    diverges raises the ``ValueError`` :func:`run` raises (``errors="return"``: that error takes
+    its place in the list, the other runs are complete).  ``seconds_per_sample`` is the batch's
+    time per sample and run, not the controller's (:func:`run` measures that).
+    """
+    if errors not in ("raise", "return"):
+        raise ValueError(f"errors must be 'raise' or 'return', got {errors!r}")
+    d = np.atleast_2d(np.asarray(d, dtype=float))
+    B, n = d.shape
+    per_row = lambda x: np.broadcast_to(np.asarray(x, dtype=float), (B,))  # noqa: E731
+    delta, noise_std, pixel_size = per_row(delta), per_row(noise_std), per_row(pixel_size)
+    seeds = np.broadcast_to(np.asarray(seed), (B,))
+    if not np.all(np.isfinite(noise_std)) or np.any(noise_std < 0):
+        raise ValueError(f"noise_std must be >= 0 px, got {noise_std}")
+    N = check_int(N, "N", minimum=1)
+    model = endoscope_axis()
+    predictor, law = _predictor(scheme, N, model, 4.0)
+    controller = PredictiveBatch(model, predictor, 4.0, 4.0, law, size=B,
+                                 noise_std=np.maximum(noise_std, 1e-3) if law is not None else None)
+    noise = np.array([np.random.default_rng(int(sd)).normal(0.0, ns, n) if ns else np.zeros(n)
+                      for sd, ns in zip(seeds, noise_std)])
+    start = time.perf_counter()
+    sigs = close_loop_batch(controller, endoscope_axis(Ts), np.zeros(n), d, noise=noise, delta=delta,
+                            pixel_size=pixel_size, k_on=int(round(T_ON / Ts)))
+    seconds = time.perf_counter() - start
+    for sig in sigs:
+        if isinstance(sig, ValueError) and errors == "raise":
+            raise sig
+    return [sig if isinstance(sig, ValueError) else
+            {"t": np.arange(n) * Ts, "error": sig["y"].copy(), "switch": np.array(sig["switch"], dtype=float),
+             "seconds_per_sample": seconds / (B * n), "N": N} for sig in sigs]     # copies: not views of the batch
 
 
 def score(res: dict, t0: float = T_SCORE) -> dict:
@@ -198,8 +257,44 @@ def _task(args):
     return (scheme, name, delta, case), res
 
 
+def _batch_task(args):
+    """The runs of one scheme on one signal (:func:`run_batch`): ``[((scheme, name, delta, case), res), ...]``."""
+    scheme, name, d, period, cases, Ts = args
+    t = np.arange(d.size) * Ts
+    D = np.array([d if case in ("none", "exact") else d + push_profile(t, t_push, hold)
+                  for _, case, hold, t_push, _, _, _ in cases])
+    res = run_batch(scheme, D, int(round(period / Ts)), delta=[c[0] for c in cases], seed=[c[4] for c in cases],
+                    noise_std=[c[5] for c in cases], pixel_size=[c[6] for c in cases], Ts=Ts)
+    return [((scheme, name, c[0], c[1]), r) for c, r in zip(cases, res)]
+
+
+def _timing_task(args):
+    """Seconds per sample of ``scheme``'s controller, one run of its own on the first ``n`` samples of ``d``."""
+    scheme, d, period, n, Ts = args
+    return scheme, run(scheme, d[:n], int(round(period / Ts)), Ts=Ts)["seconds_per_sample"]
+
+
+def _study_task(args):
+    kind, job = args
+    if kind == "batch":
+        return _batch_task(job)
+    if kind == "timing":
+        return [_timing_task(job)]
+    return [_task(job)]
+
+
+def _pool_map(fn, tasks, workers: int):
+    """``list(map(fn, tasks))``, in ``workers`` processes when ``workers > 1`` (order kept)."""
+    if workers == 1 or len(tasks) < 2:
+        return list(map(fn, tasks))
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(max_workers=min(workers, len(tasks))) as pool:
+        return list(pool.map(fn, tasks, chunksize=1))
+
+
 def study(sigs: dict, schemes=SCHEMES, deltas=(-0.3, 0.0, 0.3), pushes=PUSHES, t_push: float = 90.0,
-          workers: int = 2, seed: int = 0, Ts: float = 0.04) -> dict:
+          workers: int = 2, seed: int = 0, Ts: float = 0.04, keep_runs: bool = False) -> dict:
     """Every scheme on every signal: no push at every ``delta``, each push at ``delta = 0``, and the
     exactly periodic signal (``spread`` 0) without measurement noise.
 
@@ -209,10 +304,16 @@ def study(sigs: dict, schemes=SCHEMES, deltas=(-0.3, 0.0, 0.3), pushes=PUSHES, t
     every signal), ``periodic_R``, ``switch_closed_fraction`` (largest over the recordings without
     push) and ``us_per_sample``.  ``best`` is the scheme other than the paper's and the baseline
     that meets most :data:`GOALS` (:func:`goals_met`), the lowest ``median_R`` among equals.  Runs
-    are independent and seeded: the result does not depend on ``workers``.
-    """
-    from concurrent.futures import ProcessPoolExecutor
+    are independent and seeded: the result does not depend on ``workers``.  ``keep_runs``: also
+    ``"traces"``, every run's :func:`run` result keyed by ``(scheme, signal, delta, case)``, for
+    figures and further ratios without running them again (:func:`stored_run`, :func:`delta_sweep`).
 
+    The runs of a scheme of :data:`BATCHED` on one signal are simulated together
+    (:func:`run_batch`, the same numbers as one :func:`run` each, in about half the time); their
+    ``us_per_sample`` is the controller's time per sample measured on a run of its own (the first
+    signal, at most 100 s), since a run of a batch has no time of its own.  The paper's schemes
+    (plain float arithmetic, a few microseconds per sample) run one at a time, timed each.
+    """
     if "c-alone" not in schemes:
         raise ValueError("schemes must include 'c-alone': every ratio R is taken against it")
     workers = check_int(workers, "workers", minimum=1)
@@ -226,11 +327,34 @@ def study(sigs: dict, schemes=SCHEMES, deltas=(-0.3, 0.0, 0.3), pushes=PUSHES, t
             tasks += [base + (0.0, case, hold, t_push, seed, NOISE_STD, PIXEL_SIZE, Ts) for case, hold in pushes.items()]
             if s.get("spread") == 0.0:
                 tasks.append(base + (0.0, "exact", None, t_push, seed, 0.0, 0.0, Ts))
-    if workers == 1:
-        results = dict(map(_task, tasks))
-    else:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            results = dict(pool.map(_task, tasks, chunksize=1))
+    # the runs of a scheme of BATCHED on one signal are stepped together (run_batch: the same numbers);
+    # their controller's time per sample is measured on a run of its own (the first signal, 100 s)
+    jobs, cost = [], []
+    groups = {}
+    for t in tasks:
+        if t[0] in BATCHED:
+            groups.setdefault((t[0], t[1]), []).append(t)
+        else:
+            jobs.append(("task", t))
+            cost.append(_cost(t[0]) * t[2].size)
+    for (scheme, name), ts in groups.items():
+        jobs.append(("batch", (scheme, name, ts[0][2], ts[0][3], [t[4:11] for t in ts], Ts)))
+        cost.append(_cost(scheme) * ts[0][2].size * (0.5 + 0.5 * len(ts)))
+    first = next(iter(sigs.values()))
+    n_time = min(first["d"].size, int(round(100.0 / Ts)))
+    for scheme in dict.fromkeys(t[0] for t in tasks if t[0] in BATCHED):
+        jobs.append(("timing", (scheme, first["d"], first["period"], n_time, Ts)))
+        cost.append(_cost(scheme) * n_time)
+    order = sorted(range(len(jobs)), key=lambda i: -cost[i])          # the longest first
+    done = dict(pair for out_ in _pool_map(_study_task, [jobs[i] for i in order], workers) for pair in out_)
+    timing = {k: v for k, v in done.items() if isinstance(k, str)}
+    results = {}
+    for t in tasks:                                                     # the order of the tasks
+        key = (t[0], t[1], t[4], t[5])
+        res = done[key]
+        if t[0] in timing:
+            res = dict(res, seconds_per_sample=timing[t[0]])
+        results[key] = res
     rows = []
     for (scheme, name, delta, case), res in results.items():
         row = dict(scheme=scheme, signal=name, kind=sigs[name]["kind"], spread=sigs[name].get("spread"), delta=delta,
@@ -244,7 +368,124 @@ def study(sigs: dict, schemes=SCHEMES, deltas=(-0.3, 0.0, 0.3), pushes=PUSHES, t
     summary = {s: _summary([r for r in rows if r["scheme"] == s]) for s in schemes}
     candidates = [s for s in schemes if s not in ("c-alone", "prc+c", "prc+c+switch")]
     best = min(candidates, key=lambda s: (-len(goals_met(summary[s])), summary[s]["median_R"])) if candidates else None
-    return {"runs": rows, "summary": summary, "best": best}
+    out = {"runs": rows, "summary": summary, "best": best}
+    if keep_runs:
+        out["traces"] = results
+    return out
+
+
+def _cost(scheme: str) -> float:
+    """Relative cost per sample of a scheme (for the order of the study's tasks only)."""
+    return 1.0 if scheme.startswith("predictive") else 0.15
+
+
+def stored_run(out: dict, scheme: str, name: str, N: int, delta: float = 0.0, case: str = "none"):
+    """The run of ``study(..., keep_runs=True)`` for ``(scheme, name, delta, case)`` if it was made with
+    period ``N`` (samples), else ``None``: :func:`run` with the same arguments returns the same arrays
+    (runs are seeded and deterministic), so a figure may use it instead of running it again."""
+    res = out.get("traces", {}).get((scheme, name, float(delta), case))
+    return res if res is not None and res.get("N") == N else None
+
+
+def _sweep_task(args):
+    """RMS after :data:`T_SCORE` of ``scheme`` at each of ``deltas`` (``None``: diverged), one batch or one run each."""
+    scheme, d, N, deltas, Ts, must_run = args
+    if scheme in BATCHED and len(deltas) > 1:
+        runs = run_batch(scheme, np.tile(d, (len(deltas), 1)), N, delta=deltas, Ts=Ts, errors="return")
+    else:
+        runs = []
+        for dl in deltas:
+            try:
+                runs.append(run(scheme, d, N, delta=dl, Ts=Ts))
+            except ValueError as exc:
+                runs.append(exc)
+    out = []
+    for res in runs:
+        if not isinstance(res, ValueError):
+            try:
+                out.append(score(res)["rms_px"])
+                continue
+            except ValueError as exc:               # too short to be scored
+                res = exc
+        if must_run:
+            raise res
+        out.append(None)
+    return out
+
+
+def delta_sweep(d, N: int, schemes, deltas, out: dict | None = None, name: str | None = None,
+                workers: int = 2, Ts: float = 0.04) -> dict:
+    """``{scheme: [R(delta) for delta in deltas]}`` with adaptation on: the RMS image error after
+    :data:`T_SCORE` of ``scheme`` over that of ``c-alone`` at the same constant gain error, on the
+    disturbance ``d`` with period ``N``; a run that diverges gives ``inf`` (``c-alone`` must not).
+
+    Runs already in ``out`` (``study(..., keep_runs=True)``, signal ``name``, no push) are taken
+    from it, the others are run in ``workers`` processes (those of a scheme of :data:`BATCHED`
+    together, :func:`run_batch`); ``c-alone`` is run once per ``delta``.  The same numbers as
+    ``score(run(scheme, d, N, delta=delta))["rms_px"] / score(run("c-alone", d, N, delta=delta))["rms_px"]``.
+    """
+    d = np.asarray(d, dtype=float)
+    deltas = [float(x) for x in deltas]
+    workers = check_int(workers, "workers", minimum=1)
+    rms, tasks = {}, []
+    for scheme in ("c-alone",) + tuple(s for s in schemes if s != "c-alone"):
+        todo = []
+        for dl in deltas:
+            res = stored_run(out, scheme, name, N, dl) if out is not None and name is not None else None
+            if res is not None:
+                rms[scheme, dl] = score(res)["rms_px"]
+            elif dl not in todo:
+                todo.append(dl)
+        if todo:
+            tasks.append((scheme, d, N, todo, Ts, scheme == "c-alone"))
+    tasks.sort(key=lambda t: -_cost(t[0]) * (0.5 + 0.5 * len(t[3]) if t[0] in BATCHED else len(t[3])))
+    for t, values in zip(tasks, _pool_map(_sweep_task, tasks, workers)):
+        rms.update({(t[0], dl): v for dl, v in zip(t[3], values)})
+    return {scheme: [np.inf if rms[scheme, dl] is None else rms[scheme, dl] / rms["c-alone", dl] for dl in deltas]
+            for scheme in schemes}
+
+
+def frozen_certificate(name: str, d, period: float, C: float = 4.0, Ts: float = 0.04) -> dict:
+    """The frozen-loop certificate of the ``rls+memory`` predictor trained on the recording ``d``.
+
+    The predictor (period ``round(period / Ts)`` samples) runs once over ``d`` in the scheme with the
+    event law from ``k = 0`` (0.5 px noise, seed 0, 1 px quantisation) and is frozen with what it
+    learnt; its loop (:func:`repswitch.predictive_loop.predictive_polytope`) is then certified by the
+    multiplier test (:func:`repswitch.predictive_loop.certified_interval`) inside the per-mode
+    spectral-radius intervals (``mode_intervals(modes, reach=1.5)``).  Returns the notebook's row:
+    ``recording``, ``scale``, ``delta_min``, ``delta_max``, both modes' stable intervals, ``solves``
+    and ``seconds`` (the certification alone).
+    """
+    from .predictive import simulate_predictive
+    from .predictive_loop import certified_interval, predictive_polytope
+    from .robustness.spectral import mode_intervals
+
+    model = endoscope_axis(Ts)
+    d = np.asarray(d, dtype=float)
+    pred = make_predictor("rls+memory", model.d, N=int(round(period / Ts)), loop=(model, C))
+    simulate_predictive(PredictiveController(model, pred, switching=EventSwitch()), np.zeros_like(d), d,
+                        noise=np.random.default_rng(0).normal(0, NOISE_STD, d.size), pixel_size=PIXEL_SIZE)
+    t0 = time.perf_counter()
+    modes = predictive_polytope(model, pred, C)
+    intervals = mode_intervals(modes, reach=1.5)
+    res = certified_interval(model, pred, C, modes=modes, intervals=intervals)
+    (lo1, hi1), (lo2, hi2) = intervals
+    return dict(recording=name, scale=pred.scale, delta_min=res.delta_min, delta_max=res.delta_max,
+                open_mode_stable=f"[{lo1:.3f}, {hi1:.3f}]", event_mode_stable=f"[{lo2:.3f}, {hi2:.3f}]",
+                solves=res.solves, seconds=time.perf_counter() - t0)
+
+
+def _certificate_task(args):
+    return frozen_certificate(*args)
+
+
+def frozen_certificates(sigs: dict, names, workers: int = 2, C: float = 4.0, Ts: float = 0.04) -> list[dict]:
+    """:func:`frozen_certificate` of every recording in ``names`` (in that order), ``workers`` at a time."""
+    workers = check_int(workers, "workers", minimum=1)
+    tasks = [(n, sigs[n]["d"], sigs[n]["period"], C, Ts) for n in names]
+    order = sorted(range(len(tasks)), key=lambda i: -tasks[i][2])    # the longest period (largest loop) first
+    rows = dict(zip(order, _pool_map(_certificate_task, [tasks[i] for i in order], workers)))
+    return [rows[i] for i in range(len(tasks))]
 
 
 def goals_met(summary: dict) -> list[str]:
@@ -270,7 +511,7 @@ def _summary(rows) -> dict:
             "us_per_sample": float(np.mean([r["us_per_sample"] for r in rows]))}
 
 
-def oracle_linear_R(d, N: int, seed: int = 0, Ts: float = 0.04) -> dict:
+def oracle_linear_R(d, N: int, seed: int = 0, Ts: float = 0.04, baseline: dict | None = None) -> dict:
     """What the best *fixed* predictor of the ``rls+memory`` structure would reach on ``d``.
 
     The regression of :class:`repswitch.prediction.RLSPredictor` (same regressors, same
@@ -278,7 +519,9 @@ def oracle_linear_R(d, N: int, seed: int = 0, Ts: float = 0.04) -> dict:
     *clean* future as target: a non-causal oracle, no adaptation, no robustness bound.  It is then
     frozen in the scheme and run under the study's measurement model.  Returns ``R`` (against C
     alone), the bound's ``scale`` that this predictor would need, and the fitted ``theta``: a
-    reference for what is lost to causality, adaptation and the bound.
+    reference for what is lost to causality, adaptation and the bound.  ``baseline``: the run of
+    ``c-alone`` on ``d`` with the same ``seed`` if already made (:func:`run`, e.g. from
+    :func:`stored_run`); C alone does not depend on the activation time, so it is the same run.
     """
     from scipy import signal as sps
 
@@ -302,7 +545,13 @@ def oracle_linear_R(d, N: int, seed: int = 0, Ts: float = 0.04) -> dict:
     scale = pred.bound.scale_of(pred._bound_T0, pred._bound_R @ theta)
     pred.theta, pred.scale, pred.adapt = theta, 1.0, False
     rms = {}
+    if baseline is not None:
+        if np.asarray(baseline["error"]).shape != d.shape:
+            raise ValueError("baseline must be the run of c-alone on d")
+        rms["c-alone"] = score(baseline)["rms_px"]
     for name, p in (("oracle", pred), ("c-alone", make_predictor("none", h))):
+        if name in rms:
+            continue
         ctrl = PredictiveController(model, p, reset_predictor=False)
         res = simulate_predictive(ctrl, np.zeros_like(d), d, noise=noise, pixel_size=PIXEL_SIZE, Ts=Ts)
         rms[name] = score({"t": res.t, "error": res.error, "switch": res.switch})["rms_px"]

@@ -22,6 +22,7 @@ enters ``C`` directly (no feedforward model): ``R`` plays the role of ``Yth``.
 from __future__ import annotations
 
 import numbers
+from collections import OrderedDict
 
 import numpy as np
 
@@ -129,10 +130,46 @@ def mode_matrices(N: int, C, delta: float, q: ZeroPhaseFIR | None = None,
     q : ZeroPhaseFIR, default paper's ``Q``
     model : DiscretePlant, default :func:`~repswitch.plants.endoscope_axis`
     gain_at : {"input", "output"}
+
+    Notes
+    -----
+    ``control.interconnect`` linearises the interconnection numerically, which dominates the cost
+    (0.1 s at ``N = 15``, 0.5 s at ``N = 125``), and the analyses ask for the same loop many times
+    (each gain of a map at ``delta = 0, 1, -0.5`` in both realisations, again for each search
+    method).  With a real gain ``C`` the matrices are kept for the process (at most
+    :data:`CACHE_SIZE` loops, least recently used first out), keyed by everything they are built
+    from: ``N``, ``C``, ``Q``'s taps and the realisation of the plant with its gain error (so both
+    realisations share the loop at ``delta = 0``).  The build is deterministic: a kept loop is the
+    same arrays a new build returns; copies are returned.
     """
     prc = RepetitiveController(model if model is not None else endoscope_axis(), N,
                                q if q is not None else paper_q())
-    return tuple(np.asarray(switched_loop(prc, C, delta, m, gain_at).A) for m in (1, 2))
+    key = _loop_key(prc, C, delta, gain_at)
+    if key is not None and key in _CACHE:
+        _CACHE.move_to_end(key)
+        return tuple(a.copy() for a in _CACHE[key])
+    mats = tuple(np.asarray(switched_loop(prc, C, delta, m, gain_at).A) for m in (1, 2))
+    if key is not None:
+        _CACHE[key] = tuple(a.copy() for a in mats)
+        while len(_CACHE) > CACHE_SIZE:
+            _CACHE.popitem(last=False)
+    return mats
+
+
+#: Loops kept by :func:`mode_matrices` (a loop at ``N = 125`` is 2 x 0.5 MB).
+CACHE_SIZE = 64
+_CACHE: "OrderedDict[tuple, tuple]" = OrderedDict()
+
+
+def _loop_key(prc: RepetitiveController, C, delta, gain_at):
+    """What the loop of :func:`switched_loop` is built from, as a hashable key (``None``: not kept)."""
+    if not (isinstance(C, numbers.Real) and not isinstance(C, bool)) or gain_at not in ("input", "output"):
+        return None
+    delta = check_finite(delta, "delta")
+    plant = prc.model.with_gain_error(delta).state_space(gain_at)
+    model = prc.model.state_space("input")
+    return (prc.N, float(C), prc.q.taps.tobytes(), prc.model.d, prc.model.Ts, prc.model.gain,
+            tuple((m.shape, m.tobytes()) for m in plant + model))
 
 
 def spectral_radius(A) -> float:

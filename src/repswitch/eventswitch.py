@@ -38,7 +38,7 @@ import numpy as np
 
 from ._validate import check_finite, check_int, check_positive
 
-__all__ = ["EventSwitch", "MAD_TO_STD"]
+__all__ = ["EventSwitch", "EventRunnerBatch", "MAD_TO_STD"]
 
 #: 1.4826 MAD is the standard deviation of a normal distribution.
 MAD_TO_STD = 1.4826
@@ -98,6 +98,11 @@ class EventSwitch:
         """Per-sample state machine."""
         return _EventRunner(self)
 
+    def batch_runner(self, size: int, noise_std=None) -> "EventRunnerBatch":
+        """``size`` state machines of this law stepped together (:class:`EventRunnerBatch`);
+        ``noise_std`` (one per run, default this law's) sets each run's threshold floor."""
+        return EventRunnerBatch(self, size, noise_std)
+
     def describe(self) -> dict:
         return {"law": "event", "kappa": self.kappa, "window": self.window, "hold": self.hold,
                 "scale_window": self.scale_window, "update": self.update, "noise_std": self.noise_std,
@@ -147,3 +152,59 @@ class _EventRunner:
                 self.sigma = max(law.kappa * scale, law.sigma_floor, 1e-12)
                 self._scale_known = True
         return s, self.sigma, closed
+
+
+class EventRunnerBatch:
+    """``B`` runs of :class:`EventSwitch`'s state machine, stepped together.
+
+    ``step(r̃)`` takes the ``(B,)`` residual increments and returns ``(S_w, sigma, closed)`` as
+    ``(B,)`` arrays, row by row the values of the law's :meth:`EventSwitch.runner` for that run alone
+    (the same sums, medians and comparisons).  The runs may differ only in ``noise_std`` (the
+    threshold floor); ``rows`` are the runs still alive (only those must stay finite).
+    """
+
+    def __init__(self, law: EventSwitch, size: int, noise_std=None):
+        self.law, self.size = law, check_int(size, "size", minimum=1)
+        B = self.size
+        ns = np.full(B, law.noise_std) if noise_std is None else np.asarray(noise_std, dtype=float)
+        if ns.shape != (B,) or not np.all(np.isfinite(ns)) or np.any(ns < 0):
+            raise ValueError(f"noise_std must be {B} finite values >= 0 px")
+        self.floor = [max(law.kappa * np.sqrt(2.0) * float(x), 1e-12) for x in ns]     # sigma_floor, 1e-12
+        self._floor = [law.kappa * np.sqrt(2.0) * float(x) for x in ns]
+        self._res = np.zeros((B, law.window))
+        self._hist = np.zeros((B, law.scale_window))
+        self._n_hist = np.zeros(B, dtype=int)
+        self._k = 0
+        self._since_over = np.full(B, law.hold + 1)
+        self._closed_for = np.zeros(B, dtype=int)
+        self._forced_open = np.zeros(B, dtype=bool)
+        self.sigma = np.array(self.floor)
+        self._scale_known = np.zeros(B, dtype=bool)
+        self.rows = np.ones(B, dtype=bool)
+
+    def step(self, residual_increment):
+        law = self.law
+        self._res[:, self._k % law.window] = residual_increment
+        s = self._res.sum(axis=1)
+        self._k += 1
+        if not np.isfinite(s if self.rows.all() else s[self.rows]).all():
+            raise ValueError(f"the residual increment must be finite, got {residual_increment!r}")
+        over = (np.abs(s) > self.sigma) & self._scale_known
+        forced = self._forced_open | (self._closed_for >= law.max_closed)   # cut: open until |S| < sigma
+        self._since_over = np.where(forced, law.hold + 1, np.where(over, 0, self._since_over + 1))
+        self._forced_open = forced & over
+        closed = self._since_over <= law.hold
+        self._closed_for = np.where(closed, self._closed_for + 1, 0)
+        opened = ~closed
+        if opened.any():
+            idx = np.flatnonzero(opened)
+            self._hist[idx, self._n_hist[idx] % law.scale_window] = s[idx]
+            self._n_hist[idx] += 1
+            n = self._n_hist
+            due = opened & (n % law.update == 0) & (n >= min(law.scale_window, 4 * law.update))
+            for i in np.flatnonzero(due):
+                h = self._hist[i, :min(n[i], law.scale_window)]
+                scale = MAD_TO_STD * float(np.median(np.abs(h - np.median(h))))
+                self.sigma[i] = max(law.kappa * scale, self._floor[i], 1e-12)
+                self._scale_known[i] = True
+        return s, self.sigma.copy(), closed

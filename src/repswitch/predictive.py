@@ -43,7 +43,8 @@ from .loop import close_loop
 from .schemes import as_difference, describe_gain, plant_difference
 from .switching import FixedMode
 
-__all__ = ["PredictiveController", "PredictiveResult", "simulate_predictive", "check_predictive_model"]
+__all__ = ["PredictiveController", "PredictiveBatch", "PredictiveResult", "simulate_predictive",
+           "check_predictive_model"]
 
 
 def check_predictive_model(model: DiscretePlant) -> np.ndarray:
@@ -146,6 +147,75 @@ class PredictiveController:
         elif isinstance(self.switching, FixedMode):
             out["switching"] = {"fixed_mode": self.switching.mode}
         return out
+
+
+class PredictiveBatch:
+    """``size`` runs of one :class:`PredictiveController` configuration, stepped together.
+
+    Same constructor arguments as :class:`PredictiveController` (a fresh predictor and law), plus
+    ``size`` and the per-run ``noise_std`` of an :class:`EventSwitch` (its threshold floor; default
+    the law's).  ``step(r, y, active)`` takes the common reference ``R[k]`` and the ``(B,)``
+    measurements and returns the values named by :attr:`SIGNALS`, each a ``(B,)`` array or a number
+    common to all runs: row by row, what :meth:`PredictiveController.step` returns for that run
+    alone (the same blocks and operations; the predictor and the law run batched,
+    :meth:`repswitch.prediction.RLSPredictor.batch`, :meth:`repswitch.eventswitch.EventSwitch.batch_runner`).
+    Driven by :func:`repswitch.loop.close_loop_batch`; the predictor must have a ``batch`` method.
+    """
+
+    SIGNALS = PredictiveController.SIGNALS
+
+    def __init__(self, model: DiscretePlant, predictor: Predictor, C=4.0, Cref=4.0, switching=None, *,
+                 size: int, noise_std=None):
+        one = PredictiveController(model, predictor, C, Cref, switching)       # checks, fresh blocks
+        if not hasattr(predictor, "batch"):
+            raise ValueError(f"{type(predictor).__name__} has no batched form")
+        self.model, self.switching, self.size = model, switching, size
+        self.predictor = predictor.batch(size)
+        self._ref_model, self._cref, self._c = one._ref_model, one._cref, one._c
+        self._model_inc, self._p_delay, self._inverse = one._model_inc, one._p_delay, one._inverse
+        self._y_prev = 0.0
+        self._runner = switching.batch_runner(size, noise_std) if isinstance(switching, EventSwitch) else None
+        self._fixed_closed = isinstance(switching, FixedMode) and switching.mode == 2
+        self.rows = np.ones(size, dtype=bool)
+
+    @property
+    def rows(self):
+        """The runs still alive (a run that diverged is given up: the others go on)."""
+        return self._rows
+
+    @rows.setter
+    def rows(self, rows):
+        self._rows = np.asarray(rows, dtype=bool)
+        self._all = bool(self._rows.all())
+        for part in (self.predictor, self._runner):
+            if part is not None and hasattr(part, "rows"):
+                part.rows = self._rows
+
+    def step(self, r, y, active=True):
+        if not (math.isfinite(r) and np.isfinite(y if self._all else y[self._rows]).all()):
+            raise ValueError(f"the reference r and the measurement y must be finite, got r = {r!r}, y = {y!r}")
+        yth = self._ref_model.output()
+        uref = self._cref.step(r - yth)
+        self._ref_model.push(uref, yth)
+        uc = self._c.step(yth - y)
+        dm = self._model_inc.output()
+        residual = (y - self._y_prev) - dm
+        self._y_prev = y
+        expected = self._p_delay.output()
+        v = residual + expected
+        if self._runner is not None and active:
+            s, sigma, closed = self._runner.step(residual)
+        else:
+            s, sigma = 0.0, np.nan
+            closed = np.full(self.size, self._fixed_closed and active)
+        if active:
+            p_inc = self.predictor.step(v, ~closed)
+        else:
+            p_inc = 0.0
+        ur = self._inverse.step(p_inc)
+        self._p_delay.push(p_inc, expected)
+        self._model_inc.push(uc, dm)
+        return uc + ur, yth, uref, uc, ur, v, p_inc, residual, s, sigma, closed
 
 
 @dataclass

@@ -146,6 +146,10 @@ class ZeroPredictor(Predictor):
         return LinearPredictor(self.horizon, np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), [[0.0]],
                                "zero")
 
+    def batch(self, size: int) -> "ZeroPredictor":
+        """Runs of C alone stepped together: ``p = 0`` for each (the same object serves them all)."""
+        return self
+
 
 class ChangePredictor(Predictor):
     """Helper base: predict the change ``c[k] ≈ d̂[k+h] - d̂[k]``; ``p̃ = v + c[k] - c[k-1]``."""

@@ -131,6 +131,12 @@ class FeedbackBound:
             t_lo = np.where(r1 < 0, (self.lower - T0) / r1, np.inf)
         return float(min(1.0, t_up.min(), t_lo.min()))
 
+    def scaler(self, T0, R):
+        """``theta -> scale_of(T0, R @ theta)``, the same number, for a predictor that calls it after
+        every update: the strip's distances ``upper - T0`` and ``lower - T0`` are computed once."""
+        return _Scaler(self.upper - np.asarray(T0, dtype=float), self.lower - np.asarray(T0, dtype=float),
+                       np.asarray(R, dtype=float))
+
     def real_part(self, taps) -> np.ndarray:
         """``Re T_F(e^jw)`` on the grid for the change predictor ``G = sum taps[i] z^-i``."""
         taps = np.asarray(taps, dtype=float)
@@ -144,3 +150,52 @@ class FeedbackBound:
             raise ValueError("taps must be a finite 1-D array")
         T0, R = self.real_map(taps[:, None])
         return self.scale_of(T0, R[:, 0])
+
+
+class _Scaler:
+    """:meth:`FeedbackBound.scale_of` for ``r1 = R @ theta`` with the strip distances precomputed.
+
+    ``scale_of`` takes ``min(1, min_{r1 > 0} (upper - T0) / r1, min_{r1 < 0} (lower - T0) / r1)``.
+    Where ``upper - T0 > 0 > lower - T0`` at every grid point (the hold predictor strictly inside
+    the strip, checked here), the quotient that counts at a point is the larger of the two (the
+    other one is negative, and they are ``±inf`` where ``r1 = 0``, which ``scale_of`` skips): one
+    ``maximum`` of the same two quotients, hence the same minimum; otherwise ``scale_of``'s own
+    formula is used.  Either way the number is the one ``scale_of`` returns.
+    """
+
+    __slots__ = ("up", "lo", "R", "inside")
+
+    def __init__(self, up, lo, R):
+        self.up, self.lo, self.R = up, lo, R
+        self.inside = bool(np.all(up > 0) and np.all(lo < 0))
+
+    def __call__(self, theta) -> float:
+        r1 = self.R @ theta
+        if not np.isfinite(r1).all():
+            raise ValueError("the predictor's parameters must be finite")
+        with np.errstate(divide="ignore", invalid="ignore"):
+            if not self.inside:                 # T0 on the strip's edge somewhere: scale_of's own formula
+                t_up = np.where(r1 > 0, self.up / r1, np.inf)
+                t_lo = np.where(r1 < 0, self.lo / r1, np.inf)
+                return float(min(1.0, t_up.min(), t_lo.min()))
+            t = np.maximum(self.up / r1, self.lo / r1)
+        return float(min(1.0, t.min()))
+
+    def many(self, thetas, rows=None) -> np.ndarray:
+        """:meth:`__call__` of every row of ``thetas`` (``(B, n)``): the same numbers, row by row.
+
+        ``rows``: the rows whose parameters must be finite (default all); the others (runs already
+        given up) may hold anything and get whatever comes out.
+        """
+        r1 = (self.R @ thetas[:, :, None])[:, :, 0]       # one matrix-vector product per row, as __call__
+        fin = np.isfinite(r1).all(axis=1)
+        if not (fin if rows is None else fin[rows]).all():
+            raise ValueError("the predictor's parameters must be finite")
+        if not self.inside:
+            with np.errstate(divide="ignore", invalid="ignore"):
+                t_up = np.where(r1 > 0, self.up / r1, np.inf).min(axis=1)
+                t_lo = np.where(r1 < 0, self.lo / r1, np.inf).min(axis=1)
+            return np.minimum(1.0, np.minimum(t_up, t_lo))
+        with np.errstate(divide="ignore"):
+            t = np.maximum(self.up / r1, self.lo / r1)
+        return np.minimum(1.0, t.min(axis=1))

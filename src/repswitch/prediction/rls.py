@@ -47,6 +47,8 @@ keeps the event mode strictly stable.  Cost: ``O(n L)`` per sample (``L`` the lo
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from scipy import signal
@@ -56,7 +58,7 @@ from ..filters import ZeroPhaseFIR, paper_q
 from .base import ChangePredictor, LinearPredictor
 from .bound import FeedbackBound
 
-__all__ = ["RLSPredictor"]
+__all__ = ["RLSPredictor", "RLSBatch"]
 
 
 def _check_weight(weight):
@@ -153,6 +155,11 @@ class RLSPredictor(ChangePredictor):
         self.bound = bound
         if bound is not None:                       # Re T_F = T0 + R (scale theta): checked after every update
             self._bound_T0, self._bound_R = bound.real_map(self._taps_matrix())
+            self._scale_of = bound.scaler(self._bound_T0, self._bound_R)
+        self._wb = self._wa = None
+        if self.weight is not None and len(self.weight[1]) > 1:     # lfilter's IIR path, coefficients padded
+            K = max(len(self.weight[0]), len(self.weight[1]))
+            self._wb, self._wa = (np.r_[c, np.zeros(K - len(c))] for c in self.weight)
         self.event_decay = check_finite(event_decay, "event_decay")
         if not 0.0 <= self.event_decay < 1.0:
             raise ValueError(f"event_decay must lie in [0, 1), got {self.event_decay}")
@@ -177,10 +184,13 @@ class RLSPredictor(ChangePredictor):
         self._seen = 0                      # samples since reset (no fit before the regressors are filled)
         self.theta = self.theta0.copy()
         self.P = self.p0 * np.eye(self.order)
-        self.scale = 1.0 if self.bound is None else self.bound.scale_of(self._bound_T0, self._bound_R @ self.theta)
+        self.scale = 1.0 if self.bound is None else self._scale_of(self.theta)
         self._v = np.zeros(max(self._L + self.horizon, self._expect.size))   # stored increments w[k], w[k-1], ...
         if self.weight is not None:
             self._zi = np.zeros((self.order + 1, max(len(self.weight[0]), len(self.weight[1])) - 1))
+        # the regressors W cumsum(w[k], ..., w[k-L+1]) of the last h samples (ring, slot k mod h): the
+        # regressors of the pair learnt from at k + h, the same numbers (same history, same arithmetic)
+        self._phis = np.zeros((self.horizon, self.order))
         self.updates = 0
 
     def _expected(self, hist):
@@ -189,36 +199,61 @@ class RLSPredictor(ChangePredictor):
         return float(self._expect @ hist[:n]) if n else 0.0
 
     def change(self, v, learn):
-        w = v if learn else self._expected(self._v)
-        self._v[1:] = self._v[:-1]
-        self._v[0] = w
+        hist = self._v
+        w = v if learn else self._expected(hist)
+        hist[1:] = hist[:-1]
+        hist[0] = w
         self._measured = self._measured + 1 if learn else 0
         self._seen += 1
         h, L = self.horizon, self._L
+        slot = self._seen % h
         if self._seen > L + h:
-            pair = np.r_[self._W @ np.cumsum(self._v[h:h + L]), self._v[:h].sum()]
+            # the pair (phi[k-h], d̂[k] - d̂[k-h]): phi[k-h] = W cumsum(w[k-h], ..., w[k-h-L+1]) was
+            # computed h samples ago (below) from the same stored history
+            pair = np.empty(self.order + 1)
+            pair[:-1] = self._phis[slot]
+            pair[-1] = hist[:h].sum()
             if self.weight is not None:             # filtered at every sample: no transient after a gap
-                pair, self._zi = signal.lfilter(*self.weight, pair[:, None], axis=1, zi=self._zi)
-                pair = pair[:, 0]
+                pair = self._weigh(pair)
             if learn and self.adapt and self._measured >= self.clean:
                 self._update(pair[:-1], float(pair[-1]))
-        return float(self.scale * (self.theta @ (self._W @ np.cumsum(self._v[:L]))))
+        phi = self._W @ np.cumsum(hist[:L])
+        self._phis[slot] = phi
+        return float(self.scale * (self.theta @ phi))
+
+    def _weigh(self, x):
+        """One sample of ``scipy.signal.lfilter(*weight, x[:, None], axis=1, zi=self._zi)`` on every
+        channel of ``x``, without its per-call overhead: the same transposed direct form II, in the
+        same order of operations (``y = z0 + b0 x``, ``z_i = (z_{i+1} + x b_{i+1}) - y a_{i+1}``,
+        ``z_last = x b_last - y a_last``), so the same numbers."""
+        wb, wa = self._wb, self._wa
+        if wb is None:                              # an FIR weight: scipy's own path
+            y, self._zi = signal.lfilter(*self.weight, x[:, None], axis=1, zi=self._zi)
+            return y[:, 0]
+        z = self._zi
+        y = z[:, 0] + wb[0] * x
+        zn = np.empty_like(z)
+        zn[:, :-1] = (z[:, 1:] + x[:, None] * wb[1:-1]) - y[:, None] * wa[1:-1]
+        zn[:, -1] = x * wb[-1] - y * wa[-1]
+        self._zi = zn
+        return y
 
     def _update(self, phi, target):
         Pphi = self.P @ phi
         gain = Pphi / (self.lam + phi @ Pphi)
         self.theta = self.theta + gain * (target - self.theta @ phi)
-        self.P = (self.P - np.outer(gain, Pphi)) / self.lam
-        self.P = 0.5 * (self.P + self.P.T)
-        tr = np.trace(self.P)
+        P = (self.P - gain[:, None] * Pphi) / self.lam          # np.outer(gain, Pphi), as a broadcast
+        P = 0.5 * (P + P.T)
+        tr = P.trace()
         if tr > self.max_trace:
-            self.P *= self.max_trace / tr
+            P *= self.max_trace / tr
+        self.P = P
         dev = self.theta - self.theta0
-        norm = np.linalg.norm(dev)
+        norm = math.sqrt(dev.dot(dev))                           # np.linalg.norm of a vector
         if norm > self.radius:
             self.theta = self.theta0 + dev * (self.radius / norm)
         if self.bound is not None:
-            self.scale = self.bound.scale_of(self._bound_T0, self._bound_R @ self.theta)
+            self.scale = self._scale_of(self.theta)
         self.updates += 1
 
     def _taps_matrix(self) -> np.ndarray:
@@ -255,9 +290,119 @@ class RLSPredictor(ChangePredictor):
         D = np.array([[1.0 + g[0] * gv]])
         return LinearPredictor(self.horizon, A, B, C, D, name=f"RLS-AR (frozen{', event' if event else ''})")
 
+    def batch(self, size: int) -> "RLSBatch":
+        """``size`` fresh runs of this predictor stepped together (:class:`RLSBatch`)."""
+        return RLSBatch(self, size)
+
     def describe(self):
         return dict(super().describe(), lags=self.lags.tolist(), period=self.period, lam=self.lam, p0=self.p0, radius=self.radius,
                     max_trace=self.max_trace, clean=self.clean, event_decay=self.event_decay,
                     weight=None if self.weight is None else [w.tolist() for w in self.weight],
                     bound=None if self.bound is None else [self.bound.delta_min, self.bound.delta_max],
                     scale=self.scale)
+
+
+class RLSBatch:
+    """``B`` independent runs of one :class:`RLSPredictor` configuration, stepped together.
+
+    Row ``i`` of every array is one run; ``step(v, learn)`` takes and returns ``(B,)`` arrays and
+    gives, row by row, the numbers :meth:`RLSPredictor.step` gives for that run alone (the same
+    operations in the same order; each matrix product is the same BLAS call per row), at a
+    fraction of the cost per run: the per-sample work of a predictor is a few dozen small numpy
+    operations, whose overhead a batch shares.  ``rows``: the runs still alive (the others are
+    not checked for finite parameters).  Built fresh (as after :meth:`RLSPredictor.reset`) by
+    :meth:`RLSPredictor.batch`.
+    """
+
+    def __init__(self, pred: RLSPredictor, size: int):
+        self.p, self.size = pred, check_int(size, "size", minimum=1)
+        B, n = self.size, pred.order
+        self.horizon = pred.horizon
+        self._c_prev = np.zeros(B)
+        self._measured = np.zeros(B, dtype=int)
+        self._seen = 0
+        self.theta = np.tile(pred.theta0, (B, 1))
+        self.P = np.tile(pred.p0 * np.eye(n), (B, 1, 1))
+        self.scale = (np.ones(B) if pred.bound is None else pred._scale_of.many(self.theta))
+        self._v = np.zeros((B, max(pred._L + pred.horizon, pred._expect.size)))
+        if pred.weight is not None:
+            self._zi = np.zeros((B, n + 1, max(len(pred.weight[0]), len(pred.weight[1])) - 1))
+        self._phis = np.zeros((pred.horizon, B, n))
+        self.updates = np.zeros(B, dtype=int)
+        self.rows = np.ones(B, dtype=bool)
+
+    def _weigh(self, x):
+        p = self.p
+        wb, wa = p._wb, p._wa
+        if wb is None:
+            y, self._zi = signal.lfilter(*p.weight, x[:, :, None], axis=2, zi=self._zi)
+            return y[:, :, 0]
+        z = self._zi
+        y = z[:, :, 0] + wb[0] * x
+        zn = np.empty_like(z)
+        zn[:, :, :-1] = (z[:, :, 1:] + x[:, :, None] * wb[1:-1]) - y[:, :, None] * wa[1:-1]
+        zn[:, :, -1] = x * wb[-1] - y * wa[-1]
+        self._zi = zn
+        return y
+
+    def step(self, v, learn):
+        """``p̃`` of every run for ``v`` (``(B,)``) and ``learn`` (``(B,)`` booleans)."""
+        p = self.p
+        v = np.asarray(v, dtype=float)
+        learn = np.asarray(learn, dtype=bool)
+        hist = self._v
+        if learn.all():
+            w = v
+        else:
+            n = p._expect.size
+            expected = (hist[:, None, :n] @ p._expect[:, None])[:, 0, 0] if n else np.zeros(self.size)
+            w = np.where(learn, v, expected)
+        hist[:, 1:] = hist[:, :-1]
+        hist[:, 0] = w
+        self._measured = np.where(learn, self._measured + 1, 0)
+        self._seen += 1
+        h, L = p.horizon, p._L
+        slot = self._seen % h
+        if self._seen > L + h:
+            pair = np.empty((self.size, p.order + 1))
+            pair[:, :-1] = self._phis[slot]
+            pair[:, -1] = hist[:, :h].sum(axis=1)
+            if p.weight is not None:
+                pair = self._weigh(pair)
+            upd = learn & (self._measured >= p.clean) if p.adapt else np.zeros(self.size, dtype=bool)
+            if upd.any():
+                self._update(pair[:, :-1], pair[:, -1], upd)
+        phi = (p._W @ np.cumsum(hist[:, :L], axis=1)[:, :, None])[:, :, 0]
+        self._phis[slot] = phi
+        c = self.scale * (self.theta[:, None, :] @ phi[:, :, None])[:, 0, 0]
+        out = v + c - self._c_prev
+        self._c_prev = c
+        return out
+
+    def _update(self, phi, target, upd):
+        p = self.p
+        Pphi = (self.P @ phi[:, :, None])[:, :, 0]
+        gain = Pphi / (p.lam + (phi[:, None, :] @ Pphi[:, :, None])[:, 0, 0])[:, None]
+        theta = self.theta + gain * (target - (self.theta[:, None, :] @ phi[:, :, None])[:, 0, 0])[:, None]
+        P = (self.P - gain[:, :, None] * Pphi[:, None, :]) / p.lam
+        P = 0.5 * (P + P.transpose(0, 2, 1))
+        tr = P.trace(axis1=1, axis2=2)
+        big = tr > p.max_trace
+        if big.any():
+            P = np.where(big[:, None, None], P * (p.max_trace / np.where(big, tr, 1.0))[:, None, None], P)
+        dev = theta - p.theta0
+        norm = np.sqrt((dev[:, None, :] @ dev[:, :, None])[:, 0, 0])
+        out = norm > p.radius
+        if out.any():
+            theta = np.where(out[:, None], p.theta0 + dev * (p.radius / np.where(out, norm, 1.0))[:, None], theta)
+        if upd.all():
+            self.theta, self.P = theta, P
+            if p.bound is not None:
+                self.scale = p._scale_of.many(theta, self.rows)
+        else:
+            m = upd[:, None]
+            self.theta = np.where(m, theta, self.theta)
+            self.P = np.where(m[:, :, None], P, self.P)
+            if p.bound is not None:
+                self.scale = np.where(upd, p._scale_of.many(self.theta, self.rows & upd), self.scale)
+        self.updates = self.updates + upd
