@@ -65,3 +65,26 @@ def test_many_tests_share_the_time_limit():
 def test_bad_arguments_name_the_parameter(kwargs, match):
     with pytest.raises(ValueError, match=match):
         check_budget(**kwargs)
+
+
+def test_cli_certify_refuses_a_loop_beyond_the_limits_before_building_it(tmp_path, capsys):
+    import time
+
+    from repswitch.cli import main
+
+    start = time.perf_counter()
+    with pytest.raises(SystemExit) as exc:
+        main(["certify", "--N", "2000", "--json", str(tmp_path / "c.json")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert exc.value.code == 2 and err[-1].startswith("repswitch certify: error: --N 2000: the quadratic test")
+    assert "--N <= " in err[-1] and not (tmp_path / "c.json").exists()
+    assert time.perf_counter() - start < 60                   # refused up front (the build alone is 5 min)
+
+
+def test_cli_lmi_map_counts_its_tests(tmp_path, capsys):
+    from repswitch.cli import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["lmi-map", "--N", "125", "--test", "switched", "--json", str(tmp_path / "m.json")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert exc.value.code == 2 and "--N 125: 200 switched tests with the first-order backend" in err[-1]

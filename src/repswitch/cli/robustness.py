@@ -8,6 +8,7 @@ import time
 
 from .._validate import check_finite, check_int
 from ..output import check_output_path, dumps, write_json
+from ..robustness.budget import check_budget
 
 
 def _gains(text: str) -> list[float]:
@@ -105,6 +106,9 @@ def run_map(args) -> int:
     _check_tol(args.tol)
     _check_step(args.step)
     args.backend = _backend(args)
+    # sized before any work: a bisection is about 20 tests a gain, a linear search one per step
+    per_gain = 20 if args.method == "bisection" else int(1.0 / args.step)
+    check_budget(N, args.backend, args.test, tests=per_gain * len(args.gains))
     start = time.perf_counter()
     rows = gain_map(N, args.gains, method=args.method, kind=args.test, gain_at=args.gain_at,
                     backend=args.backend, margin=args.margin, step=args.step, tol=args.tol, progress=_progress)
@@ -130,7 +134,10 @@ def run_certify(args) -> int:
     args.backend = _backend(args)
     C = check_finite(args.C, "--C")
     lo, hi = check_interval(args.delta_min, args.delta_max)
+    seconds, nbytes = check_budget(N, args.backend, args.test)   # before the loop is built
     start = time.perf_counter()
+    _progress(f"estimated {seconds:.0f} s and {nbytes / 1e9:.1f} GB for the {args.test} test with the {args.backend} "
+              "backend (repswitch.robustness.budget)")
     _progress(f"building the N = {N} loop (C = {C:g}, delta in [{lo:g}, {hi:g}], gain at {args.gain_at})")
     modes = loop_polytope(N, C, gain_at=args.gain_at)
     _progress(f"closed-loop order {modes.n}: {modes.n * (modes.n + 1) // 2} unknowns per P; solving")
