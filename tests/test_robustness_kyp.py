@@ -581,3 +581,100 @@ def test_the_screen_is_the_frequency_margin_of_the_full_test(fresh_out):
     assert fresh_out.screen(-0.3, 0.8) is None              # mode 1 unstable at 0.8
     with pytest.raises(ValueError, match="delta_min"):
         fresh_out.screen(0.3, -0.3)
+
+
+# --------------------------------------------------------------------------------------------
+# the multiplier of largest strictness (MultiplierTest._strict)
+# --------------------------------------------------------------------------------------------
+
+def dense_state_gram(lft, w):
+    """X^H X with X = (e^{jw} I - A)^-1 B, by one dense solve per frequency."""
+    n = lft.A.shape[0]
+    out = []
+    for x in w:
+        X = np.linalg.solve(np.exp(1j * x) * np.eye(n) - lft.A, lft.B)
+        out.append(X.conj().T @ X)
+    return np.array(out)
+
+
+def largest_eta(lft, Pi, w):
+    """Largest eta with [G; I]* Pi [G; I] + eta F <= 0 at every w (generalised eigenvalues, dense)."""
+    G, F = dense_response(lft, w), dense_state_gram(lft, w)
+    best = np.inf
+    for g, f in zip(G, F):
+        T = np.vstack([g, np.eye(2)])
+        M = T.conj().T @ Pi @ T
+        best = min(best, scipy.linalg.eigh(-0.5 * (M + M.conj().T), 0.5 * (f + f.conj().T), eigvals_only=True)[0])
+    return best
+
+
+def test_frequency_gram_matches_a_dense_evaluation(in_test):
+    w = np.array([0.0, 0.03, 0.4, 1.0, 2.2, np.pi])
+    G, F = in_test.lft.frequency_response(w, gram=True)
+    assert np.array_equal(G, in_test.lft.frequency_response(w))
+    ref = dense_state_gram(in_test.lft, w)
+    for f, r in zip(F, ref):
+        assert np.linalg.norm(f - r) <= 1e-10 * np.linalg.norm(r)
+
+
+@pytest.mark.parametrize("which", ["input", "output"])
+def test_strictness_is_the_largest_eta_of_the_frequency_inequality(which, input15, output15):
+    test = MultiplierTest({"input": input15, "output": output15}[which])
+    r = test(*PAPER)
+    assert r.certified and "largest-strictness" in r.message
+    eta = float(test._eta.value)
+    Pi_strict = np.tensordot(test._strict_pi.value, test._basis, axes=1)
+    Pi_gamma = np.tensordot(test._pi.value, test._basis, axes=1)
+    w = test.frequencies
+    # the programme's multiplier satisfies its frequency inequality with that eta (to solver accuracy) ...
+    assert largest_eta(test.lft, Pi_strict, w) == pytest.approx(eta, rel=1e-5)
+    # ... and no smaller an eta than the multiplier of largest gamma allows (it is feasible there)
+    assert eta >= largest_eta(test.lft, Pi_gamma, w) * (1 - 1e-6)
+    # the certificate's re-checked margin grows with eta: P >= eta I and P - A'PA >= eta I
+    assert r.checked_margin >= test.margin
+
+
+def _count_riccati_solves(monkeypatch):
+    calls = []
+    original = kyp.solve_dare
+
+    def counted(*args):
+        calls.append(1)
+        return original(*args)
+
+    monkeypatch.setattr(kyp, "solve_dare", counted)
+    return calls
+
+
+def test_largest_strictness_certifies_at_n125_with_one_riccati_solve(monkeypatch):
+    # N = 125, C = 2, delta at the input, just below the map's upper bound: the multiplier of largest
+    # strictness gives a certificate at its first eta (the decades of eta took a dozen solves here)
+    interval = (-0.58, 0.0051)
+    test = MultiplierTest(loop_polytope(125, 2.0, gain_at="input"))
+    calls = _count_riccati_solves(monkeypatch)
+    r = test(*interval)
+    assert r.certified and r.signed_margin > 0.02 and "largest-strictness" in r.message
+    assert len(calls) == 1
+    assert normalised_margin(r.P[0], test.modes.vertices(*interval)) >= test.margin
+
+
+def test_the_decades_of_eta_remain_the_fall_back(fresh_out, monkeypatch):
+    monkeypatch.setattr(fresh_out, "_strict", lambda conditions: None)
+    calls = _count_riccati_solves(monkeypatch)
+    r = fresh_out(*PAPER)
+    assert r.certified and "largest-gamma" in r.message and len(calls) >= 1
+    assert normalised_margin(r.P[0], fresh_out.modes.vertices(*PAPER)) >= fresh_out.margin
+
+
+def test_the_screen_counts_an_inaccurate_answer_as_the_full_test_does(fresh_out, monkeypatch):
+    original = fresh_out._problem.solve
+
+    def inaccurate(*args, **kwargs):
+        original(*args, **kwargs)
+        fresh_out._problem._status = "optimal_inaccurate"
+
+    monkeypatch.setattr(fresh_out._problem, "solve", inaccurate)
+    g = fresh_out.screen(-0.1, 0.1)
+    r = fresh_out(-0.1, 0.1)
+    assert r.certified and r.solver_status == "optimal_inaccurate"
+    assert g == pytest.approx(r.signed_margin, rel=1e-9) and g > 0

@@ -29,7 +29,9 @@ that ``gamma`` is a *signed* margin, continuous in the interval, which the bisec
 step uses; no loss of generality, since with ``(Pi_ww)_ii <= 0`` a valid multiplier with zero
 trace can be perturbed into one with negative trace.  The class is restricted by the bound
 ``||pi|| <= 1000`` that keeps the programme bounded: a failure at that bound is reported as
-inconclusive), constructs ``P`` from the stabilising solution
+inconclusive), then, for the certificate, the multiplier of the same class that maximises the
+strictness ``eta`` of the KYP inequality (``V(x+) - V(x) <= -eta |x|^2``; a second programme of
+the same kind, :meth:`MultiplierTest._strict`), constructs ``P`` from the stabilising solution
 of the discrete Riccati equation of that KYP inequality (:func:`~.riccati.solve_dare`: the
 doubling algorithm, else ``scipy.linalg.solve_discrete_are``; ``O(n^3)``), and certifies only
 if :func:`~.certificate.recheck` (``eigvalsh``) confirms the four vertex LMIs of (16) with the
@@ -67,6 +69,10 @@ ETAS = tuple(10.0 ** -k for k in range(1, 10))
 #: Refinement steps on ``log(eta)`` around the best grid ``eta``.
 REFINE = 2
 
+#: Fractions of the largest strictness ``eta`` on the grid at which the Riccati equation is
+#: solved (:meth:`MultiplierTest._strict`; the frequency inequality may peak between grid points).
+STRICT_FRACTIONS = (0.9, 0.5, 0.25)
+
 
 @dataclass(frozen=True)
 class UncertainLFT:
@@ -82,20 +88,25 @@ class UncertainLFT:
         Delta = np.diag([delta, s])
         return self.A + self.B @ Delta @ np.linalg.solve(np.eye(2) - self.D @ Delta, self.C)
 
-    def frequency_response(self, w: np.ndarray) -> np.ndarray:
+    def frequency_response(self, w: np.ndarray, gram: bool = False):
         """``G(e^{jw}) = C (e^{jw} I - A)^-1 B + D`` for every ``w``: an array ``(len(w), 2, 2)``.
 
         Evaluated on the complex Schur form ``A = Z T Z^H`` (one unitary similarity, then a
         triangular solve per frequency, ``O(n^2)`` instead of ``O(n^3)``): backward stable, and
-        accurate where an eigendecomposition of the nearly defective loop is not.
+        accurate where an eigendecomposition of the nearly defective loop is not.  With
+        ``gram=True`` also ``F(e^{jw}) = X^H X``, ``X = (e^{jw} I - A)^-1 B`` (the state's
+        response to ``w``; ``Z`` is unitary), as a second array of the same shape.
         """
         T, Z = scipy.linalg.schur(self.A, output="complex")
         ZB, CZ = Z.conj().T @ self.B, self.C @ Z
         eye = np.eye(T.shape[0])
         out = np.empty((len(w), 2, 2), dtype=complex)
+        F = np.empty_like(out)
         for k, z in enumerate(np.exp(1j * np.asarray(w, dtype=float))):
-            out[k] = CZ @ scipy.linalg.solve_triangular(z * eye - T, ZB, check_finite=False) + self.D
-        return out
+            X = scipy.linalg.solve_triangular(z * eye - T, ZB, check_finite=False)
+            out[k] = CZ @ X + self.D
+            F[k] = X.conj().T @ X
+        return (out, F) if gram else out
 
 
 def _rank_one(M: np.ndarray, what: str):
@@ -200,7 +211,7 @@ class MultiplierTest:
         # the LFT is closed around delta = 0 in mode 1: its frequency response needs that loop stable
         self.nominal_radius = spectral_radius(self.lft.A)
         if self.nominal_radius < 1.0 - SPECTRAL_TOL:
-            self._build(self.lft.frequency_response(self.frequencies))
+            self._build(*self.lft.frequency_response(self.frequencies, gram=True))
 
     def state(self) -> dict:
         """What the next interval of a search takes over from the previous ones: the grid ``eta``
@@ -212,10 +223,11 @@ class MultiplierTest:
     def restore(self, state: dict) -> None:
         """Continue from a :meth:`state` of a test of the same loop.
 
-        ``warm``: the multiplier programme has been solved before.  cvxpy then hands the next
+        ``warm``: the multiplier programmes have been solved before.  cvxpy then hands the next
         interval to the same Clarabel solver by a data update, whose answer differs from a fresh
         solver's in the last digits but not with the interval solved before (checked bit for bit);
-        a solve of the nominal interval puts a new test in that state.
+        a solve of the nominal interval (both programmes, as a search's first test does) puts a
+        new test in that state.
         """
         eta = state["last_eta"]
         if eta is not None and eta not in ETAS:
@@ -223,18 +235,35 @@ class MultiplierTest:
         self._last_eta = eta
         if state["warm"] and not self._warm and self.nominal_radius < 1.0 - SPECTRAL_TOL:
             self._multiplier(0.0, 0.0)
+            self._strict_problem.solve(solver=self.solver)
 
-    def _build(self, G):
+    def _build(self, G, F):
         basis, k = _symmetric_basis(4)
         T = np.concatenate([G, np.broadcast_to(np.eye(2), G.shape)], axis=1)  # [G; I], (F, 4, 2)
         H = np.einsum("fai,kab,fbj->fijk", np.conj(T), basis, T)  # [G; I]* E_k [G; I], (F, 2, 2, 10)
+        # frequency margin: -([G; I]* Pi [G; I] + gamma I) >= 0 at every frequency (Hermitian 2 x 2 cone)
         pi, gamma = cp.Variable(len(basis), name="pi"), cp.Variable(name="gamma")
-        # -([G; I]* Pi [G; I] + gamma I) >= 0 at every frequency: Hermitian 2 x 2 as a cone
+        self._d, self._d2 = cp.Parameter(2, name="delta_ends"), cp.Parameter(2, name="delta_ends_squared")
+        self._k, self._basis = k, basis
         a, b = -(H[:, 0, 0].real @ pi) - gamma, -(H[:, 1, 1].real @ pi) - gamma
         c = -(H[:, 0, 1] @ pi)
+        self._pi, self._gamma = pi, gamma
+        self._problem = cp.Problem(cp.Maximize(gamma), self._constraints(pi, a, b, c))
+        # strictness: -([G; I]* Pi [G; I] + eta F) >= 0, the KYP inequality with -eta |x|^2 (docstring of _strict)
+        pi, eta = cp.Variable(len(basis), name="pi_strict"), cp.Variable(name="eta")
+        a = -(H[:, 0, 0].real @ pi) - cp.multiply(F[:, 0, 0].real, eta)
+        b = -(H[:, 1, 1].real @ pi) - cp.multiply(F[:, 1, 1].real, eta)
+        c = -(H[:, 0, 1] @ pi) - cp.multiply(F[:, 0, 1], eta)
+        self._strict_pi, self._eta = pi, eta
+        self._strict_problem = cp.Problem(cp.Maximize(eta), self._constraints(pi, a, b, c))
+
+    def _constraints(self, pi, a, b, c):
+        """The multiplier class on the interval of the parameters: the frequency cone ``[[a, c], [c*, b]]
+        >= 0`` (every frequency), concavity, ``trace Pi_ww = -1``, ``||pi|| <= PI_BOUND`` and
+        ``[I; Delta]' Pi [I; Delta] >= 0`` at the four vertices."""
+        k = self._k
         cons = [cp.SOC(a + b, cp.vstack([2 * cp.real(c), 2 * cp.imag(c), a - b]), axis=0),
                 pi[k[2, 2]] <= 0, pi[k[3, 3]] <= 0, pi[k[2, 2]] + pi[k[3, 3]] == -1, cp.norm(pi) <= PI_BOUND]
-        self._d, self._d2 = cp.Parameter(2, name="delta_ends"), cp.Parameter(2, name="delta_ends_squared")
         P = lambda i, j: pi[k[i, j]]  # noqa: E731
         for e in range(2):
             d, d2 = self._d[e], self._d2[e]
@@ -244,8 +273,7 @@ class MultiplierTest:
                 f11 = P(1, 1) + 2 * s * P(1, 3) + s * s * P(3, 3)
                 f01 = P(0, 1) + s * P(0, 3) + d * P(1, 2) + s * d * P(2, 3)
                 cons.append(_psd2(f00, f11, f01))
-        self._pi, self._gamma, self._basis = pi, gamma, basis
-        self._problem = cp.Problem(cp.Maximize(gamma), cons)
+        return cons
 
     def _solve(self, Q, S, R, eta, conditions):
         """``(P, margin re-checked on conditions)`` from the Riccati equation with strictness ``eta``.
@@ -263,14 +291,54 @@ class MultiplierTest:
         P = -0.5 * (X + X.T)
         return P, recheck([P], conditions)
 
-    def _riccati(self, Pi, conditions):
-        """``(P, re-checked margin, eta)``: the first Riccati certificate of the vertex ``conditions``
-        of (16) that passes, else the best one found."""
+    def _kyp_weights(self, Pi):
+        """``(Q, S, R)``: the multiplier's quadratic form ``[C D; 0 I]' Pi [C D; 0 I]`` on ``(x, w)``, split."""
         C, D = self.lft.C, self.lft.D
         n = C.shape[1]
         CD = np.block([[C, D], [np.zeros((2, n)), np.eye(2)]])
         Th = CD.T @ Pi @ CD
-        Q, S, R = Th[:n, :n], Th[:n, n:], Th[n:, n:]
+        return Th[:n, :n], Th[:n, n:], Th[n:, n:]
+
+    def _strict(self, conditions):
+        """``(P, re-checked margin, eta)`` from the multiplier of largest strictness, or ``None``.
+
+        The Riccati equation of :meth:`_solve` with strictness ``eta`` is the KYP inequality
+        ``[A B; I 0]' diag(P, -P) [A B; I 0] + [C D; 0 I]' Pi [C D; 0 I] + diag(eta I, 0) <= 0``,
+        whose frequency-domain form is ``[G; I]* Pi [G; I] + eta F <= 0`` with ``F = X^H X``, ``X =
+        (e^{jw} I - A)^-1 B`` (the state's response: ``x = X w`` on the circle).  Maximising ``eta``
+        on the grid (same multiplier class, a second-order-cone programme like ``gamma``'s) gives
+        the largest strictness, hence the largest re-checked margin (``P >= eta I`` and ``P -
+        A' P A >= eta I`` at the vertices), for which the equation has a stabilising solution,
+        up to the grid: it is solved at the fractions :data:`STRICT_FRACTIONS` of that ``eta``
+        until one passes the re-check.  The multiplier of largest ``gamma`` instead leaves
+        ``eta`` to a search over decades (:meth:`_riccati`, the fall-back where this programme
+        or every equation fails), which at ``N = 125`` often finds no ``eta`` large enough for
+        the margin where this one does, in a dozen solves instead of one.  Where this one's
+        certificate falls short of the margin (near the boundary, ``eta`` itself below it) the
+        decades were measured never to do better (0 of 28 tests at ``N = 125``, ``C = 2, 4``)
+        and are not tried.
+        """
+        try:
+            self._strict_problem.solve(solver=self.solver)
+        except cp.error.SolverError:
+            return None
+        eta, pi = self._eta.value, self._strict_pi.value
+        if eta is None or pi is None or not eta > 0:
+            return None
+        Q, S, R = self._kyp_weights(np.tensordot(pi, self._basis, axes=1))
+        best = (None, -np.inf, None)
+        for f in STRICT_FRACTIONS:
+            P, m = self._solve(Q, S, R, f * float(eta), conditions)
+            if m > best[1]:
+                best = (P, m, f * float(eta))
+            if m >= self.margin:
+                break
+        return best
+
+    def _riccati(self, Pi, conditions):
+        """``(P, re-checked margin, eta)``: the first Riccati certificate of the vertex ``conditions``
+        of (16) that passes, else the best one found."""
+        Q, S, R = self._kyp_weights(Pi)
         # The re-checked margin is ~ eta for small eta, and for too large an eta the Riccati
         # equation is unsolvable or its solution is no certificate (B'PB + R no longer < 0), not
         # always in that order.  Order of the attempts: the eta of the last certificate
@@ -332,13 +400,16 @@ class MultiplierTest:
         """The first stage of the test alone: the frequency margin ``gamma`` of the multiplier
         programme on ``[delta_min, delta_max]`` (``> 0`` is necessary for a certificate), or
         ``None`` where the test could not certify anyway (an unstable vertex or nominal loop, a
-        solver failure).  No Riccati equation is solved: the cheap stage of the ``screened``
+        solver failure, no multiplier returned).  An ``optimal_inaccurate`` answer counts, as in
+        the full test, which goes on to the Riccati equation and its re-check with it (Clarabel
+        returns it now and then deep inside the certified region, e.g. ``N = 125``, ``C = 2``,
+        ``[-0.001, 0.001]``).  No Riccati equation is solved: the cheap stage of the ``screened``
         search (:mod:`.search`)."""
         lo, hi = check_interval(delta_min, delta_max)
         if unstable_vertex(self.modes, lo, hi) is not None or not self.nominal_radius < 1.0 - SPECTRAL_TOL:
             return None
         status, gamma = self._multiplier(lo, hi)
-        return gamma if status == "optimal" else None
+        return gamma if status in ("optimal", "optimal_inaccurate") else None
 
     def __call__(self, delta_min: float, delta_max: float) -> LyapunovResult:
         """Test the interval ``[delta_min, delta_max]``."""
@@ -374,13 +445,18 @@ class MultiplierTest:
                                   f"grid, hence none on the unit circle (best frequency margin {gamma:.3g}, status "
                                   f"{status!r}); the multiplier test is sufficient only: (16) is not refuted by it "
                                   "(robustness.multiplier_dual.refute_quadratic tries to)")
-        Pi = np.tensordot(self._pi.value, self._basis, axes=1)
-        P, checked, eta = self._riccati(Pi, vertex_conditions(self.modes, "quadratic", lo, hi))
+        conditions = vertex_conditions(self.modes, "quadratic", lo, hi)
+        P, checked, eta = self._strict(conditions) or (None, -np.inf, None)
+        which = "largest-strictness multiplier"
+        if P is None:  # no strictness programme or no solvable equation: the decades of eta on gamma's multiplier
+            Pi = np.tensordot(self._pi.value, self._basis, axes=1)
+            (P, checked, eta), which = self._riccati(Pi, conditions), "largest-gamma multiplier"
         seconds = time.perf_counter() - start
         if P is not None and checked >= self.margin:
             return LyapunovResult(CERTIFIED, self.margin, gamma, checked, name, status, [P], seconds, (lo, hi),
-                                  signed_margin=gamma, message=f"Riccati certificate (eta = {eta:.1e}) re-checked by eigvalsh on the four "
-                                  f"vertex LMIs (16): margin {checked:.3g} (multiplier status {status!r})")
+                                  signed_margin=gamma, message=f"Riccati certificate ({which}, eta = {eta:.2e}) "
+                                  f"re-checked by eigvalsh on the four vertex LMIs (16): margin {checked:.3g} "
+                                  f"(multiplier status {status!r})")
         return LyapunovResult(INCONCLUSIVE, self.margin, gamma, None if P is None else checked, name, status,
                               [] if P is None else [P], seconds, (lo, hi), signed_margin=gamma,
                               message=f"multiplier found (frequency margin {gamma:.3g}) but no Riccati solution passes "
