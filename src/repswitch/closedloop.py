@@ -28,7 +28,7 @@ import numpy as np
 from ._validate import check_finite
 from .design import ControllerDesign, as_design, check_controller
 from .filters import ZeroPhaseFIR
-from .plants import DiscretePlant
+from .plants import GAIN_AT, DiscretePlant
 from .prc import RepetitiveController
 
 __all__ = ["controller_ss", "switched_loop", "prc_loop", "mode_matrices", "spectral_radius"]
@@ -159,7 +159,7 @@ _CACHE: "OrderedDict[tuple, tuple]" = OrderedDict()
 
 def _loop_key(design: ControllerDesign, delta, gain_at):
     """What the loop of :func:`switched_loop` is built from, as a hashable key (``None``: not kept)."""
-    if not isinstance(design.C, float) or gain_at not in ("input", "output"):
+    if not isinstance(design.C, float) or gain_at not in GAIN_AT:
         return None
     delta = check_finite(delta, "delta")
     prc = design.prc

@@ -13,7 +13,18 @@ import numpy as np
 
 from ._validate import check_finite, check_positive
 
-__all__ = ["DiscretePlant", "endoscope_axis", "ENDOSCOPE_TS"]
+__all__ = ["DiscretePlant", "endoscope_axis", "ENDOSCOPE_TS", "GAIN_AT", "check_gain_at"]
+
+#: Where the gain error ``1 + delta`` of eq. (21) enters a realisation: the input or the output matrix.
+GAIN_AT = ("input", "output")
+
+
+def check_gain_at(gain_at: str) -> str:
+    """Return ``gain_at``; raise unless it is one of :data:`GAIN_AT`."""
+    if gain_at not in GAIN_AT:
+        raise ValueError(f"gain_at must be 'input' or 'output', got {gain_at!r}")
+    return gain_at
+
 
 #: Sampling period of the visual loop (25 Hz camera), paper §III-A.
 ENDOSCOPE_TS = 0.04
@@ -143,8 +154,7 @@ class DiscretePlant:
             the output matrix ``C``.  The transfer function is the same; the
             location matters for quadratic-stability tests.
         """
-        if gain_at not in ("input", "output"):
-            raise ValueError(f"gain_at must be 'input' or 'output', got {gain_at!r}")
+        check_gain_at(gain_at)
         na, nb = self.a.size - 1, self.b.size - 1
         order = max(na, nb + 1)
         den = np.zeros(order + 1)

@@ -26,6 +26,7 @@ import numpy as np
 
 from ._validate import check_finite
 from .closedloop import controller_ss
+from .plants import check_gain_at
 from .plants import DiscretePlant
 from .prc import direct_form_ss
 from .prediction import LinearPredictor, Predictor
@@ -69,8 +70,7 @@ def predictive_loop(model: DiscretePlant, frozen: LinearPredictor, C, delta: flo
         raise ValueError(f"frozen must be a LinearPredictor, got {type(frozen).__name__}")
     if frozen.horizon != model.d:
         raise ValueError(f"the predictor's horizon must be the model delay d = {model.d}, got {frozen.horizon}")
-    if gain_at not in ("input", "output"):
-        raise ValueError(f"gain_at must be 'input' or 'output', got {gain_at!r}")
+    check_gain_at(gain_at)
     delta = check_finite(delta, "delta")
     Ts, d, b0 = model.Ts, model.d, model.b[0]
     ss = lambda mats, u, y, name: control.ss(*mats, Ts, inputs=u, outputs=y, name=name)  # noqa: E731

@@ -21,6 +21,7 @@ from pathlib import Path
 
 from .._validate import check_finite, check_int
 from ..output import check_output_path, dumps, write_json
+from ..plants import GAIN_AT
 from ..robustness.budget import MAX_SECONDS, check_budget
 from ..robustness.certificate import DEFAULT_MARGIN
 from ..robustness.conditions import KINDS
@@ -120,7 +121,7 @@ def _progress(line: str) -> None:
 
 def _common(p) -> None:
     p.add_argument("--N", type=int, default=15, help="samples per period of the PRC (paper's Fig. 8: 15)")
-    p.add_argument("--gain-at", choices=("input", "output"), default="input",
+    p.add_argument("--gain-at", choices=GAIN_AT, default="input",
                    help="where 1 + delta enters the plant realisation (same transfer function): 'output' reproduces the "
                         "paper's Fig. 8 exactly (C = 4: [-0.325, 0.3]); default 'input', the realisation certified at "
                         "the real N = 125 (notebooks 06 and 08)")

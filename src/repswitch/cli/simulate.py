@@ -10,7 +10,7 @@ from ..plants import endoscope_axis
 from ..scenarios import SCENARIOS, get_scenario
 from ..output import check_finite_columns, check_output_path, dumps
 from ..schemes import CSV_COLUMNS, SCHEMES, simulate
-from ..switching import DEFAULT_KAPPA, DEFAULT_NOISE_STD, SwitchingLaw
+from ..switching import DEFAULT_KAPPA, DEFAULT_NOISE_STD, HOLDS, SwitchingLaw
 
 
 def register(sub) -> None:
@@ -27,7 +27,7 @@ def register(sub) -> None:
     p.add_argument("--sigma", type=float, default=None,
                    help=f"switch threshold on |S| (px samples); default {DEFAULT_KAPPA:g} standard deviations "
                         f"of S in steady state under {DEFAULT_NOISE_STD:g} px measurement noise")
-    p.add_argument("--hold", choices=("period", "level"), default="period",
+    p.add_argument("--hold", choices=HOLDS, default="period",
                    help="switch closed one period per detection (default) or while |S| > sigma")
     p.add_argument("--noise-std", type=float, default=None, help="measurement noise (px) added to Yd")
     p.add_argument("--out", required=True, help="output CSV file")

@@ -15,6 +15,7 @@ import scipy.linalg
 
 from .._validate import check_finite
 from ..design import ControllerDesign, as_design
+from ..plants import check_gain_at
 
 __all__ = ["AffineModes", "affine_modes", "loop_polytope", "check_interval"]
 
@@ -149,6 +150,5 @@ def loop_polytope(N, C=None, q=None, model=None, gain_at: str = "input") -> Affi
         design = N
     else:
         design = as_design(N, C=C, q=q, model=model)
-    if gain_at not in ("input", "output"):
-        raise ValueError(f"gain_at must be 'input' or 'output', got {gain_at!r}")
+    check_gain_at(gain_at)
     return affine_modes(lambda delta: design.mode_matrices(delta, gain_at))
