@@ -9,7 +9,9 @@ from repswitch.robustness import (CERTIFIED, INCONCLUSIVE, NOT_CERTIFIED, Affine
                                   search_interval)
 from repswitch.robustness import kyp
 from repswitch.robustness.kyp import MultiplierTest, UncertainLFT, frequency_grid, loop_lft
+from repswitch.robustness.conditions import vertex_conditions
 from repswitch.robustness.region import make_test, search_limits
+from repswitch.traces import load_measurement
 
 # The paper's Fig. 8 result at C = 4, N = 15 (linear search in steps of 0.025).
 PAPER = (-0.325, 0.3)
@@ -247,16 +249,18 @@ def test_certificate_of_the_nominal_point_and_a_small_interval(out_test, in_test
 # --------------------------------------------------------------------------------------------
 
 # Optimal LMI margins t* of (16) (trace P = n normalisation, same Lyapunov-scaled coordinates as
-# MultiplierTest), computed by the interior-point reference LMITest (cvxpy/Clarabel) in an earlier
-# run at C = 4, N = 15.  Clarabel takes ~15-20 s per interval at N = 15, too slow for the suite, so
-# they are stored here.  t* > 0: (16) feasible; t* < 0: infeasible.
-LMI_REFERENCE = [
-    ("output", (-0.325, 0.3), +2.2e-3),
-    ("output", (-0.325, 0.325), -5.6e-5),
-    ("output", (-0.35, 0.3), -5.2e-5),
-    ("input", (-0.36, 0.36), -1.7e-5),
-    ("input", (-0.4, 0.35), -8.9e-6),
-]
+# MultiplierTest) by the interior-point reference LMITest (cvxpy/Clarabel) at C = 4, N = 15: 15-35 s
+# per interval, too slow for the suite, so stored in data/lmi_optimum_n15.json (with the commit and
+# the command that measures them again).  t* > 0: (16) feasible; t* < 0: infeasible.
+LMI_REFERENCE = [(r["gain_at"], (r["delta_min"], r["delta_max"]), r["t_star"])
+                 for r in load_measurement("lmi_optimum_n15")["values"]["lmi_optimum_n15"]]
+
+
+def test_the_stored_reference_brackets_the_paper_interval():
+    # the file holds what the tests below need: one feasible interval (the paper's) and infeasible ones
+    signs = {(w, iv): np.sign(t) for w, iv, t in LMI_REFERENCE}
+    assert signs[("output", PAPER)] > 0
+    assert sum(1 for v in signs.values() if v < 0) >= 4 and {w for w, _ in signs} == {"input", "output"}
 
 
 @pytest.mark.parametrize("which, interval, t_star", LMI_REFERENCE,
@@ -620,18 +624,19 @@ def test_frequency_gram_matches_a_dense_evaluation(in_test):
 @pytest.mark.parametrize("which", ["input", "output"])
 def test_strictness_is_the_largest_eta_of_the_frequency_inequality(which, input15, output15):
     test = MultiplierTest({"input": input15, "output": output15}[which])
-    r = test(*PAPER)
-    assert r.certified and "largest-strictness" in r.message
-    eta = float(test._eta.value)
+    assert test(*PAPER).certified  # solves the multiplier programme of largest gamma on PAPER
+    P, margin, eta = test._strict(vertex_conditions(test.modes, "quadratic", *PAPER))
+    eta_star = float(test._eta.value)
     Pi_strict = np.tensordot(test._strict_pi.value, test._basis, axes=1)
     Pi_gamma = np.tensordot(test._pi.value, test._basis, axes=1)
     w = test.frequencies
     # the programme's multiplier satisfies its frequency inequality with that eta (to solver accuracy) ...
-    assert largest_eta(test.lft, Pi_strict, w) == pytest.approx(eta, rel=1e-5)
+    assert largest_eta(test.lft, Pi_strict, w) == pytest.approx(eta_star, rel=1e-5)
     # ... and no smaller an eta than the multiplier of largest gamma allows (it is feasible there)
-    assert eta >= largest_eta(test.lft, Pi_gamma, w) * (1 - 1e-6)
-    # the certificate's re-checked margin grows with eta: P >= eta I and P - A'PA >= eta I
-    assert r.checked_margin >= test.margin
+    assert eta_star >= largest_eta(test.lft, Pi_gamma, w) * (1 - 1e-6)
+    # its Riccati solution at the first fraction of that eta is a certificate, re-checked independently
+    assert eta == pytest.approx(kyp.STRICT_FRACTIONS[0] * eta_star, rel=1e-12)
+    assert margin >= test.margin and normalised_margin(P, test.modes.vertices(*PAPER)) >= test.margin
 
 
 def _count_riccati_solves(monkeypatch):
@@ -647,14 +652,15 @@ def _count_riccati_solves(monkeypatch):
 
 
 def test_largest_strictness_certifies_at_n125_with_one_riccati_solve(monkeypatch):
-    # N = 125, C = 2, delta at the input, just below the map's upper bound: the multiplier of largest
-    # strictness gives a certificate at its first eta (the decades of eta took a dozen solves here)
+    # N = 125, C = 2, delta at the input, just below the map's upper bound: after the first decade of
+    # eta fails, the multiplier of largest strictness gives a certificate at its first eta (the
+    # decades of eta took a dozen solves here)
     interval = (-0.58, 0.0051)
     test = MultiplierTest(loop_polytope(125, 2.0, gain_at="input"))
     calls = _count_riccati_solves(monkeypatch)
     r = test(*interval)
-    assert r.certified and r.signed_margin > 0.02 and "largest-strictness" in r.message
-    assert len(calls) == 1
+    assert r.certified and r.signed_margin > 0.02 and kyp.STRICT_MULTIPLIER in r.message
+    assert len(calls) == 2
     assert normalised_margin(r.P[0], test.modes.vertices(*interval)) >= test.margin
 
 
@@ -662,7 +668,7 @@ def test_the_decades_of_eta_remain_the_fall_back(fresh_out, monkeypatch):
     monkeypatch.setattr(fresh_out, "_strict", lambda conditions: None)
     calls = _count_riccati_solves(monkeypatch)
     r = fresh_out(*PAPER)
-    assert r.certified and "largest-gamma" in r.message and len(calls) >= 1
+    assert r.certified and kyp.GAMMA_MULTIPLIER in r.message and len(calls) >= 2  # past the first decade
     assert normalised_margin(r.P[0], fresh_out.modes.vertices(*PAPER)) >= fresh_out.margin
 
 

@@ -11,9 +11,9 @@ each other.
 A task takes over from the previous leg everything the serial search of
 :func:`~.region.gain_map` carries from one leg to the next: the necessary bounds (computed once,
 in the first task), the extents reached, the margin of the last certified interval and the
-test's continuation (:meth:`~.kyp.MultiplierTest.state`: the ``eta`` of the last Riccati
-certificate, and whether the multiplier programme has been solved before, which decides how
-cvxpy hands it to Clarabel).  Each task therefore runs exactly the tests the serial search runs, in the same
+test's continuation (:meth:`~.kyp.MultiplierTest.state`: the ``eta`` of the last certificate
+of its fall-back Riccati search, and whether the multiplier programmes have been solved before,
+which decides how cvxpy hands them to Clarabel).  Each task therefore runs exactly the tests the serial search runs, in the same
 state, and the rows are identical to :func:`~.region.gain_map`'s, except ``seconds``: here the
 sum of the times of the gain's tasks (each builds its own loop and test), there the wall time of
 the gain.  A backend that cannot hand its state over (the first-order test's warm start, cvxpy)

@@ -29,11 +29,12 @@ that ``gamma`` is a *signed* margin, continuous in the interval, which the bisec
 step uses; no loss of generality, since with ``(Pi_ww)_ii <= 0`` a valid multiplier with zero
 trace can be perturbed into one with negative trace.  The class is restricted by the bound
 ``||pi|| <= 1000`` that keeps the programme bounded: a failure at that bound is reported as
-inconclusive), then, for the certificate, the multiplier of the same class that maximises the
-strictness ``eta`` of the KYP inequality (``V(x+) - V(x) <= -eta |x|^2``; a second programme of
-the same kind, :meth:`MultiplierTest._strict`), constructs ``P`` from the stabilising solution
+inconclusive), constructs ``P`` from the stabilising solution
 of the discrete Riccati equation of that KYP inequality (:func:`~.riccati.solve_dare`: the
-doubling algorithm, else ``scipy.linalg.solve_discrete_are``; ``O(n^3)``), and certifies only
+doubling algorithm, else ``scipy.linalg.solve_discrete_are``; ``O(n^3)``) with the strictness
+``eta`` of the last certificate (``V(x+) - V(x) <= -eta |x|^2``), or else from the multiplier of
+the same class that maximises ``eta`` (a second programme of the same kind,
+:meth:`MultiplierTest._strict`), and certifies only
 if :func:`~.certificate.recheck` (``eigvalsh``) confirms the four vertex LMIs of (16) with the
 required margin: the frequency grid, the solver's accuracy and the Riccati solver are never
 trusted.  A failure (``gamma <= 0``, verdict *not certified*)
@@ -68,6 +69,9 @@ ETAS = tuple(10.0 ** -k for k in range(1, 10))
 
 #: Refinement steps on ``log(eta)`` around the best grid ``eta``.
 REFINE = 2
+
+#: Names of the two multipliers a certificate can come from (its message says which).
+GAMMA_MULTIPLIER, STRICT_MULTIPLIER = "largest-gamma multiplier", "largest-strictness multiplier"
 
 #: Fractions of the largest strictness ``eta`` on the grid at which the Riccati equation is
 #: solved (:meth:`MultiplierTest._strict`; the frequency inequality may peak between grid points).
@@ -310,13 +314,15 @@ class MultiplierTest:
         the largest strictness, hence the largest re-checked margin (``P >= eta I`` and ``P -
         A' P A >= eta I`` at the vertices), for which the equation has a stabilising solution,
         up to the grid: it is solved at the fractions :data:`STRICT_FRACTIONS` of that ``eta``
-        until one passes the re-check.  The multiplier of largest ``gamma`` instead leaves
-        ``eta`` to a search over decades (:meth:`_riccati`, the fall-back where this programme
-        or every equation fails), which at ``N = 125`` often finds no ``eta`` large enough for
-        the margin where this one does, in a dozen solves instead of one.  Where this one's
-        certificate falls short of the margin (near the boundary, ``eta`` itself below it) the
-        decades were measured never to do better (0 of 28 tests at ``N = 125``, ``C = 2, 4``)
-        and are not tried.
+        until one passes the re-check.  The multiplier of largest ``gamma`` leaves ``eta`` to a
+        search over decades (:meth:`_riccati`): its first attempt, at the ``eta`` of the last
+        certificate, runs before this programme and certifies most intervals at ``N = 15`` in one
+        solve; further down, at ``N = 125``, the decades often find no ``eta`` large enough for
+        the margin where this programme does, in a dozen solves instead of one.  Where this
+        one's certificate falls short of the margin (near the boundary, ``eta`` itself below it)
+        the other decades were measured never to do better (0 of 28 tests at ``N = 125``, ``C =
+        2, 4``) and are not tried; they remain the fall-back where this programme or every
+        equation of it fails.
         """
         try:
             self._strict_problem.solve(solver=self.solver)
@@ -335,9 +341,16 @@ class MultiplierTest:
                 break
         return best
 
-    def _riccati(self, Pi, conditions):
-        """``(P, re-checked margin, eta)``: the first Riccati certificate of the vertex ``conditions``
-        of (16) that passes, else the best one found."""
+    def _riccati(self, Pi, conditions, strict=None):
+        """``(P, re-checked margin, eta, which multiplier)``: the first Riccati certificate of the
+        vertex ``conditions`` of (16) that passes, else the best one found.
+
+        After the first attempt on ``Pi`` (the multiplier of largest ``gamma``), ``strict()``
+        (:meth:`_strict`, if given) runs; whatever solution it finds ends the search, the better
+        of the two being returned (a certificate of it makes the largest grid ``eta`` below its
+        own the next first attempt); only if it finds none do the other decades of ``eta``
+        follow.
+        """
         Q, S, R = self._kyp_weights(Pi)
         # The re-checked margin is ~ eta for small eta, and for too large an eta the Riccati
         # equation is unsolvable or its solution is no certificate (B'PB + R no longer < 0), not
@@ -365,22 +378,28 @@ class MultiplierTest:
 
         first = self._last_eta if self._last_eta is not None else ETAS[0]
         if attempt(first):
-            return tuple(best)
+            return (*best, GAMMA_MULTIPLIER)
+        found = strict() if strict is not None else None
+        if found is not None and found[0] is not None:
+            below = [e for e in ETAS if e <= found[2]]
+            if found[1] >= self.margin and below:  # the next interval's first attempt: the grid eta below it
+                self._last_eta = below[0]
+            return (*found, STRICT_MULTIPLIER) if found[1] >= best[1] else (*best, GAMMA_MULTIPLIER)
         if best[0] is None and not attempt(ETAS[-1]) and solved[ETAS[-1]][0] is None:
-            return tuple(best)
+            return (*best, GAMMA_MULTIPLIER)
         # near a boundary the next certificate needs a smaller eta than the last one
         rest = [e for e in ETAS if e < first] + [e for e in reversed(ETAS) if e > first]
         for eta in rest:
             if attempt(eta):
-                return tuple(best)
+                return (*best, GAMMA_MULTIPLIER)
         if best[1] > 0:
             step = np.log(10.0) / 2  # half a grid step, halved REFINE times
             for _ in range(REFINE):
                 for eta in (best[2] * np.exp(step), best[2] * np.exp(-step)):
                     if attempt(float(eta)):
-                        return tuple(best)
+                        return (*best, GAMMA_MULTIPLIER)
                 step /= 2
-        return tuple(best)
+        return (*best, GAMMA_MULTIPLIER)
 
     def _multiplier(self, lo, hi):
         """Solve the multiplier programme on ``[lo, hi]``: ``(status, gamma or None)``."""
@@ -446,11 +465,8 @@ class MultiplierTest:
                                   f"{status!r}); the multiplier test is sufficient only: (16) is not refuted by it "
                                   "(robustness.multiplier_dual.refute_quadratic tries to)")
         conditions = vertex_conditions(self.modes, "quadratic", lo, hi)
-        P, checked, eta = self._strict(conditions) or (None, -np.inf, None)
-        which = "largest-strictness multiplier"
-        if P is None:  # no strictness programme or no solvable equation: the decades of eta on gamma's multiplier
-            Pi = np.tensordot(self._pi.value, self._basis, axes=1)
-            (P, checked, eta), which = self._riccati(Pi, conditions), "largest-gamma multiplier"
+        Pi = np.tensordot(self._pi.value, self._basis, axes=1)
+        P, checked, eta, which = self._riccati(Pi, conditions, lambda: self._strict(conditions))
         seconds = time.perf_counter() - start
         if P is not None and checked >= self.margin:
             return LyapunovResult(CERTIFIED, self.margin, gamma, checked, name, status, [P], seconds, (lo, hi),

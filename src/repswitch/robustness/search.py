@@ -20,9 +20,9 @@ along every leg, so both converge to the same boundary point of each leg, to wit
 resolution.
 
 ``screened`` is the bisection for a test with a cheap necessary first stage, ``test.screen(lo,
-hi)`` (the multiplier test's frequency margin ``gamma``: its second-order-cone programme without
-the Riccati equations, which cost ten times more at ``N = 125``; no certificate where ``gamma <=
-0``).  Each leg is bisected on the screen's sign first; then the full test runs once at the last
+hi)`` (the multiplier test's frequency margin ``gamma``: its first second-order-cone programme,
+without the strictness programme and the Riccati equation, which make a full test about three
+times dearer at ``N = 125``; no certificate where ``gamma <= 0``).  Each leg is bisected on the screen's sign first; then the full test runs once at the last
 point the screen passed.  If it certifies, that is the leg's extent, with the screen's failure
 one tolerance beyond; if not (a multiplier but no Riccati certificate), full tests step back
 from that point by doubling steps until one certifies, and halve the bracket to the tolerance
