@@ -73,6 +73,12 @@ REFINE = 2
 #: Names of the two multipliers a certificate can come from (its message says which).
 GAMMA_MULTIPLIER, STRICT_MULTIPLIER = "largest-gamma multiplier", "largest-strictness multiplier"
 
+#: From this state dimension on the largest-strictness multiplier is tried right after the first
+#: Riccati attempt, not after all the decades of ``eta``: one Riccati solve then costs about a
+#: multiplier programme (measured on the endoscope loop: 155 ms each at ``n = 110``, ``N = 50``;
+#: 12 ms against 45 ms at ``n = 40``, 1.1 s against 0.43 s at ``n = 260``).
+STRICT_EARLY_STATES = 100
+
 #: Fractions of the largest strictness ``eta`` on the grid at which the Riccati equation is
 #: solved (:meth:`MultiplierTest._strict`; the frequency inequality may peak between grid points).
 STRICT_FRACTIONS = (0.9, 0.5, 0.25)
@@ -345,11 +351,12 @@ class MultiplierTest:
         """``(P, re-checked margin, eta, which multiplier)``: the first Riccati certificate of the
         vertex ``conditions`` of (16) that passes, else the best one found.
 
-        After the first attempt on ``Pi`` (the multiplier of largest ``gamma``), ``strict()``
-        (:meth:`_strict`, if given) runs; whatever solution it finds ends the search, the better
-        of the two being returned (a certificate of it makes the largest grid ``eta`` below its
-        own the next first attempt); only if it finds none do the other decades of ``eta``
-        follow.
+        ``strict()`` (:meth:`_strict`, if given) runs after the first attempt on ``Pi`` (the
+        multiplier of largest ``gamma``) on loops of at least :data:`STRICT_EARLY_STATES` states,
+        after all the decades of ``eta`` on smaller ones, where a Riccati solve costs less than a
+        multiplier programme; whatever solution it finds ends the search, the better of the two
+        being returned (a certificate of it makes the largest grid ``eta`` below its own the next
+        first attempt).
         """
         Q, S, R = self._kyp_weights(Pi)
         # The re-checked margin is ~ eta for small eta, and for too large an eta the Riccati
@@ -376,17 +383,24 @@ class MultiplierTest:
                 return True
             return False
 
-        first = self._last_eta if self._last_eta is not None else ETAS[0]
-        if attempt(first):
-            return (*best, GAMMA_MULTIPLIER)
-        found = strict() if strict is not None else None
-        if found is not None and found[0] is not None:
+        def strictest():
+            """``strict()``'s solution if it has one and it is the better, else the best so far."""
+            found = strict()
+            if found is None or found[0] is None:
+                return None
             below = [e for e in ETAS if e <= found[2]]
             if found[1] >= self.margin and below:  # the next interval's first attempt: the grid eta below it
                 self._last_eta = below[0]
             return (*found, STRICT_MULTIPLIER) if found[1] >= best[1] else (*best, GAMMA_MULTIPLIER)
-        if best[0] is None and not attempt(ETAS[-1]) and solved[ETAS[-1]][0] is None:
+
+        early = strict is not None and Q.shape[0] >= STRICT_EARLY_STATES
+        first = self._last_eta if self._last_eta is not None else ETAS[0]
+        if attempt(first):
             return (*best, GAMMA_MULTIPLIER)
+        if early and (found := strictest()) is not None:
+            return found
+        if best[0] is None and not attempt(ETAS[-1]) and solved[ETAS[-1]][0] is None:
+            return (strict is not None and not early and strictest()) or (*best, GAMMA_MULTIPLIER)
         # near a boundary the next certificate needs a smaller eta than the last one
         rest = [e for e in ETAS if e < first] + [e for e in reversed(ETAS) if e > first]
         for eta in rest:
@@ -399,7 +413,7 @@ class MultiplierTest:
                     if attempt(float(eta)):
                         return (*best, GAMMA_MULTIPLIER)
                 step /= 2
-        return (*best, GAMMA_MULTIPLIER)
+        return (strict is not None and not early and strictest()) or (*best, GAMMA_MULTIPLIER)
 
     def _multiplier(self, lo, hi):
         """Solve the multiplier programme on ``[lo, hi]``: ``(status, gamma or None)``."""
