@@ -672,6 +672,17 @@ def test_the_decades_of_eta_remain_the_fall_back(fresh_out, monkeypatch):
     assert normalised_margin(r.P[0], fresh_out.modes.vertices(*PAPER)) >= fresh_out.margin
 
 
+def test_a_strictness_solution_short_of_the_margin_does_not_stop_the_decades(fresh_out, monkeypatch):
+    # early strictness programme (as at N = 125) returning a solution that is no certificate: the
+    # decades of eta still run and certify, as they do without it
+    monkeypatch.setattr(kyp, "STRICT_EARLY_STATES", 1)
+    n = fresh_out.modes.n
+    monkeypatch.setattr(fresh_out, "_strict", lambda conditions: (np.eye(n), -1.0, 1e-3))
+    r = fresh_out(*PAPER)
+    assert r.certified and kyp.GAMMA_MULTIPLIER in r.message
+    assert normalised_margin(r.P[0], fresh_out.modes.vertices(*PAPER)) >= fresh_out.margin
+
+
 def test_the_screen_counts_an_inaccurate_answer_as_the_full_test_does(fresh_out, monkeypatch):
     original = fresh_out._problem.solve
 

@@ -323,12 +323,14 @@ class MultiplierTest:
         until one passes the re-check.  The multiplier of largest ``gamma`` leaves ``eta`` to a
         search over decades (:meth:`_riccati`): its first attempt, at the ``eta`` of the last
         certificate, runs before this programme and certifies most intervals at ``N = 15`` in one
-        solve; further down, at ``N = 125``, the decades often find no ``eta`` large enough for
-        the margin where this programme does, in a dozen solves instead of one.  Where this
-        one's certificate falls short of the margin (near the boundary, ``eta`` itself below it)
-        the other decades were measured never to do better (0 of 28 tests at ``N = 125``, ``C =
-        2, 4``) and are not tried; they remain the fall-back where this programme or every
-        equation of it fails.
+        solve; at ``N = 125`` the decades often find no ``eta`` large enough for the margin where
+        this programme does, in a dozen solves instead of one (e.g. ``C = 2``, ``[-0.58,
+        0.0051]``, input).  Neither dominates: ``eta`` is largest for the normalisation ``trace
+        Pi_ww = -1``, not the re-checked margin, which is relative to the mean eigenvalue of
+        ``P``, and ``eta`` on the grid can exceed the one on the unit circle (between grid
+        points, near the poles), where the equation then has no stabilising solution (``C =
+        4``, ``[-0.325, 0.3]``, input: only ``0.25 eta`` gives a certificate, margin ``1.8e-6``,
+        where the decades give ``3e-6``).  So the decades follow where this one falls short.
         """
         try:
             self._strict_problem.solve(solver=self.solver)
@@ -354,9 +356,9 @@ class MultiplierTest:
         ``strict()`` (:meth:`_strict`, if given) runs after the first attempt on ``Pi`` (the
         multiplier of largest ``gamma``) on loops of at least :data:`STRICT_EARLY_STATES` states,
         after all the decades of ``eta`` on smaller ones, where a Riccati solve costs less than a
-        multiplier programme; whatever solution it finds ends the search, the better of the two
-        being returned (a certificate of it makes the largest grid ``eta`` below its own the next
-        first attempt).
+        multiplier programme.  A certificate of it ends the search (and makes the largest grid
+        ``eta`` below its own the next first attempt); otherwise the decades go on, and the
+        best solution of either is returned: every interval the decades certify is certified.
         """
         Q, S, R = self._kyp_weights(Pi)
         # The re-checked margin is ~ eta for small eta, and for too large an eta the Riccati
@@ -384,23 +386,31 @@ class MultiplierTest:
             return False
 
         def strictest():
-            """``strict()``'s solution if it has one and it is the better, else the best so far."""
+            """``strict()``'s solution, or ``None``; a certificate sets the next first attempt."""
             found = strict()
             if found is None or found[0] is None:
                 return None
             below = [e for e in ETAS if e <= found[2]]
             if found[1] >= self.margin and below:  # the next interval's first attempt: the grid eta below it
                 self._last_eta = below[0]
-            return (*found, STRICT_MULTIPLIER) if found[1] >= best[1] else (*best, GAMMA_MULTIPLIER)
+            return found
+
+        def finish(found):
+            """The better of ``found`` (the strictness programme's) and the best decade."""
+            if found is not None and found[1] >= best[1]:
+                return (*found, STRICT_MULTIPLIER)
+            return (*best, GAMMA_MULTIPLIER)
 
         early = strict is not None and Q.shape[0] >= STRICT_EARLY_STATES
         first = self._last_eta if self._last_eta is not None else ETAS[0]
         if attempt(first):
             return (*best, GAMMA_MULTIPLIER)
-        if early and (found := strictest()) is not None:
-            return found
+        found = strictest() if early else None
+        if found is not None and found[1] >= self.margin:
+            return (*found, STRICT_MULTIPLIER)
+        late = strict is not None and not early
         if best[0] is None and not attempt(ETAS[-1]) and solved[ETAS[-1]][0] is None:
-            return (strict is not None and not early and strictest()) or (*best, GAMMA_MULTIPLIER)
+            return finish(strictest() if late else found)
         # near a boundary the next certificate needs a smaller eta than the last one
         rest = [e for e in ETAS if e < first] + [e for e in reversed(ETAS) if e > first]
         for eta in rest:
@@ -413,7 +423,7 @@ class MultiplierTest:
                     if attempt(float(eta)):
                         return (*best, GAMMA_MULTIPLIER)
                 step /= 2
-        return (strict is not None and not early and strictest()) or (*best, GAMMA_MULTIPLIER)
+        return finish(strictest() if late else found)
 
     def _multiplier(self, lo, hi):
         """Solve the multiplier programme on ``[lo, hi]``: ``(status, gamma or None)``."""
