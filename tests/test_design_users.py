@@ -152,3 +152,25 @@ def test_a_users_measurement_without_its_keys_is_refused(tmp_path):
     (tmp_path / "mine.json").write_text("{")
     with pytest.raises(ValueError, match="not valid JSON"):
         load_measurement("mine", tmp_path)
+
+
+def test_replay_predictive_runs_the_design_it_is_given():
+    # the loose arguments build a PredictiveDesign; giving that design runs the same loop, bit for bit
+    from repswitch.predictive_design import PredictiveDesign
+    from repswitch.replay import replay_predictive
+
+    Ts, period = 0.04, 4.0
+    t = np.arange(0.0, 30.0, Ts)
+    d = 20.0 * np.sin(2 * np.pi * t / period) + 3.0 * np.sin(4 * np.pi * t / period + 0.4)
+    loose = replay_predictive(d, Ts, period, predictor="rls+memory", C=3.0, noise_std=0.7)
+    model = endoscope_axis(Ts)
+    design = PredictiveDesign(model, make_predictor("rls+memory", model.d, N=100, loop=(model, 3.0)), 3.0, 4.0,
+                              EventSwitch(noise_std=0.7))
+    given = replay_predictive(d, Ts, design)
+    for name in ("y", "u", "switch"):
+        assert np.array_equal(getattr(loose, name), getattr(given, name)), name
+    assert np.std(loose.y[-int(2 * period / Ts):]) < 0.2 * np.std(d)   # and it compensates the motion
+    with pytest.raises(ValueError, match="C, noise_std must not be given with a PredictiveDesign"):
+        replay_predictive(d, Ts, design, C=3.0, noise_std=0.7)
+    with pytest.raises(ValueError, match="mismatched sampling periods"):
+        replay_predictive(d, 0.02, design)

@@ -179,9 +179,9 @@ def replay(d, Ts: float, scheme: str, period, *, t_on: float | None = None, delt
     return res
 
 
-def replay_predictive(d, Ts: float, period: float | None = None, *, predictor: str = "rls+memory",
-                      t_on: float | None = None, delta: float = 0.0, C=4.0, Cref=4.0,
-                      switching: str = "event", noise_std: float = 0.5, reference=None):
+def replay_predictive(d, Ts: float, period=None, *, predictor: str | None = None, t_on: float | None = None,
+                      delta: float = 0.0, C=None, Cref=None, switching: str | None = None,
+                      noise_std: float | None = None, reference=None):
     """Close the loop of the predictive scheme (:mod:`repswitch.predictive`) on the motion ``d``.
 
     Parameters
@@ -190,8 +190,12 @@ def replay_predictive(d, Ts: float, period: float | None = None, *, predictor: s
         Output disturbance (px) at the loop rate.
     Ts : float
         Loop sampling period, s.
-    period : float, optional
-        Period for the predictors that use one (``"memory"``, ``"rls+memory"``), s.
+    period : float, PredictiveDesign or None
+        Period for the predictors that use one (``"memory"``, ``"rls+memory"``), s: the design is
+        the endoscope axis at ``Ts`` with ``predictor`` (default ``"rls+memory"``), ``C``, ``Cref``
+        (default 4), ``switching`` and ``noise_std``; or the design itself
+        (:class:`~repswitch.predictive_design.PredictiveDesign`, model sampled at ``Ts``; those five
+        must then not be given), whose controller is what runs.
     predictor : str
         One of :data:`repswitch.prediction.PREDICTORS`.
     t_on : float, optional
@@ -199,27 +203,47 @@ def replay_predictive(d, Ts: float, period: float | None = None, *, predictor: s
     delta, C, Cref, reference
         As for :func:`replay`.
     switching : {"event", "none"}
-        The event law of :mod:`repswitch.eventswitch` (threshold floor from ``noise_std`` px), or none.
+        The event law of :mod:`repswitch.eventswitch` (threshold floor from ``noise_std`` px,
+        default 0.5), or none (default ``"event"``).
     """
-    from .eventswitch import EventSwitch
-    from .prediction import make_predictor
-    from .predictive import PredictiveController, simulate_predictive
+    from .predictive import simulate_predictive
+    from .predictive_design import PredictiveDesign
 
     d = np.asarray(d, dtype=float)
     Ts = check_positive(Ts, "Ts")
+    loose = {"predictor": predictor, "C": C, "Cref": Cref, "switching": switching, "noise_std": noise_std}
+    if isinstance(period, PredictiveDesign):
+        given = [name for name, value in loose.items() if value is not None]
+        if given:
+            raise ValueError(f"{', '.join(given)} must not be given with a PredictiveDesign, whose fields they are")
+        design, N = period, None
+    else:
+        design, N = _predictive_design(Ts, period, **loose)
+    Ts = check_same_ts(Ts=Ts, model=design.model.Ts)
+    r = np.zeros_like(d) if reference is None else np.asarray(reference, dtype=float)
+    k_on = int(round((5.0 if t_on is None else check_finite(t_on, "t_on")) / Ts))
+    res = simulate_predictive(design.controller(), r, d, delta=check_finite(delta, "delta"), k_on=k_on, Ts=Ts)
+    res.settings.update(t_on=k_on * Ts, N=N)
+    return res
+
+
+def _predictive_design(Ts, period, predictor, C, Cref, switching, noise_std):
+    """The design of :func:`replay_predictive` from its loose arguments (``None``: the default), and ``N``."""
+    from .eventswitch import EventSwitch
+    from .prediction import make_predictor
+    from .predictive_design import PredictiveDesign
+
+    switching = "event" if switching is None else switching
     if switching not in ("event", "none"):
         raise ValueError(f"switching must be 'event' or 'none', got {switching!r}")
+    C = 4.0 if C is None else C
     model = endoscope_axis(Ts)
     N = None if period is None else int(round(check_positive(period, "period") / Ts))
     options = {"Ts": Ts} if predictor == "kalman" else {}
-    pred = make_predictor(predictor, model.d, N=N, loop=(model, C), **options)
-    law = EventSwitch(noise_std=check_finite(noise_std, "noise_std")) if switching == "event" else None
-    ctrl = PredictiveController(model, pred, C, Cref, law)
-    r = np.zeros_like(d) if reference is None else np.asarray(reference, dtype=float)
-    k_on = int(round((5.0 if t_on is None else check_finite(t_on, "t_on")) / Ts))
-    res = simulate_predictive(ctrl, r, d, delta=check_finite(delta, "delta"), k_on=k_on, Ts=Ts)
-    res.settings.update(t_on=k_on * Ts, N=N)
-    return res
+    pred = make_predictor("rls+memory" if predictor is None else predictor, model.d, N=N, loop=(model, C), **options)
+    noise_std = 0.5 if noise_std is None else check_finite(noise_std, "noise_std")
+    law = EventSwitch(noise_std=noise_std) if switching == "event" else None
+    return PredictiveDesign(model, pred, C, 4.0 if Cref is None else Cref, law), N
 
 
 def rms_before_after(result: SimulationResult, t0: float) -> tuple[float, float]:
