@@ -30,3 +30,18 @@ from hypothesis import settings as _hypothesis_settings  # noqa: E402
 
 _hypothesis_settings.register_profile("ci", derandomize=True, deadline=None, print_blob=True)
 _hypothesis_settings.load_profile("ci")
+
+
+def _without_times(obj):
+    """``obj`` without its wall-clock fields (any key containing ``seconds``), recursively."""
+    if isinstance(obj, dict):
+        return {k: _without_times(v) for k, v in obj.items() if "seconds" not in k}
+    if isinstance(obj, list):
+        return [_without_times(v) for v in obj]
+    return obj
+
+
+@pytest.fixture
+def without_times():
+    """The rows of a run without their wall-clock fields: what two runs of the same computation share."""
+    return _without_times

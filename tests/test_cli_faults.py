@@ -76,8 +76,6 @@ BAD = [
      ["--cache", "not a directory"]),
     (["lmi-map", "--N", "7", "--gains", "4", "--cache", "{dir}/missing/cache", "--json", "{dir}/m.json"], 2,
      ["--cache", "does not exist"]),
-    (["lmi-map", "--N", "7", "--gains", "4", "--test", "dwell", "--workers", "2", "--json", "{dir}/m.json"], 2,
-     ["--workers", "--test dwell"]),
 ]
 
 

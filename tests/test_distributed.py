@@ -114,3 +114,42 @@ def test_a_test_state_is_checked_and_restored():
         test.restore({"last_eta": 0.5, "warm": False})
     test.restore({"last_eta": 1e-6, "warm": True})  # primes the multiplier programme
     assert test.state() == {"last_eta": 1e-6, "warm": True}
+
+
+# the dwell-time rows as tasks: a small, fast configuration (Geromel-Colaneri graph, coarse pieces)
+DWELL = dict(form="gc", h_min=0.05, tol=0.01)
+
+
+@pytest.fixture(scope="module")
+def dwell_serial():
+    from repswitch.robustness.dwellmap import dwell_map
+
+    return dwell_map(8, [4.0], **DWELL)
+
+
+def test_dwell_rows_as_tasks_are_the_serial_rows_and_resume_from_the_cache(dwell_serial, tmp_path,
+                                                                          without_times):
+    run = dist.run_dwell_grid([8], [4.0], cache=tmp_path, progress=False, **DWELL)
+    assert list(run.rows) == [8] and run.computed == 1
+    assert without_times(run.rows[8]) == without_times(dwell_serial)
+    row = run.rows[8][0]
+    assert row["certified_nominal"] and row["unstable_min"] < row["delta_min"] < 0 < row["delta_max"] < row["unstable_max"]
+    again = dist.run_dwell_grid([8], [4.0], cache=tmp_path, progress=False, **DWELL)
+    assert again.computed == 0 and again.rows == run.rows       # read back exactly, times included
+    other = dist.run_dwell_grid([8], [4.0], cache=tmp_path, progress=False, **dict(DWELL, h_min=0.04))
+    assert other.computed == 1                                   # another setting is another task
+
+
+def test_dwell_rows_on_a_local_cluster_are_the_serial_rows(dwell_serial, tmp_path, without_times):
+    pytest.importorskip("distributed")
+    with dist.connect(workers=2) as client:
+        run = dist.run_dwell_grid([8], [4.0], client=client, cache=tmp_path, progress=False, **DWELL)
+    assert without_times(run.rows[8]) == without_times(dwell_serial)
+    assert run.expected_wall(64) == pytest.approx(run.tasks[0]["seconds"])
+
+
+def test_a_dwell_grid_needs_periods_and_gains():
+    with pytest.raises(ValueError, match="Ns and gains"):
+        dist.run_dwell_grid([], [4.0], progress=False)
+    with pytest.raises(ValueError, match="N"):
+        dist.run_dwell_grid([0], [4.0], progress=False)

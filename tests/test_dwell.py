@@ -272,6 +272,17 @@ def test_lmi_map_dwell_json(tmp_path):
     assert g["unstable_max_signal"]["closed"] >= 7
 
 
+def test_lmi_map_dwell_as_cached_tasks_gives_the_serial_rows(tmp_path, without_times):
+    common = ["lmi-map", "--test", "dwell", "--N", "8", "--gains", "4", "--dwell-form", "gc", "--h-min", "0.05",
+              "--tol", "0.01"]
+    assert main(common + ["--cache", str(tmp_path / "cache"), "--json", str(tmp_path / "tasks.json")]) == 0
+    assert main(common + ["--json", str(tmp_path / "serial.json")]) == 0
+    assert len(list((tmp_path / "cache").glob("*.json"))) == 1
+
+    rows = [without_times(json.loads((tmp_path / name).read_text())["gains"]) for name in ("tasks.json", "serial.json")]
+    assert rows[0] == rows[1]
+
+
 @pytest.mark.parametrize("extra, words", [
     (["--dwell", "0"], ["--dwell", "[1, 1000]"]),
     (["--h-min", "0"], ["--h-min", "(0, 0.1]"]),

@@ -5,10 +5,10 @@
 per gain, the certified ``delta_min``, ``delta_max`` beside the destabilising ``unstable_min``,
 ``unstable_max`` found under the same constraint (:mod:`repswitch.robustness.dwellmap`).
 
-``lmi-map --workers K`` / ``--scheduler ADDRESS`` run the legs of the searches as tasks on a local
-Dask cluster of ``K`` processes or on a cluster, ``--cache DIR`` keeps one file per finished task so
-that an interrupted map resumes (:mod:`repswitch.robustness.distributed`); the rows are those of
-the serial run.
+``lmi-map --workers K`` / ``--scheduler ADDRESS`` run the legs of the searches (with ``--test
+dwell``: the rows of the gains) as tasks on a local Dask cluster of ``K`` processes or on a cluster,
+``--cache DIR`` keeps one file per finished task so that an interrupted map resumes
+(:mod:`repswitch.robustness.distributed`); the rows are those of the serial run.
 """
 from __future__ import annotations
 
@@ -103,9 +103,6 @@ def _check_parallel(args) -> None:
             raise ValueError(f"--cache {args.cache}: exists and is not a directory; give a folder for the task cache")
         if not path.resolve().parent.is_dir():
             raise ValueError(f"--cache {args.cache}: the folder {path.resolve().parent} does not exist")
-    if args.test == "dwell" and (args.workers != 1 or args.scheduler is not None or args.cache is not None):
-        raise ValueError("--workers, --scheduler and --cache apply to --test quadratic and switched; "
-                         "omit them for --test dwell")
 
 
 def _margin(args) -> float:
@@ -169,7 +166,7 @@ def register(sub) -> None:
                    help="also certify an interval for a delta varying arbitrarily in it (tv_delta_min/max)")
     par = p.add_argument_group("tasks (repswitch.robustness.distributed)")
     par.add_argument("--workers", type=int, default=1,
-                     help=f"run the legs of the searches on a local Dask cluster of this many processes, in "
+                     help=f"run the legs of the searches (--test dwell: the gains' rows) on a local Dask cluster of this many processes, in "
                           f"[1, {MAX_WORKERS}] (default 1: serial, no Dask; needs repswitch[parallel])")
     par.add_argument("--scheduler", default=None,
                      help="run them on the Dask cluster whose scheduler is at this address (tcp://host:port)")
@@ -214,8 +211,13 @@ def run_dwell_map(args, N: int) -> int:
     budget = _check_budget(args.budget)
     margin = check_margin(_margin(args))
     start = time.perf_counter()
-    rows = dwell_map(N, args.gains, dwell=dwell, gain_at=args.gain_at, form=args.dwell_form, margin=margin,
-                     tol=args.tol, h_min=h_min, budget=budget, time_varying=args.time_varying, progress=_progress)
+    kwargs = dict(dwell=dwell, gain_at=args.gain_at, form=args.dwell_form, margin=margin, tol=args.tol, h_min=h_min,
+                  budget=budget, time_varying=args.time_varying)
+    if args.workers == 1 and args.scheduler is None and args.cache is None:
+        rows = dwell_map(N, args.gains, progress=_progress, **kwargs)
+    else:
+        rows = _tasks(args, lambda distributed, client: distributed.run_dwell_grid(
+            [N], args.gains, client=client, cache=args.cache, **kwargs).rows[N])
     out = {"N": N, "test": "dwell", "dwell": dwell, "case": "constant delta", "gain_at": args.gain_at,
            "form": args.dwell_form, "margin": margin, "tol": args.tol, "h_min": h_min, "budget": budget,
            "gains": rows, "seconds": time.perf_counter() - start}
@@ -252,7 +254,8 @@ def run_map(args) -> int:
     if args.workers == 1 and args.scheduler is None and args.cache is None:
         rows = gain_map(N, args.gains, progress=_progress, **kwargs)
     else:
-        rows = _task_map(args, N, kwargs)
+        rows = _tasks(args, lambda distributed, client: distributed.gain_map(N, args.gains, client=client,
+                                                                             cache=args.cache, **kwargs))
     if args.refute:
         _refute_rows(rows, N, args)
     out = {"N": N, "method": args.method, "test": args.test, "gain_at": args.gain_at, "backend": args.backend,
@@ -291,20 +294,21 @@ def _refute_rows(rows, N: int, args) -> None:
                   f"{'yes' if r['refuted_min'] is not None else 'no'}, upper {'yes' if r['refuted_max'] is not None else 'no'}")
 
 
-def _task_map(args, N: int, kwargs) -> list[dict]:
-    """The map as tasks (:mod:`repswitch.robustness.distributed`): in this process with ``--cache`` only,
-    else on a local cluster of ``--workers`` or the cluster at ``--scheduler``; a progress bar on stderr."""
+def _tasks(args, run):
+    """``run(distributed, client)`` as tasks (:mod:`repswitch.robustness.distributed`): in this process
+    (``client=None``) with ``--cache`` only, else on a local cluster of ``--workers`` or the cluster at
+    ``--scheduler``; a progress bar on stderr."""
     from ..robustness import distributed
 
     if args.workers == 1 and args.scheduler is None:
-        return distributed.gain_map(N, args.gains, cache=args.cache, **kwargs)
+        return run(distributed, None)
     option = f"--workers {args.workers}" if args.scheduler is None else f"--scheduler {args.scheduler}"
     try:
         distributed.dask_distributed()
     except ImportError as exc:
         raise ValueError(f"{option} needs Dask: {exc}") from None
     with distributed.connect(args.workers, args.scheduler) as client:
-        return distributed.gain_map(N, args.gains, client=client, cache=args.cache, **kwargs)
+        return run(distributed, client)
 
 
 def run_certify(args) -> int:

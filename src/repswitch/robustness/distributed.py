@@ -19,6 +19,11 @@ sum of the times of the gain's tasks (each builds its own loop and test), there 
 the gain.  A backend that cannot hand its state over (the first-order test's warm start, cvxpy)
 runs its whole search as one task.
 
+The dwell-time bounds of :mod:`.dwellmap` over a grid of gains and periods ``N``
+(:func:`run_dwell_grid`) are tasks of the same kind, one per gain and ``N`` and independent of
+each other (a row of :func:`~.dwellmap.dwell_gain_row`), through the same cache; with a time
+``budget`` a row depends on the machine's speed, without one it does not.
+
 The cache holds one small JSON file per task, named by the SHA-256 of everything that determines
 its result: the job (``N``, ``C``, ``gain_at``, ``q``, kind, backend, margin, method, step, tol,
 options), the legs, the state it starts from, the source of the modules that compute it
@@ -45,20 +50,25 @@ from pathlib import Path
 
 from .. import __version__
 from ..output import atomic_open
+from .._validate import check_int
 from .certificate import DEFAULT_MARGIN
+from .dwell import DWELL_MARGIN
+from .dwellmap import dwell_gain_row
 from .polytope import loop_polytope
 from .region import default_backend, make_test, search_limits
 from .search import LEGS, METHODS, Recorder, SearchResult, walk_leg
 
 __all__ = ["CODE", "PACKAGES", "WORKER_ENV", "INSTALL_HINT", "MapRun", "code_version", "task_key", "run_task",
-           "run_map", "gain_map", "connect", "dask_distributed"]
+           "run_map", "gain_map", "run_dwell_task", "run_dwell_grid", "connect", "dask_distributed"]
 
 #: Modules whose source determines a task's result: their digest is part of every cache key.
 CODE = ("repswitch.robustness.distributed", "repswitch.robustness.search", "repswitch.robustness.region",
         "repswitch.robustness.kyp", "repswitch.robustness.lmi", "repswitch.robustness.firstorder",
         "repswitch.robustness.certificate", "repswitch.robustness.conditions", "repswitch.robustness.polytope",
         "repswitch.robustness.spectral", "repswitch.closedloop", "repswitch.prc", "repswitch.difference",
-        "repswitch.filters", "repswitch.plants", "repswitch._validate")
+        "repswitch.filters", "repswitch.plants", "repswitch._validate", "repswitch.robustness.dwell",
+        "repswitch.robustness.dwellmap", "repswitch.robustness.graphlmi", "repswitch.robustness.falsify",
+        "repswitch.robustness.piecewise")
 
 #: Packages whose versions determine it.
 PACKAGES = ("numpy", "scipy", "cvxpy", "clarabel", "control")
@@ -238,10 +248,12 @@ class MapRun:
     Attributes
     ----------
     rows : dict
-        ``{gain_at: rows of region.gain_map}``.
+        ``{gain_at: rows of region.gain_map}`` (:func:`run_map`) or ``{N: rows of
+        dwellmap.dwell_map}`` (:func:`run_dwell_grid`).
     tasks : list of dict
-        One per task: ``gain_at``, ``C``, ``legs``, ``status``, ``computed``, ``seconds`` (its own
-        compute time, as recorded when it was computed), ``chain`` (index of its gain's chain).
+        One per task: ``gain_at`` (or ``N``), ``C``, ``legs``, ``status``, ``computed``, ``seconds``
+        (its own compute time, as recorded when it was computed), ``chain`` (index of its gain's
+        chain; a dwell row is a chain of one task).
     seconds : float
         Wall time of the run.
     """
@@ -362,6 +374,78 @@ def gain_map(N: int, gains, gain_at: str = "input", client=None, cache=None, pro
              **kwargs) -> list[dict]:
     """:func:`~.region.gain_map` (same arguments, same rows) run as tasks by :func:`run_map`."""
     return run_map(N, gains, (gain_at,), client=client, cache=cache, progress=progress, **kwargs).rows[gain_at]
+
+
+def _dwell_job(N, C, dwell, gain_at, q, form, margin, tol, h_min, budget, time_varying) -> dict:
+    """Everything that determines one row of the dwell grid."""
+    return {"N": int(N), "C": float(C), "dwell": None if dwell is None else int(dwell), "gain_at": gain_at, "q": q,
+            "kind": "dwell", "backend": "barrier", "method": "pieces", "form": form, "margin": float(margin),
+            "tol": float(tol), "h_min": float(h_min), "budget": None if budget is None else float(budget),
+            "time_varying": bool(time_varying)}
+
+
+def run_dwell_task(job: dict, cache=None) -> dict:
+    """One row of the dwell grid (:func:`~.dwellmap.dwell_gain_row`), through the cache: ``{"row",
+    "task_seconds", "task"}`` with ``task`` as in :func:`run_task`."""
+    key = task_key(job, ["dwell"], None)
+    result, status = _load(cache, key)
+    if result is None:
+        start = time.perf_counter()
+        row = dwell_gain_row(job["N"], job["C"], job["dwell"], job["q"], job["gain_at"], job["form"], job["margin"],
+                             job["tol"], job["h_min"], job["budget"], job["time_varying"])
+        result = {"row": row, "task_seconds": time.perf_counter() - start}
+        _store(cache, key, job, ["dwell"], result)
+    return dict(result, task={"legs": ["dwell"], "status": status, "computed": status != "hit",
+                              "seconds": result["task_seconds"]})
+
+
+def run_dwell_grid(Ns, gains, dwell=None, gain_at: str = "input", q=None, form: str = "auto",
+                   margin: float = DWELL_MARGIN, tol: float = 0.001, h_min: float = 1e-4, budget=None,
+                   time_varying: bool = False, client=None, cache=None, progress: bool = True) -> MapRun:
+    """The dwell-time rows of :func:`~.dwellmap.dwell_map` for every period in ``Ns`` and gain in
+    ``gains``, as independent tasks (module docstring); ``rows`` is ``{N: rows of dwell_map}``.
+
+    Parameters
+    ----------
+    Ns : sequence of int
+        Periods of the PRC; the dwell of each is ``dwell`` if given, else ``N`` (the default law).
+    gains, gain_at, q, form, margin, tol, h_min, budget, time_varying
+        As :func:`~.dwellmap.dwell_map`.
+    client, cache, progress
+        As :func:`run_map`.  The tasks of the largest ``N`` (the dearest) are submitted first.
+    """
+    Ns = [check_int(N, "N", minimum=1) for N in Ns]
+    gains = [float(C) for C in gains]
+    if not Ns or not gains:
+        raise ValueError("Ns and gains must each contain at least one value")
+    jobs = [_dwell_job(N, C, dwell, gain_at, q, form, margin, tol, h_min, budget, time_varying)
+            for N in sorted(Ns, reverse=True) for C in gains]
+    if cache is not None:
+        Path(cache).mkdir(exist_ok=True)
+    start = time.perf_counter()
+    with _progress_bar(len(jobs), progress) as bar:
+        if client is None:
+            results = []
+            for job in jobs:
+                results.append(run_dwell_task(job, cache))
+                bar.update()
+        else:
+            from distributed import as_completed
+
+            futures = [client.submit(run_dwell_task, job, cache, pure=False, priority=-i,
+                                     key=f"dwell-N{job['N']}-C{job['C']:g}-{uuid.uuid4().hex[:8]}")
+                       for i, job in enumerate(jobs)]
+            for _ in as_completed(futures):
+                bar.update()
+            results = [f.result() for f in futures]
+    rows = {N: [] for N in Ns}
+    tasks = []
+    for i, (job, result) in enumerate(zip(jobs, results)):
+        rows[job["N"]].append(result["row"])
+        tasks.append(dict(result["task"], N=job["N"], C=job["C"], chain=i))
+    for N in rows:
+        rows[N].sort(key=lambda r: gains.index(r["C"]))
+    return MapRun(rows, tasks, time.perf_counter() - start)
 
 
 def dask_distributed():

@@ -31,7 +31,7 @@ from .polytope import loop_polytope
 from .region import search_limits
 from .search import search_interval
 
-__all__ = ["dwell_row", "dwell_map"]
+__all__ = ["dwell_row", "dwell_gain_row", "dwell_map"]
 
 
 def _signal(w):
@@ -111,12 +111,31 @@ def dwell_row(modes, C: float, dwell: int, form: str = "auto", margin: float = D
     return row
 
 
+def dwell_gain_row(N: int, C: float, dwell: int | None = None, q=None, gain_at: str = "input", form: str = "auto",
+                   margin: float = DWELL_MARGIN, tol: float = 0.001, h_min: float = 1e-4, budget: float | None = None,
+                   time_varying: bool = False, progress=None) -> dict:
+    """:func:`dwell_row` of the endoscope loop with period ``N`` and gain ``C`` (``dwell`` defaults to
+    ``N``: the default law), with ``certified_nominal``; a loop unstable at ``delta = 0`` gets a row of
+    zeros and the reason (``note``)."""
+    N = check_int(N, "N", minimum=1)
+    dwell = N if dwell is None else check_int(dwell, "dwell", minimum=1)
+    C = float(C)
+    modes = loop_polytope(N, C, q=q, gain_at=gain_at)
+    try:
+        search_limits(modes)
+    except ValueError as exc:  # nominal loop unstable
+        return {"C": C, "dwell": dwell, "delta_min": 0.0, "delta_max": 0.0, "unstable_min": 0.0,
+                "unstable_max": 0.0, "certified_nominal": False, "note": str(exc)}
+    row = dwell_row(modes, C, dwell, form, margin, tol, h_min, budget, time_varying, progress)
+    row["certified_nominal"] = True
+    return row
+
+
 def dwell_map(N: int, gains, dwell: int | None = None, q=None, gain_at: str = "input", form: str = "auto",
               margin: float = DWELL_MARGIN, tol: float = 0.001, h_min: float = 1e-4, budget: float | None = None,
               time_varying: bool = False, progress=None) -> list[dict]:
-    """:func:`dwell_row` for every gain at period ``N`` (``dwell`` defaults to ``N``: the default law)."""
+    """:func:`dwell_gain_row` for every gain at period ``N`` (``dwell`` defaults to ``N``: the default law)."""
     N = check_int(N, "N", minimum=1)
-    dwell = N if dwell is None else check_int(dwell, "dwell", minimum=1)
     gains = [float(C) for C in gains]
     if not gains:
         raise ValueError("gains must contain at least one gain")
@@ -124,17 +143,9 @@ def dwell_map(N: int, gains, dwell: int | None = None, q=None, gain_at: str = "i
     for C in gains:
         if progress is not None:
             progress(f"C = {C:g}:")
-        modes = loop_polytope(N, C, q=q, gain_at=gain_at)
-        try:
-            search_limits(modes)
-        except ValueError as exc:  # nominal loop unstable
-            rows.append({"C": C, "dwell": dwell, "delta_min": 0.0, "delta_max": 0.0, "unstable_min": 0.0,
-                         "unstable_max": 0.0, "certified_nominal": False, "note": str(exc)})
-            continue
-        row = dwell_row(modes, C, dwell, form, margin, tol, h_min, budget, time_varying, progress)
-        row["certified_nominal"] = True
+        row = dwell_gain_row(N, C, dwell, q, gain_at, form, margin, tol, h_min, budget, time_varying, progress)
         rows.append(row)
-        if progress is not None:
+        if progress is not None and row["certified_nominal"]:
             progress(f"C = {C:g}: certified [{row['delta_min']:+.4f}, {row['delta_max']:+.4f}], destabilising "
                      f"{row['unstable_min']} / {row['unstable_max']} ({row['seconds']:.1f} s)")
     return rows
