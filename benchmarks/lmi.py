@@ -12,7 +12,8 @@ the ratios are what carries over to another machine, wall-clock figures depend o
   0.001, both with the default backend, for each realisation of the gain error;
 * cost against ``N``: time of building the loop and the test and of running it, and the peak
   memory traced by ``tracemalloc`` in a second, traced, run (tracing slows Python down);
-* with ``--n125-map`` (hours at all 10 gains: choose ``--n125-gains``), the Fig. 8 map at ``N = 125``
+* with ``--n125-map`` (at all 10 gains 35 min serial and 19 min on 2 workers, bisection: choose
+  ``--n125-gains``), the Fig. 8 map at ``N = 125``
   for both realisations by the serial :func:`~repswitch.robustness.region.gain_map`, with the
   bisection and with the ``screened`` search (the multiplier programme alone first, one Riccati
   certificate per leg: :mod:`repswitch.robustness.search`), and by the latter as tasks
@@ -229,7 +230,7 @@ def main(argv=None):
     ap.add_argument("--dwell", action=argparse.BooleanOptionalAction, default=True,
                     help="also time one dwell-time test at N = 15 and N = 125 (about 1 min)")
     ap.add_argument("--n125-map", action=argparse.BooleanOptionalAction, default=False,
-                    help="also time the N = 125 map serial and as tasks (hours at 10 gains: see --n125-gains)")
+                    help="also time the N = 125 map serial and as tasks (about an hour at 10 gains: see --n125-gains)")
     ap.add_argument("--n125-map-only", action="store_true", help="time the N = 125 map only")
     ap.add_argument("--n125-gains", default="1,2,3,4,5,6,7,8,9,10", help="gains of the N = 125 map")
     ap.add_argument("--n125-workers", default="1,2", help="local Dask clusters to time (processes, comma-separated)")
