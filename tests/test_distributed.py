@@ -133,7 +133,8 @@ def test_dwell_rows_as_tasks_are_the_serial_rows_and_resume_from_the_cache(dwell
     assert list(run.rows) == [8] and run.computed == 1
     assert without_times(run.rows[8]) == without_times(dwell_serial)
     row = run.rows[8][0]
-    assert row["certified_nominal"] and row["unstable_min"] < row["delta_min"] < 0 < row["delta_max"] < row["unstable_max"]
+    assert row["certified_nominal"]
+    assert row["unstable_min"] < row["delta_min"] < 0 < row["delta_max"] < row["unstable_max"]
     again = dist.run_dwell_grid([8], [4.0], cache=tmp_path, progress=False, **DWELL)
     assert again.computed == 0 and again.rows == run.rows       # read back exactly, times included
     other = dist.run_dwell_grid([8], [4.0], cache=tmp_path, progress=False, **dict(DWELL, h_min=0.04))

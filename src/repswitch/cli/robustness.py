@@ -166,8 +166,9 @@ def register(sub) -> None:
                    help="also certify an interval for a delta varying arbitrarily in it (tv_delta_min/max)")
     par = p.add_argument_group("tasks (repswitch.robustness.distributed)")
     par.add_argument("--workers", type=int, default=1,
-                     help=f"run the legs of the searches (--test dwell: the gains' rows) on a local Dask cluster of this many processes, in "
-                          f"[1, {MAX_WORKERS}] (default 1: serial, no Dask; needs repswitch[parallel])")
+                     help=f"run the legs of the searches (--test dwell: the gains' rows) on a local Dask cluster "
+                          f"of this many processes, in [1, {MAX_WORKERS}] (default 1: serial, no Dask; needs "
+                          f"repswitch[parallel])")
     par.add_argument("--scheduler", default=None,
                      help="run them on the Dask cluster whose scheduler is at this address (tcp://host:port)")
     par.add_argument("--cache", default=None,

@@ -13,8 +13,8 @@ A task takes over from the previous leg everything the serial search of
 in the first task), the extents reached, the margin of the last certified interval and the
 test's continuation (:meth:`~.kyp.MultiplierTest.state`: the ``eta`` of the last certificate
 of its fall-back Riccati search, and whether the multiplier programmes have been solved before,
-which decides how cvxpy hands them to Clarabel).  Each task therefore runs exactly the tests the serial search runs, in the same
-state, and the rows are identical to :func:`~.region.gain_map`'s, except ``seconds``: here the
+which decides how cvxpy hands them to Clarabel).  Each task therefore runs exactly the tests the
+serial search runs, in the same state, and the rows are identical to :func:`~.region.gain_map`'s, except ``seconds``: here the
 sum of the times of the gain's tasks (each builds its own loop and test), there the wall time of
 the gain.  A backend that cannot hand its state over (the first-order test's warm start, cvxpy)
 runs its whole search as one task.

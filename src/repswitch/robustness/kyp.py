@@ -317,15 +317,15 @@ class MultiplierTest:
         whose frequency-domain form is ``[G; I]* Pi [G; I] + eta F <= 0`` with ``F = X^H X``, ``X =
         (e^{jw} I - A)^-1 B`` (the state's response: ``x = X w`` on the circle).  Maximising ``eta``
         on the grid (same multiplier class, a second-order-cone programme like ``gamma``'s) gives
-        the largest strictness, hence the largest re-checked margin (``P >= eta I`` and ``P -
-        A' P A >= eta I`` at the vertices), for which the equation has a stabilising solution,
-        up to the grid: it is solved at the fractions :data:`STRICT_FRACTIONS` of that ``eta``
-        until one passes the re-check.  The multiplier of largest ``gamma`` leaves ``eta`` to a
-        search over decades (:meth:`_riccati`): its first attempt, at the ``eta`` of the last
-        certificate, runs before this programme and certifies most intervals at ``N = 15`` in one
-        solve; at ``N = 125`` the decades often find no ``eta`` large enough for the margin where
-        this programme does, in a dozen solves instead of one (e.g. ``C = 2``, ``[-0.58,
-        0.0051]``, input).  Neither dominates: ``eta`` is largest for the normalisation ``trace
+        the largest strictness for which the equation has a stabilising solution, up to the grid
+        (the re-checked margin grows with it: ``P >= eta I`` and ``P - A' P A >= eta I`` at the
+        vertices): it is solved at the fractions :data:`STRICT_FRACTIONS` of that ``eta`` until
+        one passes the re-check.  The multiplier of largest ``gamma`` leaves ``eta`` to a search
+        over decades (:meth:`_riccati`, whose first attempt, at the ``eta`` of the last
+        certificate, certifies most intervals of a search in one solve); at ``N = 125`` the
+        decades often find no ``eta`` large enough for the margin where this programme does, in
+        a dozen solves instead of one (e.g. ``C = 2``, ``[-0.58, 0.0051]``, input).  Neither
+        dominates: ``eta`` is largest for the normalisation ``trace
         Pi_ww = -1``, not the re-checked margin, which is relative to the mean eigenvalue of
         ``P``, and ``eta`` on the grid can exceed the one on the unit circle (between grid
         points, near the poles), where the equation then has no stabilising solution (``C =

@@ -21,9 +21,9 @@ resolution.
 
 ``screened`` is the bisection for a test with a cheap necessary first stage, ``test.screen(lo,
 hi)`` (the multiplier test's frequency margin ``gamma``: its first second-order-cone programme,
-without the strictness programme and the Riccati equation, which make a full test about three
-times dearer at ``N = 125``; no certificate where ``gamma <= 0``).  Each leg is bisected on the screen's sign first; then the full test runs once at the last
-point the screen passed.  If it certifies, that is the leg's extent, with the screen's failure
+without the strictness programme and the Riccati equations, which make a full test 3 to 30 times
+dearer at ``N = 125``; no certificate where ``gamma <= 0``).  Each leg is bisected on the
+screen's sign first; then the full test runs once at the last point the screen passed.  If it certifies, that is the leg's extent, with the screen's failure
 one tolerance beyond; if not (a multiplier but no Riccati certificate), full tests step back
 from that point by doubling steps until one certifies, and halve the bracket to the tolerance
 (the ordinary bisection if they reach the leg's start).  A result's ``solves`` and ``history``
