@@ -436,14 +436,19 @@ def test_solver_error_after_an_earlier_solve_is_inconclusive(fresh_out, monkeypa
     assert r.signed_margin is None
 
 
-def test_inaccurate_failure_is_inconclusive_not_refuted(fresh_out, monkeypatch):
-    original = fresh_out._problem.solve
+def _report_inaccurate(test, monkeypatch):
+    """Make the multiplier programme of ``test`` end every solve with the status ``optimal_inaccurate``."""
+    original = test._problem.solve
 
     def inaccurate(*args, **kwargs):
         original(*args, **kwargs)
-        fresh_out._problem._status = "optimal_inaccurate"
+        test._problem._status = "optimal_inaccurate"
 
-    monkeypatch.setattr(fresh_out._problem, "solve", inaccurate)
+    monkeypatch.setattr(test._problem, "solve", inaccurate)
+
+
+def test_inaccurate_failure_is_inconclusive_not_refuted(fresh_out, monkeypatch):
+    _report_inaccurate(fresh_out, monkeypatch)
     r = fresh_out(-0.325, 0.325)  # gamma < 0
     assert r.signed_margin < 0 and r.solver_status == "optimal_inaccurate"
     assert r.verdict == INCONCLUSIVE
@@ -684,13 +689,7 @@ def test_a_strictness_solution_short_of_the_margin_does_not_stop_the_decades(fre
 
 
 def test_the_screen_counts_an_inaccurate_answer_as_the_full_test_does(fresh_out, monkeypatch):
-    original = fresh_out._problem.solve
-
-    def inaccurate(*args, **kwargs):
-        original(*args, **kwargs)
-        fresh_out._problem._status = "optimal_inaccurate"
-
-    monkeypatch.setattr(fresh_out._problem, "solve", inaccurate)
+    _report_inaccurate(fresh_out, monkeypatch)
     g = fresh_out.screen(-0.1, 0.1)
     r = fresh_out(-0.1, 0.1)
     assert r.certified and r.solver_status == "optimal_inaccurate"
