@@ -443,8 +443,6 @@ def run_dwell_grid(Ns, gains, dwell=None, gain_at: str = "input", q=None, form: 
     for i, (job, result) in enumerate(zip(jobs, results)):
         rows[job["N"]].append(result["row"])
         tasks.append(dict(result["task"], N=job["N"], C=job["C"], chain=i))
-    for N in rows:
-        rows[N].sort(key=lambda r: gains.index(r["C"]))
     return MapRun(rows, tasks, time.perf_counter() - start)
 
 
