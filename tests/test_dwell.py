@@ -14,7 +14,7 @@ import pytest
 from repswitch.cli import main
 from repswitch.robustness import AffineModes, loop_polytope
 from repswitch.robustness.certificate import CERTIFIED, NOT_CERTIFIED
-from repswitch.robustness.dwellmap import dwell_row
+from repswitch.robustness.dwellmap import dwell_gain_row, dwell_row, quadratic_sides
 from repswitch.robustness.dwell import (FrozenDwellTest, TimeVaryingDwellTest, constant_interval, gc_graph,
                                         piece_margin, runs_graph)
 from repswitch.robustness.falsify import dwell_falsification_bound, dwell_worst_sequence
@@ -227,6 +227,43 @@ def test_constant_interval_continues_from_an_interval_certified_by_the_quadratic
         dwell_row(loop15, 4.0, 15, form="gc", certified=(0.1, 0.3))
 
 
+def test_quadratic_sides_are_certified_by_16_and_refuted_just_beyond():
+    """Each side of quadratic_sides is a certificate of (16) on [delta_min, 0] / [0, delta_max] in the
+    realisation named, re-checked here on the four vertex LMIs, and nothing certifies one bisection
+    step beyond in either realisation; both sides contain the map's row (notebook 06: [-0.375, 0.35],
+    delta at the input) and lie inside the per-mode spectral bounds."""
+    tol = 0.004
+    q = quadratic_sides(15, 4.0, tol=tol)
+    assert q["delta_min"] <= -0.375 and q["delta_max"] >= 0.35
+    assert set(q["by"].values()) <= {"input", "output"}
+    for key, interval, beyond in (("min", (q["delta_min"], 0.0), (q["delta_min"] - 2 * tol, 0.0)),
+                                  ("max", (0.0, q["delta_max"]), (0.0, q["delta_max"] + 2 * tol))):
+        test = MultiplierTest(loop_polytope(15, 4.0, gain_at=q["by"][key]))
+        r = test(*interval)
+        assert r.certified
+        P = r.P[0]
+        assert eig_margin([P], [(0, A, 0) for A in test.modes.vertices(*interval)]) >= 1e-6
+        for gain_at in ("input", "output"):
+            assert not MultiplierTest(loop_polytope(15, 4.0, gain_at=gain_at))(*beyond).certified
+    spectral = mode_intervals(loop_polytope(15, 4.0))
+    assert max(a for a, _ in spectral) < q["delta_min"] and q["delta_max"] < min(b for _, b in spectral)
+
+
+def test_dwell_row_starts_its_pieces_at_the_quadratic_sides():
+    """start="quadratic" (the default): the row records the quadratic sides and certifies at least
+    them; start="zero" starts at the nominal loop; another start is refused."""
+    kwargs = dict(form="gc", h_min=0.05, tol=0.01)
+    row = dwell_gain_row(8, 4.0, **kwargs)
+    q = row["quadratic"]
+    assert row["start"] == "quadratic" and q == quadratic_sides(8, 4.0, tol=0.01) | {"seconds": q["seconds"]}
+    assert (row["certified_min"], row["certified_max"]) == (q["delta_min"], q["delta_max"])
+    assert row["delta_min"] <= q["delta_min"] < 0 < q["delta_max"] <= row["delta_max"]
+    zero = dwell_gain_row(8, 4.0, start="zero", **kwargs)
+    assert zero["quadratic"] is None and (zero["certified_min"], zero["certified_max"]) == (0.0, 0.0)
+    with pytest.raises(ValueError, match="start must be one of"):
+        dwell_gain_row(8, 4.0, start="middle", **kwargs)
+
+
 def test_piece_certificate_holds_for_sampled_time_varying_delta(loop15):
     test = FrozenDwellTest(loop15, 15, form="gc")
     c, h = 0.2, 0.004
@@ -290,6 +327,7 @@ def test_lmi_map_dwell_as_cached_tasks_gives_the_serial_rows(tmp_path, without_t
     (["--budget", "-1"], ["--budget", "> 0"]),
     (["--backend", "kyp"], ["--backend", "does not apply to --test dwell"]),
     (["--margin", "1e-12"], ["margin", "[1e-09, 1)"]),
+    (["--dwell-start", "middle"], ["--dwell-start", "invalid choice", "quadratic", "zero"]),
 ])
 def test_dwell_bad_input_is_one_line(tmp_path, capsys, extra, words):
     with pytest.raises(SystemExit) as exc:

@@ -694,3 +694,33 @@ def test_the_screen_counts_an_inaccurate_answer_as_the_full_test_does(fresh_out,
     r = fresh_out(-0.1, 0.1)
     assert r.certified and r.solver_status == "optimal_inaccurate"
     assert g == pytest.approx(r.signed_margin, rel=1e-9) and g > 0
+
+
+N125_MAP = load_measurement("lmi_map_n125")["values"]["rows"]
+
+
+def test_the_stored_n125_map_is_a_map_of_certified_intervals():
+    """data/lmi_map_n125.json: 10 gains in both realisations, each interval containing 0 inside the
+    per-mode spectral bounds (recomputed here at C = 4); with delta at the output the widest is at the
+    paper's gain C = 4 (as Fig. 8 at N = 15) and narrower than the paper's interval at N = 15."""
+    width = lambda r: r["delta_max"] - r["delta_min"]  # noqa: E731
+    for gain_at, rows in N125_MAP.items():
+        assert [r["C"] for r in rows] == [float(C) for C in range(1, 11)]
+        r = rows[3]  # the spectral bounds at C = 4, from scratch
+        lo, hi = search_limits(loop_polytope(125, r["C"], gain_at=gain_at))
+        assert (lo, hi) == pytest.approx((r["spectral_min"], r["spectral_max"]), abs=1e-9)
+        assert all(r["spectral_min"] < r["delta_min"] < 0 < r["delta_max"] < r["spectral_max"] for r in rows)
+    best = max(N125_MAP["output"], key=width)
+    assert best["C"] == 4.0 and width(best) < PAPER[1] - PAPER[0]
+
+
+def test_a_stored_n125_row_is_certified_again_and_is_the_boundary():
+    """The stored row at C = 4, delta at the output, certified again from scratch (certificate
+    re-checked here by eigvalsh on the four vertex LMIs); 0.01 beyond its upper end is not certified."""
+    row = next(r for r in N125_MAP["output"] if r["C"] == 4.0)
+    test = MultiplierTest(loop_polytope(125, 4.0, gain_at="output"))
+    interval = (row["delta_min"], row["delta_max"])
+    r = test(*interval)
+    assert r.certified
+    assert normalised_margin(r.P[0], test.modes.vertices(*interval)) >= test.margin
+    assert not test(row["delta_min"], row["delta_max"] + 0.01).certified

@@ -26,6 +26,7 @@ from ..robustness.budget import MAX_SECONDS, check_budget
 from ..robustness.certificate import DEFAULT_MARGIN
 from ..robustness.conditions import KINDS
 from ..robustness.dwell import DWELL_MARGIN, FORMS
+from ..robustness.dwellmap import STARTS
 from ..robustness.region import BACKENDS
 from ..robustness.search import METHODS
 
@@ -157,6 +158,9 @@ def register(sub) -> None:
                    help="graph of the dwell-time Lyapunov function: Geromel-Colaneri, the future-dependent runs "
                         "graph, or auto (gc, then runs where gc falls short; runs only up to state dimension 80, "
                         "N <= 35)")
+    d.add_argument("--dwell-start", choices=STARTS, default="quadratic",
+                   help="where the certified pieces start: the quadratic test's bounds (16) for [delta, 0] and "
+                        "[0, delta], both realisations (default), or delta = 0")
     d.add_argument("--h-min", type=float, default=1e-4,
                    help="smallest half-width of a certified piece of delta, in (0, 0.1] (default 1e-4; larger: "
                         "faster, stops further from the boundary)")
@@ -213,14 +217,14 @@ def run_dwell_map(args, N: int) -> int:
     margin = check_margin(_margin(args))
     start = time.perf_counter()
     kwargs = dict(dwell=dwell, gain_at=args.gain_at, form=args.dwell_form, margin=margin, tol=args.tol, h_min=h_min,
-                  budget=budget, time_varying=args.time_varying)
+                  budget=budget, time_varying=args.time_varying, start=args.dwell_start)
     if args.workers == 1 and args.scheduler is None and args.cache is None:
         rows = dwell_map(N, args.gains, progress=_progress, **kwargs)
     else:
         rows = _tasks(args, lambda distributed, client: distributed.run_dwell_grid(
             [N], args.gains, client=client, cache=args.cache, **kwargs).rows[N])
     out = {"N": N, "test": "dwell", "dwell": dwell, "case": "constant delta", "gain_at": args.gain_at,
-           "form": args.dwell_form, "margin": margin, "tol": args.tol, "h_min": h_min, "budget": budget,
+           "form": args.dwell_form, "start": args.dwell_start, "margin": margin, "tol": args.tol, "h_min": h_min, "budget": budget,
            "gains": rows, "seconds": time.perf_counter() - start}
     best = max((r for r in rows if r.get("certified_nominal")), key=lambda r: r["delta_max"] - r["delta_min"],
                default=None)

@@ -15,6 +15,12 @@ For each feedback gain ``C`` and the switching law's dwell time (closed runs of 
   nothing can destabilise): no certificate can exist there; ``None`` if none was found up to
   ``|delta| = 1.5``.
 
+The pieces of each side start where the quadratic test (16) already certifies the loop for
+arbitrary switching (``start="quadratic"``, :func:`quadratic_sides`: ``[delta, 0]`` and ``[0,
+delta]`` searched by bisection in both realisations of the gain error, which for a constant
+``delta`` are similar), recorded as ``certified_min``, ``certified_max``; ``start="zero"``
+starts them at the nominal loop.
+
 The per-mode spectral bounds (``spectral_min``, ``spectral_max``, :mod:`.spectral`) are the
 necessary bounds of a switch that never switches.  Optionally (``time_varying=True``) the
 interval certified for a ``delta`` varying arbitrarily in it (:class:`~.dwell.TimeVaryingDwellTest`
@@ -25,13 +31,19 @@ from __future__ import annotations
 import time
 
 from .._validate import check_int, check_positive
+from ..plants import GAIN_AT
+from .certificate import DEFAULT_MARGIN
 from .dwell import DWELL_MARGIN, FrozenDwellTest, TimeVaryingDwellTest, constant_interval
 from .falsify import dwell_falsification_bound
+from .kyp import MultiplierTest
 from .polytope import loop_polytope
 from .region import search_limits
-from .search import search_interval
+from .search import Recorder, search_interval, walk_leg
 
-__all__ = ["dwell_row", "dwell_gain_row", "dwell_map"]
+__all__ = ["STARTS", "quadratic_sides", "dwell_row", "dwell_gain_row", "dwell_map"]
+
+#: Where the pieces of :func:`dwell_gain_row` start: the quadratic test's bounds, or ``delta = 0``.
+STARTS = ("quadratic", "zero")
 
 
 def _signal(w):
@@ -40,6 +52,43 @@ def _signal(w):
     a, b = w.sequence.count(0), w.sequence.count(1)
     return {"open": a, "closed": b, "growth": w.growth, "delta": w.delta,
             "kind": "frozen mode" if a + b == 1 else "cycle"}
+
+
+def quadratic_sides(N: int, C: float, q=None, tol: float = 0.001, margin: float = DEFAULT_MARGIN,
+                    progress=None) -> dict:
+    """Per side, how far the quadratic test (16) certifies the loop from ``delta = 0``.
+
+    For each realisation of the gain error (:data:`~repswitch.plants.GAIN_AT`), the multiplier
+    test (:class:`~.kyp.MultiplierTest`, every certificate re-checked by ``eigvalsh``) bisects
+    ``[-a, 0]`` and ``[0, b]`` (the lower and upper legs of :mod:`.search` from the nominal loop,
+    to ``tol``).  A certificate of ``[0, b]`` in either realisation holds for every constant
+    ``delta`` in it in both (they are similar for a constant ``delta``) and for arbitrary
+    switching, hence for the signals of the switching law: the sides are the larger of the two.
+
+    Returns
+    -------
+    dict
+        ``delta_min``, ``delta_max`` (``0.0`` where nothing is certified), ``by`` (the realisation
+        of each side, ``None`` for 0), ``solves`` and ``seconds``.
+    """
+    start = time.perf_counter()
+    tol = check_positive(tol, "tol")
+    sides, by, solves = {"min": 0.0, "max": 0.0}, {"min": None, "max": None}, 0
+    for gain_at in GAIN_AT:
+        modes = loop_polytope(N, C, q=q, gain_at=gain_at)
+        limits = search_limits(modes)
+        check = Recorder(MultiplierTest(modes, margin=margin), progress)
+        ok, _ = check(0.0, 0.0, "nominal")
+        nominal = check.last_certified
+        if ok:
+            for key, leg in (("min", "lower"), ("max", "upper")):
+                check.last_certified = nominal  # both legs start from the nominal loop
+                extent = walk_leg(check, "bisection", leg, limits, tol=tol)
+                if extent > sides[key]:
+                    sides[key], by[key] = extent, gain_at
+        solves += len(check.history)
+    return {"delta_min": -sides["min"], "delta_max": sides["max"], "by": by, "solves": solves,
+            "seconds": time.perf_counter() - start}
 
 
 def dwell_row(modes, C: float, dwell: int, form: str = "auto", margin: float = DWELL_MARGIN, tol: float = 0.001,
@@ -113,12 +162,15 @@ def dwell_row(modes, C: float, dwell: int, form: str = "auto", margin: float = D
 
 def dwell_gain_row(N: int, C: float, dwell: int | None = None, q=None, gain_at: str = "input", form: str = "auto",
                    margin: float = DWELL_MARGIN, tol: float = 0.001, h_min: float = 1e-4, budget: float | None = None,
-                   time_varying: bool = False, progress=None) -> dict:
+                   time_varying: bool = False, progress=None, start: str = "quadratic") -> dict:
     """:func:`dwell_row` of the endoscope loop with period ``N`` and gain ``C`` (``dwell`` defaults to
     ``N``: the default law), with ``certified_nominal``; a loop unstable at ``delta = 0`` gets a row of
-    zeros and the reason (``note``)."""
+    zeros and the reason (``note``).  ``start="quadratic"``: the pieces start at the bounds of
+    :func:`quadratic_sides` (to ``tol``; ``quadratic`` in the row), ``"zero"``: at ``delta = 0``."""
     N = check_int(N, "N", minimum=1)
     dwell = N if dwell is None else check_int(dwell, "dwell", minimum=1)
+    if start not in STARTS:
+        raise ValueError(f"start must be one of {STARTS}, got {start!r}")
     C = float(C)
     modes = loop_polytope(N, C, q=q, gain_at=gain_at)
     try:
@@ -126,15 +178,21 @@ def dwell_gain_row(N: int, C: float, dwell: int | None = None, q=None, gain_at: 
     except ValueError as exc:  # nominal loop unstable
         return {"C": C, "dwell": dwell, "delta_min": 0.0, "delta_max": 0.0, "unstable_min": 0.0,
                 "unstable_max": 0.0, "certified_nominal": False, "note": str(exc)}
-    row = dwell_row(modes, C, dwell, form, margin, tol, h_min, budget, time_varying, progress)
+    quadratic = quadratic_sides(N, C, q, tol, progress=progress) if start == "quadratic" else None
+    certified = (0.0, 0.0) if quadratic is None else (quadratic["delta_min"], quadratic["delta_max"])
+    row = dwell_row(modes, C, dwell, form, margin, tol, h_min, budget, time_varying, progress, certified)
     row["certified_nominal"] = True
+    row["start"], row["quadratic"] = start, quadratic
+    if quadratic is not None:
+        row["seconds"] += quadratic["seconds"]
     return row
 
 
 def dwell_map(N: int, gains, dwell: int | None = None, q=None, gain_at: str = "input", form: str = "auto",
               margin: float = DWELL_MARGIN, tol: float = 0.001, h_min: float = 1e-4, budget: float | None = None,
-              time_varying: bool = False, progress=None) -> list[dict]:
-    """:func:`dwell_gain_row` for every gain at period ``N`` (``dwell`` defaults to ``N``: the default law)."""
+              time_varying: bool = False, progress=None, start: str = "quadratic") -> list[dict]:
+    """:func:`dwell_gain_row` for every gain at period ``N`` (``dwell`` defaults to ``N``: the default law;
+    ``start`` as there)."""
     N = check_int(N, "N", minimum=1)
     gains = [float(C) for C in gains]
     if not gains:
@@ -143,7 +201,8 @@ def dwell_map(N: int, gains, dwell: int | None = None, q=None, gain_at: str = "i
     for C in gains:
         if progress is not None:
             progress(f"C = {C:g}:")
-        row = dwell_gain_row(N, C, dwell, q, gain_at, form, margin, tol, h_min, budget, time_varying, progress)
+        row = dwell_gain_row(N, C, dwell, q, gain_at, form, margin, tol, h_min, budget, time_varying, progress,
+                             start)
         rows.append(row)
         if progress is not None and row["certified_nominal"]:
             progress(f"C = {C:g}: certified [{row['delta_min']:+.4f}, {row['delta_max']:+.4f}], destabilising "
