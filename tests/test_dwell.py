@@ -18,6 +18,7 @@ from repswitch.robustness.dwellmap import dwell_gain_row, dwell_row, quadratic_s
 from repswitch.robustness.dwell import (FrozenDwellTest, TimeVaryingDwellTest, constant_interval, gc_graph,
                                         piece_margin, runs_graph)
 from repswitch.robustness.falsify import dwell_falsification_bound, dwell_worst_sequence
+from repswitch.robustness.graphlmi import solve_graph
 from repswitch.robustness.kyp import MultiplierTest
 from repswitch.robustness.spectral import mode_intervals
 
@@ -249,13 +250,51 @@ def test_quadratic_sides_are_certified_by_16_and_refuted_just_beyond():
     assert max(a for a, _ in spectral) < q["delta_min"] and q["delta_max"] < min(b for _, b in spectral)
 
 
+def test_a_certificate_of_16_seeds_every_graph(loop15):
+    """seed(P) of a common quadratic certificate (16) on [-0.325, 0.3] satisfies every condition
+    (D1) of the gc and runs graphs at both ends (rebuilt with matrix_power, checked by eigvalsh),
+    and the frozen solve started from it certifies."""
+    kt = MultiplierTest(loop15)
+    r = kt(-0.325, 0.3)
+    assert r.certified
+    P = kt.scaling.T @ r.P[0] @ kt.scaling                      # the plant's coordinates
+    for graph in (gc_graph(15), runs_graph(15)):
+        test = FrozenDwellTest(loop15, 15, graphs=(graph,))
+        seed = test.seed(P)
+        assert len(seed) == graph.K
+        for delta in (-0.325, 0.3):
+            assert eig_margin(seed, rebuilt_conditions(graph, test.modes, delta)) > 0
+    test = FrozenDwellTest(loop15, 15, form="gc")
+    res = test(0.3, starts=test.seed(P))
+    assert res.certified
+    assert eig_margin(res.P, rebuilt_conditions(gc_graph(15), test.modes, 0.3)) >= res.margin
+
+
+def test_a_warm_start_that_is_a_certificate_is_never_lost(loop15):
+    """solve_graph(warm=True) from a certificate (the seed of (16) at delta = 0.3): still a
+    certificate after one Newton step, and at least as good as the start after the full budget."""
+    kt = MultiplierTest(loop15)
+    r = kt(-0.325, 0.3)
+    test = FrozenDwellTest(loop15, 15, form="gc")
+    seed = test.seed(kt.scaling.T @ r.P[0] @ kt.scaling)
+    conds = rebuilt_conditions(gc_graph(15), test.modes, 0.3)
+    start = eig_margin(seed, conds)
+    assert start > 0
+    one = solve_graph(conds, 2, test.modes.n, starts=seed, target=1e-9, max_newton=1, warm=True)
+    assert eig_margin(one.P, conds) > 0
+    full = solve_graph(conds, 2, test.modes.n, starts=seed, target=1e-9, max_newton=60, warm=True)
+    assert eig_margin(full.P, conds) >= start
+
+
 def test_dwell_row_starts_its_pieces_at_the_quadratic_sides():
     """start="quadratic" (the default): the row records the quadratic sides and certifies at least
     them; start="zero" starts at the nominal loop; another start is refused."""
     kwargs = dict(form="gc", h_min=0.05, tol=0.01)
     row = dwell_gain_row(8, 4.0, **kwargs)
     q = row["quadratic"]
-    assert row["start"] == "quadratic" and q == quadratic_sides(8, 4.0, tol=0.01) | {"seconds": q["seconds"]}
+    again = quadratic_sides(8, 4.0, tol=0.01)
+    assert set(again.pop("certificates")) == {"min", "max"}      # matrices: seeds, not in the row
+    assert row["start"] == "quadratic" and q == again | {"seconds": q["seconds"]}
     assert (row["certified_min"], row["certified_max"]) == (q["delta_min"], q["delta_max"])
     assert row["delta_min"] <= q["delta_min"] < 0 < q["delta_max"] <= row["delta_max"]
     zero = dwell_gain_row(8, 4.0, start="zero", **kwargs)

@@ -356,8 +356,13 @@ class FrozenDwellTest:
         Po, Pc = sol.P
         return [Po, Po, Po, Pc]
 
-    def __call__(self, delta: float) -> DwellResult:
-        """Certify the dwell-constrained loop at the constant gain error ``delta``."""
+    def __call__(self, delta: float, starts=None) -> DwellResult:
+        """Certify the dwell-constrained loop at the constant gain error ``delta``.
+
+        ``starts``: node matrices of the first graph to start its solve from (in the test's
+        coordinates, e.g. :meth:`seed` of a common quadratic certificate), instead of the last
+        certificate or a fresh start; if they are a certificate, the solve starts near them
+        (``warm`` of :func:`~.graphlmi.solve_graph`)."""
         lo, hi = check_interval(delta, delta)
         start = time.perf_counter()
         mats = self.modes.at(lo)
@@ -372,13 +377,28 @@ class FrozenDwellTest:
         for k, graph in enumerate(self.graphs):
             pw = _Powers(mats)
             conds = [(e.source, pw.word(e.runs), e.target) for e in graph.edges]
-            sol = solve_graph(conds, graph.K, self.modes.n, starts=self._starts(graph, mats, result),
-                              target=self.margin, max_newton=self.max_newton, polish=self.polish)
+            first = starts if k == 0 and starts is not None else self._starts(graph, mats, result)
+            sol = solve_graph(conds, graph.K, self.modes.n, starts=first,
+                              target=self.margin, max_newton=self.max_newton, polish=self.polish,
+                              warm=k == 0 and starts is not None)
             result = self._verdict(sol, conds, graph, (lo, hi), time.perf_counter() - start)
             last = k == len(self.graphs) - 1
             if result.certified and (last or result.checked_margin >= self.accept):
                 break
         return result
+
+    def seed(self, P) -> list:
+        """The node matrices of the first graph given by one matrix ``P`` (the modes' coordinates).
+
+        A common quadratic Lyapunov function of both modes at a ``delta`` (``P - A_m' P A_m > 0``,
+        e.g. a certificate of (16) whose interval contains it) satisfies every condition (D1) of
+        any graph with ``P`` at every node: each word is a product of steps that contract in the
+        ``P``-norm.  Returned in the test's coordinates (``S^-T P S^-1``), for ``starts``.
+        """
+        Sinv = np.linalg.inv(self.scaling)
+        P = np.asarray(P, dtype=float)
+        Pz = Sinv.T @ (0.5 * (P + P.T)) @ Sinv
+        return [Pz] * self.graphs[0].K
 
     def _verdict(self, sol, conds, graph, interval, seconds) -> DwellResult:
         checked = recheck(sol.P, conds)
@@ -602,7 +622,8 @@ def _piece_ok(test, cert, c, h) -> bool:
 
 
 def constant_interval(test: FrozenDwellTest, side: float, limit: float, h0: float = 0.02, h_min: float = 1e-4,
-                      budget: float | None = None, progress=None, certified: float = 0.0) -> ConstantInterval:
+                      budget: float | None = None, progress=None, certified: float = 0.0,
+                      seed=None) -> ConstantInterval:
     """Certify every constant ``delta`` from 0 towards ``side * limit`` by pieces (continuation).
 
     The certified set ``[0, covered]`` grows by pieces ``[c - h, c + h]`` with ``c - h <= covered``:
@@ -628,6 +649,10 @@ def constant_interval(test: FrozenDwellTest, side: float, limit: float, h0: floa
         the quadratic test (16), in either realisation of the gain error: for a constant
         ``delta`` they are similar), hence for the law's signals: the pieces start there, from a
         frozen certificate at ``side * certified``.
+    seed : list of arrays, optional
+        Node matrices (the test's coordinates, :meth:`FrozenDwellTest.seed`) to start that
+        frozen solve from, e.g. the certificate of (16) that certified this side: the nominal
+        loop's certificate is a poor start far from 0 (at ``N = 125`` its solve stalls).
 
     Returns
     -------
@@ -650,7 +675,7 @@ def constant_interval(test: FrozenDwellTest, side: float, limit: float, h0: floa
     if not r.certified:
         return ConstantInterval(0.0, 0.0, [], solves, time.perf_counter() - start, f"nominal: {r.message}")
     if certified > 0.0:  # continue from a frozen certificate at the end of the certified part
-        edge = test(side * certified)
+        edge = test(side * certified, starts=seed)
         solves += 1
         if edge.certified:
             r, frozen_bound = edge, certified

@@ -69,11 +69,13 @@ def quadratic_sides(N: int, C: float, q=None, tol: float = 0.001, margin: float 
     -------
     dict
         ``delta_min``, ``delta_max`` (``0.0`` where nothing is certified), ``by`` (the realisation
-        of each side, ``None`` for 0), ``solves`` and ``seconds``.
+        of each side, ``None`` for 0), ``solves``, ``seconds`` and ``certificates``: per side,
+        ``(gain_at, P)`` with ``P`` the certificate of (16) on that side's interval in the plant
+        coordinates of ``loop_polytope(N, C, q=q, gain_at=gain_at)`` (``None`` for 0).
     """
     start = time.perf_counter()
     tol = check_positive(tol, "tol")
-    sides, by, solves = {"min": 0.0, "max": 0.0}, {"min": None, "max": None}, 0
+    sides, best, solves = {"min": 0.0, "max": 0.0}, {"min": None, "max": None}, 0
     for gain_at in GAIN_AT:
         modes = loop_polytope(N, C, q=q, gain_at=gain_at)
         limits = search_limits(modes)
@@ -85,20 +87,33 @@ def quadratic_sides(N: int, C: float, q=None, tol: float = 0.001, margin: float 
                 check.last_certified = nominal  # both legs start from the nominal loop
                 extent = walk_leg(check, "bisection", leg, limits, tol=tol)
                 if extent > sides[key]:
-                    sides[key], by[key] = extent, gain_at
+                    sides[key], best[key] = extent, (gain_at, check.test)
         solves += len(check.history)
-    return {"delta_min": -sides["min"], "delta_max": sides["max"], "by": by, "solves": solves,
-            "seconds": time.perf_counter() - start}
+    certificates = {}
+    for key, won in best.items():  # the certificate of each side's interval, solved again
+        certificates[key] = None
+        if won is not None:
+            gain_at, test = won
+            r = test(*((-sides[key], 0.0) if key == "min" else (0.0, sides[key])))
+            solves += 1
+            if r.certified:
+                certificates[key] = (gain_at, test.scaling.T @ r.P[0] @ test.scaling)
+    return {"delta_min": -sides["min"], "delta_max": sides["max"],
+            "by": {k: None if v is None else v[0] for k, v in best.items()}, "solves": solves,
+            "seconds": time.perf_counter() - start, "certificates": certificates}
 
 
 def dwell_row(modes, C: float, dwell: int, form: str = "auto", margin: float = DWELL_MARGIN, tol: float = 0.001,
               h_min: float = 1e-4, budget: float | None = None, time_varying: bool = False, progress=None,
-              certified: tuple[float, float] = (0.0, 0.0)) -> dict:
+              certified: tuple[float, float] = (0.0, 0.0), seeds=None) -> dict:
     """The row of one gain (module docstring) for the loop ``modes``.
 
     ``certified``: an interval ``[delta_min, delta_max]`` containing 0 already certified for
     arbitrary switching (e.g. by the quadratic test (16)); the pieces of each side start at its
     end (:func:`~.dwell.constant_interval`), recorded as ``certified_min``, ``certified_max``.
+    ``seeds``: ``{"min": P, "max": P}`` (either may be missing or ``None``), a common quadratic
+    Lyapunov matrix of both modes at that end, in the coordinates of ``modes``: the first
+    frozen solve of the side starts from it (:meth:`~.dwell.FrozenDwellTest.seed`).
 
     The graphs of ``form`` (:func:`~.dwell.default_graphs`; ``"auto"``: Geromel-Colaneri, then
     the runs graph for small loops) are *phases*: each continues, with its own frozen
@@ -121,6 +136,7 @@ def dwell_row(modes, C: float, dwell: int, form: str = "auto", margin: float = D
     for side, key in ((1.0, "max"), (-1.0, "min")):
         limit = abs(limits[1 if side > 0 else 0])
         covered = min(hi if side > 0 else -lo, limit)
+        seed = (seeds or {}).get(key) if covered > 0.0 else None  # valid at the end of the certified part
         phases, frozen, t_side = [], 0.0, time.perf_counter()
         for graph in graphs:  # each phase continues from where the previous one stopped
             left = None if budget is None else budget - (time.perf_counter() - t_side)
@@ -129,7 +145,9 @@ def dwell_row(modes, C: float, dwell: int, form: str = "auto", margin: float = D
             if progress is not None:
                 progress(f"C = {C:g}: certifying towards {side * limit:+.4f} with the {graph.form} graph")
             test = FrozenDwellTest(modes, dwell, margin=margin, graphs=(graph,))
-            r = constant_interval(test, side, limit, h_min=h_min, budget=left, progress=progress, certified=covered)
+            r = constant_interval(test, side, limit, h_min=h_min, budget=left, progress=progress, certified=covered,
+                                  seed=None if seed is None else test.seed(seed))
+            seed = None  # the next phase starts where this one stopped
             covered, frozen = max(covered, abs(r.bound)), max(frozen, abs(r.frozen_bound))
             solves += r.solves
             phases.append({"graph": graph.form, "bound": r.bound, "solves": r.solves, "pieces": len(r.pieces),
@@ -166,7 +184,9 @@ def dwell_gain_row(N: int, C: float, dwell: int | None = None, q=None, gain_at: 
     """:func:`dwell_row` of the endoscope loop with period ``N`` and gain ``C`` (``dwell`` defaults to
     ``N``: the default law), with ``certified_nominal``; a loop unstable at ``delta = 0`` gets a row of
     zeros and the reason (``note``).  ``start="quadratic"``: the pieces start at the bounds of
-    :func:`quadratic_sides` (to ``tol``; ``quadratic`` in the row), ``"zero"``: at ``delta = 0``."""
+    :func:`quadratic_sides` (to ``tol``; ``quadratic`` in the row), each side's first frozen solve
+    from its certificate of (16) where it is of the realisation ``gain_at``; ``"zero"``: at
+    ``delta = 0``."""
     N = check_int(N, "N", minimum=1)
     dwell = N if dwell is None else check_int(dwell, "dwell", minimum=1)
     if start not in STARTS:
@@ -179,8 +199,12 @@ def dwell_gain_row(N: int, C: float, dwell: int | None = None, q=None, gain_at: 
         return {"C": C, "dwell": dwell, "delta_min": 0.0, "delta_max": 0.0, "unstable_min": 0.0,
                 "unstable_max": 0.0, "certified_nominal": False, "note": str(exc)}
     quadratic = quadratic_sides(N, C, q, tol, progress=progress) if start == "quadratic" else None
-    certified = (0.0, 0.0) if quadratic is None else (quadratic["delta_min"], quadratic["delta_max"])
-    row = dwell_row(modes, C, dwell, form, margin, tol, h_min, budget, time_varying, progress, certified)
+    certified, seeds = (0.0, 0.0), {}
+    if quadratic is not None:
+        certified = (quadratic["delta_min"], quadratic["delta_max"])
+        certificates = quadratic.pop("certificates")  # matrices: seeds, not part of the row
+        seeds = {k: v[1] for k, v in certificates.items() if v is not None and v[0] == gain_at}
+    row = dwell_row(modes, C, dwell, form, margin, tol, h_min, budget, time_varying, progress, certified, seeds)
     row["certified_nominal"] = True
     row["start"], row["quadratic"] = start, quadratic
     if quadratic is not None:

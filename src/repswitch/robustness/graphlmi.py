@@ -247,7 +247,8 @@ def scalar_weights(conditions, Ps):
 
 def solve_graph(conditions, K: int, n: int, starts=None, target: float = 1e-6, max_newton: int = 120,
                 cg_iters: int = 60, mu_factor: float = 0.3, stop_on_target: bool = True,
-                polish: int = 0, precondition: bool | None = None, verbose: bool = False) -> GraphSolution:
+                polish: int = 0, precondition: bool | None = None, warm: bool = False,
+                verbose: bool = False) -> GraphSolution:
     """Maximise the normalised margin of a graph Lyapunov problem (module docstring).
 
     Parameters
@@ -278,6 +279,13 @@ def solve_graph(conditions, K: int, n: int, starts=None, target: float = 1e-6, m
         starts such as Lyapunov functions of the modes); without it the margin is maximised in
         the coordinates of ``conditions``, the ones it is reported in (what a continuation
         needs: warm starts then keep their margin).  Default ``True`` without ``starts``.
+    warm : bool
+        If the (rescaled) starts already satisfy every condition with margin ``t0 > 0``, start
+        at ``t = t0 / 2`` with the barrier parameter at the same scale (``t0 / 2`` over the cone
+        dimension) instead of ``t = t0 - 1`` (a path from far inside, which from a certificate
+        near the boundary of the feasible set can end below it: measured at ``N = 125``), and
+        keep the start as the best point so far.  For a start known to be a certificate (e.g.
+        of (16), :meth:`~.dwell.FrozenDwellTest.seed`).
     verbose : bool
         Print one line per Newton step.
 
@@ -317,11 +325,16 @@ def solve_graph(conditions, K: int, n: int, starts=None, target: float = 1e-6, m
     # P_k >= t I as conditions with M = 0 (so that the margin is recheck's), P_k > 0 as node cones
     bar = _Barrier(conds + [(k, np.zeros((n, n)), k) for k in range(K)], K, n)
     Ps = P_init
-    t = float(np.linalg.eigvalsh(bar.cones(Ps, 0.0)[:len(conds)])[:, 0].min()) - 1.0
-    t = min(t, 0.5)
+    t0 = float(np.linalg.eigvalsh(bar.cones(Ps, 0.0)[:len(conds)])[:, 0].min())
     n_cones = len(conds) + 2 * K
-    mu = max(1.0, abs(t)) / (n_cones * n)  # starts normalised to mean eigenvalue 1: unit scale
     best_P, best_margin, dual, best_t = Ps, -np.inf, np.inf, -np.inf
+    if warm and t0 > 0:  # a certificate: start on its central path, at the scale of its own margin
+        t = 0.5 * t0
+        mu = 0.5 * t0 / (n_cones * n)
+        best_margin = bar.margin(Ps)
+    else:
+        t = min(t0 - 1.0, 0.5)
+        mu = max(1.0, abs(t)) / (n_cones * n)  # starts normalised to mean eigenvalue 1: unit scale
     status, it, last_dual, reached = "max_iter", 0, -10, None
     while it < max_newton:
         invs = bar.inverses(Ps, t)
