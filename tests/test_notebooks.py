@@ -254,8 +254,11 @@ def test_06_dwell_bounds_are_matched_by_an_admissible_destabilising_cycle(execut
     d = r["c4_dwell"]
     assert d["unstable_max"] == pytest.approx(0.4744, abs=2e-3) and d["delta_max"] < d["unstable_max"]
     assert d["unstable_min"] == pytest.approx(-0.966, abs=2e-3) and d["unstable_min"] < d["delta_min"]
-    # the pieces start where (16) certifies (0.35 / -0.375 with delta at the input) and extend it
-    assert d["delta_max"] >= d["certified_max"] >= 0.35 - 1e-9 and d["delta_min"] <= -0.6 < d["certified_min"]
+    # the pieces start where (16) certifies [delta, 0] / [0, delta] (beyond the map's row at C = 4,
+    # [-0.375, 0.35] with delta at the input) and extend it
+    assert (d["certified_min"], d["certified_max"]) == (d["quadratic"]["delta_min"], d["quadratic"]["delta_max"])
+    assert d["delta_max"] >= d["certified_max"] >= 0.35 - 1e-9 and d["delta_min"] <= d["certified_min"] <= -0.375
+    assert d["delta_min"] <= -0.6
     modes = loop_polytope(N, 4.0, gain_at="output")
     for side in ("min", "max"):                  # each refuting signal is one the law can produce, and grows
         w = d[f"unstable_{side}_signal"]

@@ -100,8 +100,13 @@ Which result covers which case: a frozen certificate (D1) — that one constant 
 piece and :func:`constant_interval` — every ``delta`` sequence inside each piece, hence every
 constant ``delta`` of the union (not a ``delta`` jumping between pieces); the clock certificate —
 every ``delta`` sequence in ``[delta_min, delta_max]``.  For a constant ``delta`` both
-realisations of the gain error (plant input or output) give the same answers: the state
-``x_p -> (1 + delta) x_p`` of the plant maps one onto the other in both modes.
+realisations of the gain error (plant input or output) are similar (the state
+``x_p -> (1 + delta) x_p`` of the plant maps one onto the other in both modes), so a frozen
+certificate of one is one of the other, and a constant ``delta`` certified in either is stable
+in both.  A piece is not realisation-free (it also covers a ``delta`` varying inside it), and
+the pieces reach further in one: at ``N = 15``, ``C = 4`` (gc graph, ``h_min = 1e-3``, from
+the bounds of (16)) the lower side reaches -0.8925 in the input realisation and -0.8025 in the
+output one.
 
 Every certificate is re-checked by :func:`~repswitch.robustness.certificate.recheck`
 (``eigvalsh``) on the conditions rebuilt from the mode matrices, and accepted only above
