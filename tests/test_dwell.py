@@ -377,3 +377,26 @@ def test_dwell_bad_input_is_one_line(tmp_path, capsys, extra, words):
     for w in words:
         assert w in err[0]
     assert not (tmp_path / "x.json").exists()
+
+
+def test_the_stored_dwell_rows_are_bracketed_by_signals_that_grow():
+    """data/dwell_c4.json (N = 15 and 125, C = 4): each destabilising signal, rebuilt here with
+    matrix_power, is one the law can produce and grows at its delta; the certified interval
+    contains the one-sided bounds of (16) and lies strictly inside the destabilising bounds."""
+    from repswitch.traces import load_measurement
+
+    for n, row in load_measurement("dwell_c4")["values"]["rows"].items():
+        N = int(n)
+        modes = loop_polytope(N, 4.0, gain_at="input")
+        assert row["unstable_min"] < row["delta_min"] <= row["certified_min"] < 0
+        assert 0 < row["certified_max"] <= row["delta_max"] < row["unstable_max"]
+        for side in ("min", "max"):
+            w = row[f"unstable_{side}_signal"]
+            A1, A2 = modes.at(w["delta"])
+            if w["kind"] == "cycle":
+                assert w["closed"] >= N and w["open"] >= 1
+                M = np.linalg.matrix_power(A2, w["closed"]) @ np.linalg.matrix_power(A1, w["open"])
+                growth = np.max(np.abs(np.linalg.eigvals(M))) ** (1.0 / (w["open"] + w["closed"]))
+            else:  # a run that never ends
+                growth = max(np.max(np.abs(np.linalg.eigvals(A))) for A in (A1, A2))
+            assert growth > 1.0 and growth == pytest.approx(w["growth"], rel=1e-9)
