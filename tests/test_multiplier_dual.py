@@ -12,7 +12,7 @@ import pytest
 from repswitch.robustness import loop_polytope
 from repswitch.robustness.kyp import MultiplierTest, UncertainLFT, frequency_grid
 from repswitch.robustness.multiplier_dual import (MultiplierRefutation, find_refutation, refute_quadratic,
-                                                  vertex_deltas)
+                                                  refuted_bounds, vertex_deltas)
 from repswitch.robustness.refute import check_multiplier_refutation
 
 
@@ -67,6 +67,25 @@ def test_certified_and_refuted_intervals_meet_at_n15(n15):
     # the same weights checked on a certified interval (other vertices) prove nothing
     moved = MultiplierRefutation(-0.325, 0.31, cand.frequencies, cand.H, cand.V)
     assert not check_multiplier_refutation(n15.lft, moved).refutes
+
+
+def test_refuted_bounds_take_the_first_refuted_step_out(n15):
+    """Just beyond a bound of the certified region the checked dual may not be found: the lower
+    end of this interval (where the screened search stopped on one machine), moved out by 0.001,
+    is not refuted there, by 0.002 it is.  With one try a bound is refuted one step out or not at
+    all; with two, a bound the first try leaves open is decided one step further; every
+    refutation reported is a checked one; tries must be a positive integer."""
+    lo, hi = -0.31772546613632935, 0.31560885580605985
+    assert n15(lo, hi).certified
+    one = refuted_bounds(n15, lo, hi, 0.001, tries=1)
+    two = refuted_bounds(n15, lo, hi, 0.001)
+    for key, sign, bound in (("refuted_min", -1, lo), ("refuted_max", 1, hi)):
+        assert one[key] is None or one[key] == pytest.approx(bound + sign * 0.001)
+        assert two[key] == pytest.approx(bound + sign * (0.001 if one[key] is not None else 0.002))
+        check = two["refutations"][key]
+        assert check["refutes"] and check["h"] > check["threshold"]
+    with pytest.raises(ValueError, match="tries"):
+        refuted_bounds(n15, lo, hi, 0.001, tries=0)
 
 
 def test_tampered_certificates_are_rejected(n15):

@@ -145,7 +145,8 @@ def register(sub) -> None:
                         "several times faster at N = 125)")
     p.add_argument("--refute", action="store_true",
                    help="quadratic test, kyp backend: per gain, refute (16) with each certified bound moved out by "
-                        "the resolution (refuted_min, refuted_max in the JSON: the map is then decided to that resolution)")
+                        "the resolution, else by twice it (refuted_min, refuted_max in the JSON: the map is then "
+                        "decided to that distance; null where neither is refuted)")
     p.add_argument("--test", choices=KINDS + ("dwell",), default="quadratic",
                    help="common P (16), switched P_i (Daafouz et al. 2002), or dwell: the signals of the switching "
                         "law (closed for at least --dwell samples), constant delta, with destabilising bounds")
@@ -282,7 +283,7 @@ def _check_refute(args) -> None:
 
 
 def _refute_rows(rows, N: int, args) -> None:
-    """``--refute``: each gain's certified bounds moved out by the resolution, refuted or not."""
+    """``--refute``: each gain's certified bounds moved out by the resolution (else twice it), refuted or not."""
     from ..robustness.kyp import MultiplierTest
     from ..robustness.multiplier_dual import refuted_bounds
     from ..robustness.polytope import loop_polytope
@@ -294,8 +295,8 @@ def _refute_rows(rows, N: int, args) -> None:
             continue
         test = MultiplierTest(loop_polytope(N, r["C"], gain_at=args.gain_at), margin=args.margin)
         r.update(refuted_bounds(test, r["delta_min"], r["delta_max"], step))
-        _progress(f"C = {r['C']:g}: [{r['delta_min']:+.4f}, {r['delta_max']:+.4f}] certified; refuted one "
-                  f"{'step' if args.method == 'linear' else 'tolerance'} out: lower "
+        _progress(f"C = {r['C']:g}: [{r['delta_min']:+.4f}, {r['delta_max']:+.4f}] certified; refuted within two "
+                  f"{'steps' if args.method == 'linear' else 'tolerances'} out: lower "
                   f"{'yes' if r['refuted_min'] is not None else 'no'}, upper {'yes' if r['refuted_max'] is not None else 'no'}")
 
 

@@ -288,26 +288,36 @@ def refute_quadratic(test: MultiplierTest, delta_min: float, delta_max: float
     return _search(test.lft, lo, hi, test.frequencies, test.solver)
 
 
-def refuted_bounds(test: MultiplierTest, delta_min: float, delta_max: float, step: float) -> dict:
+def refuted_bounds(test: MultiplierTest, delta_min: float, delta_max: float, step: float, tries: int = 2) -> dict:
     """Is a certified ``[delta_min, delta_max]`` the end of (16)?  Each bound moved out by ``step``
-    alone, the other kept: refuted or not.
+    alone, the other kept: refuted or not; if not, moved out by ``2 step``, ... up to ``tries``
+    steps (just beyond the boundary of the certified region (16) is infeasible only marginally,
+    and the checked dual certificate may not be found there: measured at ``N = 15``, ``C = 4``,
+    ``delta`` at the output, refuted 0.0007 beyond the boundary but not 0.0002 beyond it).
 
     Returns
     -------
     dict
-        ``refuted_min``: ``delta_min - step`` if ``[delta_min - step, delta_max]`` is refuted (a
-        checked refutation, or a vertex that is not Schur stable), else ``None``; ``refuted_max``
-        likewise for ``[delta_min, delta_max + step]``; ``refutations``: how each was decided.
+        ``refuted_min``: the first ``delta_min - k step`` (``k = 1 .. tries``) at which
+        ``[delta_min - k step, delta_max]`` is refuted (a checked refutation, or a vertex that is
+        not Schur stable), else ``None``; ``refuted_max`` likewise for ``[delta_min, delta_max +
+        k step]``; ``refutations``: how each was decided (the last attempt's check if none).
     """
+    if not (isinstance(tries, int) and tries >= 1):
+        raise ValueError(f"tries must be an integer >= 1, got {tries!r}")
     out, how = {}, {}
-    moved = (("refuted_min", (delta_min - step, delta_max)), ("refuted_max", (delta_min, delta_max + step)))
-    for key, (lo, hi) in moved:
-        if unstable_vertex(test.modes, lo, hi) is not None:
-            out[key], how[key] = (lo if key == "refuted_min" else hi), "unstable vertex"
-            continue
-        _, check = refute_quadratic(test, lo, hi)
-        refuted = check is not None and check.refutes
-        out[key] = (lo if key == "refuted_min" else hi) if refuted else None
-        how[key] = None if check is None else check.summary()
+    for key in ("refuted_min", "refuted_max"):
+        out[key] = None
+        for k in range(1, tries + 1):
+            lo, hi = (delta_min - k * step, delta_max) if key == "refuted_min" else (delta_min, delta_max + k * step)
+            moved = lo if key == "refuted_min" else hi
+            if unstable_vertex(test.modes, lo, hi) is not None:
+                out[key], how[key] = moved, "unstable vertex"
+                break
+            _, check = refute_quadratic(test, lo, hi)
+            how[key] = None if check is None else check.summary()
+            if check is not None and check.refutes:
+                out[key] = moved
+                break
     out["refutations"] = how
     return out
