@@ -225,7 +225,8 @@ def run_dwell_map(args, N: int) -> int:
         rows = _tasks(args, lambda distributed, client: distributed.run_dwell_grid(
             [N], args.gains, client=client, cache=args.cache, **kwargs).rows[N])
     out = {"N": N, "test": "dwell", "dwell": dwell, "case": "constant delta", "gain_at": args.gain_at,
-           "form": args.dwell_form, "start": args.dwell_start, "margin": margin, "tol": args.tol, "h_min": h_min, "budget": budget,
+           "form": args.dwell_form, "start": args.dwell_start, "margin": margin, "tol": args.tol, "h_min": h_min,
+           "budget": budget,
            "gains": rows, "seconds": time.perf_counter() - start}
     best = max((r for r in rows if r.get("certified_nominal")), key=lambda r: r["delta_max"] - r["delta_min"],
                default=None)
