@@ -251,3 +251,14 @@ def test_the_redirect_page_carries_the_books_icon(tmp_path):
     (tmp_path / "index.html").write_text("sphinx")
     ext._redirect_page(app, None)
     assert (tmp_path / "index.html").read_text() == "sphinx"
+
+
+def test_gap_status_is_met_nearly_met_or_missed():
+    from repswitch.book.results import gap_status
+
+    assert gap_status([0.0075, 0.009], 0.01) == "✓"
+    assert gap_status([0.0075, 0.046], 0.01) == "≈"                  # one side met
+    assert gap_status([0.02, 0.046], 0.01, near=0.05) == "≈"          # both near
+    assert gap_status([0.1, 0.49], 0.05) == "✗"
+    assert gap_status([None, 0.005], 0.01) == "≈"                     # an unknown gap is never met
+    assert gap_status([None, None], 0.01) == "✗"

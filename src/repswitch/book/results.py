@@ -12,7 +12,7 @@ import json
 import math
 from pathlib import Path
 
-__all__ = ["STATUSES", "claim", "extension", "setting", "write_results", "load_results"]
+__all__ = ["STATUSES", "claim", "extension", "gap_status", "setting", "write_results", "load_results"]
 
 STATUSES = ("✓", "≈", "✗")
 
@@ -55,6 +55,19 @@ def extension(id: str, quantity: str, goal, ours, status: str, where: str, note:
         raise ValueError(f"status must be one of {STATUSES}, got {status!r}")
     return {"id": id, "quantity": quantity, "goal": _fmt(goal), "ours": _fmt(ours), "status": status,
             "where": where, "note": note}
+
+
+def gap_status(gaps, goal: float, near: float | None = None) -> str:
+    """Status of a goal on gaps between bounds (e.g. destabilising minus certified, per side).
+
+    ✓ if every gap is known (not ``None``) and at most ``goal``; ≈ if at least one is at most
+    ``near`` (default ``goal``); ✗ otherwise.
+    """
+    near = goal if near is None else near
+    known = [g for g in gaps if g is not None]
+    if known and len(known) == len(gaps) and max(known) <= goal:
+        return "✓"
+    return "≈" if any(g <= near for g in known) else "✗"
 
 
 def setting(name: str, value, why: str) -> dict:
