@@ -53,7 +53,7 @@ from ..output import atomic_open
 from .._validate import check_int
 from .certificate import DEFAULT_MARGIN
 from .dwell import DWELL_MARGIN
-from .dwellmap import STARTS, dwell_gain_row
+from .dwellmap import check_start, dwell_gain_row
 from .polytope import loop_polytope
 from .region import default_backend, make_test, search_limits
 from .search import LEGS, METHODS, Recorder, SearchResult, walk_leg
@@ -419,8 +419,7 @@ def run_dwell_grid(Ns, gains, dwell=None, gain_at: str = "input", q=None, form: 
     gains = [float(C) for C in gains]
     if not Ns or not gains:
         raise ValueError("Ns and gains must each contain at least one value")
-    if start not in STARTS:
-        raise ValueError(f"start must be one of {STARTS}, got {start!r}")
+    check_start(start)  # before any task is submitted
     jobs = [_dwell_job(N, C, dwell, gain_at, q, form, margin, tol, h_min, budget, time_varying, start)
             for N in sorted(Ns, reverse=True) for C in gains]
     if cache is not None:

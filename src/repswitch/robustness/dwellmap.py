@@ -40,10 +40,17 @@ from .polytope import loop_polytope
 from .region import search_limits
 from .search import Recorder, search_interval, walk_leg
 
-__all__ = ["STARTS", "quadratic_sides", "dwell_row", "dwell_gain_row", "dwell_map"]
+__all__ = ["STARTS", "check_start", "quadratic_sides", "dwell_row", "dwell_gain_row", "dwell_map"]
 
 #: Where the pieces of :func:`dwell_gain_row` start: the quadratic test's bounds, or ``delta = 0``.
 STARTS = ("quadratic", "zero")
+
+
+def check_start(start: str) -> str:
+    """Return ``start``; raise unless it is one of :data:`STARTS`."""
+    if start not in STARTS:
+        raise ValueError(f"start must be one of {STARTS}, got {start!r}")
+    return start
 
 
 def _signal(w):
@@ -189,8 +196,7 @@ def dwell_gain_row(N: int, C: float, dwell: int | None = None, q=None, gain_at: 
     ``delta = 0``."""
     N = check_int(N, "N", minimum=1)
     dwell = N if dwell is None else check_int(dwell, "dwell", minimum=1)
-    if start not in STARTS:
-        raise ValueError(f"start must be one of {STARTS}, got {start!r}")
+    check_start(start)
     C = float(C)
     modes = loop_polytope(N, C, q=q, gain_at=gain_at)
     try:
