@@ -18,8 +18,10 @@ from repswitch.robustness.dwellmap import dwell_gain_row, dwell_row, quadratic_s
 from repswitch.robustness.dwell import (FrozenDwellTest, TimeVaryingDwellTest, constant_interval, gc_graph,
                                         piece_margin, runs_graph)
 from repswitch.robustness.falsify import dwell_falsification_bound, dwell_worst_sequence
+from repswitch.robustness.graphip import INTERIOR_MAX_UNKNOWNS, interior_fits, solve_graph_interior
 from repswitch.robustness.graphlmi import solve_graph
 from repswitch.robustness.kyp import MultiplierTest
+from repswitch.robustness.refute import dual_bound
 from repswitch.robustness.spectral import mode_intervals
 
 # Individually stable (eigenvalues +-sqrt(0.2)); A1 A2 = diag(4, 0.01): alternating grows like 2^k.
@@ -348,15 +350,18 @@ def test_lmi_map_dwell_json(tmp_path):
     assert g["unstable_max_signal"]["closed"] >= 7
 
 
-def test_lmi_map_dwell_as_cached_tasks_gives_the_serial_rows(tmp_path, without_times):
+@pytest.mark.parametrize("interior", [[], ["--dwell-interior"]])
+def test_lmi_map_dwell_as_cached_tasks_gives_the_serial_rows(tmp_path, without_times, interior):
     common = ["lmi-map", "--test", "dwell", "--N", "8", "--gains", "4", "--dwell-form", "gc", "--h-min", "0.05",
-              "--tol", "0.01"]
+              "--tol", "0.01"] + interior
     assert main(common + ["--cache", str(tmp_path / "cache"), "--json", str(tmp_path / "tasks.json")]) == 0
     assert main(common + ["--json", str(tmp_path / "serial.json")]) == 0
     assert len(list((tmp_path / "cache").glob("*.json"))) == 1
 
-    rows = [without_times(json.loads((tmp_path / name).read_text())["gains"]) for name in ("tasks.json", "serial.json")]
+    runs = [json.loads((tmp_path / name).read_text()) for name in ("tasks.json", "serial.json")]
+    rows = [without_times(run["gains"]) for run in runs]
     assert rows[0] == rows[1]
+    assert all(run["interior"] is bool(interior) and run["gains"][0]["interior"] is bool(interior) for run in runs)
 
 
 @pytest.mark.parametrize("extra, words", [
@@ -400,3 +405,59 @@ def test_the_stored_dwell_rows_are_bracketed_by_signals_that_grow():
             else:  # a run that never ends
                 growth = max(np.max(np.abs(np.linalg.eigvals(A))) for A in (A1, A2))
             assert growth > 1.0 and growth == pytest.approx(w["growth"], rel=1e-9)
+
+
+# --- the graph problem by interior point (robustness.graphip): analytic optimum, strong duality,
+# conditions rebuilt here, and the barrier method on the same problem
+@pytest.mark.parametrize("a", [0.0, 0.6, 0.95])
+def test_scalar_problem_reaches_its_analytic_optimum(a):
+    # K = 1, n = 1: P - a^2 P >= t, P >= t, P = 1 (trace normalisation): t* = 1 - a^2
+    sol = solve_graph_interior([(0, np.array([[a]]), 0)], 1, 1)
+    assert sol.margin == pytest.approx(1 - a * a, abs=1e-7)
+    assert sol.dual_bound == pytest.approx(1 - a * a, abs=1e-6) and sol.dual_bound >= sol.margin - 1e-12
+
+
+def test_an_expanding_scalar_problem_is_refuted_by_its_checked_dual():
+    sol = solve_graph_interior([(0, np.array([[1.1]]), 0)], 1, 1)
+    assert sol.margin == pytest.approx(1 - 1.21, abs=1e-6)            # the best P still fails by 0.21
+    check = dual_bound([(0, np.array([[1.1]]), 0)], 1, sol.weights, sol.node_weights)
+    assert check.refutes and check.bound == pytest.approx(-0.21, abs=1e-6)
+
+
+def test_too_large_a_problem_is_refused_with_its_size():
+    n = 100
+    assert not interior_fits(2, n, 4) and 2 * n * (n + 1) // 2 > INTERIOR_MAX_UNKNOWNS
+    with pytest.raises(ValueError, match="too large for interior point.*10100 unknowns"):
+        solve_graph_interior([(0, np.eye(n), 1)], 2, n)
+
+
+@pytest.fixture(scope="module")
+def input15():
+    return loop_polytope(15, 4.0, gain_at="input")
+
+
+def test_interior_point_certifies_where_the_barrier_stops(input15):
+    # N = 15, C = 4, delta at the input, gc graph, -0.93: beyond the barrier method from scratch,
+    # certified by interior point (margin ~3e-5) and re-checked on conditions rebuilt here
+    delta = -0.93
+    barrier = FrozenDwellTest(input15, 15, form="gc")(delta)
+    assert not barrier.certified
+    test = FrozenDwellTest(input15, 15, form="gc", interior=True)
+    r = test(delta)
+    assert r.verdict == CERTIFIED and r.solver == "dwell-gc/interior"
+    assert test.solver == "dwell-gc/barrier+interior"
+    Ps = [test.scaling.T @ P @ test.scaling for P in r.P]         # back to the coordinates of the modes
+    m = eig_margin(Ps, rebuilt_conditions(gc_graph(15), input15, delta))
+    assert 1e-5 < r.checked_margin < 1e-4 and m > 0
+    assert test.last["gc"] is not None                            # the next barrier solve starts from it
+
+
+def test_beyond_the_gc_graph_interior_point_finds_no_certificate_and_its_dual_bounds_its_margin(input15):
+    # at -0.95 the best gc function by interior point fails the re-check (margin about -1.7e-5); the
+    # dual matrices it returns, checked by eigvalsh, bound every margin from above (weak duality)
+    test = FrozenDwellTest(input15, 15, form="gc", interior=True)
+    conds = test.conditions(-0.95)
+    sol = solve_graph_interior(conds, 2, test.modes.n)
+    assert -1e-4 < sol.margin < 0
+    check = dual_bound(conds, 2, sol.weights, sol.node_weights)
+    assert check.bound + check.floor >= sol.margin and sol.dual_bound == pytest.approx(check.bound + check.floor)

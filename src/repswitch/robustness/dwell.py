@@ -126,6 +126,7 @@ from .._validate import check_int, check_positive
 from ..closedloop import spectral_radius
 from .certificate import (CERTIFIED, INCONCLUSIVE, MIN_MARGIN, NOT_CERTIFIED, SPECTRAL_TOL, LyapunovResult,
                           check_margin, prepared_modes, recheck)
+from .graphip import interior_fits, solve_graph_interior
 from .graphlmi import solve_graph
 from .polytope import AffineModes, check_interval
 
@@ -321,11 +322,17 @@ class FrozenDwellTest:
         Margin at which an earlier graph's certificate is accepted without trying the next.
     graphs : sequence of DwellGraph, optional
         The graphs to try instead of ``form``'s (e.g. a smaller :func:`runs_graph`).
+    interior : bool
+        Where the barrier solve of a graph does not certify and the problem is small enough
+        (:func:`~.graphip.interior_fits`: the gc graph up to ``N = 26``), solve it again by
+        interior point (:func:`~.graphip.solve_graph_interior`, about 15 s at ``N = 15``), which
+        is more accurate near the boundary of the certified set; its certificate or checked dual
+        bound is judged like the barrier's.
     """
 
     def __init__(self, modes: AffineModes, dwell: int, form: str = "auto", margin: float = DWELL_MARGIN,
                  scale: bool = True, warm_start: bool = True, max_newton: int = 60, polish: int = 6,
-                 accept: float = 1e-2, graphs=None):
+                 accept: float = 1e-2, graphs=None, interior: bool = False):
         if not isinstance(modes, AffineModes) or modes.n_modes != 2:
             raise ValueError("modes must be an AffineModes with two switch modes (open, closed)")
         self.margin = check_margin(margin)
@@ -338,8 +345,9 @@ class FrozenDwellTest:
         self.max_newton = check_int(max_newton, "max_newton", minimum=1)
         self.polish = check_int(polish, "polish", minimum=0)
         self.accept = check_positive(accept, "accept")
+        self.interior = bool(interior)
         self.last = {}  # graph form -> last certified node matrices
-        self.solver = "dwell-" + "+".join(g.form for g in self.graphs) + "/barrier"
+        self.solver = "dwell-" + "+".join(g.form for g in self.graphs) + "/barrier" + ("+interior" if interior else "")
 
     def conditions(self, delta: float, graph: DwellGraph | None = None):
         """The ``(i, M_w(delta), j)`` triples of ``graph`` (default: the last one), in the test's coordinates."""
@@ -387,6 +395,11 @@ class FrozenDwellTest:
                               target=self.margin, max_newton=self.max_newton, polish=self.polish,
                               warm=k == 0 and starts is not None)
             result = self._verdict(sol, conds, graph, (lo, hi), time.perf_counter() - start)
+            if not result.certified and self.interior and interior_fits(graph.K, self.modes.n, len(conds)):
+                ip = self._verdict(solve_graph_interior(conds, graph.K, self.modes.n), conds, graph, (lo, hi),
+                                   time.perf_counter() - start, "interior")
+                if ip.certified or ip.verdict == NOT_CERTIFIED:
+                    result = ip
             last = k == len(self.graphs) - 1
             if result.certified and (last or result.checked_margin >= self.accept):
                 break
@@ -405,10 +418,10 @@ class FrozenDwellTest:
         Pz = Sinv.T @ (0.5 * (P + P.T)) @ Sinv
         return [Pz] * self.graphs[0].K
 
-    def _verdict(self, sol, conds, graph, interval, seconds) -> DwellResult:
+    def _verdict(self, sol, conds, graph, interval, seconds, method="barrier") -> DwellResult:
         checked = recheck(sol.P, conds)
         floor = max(self.margin, MIN_MARGIN, rounding_floor(sol.P, conds))
-        name = f"dwell-{graph.form}/barrier"
+        name = f"dwell-{graph.form}/{method}"
         if checked >= floor:
             if self.warm_start:
                 self.last[graph.form] = [np.array(P) for P in sol.P]

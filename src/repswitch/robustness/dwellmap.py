@@ -112,7 +112,7 @@ def quadratic_sides(N: int, C: float, q=None, tol: float = 0.001, margin: float 
 
 def dwell_row(modes, C: float, dwell: int, form: str = "auto", margin: float = DWELL_MARGIN, tol: float = 0.001,
               h_min: float = 1e-4, budget: float | None = None, time_varying: bool = False, progress=None,
-              certified: tuple[float, float] = (0.0, 0.0), seeds=None) -> dict:
+              certified: tuple[float, float] = (0.0, 0.0), seeds=None, interior: bool = False) -> dict:
     """The row of one gain (module docstring) for the loop ``modes``.
 
     ``certified``: an interval ``[delta_min, delta_max]`` containing 0 already certified for
@@ -126,14 +126,16 @@ def dwell_row(modes, C: float, dwell: int, form: str = "auto", margin: float = D
     the runs graph for small loops) are *phases*: each continues, with its own frozen
     certificates, from where the previous one stopped (the cheap graph covers the easy part,
     the rich one only the last stretch); ``phases_max``, ``phases_min`` record each phase's
-    bound, solves and seconds.  ``budget`` is shared by the phases of a side.
+    bound, solves and seconds.  ``budget`` is shared by the phases of a side.  ``interior``: frozen
+    solves the barrier method does not certify are solved again by interior point where small
+    enough (:class:`~.dwell.FrozenDwellTest`).
     """
     dwell = check_int(dwell, "dwell", minimum=1)
     tol = check_positive(tol, "tol")
     start = time.perf_counter()
     limits = search_limits(modes)
     row = {"C": float(C), "dwell": dwell, "spectral_min": limits[0], "spectral_max": limits[1],
-           "case": "constant delta"}
+           "case": "constant delta", "interior": bool(interior)}
     lo, hi = (float(v) for v in certified)
     if not (lo <= 0.0 <= hi):
         raise ValueError(f"certified must be an interval (delta_min, delta_max) containing 0, got {certified!r}")
@@ -151,7 +153,7 @@ def dwell_row(modes, C: float, dwell: int, form: str = "auto", margin: float = D
                 break
             if progress is not None:
                 progress(f"C = {C:g}: certifying towards {side * limit:+.4f} with the {graph.form} graph")
-            test = FrozenDwellTest(modes, dwell, margin=margin, graphs=(graph,))
+            test = FrozenDwellTest(modes, dwell, margin=margin, graphs=(graph,), interior=interior)
             r = constant_interval(test, side, limit, h_min=h_min, budget=left, progress=progress, certified=covered,
                                   seed=None if seed is None else test.seed(seed))
             seed = None  # the next phase starts where this one stopped
@@ -187,13 +189,13 @@ def dwell_row(modes, C: float, dwell: int, form: str = "auto", margin: float = D
 
 def dwell_gain_row(N: int, C: float, dwell: int | None = None, q=None, gain_at: str = "input", form: str = "auto",
                    margin: float = DWELL_MARGIN, tol: float = 0.001, h_min: float = 1e-4, budget: float | None = None,
-                   time_varying: bool = False, progress=None, start: str = "quadratic") -> dict:
+                   time_varying: bool = False, progress=None, start: str = "quadratic", interior: bool = False) -> dict:
     """:func:`dwell_row` of the endoscope loop with period ``N`` and gain ``C`` (``dwell`` defaults to
     ``N``: the default law), with ``certified_nominal``; a loop unstable at ``delta = 0`` gets a row of
     zeros and the reason (``note``).  ``start="quadratic"``: the pieces start at the bounds of
     :func:`quadratic_sides` (to ``tol``; ``quadratic`` in the row), each side's first frozen solve
     from its certificate of (16) where it is of the realisation ``gain_at``; ``"zero"``: at
-    ``delta = 0``."""
+    ``delta = 0``.  ``interior`` as :func:`dwell_row`."""
     N = check_int(N, "N", minimum=1)
     dwell = N if dwell is None else check_int(dwell, "dwell", minimum=1)
     check_start(start)
@@ -210,7 +212,8 @@ def dwell_gain_row(N: int, C: float, dwell: int | None = None, q=None, gain_at: 
         certified = (quadratic["delta_min"], quadratic["delta_max"])
         certificates = quadratic.pop("certificates")  # matrices: seeds, not part of the row
         seeds = {k: v[1] for k, v in certificates.items() if v is not None and v[0] == gain_at}
-    row = dwell_row(modes, C, dwell, form, margin, tol, h_min, budget, time_varying, progress, certified, seeds)
+    row = dwell_row(modes, C, dwell, form, margin, tol, h_min, budget, time_varying, progress, certified, seeds,
+                    interior)
     row["certified_nominal"] = True
     row["start"], row["quadratic"] = start, quadratic
     if quadratic is not None:
@@ -220,9 +223,10 @@ def dwell_gain_row(N: int, C: float, dwell: int | None = None, q=None, gain_at: 
 
 def dwell_map(N: int, gains, dwell: int | None = None, q=None, gain_at: str = "input", form: str = "auto",
               margin: float = DWELL_MARGIN, tol: float = 0.001, h_min: float = 1e-4, budget: float | None = None,
-              time_varying: bool = False, progress=None, start: str = "quadratic") -> list[dict]:
+              time_varying: bool = False, progress=None, start: str = "quadratic",
+              interior: bool = False) -> list[dict]:
     """:func:`dwell_gain_row` for every gain at period ``N`` (``dwell`` defaults to ``N``: the default law;
-    ``start`` as there)."""
+    ``start`` and ``interior`` as there)."""
     N = check_int(N, "N", minimum=1)
     gains = [float(C) for C in gains]
     if not gains:
@@ -232,7 +236,7 @@ def dwell_map(N: int, gains, dwell: int | None = None, q=None, gain_at: str = "i
         if progress is not None:
             progress(f"C = {C:g}:")
         row = dwell_gain_row(N, C, dwell, q, gain_at, form, margin, tol, h_min, budget, time_varying, progress,
-                             start)
+                             start, interior)
         rows.append(row)
         if progress is not None and row["certified_nominal"]:
             progress(f"C = {C:g}: certified [{row['delta_min']:+.4f}, {row['delta_max']:+.4f}], destabilising "
