@@ -25,7 +25,9 @@ the ratios are what carries over to another machine, wall-clock figures depend o
 * one dwell-time test (issue 12: the signals of the switching law, closed runs of at least ``N``
   samples, constant ``delta``, :class:`~repswitch.robustness.dwell.FrozenDwellTest`) at ``N = 15``
   and ``N = 125``, ``C = 4``, and the destabilising bound under the same constraint
-  (:func:`~repswitch.robustness.falsify.dwell_falsification_bound`), side by side.
+  (:func:`~repswitch.robustness.falsify.dwell_falsification_bound`), side by side; and one frozen
+  problem at ``N = 15`` where the barrier method stops, solved again by interior point
+  (``FrozenDwellTest(interior=True)``, :mod:`repswitch.robustness.graphip`), with the time ratio.
 """
 from __future__ import annotations
 
@@ -220,6 +222,26 @@ def dwell_tests(out):
         out[f"dwell_n{N}_unstable_max"], out[f"dwell_n{N}_falsify_s"] = unstable, fs
 
 
+#: the frozen gc problem where the barrier method stops and interior point certifies (N = 15, C = 4,
+#: delta at the plant input)
+INTERIOR_CASE = (15, -0.93)
+
+
+def dwell_interior(out):
+    N, delta = INTERIOR_CASE
+    print(f"== one frozen gc dwell problem, N = {N}, C = 4, delta = {delta} at the plant input: barrier "
+          "against interior point (FrozenDwellTest(interior=True))")
+    modes = loop_polytope(N, 4.0, gain_at="input")
+    for label, interior in (("barrier", False), ("barrier, then interior point", True)):
+        test = FrozenDwellTest(modes, N, form="gc", interior=interior)
+        r, s = timed(lambda: test(delta))
+        margin = float("nan") if r.checked_margin is None else r.checked_margin
+        print(f"  {label:30s} {r.verdict:>14s} ({r.solver})  margin {margin:10.2e}  {s:7.2f} s")
+        key = "interior" if interior else "barrier"
+        out[f"dwell_{key}_n{N}_s"], out[f"dwell_{key}_n{N}_verdict"] = s, r.verdict
+    print(f"  interior / barrier time: {out[f'dwell_interior_n{N}_s'] / out[f'dwell_barrier_n{N}_s']:.1f}")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--gains", default="1,2,3,4,5,6,7,8,9,10")
@@ -229,7 +251,8 @@ def main(argv=None):
     ap.add_argument("--repeats", type=int, default=3, help="runs of each map (the best is reported)")
     ap.add_argument("--maps-json", default=None, help="also write the rows of the maps to this JSON file")
     ap.add_argument("--dwell", action=argparse.BooleanOptionalAction, default=True,
-                    help="also time one dwell-time test at N = 15 and N = 125 (about 1 min)")
+                    help="also time one dwell-time test at N = 15 and N = 125, and one frozen problem by interior "
+                         "point at N = 15 (about 1.5 min)")
     ap.add_argument("--n125-map", action=argparse.BooleanOptionalAction, default=False,
                     help="also time the N = 125 map serial and as tasks (about an hour at 10 gains: see --n125-gains)")
     ap.add_argument("--n125-map-only", action="store_true", help="time the N = 125 map only")
@@ -245,6 +268,7 @@ def main(argv=None):
         cost_against_n(out, [int(n) for n in args.ns.split(",")])
         if args.dwell:
             dwell_tests(out)
+            dwell_interior(out)
     if args.n125_map or args.n125_map_only:
         map_n125(out, [float(g) for g in args.n125_gains.split(",")],
                  [int(k) for k in args.n125_workers.split(",") if k.strip()],

@@ -461,3 +461,21 @@ def test_beyond_the_gc_graph_interior_point_finds_no_certificate_and_its_dual_bo
     assert -1e-4 < sol.margin < 0
     check = dual_bound(conds, 2, sol.weights, sol.node_weights)
     assert check.bound + check.floor >= sol.margin and sol.dual_bound == pytest.approx(check.bound + check.floor)
+
+
+def test_interior_point_is_given_up_after_consecutive_failures(input15, monkeypatch):
+    # a continuation moving outward: after INTERIOR_FAILURES solves without a certificate, no more
+    from repswitch.robustness import dwell
+    from repswitch.robustness.graphlmi import GraphSolution
+
+    calls = []
+
+    def failing(conds, K, n):
+        calls.append(1)
+        return GraphSolution([np.eye(n)] * K, -1.0, np.inf, "optimal", 1, 0.0)
+
+    monkeypatch.setattr(dwell, "solve_graph_interior", failing)
+    test = FrozenDwellTest(input15, 15, form="gc", interior=True)
+    for _ in range(dwell.INTERIOR_FAILURES + 2):
+        assert not test(-0.95).certified
+    assert len(calls) == dwell.INTERIOR_FAILURES == 2

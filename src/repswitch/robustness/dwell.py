@@ -141,6 +141,9 @@ FORMS = ("gc", "runs")
 #: floor of :func:`rounding_floor` is enforced on top).
 DWELL_MARGIN = 1e-9
 
+#: Consecutive interior-point solves without a certificate after which a test stops trying it.
+INTERIOR_FAILURES = 2
+
 
 @dataclass(frozen=True)
 class Edge:
@@ -327,7 +330,10 @@ class FrozenDwellTest:
         (:func:`~.graphip.interior_fits`: the gc graph up to ``N = 26``), solve it again by
         interior point (:func:`~.graphip.solve_graph_interior`, about 15 s at ``N = 15``), which
         is more accurate near the boundary of the certified set; its certificate or checked dual
-        bound is judged like the barrier's.
+        bound is judged like the barrier's.  After :data:`INTERIOR_FAILURES` consecutive
+        interior-point solves without a certificate the test stops trying it (a continuation
+        moving outward has then reached what the graph can certify: measured at ``N = 15``, every
+        further solve costs 15 s and certifies a few ``1e-4`` more at most).
     """
 
     def __init__(self, modes: AffineModes, dwell: int, form: str = "auto", margin: float = DWELL_MARGIN,
@@ -346,6 +352,7 @@ class FrozenDwellTest:
         self.polish = check_int(polish, "polish", minimum=0)
         self.accept = check_positive(accept, "accept")
         self.interior = bool(interior)
+        self.interior_failures = 0  # consecutive interior-point solves without a certificate
         self.last = {}  # graph form -> last certified node matrices
         self.solver = "dwell-" + "+".join(g.form for g in self.graphs) + "/barrier" + ("+interior" if interior else "")
 
@@ -395,9 +402,11 @@ class FrozenDwellTest:
                               target=self.margin, max_newton=self.max_newton, polish=self.polish,
                               warm=k == 0 and starts is not None)
             result = self._verdict(sol, conds, graph, (lo, hi), time.perf_counter() - start)
-            if not result.certified and self.interior and interior_fits(graph.K, self.modes.n, len(conds)):
+            if (not result.certified and self.interior and self.interior_failures < INTERIOR_FAILURES
+                    and interior_fits(graph.K, self.modes.n, len(conds))):
                 ip = self._verdict(solve_graph_interior(conds, graph.K, self.modes.n), conds, graph, (lo, hi),
                                    time.perf_counter() - start, "interior")
+                self.interior_failures = 0 if ip.certified else self.interior_failures + 1
                 if ip.certified or ip.verdict == NOT_CERTIFIED:
                     result = ip
             last = k == len(self.graphs) - 1
