@@ -332,8 +332,9 @@ class FrozenDwellTest:
         is more accurate near the boundary of the certified set; its certificate or checked dual
         bound is judged like the barrier's.  After :data:`INTERIOR_FAILURES` consecutive
         interior-point solves without a certificate the test stops trying it (a continuation
-        moving outward has then reached what the graph can certify: measured at ``N = 15``, every
-        further solve costs 15 s and certifies a few ``1e-4`` more at most).
+        moving outward has then reached what the graph can certify; at ``N = 15``, ``C = 4``,
+        input, pieces down to ``1e-5``, the lower side's gc phase then ends at -0.9356 after 250
+        solves, 30 min, against -0.9200 without interior point).
     """
 
     def __init__(self, modes: AffineModes, dwell: int, form: str = "auto", margin: float = DWELL_MARGIN,
