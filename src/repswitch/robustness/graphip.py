@@ -51,8 +51,8 @@ def interior_fits(K: int, n: int, conditions: int) -> bool:
 
 def _psd_part(W) -> np.ndarray:
     """The projection of a symmetric matrix onto the positive semidefinite cone."""
-    W = 0.5 * (np.asarray(W, dtype=float) + np.asarray(W, dtype=float).T)
-    lam, V = np.linalg.eigh(W)
+    W = np.asarray(W, dtype=float)
+    lam, V = np.linalg.eigh(0.5 * (W + W.T))
     return (V * np.maximum(lam, 0.0)) @ V.T
 
 
