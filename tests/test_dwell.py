@@ -19,7 +19,7 @@ from repswitch.robustness.dwell import (FrozenDwellTest, TimeVaryingDwellTest, c
                                         piece_margin, runs_graph)
 from repswitch.robustness.falsify import dwell_falsification_bound, dwell_worst_sequence
 from repswitch.robustness.graphip import INTERIOR_MAX_UNKNOWNS, interior_fits, solve_graph_interior
-from repswitch.robustness.graphlmi import solve_graph
+from repswitch.robustness.graphlmi import GraphSolution, solve_graph
 from repswitch.robustness.kyp import MultiplierTest
 from repswitch.robustness.refute import dual_bound
 from repswitch.robustness.spectral import mode_intervals
@@ -466,7 +466,6 @@ def test_beyond_the_gc_graph_interior_point_finds_no_certificate_and_its_dual_bo
 def test_interior_point_is_given_up_after_consecutive_failures(input15, monkeypatch):
     # a continuation moving outward: after INTERIOR_FAILURES solves without a certificate, no more
     from repswitch.robustness import dwell
-    from repswitch.robustness.graphlmi import GraphSolution
 
     calls = []
 

@@ -49,11 +49,17 @@ def interior_fits(K: int, n: int, conditions: int) -> bool:
     return K * n * (n + 1) // 2 <= INTERIOR_MAX_UNKNOWNS and conditions <= INTERIOR_MAX_CONDITIONS
 
 
-def _psd_part(W) -> np.ndarray:
-    """The projection of a symmetric matrix onto the positive semidefinite cone."""
-    W = np.asarray(W, dtype=float)
-    lam, V = np.linalg.eigh(0.5 * (W + W.T))
-    return (V * np.maximum(lam, 0.0)) @ V.T
+def _psd_duals(constraints) -> list:
+    """The dual matrices of ``constraints`` projected onto the positive semidefinite cone, or ``[]``
+    if the solver returned none."""
+    if any(c.dual_value is None for c in constraints):
+        return []
+    out = []
+    for c in constraints:
+        W = np.asarray(c.dual_value, dtype=float)
+        lam, V = np.linalg.eigh(0.5 * (W + W.T))
+        out.append((V * np.maximum(lam, 0.0)) @ V.T)
+    return out
 
 
 def solve_graph_interior(conditions, K: int, n: int, solver: str = "CLARABEL") -> GraphSolution:
@@ -96,15 +102,13 @@ def solve_graph_interior(conditions, K: int, n: int, solver: str = "CLARABEL") -
             warnings.filterwarnings("ignore", message="Solution may be inaccurate")
             problem.solve(solver=solver)
     except cp.error.SolverError:
-        return GraphSolution([eye] * K, recheck([eye] * K, conditions), np.inf, "solver_error", 0,
-                             time.perf_counter() - start)
+        return GraphSolution([eye] * K, -np.inf, np.inf, "solver_error", 0, time.perf_counter() - start)
     status = str(problem.status)
     iterations = int(getattr(problem.solver_stats, "num_iters", 0) or 0)
     if any(Pk.value is None for Pk in P):
         return GraphSolution([eye] * K, -np.inf, np.inf, status, iterations, time.perf_counter() - start)
     Ps = [0.5 * (Pk.value + Pk.value.T) for Pk in P]
-    weights = [_psd_part(c.dual_value) for c in conds] if all(c.dual_value is not None for c in conds) else []
-    node_weights = [_psd_part(c.dual_value) for c in nodes] if all(c.dual_value is not None for c in nodes) else []
+    weights, node_weights = _psd_duals(conds), _psd_duals(nodes)
     bound = np.inf
     if weights and node_weights:
         try:
