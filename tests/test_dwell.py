@@ -289,10 +289,11 @@ def test_a_warm_start_that_is_a_certificate_is_never_lost(loop15):
 
 
 def test_dwell_row_starts_its_pieces_at_the_quadratic_sides():
-    """start="quadratic" (the default): the row records the quadratic sides and certifies at least
-    them; start="zero" starts at the nominal loop; another start is refused."""
+    """start="quadratic": the row records the quadratic sides and certifies at least them (the
+    default "pieces" adds pieces of (16) first: tests/test_quadpieces.py); start="zero" starts at
+    the nominal loop; another start is refused."""
     kwargs = dict(form="gc", h_min=0.05, tol=0.01)
-    row = dwell_gain_row(8, 4.0, **kwargs)
+    row = dwell_gain_row(8, 4.0, start="quadratic", **kwargs)
     q = row["quadratic"]
     again = quadratic_sides(8, 4.0, tol=0.01)
     assert set(again.pop("certificates")) == {"min", "max"}      # matrices: seeds, not in the row

@@ -159,9 +159,10 @@ def register(sub) -> None:
                    help="graph of the dwell-time Lyapunov function: Geromel-Colaneri, the future-dependent runs "
                         "graph, or auto (gc, then runs where gc falls short; runs only up to state dimension 80, "
                         "N <= 35)")
-    d.add_argument("--dwell-start", choices=STARTS, default="quadratic",
-                   help="where the certified pieces start: the quadratic test's bounds (16) for [delta, 0] and "
-                        "[0, delta], both realisations (default), or delta = 0")
+    d.add_argument("--dwell-start", choices=STARTS, default="pieces",
+                   help="where the dwell pieces start: beyond pieces of (16) that extend the quadratic test's "
+                        "bounds for [delta, 0] and [0, delta], both realisations (default), at those bounds "
+                        "(quadratic), or at delta = 0")
     d.add_argument("--dwell-interior", action="store_true",
                    help="solve again by interior point (cvxpy/Clarabel, about 15 s each at N = 15) the frozen "
                         "problems the barrier method does not certify, where small enough (the gc graph up to "

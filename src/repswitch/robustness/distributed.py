@@ -68,7 +68,8 @@ CODE = ("repswitch.robustness.distributed", "repswitch.robustness.search", "reps
         "repswitch.robustness.spectral", "repswitch.closedloop", "repswitch.prc", "repswitch.difference",
         "repswitch.filters", "repswitch.plants", "repswitch._validate", "repswitch.robustness.dwell",
         "repswitch.robustness.dwellmap", "repswitch.robustness.graphlmi", "repswitch.robustness.falsify",
-        "repswitch.robustness.piecewise", "repswitch.robustness.graphip", "repswitch.robustness.refute")
+        "repswitch.robustness.piecewise", "repswitch.robustness.graphip", "repswitch.robustness.refute",
+        "repswitch.robustness.quadpieces")
 
 #: Packages whose versions determine it.
 PACKAGES = ("numpy", "scipy", "cvxpy", "clarabel", "control")
@@ -402,7 +403,7 @@ def run_dwell_task(job: dict, cache=None) -> dict:
 
 def run_dwell_grid(Ns, gains, dwell=None, gain_at: str = "input", q=None, form: str = "auto",
                    margin: float = DWELL_MARGIN, tol: float = 0.001, h_min: float = 1e-4, budget=None,
-                   time_varying: bool = False, start: str = "quadratic", interior: bool = False, client=None,
+                   time_varying: bool = False, start: str = "pieces", interior: bool = False, client=None,
                    cache=None, progress: bool = True) -> MapRun:
     """The dwell-time rows of :func:`~.dwellmap.dwell_map` for every period in ``Ns`` and gain in
     ``gains``, as independent tasks (module docstring); ``rows`` is ``{N: rows of dwell_map}``.

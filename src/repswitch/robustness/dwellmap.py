@@ -37,13 +37,15 @@ from .dwell import DWELL_MARGIN, FrozenDwellTest, TimeVaryingDwellTest, constant
 from .falsify import dwell_falsification_bound
 from .kyp import MultiplierTest
 from .polytope import loop_polytope
+from .quadpieces import quadratic_pieces
 from .region import search_limits
 from .search import Recorder, search_interval, walk_leg
 
-__all__ = ["STARTS", "check_start", "quadratic_sides", "dwell_row", "dwell_gain_row", "dwell_map"]
+__all__ = ["STARTS", "check_start", "quadratic_tests", "quadratic_sides", "dwell_row", "dwell_gain_row", "dwell_map"]
 
-#: Where the pieces of :func:`dwell_gain_row` start: the quadratic test's bounds, or ``delta = 0``.
-STARTS = ("quadratic", "zero")
+#: Where the dwell pieces of :func:`dwell_gain_row` start: beyond the pieces of (16) that extend the
+#: quadratic test's bounds (:mod:`.quadpieces`), at those bounds, or at ``delta = 0``.
+STARTS = ("pieces", "quadratic", "zero")
 
 
 def check_start(start: str) -> str:
@@ -61,8 +63,13 @@ def _signal(w):
             "kind": "frozen mode" if a + b == 1 else "cycle"}
 
 
+def quadratic_tests(N: int, C: float, q=None, margin: float = DEFAULT_MARGIN) -> dict:
+    """``{gain_at: MultiplierTest}``: the tests of (16) on the loop of each realisation of the gain error."""
+    return {gain_at: MultiplierTest(loop_polytope(N, C, q=q, gain_at=gain_at), margin=margin) for gain_at in GAIN_AT}
+
+
 def quadratic_sides(N: int, C: float, q=None, tol: float = 0.001, margin: float = DEFAULT_MARGIN,
-                    progress=None) -> dict:
+                    progress=None, tests=None) -> dict:
     """Per side, how far the quadratic test (16) certifies the loop from ``delta = 0``.
 
     For each realisation of the gain error (:data:`~repswitch.plants.GAIN_AT`), the multiplier
@@ -71,6 +78,7 @@ def quadratic_sides(N: int, C: float, q=None, tol: float = 0.001, margin: float 
     to ``tol``).  A certificate of ``[0, b]`` in either realisation holds for every constant
     ``delta`` in it in both (they are similar for a constant ``delta``) and for arbitrary
     switching, hence for the signals of the switching law: the sides are the larger of the two.
+    ``tests``: those of :func:`quadratic_tests` (built here by default; ``margin`` is theirs).
 
     Returns
     -------
@@ -83,10 +91,10 @@ def quadratic_sides(N: int, C: float, q=None, tol: float = 0.001, margin: float 
     start = time.perf_counter()
     tol = check_positive(tol, "tol")
     sides, best, solves = {"min": 0.0, "max": 0.0}, {"min": None, "max": None}, 0
+    tests = quadratic_tests(N, C, q, margin) if tests is None else tests
     for gain_at in GAIN_AT:
-        modes = loop_polytope(N, C, q=q, gain_at=gain_at)
-        limits = search_limits(modes)
-        check = Recorder(MultiplierTest(modes, margin=margin), progress)
+        limits = search_limits(loop_polytope(N, C, q=q, gain_at=gain_at))
+        check = Recorder(tests[gain_at], progress)
         ok, _ = check(0.0, 0.0, "nominal")
         nominal = check.last_certified
         if ok:
@@ -112,7 +120,8 @@ def quadratic_sides(N: int, C: float, q=None, tol: float = 0.001, margin: float 
 
 def dwell_row(modes, C: float, dwell: int, form: str = "auto", margin: float = DWELL_MARGIN, tol: float = 0.001,
               h_min: float = 1e-4, budget: float | None = None, time_varying: bool = False, progress=None,
-              certified: tuple[float, float] = (0.0, 0.0), seeds=None, interior: bool = False) -> dict:
+              certified: tuple[float, float] = (0.0, 0.0), seeds=None, interior: bool = False,
+              piece_tests=None, own: str | None = None) -> dict:
     """The row of one gain (module docstring) for the loop ``modes``.
 
     ``certified``: an interval ``[delta_min, delta_max]`` containing 0 already certified for
@@ -129,6 +138,12 @@ def dwell_row(modes, C: float, dwell: int, form: str = "auto", margin: float = D
     bound, solves and seconds.  ``budget`` is shared by the phases of a side.  ``interior``: frozen
     solves the barrier method does not certify are solved again by interior point where small
     enough (:class:`~.dwell.FrozenDwellTest`).
+
+    ``piece_tests``: ``{name: test of (16)}`` on loops similar to ``modes`` for a constant
+    ``delta`` (e.g. :func:`quadratic_tests`): a first phase (``"graph": "quadratic"``) extends
+    each side by pieces of (16) (:func:`~.quadpieces.quadratic_pieces`, smallest half-width
+    ``h_min``, within the side's ``budget``); ``own`` names the test on ``modes`` itself, tried
+    first, whose outermost piece seeds the graph phase that follows.
     """
     dwell = check_int(dwell, "dwell", minimum=1)
     tol = check_positive(tol, "tol")
@@ -147,6 +162,15 @@ def dwell_row(modes, C: float, dwell: int, form: str = "auto", margin: float = D
         covered = min(hi if side > 0 else -lo, limit)
         seed = (seeds or {}).get(key) if covered > 0.0 else None  # valid at the end of the certified part
         phases, frozen, t_side = [], 0.0, time.perf_counter()
+        if piece_tests:
+            tests = {k: piece_tests[k] for k in sorted(piece_tests, key=lambda k: k != own)}
+            qp = quadratic_pieces(tests, side, covered, limit, h_min=h_min, budget=budget, progress=progress)
+            if qp.pieces:
+                covered = frozen = abs(qp.bound)
+                seed = qp.seed[1] if qp.seed[0] == own else None
+            solves += qp.solves
+            phases.append({"graph": "quadratic", "bound": qp.bound, "solves": qp.solves, "pieces": len(qp.pieces),
+                           "seconds": qp.seconds, "stop": qp.stop, "by": {k: qp.by.count(k) for k in tests}})
         for graph in graphs:  # each phase continues from where the previous one stopped
             left = None if budget is None else budget - (time.perf_counter() - t_side)
             if left is not None and left <= 0:
@@ -189,13 +213,15 @@ def dwell_row(modes, C: float, dwell: int, form: str = "auto", margin: float = D
 
 def dwell_gain_row(N: int, C: float, dwell: int | None = None, q=None, gain_at: str = "input", form: str = "auto",
                    margin: float = DWELL_MARGIN, tol: float = 0.001, h_min: float = 1e-4, budget: float | None = None,
-                   time_varying: bool = False, progress=None, start: str = "quadratic", interior: bool = False) -> dict:
+                   time_varying: bool = False, progress=None, start: str = "pieces", interior: bool = False) -> dict:
     """:func:`dwell_row` of the endoscope loop with period ``N`` and gain ``C`` (``dwell`` defaults to
     ``N``: the default law), with ``certified_nominal``; a loop unstable at ``delta = 0`` gets a row of
     zeros and the reason (``note``).  ``start="quadratic"``: the pieces start at the bounds of
     :func:`quadratic_sides` (to ``tol``; ``quadratic`` in the row), each side's first frozen solve
-    from its certificate of (16) where it is of the realisation ``gain_at``; ``"zero"``: at
-    ``delta = 0``.  ``interior`` as :func:`dwell_row`."""
+    from its certificate of (16) where it is of the realisation ``gain_at``; ``"pieces"`` (the
+    default): the same, then pieces of (16) in both realisations (:mod:`.quadpieces`, the phase
+    ``"quadratic"`` of each side) before the dwell pieces; ``"zero"``: at ``delta = 0``.
+    ``interior`` as :func:`dwell_row`."""
     N = check_int(N, "N", minimum=1)
     dwell = N if dwell is None else check_int(dwell, "dwell", minimum=1)
     check_start(start)
@@ -206,14 +232,15 @@ def dwell_gain_row(N: int, C: float, dwell: int | None = None, q=None, gain_at: 
     except ValueError as exc:  # nominal loop unstable
         return {"C": C, "dwell": dwell, "delta_min": 0.0, "delta_max": 0.0, "unstable_min": 0.0,
                 "unstable_max": 0.0, "certified_nominal": False, "note": str(exc)}
-    quadratic = quadratic_sides(N, C, q, tol, progress=progress) if start == "quadratic" else None
+    tests = quadratic_tests(N, C, q) if start != "zero" else None
+    quadratic = quadratic_sides(N, C, q, tol, progress=progress, tests=tests) if tests is not None else None
     certified, seeds = (0.0, 0.0), {}
     if quadratic is not None:
         certified = (quadratic["delta_min"], quadratic["delta_max"])
         certificates = quadratic.pop("certificates")  # matrices: seeds, not part of the row
         seeds = {k: v[1] for k, v in certificates.items() if v is not None and v[0] == gain_at}
     row = dwell_row(modes, C, dwell, form, margin, tol, h_min, budget, time_varying, progress, certified, seeds,
-                    interior)
+                    interior, piece_tests=tests if start == "pieces" else None, own=gain_at)
     row["certified_nominal"] = True
     row["start"], row["quadratic"] = start, quadratic
     if quadratic is not None:
@@ -223,7 +250,7 @@ def dwell_gain_row(N: int, C: float, dwell: int | None = None, q=None, gain_at: 
 
 def dwell_map(N: int, gains, dwell: int | None = None, q=None, gain_at: str = "input", form: str = "auto",
               margin: float = DWELL_MARGIN, tol: float = 0.001, h_min: float = 1e-4, budget: float | None = None,
-              time_varying: bool = False, progress=None, start: str = "quadratic",
+              time_varying: bool = False, progress=None, start: str = "pieces",
               interior: bool = False) -> list[dict]:
     """:func:`dwell_gain_row` for every gain at period ``N`` (``dwell`` defaults to ``N``: the default law;
     ``start`` and ``interior`` as there)."""
