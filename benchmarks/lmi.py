@@ -27,7 +27,10 @@ the ratios are what carries over to another machine, wall-clock figures depend o
   and ``N = 125``, ``C = 4``, and the destabilising bound under the same constraint
   (:func:`~repswitch.robustness.falsify.dwell_falsification_bound`), side by side; and one frozen
   problem at ``N = 15`` where the barrier method stops, solved again by interior point
-  (``FrozenDwellTest(interior=True)``, :mod:`repswitch.robustness.graphip`), with the time ratio.
+  (``FrozenDwellTest(interior=True)``, :mod:`repswitch.robustness.graphip`), with the time ratio;
+  and the lower side at ``N = 15`` beyond the quadratic interval, by Geromel-Colaneri dwell pieces
+  and by pieces of (16) (:mod:`repswitch.robustness.quadpieces`): bound reached and time ratio
+  (2026-12-18: -0.8925 in 54 s against -0.9200 in 5 s).
 """
 from __future__ import annotations
 
@@ -44,9 +47,11 @@ import tracemalloc  # noqa: E402
 
 from repswitch.robustness import FirstOrderTest, LMITest, loop_polytope  # noqa: E402
 from repswitch.robustness.kyp import MultiplierTest  # noqa: E402
-from repswitch.robustness.dwell import FrozenDwellTest  # noqa: E402
+from repswitch.robustness.dwell import FrozenDwellTest, constant_interval  # noqa: E402
+from repswitch.robustness.dwellmap import quadratic_sides, quadratic_tests  # noqa: E402
 from repswitch.robustness.falsify import dwell_falsification_bound  # noqa: E402
 from repswitch.robustness import distributed  # noqa: E402
+from repswitch.robustness.quadpieces import quadratic_pieces  # noqa: E402
 from repswitch.robustness.region import gain_map  # noqa: E402
 
 PAPER = (-0.325, 0.3)
@@ -242,6 +247,25 @@ def dwell_interior(out):
     print(f"  interior / barrier time: {out[f'dwell_interior_n{N}_s'] / out[f'dwell_barrier_n{N}_s']:.1f}")
 
 
+def dwell_pieces(out):
+    """The lower side at N = 15, C = 4, from the quadratic bound: dwell pieces (gc) against pieces of (16)."""
+    N, h_min = 15, 1e-3
+    print(f"== constant delta beyond the quadratic interval, N = {N}, C = 4, lower side, pieces down to {h_min:g}: "
+          "Geromel-Colaneri dwell pieces against pieces of (16) (robustness.quadpieces)")
+    tests = quadratic_tests(N, 4.0)
+    sides = quadratic_sides(N, 4.0, tests=tests)
+    start, seed = -sides["delta_min"], sides["certificates"]["min"]
+    modes = loop_polytope(N, 4.0, gain_at=seed[0])
+    test = FrozenDwellTest(modes, N, form="gc")
+    gc, gc_s = timed(lambda: constant_interval(test, -1, 1.0, h_min=h_min, certified=start, seed=test.seed(seed[1])))
+    qp, qp_s = timed(lambda: quadratic_pieces(tests, -1, start, 1.0, h_min=h_min))
+    for label, r, s in (("dwell pieces, gc graph", gc, gc_s), ("pieces of (16)", qp, qp_s)):
+        print(f"  {label:24s} from {-start:+.4f} to {r.bound:+.4f}  {len(r.pieces):4d} pieces  {s:7.2f} s")
+    print(f"  gc / (16) time: {gc_s / qp_s:.1f}")
+    out["pieces_gc_n15_s"], out["pieces_gc_n15_bound"] = gc_s, gc.bound
+    out["pieces_16_n15_s"], out["pieces_16_n15_bound"] = qp_s, qp.bound
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--gains", default="1,2,3,4,5,6,7,8,9,10")
@@ -269,6 +293,7 @@ def main(argv=None):
         if args.dwell:
             dwell_tests(out)
             dwell_interior(out)
+            dwell_pieces(out)
     if args.n125_map or args.n125_map_only:
         map_n125(out, [float(g) for g in args.n125_gains.split(",")],
                  [int(k) for k in args.n125_workers.split(",") if k.strip()],

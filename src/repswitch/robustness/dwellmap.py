@@ -18,8 +18,10 @@ For each feedback gain ``C`` and the switching law's dwell time (closed runs of 
 The pieces of each side start where the quadratic test (16) already certifies the loop for
 arbitrary switching (``start="quadratic"``, :func:`quadratic_sides`: ``[delta, 0]`` and ``[0,
 delta]`` searched by bisection in both realisations of the gain error, which for a constant
-``delta`` are similar), recorded as ``certified_min``, ``certified_max``; ``start="zero"``
-starts them at the nominal loop.
+``delta`` are similar), recorded as ``certified_min``, ``certified_max``; by default (``start="pieces"``)
+short intervals of (16), each with its own certificate and in either realisation, extend each
+side first (:mod:`.quadpieces`, the phase ``"quadratic"`` of ``phases_min``, ``phases_max``),
+and the dwell pieces start beyond them; ``start="zero"`` starts them at the nominal loop.
 
 The per-mode spectral bounds (``spectral_min``, ``spectral_max``, :mod:`.spectral`) are the
 necessary bounds of a switch that never switches.  Optionally (``time_varying=True``) the
