@@ -259,6 +259,11 @@ def test_06_dwell_bounds_are_matched_by_an_admissible_destabilising_cycle(execut
     assert (d["certified_min"], d["certified_max"]) == (d["quadratic"]["delta_min"], d["quadratic"]["delta_max"])
     assert d["delta_max"] >= d["certified_max"] >= 0.35 - 1e-9 and d["delta_min"] <= d["certified_min"] <= -0.375
     assert d["delta_min"] <= -0.6
+    # then pieces of (16) (default start "pieces"): -0.9125 at the fast h_min 5e-3, -0.9175 at 2e-3;
+    # below what (16) with one P certifies and not beyond the law's destabilising cycle
+    first = d["phases_min"][0]
+    assert d["start"] == "pieces" and first["graph"] == "quadratic" and first["pieces"] > 0
+    assert d["unstable_min"] < d["delta_min"] <= first["bound"] <= -0.91 < d["certified_min"]
     modes = loop_polytope(N, 4.0, gain_at="output")
     for side in ("min", "max"):                  # each refuting signal is one the law can produce, and grows
         w = d[f"unstable_{side}_signal"]
