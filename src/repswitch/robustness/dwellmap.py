@@ -222,7 +222,8 @@ def dwell_gain_row(N: int, C: float, dwell: int | None = None, q=None, gain_at: 
     :func:`quadratic_sides` (to ``tol``; ``quadratic`` in the row), each side's first frozen solve
     from its certificate of (16) where it is of the realisation ``gain_at``; ``"pieces"`` (the
     default): the same, then pieces of (16) in both realisations (:mod:`.quadpieces`, the phase
-    ``"quadratic"`` of each side) before the dwell pieces; ``"zero"``: at ``delta = 0``.
+    ``"quadratic"`` of each side, accepted at ``margin`` as the dwell pieces, where the quadratic
+    sides use the map's margin of (16)) before the dwell pieces; ``"zero"``: at ``delta = 0``.
     ``interior`` as :func:`dwell_row`."""
     N = check_int(N, "N", minimum=1)
     dwell = N if dwell is None else check_int(dwell, "dwell", minimum=1)
@@ -241,8 +242,9 @@ def dwell_gain_row(N: int, C: float, dwell: int | None = None, q=None, gain_at: 
         certified = (quadratic["delta_min"], quadratic["delta_max"])
         certificates = quadratic.pop("certificates")  # matrices: seeds, not part of the row
         seeds = {k: v[1] for k, v in certificates.items() if v is not None and v[0] == gain_at}
+    pieces = quadratic_tests(N, C, q, margin) if start == "pieces" else None  # at the row's margin
     row = dwell_row(modes, C, dwell, form, margin, tol, h_min, budget, time_varying, progress, certified, seeds,
-                    interior, piece_tests=tests if start == "pieces" else None, own=gain_at)
+                    interior, piece_tests=pieces, own=gain_at)
     row["certified_nominal"] = True
     row["start"], row["quadratic"] = start, quadratic
     if quadratic is not None:

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._validate import check_positive
-from .dwell import ConstantInterval
+from .dwell import ConstantInterval, rounding_floor
 
 __all__ = ["QuadraticPieces", "quadratic_pieces"]
 
@@ -55,6 +55,11 @@ class QuadraticPieces(ConstantInterval):
     seed: tuple | None = None
 
 
+def _floor(test, P, lo, hi) -> float:
+    """:func:`~.dwell.rounding_floor` of a certificate ``P`` of (16) on ``[lo, hi]`` (the test's coordinates)."""
+    return rounding_floor([P], [(0, A, 0) for d in (lo, hi) for A in test.modes.at(d)])
+
+
 def quadratic_pieces(tests: dict, side: float, start: float, limit: float, h0: float = 0.02,
                      h_min: float = 1e-4, budget: float | None = None, progress=None) -> QuadraticPieces:
     """Extend the certified set ``[0, start]`` (one side) towards ``side * limit`` by pieces of (16).
@@ -66,7 +71,10 @@ def quadratic_pieces(tests: dict, side: float, start: float, limit: float, h0: f
     ----------
     tests : dict of str -> MultiplierTest
         Tests of (16) on the loops of the realisations of the gain error (similar for a
-        constant ``delta``), tried in order (the one of the last certified piece first).
+        constant ``delta``), tried in order (the one of the last certified piece first).  A
+        piece is accepted at the test's margin and above the rounding floor of its certificate
+        (:func:`~.dwell.rounding_floor`): the dwell tests' rule, so that a row of
+        :mod:`.dwellmap` accepts all its certificates alike.
     side : {-1, +1}
     start : float, >= 0
         ``|delta|`` up to which the side is already certified (e.g. :func:`~.dwellmap.quadratic_sides`).
@@ -108,7 +116,7 @@ def quadratic_pieces(tests: dict, side: float, start: float, limit: float, h0: f
         for name in order:
             r = tests[name](lo, hi)
             solves += 1
-            if r.certified:
+            if r.certified and r.checked_margin >= _floor(tests[name], r.P[0], lo, hi):
                 won = name
                 break
         if won is None:
