@@ -444,6 +444,8 @@ def test_interior_point_certifies_where_the_barrier_stops(input15):
     barrier = FrozenDwellTest(input15, 15, form="gc")(delta)
     assert not barrier.certified
     test = FrozenDwellTest(input15, 15, form="gc", interior=True)
+    once = test(delta, interior=False)                            # the barrier only, for this call
+    assert once.verdict == barrier.verdict and once.solver == "dwell-gc/barrier" and test.interior_failures == 0
     r = test(delta)
     assert r.verdict == CERTIFIED and r.solver == "dwell-gc/interior"
     assert test.solver == "dwell-gc/barrier+interior"

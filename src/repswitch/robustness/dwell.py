@@ -130,7 +130,7 @@ from .graphip import interior_fits, solve_graph_interior
 from .graphlmi import solve_graph
 from .polytope import AffineModes, check_interval
 
-__all__ = ["FORMS", "DWELL_MARGIN", "Edge", "DwellGraph", "DwellResult", "gc_graph", "runs_graph", "clock_graph",
+__all__ = ["FORMS", "DWELL_MARGIN", "INTERIOR_FAILURES", "INTERIOR_HALF_WIDTH", "Edge", "DwellGraph", "DwellResult", "gc_graph", "runs_graph", "clock_graph",
            "default_graphs", "rounding_floor", "FrozenDwellTest", "piece_margin", "TimeVaryingDwellTest",
            "constant_interval", "ConstantInterval"]
 
@@ -143,6 +143,13 @@ DWELL_MARGIN = 1e-9
 
 #: Consecutive interior-point solves without a certificate after which a test stops trying it.
 INTERIOR_FAILURES = 2
+
+#: Largest piece half-width at which :func:`constant_interval` lets a frozen test use interior
+#: point: a new certificate for a wider piece is sought far out, where the barrier method does as
+#: well, and a failure there would count towards :data:`INTERIOR_FAILURES` (which then depended on
+#: where the continuation started: from -0.9307 instead of -0.9305 at ``N = 15`` the gc phase
+#: gave interior point up at -0.9311 instead of reaching -0.9356).
+INTERIOR_HALF_WIDTH = 1e-3
 
 
 @dataclass(frozen=True)
@@ -377,13 +384,14 @@ class FrozenDwellTest:
         Po, Pc = sol.P
         return [Po, Po, Po, Pc]
 
-    def __call__(self, delta: float, starts=None) -> DwellResult:
+    def __call__(self, delta: float, starts=None, interior: bool = True) -> DwellResult:
         """Certify the dwell-constrained loop at the constant gain error ``delta``.
 
         ``starts``: node matrices of the first graph to start its solve from (in the test's
         coordinates, e.g. :meth:`seed` of a common quadratic certificate), instead of the last
         certificate or a fresh start; if they are a certificate, the solve starts near them
-        (``warm`` of :func:`~.graphlmi.solve_graph`)."""
+        (``warm`` of :func:`~.graphlmi.solve_graph`).  ``interior=False``: the barrier method
+        only for this call (where the test's ``interior`` would try interior point)."""
         lo, hi = check_interval(delta, delta)
         start = time.perf_counter()
         mats = self.modes.at(lo)
@@ -403,7 +411,7 @@ class FrozenDwellTest:
                               target=self.margin, max_newton=self.max_newton, polish=self.polish,
                               warm=k == 0 and starts is not None)
             result = self._verdict(sol, conds, graph, (lo, hi), time.perf_counter() - start)
-            if (not result.certified and self.interior and self.interior_failures < INTERIOR_FAILURES
+            if (not result.certified and self.interior and interior and self.interior_failures < INTERIOR_FAILURES
                     and interior_fits(graph.K, self.modes.n, len(conds))):
                 ip = self._verdict(solve_graph_interior(conds, graph.K, self.modes.n), conds, graph, (lo, hi),
                                    time.perf_counter() - start, "interior")
@@ -722,8 +730,9 @@ def constant_interval(test: FrozenDwellTest, side: float, limit: float, h0: floa
                          f"(piece {h:.2e}, {solves} solves, {time.perf_counter() - start:.1f} s)")
             h, fresh = min(2.0 * h, h0), False
             continue
-        if not fresh:  # a new certificate at the centre, warm-started from the last one
-            r = test(side * c)
+        if not fresh:  # a new certificate at the centre, warm-started from the last one (interior
+            # point only for narrow pieces: INTERIOR_HALF_WIDTH)
+            r = test(side * c, interior=h <= INTERIOR_HALF_WIDTH)
             solves += 1
             if r.certified:
                 cert, fresh = r, True
