@@ -130,9 +130,9 @@ from .graphip import interior_fits, solve_graph_interior
 from .graphlmi import solve_graph
 from .polytope import AffineModes, check_interval
 
-__all__ = ["FORMS", "DWELL_MARGIN", "INTERIOR_FAILURES", "INTERIOR_HALF_WIDTH", "Edge", "DwellGraph", "DwellResult", "gc_graph", "runs_graph", "clock_graph",
-           "default_graphs", "rounding_floor", "FrozenDwellTest", "piece_margin", "TimeVaryingDwellTest",
-           "constant_interval", "ConstantInterval"]
+__all__ = ["FORMS", "DWELL_MARGIN", "INTERIOR_FAILURES", "INTERIOR_HALF_WIDTH", "Edge", "DwellGraph", "DwellResult",
+           "gc_graph", "runs_graph", "clock_graph", "default_graphs", "rounding_floor", "FrozenDwellTest",
+           "piece_margin", "TimeVaryingDwellTest", "constant_interval", "ConstantInterval"]
 
 FORMS = ("gc", "runs")
 
@@ -340,8 +340,8 @@ class FrozenDwellTest:
         bound is judged like the barrier's.  After :data:`INTERIOR_FAILURES` consecutive
         interior-point solves without a certificate the test stops trying it (a continuation
         moving outward has then reached what the graph can certify; at ``N = 15``, ``C = 4``,
-        input, pieces down to ``1e-5``, the lower side's gc phase then ends at -0.9356 after 250
-        solves, 30 min, against -0.9200 without interior point).
+        input, pieces down to ``1e-5``, from the pieces of (16) at -0.9306 the lower side's gc phase
+        ends at -0.9356 in 15 min; by the barrier method alone it stopped at -0.9311).
     """
 
     def __init__(self, modes: AffineModes, dwell: int, form: str = "auto", margin: float = DWELL_MARGIN,

@@ -15,15 +15,17 @@ each instead of frozen graph problems.  Both realisations are tried, the one of 
 certified piece first.
 
 Measured (``C = 4``, pieces up to 0.04 wide, ``data/dwell_c4.json``): at ``N = 15`` the lower
-side goes from -0.6325 (one ``P`` on ``[delta, 0]``) to -0.9305 in 17 s (pieces down to
-``1e-5``; 15 pieces of the input realisation, 10 of the output one), where the Geromel-Colaneri dwell pieces of
-:mod:`.dwell` need 21 minutes by interior point to go on to -0.9356; at ``N = 125`` from -0.511
-to -0.866 in 7 minutes (pieces down to ``1e-3``), where the frozen graph problems of order 260
-then extend nothing in five minutes (and nothing on the upper side in twelve).  Interior point on (16) itself finds no ``P`` on ``[-0.936, -0.934]`` at
-``N = 15`` (best margin ``-1.5e-6``): the pieces stop where (16) does.  On the upper side the
-loop has no common quadratic Lyapunov function near the destabilising bounds (``N = 15``:
-arbitrary switching is destabilised at +0.44) and the pieces add little (+0.3801 to +0.3818 at
-``N = 15``, +0.3638 to +0.3688 at ``N = 125``).
+side goes from -0.6325 (one ``P`` on ``[delta, 0]``) to -0.9306 in 14 s (pieces down to
+``1e-5``; 13 pieces of the input realisation, 9 of the output one), where the Geromel-Colaneri
+dwell pieces of :mod:`.dwell` need 15 minutes by interior point to go on to -0.9356; at ``N =
+125`` from -0.511 to -0.894 in 4 minutes (pieces down to ``1e-3``; -0.866 at the map's margin
+``1e-6`` instead of a row's ``1e-9``), where the frozen graph problems of order 260 then extend
+nothing in seven minutes (and nothing on the upper side in eleven).  Interior point on (16)
+itself finds no ``P`` on ``[-0.936, -0.934]`` at ``N = 15`` (best margin ``-1.5e-6``): the
+pieces stop where (16) does.  On the upper side the loop has no common quadratic Lyapunov
+function near the destabilising bounds (``N = 15``: arbitrary switching is destabilised at
++0.44) and the pieces add little (+0.3801 to +0.3818 at ``N = 15``, +0.3638 to +0.3688 at
+``N = 125``).
 """
 from __future__ import annotations
 
