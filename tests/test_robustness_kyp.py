@@ -644,6 +644,58 @@ def test_strictness_is_the_largest_eta_of_the_frequency_inequality(which, input1
     assert margin >= test.margin and normalised_margin(P, test.modes.vertices(*PAPER)) >= test.margin
 
 
+def kyp_form_on_the_circle(lft, Pi, eta, P, x):
+    """[X; I]^H K(P) [X; I] at e^{jx}, K(P) the KYP matrix with strictness eta, written out densely."""
+    n = lft.A.shape[0]
+    AB = np.block([[lft.A, lft.B], [np.eye(n), np.zeros((n, 2))]])
+    CD = np.block([[lft.C, lft.D], [np.zeros((2, n)), np.eye(2)]])
+    K = AB.T @ scipy.linalg.block_diag(P, -P) @ AB + CD.T @ Pi @ CD + scipy.linalg.block_diag(eta * np.eye(n),
+                                                                                              np.zeros((2, 2)))
+    X = np.linalg.solve(np.exp(1j * x) * np.eye(n) - lft.A, lft.B)
+    V = np.vstack([X, np.eye(2)])
+    return V.conj().T @ K @ V
+
+
+def test_the_popov_function_is_the_kyp_form_on_the_circle_whatever_p(in_test):
+    # the P terms cancel for x = X w on the unit circle: the guard's reason why no P exists where
+    # the Popov function has a positive eigenvalue
+    rng = np.random.default_rng(7)
+    n = in_test.lft.A.shape[0]
+    Pi = rng.standard_normal((4, 4))
+    Pi = Pi + Pi.T
+    for x in (0.0, 0.3, 2.0):
+        g, f = dense_response(in_test.lft, [x])[0], dense_state_gram(in_test.lft, [x])[0]
+        T = np.vstack([g, np.eye(2)])
+        popov = T.conj().T @ Pi @ T + 1e-3 * f
+        for _ in range(2):
+            P = rng.standard_normal((n, n))
+            form = kyp_form_on_the_circle(in_test.lft, Pi, 1e-3, P + P.T, x)
+            assert np.linalg.norm(form - popov) <= 1e-8 * np.linalg.norm(popov)
+
+
+def test_popov_guard_agrees_with_the_largest_eta_of_a_dense_evaluation(fresh_out):
+    assert fresh_out(*PAPER).certified
+    fresh_out._strict_problem.solve(solver=fresh_out.solver)
+    Pi = np.tensordot(fresh_out._strict_pi.value, fresh_out._basis, axes=1)
+    eta_grid = largest_eta(fresh_out.lft, Pi, fresh_out.frequencies)  # independent, on the same grid
+    assert eta_grid > 0
+    assert not fresh_out._popov_violated(Pi, 0.99 * eta_grid)
+    assert fresh_out._popov_violated(Pi, 1.01 * eta_grid)
+
+
+def test_popov_guard_solves_no_riccati_equation_that_cannot_have_a_solution(fresh_out, monkeypatch):
+    assert fresh_out(*PAPER).certified
+    fresh_out._strict_problem.solve(solver=fresh_out.solver)
+    Pi = np.tensordot(fresh_out._strict_pi.value, fresh_out._basis, axes=1)
+    eta_grid = largest_eta(fresh_out.lft, Pi, fresh_out.frequencies)
+    conditions = vertex_conditions(fresh_out.modes, "quadratic", *PAPER)
+    calls = _count_riccati_solves(monkeypatch)
+    assert fresh_out._solve(Pi, 10 * eta_grid, conditions) == (None, -np.inf) and not calls
+    P, margin = fresh_out._solve(Pi, 0.5 * eta_grid, conditions)
+    assert len(calls) == 1 and margin >= fresh_out.margin
+    assert normalised_margin(P, fresh_out.modes.vertices(*PAPER)) >= fresh_out.margin
+
+
 def _count_riccati_solves(monkeypatch):
     calls = []
     original = kyp.solve_dare
@@ -657,15 +709,19 @@ def _count_riccati_solves(monkeypatch):
 
 
 def test_largest_strictness_certifies_at_n125_with_one_riccati_solve(monkeypatch):
-    # N = 125, C = 2, delta at the input, just below the map's upper bound: after the first decade of
-    # eta fails, the multiplier of largest strictness gives a certificate at its first eta (the
-    # decades of eta took a dozen solves here)
+    # N = 125, C = 2, delta at the input, just below the map's upper bound: the first decade of eta
+    # cannot be solved (the Popov function of the multiplier of largest gamma has a positive
+    # eigenvalue on the grid, so it is not tried), and the multiplier of largest strictness gives
+    # a certificate at its first eta (the decades of eta took a dozen solves here)
     interval = (-0.58, 0.0051)
     test = MultiplierTest(loop_polytope(125, 2.0, gain_at="input"))
     calls = _count_riccati_solves(monkeypatch)
     r = test(*interval)
     assert r.certified and r.signed_margin > 0.02 and kyp.STRICT_MULTIPLIER in r.message
-    assert len(calls) == 2
+    assert len(calls) == 1
+    test._multiplier(*interval)
+    Pi_gamma = np.tensordot(test._pi.value, test._basis, axes=1)
+    assert largest_eta(test.lft, Pi_gamma, test.frequencies) < kyp.ETAS[0]  # independent of the guard
     assert normalised_margin(r.P[0], test.modes.vertices(*interval)) >= test.margin
 
 

@@ -83,6 +83,11 @@ STRICT_EARLY_STATES = 100
 #: solved (:meth:`MultiplierTest._strict`; the frequency inequality may peak between grid points).
 STRICT_FRACTIONS = (0.9, 0.5, 0.25)
 
+#: Relative size of a positive eigenvalue of the Popov function ``[G; I]* Pi [G; I] + eta F`` on
+#: the grid, beyond rounding, at which the Riccati equation with strictness ``eta`` is not solved
+#: (:meth:`MultiplierTest._popov_violated`).
+POPOV_RTOL = 1e-9
+
 
 @dataclass(frozen=True)
 class UncertainLFT:
@@ -250,6 +255,7 @@ class MultiplierTest:
     def _build(self, G, F):
         basis, k = _symmetric_basis(4)
         T = np.concatenate([G, np.broadcast_to(np.eye(2), G.shape)], axis=1)  # [G; I], (F, 4, 2)
+        self._popov = (T, F, max(np.linalg.norm(t, 2) ** 2 for t in T), max(np.linalg.norm(f, 2) for f in F))
         H = np.einsum("fai,kab,fbj->fijk", np.conj(T), basis, T)  # [G; I]* E_k [G; I], (F, 2, 2, 10)
         # frequency margin: -([G; I]* Pi [G; I] + gamma I) >= 0 at every frequency (Hermitian 2 x 2 cone)
         pi, gamma = cp.Variable(len(basis), name="pi"), cp.Variable(name="gamma")
@@ -285,11 +291,36 @@ class MultiplierTest:
                 cons.append(_psd2(f00, f11, f01))
         return cons
 
-    def _solve(self, Q, S, R, eta, conditions):
-        """``(P, margin re-checked on conditions)`` from the Riccati equation with strictness ``eta``.
+    def _popov_violated(self, Pi, eta) -> bool:
+        """Whether the Popov function ``Phi = [G; I]* Pi [G; I] + eta F`` has a positive eigenvalue
+        (beyond :data:`POPOV_RTOL` of its scale) at a frequency of the grid.
 
-        ``(None, -inf)`` if the equation has no stabilising solution.
+        For ``x = (e^{jw} I - A)^-1 B w`` on the unit circle the quadratic form of the KYP matrix
+        ``[A B; I 0]' diag(P, -P) [A B; I 0] + [C D; 0 I]' Pi [C D; 0 I] + diag(eta I, 0)`` is
+        ``w* Phi(e^{jw}) w``, the ``P`` terms cancelling; so where ``Phi`` has a positive eigenvalue
+        no ``P`` satisfies that inequality, and the Riccati equation of :meth:`_solve` (the
+        inequality made an equation, ``B' P B + R < 0``) has no stabilising solution.  A matrix
+        the solvers may still return then solves no KYP inequality; once in the 519 Riccati
+        solves of the ``N = 15`` Fig. 8 map (both realisations) such a matrix passed the (16)
+        re-check, in a test whose interval another ``eta`` certified too (the map's bounds are the
+        same without these solves, which took 4.5 s of its 7.4 s of Riccati solves).
         """
+        T, F, t2, f2 = self._popov
+        Phi = np.einsum("fai,ab,fbj->fij", np.conj(T), Pi, T) + eta * F
+        a, b, c = Phi[:, 0, 0].real, Phi[:, 1, 1].real, Phi[:, 0, 1]
+        peak = np.max(0.5 * (a + b) + np.sqrt(0.25 * (a - b) ** 2 + np.abs(c) ** 2))
+        return bool(peak > POPOV_RTOL * (np.linalg.norm(Pi, 2) * t2 + abs(eta) * f2))
+
+    def _solve(self, Pi, eta, conditions):
+        """``(P, margin re-checked on conditions)`` from the Riccati equation of the multiplier
+        ``Pi`` with strictness ``eta``.
+
+        ``(None, -inf)`` if the equation has no stabilising solution, or if the Popov function
+        shows on the grid that it cannot have one (:meth:`_popov_violated`: not solved).
+        """
+        if self._popov_violated(Pi, eta):
+            return None, -np.inf
+        Q, S, R = self._kyp_weights(Pi)
         A, B = self.lft.A, self.lft.B
         try:
             # P solves A'PA - P - (A'PB + S)(B'PB + R)^-1 (B'PA + S') + Q + eta I = 0 with
@@ -339,10 +370,10 @@ class MultiplierTest:
         eta, pi = self._eta.value, self._strict_pi.value
         if eta is None or pi is None or not eta > 0:
             return None
-        Q, S, R = self._kyp_weights(np.tensordot(pi, self._basis, axes=1))
+        Pi = np.tensordot(pi, self._basis, axes=1)
         best = (None, -np.inf, None)
         for f in STRICT_FRACTIONS:
-            P, m = self._solve(Q, S, R, f * float(eta), conditions)
+            P, m = self._solve(Pi, f * float(eta), conditions)
             if m > best[1]:
                 best = (P, m, f * float(eta))
             if m >= self.margin:
@@ -360,7 +391,6 @@ class MultiplierTest:
         ``eta`` below its own the next first attempt); otherwise the decades go on, and the
         best solution of either is returned: every interval the decades certify is certified.
         """
-        Q, S, R = self._kyp_weights(Pi)
         # The re-checked margin is ~ eta for small eta, and for too large an eta the Riccati
         # equation is unsolvable or its solution is no certificate (B'PB + R no longer < 0), not
         # always in that order.  Order of the attempts: the eta of the last certificate
@@ -375,7 +405,7 @@ class MultiplierTest:
 
         def attempt(eta):
             if eta not in solved:
-                solved[eta] = self._solve(Q, S, R, eta, conditions)
+                solved[eta] = self._solve(Pi, eta, conditions)
             P, m = solved[eta]
             if m > best[1]:
                 best[:] = [P, m, eta]
@@ -401,7 +431,7 @@ class MultiplierTest:
                 return (*found, STRICT_MULTIPLIER)
             return (*best, GAMMA_MULTIPLIER)
 
-        early = strict is not None and Q.shape[0] >= STRICT_EARLY_STATES
+        early = strict is not None and self.lft.A.shape[0] >= STRICT_EARLY_STATES
         first = self._last_eta if self._last_eta is not None else ETAS[0]
         if attempt(first):
             return (*best, GAMMA_MULTIPLIER)
