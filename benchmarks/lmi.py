@@ -13,8 +13,8 @@ the ratios are what carries over to another machine, wall-clock figures depend o
 * cost against ``N``: time of building the loop and the test and of running it, and the peak
   memory traced by ``tracemalloc`` in a second, traced, run (tracing slows Python down);
 * with ``--n125-map`` (at all 10 gains, bisection: 35 min serial and 19 min on 2 workers on
-  2026-12-15, 27 min on 2 workers on 2026-12-18 with the same code, ``data/lmi_map_n125.json``;
-  choose ``--n125-gains``), the Fig. 8 map at ``N = 125``
+  2026-12-15, 27 min on 2 workers on 2026-12-18 with the same code; 13 min on 2 workers on
+  2026-12-23 with the Popov guard, ``data/lmi_map_n125.json``; choose ``--n125-gains``), the Fig. 8 map at ``N = 125``
   for both realisations by the serial :func:`~repswitch.robustness.region.gain_map`, with the
   bisection and with the ``screened`` search (the multiplier programme alone first, one Riccati
   certificate per leg: :mod:`repswitch.robustness.search`), and by the latter as tasks
@@ -30,7 +30,11 @@ the ratios are what carries over to another machine, wall-clock figures depend o
   (``FrozenDwellTest(interior=True)``, :mod:`repswitch.robustness.graphip`), with the time ratio;
   and the lower side at ``N = 15`` beyond the quadratic interval, by Geromel-Colaneri dwell pieces
   and by pieces of (16) (:mod:`repswitch.robustness.quadpieces`): bound reached and time ratio
-  (2026-12-18: -0.8925 in 54 s against -0.9200 in 5 s).
+  (2026-12-18: -0.8925 in 54 s against -0.9200 in 5 s);
+* with ``--popov`` (the default), the ``N = 125`` map legs at ``--popov-gains`` (input) with every
+  Riccati equation solved and with those the multiplier's Popov function shows unsolvable
+  skipped (:meth:`~repswitch.robustness.kyp.MultiplierTest._popov_violated`): rows compared,
+  time ratio.
 """
 from __future__ import annotations
 
@@ -46,6 +50,7 @@ import time  # noqa: E402
 import tracemalloc  # noqa: E402
 
 from repswitch.robustness import FirstOrderTest, LMITest, loop_polytope  # noqa: E402
+from repswitch.robustness import kyp  # noqa: E402
 from repswitch.robustness.kyp import MultiplierTest  # noqa: E402
 from repswitch.robustness.dwell import FrozenDwellTest, constant_interval  # noqa: E402
 from repswitch.robustness.dwellmap import quadratic_sides, quadratic_tests  # noqa: E402
@@ -266,6 +271,26 @@ def dwell_pieces(out):
     out["pieces_16_n15_s"], out["pieces_16_n15_bound"] = qp_s, qp.bound
 
 
+def popov_guard(out, gains):
+    """The N = 125 map legs at ``gains`` (input) with and without the Popov guard of the multiplier
+    test (:meth:`~repswitch.robustness.kyp.MultiplierTest._popov_violated`; ``POPOV_RTOL = inf``
+    turns it off): bounds compared, time ratio."""
+    print(f"== N = 125, gains {', '.join(f'{g:g}' for g in gains)}, delta at the plant input, bisection: "
+          "Riccati equations the Popov function shows unsolvable skipped or solved")
+    rtol = kyp.POPOV_RTOL
+    try:
+        kyp.POPOV_RTOL = float("inf")
+        solved, solved_s = timed(lambda: gain_map(125, gains, method="bisection", gain_at="input"))
+    finally:
+        kyp.POPOV_RTOL = rtol
+    skipped, skipped_s = timed(lambda: gain_map(125, gains, method="bisection", gain_at="input"))
+    same = _without_seconds(solved) == _without_seconds(skipped)
+    print(f"  all solved {solved_s:7.1f} s   skipped {skipped_s:7.1f} s   ratio {solved_s / skipped_s:5.2f}   "
+          f"rows identical: {same}")
+    out["popov_solved_s"], out["popov_skipped_s"] = solved_s, skipped_s
+    out["popov_ratio"], out["popov_identical"] = solved_s / skipped_s, same
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--gains", default="1,2,3,4,5,6,7,8,9,10")
@@ -277,6 +302,9 @@ def main(argv=None):
     ap.add_argument("--dwell", action=argparse.BooleanOptionalAction, default=True,
                     help="also time one dwell-time test at N = 15 and N = 125, and one frozen problem by interior "
                          "point at N = 15 (about 1.5 min)")
+    ap.add_argument("--popov", action=argparse.BooleanOptionalAction, default=True,
+                    help="also time N = 125 map legs with and without the Popov guard (about 3 min)")
+    ap.add_argument("--popov-gains", default="4", help="gains of those legs")
     ap.add_argument("--n125-map", action=argparse.BooleanOptionalAction, default=False,
                     help="also time the N = 125 map serial and as tasks (about an hour at 10 gains: see --n125-gains)")
     ap.add_argument("--n125-map-only", action="store_true", help="time the N = 125 map only")
@@ -294,6 +322,8 @@ def main(argv=None):
             dwell_tests(out)
             dwell_interior(out)
             dwell_pieces(out)
+        if args.popov:
+            popov_guard(out, [float(g) for g in args.popov_gains.split(",")])
     if args.n125_map or args.n125_map_only:
         map_n125(out, [float(g) for g in args.n125_gains.split(",")],
                  [int(k) for k in args.n125_workers.split(",") if k.strip()],

@@ -34,7 +34,10 @@ of the discrete Riccati equation of that KYP inequality (:func:`~.riccati.solve_
 doubling algorithm, else ``scipy.linalg.solve_discrete_are``; ``O(n^3)``) with the strictness
 ``eta`` of the last certificate (``V(x+) - V(x) <= -eta |x|^2``), or else from the multiplier of
 the same class that maximises ``eta`` (a second programme of the same kind,
-:meth:`MultiplierTest._strict`), and certifies only
+:meth:`MultiplierTest._strict`); an ``eta`` at which the multiplier's Popov function is not
+negative semidefinite on the grid admits no such solution and is not tried
+(:meth:`MultiplierTest._popov_violated`: at ``N = 125`` half the Riccati solves of a map, most
+of them the slow QZ fall-back, with the same bounds); it certifies only
 if :func:`~.certificate.recheck` (``eigvalsh``) confirms the four vertex LMIs of (16) with the
 required margin: the frequency grid, the solver's accuracy and the Riccati solver are never
 trusted.  A failure (``gamma <= 0``, verdict *not certified*)
@@ -300,10 +303,12 @@ class MultiplierTest:
         ``w* Phi(e^{jw}) w``, the ``P`` terms cancelling; so where ``Phi`` has a positive eigenvalue
         no ``P`` satisfies that inequality, and the Riccati equation of :meth:`_solve` (the
         inequality made an equation, ``B' P B + R < 0``) has no stabilising solution.  A matrix
-        the solvers may still return then solves no KYP inequality; once in the 519 Riccati
-        solves of the ``N = 15`` Fig. 8 map (both realisations) such a matrix passed the (16)
-        re-check, in a test whose interval another ``eta`` certified too (the map's bounds are the
-        same without these solves, which took 4.5 s of its 7.4 s of Riccati solves).
+        the solvers may still return then solves no KYP inequality, though it may pass the (16)
+        re-check by chance: measured once in the 519 Riccati solves of the ``N = 15`` Fig. 8 map
+        (both realisations), in a test that another ``eta`` certified too.  Skipping these solves
+        left every bound of that map the same (they took 4.5 s of its 7.4 s of Riccati solves),
+        and of the ``N = 125`` rows ``C = 2, 4, 9`` (input: 275 of 563 solves, 583 s of 834 s,
+        mostly the QZ fall-back; none reached a margin above 5.7e-7).
         """
         T, F, t2, f2 = self._popov
         Phi = np.einsum("fai,ab,fbj->fij", np.conj(T), Pi, T) + eta * F
