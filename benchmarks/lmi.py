@@ -34,7 +34,7 @@ the ratios are what carries over to another machine, wall-clock figures depend o
 * with ``--popov`` (the default), the ``N = 125`` map legs at ``--popov-gains`` (input) with every
   Riccati equation solved and with those the multiplier's Popov function shows unsolvable
   skipped (:meth:`~repswitch.robustness.kyp.MultiplierTest._popov_violated`): rows compared,
-  time ratio.
+  time ratio (2026-12-23, ``C = 4``: 80 s against 38 s, ratio 2.1, rows identical).
 """
 from __future__ import annotations
 
