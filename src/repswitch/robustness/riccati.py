@@ -6,7 +6,9 @@
 
 (``B`` has two columns; ``Q``, ``R`` indefinite).  ``scipy.linalg.solve_discrete_are`` solves it
 by a QZ decomposition of a pencil of order ``2 n + 2``: about a second at ``n = 260`` (``N =
-125``), a dozen times per test near the boundary of the certified region.  The
+125``), up to a dozen times per test near the boundary of the certified region (fewer since
+the multiplier test stopped asking for equations its Popov function shows unsolvable:
+:meth:`~.kyp.MultiplierTest._popov_violated`).  The
 structure-preserving doubling algorithm (Chu, Fan and Lin, "A structure-preserving doubling
 algorithm for discrete-time algebraic Riccati equations", Linear Algebra Appl. 396, 2005) reaches
 the same solution by ``n x n`` products and solves, squaring the closed loop at every step
