@@ -13,8 +13,8 @@ the ratios are what carries over to another machine, wall-clock figures depend o
 * cost against ``N``: time of building the loop and the test and of running it, and the peak
   memory traced by ``tracemalloc`` in a second, traced, run (tracing slows Python down);
 * with ``--n125-map`` (at all 10 gains, bisection: 35 min serial and 19 min on 2 workers on
-  2026-12-15, 27 min on 2 workers on 2026-12-18 with the same code; 13 min on 2 workers on
-  2026-12-23 with the Popov guard, ``data/lmi_map_n125.json``; choose ``--n125-gains``), the Fig. 8 map at ``N = 125``
+  2026-12-15, 27 min on 2 workers on 2026-12-18 with the same code; with the Popov guard, 16 min
+  serial and 13 min on 2 workers on 2026-12-23, ratio 1.24, ``data/lmi_map_n125.json``; choose ``--n125-gains``), the Fig. 8 map at ``N = 125``
   for both realisations by the serial :func:`~repswitch.robustness.region.gain_map`, with the
   bisection and with the ``screened`` search (the multiplier programme alone first, one Riccati
   certificate per leg: :mod:`repswitch.robustness.search`), and by the latter as tasks
