@@ -258,7 +258,7 @@ class MultiplierTest:
     def _build(self, G, F):
         basis, k = _symmetric_basis(4)
         T = np.concatenate([G, np.broadcast_to(np.eye(2), G.shape)], axis=1)  # [G; I], (F, 4, 2)
-        self._popov = (T, F, max(np.linalg.norm(t, 2) ** 2 for t in T), max(np.linalg.norm(f, 2) for f in F))
+        self._popov = (T, F, np.linalg.norm(T, 2, axis=(1, 2)).max() ** 2, np.linalg.norm(F, 2, axis=(1, 2)).max())
         H = np.einsum("fai,kab,fbj->fijk", np.conj(T), basis, T)  # [G; I]* E_k [G; I], (F, 2, 2, 10)
         # frequency margin: -([G; I]* Pi [G; I] + gamma I) >= 0 at every frequency (Hermitian 2 x 2 cone)
         pi, gamma = cp.Variable(len(basis), name="pi"), cp.Variable(name="gamma")
