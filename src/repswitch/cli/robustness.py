@@ -25,7 +25,7 @@ from ..plants import GAIN_AT
 from ..robustness.budget import MAX_SECONDS, check_budget
 from ..robustness.certificate import DEFAULT_MARGIN
 from ..robustness.conditions import KINDS
-from ..robustness.dwell import DWELL_MARGIN, FORMS
+from ..robustness.dwell import DWELL_MARGIN, FORMS, SEQUENCES
 from ..robustness.dwellmap import STARTS
 from ..robustness.region import BACKENDS
 from ..robustness.search import METHODS
@@ -155,10 +155,11 @@ def register(sub) -> None:
     d = p.add_argument_group("--test dwell")
     d.add_argument("--dwell", type=int, default=None,
                    help=f"minimum closed run of the switching law in samples, in [1, {MAX_DWELL}] (default --N)")
-    d.add_argument("--dwell-form", choices=("auto",) + FORMS, default="auto",
+    d.add_argument("--dwell-form", choices=SEQUENCES + FORMS, default="auto",
                    help="graph of the dwell-time Lyapunov function: Geromel-Colaneri, the future-dependent runs "
-                        "graph, or auto (gc, then runs where gc falls short; runs only up to state dimension 80, "
-                        "N <= 35)")
+                        "graph, the cycle-boundary graph (solved by constraint generation), auto (gc, then runs "
+                        "where gc falls short; runs only up to state dimension 80, N <= 35), or auto+cycles (auto, "
+                        "then cycles)")
     d.add_argument("--dwell-start", choices=STARTS, default="pieces",
                    help="where the dwell pieces start: beyond pieces of (16) that extend the quadratic test's "
                         "bounds for [delta, 0] and [0, delta], both realisations (default), at those bounds "

@@ -69,6 +69,12 @@ words, each contracting; within a word the state is bounded).  Two graphs are pr
   closed run ``b >= d + bm`` is ``bm + q cc + r`` with ``r in [d, d + cc)``: every admissible
   signal is a path.  A ``gc`` certificate gives a ``runs`` certificate (``oS = oL = To = P_o``,
   ``Tc = P_c``), which is where the ``runs`` solve starts.
+* ``form="cycles"`` — the *cycle-boundary* function: one matrix ``P`` at the start of every
+  cycle, which only has to decrease over each whole cycle, ``P - Pi_ab' P Pi_ab > 0``, not at
+  each sample inside it (the gc and runs graphs ask for a decrease along every run or chunk).
+  It is the runs graph with ``oS = oL`` (nodes ``c``, ``To``, ``Tc``) and long ``am``, ``bm``
+  (:func:`cycles_graph`): thousands of edges, solved by constraint generation and checked on
+  every edge (:mod:`.lazygraph`).  A gc certificate is one too (``c = To = P_o``, ``Tc = P_c``).
 
 (D1) with a frozen ``delta`` is the *constant* gain-error case (the Jacobian error is a
 constant of the set-up), the products being computed as matrices.  Since ``M_w`` is a
@@ -128,13 +134,17 @@ from .certificate import (CERTIFIED, INCONCLUSIVE, MIN_MARGIN, NOT_CERTIFIED, SP
                           check_margin, prepared_modes, recheck)
 from .graphip import interior_fits, solve_graph_interior
 from .graphlmi import solve_graph
+from .lazygraph import solve_lazy
 from .polytope import AffineModes, check_interval
 
-__all__ = ["FORMS", "DWELL_MARGIN", "INTERIOR_FAILURES", "INTERIOR_HALF_WIDTH", "Edge", "DwellGraph", "DwellResult",
-           "gc_graph", "runs_graph", "clock_graph", "default_graphs", "rounding_floor", "FrozenDwellTest",
-           "piece_margin", "TimeVaryingDwellTest", "constant_interval", "ConstantInterval"]
+__all__ = ["FORMS", "SEQUENCES", "DWELL_MARGIN", "INTERIOR_FAILURES", "INTERIOR_HALF_WIDTH", "Edge", "DwellGraph",
+           "DwellResult", "gc_graph", "runs_graph", "cycles_graph", "clock_graph", "default_graphs", "rounding_floor",
+           "FrozenDwellTest", "piece_margin", "TimeVaryingDwellTest", "constant_interval", "ConstantInterval"]
 
-FORMS = ("gc", "runs")
+FORMS = ("gc", "runs", "cycles")
+
+#: Forms that name a sequence of graphs (:func:`default_graphs`).
+SEQUENCES = ("auto", "auto+cycles")
 
 #: Normalised margin of a dwell certificate (smaller than the quadratic tests' 1e-6: the words
 #: contract per cycle, and near the boundary the certificates are ill-conditioned; the rounding
@@ -187,37 +197,64 @@ def gc_graph(dwell: int) -> DwellGraph:
     return DwellGraph("gc", d, ("open", "closed"), edges, {})
 
 
+def _chunked_edges(d: int, am: int, bm: int, co: int, cc: int, f: int, starts: tuple, To: int, Tc: int) -> list:
+    """Edges of the graphs with chunked tails (module docstring): ``starts`` are the nodes at which
+    a cycle starts (the first for a short open run next, the last for a long one), ``To``, ``Tc``
+    the nodes inside a long open and a long closed run."""
+    oS, oL = starts[0], starts[-1]
+    E = []
+    for a in range(1, am + 1):
+        for b in range(d, d + bm):
+            E += [Edge(oS, ((0, a), (1, b)), s) for s in starts]
+        E.append(Edge(oS, ((0, a), (1, bm)), Tc))
+    E.append(Edge(Tc, ((1, cc),), Tc))
+    for r in range(d, d + cc):
+        E += [Edge(Tc, ((1, r),), s) for s in starts]
+    E.append(Edge(oL, ((0, am + 1 - f),), To))
+    E.append(Edge(To, ((0, co),), To))
+    for r in range(f, f + co):
+        for b in range(d, d + bm):
+            E += [Edge(To, ((0, r), (1, b)), s) for s in starts]
+        E.append(Edge(To, ((0, r), (1, bm)), Tc))
+    return E
+
+
+def _chunk_params(dwell, am, bm, co, cc, f) -> dict:
+    d = check_int(dwell, "dwell", minimum=1)
+    p = {"am": check_int(am, "am", minimum=1), "bm": check_int(bm, "bm", minimum=1),
+         "co": check_int(co, "co", minimum=1), "cc": check_int(cc, "cc", minimum=1), "f": check_int(f, "f", minimum=1)}
+    if p["f"] > p["am"]:
+        raise ValueError(f"f must be in [1, am] = [1, {p['am']}], got {p['f']}")
+    return d, p
+
+
 def runs_graph(dwell: int, am: int = 6, bm: int = 4, co: int = 12, cc: int = 4, f: int = 4) -> DwellGraph:
     """The future-dependent graph with chunked tails (module docstring, ``form="runs"``).
 
     The defaults (173 edges) were tuned at ``N = 15``, ``C = 4``: they certify up to
     ``delta = 0.468``, against a destabilising signal from 0.4742.
     """
-    d = check_int(dwell, "dwell", minimum=1)
-    am = check_int(am, "am", minimum=1)
-    bm = check_int(bm, "bm", minimum=1)
-    co = check_int(co, "co", minimum=1)
-    cc = check_int(cc, "cc", minimum=1)
-    f = check_int(f, "f", minimum=1)
-    if f > am:
-        raise ValueError(f"f must be in [1, am] = [1, {am}], got {f}")
-    oS, oL, To, Tc = 0, 1, 2, 3
-    E = []
-    for a in range(1, am + 1):
-        for b in range(d, d + bm):
-            E += [Edge(oS, ((0, a), (1, b)), s) for s in (oS, oL)]
-        E.append(Edge(oS, ((0, a), (1, bm)), Tc))
-    E.append(Edge(Tc, ((1, cc),), Tc))
-    for r in range(d, d + cc):
-        E += [Edge(Tc, ((1, r),), s) for s in (oS, oL)]
-    E.append(Edge(oL, ((0, am + 1 - f),), To))
-    E.append(Edge(To, ((0, co),), To))
-    for r in range(f, f + co):
-        for b in range(d, d + bm):
-            E += [Edge(To, ((0, r), (1, b)), s) for s in (oS, oL)]
-        E.append(Edge(To, ((0, r), (1, bm)), Tc))
+    d, p = _chunk_params(dwell, am, bm, co, cc, f)
+    E = _chunked_edges(d, **p, starts=(0, 1), To=2, Tc=3)
     return DwellGraph("runs", d, ("open, short run next", "open, long run next", "long open run",
-                                  "long closed run"), tuple(E), {"am": am, "bm": bm, "co": co, "cc": cc, "f": f})
+                                  "long closed run"), tuple(E), p)
+
+
+def cycles_graph(dwell: int, am: int = 60, bm: int = 60, co: int = 20, cc: int = 20, f: int = 10) -> DwellGraph:
+    """The cycle-boundary graph (module docstring, ``form="cycles"``): one matrix ``P`` at the start
+    of every cycle ``(a, b)`` with ``a <= am``, ``b < dwell + bm`` (each cycle one edge, ``P`` only
+    has to decrease over the whole cycle), chunked tails for longer runs.
+
+    About ``am bm`` edges (4 903 with the defaults), far too many to solve at once: solved by
+    constraint generation (:mod:`.lazygraph`) and checked on every edge.  The defaults were
+    measured at ``N = 15``, ``C = 4``, ``delta`` at the plant input: frozen certificates at
+    ``delta = -0.945`` (margin ``1.1e-4``), where the gc and runs graphs certify nothing beyond
+    ``-0.9356``.
+    """
+    d, p = _chunk_params(dwell, am, bm, co, cc, f)
+    E = _chunked_edges(d, **p, starts=(0,), To=1, Tc=2)
+    return DwellGraph("cycles", d, ("a cycle starts", "long open run", "long closed run"), tuple(E),
+                      {**p, "lazy": True})
 
 
 def clock_graph(dwell: int) -> DwellGraph:
@@ -243,15 +280,16 @@ def default_graphs(dwell: int, n: int, form: str = "auto") -> tuple:
     ``"auto"``: ``gc`` first (4 conditions, a fraction of a second at ``N = 15``), then ``runs``
     (173 conditions, about ten seconds) for small loops (state dimension ``n <= 80``, i.e.
     ``N <= 35``) only: the cost of a solve grows like (number of conditions) x ``n^3`` and at
-    ``N = 125`` (``n = 260``) one ``runs`` solve takes far too long.
+    ``N = 125`` (``n = 260``) one ``runs`` solve takes far too long.  ``"auto+cycles"``: the same,
+    then the cycle-boundary graph (a frozen solve at ``N = 15`` takes one to two minutes from a
+    fresh start, about twenty seconds warm-started in a continuation).
     """
-    if form == "auto":
-        return (gc_graph(dwell), runs_graph(dwell)) if n <= 80 else (gc_graph(dwell),)
-    if form == "gc":
-        return (gc_graph(dwell),)
-    if form == "runs":
-        return (runs_graph(dwell),)
-    raise ValueError(f"form must be one of {FORMS + ('auto',)}, got {form!r}")
+    auto = (gc_graph(dwell), runs_graph(dwell)) if n <= 80 else (gc_graph(dwell),)
+    graphs = {"auto": auto, "auto+cycles": auto + (cycles_graph(dwell),), "gc": (gc_graph(dwell),),
+              "runs": (runs_graph(dwell),), "cycles": (cycles_graph(dwell),)}
+    if form not in graphs:
+        raise ValueError(f"form must be one of {tuple(graphs)}, got {form!r}")
+    return graphs[form]
 
 
 @dataclass
@@ -362,6 +400,7 @@ class FrozenDwellTest:
         self.interior = bool(interior)
         self.interior_failures = 0  # consecutive interior-point solves without a certificate
         self.last = {}  # graph form -> last certified node matrices
+        self.active = {}  # lazy graph form -> the edges its last certificate was solved for
         self.solver = "dwell-" + "+".join(g.form for g in self.graphs) + "/barrier" + ("+interior" if interior else "")
 
     def conditions(self, delta: float, graph: DwellGraph | None = None):
@@ -376,13 +415,13 @@ class FrozenDwellTest:
         if graph.form == "gc":
             return None
         if previous is not None and previous.graph is not None and previous.graph.form == "gc" and previous.P:
-            Po, Pc = previous.P          # a gc certificate is a runs certificate (module docstring)
-            return [Po, Po, Po, Pc]
-        pw = _Powers(mats)
-        sol = solve_graph([(e.source, pw.word(e.runs), e.target) for e in gc_graph(self.dwell).edges], 2,
-                          self.modes.n, target=self.margin, max_newton=self.max_newton)
-        Po, Pc = sol.P
-        return [Po, Po, Po, Pc]
+            Po, Pc = previous.P          # a gc certificate is a runs or cycles certificate (module docstring)
+        else:
+            pw = _Powers(mats)
+            sol = solve_graph([(e.source, pw.word(e.runs), e.target) for e in gc_graph(self.dwell).edges], 2,
+                              self.modes.n, target=self.margin, max_newton=self.max_newton)
+            Po, Pc = sol.P
+        return [Po] * (graph.K - 1) + [Pc]  # every node but the last (inside a long closed run) is open
 
     def __call__(self, delta: float, starts=None, interior: bool = True) -> DwellResult:
         """Certify the dwell-constrained loop at the constant gain error ``delta``.
@@ -405,14 +444,23 @@ class FrozenDwellTest:
         result = None
         for k, graph in enumerate(self.graphs):
             pw = _Powers(mats)
-            conds = [(e.source, pw.word(e.runs), e.target) for e in graph.edges]
             first = starts if k == 0 and starts is not None else self._starts(graph, mats, result)
-            sol = solve_graph(conds, graph.K, self.modes.n, starts=first,
-                              target=self.margin, max_newton=self.max_newton, polish=self.polish,
-                              warm=k == 0 and starts is not None)
-            result = self._verdict(sol, conds, graph, (lo, hi), time.perf_counter() - start)
+            if graph.params.get("lazy"):  # checked on every edge by the solver (lazygraph)
+                sol = solve_lazy(graph.edges, pw.word, graph.K, self.modes.n, max(self.margin, MIN_MARGIN),
+                                 starts=first, active=self.active.get(graph.form) if self.warm_start else None,
+                                 max_newton=self.max_newton, warm=k == 0 and starts is not None)
+                if sol.status == "certified":
+                    self.active[graph.form] = sol.active
+                result = self._verdict(sol, None, graph, (lo, hi), time.perf_counter() - start)
+                conds = ()
+            else:
+                conds = [(e.source, pw.word(e.runs), e.target) for e in graph.edges]
+                sol = solve_graph(conds, graph.K, self.modes.n, starts=first,
+                                  target=self.margin, max_newton=self.max_newton, polish=self.polish,
+                                  warm=k == 0 and starts is not None)
+                result = self._verdict(sol, conds, graph, (lo, hi), time.perf_counter() - start)
             if (not result.certified and self.interior and interior and self.interior_failures < INTERIOR_FAILURES
-                    and interior_fits(graph.K, self.modes.n, len(conds))):
+                    and not graph.params.get("lazy") and interior_fits(graph.K, self.modes.n, len(conds))):
                 ip = self._verdict(solve_graph_interior(conds, graph.K, self.modes.n), conds, graph, (lo, hi),
                                    time.perf_counter() - start, "interior")
                 self.interior_failures = 0 if ip.certified else self.interior_failures + 1
@@ -437,8 +485,12 @@ class FrozenDwellTest:
         return [Pz] * self.graphs[0].K
 
     def _verdict(self, sol, conds, graph, interval, seconds, method="barrier") -> DwellResult:
-        checked = recheck(sol.P, conds)
-        floor = max(self.margin, MIN_MARGIN, rounding_floor(sol.P, conds))
+        """``conds=None``: ``sol`` is a :class:`~.lazygraph.LazySolution`, checked on every edge."""
+        if conds is None:
+            checked, floor, conds, method = sol.margin, max(self.margin, MIN_MARGIN, sol.floor), graph.edges, "lazy"
+        else:
+            checked = recheck(sol.P, conds)
+            floor = max(self.margin, MIN_MARGIN, rounding_floor(sol.P, conds))
         name = f"dwell-{graph.form}/{method}"
         if checked >= floor:
             if self.warm_start:
