@@ -373,6 +373,7 @@ def test_lmi_map_dwell_as_cached_tasks_gives_the_serial_rows(tmp_path, without_t
     (["--backend", "kyp"], ["--backend", "does not apply to --test dwell"]),
     (["--margin", "1e-12"], ["margin", "[1e-09, 1)"]),
     (["--dwell-start", "middle"], ["--dwell-start", "invalid choice", "quadratic", "zero"]),
+    (["--dwell-form", "cycle"], ["--dwell-form", "invalid choice", "'auto+cycles'", "'cycles'"]),
 ])
 def test_dwell_bad_input_is_one_line(tmp_path, capsys, extra, words):
     with pytest.raises(SystemExit) as exc:

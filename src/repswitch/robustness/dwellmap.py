@@ -134,7 +134,7 @@ def dwell_row(modes, C: float, dwell: int, form: str = "auto", margin: float = D
     frozen solve of the side starts from it (:meth:`~.dwell.FrozenDwellTest.seed`).
 
     The graphs of ``form`` (:func:`~.dwell.default_graphs`; ``"auto"``: Geromel-Colaneri, then
-    the runs graph for small loops) are *phases*: each continues, with its own frozen
+    the runs graph for small loops; ``"auto+cycles"``: then the cycle-boundary graph) are *phases*: each continues, with its own frozen
     certificates, from where the previous one stopped (the cheap graph covers the easy part,
     the rich one only the last stretch); ``phases_max``, ``phases_min`` record each phase's
     bound, solves and seconds.  ``budget`` is shared by the phases of a side.  ``interior``: frozen
