@@ -106,7 +106,7 @@ def _key(e):
 
 def _pick(margins, edges, active, floor: float, add: int, spacing: int) -> list:
     """Up to ``add`` worst edges below ``floor`` not yet active, at most one per neighbourhood
-    (same nodes and modes, run lengths within ``spacing`` in total) besides the worst."""
+    (same nodes and modes, run lengths within ``spacing`` in total)."""
     chosen = []
     for k in np.argsort(margins):
         if margins[k] >= floor or len(chosen) >= add:
@@ -114,9 +114,8 @@ def _pick(margins, edges, active, floor: float, add: int, spacing: int) -> list:
         e = edges[k]
         if e in active:
             continue
-        near = any(_key(c) == _key(e) and sum(abs(x - y) for (_, x), (_, y) in zip(c.runs, e.runs)) <= spacing
-                   for c in chosen + (list(active) if chosen else []))
-        if not near:
+        if not any(_key(c) == _key(e) and sum(abs(x - y) for (_, x), (_, y) in zip(c.runs, e.runs)) <= spacing
+                   for c in chosen):
             chosen.append(e)
     return chosen
 
