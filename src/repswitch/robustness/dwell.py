@@ -42,7 +42,7 @@ the conditions are
 
 If every admissible signal is a path of the graph (a concatenation of edge words), ``V`` at the
 start of each word decreases strictly along it, so the state decays geometrically (finitely many
-words, each contracting; within a word the state is bounded).  Two graphs are provided:
+words, each contracting; within a word the state is bounded).  Three graphs are provided:
 
 * ``form="gc"`` — Geromel and Colaneri (Int. J. Control 79(7), 2006) for discrete time, one
   matrix per mode: ``P_o - A_1' P_o A_1 > 0``, ``P_o - A_1' P_c A_1 > 0`` (open, any length;
@@ -219,7 +219,8 @@ def _chunked_edges(d: int, am: int, bm: int, co: int, cc: int, f: int, starts: t
     return E
 
 
-def _chunk_params(dwell, am, bm, co, cc, f) -> dict:
+def _chunk_params(dwell, am, bm, co, cc, f) -> tuple[int, dict]:
+    """The checked dwell and run-length parameters of a graph with chunked tails."""
     d = check_int(dwell, "dwell", minimum=1)
     p = {"am": check_int(am, "am", minimum=1), "bm": check_int(bm, "bm", minimum=1),
          "co": check_int(co, "co", minimum=1), "cc": check_int(cc, "cc", minimum=1), "f": check_int(f, "f", minimum=1)}
@@ -247,9 +248,9 @@ def cycles_graph(dwell: int, am: int = 60, bm: int = 60, co: int = 20, cc: int =
 
     About ``am bm`` edges (4 903 with the defaults), far too many to solve at once: solved by
     constraint generation (:mod:`.lazygraph`) and checked on every edge.  The defaults were
-    measured at ``N = 15``, ``C = 4``, ``delta`` at the plant input: frozen certificates at
-    ``delta = -0.945`` (margin ``1.1e-4``), where the gc and runs graphs certify nothing beyond
-    ``-0.9356``.
+    measured at ``N = 15``, ``C = 4``, ``delta`` at the plant input: frozen certificates down to
+    ``delta = -0.955`` (margin ``2.1e-6``, 109 s from a fresh start), where the gc and runs graphs
+    certify nothing beyond ``-0.9356``.
     """
     d, p = _chunk_params(dwell, am, bm, co, cc, f)
     E = _chunked_edges(d, **p, starts=(0,), To=1, Tc=2)
@@ -284,12 +285,12 @@ def default_graphs(dwell: int, n: int, form: str = "auto") -> tuple:
     then the cycle-boundary graph (a frozen solve at ``N = 15`` takes one to two minutes from a
     fresh start, about twenty seconds warm-started in a continuation).
     """
-    auto = (gc_graph(dwell), runs_graph(dwell)) if n <= 80 else (gc_graph(dwell),)
-    graphs = {"auto": auto, "auto+cycles": auto + (cycles_graph(dwell),), "gc": (gc_graph(dwell),),
-              "runs": (runs_graph(dwell),), "cycles": (cycles_graph(dwell),)}
-    if form not in graphs:
-        raise ValueError(f"form must be one of {tuple(graphs)}, got {form!r}")
-    return graphs[form]
+    forms = {"auto": ("gc", "runs") if n <= 80 else ("gc",), "auto+cycles": ("gc", "runs", "cycles") if n <= 80
+             else ("gc", "cycles"), "gc": ("gc",), "runs": ("runs",), "cycles": ("cycles",)}
+    if form not in forms:
+        raise ValueError(f"form must be one of {tuple(forms)}, got {form!r}")
+    build = {"gc": gc_graph, "runs": runs_graph, "cycles": cycles_graph}
+    return tuple(build[f](dwell) for f in forms[form])
 
 
 @dataclass
@@ -452,7 +453,6 @@ class FrozenDwellTest:
                 if sol.status == "certified":
                     self.active[graph.form] = sol.active
                 result = self._verdict(sol, None, graph, (lo, hi), time.perf_counter() - start)
-                conds = ()
             else:
                 conds = [(e.source, pw.word(e.runs), e.target) for e in graph.edges]
                 sol = solve_graph(conds, graph.K, self.modes.n, starts=first,

@@ -173,7 +173,6 @@ def solve_lazy(edges, words, K: int, n: int, margin: float, starts=None, active=
     start = time.perf_counter()
     active = _initial(edges, check_int(first, "first", minimum=0)) if active is None else list(active)
     Ms = {}
-    sol = None
     for r in range(1, rounds + 1):
         for e in active:
             if e not in Ms:
