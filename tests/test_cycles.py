@@ -126,7 +126,7 @@ def test_default_graphs_name_the_cycles_form():
     assert [g.form for g in default_graphs(15, 40)] == ["gc", "runs"]          # auto is unchanged
     assert [g.form for g in default_graphs(15, 40, "auto+cycles")] == ["gc", "runs", "cycles"]
     assert [g.form for g in default_graphs(125, 260, "auto+cycles")] == ["gc", "cycles"]
-    with pytest.raises(ValueError, match="form must be one of .*'auto\+cycles'.*got 'cycle'"):
+    with pytest.raises(ValueError, match=r"form must be one of .*'auto\+cycles'.*got 'cycle'"):
         default_graphs(15, 40, "cycle")
     assert cycles_graph(15).params == {"am": 60, "bm": 60, "co": 20, "cc": 20, "f": 10, "lazy": True}
     with pytest.raises(ValueError, match="f must be in"):
