@@ -195,6 +195,20 @@ def test_falsification_bounds_n15(loop15):
     assert simulate_growth(loop15, lo.delta, lo.sequence, 300) > 1.0
 
 
+def test_refined_cycle_destabilises_between_the_grid_lengths(loop15):
+    """At -0.9653 every cycle of the geometric grid decays; the pattern search finds a neighbour
+    of its best cycle (89, 111) that grows, confirmed by simulation and by matrix_power."""
+    grid = dwell_worst_sequence(loop15, -0.9653, 15, refine=False)
+    w = dwell_worst_sequence(loop15, -0.9653, 15)
+    assert not grid.destabilising and (grid.sequence.count(0), grid.sequence.count(1)) == (89, 111)
+    assert w.destabilising and admissible(w.sequence, 15) and w.growth > grid.growth
+    a, b = w.sequence.count(0), w.sequence.count(1)
+    A1, A2 = loop15.at(-0.9653)
+    rho = np.max(np.abs(np.linalg.eigvals(np.linalg.matrix_power(A2, b) @ np.linalg.matrix_power(A1, a))))
+    assert rho ** (1.0 / (a + b)) == pytest.approx(w.growth, rel=1e-12) and rho > 1.0
+    assert simulate_growth(loop15, -0.9653, w.sequence, 300) > 1.0
+
+
 def test_constant_interval_contains_quadratic_and_lies_in_the_necessary_bounds(loop15):
     """Pieces cover [-0.325, 0.3] (the quadratic interval, itself re-derived by the KYP test)."""
     assert MultiplierTest(loop15)(-0.325, 0.3).certified

@@ -15,8 +15,9 @@ which include the switching law's pattern (switch closed for one period ``N``).
 only signals the law can produce are tried, i.e. closed runs of at least ``dwell`` samples
 (``N`` for the default rule, see :mod:`.dwell`) and open runs of at least one: the periodic
 cycles ``A_2^b A_1^a`` with ``a >= 1``, ``b >= dwell`` (short runs exhaustively, long runs on a
-geometric grid: on the lower side of ``delta`` the destabilising cycles are long, e.g. 89 samples
-open and 111 closed at ``N = 15``), and the frozen modes (a run that never ends).  Each is a
+geometric grid, the grid's best cycle then moved to a local maximum of the growth over all run
+lengths: on the lower side of ``delta`` the destabilising cycles are long, e.g. 91 samples open
+and 102 closed at ``N = 15``, ``delta = -0.9653``), and the frozen modes (a run that never ends).  Each is a
 signal of the law's class, so ``rho(A_2^b A_1^a)^(1 / (a + b)) > 1`` proves that no dwell-time
 certificate exists at that constant ``delta``: these are the outer bounds matched with
 :mod:`.dwell`.
@@ -95,6 +96,9 @@ def worst_sequence(modes: AffineModes, delta: float, max_length: int = 6, max_dw
             g = spectral_radius(powers[1][b] @ powers[0][a]) ** (1.0 / (a + b))
             if g > best.growth:
                 best = Destabiliser(delta, g, (0,) * a + (1,) * b)
+    if refine and len(best.sequence) > 1:
+        a, b, g = _refine_cycle(A1, A2, dwell, best.sequence.count(0), best.sequence.count(1), best.growth)
+        best = Destabiliser(delta, g, (0,) * a + (1,) * b)
     return best
 
 
@@ -159,8 +163,39 @@ def _default_grids(modes: AffineModes, dwell: int):
     return opens, [dwell + e - 1 for e in extra]
 
 
+def _refine_cycle(A1, A2, dwell: int, a: int, b: int, growth: float) -> tuple[int, int, float]:
+    """Integer pattern search from the cycle ``(a, b)`` for a larger growth ``rho(A_2^b A_1^a)^(1/(a+b))``.
+
+    Steps ``(+-sa, 0), (0, +-sb), (+-sa, +-sb)`` from ``sa = max(1, a // 8)``, ``sb = max(1, b // 8)``,
+    moving to the best improving neighbour and halving the steps when none improves, down to 1: the
+    geometric grid's best cycle is moved to a local maximum of the growth on the lattice
+    ``a >= 1``, ``b >= dwell`` (the growth is smooth in ``a``, ``b`` for long runs).
+    """
+    powers = {}
+
+    def power(m, A, k):
+        if (m, k) not in powers:
+            powers[m, k] = np.linalg.matrix_power(A, k)
+        return powers[m, k]
+
+    def g(x, y):
+        return spectral_radius(power(1, A2, y) @ power(0, A1, x)) ** (1.0 / (x + y))
+
+    sa, sb = max(1, a // 8), max(1, b // 8)
+    while True:
+        moves = [(a + i * sa, b + j * sb) for i in (-1, 0, 1) for j in (-1, 0, 1) if i or j]
+        cands = [(g(x, y), x, y) for x, y in moves if x >= 1 and y >= dwell]
+        best = max(cands) if cands else (-np.inf, a, b)
+        if best[0] > growth:
+            growth, a, b = best
+        elif sa == sb == 1:
+            return a, b, growth
+        else:
+            sa, sb = max(1, sa // 2), max(1, sb // 2)
+
+
 def dwell_worst_sequence(modes: AffineModes, delta: float, dwell: int, open_lengths=None,
-                         closed_lengths=None) -> Destabiliser:
+                         closed_lengths=None, refine: bool = True) -> Destabiliser:
     """Largest growth over the signals of the switching law at a constant ``delta`` (module docstring).
 
     Parameters
@@ -173,6 +208,11 @@ def dwell_worst_sequence(modes: AffineModes, delta: float, dwell: int, open_leng
     open_lengths, closed_lengths : sequences of int, optional
         The run lengths ``a >= 1`` and ``b >= dwell`` of the cycles ``A_2^b A_1^a`` tried
         (default: exhaustive short runs and a geometric grid of long ones).
+    refine : bool
+        Move the grid's best cycle to a local maximum of the growth over all integer run
+        lengths (:func:`_refine_cycle`): between the grid's lengths lie cycles that grow faster
+        (at ``N = 15``, ``delta = -0.9655`` the grid's best is (89, 111), growth below 1, a
+        neighbouring cycle grows).  The cycle returned is still a signal of the law.
 
     Returns
     -------
@@ -205,6 +245,9 @@ def dwell_worst_sequence(modes: AffineModes, delta: float, dwell: int, open_leng
             g = spectral_radius(X @ P1[a]) ** (1.0 / (a + b))
             if g > best.growth:
                 best = Destabiliser(delta, g, (0,) * a + (1,) * b)
+    if refine and len(best.sequence) > 1:
+        a, b, g = _refine_cycle(A1, A2, dwell, best.sequence.count(0), best.sequence.count(1), best.growth)
+        best = Destabiliser(delta, g, (0,) * a + (1,) * b)
     return best
 
 
@@ -215,7 +258,7 @@ def dwell_falsification_bound(modes: AffineModes, dwell: int, side: float, step:
     Scans ``|delta| = start + step, start + 2 step, ...`` up to ``reach`` and bisects the first
     bracket to ``tol``.  ``start`` may be a certified bound (no destabilising signal exists
     below it).  A destabilising window narrower than ``step`` can be missed (at ``N = 15`` the
-    lower one is ``[-1, -0.966]``: at ``delta = -1`` the plant gain vanishes and the loop is
+    lower one is ``[-1, -0.9653]``: at ``delta = -1`` the plant gain vanishes and the loop is
     marginal).
 
     Returns
