@@ -19,7 +19,10 @@
   signals of the switching law (closed runs of at least ``N`` samples);
 * :mod:`.dwell` — certificates under the switching law's dwell time (graph Lyapunov functions
   with products of mode powers, constant and time-varying ``delta``), solved by the barrier
-  method of :mod:`.graphlmi`; :mod:`.dwellmap` — certified and destabilising bounds per gain.
+  method of :mod:`.graphlmi` (graphs with thousands of edges by constraint generation,
+  :mod:`.lazygraph`); :mod:`.constpath` — intervals of constant ``delta`` between frozen
+  certificates whose matrices are interpolated; :mod:`.dwellmap` — certified and destabilising
+  bounds per gain.
 """
 from .certificate import CERTIFIED, INCONCLUSIVE, NOT_CERTIFIED, LyapunovResult, recheck
 from .dwell import FrozenDwellTest, TimeVaryingDwellTest, constant_interval

@@ -69,7 +69,7 @@ CODE = ("repswitch.robustness.distributed", "repswitch.robustness.search", "reps
         "repswitch.filters", "repswitch.plants", "repswitch._validate", "repswitch.robustness.dwell",
         "repswitch.robustness.dwellmap", "repswitch.robustness.graphlmi", "repswitch.robustness.falsify",
         "repswitch.robustness.piecewise", "repswitch.robustness.graphip", "repswitch.robustness.refute",
-        "repswitch.robustness.quadpieces")
+        "repswitch.robustness.quadpieces", "repswitch.robustness.lazygraph", "repswitch.robustness.constpath")
 
 #: Packages whose versions determine it.
 PACKAGES = ("numpy", "scipy", "cvxpy", "clarabel", "control")
