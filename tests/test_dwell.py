@@ -367,7 +367,7 @@ def test_lmi_map_dwell_json(tmp_path):
     assert g["unstable_max_signal"]["closed"] >= 7
 
 
-@pytest.mark.parametrize("interior", [[], ["--dwell-interior"]])
+@pytest.mark.parametrize("interior", [[], ["--dwell-interior"], ["--dwell-path", "gc"]])
 def test_lmi_map_dwell_as_cached_tasks_gives_the_serial_rows(tmp_path, without_times, interior):
     common = ["lmi-map", "--test", "dwell", "--N", "8", "--gains", "4", "--dwell-form", "gc", "--h-min", "0.05",
               "--tol", "0.01"] + interior
@@ -378,7 +378,10 @@ def test_lmi_map_dwell_as_cached_tasks_gives_the_serial_rows(tmp_path, without_t
     runs = [json.loads((tmp_path / name).read_text()) for name in ("tasks.json", "serial.json")]
     rows = [without_times(run["gains"]) for run in runs]
     assert rows[0] == rows[1]
-    assert all(run["interior"] is bool(interior) and run["gains"][0]["interior"] is bool(interior) for run in runs)
+    flag = "--dwell-interior" in interior
+    assert all(run["interior"] is flag and run["gains"][0]["interior"] is flag for run in runs)
+    path = "gc" if "--dwell-path" in interior else None
+    assert all(run["path"] == path and run["gains"][0]["path"] == path for run in runs)
 
 
 @pytest.mark.parametrize("extra, words", [
@@ -390,6 +393,7 @@ def test_lmi_map_dwell_as_cached_tasks_gives_the_serial_rows(tmp_path, without_t
     (["--margin", "1e-12"], ["margin", "[1e-09, 1)"]),
     (["--dwell-start", "middle"], ["--dwell-start", "invalid choice", "quadratic", "zero"]),
     (["--dwell-form", "cycle"], ["--dwell-form", "invalid choice", "'auto+cycles'", "'cycles'"]),
+    (["--dwell-path", "auto"], ["--dwell-path", "invalid choice", "'gc'", "'cycles'"]),
 ])
 def test_dwell_bad_input_is_one_line(tmp_path, capsys, extra, words):
     with pytest.raises(SystemExit) as exc:
@@ -591,3 +595,18 @@ def test_default_graphs_name_the_cycles_form():
     with pytest.raises(ValueError, match="f must be in"):
         cycles_graph(15, am=3, f=4)
     assert len(runs_graph(15).edges) == 173 and len(gc_graph(15).edges) == 4
+
+
+def test_the_path_phase_extends_the_chain_pieces_for_a_constant_delta():
+    """N = 15, C = 4, gc: on the upper side the chain pieces stop at +0.4426 (h_min 1e-3); the path
+    phase of the same graph continues it by interpolation intervals, and no destabilising cycle
+    of the law lies at its end."""
+    modes = loop_polytope(15, 4.0, gain_at="input")
+    with pytest.raises(ValueError, match="path must be None or one of"):
+        dwell_row(modes, 4.0, 15, form="gc", path="auto")
+    row = dwell_row(modes, 4.0, 15, form="gc", h_min=1e-3, certified=(-0.3, 0.3), path="gc")
+    chain, path = row["phases_max"]
+    assert chain["graph"] == "gc" and "kind" not in chain and chain["bound"] < path["bound"] == row["delta_max"]
+    assert path["kind"] == "path" and path["pieces"] >= 2 and path["segments"] >= path["pieces"]
+    assert row["path"] == "gc" and 0.444 < row["delta_max"] < row["unstable_max"]
+    assert not dwell_worst_sequence(modes, row["delta_max"], 15).destabilising

@@ -168,6 +168,9 @@ def register(sub) -> None:
                    help="solve again by interior point (cvxpy/Clarabel, about 15 s each at N = 15) the frozen "
                         "problems the barrier method does not certify, where small enough (the gc graph up to "
                         "N = 26): more accurate near the boundary, slower")
+    d.add_argument("--dwell-path", choices=FORMS, default=None,
+                   help="then extend each side by intervals between frozen certificates of this graph with "
+                        "interpolated matrices (constant delta only; cycles: about 15 s per 0.001 at N = 15)")
     d.add_argument("--h-min", type=float, default=1e-4,
                    help="smallest half-width of a certified piece of delta, in (0, 0.1] (default 1e-4; larger: "
                         "faster, stops further from the boundary)")
@@ -225,14 +228,15 @@ def run_dwell_map(args, N: int) -> int:
     start = time.perf_counter()
     kwargs = dict(dwell=dwell, gain_at=args.gain_at, form=args.dwell_form, margin=margin, tol=args.tol, h_min=h_min,
                   budget=budget, time_varying=args.time_varying, start=args.dwell_start,
-                  interior=args.dwell_interior)
+                  interior=args.dwell_interior, path=args.dwell_path)
     if args.workers == 1 and args.scheduler is None and args.cache is None:
         rows = dwell_map(N, args.gains, progress=_progress, **kwargs)
     else:
         rows = _tasks(args, lambda distributed, client: distributed.run_dwell_grid(
             [N], args.gains, client=client, cache=args.cache, **kwargs).rows[N])
     out = {"N": N, "test": "dwell", "dwell": dwell, "case": "constant delta", "gain_at": args.gain_at,
-           "form": args.dwell_form, "start": args.dwell_start, "interior": args.dwell_interior, "margin": margin,
+           "form": args.dwell_form, "start": args.dwell_start, "interior": args.dwell_interior, "path": args.dwell_path,
+           "margin": margin,
            "tol": args.tol, "h_min": h_min, "budget": budget,
            "gains": rows, "seconds": time.perf_counter() - start}
     best = max((r for r in rows if r.get("certified_nominal")), key=lambda r: r["delta_max"] - r["delta_min"],

@@ -53,7 +53,7 @@ from ..output import atomic_open
 from .._validate import check_int
 from .certificate import DEFAULT_MARGIN
 from .dwell import DWELL_MARGIN
-from .dwellmap import check_start, dwell_gain_row
+from .dwellmap import check_path, check_start, dwell_gain_row
 from .polytope import loop_polytope
 from .region import default_backend, make_test, search_limits
 from .search import LEGS, METHODS, Recorder, SearchResult, walk_leg
@@ -377,12 +377,13 @@ def gain_map(N: int, gains, gain_at: str = "input", client=None, cache=None, pro
     return run_map(N, gains, (gain_at,), client=client, cache=cache, progress=progress, **kwargs).rows[gain_at]
 
 
-def _dwell_job(N, C, dwell, gain_at, q, form, margin, tol, h_min, budget, time_varying, start, interior) -> dict:
+def _dwell_job(N, C, dwell, gain_at, q, form, margin, tol, h_min, budget, time_varying, start, interior,
+               path) -> dict:
     """Everything that determines one row of the dwell grid."""
     return {"N": int(N), "C": float(C), "dwell": None if dwell is None else int(dwell), "gain_at": gain_at, "q": q,
             "kind": "dwell", "backend": "barrier", "method": "pieces", "form": form, "margin": float(margin),
             "tol": float(tol), "h_min": float(h_min), "budget": None if budget is None else float(budget),
-            "time_varying": bool(time_varying), "start": start, "interior": bool(interior)}
+            "time_varying": bool(time_varying), "start": start, "interior": bool(interior), "path": path}
 
 
 def run_dwell_task(job: dict, cache=None) -> dict:
@@ -394,7 +395,7 @@ def run_dwell_task(job: dict, cache=None) -> dict:
         start = time.perf_counter()
         row = dwell_gain_row(job["N"], job["C"], job["dwell"], job["q"], job["gain_at"], job["form"], job["margin"],
                              job["tol"], job["h_min"], job["budget"], job["time_varying"], start=job["start"],
-                             interior=job["interior"])
+                             interior=job["interior"], path=job["path"])
         result = {"row": row, "task_seconds": time.perf_counter() - start}
         _store(cache, key, job, ["dwell"], result)
     return dict(result, task={"legs": ["dwell"], "status": status, "computed": status != "hit",
@@ -403,7 +404,7 @@ def run_dwell_task(job: dict, cache=None) -> dict:
 
 def run_dwell_grid(Ns, gains, dwell=None, gain_at: str = "input", q=None, form: str = "auto",
                    margin: float = DWELL_MARGIN, tol: float = 0.001, h_min: float = 1e-4, budget=None,
-                   time_varying: bool = False, start: str = "pieces", interior: bool = False, client=None,
+                   time_varying: bool = False, start: str = "pieces", interior: bool = False, path=None, client=None,
                    cache=None, progress: bool = True) -> MapRun:
     """The dwell-time rows of :func:`~.dwellmap.dwell_map` for every period in ``Ns`` and gain in
     ``gains``, as independent tasks (module docstring); ``rows`` is ``{N: rows of dwell_map}``.
@@ -412,7 +413,7 @@ def run_dwell_grid(Ns, gains, dwell=None, gain_at: str = "input", q=None, form: 
     ----------
     Ns : sequence of int
         Periods of the PRC; the dwell of each is ``dwell`` if given, else ``N`` (the default law).
-    gains, gain_at, q, form, margin, tol, h_min, budget, time_varying, start, interior
+    gains, gain_at, q, form, margin, tol, h_min, budget, time_varying, start, interior, path
         As :func:`~.dwellmap.dwell_map`.
     client, cache, progress
         As :func:`run_map`.  The tasks of the largest ``N`` (the dearest) are submitted first.
@@ -422,7 +423,8 @@ def run_dwell_grid(Ns, gains, dwell=None, gain_at: str = "input", q=None, form: 
     if not Ns or not gains:
         raise ValueError("Ns and gains must each contain at least one value")
     check_start(start)  # before any task is submitted
-    jobs = [_dwell_job(N, C, dwell, gain_at, q, form, margin, tol, h_min, budget, time_varying, start, interior)
+    check_path(path)
+    jobs = [_dwell_job(N, C, dwell, gain_at, q, form, margin, tol, h_min, budget, time_varying, start, interior, path)
             for N in sorted(Ns, reverse=True) for C in gains]
     if cache is not None:
         Path(cache).mkdir(exist_ok=True)

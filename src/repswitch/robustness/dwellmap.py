@@ -23,6 +23,12 @@ short intervals of (16), each with its own certificate and in either realisation
 side first (:mod:`.quadpieces`, the phase ``"quadratic"`` of ``phases_min``, ``phases_max``),
 and the dwell pieces start beyond them; ``start="zero"`` starts them at the nominal loop.
 
+With ``path`` (a graph form, e.g. ``"cycles"``) a last phase of each side (``"kind": "path"`` in
+``phases_min``, ``phases_max``) continues from the side's bound by intervals between frozen
+certificates of that graph whose matrices are interpolated (:func:`~.constpath.path_interval`):
+these cover every *constant* ``delta`` in them, each with its own certificate, but not a
+``delta`` varying inside them (the chain pieces of the earlier phases cover that too).
+
 The per-mode spectral bounds (``spectral_min``, ``spectral_max``, :mod:`.spectral`) are the
 necessary bounds of a switch that never switches.  Optionally (``time_varying=True``) the
 interval certified for a ``delta`` varying arbitrarily in it (:class:`~.dwell.TimeVaryingDwellTest`
@@ -35,7 +41,8 @@ import time
 from .._validate import check_int, check_positive
 from ..plants import GAIN_AT
 from .certificate import DEFAULT_MARGIN
-from .dwell import DWELL_MARGIN, FrozenDwellTest, TimeVaryingDwellTest, constant_interval
+from .constpath import path_interval
+from .dwell import DWELL_MARGIN, FORMS, FrozenDwellTest, TimeVaryingDwellTest, constant_interval, default_graphs
 from .falsify import dwell_falsification_bound
 from .kyp import MultiplierTest
 from .polytope import loop_polytope
@@ -43,7 +50,7 @@ from .quadpieces import quadratic_pieces
 from .region import search_limits
 from .search import Recorder, search_interval, walk_leg
 
-__all__ = ["STARTS", "check_start", "quadratic_tests", "quadratic_sides", "dwell_row", "dwell_gain_row", "dwell_map"]
+__all__ = ["STARTS", "check_start", "check_path", "quadratic_tests", "quadratic_sides", "dwell_row", "dwell_gain_row", "dwell_map"]
 
 #: Where the dwell pieces of :func:`dwell_gain_row` start: beyond the pieces of (16) that extend the
 #: quadratic test's bounds (:mod:`.quadpieces`), at those bounds, or at ``delta = 0``.
@@ -55,6 +62,13 @@ def check_start(start: str) -> str:
     if start not in STARTS:
         raise ValueError(f"start must be one of {STARTS}, got {start!r}")
     return start
+
+
+def check_path(path):
+    """Return ``path``; raise unless it is ``None`` or one of the graph forms :data:`~.dwell.FORMS`."""
+    if path is not None and path not in FORMS:
+        raise ValueError(f"path must be None or one of {FORMS}, got {path!r}")
+    return path
 
 
 def _signal(w):
@@ -123,7 +137,7 @@ def quadratic_sides(N: int, C: float, q=None, tol: float = 0.001, margin: float 
 def dwell_row(modes, C: float, dwell: int, form: str = "auto", margin: float = DWELL_MARGIN, tol: float = 0.001,
               h_min: float = 1e-4, budget: float | None = None, time_varying: bool = False, progress=None,
               certified: tuple[float, float] = (0.0, 0.0), seeds=None, interior: bool = False,
-              piece_tests=None, own: str | None = None) -> dict:
+              piece_tests=None, own: str | None = None, path: str | None = None) -> dict:
     """The row of one gain (module docstring) for the loop ``modes``.
 
     ``certified``: an interval ``[delta_min, delta_max]`` containing 0 already certified for
@@ -146,13 +160,18 @@ def dwell_row(modes, C: float, dwell: int, form: str = "auto", margin: float = D
     each side by pieces of (16) (:func:`~.quadpieces.quadratic_pieces`, smallest half-width
     ``h_min``, within the side's ``budget``); ``own`` names the test on ``modes`` itself, tried
     first, whose outermost piece seeds the graph phase that follows.
+
+    ``path``: a graph form (:data:`~.dwell.FORMS`); after the graph phases, a phase of
+    :func:`~.constpath.path_interval` with that graph (constant ``delta`` only, module docstring)
+    continues each side within what is left of its ``budget``.
     """
     dwell = check_int(dwell, "dwell", minimum=1)
     tol = check_positive(tol, "tol")
+    check_path(path)
     start = time.perf_counter()
     limits = search_limits(modes)
     row = {"C": float(C), "dwell": dwell, "spectral_min": limits[0], "spectral_max": limits[1],
-           "case": "constant delta", "interior": bool(interior)}
+           "case": "constant delta", "interior": bool(interior), "path": path}
     lo, hi = (float(v) for v in certified)
     if not (lo <= 0.0 <= hi):
         raise ValueError(f"certified must be an interval (delta_min, delta_max) containing 0, got {certified!r}")
@@ -173,13 +192,15 @@ def dwell_row(modes, C: float, dwell: int, form: str = "auto", margin: float = D
             solves += qp.solves
             phases.append({"graph": "quadratic", "bound": qp.bound, "solves": qp.solves, "pieces": len(qp.pieces),
                            "seconds": qp.seconds, "stop": qp.stop, "by": {k: qp.by.count(k) for k in tests}})
+        tests = {}  # graph form -> the phase's test (its last certificates start the path phase)
         for graph in graphs:  # each phase continues from where the previous one stopped
             left = None if budget is None else budget - (time.perf_counter() - t_side)
             if left is not None and left <= 0:
                 break
             if progress is not None:
                 progress(f"C = {C:g}: certifying towards {side * limit:+.4f} with the {graph.form} graph")
-            test = FrozenDwellTest(modes, dwell, margin=margin, graphs=(graph,), interior=interior)
+            test = tests[graph.form] = FrozenDwellTest(modes, dwell, margin=margin, graphs=(graph,),
+                                                       interior=interior)
             r = constant_interval(test, side, limit, h_min=h_min, budget=left, progress=progress, certified=covered,
                                   seed=None if seed is None else test.seed(seed))
             seed = None  # the next phase starts where this one stopped
@@ -187,6 +208,19 @@ def dwell_row(modes, C: float, dwell: int, form: str = "auto", margin: float = D
             solves += r.solves
             phases.append({"graph": graph.form, "bound": r.bound, "solves": r.solves, "pieces": len(r.pieces),
                            "seconds": r.seconds, "stop": r.stop})
+        left = None if budget is None else budget - (time.perf_counter() - t_side)
+        if path is not None and (left is None or left > 0) and covered < limit:
+            if progress is not None:
+                progress(f"C = {C:g}: interpolated {path} certificates towards {side * limit:+.4f}")
+            test = tests.get(path) or FrozenDwellTest(modes, dwell, margin=margin,
+                                                      graphs=default_graphs(dwell, modes.n, path))
+            gc = tests["gc"].last.get("gc") if "gc" in tests and path != "gc" else None
+            first = None if gc is None else [gc[0]] * (test.graphs[0].K - 1) + [gc[1]]  # gc: every graph
+            r = path_interval(test, side, limit, covered, budget=left, progress=progress, seed=first)
+            covered, frozen = max(covered, abs(r.bound)), max(frozen, abs(r.frozen_bound))
+            solves += r.solves
+            phases.append({"graph": path, "kind": "path", "bound": r.bound, "solves": r.solves,
+                           "pieces": len(r.pieces), "segments": r.segments, "seconds": r.seconds, "stop": r.stop})
         row[f"delta_{key}"] = side * covered
         row[f"frozen_delta_{key}"] = side * frozen
         row[f"pieces_{key}"] = sum(ph["pieces"] for ph in phases)
@@ -215,7 +249,8 @@ def dwell_row(modes, C: float, dwell: int, form: str = "auto", margin: float = D
 
 def dwell_gain_row(N: int, C: float, dwell: int | None = None, q=None, gain_at: str = "input", form: str = "auto",
                    margin: float = DWELL_MARGIN, tol: float = 0.001, h_min: float = 1e-4, budget: float | None = None,
-                   time_varying: bool = False, progress=None, start: str = "pieces", interior: bool = False) -> dict:
+                   time_varying: bool = False, progress=None, start: str = "pieces", interior: bool = False,
+                   path: str | None = None) -> dict:
     """:func:`dwell_row` of the endoscope loop with period ``N`` and gain ``C`` (``dwell`` defaults to
     ``N``: the default law), with ``certified_nominal``; a loop unstable at ``delta = 0`` gets a row of
     zeros and the reason (``note``).  ``start="quadratic"``: the pieces start at the bounds of
@@ -224,10 +259,11 @@ def dwell_gain_row(N: int, C: float, dwell: int | None = None, q=None, gain_at: 
     default): the same, then pieces of (16) in both realisations (:mod:`.quadpieces`, the phase
     ``"quadratic"`` of each side, accepted at ``margin`` as the dwell pieces, where the quadratic
     sides use the map's margin of (16)) before the dwell pieces; ``"zero"``: at ``delta = 0``.
-    ``interior`` as :func:`dwell_row`."""
+    ``interior`` and ``path`` as :func:`dwell_row`."""
     N = check_int(N, "N", minimum=1)
     dwell = N if dwell is None else check_int(dwell, "dwell", minimum=1)
     check_start(start)
+    check_path(path)
     C = float(C)
     modes = loop_polytope(N, C, q=q, gain_at=gain_at)
     try:
@@ -244,7 +280,7 @@ def dwell_gain_row(N: int, C: float, dwell: int | None = None, q=None, gain_at: 
         seeds = {k: v[1] for k, v in certificates.items() if v is not None and v[0] == gain_at}
     pieces = quadratic_tests(N, C, q, margin) if start == "pieces" else None  # at the row's margin
     row = dwell_row(modes, C, dwell, form, margin, tol, h_min, budget, time_varying, progress, certified, seeds,
-                    interior, piece_tests=pieces, own=gain_at)
+                    interior, piece_tests=pieces, own=gain_at, path=path)
     row["certified_nominal"] = True
     row["start"], row["quadratic"] = start, quadratic
     if quadratic is not None:
@@ -255,9 +291,9 @@ def dwell_gain_row(N: int, C: float, dwell: int | None = None, q=None, gain_at: 
 def dwell_map(N: int, gains, dwell: int | None = None, q=None, gain_at: str = "input", form: str = "auto",
               margin: float = DWELL_MARGIN, tol: float = 0.001, h_min: float = 1e-4, budget: float | None = None,
               time_varying: bool = False, progress=None, start: str = "pieces",
-              interior: bool = False) -> list[dict]:
+              interior: bool = False, path: str | None = None) -> list[dict]:
     """:func:`dwell_gain_row` for every gain at period ``N`` (``dwell`` defaults to ``N``: the default law;
-    ``start`` and ``interior`` as there)."""
+    ``start``, ``interior`` and ``path`` as there)."""
     N = check_int(N, "N", minimum=1)
     gains = [float(C) for C in gains]
     if not gains:
@@ -267,7 +303,7 @@ def dwell_map(N: int, gains, dwell: int | None = None, q=None, gain_at: str = "i
         if progress is not None:
             progress(f"C = {C:g}:")
         row = dwell_gain_row(N, C, dwell, q, gain_at, form, margin, tol, h_min, budget, time_varying, progress,
-                             start, interior)
+                             start, interior, path)
         rows.append(row)
         if progress is not None and row["certified_nominal"]:
             progress(f"C = {C:g}: certified [{row['delta_min']:+.4f}, {row['delta_max']:+.4f}], destabilising "
