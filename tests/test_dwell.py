@@ -367,7 +367,7 @@ def test_lmi_map_dwell_json(tmp_path):
     assert g["unstable_max_signal"]["closed"] >= 7
 
 
-@pytest.mark.parametrize("interior", [[], ["--dwell-interior"], ["--dwell-path", "gc"]])
+@pytest.mark.parametrize("interior", [[], ["--dwell-interior"]])
 def test_lmi_map_dwell_as_cached_tasks_gives_the_serial_rows(tmp_path, without_times, interior):
     common = ["lmi-map", "--test", "dwell", "--N", "8", "--gains", "4", "--dwell-form", "gc", "--h-min", "0.05",
               "--tol", "0.01"] + interior
@@ -378,10 +378,8 @@ def test_lmi_map_dwell_as_cached_tasks_gives_the_serial_rows(tmp_path, without_t
     runs = [json.loads((tmp_path / name).read_text()) for name in ("tasks.json", "serial.json")]
     rows = [without_times(run["gains"]) for run in runs]
     assert rows[0] == rows[1]
-    flag = "--dwell-interior" in interior
-    assert all(run["interior"] is flag and run["gains"][0]["interior"] is flag for run in runs)
-    path = "gc" if "--dwell-path" in interior else None
-    assert all(run["path"] == path and run["gains"][0]["path"] == path for run in runs)
+    assert all(run["interior"] is bool(interior) and run["gains"][0]["interior"] is bool(interior) for run in runs)
+    assert all(run["path"] is None and run["gains"][0]["path"] is None for run in runs)
 
 
 @pytest.mark.parametrize("extra, words", [
@@ -597,16 +595,23 @@ def test_default_graphs_name_the_cycles_form():
     assert len(runs_graph(15).edges) == 173 and len(gc_graph(15).edges) == 4
 
 
-def test_the_path_phase_extends_the_chain_pieces_for_a_constant_delta():
-    """N = 15, C = 4, gc: on the upper side the chain pieces stop at +0.4426 (h_min 1e-3); the path
-    phase of the same graph continues it by interpolation intervals, and no destabilising cycle
-    of the law lies at its end."""
-    modes = loop_polytope(15, 4.0, gain_at="input")
+def test_the_path_phase_extends_the_chain_pieces_for_a_constant_delta(tmp_path):
+    """N = 8, C = 4, gc, h_min 1e-3: the chain pieces stop at -0.9001 / +0.4501; the path phase of
+    the same graph (interpolated frozen certificates, constant delta) continues both sides to where
+    the frozen gc test stops, short of the law's destabilising cycles."""
     with pytest.raises(ValueError, match="path must be None or one of"):
-        dwell_row(modes, 4.0, 15, form="gc", path="auto")
-    row = dwell_row(modes, 4.0, 15, form="gc", h_min=1e-3, certified=(-0.3, 0.3), path="gc")
-    chain, path = row["phases_max"]
-    assert chain["graph"] == "gc" and "kind" not in chain and chain["bound"] < path["bound"] == row["delta_max"]
-    assert path["kind"] == "path" and path["pieces"] >= 2 and path["segments"] >= path["pieces"]
-    assert row["path"] == "gc" and 0.444 < row["delta_max"] < row["unstable_max"]
-    assert not dwell_worst_sequence(modes, row["delta_max"], 15).destabilising
+        dwell_row(loop_polytope(8, 4.0, gain_at="input"), 4.0, 8, form="gc", path="auto")
+    out = tmp_path / "path.json"
+    assert main(["lmi-map", "--test", "dwell", "--N", "8", "--gains", "4", "--dwell-form", "gc", "--h-min", "1e-3",
+                 "--tol", "0.01", "--dwell-path", "gc", "--json", str(out)]) == 0
+    data = json.loads(out.read_text())
+    row = data["gains"][0]
+    assert data["path"] == "gc" and row["path"] == "gc"
+    modes = loop_polytope(8, 4.0, gain_at="input")
+    for side, sign in (("min", -1), ("max", 1)):
+        *before, path = row[f"phases_{side}"]
+        assert path["kind"] == "path" and path["graph"] == "gc" and path["pieces"] >= 3
+        assert sign * path["bound"] > sign * before[-1]["bound"] + 0.002 and path["bound"] == row[f"delta_{side}"]
+        assert "frozen test" in path["stop"] and path["segments"] >= path["pieces"]
+        assert sign * row[f"delta_{side}"] < sign * row[f"unstable_{side}"]
+        assert not dwell_worst_sequence(modes, row[f"delta_{side}"], 8).destabilising

@@ -104,8 +104,10 @@ Geromel and Colaneri's dwell-time conditions (as in Briat, Automatica 2014), ``d
 
 Which result covers which case: a frozen certificate (D1) — that one constant ``delta``; a
 piece and :func:`constant_interval` — every ``delta`` sequence inside each piece, hence every
-constant ``delta`` of the union (not a ``delta`` jumping between pieces); the clock certificate —
-every ``delta`` sequence in ``[delta_min, delta_max]``.  For a constant ``delta`` both
+constant ``delta`` of the union (not a ``delta`` jumping between pieces); an interval between two
+frozen certificates with interpolated matrices (:mod:`.constpath`) — every constant ``delta`` in
+it, each with its own matrices, and no varying ``delta``; the clock certificate — every
+``delta`` sequence in ``[delta_min, delta_max]``.  For a constant ``delta`` both
 realisations of the gain error (plant input or output) are similar (the state
 ``x_p -> (1 + delta) x_p`` of the plant maps one onto the other in both modes), so a frozen
 certificate of one is one of the other, and a constant ``delta`` certified in either is stable
