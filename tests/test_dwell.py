@@ -572,6 +572,10 @@ def test_cycle_boundary_certificate_beyond_the_gc_and_runs_graphs(input15):
     delta = -0.94
     assert not FrozenDwellTest(input15, 15, form="gc")(delta).certified
     test = FrozenDwellTest(input15, 15, graphs=(cycles_graph(15, am=30, bm=30, co=10, cc=10, f=5),))
+    g = test.graphs[0]
+    early = solve_lazy(g.edges, _Powers(test.modes.at(delta)).word, g.K, test.modes.n, 1e-9,
+                       deadline=time.perf_counter())   # a deadline already passed: one round, undecided
+    assert early.status == "time_limit" and early.rounds == 1 and early.margin < 1e-9
     r = test(delta)
     assert r.verdict == CERTIFIED and r.graph.form == "cycles" and len(r.graph.edges) == 1253
     assert eig_margin(r.P, rebuilt_conditions(r.graph, test.modes, delta)) >= max(r.margin, 1e-5)

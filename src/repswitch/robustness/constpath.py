@@ -20,17 +20,22 @@ and prove ``F_e(delta) = P_i(delta) - M_w(delta)' P_j(delta) M_w(delta) > 0`` fo
 
   ``F(g)`` and ``F'(g) = P1_i - M1' P_j M - M' P_j M1 - M' P1_j M`` are exact (``M1 = dM/d delta``
   by the product rule along the word).
-* ``F'' = -(M2' P_j M + M' P_j M2 + 2 M1' P_j M1 + 2 M1' P1_j M + 2 M' P1_j M1)``, so
-  ``B = 2 mu2 mu0 p + 2 mu1^2 p + 4 mu1 mu0 p1`` with ``p >= ||P_j(delta)||`` (the larger of the
-  two ends: the norm is convex), ``p1 = ||P1_j||`` and ``mu_r >= sup ||d^r M / d delta^r||`` on the
-  segment.
+* Each edge is bounded in the frame ``W = P_i(g)^(-1/2)``, ``V = P_j(g)^(1/2)``: ``W F W > l I``
+  implies ``F > l P_i(g)``, and there the products of the word are near contractions (in the
+  coordinates of the test they are not: ``||M_w||`` reaches 15 and ``||M_w'||`` 250 at ``N = 15``,
+  ``delta = -0.9405``, where ``B`` below is about ``6e5`` against ``3e3`` to ``1.2e4`` in this frame).  With ``Z_r = V M^(r) W``,
+  ``Pi = W_j P1_j W_j`` and ``P_j(g + t) = V (I + t Pi) V``,
+  ``||W F'' W|| <= (1 + s ||Pi||) (2 zeta2 zeta0 + 2 zeta1^2) + 4 ||Pi|| zeta1 zeta0 = B``,
+  ``zeta_r >= sup ||Z_r||`` on the segment.
 * The word is a product of ``L`` factors ``A_m(g + t) = A_m(g) + t D_m`` (the modes are affine in
-  ``delta``, ``D_m`` constant): ``M(g + t) = sum_k t^k T_k`` with ``T_0 = M``, ``T_1 = M1``,
-  ``T_2 = M2 / 2`` computed at ``g``, and for ``k >= 3`` ``||T_k|| <= C(L, k) d^k u^(k+1)``, with
-  ``d = max_m ||D_m||`` and ``u >= 1`` the largest norm of a product of consecutive factors of the
-  word at ``g`` (``max ||A_2(g)^p A_1(g)^q||`` over the run lengths of the graph); hence
-  ``mu_r <= sum_{k <= 2} k! / (k - r)! s^(k - r) ||T_k|| + sum_{k >= 3} k! / (k - r)! s^(k - r)
-  C(L, k) d^k u^(k+1)``.
+  ``delta``, ``D_m = B_m C_m'`` of low rank): ``M(g + t) = sum_k t^k T_k``, ``T_0 = M``,
+  ``T_1 = M1``, ``T_2 = M2 / 2`` exact at ``g``, and for ``k >= 3`` ``T_k`` is a sum over
+  positions ``t_1 < .. < t_k`` of the derivative factors, so
+  ``||V T_k W|| <= lam' H^(k-1) rho`` with the norms ``lam_t = ||V (factors after t) B||``,
+  ``rho_t = ||C' (factors before t) W||``, ``H_uv = ||C' (factors between v and u) B||``
+  (strictly lower triangular, non-negative); the series in ``s`` are summed in closed form
+  with ``(I - s H)^-1`` (:meth:`_Tables.tails`).  Hence
+  ``zeta_r <= sum_{k <= 2} k! / (k - r)! s^(k - r) ||V T_k W|| + (the tail, k >= 3)``.
 * Nodes: ``P_k(delta)`` is affine, ``lambda_min`` concave: positive on the interval iff at its
   ends (both frozen certificates).
 
@@ -183,7 +188,7 @@ def segment_margins(modes, edges, Pa, Pb, delta_a: float, delta_b: float, center
 
     Each edge ``(i, w, j)`` is bounded in the frame of ``W = P_i(center)^(-1/2)``,
     ``V = P_j(center)^(1/2)`` (a congruence: ``W F W >= l I`` implies ``F >= l P_i(center)``),
-    where the products of the word are contractions-like and the bounds tight.
+    where the products of the word are near contractions and the bounds tight.
 
     Parameters
     ----------
@@ -300,8 +305,9 @@ def path_interval(test: FrozenDwellTest, side: float, limit: float, certified: f
     """Extend ``[0, side * certified]`` (already certified for every constant ``delta``) towards
     ``side * limit`` by interpolation intervals between frozen certificates (module docstring).
 
-    Frozen certificates of the test's graph (one graph: ``test.graphs[-1]`` is used) at steps of at
-    most ``step`` (halved when a solve or a cover fails, down to ``step_min``; doubled back after a
+    ``budget`` (seconds) is checked before each step and ends a frozen solve's constraint
+    generation (``deadline`` of :class:`~.dwell.FrozenDwellTest`).  Frozen certificates of the
+    test's graph (one graph: ``test.graphs[-1]`` is used) at steps of at most ``step`` (halved when a solve or a cover fails, down to ``step_min``; doubled back after a
     success), each warm-started from the last; each interval between two is proved by
     :func:`cover_segment` with segments down to ``s_min``.
 
@@ -326,8 +332,9 @@ def path_interval(test: FrozenDwellTest, side: float, limit: float, certified: f
         budget = check_positive(budget, "budget")
     side = float(side)
     start = time.perf_counter()
+    deadline = None if budget is None else start + budget  # also ends a frozen solve's constraint generation
     edges = test.graphs[-1].edges
-    r = test(side * certified, starts=seed)
+    r = test(side * certified, starts=seed, deadline=deadline)
     solves, pieces, margins, segments = 1, [], [], 0
     covered, frozen = certified, certified
     if not r.certified:
@@ -339,7 +346,7 @@ def path_interval(test: FrozenDwellTest, side: float, limit: float, certified: f
             stop = f"time budget of {budget:g} s spent"
             break
         c = min(covered + h, limit)
-        b = test(side * c)
+        b = test(side * c, deadline=deadline)
         solves += 1
         ok = False
         if b.certified:

@@ -426,14 +426,16 @@ class FrozenDwellTest:
             Po, Pc = sol.P
         return [Po] * (graph.K - 1) + [Pc]  # every node but the last (inside a long closed run) is open
 
-    def __call__(self, delta: float, starts=None, interior: bool = True) -> DwellResult:
+    def __call__(self, delta: float, starts=None, interior: bool = True, deadline: float | None = None) -> DwellResult:
         """Certify the dwell-constrained loop at the constant gain error ``delta``.
 
         ``starts``: node matrices of the first graph to start its solve from (in the test's
         coordinates, e.g. :meth:`seed` of a common quadratic certificate), instead of the last
         certificate or a fresh start; if they are a certificate, the solve starts near them
         (``warm`` of :func:`~.graphlmi.solve_graph`).  ``interior=False``: the barrier method
-        only for this call (where the test's ``interior`` would try interior point)."""
+        only for this call (where the test's ``interior`` would try interior point).  ``deadline``: a
+        ``time.perf_counter()`` value after which a lazy graph's constraint generation stops
+        (undecided, :func:`~.lazygraph.solve_lazy`)."""
         lo, hi = check_interval(delta, delta)
         start = time.perf_counter()
         mats = self.modes.at(lo)
@@ -451,7 +453,7 @@ class FrozenDwellTest:
             if graph.params.get("lazy"):  # checked on every edge by the solver (lazygraph)
                 sol = solve_lazy(graph.edges, pw.word, graph.K, self.modes.n, max(self.margin, MIN_MARGIN),
                                  starts=first, active=self.active.get(graph.form) if self.warm_start else None,
-                                 max_newton=self.max_newton, warm=k == 0 and starts is not None)
+                                 max_newton=self.max_newton, warm=k == 0 and starts is not None, deadline=deadline)
                 if sol.status == "certified":
                     self.active[graph.form] = sol.active
                 result = self._verdict(sol, None, graph, (lo, hi), time.perf_counter() - start)

@@ -129,7 +129,7 @@ def _initial(edges, first: int) -> list:
 
 def solve_lazy(edges, words, K: int, n: int, margin: float, starts=None, active=None, rounds: int = 40,
                add: int = 6, spacing: int = 6, first: int = 4, max_newton: int = 60,
-               warm: bool = False) -> LazySolution:
+               warm: bool = False, deadline: float | None = None) -> LazySolution:
     """Constraint generation for ``P_i - M_w' P_j M_w > 0`` on every edge (module docstring).
 
     Parameters
@@ -159,6 +159,10 @@ def solve_lazy(edges, words, K: int, n: int, margin: float, starts=None, active=
         Newton steps per solve (:func:`~.graphlmi.solve_graph`, margin maximised).
     warm : bool
         ``starts`` is a certificate of the active set (``warm`` of :func:`~.graphlmi.solve_graph`).
+    deadline : float, optional
+        A ``time.perf_counter()`` value after which no further round starts (status
+        ``"time_limit"``): near the boundary of the certified set the active set grows round after
+        round and one solve took 20 minutes at ``N = 15``.
 
     Returns
     -------
@@ -192,4 +196,6 @@ def solve_lazy(edges, words, K: int, n: int, margin: float, starts=None, active=
         if not new:  # only active edges fail: the solve on them did not reach the margin
             return _result(sol, sol.status, worst, floor, active, r, start)
         active = active + new
+        if deadline is not None and time.perf_counter() > deadline:
+            return _result(sol, "time_limit", worst, floor, active, r, start)
     return _result(sol, sol.status, worst, floor, active, rounds, start)
