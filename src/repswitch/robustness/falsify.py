@@ -96,9 +96,6 @@ def worst_sequence(modes: AffineModes, delta: float, max_length: int = 6, max_dw
             g = spectral_radius(powers[1][b] @ powers[0][a]) ** (1.0 / (a + b))
             if g > best.growth:
                 best = Destabiliser(delta, g, (0,) * a + (1,) * b)
-    if refine and len(best.sequence) > 1:
-        a, b, g = _refine_cycle(A1, A2, dwell, best.sequence.count(0), best.sequence.count(1), best.growth)
-        best = Destabiliser(delta, g, (0,) * a + (1,) * b)
     return best
 
 
