@@ -136,6 +136,8 @@ def test_bad_segment_and_words_are_refused():
         segment_margins(modes, EDGES, Pa, Pb, -0.1, 0.1, 0.09, 0.05)
     with pytest.raises(ValueError, match="delta_a != delta_b"):
         segment_margins(modes, EDGES, Pa, Pb, 0.1, 0.1, 0.1, 0.0)
+    with pytest.raises(ValueError, match="two switch modes"):
+        segment_margins(AffineModes.certain(*modes.A0, modes.A0[0]), EDGES, Pa, Pb, -0.1, 0.1, 0.0, 0.01)
     with pytest.raises(ValueError, match="open run then a closed one"):
         segment_margins(modes, (Edge(0, ((1, 2), (0, 1)), 0),), Pa, Pb, -0.1, 0.1, 0.0, 0.01)
 

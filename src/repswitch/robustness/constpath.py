@@ -212,6 +212,8 @@ def segment_margins(modes, edges, Pa, Pb, delta_a: float, delta_b: float, center
     nodes : float
         ``min_k min(lambda_min(P^a_k), lambda_min(P^b_k)) / sc``.
     """
+    if getattr(modes, "n_modes", None) != 2:
+        raise ValueError("modes must be an AffineModes with two switch modes (open, closed)")
     lo, hi = sorted((float(delta_a), float(delta_b)))
     s = float(s)
     if not (hi > lo and s >= 0 and lo - 1e-12 <= center - s and center + s <= hi + 1e-12):
