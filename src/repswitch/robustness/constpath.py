@@ -61,15 +61,12 @@ import scipy.linalg
 from .._validate import check_positive
 from .certificate import MIN_MARGIN
 from .dwell import ConstantInterval, FrozenDwellTest, _low_rank
+from .lazygraph import _sym
 
 __all__ = ["NORM_SLACK", "segment_margins", "cover_segment", "path_interval", "PathCover"]
 
 #: Relative inflation of computed spectral norms (an SVD's rounding) so that the bounds stay upper bounds.
 NORM_SLACK = 1e-10
-
-
-def _sym(X):
-    return 0.5 * (X + np.swapaxes(X, -1, -2))
 
 
 def _norms(X):
