@@ -148,21 +148,21 @@ def loop15():
 
 
 def test_path_covers_what_fixed_matrices_cannot_n15(loop15):
-    """gc graph at N = 15, C = 4, input: between two frozen certificates 0.002 apart, one fixed
-    matrix pair (the chain pieces of dwell) does not even cover [-0.9202, -0.92]; the interpolated
-    pair covers all of [-0.922, -0.92], re-checked at sampled delta on matrix_power conditions."""
+    """gc graph at N = 15, C = 4, input: between two frozen certificates 0.002 apart, neither end's
+    fixed matrix pair (a chain piece of dwell) covers [-0.932, -0.93]; the interpolated pair covers
+    all of it, re-checked at sampled delta on matrix_power conditions."""
     test = FrozenDwellTest(loop15, 15, form="gc")
-    assert test(-0.90).certified and test(-0.91).certified   # a continuation: each solve warm-started
-    ra, rb = test(-0.92), test(-0.922)
+    assert all(test(d).certified for d in (-0.90, -0.91, -0.92, -0.925, -0.928))  # warm-started
+    ra, rb = test(-0.93), test(-0.932)
     assert ra.certified and rb.certified
     edges = gc_graph(15).edges
-    assert piece_margin(test.modes, gc_graph(15), ra.P, -0.9201, 1e-4)[0] < 0
-    ok, segments, worst = cover_segment(test.modes, edges, ra.P, rb.P, -0.92, -0.922, 1e-9, 1e-6)
+    assert max(piece_margin(test.modes, gc_graph(15), r.P, -0.931, 0.001)[0] for r in (ra, rb)) < 0
+    ok, segments, worst = cover_segment(test.modes, edges, ra.P, rb.P, -0.93, -0.932, 1e-9, 1e-6)
     assert ok and worst > 0
-    sampled = sampled_margins(test.modes, edges, ra.P, rb.P, -0.92, -0.922, -0.921, 0.001, samples=21)
+    sampled = sampled_margins(test.modes, edges, ra.P, rb.P, -0.93, -0.932, -0.931, 0.001, samples=21)
     assert np.all(sampled >= worst)
     r = path_interval(FrozenDwellTest(loop15, 15, form="gc"), -1, 1.0, 0.90, step=0.002)
-    assert -0.93 < r.bound <= -0.922 and r.pieces[0][0] == pytest.approx(-0.90)
+    assert -0.9653 < r.bound <= -0.932 and r.pieces[0][0] == pytest.approx(-0.90)  # the cycle (91, 102)
     assert all(0 < a - b <= 0.002 + 1e-12 for a, b in r.pieces)   # contiguous, outward
     assert all(p[1] == pytest.approx(q[0]) for p, q in zip(r.pieces, r.pieces[1:]))
     assert r.pieces[-1][1] == pytest.approx(r.bound) and "frozen test" in r.stop

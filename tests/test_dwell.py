@@ -457,12 +457,13 @@ def input15():
 
 
 def test_interior_point_certifies_where_the_barrier_stops(input15):
-    # N = 15, C = 4, delta at the input, gc graph, -0.93: beyond the barrier method from scratch,
-    # certified by interior point (margin ~3e-5) and re-checked on conditions rebuilt here
+    # N = 15, C = 4, delta at the input, gc graph, -0.93: beyond the barrier method from scratch
+    # within 20 Newton steps, certified by interior point (margin ~3e-5) and re-checked on
+    # conditions rebuilt here
     delta = -0.93
-    barrier = FrozenDwellTest(input15, 15, form="gc")(delta)
+    barrier = FrozenDwellTest(input15, 15, form="gc", max_newton=20)(delta)
     assert not barrier.certified
-    test = FrozenDwellTest(input15, 15, form="gc", interior=True)
+    test = FrozenDwellTest(input15, 15, form="gc", interior=True, max_newton=20)
     once = test(delta, interior=False)                            # the barrier only, for this call
     assert once.verdict == barrier.verdict and once.solver == "dwell-gc/barrier" and test.interior_failures == 0
     r = test(delta)
@@ -472,6 +473,50 @@ def test_interior_point_certifies_where_the_barrier_stops(input15):
     m = eig_margin(Ps, rebuilt_conditions(gc_graph(15), input15, delta))
     assert 1e-5 < r.checked_margin < 1e-4 and m > 0
     assert test.last["gc"] is not None                            # the next barrier solve starts from it
+
+
+def test_block_jacobi_preconditioner_certifies_near_the_gc_boundary(input15):
+    # -0.9355 lies 1e-4 inside the interior-point limit of the gc graph (-0.9356): certified by the
+    # preconditioned barrier from scratch (re-checked on conditions rebuilt here), not by the plain
+    # conjugate gradients with the same budget of Newton steps
+    delta = -0.9355
+    test = FrozenDwellTest(input15, 15, form="gc")
+    conds = test.conditions(delta, gc_graph(15))
+    with_ = solve_graph(conds, 2, test.modes.n, max_newton=60)
+    without = solve_graph(conds, 2, test.modes.n, max_newton=60, block_jacobi=False)
+    Ps = [test.scaling.T @ P @ test.scaling for P in with_.P]
+    assert eig_margin(Ps, rebuilt_conditions(gc_graph(15), input15, delta)) > 1e-7
+    assert with_.margin > 1e-7 and without.margin < 0
+
+
+def test_block_jacobi_preconditioner_inverts_a_majorant_of_the_node_blocks():
+    # without self-loops the Hessian's node block is X -> mu sum_a W_a X W_a (W_a: the source cone's
+    # inverse, M F^-1 M' of the entering condition, the node cone's inverse); the preconditioner is
+    # the inverse of X -> mu S X S, S = sum_a W_a, and sum_a W_a (x) W_a <= S (x) S <= m sum_a W_a (x) W_a
+    from repswitch.robustness.graphlmi import _Barrier
+    rng = np.random.default_rng(3)
+    n, mu = 5, 0.7
+    M0, M1 = 0.15 * rng.standard_normal((2, n, n))
+    bar = _Barrier([(0, M0, 1), (1, M1, 0)], 2, n)
+    invs = bar.inverses(np.array([np.eye(n) * 2.0, np.eye(n) * 1.5]), -0.5)
+    W = [[invs[0], M1 @ invs[1] @ M1.T, invs[2]], [invs[1], M0 @ invs[0] @ M0.T, invs[3]]]
+    S = [sum(Wk) for Wk in W]
+    prec = bar.preconditioner(invs, mu)
+    for k in range(2):
+        X = rng.standard_normal((n, n))
+        X = X + X.T
+        V = np.zeros((2, n, n))
+        V[k] = X
+        H, _ = bar.hess(invs, mu, V, 0.0)
+        assert np.allclose(H[k], mu * sum(Wa @ X @ Wa for Wa in W[k]), rtol=1e-10, atol=1e-12)
+        block = sum(float(np.vdot(X, Wa @ X @ Wa)) for Wa in W[k])
+        assert block <= float(np.vdot(X, S[k] @ X @ S[k])) <= 3 * block
+    Y = rng.standard_normal((2, n, n))
+    Y = bar.project(Y + Y.transpose(0, 2, 1))
+    R, rt = prec(Y, 2.0)
+    expect = bar.project(np.array([np.linalg.solve(S[k], np.linalg.solve(S[k], Y[k]).T) for k in range(2)]) / mu)
+    assert np.allclose(R, expect, rtol=1e-9, atol=1e-12)
+    assert rt == pytest.approx(2.0 / (mu * sum(np.trace(F @ F) for F in invs[:2])))
 
 
 def test_beyond_the_gc_graph_interior_point_finds_no_certificate_and_its_dual_bounds_its_margin(input15):

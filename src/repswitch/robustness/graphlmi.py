@@ -16,7 +16,11 @@ system is solved by conjugate gradients on Hessian-vector products, each of whic
 stacked ``n x n`` products per condition (``G_c = mu F_c^-1 dF_c F_c^-1``, then ``G_c -> P_i``,
 ``-M G_c M' -> P_j``): a solve with four conditions at ``n = 40`` takes a fraction of a second,
 with 170 conditions about ten seconds, and ``n = 260`` (``N = 125``) is about 30 times slower per
-condition.  The start is strictly feasible by construction (``t`` below every eigenvalue), the
+condition.  The gradients are preconditioned by the node blocks of the Hessian (one Kronecker
+product ``S_k (x) S_k`` per node, inverted by two products: :meth:`_Barrier.preconditioner`);
+near the boundary of the feasible set the cones' inverses are large and badly conditioned, and
+plain conjugate gradients then stall (measured in :func:`solve_graph`).  The start is strictly
+feasible by construction (``t`` below every eigenvalue), the
 iterates stay interior (the line search rejects any step that leaves the cone), and
 :func:`recheck` of the iterate is the only thing that decides; the solver is never trusted.
 The relative scale of the starting node matrices is set by a small linear programme
@@ -156,6 +160,26 @@ class _Barrier:
         H = self._scatter(Gc[:nc], Gc[nc:])
         return 0.5 * (H + H.transpose(0, 2, 1)), -float(np.trace(Gc[:nc], axis1=1, axis2=2).sum())
 
+    def preconditioner(self, invs, mu):
+        """The inverse of the block-diagonal majorant of the Hessian (module docstring), as a function.
+
+        The Hessian's block of node ``k`` is ``X -> mu sum_a W_a X W_a`` (plus cross terms of the
+        self-loops), the ``W_a`` being ``F_c^-1`` of the conditions leaving ``k``, ``M_c F_c^-1 M_c'``
+        of those entering it, and the node cones' inverses.  With ``S_k = sum_a W_a``,
+        ``sum_a W_a (x) W_a <= S_k (x) S_k <= m sum_a W_a (x) W_a`` (``m`` terms; the cross
+        products ``W_a (x) W_b`` are positive semidefinite), so ``X -> S_k^-1 X S_k^-1 / mu`` is
+        exact up to a factor ``m`` on the block-diagonal part, at two ``n x n`` products a node.
+        ``t``: the inverse of its diagonal entry ``mu sum_c trace(F_c^-2)``.
+        """
+        nc, n = len(self.I), self.n
+        Wc = invs[:nc]
+        S = invs[nc:] + (self.SI @ Wc.reshape(nc, n * n) + self.SJ @ (self.M @ Wc @ self.MT).reshape(nc, n * n)
+                         ).reshape(self.K, n, n)
+        Sinv = np.linalg.inv(0.5 * (S + S.transpose(0, 2, 1)))
+        Sinv = 0.5 * (Sinv + Sinv.transpose(0, 2, 1))
+        htt = mu * float(np.einsum("kij,kji->", Wc, Wc))
+        return lambda R, rt: (self.project(Sinv @ R @ Sinv / mu), rt / htt)
+
     def project(self, V):
         """Remove the component that changes ``sum_k trace(P_k)``."""
         V = np.asarray(V)
@@ -182,33 +206,36 @@ def _dot(A, B, a, b):
     return float(np.vdot(np.asarray(A), np.asarray(B))) + a * b
 
 
-def _cg(barrier, invs, mu, g, gt, iters, tol=1e-6):
-    """Approximate Newton direction ``H d = -g`` (projected) by conjugate gradients."""
+def _cg(barrier, invs, mu, g, gt, iters, tol=1e-6, block_jacobi: bool = True):
+    """Approximate Newton direction ``H d = -g`` (projected) by conjugate gradients, preconditioned
+    by :meth:`_Barrier.preconditioner` (``block_jacobi``)."""
+    prec = barrier.preconditioner(invs, mu) if block_jacobi else (lambda R, rt: (R, rt))
     r = barrier.project(-np.asarray(g))
     rt = -gt
     d = np.zeros_like(r)
     dt = 0.0
-    p, pt = r.copy(), rt
-    rr = _dot(r, r, rt, rt)
-    r0 = rr
+    z, zt = prec(r, rt)
+    p, pt = z.copy(), zt
+    rz = _dot(r, z, rt, zt)
+    r0 = _dot(r, r, rt, rt)
     for _ in range(iters):
         Hp, Hpt = barrier.hess(invs, mu, p, pt)
         Hp = barrier.project(Hp)
         pHp = _dot(p, Hp, pt, Hpt)
-        if not pHp > 0:
+        if not (pHp > 0 and rz > 0):
             break
-        alpha = rr / pHp
+        alpha = rz / pHp
         d = d + alpha * p
         dt += alpha * pt
         r = r - alpha * Hp
         rt -= alpha * Hpt
-        rr_new = _dot(r, r, rt, rt)
-        if rr_new <= tol * tol * r0:
+        if _dot(r, r, rt, rt) <= tol * tol * r0:
             break
-        beta = rr_new / rr
-        p = r + beta * p
-        pt = rt + beta * pt
-        rr = rr_new
+        z, zt = prec(r, rt)
+        rz_new = _dot(r, z, rt, zt)
+        p = z + (rz_new / rz) * p
+        pt = zt + (rz_new / rz) * pt
+        rz = rz_new
     if _dot(d, d, dt, dt) == 0.0:  # no curvature information: steepest descent
         d, dt = r, rt
     return d, dt
@@ -248,7 +275,7 @@ def scalar_weights(conditions, Ps):
 def solve_graph(conditions, K: int, n: int, starts=None, target: float = 1e-6, max_newton: int = 120,
                 cg_iters: int = 60, mu_factor: float = 0.3, stop_on_target: bool = True,
                 polish: int = 0, precondition: bool | None = None, warm: bool = False,
-                verbose: bool = False) -> GraphSolution:
+                block_jacobi: bool = True, verbose: bool = False) -> GraphSolution:
     """Maximise the normalised margin of a graph Lyapunov problem (module docstring).
 
     Parameters
@@ -286,6 +313,13 @@ def solve_graph(conditions, K: int, n: int, starts=None, target: float = 1e-6, m
         near the boundary of the feasible set can end below it: measured at ``N = 125``), and
         keep the start as the best point so far.  For a start known to be a certificate (e.g.
         of (16), :meth:`~.dwell.FrozenDwellTest.seed`).
+    block_jacobi : bool
+        Precondition the conjugate gradients by the node blocks of the Hessian
+        (:meth:`_Barrier.preconditioner`).  Measured on the Geromel-Colaneri graph at ``C = 4``
+        from a cold start: at ``N = 125`` (``n = 260``) ``delta = 0.30`` is certified in 112 s
+        with margin 3.9e-4 (2.8e-5 in 317 s without) and 0.34, 0.37 are certified (0.34 was
+        undecided after 120 Newton steps without); at ``N = 15`` -0.93 is certified in 47 steps
+        (undecided after 120 without).
     verbose : bool
         Print one line per Newton step.
 
@@ -342,7 +376,7 @@ def solve_graph(conditions, K: int, n: int, starts=None, target: float = 1e-6, m
             status = "stalled"
             break
         g, gt = bar.gradient(invs, mu)
-        d, dt = _cg(bar, invs, mu, g, gt, cg_iters)
+        d, dt = _cg(bar, invs, mu, g, gt, cg_iters, block_jacobi=block_jacobi)
         slope = _dot(g, d, gt, dt)
         if slope >= 0:  # CG gave no descent direction: projected steepest descent
             d, dt = bar.project(-np.asarray(g)), -gt
