@@ -645,9 +645,10 @@ def test_default_graphs_name_the_cycles_form():
 
 
 def test_the_path_phase_extends_the_chain_pieces_for_a_constant_delta(tmp_path):
-    """N = 8, C = 4, gc, h_min 1e-3: the chain pieces stop at -0.9001 / +0.4501; the path phase of
-    the same graph (interpolated frozen certificates, constant delta) continues both sides to where
-    the frozen gc test stops, short of the law's destabilising cycles."""
+    """N = 8, C = 4, gc, h_min 1e-3: the path phase of the gc graph (interpolated frozen certificates,
+    constant delta) replaces its chain pieces and continues both sides from the pieces of (16) to
+    where the frozen gc test stops, short of the law's destabilising cycles; a path of another graph
+    follows the gc pieces."""
     with pytest.raises(ValueError, match="path must be None or one of"):
         dwell_row(loop_polytope(8, 4.0, gain_at="input"), 4.0, 8, form="gc", path="auto")
     out = tmp_path / "path.json"
@@ -659,8 +660,11 @@ def test_the_path_phase_extends_the_chain_pieces_for_a_constant_delta(tmp_path):
     modes = loop_polytope(8, 4.0, gain_at="input")
     for side, sign in (("min", -1), ("max", 1)):
         *before, path = row[f"phases_{side}"]
+        assert [ph["graph"] for ph in before] == ["quadratic"]
         assert path["kind"] == "path" and path["graph"] == "gc" and path["pieces"] >= 3
         assert sign * path["bound"] > sign * before[-1]["bound"] + 0.002 and path["bound"] == row[f"delta_{side}"]
         assert "frozen test" in path["stop"] and path["segments"] >= path["pieces"]
         assert sign * row[f"delta_{side}"] < sign * row[f"unstable_{side}"]
         assert not dwell_worst_sequence(modes, row[f"delta_{side}"], 8).destabilising
+    row = dwell_row(modes, 4.0, 8, form="gc", h_min=1e-3, budget=15.0, path="runs")
+    assert [(ph["graph"], ph.get("kind")) for ph in row["phases_max"]] == [("gc", None), ("runs", "path")]

@@ -335,6 +335,14 @@ def path_interval(test: FrozenDwellTest, side: float, limit: float, certified: f
     edges = test.graphs[-1].edges
     r = test(side * certified, starts=seed, deadline=deadline)
     solves, pieces, margins, segments = 1, [], [], 0
+    if r.certified and seed is not None:
+        # from a seed (e.g. a certificate of (16)) the solve ends far from where the next, warm-started
+        # solves go, and the two do not interpolate (N = 8, -0.9001: no segment passes); solved once
+        # more from its own certificate, the start interpolates with its neighbours
+        again = test(side * certified, deadline=deadline)
+        solves += 1
+        if again.certified:
+            r = again
     covered, frozen = certified, certified
     if not r.certified:
         return PathCover(side * covered, side * frozen, [], solves, time.perf_counter() - start,

@@ -163,7 +163,9 @@ def dwell_row(modes, C: float, dwell: int, form: str = "auto", margin: float = D
 
     ``path``: a graph form (:data:`~.dwell.FORMS`); after the graph phases, a phase of
     :func:`~.constpath.path_interval` with that graph (constant ``delta`` only, module docstring)
-    continues each side within what is left of its ``budget``.
+    continues each side within what is left of its ``budget``.  It replaces the pieces of the same
+    graph (``form="gc"``, ``path="gc"``: the pieces of (16), then the path), and starts from the
+    last gc certificate, else from the outermost certificate of (16).
     """
     dwell = check_int(dwell, "dwell", minimum=1)
     tol = check_positive(tol, "tol")
@@ -176,7 +178,9 @@ def dwell_row(modes, C: float, dwell: int, form: str = "auto", margin: float = D
     if not (lo <= 0.0 <= hi):
         raise ValueError(f"certified must be an interval (delta_min, delta_max) containing 0, got {certified!r}")
     row["certified_min"], row["certified_max"] = lo, hi
-    graphs = FrozenDwellTest(modes, dwell, form=form, margin=margin).graphs
+    # the path of a graph supersedes that graph's pieces (at N = 125 its failing frozen solves, minutes
+    # each, spent a side's budget before the path began)
+    graphs = [g for g in FrozenDwellTest(modes, dwell, form=form, margin=margin).graphs if g.form != path]
     solves = 0
     for side, key in ((1.0, "max"), (-1.0, "min")):
         limit = abs(limits[1 if side > 0 else 0])
@@ -215,7 +219,10 @@ def dwell_row(modes, C: float, dwell: int, form: str = "auto", margin: float = D
             test = tests.get(path) or FrozenDwellTest(modes, dwell, margin=margin,
                                                       graphs=default_graphs(dwell, modes.n, path))
             gc = tests["gc"].last.get("gc") if "gc" in tests and path != "gc" else None
-            first = None if gc is None else [gc[0]] * (test.graphs[0].K - 1) + [gc[1]]  # gc: every graph
+            if gc is not None:
+                first = [gc[0]] * (test.graphs[0].K - 1) + [gc[1]]  # a gc certificate is one of every graph
+            else:  # the outermost certificate of (16), unless a graph phase used it
+                first = None if seed is None else test.seed(seed)
             r = path_interval(test, side, limit, covered, budget=left, progress=progress, seed=first)
             covered, frozen = max(covered, abs(r.bound)), max(frozen, abs(r.frozen_bound))
             solves += r.solves
