@@ -20,7 +20,7 @@ from repswitch.robustness.dwell import (FrozenDwellTest, TimeVaryingDwellTest, _
                                         runs_graph)
 from repswitch.robustness.falsify import dwell_falsification_bound, dwell_worst_sequence
 from repswitch.robustness.graphip import INTERIOR_MAX_UNKNOWNS, interior_fits, solve_graph_interior
-from repswitch.robustness.graphlmi import GraphSolution, solve_graph
+from repswitch.robustness.graphlmi import NEAR, GraphSolution, solve_graph
 from repswitch.robustness.kyp import MultiplierTest
 from repswitch.robustness.lazygraph import edge_margins, solve_lazy
 from repswitch.robustness.refute import dual_bound
@@ -487,6 +487,20 @@ def test_block_jacobi_preconditioner_certifies_near_the_gc_boundary(input15):
     Ps = [test.scaling.T @ P @ test.scaling for P in with_.P]
     assert eig_margin(Ps, rebuilt_conditions(gc_graph(15), input15, delta)) > 1e-7
     assert with_.margin > 1e-7 and without.margin < 0
+
+
+def test_a_continuation_starts_the_barrier_just_below_the_last_margin(input15):
+    # the certificate of -0.92 violates the gc conditions of -0.921 (margin about -5e-5): started just
+    # below that margin (warm) the solve certifies -0.921 in a few Newton steps, from one unit below
+    # (the path from far inside) in several times more; both re-checked
+    test = FrozenDwellTest(input15, 15, form="gc")
+    a = [test(d) for d in (-0.90, -0.91, -0.92)][-1]
+    conds = test.conditions(-0.921, gc_graph(15))
+    assert -NEAR < recheck(a.P, conds) < 0
+    near = solve_graph(conds, 2, test.modes.n, starts=a.P, target=1e-9, polish=6, warm=True)
+    far = solve_graph(conds, 2, test.modes.n, starts=a.P, target=1e-9, polish=6)
+    assert recheck(near.P, conds) >= 1e-9 and recheck(far.P, conds) >= 1e-9
+    assert 3 * near.iterations < far.iterations
 
 
 def test_block_jacobi_preconditioner_inverts_a_majorant_of_the_node_blocks():

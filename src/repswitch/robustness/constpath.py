@@ -336,10 +336,10 @@ def path_interval(test: FrozenDwellTest, side: float, limit: float, certified: f
     r = test(side * certified, starts=seed, deadline=deadline)
     solves, pieces, margins, segments = 1, [], [], 0
     if r.certified and seed is not None:
-        # from a seed (e.g. a certificate of (16)) the solve ends far from where the next, warm-started
-        # solves go, and the two do not interpolate (N = 8, -0.9001: no segment passes); solved once
-        # more from its own certificate, the start interpolates with its neighbours
-        again = test(side * certified, deadline=deadline)
+        # from a seed (e.g. a certificate of (16)) the solve stays near the seed, and the next one does
+        # not interpolate with it (N = 8, -0.9001: no segment passes); solved once more from its own
+        # certificate along the barrier's path from far inside, the start interpolates with its neighbours
+        again = test(side * certified, deadline=deadline, near=False)
         solves += 1
         if again.certified:
             r = again

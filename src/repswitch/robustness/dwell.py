@@ -364,7 +364,8 @@ class FrozenDwellTest:
     scale : bool
         Work in the coordinates of the nominal loop's Lyapunov scaling.
     warm_start : bool
-        Start each solve from the last certificate of the same graph (continuations in ``delta``).
+        Start each solve from the last certificate of the same graph (continuations in ``delta``),
+        with the barrier just below its margin there (``warm`` of :func:`~.graphlmi.solve_graph`).
     max_newton : int
         Newton steps of the barrier solver (:func:`~.graphlmi.solve_graph`).
     polish : int
@@ -426,7 +427,8 @@ class FrozenDwellTest:
             Po, Pc = sol.P
         return [Po] * (graph.K - 1) + [Pc]  # every node but the last (inside a long closed run) is open
 
-    def __call__(self, delta: float, starts=None, interior: bool = True, deadline: float | None = None) -> DwellResult:
+    def __call__(self, delta: float, starts=None, interior: bool = True, deadline: float | None = None,
+                 near: bool = True) -> DwellResult:
         """Certify the dwell-constrained loop at the constant gain error ``delta``.
 
         ``starts``: node matrices of the first graph to start its solve from (in the test's
@@ -435,7 +437,8 @@ class FrozenDwellTest:
         (``warm`` of :func:`~.graphlmi.solve_graph`).  ``interior=False``: the barrier method
         only for this call (where the test's ``interior`` would try interior point).  ``deadline``: a
         ``time.perf_counter()`` value after which a lazy graph's constraint generation stops
-        (undecided, :func:`~.lazygraph.solve_lazy`)."""
+        (undecided, :func:`~.lazygraph.solve_lazy`).  ``near=False``: the barrier starts one unit
+        below the last certificate's margin instead of just below it (a solve that recentres)."""
         lo, hi = check_interval(delta, delta)
         start = time.perf_counter()
         mats = self.modes.at(lo)
@@ -459,9 +462,10 @@ class FrozenDwellTest:
                 result = self._verdict(sol, None, graph, (lo, hi), time.perf_counter() - start)
             else:
                 conds = [(e.source, pw.word(e.runs), e.target) for e in graph.edges]
+                continuing = near and starts is None and self.warm_start and graph.form in self.last
                 sol = solve_graph(conds, graph.K, self.modes.n, starts=first,
                                   target=self.margin, max_newton=self.max_newton, polish=self.polish,
-                                  warm=k == 0 and starts is not None)
+                                  warm=(k == 0 and starts is not None) or continuing)
                 result = self._verdict(sol, conds, graph, (lo, hi), time.perf_counter() - start)
             if (not result.certified and self.interior and interior and self.interior_failures < INTERIOR_FAILURES
                     and not graph.params.get("lazy") and interior_fits(graph.K, self.modes.n, len(conds))):

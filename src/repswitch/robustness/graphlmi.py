@@ -44,7 +44,11 @@ import scipy.optimize
 
 from .certificate import recheck
 
-__all__ = ["GraphSolution", "solve_graph", "scalar_weights"]
+__all__ = ["GraphSolution", "solve_graph", "scalar_weights", "NEAR"]
+
+#: A ``warm`` start violating its conditions by less than this normalised margin starts the
+#: barrier just below that margin instead of one unit below (a continuation's last certificate).
+NEAR = 1e-2
 
 
 @dataclass
@@ -312,7 +316,11 @@ def solve_graph(conditions, K: int, n: int, starts=None, target: float = 1e-6, m
         dimension) instead of ``t = t0 - 1`` (a path from far inside, which from a certificate
         near the boundary of the feasible set can end below it: measured at ``N = 125``), and
         keep the start as the best point so far.  For a start known to be a certificate (e.g.
-        of (16), :meth:`~.dwell.FrozenDwellTest.seed`).
+        of (16), :meth:`~.dwell.FrozenDwellTest.seed`).  If they violate the conditions by less
+        than :data:`NEAR` (margin ``t0 <= 0``, e.g. the last certificate of a continuation at the
+        next ``delta``), start at ``t = 3 t0`` with the barrier parameter at the scale ``2 |t0|``:
+        measured at ``N = 125``, ``C = 4``, gc graph, steps of 0.001 from 0.3688, 25 to 50 s a
+        step instead of about 140 s; at ``N = 15`` about 8 Newton steps instead of 36.
     block_jacobi : bool
         Precondition the conjugate gradients by the node blocks of the Hessian
         (:meth:`_Barrier.preconditioner`).  Measured on the Geromel-Colaneri graph at ``C = 4``
@@ -366,6 +374,9 @@ def solve_graph(conditions, K: int, n: int, starts=None, target: float = 1e-6, m
         t = 0.5 * t0
         mu = 0.5 * t0 / (n_cones * n)
         best_margin = bar.margin(Ps)
+    elif warm and t0 > -NEAR:  # nearly one (the last certificate of a continuation): just below its margin
+        t = 3.0 * t0 if t0 < 0 else -1e-9
+        mu = (t0 - t) / (n_cones * n)
     else:
         t = min(t0 - 1.0, 0.5)
         mu = max(1.0, abs(t)) / (n_cones * n)  # starts normalised to mean eigenvalue 1: unit scale
