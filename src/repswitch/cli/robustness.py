@@ -171,7 +171,7 @@ def register(sub) -> None:
     d.add_argument("--dwell-path", choices=FORMS, default=None,
                    help="then extend each side by intervals between frozen certificates of this graph with "
                         "interpolated matrices, instead of that graph's pieces (constant delta only; at N = 15 "
-                        "gc: about a minute in all, cycles: about 20 s per 0.001)")
+                        "gc: one to two minutes in all, cycles: about 20 s per 0.001)")
     d.add_argument("--h-min", type=float, default=1e-4,
                    help="smallest half-width of a certified piece of delta, in (0, 0.1] (default 1e-4; larger: "
                         "faster, stops further from the boundary)")
