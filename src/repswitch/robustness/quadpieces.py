@@ -19,8 +19,10 @@ side goes from -0.6325 (one ``P`` on ``[delta, 0]``) to -0.9306 in 14 s (pieces 
 ``1e-5``; 13 pieces of the input realisation, 9 of the output one), where the Geromel-Colaneri
 dwell pieces of :mod:`.dwell` need 15 minutes by interior point to go on to -0.9356; at ``N =
 125`` from -0.511 to -0.894 in 4 minutes (pieces down to ``1e-3``; -0.866 at the map's margin
-``1e-6`` instead of a row's ``1e-9``), where the frozen graph problems of order 260 then extend
-nothing in seven minutes (and nothing on the upper side in eleven).  Interior point on (16)
+``1e-6`` instead of a row's ``1e-9``), where the frozen graph problems of order 260 then extended
+nothing in seven minutes (and nothing on the upper side in eleven) until the barrier method of
+:mod:`.graphlmi` was preconditioned; the gc path of :mod:`.constpath` now takes the upper side
+to +0.381 in 16 minutes.  Interior point on (16)
 itself finds no ``P`` on ``[-0.936, -0.934]`` at ``N = 15`` (best margin ``-1.5e-6``): the
 pieces stop where (16) does.  On the upper side the loop has no common quadratic Lyapunov
 function near the destabilising bounds (``N = 15``: arbitrary switching is destabilised at
