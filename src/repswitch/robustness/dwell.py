@@ -140,7 +140,8 @@ from .lazygraph import solve_lazy
 from .polytope import AffineModes, check_interval
 
 __all__ = ["FORMS", "SEQUENCES", "DWELL_MARGIN", "INTERIOR_FAILURES", "INTERIOR_HALF_WIDTH", "Edge", "DwellGraph",
-           "DwellResult", "gc_graph", "runs_graph", "cycles_graph", "clock_graph", "default_graphs", "rounding_floor",
+           "DwellResult", "gc_graph", "runs_graph", "cycles_graph", "clock_graph", "default_graphs", "gc_nodes",
+           "rounding_floor",
            "FrozenDwellTest", "piece_margin", "TimeVaryingDwellTest", "constant_interval", "ConstantInterval"]
 
 FORMS = ("gc", "runs", "cycles")
@@ -295,6 +296,16 @@ def default_graphs(dwell: int, n: int, form: str = "auto") -> tuple:
     return tuple(build[f](dwell) for f in forms[form])
 
 
+def gc_nodes(P, graph: DwellGraph) -> list:
+    """A Geromel-Colaneri certificate ``(P_o, P_c)`` as node matrices of ``graph`` (any form).
+
+    Every node but the last (inside a long closed run) is an open node, so ``P_o`` there and
+    ``P_c`` at the last one satisfy every condition of the runs and cycles graphs (module docstring).
+    """
+    Po, Pc = P
+    return [Po] * (graph.K - 1) + [Pc]
+
+
 @dataclass
 class DwellResult(LyapunovResult):
     """A :class:`~.certificate.LyapunovResult` that also names the graph of its certificate."""
@@ -425,7 +436,7 @@ class FrozenDwellTest:
             sol = solve_graph([(e.source, pw.word(e.runs), e.target) for e in gc_graph(self.dwell).edges], 2,
                               self.modes.n, target=self.margin, max_newton=self.max_newton)
             Po, Pc = sol.P
-        return [Po] * (graph.K - 1) + [Pc]  # every node but the last (inside a long closed run) is open
+        return gc_nodes((Po, Pc), graph)
 
     def __call__(self, delta: float, starts=None, interior: bool = True, deadline: float | None = None,
                  near: bool = True) -> DwellResult:

@@ -42,7 +42,8 @@ from .._validate import check_int, check_positive
 from ..plants import GAIN_AT
 from .certificate import DEFAULT_MARGIN
 from .constpath import path_interval
-from .dwell import DWELL_MARGIN, FORMS, FrozenDwellTest, TimeVaryingDwellTest, constant_interval, default_graphs
+from .dwell import (DWELL_MARGIN, FORMS, FrozenDwellTest, TimeVaryingDwellTest, constant_interval, default_graphs,
+                    gc_nodes)
 from .falsify import dwell_falsification_bound
 from .kyp import MultiplierTest
 from .polytope import loop_polytope
@@ -220,7 +221,7 @@ def dwell_row(modes, C: float, dwell: int, form: str = "auto", margin: float = D
                                                       graphs=default_graphs(dwell, modes.n, path))
             gc = tests["gc"].last.get("gc") if "gc" in tests and path != "gc" else None
             if gc is not None:
-                first = [gc[0]] * (test.graphs[0].K - 1) + [gc[1]]  # a gc certificate is one of every graph
+                first = gc_nodes(gc, test.graphs[0])  # a gc certificate is one of every graph
             else:  # the outermost certificate of (16), unless a graph phase used it
                 first = None if seed is None else test.seed(seed)
             r = path_interval(test, side, limit, covered, budget=left, progress=progress, seed=first)
