@@ -3,7 +3,8 @@
 * :mod:`.polytope` — ``A_i(delta) = A_i0 + delta A_id``, vertices, Lyapunov state scaling;
 * :mod:`.conditions` — the inequalities of the quadratic test (16) and of the switched
   (mode-dependent) test of Daafouz, Riedinger and Iung (2002);
-* :mod:`.certificate` — verdicts and the independent ``eigvalsh`` re-check;
+* :mod:`.certificate` — verdicts and the independent ``eigvalsh`` re-check (:mod:`.extended`:
+  the same with the conditions formed in ``longdouble``, for margins within double's floor);
 * :mod:`.kyp` — the quadratic test (16) by a full-block multiplier on the frequency response
   and a KYP Riccati certificate (10 unknowns at any ``N``: the default, and the one that
   reaches ``N = 125``);

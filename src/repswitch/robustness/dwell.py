@@ -119,8 +119,11 @@ output one.
 Every certificate is re-checked by :func:`~repswitch.robustness.certificate.recheck`
 (``eigvalsh``) on the conditions rebuilt from the mode matrices, and accepted only above
 ``max(margin, MIN_MARGIN, rounding floor)``, the floor being ``4 n eps (||P_i|| + ||M||^2 ||P_j||)``
-relative to the mean eigenvalue; the matched outer bounds (admissible destabilising cycles)
-are in :mod:`.falsify`.
+relative to the mean eigenvalue.  A margin within that floor is re-checked once more with the
+conditions formed in ``longdouble`` (:mod:`.extended`, a floor about 2000 times smaller that also
+bounds the words' own rounding): at ``N = 125``, ``C = 4``, ``delta = -0.8936`` (gc graph, seeded by
+(16)) the margin 7.05e-8 lies under the double floor 2.4e-7 and above the extended one, 1.1e-10.
+The matched outer bounds (admissible destabilising cycles) are in :mod:`.falsify`.
 """
 from __future__ import annotations
 
@@ -134,6 +137,7 @@ from .._validate import check_int, check_positive
 from ..closedloop import spectral_radius
 from .certificate import (CERTIFIED, INCONCLUSIVE, MIN_MARGIN, NOT_CERTIFIED, SPECTRAL_TOL, LyapunovResult,
                           check_margin, prepared_modes, recheck)
+from .extended import GAIN, extended_margin
 from .graphip import interior_fits, solve_graph_interior
 from .graphlmi import solve_graph
 from .lazygraph import solve_lazy
@@ -477,11 +481,11 @@ class FrozenDwellTest:
                 sol = solve_graph(conds, graph.K, self.modes.n, starts=first,
                                   target=self.margin, max_newton=self.max_newton, polish=self.polish,
                                   warm=(k == 0 and starts is not None) or continuing)
-                result = self._verdict(sol, conds, graph, (lo, hi), time.perf_counter() - start)
+                result = self._verdict(sol, conds, graph, (lo, hi), time.perf_counter() - start, mats=mats)
             if (not result.certified and self.interior and interior and self.interior_failures < INTERIOR_FAILURES
                     and not graph.params.get("lazy") and interior_fits(graph.K, self.modes.n, len(conds))):
                 ip = self._verdict(solve_graph_interior(conds, graph.K, self.modes.n), conds, graph, (lo, hi),
-                                   time.perf_counter() - start, "interior")
+                                   time.perf_counter() - start, "interior", mats=mats)
                 self.interior_failures = 0 if ip.certified else self.interior_failures + 1
                 if ip.certified or ip.verdict == NOT_CERTIFIED:
                     result = ip
@@ -503,20 +507,26 @@ class FrozenDwellTest:
         Pz = Sinv.T @ (0.5 * (P + P.T)) @ Sinv
         return [Pz] * self.graphs[0].K
 
-    def _verdict(self, sol, conds, graph, interval, seconds, method="barrier") -> DwellResult:
-        """``conds=None``: ``sol`` is a :class:`~.lazygraph.LazySolution`, checked on every edge."""
+    def _verdict(self, sol, conds, graph, interval, seconds, method="barrier", mats=None) -> DwellResult:
+        """``conds=None``: ``sol`` is a :class:`~.lazygraph.LazySolution`, checked on every edge.  A
+        margin within the double-precision floor is checked again with the conditions formed in
+        ``longdouble`` from the mode matrices ``mats`` (:func:`~.extended.extended_margin`)."""
+        check = "eigvalsh"
         if conds is None:
             checked, floor, conds, method = sol.margin, max(self.margin, MIN_MARGIN, sol.floor), graph.edges, "lazy"
         else:
             checked = recheck(sol.P, conds)
             floor = max(self.margin, MIN_MARGIN, rounding_floor(sol.P, conds))
+            if -floor < checked < floor and mats is not None and GAIN > 1.0:
+                checked, low = extended_margin(sol.P, mats, graph.edges)
+                floor, check = max(self.margin, MIN_MARGIN, low), "eigvalsh, conditions formed in longdouble"
         name = f"dwell-{graph.form}/{method}"
         if checked >= floor:
             if self.warm_start:
                 self.last[graph.form] = [np.array(P) for P in sol.P]
             return DwellResult(CERTIFIED, self.margin, sol.margin, checked, name, "optimal", list(sol.P), seconds,
                                interval, f"dwell certificate ({graph.form}, {len(conds)} conditions) re-checked "
-                               f"by eigvalsh: margin {checked:.3g} >= floor {floor:.2g}", sol.iterations,
+                               f"by {check}: margin {checked:.3g} >= floor {floor:.2g}", sol.iterations,
                                sol.dual_bound, signed_margin=checked, graph=graph)
         if sol.dual_bound < self.margin:
             return DwellResult(NOT_CERTIFIED, self.margin, sol.margin, checked, name, "infeasible", list(sol.P),
@@ -524,8 +534,8 @@ class FrozenDwellTest:
                                f"margin {self.margin:g} (bound {sol.dual_bound:.3g})", sol.iterations,
                                sol.dual_bound, signed_margin=min(checked, 0.0), graph=graph)
         return DwellResult(INCONCLUSIVE, self.margin, sol.margin, checked, name, sol.status, list(sol.P), seconds,
-                           interval, f"no certificate found (re-checked margin {checked:.3g} < floor {floor:.2g}, "
-                           f"{sol.status}): undecided", sol.iterations, sol.dual_bound,
+                           interval, f"no certificate found (re-checked by {check}: margin {checked:.3g} < floor "
+                           f"{floor:.2g}, {sol.status}): undecided", sol.iterations, sol.dual_bound,
                            signed_margin=min(checked, 0.0), graph=graph)
 
 
