@@ -123,3 +123,23 @@ def test_extended_words_equal_the_double_words():
     from repswitch.robustness.certificate import recheck
     margin, floor = extended_margin(Ps, mats, edges)
     assert abs(margin - recheck(Ps, conds)) <= rounding_floor(Ps, conds) + floor
+
+
+@needs_long
+def test_a_frozen_test_decides_within_doubles_floor_by_the_extended_check(monkeypatch):
+    """The double floor raised above every margin (as at N = 125): the frozen test then accepts a
+    gc certificate on the extended check alone, and still refuses what is not one."""
+    import repswitch.robustness.dwell as dwell
+    from repswitch.robustness import loop_polytope
+    from repswitch.robustness.certificate import CERTIFIED, recheck
+
+    modes = loop_polytope(15, 4.0, gain_at="input")
+    plain = dwell.FrozenDwellTest(modes, 15, form="gc")(0.3)
+    assert plain.verdict == CERTIFIED and "longdouble" not in plain.message
+    monkeypatch.setattr(dwell, "rounding_floor", lambda Ps, conds: 1.0)
+    test = dwell.FrozenDwellTest(modes, 15, form="gc")
+    r = test(0.3)
+    assert r.verdict == CERTIFIED and "formed in longdouble" in r.message
+    conds = test.conditions(0.3)
+    assert r.checked_margin == pytest.approx(recheck(r.P, conds), rel=1e-9)
+    assert test(0.48).verdict != CERTIFIED  # beyond what the gc graph certifies (test_dwell)
