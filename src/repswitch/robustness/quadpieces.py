@@ -26,7 +26,7 @@ to +0.381 in 16 minutes.  Interior point on (16)
 itself finds no ``P`` on ``[-0.936, -0.934]`` at ``N = 15`` (best margin ``-1.5e-6``): the
 pieces stop where (16) does.  On the upper side the loop has no common quadratic Lyapunov
 function near the destabilising bounds (``N = 15``: arbitrary switching is destabilised at
-+0.44) and the pieces add little (+0.3801 to +0.3818 at ``N = 15``, +0.3638 to +0.3688 at
++0.44) and the pieces add little (+0.3801 to +0.3818 at ``N = 15``, +0.3645 to +0.3670 at
 ``N = 125``).
 """
 from __future__ import annotations
