@@ -21,8 +21,8 @@ then adds, per condition (Higham, *Accuracy and Stability of Numerical Algorithm
 * rounding ``F`` to double, ``eps / 2 ||F||_F``, and ``eigvalsh``'s backward error ``4 n eps ||F||_2``,
 
 with ``gamma_n = n eps_ld / (1 - n eps_ld)``; the node matrices' own eigenvalues carry
-``4 n eps ||P_k||_2``.  Where ``longdouble`` is double (some platforms), nothing is gained and
-:func:`extended_margin` says so (``gain`` 1).
+``4 n eps ||P_k||_2``.  Where ``longdouble`` is double (some platforms), nothing is gained:
+:data:`GAIN` is then 1 and :class:`~.dwell.FrozenDwellTest` does not re-check.
 """
 from __future__ import annotations
 
