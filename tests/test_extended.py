@@ -8,6 +8,9 @@ from fractions import Fraction
 import numpy as np
 import pytest
 
+import repswitch.robustness.dwell as dwell
+from repswitch.robustness import loop_polytope
+from repswitch.robustness.certificate import CERTIFIED, recheck
 from repswitch.robustness.dwell import Edge, gc_graph, rounding_floor, _Powers
 from repswitch.robustness.extended import GAIN, extended_margin
 
@@ -120,7 +123,6 @@ def test_extended_words_equal_the_double_words():
     edges = list(gc_graph(4).edges)
     pw = _Powers(mats)
     conds = [(e.source, pw.word(e.runs), e.target) for e in edges]
-    from repswitch.robustness.certificate import recheck
     margin, floor = extended_margin(Ps, mats, edges)
     assert abs(margin - recheck(Ps, conds)) <= rounding_floor(Ps, conds) + floor
 
@@ -129,10 +131,6 @@ def test_extended_words_equal_the_double_words():
 def test_a_frozen_test_decides_within_doubles_floor_by_the_extended_check(monkeypatch):
     """The double floor raised above every margin (as at N = 125): the frozen test then accepts a
     gc certificate on the extended check alone, and still refuses what is not one."""
-    import repswitch.robustness.dwell as dwell
-    from repswitch.robustness import loop_polytope
-    from repswitch.robustness.certificate import CERTIFIED, recheck
-
     modes = loop_polytope(15, 4.0, gain_at="input")
     plain = dwell.FrozenDwellTest(modes, 15, form="gc")(0.3)
     assert plain.verdict == CERTIFIED and "longdouble" not in plain.message

@@ -28,15 +28,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from .graphlmi import _sym
+
 __all__ = ["LONG", "GAIN", "extended_margin"]
 
 #: The extended type used, and how many times smaller its unit roundoff is than double's.
 LONG = np.longdouble
 GAIN = float(np.finfo(float).eps / np.finfo(LONG).eps)
-
-
-def _sym(X):
-    return 0.5 * (X + X.T)
 
 
 class _LongWords:
