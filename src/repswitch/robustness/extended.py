@@ -75,7 +75,7 @@ class _LongWords:
 
 
 def extended_margin(Ps, mats, edges, dtype=LONG) -> tuple[float, float]:
-    """Normalised margin of a dwell certificate and its rounding floor, the conditions in ``longdouble``.
+    """Normalised margin of a dwell certificate and its rounding floor, the conditions formed in ``dtype``.
 
     Parameters
     ----------
@@ -93,7 +93,7 @@ def extended_margin(Ps, mats, edges, dtype=LONG) -> tuple[float, float]:
     -------
     margin : float
         ``min(min_k lambda_min(P_k), min_e lambda_min(F_e)) / s``, ``s`` the mean eigenvalue of
-        the ``P_k`` (as :func:`~.certificate.recheck`), ``F_e`` formed in ``longdouble``.
+        the ``P_k`` (as :func:`~.certificate.recheck`), ``F_e`` formed in ``dtype``.
     floor : float
         The largest bound of the module docstring over the nodes and conditions, on the same
         scale: a certificate is proved where ``margin`` exceeds it.  ``inf`` for non-finite input.
