@@ -11,8 +11,8 @@ import argparse
 import json
 import time
 
-from repswitch.breathing import recordings
-from repswitch.breathing_study import LABELS, SCHEMES, signals, study
+from repswitch.io.recordings import recordings
+from repswitch.studies.breathing import LABELS, SCHEMES, signals, study
 
 
 def main(argv=None) -> dict:

@@ -6,7 +6,7 @@ Prints tables and, on its last line, one JSON object with ``test_n15_s``, ``map_
 the ratios are what carries over to another machine, wall-clock figures depend on its load.
 
 * one quadratic test (16) at ``N = 15``, ``C = 4``, on the paper's interval: the multiplier /
-  KYP test (:class:`~repswitch.robustness.kyp.MultiplierTest`, the default backend), the
+  KYP test (:class:`~repswitch.robustness.quadratic.kyp.MultiplierTest`, the default backend), the
   first-order Lyapunov search and, with ``--reference``, interior point (cvxpy/Clarabel);
 * the Fig. 8 map over ``--gains`` by the paper's linear search (step 0.025) and by bisection to
   0.001, both with the default backend, for each realisation of the gain error;
@@ -15,25 +15,25 @@ the ratios are what carries over to another machine, wall-clock figures depend o
 * with ``--n125-map`` (at all 10 gains, bisection: 35 min serial and 19 min on 2 workers on
   2026-12-15, 27 min on 2 workers on 2026-12-18 with the same code; with the Popov guard, 16 min
   serial and 13 min on 2 workers on 2026-12-23, ratio 1.24, ``data/lmi_map_n125.json``; choose ``--n125-gains``), the Fig. 8 map at ``N = 125``
-  for both realisations by the serial :func:`~repswitch.robustness.region.gain_map`, with the
+  for both realisations by the serial :func:`~repswitch.robustness.maps.region.gain_map`, with the
   bisection and with the ``screened`` search (the multiplier programme alone first, one Riccati
-  certificate per leg: :mod:`repswitch.robustness.search`), and by the latter as tasks
-  (:mod:`repswitch.robustness.distributed`) on local clusters of ``--n125-workers`` processes, the
+  certificate per leg: :mod:`repswitch.robustness.maps.search`), and by the latter as tasks
+  (:mod:`repswitch.robustness.maps.distributed`) on local clusters of ``--n125-workers`` processes, the
   rows checked identical, the speed-ups measured in this process, and the expected wall time on 64
   cores from the measured cost of every task (sum of the task times / 64, bounded below by the
   longest chain of one gain's legs);
 * one dwell-time test (issue 12: the signals of the switching law, closed runs of at least ``N``
-  samples, constant ``delta``, :class:`~repswitch.robustness.dwell.FrozenDwellTest`) at ``N = 15``
+  samples, constant ``delta``, :class:`~repswitch.robustness.dwell.lyapunov.FrozenDwellTest`) at ``N = 15``
   and ``N = 125``, ``C = 4``, and the destabilising bound under the same constraint
-  (:func:`~repswitch.robustness.falsify.dwell_falsification_bound`), side by side; and one frozen
+  (:func:`~repswitch.robustness.bounds.falsify.dwell_falsification_bound`), side by side; and one frozen
   problem at ``N = 15`` where the barrier method stops, solved again by interior point
-  (``FrozenDwellTest(interior=True)``, :mod:`repswitch.robustness.graphip`), with the time ratio;
+  (``FrozenDwellTest(interior=True)``, :mod:`repswitch.robustness.dwell.interior`), with the time ratio;
   and the lower side at ``N = 15`` beyond the quadratic interval, by Geromel-Colaneri dwell pieces
-  and by pieces of (16) (:mod:`repswitch.robustness.quadpieces`): bound reached and time ratio
+  and by pieces of (16) (:mod:`repswitch.robustness.dwell.continuation`): bound reached and time ratio
   (2026-12-18: -0.8925 in 54 s against -0.9200 in 5 s);
 * with ``--popov`` (the default), the ``N = 125`` map legs at ``--popov-gains`` (input) with every
   Riccati equation solved and with those the multiplier's Popov function shows unsolvable
-  skipped (:meth:`~repswitch.robustness.kyp.MultiplierTest._popov_violated`): rows compared,
+  skipped (:meth:`~repswitch.robustness.quadratic.kyp.MultiplierTest._popov_violated`): rows compared,
   time ratio (2026-12-23, ``C = 4``: 80 s against 38 s, ratio 2.1, rows identical).
 """
 from __future__ import annotations
@@ -50,14 +50,14 @@ import time  # noqa: E402
 import tracemalloc  # noqa: E402
 
 from repswitch.robustness import FirstOrderTest, LMITest, loop_polytope  # noqa: E402
-from repswitch.robustness import kyp  # noqa: E402
-from repswitch.robustness.kyp import MultiplierTest  # noqa: E402
-from repswitch.robustness.dwell import FrozenDwellTest, constant_interval  # noqa: E402
-from repswitch.robustness.dwellmap import quadratic_sides, quadratic_tests  # noqa: E402
-from repswitch.robustness.falsify import dwell_falsification_bound  # noqa: E402
-from repswitch.robustness import distributed  # noqa: E402
-from repswitch.robustness.quadpieces import quadratic_pieces  # noqa: E402
-from repswitch.robustness.region import gain_map  # noqa: E402
+from repswitch.robustness.quadratic import kyp
+from repswitch.robustness.quadratic.kyp import MultiplierTest  # noqa: E402
+from repswitch.robustness.dwell.lyapunov import FrozenDwellTest, constant_interval  # noqa: E402
+from repswitch.robustness.maps.dwell import quadratic_sides, quadratic_tests  # noqa: E402
+from repswitch.robustness.bounds.falsify import dwell_falsification_bound  # noqa: E402
+from repswitch.robustness.maps import distributed
+from repswitch.robustness.dwell.continuation import quadratic_pieces  # noqa: E402
+from repswitch.robustness.maps.region import gain_map  # noqa: E402
 
 PAPER = (-0.325, 0.3)
 
@@ -273,7 +273,7 @@ def dwell_pieces(out):
 
 def popov_guard(out, gains):
     """The N = 125 map legs at ``gains`` (input) with and without the Popov guard of the multiplier
-    test (:meth:`~repswitch.robustness.kyp.MultiplierTest._popov_violated`; ``POPOV_RTOL = inf``
+    test (:meth:`~repswitch.robustness.quadratic.kyp.MultiplierTest._popov_violated`; ``POPOV_RTOL = inf``
     turns it off): bounds compared, time ratio."""
     print(f"== N = 125, gains {', '.join(f'{g:g}' for g in gains)}, delta at the plant input, bisection: "
           "Riccati equations the Popov function shows unsolvable skipped or solved")

@@ -1,8 +1,8 @@
 """Benchmark: the hot spots of ``make reproduce`` (issue 13), old and new path in the same process.
 
-* the per-mode spectral intervals (:func:`repswitch.robustness.spectral.mode_intervals`) of
+* the per-mode spectral intervals (:func:`repswitch.robustness.bounds.spectral.mode_intervals`) of
   notebook 09's frozen predictive loops (the ``rls+memory`` predictor trained on each recording,
-  as :func:`repswitch.breathing_study.frozen_certificate` does) and of notebook 06's gain maps
+  as :func:`repswitch.studies.breathing.frozen_certificate` does) and of notebook 06's gain maps
   (``N = 15``, ``C = 1 ... 10``, both realisations), scanned at every grid point (``stride=1``,
   the old path) and strided (the default), with the results compared for exact equality;
 * the quantisation of :func:`repswitch.loop.close_loop`, ``np.round(y / q) * q`` (old) against
@@ -23,16 +23,16 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
-from repswitch.breathing import recordings  # noqa: E402
-from repswitch.breathing_study import NOISE_STD, PIXEL_SIZE, signals  # noqa: E402
+from repswitch.io.recordings import recordings  # noqa: E402
+from repswitch.studies.breathing import NOISE_STD, PIXEL_SIZE, signals  # noqa: E402
 from repswitch.design import as_design  # noqa: E402
-from repswitch.eventswitch import EventSwitch  # noqa: E402
+from repswitch.predictive.eventswitch import EventSwitch  # noqa: E402
 from repswitch.plants import endoscope_axis  # noqa: E402
-from repswitch.prediction import make_predictor  # noqa: E402
-from repswitch.predictive import PredictiveController, simulate_predictive  # noqa: E402
-from repswitch.predictive_loop import predictive_polytope  # noqa: E402
+from repswitch.predictive.predictors import make_predictor  # noqa: E402
+from repswitch.predictive.controller import PredictiveController, simulate_predictive  # noqa: E402
+from repswitch.predictive.closedloop import predictive_polytope  # noqa: E402
 from repswitch.robustness.polytope import loop_polytope  # noqa: E402
-from repswitch.robustness.spectral import mode_intervals  # noqa: E402
+from repswitch.robustness.bounds.spectral import mode_intervals  # noqa: E402
 
 
 def frozen_loops(paths, Ts: float = 0.04, C: float = 4.0) -> dict:

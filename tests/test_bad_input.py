@@ -17,19 +17,19 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from repswitch.breathing import load_breathing, recordings
+from repswitch.io.recordings import load_breathing, recordings
 from repswitch.cli import main
-from repswitch.eventswitch import EventSwitch
+from repswitch.predictive.eventswitch import EventSwitch
 from repswitch.filters import ZeroPhaseFIR, paper_q
 from repswitch.plants import DiscretePlant, endoscope_axis
 from repswitch.prc import RepetitiveController
-from repswitch.prediction import make_predictor
+from repswitch.predictive.predictors import make_predictor
 from repswitch.replay import estimate_period, replay, resample
-from repswitch.robustness.budget import check_budget
+from repswitch.cli.budget import check_budget
 from repswitch.robustness.polytope import loop_polytope
 from repswitch.schemes import simulate_signals
 from repswitch.switching import SwitchingLaw
-from repswitch.traces import data_dir
+from repswitch.io.traces import data_dir
 
 DATA = data_dir()
 NOTEBOOKS = Path(__file__).resolve().parents[1] / "notebooks"

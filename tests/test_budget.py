@@ -1,9 +1,9 @@
-"""Issue 10, item 7: a robustness request is sized before any work (repswitch.robustness.budget)."""
+"""Issue 10, item 7: a robustness request is sized before any work (repswitch.cli.budget)."""
 from __future__ import annotations
 
 import pytest
 
-from repswitch.robustness.budget import (COSTS, MAX_SECONDS, check_budget, endoscope_loop_states, estimate,
+from repswitch.cli.budget import (COSTS, MAX_SECONDS, check_budget, endoscope_loop_states, estimate,
                                          max_bytes)
 from repswitch.robustness.polytope import loop_polytope
 

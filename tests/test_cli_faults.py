@@ -12,8 +12,8 @@ import pytest
 
 import repswitch.cli.simulate as cli_simulate
 from repswitch.cli import main
-from repswitch.output import atomic_open, check_output_path, dumps, write_json
-from repswitch.traces import data_dir
+from repswitch.io.output import atomic_open, check_output_path, dumps, write_json
+from repswitch.io.traces import data_dir
 
 DATA = data_dir()
 TRACE = "open_loop_human"
@@ -156,7 +156,7 @@ def test_a_failed_write_leaves_the_old_file_and_no_temporary(monkeypatch, work, 
         def __exit__(self, *exc):
             return self.fh.__exit__(*exc)
 
-    monkeypatch.setattr("repswitch.output.os.fdopen", lambda *a, **k: Full(real_fdopen(*a, **k)))
+    monkeypatch.setattr("repswitch.io.output.os.fdopen", lambda *a, **k: Full(real_fdopen(*a, **k)))
     with pytest.raises(SystemExit) as exc:
         main(["simulate", "--out", str(out)])
     assert exc.value.code == 2
@@ -192,7 +192,7 @@ def test_check_output_path_accepts_a_new_file(tmp_path):
 
 
 def test_workers_without_dask_say_how_to_install(monkeypatch, work, capsys):
-    from repswitch.robustness import distributed
+    from repswitch.robustness.maps import distributed
 
     def missing():
         raise ImportError(f"Dask is not installed; {distributed.INSTALL_HINT}")

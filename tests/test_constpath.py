@@ -13,9 +13,9 @@ import scipy.linalg
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from repswitch.robustness.constpath import (_Derivatives, _Tables, cover_segment, path_interval,
+from repswitch.robustness.dwell.path import (_Derivatives, _Tables, cover_segment, path_interval,
                                             segment_margins)
-from repswitch.robustness.dwell import Edge, FrozenDwellTest, _low_rank, gc_graph, piece_margin
+from repswitch.robustness.dwell.lyapunov import Edge, FrozenDwellTest, _low_rank, gc_graph, piece_margin
 from repswitch.robustness.polytope import AffineModes, loop_polytope
 
 EDGES = (Edge(0, ((0, 1),), 0), Edge(0, ((0, 2), (1, 3)), 1), Edge(1, ((1, 3),), 0), Edge(1, ((1, 1),), 1))

@@ -24,7 +24,7 @@ from repswitch.plants import DiscretePlant, endoscope_axis
 from repswitch.prc import RepetitiveController
 from repswitch.replay import replay
 from repswitch.robustness.polytope import loop_polytope
-from repswitch.robustness.region import gain_map, make_test, search_limits
+from repswitch.robustness.maps.region import gain_map, make_test, search_limits
 from repswitch.scenarios import get_scenario
 from repswitch.schemes import CSV_COLUMNS, SchemeController, simulate, simulate_signals
 from repswitch.switching import FixedMode, SwitchingLaw, default_sigma

@@ -1,11 +1,11 @@
 """The users of the design and of the shared helpers run the code they replace, bit for bit (issue 11).
 
-* :func:`repswitch.breathing_study.build_controller` builds the paper's schemes from a
+* :func:`repswitch.studies.breathing.build_controller` builds the paper's schemes from a
   :class:`~repswitch.design.ControllerDesign` (its default threshold, the former ``default_sigma``);
-* :func:`repswitch.predictive_loop.predictive_polytope` is :func:`~repswitch.robustness.polytope.affine_modes`
+* :func:`repswitch.predictive.closedloop.predictive_polytope` is :func:`~repswitch.robustness.polytope.affine_modes`
   of the frozen loops;
 * the falsification's growth is :func:`repswitch.closedloop.spectral_radius` of the cycle;
-* :class:`~repswitch.predictive.PredictiveController` and :class:`~repswitch.predictive.PredictiveBatch`
+* :class:`~repswitch.predictive.controller.PredictiveController` and :class:`~repswitch.predictive.controller.PredictiveBatch`
   step through one function, with the switch held or free, before and after the activation;
 * the stored measurement of notebook 08 loads from ``data/`` (or ``REPSWITCH_DATA``, or a given
   folder), checked against the ``MANIFEST``.
@@ -16,20 +16,20 @@ import shutil
 import numpy as np
 import pytest
 
-from repswitch.breathing_study import build_controller
+from repswitch.studies.breathing import build_controller
 from repswitch.closedloop import spectral_radius
 from repswitch.design import ControllerDesign
-from repswitch.eventswitch import EventSwitch
+from repswitch.predictive.eventswitch import EventSwitch
 from repswitch.loop import close_loop, close_loop_batch
 from repswitch.plants import endoscope_axis
 from repswitch.prc import RepetitiveController
-from repswitch.prediction import make_predictor
-from repswitch.predictive import PredictiveBatch, PredictiveController
-from repswitch.predictive_loop import frozen_modes, predictive_loop, predictive_polytope
-from repswitch.robustness.falsify import dwell_worst_sequence, worst_sequence
+from repswitch.predictive.predictors import make_predictor
+from repswitch.predictive.controller import PredictiveBatch, PredictiveController
+from repswitch.predictive.closedloop import frozen_modes, predictive_loop, predictive_polytope
+from repswitch.robustness.bounds.falsify import dwell_worst_sequence, worst_sequence
 from repswitch.robustness.polytope import AffineModes
 from repswitch.switching import FixedMode, SwitchingLaw, default_sigma
-from repswitch.traces import MEASUREMENT_KEYS, data_dir, load_measurement
+from repswitch.io.traces import MEASUREMENT_KEYS, data_dir, load_measurement
 
 MODEL = endoscope_axis()
 
@@ -156,7 +156,7 @@ def test_a_users_measurement_without_its_keys_is_refused(tmp_path):
 
 def test_replay_predictive_runs_the_design_it_is_given():
     # the loose arguments build a PredictiveDesign; giving that design runs the same loop, bit for bit
-    from repswitch.predictive_design import PredictiveDesign
+    from repswitch.predictive.design import PredictiveDesign
     from repswitch.replay import replay_predictive
 
     Ts, period = 0.04, 4.0

@@ -1,12 +1,12 @@
-"""The Fig. 8 map as tasks (repswitch.robustness.distributed, issue 12 item 4): same rows as the serial
+"""The Fig. 8 map as tasks (repswitch.robustness.maps.distributed, issue 12 item 4): same rows as the serial
 ``region.gain_map`` in this process and on a LocalCluster of 2 workers; the per-task cache resumes an
 interrupted map and recomputes a tampered file."""
 import json
 
 import pytest
 
-from repswitch.robustness import distributed as dist
-from repswitch.robustness.region import gain_map
+from repswitch.robustness.maps import distributed as dist
+from repswitch.robustness.maps.region import gain_map
 
 N, GAINS = 15, (4.0, 8.0)
 
@@ -122,7 +122,7 @@ DWELL = dict(form="gc", h_min=0.05, tol=0.01)
 
 @pytest.fixture(scope="module")
 def dwell_serial():
-    from repswitch.robustness.dwellmap import dwell_map
+    from repswitch.robustness.maps.dwell import dwell_map
 
     return dwell_map(8, [4.0], **DWELL)
 

@@ -14,17 +14,17 @@ import pytest
 from repswitch.cli import main
 from repswitch.robustness import AffineModes, loop_polytope
 from repswitch.robustness.certificate import CERTIFIED, NOT_CERTIFIED, recheck
-from repswitch.robustness.dwellmap import dwell_gain_row, dwell_row, quadratic_sides
-from repswitch.robustness.dwell import (FrozenDwellTest, TimeVaryingDwellTest, _Powers, constant_interval,
+from repswitch.robustness.maps.dwell import dwell_gain_row, dwell_row, quadratic_sides
+from repswitch.robustness.dwell.lyapunov import (FrozenDwellTest, TimeVaryingDwellTest, _Powers, constant_interval,
                                         cycles_graph, default_graphs, gc_graph, piece_margin, rounding_floor,
                                         runs_graph)
-from repswitch.robustness.falsify import dwell_falsification_bound, dwell_worst_sequence
-from repswitch.robustness.graphip import INTERIOR_MAX_UNKNOWNS, interior_fits, solve_graph_interior
-from repswitch.robustness.graphlmi import NEAR, GraphSolution, solve_graph
-from repswitch.robustness.kyp import MultiplierTest
-from repswitch.robustness.lazygraph import edge_margins, solve_lazy
-from repswitch.robustness.refute import dual_bound
-from repswitch.robustness.spectral import mode_intervals
+from repswitch.robustness.bounds.falsify import dwell_falsification_bound, dwell_worst_sequence
+from repswitch.robustness.dwell.interior import INTERIOR_MAX_UNKNOWNS, interior_fits, solve_graph_interior
+from repswitch.robustness.dwell.barrier import NEAR, GraphSolution, solve_graph
+from repswitch.robustness.quadratic.kyp import MultiplierTest
+from repswitch.robustness.dwell.lazy import edge_margins, solve_lazy
+from repswitch.robustness.refute.certificate import dual_bound
+from repswitch.robustness.bounds.spectral import mode_intervals
 
 # Individually stable (eigenvalues +-sqrt(0.2)); A1 A2 = diag(4, 0.01): alternating grows like 2^k.
 # A2^2 = 0.2 I, so once closed runs last >= 2 samples every cycle contracts.
@@ -408,7 +408,7 @@ def test_the_stored_dwell_rows_are_bracketed_by_signals_that_grow():
     """data/dwell_c4.json (N = 15 and 125, C = 4): each destabilising signal, rebuilt here with
     matrix_power, is one the law can produce and grows at its delta; the certified interval
     contains the one-sided bounds of (16) and lies strictly inside the destabilising bounds."""
-    from repswitch.traces import load_measurement
+    from repswitch.io.traces import load_measurement
 
     for n, row in load_measurement("dwell_c4")["values"]["rows"].items():
         N = int(n)
@@ -507,7 +507,7 @@ def test_block_jacobi_preconditioner_inverts_a_majorant_of_the_node_blocks():
     # without self-loops the Hessian's node block is X -> mu sum_a W_a X W_a (W_a: the source cone's
     # inverse, M F^-1 M' of the entering condition, the node cone's inverse); the preconditioner is
     # the inverse of X -> mu S X S, S = sum_a W_a, and sum_a W_a (x) W_a <= S (x) S <= m sum_a W_a (x) W_a
-    from repswitch.robustness.graphlmi import _Barrier
+    from repswitch.robustness.dwell.barrier import _Barrier
     rng = np.random.default_rng(3)
     n, mu = 5, 0.7
     M0, M1 = 0.15 * rng.standard_normal((2, n, n))
@@ -546,7 +546,7 @@ def test_beyond_the_gc_graph_interior_point_finds_no_certificate_and_its_dual_bo
 
 def test_interior_point_is_given_up_after_consecutive_failures(input15, monkeypatch):
     # a continuation moving outward: after INTERIOR_FAILURES solves without a certificate, no more
-    from repswitch.robustness import dwell
+    from repswitch.robustness.dwell import lyapunov as dwell
 
     calls = []
 

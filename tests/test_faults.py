@@ -18,11 +18,11 @@ from repswitch.robustness import FirstOrderTest, LMITest
 from repswitch.robustness.certificate import (CERTIFIED, DEFAULT_MARGIN, MIN_MARGIN, NOT_CERTIFIED, SPECTRAL_TOL,
                                               check_margin)
 from repswitch.robustness.polytope import AffineModes, loop_polytope
-from repswitch.robustness.region import make_test, search_limits
+from repswitch.robustness.maps.region import make_test, search_limits
 from repswitch.scenarios import get_scenario
 from repswitch.schemes import CSV_COLUMNS, simulate, simulate_signals
 from repswitch.switching import FixedMode, SwitchingLaw, default_sigma, detector_window
-from repswitch.traces import check_manifest, data_dir, load_trace
+from repswitch.io.traces import check_manifest, data_dir, load_trace
 
 DATA = data_dir()
 SCHEMES = ("prc", "feedforward", "feedback", "switching")
@@ -313,7 +313,7 @@ def test_kyp_with_an_unstable_nominal_loop_certifies_nothing():
 
 # ------------------------------------------------------------------ 5. the "also" list of issue 10
 def test_save_trace_refuses_columns_of_different_lengths(tmp_path):
-    from repswitch.traces import save_trace
+    from repswitch.io.traces import save_trace
 
     cols = {"t": np.arange(5) * 0.04, "y_x": np.zeros(4)}
     with pytest.raises(ValueError, match=r"same length .*'t': 5, 'y_x': 4"):

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from repswitch.robustness import loop_polytope
-from repswitch.robustness.kyp import MultiplierTest, UncertainLFT, frequency_grid
-from repswitch.robustness.multiplier_dual import (MultiplierRefutation, find_refutation, refute_quadratic,
+from repswitch.robustness.quadratic.kyp import MultiplierTest, UncertainLFT, frequency_grid
+from repswitch.robustness.refute.multiplier import (MultiplierRefutation, find_refutation, refute_quadratic,
                                                   refuted_bounds, vertex_deltas)
-from repswitch.robustness.refute import check_multiplier_refutation
+from repswitch.robustness.refute.certificate import check_multiplier_refutation
 
 
 def _refutes(lft, lo, hi, points=200):

@@ -298,9 +298,9 @@ def test_08_real_design_certificate_is_checked_twice(executed):
     assert {e["id"]: e for e in data["extensions"]}["n125-output-decided"]["status"] == "✓"
     # the stored weights, checked again here against the loop rebuilt from the parameters
     from repswitch.robustness import loop_polytope
-    from repswitch.robustness.kyp import MultiplierTest
-    from repswitch.robustness.multiplier_dual import MultiplierRefutation
-    from repswitch.robustness.refute import check_multiplier_refutation
+    from repswitch.robustness.quadratic.kyp import MultiplierTest
+    from repswitch.robustness.refute.multiplier import MultiplierRefutation
+    from repswitch.robustness.refute.certificate import check_multiplier_refutation
     lft = MultiplierTest(loop_polytope(r["N"], data["parameters"]["C_paper"], gain_at="output")).lft
     again = check_multiplier_refutation(lft, MultiplierRefutation.from_dict(out["certificate"]))
     assert again.refutes and again.h == pytest.approx(out["check"]["h"], rel=1e-6)

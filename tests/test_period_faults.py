@@ -12,7 +12,7 @@ import json
 import numpy as np
 import pytest
 
-from repswitch.breathing import MAX_FACTOR
+from repswitch.io.recordings import MAX_FACTOR
 from repswitch.cli import main
 from repswitch.replay import (MIN_CORRELATION, WEAK_CORRELATION, estimate_period, lag_correlation, replay,
                               resample, rms_before_after)

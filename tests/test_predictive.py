@@ -6,16 +6,16 @@ import copy
 import numpy as np
 import pytest
 
-from repswitch.breathing import load_breathing, recordings
-from repswitch.breathing_study import push_echo, push_profile, run, synthetic_breathing
+from repswitch.io.recordings import load_breathing, recordings
+from repswitch.studies.breathing import push_echo, push_profile, run, synthetic_breathing
 from repswitch.closedloop import spectral_radius
-from repswitch.eventswitch import EventSwitch
+from repswitch.predictive.eventswitch import EventSwitch
 from repswitch.plants import DiscretePlant, endoscope_axis
 from repswitch.prc import RepetitiveController
-from repswitch.prediction import (FeedbackBound, HarmonicKalman, LinearPredictor, PeriodMemory, RLSPredictor,
+from repswitch.predictive.predictors import (FeedbackBound, HarmonicKalman, LinearPredictor, PeriodMemory, RLSPredictor,
                                   ZeroPredictor, make_predictor, sensitivity)
-from repswitch.predictive import PredictiveController, simulate_predictive
-from repswitch.predictive_loop import frozen_modes, predictive_loop, predictive_polytope
+from repswitch.predictive.controller import PredictiveController, simulate_predictive
+from repswitch.predictive.closedloop import frozen_modes, predictive_loop, predictive_polytope
 from repswitch.schemes import simulate_signals
 from repswitch.switching import FixedMode
 
@@ -212,7 +212,7 @@ def test_bound_admits_the_prc_and_keeps_every_snapshot_stable_in_its_interval():
 
 
 def test_frozen_predictive_loop_is_certified_on_the_papers_interval():
-    from repswitch.robustness.kyp import MultiplierTest
+    from repswitch.robustness.quadratic.kyp import MultiplierTest
 
     _, d = load_breathing(recordings()[1])
     pred = make_predictor("rls+memory", 4, N=60, loop=(MODEL, 4.0))
@@ -230,7 +230,7 @@ def test_frozen_predictive_loop_is_certified_on_the_papers_interval():
 
 
 def test_the_bound_holds_at_every_sample_on_a_fine_grid_and_for_long_memories():
-    from repswitch.predictive_loop import predictive_polytope
+    from repswitch.predictive.closedloop import predictive_polytope
 
     bound = FeedbackBound(MODEL, 4.0)
     _, d = load_breathing(recordings()[0])

@@ -1,17 +1,17 @@
-"""The predictive scheme as one design (repswitch.predictive_design): the loop the simulator runs is
+"""The predictive scheme as one design (repswitch.predictive.design): the loop the simulator runs is
 the loop the LMI tests analyse, bit for bit, and bad designs are refused by name."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from repswitch.breathing import load_breathing, recordings
-from repswitch.eventswitch import EventSwitch
+from repswitch.io.recordings import load_breathing, recordings
+from repswitch.predictive.eventswitch import EventSwitch
 from repswitch.plants import endoscope_axis
-from repswitch.prediction import RLSPredictor, make_predictor
-from repswitch.predictive import PredictiveController, simulate_predictive
-from repswitch.predictive_design import PredictiveDesign
-from repswitch.predictive_loop import predictive_polytope
+from repswitch.predictive.predictors import RLSPredictor, make_predictor
+from repswitch.predictive.controller import PredictiveController, simulate_predictive
+from repswitch.predictive.design import PredictiveDesign
+from repswitch.predictive.closedloop import predictive_polytope
 from repswitch.robustness.polytope import loop_polytope
 from repswitch.switching import SwitchingLaw
 

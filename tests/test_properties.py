@@ -24,7 +24,7 @@ from repswitch.plants import endoscope_axis
 from repswitch.prc import RepetitiveController
 from repswitch.robustness.certificate import CERTIFIED, MIN_MARGIN, SPECTRAL_TOL
 from repswitch.robustness.polytope import AffineModes, loop_polytope
-from repswitch.robustness.region import make_test, search_limits
+from repswitch.robustness.maps.region import make_test, search_limits
 from repswitch.schemes import CSV_COLUMNS, SCHEMES, simulate_signals
 from repswitch.switching import FixedMode, SwitchingLaw, default_sigma
 

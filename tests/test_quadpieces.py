@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from repswitch.robustness import loop_polytope
-from repswitch.robustness.dwellmap import dwell_gain_row, quadratic_sides, quadratic_tests
-from repswitch.robustness.falsify import dwell_worst_sequence
-from repswitch.robustness.quadpieces import _floor, quadratic_pieces
+from repswitch.robustness.maps.dwell import dwell_gain_row, quadratic_sides, quadratic_tests
+from repswitch.robustness.bounds.falsify import dwell_worst_sequence
+from repswitch.robustness.dwell.continuation import _floor, quadratic_pieces
 
 
 @pytest.fixture(scope="module")

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from repswitch.closedloop import spectral_radius
-from repswitch.robustness.graphlmi import solve_graph
-from repswitch.robustness.refute import dual_bound
+from repswitch.robustness.dwell.barrier import solve_graph
+from repswitch.robustness.refute.certificate import dual_bound
 
 
 def test_scalar_condition_bound_is_exact():

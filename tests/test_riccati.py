@@ -6,8 +6,8 @@ import pytest
 import scipy.linalg
 
 from repswitch.robustness import loop_polytope
-from repswitch.robustness.kyp import MultiplierTest
-from repswitch.robustness.riccati import doubling_dare, solve_dare
+from repswitch.robustness.quadratic.kyp import MultiplierTest
+from repswitch.robustness.quadratic.riccati import doubling_dare, solve_dare
 
 
 def _dare_residual(A, B, Q, R, S, X):

@@ -5,7 +5,7 @@ import pytest
 from repswitch.robustness import (CERTIFIED, INCONCLUSIVE, NOT_CERTIFIED, AffineModes, FirstOrderTest, LMITest,
                                   recheck)
 from repswitch.robustness.certificate import decide
-from repswitch.robustness.falsify import worst_sequence
+from repswitch.robustness.bounds.falsify import worst_sequence
 
 
 def rotation(theta, r):

@@ -82,9 +82,9 @@ def test_certify_refute_writes_a_checked_refutation(tmp_path):
     assert data["certified"] is False and data["refuted"] is True
     assert data["refutation_check"]["h"] > data["refutation_check"]["threshold"] > 0
     from repswitch.robustness import loop_polytope
-    from repswitch.robustness.kyp import MultiplierTest
-    from repswitch.robustness.multiplier_dual import MultiplierRefutation
-    from repswitch.robustness.refute import check_multiplier_refutation
+    from repswitch.robustness.quadratic.kyp import MultiplierTest
+    from repswitch.robustness.refute.multiplier import MultiplierRefutation
+    from repswitch.robustness.refute.certificate import check_multiplier_refutation
     lft = MultiplierTest(loop_polytope(15, 4.0, gain_at="output")).lft
     assert check_multiplier_refutation(lft, MultiplierRefutation.from_dict(data["refutation"])).refutes
     assert main(["certify", "--N", "15", "--gain-at", "output", "--refute", "--json", str(out)]) == 0

@@ -7,11 +7,11 @@ import scipy.linalg
 
 from repswitch.robustness import (CERTIFIED, INCONCLUSIVE, NOT_CERTIFIED, AffineModes, LMITest, loop_polytope,
                                   search_interval)
-from repswitch.robustness import kyp
-from repswitch.robustness.kyp import MultiplierTest, UncertainLFT, frequency_grid, loop_lft
+from repswitch.robustness.quadratic import kyp
+from repswitch.robustness.quadratic.kyp import MultiplierTest, UncertainLFT, frequency_grid, loop_lft
 from repswitch.robustness.conditions import vertex_conditions
-from repswitch.robustness.region import make_test, search_limits
-from repswitch.traces import load_measurement
+from repswitch.robustness.maps.region import make_test, search_limits
+from repswitch.io.traces import load_measurement
 
 # The paper's Fig. 8 result at C = 4, N = 15 (linear search in steps of 0.025).
 PAPER = (-0.325, 0.3)

@@ -5,8 +5,8 @@ import pytest
 from repswitch.closedloop import mode_matrices, spectral_radius
 from repswitch.robustness import AffineModes, FirstOrderTest, LMITest, loop_polytope, search_interval
 from repswitch.robustness.certificate import CERTIFIED, NOT_CERTIFIED, LyapunovResult
-from repswitch.robustness.region import region_boundary, search_limits
-from repswitch.robustness.spectral import mode_interval, mode_intervals
+from repswitch.robustness.maps.region import region_boundary, search_limits
+from repswitch.robustness.bounds.spectral import mode_interval, mode_intervals
 
 
 @pytest.fixture(scope="module")
@@ -156,16 +156,3 @@ def test_search_limits_are_the_intersection(loop15):
     intervals = mode_intervals(loop15)
     assert lo == pytest.approx(max(a for a, _ in intervals)) and hi == pytest.approx(min(b for _, b in intervals))
 
-
-def test_piecewise_certificate_is_no_more_conservative():
-    from repswitch.robustness.piecewise import PiecewiseTest
-
-    modes = loop_polytope(7, 4.0)
-    whole = FirstOrderTest(modes, warm_start=False)
-    split = PiecewiseTest(FirstOrderTest(modes, warm_start=False), pieces=3)
-    assert split(-0.3, 0.3).certified and whole(-0.3, 0.3).certified
-    # beyond mode 1's spectral limit (0.517) no piece containing it can be certified
-    r = split(-0.2, 0.6)
-    assert r.verdict == NOT_CERTIFIED and "3 of 3" in r.message
-    with pytest.raises(ValueError, match="pieces"):
-        PiecewiseTest(whole, pieces=0)

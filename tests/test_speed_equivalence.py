@@ -8,7 +8,7 @@ predictive schemes.  These tests pin the faster implementations to the plain one
   with its strip distances precomputed) and :class:`HarmonicKalman` (the model of an ``omega``
   computed once) against the straightforward code they replaced (kept here as a reference);
 * the batches (:meth:`RLSPredictor.batch`, :meth:`HarmonicKalman.batch`,
-  :meth:`EventSwitch.batch_runner`, :func:`repswitch.breathing_study.run_batch`) against one run at
+  :meth:`EventSwitch.batch_runner`, :func:`repswitch.studies.breathing.run_batch`) against one run at
   a time, row by row;
 * the study's reuse of its runs (:func:`stored_run`, :func:`delta_sweep`, the oracle's baseline)
   and the loops kept by :func:`repswitch.closedloop.mode_matrices` against new computations.
@@ -23,11 +23,11 @@ import pytest
 from scipy import signal
 
 from repswitch import closedloop
-from repswitch.breathing_study import (BATCHED, delta_sweep, oracle_linear_R, push_profile, run, run_batch,
+from repswitch.studies.breathing import (BATCHED, delta_sweep, oracle_linear_R, push_profile, run, run_batch,
                                        score, stored_run, study, synthetic_breathing)
-from repswitch.eventswitch import EventSwitch
+from repswitch.predictive.eventswitch import EventSwitch
 from repswitch.plants import endoscope_axis
-from repswitch.prediction import FeedbackBound, HarmonicKalman, RLSPredictor, make_predictor, sensitivity
+from repswitch.predictive.predictors import FeedbackBound, HarmonicKalman, RLSPredictor, make_predictor, sensitivity
 
 MODEL = endoscope_axis()
 

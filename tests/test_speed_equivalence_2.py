@@ -1,6 +1,6 @@
 """The strided spectral scan and the loop's rounding give the numbers of the code they replace, bit for bit.
 
-* :func:`repswitch.robustness.spectral.mode_interval` looks at every ``stride``-th grid point
+* :func:`repswitch.robustness.bounds.spectral.mode_interval` looks at every ``stride``-th grid point
   first; ``stride=1`` is the scan of every point that it replaces.  Both must hand Brent's method
   the same bracket, hence return the same interval (notebooks 06, 08 and 09 take their search
   limits from it, and the bisection path of the certified interval depends on those limits to
@@ -15,13 +15,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from repswitch.eventswitch import EventSwitch
+from repswitch.predictive.eventswitch import EventSwitch
 from repswitch.plants import endoscope_axis
-from repswitch.prediction import make_predictor
-from repswitch.predictive import PredictiveController, simulate_predictive
-from repswitch.predictive_loop import predictive_polytope
+from repswitch.predictive.predictors import make_predictor
+from repswitch.predictive.controller import PredictiveController, simulate_predictive
+from repswitch.predictive.closedloop import predictive_polytope
 from repswitch.robustness.polytope import loop_polytope
-from repswitch.robustness.spectral import _crossing, mode_intervals
+from repswitch.robustness.bounds.spectral import _crossing, mode_intervals
 
 
 @pytest.mark.parametrize("gain_at", ["input", "output"])

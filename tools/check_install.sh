@@ -30,7 +30,7 @@ grep -q "file not found" err.txt
 $rs simulate --scheme switching --out sim.csv >/dev/null
 $rs replay --trace "$repo/data/open_loop_human.csv" --out rep.csv >/dev/null
 $rs replay --trace "$repo/data/extmarker_201205101522-LAC-1-N-138-6.csv" --scheme predictive --out ext.csv >/dev/null
-REPSWITCH_DATA="$repo/data" "$py" -c "from repswitch.breathing import recordings; assert len(recordings()) == 3"
+REPSWITCH_DATA="$repo/data" "$py" -c "from repswitch.io.recordings import recordings; assert len(recordings()) == 3"
 $rs certify --N 7 --json cert.json >/dev/null
 $rs lmi-map --N 7 --gains 4 --json map.json >/dev/null
 $rs record-traces --out traces >/dev/null

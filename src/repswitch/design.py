@@ -13,7 +13,7 @@ A :class:`ControllerDesign` holds everything the control law is made of:
 The simulator (:func:`repswitch.schemes.simulate`), the closed-loop builder
 (:func:`repswitch.closedloop.mode_matrices`, Figs. 9-10, eqs. (14)-(20)), the polytope of the LMI
 tests (:func:`repswitch.robustness.polytope.loop_polytope`, eq. (16)), the Fig. 8 map
-(:func:`repswitch.robustness.region.gain_map`), :func:`repswitch.replay.replay`, the test bed and the
+(:func:`repswitch.robustness.maps.region.gain_map`), :func:`repswitch.replay.replay`, the test bed and the
 command line all take it.  Their former loose arguments (``N``, ``C``, ``q``, ``model``, ...) build
 one with :func:`as_design`, so both forms run the same code.  The analysis asks a design for its
 mode matrices only (:meth:`ControllerDesign.mode_matrices`): another controller that provides them

@@ -2,7 +2,7 @@
 
 Any controller with ``step(r, y, active)`` returning the plant input first and the names of its
 returned values in ``SIGNALS`` (:class:`repswitch.schemes.SchemeController`,
-:class:`repswitch.predictive.PredictiveController`) is driven sample by sample:
+:class:`repswitch.predictive.controller.PredictiveController`) is driven sample by sample:
 
     Yd[k] = q( (1 + delta) P U [k] + D[k] + n[k] ),     q = rounding to the pixel grid,
 
@@ -89,7 +89,7 @@ def close_loop_batch(controller, plant: DiscretePlant, r, d, *, noise=None, delt
     """:func:`close_loop` for ``B`` runs at once: one result per run, each the same as its own run.
 
     ``controller`` steps the runs together (``size`` and ``rows``, e.g.
-    :class:`repswitch.predictive.PredictiveBatch`); ``d`` and ``noise`` are ``(B, n)``, ``delta``
+    :class:`repswitch.predictive.controller.PredictiveBatch`); ``d`` and ``noise`` are ``(B, n)``, ``delta``
     and ``pixel_size`` one value per run (or one for all), ``r`` is common.  Every operation is
     :func:`close_loop`'s, element by element, so each run's signals are the numbers its own
     :func:`close_loop` returns.  Returns a list: per run, the dict of :func:`close_loop`, or the

@@ -22,11 +22,11 @@ def resample(t, x, Ts: float):
     """Linear interpolation of ``x(t)`` on ``t[0] + k Ts`` over the recorded span; returns ``(t_k, x_k)``.
 
     Time in s, strictly increasing; ``x`` finite.  Interpolation makes up samples, so it is
-    refused where it would make up much: a step of more than :data:`repswitch.breathing.MAX_GAP`
+    refused where it would make up much: a step of more than :data:`repswitch.io.recordings.MAX_GAP`
     median spacings and loop periods (a hole in the recording), or a median spacing of more than
-    :data:`repswitch.breathing.MAX_FACTOR` loop periods (usually a time in ms read as s).
+    :data:`repswitch.io.recordings.MAX_FACTOR` loop periods (usually a time in ms read as s).
     """
-    from .breathing import MAX_FACTOR, MAX_GAP
+    from .io.recordings import MAX_FACTOR, MAX_GAP
 
     t = np.asarray(t, dtype=float)
     x = np.asarray(x, dtype=float)
@@ -182,7 +182,7 @@ def replay(d, Ts: float, scheme: str, period, *, t_on: float | None = None, delt
 def replay_predictive(d, Ts: float, period=None, *, predictor: str | None = None, t_on: float | None = None,
                       delta: float = 0.0, C=None, Cref=None, switching: str | None = None,
                       noise_std: float | None = None, reference=None):
-    """Close the loop of the predictive scheme (:mod:`repswitch.predictive`) on the motion ``d``.
+    """Close the loop of the predictive scheme (:mod:`repswitch.predictive.controller`) on the motion ``d``.
 
     Parameters
     ----------
@@ -194,20 +194,20 @@ def replay_predictive(d, Ts: float, period=None, *, predictor: str | None = None
         Period for the predictors that use one (``"memory"``, ``"rls+memory"``), s: the design is
         the endoscope axis at ``Ts`` with ``predictor`` (default ``"rls+memory"``), ``C``, ``Cref``
         (default 4), ``switching`` and ``noise_std``; or the design itself
-        (:class:`~repswitch.predictive_design.PredictiveDesign`, model sampled at ``Ts``; those five
+        (:class:`~repswitch.predictive.design.PredictiveDesign`, model sampled at ``Ts``; those five
         must then not be given), whose controller is what runs.
     predictor : str
-        One of :data:`repswitch.prediction.PREDICTORS`.
+        One of :data:`repswitch.predictive.predictors.PREDICTORS`.
     t_on : float, optional
         Activation of the predictor, s (default 5 s).
     delta, C, Cref, reference
         As for :func:`replay`.
     switching : {"event", "none"}
-        The event law of :mod:`repswitch.eventswitch` (threshold floor from ``noise_std`` px,
+        The event law of :mod:`repswitch.predictive.eventswitch` (threshold floor from ``noise_std`` px,
         default 0.5), or none (default ``"event"``).
     """
-    from .predictive import simulate_predictive
-    from .predictive_design import PredictiveDesign
+    from .predictive.controller import simulate_predictive
+    from .predictive.design import PredictiveDesign
 
     d = np.asarray(d, dtype=float)
     Ts = check_positive(Ts, "Ts")
@@ -229,9 +229,9 @@ def replay_predictive(d, Ts: float, period=None, *, predictor: str | None = None
 
 def _predictive_design(Ts, period, predictor, C, Cref, switching, noise_std):
     """The design of :func:`replay_predictive` from its loose arguments (``None``: the default), and ``N``."""
-    from .eventswitch import EventSwitch
-    from .prediction import make_predictor
-    from .predictive_design import PredictiveDesign
+    from .predictive.eventswitch import EventSwitch
+    from .predictive.predictors import make_predictor
+    from .predictive.design import PredictiveDesign
 
     switching = "event" if switching is None else switching
     if switching not in ("event", "none"):

@@ -109,7 +109,7 @@ class SimulationResult:
         """Write the columns :data:`CSV_COLUMNS` (one run) with full float precision, atomically."""
         if np.ndim(self.y) != 1:
             raise ValueError("to_csv writes one run; use select(i) on a batch result")
-        from .output import write_columns
+        from .io.output import write_columns
 
         write_columns(path, CSV_COLUMNS, [getattr(self, c) for c in CSV_COLUMNS])
 

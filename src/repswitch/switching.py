@@ -25,7 +25,7 @@ makes a false switch a 4-standard-deviation event, while any held step larger th
 ``2 sigma / N`` (about 1 px at ``N = 125``) is detected in time.
 
 Dwell times (the switching signals each rule can produce, which the stability analysis of
-:mod:`repswitch.robustness.dwell` may assume; mode 1 = open, mode 2 = closed):
+:mod:`repswitch.robustness.dwell.lyapunov` may assume; mode 1 = open, mode 2 = closed):
 
 * ``SwitchingLaw(hold="period")``: an upward crossing closes the switch for ``N`` samples, the
   crossing sample included, and a crossing while closed re-arms it for ``N`` more.  Every

@@ -51,7 +51,7 @@ def main(argv=None) -> int:
     stderr: bad input (``ValueError``, including a diverged simulation and a refused output
     path), file-system errors (``OSError``) and ``MemoryError``.  Ctrl-C
     (``KeyboardInterrupt``) exits with status 130 (128 + SIGINT) and one line; no partial
-    output file is left (outputs are written atomically, :mod:`repswitch.output`).
+    output file is left (outputs are written atomically, :mod:`repswitch.io.output`).
     """
     parser = build_parser()
     args = parser.parse_args(argv)

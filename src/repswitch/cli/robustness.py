@@ -3,12 +3,12 @@
 ``lmi-map --test dwell`` certifies the loop under the dwell times of the real switching law
 (closed runs of at least ``--dwell`` samples, default ``N``) for a constant gain error and writes,
 per gain, the certified ``delta_min``, ``delta_max`` beside the destabilising ``unstable_min``,
-``unstable_max`` found under the same constraint (:mod:`repswitch.robustness.dwellmap`).
+``unstable_max`` found under the same constraint (:mod:`repswitch.robustness.maps.dwell`).
 
 ``lmi-map --workers K`` / ``--scheduler ADDRESS`` run the legs of the searches (with ``--test
 dwell``: the rows of the gains) as tasks on a local Dask cluster of ``K`` processes or on a cluster,
 ``--cache DIR`` keeps one file per finished task so that an interrupted map resumes
-(:mod:`repswitch.robustness.distributed`); the rows are those of the serial run.
+(:mod:`repswitch.robustness.maps.distributed`); the rows are those of the serial run.
 """
 from __future__ import annotations
 
@@ -20,15 +20,15 @@ import time
 from pathlib import Path
 
 from .._validate import check_finite, check_int
-from ..output import check_output_path, dumps, write_json
+from ..io.output import check_output_path, dumps, write_json
 from ..plants import GAIN_AT
-from ..robustness.budget import MAX_SECONDS, check_budget
+from .budget import MAX_SECONDS, check_budget
 from ..robustness.certificate import DEFAULT_MARGIN
 from ..robustness.conditions import KINDS
-from ..robustness.dwell import DWELL_MARGIN, FORMS, SEQUENCES
-from ..robustness.dwellmap import STARTS
-from ..robustness.region import BACKENDS
-from ..robustness.search import METHODS
+from ..robustness.dwell.lyapunov import DWELL_MARGIN, FORMS, SEQUENCES
+from ..robustness.maps.dwell import STARTS
+from ..robustness.maps.region import BACKENDS
+from ..robustness.maps.search import METHODS
 
 
 def _gains(text: str) -> list[float]:
@@ -179,7 +179,7 @@ def register(sub) -> None:
                    help="seconds allowed per side of each gain for the certified pieces (default: no limit)")
     d.add_argument("--time-varying", action="store_true",
                    help="also certify an interval for a delta varying arbitrarily in it (tv_delta_min/max)")
-    par = p.add_argument_group("tasks (repswitch.robustness.distributed)")
+    par = p.add_argument_group("tasks (repswitch.robustness.maps.distributed)")
     par.add_argument("--workers", type=int, default=1,
                      help=f"run the legs of the searches (--test dwell: the gains' rows) on a local Dask cluster "
                           f"of this many processes, in [1, {MAX_WORKERS}] (default 1: serial, no Dask; needs "
@@ -209,7 +209,7 @@ def register(sub) -> None:
 
 def _backend(args) -> str:
     """The backend named on the command line, else the default for the test."""
-    from ..robustness.region import default_backend
+    from ..robustness.maps.region import default_backend
 
     return args.backend if args.backend is not None else default_backend(args.test)
 
@@ -217,7 +217,7 @@ def _backend(args) -> str:
 def run_dwell_map(args, N: int) -> int:
     """``lmi-map --test dwell``: certified and destabilising bounds per gain (module docstring)."""
     from ..robustness.certificate import check_margin
-    from ..robustness.dwellmap import dwell_map
+    from ..robustness.maps.dwell import dwell_map
 
     if args.backend is not None:
         raise ValueError(f"--backend {args.backend} does not apply to --test dwell (it has its own barrier solver "
@@ -250,7 +250,7 @@ def run_dwell_map(args, N: int) -> int:
 
 
 def run_map(args) -> int:
-    from ..robustness.region import gain_map
+    from ..robustness.maps.region import gain_map
 
     N = check_int(args.N, "--N", minimum=1)
     check_output_path(args.json, "--json")           # before any computation
@@ -297,8 +297,8 @@ def _check_refute(args) -> None:
 
 def _refute_rows(rows, N: int, args) -> None:
     """``--refute``: each gain's certified bounds moved out by the resolution (else twice it), refuted or not."""
-    from ..robustness.kyp import MultiplierTest
-    from ..robustness.multiplier_dual import refuted_bounds
+    from ..robustness.quadratic.kyp import MultiplierTest
+    from ..robustness.refute.multiplier import refuted_bounds
     from ..robustness.polytope import loop_polytope
 
     step = args.step if args.method == "linear" else args.tol
@@ -314,10 +314,10 @@ def _refute_rows(rows, N: int, args) -> None:
 
 
 def _tasks(args, run):
-    """``run(distributed, client)`` as tasks (:mod:`repswitch.robustness.distributed`): in this process
+    """``run(distributed, client)`` as tasks (:mod:`repswitch.robustness.maps.distributed`): in this process
     (``client=None``) with ``--cache`` only, else on a local cluster of ``--workers`` or the cluster at
     ``--scheduler``; a progress bar on stderr."""
-    from ..robustness import distributed
+    from ..robustness.maps import distributed
 
     if args.workers == 1 and args.scheduler is None:
         return run(distributed, None)
@@ -333,7 +333,7 @@ def _tasks(args, run):
 def run_certify(args) -> int:
     from ..closedloop import spectral_radius
     from ..robustness.polytope import check_interval, loop_polytope
-    from ..robustness.region import make_test
+    from ..robustness.maps.region import make_test
 
     N = check_int(args.N, "--N", minimum=1)
     check_output_path(args.json, "--json")           # before any computation
@@ -345,7 +345,7 @@ def run_certify(args) -> int:
     seconds, nbytes = check_budget(N, args.backend, args.test)   # before the loop is built
     start = time.perf_counter()
     _progress(f"estimated {seconds:.0f} s and {nbytes / 1e9:.1f} GB for the {args.test} test with the {args.backend} "
-              "backend (repswitch.robustness.budget)")
+              "backend (repswitch.cli.budget)")
     _progress(f"building the N = {N} loop (C = {C:g}, delta in [{lo:g}, {hi:g}], gain at {args.gain_at})")
     modes = loop_polytope(N, C, gain_at=args.gain_at)
     _progress(f"closed-loop order {modes.n}: {modes.n * (modes.n + 1) // 2} unknowns per P; solving")
@@ -369,7 +369,7 @@ def run_certify(args) -> int:
 
 def _refutation(test, lo: float, hi: float, certified: bool) -> dict:
     """``refuted``, the independent check and the certificate of a refutation of (16) (``--refute``)."""
-    from ..robustness.multiplier_dual import refute_quadratic
+    from ..robustness.refute.multiplier import refute_quadratic
 
     if certified:                                   # a refutation cannot exist: not searched
         return {"refuted": False, "refutation_check": None, "refutation": None}

@@ -8,7 +8,7 @@ from ..filters import paper_q, unit_q
 from ..design import ControllerDesign
 from ..plants import endoscope_axis
 from ..scenarios import SCENARIOS, get_scenario
-from ..output import check_finite_columns, check_output_path, dumps
+from ..io.output import check_finite_columns, check_output_path, dumps
 from ..schemes import CSV_COLUMNS, SCHEMES, simulate
 from ..switching import DEFAULT_KAPPA, DEFAULT_NOISE_STD, HOLDS, SwitchingLaw
 

@@ -8,12 +8,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ..output import check_finite_columns, check_output_path, dumps
-from ..prediction import PREDICTORS
+from ..io.output import check_finite_columns, check_output_path, dumps
+from ..predictive.predictors import PREDICTORS
 from ..replay import WEAK_CORRELATION, estimate_period, replay, replay_predictive, resample, rms_before_after
 from ..schemes import CSV_COLUMNS, SCHEME_ALIASES, SCHEMES
 from ..switching import DEFAULT_NOISE_STD
-from ..traces import load_motion, load_trace, sidecar_path
+from ..io.traces import load_motion, load_trace, sidecar_path
 
 
 def register(sub) -> None:
@@ -40,7 +40,7 @@ def register(sub) -> None:
                         "default: the sidecar's, else estimated from the whole record")
     p.add_argument("--scheme", choices=SCHEMES + tuple(SCHEME_ALIASES) + ("c-alone", "predictive"), default="switching",
                    help="the paper's schemes (feedback = prc+c: PRC + C, Fig. 4; switching = prc+c+switch: "
-                        "Fig. 6), c-alone (C alone, the baseline) or predictive (repswitch.predictive)")
+                        "Fig. 6), c-alone (C alone, the baseline) or predictive (repswitch.predictive.controller)")
     p.add_argument("--predictor", choices=PREDICTORS, default="rls+memory",
                    help="predictor of the predictive scheme (default rls+memory)")
     p.add_argument("--axis", default="z", help="axis of an ExtMarker recording (default z)")
@@ -89,7 +89,7 @@ def _motion(args):
     if not path.is_file():
         raise ValueError(f"--trace: file not found: {path}")
     if _is_extmarker(path):
-        from ..breathing import load_breathing
+        from ..io.recordings import load_breathing
 
         _, d = load_breathing(path, Ts=args.Ts, axis=args.axis, peak_to_peak=args.peak_to_peak)   # resampled
         return d, None, None

@@ -20,7 +20,7 @@ def plot_gain_map(ax, maps: dict, paper: dict | None = PAPER_FIG8, necessary=Non
     ----------
     ax : matplotlib Axes
     maps : dict
-        ``label -> rows`` of :func:`repswitch.robustness.region.gain_map` (e.g. quadratic
+        ``label -> rows`` of :func:`repswitch.robustness.maps.region.gain_map` (e.g. quadratic
         linear, quadratic bisection, switched), one line style each.
     paper : dict, optional
         The paper's best point (drawn as an error bar).
@@ -63,7 +63,7 @@ def plot_region(ax, boundaries: dict, points: dict | None = None, paper: dict | 
     ----------
     boundaries : dict
         ``label -> [(delta_max, lowest delta_min), ...]`` of
-        :func:`repswitch.robustness.region.region_boundary`.
+        :func:`repswitch.robustness.maps.region.region_boundary`.
     points : dict, optional
         ``label -> (delta_min, delta_max)`` (search results) drawn as markers.
     necessary : (float, float), optional

@@ -3,7 +3,7 @@
 Fig. 13 of the paper shows, for each controller, the image position of the target
 (px) against time (s) during one experiment: activation of the controller, two
 reference steps, a manual push.  :func:`plot_experiment` draws one such panel from a
-:class:`repswitch.traces.Trace`; :func:`fig13` stacks the three panels (a)(b)(c).
+:class:`repswitch.io.traces.Trace`; :func:`fig13` stacks the three panels (a)(b)(c).
 """
 from __future__ import annotations
 

@@ -1,38 +1,27 @@
 """Robust stability of the uncertain switched loop, paper §III-B and Fig. 8.
 
-* :mod:`.polytope` — ``A_i(delta) = A_i0 + delta A_id``, vertices, Lyapunov state scaling;
-* :mod:`.conditions` — the inequalities of the quadratic test (16) and of the switched
-  (mode-dependent) test of Daafouz, Riedinger and Iung (2002);
-* :mod:`.certificate` — verdicts and the independent ``eigvalsh`` re-check (:mod:`.extended`:
-  the same with the conditions formed in ``longdouble``, for margins within double's floor);
-* :mod:`.kyp` — the quadratic test (16) by a full-block multiplier on the frequency response
-  and a KYP Riccati certificate (10 unknowns at any ``N``: the default, and the one that
-  reaches ``N = 125``);
-* :mod:`.multiplier_dual` — refutations of (16): the multiplier test's dual, a few frequencies
-  and weights that :mod:`.refute` checks with ``numpy`` (decides (16) at ``N = 125``);
-* :mod:`.lmi` — the LMIs in cvxpy (reference, small ``N``);
-* :mod:`.firstorder` — a fast common-Lyapunov search with primal and dual certificates;
-* :mod:`.piecewise` — certificates per sub-interval for a constant ``delta`` (vertex-dependent);
-* :mod:`.search` — the paper's linear search and a bisection on the same path;
-* :mod:`.region` — Fig. 8 map over gains and the certified region of the plane;
-* :mod:`.spectral` — exact per-mode stability intervals (necessary);
-* :mod:`.falsify` — destabilising switching sequences (outer bounds), also restricted to the
-  signals of the switching law (closed runs of at least ``N`` samples);
-* :mod:`.dwell` — certificates under the switching law's dwell time (graph Lyapunov functions
-  with products of mode powers, constant and time-varying ``delta``), solved by the barrier
-  method of :mod:`.graphlmi` (graphs with thousands of edges by constraint generation,
-  :mod:`.lazygraph`); :mod:`.constpath` — intervals of constant ``delta`` between frozen
-  certificates whose matrices are interpolated; :mod:`.dwellmap` — certified and destabilising
-  bounds per gain.
+The gain error ``delta`` of ``P = (1 + delta) P̂`` (eq. (21)) enters both switch modes affinely,
+``A_i(delta) = A_i0 + delta A_id``; every question below is asked of that polytope.
+
+===========================================================  ==========================================
+question                                                     where
+===========================================================  ==========================================
+the loop as a polytope of matrices                           :mod:`.polytope` (:func:`loop_polytope`)
+a verdict, and its independent ``eigvalsh`` re-check         :mod:`.certificate` (+ :mod:`.conditions`)
+is ``[delta_min, delta_max]`` certified by (16)?             :mod:`.quadratic` (:class:`MultiplierTest`)
+can (16) be *refuted* there (a checked dual)?                :mod:`.refute`
+where does the loop certainly go unstable?                   :mod:`.bounds` (spectral, falsification)
+is it stable under the switching law's own signals?          :mod:`.dwell` (:class:`FrozenDwellTest`)
+the Fig. 8 map over gains, the region, the dwell bounds      :mod:`.maps` (``region.gain_map``)
+===========================================================  ==========================================
 """
-from .certificate import CERTIFIED, INCONCLUSIVE, NOT_CERTIFIED, LyapunovResult, recheck
-from .dwell import FrozenDwellTest, TimeVaryingDwellTest, constant_interval
-from .firstorder import FirstOrderTest
-from .kyp import MultiplierTest
-from .certificate import DEFAULT_MARGIN
-from .lmi import LMITest
+from .certificate import CERTIFIED, DEFAULT_MARGIN, INCONCLUSIVE, NOT_CERTIFIED, LyapunovResult, recheck
+from .dwell.lyapunov import FrozenDwellTest, TimeVaryingDwellTest, constant_interval
+from .maps.search import SearchResult, bisection_search, linear_search, search_interval
 from .polytope import AffineModes, loop_polytope
-from .search import SearchResult, bisection_search, linear_search, search_interval
+from .quadratic.firstorder import FirstOrderTest
+from .quadratic.kyp import MultiplierTest
+from .quadratic.lmi import LMITest
 
 __all__ = ["CERTIFIED", "INCONCLUSIVE", "NOT_CERTIFIED", "LyapunovResult", "recheck", "FirstOrderTest", "MultiplierTest",
            "DEFAULT_MARGIN", "LMITest", "AffineModes", "loop_polytope", "SearchResult", "bisection_search",

@@ -8,13 +8,13 @@ matrices) confirms this margin; a solver answer that is inaccurate, failed, or t
 not survive the re-check is *inconclusive*; an accurate answer that the margin cannot be
 reached is *not certified*.
 
-What *not certified* proves depends on the test: for the LMIs in ``P`` (:mod:`.lmi`) and the
-first-order test's dual certificate (:mod:`.firstorder`) it means that no Lyapunov function of
-the test's form reaches the margin; for the multiplier test (:mod:`.kyp`), which is sufficient
+What *not certified* proves depends on the test: for the LMIs in ``P`` (:mod:`repswitch.robustness.quadratic.lmi`) and the
+first-order test's dual certificate (:mod:`repswitch.robustness.quadratic.firstorder`) it means that no Lyapunov function of
+the test's form reaches the margin; for the multiplier test (:mod:`repswitch.robustness.quadratic.kyp`), which is sufficient
 only, it means that no multiplier of its class exists, and (16) itself is not refuted (a
-refutation of (16) is a separate object: :mod:`.multiplier_dual`).
+refutation of (16) is a separate object: :mod:`repswitch.robustness.refute.multiplier`).
 
-This module is the protocol every backend (:mod:`.lmi`, :mod:`.kyp`, :mod:`.firstorder`, ...)
+This module is the protocol every backend (:mod:`repswitch.robustness.quadratic.lmi`, :mod:`repswitch.robustness.quadratic.kyp`, :mod:`repswitch.robustness.quadratic.firstorder`, ...)
 shares, so that backends are leaves that import nothing from each other: a test is a callable
 ``test(delta_min, delta_max) -> LyapunovResult``, built from :class:`~.polytope.AffineModes`
 (:func:`prepared_modes`) with a margin checked by :func:`check_margin` (default

@@ -135,7 +135,7 @@ def loop_polytope(N, C=None, q=None, model=None, gain_at: str = "input") -> Affi
         The design (then ``C``, ``q`` and ``model`` are its own and must not be given), or the
         samples per period of the PRC (the paper's LMI map uses ``N = 15``).  Any design with a
         method ``mode_matrices(delta, gain_at)`` returning the two mode matrices is analysed the
-        same way (e.g. :class:`repswitch.predictive_design.PredictiveDesign`).
+        same way (e.g. :class:`repswitch.predictive.design.PredictiveDesign`).
     C : float or LTI, default 4
         Standard feedback controller (a gain in Fig. 8).
     q, model : optional

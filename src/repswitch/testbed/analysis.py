@@ -1,6 +1,6 @@
 """Measures of the Fig. 13 experiments, the imperfection study and the breathing-variability sweep.
 
-Works on recorded traces (:class:`repswitch.traces.Trace` with the emulator's sidecar)
+Works on recorded traces (:class:`repswitch.io.traces.Trace` with the emulator's sidecar)
 and on fresh runs of the emulator, through :mod:`repswitch.metrics`.
 """
 from __future__ import annotations

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..traces import save_trace, write_manifest
+from ..io.traces import save_trace, write_manifest
 from .experiment import AXES, EMULATOR_VERSION, Experiment, TestBed, run_experiment
 from .motion import DeviceMotion, HumanBreathing, Push
 

@@ -1,0 +1,148 @@
+"""What one Lyapunov test costs, estimated before it is built, and the limits a request must keep.
+
+A test of the endoscope loop with a PRC of ``N`` samples works on ``n = 2 N + 10`` states
+(:func:`endoscope_loop_states`; the PRC's ring of ``N`` samples and the ``N + d`` samples of
+the plant model's delay line, plus ``Q`` and ``C``).  Its cost grows as a power of ``n``, with
+an exponent that depends on the backend:
+
+============  ==========================  =============================================
+backend       time                        memory
+============  ==========================  =============================================
+kyp           ``n^3.5`` (Riccati equations ``n``
+              of order ``n``, QZ)
+cvxpy         ``n^5`` (interior point on  ``n^3.3`` (dense KKT systems)
+              ``n (n + 1) / 2`` unknowns)
+first-order   ``n^2`` (iterations of      ``n^1.2``
+              ``n x n`` eigenvalues)
+============  ==========================  =============================================
+
+The reference points were measured with ``repswitch certify`` on the 2-core machine of this
+repository (1 BLAS thread; kyp: 30 s and 0.4 GB at ``N = 125``, 418 s and 0.4 GB at ``N = 250``
+under a load of about 2x; cvxpy: 39 s and 1.1 GB at ``N = 15``, 116 s and 2.2 GB at ``N = 20``, 8.7 GB and
+still running after 5 min at ``N = 30``; first-order: 28 s at ``N = 15``, 103 s at ``N = 60``, more
+than 10 min at ``N = 125``, 0.2 GB),
+and building the loop itself takes 1.4 s at ``N = 125``, 13 s at ``N = 500`` and 5 min at
+``N = 2000``.  The switched test (two Lyapunov matrices, more vertex conditions) is counted
+:data:`SWITCHED_FACTOR` times the quadratic one.
+
+The estimates are orders of magnitude, not promises: they are used to refuse, before any
+work, a request that would run for hours or exhaust the memory (:func:`check_budget`).
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+from .._validate import check_int, check_positive
+
+__all__ = ["Cost", "COSTS", "LOOP_BUILD", "SWITCHED_FACTOR", "MAX_SECONDS", "max_bytes",
+           "endoscope_loop_states", "estimate", "check_budget"]
+
+
+@dataclass(frozen=True)
+class Cost:
+    """``seconds = seconds_ref (n / n_ref)^time_exponent``, ``bytes = bytes_ref (n / n_ref)^memory_exponent``."""
+
+    n_ref: int
+    seconds_ref: float
+    time_exponent: float
+    bytes_ref: float
+    memory_exponent: float
+
+    def at(self, n: int) -> tuple[float, float]:
+        """``(seconds, bytes)`` at ``n`` states."""
+        r = n / self.n_ref
+        return self.seconds_ref * r ** self.time_exponent, self.bytes_ref * r ** self.memory_exponent
+
+
+#: Measured cost of one test of each backend (see the module docstring), quadratic kind.
+COSTS = {
+    "kyp": Cost(260, 30.0, 3.5, 0.4e9, 1.0),
+    "cvxpy": Cost(40, 39.0, 5.0, 1.1e9, 3.3),
+    "first-order": Cost(130, 103.0, 2.0, 0.18e9, 1.2),
+}
+#: Building the loop's two modes (python-control ``interconnect``) at ``n`` states.
+LOOP_BUILD = Cost(1010, 13.0, 2.3, 0.05e9, 2.0)
+#: The switched test costs about this many quadratic tests.
+SWITCHED_FACTOR = 4.0
+#: Longest request accepted, s.
+MAX_SECONDS = 3600.0
+
+
+def max_bytes() -> float:
+    """Half of the machine's physical memory (12 GB on the 24 GB machine of this repository)."""
+    try:
+        return 0.5 * os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):   # not a POSIX system: assume 8 GB
+        return 8e9
+
+
+def endoscope_loop_states(N: int) -> int:
+    """States of the endoscope loop with a PRC of ``N`` samples, both realisations of the gain
+    error (:func:`~repswitch.robustness.polytope.loop_polytope` with its defaults)."""
+    return 2 * check_int(N, "N", minimum=1) + 10
+
+
+def estimate(n: int, backend: str, kind: str = "quadratic", build: bool = True) -> tuple[float, float]:
+    """``(seconds, bytes)`` of one test on ``n`` states (and of building the loop, if ``build``)."""
+    n = check_int(n, "n", minimum=1)
+    if backend not in COSTS:
+        raise ValueError(f"backend must be one of {tuple(COSTS)}, got {backend!r}")
+    if kind not in ("quadratic", "switched"):
+        raise ValueError(f"kind must be 'quadratic' or 'switched', got {kind!r}")
+    seconds, nbytes = COSTS[backend].at(n)
+    if kind == "switched":
+        seconds, nbytes = SWITCHED_FACTOR * seconds, 2.0 * nbytes
+    if build:
+        b_seconds, b_bytes = LOOP_BUILD.at(n)
+        seconds, nbytes = seconds + b_seconds, max(nbytes, b_bytes)
+    return seconds, nbytes
+
+
+def _largest_N(backend: str, kind: str, limit_s: float, limit_b: float) -> int:
+    """Largest ``N`` whose estimate stays within both limits (at least 1)."""
+    lo, hi = 1, 1
+    while all(e <= lim for e, lim in zip(estimate(endoscope_loop_states(hi), backend, kind), (limit_s, limit_b))):
+        lo, hi = hi, 2 * hi
+        if hi > 10 ** 7:
+            return lo
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        ok = all(e <= lim for e, lim in zip(estimate(endoscope_loop_states(mid), backend, kind), (limit_s, limit_b)))
+        lo, hi = (mid, hi) if ok else (lo, mid)
+    return lo
+
+
+def _human(seconds: float) -> str:
+    if seconds < 120:
+        return f"{seconds:.0f} s"
+    if seconds < 7200:
+        return f"{seconds / 60:.0f} min"
+    return f"{seconds / 3600:.0f} h"
+
+
+def check_budget(N: int, backend: str, kind: str = "quadratic", tests: int = 1, name: str = "--N",
+                 max_seconds: float = MAX_SECONDS, max_memory: float | None = None) -> tuple[float, float]:
+    """Refuse a request of ``tests`` tests of the endoscope loop at ``N`` that is estimated to run
+    longer than ``max_seconds`` or to need more than ``max_memory`` bytes (default
+    :func:`max_bytes`); return the estimate ``(seconds, bytes)`` otherwise.
+
+    Raises
+    ------
+    ValueError
+        Naming ``name``, the estimate, the limits and the largest ``N`` within them.
+    """
+    tests = check_int(tests, "tests", minimum=1)
+    limit_s = check_positive(max_seconds, "max_seconds")
+    limit_b = check_positive(max_bytes() if max_memory is None else max_memory, "max_memory")
+    n = endoscope_loop_states(N)
+    seconds, nbytes = estimate(n, backend, kind)
+    seconds *= tests
+    if seconds > limit_s or nbytes > limit_b:
+        largest = _largest_N(backend, kind, limit_s / tests, limit_b)
+        what = f"{tests} {kind} tests" if tests > 1 else f"the {kind} test"
+        raise ValueError(f"{name} {N}: {what} with the {backend} backend on the loop's {n} states would need about "
+                         f"{_human(seconds)} and {nbytes / 1e9:.1f} GB (measured costs, "
+                         f"repswitch.cli.budget); the limits are {_human(limit_s)} and {limit_b / 1e9:.0f} GB, "
+                         f"{name} <= {largest} with this backend")
+    return seconds, nbytes

@@ -1,0 +1,6 @@
+"""Reading and writing: recorded traces, real breathing recordings, the outputs of a run.
+
+* :mod:`.traces` — the recorded traces of ``data/`` (CSV + JSON sidecar, MANIFEST checksums);
+* :mod:`.recordings` — the ExtMarker breathing recordings (loader, resampling, pixel scaling);
+* :mod:`.output` — where a run may write and how (checked paths, atomic writes, JSON).
+"""

@@ -1,0 +1,199 @@
+"""Safe output files: checked before a run, written atomically, never over an input.
+
+* :func:`check_output_path` is called by every command that writes a file, *before* it
+  computes anything: it refuses a path that is a directory, whose folder is missing or
+  not writable, that resolves to one of the run's inputs (or an input's ``.json``
+  sidecar), or that lies in the repository's ``data/`` directory (the recorded traces
+  and their ``MANIFEST``; ``repswitch record-traces`` regenerates them through
+  :func:`repswitch.io.traces.save_trace`, not through this module).
+* :func:`atomic_open` writes to a temporary file in the same directory and renames it
+  over the target with :func:`os.replace` once the content is complete; on any failure
+  the temporary file is removed and the target is left as it was.
+* :func:`check_finite_columns` and :func:`json_safe` keep NaN / infinity out of the
+  files (a diverged loop is an error, not a CSV of NaN rows; JSON has no NaN).
+"""
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import tempfile
+from contextlib import contextmanager
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["OutputPathError", "DivergedError", "check_output_path", "atomic_open", "write_columns", "write_text",
+           "write_json", "json_safe", "dumps", "check_finite_columns", "DIVERGENCE_FACTOR"]
+
+
+class OutputPathError(ValueError):
+    """An output path that must not or cannot be written."""
+
+
+class DivergedError(ValueError):
+    """A simulation whose output is not finite (an unstable / diverged loop)."""
+
+
+def _data_dir() -> Path | None:
+    try:
+        from .traces import data_dir
+
+        return data_dir()
+    except ValueError:          # not a repository checkout: nothing to protect
+        return None
+
+
+def _sidecar(path: Path) -> Path:
+    return path.with_suffix(".json")
+
+
+def check_output_path(path, option: str = "--out", inputs=()) -> Path:
+    """Return ``Path(path)`` if it can be written safely; raise :class:`OutputPathError` otherwise.
+
+    ``inputs`` are the files the run reads; the output may be none of them nor any of
+    their ``.json`` sidecars.  Files in the repository's ``data/`` are always refused.
+    """
+    if path is None or str(path).strip() == "":
+        raise OutputPathError(f"{option} must name a file, got {path!r}")
+    out = Path(path)
+    target = out.resolve()
+    if target.is_dir():
+        raise OutputPathError(f"{option} {path}: is a directory; give a file name")
+    for item in inputs:
+        if item is None:
+            continue
+        item = Path(item).resolve()
+        for protected in (item, _sidecar(item)):
+            if target == protected:
+                kind = "input" if protected == item else "input's JSON sidecar"
+                raise OutputPathError(f"{option} {path}: is the {kind} {item.name if protected == item else protected.name}"
+                                      f"; refusing to overwrite it, choose another file")
+    data = _data_dir()
+    if data is not None and (target == data or data in target.parents):
+        raise OutputPathError(f"{option} {path}: is inside the repository's data directory {data}; "
+                              f"refusing to write there (use `repswitch record-traces` to regenerate it)")
+    folder = target.parent
+    if not folder.is_dir():
+        raise OutputPathError(f"{option} {path}: the folder {folder} does not exist")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise OutputPathError(f"{option} {path}: the folder {folder} is not writable")
+    if target.exists() and not target.is_file():
+        raise OutputPathError(f"{option} {path}: exists and is not a regular file")
+    return out
+
+
+def _default_mode(target: Path) -> int:
+    try:
+        return target.stat().st_mode & 0o7777
+    except OSError:
+        umask = os.umask(0)
+        os.umask(umask)
+        return 0o666 & ~umask
+
+
+@contextmanager
+def atomic_open(path, mode: str = "w", **kwargs):
+    """Open a temporary file next to ``path`` for writing; rename it to ``path`` on success.
+
+    On an exception inside the block (or while flushing / renaming) the temporary file
+    is removed and ``path`` is not touched.  ``mode`` is ``"w"`` or ``"wb"``.
+    """
+    if mode not in ("w", "wb"):
+        raise ValueError(f"atomic_open writes a whole file: mode must be 'w' or 'wb', got {mode!r}")
+    target = Path(path)
+    folder = target.resolve().parent
+    fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{target.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, mode, **kwargs) as fh:
+            yield fh
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.chmod(tmp, _default_mode(target.resolve()))
+        os.replace(tmp, target)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+
+
+def write_columns(path, names, columns) -> None:
+    """Write equal-length columns as a CSV (header ``names``, full float precision), atomically."""
+    cols = [np.asarray(c, dtype=float) for c in columns]
+    with atomic_open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(names)
+        for row in zip(*cols):
+            w.writerow([repr(float(x)) for x in row])
+
+
+def write_text(path, text: str) -> None:
+    """Write ``text`` to ``path`` atomically."""
+    with atomic_open(path, "w", encoding="utf-8") as fh:
+        fh.write(text)
+
+
+def json_safe(obj):
+    """``obj`` with every non-finite float (NaN, +-inf) replaced by ``None`` (JSON ``null``)."""
+    if isinstance(obj, dict):
+        return {k: json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_safe(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return json_safe(obj.tolist())
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if math.isfinite(obj) else None
+    if isinstance(obj, np.integer):
+        return int(obj)
+    return obj
+
+
+def dumps(obj, **kwargs) -> str:
+    """:func:`json.dumps` of :func:`json_safe` ``(obj)``, never emitting NaN or Infinity."""
+    return json.dumps(json_safe(obj), allow_nan=False, **kwargs)
+
+
+def write_json(path, obj, indent: int | None = 1) -> None:
+    """Write ``obj`` as strict JSON (non-finite numbers as ``null``) to ``path`` atomically."""
+    write_text(path, dumps(obj, indent=indent) + "\n")
+
+
+#: a run whose signals exceed this factor times the size of its inputs (reference and
+#: disturbance, at least 1 px) has diverged even if every number is still finite
+DIVERGENCE_FACTOR = 1e6
+
+
+def check_finite_columns(result, columns, what: str, inputs=("r", "d"),
+                         factor: float = DIVERGENCE_FACTOR) -> None:
+    """Raise :class:`DivergedError` naming ``what`` unless the run stayed finite and bounded.
+
+    Every column of ``columns`` must be finite, and no column other than ``t`` may exceed
+    ``factor * max(1, max |input|)`` over the columns ``inputs`` (a stable loop keeps its
+    signals of the size of its reference and disturbance; an unstable one grows
+    geometrically).  ``what`` describes the run, e.g. ``"--C -400, --delta 0, --noise-std 0.2"``.
+    """
+    t = np.asarray(getattr(result, "t", []), dtype=float)
+    with np.errstate(invalid="ignore", over="ignore"):
+        scale = max([1.0] + [float(np.nanmax(np.abs(np.asarray(getattr(result, c), dtype=float)), initial=0.0))
+                             for c in inputs if hasattr(result, c)])
+    limit = factor * scale if math.isfinite(scale) else math.inf
+    first = None
+    for name in columns:
+        col = np.asarray(getattr(result, name), dtype=float)
+        with np.errstate(invalid="ignore"):
+            bad = ~np.isfinite(col) if name == "t" else ~(np.abs(col) <= limit)
+        if bad.any():
+            k = int(np.argmax(bad.reshape(col.shape[0], -1).any(axis=1))) if col.ndim else 0
+            if first is None or k < first[1]:
+                first = (name, k, bool(np.isfinite(col.reshape(-1)[k]) if col.ndim == 1 else False))
+    if first is not None:
+        name, k, finite = first
+        when = f", t = {t[k]:g} s" if t.ndim == 1 and k < t.size else ""
+        how = f"exceeds {limit:.3g}" if finite else "is not finite"
+        raise DivergedError(f"the loop is unstable / diverged with {what}: {name} {how} from sample {k}"
+                            f"{when}; no file written")

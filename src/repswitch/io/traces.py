@@ -1,0 +1,424 @@
+"""Recorded traces: CSV files with a JSON sidecar, loaded and validated; never pickled.
+
+A trace ``NAME.csv`` has one header line of column names and one row per frame; its
+sidecar ``NAME.json`` describes it::
+
+    {"synthetic": true, "sampling_period_s": 0.04, "period_s": 5.0,
+     "columns": ["t", "r_x", ...], "units": {"t": "s", "r_x": "px", ...},
+     "time_column": "t", "primary_column": "y_y", ...}
+
+Signals of the image axis ``a`` are named ``<signal>_<a>`` with the signals of
+:data:`repswitch.schemes.CSV_COLUMNS` (e.g. ``y_x`` is the measured feature position
+``Yd`` along the image axis x).  :func:`load_trace` raises a ``ValueError`` naming the
+problem for a missing column, a non-numeric cell, a NaN, a non-uniform or wrong
+sampling period, or an unknown unit.  :func:`load_motion` reads a user's CSV of time
+and displacement (no sidecar needed).  :func:`load_measurement` reads a stored measurement
+(``data/NAME.json``: a costly result a notebook shows, with how it was measured).
+"""
+from __future__ import annotations
+
+import csv
+import hashlib
+import json
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..schemes import CSV_COLUMNS, SimulationResult
+
+__all__ = ["UNITS", "Trace", "load_trace", "save_trace", "load_motion", "data_dir", "write_manifest",
+           "check_manifest", "sidecar_path", "load_measurement", "MEASUREMENT_KEYS"]
+
+#: Known units and the number of decimals they are written with.
+UNITS = {"s": 2, "ms": 1, "px": 3, "px/s": 3, "px*sample": 3, "1": 0}
+#: Allowed deviation of a time step from the sampling period, relative.
+TS_RTOL = 1e-6
+
+
+def sidecar_path(path) -> Path:
+    """The JSON sidecar of a CSV trace: same name, ``.json`` suffix."""
+    return Path(path).with_suffix(".json")
+
+
+def data_dir() -> Path:
+    """The folder of the recorded traces: ``$REPSWITCH_DATA`` if set, else the repository's
+    ``data/`` (next to ``src/``) when the package runs from a source checkout.
+
+    An installed package has no repository around it: set ``REPSWITCH_DATA`` or pass the
+    files' paths explicitly.
+    """
+    env = os.environ.get("REPSWITCH_DATA")
+    here = Path(env) if env else Path(__file__).resolve().parents[3] / "data"
+    if not here.is_dir():
+        where = "REPSWITCH_DATA" if env else "the source checkout"
+        raise ValueError(f"data directory not found at {here} ({where}); set REPSWITCH_DATA to the repository's "
+                         "data/ folder or pass the files' paths explicitly")
+    return here
+
+
+@dataclass
+class Trace:
+    """A loaded trace: ``columns`` (name -> float array, time in s), ``metadata`` (the sidecar)."""
+
+    columns: dict
+    metadata: dict
+    path: Path | None = None
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name not in self.columns:
+            raise ValueError(f"column {name!r} not in trace {self.path}; columns are {list(self.columns)}")
+        return self.columns[name]
+
+    @property
+    def t(self) -> np.ndarray:
+        """Time in s."""
+        return self.columns[self.metadata.get("time_column", "t")]
+
+    @property
+    def Ts(self) -> float:
+        """Sampling period in s."""
+        return float(self.metadata["sampling_period_s"])
+
+    def axis(self, axis: str) -> SimulationResult:
+        """The signals of one image axis as a :class:`~repswitch.schemes.SimulationResult`."""
+        sig = {c: (self.t if c == "t" else self[f"{c}_{axis}"]) for c in CSV_COLUMNS}
+        return SimulationResult(**sig, scheme=str(self.metadata.get("controller", {}).get("scheme", "")),
+                                settings=dict(self.metadata.get("controller", {})))
+
+
+def _read_csv(path: Path):
+    """Header and float matrix of a CSV; errors name the row and column."""
+    if not path.is_file():
+        raise ValueError(f"trace file not found: {path}")
+    try:
+        with open(path, newline="", encoding="utf-8") as fh:
+            rows = list(csv.reader(fh))
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{path}: not a text CSV file (byte {exc.start} is not UTF-8 text)") from None
+    except csv.Error as exc:
+        raise ValueError(f"{path}: not a readable CSV file ({exc})") from None
+    if len(rows) < 3:
+        raise ValueError(f"{path}: a trace needs a header line and at least two rows")
+    header = [h.strip() for h in rows[0]]
+    if len(set(header)) != len(header):
+        raise ValueError(f"{path}: duplicate column names in the header {header}")
+    data = np.empty((len(rows) - 1, len(header)))
+    for i, row in enumerate(rows[1:]):
+        if len(row) != len(header):
+            raise ValueError(f"{path}: row {i + 2} has {len(row)} fields, the header has {len(header)}")
+        for j, cell in enumerate(row):
+            try:
+                data[i, j] = float(cell)
+            except ValueError:
+                raise ValueError(f"{path}: column {header[j]!r}, row {i + 2}: {cell!r} is not a number") from None
+    for j, name in enumerate(header):
+        bad = ~np.isfinite(data[:, j])
+        if bad.any():
+            raise ValueError(f"{path}: column {name!r} has {int(bad.sum())} NaN/infinite value(s), "
+                             f"first at row {int(np.argmax(bad)) + 2}")
+    return header, data
+
+
+def _check_time(t: np.ndarray, Ts: float | None, where: str) -> float:
+    """Uniform, increasing time (s); return the sampling period."""
+    dt = np.diff(t)
+    if np.any(dt <= 0):
+        i = int(np.argmax(dt <= 0))
+        raise ValueError(f"{where}: time must increase strictly, but t[{i + 1}] = {t[i + 1]} <= t[{i}] = {t[i]}")
+    step = float(np.median(dt))
+    if np.max(np.abs(dt - step)) > TS_RTOL * step + 1e-9:
+        i = int(np.argmax(np.abs(dt - step)))
+        raise ValueError(f"{where}: non-uniform sampling: step {dt[i]:.6g} s at t = {t[i]:.6g} s, "
+                         f"median step {step:.6g} s")
+    if Ts is not None and abs(step - Ts) > TS_RTOL * Ts + 1e-9:
+        raise ValueError(f"{where}: wrong sampling period: the time column has {step:.6g} s, expected {Ts:.6g} s")
+    return step
+
+
+def _check_listed(*files: Path) -> None:
+    """Raise unless each of ``files`` (one directory) that its ``MANIFEST`` lists has the listed sha256."""
+    listed = _read_manifest(files[0].parent)
+    for f in files:
+        if listed and f.name in listed and f.is_file():
+            actual = _sha256(f)
+            if actual != listed[f.name]:
+                raise ValueError(f"{f}: the file differs from {f.parent / 'MANIFEST'}: sha256 expected "
+                                 f"{listed[f.name]}, actual {actual} (modified or corrupted; restore it, or "
+                                 f"regenerate the data and its MANIFEST)")
+
+
+def load_trace(path, required=(), Ts: float | None = None) -> Trace:
+    """Load and validate a CSV trace and its JSON sidecar.
+
+    Parameters
+    ----------
+    path : str or Path
+        The CSV file; the sidecar is the same name with ``.json``.
+    required : iterable of str
+        Columns that must be present.
+    Ts : float, optional
+        Expected sampling period in s (checked against the sidecar and the time column).
+
+    Notes
+    -----
+    When the directory of ``path`` has a ``MANIFEST`` (``data/`` does), the CSV and its
+    sidecar are checked against the sha256 it lists for them; a file it does not list, or
+    a file in a directory without ``MANIFEST``, is a user's own file and loads unchecked.
+
+    Raises
+    ------
+    ValueError
+        Missing file, sidecar, or column; non-numeric cell, NaN; unknown unit;
+        non-uniform sampling or a sampling period other than the sidecar's or ``Ts``;
+        a file whose sha256 differs from the ``MANIFEST`` of its directory, or a malformed
+        ``MANIFEST``.
+    """
+    path = Path(path)
+    side = sidecar_path(path)
+    if not side.is_file():
+        raise ValueError(f"sidecar not found: {side} (use load_motion for a CSV without sidecar)")
+    _check_listed(path, side)
+    try:
+        meta = json.loads(side.read_text())
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{side}: not valid JSON ({exc})") from None
+    for key in ("columns", "units", "sampling_period_s"):
+        if key not in meta:
+            raise ValueError(f"{side}: missing key {key!r}")
+    header, data = _read_csv(path)
+    for name in list(meta["columns"]) + list(required):
+        if name not in header:
+            raise ValueError(f"{path}: missing column {name!r} (columns are {header})")
+    for name in header:
+        if name not in meta["units"]:
+            raise ValueError(f"{side}: no unit for column {name!r}")
+        if meta["units"][name] not in UNITS:
+            raise ValueError(f"{side}: unknown unit {meta['units'][name]!r} for column {name!r}; "
+                             f"known units are {sorted(UNITS)}")
+    columns = {name: data[:, j].copy() for j, name in enumerate(header)}
+    tcol = meta.get("time_column", "t")
+    if tcol not in columns:
+        raise ValueError(f"{path}: missing time column {tcol!r}")
+    unit = meta["units"][tcol]
+    if unit not in ("s", "ms"):
+        raise ValueError(f"{side}: the time column {tcol!r} must be in 's' or 'ms', got {unit!r}")
+    if unit == "ms":
+        columns[tcol] = columns[tcol] / 1000.0
+    side_ts = float(meta["sampling_period_s"])
+    if Ts is not None and not math.isclose(side_ts, Ts, rel_tol=TS_RTOL):
+        raise ValueError(f"{side}: wrong sampling period: sampling_period_s = {side_ts} s, expected {Ts} s")
+    _check_time(columns[tcol], side_ts, str(path))
+    return Trace(columns, meta, path)
+
+
+def _format(values: np.ndarray, decimals: int):
+    rounded = np.round(values, decimals) + 0.0  # + 0.0 turns -0.0 into 0.0
+    return [f"{v:.{decimals}f}" for v in rounded]
+
+
+def _round_floats(obj, digits: int = 12):
+    """Floats of a JSON-like object to ``digits`` significant digits (last-bit noise of BLAS/libm removed)."""
+    if isinstance(obj, float):
+        return float(f"{obj:.{digits}g}")
+    if isinstance(obj, dict):
+        return {k: _round_floats(v, digits) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_round_floats(v, digits) for v in obj]
+    return obj
+
+
+def save_trace(path, columns: dict, units: dict, metadata: dict) -> tuple[Path, Path]:
+    """Write ``columns`` to ``path`` (CSV, fixed decimals per unit) and the sidecar; return both paths.
+
+    ``metadata`` is completed with ``columns``, ``units`` and ``sampling_period_s`` (from
+    the time column ``metadata.get("time_column", "t")``, which must be uniform); its
+    floats are written with 12 significant digits.  The output is byte-for-byte
+    reproducible for the same arrays, and insensitive to last-bit differences between
+    machines.
+    """
+    path = Path(path)
+    names = list(columns)
+    for name in names:
+        if units.get(name) not in UNITS:
+            raise ValueError(f"unknown unit {units.get(name)!r} for column {name!r}; known units are {sorted(UNITS)}")
+        if not np.all(np.isfinite(columns[name])):
+            raise ValueError(f"column {name!r} has NaN/infinite values")
+    lengths = {name: np.size(columns[name]) for name in names}
+    if len(set(lengths.values())) > 1 or any(np.ndim(columns[name]) != 1 for name in names):
+        raise ValueError(f"every column must be 1-D and of the same length (rows are written side by side), got "
+                         f"lengths {lengths}")
+    tcol = metadata.get("time_column", "t")
+    t = np.asarray(columns[tcol], dtype=float) / (1000.0 if units[tcol] == "ms" else 1.0)
+    Ts = round(_check_time(t, None, f"column {tcol!r}"), 9)
+    cells = [_format(np.asarray(columns[n], dtype=float), UNITS[units[n]]) for n in names]
+    with open(path, "w", newline="") as fh:
+        fh.write(",".join(names) + "\n")
+        for row in zip(*cells):
+            fh.write(",".join(row) + "\n")
+    meta = dict(metadata, columns=names, units={n: units[n] for n in names}, sampling_period_s=Ts)
+    side = sidecar_path(path)
+    side.write_text(json.dumps(_round_floats(meta), indent=1, sort_keys=True) + "\n")
+    return path, side
+
+
+def load_motion(path, time_column: str = "t", value_column: str | None = None, time_unit: str = "s",
+                scale: float = 1.0):
+    """Read a user's CSV of time and displacement; return ``(t in s, value * scale)``.
+
+    The time may be non-uniform (it is resampled by :func:`repswitch.replay.resample`) but
+    must increase strictly.  ``value_column`` defaults to the only column besides time.
+    """
+    path = Path(path)
+    if time_unit not in ("s", "ms"):
+        raise ValueError(f"time_unit must be 's' or 'ms', got {time_unit!r}")
+    if not (isinstance(scale, (int, float)) and math.isfinite(scale) and scale != 0):
+        raise ValueError(f"scale must be a finite non-zero number, got {scale!r}")
+    header, data = _read_csv(path)
+    if time_column not in header:
+        raise ValueError(f"{path}: missing time column {time_column!r} (columns are {header})")
+    if value_column is None:
+        others = [h for h in header if h != time_column]
+        if len(others) != 1:
+            raise ValueError(f"{path}: give the value column (one of {others})")
+        value_column = others[0]
+    if value_column not in header:
+        raise ValueError(f"{path}: missing value column {value_column!r} (columns are {header})")
+    t = data[:, header.index(time_column)] / (1000.0 if time_unit == "ms" else 1.0)
+    if np.any(np.diff(t) <= 0):
+        raise ValueError(f"{path}: time column {time_column!r} must increase strictly")
+    return t, data[:, header.index(value_column)] * scale
+
+
+#: Keys of a stored measurement (:func:`load_measurement`).
+MEASUREMENT_KEYS = ("description", "measured", "regenerate", "values")
+
+
+def load_measurement(name: str, directory=None) -> dict:
+    """A stored measurement ``NAME.json`` of ``directory``, checked against its ``MANIFEST``.
+
+    A result too costly for a notebook to recompute (e.g. the first-order search on ``P`` of (16)
+    at ``N = 125``, minutes) is kept in ``data/`` as one JSON file: what was measured
+    (``description``), at which commit, on which machine and with which calls (``measured``), the
+    command that measures it again (``regenerate``) and the numbers (``values``); see
+    ``data/README.md``.
+
+    Parameters
+    ----------
+    name : str
+        File name without ``.json``, e.g. ``"first_order_n125"``.
+    directory : str or Path, optional
+        Folder of the file; default :func:`data_dir` (``$REPSWITCH_DATA`` or the checkout's
+        ``data/``; an installed package needs one of the two).
+
+    Returns
+    -------
+    dict
+        The file's :data:`MEASUREMENT_KEYS` (and any other key it has).
+
+    Raises
+    ------
+    ValueError
+        A ``name`` that is not a plain file name; a missing file; a sha256 other than its
+        ``MANIFEST``'s; not valid JSON; a missing key.
+    """
+    if not isinstance(name, str) or not name or Path(name).name != name or name.endswith(".json"):
+        raise ValueError(f"name must be a file name without folder and without '.json', got {name!r}")
+    path = (data_dir() if directory is None else Path(directory)) / f"{name}.json"
+    if not path.is_file():
+        raise ValueError(f"measurement not found: {path} (set REPSWITCH_DATA or pass directory)")
+    _check_listed(path)
+    try:
+        out = json.loads(path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{path}: not valid JSON ({exc})") from None
+    missing = [key for key in MEASUREMENT_KEYS if not isinstance(out, dict) or key not in out]
+    if missing:
+        raise ValueError(f"{path}: missing key(s) {missing}; a measurement has {list(MEASUREMENT_KEYS)}")
+    return out
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def write_manifest(directory, names) -> Path:
+    """``MANIFEST`` in ``sha256sum`` format (``sha256  name`` per line, sorted by name).
+
+    The entries of ``names`` are (re)computed; entries of other files already listed and still
+    present (e.g. the real recordings next to regenerated emulator traces) are kept.
+    """
+    directory = Path(directory)
+    out = directory / "MANIFEST"
+    entries = {}
+    if out.is_file():
+        for line in out.read_text().splitlines():
+            parts = line.split(maxsplit=1)
+            if len(parts) == 2 and (directory / parts[1]).is_file():
+                entries[parts[1]] = parts[0]
+    entries.update({n: _sha256(directory / n) for n in names})
+    out.write_text("".join(f"{entries[n]}  {n}\n" for n in sorted(entries)))
+    return out
+
+
+def _read_manifest(directory: Path) -> dict | None:
+    """``{name: sha256}`` of ``directory/MANIFEST``, or ``None`` when the directory has none.
+
+    Raises
+    ------
+    ValueError
+        An empty ``MANIFEST``; a blank or malformed line (not ``<64 hex digits>  <name>``,
+        the ``sha256sum`` format), named by its line number; a name listed twice.
+    """
+    manifest = Path(directory) / "MANIFEST"
+    if not manifest.is_file():
+        return None
+    entries = {}
+    for number, line in enumerate(manifest.read_text().splitlines(), start=1):
+        digest, sep, name = line.partition("  ")
+        if not line.strip():
+            raise ValueError(f"{manifest}: line {number} is blank; every line must be '<sha256>  <name>'")
+        if not (sep and len(digest) == 64 and all(c in "0123456789abcdef" for c in digest.lower())
+                and name and name == name.strip()):
+            raise ValueError(f"{manifest}: line {number} is malformed, {line!r}; expected '<sha256>  <name>' "
+                             "(64 hex digits, two spaces, a file name)")
+        if name in entries:
+            raise ValueError(f"{manifest}: line {number} lists {name!r} a second time")
+        entries[name] = digest.lower()
+    if not entries:
+        raise ValueError(f"{manifest}: the MANIFEST is empty; it must list every data file (*.csv, *.json) of "
+                         f"{directory}")
+    return entries
+
+
+def check_manifest(directory) -> list[str]:
+    """Names of the data files of ``directory`` that do not match its ``MANIFEST``.
+
+    Parameters
+    ----------
+    directory : str or Path
+        A directory with a ``MANIFEST`` in ``sha256sum`` format (e.g. :func:`data_dir`).
+
+    Returns
+    -------
+    list of str
+        Empty when everything matches.  Otherwise, in ``MANIFEST`` order, the listed files
+        whose sha256 differs or that are missing, then, sorted, the data files
+        (``*.csv``, ``*.json``) of ``directory`` that the ``MANIFEST`` does not list.
+
+    Raises
+    ------
+    ValueError
+        No ``MANIFEST``, an empty one, or a blank or malformed line (named by its number).
+    """
+    directory = Path(directory)
+    listed = _read_manifest(directory)
+    if listed is None:
+        raise ValueError(f"no MANIFEST in {directory}")
+    bad = [name for name, digest in listed.items()
+           if not (directory / name).is_file() or _sha256(directory / name) != digest]
+    unlisted = sorted(p.name for pattern in ("*.csv", "*.json") for p in directory.glob(pattern)
+                      if p.is_file() and p.name not in listed)
+    return bad + unlisted

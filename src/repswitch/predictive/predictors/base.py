@@ -1,0 +1,189 @@
+"""The predictor contract: increments of the disturbance estimate in, predicted increments out.
+
+The predictive scheme (:mod:`repswitch.predictive.controller`) cancels the disturbance through the model
+inverse, ``Ur = -P̂^-1 p``, with ``p[k]`` a prediction of the disturbance estimate
+``d̂ = Yd - P̂ U`` ``h = d`` samples ahead, ``p[k] ≈ d̂[k + h]``.  For the integral plant of the
+endoscope (``A = 1 - z^-1``) the scheme works on *increments* only:
+
+* the predictor receives ``v[k] = d̂[k] - d̂[k - 1]`` (px/sample), which the scheme computes
+  without any integrator (``v = Δ Yd - z^-d B Uc + z^-d p̃``);
+* it returns ``p̃[k] = p[k] - p[k - 1]``, the increment of its prediction, and the scheme applies
+  ``Ur = -(A' / B) p̃`` with ``A = (1 - z^-1) A'``.
+
+The level of ``d̂`` never enters: a held push is invisible once it is held, and the closed loop
+has no hidden mode at ``z = 1`` (the model integrator and the differentiator of ``P̂^-1`` are
+cancelled exactly, as in the paper's minimal realisation of ``Cr``).  Most predictors predict the
+*change* over the horizon, ``c[k] ≈ d̂[k + h] - d̂[k]``, and return ``p̃[k] = v[k] + c[k] - c[k-1]``.
+
+``learn=False`` marks an *event* sample (the switching law has detected a non-periodic
+disturbance): the predictor neither adapts nor lets the sample into its long memory.  Each
+predictor says what it does instead (the period memory stores its own expectation, the Kalman
+filter skips the measurement update, the RLS predictor freezes its parameters).
+
+With adaptation frozen every predictor is a causal LTI filter ``p̃ = F(z^-1) v`` in each of the
+two modes (:meth:`Predictor.frozen` with ``event`` False or True, a :class:`LinearPredictor`):
+what the closed-loop state space of both switch modes and the robustness certificate use.  The
+PRC is the special case ``F = Q z^-(N-h)``.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..._validate import check_int
+
+__all__ = ["Predictor", "LinearPredictor", "ZeroPredictor", "ChangePredictor", "check_horizon", "fir_ss",
+           "change_to_increment"]
+
+
+def check_horizon(horizon) -> int:
+    """The prediction horizon ``h`` in samples, an integer ``>= 1``."""
+    return check_int(horizon, "horizon", minimum=1)
+
+
+def fir_ss(taps):
+    """``(A, B, C, D)`` of the FIR ``sum_i taps[i] z^-i`` as a delay line of past inputs."""
+    taps = np.asarray(taps, dtype=float)
+    n = taps.size - 1
+    A = np.zeros((n, n))
+    if n:
+        A[1:, :-1] = np.eye(n - 1)
+    B = np.zeros((n, 1))
+    if n:
+        B[0, 0] = 1.0
+    return A, B, taps[1:].reshape(1, n), np.array([[taps[0]]])
+
+
+class Predictor:
+    """Base class: a causal ``h``-step-ahead predictor of the disturbance estimate, on increments.
+
+    Subclasses implement :meth:`step`, :meth:`reset` and :meth:`frozen`.
+
+    Parameters
+    ----------
+    horizon : int
+        ``h >= 1``, samples ahead (the plant delay ``d``: 4 for the endoscope axis).
+    """
+
+    def __init__(self, horizon: int):
+        self.horizon = check_horizon(horizon)
+        #: False freezes the parameters (the predictor then runs as its :meth:`frozen` snapshot).
+        self.adapt = True
+
+    def step(self, v: float, learn: bool = True) -> float:
+        """Take ``v[k]`` and return ``p̃[k]``; ``learn=False``: an event sample (see the module docstring)."""
+        raise NotImplementedError
+
+    def reset(self) -> None:
+        """Back to the initial state (zero signal memory, initial parameters)."""
+        raise NotImplementedError
+
+    def frozen(self, event: bool = False) -> "LinearPredictor":
+        """The LTI map ``v -> p̃`` with the current parameters (zero signal memory), for samples that
+        are learnt from (``event=False``, switch open) or events (``event=True``, switch closed)."""
+        raise NotImplementedError
+
+    def describe(self) -> dict:
+        """JSON-serialisable settings."""
+        return {"predictor": type(self).__name__, "horizon": self.horizon}
+
+
+class LinearPredictor(Predictor):
+    """A frozen predictor ``p̃ = F(z^-1) v`` given by a state-space ``(A, B, C, D)``.
+
+    ``x[k+1] = A x[k] + B v[k]``, ``p̃[k] = C x[k] + D v[k]``.
+    """
+
+    def __init__(self, horizon: int, A, B, C, D, name: str = "F"):
+        super().__init__(horizon)
+        A, B, C, D = (np.atleast_2d(np.asarray(M, dtype=float)) for M in (A, B, C, D))
+        n = A.shape[0] if A.size else 0
+        A = A.reshape(n, n)
+        B, C, D = B.reshape(n, 1), C.reshape(1, n), D.reshape(1, 1)
+        if not all(np.all(np.isfinite(M)) for M in (A, B, C, D)):
+            raise ValueError(f"the frozen predictor {name} must have finite matrices")
+        self.A, self.B, self.C, self.D, self.name = A, B, C, D, name
+        self.reset()
+
+    def reset(self):
+        self._x = np.zeros(self.A.shape[0])
+
+    def step(self, v, learn=True):
+        out = float(self.C[0] @ self._x + self.D[0, 0] * v)
+        self._x = self.A @ self._x + self.B[:, 0] * v
+        return out
+
+    def frozen(self, event=False):
+        return LinearPredictor(self.horizon, self.A, self.B, self.C, self.D, self.name)
+
+    def state_space(self):
+        """``(A, B, C, D)`` as numpy arrays."""
+        return self.A, self.B, self.C, self.D
+
+    def frequency_response(self, omega_d):
+        """``F(e^{j omega})`` at digital frequencies ``omega_d`` (rad/sample)."""
+        z = np.exp(1j * np.asarray(omega_d, dtype=float))
+        n = self.A.shape[0]
+        out = np.empty(z.shape, dtype=complex)
+        for i, zi in enumerate(np.ravel(z)):
+            out.flat[i] = (self.C @ np.linalg.solve(zi * np.eye(n) - self.A, self.B))[0, 0] + self.D[0, 0] \
+                if n else self.D[0, 0]
+        return out
+
+    def describe(self):
+        return dict(super().describe(), frozen=self.name, order=int(self.A.shape[0]))
+
+
+class ZeroPredictor(Predictor):
+    """``p = 0``: no cancellation, the feedback controller ``C`` alone (the honest baseline)."""
+
+    def step(self, v, learn=True):
+        return 0.0
+
+    def reset(self):
+        pass
+
+    def frozen(self, event=False):
+        return LinearPredictor(self.horizon, np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), [[0.0]],
+                               "zero")
+
+    def batch(self, size: int) -> "ZeroPredictor":
+        """Runs of C alone stepped together: ``p = 0`` for each (the same object serves them all)."""
+        return self
+
+
+class ChangePredictor(Predictor):
+    """Helper base: predict the change ``c[k] ≈ d̂[k+h] - d̂[k]``; ``p̃ = v + c[k] - c[k-1]``."""
+
+    def __init__(self, horizon: int):
+        super().__init__(horizon)
+        self._c_prev = 0.0
+
+    def change(self, v: float, learn: bool) -> float:
+        """The predicted change ``c[k]`` after taking ``v[k]``."""
+        raise NotImplementedError
+
+    def step(self, v, learn=True):
+        c = self.change(v, learn)
+        out = v + c - self._c_prev
+        self._c_prev = c
+        return out
+
+    def reset(self):
+        self._c_prev = 0.0
+
+
+def change_to_increment(horizon: int, A, B, C, D, name: str) -> LinearPredictor:
+    """The frozen ``v -> p̃`` of a change predictor ``c = G v`` given by ``(A, B, C, D)`` of ``G``.
+
+    ``p̃ = v + (1 - z^-1) c``, i.e. ``F = 1 + (1 - z^-1) G``: ``F(1) = 1`` exactly (a constant
+    level is predicted exactly, whatever ``G``).  State ``[x_G; c[k-1]]``.
+    """
+    A, B, C, D = (np.atleast_2d(np.asarray(M, dtype=float)) for M in (A, B, C, D))
+    n = A.shape[0] if A.size else 0
+    A, B, C = A.reshape(n, n), B.reshape(n, 1), C.reshape(1, n)
+    Af = np.zeros((n + 1, n + 1))
+    Af[:n, :n] = A
+    Af[n, :n] = C[0]
+    Bf = np.vstack([B, D])
+    Cf = np.hstack([C, [[-1.0]]])
+    return LinearPredictor(horizon, Af, Bf, Cf, 1.0 + D, name)

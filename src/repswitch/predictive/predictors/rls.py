@@ -1,0 +1,408 @@
+"""Recursive least-squares autoregressive predictor of the disturbance, ``h`` samples ahead.
+
+Direct multi-step regression on increments: the predicted change over the horizon is
+
+    c[k] = theta' phi[k],     phi_j[k] = d̂[k] - d̂[k - l_j] = v[k] + ... + v[k - l_j + 1],
+
+the changes of the disturbance estimate over the last ``l_j`` samples, for a set of lags
+``l_1 < ... < l_n`` (default multi-scale, 1 to 125 samples: from the last increment to the last
+breath; ``lags = 1..n`` is the plain AR on increments).  Given the period ``N``, one more
+regressor is the period memory of the PRC: ``phi_m[k] = sum_j q_j (d̂[k] - d̂[k - N + h - j])``,
+whose coefficient ``-1`` (all others 0) is exactly the prediction ``Q z^-(N-h) d̂`` of the
+PRC.  The fit then weighs the period memory against the short-horizon terms online: close to
+the PRC on periodic motion, close to the plain AR when the cycle length jitters.  The
+parameters are learnt online from the pairs
+``(phi[k-h], d̂[k] - d̂[k-h])`` by
+recursive least squares with exponential forgetting ``lam`` (memory ``1 / (1 - lam)`` samples, a
+few breaths), so the model follows the breath-to-breath changes of real breathing.  On increments
+``F(1) = 1`` exactly: a constant offset (a held push, a baseline drift) is predicted exactly.
+
+Weighted fit.  What the loop leaves in the image is not the prediction error ``eps`` itself but
+``S eps`` with ``S = 1 / (1 + P̂ C)`` the sensitivity of the feedback loop (at ``delta = 0``,
+``Yd = S (D - z^-d p)``): ``S`` is small at the breathing frequency and near 1 above.  With
+``weight = (num, den)`` of ``S`` the fit minimises ``sum lam^(k-i) (S eps)[i]^2``: the targets
+and every regressor are filtered by ``S`` before the update (a linear predictor's error filtered
+by an LTI ``S`` is the error of the filtered regression).  The prediction itself is unchanged.
+
+Bounded adaptation (what keeps the frozen loop certifiable and the adaptation from winding up):
+with a :class:`~repswitch.predictive.predictors.bound.FeedbackBound` the parameters used for prediction are the learnt ones
+scaled by the largest ``t <= 1`` that keeps ``Re T_F`` in the bound's strip on its grid
+(re-evaluated after every update, on at least 8 frequencies per tap), so every frozen snapshot
+in use is stable, up to the grid, for every constant gain error in the bound's interval (each
+one certified exactly on request: :func:`repswitch.predictive.closedloop.certified_interval`);
+``theta`` is projected onto the ball ``||theta - theta0||_2 <= radius`` after every update, the
+covariance trace is capped (no blow-up when the data stop exciting), and a sample is learnt from
+only after ``clean`` consecutive samples were learnt from (``learn=True``: the switching law
+keeps non-periodic events out of what is learnt).
+
+Events.  Nor does an event enter the regressors: the history they are built from stores, for an
+event sample, the increment expected from the period memory, ``w = lam sum_j q_j w[k - N - j]``
+(0 without a period), not the measured one; so a push is neither extrapolated nor repeated
+when it leaves the longest lag or comes round again one period later (the one or two samples
+the switching law needs to see an event do enter: measured, they leave echoes of up to 5 px).  The
+level of the prediction, ``p = d̂[k] + c[k]``, still follows the
+measurement, so a push is cancelled ``h`` samples after it is seen.  The two frozen modes differ
+by what enters the history, ``w = v`` or ``w = lam Q z^-N w``: a rank-one change; ``lam < 1``
+keeps the event mode strictly stable.  Cost: ``O(n L)`` per sample (``L`` the longest lag).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from scipy import signal
+
+from ..._validate import check_finite, check_int, check_positive
+from ...filters import ZeroPhaseFIR, paper_q
+from .base import ChangePredictor, LinearPredictor
+from .bound import FeedbackBound
+
+__all__ = ["RLSPredictor", "RLSBatch"]
+
+
+def _check_weight(weight):
+    try:
+        num, den = (np.atleast_1d(np.asarray(w, dtype=float)) for w in weight)
+    except (TypeError, ValueError):
+        raise ValueError(f"weight must be (num, den) coefficient arrays, got {weight!r}") from None
+    if num.ndim != 1 or den.ndim != 1 or not num.size or not den.size or den[0] != 1.0 \
+            or not (np.all(np.isfinite(num)) and np.all(np.isfinite(den))):
+        raise ValueError("weight must be (num, den) finite 1-D coefficient arrays with den[0] = 1")
+    if den.size > 1 and np.max(np.abs(np.roots(den))) >= 1.0:
+        raise ValueError("the weighting filter must be stable (roots of den inside the unit circle)")
+    return num, den
+
+
+class RLSPredictor(ChangePredictor):
+    """Online least-squares AR predictor on increments (see the module docstring).
+
+    Parameters
+    ----------
+    horizon : int
+        ``h``, samples ahead.
+    lags : sequence of int
+        ``l_j``, strictly increasing, >= 1 (default ``(1, 2, 4, 8, 16, 32, 64, 125)``).
+    period : int, optional
+        ``N`` (samples): adds the period-memory regressor (``N >= m + h``).
+    q : ZeroPhaseFIR, optional
+        ``Q`` of the period-memory regressor (default the paper's).
+    lam : float
+        Forgetting factor in ``(0, 1]`` (default 0.999: a memory of 1000 samples, 40 s at 25 Hz).
+    p0 : float
+        Initial covariance ``P = p0 I`` (> 0).
+    radius : float
+        Projection radius of ``theta`` around ``theta0`` (> 0).
+    theta0 : array_like, optional
+        Initial parameters and centre of the projection ball (default 0, "no change expected";
+        with ``period``, the PRC: coefficient ``-1`` on the period-memory regressor).
+    max_trace : float
+        Cap on ``trace(P)``.
+    weight : (array_like, array_like), optional
+        ``(num, den)`` in powers of ``z^-1`` of the weighting filter of the fit (``den[0] = 1``),
+        e.g. the loop's sensitivity (:func:`repswitch.predictive.predictors.sensitivity`).
+    bound : FeedbackBound, optional
+        Projection of the predictor used (see the module docstring).
+    event_decay : float
+        ``lam`` in ``[0, 1)``, the scale of the period memory's expectation stored for an event.
+    clean : int, optional
+        A pair is learnt from only after ``clean`` consecutive learnt samples (default ``2 h``:
+        the target window and the shortest regressors; the long regressors may still hold an
+        old event, which the fit then sees only as one more slow change).
+    """
+
+    def __init__(self, horizon: int, lags=(1, 2, 4, 8, 16, 32, 64, 125), period: int | None = None, q=None,
+                 lam: float = 0.999, p0: float = 1.0,
+                 radius: float = 20.0, theta0=None, max_trace: float = 1e3, weight=None,
+                 bound: FeedbackBound | None = None, event_decay: float = 0.8,
+                 clean: int | None = None):
+        super().__init__(horizon)
+        try:
+            lags = tuple(check_int(l, "lags", minimum=1) for l in lags)
+        except TypeError:
+            raise ValueError(f"lags must be a sequence of integers >= 1, got {lags!r}") from None
+        if not lags or any(b <= a for a, b in zip(lags, lags[1:])):
+            raise ValueError(f"lags must be a non-empty, strictly increasing sequence of integers >= 1, got {lags}")
+        self.lags = np.array(lags)
+        self.period = None if period is None else check_int(period, "period", minimum=1)
+        rows = [np.r_[np.zeros(l - 1), 1.0, np.zeros(lags[-1] - l)] for l in lags]   # phi = W cs, cs_i = d̂[k] - d̂[k-1-i]
+        if self.period is None and q is not None:
+            raise ValueError("q is the filter of the period-memory regressor: give the period too")
+        if self.period is not None:
+            self.q = paper_q() if q is None else q
+            if not isinstance(self.q, ZeroPhaseFIR):
+                raise ValueError(f"q must be a ZeroPhaseFIR, got {type(self.q).__name__}")
+            m, h = self.q.m, self.horizon
+            if self.period < m + h + 1:
+                raise ValueError(f"period must be >= m + h + 1 = {m + h + 1} samples, got {self.period}")
+            L = max(lags[-1], self.period - h + m)
+            rows = [np.r_[r, np.zeros(L - r.size)] for r in rows]
+            mem = np.zeros(L)
+            mem[self.period - h - m - 1:self.period - h + m] = self.q.taps
+            rows.append(mem)
+        self._W = np.array(rows)
+        self._L = self._W.shape[1]
+        self.order = self._W.shape[0]
+        self.lam = check_finite(lam, "lam")
+        if not 0.0 < self.lam <= 1.0:
+            raise ValueError(f"lam must lie in (0, 1], got {self.lam}")
+        self.p0 = check_positive(p0, "p0")
+        self.radius = check_positive(radius, "radius")
+        self.max_trace = check_positive(max_trace, "max_trace")
+        self.weight = None if weight is None else _check_weight(weight)
+        if bound is not None and not isinstance(bound, FeedbackBound):
+            raise ValueError(f"bound must be a FeedbackBound, got {type(bound).__name__}")
+        self.bound = bound
+        if bound is not None:                       # Re T_F = T0 + R (scale theta): checked after every update
+            self._bound_T0, self._bound_R = bound.real_map(self._taps_matrix())
+            self._scale_of = bound.scaler(self._bound_T0, self._bound_R)
+        self._wb = self._wa = None
+        if self.weight is not None and len(self.weight[1]) > 1:     # lfilter's IIR path, coefficients padded
+            K = max(len(self.weight[0]), len(self.weight[1]))
+            self._wb, self._wa = (np.r_[c, np.zeros(K - len(c))] for c in self.weight)
+        self.event_decay = check_finite(event_decay, "event_decay")
+        if not 0.0 <= self.event_decay < 1.0:
+            raise ValueError(f"event_decay must lie in [0, 1), got {self.event_decay}")
+        # expectation of an event increment: lam sum_j q_j w[k - N - j], read from the history w[k-1], ...
+        self._expect = np.zeros(0 if self.period is None else self.period + self.q.m)
+        if self.period is not None:
+            self._expect[self.period - self.q.m - 1:] = self.event_decay * self.q.taps
+        self.clean = 2 * self.horizon if clean is None else check_int(clean, "clean", minimum=self.horizon)
+        if theta0 is None:
+            theta0 = np.zeros(self.order)
+            if self.period is not None:
+                theta0[-1] = -1.0
+        theta0 = np.asarray(theta0, dtype=float)
+        if theta0.shape != (self.order,) or not np.all(np.isfinite(theta0)):
+            raise ValueError(f"theta0 must be {self.order} finite numbers, got shape {theta0.shape}")
+        self.theta0 = theta0
+        self.reset()
+
+    def reset(self):
+        super().reset()
+        self._measured = 0                  # consecutive samples learnt from
+        self._seen = 0                      # samples since reset (no fit before the regressors are filled)
+        self.theta = self.theta0.copy()
+        self.P = self.p0 * np.eye(self.order)
+        self.scale = 1.0 if self.bound is None else self._scale_of(self.theta)
+        self._v = np.zeros(max(self._L + self.horizon, self._expect.size))   # stored increments w[k], w[k-1], ...
+        if self.weight is not None:
+            self._zi = np.zeros((self.order + 1, max(len(self.weight[0]), len(self.weight[1])) - 1))
+        # the regressors W cumsum(w[k], ..., w[k-L+1]) of the last h samples (ring, slot k mod h): the
+        # regressors of the pair learnt from at k + h, the same numbers (same history, same arithmetic)
+        self._phis = np.zeros((self.horizon, self.order))
+        self.updates = 0
+
+    def _expected(self, hist):
+        """The stored value for an event sample, from the history ``hist = [w[k-1], w[k-2], ...]``."""
+        n = self._expect.size
+        return float(self._expect @ hist[:n]) if n else 0.0
+
+    def change(self, v, learn):
+        hist = self._v
+        w = v if learn else self._expected(hist)
+        hist[1:] = hist[:-1]
+        hist[0] = w
+        self._measured = self._measured + 1 if learn else 0
+        self._seen += 1
+        h, L = self.horizon, self._L
+        slot = self._seen % h
+        if self._seen > L + h:
+            # the pair (phi[k-h], d̂[k] - d̂[k-h]): phi[k-h] = W cumsum(w[k-h], ..., w[k-h-L+1]) was
+            # computed h samples ago (below) from the same stored history
+            pair = np.empty(self.order + 1)
+            pair[:-1] = self._phis[slot]
+            pair[-1] = hist[:h].sum()
+            if self.weight is not None:             # filtered at every sample: no transient after a gap
+                pair = self._weigh(pair)
+            if learn and self.adapt and self._measured >= self.clean:
+                self._update(pair[:-1], float(pair[-1]))
+        phi = self._W @ np.cumsum(hist[:L])
+        self._phis[slot] = phi
+        return float(self.scale * (self.theta @ phi))
+
+    def _weigh(self, x):
+        """One sample of ``scipy.signal.lfilter(*weight, x[:, None], axis=1, zi=self._zi)`` on every
+        channel of ``x``, without its per-call overhead: the same transposed direct form II, in the
+        same order of operations (``y = z0 + b0 x``, ``z_i = (z_{i+1} + x b_{i+1}) - y a_{i+1}``,
+        ``z_last = x b_last - y a_last``), so the same numbers."""
+        wb, wa = self._wb, self._wa
+        if wb is None:                              # an FIR weight: scipy's own path
+            y, self._zi = signal.lfilter(*self.weight, x[:, None], axis=1, zi=self._zi)
+            return y[:, 0]
+        z = self._zi
+        y = z[:, 0] + wb[0] * x
+        zn = np.empty_like(z)
+        zn[:, :-1] = (z[:, 1:] + x[:, None] * wb[1:-1]) - y[:, None] * wa[1:-1]
+        zn[:, -1] = x * wb[-1] - y * wa[-1]
+        self._zi = zn
+        return y
+
+    def _update(self, phi, target):
+        Pphi = self.P @ phi
+        gain = Pphi / (self.lam + phi @ Pphi)
+        self.theta = self.theta + gain * (target - self.theta @ phi)
+        P = (self.P - gain[:, None] * Pphi) / self.lam          # np.outer(gain, Pphi), as a broadcast
+        P = 0.5 * (P + P.T)
+        tr = P.trace()
+        if tr > self.max_trace:
+            P *= self.max_trace / tr
+        self.P = P
+        dev = self.theta - self.theta0
+        norm = math.sqrt(dev.dot(dev))                           # np.linalg.norm of a vector
+        if norm > self.radius:
+            self.theta = self.theta0 + dev * (self.radius / norm)
+        if self.bound is not None:
+            self.scale = self._scale_of(self.theta)
+        self.updates += 1
+
+    def _taps_matrix(self) -> np.ndarray:
+        """``M`` with taps ``g = M theta``: ``g_i = sum_{l >= i} (W' theta)_l``."""
+        return np.cumsum(self._W.T[::-1], axis=0)[::-1]
+
+    def _taps(self, theta):
+        return self._taps_matrix() @ theta
+
+    def fir(self) -> np.ndarray:
+        """Taps of the frozen ``c = G(z^-1) v`` (as used): ``g_i = scale sum_{l >= i} (W' theta)_l``."""
+        return self.scale * self._taps(self.theta)
+
+    def frozen(self, event=False):
+        """State ``[w[k-1], ..., w[k-n]; c[k-1]]`` in both modes; ``w = v`` (learnt) or
+        ``w = lam Q z^-N w`` (event), ``c = G w``, ``p̃ = v + c - c[k-1]``."""
+        g = self.fir()
+        n = max(g.size - 1, self._expect.size)
+        a = np.zeros(n)                                          # w[k] = gv v + a . x (event)
+        gv = 1.0
+        if event:
+            gv = 0.0
+            a[:self._expect.size] = self._expect
+        gx = np.zeros(n)
+        gx[:g.size - 1] = g[1:]                                   # c = g0 w[k] + gx . x
+        A = np.zeros((n + 1, n + 1))
+        A[0, :n] = a
+        A[1:n, :n - 1] = np.eye(n - 1)
+        A[n, :n] = g[0] * a + gx
+        B = np.zeros((n + 1, 1))
+        B[0, 0] = gv
+        B[n, 0] = g[0] * gv
+        C = np.r_[g[0] * a + gx, -1.0].reshape(1, -1)
+        D = np.array([[1.0 + g[0] * gv]])
+        return LinearPredictor(self.horizon, A, B, C, D, name=f"RLS-AR (frozen{', event' if event else ''})")
+
+    def batch(self, size: int) -> "RLSBatch":
+        """``size`` fresh runs of this predictor stepped together (:class:`RLSBatch`)."""
+        return RLSBatch(self, size)
+
+    def describe(self):
+        return dict(super().describe(), lags=self.lags.tolist(), period=self.period, lam=self.lam, p0=self.p0, radius=self.radius,
+                    max_trace=self.max_trace, clean=self.clean, event_decay=self.event_decay,
+                    weight=None if self.weight is None else [w.tolist() for w in self.weight],
+                    bound=None if self.bound is None else [self.bound.delta_min, self.bound.delta_max],
+                    scale=self.scale)
+
+
+class RLSBatch:
+    """``B`` independent runs of one :class:`RLSPredictor` configuration, stepped together.
+
+    Row ``i`` of every array is one run; ``step(v, learn)`` takes and returns ``(B,)`` arrays and
+    gives, row by row, the numbers :meth:`RLSPredictor.step` gives for that run alone (the same
+    operations in the same order; each matrix product is the same BLAS call per row), at a
+    fraction of the cost per run: the per-sample work of a predictor is a few dozen small numpy
+    operations, whose overhead a batch shares.  ``rows``: the runs still alive (the others are
+    not checked for finite parameters).  Built fresh (as after :meth:`RLSPredictor.reset`) by
+    :meth:`RLSPredictor.batch`.
+    """
+
+    def __init__(self, pred: RLSPredictor, size: int):
+        self.p, self.size = pred, check_int(size, "size", minimum=1)
+        B, n = self.size, pred.order
+        self.horizon = pred.horizon
+        self._c_prev = np.zeros(B)
+        self._measured = np.zeros(B, dtype=int)
+        self._seen = 0
+        self.theta = np.tile(pred.theta0, (B, 1))
+        self.P = np.tile(pred.p0 * np.eye(n), (B, 1, 1))
+        self.scale = (np.ones(B) if pred.bound is None else pred._scale_of.many(self.theta))
+        self._v = np.zeros((B, max(pred._L + pred.horizon, pred._expect.size)))
+        if pred.weight is not None:
+            self._zi = np.zeros((B, n + 1, max(len(pred.weight[0]), len(pred.weight[1])) - 1))
+        self._phis = np.zeros((pred.horizon, B, n))
+        self.updates = np.zeros(B, dtype=int)
+        self.rows = np.ones(B, dtype=bool)
+
+    def _weigh(self, x):
+        p = self.p
+        wb, wa = p._wb, p._wa
+        if wb is None:
+            y, self._zi = signal.lfilter(*p.weight, x[:, :, None], axis=2, zi=self._zi)
+            return y[:, :, 0]
+        z = self._zi
+        y = z[:, :, 0] + wb[0] * x
+        zn = np.empty_like(z)
+        zn[:, :, :-1] = (z[:, :, 1:] + x[:, :, None] * wb[1:-1]) - y[:, :, None] * wa[1:-1]
+        zn[:, :, -1] = x * wb[-1] - y * wa[-1]
+        self._zi = zn
+        return y
+
+    def step(self, v, learn):
+        """``p̃`` of every run for ``v`` (``(B,)``) and ``learn`` (``(B,)`` booleans)."""
+        p = self.p
+        v = np.asarray(v, dtype=float)
+        learn = np.asarray(learn, dtype=bool)
+        hist = self._v
+        if learn.all():
+            w = v
+        else:
+            n = p._expect.size
+            expected = (hist[:, None, :n] @ p._expect[:, None])[:, 0, 0] if n else np.zeros(self.size)
+            w = np.where(learn, v, expected)
+        hist[:, 1:] = hist[:, :-1]
+        hist[:, 0] = w
+        self._measured = np.where(learn, self._measured + 1, 0)
+        self._seen += 1
+        h, L = p.horizon, p._L
+        slot = self._seen % h
+        if self._seen > L + h:
+            pair = np.empty((self.size, p.order + 1))
+            pair[:, :-1] = self._phis[slot]
+            pair[:, -1] = hist[:, :h].sum(axis=1)
+            if p.weight is not None:
+                pair = self._weigh(pair)
+            upd = learn & (self._measured >= p.clean) if p.adapt else np.zeros(self.size, dtype=bool)
+            if upd.any():
+                self._update(pair[:, :-1], pair[:, -1], upd)
+        phi = (p._W @ np.cumsum(hist[:, :L], axis=1)[:, :, None])[:, :, 0]
+        self._phis[slot] = phi
+        c = self.scale * (self.theta[:, None, :] @ phi[:, :, None])[:, 0, 0]
+        out = v + c - self._c_prev
+        self._c_prev = c
+        return out
+
+    def _update(self, phi, target, upd):
+        p = self.p
+        Pphi = (self.P @ phi[:, :, None])[:, :, 0]
+        gain = Pphi / (p.lam + (phi[:, None, :] @ Pphi[:, :, None])[:, 0, 0])[:, None]
+        theta = self.theta + gain * (target - (self.theta[:, None, :] @ phi[:, :, None])[:, 0, 0])[:, None]
+        P = (self.P - gain[:, :, None] * Pphi[:, None, :]) / p.lam
+        P = 0.5 * (P + P.transpose(0, 2, 1))
+        tr = P.trace(axis1=1, axis2=2)
+        big = tr > p.max_trace
+        if big.any():
+            P = np.where(big[:, None, None], P * (p.max_trace / np.where(big, tr, 1.0))[:, None, None], P)
+        dev = theta - p.theta0
+        norm = np.sqrt((dev[:, None, :] @ dev[:, :, None])[:, 0, 0])
+        out = norm > p.radius
+        if out.any():
+            theta = np.where(out[:, None], p.theta0 + dev * (p.radius / np.where(out, norm, 1.0))[:, None], theta)
+        if upd.all():
+            self.theta, self.P = theta, P
+            if p.bound is not None:
+                self.scale = p._scale_of.many(theta, self.rows)
+        else:
+            m = upd[:, None]
+            self.theta = np.where(m, theta, self.theta)
+            self.P = np.where(m[:, :, None], P, self.P)
+            if p.bound is not None:
+                self.scale = np.where(upd, p._scale_of.many(self.theta, self.rows & upd), self.scale)
+        self.updates = self.updates + upd

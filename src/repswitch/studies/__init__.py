@@ -1,0 +1,1 @@
+"""Studies that compare schemes over many signals: :mod:`.breathing`, the real-breathing study."""

@@ -1,0 +1,556 @@
+"""The real-breathing study: the paper's schemes, the honest baseline and the predictive scheme.
+
+One place for what the benchmark (``benchmarks/breathing.py``) and notebook 09 run, so that both
+show the same numbers:
+
+* **schemes** (:data:`SCHEMES`): ``c-alone`` (the feedback controller ``C`` alone, the baseline
+  every ratio is taken against), the paper's ``prc+c`` (Fig. 4, called ``feedback`` in
+  :mod:`repswitch.schemes`) and ``prc+c+switch`` (Fig. 6 with its switching law), and the
+  predictive scheme (:mod:`repswitch.predictive.controller`) with several predictors and the event law;
+* **signals**: recordings (:func:`repswitch.io.recordings.load_breathing`) and synthetic breathing
+  with a given cycle-length spread (:class:`repswitch.testbed.motion.HumanBreathing`);
+* **events**: a 50 px push (minimum-jerk, 0.3 s) released after 1 s or 3 s, or held;
+* **measurement** of the test bed's camera: 0.5 px noise and 1 px quantisation (seeded);
+* **metrics**: RMS and 95th percentile of the image error after 60 s, ``R`` = RMS / RMS of
+  ``c-alone`` on the same signal, gain error and noise; the echo of a push one and two periods
+  later (largest change of the error that the push causes in each of those periods, against the
+  same run without the push); the time the switch is closed; the time per sample.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from .._validate import check_finite, check_int, check_positive
+from ..design import ControllerDesign
+from ..predictive.eventswitch import EventSwitch
+from ..loop import close_loop, close_loop_batch
+from ..plants import endoscope_axis
+from ..predictive.predictors import make_predictor
+from ..predictive.controller import PredictiveBatch, PredictiveController
+from ..schemes import SchemeController
+from ..testbed.motion import HumanBreathing
+
+__all__ = ["SCHEMES", "LABELS", "PUSHES", "NOISE_STD", "PIXEL_SIZE", "T_SCORE", "T_ON", "build_controller",
+           "synthetic_breathing", "push_profile", "run", "score", "push_echo", "signals", "study", "GOALS",
+           "goals_met", "oracle_linear_R", "run_batch", "BATCHED", "stored_run", "delta_sweep", "frozen_certificate",
+           "frozen_certificates"]
+
+#: Scheme names, in the order they are reported.
+SCHEMES = ("c-alone", "prc+c", "prc+c+switch", "predictive-rls", "predictive-rls-noswitch", "predictive-kalman",
+           "predictive-rls+memory")
+
+#: What each scheme is, for tables and figures.
+LABELS = {
+    "c-alone": "C alone (baseline)",
+    "prc+c": "paper Fig. 4: PRC + C",
+    "prc+c+switch": "paper Fig. 6: PRC + C + switching",
+    "predictive-rls": "predictive, RLS + event switch",
+    "predictive-rls-noswitch": "predictive, RLS, no switch",
+    "predictive-kalman": "predictive, harmonic Kalman + event switch",
+    "predictive-rls+memory": "predictive, RLS with the period memory as a regressor + event switch",
+}
+
+#: Push cases: name -> hold time (s) before the release; ``None`` is held to the end.
+PUSHES = {"push-1s": 1.0, "push-3s": 3.0, "held": None}
+
+#: Goals of issue 9 on the summary figures (:func:`study`): name -> (comparison, bound).
+GOALS = {"median_R": ("<=", 0.3), "worst_R": ("<=", 0.5), "median_R_gain_error": ("<=", 0.5),
+         "worst_R_gain_error": ("<=", 0.8), "max_push_echo_px": ("<=", 5.0), "periodic_R": ("<=", 0.01),
+         "switch_closed_fraction": ("<", 0.2)}
+
+#: Measurement model of the test bed (px): detection noise and quantisation step.
+NOISE_STD, PIXEL_SIZE = 0.5, 1.0
+#: Scoring starts here (s); the PRC / predictor is switched on at T_ON (s).
+T_SCORE, T_ON = 60.0, 5.0
+#: Push: amplitude (px), duration of the movement (s).
+PUSH_AMPLITUDE, PUSH_RAMP = 50.0, 0.3
+
+
+def build_controller(scheme: str, N: int, C=4.0, Cref=4.0, noise_std: float = NOISE_STD, model=None):
+    """A fresh per-sample controller of ``scheme`` for a period of ``N`` samples.
+
+    The paper's schemes run the :class:`~repswitch.design.ControllerDesign` of ``model``, ``N``,
+    the paper's ``Q``, ``C`` and ``Cref`` (Fig. 4; Fig. 6 with the design's default law
+    ``sigma = kappa std(S)`` on the detector (11)); ``noise_std`` (px) is the floor of the
+    predictive schemes' event law.
+    """
+    model = endoscope_axis() if model is None else model
+    N = check_int(N, "N", minimum=1)
+    if scheme in ("prc+c", "prc+c+switch"):
+        design = ControllerDesign(model, N, C=C, Cref=Cref)
+        return SchemeController("feedback" if scheme == "prc+c" else "switching", design)
+    law = EventSwitch(noise_std=noise_std)
+    if scheme not in SCHEMES:
+        raise ValueError(f"scheme must be one of {SCHEMES}, got {scheme!r}")
+    predictor, event = _predictor(scheme, N, model, C)
+    return PredictiveController(model, predictor, C, Cref, None if event is None else law)
+
+
+def synthetic_breathing(spread: float, duration: float, Ts: float = 0.04, seed: int = 1,
+                        period: float = 5.0, peak_to_peak: float = 100.0) -> np.ndarray:
+    """Breathing (px) whose cycle lengths vary with coefficient of variation ``spread`` (0: periodic)."""
+    spread = check_finite(spread, "spread")
+    if not 0.0 <= spread <= 0.3:
+        raise ValueError(f"spread must lie in [0, 0.3], got {spread}")
+    t = np.arange(int(round(check_positive(duration, "duration") / Ts))) * Ts
+    motion = HumanBreathing(period=period, amplitude=(0.0, peak_to_peak), period_cv=spread, amplitude_cv=0.0,
+                            seed=seed)
+    return motion(t)[:, 1] - 0.5 * peak_to_peak
+
+
+def push_profile(t, t_push: float, hold: float | None, amplitude: float = PUSH_AMPLITUDE,
+                 ramp: float = PUSH_RAMP) -> np.ndarray:
+    """A minimum-jerk push of ``amplitude`` px from ``t_push``, released after ``hold`` s (``None``: held)."""
+    t = np.asarray(t, dtype=float)
+    check_positive(ramp, "ramp")
+    check_finite(t_push, "t_push")
+    check_finite(amplitude, "amplitude")
+
+    def mj(x):
+        s = np.clip(x, 0.0, 1.0)
+        return s ** 3 * (10 - 15 * s + 6 * s ** 2)
+
+    out = amplitude * mj((t - t_push) / ramp)
+    if hold is not None:
+        out = out - amplitude * mj((t - t_push - ramp - check_positive(hold, "hold")) / ramp)
+    return out
+
+
+def run(scheme: str, d, N: int, *, delta: float = 0.0, seed: int = 0, noise_std: float = NOISE_STD,
+        pixel_size: float = PIXEL_SIZE, Ts: float = 0.04) -> dict:
+    """One closed-loop run of ``scheme`` on the disturbance ``d`` (px): error, switch, seconds per sample."""
+    d = np.asarray(d, dtype=float)
+    if check_finite(noise_std, "noise_std") < 0:
+        raise ValueError(f"noise_std must be >= 0 px, got {noise_std}")
+    controller = build_controller(scheme, N, noise_std=max(noise_std, 1e-3))
+    noise = np.random.default_rng(seed).normal(0.0, noise_std, d.size) if noise_std else None
+    start = time.perf_counter()
+    sig = close_loop(controller, endoscope_axis(Ts), np.zeros_like(d), d, noise=noise, delta=delta,
+                     pixel_size=pixel_size, k_on=int(round(T_ON / Ts)))
+    seconds = time.perf_counter() - start
+    return {"t": np.arange(d.size) * Ts, "error": sig["y"], "switch": np.asarray(sig["switch"], dtype=float),
+            "seconds_per_sample": seconds / d.size, "N": N}
+
+
+#: Schemes :func:`run_batch` runs together (the predictive ones and C alone; the paper's are cheap).
+BATCHED = ("c-alone", "predictive-rls", "predictive-rls-noswitch", "predictive-kalman", "predictive-rls+memory")
+
+
+def _predictor(scheme: str, N: int, model, C):
+    """The fresh predictor of ``scheme`` (one of :data:`BATCHED`) and its event law (default noise floor),
+    or ``None`` for a scheme without switch; :func:`build_controller` and :func:`run_batch` build on it."""
+    d = model.d
+    if scheme == "c-alone":
+        return make_predictor("none", d), None
+    if scheme in ("predictive-rls", "predictive-rls-noswitch"):
+        return make_predictor("rls", d, loop=(model, C)), EventSwitch() if scheme == "predictive-rls" else None
+    if scheme == "predictive-kalman":
+        return make_predictor("kalman", d, N=N, Ts=model.Ts), EventSwitch()
+    if scheme == "predictive-rls+memory":
+        return make_predictor("rls+memory", d, N=N, loop=(model, C)), EventSwitch()
+    raise ValueError(f"run_batch runs the schemes {BATCHED}, got {scheme!r}")
+
+
+def run_batch(scheme: str, d, N: int, *, delta=0.0, seed=0, noise_std=NOISE_STD, pixel_size=PIXEL_SIZE,
+              Ts: float = 0.04, errors: str = "raise") -> list:
+    """:func:`run` of ``scheme`` (one of :data:`BATCHED`) for every row of ``d`` (``(B, n)`` px), all at once.
+
+    ``delta``, ``seed``, ``noise_std`` and ``pixel_size`` are one value per row or one for all.  The
+    runs are stepped together (:class:`repswitch.predictive.controller.PredictiveBatch`,
+    :func:`repswitch.loop.close_loop_batch`): each result has the arrays :func:`run` returns for
+    that row alone, the same numbers, in about half the time per run.  A run that
+    diverges raises the ``ValueError`` :func:`run` raises (``errors="return"``: that error takes
+    its place in the list, the other runs are complete).  ``seconds_per_sample`` is the batch's
+    time per sample and run, not the controller's (:func:`run` measures that).
+    """
+    if errors not in ("raise", "return"):
+        raise ValueError(f"errors must be 'raise' or 'return', got {errors!r}")
+    d = np.atleast_2d(np.asarray(d, dtype=float))
+    B, n = d.shape
+    per_row = lambda x: np.broadcast_to(np.asarray(x, dtype=float), (B,))  # noqa: E731
+    delta, noise_std, pixel_size = per_row(delta), per_row(noise_std), per_row(pixel_size)
+    seeds = np.broadcast_to(np.asarray(seed), (B,))
+    if not np.all(np.isfinite(noise_std)) or np.any(noise_std < 0):
+        raise ValueError(f"noise_std must be >= 0 px, got {noise_std}")
+    N = check_int(N, "N", minimum=1)
+    model = endoscope_axis()
+    predictor, law = _predictor(scheme, N, model, 4.0)
+    controller = PredictiveBatch(model, predictor, 4.0, 4.0, law, size=B,
+                                 noise_std=np.maximum(noise_std, 1e-3) if law is not None else None)
+    noise = np.array([np.random.default_rng(int(sd)).normal(0.0, ns, n) if ns else np.zeros(n)
+                      for sd, ns in zip(seeds, noise_std)])
+    start = time.perf_counter()
+    sigs = close_loop_batch(controller, endoscope_axis(Ts), np.zeros(n), d, noise=noise, delta=delta,
+                            pixel_size=pixel_size, k_on=int(round(T_ON / Ts)))
+    seconds = time.perf_counter() - start
+    for sig in sigs:
+        if isinstance(sig, ValueError) and errors == "raise":
+            raise sig
+    return [sig if isinstance(sig, ValueError) else
+            {"t": np.arange(n) * Ts, "error": sig["y"].copy(), "switch": np.array(sig["switch"], dtype=float),
+             "seconds_per_sample": seconds / (B * n), "N": N} for sig in sigs]     # copies: not views of the batch
+
+
+def score(res: dict, t0: float = T_SCORE) -> dict:
+    """RMS and 95th percentile of |error| (px) and the closed-switch fraction over ``t >= t0``."""
+    k = res["t"] >= t0 - 1e-9
+    if k.sum() < 2:
+        raise ValueError(f"the run is too short to be scored after t0 = {t0} s")
+    e = res["error"][k]
+    return {"rms_px": float(np.sqrt(np.mean(e ** 2))), "p95_px": float(np.percentile(np.abs(e), 95)),
+            "switch_closed": float(np.mean(res["switch"][k]))}
+
+
+def push_echo(res_push: dict, res_ref: dict, t_push: float, period: float) -> dict:
+    """Push peak and its echo one and two periods later, px: ``max |e_push - e_ref|`` per window.
+
+    The windows are the period that starts with the push, ``[t_push, t_push + T)``, and the two
+    periods after it: whatever the push (and its release) changes in the image error, against the
+    same run without the push (same noise), anywhere in those periods.
+    """
+    diff = np.abs(res_push["error"] - res_ref["error"])
+    t = res_push["t"]
+    period = check_positive(period, "period")
+    out = {}
+    for j, name in enumerate(("push_peak_px", "echo_1_px", "echo_2_px")):
+        w = (t >= t_push + j * period - 1e-9) & (t < t_push + (j + 1) * period - 1e-9)
+        if not w.any() or t[-1] < t_push + (j + 1) * period - 2 * (t[1] - t[0]):
+            raise ValueError(f"the run ends before the window {name} ends ({t_push + (j + 1) * period:.1f} s)")
+        out[name] = float(diff[w].max())
+    return out
+
+
+def signals(paths=None, spreads=(0.0, 0.05, 0.1, 0.2), duration: float = 150.0, seed: int = 1,
+            Ts: float = 0.04, period_window: float = 30.0) -> dict:
+    """The study's disturbances: ``name -> {"d": px, "period": s, "kind": "recording" | "synthetic"}``.
+
+    Recordings go through :func:`repswitch.io.recordings.load_breathing` (100 px robust peak to
+    peak, resampled to ``Ts``); the period given to the period memories is estimated from the
+    first ``period_window`` s (:func:`repswitch.replay.estimate_period`), as a user would.
+    """
+    from ..io.recordings import load_breathing, recordings
+    from ..replay import estimate_period
+
+    out = {}
+    for path in (recordings() if paths is None else paths):
+        _, d = load_breathing(path, Ts=Ts)
+        name = getattr(path, "stem", str(path))
+        out[name] = {"d": d, "period": estimate_period(d[:int(round(period_window / Ts))], Ts),
+                     "kind": "recording"}
+    for spread in spreads:
+        d = synthetic_breathing(spread, duration, Ts, seed)
+        out[f"synthetic-{100 * spread:g}%"] = {"d": d, "period": estimate_period(d[:int(round(period_window / Ts))], Ts),
+                                              "kind": "synthetic", "spread": float(spread)}
+    return out
+
+
+def _task(args):
+    scheme, name, d, period, delta, case, hold, t_push, seed, noise_std, pixel_size, Ts = args
+    if case not in ("none", "exact"):
+        d = d + push_profile(np.arange(d.size) * Ts, t_push, hold)
+    res = run(scheme, d, int(round(period / Ts)), delta=delta, seed=seed, noise_std=noise_std,
+              pixel_size=pixel_size, Ts=Ts)
+    return (scheme, name, delta, case), res
+
+
+def _batch_task(args):
+    """The runs of one scheme on one signal (:func:`run_batch`): ``[((scheme, name, delta, case), res), ...]``."""
+    scheme, name, d, period, cases, Ts = args
+    t = np.arange(d.size) * Ts
+    D = np.array([d if case in ("none", "exact") else d + push_profile(t, t_push, hold)
+                  for _, case, hold, t_push, _, _, _ in cases])
+    res = run_batch(scheme, D, int(round(period / Ts)), delta=[c[0] for c in cases], seed=[c[4] for c in cases],
+                    noise_std=[c[5] for c in cases], pixel_size=[c[6] for c in cases], Ts=Ts)
+    return [((scheme, name, c[0], c[1]), r) for c, r in zip(cases, res)]
+
+
+def _timing_task(args):
+    """Seconds per sample of ``scheme``'s controller, one run of its own on the first ``n`` samples of ``d``."""
+    scheme, d, period, n, Ts = args
+    return scheme, run(scheme, d[:n], int(round(period / Ts)), Ts=Ts)["seconds_per_sample"]
+
+
+def _study_task(args):
+    kind, job = args
+    if kind == "batch":
+        return _batch_task(job)
+    if kind == "timing":
+        return [_timing_task(job)]
+    return [_task(job)]
+
+
+def _pool_map(fn, tasks, workers: int):
+    """``list(map(fn, tasks))``, in ``workers`` processes when ``workers > 1`` (order kept)."""
+    if workers == 1 or len(tasks) < 2:
+        return list(map(fn, tasks))
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(max_workers=min(workers, len(tasks))) as pool:
+        return list(pool.map(fn, tasks, chunksize=1))
+
+
+def study(sigs: dict, schemes=SCHEMES, deltas=(-0.3, 0.0, 0.3), pushes=PUSHES, t_push: float = 90.0,
+          workers: int = 2, seed: int = 0, Ts: float = 0.04, keep_runs: bool = False) -> dict:
+    """Every scheme on every signal: no push at every ``delta``, each push at ``delta = 0``, and the
+    exactly periodic signal (``spread`` 0) without measurement noise.
+
+    Returns ``{"runs": [...], "summary": {scheme: {...}}, "best": scheme}``; the summary holds
+    ``median_R``, ``worst_R`` (recordings, ``delta = 0``), ``median_R_gain_error``,
+    ``worst_R_gain_error`` (recordings, ``delta = ±0.3``), ``max_push_echo_px`` (every push on
+    every signal), ``periodic_R``, ``switch_closed_fraction`` (largest over the recordings without
+    push) and ``us_per_sample``.  ``best`` is the scheme other than the paper's and the baseline
+    that meets most :data:`GOALS` (:func:`goals_met`), the lowest ``median_R`` among equals.  Runs
+    are independent and seeded: the result does not depend on ``workers``.  ``keep_runs``: also
+    ``"traces"``, every run's :func:`run` result keyed by ``(scheme, signal, delta, case)``, for
+    figures and further ratios without running them again (:func:`stored_run`, :func:`delta_sweep`).
+
+    The runs of a scheme of :data:`BATCHED` on one signal are simulated together
+    (:func:`run_batch`, the same numbers as one :func:`run` each, in about half the time); their
+    ``us_per_sample`` is the controller's time per sample measured on a run of its own (the first
+    signal, at most 100 s), since a run of a batch has no time of its own.  The paper's schemes
+    (plain float arithmetic, a few microseconds per sample) run one at a time, timed each.
+    """
+    if "c-alone" not in schemes:
+        raise ValueError("schemes must include 'c-alone': every ratio R is taken against it")
+    workers = check_int(workers, "workers", minimum=1)
+    if 0.0 not in deltas:
+        raise ValueError("deltas must include 0 (the reference of the push echoes)")
+    tasks = []
+    for scheme in schemes:
+        for name, s in sigs.items():
+            base = (scheme, name, s["d"], s["period"])
+            tasks += [base + (float(dl), "none", None, t_push, seed, NOISE_STD, PIXEL_SIZE, Ts) for dl in deltas]
+            tasks += [base + (0.0, case, hold, t_push, seed, NOISE_STD, PIXEL_SIZE, Ts) for case, hold in pushes.items()]
+            if s.get("spread") == 0.0:
+                tasks.append(base + (0.0, "exact", None, t_push, seed, 0.0, 0.0, Ts))
+    # the runs of a scheme of BATCHED on one signal are stepped together (run_batch: the same numbers);
+    # their controller's time per sample is measured on a run of its own (the first signal, 100 s)
+    jobs, cost = [], []
+    groups = {}
+    for t in tasks:
+        if t[0] in BATCHED:
+            groups.setdefault((t[0], t[1]), []).append(t)
+        else:
+            jobs.append(("task", t))
+            cost.append(_cost(t[0]) * t[2].size)
+    for (scheme, name), ts in groups.items():
+        jobs.append(("batch", (scheme, name, ts[0][2], ts[0][3], [t[4:11] for t in ts], Ts)))
+        cost.append(_cost(scheme) * ts[0][2].size * (0.5 + 0.5 * len(ts)))
+    first = next(iter(sigs.values()))
+    n_time = min(first["d"].size, int(round(100.0 / Ts)))
+    for scheme in dict.fromkeys(t[0] for t in tasks if t[0] in BATCHED):
+        jobs.append(("timing", (scheme, first["d"], first["period"], n_time, Ts)))
+        cost.append(_cost(scheme) * n_time)
+    order = sorted(range(len(jobs)), key=lambda i: -cost[i])          # the longest first
+    done = dict(pair for out_ in _pool_map(_study_task, [jobs[i] for i in order], workers) for pair in out_)
+    timing = {k: v for k, v in done.items() if isinstance(k, str)}
+    results = {}
+    for t in tasks:                                                     # the order of the tasks
+        key = (t[0], t[1], t[4], t[5])
+        res = done[key]
+        if t[0] in timing:
+            res = dict(res, seconds_per_sample=timing[t[0]])
+        results[key] = res
+    rows = []
+    for (scheme, name, delta, case), res in results.items():
+        row = dict(scheme=scheme, signal=name, kind=sigs[name]["kind"], spread=sigs[name].get("spread"), delta=delta,
+                   case=case, **score(res),
+                   us_per_sample=1e6 * res["seconds_per_sample"])
+        base = results[("c-alone", name, delta, case)]
+        row["R"] = row["rms_px"] / score(base)["rms_px"]
+        if case in pushes:
+            row.update(push_echo(res, results[(scheme, name, 0.0, "none")], t_push, sigs[name]["period"]))
+        rows.append(row)
+    summary = {s: _summary([r for r in rows if r["scheme"] == s]) for s in schemes}
+    candidates = [s for s in schemes if s not in ("c-alone", "prc+c", "prc+c+switch")]
+    best = min(candidates, key=lambda s: (-len(goals_met(summary[s])), summary[s]["median_R"])) if candidates else None
+    out = {"runs": rows, "summary": summary, "best": best}
+    if keep_runs:
+        out["traces"] = results
+    return out
+
+
+def _cost(scheme: str) -> float:
+    """Relative cost per sample of a scheme (for the order of the study's tasks only)."""
+    return 1.0 if scheme.startswith("predictive") else 0.15
+
+
+def stored_run(out: dict, scheme: str, name: str, N: int, delta: float = 0.0, case: str = "none"):
+    """The run of ``study(..., keep_runs=True)`` for ``(scheme, name, delta, case)`` if it was made with
+    period ``N`` (samples), else ``None``: :func:`run` with the same arguments returns the same arrays
+    (runs are seeded and deterministic), so a figure may use it instead of running it again."""
+    res = out.get("traces", {}).get((scheme, name, float(delta), case))
+    return res if res is not None and res.get("N") == N else None
+
+
+def _sweep_task(args):
+    """RMS after :data:`T_SCORE` of ``scheme`` at each of ``deltas`` (``None``: diverged), one batch or one run each."""
+    scheme, d, N, deltas, Ts, must_run = args
+    if scheme in BATCHED and len(deltas) > 1:
+        runs = run_batch(scheme, np.tile(d, (len(deltas), 1)), N, delta=deltas, Ts=Ts, errors="return")
+    else:
+        runs = []
+        for dl in deltas:
+            try:
+                runs.append(run(scheme, d, N, delta=dl, Ts=Ts))
+            except ValueError as exc:
+                runs.append(exc)
+    out = []
+    for res in runs:
+        if not isinstance(res, ValueError):
+            try:
+                out.append(score(res)["rms_px"])
+                continue
+            except ValueError as exc:               # too short to be scored
+                res = exc
+        if must_run:
+            raise res
+        out.append(None)
+    return out
+
+
+def delta_sweep(d, N: int, schemes, deltas, out: dict | None = None, name: str | None = None,
+                workers: int = 2, Ts: float = 0.04) -> dict:
+    """``{scheme: [R(delta) for delta in deltas]}`` with adaptation on: the RMS image error after
+    :data:`T_SCORE` of ``scheme`` over that of ``c-alone`` at the same constant gain error, on the
+    disturbance ``d`` with period ``N``; a run that diverges gives ``inf`` (``c-alone`` must not).
+
+    Runs already in ``out`` (``study(..., keep_runs=True)``, signal ``name``, no push) are taken
+    from it, the others are run in ``workers`` processes (those of a scheme of :data:`BATCHED`
+    together, :func:`run_batch`); ``c-alone`` is run once per ``delta``.  The same numbers as
+    ``score(run(scheme, d, N, delta=delta))["rms_px"] / score(run("c-alone", d, N, delta=delta))["rms_px"]``.
+    """
+    d = np.asarray(d, dtype=float)
+    deltas = [float(x) for x in deltas]
+    workers = check_int(workers, "workers", minimum=1)
+    rms, tasks = {}, []
+    for scheme in ("c-alone",) + tuple(s for s in schemes if s != "c-alone"):
+        todo = []
+        for dl in deltas:
+            res = stored_run(out, scheme, name, N, dl) if out is not None and name is not None else None
+            if res is not None:
+                rms[scheme, dl] = score(res)["rms_px"]
+            elif dl not in todo:
+                todo.append(dl)
+        if todo:
+            tasks.append((scheme, d, N, todo, Ts, scheme == "c-alone"))
+    tasks.sort(key=lambda t: -_cost(t[0]) * (0.5 + 0.5 * len(t[3]) if t[0] in BATCHED else len(t[3])))
+    for t, values in zip(tasks, _pool_map(_sweep_task, tasks, workers)):
+        rms.update({(t[0], dl): v for dl, v in zip(t[3], values)})
+    return {scheme: [np.inf if rms[scheme, dl] is None else rms[scheme, dl] / rms["c-alone", dl] for dl in deltas]
+            for scheme in schemes}
+
+
+def frozen_certificate(name: str, d, period: float, C: float = 4.0, Ts: float = 0.04) -> dict:
+    """The frozen-loop certificate of the ``rls+memory`` predictor trained on the recording ``d``.
+
+    The predictor (period ``round(period / Ts)`` samples) runs once over ``d`` in the scheme with the
+    event law from ``k = 0`` (0.5 px noise, seed 0, 1 px quantisation) and is frozen with what it
+    learnt; its loop (:func:`repswitch.predictive.closedloop.predictive_polytope`) is then certified by the
+    multiplier test (:func:`repswitch.predictive.closedloop.certified_interval`) inside the per-mode
+    spectral-radius intervals (``mode_intervals(modes, reach=1.5)``).  Returns the notebook's row:
+    ``recording``, ``scale``, ``delta_min``, ``delta_max``, both modes' stable intervals, ``solves``
+    and ``seconds`` (the certification alone).
+    """
+    from ..predictive.controller import simulate_predictive
+    from ..predictive.closedloop import certified_interval, predictive_polytope
+    from ..robustness.bounds.spectral import mode_intervals
+
+    model = endoscope_axis(Ts)
+    d = np.asarray(d, dtype=float)
+    pred = make_predictor("rls+memory", model.d, N=int(round(period / Ts)), loop=(model, C))
+    simulate_predictive(PredictiveController(model, pred, switching=EventSwitch()), np.zeros_like(d), d,
+                        noise=np.random.default_rng(0).normal(0, NOISE_STD, d.size), pixel_size=PIXEL_SIZE)
+    t0 = time.perf_counter()
+    modes = predictive_polytope(model, pred, C)
+    intervals = mode_intervals(modes, reach=1.5)
+    res = certified_interval(model, pred, C, modes=modes, intervals=intervals)
+    (lo1, hi1), (lo2, hi2) = intervals
+    return dict(recording=name, scale=pred.scale, delta_min=res.delta_min, delta_max=res.delta_max,
+                open_mode_stable=f"[{lo1:.3f}, {hi1:.3f}]", event_mode_stable=f"[{lo2:.3f}, {hi2:.3f}]",
+                solves=res.solves, seconds=time.perf_counter() - t0)
+
+
+def _certificate_task(args):
+    return frozen_certificate(*args)
+
+
+def frozen_certificates(sigs: dict, names, workers: int = 2, C: float = 4.0, Ts: float = 0.04) -> list[dict]:
+    """:func:`frozen_certificate` of every recording in ``names`` (in that order), ``workers`` at a time."""
+    workers = check_int(workers, "workers", minimum=1)
+    tasks = [(n, sigs[n]["d"], sigs[n]["period"], C, Ts) for n in names]
+    order = sorted(range(len(tasks)), key=lambda i: -tasks[i][2])    # the longest period (largest loop) first
+    rows = dict(zip(order, _pool_map(_certificate_task, [tasks[i] for i in order], workers)))
+    return [rows[i] for i in range(len(tasks))]
+
+
+def goals_met(summary: dict) -> list[str]:
+    """The names of :data:`GOALS` that a scheme's summary meets."""
+    ok = {"<=": lambda a, b: a <= b, "<": lambda a, b: a < b}
+    return [k for k, (op, bound) in GOALS.items() if k in summary and ok[op](summary[k], bound)]
+
+
+def _summary(rows) -> dict:
+    rec0 = [r["R"] for r in rows if r["kind"] == "recording" and r["case"] == "none" and r["delta"] == 0.0]
+    recd = [r["R"] for r in rows if r["kind"] == "recording" and r["case"] == "none" and r["delta"] != 0.0]
+    echoes = [max(r["echo_1_px"], r["echo_2_px"]) for r in rows if "echo_1_px" in r]
+    exact = [r["R"] for r in rows if r["case"] == "exact"]
+    closed = [r["switch_closed"] for r in rows if r["kind"] == "recording" and r["case"] == "none"
+              and r["delta"] == 0.0]
+    nan = float("nan")
+    return {"median_R": float(np.median(rec0)) if rec0 else nan, "worst_R": float(np.max(rec0)) if rec0 else nan,
+            "median_R_gain_error": float(np.median(recd)) if recd else nan,
+            "worst_R_gain_error": float(np.max(recd)) if recd else nan,
+            "max_push_echo_px": float(np.max(echoes)) if echoes else nan,
+            "periodic_R": float(exact[0]) if exact else nan,
+            "switch_closed_fraction": float(np.max(closed)) if closed else nan,
+            "us_per_sample": float(np.mean([r["us_per_sample"] for r in rows]))}
+
+
+def oracle_linear_R(d, N: int, seed: int = 0, Ts: float = 0.04, baseline: dict | None = None) -> dict:
+    """What the best *fixed* predictor of the ``rls+memory`` structure would reach on ``d``.
+
+    The regression of :class:`repswitch.predictive.predictors.RLSPredictor` (same regressors, same
+    sensitivity weighting) is fitted by least squares on the whole record at once, with the
+    *clean* future as target: a non-causal oracle, no adaptation, no robustness bound.  It is then
+    frozen in the scheme and run under the study's measurement model.  Returns ``R`` (against C
+    alone), the bound's ``scale`` that this predictor would need, and the fitted ``theta``: a
+    reference for what is lost to causality, adaptation and the bound.  ``baseline``: the run of
+    ``c-alone`` on ``d`` with the same ``seed`` if already made (:func:`run`, e.g. from
+    :func:`stored_run`); C alone does not depend on the activation time, so it is the same run.
+    """
+    from scipy import signal as sps
+
+    from ..predictive.predictors import sensitivity
+    from ..predictive.controller import simulate_predictive
+
+    d = np.asarray(d, dtype=float)
+    model = endoscope_axis(Ts)
+    pred = make_predictor("rls+memory", model.d, N=check_int(N, "N", minimum=1), loop=(model, 4.0))
+    noise = np.random.default_rng(seed).normal(0.0, NOISE_STD, d.size)
+    measured = np.round((d + noise) / PIXEL_SIZE) * PIXEL_SIZE
+    v = np.r_[measured[0], np.diff(measured)]
+    h, L = model.d, pred._L
+    ks = np.arange(L + h + 1, d.size)
+    if ks.size < 10 * pred.order:
+        raise ValueError(f"d is too short for the oracle fit ({d.size} samples for {L} lags)")
+    X = np.array([pred._W @ np.cumsum(v[k - h - np.arange(L)]) for k in ks])
+    Y = d[ks] - d[ks - h]
+    S = sensitivity(model, 4.0)
+    theta, *_ = np.linalg.lstsq(sps.lfilter(*S, X, axis=0), sps.lfilter(*S, Y), rcond=None)
+    scale = pred.bound.scale_of(pred._bound_T0, pred._bound_R @ theta)
+    pred.theta, pred.scale, pred.adapt = theta, 1.0, False
+    rms = {}
+    if baseline is not None:
+        if np.asarray(baseline["error"]).shape != d.shape:
+            raise ValueError("baseline must be the run of c-alone on d")
+        rms["c-alone"] = score(baseline)["rms_px"]
+    for name, p in (("oracle", pred), ("c-alone", make_predictor("none", h))):
+        if name in rms:
+            continue
+        ctrl = PredictiveController(model, p, reset_predictor=False)
+        res = simulate_predictive(ctrl, np.zeros_like(d), d, noise=noise, pixel_size=PIXEL_SIZE, Ts=Ts)
+        rms[name] = score({"t": res.t, "error": res.error, "switch": res.switch})["rms_px"]
+    return {"R": rms["oracle"] / rms["c-alone"], "scale_needed": scale, "theta": theta.tolist()}
