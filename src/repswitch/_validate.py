@@ -4,7 +4,7 @@ from __future__ import annotations
 import math
 import numbers
 
-__all__ = ["check_finite", "check_positive", "check_int", "check_same_ts"]
+__all__ = ["check_finite", "check_positive", "check_int", "check_choice", "check_same_ts"]
 
 
 def check_finite(value, name: str) -> float:
@@ -35,6 +35,20 @@ def check_int(value, name: str, minimum: int | None = None) -> int:
     value = int(value)
     if minimum is not None and value < minimum:
         raise ValueError(f"{name} must be >= {minimum}, got {value}")
+    return value
+
+
+def check_choice(value, name: str, choices):
+    """Return ``value``; raise unless it is one of ``choices`` (the message lists them)."""
+    choices = tuple(choices)
+    try:
+        ok = value in choices
+    except TypeError:  # an unhashable value of a mapping's keys
+        ok = False
+    if not ok:
+        allowed = (f"{choices[0]!r} or {choices[1]!r}" if len(choices) == 2
+                   else "one of " + ", ".join(repr(c) for c in choices))
+        raise ValueError(f"{name} must be {allowed}, got {value!r}")
     return value
 
 

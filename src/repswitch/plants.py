@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._validate import check_finite, check_positive
+from ._validate import check_choice, check_finite, check_positive
 
 __all__ = ["DiscretePlant", "endoscope_axis", "ENDOSCOPE_TS", "GAIN_AT", "check_gain_at"]
 
@@ -21,8 +21,7 @@ GAIN_AT = ("input", "output")
 
 def check_gain_at(gain_at: str) -> str:
     """Return ``gain_at``; raise unless it is one of :data:`GAIN_AT`."""
-    if gain_at not in GAIN_AT:
-        raise ValueError(f"gain_at must be 'input' or 'output', got {gain_at!r}")
+    check_choice(gain_at, "gain_at", GAIN_AT)
     return gain_at
 
 

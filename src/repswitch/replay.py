@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._validate import check_finite, check_positive, check_same_ts
+from ._validate import check_choice, check_finite, check_positive, check_same_ts
 from .design import ControllerDesign, as_design
 from .plants import endoscope_axis
 from .schemes import SimulationResult, simulate_signals
@@ -234,8 +234,7 @@ def _predictive_design(Ts, period, predictor, C, Cref, switching, noise_std):
     from .predictive.design import PredictiveDesign
 
     switching = "event" if switching is None else switching
-    if switching not in ("event", "none"):
-        raise ValueError(f"switching must be 'event' or 'none', got {switching!r}")
+    check_choice(switching, "switching", ("event", "none"))
     C = 4.0 if C is None else C
     model = endoscope_axis(Ts)
     N = None if period is None else int(round(check_positive(period, "period") / Ts))

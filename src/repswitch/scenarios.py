@@ -17,7 +17,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ._validate import check_finite, check_positive
+from ._validate import check_choice, check_finite, check_positive
 from .plants import ENDOSCOPE_TS
 
 __all__ = ["Scenario", "breathing", "get_scenario", "SCENARIOS"]
@@ -154,6 +154,5 @@ SCENARIOS = {
 
 def get_scenario(name: str, **changes) -> Scenario:
     """A named scenario (``fig2``, ``fig5``, ``fig11``, ``fig12``), optionally modified."""
-    if name not in SCENARIOS:
-        raise ValueError(f"scenario must be one of {sorted(SCENARIOS)}, got {name!r}")
+    check_choice(name, "scenario", SCENARIOS)
     return SCENARIOS[name].with_(**changes) if changes else SCENARIOS[name]

@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._validate import check_same_ts
+from ._validate import check_choice, check_same_ts
 from .blocksim import simulate_blocks
 from .difference import DifferenceEquation, sparse_terms
 from .metrics import window
@@ -169,8 +169,7 @@ class SchemeController:
     def __init__(self, scheme: str, prc: ControllerDesign | RepetitiveController, C=None, Cref=None,
                  switching: SwitchingLaw | FixedMode | None = None):
         scheme = SCHEME_ALIASES.get(scheme, scheme)
-        if scheme not in SCHEMES:
-            raise ValueError(f"scheme must be one of {SCHEMES}, got {scheme!r}")
+        check_choice(scheme, "scheme", SCHEMES)
         if not isinstance(prc, (ControllerDesign, RepetitiveController)):
             raise ValueError(f"prc must be a ControllerDesign or a RepetitiveController, got {type(prc).__name__}")
         design = as_design(prc, C=C, Cref=Cref, switching=switching)
@@ -303,8 +302,7 @@ def simulate_signals(scheme: str, prc: ControllerDesign | RepetitiveController, 
     learns from sample ``k_on``; ``noise`` (px) is added to the measured output.  The
     other parameters are those of :func:`simulate`.
     """
-    if method not in ("block", "sample"):
-        raise ValueError(f"method must be 'block' or 'sample', got {method!r}")
+    check_choice(method, "method", ("block", "sample"))
     scheme = SCHEME_ALIASES.get(scheme, scheme)
     controller = SchemeController(scheme, prc, C, Cref, switching)
     prc = controller.prc

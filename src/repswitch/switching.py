@@ -43,7 +43,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.signal import fftconvolve
 
-from ._validate import check_positive
+from ._validate import check_choice, check_positive
 from .difference import DifferenceEquation
 from .prc import RepetitiveController
 
@@ -60,8 +60,7 @@ HOLDS = ("period", "level")
 
 def check_hold(hold) -> str:
     """Return ``hold``; raise unless it is one of :data:`HOLDS`."""
-    if hold not in HOLDS:
-        raise ValueError(f"hold must be 'period' or 'level', got {hold!r}")
+    check_choice(hold, "hold", HOLDS)
     return hold
 
 

@@ -12,6 +12,8 @@ import json
 import math
 from pathlib import Path
 
+from .._validate import check_choice
+
 __all__ = ["STATUSES", "claim", "extension", "gap_status", "setting", "write_results", "load_results"]
 
 STATUSES = ("✓", "≈", "✗")
@@ -42,8 +44,7 @@ def _fmt(x) -> str:
 
 def claim(id: str, quantity: str, paper, ours, difference, status: str, where: str, note: str = "") -> dict:
     """One row of the reproduction report (shape of CONTRIBUTING.md); values become text."""
-    if status not in STATUSES:
-        raise ValueError(f"status must be one of {STATUSES}, got {status!r}")
+    check_choice(status, "status", STATUSES)
     return {"id": id, "quantity": quantity, "paper": _fmt(paper), "ours": _fmt(ours),
             "difference": _fmt(difference), "status": status, "where": where, "note": note}
 
@@ -51,8 +52,7 @@ def claim(id: str, quantity: str, paper, ours, difference, status: str, where: s
 def extension(id: str, quantity: str, goal, ours, status: str, where: str, note: str = "") -> dict:
     """One row of the report's *beyond the paper* table: a goal of this repository, not a claim of
     the paper (✓ met, ≈ nearly or partly, ✗ missed); kept apart from the paper's claims."""
-    if status not in STATUSES:
-        raise ValueError(f"status must be one of {STATUSES}, got {status!r}")
+    check_choice(status, "status", STATUSES)
     return {"id": id, "quantity": quantity, "goal": _fmt(goal), "ours": _fmt(ours), "status": status,
             "where": where, "note": note}
 

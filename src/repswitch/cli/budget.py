@@ -33,7 +33,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 
-from .._validate import check_int, check_positive
+from .._validate import check_choice, check_int, check_positive
 
 __all__ = ["Cost", "COSTS", "LOOP_BUILD", "SWITCHED_FACTOR", "MAX_SECONDS", "max_bytes",
            "endoscope_loop_states", "estimate", "check_budget"]
@@ -86,10 +86,8 @@ def endoscope_loop_states(N: int) -> int:
 def estimate(n: int, backend: str, kind: str = "quadratic", build: bool = True) -> tuple[float, float]:
     """``(seconds, bytes)`` of one test on ``n`` states (and of building the loop, if ``build``)."""
     n = check_int(n, "n", minimum=1)
-    if backend not in COSTS:
-        raise ValueError(f"backend must be one of {tuple(COSTS)}, got {backend!r}")
-    if kind not in ("quadratic", "switched"):
-        raise ValueError(f"kind must be 'quadratic' or 'switched', got {kind!r}")
+    check_choice(backend, "backend", COSTS)
+    check_choice(kind, "kind", ("quadratic", "switched"))
     seconds, nbytes = COSTS[backend].at(n)
     if kind == "switched":
         seconds, nbytes = SWITCHED_FACTOR * seconds, 2.0 * nbytes

@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._validate import check_choice
 from ..schemes import CSV_COLUMNS, SimulationResult
 
 __all__ = ["UNITS", "Trace", "load_trace", "save_trace", "load_motion", "data_dir", "write_manifest",
@@ -272,8 +273,7 @@ def load_motion(path, time_column: str = "t", value_column: str | None = None, t
     must increase strictly.  ``value_column`` defaults to the only column besides time.
     """
     path = Path(path)
-    if time_unit not in ("s", "ms"):
-        raise ValueError(f"time_unit must be 's' or 'ms', got {time_unit!r}")
+    check_choice(time_unit, "time_unit", ("s", "ms"))
     if not (isinstance(scale, (int, float)) and math.isfinite(scale) and scale != 0):
         raise ValueError(f"scale must be a finite non-zero number, got {scale!r}")
     header, data = _read_csv(path)

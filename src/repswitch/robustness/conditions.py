@@ -14,6 +14,7 @@ quadratic of ``delta``), so holding at both ends it holds on the whole interval.
 """
 from __future__ import annotations
 
+from .._validate import check_choice
 from .polytope import AffineModes
 
 __all__ = ["KINDS", "lyapunov_conditions", "n_certificates", "vertex_conditions"]
@@ -23,8 +24,7 @@ KINDS = ("quadratic", "switched")
 
 def n_certificates(kind: str, n_modes: int) -> int:
     """Number of Lyapunov matrices of a test."""
-    if kind not in KINDS:
-        raise ValueError(f"test kind must be one of {KINDS}, got {kind!r}")
+    check_choice(kind, "test kind", KINDS)
     return 1 if kind == "quadratic" else n_modes
 
 

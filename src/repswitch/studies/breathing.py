@@ -22,7 +22,7 @@ import time
 
 import numpy as np
 
-from .._validate import check_finite, check_int, check_positive
+from .._validate import check_choice, check_finite, check_int, check_positive
 from ..design import ControllerDesign
 from ..predictive.eventswitch import EventSwitch
 from ..loop import close_loop, close_loop_batch
@@ -82,8 +82,7 @@ def build_controller(scheme: str, N: int, C=4.0, Cref=4.0, noise_std: float = NO
         design = ControllerDesign(model, N, C=C, Cref=Cref)
         return SchemeController("feedback" if scheme == "prc+c" else "switching", design)
     law = EventSwitch(noise_std=noise_std)
-    if scheme not in SCHEMES:
-        raise ValueError(f"scheme must be one of {SCHEMES}, got {scheme!r}")
+    check_choice(scheme, "scheme", SCHEMES)
     predictor, event = _predictor(scheme, N, model, C)
     return PredictiveController(model, predictor, C, Cref, None if event is None else law)
 
@@ -165,8 +164,7 @@ def run_batch(scheme: str, d, N: int, *, delta=0.0, seed=0, noise_std=NOISE_STD,
     its place in the list, the other runs are complete).  ``seconds_per_sample`` is the batch's
     time per sample and run, not the controller's (:func:`run` measures that).
     """
-    if errors not in ("raise", "return"):
-        raise ValueError(f"errors must be 'raise' or 'return', got {errors!r}")
+    check_choice(errors, "errors", ("raise", "return"))
     d = np.atleast_2d(np.asarray(d, dtype=float))
     B, n = d.shape
     per_row = lambda x: np.broadcast_to(np.asarray(x, dtype=float), (B,))  # noqa: E731

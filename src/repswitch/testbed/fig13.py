@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from .._validate import check_choice
 from ..io.traces import save_trace, write_manifest
 from .experiment import AXES, EMULATOR_VERSION, Experiment, TestBed, run_experiment
 from .motion import DeviceMotion, HumanBreathing, Push
@@ -33,8 +34,7 @@ HUMAN = HumanBreathing(period_cv=0.05, amplitude_cv=0.08, seed=6)
 
 def fig13_experiment(scheme: str, breathing=None, push_scale: float = 1.0) -> Experiment:
     """Experiment (a), (b) or (c) of Fig. 13 for ``scheme`` in ``{"prc", "feedback", "switching"}``."""
-    if scheme not in PAPER_TIMINGS:
-        raise ValueError(f"scheme must be one of {sorted(PAPER_TIMINGS)}, got {scheme!r}")
+    check_choice(scheme, "scheme", PAPER_TIMINGS)
     t_on, s1, s2, push = PAPER_TIMINGS[scheme]
     amp = tuple(push_scale * a for a in PUSHES[scheme])
     return Experiment(f"fig13_{scheme}", scheme, duration=push + 25.0, t_on=t_on,
@@ -80,8 +80,7 @@ def record(out_dir, names=None) -> list[Path]:
     names = list(EXPERIMENTS) if names is None else list(names)
     written = []
     for name in names:
-        if name not in EXPERIMENTS:
-            raise ValueError(f"recording must be one of {sorted(EXPERIMENTS)}, got {name!r}")
+        check_choice(name, "recording", EXPERIMENTS)
         exp = EXPERIMENTS[name]
         rec = run_experiment(TestBed(seed=SEEDS[name]), exp)
         meta = dict(rec.metadata, synthetic=True, description=_description(name, exp), time_column="t",

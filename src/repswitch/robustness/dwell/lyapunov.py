@@ -133,7 +133,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg
 
-from ..._validate import check_int, check_positive
+from ..._validate import check_choice, check_int, check_positive
 from ...closedloop import spectral_radius
 from ..certificate import (
     CERTIFIED, INCONCLUSIVE, MIN_MARGIN, NOT_CERTIFIED, SPECTRAL_TOL, LyapunovResult, check_margin,
@@ -295,8 +295,7 @@ def default_graphs(dwell: int, n: int, form: str = "auto") -> tuple:
     """
     forms = {"auto": ("gc", "runs") if n <= 80 else ("gc",), "auto+cycles": ("gc", "runs", "cycles") if n <= 80
              else ("gc", "cycles"), "gc": ("gc",), "runs": ("runs",), "cycles": ("cycles",)}
-    if form not in forms:
-        raise ValueError(f"form must be one of {tuple(forms)}, got {form!r}")
+    check_choice(form, "form", forms)
     build = {"gc": gc_graph, "runs": runs_graph, "cycles": cycles_graph}
     return tuple(build[f](dwell) for f in forms[form])
 

@@ -50,7 +50,7 @@ from pathlib import Path
 
 from ... import __version__
 from ...io.output import atomic_open
-from ..._validate import check_int
+from ..._validate import check_choice, check_int
 from ..certificate import DEFAULT_MARGIN
 from ..dwell.lyapunov import DWELL_MARGIN
 from .dwell import check_path, check_start, dwell_gain_row
@@ -348,8 +348,7 @@ def run_map(N: int, gains, gain_ats=("input",), method: str = "bisection", kind:
     progress : bool
         Progress bar (tqdm) on standard error.
     """
-    if method not in METHODS:
-        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    check_choice(method, "method", METHODS)
     gains = [float(C) for C in gains]
     if not gains:
         raise ValueError("gains must contain at least one gain")

@@ -38,7 +38,7 @@ from __future__ import annotations
 
 import time
 
-from ..._validate import check_int, check_positive
+from ..._validate import check_choice, check_int, check_positive
 from ...plants import GAIN_AT
 from ..certificate import DEFAULT_MARGIN
 from ..dwell.path import path_interval
@@ -60,8 +60,7 @@ STARTS = ("pieces", "quadratic", "zero")
 
 def check_start(start: str) -> str:
     """Return ``start``; raise unless it is one of :data:`STARTS`."""
-    if start not in STARTS:
-        raise ValueError(f"start must be one of {STARTS}, got {start!r}")
+    check_choice(start, "start", STARTS)
     return start
 
 

@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..._validate import check_positive
+from ..._validate import check_choice, check_positive
 
 __all__ = ["SearchResult", "Recorder", "bisection_leg", "screened_leg", "check_screen", "linear_search",
            "bisection_search", "search_interval", "METHODS", "LEGS", "leg_path", "walk_leg"]
@@ -261,8 +261,7 @@ def search_interval(test, method: str = "bisection", step: float = 0.025, tol: f
     progress : callable, optional
         Called with one line of text per test.
     """
-    if method not in METHODS:
-        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    check_choice(method, "method", METHODS)
     check_screen(test, method)
     step = check_positive(step, "step")
     tol = check_positive(tol, "tol")

@@ -35,7 +35,7 @@ from ..certificate import (
     unstable_vertex, unstable_vertex_message)
 from ..conditions import n_certificates, vertex_conditions
 from ..polytope import AffineModes, check_interval
-from ..._validate import check_int
+from ..._validate import check_choice, check_int
 
 __all__ = ["FirstOrderTest"]
 
@@ -120,8 +120,7 @@ class FirstOrderTest:
         if not (isinstance(beta0, (int, float)) and beta0 > 0):
             raise ValueError(f"beta0 must be > 0, got {beta0!r}")
         self.beta0 = float(beta0)
-        if start not in ("nominal", "vertices"):
-            raise ValueError(f"start must be 'nominal' or 'vertices', got {start!r}")
+        check_choice(start, "start", ("nominal", "vertices"))
         self.start = start
         self.warm_start = bool(warm_start) and start == "nominal"
         self._x = None

@@ -54,7 +54,7 @@ import cvxpy as cp
 import numpy as np
 import scipy.linalg
 
-from ..._validate import check_int
+from ..._validate import check_choice, check_int
 from ...closedloop import spectral_radius
 from ..certificate import (
     CERTIFIED, DEFAULT_MARGIN, INCONCLUSIVE, NOT_CERTIFIED, SPECTRAL_TOL, LyapunovResult, check_margin,
@@ -220,8 +220,7 @@ class MultiplierTest:
     def __init__(self, modes: AffineModes, margin: float = DEFAULT_MARGIN, points: int | None = None,
                  solver: str = "CLARABEL"):
         self.margin = check_margin(margin)
-        if solver not in cp.installed_solvers():
-            raise ValueError(f"solver must be one of {cp.installed_solvers()}, got {solver!r}")
+        check_choice(solver, "solver", cp.installed_solvers())
         self.solver = solver
         self.modes, self.scaling = prepared_modes(modes, True)
         self.lft = loop_lft(self.modes)

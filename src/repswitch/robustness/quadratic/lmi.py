@@ -22,6 +22,7 @@ import time
 import cvxpy as cp
 import numpy as np
 
+from ..._validate import check_choice
 from ..certificate import (
     DEFAULT_MARGIN, INCONCLUSIVE, NOT_CERTIFIED, LyapunovResult, check_margin, decide, prepared_modes, recheck,
     unstable_vertex, unstable_vertex_message)
@@ -52,8 +53,7 @@ class LMITest:
     def __init__(self, modes: AffineModes, kind: str = "quadratic", margin: float = DEFAULT_MARGIN,
                  solver: str = "CLARABEL", scale: bool = True, solver_options: dict | None = None):
         self.margin = check_margin(margin)
-        if solver not in cp.installed_solvers():
-            raise ValueError(f"solver must be one of {cp.installed_solvers()}, got {solver!r}")
+        check_choice(solver, "solver", cp.installed_solvers())
         self.kind, self.solver = kind, solver
         self.solver_options = dict(solver_options or {})
         self.modes, self.scaling = prepared_modes(modes, scale)
