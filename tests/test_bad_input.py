@@ -29,7 +29,7 @@ from repswitch.cli.budget import check_budget
 from repswitch.robustness.polytope import loop_polytope
 from repswitch.schemes import simulate_signals
 from repswitch.switching import SwitchingLaw
-from repswitch.io.traces import data_dir
+from repswitch.io.paths import data_dir
 
 DATA = data_dir()
 NOTEBOOKS = Path(__file__).resolve().parents[1] / "notebooks"

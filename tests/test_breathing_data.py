@@ -8,7 +8,7 @@ import pytest
 
 from repswitch.io.recordings import (load_breathing, load_extmarker, pixel_scale, recordings, resample,
                                  robust_peak_to_peak, to_pixels)
-from repswitch.io.traces import data_dir
+from repswitch.io.paths import data_dir
 
 DATA = data_dir()
 # sha256 of the source files (SHA256SUMS of the copy received; the files must stay byte-identical)

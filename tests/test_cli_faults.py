@@ -13,7 +13,7 @@ import pytest
 import repswitch.cli.simulate as cli_simulate
 from repswitch.cli import main
 from repswitch.io.output import atomic_open, check_output_path, dumps, write_json
-from repswitch.io.traces import data_dir
+from repswitch.io.paths import data_dir
 
 DATA = data_dir()
 TRACE = "open_loop_human"

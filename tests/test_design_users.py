@@ -29,7 +29,8 @@ from repswitch.predictive.closedloop import frozen_modes, predictive_loop, predi
 from repswitch.robustness.bounds.falsify import dwell_worst_sequence, worst_sequence
 from repswitch.robustness.polytope import AffineModes
 from repswitch.switching import FixedMode, SwitchingLaw, default_sigma
-from repswitch.io.traces import MEASUREMENT_KEYS, data_dir, load_measurement
+from repswitch.io.paths import data_dir
+from repswitch.io.traces import MEASUREMENT_KEYS, load_measurement
 
 MODEL = endoscope_axis()
 

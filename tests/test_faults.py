@@ -22,7 +22,8 @@ from repswitch.robustness.maps.region import make_test, search_limits
 from repswitch.scenarios import get_scenario
 from repswitch.schemes import CSV_COLUMNS, simulate, simulate_signals
 from repswitch.switching import FixedMode, SwitchingLaw, default_sigma, detector_window
-from repswitch.io.traces import check_manifest, data_dir, load_trace
+from repswitch.io.paths import data_dir
+from repswitch.io.traces import check_manifest, load_trace
 
 DATA = data_dir()
 SCHEMES = ("prc", "feedforward", "feedback", "switching")

@@ -8,7 +8,7 @@ from repswitch.cli import main
 from repswitch.replay import replay
 from repswitch.testbed import Camera, DeviceMotion, Experiment, HumanBreathing, Push, TestBed, run_experiment
 from repswitch.testbed.robot import JointDrives, coupling
-from repswitch.io.traces import data_dir
+from repswitch.io.paths import data_dir
 
 IDEAL_CAMERA = Camera(latency=3, pixel_size=0.0, noise_std=0.0, drop_rate=0.0)
 

@@ -8,7 +8,8 @@ import pytest
 from repswitch.cli import main
 from repswitch.replay import estimate_period, replay, resample, rms_before_after
 from repswitch.schemes import CSV_COLUMNS
-from repswitch.io.traces import check_manifest, data_dir, load_motion, load_trace, save_trace
+from repswitch.io.paths import data_dir
+from repswitch.io.traces import check_manifest, load_motion, load_trace, save_trace
 
 DATA = data_dir()
 CLOSED_LOOP = {"fig13a_prc": "prc", "fig13b_feedback": "feedback", "fig13c_switching": "switching"}

@@ -32,6 +32,7 @@ import numpy as np
 from ._validate import check_choice, check_same_ts
 from .blocksim import simulate_blocks
 from .difference import DifferenceEquation, sparse_terms
+from .io.output import write_columns
 from .metrics import window
 from .plants import DiscretePlant
 from .design import ControllerDesign, as_design, check_controller
@@ -106,11 +107,10 @@ class SimulationResult:
         return np.max(np.abs(self.error[..., self.window(t0, t1)]), axis=-1)
 
     def to_csv(self, path) -> None:
-        """Write the columns :data:`CSV_COLUMNS` (one run) with full float precision, atomically."""
+        """Write the columns :data:`CSV_COLUMNS` (one run) with full float precision, atomically
+        (:func:`repswitch.io.output.write_columns`)."""
         if np.ndim(self.y) != 1:
             raise ValueError("to_csv writes one run; use select(i) on a batch result")
-        from .io.output import write_columns
-
         write_columns(path, CSV_COLUMNS, [getattr(self, c) for c in CSV_COLUMNS])
 
 

@@ -13,7 +13,8 @@ from ..predictive.predictors import PREDICTORS
 from ..replay import WEAK_CORRELATION, estimate_period, replay, replay_predictive, resample, rms_before_after
 from ..schemes import CSV_COLUMNS, SCHEME_ALIASES, SCHEMES
 from ..switching import DEFAULT_NOISE_STD
-from ..io.traces import load_motion, load_trace, sidecar_path
+from ..io.paths import sidecar_path
+from ..io.traces import load_motion, load_trace
 
 
 def register(sub) -> None:

@@ -2,5 +2,6 @@
 
 * :mod:`.traces` — the recorded traces of ``data/`` (CSV + JSON sidecar, MANIFEST checksums);
 * :mod:`.recordings` — the ExtMarker breathing recordings (loader, resampling, pixel scaling);
-* :mod:`.output` — where a run may write and how (checked paths, atomic writes, JSON).
+* :mod:`.output` — where a run may write and how (checked paths, atomic writes, CSV, JSON);
+* :mod:`.paths` — where the files are (the repository's ``data/``, a file's JSON sidecar).
 """

@@ -4,17 +4,17 @@
   computes anything: it refuses a path that is a directory, whose folder is missing or
   not writable, that resolves to one of the run's inputs (or an input's ``.json``
   sidecar), or that lies in the repository's ``data/`` directory (the recorded traces
-  and their ``MANIFEST``; ``repswitch record-traces`` regenerates them through
-  :func:`repswitch.io.traces.save_trace`, not through this module).
+  and their ``MANIFEST``, which only ``repswitch record-traces`` regenerates, through
+  :func:`repswitch.io.traces.save_trace`).
 * :func:`atomic_open` writes to a temporary file in the same directory and renames it
   over the target with :func:`os.replace` once the content is complete; on any failure
-  the temporary file is removed and the target is left as it was.
+  the temporary file is removed and the target is left as it was.  The writers built on it:
+  :func:`write_columns` (the package's CSV writer), :func:`write_text`, :func:`write_json`.
 * :func:`check_finite_columns` and :func:`json_safe` keep NaN / infinity out of the
   files (a diverged loop is an error, not a CSV of NaN rows; JSON has no NaN).
 """
 from __future__ import annotations
 
-import csv
 import json
 import math
 import os
@@ -23,6 +23,9 @@ from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
+
+from .._validate import check_choice, check_int
+from .paths import data_dir, sidecar_path
 
 __all__ = ["OutputPathError", "DivergedError", "check_output_path", "atomic_open", "write_columns", "write_text",
            "write_json", "json_safe", "dumps", "check_finite_columns", "DIVERGENCE_FACTOR"]
@@ -36,17 +39,12 @@ class DivergedError(ValueError):
     """A simulation whose output is not finite (an unstable / diverged loop)."""
 
 
-def _data_dir() -> Path | None:
+def _protected_data_dir() -> Path | None:
+    """The repository's ``data/``, or ``None`` outside a repository checkout (nothing to protect)."""
     try:
-        from .traces import data_dir
-
         return data_dir()
-    except ValueError:          # not a repository checkout: nothing to protect
+    except ValueError:
         return None
-
-
-def _sidecar(path: Path) -> Path:
-    return path.with_suffix(".json")
 
 
 def check_output_path(path, option: str = "--out", inputs=()) -> Path:
@@ -65,12 +63,12 @@ def check_output_path(path, option: str = "--out", inputs=()) -> Path:
         if item is None:
             continue
         item = Path(item).resolve()
-        for protected in (item, _sidecar(item)):
+        for protected in (item, sidecar_path(item)):
             if target == protected:
                 kind = "input" if protected == item else "input's JSON sidecar"
                 raise OutputPathError(f"{option} {path}: is the {kind} {item.name if protected == item else protected.name}"
                                       f"; refusing to overwrite it, choose another file")
-    data = _data_dir()
+    data = _protected_data_dir()
     if data is not None and (target == data or data in target.parents):
         raise OutputPathError(f"{option} {path}: is inside the repository's data directory {data}; "
                               f"refusing to write there (use `repswitch record-traces` to regenerate it)")
@@ -120,14 +118,61 @@ def atomic_open(path, mode: str = "w", **kwargs):
         raise
 
 
-def write_columns(path, names, columns) -> None:
-    """Write equal-length columns as a CSV (header ``names``, full float precision), atomically."""
+def write_columns(path, names, columns, decimals=None, line_end: str = "\r\n") -> None:
+    """Write equal-length 1-D columns as a CSV, atomically (:func:`atomic_open`).
+
+    The file is the header line ``names`` (comma-separated) and one line per sample.  It is
+    the one CSV writer of the package: :meth:`repswitch.schemes.SimulationResult.to_csv` and
+    :meth:`repswitch.predictive.controller.PredictiveResult.to_csv` write with the defaults,
+    :func:`repswitch.io.traces.save_trace` the traces of ``data/`` with fixed decimals.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file; nothing is written unless every row is (on failure ``path`` is unchanged).
+    names : sequence of str
+        Column names; none may contain a comma, a quote or a line break.
+    columns : sequence of array_like
+        One 1-D float column per name, all of the same length.
+    decimals : sequence of int, optional
+        Fixed decimals of each column (values rounded half to even, ``-0`` written as ``0``);
+        default: every value as ``repr(float)``, the shortest text that reads back exactly.
+    line_end : {"\r\n", "\n"}
+        End of each line: ``"\r\n"`` (the CSV standard, RFC 4180) by default.
+
+    Raises
+    ------
+    ValueError
+        A name with a separator in it, columns of different lengths or not 1-D, ``decimals``
+        not one non-negative integer per column, an unknown ``line_end``.
+    """
+    names = [str(n) for n in names]
+    for name in names:
+        if any(c in name for c in ',"\r\n'):
+            raise ValueError(f"names must not contain a comma, a quote or a line break, got {name!r}")
+    check_choice(line_end, "line_end", ("\r\n", "\n"))
     cols = [np.asarray(c, dtype=float) for c in columns]
+    lengths = {name: col.size for name, col in zip(names, cols)}
+    if len(cols) != len(names) or len(set(lengths.values())) > 1 or any(col.ndim != 1 for col in cols):
+        raise ValueError(f"columns must be {len(names)} 1-D arrays (one per name) of the same length, got "
+                         f"{len(cols)} of lengths {lengths}")
+    if decimals is None:
+        cells = [[repr(float(x)) for x in col] for col in cols]
+    else:
+        decimals = list(decimals)
+        if len(decimals) != len(cols):
+            raise ValueError(f"decimals must give one integer per column ({len(cols)}), got {len(decimals)}")
+        cells = [_fixed(col, check_int(k, f"decimals[{j}]", minimum=0)) for j, (col, k) in enumerate(zip(cols, decimals))]
     with atomic_open(path, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(names)
-        for row in zip(*cols):
-            w.writerow([repr(float(x)) for x in row])
+        fh.write(",".join(names) + line_end)
+        for row in zip(*cells):
+            fh.write(",".join(row) + line_end)
+
+
+def _fixed(values: np.ndarray, decimals: int) -> list[str]:
+    """``values`` as text with ``decimals`` decimals (``-0`` as ``0``)."""
+    rounded = np.round(values, decimals) + 0.0  # + 0.0 turns -0.0 into 0.0
+    return [f"{v:.{decimals}f}" for v in rounded]
 
 
 def write_text(path, text: str) -> None:

@@ -41,8 +41,8 @@ from scipy.interpolate import CubicSpline
 from scipy.signal import resample_poly
 
 from .._validate import check_positive
-from .traces import data_dir as _data_dir
-from .traces import sidecar_path
+from . import paths
+from .paths import sidecar_path
 
 __all__ = ["BreathingRecording", "load_extmarker", "resample", "robust_peak_to_peak", "pixel_scale",
            "to_pixels", "load_breathing", "recordings", "cycle_lengths", "HEADER", "AXES"]
@@ -369,7 +369,7 @@ def load_breathing(path, Ts: float = 0.04, axis: str = "z", peak_to_peak: float 
 def recordings(data_dir=None) -> list[Path]:
     """The CSV files of ``data_dir`` (default: the repository's ``data/``) whose sidecar has
     ``"format": "extmarker"``, sorted by name."""
-    directory = _data_dir() if data_dir is None else Path(data_dir)
+    directory = paths.data_dir() if data_dir is None else Path(data_dir)
     if not directory.is_dir():
         raise ValueError(f"data_dir must be a directory, got {directory}")
     return [p for p in sorted(directory.glob("*.csv"))

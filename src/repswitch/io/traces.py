@@ -21,7 +21,6 @@ import csv
 import hashlib
 import json
 import math
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -29,35 +28,16 @@ import numpy as np
 
 from .._validate import check_choice
 from ..schemes import CSV_COLUMNS, SimulationResult
+from .output import write_columns, write_text
+from .paths import data_dir, sidecar_path
 
-__all__ = ["UNITS", "Trace", "load_trace", "save_trace", "load_motion", "data_dir", "write_manifest",
-           "check_manifest", "sidecar_path", "load_measurement", "MEASUREMENT_KEYS"]
+__all__ = ["UNITS", "Trace", "load_trace", "save_trace", "load_motion", "write_manifest", "check_manifest",
+           "load_measurement", "MEASUREMENT_KEYS"]
 
 #: Known units and the number of decimals they are written with.
 UNITS = {"s": 2, "ms": 1, "px": 3, "px/s": 3, "px*sample": 3, "1": 0}
 #: Allowed deviation of a time step from the sampling period, relative.
 TS_RTOL = 1e-6
-
-
-def sidecar_path(path) -> Path:
-    """The JSON sidecar of a CSV trace: same name, ``.json`` suffix."""
-    return Path(path).with_suffix(".json")
-
-
-def data_dir() -> Path:
-    """The folder of the recorded traces: ``$REPSWITCH_DATA`` if set, else the repository's
-    ``data/`` (next to ``src/``) when the package runs from a source checkout.
-
-    An installed package has no repository around it: set ``REPSWITCH_DATA`` or pass the
-    files' paths explicitly.
-    """
-    env = os.environ.get("REPSWITCH_DATA")
-    here = Path(env) if env else Path(__file__).resolve().parents[3] / "data"
-    if not here.is_dir():
-        where = "REPSWITCH_DATA" if env else "the source checkout"
-        raise ValueError(f"data directory not found at {here} ({where}); set REPSWITCH_DATA to the repository's "
-                         "data/ folder or pass the files' paths explicitly")
-    return here
 
 
 @dataclass
@@ -215,11 +195,6 @@ def load_trace(path, required=(), Ts: float | None = None) -> Trace:
     return Trace(columns, meta, path)
 
 
-def _format(values: np.ndarray, decimals: int):
-    rounded = np.round(values, decimals) + 0.0  # + 0.0 turns -0.0 into 0.0
-    return [f"{v:.{decimals}f}" for v in rounded]
-
-
 def _round_floats(obj, digits: int = 12):
     """Floats of a JSON-like object to ``digits`` significant digits (last-bit noise of BLAS/libm removed)."""
     if isinstance(obj, float):
@@ -254,14 +229,10 @@ def save_trace(path, columns: dict, units: dict, metadata: dict) -> tuple[Path, 
     tcol = metadata.get("time_column", "t")
     t = np.asarray(columns[tcol], dtype=float) / (1000.0 if units[tcol] == "ms" else 1.0)
     Ts = round(_check_time(t, None, f"column {tcol!r}"), 9)
-    cells = [_format(np.asarray(columns[n], dtype=float), UNITS[units[n]]) for n in names]
-    with open(path, "w", newline="") as fh:
-        fh.write(",".join(names) + "\n")
-        for row in zip(*cells):
-            fh.write(",".join(row) + "\n")
+    write_columns(path, names, [columns[n] for n in names], decimals=[UNITS[units[n]] for n in names], line_end="\n")
     meta = dict(metadata, columns=names, units={n: units[n] for n in names}, sampling_period_s=Ts)
     side = sidecar_path(path)
-    side.write_text(json.dumps(_round_floats(meta), indent=1, sort_keys=True) + "\n")
+    write_text(side, json.dumps(_round_floats(meta), indent=1, sort_keys=True) + "\n")
     return path, side
 
 
@@ -310,7 +281,7 @@ def load_measurement(name: str, directory=None) -> dict:
     name : str
         File name without ``.json``, e.g. ``"first_order_n125"``.
     directory : str or Path, optional
-        Folder of the file; default :func:`data_dir` (``$REPSWITCH_DATA`` or the checkout's
+        Folder of the file; default :func:`~repswitch.io.paths.data_dir` (``$REPSWITCH_DATA`` or the checkout's
         ``data/``; an installed package needs one of the two).
 
     Returns
@@ -359,7 +330,7 @@ def write_manifest(directory, names) -> Path:
             if len(parts) == 2 and (directory / parts[1]).is_file():
                 entries[parts[1]] = parts[0]
     entries.update({n: _sha256(directory / n) for n in names})
-    out.write_text("".join(f"{entries[n]}  {n}\n" for n in sorted(entries)))
+    write_text(out, "".join(f"{entries[n]}  {n}\n" for n in sorted(entries)))
     return out
 
 
@@ -399,7 +370,7 @@ def check_manifest(directory) -> list[str]:
     Parameters
     ----------
     directory : str or Path
-        A directory with a ``MANIFEST`` in ``sha256sum`` format (e.g. :func:`data_dir`).
+        A directory with a ``MANIFEST`` in ``sha256sum`` format (e.g. :func:`~repswitch.io.paths.data_dir`).
 
     Returns
     -------

@@ -37,6 +37,7 @@ import numpy as np
 from .._validate import check_same_ts
 from ..difference import DifferenceEquation, sparse_terms
 from .eventswitch import EventSwitch
+from ..io.output import write_columns
 from ..plants import DiscretePlant, _divide_by_one_minus_z
 from .predictors import Predictor
 from ..loop import close_loop
@@ -269,9 +270,7 @@ class PredictiveResult:
         return self.y - self.r
 
     def to_csv(self, path) -> None:
-        """Write :attr:`COLUMNS` with full float precision, atomically (:mod:`repswitch.io.output`)."""
-        from ..io.output import write_columns
-
+        """Write :attr:`COLUMNS` with full float precision, atomically (:func:`repswitch.io.output.write_columns`)."""
         write_columns(path, self.COLUMNS, [getattr(self, c) for c in self.COLUMNS])
 
 
