@@ -1,7 +1,7 @@
 """The book pages generated from the notebooks' results JSON (:mod:`repswitch.book.results`).
 
-``repswitch book build`` (``make reproduce``) calls :func:`write_pages`, which collects every
-``book/executed/*.json`` into
+``repswitch book build`` (``make reproduce``) runs :func:`build_book`: :func:`write_pages`, which
+collects every ``book/executed/*.json`` into
 
 * ``report.md``: a compact table, one row per claim of the paper (status ✓/≈/✗, claim, paper,
   ours, a link to the figure or cell of the notebook that shows it), the detail of each claim
@@ -12,6 +12,9 @@
 * ``status.md``: package versions, per-notebook wall time, the performance goals;
 * ``_toc.yml``: the table of contents of the notebooks present (slots of notebooks
   not written yet get a placeholder page, so the book builds whether they exist or not).
+
+then ``jupyter-book build`` and the build time into the built status page
+(:func:`fill_build_time`).
 
 The links to the evidence come from the notebooks' cell metadata (``repswitch: figures:``
 entries and cell labels, each listing the claim ids it shows; see ``book/_ext/repswitch_book.py``,
@@ -25,12 +28,16 @@ import json
 import os
 import platform
 import subprocess
+import sys
+import time
 from importlib import metadata
 from pathlib import Path
 
 from .results import STATUSES, load_results
+from .runner import TIMINGS, notebook_paths
 
-__all__ = ["report_markdown", "status_markdown", "toc_yaml", "write_pages", "fill_build_time", "build_sentence", "SLOTS",
+__all__ = ["report_markdown", "status_markdown", "toc_yaml", "write_pages", "build_book", "fill_build_time",
+           "build_sentence", "SLOTS",
            "evidence_anchors", "score", "score_sentence", "summary_markdown"]
 
 #: The book's notebook slots: a missing notebook keeps its place with a placeholder page.
@@ -40,7 +47,6 @@ SLOTS = {
     "07": "Emulated robot traces", "08": "The real design, N = 125",
     "09": "Real breathing (beyond the paper)",
 }
-TIMINGS = "timings.json"
 BUILD = "build.json"
 #: Performance goals (s) of ``make reproduce`` on a 2-core machine.
 GOALS = {"full": 180.0, "fast": 60.0}
@@ -365,8 +371,6 @@ def write_pages(out: Path, notebook_dir: Path, build_seconds: float | None = Non
     if not notebook_dir.is_dir():
         raise ValueError(f"notebook folder not found: {notebook_dir}")
     root = notebook_dir.resolve().parent
-    from .runner import notebook_paths
-
     present = {p.stem: p for p in notebook_paths(notebook_dir)}
     slots = {name[:2]: name for name in present}
     pages = []
@@ -399,3 +403,27 @@ def write_pages(out: Path, notebook_dir: Path, build_seconds: float | None = Non
     (out / "status.md").write_text(status_markdown(timings, build, _mathjax_note(out), root), encoding="utf-8")
     (out / "_toc.yml").write_text(toc_yaml(pages), encoding="utf-8")
     return pages
+
+
+def build_book(book_dir: Path | str, out: Path | str, notebook_dir: Path | str, stream=sys.stdout) -> int:
+    """Generate the pages into ``out`` (the executed notebooks' folder), run
+    ``jupyter-book build book_dir -W -n --keep-going`` and time it.
+
+    The build time is then written into the built status page (no second build).
+    Returns the exit status of the build.
+    """
+    book_dir = Path(book_dir)
+    if not (book_dir / "_config.yml").is_file():
+        raise ValueError(f"--book: no Jupyter Book at {book_dir} (no _config.yml)")
+    out = Path(out).resolve()
+    jb = Path(sys.executable).with_name("jupyter-book")
+    cmd = [str(jb) if jb.exists() else "jupyter-book", "build", str(book_dir), "-W", "-n", "--keep-going",
+           "--toc", str(out / "_toc.yml")]
+    write_pages(out, notebook_dir)
+    t0 = time.perf_counter()
+    rc = subprocess.run(cmd).returncode
+    seconds = time.perf_counter() - t0
+    print(f"{'book build':<32s} {seconds:7.2f} s  (exit {rc})", file=stream, flush=True)
+    if rc == 0:
+        fill_build_time(book_dir / "_build" / "html", out, seconds)
+    return rc

@@ -6,8 +6,8 @@ paper's full settings, fast parameters in the front matter (``jupyter: repswitch
 fast_parameters: {...}``, which jupytext exposes as ``metadata["repswitch"]``), and a last
 cell writing ``results_json`` into the working directory.
 
-Reached through ``repswitch book run | pages | build`` (:mod:`repswitch.cli.book`); every
-folder is passed explicitly.  :func:`run_all` prints the wall time of each notebook and records
+Reached through ``repswitch book run`` (:mod:`repswitch.cli.book`); every folder is passed
+explicitly.  :func:`run_all` prints the wall time of each notebook and records
 it in ``timings.json`` next to the executed notebooks (the book's status page reads it).
 """
 from __future__ import annotations
@@ -21,10 +21,11 @@ import time
 from pathlib import Path
 
 __all__ = ["notebook_paths", "read_notebook", "fast_parameters",
-           "parameters_cell", "parameter_names", "parameter_defaults", "check_parameters", "parse_assignments", "check_notebook", "to_ipynb", "execute", "run_all", "build_book", "NOTEBOOK_PATTERN"]
+           "parameters_cell", "parameter_names", "parameter_defaults", "check_parameters", "parse_assignments", "check_notebook", "to_ipynb", "execute", "run_all", "NOTEBOOK_PATTERN", "TIMINGS"]
 
 #: ``NN_name.md``: two digits, an underscore, a lowercase name.
 NOTEBOOK_PATTERN = re.compile(r"^(\d\d)_[a-z0-9_]+$")
+#: File of the notebooks' wall times that :func:`run_all` writes next to the executed notebooks.
 TIMINGS = "timings.json"
 #: Environment variables set to 1 (unless already set) for the notebook kernels.
 BLAS_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
@@ -318,34 +319,6 @@ def run_all(names, out_dir: Path | str, directory: Path | str, fast: bool = Fals
                "finished": time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime())}
     timings_path.write_text(json.dumps(timings, indent=1, ensure_ascii=False) + "\n")
     return records
-
-
-def build_book(book_dir: Path | str, out: Path | str, notebook_dir: Path | str, stream=sys.stdout) -> int:
-    """Generate the pages into ``out`` (the executed notebooks' folder), run
-    ``jupyter-book build book_dir -W -n --keep-going`` and time it.
-
-    The build time is then written into the built status page (no second build).
-    Returns the exit status of the build.
-    """
-    import subprocess
-
-    from .pages import fill_build_time, write_pages
-
-    book_dir = Path(book_dir)
-    if not (book_dir / "_config.yml").is_file():
-        raise ValueError(f"--book: no Jupyter Book at {book_dir} (no _config.yml)")
-    out = Path(out).resolve()
-    jb = Path(sys.executable).with_name("jupyter-book")
-    cmd = [str(jb) if jb.exists() else "jupyter-book", "build", str(book_dir), "-W", "-n", "--keep-going",
-           "--toc", str(out / "_toc.yml")]
-    write_pages(out, notebook_dir)
-    t0 = time.perf_counter()
-    rc = subprocess.run(cmd).returncode
-    seconds = time.perf_counter() - t0
-    print(f"{'book build':<32s} {seconds:7.2f} s  (exit {rc})", file=stream, flush=True)
-    if rc == 0:
-        fill_build_time(book_dir / "_build" / "html", out, seconds)
-    return rc
 
 
 def parse_assignments(items) -> dict:

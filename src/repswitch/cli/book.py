@@ -30,7 +30,8 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from ..book.runner import build_book, parse_assignments, run_all
+    from ..book.pages import build_book, write_pages
+    from ..book.runner import parse_assignments, run_all
 
     out = Path(args.out) if args.out is not None else Path(getattr(args, "book", "book")) / "executed"
     if args.verb == "run":
@@ -41,7 +42,5 @@ def run(args) -> int:
         return 0 if all(r["ok"] for r in records) else 1
     if args.verb == "build":
         return build_book(args.book, out, args.notebooks)
-    from ..book.pages import write_pages
-
     write_pages(out, args.notebooks, build_seconds=args.build_seconds)
     return 0
