@@ -24,10 +24,11 @@ from repswitch.filters import ZeroPhaseFIR, paper_q
 from repswitch.plants import DiscretePlant, endoscope_axis
 from repswitch.prc import RepetitiveController
 from repswitch.predictive.predictors import make_predictor
-from repswitch.replay import estimate_period, replay, resample
+from repswitch.replay import estimate_period, replay
 from repswitch.cli.budget import check_budget
 from repswitch.robustness.polytope import loop_polytope
 from repswitch.schemes import simulate_signals
+from repswitch.signals import resample_linear
 from repswitch.switching import SwitchingLaw
 from repswitch.io.paths import data_dir
 
@@ -214,8 +215,8 @@ API = [
     ("python: simulation", lambda: replay(np.zeros(100), 0.04, "switching", 5.0), ["two periods"]),
     ("python: motion", lambda: estimate_period(np.ones(30), 0.04), ["too short"]),
     ("python: motion", lambda: estimate_period(np.zeros(3000), 0.04), ["no periodicity"]),
-    ("python: motion", lambda: resample([0.0, 1.0, 1.0], [0.0, 1.0, 2.0], 0.04), ["increase"]),
-    ("python: motion", lambda: resample([0.0, 1.0], [0.0], 0.04), ["same length"]),
+    ("python: motion", lambda: resample_linear([0.0, 1.0, 1.0], [0.0, 1.0, 2.0], 0.04), ["increase"]),
+    ("python: motion", lambda: resample_linear([0.0, 1.0], [0.0], 0.04), ["same length"]),
     ("python: motion", lambda: load_breathing(recordings()[0], axis="q"), ["axis"]),
     ("python: motion", lambda: load_breathing(recordings()[0], Ts=50.0), ["Ts must be in"]),
     ("python: robustness", lambda: loop_polytope(15, 4.0, gain_at="middle"), ["gain_at"]),

@@ -6,9 +6,9 @@ import shutil
 import numpy as np
 import pytest
 
-from repswitch.io.recordings import (load_breathing, load_extmarker, pixel_scale, recordings, resample,
-                                 robust_peak_to_peak, to_pixels)
 from repswitch.io.paths import data_dir
+from repswitch.io.recordings import load_breathing, load_extmarker, pixel_scale, recordings, robust_peak_to_peak, to_pixels
+from repswitch.signals import resample_polyphase
 
 DATA = data_dir()
 # sha256 of the source files (SHA256SUMS of the copy received; the files must stay byte-identical)
@@ -234,7 +234,7 @@ def test_recordings_are_the_csv_files_with_an_extmarker_sidecar(tmp_path):
 def test_upsampling_irregular_10_hz_to_25_hz_matches_the_sine():
     rng = np.random.default_rng(1)
     t = np.arange(600) * 0.1 + rng.uniform(-0.02, 0.02, 600)
-    tk, xk = resample(t, 3.0 * np.sin(2 * np.pi * 0.2 * t), 0.04)
+    tk, xk = resample_polyphase(t, 3.0 * np.sin(2 * np.pi * 0.2 * t), 0.04)
     np.testing.assert_allclose(np.diff(tk), 0.04, atol=1e-12)
     assert tk[0] == t[0] and t[-1] - 0.1 < tk[-1] <= t[-1]
     inner = (tk > t[0] + 3.0) & (tk < t[-1] - 3.0)
@@ -244,7 +244,7 @@ def test_upsampling_irregular_10_hz_to_25_hz_matches_the_sine():
 def test_downsampling_25_hz_to_10_hz_removes_what_would_alias():
     t = np.arange(1500) * 0.04
     slow, fast = np.sin(2 * np.pi * 0.2 * t), 0.5 * np.sin(2 * np.pi * 8.0 * t + 0.3)  # 8 Hz > 5 Hz (new Nyquist)
-    tk, xk = resample(t, 20.0 + slow + fast, 0.1)
+    tk, xk = resample_polyphase(t, 20.0 + slow + fast, 0.1)
     np.testing.assert_allclose(np.diff(tk), 0.1, atol=1e-12)
     inner = (tk > 3.0) & (tk < t[-1] - 3.0)
     residual = (xk - 20.0 - np.sin(2 * np.pi * 0.2 * tk))[inner]
@@ -255,7 +255,7 @@ def test_downsampling_25_hz_to_10_hz_removes_what_would_alias():
 
 def test_resampling_keeps_a_trend_without_edge_transient():
     t = np.arange(200) * 0.1
-    tk, xk = resample(t, 100.0 + 2.0 * t, 0.04)
+    tk, xk = resample_polyphase(t, 100.0 + 2.0 * t, 0.04)
     np.testing.assert_allclose(xk, 100.0 + 2.0 * tk, atol=1e-9)
 
 
@@ -268,19 +268,20 @@ def test_resampling_keeps_a_trend_without_edge_transient():
 def test_bad_sampling_period_is_named(Ts, message):
     t = np.arange(100) * 0.1
     with pytest.raises(ValueError, match=message):
-        resample(t, np.sin(t), Ts)
+        resample_polyphase(t, np.sin(t), Ts)
 
 
 def test_bad_samples_are_named():
     t = np.arange(10) * 0.1
     with pytest.raises(ValueError, match="same length >= 4"):
-        resample(t, np.ones(9), 0.04)
-    with pytest.raises(ValueError, match="same length >= 4"):
-        resample(t[:3], np.ones(3), 0.04)
-    with pytest.raises(ValueError, match="finite"):
-        resample(t, np.where(t > 0.5, np.nan, 1.0), 0.04)
+        resample_polyphase(t, np.ones(9), 0.04)
+    with pytest.raises(ValueError, match=r"t must be a finite 1-D array of at least 4 sample\(s\), got shape \(3,\)"):
+        resample_polyphase(t[:3], np.ones(3), 0.04)
+    with pytest.raises(ValueError, match=r"x must be a finite 1-D array \(no NaN or infinity\), got 4 non-finite "
+                                         r"value\(s\), the first at index 6"):
+        resample_polyphase(t, np.where(t > 0.5, np.nan, 1.0), 0.04)
     with pytest.raises(ValueError, match=r"t must increase strictly, but t\[5\]"):
-        resample(np.r_[t[:5], t[4], t[6:]], np.ones(10), 0.04)
+        resample_polyphase(np.r_[t[:5], t[4], t[6:]], np.ones(10), 0.04)
 
 
 def test_to_pixels_gives_a_robust_peak_to_peak_of_100_px():

@@ -12,11 +12,11 @@ import json
 import numpy as np
 import pytest
 
-from repswitch.io.recordings import MAX_FACTOR
 from repswitch.cli import main
 from repswitch.replay import (MIN_CORRELATION, WEAK_CORRELATION, estimate_period, lag_correlation, replay,
-                              resample, rms_before_after)
+                              rms_before_after)
 from repswitch.scenarios import breathing
+from repswitch.signals import MAX_FACTOR, resample_linear
 
 TS = 0.04
 
@@ -74,7 +74,7 @@ def test_periodic_motion_with_noise_and_drift_keeps_its_period():
 def test_too_short_and_non_finite_records_are_refused():
     with pytest.raises(ValueError, match=r"too short .* at least two periods"):
         estimate_period(np.ones(40), TS)
-    with pytest.raises(ValueError, match="finite 1-D record"):
+    with pytest.raises(ValueError, match="finite 1-D array"):
         estimate_period(np.r_[np.ones(100), np.nan], TS)
 
 
@@ -82,10 +82,10 @@ def test_resample_refuses_holes_and_a_time_in_the_wrong_unit():
     t = np.arange(0.0, 30.0, TS)
     with pytest.raises(ValueError, match=r"gap of 20.04 s after t = 11.96 s"):
         tg = np.r_[t[:300], t[300:] + 20.0]
-        resample(tg, np.sin(tg), TS)
+        resample_linear(tg, np.sin(tg), TS)
     with pytest.raises(ValueError, match=rf"1000 loop periods \(Ts = 0.04 s; at most {MAX_FACTOR:g}\).*ms"):
-        resample(t * 1e3, np.sin(t), TS)
-    tk, xk = resample(t[::5], np.sin(t[::5]), TS)      # 5x upsampling of a smooth signal is fine
+        resample_linear(t * 1e3, np.sin(t), TS)
+    tk, xk = resample_linear(t[::5], np.sin(t[::5]), TS)      # 5x upsampling of a smooth signal is fine
     assert tk.size == 746 and np.max(np.abs(xk - np.sin(tk))) < 0.02
 
 

@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from repswitch.cli import main
-from repswitch.replay import estimate_period, replay, resample, rms_before_after
+from repswitch.replay import estimate_period, replay, rms_before_after
 from repswitch.schemes import CSV_COLUMNS
+from repswitch.signals import resample_linear
 from repswitch.io.paths import data_dir
 from repswitch.io.traces import check_manifest, load_motion, load_trace, save_trace
 
@@ -130,7 +131,7 @@ def test_save_and_load_round_trip_in_milliseconds(tmp_path):
 
 def test_resample_and_period_estimate_on_known_signals():
     t = np.sort(np.random.default_rng(0).uniform(0.0, 30.0, 3000))
-    tk, x = resample(t, 2.0 * t + 1.0, 0.04)  # linear: interpolation is exact
+    tk, x = resample_linear(t, 2.0 * t + 1.0, 0.04)  # linear: interpolation is exact
     np.testing.assert_allclose(x, 2.0 * (tk + t[0]) + 1.0, rtol=1e-12)
     tt = np.arange(0, 60, 0.04)
     wave = np.sin(2 * np.pi * tt / 4.3) + 0.5 * np.sin(4 * np.pi * tt / 4.3 + 1.0)

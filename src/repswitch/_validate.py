@@ -4,7 +4,9 @@ from __future__ import annotations
 import math
 import numbers
 
-__all__ = ["check_finite", "check_positive", "check_int", "check_choice", "check_same_ts"]
+import numpy as np
+
+__all__ = ["check_finite", "check_positive", "check_int", "check_choice", "check_same_ts", "check_signal"]
 
 
 def check_finite(value, name: str) -> float:
@@ -61,3 +63,21 @@ def check_same_ts(rel_tol: float = 1e-12, **periods) -> float:
             listing = ", ".join(f"{n}.Ts = {t}" for n, t in items)
             raise ValueError(f"mismatched sampling periods: {listing}; they must all be equal")
     return ref
+
+
+def check_signal(x, name: str, min_length: int = 1) -> np.ndarray:
+    """Return ``x`` as a float array; raise unless it is a real, finite 1-D array of at least
+    ``min_length`` samples (a sampled signal, a record, a coefficient sequence)."""
+    if np.iscomplexobj(x):
+        raise ValueError(f"{name} must be a finite 1-D array of real numbers, got complex values")
+    try:
+        arr = np.asarray(x, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a finite 1-D array of real numbers, got {x!r}") from None
+    if arr.ndim != 1 or arr.size < min_length:
+        raise ValueError(f"{name} must be a finite 1-D array of at least {min_length} sample(s), got shape {arr.shape}")
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        raise ValueError(f"{name} must be a finite 1-D array (no NaN or infinity), got {int(bad.sum())} non-finite "
+                         f"value(s), the first at index {int(np.argmax(bad))}")
+    return arr

@@ -1,58 +1,21 @@
 """Replay a recorded open-loop target motion through any scheme of the paper.
 
 The recorded displacement (the emulator's, or a user's own CSV of time and
-displacement) is resampled to the loop rate and used as the output disturbance ``D``
-of the control model ``Yd = (1 + delta) P̂ U + D`` with ``P̂ = Ts z^-4 / (1 - z^-1)``
+displacement) is resampled to the loop rate (:func:`repswitch.signals.resample_linear`) and
+used as the output disturbance ``D`` of the control model ``Yd = (1 + delta) P̂ U + D`` with ``P̂ = Ts z^-4 / (1 - z^-1)``
 (§III-A, eq. (21)) and simulated by :func:`repswitch.schemes.simulate_signals`.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from ._validate import check_choice, check_finite, check_positive, check_same_ts
+from ._validate import check_choice, check_finite, check_positive, check_same_ts, check_signal
 from .design import ControllerDesign, as_design
 from .plants import endoscope_axis
 from .schemes import SimulationResult, simulate_signals
 from .switching import SwitchingLaw
 
-__all__ = ["resample", "lag_correlation", "estimate_period", "MIN_CORRELATION", "MIN_PROMINENCE", "WEAK_CORRELATION", "replay", "replay_predictive", "rms_before_after"]
-
-
-def resample(t, x, Ts: float):
-    """Linear interpolation of ``x(t)`` on ``t[0] + k Ts`` over the recorded span; returns ``(t_k, x_k)``.
-
-    Time in s, strictly increasing; ``x`` finite.  Interpolation makes up samples, so it is
-    refused where it would make up much: a step of more than :data:`repswitch.io.recordings.MAX_GAP`
-    median spacings and loop periods (a hole in the recording), or a median spacing of more than
-    :data:`repswitch.io.recordings.MAX_FACTOR` loop periods (usually a time in ms read as s).
-    """
-    from .io.recordings import MAX_FACTOR, MAX_GAP
-
-    t = np.asarray(t, dtype=float)
-    x = np.asarray(x, dtype=float)
-    Ts = check_positive(Ts, "Ts")
-    if t.ndim != 1 or x.shape != t.shape or t.size < 2:
-        raise ValueError(f"t and x must be 1-D arrays of the same length >= 2, got {t.shape} and {x.shape}")
-    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(x))):
-        raise ValueError("t and x must be finite (no NaN)")
-    dt = np.diff(t)
-    if np.any(dt <= 0):
-        i = int(np.argmax(dt <= 0)) + 1
-        raise ValueError(f"t must increase strictly, but t[{i}] = {t[i]:g} <= t[{i - 1}] = {t[i - 1]:g}")
-    spacing = float(np.median(dt))
-    if spacing > MAX_FACTOR * Ts:
-        raise ValueError(f"the time column's median spacing is {spacing:g} s, {spacing / Ts:.0f} loop periods "
-                         f"(Ts = {Ts:g} s; at most {MAX_FACTOR:g}): is the time in ms? give its unit "
-                         "(--time-unit ms)")
-    longest = MAX_GAP * max(spacing, Ts)
-    if dt.max() > longest:
-        i = int(np.argmax(dt > longest))
-        raise ValueError(f"gap of {dt[i]:g} s after t = {t[i]:g} s, more than {MAX_GAP:g} median spacings "
-                         f"and loop periods ({longest:g} s): the recording has a hole; cut it into pieces "
-                         "without gaps")
-    n = int(np.floor((t[-1] - t[0]) / Ts + 1e-9)) + 1
-    grid = t[0] + np.arange(n) * Ts
-    return grid - t[0], np.interp(grid, t, x)
+__all__ = ["lag_correlation", "estimate_period", "MIN_CORRELATION", "MIN_PROMINENCE", "WEAK_CORRELATION", "replay", "replay_predictive", "rms_before_after"]
 
 
 #: A lag correlation peak is taken as a periodicity when it reaches :data:`MIN_CORRELATION` and
@@ -103,10 +66,8 @@ def estimate_period(x, Ts: float, min_period: float = 1.0, max_period: float = 2
         :data:`MIN_CORRELATION` with a prominence of :data:`MIN_PROMINENCE` (no periodicity:
         give the period instead).
     """
-    x = np.asarray(x, dtype=float)
     Ts = check_positive(Ts, "Ts")
-    if x.ndim != 1 or not np.all(np.isfinite(x)):
-        raise ValueError(f"x must be a finite 1-D record, got shape {x.shape}")
+    x = check_signal(x, "x")
     lo = max(1, int(np.ceil(min_period / Ts)))
     hi = min(int(max_period / Ts), x.size // 2)
     if hi <= lo + 1:

@@ -10,7 +10,8 @@ import numpy as np
 
 from ..io.output import check_finite_columns, check_output_path, dumps
 from ..predictive.predictors import PREDICTORS
-from ..replay import WEAK_CORRELATION, estimate_period, replay, replay_predictive, resample, rms_before_after
+from ..replay import WEAK_CORRELATION, estimate_period, replay, replay_predictive, rms_before_after
+from ..signals import resample_linear
 from ..schemes import CSV_COLUMNS, SCHEME_ALIASES, SCHEMES
 from ..switching import DEFAULT_NOISE_STD
 from ..io.paths import sidecar_path
@@ -96,7 +97,7 @@ def _motion(args):
         return d, None, None
     if not sidecar_path(path).is_file():
         t, x = load_motion(path, args.time_column or "t", args.value_column, args.time_unit or "s", args.scale)
-        return resample(t, x, args.Ts)[1], None, None
+        return resample_linear(t, x, args.Ts)[1], None, None
     trace = load_trace(path)  # validated; its time column is converted to s
     meta = trace.metadata
     tcol = meta.get("time_column", "t")
@@ -107,7 +108,7 @@ def _motion(args):
     vcol = args.value_column or meta.get("primary_column")
     if vcol is None:
         raise ValueError(f"give --value-column (one of {meta['columns']})")
-    return resample(trace.t, trace[vcol] * args.scale, args.Ts)[1], meta.get("period_s"), _sidecar_noise(meta)
+    return resample_linear(trace.t, trace[vcol] * args.scale, args.Ts)[1], meta.get("period_s"), _sidecar_noise(meta)
 
 
 AUTO_WINDOW_S = 30.0

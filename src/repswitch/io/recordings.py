@@ -19,11 +19,11 @@ Time stamps are checked, not trusted: a stamp out of line with its neighbours (m
 half a median spacing from the prediction of both the frame clock and the row spacing,
 each the median of a 5-row window) is rebuilt from the frame clock and its neighbours.
 More such stamps than 1 % of the rows (one is always allowed), two consecutive ones, time
-still not increasing after the repair, a gap of more than :data:`MAX_GAP` median spacings,
+still not increasing after the repair, a gap of more than :data:`~repswitch.signals.MAX_GAP` median spacings,
 or a median spacing outside 1 ms to 1 s (time in the wrong unit) are errors.
 
 :func:`load_breathing` is the chain the controllers are evaluated with: load, pick an axis,
-:func:`resample` to the loop rate (anti-aliased, polyphase), :func:`to_pixels`.
+:func:`~repswitch.signals.resample_polyphase` to the loop rate (anti-aliased), :func:`to_pixels`.
 """
 from __future__ import annotations
 
@@ -32,19 +32,17 @@ import json
 import math
 import re
 from dataclasses import dataclass, field
-from fractions import Fraction
 from pathlib import Path
 
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
-from scipy.interpolate import CubicSpline
-from scipy.signal import resample_poly
 
-from .._validate import check_positive
+from .._validate import check_positive, check_signal
+from ..signals import MAX_GAP, resample_polyphase
 from . import paths
 from .paths import sidecar_path
 
-__all__ = ["BreathingRecording", "load_extmarker", "resample", "robust_peak_to_peak", "pixel_scale",
+__all__ = ["BreathingRecording", "load_extmarker", "robust_peak_to_peak", "pixel_scale",
            "to_pixels", "load_breathing", "recordings", "cycle_lengths", "HEADER", "AXES"]
 
 #: Column names of the header line.
@@ -57,17 +55,8 @@ MIN_SAMPLES = 20
 GLITCH_TOL = 0.5
 #: At most this fraction of the rows (and at least one row) may have a repaired stamp.
 MAX_GLITCH_FRACTION = 0.01
-#: A step of more than this many median spacings (after repair) is a gap: an error.
-MAX_GAP = 5.0
 #: Plausible median spacing of the rows, s.
 SPACING_RANGE_S = (1e-3, 1.0)
-#: Largest up- and down-sampling factor of :func:`resample`.
-MAX_FACTOR = 50.0
-#: Largest denominator of the rational rate ratio of :func:`resample`.
-MAX_DENOMINATOR = 100
-#: Window of the low-pass of :func:`resample` (:func:`scipy.signal.resample_poly`): 73 dB of
-#: attenuation above 1.25 times the lower Nyquist frequency, pass band flat to 5e-5 below 0.4 times it.
-WINDOW = ("kaiser", 8.0)
 #: Percentiles whose difference is the robust peak-to-peak of :func:`robust_peak_to_peak`.
 PERCENTILES = (0.5, 99.5)
 
@@ -264,71 +253,9 @@ def _read_sidecar(side: Path) -> dict:
     return meta
 
 
-def resample(t, x, Ts: float):
-    """Resample ``x(t)`` onto the uniform grid ``t[0] + k Ts``; returns ``(t_k, x_k)``.
-
-    Two steps.  (1) A cubic spline through the (slightly irregular) samples gives ``x`` on a
-    uniform native grid of spacing ``h = Ts * up / down``, where ``up / down`` is the rational
-    approximation (denominator at most :data:`MAX_DENOMINATOR`) of ``median(diff(t)) / Ts``, so
-    ``h`` is the median spacing to within 1 % and no rate mismatch is left to interpolate.
-    (2) :func:`scipy.signal.resample_poly` changes the rate by ``up / down`` with the low-pass
-    of :data:`WINDOW`: anti-aliased when downsampling (content above the new Nyquist frequency
-    is removed), band-limited interpolation when upsampling.  The least-squares line of the
-    signal is removed before and added back after (an offset would leak through the polyphase
-    branches as a ripple at the higher rate), and the rest is extended beyond its ends by odd
-    reflection (``padtype="antireflect"``: value and slope continue) instead of zeros, so the
-    ends make no transient for a smooth signal.  The grid stops at the last native sample,
-    within one native spacing of ``t[-1]``.
-
-    Parameters
-    ----------
-    t : array_like
-        Time, s, strictly increasing, finite, at least 4 samples.
-    x : array_like
-        Samples, finite, same length as ``t``.
-    Ts : float
-        New sampling period, s, within a factor :data:`MAX_FACTOR` of the median spacing of ``t``.
-
-    Returns
-    -------
-    t_k, x_k : ndarray
-    """
-    Ts = check_positive(Ts, "Ts")
-    t = np.asarray(t, dtype=float)
-    x = np.asarray(x, dtype=float)
-    if t.ndim != 1 or x.shape != t.shape or t.size < 4:
-        raise ValueError(f"t and x must be 1-D arrays of the same length >= 4, got shapes {t.shape} and {x.shape}")
-    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(x))):
-        raise ValueError("t and x must be finite (no NaN or infinity)")
-    if np.any(np.diff(t) <= 0):
-        i = int(np.argmax(np.diff(t) <= 0)) + 1
-        raise ValueError(f"t must increase strictly, but t[{i}] = {t[i]:g} <= t[{i - 1}] = {t[i - 1]:g}")
-    spacing = float(np.median(np.diff(t)))
-    if not spacing / MAX_FACTOR <= Ts <= spacing * MAX_FACTOR:
-        raise ValueError(f"Ts must be in [{spacing / MAX_FACTOR:g}, {spacing * MAX_FACTOR:g}] s (up- or downsampling "
-                         f"at most {MAX_FACTOR:g}x the recording's {spacing:g} s), got {Ts:g} s")
-    ratio = Fraction(spacing / Ts).limit_denominator(MAX_DENOMINATOR)
-    up, down = ratio.numerator, ratio.denominator
-    h = Ts * up / down
-    n = int(np.floor((t[-1] - t[0]) / h + 1e-9)) + 1
-    t_native = np.arange(n) * h
-    native = CubicSpline(t - t[0], x)(t_native)
-    line = np.polynomial.Polynomial.fit(t_native, native, 1)
-    t_k = np.arange(int(np.floor(t_native[-1] / Ts + 1e-9)) + 1) * Ts
-    x_k = resample_poly(native - line(t_native), up, down, window=WINDOW, padtype="antireflect")[: t_k.size]
-    return t[0] + t_k, x_k + line(t_k)
-
-
-def _signal(x) -> np.ndarray:
-    x = np.asarray(x, dtype=float)
-    if x.ndim != 1 or x.size < 2 or not np.all(np.isfinite(x)):
-        raise ValueError(f"x must be a finite 1-D array of at least 2 samples, got shape {x.shape}")
-    return x
-
-
 def robust_peak_to_peak(x) -> float:
     """Difference between the 99.5th and the 0.5th percentile of ``x`` (isolated spikes ignored)."""
-    lo, hi = np.percentile(_signal(x), PERCENTILES)
+    lo, hi = np.percentile(check_signal(x, "x", 2), PERCENTILES)
     return float(hi - lo)
 
 
@@ -351,18 +278,19 @@ def pixel_scale(x, peak_to_peak: float = 100.0) -> float:
 
 def to_pixels(x, peak_to_peak: float = 100.0) -> np.ndarray:
     """``x`` minus its mean, scaled by :func:`pixel_scale` (robust peak-to-peak ``peak_to_peak`` px)."""
-    x = _signal(x)
+    x = check_signal(x, "x", 2)
     return (x - x.mean()) * pixel_scale(x, peak_to_peak)
 
 
 def load_breathing(path, Ts: float = 0.04, axis: str = "z", peak_to_peak: float = 100.0):
     """A recording as a target motion for the controllers: ``(t, d_px)`` at the loop period ``Ts``.
 
-    :func:`load_extmarker`, the position along ``axis``, :func:`resample` onto ``t[0] + k Ts``,
+    :func:`load_extmarker`, the position along ``axis``, :func:`~repswitch.signals.resample_polyphase`
+    onto ``t[0] + k Ts``,
     :func:`to_pixels` (zero mean, robust peak-to-peak ``peak_to_peak`` px).
     """
     rec = load_extmarker(path)
-    t, x = resample(rec.t, rec.axis(axis), Ts)
+    t, x = resample_polyphase(rec.t, rec.axis(axis), Ts)
     return t, to_pixels(x, peak_to_peak)
 
 
@@ -381,7 +309,7 @@ def cycle_lengths(d, Ts: float, band=(0.1, 0.8)) -> np.ndarray:
     ``band`` Hz (zero-phase Butterworth, order 2; an analysis tool, not causal)."""
     from scipy import signal
 
-    d = _signal(d)
+    d = check_signal(d, "d", 2)
     Ts = check_positive(Ts, "Ts")
     lo, hi = (check_positive(f, "band") for f in band)
     if not lo < hi < 0.5 / Ts:

@@ -240,7 +240,7 @@ def load_motion(path, time_column: str = "t", value_column: str | None = None, t
                 scale: float = 1.0):
     """Read a user's CSV of time and displacement; return ``(t in s, value * scale)``.
 
-    The time may be non-uniform (it is resampled by :func:`repswitch.replay.resample`) but
+    The time may be non-uniform (it is resampled by :func:`repswitch.signals.resample_linear`) but
     must increase strictly.  ``value_column`` defaults to the only column besides time.
     """
     path = Path(path)
