@@ -13,7 +13,7 @@ import numpy as np
 
 from ._validate import check_choice, check_finite, check_positive
 
-__all__ = ["DiscretePlant", "endoscope_axis", "ENDOSCOPE_TS", "GAIN_AT", "check_gain_at"]
+__all__ = ["DiscretePlant", "endoscope_axis", "divide_by_one_minus_z", "ENDOSCOPE_TS", "GAIN_AT", "check_gain_at"]
 
 #: Where the gain error ``1 + delta`` of eq. (21) enters a realisation: the input or the output matrix.
 GAIN_AT = ("input", "output")
@@ -114,7 +114,7 @@ class DiscretePlant:
         """
         a, k = self.a, 0
         while a.size > 1 and _vanishes_at_one(a):
-            a, k = _divide_by_one_minus_z(a), k + 1
+            a, k = divide_by_one_minus_z(a), k + 1
         return k
 
     def has_integral_effect(self) -> bool:
@@ -135,7 +135,7 @@ class DiscretePlant:
         """
         a = self.a.copy()
         for _ in range(self.integrator_order()):
-            a = _divide_by_one_minus_z(a)
+            a = divide_by_one_minus_z(a)
         return a
 
     # --------------------------------------------------------- realisations
@@ -219,12 +219,33 @@ def _vanishes_at_one(p: np.ndarray) -> bool:
     return abs(float(np.sum(p))) <= 1e-12 * max(1.0, float(np.abs(p).sum()))
 
 
-def _divide_by_one_minus_z(p: np.ndarray) -> np.ndarray:
-    """Exact division of ``p(z^-1)`` by ``1 - z^-1`` (requires ``p(1) = 0``).
+def divide_by_one_minus_z(p) -> np.ndarray:
+    """Exact quotient of ``p(z^-1)`` by ``1 - z^-1``, for a polynomial with ``p(1) = 0``.
 
-    The quotient is the cumulative sum of the coefficients; the remainder is the
-    total sum, which must vanish.
+    Used wherever an integrator of the model cancels: the integrator order of a plant
+    (:meth:`DiscretePlant.integrator_order`), the minimal PRC of (10) when ``A`` and
+    ``1 - Q z^-N`` share the factor ``1 - z^-1`` (``Q(1) = 1``,
+    :meth:`repswitch.prc.RepetitiveController.repetitive_tf`), and ``A / (1 - z^-1)`` of the
+    predictive scheme (:mod:`repswitch.predictive.controller`).
+
+    Parameters
+    ----------
+    p : array_like
+        Coefficients in ascending powers of ``z^-1``, at least 2, with ``sum(p) = 0`` to
+        rounding (relative ``1e-12``).
+
+    Returns
+    -------
+    ndarray
+        The ``len(p) - 1`` coefficients of ``p / (1 - z^-1)``: the cumulative sums of ``p``
+        (the division's remainder is the total sum, which vanishes).
+
+    Raises
+    ------
+    ValueError
+        ``p(1) != 0`` (``1 - z^-1`` is not a factor).
     """
+    p = np.asarray(p, dtype=float)
     q = np.cumsum(p)
     if not _vanishes_at_one(p):
         raise ValueError(f"polynomial does not vanish at z = 1 (p(1) = {q[-1]:.3g})")

@@ -27,7 +27,7 @@ import numpy as np
 from ._validate import check_int
 from .difference import DifferenceEquation, sparse_terms
 from .filters import ZeroPhaseFIR, paper_q
-from .plants import DiscretePlant, _divide_by_one_minus_z
+from .plants import DiscretePlant, divide_by_one_minus_z
 
 __all__ = ["RepetitiveController", "RepetitiveLaw", "direct_form_ss"]
 
@@ -146,8 +146,8 @@ class RepetitiveController:
         rep = self.memory_polynomial()
         a = self.model.a
         if self.model.has_integral_effect() and abs(self.q.dc_gain - 1.0) <= 1e-12:
-            a = _divide_by_one_minus_z(a)
-            rep = _divide_by_one_minus_z(rep)
+            a = divide_by_one_minus_z(a)
+            rep = divide_by_one_minus_z(rep)
         num = np.concatenate([np.zeros(self.learning_delay), np.convolve(a, self.q.causal_taps)]) / b0
         den = np.convolve(rep, self.model.b / b0)
         return num, den

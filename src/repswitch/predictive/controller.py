@@ -38,7 +38,7 @@ from .._validate import check_same_ts
 from ..difference import DifferenceEquation, sparse_terms
 from .eventswitch import EventSwitch
 from ..io.output import write_columns
-from ..plants import DiscretePlant, _divide_by_one_minus_z
+from ..plants import DiscretePlant, divide_by_one_minus_z
 from .predictors import Predictor
 from ..loop import close_loop
 from ..schemes import as_difference, describe_gain, plant_difference
@@ -60,7 +60,7 @@ def check_predictive_model(model: DiscretePlant) -> np.ndarray:
     if model.integrator_order() != 1 or not model.is_stable_or_integral():
         raise ValueError("the predictive scheme needs a model with exactly one integrator and otherwise stable "
                          f"poles (the endoscope axis Ts z^-4/(1 - z^-1)); poles are {np.round(model.poles, 4).tolist()}")
-    return _divide_by_one_minus_z(model.a)
+    return divide_by_one_minus_z(model.a)
 
 
 def check_predictive_parts(model: DiscretePlant, predictor: Predictor, switching) -> np.ndarray:
