@@ -198,7 +198,7 @@ def test_missing_file_and_unknown_axis_are_named(tmp_path):
     with pytest.raises(ValueError, match="recording not found"):
         load_extmarker(tmp_path / "none.csv")
     rec = load_extmarker(_write(tmp_path / "a.csv", _rows()))
-    with pytest.raises(ValueError, match=r"axis must be one of \['x', 'y', 'z'\], got 'w'"):
+    with pytest.raises(ValueError, match=r"axis must be one of 'x', 'y', 'z', got 'w'"):
         rec.axis("w")
     with pytest.raises(ValueError, match="axis must be one of"):
         load_breathing(tmp_path / "a.csv", axis="w")

@@ -4,8 +4,6 @@ from __future__ import annotations
 import math
 import numbers
 
-import numpy as np
-
 __all__ = ["check_finite", "check_positive", "check_int", "check_choice", "check_same_ts", "check_signal"]
 
 
@@ -65,9 +63,11 @@ def check_same_ts(rel_tol: float = 1e-12, **periods) -> float:
     return ref
 
 
-def check_signal(x, name: str, min_length: int = 1) -> np.ndarray:
-    """Return ``x`` as a float array; raise unless it is a real, finite 1-D array of at least
+def check_signal(x, name: str, min_length: int = 1):
+    """Return ``x`` as a float ndarray; raise unless it is a real, finite 1-D array of at least
     ``min_length`` samples (a sampled signal, a record, a coefficient sequence)."""
+    import numpy as np  # here, not at the top: the book's tooling uses the other checks without numpy
+
     if np.iscomplexobj(x):
         raise ValueError(f"{name} must be a finite 1-D array of real numbers, got complex values")
     try:

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._validate import check_choice, check_finite, check_positive
+from ._validate import check_choice, check_finite, check_int, check_positive, check_signal
 
 __all__ = ["DiscretePlant", "endoscope_axis", "divide_by_one_minus_z", "ENDOSCOPE_TS", "GAIN_AT", "check_gain_at"]
 
@@ -30,11 +30,8 @@ ENDOSCOPE_TS = 0.04
 
 
 def _poly(coeffs, name):
-    arr = np.atleast_1d(np.asarray(coeffs, dtype=float))
-    if arr.ndim != 1 or arr.size == 0:
-        raise ValueError(f"{name} must be a non-empty 1-D coefficient sequence, got {coeffs!r}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must have finite coefficients, got {arr}")
+    """The coefficients ``coeffs`` (a number or a finite 1-D sequence) without trailing zeros."""
+    arr = check_signal(np.atleast_1d(coeffs), name)
     return np.trim_zeros(arr, "b") if np.any(arr) else arr[:1]
 
 
@@ -70,8 +67,7 @@ class DiscretePlant:
             raise ValueError("b[0] must be non-zero: put leading zeros of B into the delay d")
         if a[0] != 1.0:
             raise ValueError(f"a must be monic (a[0] == 1), got a[0] = {a[0]}")
-        if int(self.d) != self.d or self.d < 1:
-            raise ValueError(f"d must be an integer >= 1 (strictly proper plant), got {self.d!r}")
+        check_int(self.d, "d", minimum=1)      # strictly proper
         check_positive(self.Ts, "Ts")
         check_finite(self.gain, "gain")
         object.__setattr__(self, "b", b)

@@ -84,8 +84,7 @@ def write_results(path, notebook: str, parameters: dict, results: dict, claims: 
     their own table and never counted as claims of the paper.
     """
     for c in list(claims) + list(extensions):
-        if c.get("status") not in STATUSES:
-            raise ValueError(f"claim {c.get('id')!r}: status must be one of {STATUSES}")
+        check_choice(c.get("status"), f"claim {c.get('id')!r}: status", STATUSES)
     data = {"notebook": notebook, "parameters": _plain(dict(parameters)), "results": _plain(dict(results)),
             "claims": list(claims), "unspecified_settings": list(unspecified_settings)}
     if extensions:

@@ -20,6 +20,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from .._validate import check_finite
+
 __all__ = ["notebook_paths", "read_notebook", "fast_parameters",
            "parameters_cell", "parameter_names", "parameter_defaults", "check_parameters", "parse_assignments", "check_notebook", "to_ipynb", "execute", "run_all", "NOTEBOOK_PATTERN", "TIMINGS"]
 
@@ -62,8 +64,8 @@ def expected_seconds(nb) -> float:
     """The notebook's announced cost at full settings (front matter ``expected_seconds``, default 5 s):
     :func:`run_all` starts the longest first, so that two kernels finish together."""
     value = _repswitch_meta(nb).get("expected_seconds", 5.0)
-    if not isinstance(value, (int, float)) or value < 0:
-        raise ValueError(f"expected_seconds must be a number >= 0, got {value!r}")
+    if check_finite(value, "expected_seconds") < 0:
+        raise ValueError(f"expected_seconds must be >= 0, got {value!r}")
     return float(value)
 
 

@@ -98,8 +98,7 @@ def atomic_open(path, mode: str = "w", **kwargs):
     On an exception inside the block (or while flushing / renaming) the temporary file
     is removed and ``path`` is not touched.  ``mode`` is ``"w"`` or ``"wb"``.
     """
-    if mode not in ("w", "wb"):
-        raise ValueError(f"atomic_open writes a whole file: mode must be 'w' or 'wb', got {mode!r}")
+    check_choice(mode, "mode", ("w", "wb"))
     target = Path(path)
     folder = target.resolve().parent
     fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{target.name}.", suffix=".tmp")

@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
-from .._validate import check_positive, check_signal
+from .._validate import check_choice, check_positive, check_signal
 from ..signals import MAX_GAP, resample_polyphase
 from . import paths
 from .paths import sidecar_path
@@ -92,8 +92,7 @@ class BreathingRecording:
 
     def axis(self, name: str = "z") -> np.ndarray:
         """Position along axis ``name`` (``"x"``, ``"y"`` or ``"z"``, the main breathing axis)."""
-        if not isinstance(name, str) or name not in self.position:
-            raise ValueError(f"axis must be one of {list(self.position)}, got {name!r}")
+        check_choice(name, "axis", tuple(self.position))
         return self.position[name]
 
     @property

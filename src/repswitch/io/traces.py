@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._validate import check_choice
+from .._validate import check_choice, check_finite
 from ..schemes import CSV_COLUMNS, SimulationResult
 from .output import write_columns, write_text
 from .paths import data_dir, sidecar_path
@@ -245,8 +245,8 @@ def load_motion(path, time_column: str = "t", value_column: str | None = None, t
     """
     path = Path(path)
     check_choice(time_unit, "time_unit", ("s", "ms"))
-    if not (isinstance(scale, (int, float)) and math.isfinite(scale) and scale != 0):
-        raise ValueError(f"scale must be a finite non-zero number, got {scale!r}")
+    if check_finite(scale, "scale") == 0:
+        raise ValueError(f"scale must be non-zero, got {scale!r}")
     header, data = _read_csv(path)
     if time_column not in header:
         raise ValueError(f"{path}: missing time column {time_column!r} (columns are {header})")

@@ -17,6 +17,7 @@ that role explicit and offers predictors that learn online, all with one interfa
 * the combination of the period memory with a short-horizon correction is the RLS predictor
   given the period (``"rls+memory"``): the memory is one of its regressors, weighed online.
 """
+from ..._validate import check_choice
 from .base import LinearPredictor, Predictor, ZeroPredictor
 from .bound import FeedbackBound, sensitivity
 from .harmonic import HarmonicKalman
@@ -37,6 +38,7 @@ def make_predictor(name: str, horizon: int, N: int | None = None, q=None, loop=N
     ``loop=(model, C)``: the RLS fit is weighted by the loop's sensitivity and bounded by
     :class:`FeedbackBound` (``delta`` in ``[-0.4, 0.4]``), the default of the predictive scheme.
     """
+    check_choice(name, "predictor", PREDICTORS)
     if loop is not None and name in ("rls", "rls+memory"):
         model, C = loop
         options = dict(dict(weight=sensitivity(model, C), bound=FeedbackBound(model, C)), **options)
@@ -61,4 +63,3 @@ def _make(name, horizon, N, q, options):
         if name == "memory":
             return PeriodMemory(N, horizon, q, **options)
         return RLSPredictor(horizon, period=N, q=q, **options)
-    raise ValueError(f"predictor must be one of {PREDICTORS}, got {name!r}")

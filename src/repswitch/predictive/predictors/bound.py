@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..._validate import check_finite, check_int
+from ..._validate import check_finite, check_int, check_signal
 
 __all__ = ["FeedbackBound", "sensitivity"]
 
@@ -145,9 +145,7 @@ class FeedbackBound:
 
     def scale(self, taps) -> float:
         """Largest ``t`` in ``[0, 1]`` with ``lower <= Re(T_0 + t T_1(G)) <= upper`` on the grid."""
-        taps = np.asarray(taps, dtype=float)
-        if taps.ndim != 1 or not np.all(np.isfinite(taps)):
-            raise ValueError("taps must be a finite 1-D array")
+        taps = check_signal(taps, "taps")
         T0, R = self.real_map(taps[:, None])
         return self.scale_of(T0, R[:, 0])
 
