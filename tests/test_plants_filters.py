@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from repswitch.filters import ZeroPhaseFIR, paper_q, unit_q
-from repswitch.plants import DiscretePlant
+from repswitch._validate import check_signal
+from repswitch.plants import DiscretePlant, divide_by_one_minus_z
 
 W = np.linspace(0.05, 78.0, 57)  # rad/s, below the Nyquist frequency pi/Ts = 78.5 rad/s
 
@@ -86,3 +87,28 @@ def test_paper_q_is_zero_phase_with_unit_dc_gain():
 def test_bad_q_is_rejected(taps, match):
     with pytest.raises(ValueError, match=match):
         ZeroPhaseFIR(taps)
+
+
+def test_division_by_one_minus_z_is_exact():
+    p = np.convolve([1.0, -1.0], [1.0, 2.0, -0.5])               # (1 - z^-1)(1 + 2 z^-1 - 0.5 z^-2)
+    np.testing.assert_array_equal(p, [1.0, 1.0, -2.5, 0.5])
+    np.testing.assert_array_equal(divide_by_one_minus_z(p), [1.0, 2.0, -0.5])
+    np.testing.assert_array_equal(divide_by_one_minus_z([1.0, -2.0, 1.0]), [1.0, -1.0])   # (1 - z^-1)^2
+    with pytest.raises(ValueError, match=r"does not vanish at z = 1 \(p\(1\) = 0.5\)"):
+        divide_by_one_minus_z([1.0, -0.5])
+    plant = DiscretePlant(b=[0.04], a=[1.0, -2.0, 1.0], d=4, Ts=0.04)    # two integrators
+    assert plant.integrator_order() == 2 and plant.reduced_denominator().tolist() == [1.0]
+
+
+def test_check_signal_returns_floats_and_names_the_bad_sample():
+    out = check_signal([1, 2, 3], "x", 2)
+    assert out.dtype == float and out.tolist() == [1.0, 2.0, 3.0]
+    for bad, message in [([1.0], r"x must be a finite 1-D array of at least 2 sample\(s\), got shape \(1,\)"),
+                         (np.ones((2, 2)), r"got shape \(2, 2\)"),
+                         ([1.0, np.nan, np.inf], r"got 2 non-finite value\(s\), the first at index 1"),
+                         ([1.0, 2.0j], "real numbers, got complex"),
+                         (["a", "b"], "real numbers")]:
+        with pytest.raises(ValueError, match=message):
+            check_signal(bad, "x", 2)
+    with pytest.raises(ValueError, match="b must be a finite 1-D array of real numbers"):
+        DiscretePlant(b=[1.0 + 1.0j], a=[1.0], d=1, Ts=0.1)

@@ -19,8 +19,8 @@ from pathlib import Path
 import pytest
 
 from repswitch.book import runner as nbrun
-from repswitch.book.pages import (evidence_anchors, report_markdown, score, score_sentence, summary_markdown,
-                                  write_pages)
+from repswitch.book.pages import (build_book, evidence_anchors, report_markdown, score, score_sentence,
+                                  summary_markdown, write_pages)
 from repswitch.book.results import claim, extension, setting
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -262,3 +262,16 @@ def test_gap_status_is_met_nearly_met_or_missed():
     assert gap_status([0.1, 0.49], 0.05) == "✗"
     assert gap_status([None, 0.005], 0.01) == "≈"                     # an unknown gap is never met
     assert gap_status([None, None], 0.01) == "✗"
+
+
+def test_build_book_refuses_a_folder_without_a_jupyter_book_before_writing(tmp_path):
+    with pytest.raises(ValueError, match=r"--book: no Jupyter Book at .*nobook \(no _config.yml\)"):
+        build_book(tmp_path / "nobook", tmp_path / "out", ROOT / "notebooks")
+    assert not (tmp_path / "out").exists()
+
+
+def test_pages_read_the_timings_the_runner_writes(tmp_path):
+    (tmp_path / nbrun.TIMINGS).write_text(json.dumps({"notebooks": [], "total_seconds": 12.5, "mode": "fast"}))
+    pages = write_pages(tmp_path, ROOT / "notebooks")
+    assert [p.stem for p in PATHS] == [p for p in pages if not p.endswith("_pending")]
+    assert "**12.5 s** wall-clock" in (tmp_path / "status.md").read_text(encoding="utf-8")

@@ -1,6 +1,7 @@
 """Recorded traces: checksums, loading, bad files rejected, replay through the switching scheme."""
 import json
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -8,8 +9,10 @@ import pytest
 from repswitch.cli import main
 from repswitch.replay import estimate_period, replay, rms_before_after
 from repswitch.schemes import CSV_COLUMNS
-from repswitch.signals import resample_linear
-from repswitch.io.paths import data_dir
+from repswitch.signals import MAX_GAP, resample_linear
+from repswitch.io import output
+from repswitch.io.output import write_columns
+from repswitch.io.paths import data_dir, sidecar_path
 from repswitch.io.traces import check_manifest, load_motion, load_trace, save_trace
 
 DATA = data_dir()
@@ -189,3 +192,80 @@ def test_fig13_figure_has_one_panel_per_experiment_with_its_events():
     # (c): activation at 8 s, steps at 64 s and 87 s, push at 118 s (the paper's timings), as dotted lines
     vlines = sorted(line.get_xdata()[0] for line in axes[2].lines if line.get_linestyle() == ":")
     assert vlines == [8.0, 64.0, 87.0, 118.0]
+
+
+# -- the linear resampler, the CSV writer, the data folder --------------------------------------
+
+def test_linear_resampling_is_numpy_interp_on_the_loop_grid():
+    rng = np.random.default_rng(7)
+    t = 3.0 + np.cumsum(rng.uniform(0.03, 0.06, 400))        # irregular, not starting at 0
+    x = np.sin(2 * np.pi * t / 4.7) + 0.1 * t**2
+    tk, xk = resample_linear(t, x, 0.04)
+    n = int(np.floor((t[-1] - t[0]) / 0.04 + 1e-9)) + 1
+    grid = t[0] + np.arange(n) * 0.04
+    np.testing.assert_array_equal(xk, np.interp(grid, t, x))
+    np.testing.assert_array_equal(tk, grid - t[0])                   # the loop's time, from 0
+    np.testing.assert_allclose(tk, np.arange(n) * 0.04, rtol=0, atol=1e-12)
+    assert t[-1] - 0.04 < t[0] + tk[-1] <= t[-1]
+
+
+def test_linear_resampling_refuses_a_step_just_over_the_gap_limit():
+    t = np.r_[np.arange(100) * 0.04, 3.96 + MAX_GAP * 0.04 * 1.01 + np.arange(100) * 0.04]
+    with pytest.raises(ValueError, match=r"gap of 0.202 s after t = 3.96 s, more than 5 median spacings"):
+        resample_linear(t, np.ones(t.size), 0.04)
+    t[100:] -= 0.02                                          # a step of 0.182 s < 5 * 0.04 s is interpolated
+    tk, xk = resample_linear(t, 2.0 * t, 0.04)
+    np.testing.assert_allclose(xk, 2.0 * (t[0] + tk), rtol=0, atol=1e-12)
+
+
+def test_csv_writer_bytes_full_precision_and_fixed_decimals(tmp_path):
+    cols = [[0.0, 0.04, 0.08], [1.5, -0.0, 1.0 / 3.0]]
+    write_columns(tmp_path / "full.csv", ["t", "y"], cols)
+    assert (tmp_path / "full.csv").read_bytes() == b"t,y\r\n0.0,1.5\r\n0.04,-0.0\r\n0.08,0.3333333333333333\r\n"
+    write_columns(tmp_path / "fixed.csv", ["t", "y"], cols, decimals=[2, 3], line_end="\n")
+    assert (tmp_path / "fixed.csv").read_bytes() == b"t,y\n0.00,1.500\n0.04,0.000\n0.08,0.333\n"
+    for kwargs, message in [(dict(names=["t", "y,z"]), "must not contain a comma"),
+                            (dict(columns=[[0.0, 1.0], [1.0]]), "same length"),
+                            (dict(decimals=[2]), "one integer per column"),
+                            (dict(decimals=[2, -1]), r"decimals\[1\] must be >= 0"),
+                            (dict(line_end="\r"), "line_end must be")]:
+        args = {"names": ["t", "y"], "columns": [[0.0, 1.0], [2.0, 3.0]], **kwargs}
+        with pytest.raises(ValueError, match=message):
+            write_columns(tmp_path / "bad.csv", **args)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["fixed.csv", "full.csv"]
+
+
+def test_a_failed_write_leaves_the_previous_file_and_no_temporary(tmp_path, monkeypatch):
+    path = tmp_path / "run.csv"
+    path.write_bytes(b"previous\n")
+
+    def disk_full(fd):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(output.os, "fsync", disk_full)
+    with pytest.raises(OSError, match="No space left"):
+        write_columns(path, ["t"], [np.arange(1000) * 0.04])
+    with pytest.raises(OSError, match="No space left"):
+        save_trace(tmp_path / "new.csv", {"t": np.arange(10) * 0.04}, {"t": "s"}, {})
+    assert path.read_bytes() == b"previous\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.csv"]
+
+
+def test_save_trace_writes_fixed_decimals_per_unit_and_a_sorted_sidecar(tmp_path):
+    cols = {"t": np.arange(3) * 0.04, "y_y": np.array([1.23456, -0.0004, 2.0]), "switch_y": np.array([0.0, 1.0, 1.0])}
+    csv_path, side = save_trace(tmp_path / "a.csv", cols, {"t": "s", "y_y": "px", "switch_y": "1"}, {"gain": 0.1 + 0.2})
+    assert csv_path.read_bytes() == b"t,y_y,switch_y\n0.00,1.235,0\n0.04,0.000,1\n0.08,2.000,1\n"
+    assert side == sidecar_path(csv_path) == tmp_path / "a.json"
+    meta = json.loads(side.read_text())
+    assert meta == {"columns": ["t", "y_y", "switch_y"], "gain": 0.3, "sampling_period_s": 0.04,
+                    "units": {"switch_y": "1", "t": "s", "y_y": "px"}}
+
+
+def test_data_dir_is_the_environment_folder_or_the_checkout(tmp_path, monkeypatch):
+    monkeypatch.setenv("REPSWITCH_DATA", str(tmp_path))
+    assert data_dir() == tmp_path
+    monkeypatch.setenv("REPSWITCH_DATA", str(tmp_path / "missing"))
+    with pytest.raises(ValueError, match="data directory not found .*REPSWITCH_DATA"):
+        data_dir()
+    monkeypatch.delenv("REPSWITCH_DATA")
+    assert data_dir() == DATA == Path(__file__).resolve().parents[1] / "data"
