@@ -211,7 +211,8 @@ def test_a_tampered_copy_is_refused_where_the_manifest_lists_it(tmp_path):
     shutil.copy(DATA / "MANIFEST", tmp_path / "repo" / "MANIFEST")
     assert load_extmarker(copy).repaired_rows == (3072,)
     copy.write_bytes(LONG.read_bytes().replace(b"129,65", b"129,75"))
-    with pytest.raises(ValueError, match="file differs from MANIFEST"):
+    with pytest.raises(ValueError, match=rf"{LONG.name}: the file differs from .*MANIFEST: sha256 expected "
+                                         rf"{SOURCE_SHA256[LONG.name]}, actual [0-9a-f]{{64}}"):
         load_extmarker(copy)
     (tmp_path / "repo" / "MANIFEST").write_text("0" * 64 + "  other.csv\n")  # not listed: a user's own file
     assert load_extmarker(copy).t.size == 3199

@@ -27,7 +27,6 @@ or a median spacing outside 1 ms to 1 s (time in the wrong unit) are errors.
 """
 from __future__ import annotations
 
-import hashlib
 import json
 import math
 import re
@@ -41,6 +40,7 @@ from .._validate import check_choice, check_positive, check_signal
 from ..signals import MAX_GAP, resample_polyphase
 from . import paths
 from .paths import sidecar_path
+from .traces import check_listed
 
 __all__ = ["BreathingRecording", "load_extmarker", "robust_peak_to_peak", "pixel_scale",
            "to_pixels", "load_breathing", "recordings", "cycle_lengths", "HEADER", "AXES"]
@@ -103,21 +103,6 @@ class BreathingRecording:
 
 def _where(path: Path, row: int) -> str:
     return f"{path}: line {row + 2} (data row {row})"
-
-
-def _check_manifest(path: Path, raw: bytes) -> None:
-    """Raise if ``path`` is listed in the ``MANIFEST`` of its directory with another sha256."""
-    manifest = path.parent / "MANIFEST"
-    if not manifest.is_file():
-        return
-    for line in manifest.read_text().splitlines():
-        parts = line.split(maxsplit=1)
-        if len(parts) == 2 and parts[1] == path.name:
-            digest = hashlib.sha256(raw).hexdigest()
-            if digest != parts[0]:
-                raise ValueError(f"{path}: file differs from MANIFEST ({manifest}): sha256 {digest}, "
-                                 f"listed {parts[0]}")
-            return
 
 
 def _parse(path: Path, raw: bytes) -> np.ndarray:
@@ -209,13 +194,14 @@ def load_extmarker(path) -> BreathingRecording:
         non-numeric or NaN/infinite cell, an all-zero row that is not the last one, fewer than
         :data:`MIN_SAMPLES` samples, ``Frame`` not increasing, time stamps not repairable (see
         the module docstring), a gap, a median spacing outside 1 ms to 1 s, a checksum that
-        differs from the ``MANIFEST``, an unreadable sidecar.
+        differs from the ``MANIFEST`` or a malformed ``MANIFEST``
+        (:func:`~repswitch.io.traces.check_listed`), an unreadable sidecar.
     """
     path = Path(path)
     if not path.is_file():
         raise ValueError(f"recording not found: {path}")
+    check_listed(path)
     raw = path.read_bytes()
-    _check_manifest(path, raw)
     data = _parse(path, raw)
     zero = ~data.any(axis=1)
     terminator = bool(zero.size and zero[-1])

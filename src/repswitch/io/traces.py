@@ -32,7 +32,7 @@ from .output import write_columns, write_text
 from .paths import data_dir, sidecar_path
 
 __all__ = ["UNITS", "Trace", "load_trace", "save_trace", "load_motion", "write_manifest", "check_manifest",
-           "load_measurement", "MEASUREMENT_KEYS"]
+           "check_listed", "load_measurement", "MEASUREMENT_KEYS"]
 
 #: Known units and the number of decimals they are written with.
 UNITS = {"s": 2, "ms": 1, "px": 3, "px/s": 3, "px*sample": 3, "1": 0}
@@ -119,8 +119,21 @@ def _check_time(t: np.ndarray, Ts: float | None, where: str) -> float:
     return step
 
 
-def _check_listed(*files: Path) -> None:
-    """Raise unless each of ``files`` (one directory) that its ``MANIFEST`` lists has the listed sha256."""
+def check_listed(*files) -> None:
+    """Raise unless each of ``files`` that the ``MANIFEST`` of their directory lists has the listed sha256.
+
+    Parameters
+    ----------
+    *files : str or Path
+        Files of one directory.  A file the ``MANIFEST`` does not list, or a directory without
+        ``MANIFEST``, is a user's own file: not checked.
+
+    Raises
+    ------
+    ValueError
+        A listed file whose sha256 differs (named, with both digests); a malformed ``MANIFEST``.
+    """
+    files = [Path(f) for f in files]
     listed = _read_manifest(files[0].parent)
     for f in files:
         if listed and f.name in listed and f.is_file():
@@ -161,7 +174,7 @@ def load_trace(path, required=(), Ts: float | None = None) -> Trace:
     side = sidecar_path(path)
     if not side.is_file():
         raise ValueError(f"sidecar not found: {side} (use load_motion for a CSV without sidecar)")
-    _check_listed(path, side)
+    check_listed(path, side)
     try:
         meta = json.loads(side.read_text())
     except json.JSONDecodeError as exc:
@@ -300,7 +313,7 @@ def load_measurement(name: str, directory=None) -> dict:
     path = (data_dir() if directory is None else Path(directory)) / f"{name}.json"
     if not path.is_file():
         raise ValueError(f"measurement not found: {path} (set REPSWITCH_DATA or pass directory)")
-    _check_listed(path)
+    check_listed(path)
     try:
         out = json.loads(path.read_text(encoding="utf-8"))
     except json.JSONDecodeError as exc:
