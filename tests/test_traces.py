@@ -13,7 +13,7 @@ from repswitch.signals import MAX_GAP, resample_linear
 from repswitch.io import output
 from repswitch.io.output import write_columns
 from repswitch.io.paths import data_dir, sidecar_path
-from repswitch.io.traces import check_manifest, load_motion, load_trace, save_trace
+from repswitch.io.traces import check_manifest, load_motion, load_trace, read_json_object, save_trace
 
 DATA = data_dir()
 CLOSED_LOOP = {"fig13a_prc": "prc", "fig13b_feedback": "feedback", "fig13c_switching": "switching"}
@@ -269,3 +269,15 @@ def test_data_dir_is_the_environment_folder_or_the_checkout(tmp_path, monkeypatc
         data_dir()
     monkeypatch.delenv("REPSWITCH_DATA")
     assert data_dir() == DATA == Path(__file__).resolve().parents[1] / "data"
+
+
+def test_a_sidecar_must_be_a_json_object(tmp_path):
+    p = _copy(tmp_path)
+    side = p.with_suffix(".json")
+    assert read_json_object(side)["sampling_period_s"] == 0.04
+    side.write_text("[1, 2]")
+    with pytest.raises(ValueError, match=r"open_loop_device.json: must be a JSON object \(\{\.\.\.\}\), got a list"):
+        load_trace(p)
+    side.write_bytes(b"\xff{}")
+    with pytest.raises(ValueError, match="open_loop_device.json: not valid JSON"):
+        load_trace(p)

@@ -27,7 +27,6 @@ or a median spacing outside 1 ms to 1 s (time in the wrong unit) are errors.
 """
 from __future__ import annotations
 
-import json
 import math
 import re
 from dataclasses import dataclass, field
@@ -40,7 +39,7 @@ from .._validate import check_choice, check_positive, check_signal
 from ..signals import MAX_GAP, resample_polyphase
 from . import paths
 from .paths import sidecar_path
-from .traces import check_listed
+from .traces import check_listed, read_json_object
 
 __all__ = ["BreathingRecording", "load_extmarker", "robust_peak_to_peak", "pixel_scale",
            "to_pixels", "load_breathing", "recordings", "cycle_lengths", "HEADER", "AXES"]
@@ -219,23 +218,13 @@ def load_extmarker(path) -> BreathingRecording:
                          "the Frame column must increase")
     t, repaired = _repair_time(path, frame, data[:, 1])
     side = sidecar_path(path)
-    metadata = _read_sidecar(side) if side.is_file() else {}
+    metadata = read_json_object(side) if side.is_file() else {}
     position = {}
     for j, name in enumerate(AXES, start=2):
         position[name] = data[:, j].copy()
         position[name].flags.writeable = False
     t.flags.writeable = False
     return BreathingRecording(t, position, path, repaired, terminator, metadata)
-
-
-def _read_sidecar(side: Path) -> dict:
-    try:
-        meta = json.loads(side.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise ValueError(f"{side}: not valid JSON ({exc})") from None
-    if not isinstance(meta, dict):
-        raise ValueError(f"{side}: the sidecar must be a JSON object")
-    return meta
 
 
 def robust_peak_to_peak(x) -> float:
@@ -286,7 +275,7 @@ def recordings(data_dir=None) -> list[Path]:
     if not directory.is_dir():
         raise ValueError(f"data_dir must be a directory, got {directory}")
     return [p for p in sorted(directory.glob("*.csv"))
-            if sidecar_path(p).is_file() and _read_sidecar(sidecar_path(p)).get("format") == "extmarker"]
+            if sidecar_path(p).is_file() and read_json_object(sidecar_path(p)).get("format") == "extmarker"]
 
 
 def cycle_lengths(d, Ts: float, band=(0.1, 0.8)) -> np.ndarray:

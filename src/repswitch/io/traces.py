@@ -32,7 +32,7 @@ from .output import write_columns, write_text
 from .paths import data_dir, sidecar_path
 
 __all__ = ["UNITS", "Trace", "load_trace", "save_trace", "load_motion", "write_manifest", "check_manifest",
-           "check_listed", "load_measurement", "MEASUREMENT_KEYS"]
+           "check_listed", "read_json_object", "load_measurement", "MEASUREMENT_KEYS"]
 
 #: Known units and the number of decimals they are written with.
 UNITS = {"s": 2, "ms": 1, "px": 3, "px/s": 3, "px*sample": 3, "1": 0}
@@ -68,6 +68,24 @@ class Trace:
         sig = {c: (self.t if c == "t" else self[f"{c}_{axis}"]) for c in CSV_COLUMNS}
         return SimulationResult(**sig, scheme=str(self.metadata.get("controller", {}).get("scheme", "")),
                                 settings=dict(self.metadata.get("controller", {})))
+
+
+def read_json_object(path) -> dict:
+    """The JSON object of the file ``path`` (a sidecar, a stored measurement), read as UTF-8.
+
+    Raises
+    ------
+    ValueError
+        Naming the file: not UTF-8 text, not valid JSON, or valid JSON that is not an object.
+    """
+    path = Path(path)
+    try:
+        obj = json.loads(path.read_text(encoding="utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path}: not valid JSON ({exc})") from None
+    if not isinstance(obj, dict):
+        raise ValueError(f"{path}: must be a JSON object ({{...}}), got a {type(obj).__name__}")
+    return obj
 
 
 def _read_csv(path: Path):
@@ -175,10 +193,7 @@ def load_trace(path, required=(), Ts: float | None = None) -> Trace:
     if not side.is_file():
         raise ValueError(f"sidecar not found: {side} (use load_motion for a CSV without sidecar)")
     check_listed(path, side)
-    try:
-        meta = json.loads(side.read_text())
-    except json.JSONDecodeError as exc:
-        raise ValueError(f"{side}: not valid JSON ({exc})") from None
+    meta = read_json_object(side)
     for key in ("columns", "units", "sampling_period_s"):
         if key not in meta:
             raise ValueError(f"{side}: missing key {key!r}")
@@ -314,11 +329,8 @@ def load_measurement(name: str, directory=None) -> dict:
     if not path.is_file():
         raise ValueError(f"measurement not found: {path} (set REPSWITCH_DATA or pass directory)")
     check_listed(path)
-    try:
-        out = json.loads(path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as exc:
-        raise ValueError(f"{path}: not valid JSON ({exc})") from None
-    missing = [key for key in MEASUREMENT_KEYS if not isinstance(out, dict) or key not in out]
+    out = read_json_object(path)
+    missing = [key for key in MEASUREMENT_KEYS if key not in out]
     if missing:
         raise ValueError(f"{path}: missing key(s) {missing}; a measurement has {list(MEASUREMENT_KEYS)}")
     return out
