@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from repswitch.io.paths import data_dir
-from repswitch.io.recordings import load_breathing, load_extmarker, pixel_scale, recordings, robust_peak_to_peak, to_pixels
+from repswitch.io.recordings import (load_breathing, load_extmarker, pixel_scale, recordings, robust_peak_to_peak,
+                                    to_pixels)
 from repswitch.signals import resample_polyphase
 
 DATA = data_dir()

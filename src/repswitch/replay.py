@@ -2,8 +2,8 @@
 
 The recorded displacement (the emulator's, or a user's own CSV of time and
 displacement) is resampled to the loop rate (:func:`repswitch.signals.resample_linear`) and
-used as the output disturbance ``D`` of the control model ``Yd = (1 + delta) P̂ U + D`` with ``P̂ = Ts z^-4 / (1 - z^-1)``
-(§III-A, eq. (21)) and simulated by :func:`repswitch.schemes.simulate_signals`.
+used as the output disturbance ``D`` of the control model ``Yd = (1 + delta) P̂ U + D`` with
+``P̂ = Ts z^-4 / (1 - z^-1)`` (§III-A, eq. (21)) and simulated by :func:`repswitch.schemes.simulate_signals`.
 """
 from __future__ import annotations
 
@@ -15,7 +15,8 @@ from .plants import endoscope_axis
 from .schemes import SimulationResult, simulate_signals
 from .switching import SwitchingLaw
 
-__all__ = ["lag_correlation", "estimate_period", "MIN_CORRELATION", "MIN_PROMINENCE", "WEAK_CORRELATION", "replay", "replay_predictive", "rms_before_after"]
+__all__ = ["lag_correlation", "estimate_period", "MIN_CORRELATION", "MIN_PROMINENCE", "WEAK_CORRELATION", "replay",
+           "replay_predictive", "rms_before_after"]
 
 
 #: A lag correlation peak is taken as a periodicity when it reaches :data:`MIN_CORRELATION` and

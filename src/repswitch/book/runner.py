@@ -22,8 +22,9 @@ from pathlib import Path
 
 from .._validate import check_finite
 
-__all__ = ["notebook_paths", "read_notebook", "fast_parameters",
-           "parameters_cell", "parameter_names", "parameter_defaults", "check_parameters", "parse_assignments", "check_notebook", "to_ipynb", "execute", "run_all", "NOTEBOOK_PATTERN", "TIMINGS"]
+__all__ = ["notebook_paths", "read_notebook", "fast_parameters", "parameters_cell", "parameter_names",
+           "parameter_defaults", "check_parameters", "parse_assignments", "check_notebook", "to_ipynb", "execute",
+           "run_all", "NOTEBOOK_PATTERN", "TIMINGS"]
 
 #: ``NN_name.md``: two digits, an underscore, a lowercase name.
 NOTEBOOK_PATTERN = re.compile(r"^(\d\d)_[a-z0-9_]+$")

@@ -161,7 +161,8 @@ def write_columns(path, names, columns, decimals=None, line_end: str = "\r\n") -
         decimals = list(decimals)
         if len(decimals) != len(cols):
             raise ValueError(f"decimals must give one integer per column ({len(cols)}), got {len(decimals)}")
-        cells = [_fixed(col, check_int(k, f"decimals[{j}]", minimum=0)) for j, (col, k) in enumerate(zip(cols, decimals))]
+        cells = [_fixed(col, check_int(k, f"decimals[{j}]", minimum=0))
+                 for j, (col, k) in enumerate(zip(cols, decimals))]
     with atomic_open(path, "w", newline="") as fh:
         fh.write(",".join(names) + line_end)
         for row in zip(*cells):
