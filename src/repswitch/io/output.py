@@ -118,7 +118,7 @@ def atomic_open(path, mode: str = "w", **kwargs):
 
 
 def write_columns(path, names, columns, decimals=None, line_end: str = "\r\n") -> None:
-    """Write equal-length 1-D columns as a CSV, atomically (:func:`atomic_open`).
+    r"""Write equal-length 1-D columns as a CSV, atomically (:func:`atomic_open`).
 
     The file is the header line ``names`` (comma-separated) and one line per sample.  It is
     the one CSV writer of the package: :meth:`repswitch.schemes.SimulationResult.to_csv` and

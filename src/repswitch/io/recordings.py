@@ -19,8 +19,8 @@ Time stamps are checked, not trusted: a stamp out of line with its neighbours (m
 half a median spacing from the prediction of both the frame clock and the row spacing,
 each the median of a 5-row window) is rebuilt from the frame clock and its neighbours.
 More such stamps than 1 % of the rows (one is always allowed), two consecutive ones, time
-still not increasing after the repair, a gap of more than :data:`~repswitch.signals.MAX_GAP` median spacings,
-or a median spacing outside 1 ms to 1 s (time in the wrong unit) are errors.
+still not increasing after the repair, a gap of more than :data:`~repswitch.signals.MAX_GAP` median
+spacings, or a median spacing outside 1 ms to 1 s (time in the wrong unit) are errors.
 
 :func:`load_breathing` is the chain the controllers are evaluated with: load, pick an axis,
 :func:`~repswitch.signals.resample_polyphase` to the loop rate (anti-aliased), :func:`to_pixels`.
@@ -38,7 +38,6 @@ from numpy.lib.stride_tricks import sliding_window_view
 from .._validate import check_choice, check_positive, check_signal
 from ..signals import MAX_GAP, resample_polyphase
 from . import paths
-from .paths import sidecar_path
 from .traces import check_listed, read_json_object
 
 __all__ = ["BreathingRecording", "load_extmarker", "robust_peak_to_peak", "pixel_scale",
@@ -217,7 +216,7 @@ def load_extmarker(path) -> BreathingRecording:
         raise ValueError(f"{_where(path, i)}: Frame {frame[i]:g} is not after the previous one ({frame[i - 1]:g}); "
                          "the Frame column must increase")
     t, repaired = _repair_time(path, frame, data[:, 1])
-    side = sidecar_path(path)
+    side = paths.sidecar_path(path)
     metadata = read_json_object(side) if side.is_file() else {}
     position = {}
     for j, name in enumerate(AXES, start=2):
@@ -275,7 +274,7 @@ def recordings(data_dir=None) -> list[Path]:
     if not directory.is_dir():
         raise ValueError(f"data_dir must be a directory, got {directory}")
     return [p for p in sorted(directory.glob("*.csv"))
-            if sidecar_path(p).is_file() and read_json_object(sidecar_path(p)).get("format") == "extmarker"]
+            if paths.sidecar_path(p).is_file() and read_json_object(paths.sidecar_path(p)).get("format") == "extmarker"]
 
 
 def cycle_lengths(d, Ts: float, band=(0.1, 0.8)) -> np.ndarray:
