@@ -11,9 +11,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._validate import check_choice, check_finite, check_positive
+from ._validate import check_choice, check_finite, check_int, check_positive, check_signal
 
-__all__ = ["DiscretePlant", "endoscope_axis", "ENDOSCOPE_TS", "GAIN_AT", "check_gain_at"]
+__all__ = ["DiscretePlant", "endoscope_axis", "divide_by_one_minus_z", "ENDOSCOPE_TS", "GAIN_AT", "check_gain_at"]
 
 #: Where the gain error ``1 + delta`` of eq. (21) enters a realisation: the input or the output matrix.
 GAIN_AT = ("input", "output")
@@ -30,11 +30,8 @@ ENDOSCOPE_TS = 0.04
 
 
 def _poly(coeffs, name):
-    arr = np.atleast_1d(np.asarray(coeffs, dtype=float))
-    if arr.ndim != 1 or arr.size == 0:
-        raise ValueError(f"{name} must be a non-empty 1-D coefficient sequence, got {coeffs!r}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must have finite coefficients, got {arr}")
+    """The coefficients ``coeffs`` (a number or a finite 1-D sequence) without trailing zeros."""
+    arr = check_signal(np.atleast_1d(coeffs), name)
     return np.trim_zeros(arr, "b") if np.any(arr) else arr[:1]
 
 
@@ -70,8 +67,7 @@ class DiscretePlant:
             raise ValueError("b[0] must be non-zero: put leading zeros of B into the delay d")
         if a[0] != 1.0:
             raise ValueError(f"a must be monic (a[0] == 1), got a[0] = {a[0]}")
-        if int(self.d) != self.d or self.d < 1:
-            raise ValueError(f"d must be an integer >= 1 (strictly proper plant), got {self.d!r}")
+        check_int(self.d, "d", minimum=1)      # strictly proper
         check_positive(self.Ts, "Ts")
         check_finite(self.gain, "gain")
         object.__setattr__(self, "b", b)
@@ -114,7 +110,7 @@ class DiscretePlant:
         """
         a, k = self.a, 0
         while a.size > 1 and _vanishes_at_one(a):
-            a, k = _divide_by_one_minus_z(a), k + 1
+            a, k = divide_by_one_minus_z(a), k + 1
         return k
 
     def has_integral_effect(self) -> bool:
@@ -135,7 +131,7 @@ class DiscretePlant:
         """
         a = self.a.copy()
         for _ in range(self.integrator_order()):
-            a = _divide_by_one_minus_z(a)
+            a = divide_by_one_minus_z(a)
         return a
 
     # --------------------------------------------------------- realisations
@@ -219,12 +215,33 @@ def _vanishes_at_one(p: np.ndarray) -> bool:
     return abs(float(np.sum(p))) <= 1e-12 * max(1.0, float(np.abs(p).sum()))
 
 
-def _divide_by_one_minus_z(p: np.ndarray) -> np.ndarray:
-    """Exact division of ``p(z^-1)`` by ``1 - z^-1`` (requires ``p(1) = 0``).
+def divide_by_one_minus_z(p) -> np.ndarray:
+    """Exact quotient of ``p(z^-1)`` by ``1 - z^-1``, for a polynomial with ``p(1) = 0``.
 
-    The quotient is the cumulative sum of the coefficients; the remainder is the
-    total sum, which must vanish.
+    Used wherever an integrator of the model cancels: the integrator order of a plant
+    (:meth:`DiscretePlant.integrator_order`), the minimal PRC of (10) when ``A`` and
+    ``1 - Q z^-N`` share the factor ``1 - z^-1`` (``Q(1) = 1``,
+    :meth:`repswitch.prc.RepetitiveController.repetitive_tf`), and ``A / (1 - z^-1)`` of the
+    predictive scheme (:mod:`repswitch.predictive.controller`).
+
+    Parameters
+    ----------
+    p : array_like
+        Coefficients in ascending powers of ``z^-1``, at least 2, with ``sum(p) = 0`` to
+        rounding (relative ``1e-12``).
+
+    Returns
+    -------
+    ndarray
+        The ``len(p) - 1`` coefficients of ``p / (1 - z^-1)``: the cumulative sums of ``p``
+        (the division's remainder is the total sum, which vanishes).
+
+    Raises
+    ------
+    ValueError
+        ``p(1) != 0`` (``1 - z^-1`` is not a factor).
     """
+    p = np.asarray(p, dtype=float)
     q = np.cumsum(p)
     if not _vanishes_at_one(p):
         raise ValueError(f"polynomial does not vanish at z = 1 (p(1) = {q[-1]:.3g})")

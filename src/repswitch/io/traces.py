@@ -21,43 +21,23 @@ import csv
 import hashlib
 import json
 import math
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from .._validate import check_choice
+from .._validate import check_choice, check_finite
 from ..schemes import CSV_COLUMNS, SimulationResult
+from .output import write_columns, write_text
+from .paths import data_dir, sidecar_path
 
-__all__ = ["UNITS", "Trace", "load_trace", "save_trace", "load_motion", "data_dir", "write_manifest",
-           "check_manifest", "sidecar_path", "load_measurement", "MEASUREMENT_KEYS"]
+__all__ = ["UNITS", "Trace", "load_trace", "save_trace", "load_motion", "write_manifest", "check_manifest",
+           "check_listed", "read_json_object", "load_measurement", "MEASUREMENT_KEYS"]
 
 #: Known units and the number of decimals they are written with.
 UNITS = {"s": 2, "ms": 1, "px": 3, "px/s": 3, "px*sample": 3, "1": 0}
 #: Allowed deviation of a time step from the sampling period, relative.
 TS_RTOL = 1e-6
-
-
-def sidecar_path(path) -> Path:
-    """The JSON sidecar of a CSV trace: same name, ``.json`` suffix."""
-    return Path(path).with_suffix(".json")
-
-
-def data_dir() -> Path:
-    """The folder of the recorded traces: ``$REPSWITCH_DATA`` if set, else the repository's
-    ``data/`` (next to ``src/``) when the package runs from a source checkout.
-
-    An installed package has no repository around it: set ``REPSWITCH_DATA`` or pass the
-    files' paths explicitly.
-    """
-    env = os.environ.get("REPSWITCH_DATA")
-    here = Path(env) if env else Path(__file__).resolve().parents[3] / "data"
-    if not here.is_dir():
-        where = "REPSWITCH_DATA" if env else "the source checkout"
-        raise ValueError(f"data directory not found at {here} ({where}); set REPSWITCH_DATA to the repository's "
-                         "data/ folder or pass the files' paths explicitly")
-    return here
 
 
 @dataclass
@@ -88,6 +68,24 @@ class Trace:
         sig = {c: (self.t if c == "t" else self[f"{c}_{axis}"]) for c in CSV_COLUMNS}
         return SimulationResult(**sig, scheme=str(self.metadata.get("controller", {}).get("scheme", "")),
                                 settings=dict(self.metadata.get("controller", {})))
+
+
+def read_json_object(path) -> dict:
+    """The JSON object of the file ``path`` (a sidecar, a stored measurement), read as UTF-8.
+
+    Raises
+    ------
+    ValueError
+        Naming the file: not UTF-8 text, not valid JSON, or valid JSON that is not an object.
+    """
+    path = Path(path)
+    try:
+        obj = json.loads(path.read_text(encoding="utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path}: not valid JSON ({exc})") from None
+    if not isinstance(obj, dict):
+        raise ValueError(f"{path}: must be a JSON object ({{...}}), got a {type(obj).__name__}")
+    return obj
 
 
 def _read_csv(path: Path):
@@ -139,8 +137,21 @@ def _check_time(t: np.ndarray, Ts: float | None, where: str) -> float:
     return step
 
 
-def _check_listed(*files: Path) -> None:
-    """Raise unless each of ``files`` (one directory) that its ``MANIFEST`` lists has the listed sha256."""
+def check_listed(*files) -> None:
+    """Raise unless each of ``files`` that the ``MANIFEST`` of their directory lists has the listed sha256.
+
+    Parameters
+    ----------
+    *files : str or Path
+        Files of one directory.  A file the ``MANIFEST`` does not list, or a directory without
+        ``MANIFEST``, is a user's own file: not checked.
+
+    Raises
+    ------
+    ValueError
+        A listed file whose sha256 differs (named, with both digests); a malformed ``MANIFEST``.
+    """
+    files = [Path(f) for f in files]
     listed = _read_manifest(files[0].parent)
     for f in files:
         if listed and f.name in listed and f.is_file():
@@ -181,11 +192,8 @@ def load_trace(path, required=(), Ts: float | None = None) -> Trace:
     side = sidecar_path(path)
     if not side.is_file():
         raise ValueError(f"sidecar not found: {side} (use load_motion for a CSV without sidecar)")
-    _check_listed(path, side)
-    try:
-        meta = json.loads(side.read_text())
-    except json.JSONDecodeError as exc:
-        raise ValueError(f"{side}: not valid JSON ({exc})") from None
+    check_listed(path, side)
+    meta = read_json_object(side)
     for key in ("columns", "units", "sampling_period_s"):
         if key not in meta:
             raise ValueError(f"{side}: missing key {key!r}")
@@ -213,11 +221,6 @@ def load_trace(path, required=(), Ts: float | None = None) -> Trace:
         raise ValueError(f"{side}: wrong sampling period: sampling_period_s = {side_ts} s, expected {Ts} s")
     _check_time(columns[tcol], side_ts, str(path))
     return Trace(columns, meta, path)
-
-
-def _format(values: np.ndarray, decimals: int):
-    rounded = np.round(values, decimals) + 0.0  # + 0.0 turns -0.0 into 0.0
-    return [f"{v:.{decimals}f}" for v in rounded]
 
 
 def _round_floats(obj, digits: int = 12):
@@ -254,14 +257,10 @@ def save_trace(path, columns: dict, units: dict, metadata: dict) -> tuple[Path, 
     tcol = metadata.get("time_column", "t")
     t = np.asarray(columns[tcol], dtype=float) / (1000.0 if units[tcol] == "ms" else 1.0)
     Ts = round(_check_time(t, None, f"column {tcol!r}"), 9)
-    cells = [_format(np.asarray(columns[n], dtype=float), UNITS[units[n]]) for n in names]
-    with open(path, "w", newline="") as fh:
-        fh.write(",".join(names) + "\n")
-        for row in zip(*cells):
-            fh.write(",".join(row) + "\n")
+    write_columns(path, names, [columns[n] for n in names], decimals=[UNITS[units[n]] for n in names], line_end="\n")
     meta = dict(metadata, columns=names, units={n: units[n] for n in names}, sampling_period_s=Ts)
     side = sidecar_path(path)
-    side.write_text(json.dumps(_round_floats(meta), indent=1, sort_keys=True) + "\n")
+    write_text(side, json.dumps(_round_floats(meta), indent=1, sort_keys=True) + "\n")
     return path, side
 
 
@@ -269,13 +268,13 @@ def load_motion(path, time_column: str = "t", value_column: str | None = None, t
                 scale: float = 1.0):
     """Read a user's CSV of time and displacement; return ``(t in s, value * scale)``.
 
-    The time may be non-uniform (it is resampled by :func:`repswitch.replay.resample`) but
+    The time may be non-uniform (it is resampled by :func:`repswitch.signals.resample_linear`) but
     must increase strictly.  ``value_column`` defaults to the only column besides time.
     """
     path = Path(path)
     check_choice(time_unit, "time_unit", ("s", "ms"))
-    if not (isinstance(scale, (int, float)) and math.isfinite(scale) and scale != 0):
-        raise ValueError(f"scale must be a finite non-zero number, got {scale!r}")
+    if check_finite(scale, "scale") == 0:
+        raise ValueError(f"scale must be non-zero, got {scale!r}")
     header, data = _read_csv(path)
     if time_column not in header:
         raise ValueError(f"{path}: missing time column {time_column!r} (columns are {header})")
@@ -310,7 +309,7 @@ def load_measurement(name: str, directory=None) -> dict:
     name : str
         File name without ``.json``, e.g. ``"first_order_n125"``.
     directory : str or Path, optional
-        Folder of the file; default :func:`data_dir` (``$REPSWITCH_DATA`` or the checkout's
+        Folder of the file; default :func:`~repswitch.io.paths.data_dir` (``$REPSWITCH_DATA`` or the checkout's
         ``data/``; an installed package needs one of the two).
 
     Returns
@@ -329,12 +328,9 @@ def load_measurement(name: str, directory=None) -> dict:
     path = (data_dir() if directory is None else Path(directory)) / f"{name}.json"
     if not path.is_file():
         raise ValueError(f"measurement not found: {path} (set REPSWITCH_DATA or pass directory)")
-    _check_listed(path)
-    try:
-        out = json.loads(path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as exc:
-        raise ValueError(f"{path}: not valid JSON ({exc})") from None
-    missing = [key for key in MEASUREMENT_KEYS if not isinstance(out, dict) or key not in out]
+    check_listed(path)
+    out = read_json_object(path)
+    missing = [key for key in MEASUREMENT_KEYS if key not in out]
     if missing:
         raise ValueError(f"{path}: missing key(s) {missing}; a measurement has {list(MEASUREMENT_KEYS)}")
     return out
@@ -359,7 +355,7 @@ def write_manifest(directory, names) -> Path:
             if len(parts) == 2 and (directory / parts[1]).is_file():
                 entries[parts[1]] = parts[0]
     entries.update({n: _sha256(directory / n) for n in names})
-    out.write_text("".join(f"{entries[n]}  {n}\n" for n in sorted(entries)))
+    write_text(out, "".join(f"{entries[n]}  {n}\n" for n in sorted(entries)))
     return out
 
 
@@ -399,7 +395,7 @@ def check_manifest(directory) -> list[str]:
     Parameters
     ----------
     directory : str or Path
-        A directory with a ``MANIFEST`` in ``sha256sum`` format (e.g. :func:`data_dir`).
+        A directory with a ``MANIFEST`` in ``sha256sum`` format (e.g. :func:`~repswitch.io.paths.data_dir`).
 
     Returns
     -------
