@@ -52,7 +52,8 @@ import tracemalloc  # noqa: E402
 from repswitch.robustness import FirstOrderTest, LMITest, loop_polytope  # noqa: E402
 from repswitch.robustness.quadratic import kyp
 from repswitch.robustness.quadratic.kyp import MultiplierTest  # noqa: E402
-from repswitch.robustness.dwell.lyapunov import FrozenDwellTest, constant_interval  # noqa: E402
+from repswitch.robustness.dwell.continuation import constant_interval  # noqa: E402
+from repswitch.robustness.dwell.lyapunov import FrozenDwellTest  # noqa: E402
 from repswitch.robustness.maps.dwell import quadratic_sides, quadratic_tests  # noqa: E402
 from repswitch.robustness.bounds.falsify import dwell_falsification_bound  # noqa: E402
 from repswitch.robustness.maps import distributed

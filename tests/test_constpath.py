@@ -13,9 +13,11 @@ import scipy.linalg
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from repswitch.robustness.dwell.path import (_Derivatives, _Tables, cover_segment, path_interval,
-                                            segment_margins)
-from repswitch.robustness.dwell.lyapunov import Edge, FrozenDwellTest, _low_rank, gc_graph, piece_margin
+from repswitch.robustness.dwell.continuation import path_interval, piece_margin
+from repswitch.robustness.dwell.graphs import Edge, gc_graph
+from repswitch.robustness.dwell.lyapunov import FrozenDwellTest
+from repswitch.robustness.dwell.path import _Derivatives, _Tables, cover_segment, segment_margins
+from repswitch.robustness.linalg import low_rank
 from repswitch.robustness.polytope import AffineModes, loop_polytope
 
 EDGES = (Edge(0, ((0, 1),), 0), Edge(0, ((0, 2), (1, 3)), 1), Edge(1, ((1, 3),), 0), Edge(1, ((1, 1),), 1))
@@ -107,7 +109,7 @@ def test_chain_tail_bound_dominates_the_brute_force_expansion(runs):
     modes, Pa, _ = small_system(11)
     V, W = np.real(scipy.linalg.sqrtm(Pa[1])), np.linalg.inv(np.real(scipy.linalg.sqrtm(Pa[0])))
     der = _Derivatives(modes.at(0.03), modes.Ad, 7)
-    tables = _Tables(der, [_low_rank(D) for D in modes.Ad], [V, V], [W, W], 7, 7)
+    tables = _Tables(der, [low_rank(D) for D in modes.Ad], [V, V], [W, W], 7, 7)
     L = sum(k for _, k in runs)
     norms = brute_force_coefficients(modes, runs, 0.03, V, W, L)
     a = sum(k for m, k in runs if m == 0)

@@ -15,9 +15,9 @@ from repswitch.cli import main
 from repswitch.robustness import AffineModes, loop_polytope
 from repswitch.robustness.certificate import CERTIFIED, NOT_CERTIFIED, recheck
 from repswitch.robustness.maps.dwell import dwell_gain_row, dwell_row, quadratic_sides
-from repswitch.robustness.dwell.lyapunov import (FrozenDwellTest, TimeVaryingDwellTest, _Powers, constant_interval,
-                                        cycles_graph, default_graphs, gc_graph, piece_margin, rounding_floor,
-                                        runs_graph)
+from repswitch.robustness.dwell.continuation import constant_interval, piece_margin
+from repswitch.robustness.dwell.graphs import cycles_graph, default_graphs, gc_graph, runs_graph
+from repswitch.robustness.dwell.lyapunov import FrozenDwellTest, TimeVaryingDwellTest, _Powers, rounding_floor
 from repswitch.robustness.bounds.falsify import dwell_falsification_bound, dwell_worst_sequence
 from repswitch.robustness.dwell.interior import INTERIOR_MAX_UNKNOWNS, interior_fits, solve_graph_interior
 from repswitch.robustness.dwell.barrier import NEAR, GraphSolution, solve_graph

@@ -11,7 +11,8 @@ import pytest
 import repswitch.robustness.dwell.lyapunov as dwell
 from repswitch.robustness import loop_polytope
 from repswitch.robustness.certificate import CERTIFIED, recheck
-from repswitch.robustness.dwell.lyapunov import Edge, gc_graph, rounding_floor, _Powers
+from repswitch.robustness.dwell.graphs import Edge, gc_graph
+from repswitch.robustness.dwell.lyapunov import rounding_floor, _Powers
 from repswitch.robustness.dwell.extended import GAIN, extended_margin
 
 needs_long = pytest.mark.skipif(GAIN <= 1.0, reason="numpy.longdouble is double on this platform")

@@ -11,7 +11,7 @@ import pytest
 from repswitch.robustness import loop_polytope
 from repswitch.robustness.maps.dwell import dwell_gain_row, quadratic_sides, quadratic_tests
 from repswitch.robustness.bounds.falsify import dwell_worst_sequence
-from repswitch.robustness.dwell.continuation import _floor, quadratic_pieces
+from repswitch.robustness.dwell.continuation import quadratic_floor, quadratic_pieces
 
 
 @pytest.fixture(scope="module")
@@ -55,7 +55,7 @@ def test_every_piece_is_a_certificate_rechecked_in_plant_coordinates(lower15):
     for (c, h), name in zip(r.pieces, r.by):
         test = tests[name]
         res = test(c - h, c + h)
-        assert res.certified and res.checked_margin >= _floor(test, res.P[0], c - h, c + h)
+        assert res.certified and res.checked_margin >= quadratic_floor(test, res.P[0], c - h, c + h)
         P = test.scaling.T @ res.P[0] @ test.scaling
         assert vertex_margin(P, loop_polytope(15, 4.0, gain_at=name), c - h, c + h) > 0
 
@@ -72,7 +72,7 @@ def test_rounding_floor_of_a_piece_is_far_below_the_margins(lower15):
     tests, _, r = lower15
     (c, h), name = r.pieces[-1], r.by[-1]
     res = tests[name](c - h, c + h)
-    assert 0 < _floor(tests[name], res.P[0], c - h, c + h) < 1e-11
+    assert 0 < quadratic_floor(tests[name], res.P[0], c - h, c + h) < 1e-11
 
 
 def test_no_piece_beyond_a_mode_spectral_bound():

@@ -25,7 +25,8 @@ from ..plants import GAIN_AT
 from .budget import MAX_SECONDS, check_budget
 from ..robustness.certificate import DEFAULT_MARGIN
 from ..robustness.conditions import KINDS
-from ..robustness.dwell.lyapunov import DWELL_MARGIN, FORMS, SEQUENCES
+from ..robustness.dwell.graphs import FORMS, SEQUENCES
+from ..robustness.dwell.lyapunov import DWELL_MARGIN
 from ..robustness.maps.dwell import STARTS
 from ..robustness.maps.region import BACKENDS
 from ..robustness.maps.search import METHODS

@@ -16,7 +16,8 @@ the Fig. 8 map over gains, the region, the dwell bounds      :mod:`.maps` (``reg
 ===========================================================  ==========================================
 """
 from .certificate import CERTIFIED, DEFAULT_MARGIN, INCONCLUSIVE, NOT_CERTIFIED, LyapunovResult, recheck
-from .dwell.lyapunov import FrozenDwellTest, TimeVaryingDwellTest, constant_interval
+from .dwell.continuation import constant_interval
+from .dwell.lyapunov import FrozenDwellTest, TimeVaryingDwellTest
 from .maps.search import SearchResult, bisection_search, linear_search, search_interval
 from .polytope import AffineModes, loop_polytope
 from .quadratic.firstorder import FirstOrderTest

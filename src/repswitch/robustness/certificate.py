@@ -28,9 +28,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..closedloop import spectral_radius
+from .linalg import sym
 from .polytope import AffineModes
 
-__all__ = ["CERTIFIED", "NOT_CERTIFIED", "INCONCLUSIVE", "LyapunovResult", "recheck", "decide",
+__all__ = ["CERTIFIED", "NOT_CERTIFIED", "INCONCLUSIVE", "LyapunovResult", "recheck", "normalised_margin",
+           "mean_eigenvalue", "decide",
            "MIN_MARGIN", "DEFAULT_MARGIN", "check_margin", "prepared_modes", "SPECTRAL_TOL", "unstable_vertex",
            "unstable_vertex_message"]
 
@@ -158,6 +160,45 @@ class LyapunovResult:
                 "signed_margin": self.signed_margin, "message": self.message}
 
 
+def mean_eigenvalue(Ps) -> float:
+    """Mean eigenvalue ``s = sum_k trace(P_k) / (K n)`` of the ``K`` node matrices of a certificate.
+
+    Every normalised margin divides by it (the solvers scale a certificate to ``s = 1``), so a
+    margin does not depend on the arbitrary scale of ``P``.
+
+    Parameters
+    ----------
+    Ps : non-empty sequence of (n, n) arrays
+
+    Returns
+    -------
+    float
+    """
+    return sum(np.trace(P) for P in Ps) / (len(Ps) * Ps[0].shape[0])
+
+
+def normalised_margin(Ps, matrices) -> float:
+    """Smallest eigenvalue over mean eigenvalue: the margin of a certificate.
+
+    Parameters
+    ----------
+    Ps : sequence of (n, n) symmetric arrays
+        Node matrices ``P_k`` (each must be positive definite).
+    matrices : iterable of (n, n) arrays
+        The other matrices that must be positive definite (e.g. ``P_i - A' P_j A``), symmetrised here.
+
+    Returns
+    -------
+    float
+        ``min(min_k lambda_min(P_k), min_F lambda_min(sym(F))) / s``, ``s`` =
+        :func:`mean_eigenvalue` of ``Ps`` (``eigvalsh``); positive iff every matrix is positive definite.
+    """
+    worst = min(np.linalg.eigvalsh(P)[0] for P in Ps)
+    for F in matrices:
+        worst = min(worst, np.linalg.eigvalsh(sym(F))[0])
+    return float(worst / mean_eigenvalue(Ps))
+
+
 def recheck(Ps, conditions) -> float:
     """Smallest normalised eigenvalue of a Lyapunov certificate, by ``numpy.linalg.eigvalsh``.
 
@@ -173,21 +214,15 @@ def recheck(Ps, conditions) -> float:
     Returns
     -------
     float
-        ``min(min_k lambda_min(P_k), min_c lambda_min(P_i - A' P_j A)) / s`` with the
-        normalisation ``s = sum_k trace(P_k) / (K n)`` (mean eigenvalue); positive iff every
-        inequality holds strictly; ``-inf`` for non-finite input or ``s <= 0``.
+        :func:`normalised_margin` of the ``P_k`` and the conditions: positive iff every
+        inequality holds strictly; ``-inf`` for non-finite input or a mean eigenvalue ``<= 0``.
     """
-    Ps = [0.5 * (np.asarray(P, dtype=float) + np.asarray(P, dtype=float).T) for P in Ps]
+    Ps = [sym(np.asarray(P, dtype=float)) for P in Ps]
     if not Ps or not all(np.all(np.isfinite(P)) for P in Ps):
         return -np.inf
-    scale = sum(np.trace(P) for P in Ps) / (len(Ps) * Ps[0].shape[0])
-    if not scale > 0:
+    if not mean_eigenvalue(Ps) > 0:
         return -np.inf
-    worst = min(np.linalg.eigvalsh(P)[0] for P in Ps)
-    for i, A, j in conditions:
-        M = Ps[i] - A.T @ Ps[j] @ A
-        worst = min(worst, np.linalg.eigvalsh(0.5 * (M + M.T))[0])
-    return float(worst / scale)
+    return normalised_margin(Ps, (Ps[i] - A.T @ Ps[j] @ A for i, A, j in conditions))
 
 
 def unstable_vertex(modes, delta_min: float, delta_max: float):

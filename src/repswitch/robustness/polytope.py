@@ -16,6 +16,7 @@ import scipy.linalg
 from .._validate import check_finite
 from ..design import ControllerDesign, as_design
 from ..plants import check_gain_at
+from .linalg import sym
 
 __all__ = ["AffineModes", "affine_modes", "loop_polytope", "check_interval"]
 
@@ -100,7 +101,7 @@ class AffineModes:
         ``P_raw = S' P S``.  Returns the scaled modes and ``S``.
         """
         P0 = sum(scipy.linalg.solve_discrete_lyapunov(a.T, np.eye(self.n)) for a in self.at(delta))
-        w, V = np.linalg.eigh(0.5 * (P0 + P0.T))
+        w, V = np.linalg.eigh(sym(P0))
         if w.min() <= 0:
             raise ValueError(f"the modes at delta = {delta} are not all Schur stable: no Lyapunov scaling")
         S = (V * np.sqrt(w)) @ V.T

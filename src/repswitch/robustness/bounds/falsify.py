@@ -13,7 +13,7 @@ which include the switching law's pattern (switch closed for one period ``N``).
 
 *Restricted to the switching law* (:func:`dwell_worst_sequence`, :func:`dwell_falsification_bound`):
 only signals the law can produce are tried, i.e. closed runs of at least ``dwell`` samples
-(``N`` for the default rule, see :mod:`repswitch.robustness.dwell.lyapunov`) and open runs of at least one: the periodic
+(``N`` for the default rule, see :mod:`repswitch.robustness.dwell.graphs`) and open runs of at least one: the periodic
 cycles ``A_2^b A_1^a`` with ``a >= 1``, ``b >= dwell`` (short runs exhaustively, long runs on a
 geometric grid, the grid's best cycle then moved to a local maximum of the growth over all run
 lengths: on the lower side of ``delta`` the destabilising cycles are long, e.g. 91 samples open

@@ -3,14 +3,20 @@
 The switching law closes the switch for at least ``N`` samples, so it cannot switch arbitrarily;
 graph Lyapunov functions on products of mode powers certify exactly its signals.
 
-* :mod:`.lyapunov` — the graphs, the frozen (constant ``delta``, :class:`FrozenDwellTest`) and
-  time-varying (:class:`TimeVaryingDwellTest`) tests;
+* :mod:`.graphs` — which signals a certificate covers: the graphs (Geromel-Colaneri, runs,
+  cycles, clock) and their conditions (D1);
+* :mod:`.lyapunov` — the tests: one constant ``delta`` (:class:`FrozenDwellTest`) and a
+  ``delta`` varying in an interval (:class:`TimeVaryingDwellTest`), with the re-check of every
+  certificate;
 * :mod:`.barrier`, :mod:`.interior`, :mod:`.lazy` — the solvers: a barrier method with
   matrix-free Newton steps, interior point for small loops, constraint generation for graphs with
   thousands of edges;
 * :mod:`.extended` — the re-check of a certificate with its conditions formed in ``longdouble``;
-* :mod:`.continuation`, :mod:`.path` — one-sided walks that extend a certified interval of
-  constant ``delta`` (pieces of (16), intervals between interpolated frozen certificates).
+* :mod:`.continuation` — how far every constant ``delta`` is certified beyond a certified
+  interval: one-sided walks by pieces of a frozen certificate, pieces of (16), or interpolated
+  frozen certificates;
+* :mod:`.path` — the Taylor bounds that prove an interval between two interpolated frozen
+  certificates.
 """
 from .lyapunov import FrozenDwellTest, TimeVaryingDwellTest
 

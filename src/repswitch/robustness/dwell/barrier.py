@@ -1,4 +1,4 @@
-"""Coupled Lyapunov inequalities on a graph, solved by a barrier method with matrix-free Newton steps.
+"""Is there a graph Lyapunov certificate with a given margin?  A barrier method with matrix-free Newton steps.
 
 A *graph Lyapunov problem* has node matrices ``P_1 .. P_K`` and conditions ``(i, M, j)`` meaning
 ``P_i - M' P_j M > 0`` (as in :func:`~repswitch.robustness.certificate.recheck`); the dwell-time
@@ -9,17 +9,15 @@ switching law can produce.  The normalised problem is the one of :mod:`repswitch
 
 so that ``t`` is the margin :func:`recheck` measures (smallest eigenvalue over the mean one).
 
-Interior point through cvxpy forms a dense KKT system (``O((K n^2)^3)``, minutes at ``n = 40``
-with a few dozen conditions).  Here the log-det barrier ``phi_mu = -t - mu sum_c log det F_c``
+Interior point through cvxpy forms a dense KKT system (``O((K n^2)^3)``,
+:mod:`repswitch.robustness.dwell.interior`).  Here the log-det barrier ``phi_mu = -t - mu sum_c log det F_c``
 (``F_c`` every cone matrix above) is minimised for a decreasing ``mu`` by damped Newton steps whose
 system is solved by conjugate gradients on Hessian-vector products, each of which costs six
 stacked ``n x n`` products per condition (``G_c = mu F_c^-1 dF_c F_c^-1``, then ``G_c -> P_i``,
-``-M G_c M' -> P_j``): a solve with four conditions at ``n = 40`` takes a fraction of a second,
-with 170 conditions about ten seconds, and ``n = 260`` (``N = 125``) is about 30 times slower per
-condition.  The gradients are preconditioned by the node blocks of the Hessian (one Kronecker
+``-M G_c M' -> P_j``): the cost of a step grows like (number of conditions) x ``n^3``.  The gradients are preconditioned by the node blocks of the Hessian (one Kronecker
 product ``S_k (x) S_k`` per node, inverted by two products: :meth:`_Barrier.preconditioner`);
 near the boundary of the feasible set the cones' inverses are large and badly conditioned, and
-plain conjugate gradients then stall (measured in :func:`solve_graph`).  The start is strictly
+plain conjugate gradients then stall.  The start is strictly
 feasible by construction (``t`` below every eigenvalue), the
 iterates stay interior (the line search rejects any step that leaves the cone), and
 :func:`recheck` of the iterate is the only thing that decides; the solver is never trusted.
@@ -43,6 +41,7 @@ import scipy.linalg
 import scipy.optimize
 
 from ..certificate import recheck
+from ..linalg import sym
 
 __all__ = ["GraphSolution", "solve_graph", "scalar_weights", "NEAR"]
 
@@ -87,10 +86,6 @@ class GraphSolution:
     node_weights: list = field(default_factory=list, repr=False)
 
 
-def _sym(X):
-    return 0.5 * (X + X.T)
-
-
 class _Barrier:
     """The barrier of the module docstring on ``(P_1 .. P_K, t)``: conditions (with ``t``), then nodes.
 
@@ -115,7 +110,7 @@ class _Barrier:
         """Every cone matrix ``F`` (conditions minus ``t I``, then the nodes), one ``(C + K, n, n)`` array."""
         Ps = np.asarray(Ps)
         F = np.concatenate([Ps[self.I] - self.MT @ Ps[self.J] @ self.M - t * self.eye, Ps])
-        return 0.5 * (F + F.transpose(0, 2, 1))
+        return sym(F)
 
     def margin(self, Ps) -> float:
         """:func:`recheck` of ``Ps`` (batched ``eigvalsh``)."""
@@ -162,7 +157,7 @@ class _Barrier:
         dF = np.concatenate([V[self.I] - self.MT @ V[self.J] @ self.M - tau * self.eye, V])
         Gc = mu * (invs @ dF @ invs)
         H = self._scatter(Gc[:nc], Gc[nc:])
-        return 0.5 * (H + H.transpose(0, 2, 1)), -float(np.trace(Gc[:nc], axis1=1, axis2=2).sum())
+        return sym(H), -float(np.trace(Gc[:nc], axis1=1, axis2=2).sum())
 
     def preconditioner(self, invs, mu):
         """The inverse of the block-diagonal majorant of the Hessian (module docstring), as a function.
@@ -179,8 +174,8 @@ class _Barrier:
         Wc = invs[:nc]
         S = invs[nc:] + (self.SI @ Wc.reshape(nc, n * n) + self.SJ @ (self.M @ Wc @ self.MT).reshape(nc, n * n)
                          ).reshape(self.K, n, n)
-        Sinv = np.linalg.inv(0.5 * (S + S.transpose(0, 2, 1)))
-        Sinv = 0.5 * (Sinv + Sinv.transpose(0, 2, 1))
+        Sinv = np.linalg.inv(sym(S))
+        Sinv = sym(Sinv)
         htt = mu * float(np.einsum("kij,kji->", Wc, Wc))
         return lambda R, rt: (self.project(Sinv @ R @ Sinv / mu), rt / htt)
 
@@ -202,7 +197,7 @@ class _Barrier:
         if not total > 0:
             return np.inf
         G = self._scatter(W, np.zeros((self.K, self.n, self.n))) / total
-        G = 0.5 * (G + G.transpose(0, 2, 1))
+        G = sym(G)
         return float(self.K * self.n * max(np.linalg.eigvalsh(G)[:, -1].max(), 0.0))
 
 
@@ -257,7 +252,7 @@ def scalar_weights(conditions, Ps):
     K = len(Ps)
     rows, rhs = [], []
     for i, M, j in conditions:
-        lam = scipy.linalg.eigh(_sym(M.T @ Ps[j] @ M), _sym(Ps[i]), eigvals_only=True)[-1]
+        lam = scipy.linalg.eigh(sym(M.T @ Ps[j] @ M), sym(Ps[i]), eigvals_only=True)[-1]
         row = np.zeros(K + 1)
         row[j] += 1.0
         row[i] -= 1.0
@@ -304,7 +299,7 @@ def solve_graph(conditions, K: int, n: int, starts=None, target: float = 1e-6, m
         Stop once the target is reached (after ``polish`` more steps).
     polish : int
         Newton steps to continue after the target is reached (a larger margin: larger pieces
-        in :func:`~repswitch.robustness.dwell.lyapunov.constant_interval`).
+        in :func:`~repswitch.robustness.dwell.continuation.constant_interval`).
     precondition : bool, optional
         Solve in the coordinates in which the starts are ``I`` (well conditioned from rough
         starts such as Lyapunov functions of the modes); without it the margin is maximised in
@@ -314,20 +309,16 @@ def solve_graph(conditions, K: int, n: int, starts=None, target: float = 1e-6, m
         If the (rescaled) starts already satisfy every condition with margin ``t0 > 0``, start
         at ``t = t0 / 2`` with the barrier parameter at the same scale (``t0 / 2`` over the cone
         dimension) instead of ``t = t0 - 1`` (a path from far inside, which from a certificate
-        near the boundary of the feasible set can end below it: measured at ``N = 125``), and
+        near the boundary of the feasible set can end below it), and
         keep the start as the best point so far.  For a start known to be a certificate (e.g.
         of (16), :meth:`~repswitch.robustness.dwell.lyapunov.FrozenDwellTest.seed`).  If they violate the conditions by less
         than :data:`NEAR` (margin ``t0 <= 0``, e.g. the last certificate of a continuation at the
-        next ``delta``), start at ``t = 3 t0`` with the barrier parameter at the scale ``2 |t0|``:
-        measured at ``N = 125``, ``C = 4``, gc graph, steps of 0.001 from 0.3688, 25 to 50 s a
-        step instead of about 140 s; at ``N = 15`` about 8 Newton steps instead of 36.
+        next ``delta``), start at ``t = 3 t0`` with the barrier parameter at the scale ``2 |t0|``
+        (a continuation then needs a few Newton steps per ``delta``).
     block_jacobi : bool
         Precondition the conjugate gradients by the node blocks of the Hessian
-        (:meth:`_Barrier.preconditioner`).  Measured on the Geromel-Colaneri graph at ``C = 4``
-        from a cold start: at ``N = 125`` (``n = 260``) ``delta = 0.30`` is certified in 112 s
-        with margin 3.9e-4 (2.8e-5 in 317 s without) and 0.34, 0.37 are certified (0.34 was
-        undecided after 120 Newton steps without); at ``N = 15`` -0.93 is certified in 47 steps
-        (undecided after 120 without).
+        (:meth:`_Barrier.preconditioner`): near the boundary of the certified set it reaches
+        margins that unpreconditioned conjugate gradients do not within the Newton budget.
     verbose : bool
         Print one line per Newton step.
 
@@ -341,7 +332,7 @@ def solve_graph(conditions, K: int, n: int, starts=None, target: float = 1e-6, m
         precondition = starts is None
     if starts is None:
         starts = [np.eye(n)] * K
-    starts = [_sym(np.asarray(P0, dtype=float)) for P0 in starts]
+    starts = [sym(np.asarray(P0, dtype=float)) for P0 in starts]
     if len(starts) != K:
         raise ValueError(f"starts must hold K = {K} matrices, got {len(starts)}")
     if K > 1:  # relative scales of the starting matrices: the best scalar multiples (an LP)
@@ -404,7 +395,7 @@ def solve_graph(conditions, K: int, n: int, starts=None, target: float = 1e-6, m
             step *= 0.5
         it += 1
         if accepted:
-            Ps, t = 0.5 * (Pn + Pn.transpose(0, 2, 1)), tn
+            Ps, t = sym(Pn), tn
         if verbose:
             print(f"  newton {it:4d} t {t:+.3e} mu {mu:.2e} step {step:.3g} decrement {-slope:.2e}")
         if t > best_t:  # t is a lower bound on every cone's eigenvalues: measure when it improved

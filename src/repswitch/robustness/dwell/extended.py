@@ -1,11 +1,12 @@
-"""Re-check of a dwell certificate with its conditions formed in extended precision.
+"""Is a certificate whose margin lies within the double-precision rounding floor a certificate?
+The re-check with its conditions formed in extended precision.
 
 :func:`~repswitch.robustness.dwell.lyapunov.rounding_floor` bounds what rounding could do when the conditions
 ``F = P_i - M_w' P_j M_w`` of a certificate (D1) are formed in double precision:
 ``4 n eps (||P_i|| + ||M_w||^2 ||P_j||)`` over the mean eigenvalue ``s``.  For long words of a
-non-normal loop that bound is large although ``F`` itself is small: at ``N = 125``, ``C = 4``,
-``delta = -0.89`` (gc graph, order 260) the floor is about ``2e-7`` while the margins near the
-boundary of the certified set are ``1e-7``, and a certificate can be neither accepted nor refuted.
+non-normal loop that bound is large although ``F`` itself is small (at ``N = 125`` it exceeds
+the margins near the boundary of the certified set), and a certificate can then be neither
+accepted nor refuted.
 
 Here the words ``M_w`` (products of the exact double mode matrices) and ``F`` are formed in
 ``numpy.longdouble`` (on x86-64 the 80-bit format, ``eps = 2^-63``, 2048 times smaller than
@@ -28,7 +29,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .barrier import _sym
+from ..certificate import mean_eigenvalue
+from ..linalg import sym
 
 __all__ = ["LONG", "GAIN", "extended_margin"]
 
@@ -98,11 +100,11 @@ def extended_margin(Ps, mats, edges, dtype=LONG) -> tuple[float, float]:
         The largest bound of the module docstring over the nodes and conditions, on the same
         scale: a certificate is proved where ``margin`` exceeds it.  ``inf`` for non-finite input.
     """
-    Pd = [_sym(np.asarray(P, dtype=float)) for P in Ps]
+    Pd = [sym(np.asarray(P, dtype=float)) for P in Ps]
     if not Pd or not all(np.all(np.isfinite(P)) for P in Pd):
         return -np.inf, np.inf
     n = Pd[0].shape[0]
-    scale = sum(np.trace(P) for P in Pd) / (len(Pd) * n)
+    scale = mean_eigenvalue(Pd)
     if not scale > 0:
         return -np.inf, np.inf
     eps, eps_l = np.finfo(float).eps, float(np.finfo(dtype).eps)
@@ -118,7 +120,7 @@ def extended_margin(Ps, mats, edges, dtype=LONG) -> tuple[float, float]:
     for e in edges:
         M, modes, bounds = words.steps(e.runs)
         PM = Pl[e.target] @ M
-        F = _sym(Pl[e.source] - M.T @ PM)
+        F = sym(Pl[e.source] - M.T @ PM)
         Fd = F.astype(float)
         if not np.all(np.isfinite(Fd)):
             return -np.inf, np.inf

@@ -1,4 +1,5 @@
-"""The graph Lyapunov problem of :mod:`repswitch.robustness.dwell.barrier` by interior point (cvxpy and Clarabel), for small loops.
+"""Is there a graph Lyapunov certificate?  The problem of :mod:`repswitch.robustness.dwell.barrier` by interior point
+(cvxpy and Clarabel), for small loops.
 
 Same normalised problem as :func:`~repswitch.robustness.dwell.barrier.solve_graph`::
 
@@ -6,20 +7,16 @@ Same normalised problem as :func:`~repswitch.robustness.dwell.barrier.solve_grap
 
 as a semidefinite programme on the ``K n (n + 1) / 2`` entries of the node matrices.  Its
 Newton systems are dense (each condition couples every entry of ``P_i`` and ``P_j``), so the cost
-grows like ``(K n^2)^3``: 14 to 16 s for the Geromel-Colaneri graph at ``N = 15`` (``n = 40``,
-two nodes, four conditions), out of reach at ``N = 125``.  Where it applies it is more accurate
-than the barrier method near the boundary of the certified set (same graph, ``N = 15``, ``C =
-4``, ``delta`` at the plant input, from a fresh start: margin ``1.0e-4`` at ``delta = -0.92`` and
-``1.6e-6`` at ``-0.935``, where the barrier method stops at ``-6e-7`` and ``-4e-5``), which is
-what :class:`~repswitch.robustness.dwell.lyapunov.FrozenDwellTest` uses it for (``interior=True``).
+grows like ``(K n^2)^3`` (:func:`interior_fits` bounds the size: the Geromel-Colaneri graph up
+to ``N = 26``).  Where it applies it is more accurate than the barrier method near the boundary
+of the certified set, which is what :class:`~repswitch.robustness.dwell.lyapunov.FrozenDwellTest` uses it for (``interior=True``).
 
 Nothing the solver returns is trusted: the margin is :func:`~repswitch.robustness.certificate.recheck` of the node
 matrices, and the dual bound is :func:`~repswitch.robustness.refute.certificate.dual_bound` of the solver's dual matrices
 (projected onto the positive semidefinite cone, which keeps the bound valid), evaluated by
 ``eigvalsh`` with its rounding floor added.  Near the boundary Clarabel ends ``optimal_inaccurate``
-and its dual matrices are loose: at ``delta = -0.95`` above, the best primal margin is
-``-1.7e-5`` but the checked dual bound ``+2.2e-4``, so beyond the graph's reach it certifies
-nothing and refutes nothing.
+and its dual matrices are loose (a checked dual bound above zero where the best primal margin is
+below), so beyond the graph's reach it certifies nothing and refutes nothing.
 """
 from __future__ import annotations
 
@@ -30,6 +27,7 @@ import cvxpy as cp
 import numpy as np
 
 from ..certificate import recheck
+from ..linalg import sym
 from .barrier import GraphSolution
 from ..refute.certificate import dual_bound
 
@@ -57,7 +55,7 @@ def _psd_duals(constraints) -> list:
     out = []
     for c in constraints:
         W = np.asarray(c.dual_value, dtype=float)
-        lam, V = np.linalg.eigh(0.5 * (W + W.T))
+        lam, V = np.linalg.eigh(sym(W))
         out.append((V * np.maximum(lam, 0.0)) @ V.T)
     return out
 
@@ -95,7 +93,7 @@ def solve_graph_interior(conditions, K: int, n: int, solver: str = "CLARABEL") -
     for i, M, j in conditions:
         M = np.asarray(M, dtype=float)
         E = P[i] - M.T @ P[j] @ M
-        conds.append(0.5 * (E + E.T) - t * eye >> 0)
+        conds.append(sym(E) - t * eye >> 0)
     problem = cp.Problem(cp.Maximize(t), [sum(cp.trace(Pk) for Pk in P) == K * n] + nodes + conds)
     try:
         with warnings.catch_warnings():  # an inaccurate solution is reported by its status and re-checked
@@ -107,7 +105,7 @@ def solve_graph_interior(conditions, K: int, n: int, solver: str = "CLARABEL") -
     iterations = int(getattr(problem.solver_stats, "num_iters", 0) or 0)
     if any(Pk.value is None for Pk in P):
         return GraphSolution([eye] * K, -np.inf, np.inf, status, iterations, time.perf_counter() - start)
-    Ps = [0.5 * (Pk.value + Pk.value.T) for Pk in P]
+    Ps = [sym(Pk.value) for Pk in P]
     weights, node_weights = _psd_duals(conds), _psd_duals(nodes)
     bound = np.inf
     if weights and node_weights:

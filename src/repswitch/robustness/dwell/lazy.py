@@ -1,9 +1,8 @@
-"""Graph Lyapunov problems with very many edges, by constraint generation, checked on every edge.
+"""Is there a certificate of a graph with thousands of edges?  Constraint generation, checked on every edge.
 
-The cycle-boundary graph of :func:`~repswitch.robustness.dwell.lyapunov.cycles_graph` has one condition (D1) per cycle
+The cycle-boundary graph of :func:`~repswitch.robustness.dwell.graphs.cycles_graph` has one condition (D1) per cycle
 ``(a, b)`` of the switching law up to long runs: tens of thousands of conditions, of which only
-a few dozen are active at the optimum (near the boundary of the certified set at ``N = 15``,
-``C = 4``, ``delta = -0.955``: 14 cycles).  Solving them all at once is out of reach; here
+a few dozen are active at the optimum.  Solving them all at once is out of reach; here
 
 1. the node matrices are solved for an *active* subset of the edges by
    :func:`~repswitch.robustness.dwell.barrier.solve_graph` (margin maximised, warm-started from the last round);
@@ -28,16 +27,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..._validate import check_int
+from ..certificate import mean_eigenvalue
+from ..linalg import sym
 from .barrier import GraphSolution, solve_graph
 
 __all__ = ["edge_margins", "solve_lazy", "LazySolution"]
 
 #: Edges evaluated per batch (memory: ``batch n^2`` doubles per array).
 BATCH = 2048
-
-
-def _sym(X):
-    return 0.5 * (X + np.swapaxes(X, -1, -2))
 
 
 def edge_margins(Ps, words, edges) -> tuple[np.ndarray, float, float]:
@@ -62,9 +59,9 @@ def edge_margins(Ps, words, edges) -> tuple[np.ndarray, float, float]:
         ``4 n eps max(||P_i||_2 + ||M_w||_F^2 ||P_j||_2) / s`` (:func:`~repswitch.robustness.dwell.lyapunov.rounding_floor`
         with the Frobenius norm, an upper bound of the spectral one).
     """
-    Ps = [_sym(np.asarray(P, dtype=float)) for P in Ps]
+    Ps = [sym(np.asarray(P, dtype=float)) for P in Ps]
     n = Ps[0].shape[0]
-    scale = sum(np.trace(P) for P in Ps) / (len(Ps) * n)
+    scale = mean_eigenvalue(Ps)
     if not (scale > 0 and all(np.all(np.isfinite(P)) for P in Ps)):
         return np.full(len(edges), -np.inf), -np.inf, np.inf
     norms = np.array([np.linalg.norm(P, 2) for P in Ps])
@@ -78,7 +75,7 @@ def edge_margins(Ps, words, edges) -> tuple[np.ndarray, float, float]:
         src = np.array([e.source for e in chunk])
         dst = np.array([e.target for e in chunk])
         F = P_stack[src] - np.swapaxes(M, 1, 2) @ P_stack[dst] @ M
-        out[lo:lo + len(chunk)] = np.linalg.eigvalsh(_sym(F))[:, 0] / scale
+        out[lo:lo + len(chunk)] = np.linalg.eigvalsh(sym(F))[:, 0] / scale
         fro = np.einsum("kij,kij->k", M, M)
         worst = max(worst, float(np.max(norms[src] + fro * norms[dst])))
     return out, nodes, float(4.0 * n * np.finfo(float).eps * worst / scale)
@@ -162,7 +159,7 @@ def solve_lazy(edges, words, K: int, n: int, margin: float, starts=None, active=
     deadline : float, optional
         A ``time.perf_counter()`` value after which no further round starts (status
         ``"time_limit"``): near the boundary of the certified set the active set grows round after
-        round and one solve took 20 minutes at ``N = 15``.
+        round.
 
     Returns
     -------

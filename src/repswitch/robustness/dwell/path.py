@@ -1,12 +1,12 @@
-"""Constant-``delta`` intervals from a path of frozen dwell certificates (the constant case of :mod:`repswitch.robustness.dwell.lyapunov`).
+"""Do two frozen dwell certificates, interpolated, certify every constant ``delta`` between them?
 
-A frozen certificate (D1) proves one ``delta``; the pieces of :func:`~repswitch.robustness.dwell.lyapunov.constant_interval`
-keep one set of node matrices over ``[c - h, c + h]`` and also cover a ``delta`` varying inside
-the piece, which near the boundary of the certified set limits them to ``h ~ 1e-5`` (at ``N = 15``,
-``C = 4``, cycles graph, the margin with the matrices fixed falls by about 9 per unit of
-``delta``).  For a *constant* unknown ``delta`` (the Jacobian error is a constant of the set-up)
-each ``delta`` may have its own matrices.  Between two frozen certificates ``P^a`` at ``delta_a``
-and ``P^b`` at ``delta_b`` of the same graph, take the interpolation
+The Taylor bounds of :func:`segment_margins` and the bisection of :func:`cover_segment` answer it;
+:func:`~repswitch.robustness.dwell.continuation.path_interval` walks a side by such intervals.
+
+A frozen certificate (D1) proves one ``delta``.  For a *constant* unknown ``delta`` (the
+Jacobian error is a constant of the set-up) each ``delta`` may have its own matrices.  Between two
+frozen certificates ``P^a`` at ``delta_a`` and ``P^b`` at ``delta_b`` of the same graph, take the
+interpolation
 
     ``P_k(delta) = P^a_k + (delta - delta_a) P1_k``,  ``P1_k = (P^b_k - P^a_k) / (delta_b - delta_a)``,
 
@@ -22,8 +22,7 @@ and prove ``F_e(delta) = P_i(delta) - M_w(delta)' P_j(delta) M_w(delta) > 0`` fo
   by the product rule along the word).
 * Each edge is bounded in the frame ``W = P_i(g)^(-1/2)``, ``V = P_j(g)^(1/2)``: ``W F W > l I``
   implies ``F > l P_i(g)``, and there the products of the word are near contractions (in the
-  coordinates of the test they are not: ``||M_w||`` reaches 15 and ``||M_w'||`` 250 at ``N = 15``,
-  ``delta = -0.9405``, where ``B`` below is about ``6e5`` against ``3e3`` to ``1.2e4`` in this frame).  With ``Z_r = V M^(r) W``,
+  coordinates of the test they need not be, and the bound ``B`` below would be far larger).  With ``Z_r = V M^(r) W``,
   ``Pi = W_j P1_j W_j`` and ``P_j(g + t) = V (I + t Pi) V``,
   ``||W F'' W|| <= (1 + s ||Pi||) (2 zeta2 zeta0 + 2 zeta1^2) + 4 ||Pi|| zeta1 zeta0 = B``,
   ``zeta_r >= sup ||Z_r||`` on the segment.
@@ -42,28 +41,18 @@ and prove ``F_e(delta) = P_i(delta) - M_w(delta)' P_j(delta) M_w(delta) > 0`` fo
 Every norm is a spectral norm from an SVD, inflated by :data:`NORM_SLACK`; the eigenvalues carry
 the rounding floor of :func:`~repswitch.robustness.dwell.lazy.edge_margins` (widened by the ``s F'`` term).  A segment
 that fails on some edges is halved and only those edges are checked again (a bound on a segment
-holds on its halves).  What a path covers: **every constant ``delta``** of the union of its
-intervals, each with its own certificate ``P(delta)``; not a ``delta`` that varies in time.
-
-At ``N = 15``, ``C = 4``, ``delta`` at the input, cycles graph: consecutive warm-started frozen
-certificates 0.001 apart keep, interpolated, the margins of their ends (2.3e-4 to 1.9e-4 between
--0.940 and -0.941, where the matrices of -0.940 alone fall to -1.9e-2 at -0.941); 0.004 apart they
-do not (the active cycles change).
+holds on its halves).  What it covers: **every constant ``delta``** of the interval, each with
+its own certificate ``P(delta)``; not a ``delta`` that varies in time.
 """
 from __future__ import annotations
-
-import time
-from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg
 
-from ..._validate import check_positive
-from ..certificate import MIN_MARGIN
-from .lyapunov import ConstantInterval, FrozenDwellTest, _low_rank
-from .lazy import _sym
+from ..certificate import MIN_MARGIN, mean_eigenvalue
+from ..linalg import low_rank, sym
 
-__all__ = ["NORM_SLACK", "segment_margins", "cover_segment", "path_interval", "PathCover"]
+__all__ = ["NORM_SLACK", "segment_margins", "cover_segment"]
 
 #: Relative inflation of computed spectral norms (an SVD's rounding) so that the bounds stay upper bounds.
 NORM_SLACK = 1e-10
@@ -101,7 +90,7 @@ class _Derivatives:
 
 def _run_limits(edges) -> tuple[int, int]:
     """Longest open and closed run of any edge's word; every word must be one run or an open run
-    then a closed one (as in every graph of :mod:`repswitch.robustness.dwell.lyapunov` but the clock graph's single steps)."""
+    then a closed one (as in every graph of :mod:`repswitch.robustness.dwell.graphs` but the clock graph's single steps)."""
     longest = [0, 0]
     for e in edges:
         modes = tuple(m for m, _ in e.runs)
@@ -119,7 +108,7 @@ def _open_closed(runs) -> tuple[int, int]:
 
 
 def _root(P, power):
-    w, U = np.linalg.eigh(_sym(P))
+    w, U = np.linalg.eigh(sym(P))
     return (U * w ** power) @ U.T
 
 
@@ -216,10 +205,10 @@ def segment_margins(modes, edges, Pa, Pb, delta_a: float, delta_b: float, center
     if not (hi > lo and s >= 0 and lo - 1e-12 <= center - s and center + s <= hi + 1e-12):
         raise ValueError(f"the segment [{center - s:g}, {center + s:g}] must lie in [delta_a, delta_b] = "
                          f"[{lo:g}, {hi:g}] with delta_a != delta_b")
-    Pa = [_sym(np.asarray(P, dtype=float)) for P in Pa]
-    Pb = [_sym(np.asarray(P, dtype=float)) for P in Pb]
+    Pa = [sym(np.asarray(P, dtype=float)) for P in Pa]
+    Pb = [sym(np.asarray(P, dtype=float)) for P in Pb]
     n = Pa[0].shape[0]
-    sc = max(sum(np.trace(P) for P in Q) / (len(Q) * n) for Q in (Pa, Pb))
+    sc = max(mean_eigenvalue(Q) for Q in (Pa, Pb))
     nodes = min(min(float(np.linalg.eigvalsh(P)[0]) for P in Q) for Q in (Pa, Pb)) / sc
     margins, floor = np.full(len(edges), -np.inf), np.full(len(edges), np.inf)
     if nodes <= 0:
@@ -235,7 +224,7 @@ def segment_margins(modes, edges, Pa, Pb, delta_a: float, delta_b: float, center
     err = _norms(np.array([v @ v - P for v, P in zip(V, Pg)])) / np.array(low)
     qmax, pmax = _run_limits(edges)
     der = _Derivatives(modes.at(center), modes.Ad, max(qmax, pmax))
-    factors = [_low_rank(D) for D in modes.Ad]  # D_m = B_m C_m' (a zero D_m: one zero column)
+    factors = [low_rank(D) for D in modes.Ad]  # D_m = B_m C_m' (a zero D_m: one zero column)
     factors = [(B, C) if B.shape[1] else (np.zeros((n, 1)), np.zeros((n, 1))) for B, C in factors]
     tables = _Tables(der, factors, V, W, qmax, pmax)
     eps = np.finfo(float).eps
@@ -253,7 +242,7 @@ def segment_margins(modes, edges, Pa, Pb, delta_a: float, delta_b: float, center
         zeta2 = z[2] + tail[2]
         grow = 1.0 + s * pi[j] + err[j]
         B = grow * (2.0 * zeta2 * zeta0 + 2.0 * zeta1 ** 2) + 4.0 * pi[j] * zeta1 * zeta0
-        lam = min(float(np.linalg.eigvalsh(_sym(G + s * G1))[0]), float(np.linalg.eigvalsh(_sym(G - s * G1))[0]))
+        lam = min(float(np.linalg.eigvalsh(sym(G + s * G1))[0]), float(np.linalg.eigvalsh(sym(G - s * G1))[0]))
         margins[idx] = (lam - 0.5 * s * s * B) * low[i] / sc
         size = _norms(G[None])[0] + s * _norms(G1[None])[0] + 2.0 * grow * zeta0 ** 2
         floor[idx] = 8.0 * n * eps * size * low[i] / sc
@@ -288,91 +277,3 @@ def cover_segment(modes, edges, Pa, Pb, delta_a: float, delta_b: float, margin: 
         stack += [(c, b, bad), (a, c, bad)]
     return True, checked, worst
 
-
-@dataclass
-class PathCover(ConstantInterval):
-    """A :class:`~repswitch.robustness.dwell.lyapunov.ConstantInterval` whose pieces are interpolation intervals ``(delta_a, delta_b)``
-    (each ``delta`` its own certificate), with ``segments`` checked."""
-
-    segments: int = 0
-    margins: list = field(default_factory=list, repr=False)
-
-
-def path_interval(test: FrozenDwellTest, side: float, limit: float, certified: float, step: float = 1e-3,
-                  step_min: float = 1.25e-4, s_min: float = 1e-6, budget: float | None = None, progress=None,
-                  seed=None) -> PathCover:
-    """Extend ``[0, side * certified]`` (already certified for every constant ``delta``) towards
-    ``side * limit`` by interpolation intervals between frozen certificates (module docstring).
-
-    ``budget`` (seconds) is checked before each step and ends a frozen solve's constraint
-    generation (``deadline`` of :class:`~repswitch.robustness.dwell.lyapunov.FrozenDwellTest`).  Frozen certificates of the
-    test's graph (one graph: ``test.graphs[-1]`` is used) at steps of at most ``step`` (halved when a solve or a cover fails, down to ``step_min``; doubled back after a
-    success), each warm-started from the last; each interval between two is proved by
-    :func:`cover_segment` with segments down to ``s_min``.
-
-    Returns
-    -------
-    PathCover
-        ``bound`` (every constant ``delta`` between 0 and it is certified), ``frozen_bound``,
-        ``pieces`` = the intervals ``(delta_a, delta_b)``.
-    """
-    if side not in (-1, 1, -1.0, 1.0):
-        raise ValueError(f"side must be -1 or +1, got {side!r}")
-    limit = check_positive(limit, "limit")
-    step = check_positive(step, "step")
-    step_min = check_positive(step_min, "step_min")
-    s_min = check_positive(s_min, "s_min")
-    if step_min > step:
-        raise ValueError(f"step_min must be <= step = {step:g}, got {step_min:g}")
-    certified = float(certified)
-    if not (np.isfinite(certified) and 0.0 <= certified <= limit):
-        raise ValueError(f"certified must be in [0, limit = {limit:g}], got {certified!r}")
-    if budget is not None:
-        budget = check_positive(budget, "budget")
-    side = float(side)
-    start = time.perf_counter()
-    deadline = None if budget is None else start + budget  # also ends a frozen solve's constraint generation
-    edges = test.graphs[-1].edges
-    r = test(side * certified, starts=seed, deadline=deadline)
-    solves, pieces, margins, segments = 1, [], [], 0
-    if r.certified and seed is not None:
-        # from a seed (e.g. a certificate of (16)) the solve stays near the seed, and the next one does
-        # not interpolate with it (N = 8, -0.9001: no segment passes); solved once more from its own
-        # certificate along the barrier's path from far inside, the start interpolates with its neighbours
-        again = test(side * certified, deadline=deadline, near=False)
-        solves += 1
-        if again.certified:
-            r = again
-    covered, frozen = certified, certified
-    if not r.certified:
-        return PathCover(side * covered, side * frozen, [], solves, time.perf_counter() - start,
-                         f"no frozen certificate at the start {side * certified:+.4f}: {r.message}")
-    Pa, h, stop = list(r.P), step, "limit reached"
-    while covered < limit:
-        if budget is not None and time.perf_counter() - start > budget:
-            stop = f"time budget of {budget:g} s spent"
-            break
-        c = min(covered + h, limit)
-        b = test(side * c, deadline=deadline)
-        solves += 1
-        ok = False
-        if b.certified:
-            frozen = max(frozen, c)
-            ok, k, worst = cover_segment(test.modes, edges, Pa, b.P, side * covered, side * c, test.margin, s_min)
-            segments += k
-        if ok:
-            pieces.append((side * covered, side * c))
-            margins.append(worst)
-            covered, Pa, h = c, list(b.P), min(2.0 * h, step)
-            if progress is not None:
-                progress(f"  [path {'+' if side > 0 else '-'}] certified up to {side * covered:+.4f} (step {h:.2e}, "
-                         f"{solves} solves, {segments} segments, {time.perf_counter() - start:.1f} s)")
-            continue
-        h *= 0.5
-        if h < step_min:
-            stop = (f"no interval of length >= {step_min:g} extends [0, {side * covered:+.4f}] "
-                    + (f"(frozen test at {side * c:+.4f}: {b.verdict})" if not b.certified else
-                       "(its frozen certificates do not interpolate)"))
-            break
-    return PathCover(side * covered, side * frozen, pieces, solves, time.perf_counter() - start, stop,
-                     segments, margins)

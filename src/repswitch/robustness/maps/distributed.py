@@ -69,7 +69,8 @@ CODE = ("repswitch.robustness.maps.distributed", "repswitch.robustness.maps.sear
         "repswitch.filters", "repswitch.plants", "repswitch._validate", "repswitch.robustness.dwell.lyapunov",
         "repswitch.robustness.maps.dwell", "repswitch.robustness.dwell.barrier", "repswitch.robustness.bounds.falsify",
         "repswitch.robustness.dwell.interior", "repswitch.robustness.refute.certificate",
-        "repswitch.robustness.dwell.continuation", "repswitch.robustness.dwell.lazy", "repswitch.robustness.dwell.path")
+        "repswitch.robustness.dwell.continuation", "repswitch.robustness.dwell.lazy", "repswitch.robustness.dwell.path",
+        "repswitch.robustness.dwell.graphs", "repswitch.robustness.linalg")
 
 #: Packages whose versions determine it.
 PACKAGES = ("numpy", "scipy", "cvxpy", "clarabel", "control")

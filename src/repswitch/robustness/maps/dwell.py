@@ -41,13 +41,12 @@ import time
 from ..._validate import check_choice, check_int, check_positive
 from ...plants import GAIN_AT
 from ..certificate import DEFAULT_MARGIN
-from ..dwell.path import path_interval
-from ..dwell.lyapunov import (
-    DWELL_MARGIN, FORMS, FrozenDwellTest, TimeVaryingDwellTest, constant_interval, default_graphs, gc_nodes)
+from ..dwell.continuation import constant_interval, path_interval, quadratic_pieces
+from ..dwell.graphs import FORMS, default_graphs, gc_nodes
+from ..dwell.lyapunov import DWELL_MARGIN, FrozenDwellTest, TimeVaryingDwellTest
 from ..bounds.falsify import dwell_falsification_bound
 from ..quadratic.kyp import MultiplierTest
 from ..polytope import loop_polytope
-from ..dwell.continuation import quadratic_pieces
 from .region import search_limits
 from .search import Recorder, search_interval, walk_leg
 

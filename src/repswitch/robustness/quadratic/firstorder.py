@@ -33,6 +33,7 @@ import scipy.optimize
 from ..certificate import (
     CERTIFIED, DEFAULT_MARGIN, INCONCLUSIVE, NOT_CERTIFIED, LyapunovResult, check_margin, prepared_modes, recheck,
     unstable_vertex, unstable_vertex_message)
+from ..linalg import sym
 from ..conditions import n_certificates, vertex_conditions
 from ..polytope import AffineModes, check_interval
 from ..._validate import check_choice, check_int
@@ -49,7 +50,7 @@ class _SoftMargin:
     def certificates(self, x):
         """``P_k = I + sym(X_k) - mean trace correction`` (so ``sum_k trace P_k = K n``)."""
         X = x.reshape(self.K, self.n, self.n)
-        S = 0.5 * (X + X.transpose(0, 2, 1))
+        S = sym(X)
         shift = np.trace(S, axis1=1, axis2=2).sum() / (self.K * self.n)
         return [np.eye(self.n) * (1.0 - shift) + S[k] for k in range(self.K)]
 
@@ -59,7 +60,7 @@ class _SoftMargin:
         eigs = []
         for i, A, j in self.conditions:
             M = Ps[i] - A.T @ Ps[j] @ A
-            eigs.append(np.linalg.eigh(0.5 * (M + M.T)))
+            eigs.append(np.linalg.eigh(sym(M)))
         lowest = min(lam[0] for lam, _ in eigs)
         weights = [np.exp(-beta * (lam - lowest)) for lam, _ in eigs]
         Z = sum(w.sum() for w in weights)
@@ -73,7 +74,7 @@ class _SoftMargin:
 
     def objective(self, x, beta):
         f, G = self.evaluate(x, beta)
-        grad = np.stack([0.5 * (g + g.T) for g in G])
+        grad = np.stack([sym(g) for g in G])
         grad -= np.eye(self.n) * (np.trace(grad, axis1=1, axis2=2).sum() / (self.K * self.n))
         return -f, -grad.ravel()
 
@@ -131,7 +132,7 @@ class FirstOrderTest:
         n = self.modes.n
         P0 = sum(X / np.trace(X) for X in
                  (scipy.linalg.solve_discrete_lyapunov(A.T, np.eye(n)) for A in self.modes.vertices(lo, hi)))
-        w, V = np.linalg.eigh(0.5 * (P0 + P0.T))
+        w, V = np.linalg.eigh(sym(P0))
         S = (V * np.sqrt(w)) @ V.T
         return self.modes.transformed(S), S
 
@@ -158,7 +159,7 @@ class FirstOrderTest:
             Ps = soft.certificates(x)
             primal = recheck(Ps, conds)
             _, G = soft.evaluate(x, beta)
-            dual = self.K * self.modes.n * max(np.linalg.eigvalsh(0.5 * (g + g.T))[-1] for g in G)
+            dual = self.K * self.modes.n * max(np.linalg.eigvalsh(sym(g))[-1] for g in G)
             if primal >= self.margin or dual < self.margin:
                 break
             beta *= 8.0

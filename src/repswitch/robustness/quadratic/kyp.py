@@ -59,6 +59,7 @@ from ...closedloop import spectral_radius
 from ..certificate import (
     CERTIFIED, DEFAULT_MARGIN, INCONCLUSIVE, NOT_CERTIFIED, SPECTRAL_TOL, LyapunovResult, check_margin,
     prepared_modes, recheck, unstable_vertex, unstable_vertex_message)
+from ..linalg import sym
 from ..conditions import vertex_conditions
 from ..polytope import AffineModes, check_interval
 from .riccati import solve_dare
@@ -334,7 +335,7 @@ class MultiplierTest:
             X = solve_dare(A, B, -(Q + eta * np.eye(A.shape[0])), -R, -S)
         except (np.linalg.LinAlgError, ValueError):
             return None, -np.inf
-        P = -0.5 * (X + X.T)
+        P = -sym(X)
         return P, recheck([P], conditions)
 
     def _kyp_weights(self, Pi):

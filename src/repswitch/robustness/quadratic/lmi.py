@@ -26,6 +26,7 @@ from ..._validate import check_choice
 from ..certificate import (
     DEFAULT_MARGIN, INCONCLUSIVE, NOT_CERTIFIED, LyapunovResult, check_margin, decide, prepared_modes, recheck,
     unstable_vertex, unstable_vertex_message)
+from ..linalg import sym
 from ..conditions import lyapunov_conditions, n_certificates, vertex_conditions
 from ..polytope import AffineModes, check_interval
 
@@ -72,7 +73,7 @@ class LMITest:
                 cross = A0.T @ Pj @ Ad
                 E = E + self._delta[e] * (cross + cross.T) + self._delta2[e] * (Ad.T @ Pj @ Ad)
             M = self._P[i] - E
-            cons.append(0.5 * (M + M.T) >> self._t * eye)
+            cons.append(sym(M) >> self._t * eye)
         self.problem = cp.Problem(cp.Maximize(self._t), cons)
 
     def __call__(self, delta_min: float, delta_max: float) -> LyapunovResult:

@@ -27,6 +27,8 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg
 
+from ..linalg import sym
+
 __all__ = ["doubling_dare", "solve_dare", "MAX_STEPS"]
 
 #: Doubling steps before giving up (the closed loop is then squared 2^30 times: its poles would
@@ -73,7 +75,7 @@ def doubling_dare(A, B, Q, R, S):
         H_next = H + Ak.T @ H @ WA
         G = G + Ak @ WG @ Ak.T
         Ak = Ak @ WA
-        H_next, G = 0.5 * (H_next + H_next.T), 0.5 * (G + G.T)
+        H_next, G = sym(H_next), sym(G)
         if not np.all(np.isfinite(H_next)):
             return None
         change = np.linalg.norm(H_next - H) / max(np.linalg.norm(H_next), np.finfo(float).tiny)

@@ -34,6 +34,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..linalg import sym
+
 __all__ = ["DualCheck", "dual_bound", "MultiplierCheck", "check_multiplier_refutation"]
 
 
@@ -64,7 +66,7 @@ def _psd(name, W):
     W = np.asarray(W, dtype=float)
     if W.ndim != 2 or W.shape[0] != W.shape[1] or not np.all(np.isfinite(W)):
         raise ValueError(f"{name} must be a finite square matrix, got shape {W.shape}")
-    return 0.5 * (W + W.T)
+    return sym(W)
 
 
 def dual_bound(conditions, K: int, weights, node_weights=None) -> DualCheck:
@@ -113,7 +115,7 @@ def dual_bound(conditions, K: int, weights, node_weights=None) -> DualCheck:
         size[j] += np.linalg.norm(M, 2) ** 2 * w
     total = float(sum(np.trace(W) for W in Ws + Wk))
     eps = np.finfo(float).eps
-    worst = max(float(np.linalg.eigvalsh(0.5 * (g + g.T))[-1]) for g in G)
+    worst = max(float(np.linalg.eigvalsh(sym(g))[-1]) for g in G)
     bound = K * n * worst / total
     floor = K * n * 8.0 * n * eps * max(size) / total
     return DualCheck(bound, floor, bound < -floor, weight_min)
@@ -245,7 +247,7 @@ def check_multiplier_refutation(lft, refutation) -> MultiplierCheck:
         raise ValueError("refutation must hold finite frequencies and weights")
     eps = np.finfo(float).eps
     H = 0.5 * (H + np.conj(np.swapaxes(H, 1, 2)))
-    V = 0.5 * (V + np.swapaxes(V, 1, 2))
+    V = sym(V)
     scale = float(np.trace(H, axis1=1, axis2=2).real.sum() + np.trace(V, axis1=1, axis2=2).sum())
     if not scale > 0:
         raise ValueError("the weights H_f and V_v must have a positive total trace")
