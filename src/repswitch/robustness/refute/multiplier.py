@@ -30,7 +30,7 @@ Not every infeasible case has such a proof in floating point: it needs a margin 
 loop whose two channels decouple (e.g. a diagonal one) admits nonzero ``Pi`` with non-strict
 inequalities, so that no positive definite weights exist.  The paper's loop at ``N = 15`` and
 ``N = 125`` is refuted wherever the multiplier test's re-checked certificates stop, within the
-bisection tolerance (``tests/test_multiplier_dual.py``, notebook 08).
+bisection tolerance (``tests/robustness/refute/test_multiplier.py``, notebook 08).
 
 The proof (theorem of alternatives).  Weights ``H_f`` (Hermitian 2 x 2) at frequencies
 ``w_1 .. w_k`` and ``V_v >= 0`` (real 2 x 2) with the ``H_f`` positive definite and

@@ -126,6 +126,7 @@ def test_vertex_order_is_the_checkers():
     assert [np.diag(D).tolist() for D in vertex_deltas(-0.3, 0.2)] == [[-0.3, 0], [-0.3, 1], [0.2, 0], [0.2, 1]]
 
 
+@pytest.mark.slow
 def test_the_real_design_with_delta_at_the_output_is_refuted_and_at_the_input_is_not():
     # N = 125, C = 4, the paper's interval: (16) has a certificate with delta at the plant input
     # (notebook 08) and none with delta at the output: refuted by a few frequencies

@@ -708,6 +708,7 @@ def _count_riccati_solves(monkeypatch):
     return calls
 
 
+@pytest.mark.slow
 def test_largest_strictness_certifies_at_n125_with_one_riccati_solve(monkeypatch):
     # N = 125, C = 2, delta at the input, just below the map's upper bound: the first decade of eta
     # cannot be solved (the Popov function of the multiplier of largest gamma has a positive
@@ -755,6 +756,7 @@ def test_the_screen_counts_an_inaccurate_answer_as_the_full_test_does(fresh_out,
 N125_MAP = load_measurement("lmi_map_n125")["values"]["rows"]
 
 
+@pytest.mark.slow
 def test_the_stored_n125_map_is_a_map_of_certified_intervals():
     """data/lmi_map_n125.json: 10 gains in both realisations, each interval containing 0 inside the
     per-mode spectral bounds (recomputed here at C = 4); with delta at the output the widest is at the
@@ -770,6 +772,7 @@ def test_the_stored_n125_map_is_a_map_of_certified_intervals():
     assert best["C"] == 4.0 and width(best) < PAPER[1] - PAPER[0]
 
 
+@pytest.mark.slow
 def test_a_stored_n125_row_is_certified_again_and_is_the_boundary():
     """The stored row at C = 4, delta at the output, certified again from scratch (certificate
     re-checked here by eigvalsh on the four vertex LMIs); 0.01 beyond its upper end is not certified."""

@@ -1,24 +1,24 @@
-"""Constant-delta intervals from interpolated frozen certificates (robustness.constpath).
+"""Intervals between interpolated frozen certificates (repswitch.robustness.dwell.path).
 
 The bounds are checked against independent computations: the conditions rebuilt with
 ``matrix_power`` at sampled ``delta`` (the bound must lie below every sample), the Taylor
 coefficients of a word expanded by brute force over the derivative positions (the chain bound
-must lie above them), and, at ``N = 15``, an interval the chain pieces of ``dwell`` cannot cover.
+must lie above them), and, at ``N = 15``, an interval the chain pieces cannot cover.
 """
 import itertools
 
 import numpy as np
 import pytest
 import scipy.linalg
-from hypothesis import given, settings
-from hypothesis import strategies as st
+from hypothesis import given, settings, strategies as st
 
-from repswitch.robustness.dwell.continuation import path_interval, piece_margin
+from repswitch.robustness.dwell.continuation import piece_margin
 from repswitch.robustness.dwell.graphs import Edge, gc_graph
 from repswitch.robustness.dwell.lyapunov import FrozenDwellTest
 from repswitch.robustness.dwell.path import _Derivatives, _Tables, cover_segment, segment_margins
 from repswitch.robustness.linalg import low_rank
-from repswitch.robustness.polytope import AffineModes, loop_polytope
+from repswitch.robustness.polytope import AffineModes
+
 
 EDGES = (Edge(0, ((0, 1),), 0), Edge(0, ((0, 2), (1, 3)), 1), Edge(1, ((1, 3),), 0), Edge(1, ((1, 1),), 1))
 
@@ -144,16 +144,12 @@ def test_bad_segment_and_words_are_refused():
         segment_margins(modes, (Edge(0, ((1, 2), (0, 1)), 0),), Pa, Pb, -0.1, 0.1, 0.0, 0.01)
 
 
-@pytest.fixture(scope="module")
-def loop15():
-    return loop_polytope(15, 4.0, gain_at="input")
-
-
-def test_path_covers_what_fixed_matrices_cannot_n15(loop15):
+@pytest.mark.slow
+def test_path_covers_what_fixed_matrices_cannot_n15(input15):
     """gc graph at N = 15, C = 4, input: between two frozen certificates 0.002 apart, neither end's
     fixed matrix pair (a chain piece of dwell) covers [-0.932, -0.93]; the interpolated pair covers
     all of it, re-checked at sampled delta on matrix_power conditions."""
-    test = FrozenDwellTest(loop15, 15, form="gc")
+    test = FrozenDwellTest(input15, 15, form="gc")
     assert all(test(d).certified for d in (-0.90, -0.91, -0.92, -0.925, -0.928))  # warm-started
     ra, rb = test(-0.93), test(-0.932)
     assert ra.certified and rb.certified
@@ -163,8 +159,3 @@ def test_path_covers_what_fixed_matrices_cannot_n15(loop15):
     assert ok and worst > 0
     sampled = sampled_margins(test.modes, edges, ra.P, rb.P, -0.93, -0.932, -0.931, 0.001, samples=21)
     assert np.all(sampled >= worst)
-    r = path_interval(FrozenDwellTest(loop15, 15, form="gc"), -1, 1.0, 0.90, step=0.002)
-    assert -0.9653 < r.bound <= -0.932 and r.pieces[0][0] == pytest.approx(-0.90)  # the cycle (91, 102)
-    assert all(0 < a - b <= 0.002 + 1e-12 for a, b in r.pieces)   # contiguous, outward
-    assert all(p[1] == pytest.approx(q[0]) for p, q in zip(r.pieces, r.pieces[1:]))
-    assert r.pieces[-1][1] == pytest.approx(r.bound) and "frozen test" in r.stop

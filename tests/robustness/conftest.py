@@ -1,0 +1,52 @@
+"""Fixtures of the robustness tests: the ``N = 15``, ``C = 4`` loops and the independent references
+that rebuild and re-check the conditions of a certificate."""
+import numpy as np
+import pytest
+
+from repswitch.robustness import loop_polytope
+
+
+@pytest.fixture(scope="session")
+def output15():
+    """``N = 15``, ``C = 4``, the gain error at the plant output (the paper's Fig. 8 loop)."""
+    return loop_polytope(15, 4.0, gain_at="output")
+
+
+@pytest.fixture(scope="session")
+def input15():
+    """``N = 15``, ``C = 4``, the gain error at the plant input."""
+    return loop_polytope(15, 4.0, gain_at="input")
+
+
+def _rebuilt_conditions(graph, modes, delta):
+    """The graph's conditions ``(i, M_w, j)`` from scratch (``matrix_power``), independent of the package."""
+    mats = modes.at(delta)
+    out = []
+    for e in graph.edges:
+        M = np.eye(modes.n)
+        for m, k in e.runs:
+            M = np.linalg.matrix_power(mats[m], k) @ M
+        out.append((e.source, M, e.target))
+    return out
+
+
+def _eig_margin(Ps, conditions):
+    """Smallest eigenvalue over mean eigenvalue, by ``eigvalsh`` (as ``certificate.recheck``, written out)."""
+    scale = np.mean([np.trace(P) / P.shape[0] for P in Ps])
+    worst = min(np.linalg.eigvalsh(P)[0] for P in Ps)
+    for i, M, j in conditions:
+        F = Ps[i] - M.T @ Ps[j] @ M
+        worst = min(worst, np.linalg.eigvalsh(0.5 * (F + F.T))[0])
+    return worst / scale
+
+
+@pytest.fixture(scope="session")
+def rebuilt_conditions():
+    """``rebuilt_conditions(graph, modes, delta)``: the conditions of ``graph`` rebuilt with ``matrix_power``."""
+    return _rebuilt_conditions
+
+
+@pytest.fixture(scope="session")
+def eig_margin():
+    """``eig_margin(Ps, conditions)``: the normalised margin by ``eigvalsh``, written out."""
+    return _eig_margin
