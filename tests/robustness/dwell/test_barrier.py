@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from repswitch.robustness.certificate import recheck
-from repswitch.robustness.dwell.barrier import NEAR, solve_graph
+from repswitch.robustness.dwell.barrier import Barrier, NEAR, solve_graph
 from repswitch.robustness.dwell.graphs import gc_graph
 from repswitch.robustness.dwell.lyapunov import FrozenDwellTest
 from repswitch.robustness.quadratic.kyp import MultiplierTest
@@ -61,11 +61,10 @@ def test_block_jacobi_preconditioner_inverts_a_majorant_of_the_node_blocks():
     # without self-loops the Hessian's node block is X -> mu sum_a W_a X W_a (W_a: the source cone's
     # inverse, M F^-1 M' of the entering condition, the node cone's inverse); the preconditioner is
     # the inverse of X -> mu S X S, S = sum_a W_a, and sum_a W_a (x) W_a <= S (x) S <= m sum_a W_a (x) W_a
-    from repswitch.robustness.dwell.barrier import _Barrier
     rng = np.random.default_rng(3)
     n, mu = 5, 0.7
     M0, M1 = 0.15 * rng.standard_normal((2, n, n))
-    bar = _Barrier([(0, M0, 1), (1, M1, 0)], 2, n)
+    bar = Barrier([(0, M0, 1), (1, M1, 0)], 2, n)
     invs = bar.inverses(np.array([np.eye(n) * 2.0, np.eye(n) * 1.5]), -0.5)
     W = [[invs[0], M1 @ invs[1] @ M1.T, invs[2]], [invs[1], M0 @ invs[0] @ M0.T, invs[3]]]
     S = [sum(Wk) for Wk in W]

@@ -12,7 +12,7 @@ import repswitch.robustness.dwell.lyapunov as dwell
 from repswitch.robustness import loop_polytope
 from repswitch.robustness.certificate import CERTIFIED, recheck
 from repswitch.robustness.dwell.graphs import Edge, gc_graph
-from repswitch.robustness.dwell.lyapunov import rounding_floor, _Powers
+from repswitch.robustness.dwell.lyapunov import rounding_floor, Powers
 from repswitch.robustness.dwell.extended import GAIN, extended_margin
 
 needs_long = pytest.mark.skipif(GAIN <= 1.0, reason="numpy.longdouble is double on this platform")
@@ -122,7 +122,7 @@ def test_extended_words_equal_the_double_words():
     mats = [0.3 * rng.standard_normal((6, 6)) for _ in range(2)]
     Ps = [np.eye(6), 2.0 * np.eye(6)]
     edges = list(gc_graph(4).edges)
-    pw = _Powers(mats)
+    pw = Powers(mats)
     conds = [(e.source, pw.word(e.runs), e.target) for e in edges]
     margin, floor = extended_margin(Ps, mats, edges)
     assert abs(margin - recheck(Ps, conds)) <= rounding_floor(Ps, conds) + floor

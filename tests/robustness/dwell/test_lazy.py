@@ -9,7 +9,7 @@ import pytest
 from repswitch.robustness.certificate import recheck
 from repswitch.robustness.dwell.graphs import cycles_graph
 from repswitch.robustness.dwell.lazy import edge_margins
-from repswitch.robustness.dwell.lyapunov import _Powers, rounding_floor
+from repswitch.robustness.dwell.lyapunov import Powers, rounding_floor
 
 
 def test_edge_margins_are_recheck_on_rebuilt_conditions(input15, rebuilt_conditions):
@@ -20,7 +20,7 @@ def test_edge_margins_are_recheck_on_rebuilt_conditions(input15, rebuilt_conditi
         X = rng.standard_normal((input15.n, input15.n))
         Ps.append(X @ X.T + input15.n * np.eye(input15.n))
     conds = rebuilt_conditions(g, input15, -0.3)
-    margins, nodes, floor = edge_margins(Ps, _Powers(input15.at(-0.3)).word, list(g.edges))
+    margins, nodes, floor = edge_margins(Ps, Powers(input15.at(-0.3)).word, list(g.edges))
     scale = np.mean([np.trace(P) / P.shape[0] for P in Ps])
     per_edge = [np.linalg.eigvalsh(Ps[i] - M.T @ Ps[j] @ M)[0] / scale for i, M, j in conds]
     np.testing.assert_allclose(margins, per_edge, rtol=1e-9, atol=1e-9 * np.max(np.abs(per_edge)))

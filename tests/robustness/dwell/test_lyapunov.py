@@ -16,7 +16,7 @@ from repswitch.robustness.dwell.barrier import GraphSolution
 from repswitch.robustness.dwell.continuation import piece_margin
 from repswitch.robustness.dwell.graphs import cycles_graph, gc_graph, runs_graph
 from repswitch.robustness.dwell.lazy import solve_lazy
-from repswitch.robustness.dwell.lyapunov import _Powers, FrozenDwellTest, TimeVaryingDwellTest
+from repswitch.robustness.dwell.lyapunov import Powers, FrozenDwellTest, TimeVaryingDwellTest
 from repswitch.robustness.quadratic.kyp import MultiplierTest
 
 
@@ -44,7 +44,7 @@ def test_the_pair_is_certified_with_dwell_two_and_refuted_by_a_checked_dual_with
     assert ok.verdict == CERTIFIED
     assert eig_margin(ok.P, rebuilt_conditions(ok.graph, PAIR, 0.0)) >= ok.margin
     g = cycles_graph(1, am=4, bm=4, co=3, cc=3, f=2)   # the cycle (1, 1) grows like rho(A2 A1) = 4
-    sol = solve_lazy(g.edges, _Powers(PAIR.at(0.0)).word, g.K, 2, 1e-9)
+    sol = solve_lazy(g.edges, Powers(PAIR.at(0.0)).word, g.K, 2, 1e-9)
     assert sol.status == "infeasible" and sol.dual_bound < 1e-9
     assert FrozenDwellTest(PAIR, 1, graphs=(g,), scale=False)(0.0).verdict == NOT_CERTIFIED
 
@@ -161,7 +161,7 @@ def test_cycle_boundary_certificate_beyond_the_gc_and_runs_graphs(input15, eig_m
     assert not FrozenDwellTest(input15, 15, form="gc")(delta).certified
     test = FrozenDwellTest(input15, 15, graphs=(cycles_graph(15, am=30, bm=30, co=10, cc=10, f=5),))
     g = test.graphs[0]
-    early = solve_lazy(g.edges, _Powers(test.modes.at(delta)).word, g.K, test.modes.n, 1e-9,
+    early = solve_lazy(g.edges, Powers(test.modes.at(delta)).word, g.K, test.modes.n, 1e-9,
                        deadline=time.perf_counter())   # a deadline already passed: one round, undecided
     assert early.status == "time_limit" and early.rounds == 1 and early.margin < 1e-9
     r = test(delta)

@@ -15,7 +15,7 @@ from hypothesis import given, settings, strategies as st
 from repswitch.robustness.dwell.continuation import piece_margin
 from repswitch.robustness.dwell.graphs import Edge, gc_graph
 from repswitch.robustness.dwell.lyapunov import FrozenDwellTest
-from repswitch.robustness.dwell.path import _Derivatives, _Tables, cover_segment, segment_margins
+from repswitch.robustness.dwell.path import Derivatives, NormTables, cover_segment, segment_margins
 from repswitch.robustness.linalg import low_rank
 from repswitch.robustness.polytope import AffineModes
 
@@ -108,8 +108,8 @@ def brute_force_coefficients(modes, runs, center, V, W, kmax):
 def test_chain_tail_bound_dominates_the_brute_force_expansion(runs):
     modes, Pa, _ = small_system(11)
     V, W = np.real(scipy.linalg.sqrtm(Pa[1])), np.linalg.inv(np.real(scipy.linalg.sqrtm(Pa[0])))
-    der = _Derivatives(modes.at(0.03), modes.Ad, 7)
-    tables = _Tables(der, [low_rank(D) for D in modes.Ad], [V, V], [W, W], 7, 7)
+    der = Derivatives(modes.at(0.03), modes.Ad, 7)
+    tables = NormTables(der, [low_rank(D) for D in modes.Ad], [V, V], [W, W], 7, 7)
     L = sum(k for _, k in runs)
     norms = brute_force_coefficients(modes, runs, 0.03, V, W, L)
     a = sum(k for m, k in runs if m == 0)

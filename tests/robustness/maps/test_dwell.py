@@ -86,7 +86,16 @@ def test_lmi_map_dwell_json(tmp_path):
     assert {"delta_min", "delta_max", "unstable_min", "unstable_max"} <= set(g)
     assert g["unstable_min"] < g["delta_min"] < 0 < g["delta_max"] < g["unstable_max"]
     assert g["spectral_min"] <= g["unstable_min"] + 0.01 and g["unstable_max"] <= g["spectral_max"] + 0.01
-    assert g["unstable_max_signal"]["closed"] >= 8
+    for side in ("min", "max"):   # each destabilising signal is one the law produces, and it grows (matrix_power)
+        w = g[f"unstable_{side}_signal"]
+        A1, A2 = loop_polytope(8, 4.0).at(w["delta"])
+        if w["kind"] == "cycle":
+            assert w["closed"] >= 8 and w["open"] >= 1
+            M = np.linalg.matrix_power(A2, w["closed"]) @ np.linalg.matrix_power(A1, w["open"])
+            growth = np.max(np.abs(np.linalg.eigvals(M))) ** (1.0 / (w["open"] + w["closed"]))
+        else:  # a run that never ends
+            growth = max(np.max(np.abs(np.linalg.eigvals(A))) for A in (A1, A2))
+        assert growth > 1.0 and growth == pytest.approx(w["growth"], rel=1e-9)
 
 
 @pytest.mark.parametrize("interior", [[], pytest.param(["--dwell-interior"], marks=pytest.mark.slow)])

@@ -15,7 +15,7 @@ Interior point through cvxpy forms a dense KKT system (``O((K n^2)^3)``,
 system is solved by conjugate gradients on Hessian-vector products, each of which costs six
 stacked ``n x n`` products per condition (``G_c = mu F_c^-1 dF_c F_c^-1``, then ``G_c -> P_i``,
 ``-M G_c M' -> P_j``): the cost of a step grows like (number of conditions) x ``n^3``.  The gradients are preconditioned by the node blocks of the Hessian (one Kronecker
-product ``S_k (x) S_k`` per node, inverted by two products: :meth:`_Barrier.preconditioner`);
+product ``S_k (x) S_k`` per node, inverted by two products: :meth:`Barrier.preconditioner`);
 near the boundary of the feasible set the cones' inverses are large and badly conditioned, and
 plain conjugate gradients then stall.  The start is strictly
 feasible by construction (``t`` below every eigenvalue), the
@@ -43,7 +43,7 @@ import scipy.optimize
 from ..certificate import recheck
 from ..linalg import sym
 
-__all__ = ["GraphSolution", "solve_graph", "scalar_weights", "NEAR"]
+__all__ = ["GraphSolution", "Barrier", "solve_graph", "scalar_weights", "NEAR"]
 
 #: A ``warm`` start violating its conditions by less than this normalised margin starts the
 #: barrier just below that margin instead of one unit below (a continuation's last certificate).
@@ -86,7 +86,7 @@ class GraphSolution:
     node_weights: list = field(default_factory=list, repr=False)
 
 
-class _Barrier:
+class Barrier:
     """The barrier of the module docstring on ``(P_1 .. P_K, t)``: conditions (with ``t``), then nodes.
 
     The conditions are stacked (``M`` as one ``(C, n, n)`` array) so that every product is one
@@ -207,7 +207,7 @@ def _dot(A, B, a, b):
 
 def _cg(barrier, invs, mu, g, gt, iters, tol=1e-6, block_jacobi: bool = True):
     """Approximate Newton direction ``H d = -g`` (projected) by conjugate gradients, preconditioned
-    by :meth:`_Barrier.preconditioner` (``block_jacobi``)."""
+    by :meth:`Barrier.preconditioner` (``block_jacobi``)."""
     prec = barrier.preconditioner(invs, mu) if block_jacobi else (lambda R, rt: (R, rt))
     r = barrier.project(-np.asarray(g))
     rt = -gt
@@ -317,7 +317,7 @@ def solve_graph(conditions, K: int, n: int, starts=None, target: float = 1e-6, m
         (a continuation then needs a few Newton steps per ``delta``).
     block_jacobi : bool
         Precondition the conjugate gradients by the node blocks of the Hessian
-        (:meth:`_Barrier.preconditioner`): near the boundary of the certified set it reaches
+        (:meth:`Barrier.preconditioner`): near the boundary of the certified set it reaches
         margins that unpreconditioned conjugate gradients do not within the Newton budget.
     verbose : bool
         Print one line per Newton step.
@@ -356,7 +356,7 @@ def solve_graph(conditions, K: int, n: int, starts=None, target: float = 1e-6, m
         conds = [(i, np.asarray(M, dtype=float), j) for i, M, j in conditions]
         P_init = np.array(starts)
     # P_k >= t I as conditions with M = 0 (so that the margin is recheck's), P_k > 0 as node cones
-    bar = _Barrier(conds + [(k, np.zeros((n, n)), k) for k in range(K)], K, n)
+    bar = Barrier(conds + [(k, np.zeros((n, n)), k) for k in range(K)], K, n)
     Ps = P_init
     t0 = float(np.linalg.eigvalsh(bar.cones(Ps, 0.0)[:len(conds)])[:, 0].min())
     n_cones = len(conds) + 2 * K

@@ -6,23 +6,20 @@ extend ``[0, certified]`` on one side (``side = -1`` or ``+1``) towards a ``limi
 spectral or destabilising bound), each by intervals that it proves in its own way, and return a
 :class:`ConstantInterval` (``bound``: every constant ``delta`` between 0 and it is certified):
 
-==========================  ==================================================  ==========================================
-walker                      each interval is certified by                       what it covers
-==========================  ==================================================  ==========================================
-:func:`constant_interval`   one frozen certificate and its chain of             every ``delta`` sequence inside each piece
-                            single steps (:func:`piece_margin`)
-:func:`quadratic_pieces`    (16) on the piece, in either realisation            every ``delta`` sequence inside each piece,
-                                                                                arbitrary switching
-:func:`path_interval`       two frozen certificates with interpolated           every constant ``delta``, each with its own
-                            matrices (:mod:`repswitch.robustness.dwell.path`)    matrices
-==========================  ==================================================  ==========================================
+* :func:`constant_interval` — each piece ``[c - h, c + h]`` by one frozen certificate and its
+  chain of single steps (:func:`piece_margin`): every ``delta`` sequence inside the piece;
+* :func:`quadratic_pieces` — each piece by (16) on it, in either realisation of the gain error:
+  every ``delta`` sequence inside the piece, for arbitrary switching;
+* :func:`path_interval` — each interval between two frozen certificates with interpolated
+  matrices (:mod:`repswitch.robustness.dwell.path`): every constant ``delta``, each with its own
+  matrices.
 
 None of them covers a ``delta`` jumping between pieces; the union of the pieces is certified for
 every *constant* ``delta`` (for a constant ``delta`` the realisations of the gain error are
 similar, :mod:`repswitch.robustness.dwell.lyapunov`).  Each walker grows the certified set by a
 piece that starts inside it, doubles its step after a success (up to the largest) and halves it
 after a failure, and stops at the limit, when the step falls below the smallest, or when its
-``budget`` of seconds is spent (:func:`_walk_args`, :func:`_spent`).
+``budget`` of seconds is spent.
 
 Pieces of a frozen certificate (derivation)
 -------------------------------------------

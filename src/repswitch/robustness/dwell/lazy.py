@@ -45,7 +45,7 @@ def edge_margins(Ps, words, edges) -> tuple[np.ndarray, float, float]:
     Ps : sequence of (n, n) arrays
         Node matrices.
     words : callable
-        ``runs -> M_w`` (e.g. :meth:`~repswitch.robustness.dwell.lyapunov._Powers.word` at the frozen ``delta``).
+        ``runs -> M_w`` (e.g. :meth:`~repswitch.robustness.dwell.lyapunov.Powers.word` at the frozen ``delta``).
     edges : sequence of Edge
 
     Returns

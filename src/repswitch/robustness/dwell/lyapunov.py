@@ -52,7 +52,7 @@ from .graphs import DwellGraph, clock_graph, default_graphs, gc_graph, gc_nodes
 from .interior import interior_fits, solve_graph_interior
 from .lazy import solve_lazy
 
-__all__ = ["DWELL_MARGIN", "INTERIOR_FAILURES", "DwellResult", "rounding_floor", "FrozenDwellTest",
+__all__ = ["DWELL_MARGIN", "INTERIOR_FAILURES", "DwellResult", "Powers", "rounding_floor", "FrozenDwellTest",
            "TimeVaryingDwellTest"]
 
 #: Normalised margin of a dwell certificate (smaller than the quadratic tests' 1e-6: the words
@@ -70,8 +70,16 @@ class DwellResult(LyapunovResult):
     graph: DwellGraph | None = None
 
 
-class _Powers:
-    """Cached powers ``A_m^k`` of the two modes at one ``delta``."""
+class Powers:
+    """Cached powers ``A_m^k`` of the modes at one ``delta``, and the products ``M_w`` of words.
+
+    Parameters
+    ----------
+    mats : sequence of (n, n) arrays
+        The mode matrices ``A_m`` (e.g. ``modes.at(delta)``).
+
+    ``powers(m, k)`` is ``A_m^k`` (computed once, by repeated products); :meth:`word` is ``M_w``.
+    """
 
     def __init__(self, mats):
         self.mats = mats
@@ -87,6 +95,7 @@ class _Powers:
         return self.cache[m, k]
 
     def word(self, runs):
+        """``M_w`` of the word ``runs`` (``(mode, length)`` applied in order, the first rightmost)."""
         M = np.eye(self.mats[0].shape[0])
         for m, k in runs:
             M = self(m, k) @ M
@@ -178,7 +187,7 @@ class FrozenDwellTest:
     def conditions(self, delta: float, graph: DwellGraph | None = None):
         """The ``(i, M_w(delta), j)`` triples of ``graph`` (default: the last one), in the test's coordinates."""
         graph = self.graphs[-1] if graph is None else graph
-        pw = _Powers(self.modes.at(delta))
+        pw = Powers(self.modes.at(delta))
         return [(e.source, pw.word(e.runs), e.target) for e in graph.edges]
 
     def _starts(self, graph, mats, previous):
@@ -189,7 +198,7 @@ class FrozenDwellTest:
         if previous is not None and previous.graph is not None and previous.graph.form == "gc" and previous.P:
             Po, Pc = previous.P          # a gc certificate is a runs or cycles certificate (module docstring)
         else:
-            pw = _Powers(mats)
+            pw = Powers(mats)
             sol = solve_graph([(e.source, pw.word(e.runs), e.target) for e in gc_graph(self.dwell).edges], 2,
                               self.modes.n, target=self.margin, max_newton=self.max_newton)
             Po, Pc = sol.P
@@ -219,7 +228,7 @@ class FrozenDwellTest:
                                signed_margin=-1.0)
         result = None
         for k, graph in enumerate(self.graphs):
-            pw = _Powers(mats)
+            pw = Powers(mats)
             first = starts if k == 0 and starts is not None else self._starts(graph, mats, result)
             if graph.params.get("lazy"):  # checked on every edge by the solver (lazygraph)
                 sol = solve_lazy(graph.edges, pw.word, graph.K, self.modes.n, max(self.margin, MIN_MARGIN),

@@ -33,7 +33,7 @@ and prove ``F_e(delta) = P_i(delta) - M_w(delta)' P_j(delta) M_w(delta) > 0`` fo
   ``||V T_k W|| <= lam' H^(k-1) rho`` with the norms ``lam_t = ||V (factors after t) B||``,
   ``rho_t = ||C' (factors before t) W||``, ``H_uv = ||C' (factors between v and u) B||``
   (strictly lower triangular, non-negative); the series in ``s`` are summed in closed form
-  with ``(I - s H)^-1`` (:meth:`_Tables.tails`).  Hence
+  with ``(I - s H)^-1`` (:meth:`NormTables.tails`).  Hence
   ``zeta_r <= sum_{k <= 2} k! / (k - r)! s^(k - r) ||V T_k W|| + (the tail, k >= 3)``.
 * Nodes: ``P_k(delta)`` is affine, ``lambda_min`` concave: positive on the interval iff at its
   ends (both frozen certificates).
@@ -52,7 +52,7 @@ import scipy.linalg
 from ..certificate import MIN_MARGIN, mean_eigenvalue
 from ..linalg import low_rank, sym
 
-__all__ = ["NORM_SLACK", "segment_margins", "cover_segment"]
+__all__ = ["NORM_SLACK", "Derivatives", "NormTables", "segment_margins", "cover_segment"]
 
 #: Relative inflation of computed spectral norms (an SVD's rounding) so that the bounds stay upper bounds.
 NORM_SLACK = 1e-10
@@ -63,7 +63,7 @@ def _norms(X):
     return np.linalg.norm(X, 2, axis=(-2, -1)) * (1.0 + NORM_SLACK)
 
 
-class _Derivatives:
+class Derivatives:
     """``A^k``, ``d/dt (A + tD)^k`` and ``d^2/dt^2 (A + tD)^k`` at ``t = 0``, ``k = 0..kmax``, per mode."""
 
     def __init__(self, mats, Ds, kmax: int):
@@ -112,7 +112,7 @@ def _root(P, power):
     return (U * w ** power) @ U.T
 
 
-class _Tables:
+class NormTables:
     """Norms of the products between two ``delta``-derivatives of a word (``D_m = B_m C_m'``), at one centre.
 
     ``g11[q] = ||C_1' A_1^q B_1||``, ``g22[p] = ||C_2' A_2^p B_2||``, ``g21[p, q] =
@@ -223,10 +223,10 @@ def segment_margins(modes, edges, Pa, Pb, delta_a: float, delta_b: float, center
     # P_j(center + t) = V (I + t Pi + E) V with ||E|| <= ||V V - P_j|| / lambda_min(P_j)
     err = _norms(np.array([v @ v - P for v, P in zip(V, Pg)])) / np.array(low)
     qmax, pmax = _run_limits(edges)
-    der = _Derivatives(modes.at(center), modes.Ad, max(qmax, pmax))
+    der = Derivatives(modes.at(center), modes.Ad, max(qmax, pmax))
     factors = [low_rank(D) for D in modes.Ad]  # D_m = B_m C_m' (a zero D_m: one zero column)
     factors = [(B, C) if B.shape[1] else (np.zeros((n, 1)), np.zeros((n, 1))) for B, C in factors]
-    tables = _Tables(der, factors, V, W, qmax, pmax)
+    tables = NormTables(der, factors, V, W, qmax, pmax)
     eps = np.finfo(float).eps
     for idx, e in enumerate(edges):
         M, M1, M2 = der.word(e.runs)
