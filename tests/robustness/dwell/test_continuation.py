@@ -92,8 +92,8 @@ def vertex_margin(P, modes, lo, hi):
 
 
 def test_pieces_extend_the_quadratic_interval_and_tile_it(lower15):
-    """At N = 15 the pieces carry the lower side from -0.6325 (one P) beyond -0.9 (measured -0.9200
-    at h_min 1e-3), contiguously, inside the destabilising cycle of the law at -0.967."""
+    """At N = 15 the pieces carry the lower side from -0.6325 (one P) beyond -0.9 at h_min 1e-3,
+    contiguously, inside the destabilising cycle of the law at -0.967."""
     _, start, r = lower15
     assert start == pytest.approx(0.6325, abs=1e-3)
     assert r.bound < -0.9 and r.frozen_bound == r.bound

@@ -1,4 +1,4 @@
-"""The extended-precision re-check of dwell certificates (issue 12, N = 125).
+"""The extended-precision re-check of dwell certificates (repswitch.robustness.dwell.extended).
 
 References are exact: the conditions ``P_i - M' P_j M`` are formed in rational arithmetic
 (:class:`fractions.Fraction`) from the very double matrices given, then rounded once to double.

@@ -153,10 +153,9 @@ def test_interior_point_is_given_up_after_consecutive_failures(input15, monkeypa
 
 @pytest.mark.slow
 def test_cycle_boundary_certificate_beyond_the_gc_and_runs_graphs(input15, eig_margin, rebuilt_conditions):
-    """At delta = -0.94 (N = 15, C = 4, input) the gc graph certifies nothing (nor does the runs
-    graph: margin -0.107, measured, two minutes; the pieces of both stop at -0.9356 in
-    data/dwell_c4.json); one matrix that decreases over each whole cycle does (a graph smaller
-    than the default, for speed: 1 253 edges, about a minute)."""
+    """At delta = -0.94 (N = 15, C = 4, input) the gc graph certifies nothing (the pieces of the gc
+    and runs graphs stop at -0.9356 in data/dwell_c4.json); one matrix that decreases over each
+    whole cycle does (a cycles graph smaller than the default: 1 253 edges)."""
     delta = -0.94
     assert not FrozenDwellTest(input15, 15, form="gc")(delta).certified
     test = FrozenDwellTest(input15, 15, graphs=(cycles_graph(15, am=30, bm=30, co=10, cc=10, f=5),))
