@@ -40,7 +40,7 @@ import numpy as np
 import scipy.linalg
 import scipy.optimize
 
-from ..certificate import recheck
+from ..certificate import mean_eigenvalue, recheck
 from ..linalg import sym
 
 __all__ = ["GraphSolution", "Barrier", "solve_graph", "scalar_weights", "NEAR"]
@@ -338,7 +338,7 @@ def solve_graph(conditions, K: int, n: int, starts=None, target: float = 1e-6, m
     if K > 1:  # relative scales of the starting matrices: the best scalar multiples (an LP)
         a, _ = scalar_weights(conditions, starts)
         starts = [w * P0 for w, P0 in zip(a, starts)]
-    total = sum(np.trace(P0) for P0 in starts) / (K * n)
+    total = mean_eigenvalue(starts)
     starts = [P0 / total for P0 in starts]
     if precondition:  # solve in the coordinates in which the starts are I (per node)
         scal = []
