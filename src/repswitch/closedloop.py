@@ -21,22 +21,36 @@ enters ``C`` directly (no feedforward model): ``R`` plays the role of ``Yth``.
 """
 from __future__ import annotations
 
-from collections import OrderedDict
+import numbers
 
 import numpy as np
 
 from ._validate import check_finite
-from .design import ControllerDesign, as_design, check_controller
-from .filters import ZeroPhaseFIR
-from .plants import GAIN_AT, DiscretePlant
+from .plants import DiscretePlant
 from .prc import RepetitiveController
 
-__all__ = ["controller_ss", "switched_loop", "prc_loop", "mode_matrices", "spectral_radius"]
+__all__ = ["check_controller", "controller_ss", "switched_loop", "prc_loop", "mode_matrices", "spectral_radius"]
+
+
+def check_controller(C, Ts: float, name: str):
+    """Return the controller ``C`` (a gain as a float); raise unless it is a finite real gain or a
+    discrete SISO python-control system with ``dt = Ts``."""
+    if isinstance(C, numbers.Real) and not isinstance(C, bool):
+        return check_finite(C, name)
+    import control
+
+    if not isinstance(C, (control.TransferFunction, control.StateSpace)):
+        raise ValueError(f"{name} must be a real gain or a python-control LTI system, got {type(C).__name__}")
+    if C.ninputs != 1 or C.noutputs != 1:
+        raise ValueError(f"{name} must be SISO, got {C.ninputs} inputs and {C.noutputs} outputs")
+    if not C.isdtime() or not np.isclose(C.dt, Ts):
+        raise ValueError(f"{name} must be discrete with dt = Ts = {Ts}, got dt = {C.dt}")
+    return C
 
 
 def controller_ss(C, Ts: float, inputs: str, outputs: str, name: str):
     """A python-control ``StateSpace`` for a gain or a discrete LTI controller with ``dt = Ts``
-    (checked by :func:`~repswitch.design.check_controller`)."""
+    (checked by :func:`check_controller`)."""
     import control
 
     C = check_controller(C, Ts, name)
@@ -108,65 +122,23 @@ def prc_loop(prc: RepetitiveController, delta: float, gain_at: str = "input"):
                                 check_unused=False)
 
 
-def mode_matrices(N, C=None, delta=None, q: ZeroPhaseFIR | None = None, model: DiscretePlant | None = None,
-                  gain_at: str = "input"):
-    """The two closed-loop state matrices ``(A1, A2)`` (Figs. 9, 10) as numpy arrays.
+def mode_matrices(design, delta: float, gain_at: str = "input") -> tuple[np.ndarray, np.ndarray]:
+    """The two closed-loop state matrices ``(A1, A2)`` (Figs. 9, 10) of a design, built anew.
 
-    Entry point for the robustness analysis: ``A_i(delta)`` is affine in ``delta``.
+    ``A_i(delta)`` is affine in ``delta``.  The analyses call
+    :meth:`repswitch.design.ControllerDesign.mode_matrices`, which keeps the loops it built.
 
     Parameters
     ----------
-    N : ControllerDesign or int
-        The design (:class:`~repswitch.design.ControllerDesign`; ``C``, ``q`` and ``model`` are then
-        its own and must not be given: ``mode_matrices(design, delta=...)``), or the samples per
-        period of the PRC.
-    C : float or LTI, default 4
-        Standard feedback controller.
+    design : ControllerDesign
+        The design (:class:`~repswitch.design.ControllerDesign`): its PRC ``design.prc`` and feedback
+        controller ``design.C``.
     delta : float
         Gain error, eq. (21).
-    q : ZeroPhaseFIR, default paper's ``Q``
-    model : DiscretePlant, default :func:`~repswitch.plants.endoscope_axis`
     gain_at : {"input", "output"}
-
-    Notes
-    -----
-    ``control.interconnect`` linearises the interconnection numerically, which dominates the cost
-    (0.1 s at ``N = 15``, 0.5 s at ``N = 125``), and the analyses ask for the same loop many times
-    (each gain of a map at ``delta = 0, 1, -0.5`` in both realisations, again for each search
-    method).  With a real gain ``C`` the matrices are kept for the process (at most
-    :data:`CACHE_SIZE` loops, least recently used first out), keyed by everything they are built
-    from: ``N``, ``C``, ``Q``'s taps and the realisation of the plant with its gain error (so both
-    realisations share the loop at ``delta = 0``).  The build is deterministic: a kept loop is the
-    same arrays a new build returns; copies are returned.
+        Where ``1 + delta`` enters the plant realisation (same transfer function).
     """
-    design = as_design(N, C=C, q=q, model=model)
-    key = _loop_key(design, delta, gain_at)
-    if key is not None and key in _CACHE:
-        _CACHE.move_to_end(key)
-        return tuple(a.copy() for a in _CACHE[key])
-    mats = tuple(np.asarray(switched_loop(design.prc, design.C, delta, m, gain_at).A) for m in (1, 2))
-    if key is not None:
-        _CACHE[key] = tuple(a.copy() for a in mats)
-        while len(_CACHE) > CACHE_SIZE:
-            _CACHE.popitem(last=False)
-    return mats
-
-
-#: Loops kept by :func:`mode_matrices` (a loop at ``N = 125`` is 2 x 0.5 MB).
-CACHE_SIZE = 64
-_CACHE: "OrderedDict[tuple, tuple]" = OrderedDict()
-
-
-def _loop_key(design: ControllerDesign, delta, gain_at):
-    """What the loop of :func:`switched_loop` is built from, as a hashable key (``None``: not kept)."""
-    if not isinstance(design.C, float) or gain_at not in GAIN_AT:
-        return None
-    delta = check_finite(delta, "delta")
-    prc = design.prc
-    plant = prc.model.with_gain_error(delta).state_space(gain_at)
-    model = prc.model.state_space("input")
-    return (prc.N, design.C, prc.q.taps.tobytes(), prc.model.d, prc.model.Ts, prc.model.gain,
-            tuple((m.shape, m.tobytes()) for m in plant + model))
+    return tuple(np.asarray(switched_loop(design.prc, design.C, delta, m, gain_at).A) for m in (1, 2))
 
 
 def spectral_radius(A) -> float:

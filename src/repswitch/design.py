@@ -13,46 +13,54 @@ A :class:`ControllerDesign` holds everything the control law is made of:
 The simulator (:func:`repswitch.schemes.simulate`), the closed-loop builder
 (:func:`repswitch.closedloop.mode_matrices`, Figs. 9-10, eqs. (14)-(20)), the polytope of the LMI
 tests (:func:`repswitch.robustness.polytope.loop_polytope`, eq. (16)), the Fig. 8 map
-(:func:`repswitch.robustness.maps.region.gain_map`), :func:`repswitch.replay.replay`, the test bed and the
-command line all take it.  Their former loose arguments (``N``, ``C``, ``q``, ``model``, ...) build
-one with :func:`as_design`, so both forms run the same code.  The analysis asks a design for its
-mode matrices only (:meth:`ControllerDesign.mode_matrices`): another controller that provides them
-is analysed by the same code.
+(:func:`repswitch.robustness.maps.region.gain_map`), the dwell-time maps
+(:mod:`repswitch.robustness.maps.dwell`, :mod:`repswitch.robustness.maps.distributed`),
+:func:`repswitch.replay.replay`, the test bed and the command line all take it; a map over gains
+analyses the designs ``dataclasses.replace(design, C=gain)``.  The analysis asks a design for its
+mode matrices only (:meth:`AnalysedDesign.mode_matrices`): another controller that provides them
+(:class:`repswitch.predictive.design.PredictiveDesign`) is analysed by the same code.
 """
 from __future__ import annotations
 
-import numbers
+from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ._validate import check_finite, check_positive
+from .closedloop import check_controller, mode_matrices
 from .filters import ZeroPhaseFIR
-from .plants import DiscretePlant, endoscope_axis
+from .plants import DiscretePlant, check_gain_at, endoscope_axis
 from .prc import RepetitiveController
+from .robustness.polytope import AffineModes, loop_polytope
 from .switching import DEFAULT_KAPPA, DEFAULT_NOISE_STD, FixedMode, SwitchingLaw, check_hold, default_sigma
 
-__all__ = ["ControllerDesign", "as_design", "check_controller"]
+__all__ = ["AnalysedDesign", "ControllerDesign", "MEMO_SIZE"]
+
+#: Loops a :class:`ControllerDesign` keeps (:meth:`ControllerDesign.mode_matrices`); a loop at
+#: ``N = 125`` is 2 x 0.5 MB.
+MEMO_SIZE = 16
 
 
-def check_controller(C, Ts: float, name: str):
-    """Return the controller ``C`` (a gain as a float); raise unless it is a finite real gain or a
-    discrete SISO python-control system with ``dt = Ts``."""
-    if isinstance(C, numbers.Real) and not isinstance(C, bool):
-        return check_finite(C, name)
-    import control
+class AnalysedDesign:
+    """A design the robustness analysis takes: it gives the two mode matrices of its loop.
 
-    if not isinstance(C, (control.TransferFunction, control.StateSpace)):
-        raise ValueError(f"{name} must be a real gain or a python-control LTI system, got {type(C).__name__}")
-    if C.ninputs != 1 or C.noutputs != 1:
-        raise ValueError(f"{name} must be SISO, got {C.ninputs} inputs and {C.noutputs} outputs")
-    if not C.isdtime() or not np.isclose(C.dt, Ts):
-        raise ValueError(f"{name} must be discrete with dt = Ts = {Ts}, got dt = {C.dt}")
-    return C
+    Subclasses define ``mode_matrices(delta, gain_at)``, the closed loops of Figs. 9 (switch open)
+    and 10 (closed) for the gain error ``P = (1 + delta) P̂`` of eq. (21), affine in ``delta``.
+    """
+
+    def mode_matrices(self, delta: float, gain_at: str = "input") -> tuple[np.ndarray, np.ndarray]:
+        """``(A_1(delta), A_2(delta))`` of eqs. (14)-(20)."""
+        raise NotImplementedError(f"{type(self).__name__} must define mode_matrices(delta, gain_at)")
+
+    def polytope(self, gain_at: str = "input") -> AffineModes:
+        """Both modes as the :class:`~repswitch.robustness.polytope.AffineModes` ``A_i0 + delta A_id``
+        whose vertices enter the LMIs (16) (:func:`repswitch.robustness.polytope.loop_polytope`)."""
+        return loop_polytope(self, gain_at)
 
 
 @dataclass(frozen=True)
-class ControllerDesign:
+class ControllerDesign(AnalysedDesign):
     """The switched repetitive controller of the paper: model, PRC, ``C``, ``Cref`` and switch rule.
 
     Parameters
@@ -82,6 +90,13 @@ class ControllerDesign:
     prc : RepetitiveController
         The PRC ``Cr`` of eq. (2) on ``model``, ``N`` and ``q``; building it checks them.
 
+    Notes
+    -----
+    The design keeps the last :data:`MEMO_SIZE` loops it built (:meth:`mode_matrices`, keyed by
+    ``(delta, gain_at)``): the analyses ask for the same loop many times (the polytope of each
+    realisation, the tests of one gain of a map).  The memo belongs to the instance; a design made
+    by ``dataclasses.replace`` starts with an empty one.
+
     Raises
     ------
     ValueError
@@ -98,6 +113,7 @@ class ControllerDesign:
     noise_std: float = DEFAULT_NOISE_STD
     kappa: float = DEFAULT_KAPPA
     prc: RepetitiveController = field(init=False, repr=False, compare=False)
+    _memo: OrderedDict = field(init=False, repr=False, compare=False, default_factory=OrderedDict)
 
     def __post_init__(self):
         prc = RepetitiveController(self.model, self.N, self.q)
@@ -151,41 +167,18 @@ class ControllerDesign:
     def mode_matrices(self, delta: float, gain_at: str = "input") -> tuple[np.ndarray, np.ndarray]:
         """``(A_1(delta), A_2(delta))``: the closed loops of Figs. 9 (switch open) and 10 (closed), eqs.
         (14)-(20), for the gain error ``P = (1 + delta) P̂`` of eq. (21)
-        (:func:`repswitch.closedloop.mode_matrices`)."""
-        from .closedloop import mode_matrices
+        (:func:`repswitch.closedloop.mode_matrices`).
 
-        return mode_matrices(self, delta=delta, gain_at=gain_at)
-
-    def polytope(self, gain_at: str = "input"):
-        """Both modes as the :class:`~repswitch.robustness.polytope.AffineModes` ``A_i0 + delta A_id``
-        whose vertices enter the LMIs (16) (:func:`repswitch.robustness.polytope.loop_polytope`)."""
-        from .robustness.polytope import loop_polytope
-
-        return loop_polytope(self, gain_at=gain_at)
-
-
-def as_design(value, build=None, **loose) -> ControllerDesign:
-    """The design ``value``, or the design built from the loose arguments of the former signatures.
-
-    Parameters
-    ----------
-    value : ControllerDesign, RepetitiveController or int
-        A design (then none of ``loose`` may be given: the design holds them), a PRC (its model,
-        ``N`` and ``Q``) or ``N`` (the model is ``loose["model"]``, default the endoscope axis).
-    build : callable, optional
-        ``build(value, **loose)`` builds the design from another kind of ``value`` (e.g. a period).
-    **loose
-        Fields of :class:`ControllerDesign`; ``None`` stands for the field's default.
-    """
-    given = {name: v for name, v in loose.items() if v is not None}
-    if isinstance(value, ControllerDesign):
-        if given:
-            raise ValueError(f"{', '.join(given)} must not be given with a ControllerDesign, whose fields they "
-                             "are: change the design (dataclasses.replace) and give the other arguments by keyword")
-        return value
-    if build is not None:
-        return build(value, **given)
-    if isinstance(value, RepetitiveController):
-        return ControllerDesign(value.model, value.N, value.q, **given)
-    model = given.pop("model", None)
-    return ControllerDesign(endoscope_axis() if model is None else model, value, **given)
+        ``control.interconnect`` linearises the interconnection numerically (0.1 s at ``N = 15``, 0.5 s
+        at ``N = 125``); the design keeps the last :data:`MEMO_SIZE` loops, keyed by ``(delta,
+        gain_at)``, least recently used first out.  The build is deterministic: a kept loop is the
+        arrays a new build returns; copies are returned.
+        """
+        key = (check_finite(delta, "delta"), check_gain_at(gain_at))
+        if key in self._memo:
+            self._memo.move_to_end(key)
+        else:
+            self._memo[key] = mode_matrices(self, *key)
+            while len(self._memo) > MEMO_SIZE:
+                self._memo.popitem(last=False)
+        return tuple(a.copy() for a in self._memo[key])

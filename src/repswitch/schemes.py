@@ -34,7 +34,8 @@ from .blocksim import simulate_blocks
 from .difference import DifferenceEquation, sparse_terms
 from .metrics import window
 from .plants import DiscretePlant
-from .design import ControllerDesign, as_design, check_controller
+from .closedloop import check_controller
+from .design import ControllerDesign, as_design
 from .prc import RepetitiveController
 from .scenarios import Scenario
 from .switching import FixedMode, SwitchingLaw, detector_filter
@@ -116,7 +117,7 @@ class SimulationResult:
 
 def lti_zinv(C, Ts: float, name: str):
     """``(num, den)`` in ascending powers of ``z^-1`` (``den[0] = 1``) of a gain or discrete SISO system
-    (checked by :func:`~repswitch.design.check_controller`)."""
+    (checked by :func:`~repswitch.closedloop.check_controller`)."""
     C = check_controller(C, Ts, name)
     if isinstance(C, float):
         return np.array([C]), np.array([1.0])

@@ -207,6 +207,15 @@ def register(sub) -> None:
     c.set_defaults(func=run_certify)
 
 
+def _design(N: int, C: float = 4.0):
+    """The paper's design (:meth:`~repswitch.design.ControllerDesign.paper`) with period ``N``, gain ``C`` and
+    the paper's ``Q`` (:func:`~repswitch.filters.paper_q`)."""
+    from ..design import ControllerDesign
+    from ..filters import paper_q
+
+    return ControllerDesign.paper(N, C, q=paper_q())
+
+
 def _backend(args) -> str:
     """The backend named on the command line, else the default for the test."""
     from ..robustness.maps.region import default_backend
@@ -217,7 +226,7 @@ def _backend(args) -> str:
 def run_dwell_map(args, N: int) -> int:
     """``lmi-map --test dwell``: certified and destabilising bounds per gain (module docstring)."""
     from ..robustness.certificate import check_margin
-    from ..robustness.maps.dwell import dwell_map
+    from ..robustness.maps.dwell import DwellSettings, dwell_map
 
     if args.backend is not None:
         raise ValueError(f"--backend {args.backend} does not apply to --test dwell (it has its own barrier solver "
@@ -227,14 +236,15 @@ def run_dwell_map(args, N: int) -> int:
     budget = _check_budget(args.budget)
     margin = check_margin(_margin(args))
     start = time.perf_counter()
-    kwargs = dict(dwell=dwell, gain_at=args.gain_at, form=args.dwell_form, margin=margin, tol=args.tol, h_min=h_min,
-                  budget=budget, time_varying=args.time_varying, start=args.dwell_start,
-                  interior=args.dwell_interior, path=args.dwell_path)
+    settings = DwellSettings(dwell=dwell, gain_at=args.gain_at, form=args.dwell_form, margin=margin, tol=args.tol,
+                             h_min=h_min, budget=budget, time_varying=args.time_varying, start=args.dwell_start,
+                             interior=args.dwell_interior, path=args.dwell_path)
+    design = _design(N)
     if args.workers == 1 and args.scheduler is None and args.cache is None:
-        rows = dwell_map(N, args.gains, progress=_progress, **kwargs)
+        rows = dwell_map(design, args.gains, settings, progress=_progress)
     else:
         rows = _tasks(args, lambda distributed, client: distributed.run_dwell_grid(
-            [N], args.gains, client=client, cache=args.cache, **kwargs).rows[N])
+            design, [N], args.gains, settings, client=client, cache=args.cache).rows[N])
     out = {"N": N, "test": "dwell", "dwell": dwell, "case": "constant delta", "gain_at": args.gain_at,
            "form": args.dwell_form, "start": args.dwell_start, "interior": args.dwell_interior, "path": args.dwell_path,
            "margin": margin,
@@ -250,7 +260,7 @@ def run_dwell_map(args, N: int) -> int:
 
 
 def run_map(args) -> int:
-    from ..robustness.maps.region import gain_map
+    from ..robustness.maps.region import MapSettings, gain_map
 
     N = check_int(args.N, "--N", minimum=1)
     check_output_path(args.json, "--json")           # before any computation
@@ -267,14 +277,15 @@ def run_map(args) -> int:
     workers = MAX_WORKERS if args.scheduler is not None else args.workers
     check_budget(N, args.backend, args.test, tests=per_gain * len(args.gains), max_seconds=MAX_SECONDS * workers)
     start = time.perf_counter()
-    kwargs = dict(method=args.method, kind=args.test, gain_at=args.gain_at, backend=args.backend,
-                  margin=args.margin, step=args.step, tol=args.tol)
+    settings = MapSettings(method=args.method, kind=args.test, backend=args.backend, margin=args.margin,
+                           step=args.step, tol=args.tol)
     _check_refute(args)
+    design = _design(N)
     if args.workers == 1 and args.scheduler is None and args.cache is None:
-        rows = gain_map(N, args.gains, progress=_progress, **kwargs)
+        rows = gain_map(design, args.gains, settings, args.gain_at, progress=_progress)
     else:
-        rows = _tasks(args, lambda distributed, client: distributed.gain_map(N, args.gains, client=client,
-                                                                             cache=args.cache, **kwargs))
+        rows = _tasks(args, lambda distributed, client: distributed.gain_map(
+            design, args.gains, settings, args.gain_at, client=client, cache=args.cache))
     if args.refute:
         _refute_rows(rows, N, args)
     out = {"N": N, "method": args.method, "test": args.test, "gain_at": args.gain_at, "backend": args.backend,
@@ -299,14 +310,13 @@ def _refute_rows(rows, N: int, args) -> None:
     """``--refute``: each gain's certified bounds moved out by the resolution (else twice it), refuted or not."""
     from ..robustness.quadratic.kyp import MultiplierTest
     from ..robustness.refute.multiplier import refuted_bounds
-    from ..robustness.polytope import loop_polytope
 
     step = args.step if args.method == "linear" else args.tol
     for r in rows:
         if not r["certified_nominal"]:
             r.update({"refuted_min": None, "refuted_max": None, "refutations": None})
             continue
-        test = MultiplierTest(loop_polytope(N, r["C"], gain_at=args.gain_at), margin=args.margin)
+        test = MultiplierTest(_design(N, r["C"]).polytope(args.gain_at), margin=args.margin)
         r.update(refuted_bounds(test, r["delta_min"], r["delta_max"], step))
         _progress(f"C = {r['C']:g}: [{r['delta_min']:+.4f}, {r['delta_max']:+.4f}] certified; refuted within two "
                   f"{'steps' if args.method == 'linear' else 'tolerances'} out: lower "
@@ -332,7 +342,7 @@ def _tasks(args, run):
 
 def run_certify(args) -> int:
     from ..closedloop import spectral_radius
-    from ..robustness.polytope import check_interval, loop_polytope
+    from ..robustness.polytope import check_interval
     from ..robustness.maps.region import make_test
 
     N = check_int(args.N, "--N", minimum=1)
@@ -347,7 +357,7 @@ def run_certify(args) -> int:
     _progress(f"estimated {seconds:.0f} s and {nbytes / 1e9:.1f} GB for the {args.test} test with the {args.backend} "
               "backend (repswitch.cli.budget)")
     _progress(f"building the N = {N} loop (C = {C:g}, delta in [{lo:g}, {hi:g}], gain at {args.gain_at})")
-    modes = loop_polytope(N, C, gain_at=args.gain_at)
+    modes = _design(N, C).polytope(args.gain_at)
     _progress(f"closed-loop order {modes.n}: {modes.n * (modes.n + 1) // 2} unknowns per P; solving")
     budget = {"rounds": args.rounds, "max_iter": args.max_iter} if args.backend == "first-order" else {}
     test = make_test(modes, args.test, args.backend, args.margin, **budget)

@@ -15,7 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..design import check_controller
+from ..closedloop import check_controller
+from ..design import AnalysedDesign
 from .eventswitch import EventSwitch
 from ..plants import DiscretePlant
 from .predictors import Predictor
@@ -26,7 +27,7 @@ __all__ = ["PredictiveDesign"]
 
 
 @dataclass(frozen=True, eq=False)
-class PredictiveDesign:
+class PredictiveDesign(AnalysedDesign):
     """The predictive scheme: model, predictor, ``C``, ``Cref`` and switch rule.
 
     Parameters
@@ -72,10 +73,3 @@ class PredictiveDesign:
 
         return tuple(np.asarray(predictive_loop(self.model, f, self.C, delta, gain_at).A)
                      for f in frozen_modes(self.predictor))
-
-    def polytope(self, gain_at: str = "input"):
-        """Both modes as the :class:`~repswitch.robustness.polytope.AffineModes` of the LMIs (16)
-        (:func:`~repswitch.robustness.polytope.loop_polytope`)."""
-        from ..robustness.polytope import loop_polytope
-
-        return loop_polytope(self, gain_at=gain_at)

@@ -14,7 +14,6 @@ import numpy as np
 import scipy.linalg
 
 from .._validate import check_finite
-from ..design import ControllerDesign, as_design
 from ..plants import check_gain_at
 
 __all__ = ["AffineModes", "affine_modes", "loop_polytope", "check_interval"]
@@ -122,33 +121,24 @@ def affine_modes(matrices) -> AffineModes:
     return modes
 
 
-def loop_polytope(N, C=None, q=None, model=None, gain_at: str = "input") -> AffineModes:
-    """The endoscope loop's modes (Figs. 9, 10) as an :class:`AffineModes`.
+def loop_polytope(design, gain_at: str = "input") -> AffineModes:
+    """The modes of a design's loop (Figs. 9, 10) as an :class:`AffineModes`.
 
-    Built by :func:`affine_modes` from the design's mode matrices
-    (:meth:`repswitch.design.ControllerDesign.mode_matrices`, i.e.
-    :func:`repswitch.closedloop.mode_matrices`).
+    Built by :func:`affine_modes` from the design's mode matrices ``design.mode_matrices(delta,
+    gain_at)`` (:meth:`repswitch.design.ControllerDesign.mode_matrices`, i.e.
+    :func:`repswitch.closedloop.mode_matrices`).  ``design.polytope(gain_at)`` is the same.
 
     Parameters
     ----------
-    N : ControllerDesign, another design or int
-        The design (then ``C``, ``q`` and ``model`` are its own and must not be given), or the
-        samples per period of the PRC (the paper's LMI map uses ``N = 15``).  Any design with a
-        method ``mode_matrices(delta, gain_at)`` returning the two mode matrices is analysed the
-        same way (e.g. :class:`repswitch.predictive.design.PredictiveDesign`).
-    C : float or LTI, default 4
-        Standard feedback controller (a gain in Fig. 8).
-    q, model : optional
-        ``Q`` filter and plant model (default: paper's ``Q``, endoscope axis).
+    design : AnalysedDesign
+        The design (:class:`~repswitch.design.ControllerDesign`, e.g.
+        ``ControllerDesign.paper(15, C)`` for the paper's LMI map, or
+        :class:`~repswitch.predictive.design.PredictiveDesign`): anything with a method
+        ``mode_matrices(delta, gain_at)`` returning the two mode matrices.
     gain_at : {"input", "output"}
         Where ``1 + delta`` enters the plant realisation (same transfer function).
     """
-    if callable(getattr(N, "mode_matrices", None)) and not isinstance(N, ControllerDesign):
-        given = [name for name, v in (("C", C), ("q", q), ("model", model)) if v is not None]
-        if given:
-            raise ValueError(f"{', '.join(given)} must not be given with a {type(N).__name__}, whose fields they are")
-        design = N
-    else:
-        design = as_design(N, C=C, q=q, model=model)
+    if not callable(getattr(design, "mode_matrices", None)):
+        raise ValueError(f"design must be a design with mode_matrices(delta, gain_at), got {type(design).__name__}")
     check_gain_at(gain_at)
     return affine_modes(lambda delta: design.mode_matrices(delta, gain_at))

@@ -19,15 +19,17 @@ sum of the times of the gain's tasks (each builds its own loop and test), there 
 the gain.  A backend that cannot hand its state over (the first-order test's warm start, cvxpy)
 runs its whole search as one task.
 
-The dwell-time bounds of :mod:`repswitch.robustness.maps.dwell` over a grid of gains and periods ``N``
-(:func:`run_dwell_grid`) are tasks of the same kind, one per gain and ``N`` and independent of
-each other (a row of :func:`~repswitch.robustness.maps.dwell.dwell_gain_row`), through the same cache; with a time
+A map's tasks are :class:`MapTask` (a design, a realisation, :class:`~repswitch.robustness.maps.region.MapSettings`):
+the design of gain ``C`` is ``dataclasses.replace(design, C=C)`` of the map's design, any model,
+``N`` and ``Q`` the simulator accepts.  The dwell-time bounds of :mod:`repswitch.robustness.maps.dwell` over a
+grid of gains and periods ``N`` (:func:`run_dwell_grid`) are tasks of the same kind,
+:class:`DwellTask`, one per gain and ``N`` and independent of each other (a row of :func:`~repswitch.robustness.maps.dwell.dwell_gain_row`), through the same cache; with a time
 ``budget`` a row depends on the machine's speed, without one it does not.
 
 The cache holds one small JSON file per task, named by the SHA-256 of everything that determines
-its result: the job (``N``, ``C``, ``gain_at``, ``q``, kind, backend, margin, method, step, tol,
-options), the legs, the state it starts from, the source of the modules that compute it
-(:data:`CODE`) and the versions of the numerical packages (:data:`PACKAGES`).  Files are written
+its result: the task (its design's model, ``N``, ``Q`` and ``C`` as a digest, ``gain_at`` and the
+settings), the legs, the state it starts from, the source of every module of the package
+(:func:`source_digest`) and the versions of the numerical packages (:data:`PACKAGES`).  Files are written
 atomically (:func:`~repswitch.io.output.atomic_open`), so an interrupted map resumes from its last
 finished tasks; a file that does not parse, or whose key or checksum does not match its content,
 is recomputed and rewritten, never trusted.  On a cluster the cache folder must be shared by the
@@ -44,35 +46,23 @@ import pickle
 import sys
 import time
 import uuid
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass, replace
 from functools import lru_cache
 from pathlib import Path
 
 from ... import __version__
 from ...io.output import atomic_open
-from ..._validate import check_choice, check_int
-from ..certificate import DEFAULT_MARGIN
-from ..dwell.lyapunov import DWELL_MARGIN
-from .dwell import check_path, check_start, dwell_gain_row
-from ..polytope import loop_polytope
-from .region import default_backend, make_test, search_limits
-from .search import LEGS, METHODS, Recorder, SearchResult, walk_leg
+from ..._validate import check_int
+from .dwell import DwellSettings, dwell_gain_row
+from .region import MapSettings, default_backend, make_test, search_limits
+from .search import LEGS, Recorder, SearchResult, walk_leg
 
-__all__ = ["CODE", "PACKAGES", "WORKER_ENV", "INSTALL_HINT", "MapRun", "code_version", "task_key", "run_task",
-           "run_map", "gain_map", "run_dwell_task", "run_dwell_grid", "connect", "dask_distributed"]
+__all__ = ["PACKAGES", "WORKER_ENV", "INSTALL_HINT", "MapTask", "DwellTask", "MapRun", "source_digest",
+           "code_version", "design_digest", "task_key", "run_task", "run_map", "gain_map", "run_dwell_task",
+           "run_dwell_grid", "connect", "dask_distributed"]
 
-#: Modules whose source determines a task's result: their digest is part of every cache key.
-CODE = ("repswitch.robustness.maps.distributed", "repswitch.robustness.maps.search", "repswitch.robustness.maps.region",
-        "repswitch.robustness.quadratic.kyp", "repswitch.robustness.quadratic.lmi", "repswitch.robustness.quadratic.firstorder",
-        "repswitch.robustness.certificate", "repswitch.robustness.conditions", "repswitch.robustness.polytope",
-        "repswitch.robustness.bounds.spectral", "repswitch.closedloop", "repswitch.prc", "repswitch.difference",
-        "repswitch.filters", "repswitch.plants", "repswitch._validate", "repswitch.robustness.dwell.lyapunov",
-        "repswitch.robustness.maps.dwell", "repswitch.robustness.dwell.barrier", "repswitch.robustness.bounds.falsify",
-        "repswitch.robustness.dwell.interior", "repswitch.robustness.refute.certificate",
-        "repswitch.robustness.dwell.continuation", "repswitch.robustness.dwell.lazy", "repswitch.robustness.dwell.path")
-
-#: Packages whose versions determine it.
-PACKAGES = ("numpy", "scipy", "cvxpy", "clarabel", "control")
+#: Packages whose versions determine a task's result, with the package's source.
+PACKAGES = ("numpy", "scipy", "cvxpy", "clarabel", "scs", "control")
 
 #: Backends whose test hands its state from one leg to the next (:meth:`~repswitch.robustness.quadratic.kyp.MultiplierTest.state`):
 #: their searches are split into one task per leg.
@@ -88,14 +78,22 @@ INSTALL_HINT = "pip install 'repswitch[parallel]' (or pip install 'dask[distribu
 CACHE_FORMAT = 1
 
 
+def source_digest(root) -> str:
+    """SHA-256 of every module under the folder ``root`` (a package's source): each ``.py`` file's
+    path relative to ``root`` and its bytes, in sorted order of the paths."""
+    root = Path(root)
+    digest = hashlib.sha256()
+    for path in sorted(root.rglob("*.py"), key=lambda p: p.relative_to(root).as_posix()):
+        digest.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
+    return digest.hexdigest()
+
+
 @lru_cache(maxsize=1)
 def code_version() -> dict:
-    """Version of the code that computes a task: repswitch's version, the SHA-256 of the sources of
-    :data:`CODE` and the versions of :data:`PACKAGES` (computed where the task runs)."""
-    digest = hashlib.sha256()
-    for name in CODE:
-        digest.update(name.encode() + b"\0" + Path(importlib.util.find_spec(name).origin).read_bytes())
-    return {"repswitch": __version__, "source_sha256": digest.hexdigest(),
+    """Version of the code that computes a task: repswitch's version, the :func:`source_digest` of the
+    installed package (every module) and the versions of :data:`PACKAGES` (computed where the task runs)."""
+    package = Path(importlib.util.find_spec("repswitch").origin).parent
+    return {"repswitch": __version__, "source_sha256": source_digest(package),
             **{p: importlib.metadata.version(p) for p in PACKAGES}}
 
 
@@ -104,16 +102,41 @@ def _canonical(obj) -> str:
     return json.dumps(obj, sort_keys=True, separators=(",", ":"))
 
 
-def _q_digest(q) -> str | None:
-    """``None`` for the paper's ``Q`` (the default), else the SHA-256 of the pickled filter."""
-    return None if q is None else hashlib.sha256(pickle.dumps(q, protocol=4)).hexdigest()
+def design_digest(design) -> str:
+    """SHA-256 of what a design's loop is built from (:func:`repswitch.closedloop.mode_matrices`): its
+    model, ``N``, ``Q`` and feedback controller ``C``, pickled."""
+    return hashlib.sha256(pickle.dumps((design.model, design.N, design.q, design.C), protocol=4)).hexdigest()
 
 
-def _job(N, C, gain_at, q, kind, backend, margin, method, step, tol, options) -> dict:
-    """Everything that determines the search of one gain and one realisation."""
-    return {"N": int(N), "C": float(C), "gain_at": gain_at, "q": q, "kind": kind, "backend": backend,
-            "margin": float(margin), "method": method, "step": float(step), "tol": float(tol),
-            "options": dict(sorted(options.items()))}
+@dataclass(frozen=True)
+class MapTask:
+    """The search of one gain of a map in one realisation: the design of that gain
+    (``dataclasses.replace(design, C=C)``), ``gain_at`` and the search's settings (``backend`` resolved)."""
+
+    design: object
+    gain_at: str
+    settings: MapSettings
+
+    def describe(self) -> dict:
+        """Everything that determines the task's result, as JSON (the design as :func:`design_digest`)."""
+        s = self.settings
+        return {"design": design_digest(self.design), "N": self.design.N, "C": float(self.design.C),
+                "gain_at": self.gain_at, "kind": s.kind, "backend": s.backend, "margin": float(s.margin),
+                "method": s.method, "step": float(s.step), "tol": float(s.tol),
+                "options": dict(sorted(s.options.items()))}
+
+
+@dataclass(frozen=True)
+class DwellTask:
+    """One row of a dwell grid: the design of that gain and period and the row's settings."""
+
+    design: object
+    settings: DwellSettings
+
+    def describe(self) -> dict:
+        """Everything that determines the row, as JSON (the design as :func:`design_digest`)."""
+        return {"design": design_digest(self.design), "N": self.design.N, "C": float(self.design.C),
+                "kind": "dwell", "backend": "barrier", "method": "pieces", **asdict(self.settings)}
 
 
 def _inputs(state) -> dict | None:
@@ -123,11 +146,10 @@ def _inputs(state) -> dict | None:
     return {k: state[k] for k in ("limits", "s", "a", "last_certified", "test_state")}
 
 
-def task_key(job: dict, legs, state) -> str:
-    """SHA-256 naming the cache file of the task that runs ``legs`` of ``job`` from ``state``."""
-    described = {k: v for k, v in job.items() if k != "q"}
-    described["q"] = _q_digest(job["q"])
-    return hashlib.sha256(_canonical({"format": CACHE_FORMAT, "job": described, "legs": list(legs),
+def task_key(task, legs, state) -> str:
+    """SHA-256 naming the cache file of the task (:class:`MapTask`, :class:`DwellTask`) that runs
+    ``legs`` from ``state``."""
+    return hashlib.sha256(_canonical({"format": CACHE_FORMAT, "job": task.describe(), "legs": list(legs),
                                       "state": _inputs(state), "code": code_version()}).encode()).hexdigest()
 
 
@@ -148,11 +170,12 @@ def _load(cache, key: str):
     return (result, "hit") if ok else (None, "corrupt")
 
 
-def _store(cache, key: str, job: dict, legs, result: dict) -> None:
-    """Write one task's result atomically (a readable summary of the job beside it)."""
+def _store(cache, key: str, task, legs, result: dict) -> None:
+    """Write one task's result atomically (a readable summary of the task beside it)."""
     if cache is None:
         return
-    summary = {k: job[k] for k in ("N", "C", "gain_at", "kind", "backend", "method")}
+    described = task.describe()
+    summary = {k: described.get(k) for k in ("N", "C", "gain_at", "kind", "backend", "method")}
     record = {"format": CACHE_FORMAT, "key": key, "job": summary, "legs": list(legs), "result": result,
               "sha256": hashlib.sha256(_canonical(result).encode()).hexdigest()}
     with atomic_open(Path(cache) / f"{key}.json", "w", encoding="utf-8") as fh:
@@ -170,16 +193,17 @@ def _first_state(modes) -> dict:
     return state
 
 
-def _walk(job: dict, legs, state):
+def _walk(task: MapTask, legs, state):
     """Run ``legs`` from ``state`` (``None``: the start, with the nominal test); the new state."""
-    modes = loop_polytope(job["N"], job["C"], q=job["q"], gain_at=job["gain_at"])
+    s = task.settings
+    modes = task.design.polytope(task.gain_at)
     if state is None:
         state = _first_state(modes)
         if state["stop"] is not None:
             return state
     state = {k: v for k, v in state.items() if k not in ("task", "task_seconds")}
     state["history"] = list(state["history"])
-    test = make_test(modes, job["kind"], job["backend"], job["margin"], **job["options"])
+    test = make_test(modes, s.kind, s.backend, s.margin, **s.options)
     if state["test_state"] is not None:
         test.restore(state["test_state"])
     check = Recorder(test, None)
@@ -188,7 +212,7 @@ def _walk(job: dict, legs, state):
         state["stop"] = "nominal"
     else:
         for leg in legs:
-            h = walk_leg(check, job["method"], leg, state["limits"], state["s"], state["a"], job["step"], job["tol"])
+            h = walk_leg(check, s.method, leg, state["limits"], state["s"], state["a"], s.step, s.tol)
             if leg == "diagonal":
                 state["s"] = h
             else:
@@ -199,8 +223,8 @@ def _walk(job: dict, legs, state):
     return state
 
 
-def run_task(job: dict, legs, state, cache=None) -> dict:
-    """One task: ``legs`` of ``job``'s search from ``state`` (the previous task's result), through the cache.
+def run_task(task: MapTask, legs, state, cache=None) -> dict:
+    """One task: ``legs`` of ``task``'s search from ``state`` (the previous task's result), through the cache.
 
     Returns the new state of the chain with ``task`` (this task's ``legs``, ``status`` ``"hit"``,
     ``"miss"``, ``"corrupt"`` or ``"skipped"``, ``computed`` and ``seconds``) for the report.
@@ -208,38 +232,38 @@ def run_task(job: dict, legs, state, cache=None) -> dict:
     legs = list(legs)
     if state is not None and state["stop"] is not None:  # nothing left to search on this gain
         return dict(state, task={"legs": legs, "status": "skipped", "computed": False, "seconds": 0.0})
-    key = task_key(job, legs, state)
+    key = task_key(task, legs, state)
     result, status = _load(cache, key)
     if result is None:
         start = time.perf_counter()
-        result = _walk(job, legs, state)
+        result = _walk(task, legs, state)
         seconds = time.perf_counter() - start
         result["seconds"] = (0.0 if state is None else state["seconds"]) + seconds
         result["task_seconds"] = seconds
-        _store(cache, key, job, legs, result)
+        _store(cache, key, task, legs, result)
     return dict(result, task={"legs": legs, "status": status, "computed": status != "hit",
                               "seconds": result["task_seconds"]})
 
 
-def _row(job: dict, state: dict) -> dict:
+def _row(task: MapTask, state: dict) -> dict:
     """The row of :func:`~repswitch.robustness.maps.region.gain_map` from a chain's final state."""
-    C, seconds = job["C"], state["seconds"]
+    C, seconds = task.design.C, state["seconds"]
     if state["stop"] == "unstable":
         return {"C": C, "delta_min": 0.0, "delta_max": 0.0, "solves": 0, "seconds": seconds, "spectral_min": 0.0,
                 "spectral_max": 0.0, "certified_nominal": False, "note": state["note"]}
     solves = len(state["history"])
     if state["stop"] == "nominal":
-        res = SearchResult(0.0, 0.0, solves, seconds, job["method"], False)
+        res = SearchResult(0.0, 0.0, solves, seconds, task.settings.method, False)
     else:
-        res = SearchResult(-state["a"], state["b"], solves, seconds, job["method"], True)
+        res = SearchResult(-state["a"], state["b"], solves, seconds, task.settings.method, True)
     row = res.summary()
     row.update({"C": C, "seconds": seconds, "spectral_min": state["limits"][0], "spectral_max": state["limits"][1]})
     return row
 
 
-def _chain(job: dict) -> list:
-    """The tasks of one job: one per leg where the test hands its state over, else one."""
-    return [[leg] for leg in LEGS] if job["backend"] in SPLIT_BACKENDS else [list(LEGS)]
+def _chain(task: MapTask) -> list:
+    """The legs of one search's tasks: one per leg where the test hands its state over, else one."""
+    return [[leg] for leg in LEGS] if task.settings.backend in SPLIT_BACKENDS else [list(LEGS)]
 
 
 @dataclass
@@ -250,7 +274,7 @@ class MapRun:
     ----------
     rows : dict
         ``{gain_at: rows of region.gain_map}`` (:func:`run_map`) or ``{N: rows of
-        dwellmap.dwell_map}`` (:func:`run_dwell_grid`).
+        dwell.dwell_map}`` (:func:`run_dwell_grid`).
     tasks : list of dict
         One per task: ``gain_at`` (or ``N``), ``C``, ``legs``, ``status``, ``computed``, ``seconds``
         (its own compute time, as recorded when it was computed), ``chain`` (index of its gain's
@@ -299,29 +323,29 @@ def _progress_bar(total: int, progress: bool):
     return tqdm(total=total, desc="lmi-map", unit="task", file=sys.stderr) if progress else _NoBar()
 
 
-def _serial(jobs, cache, bar):
+def _serial(tasks, cache, bar):
     """Every chain in this process, in order: ``[[task results of chain 0], ...]``."""
     out = []
-    for job in jobs:
+    for task in tasks:
         results, state = [], None
-        for legs in _chain(job):
-            state = run_task(job, legs, state, cache)
+        for legs in _chain(task):
+            state = run_task(task, legs, state, cache)
             results.append(state)
             bar.update()
         out.append(results)
     return out
 
 
-def _on_client(client, jobs, cache, bar):
+def _on_client(client, tasks, cache, bar):
     """Every chain on the Dask ``client``: each task a future that waits for its chain's previous one."""
     from distributed import as_completed
 
     chains = []
-    for i, job in enumerate(jobs):
+    for i, task in enumerate(tasks):
         futures, prev = [], None
-        for legs in _chain(job):
-            key = f"lmi-map-{job['gain_at']}-C{job['C']:g}-{'+'.join(legs)}-{uuid.uuid4().hex[:8]}"
-            prev = client.submit(run_task, job, legs, prev, cache, key=key, pure=False, priority=-i)
+        for legs in _chain(task):
+            key = f"lmi-map-{task.gain_at}-C{task.design.C:g}-{'+'.join(legs)}-{uuid.uuid4().hex[:8]}"
+            prev = client.submit(run_task, task, legs, prev, cache, key=key, pure=False, priority=-i)
             futures.append(prev)
         chains.append(futures)
     for _ in as_completed([f for fs in chains for f in fs]):
@@ -329,15 +353,15 @@ def _on_client(client, jobs, cache, bar):
     return [[f.result() for f in fs] for fs in chains]
 
 
-def run_map(N: int, gains, gain_ats=("input",), method: str = "bisection", kind: str = "quadratic", q=None,
-            backend: str | None = None, margin: float = DEFAULT_MARGIN, step: float = 0.025, tol: float = 0.001,
-            client=None, cache=None, progress: bool = True, **options) -> MapRun:
+def run_map(design, gains, gain_ats=("input",), settings: MapSettings = MapSettings(), client=None, cache=None,
+            progress: bool = True) -> MapRun:
     """The Fig. 8 map for every gain and every realisation in ``gain_ats``, as tasks (module docstring).
 
     Parameters
     ----------
-    N, gains, method, kind, q, backend, margin, step, tol, options
-        As :func:`~repswitch.robustness.maps.region.gain_map`.
+    design, gains, settings
+        As :func:`~repswitch.robustness.maps.region.gain_map`: gain ``C`` is searched on
+        ``dataclasses.replace(design, C=C)``.
     gain_ats : sequence of {"input", "output"}
         Realisations of the gain error; their chains run side by side.
     client : distributed.Client, optional
@@ -348,71 +372,61 @@ def run_map(N: int, gains, gain_ats=("input",), method: str = "bisection", kind:
     progress : bool
         Progress bar (tqdm) on standard error.
     """
-    check_choice(method, "method", METHODS)
     gains = [float(C) for C in gains]
     if not gains:
         raise ValueError("gains must contain at least one gain")
-    backend = default_backend(kind) if backend is None else backend
-    if method == "screened" and backend != "kyp":
+    if settings.backend is None:
+        settings = replace(settings, backend=default_backend(settings.kind))
+    if settings.method == "screened" and settings.backend != "kyp":
         raise ValueError(f"method 'screened' needs the kyp backend (its multiplier programme is the screen), "
-                         f"got backend {backend!r}")
-    jobs = [_job(N, C, g, q, kind, backend, margin, method, step, tol, options) for g in gain_ats for C in gains]
+                         f"got backend {settings.backend!r}")
+    tasks = [MapTask(replace(design, C=C), g, settings) for g in gain_ats for C in gains]
     if cache is not None:
         Path(cache).mkdir(exist_ok=True)
     start = time.perf_counter()
-    with _progress_bar(sum(len(_chain(j)) for j in jobs), progress) as bar:
-        chains = _serial(jobs, cache, bar) if client is None else _on_client(client, jobs, cache, bar)
+    with _progress_bar(sum(len(_chain(t)) for t in tasks), progress) as bar:
+        chains = _serial(tasks, cache, bar) if client is None else _on_client(client, tasks, cache, bar)
     rows = {g: [] for g in gain_ats}
-    tasks = []
-    for i, (job, results) in enumerate(zip(jobs, chains)):
-        rows[job["gain_at"]].append(_row(job, results[-1]))
-        tasks += [dict(r["task"], gain_at=job["gain_at"], C=job["C"], chain=i) for r in results]
-    return MapRun(rows, tasks, time.perf_counter() - start)
+    report = []
+    for i, (task, results) in enumerate(zip(tasks, chains)):
+        rows[task.gain_at].append(_row(task, results[-1]))
+        report += [dict(r["task"], gain_at=task.gain_at, C=task.design.C, chain=i) for r in results]
+    return MapRun(rows, report, time.perf_counter() - start)
 
 
-def gain_map(N: int, gains, gain_at: str = "input", client=None, cache=None, progress: bool = True,
-             **kwargs) -> list[dict]:
+def gain_map(design, gains, settings: MapSettings = MapSettings(), gain_at: str = "input", client=None, cache=None,
+             progress: bool = True) -> list[dict]:
     """:func:`~repswitch.robustness.maps.region.gain_map` (same arguments, same rows) run as tasks by :func:`run_map`."""
-    return run_map(N, gains, (gain_at,), client=client, cache=cache, progress=progress, **kwargs).rows[gain_at]
+    return run_map(design, gains, (gain_at,), settings, client=client, cache=cache, progress=progress).rows[gain_at]
 
 
-def _dwell_job(N, C, dwell, gain_at, q, form, margin, tol, h_min, budget, time_varying, start, interior,
-               path) -> dict:
-    """Everything that determines one row of the dwell grid."""
-    return {"N": int(N), "C": float(C), "dwell": None if dwell is None else int(dwell), "gain_at": gain_at, "q": q,
-            "kind": "dwell", "backend": "barrier", "method": "pieces", "form": form, "margin": float(margin),
-            "tol": float(tol), "h_min": float(h_min), "budget": None if budget is None else float(budget),
-            "time_varying": bool(time_varying), "start": start, "interior": bool(interior), "path": path}
-
-
-def run_dwell_task(job: dict, cache=None) -> dict:
+def run_dwell_task(task: DwellTask, cache=None) -> dict:
     """One row of the dwell grid (:func:`~repswitch.robustness.maps.dwell.dwell_gain_row`), through the cache: ``{"row",
     "task_seconds", "task"}`` with ``task`` as in :func:`run_task`."""
-    key = task_key(job, ["dwell"], None)
+    key = task_key(task, ["dwell"], None)
     result, status = _load(cache, key)
     if result is None:
         start = time.perf_counter()
-        row = dwell_gain_row(job["N"], job["C"], job["dwell"], job["q"], job["gain_at"], job["form"], job["margin"],
-                             job["tol"], job["h_min"], job["budget"], job["time_varying"], start=job["start"],
-                             interior=job["interior"], path=job["path"])
+        row = dwell_gain_row(task.design, task.settings)
         result = {"row": row, "task_seconds": time.perf_counter() - start}
-        _store(cache, key, job, ["dwell"], result)
+        _store(cache, key, task, ["dwell"], result)
     return dict(result, task={"legs": ["dwell"], "status": status, "computed": status != "hit",
                               "seconds": result["task_seconds"]})
 
 
-def run_dwell_grid(Ns, gains, dwell=None, gain_at: str = "input", q=None, form: str = "auto",
-                   margin: float = DWELL_MARGIN, tol: float = 0.001, h_min: float = 1e-4, budget=None,
-                   time_varying: bool = False, start: str = "pieces", interior: bool = False, path=None, client=None,
-                   cache=None, progress: bool = True) -> MapRun:
+def run_dwell_grid(design, Ns, gains, settings: DwellSettings = DwellSettings(), client=None, cache=None,
+                   progress: bool = True) -> MapRun:
     """The dwell-time rows of :func:`~repswitch.robustness.maps.dwell.dwell_map` for every period in ``Ns`` and gain in
     ``gains``, as independent tasks (module docstring); ``rows`` is ``{N: rows of dwell_map}``.
 
     Parameters
     ----------
+    design : ControllerDesign
+        The base design: the row of period ``N`` and gain ``C`` is that of
+        ``dataclasses.replace(design, N=N, C=C)``.
     Ns : sequence of int
-        Periods of the PRC; the dwell of each is ``dwell`` if given, else ``N`` (the default law).
-    gains, gain_at, q, form, margin, tol, h_min, budget, time_varying, start, interior, path
+        Periods of the PRC; the dwell of each is ``settings.dwell`` if given, else ``N`` (the default law).
+    gains, settings
         As :func:`~repswitch.robustness.maps.dwell.dwell_map`.
     client, cache, progress
         As :func:`run_map`.  The tasks of the largest ``N`` (the dearest) are submitted first.
@@ -421,34 +435,31 @@ def run_dwell_grid(Ns, gains, dwell=None, gain_at: str = "input", q=None, form: 
     gains = [float(C) for C in gains]
     if not Ns or not gains:
         raise ValueError("Ns and gains must each contain at least one value")
-    check_start(start)  # before any task is submitted
-    check_path(path)
-    jobs = [_dwell_job(N, C, dwell, gain_at, q, form, margin, tol, h_min, budget, time_varying, start, interior, path)
-            for N in sorted(Ns, reverse=True) for C in gains]
+    tasks = [DwellTask(replace(design, N=N, C=C), settings) for N in sorted(Ns, reverse=True) for C in gains]
     if cache is not None:
         Path(cache).mkdir(exist_ok=True)
     start = time.perf_counter()
-    with _progress_bar(len(jobs), progress) as bar:
+    with _progress_bar(len(tasks), progress) as bar:
         if client is None:
             results = []
-            for job in jobs:
-                results.append(run_dwell_task(job, cache))
+            for task in tasks:
+                results.append(run_dwell_task(task, cache))
                 bar.update()
         else:
             from distributed import as_completed
 
-            futures = [client.submit(run_dwell_task, job, cache, pure=False, priority=-i,
-                                     key=f"dwell-N{job['N']}-C{job['C']:g}-{uuid.uuid4().hex[:8]}")
-                       for i, job in enumerate(jobs)]
+            futures = [client.submit(run_dwell_task, task, cache, pure=False, priority=-i,
+                                     key=f"dwell-N{task.design.N}-C{task.design.C:g}-{uuid.uuid4().hex[:8]}")
+                       for i, task in enumerate(tasks)]
             for _ in as_completed(futures):
                 bar.update()
             results = [f.result() for f in futures]
     rows = {N: [] for N in Ns}
-    tasks = []
-    for i, (job, result) in enumerate(zip(jobs, results)):
-        rows[job["N"]].append(result["row"])
-        tasks.append(dict(result["task"], N=job["N"], C=job["C"], chain=i))
-    return MapRun(rows, tasks, time.perf_counter() - start)
+    report = []
+    for i, (task, result) in enumerate(zip(tasks, results)):
+        rows[task.design.N].append(result["row"])
+        report.append(dict(result["task"], N=task.design.N, C=task.design.C, chain=i))
+    return MapRun(rows, report, time.perf_counter() - start)
 
 
 def dask_distributed():

@@ -37,21 +37,22 @@ along the search path of :mod:`repswitch.robustness.maps.search`) is added as ``
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass, replace
 
 from ..._validate import check_choice, check_int, check_positive
-from ...plants import GAIN_AT
+from ...plants import GAIN_AT, check_gain_at
 from ..certificate import DEFAULT_MARGIN
 from ..dwell.path import path_interval
 from ..dwell.lyapunov import (
     DWELL_MARGIN, FORMS, FrozenDwellTest, TimeVaryingDwellTest, constant_interval, default_graphs, gc_nodes)
 from ..bounds.falsify import dwell_falsification_bound
 from ..quadratic.kyp import MultiplierTest
-from ..polytope import loop_polytope
 from ..dwell.continuation import quadratic_pieces
 from .region import search_limits
 from .search import Recorder, search_interval, walk_leg
 
-__all__ = ["STARTS", "check_start", "check_path", "quadratic_tests", "quadratic_sides", "dwell_row", "dwell_gain_row", "dwell_map"]
+__all__ = ["STARTS", "DwellSettings", "check_start", "check_path", "quadratic_tests", "quadratic_sides", "dwell_row",
+           "dwell_gain_row", "dwell_map"]
 
 #: Where the dwell pieces of :func:`dwell_gain_row` start: beyond the pieces of (16) that extend the
 #: quadratic test's bounds (:mod:`repswitch.robustness.dwell.continuation`), at those bounds, or at ``delta = 0``.
@@ -71,6 +72,59 @@ def check_path(path):
     return path
 
 
+@dataclass(frozen=True)
+class DwellSettings:
+    """How the row of one gain is certified and bounded (everything of a dwell map but the design).
+
+    Parameters
+    ----------
+    dwell : int, >= 1, or None
+        Dwell time of the switching law (closed runs of at least ``dwell`` samples); ``None``: the
+        design's ``N`` (the default law).
+    gain_at : {"input", "output"}
+        Realisation of the gain error of the loop whose row is computed.
+    form : str
+        Graphs of the frozen test, in phases (:func:`~repswitch.robustness.dwell.lyapunov.default_graphs`;
+        ``"auto"``: Geromel-Colaneri, then the runs graph for small loops).
+    margin : float
+        Strictness margin of the dwell pieces (:data:`~repswitch.robustness.dwell.lyapunov.DWELL_MARGIN`).
+    tol : float, > 0
+        Resolution of the quadratic sides, the falsification scan and the time-varying search.
+    h_min : float
+        Smallest half-width of a certified piece of ``delta``.
+    budget : float or None
+        Time budget of each side, s (``None``: none; with one a row depends on the machine's speed).
+    time_varying : bool
+        Also certify an interval for a ``delta`` varying arbitrarily in it (``tv_delta_min``, ``tv_delta_max``).
+    start : {"pieces", "quadratic", "zero"}
+        Where the dwell pieces start (:data:`STARTS`, :func:`dwell_gain_row`).
+    interior : bool
+        Solve again by interior point the frozen solves the barrier method does not certify.
+    path : str or None
+        A graph form: a last phase of interpolated certificates (:func:`dwell_row`).
+    """
+
+    dwell: int | None = None
+    gain_at: str = "input"
+    form: str = "auto"
+    margin: float = DWELL_MARGIN
+    tol: float = 0.001
+    h_min: float = 1e-4
+    budget: float | None = None
+    time_varying: bool = False
+    start: str = "pieces"
+    interior: bool = False
+    path: str | None = None
+
+    def __post_init__(self):
+        if self.dwell is not None:
+            object.__setattr__(self, "dwell", check_int(self.dwell, "dwell", minimum=1))
+        check_gain_at(self.gain_at)
+        object.__setattr__(self, "tol", check_positive(self.tol, "tol"))
+        check_start(self.start)
+        check_path(self.path)
+
+
 def _signal(w):
     if w is None:
         return None
@@ -79,13 +133,12 @@ def _signal(w):
             "kind": "frozen mode" if a + b == 1 else "cycle"}
 
 
-def quadratic_tests(N: int, C: float, q=None, margin: float = DEFAULT_MARGIN) -> dict:
-    """``{gain_at: MultiplierTest}``: the tests of (16) on the loop of each realisation of the gain error."""
-    return {gain_at: MultiplierTest(loop_polytope(N, C, q=q, gain_at=gain_at), margin=margin) for gain_at in GAIN_AT}
+def quadratic_tests(design, margin: float = DEFAULT_MARGIN) -> dict:
+    """``{gain_at: MultiplierTest}``: the tests of (16) on the design's loop in each realisation of the gain error."""
+    return {gain_at: MultiplierTest(design.polytope(gain_at), margin=margin) for gain_at in GAIN_AT}
 
 
-def quadratic_sides(N: int, C: float, q=None, tol: float = 0.001, margin: float = DEFAULT_MARGIN,
-                    progress=None, tests=None) -> dict:
+def quadratic_sides(design, tol: float = 0.001, margin: float = DEFAULT_MARGIN, progress=None, tests=None) -> dict:
     """Per side, how far the quadratic test (16) certifies the loop from ``delta = 0``.
 
     For each realisation of the gain error (:data:`~repswitch.plants.GAIN_AT`), the multiplier
@@ -102,14 +155,14 @@ def quadratic_sides(N: int, C: float, q=None, tol: float = 0.001, margin: float 
         ``delta_min``, ``delta_max`` (``0.0`` where nothing is certified), ``by`` (the realisation
         of each side, ``None`` for 0), ``solves``, ``seconds`` and ``certificates``: per side,
         ``(gain_at, P)`` with ``P`` the certificate of (16) on that side's interval in the plant
-        coordinates of ``loop_polytope(N, C, q=q, gain_at=gain_at)`` (``None`` for 0).
+        coordinates of ``design.polytope(gain_at)`` (``None`` for 0).
     """
     start = time.perf_counter()
     tol = check_positive(tol, "tol")
     sides, best, solves = {"min": 0.0, "max": 0.0}, {"min": None, "max": None}, 0
-    tests = quadratic_tests(N, C, q, margin) if tests is None else tests
+    tests = quadratic_tests(design, margin) if tests is None else tests
     for gain_at in GAIN_AT:
-        limits = search_limits(loop_polytope(N, C, q=q, gain_at=gain_at))
+        limits = search_limits(design.polytope(gain_at))
         check = Recorder(tests[gain_at], progress)
         ok, _ = check(0.0, 0.0, "nominal")
         nominal = check.last_certified
@@ -134,11 +187,10 @@ def quadratic_sides(N: int, C: float, q=None, tol: float = 0.001, margin: float 
             "seconds": time.perf_counter() - start, "certificates": certificates}
 
 
-def dwell_row(modes, C: float, dwell: int, form: str = "auto", margin: float = DWELL_MARGIN, tol: float = 0.001,
-              h_min: float = 1e-4, budget: float | None = None, time_varying: bool = False, progress=None,
-              certified: tuple[float, float] = (0.0, 0.0), seeds=None, interior: bool = False,
-              piece_tests=None, own: str | None = None, path: str | None = None) -> dict:
-    """The row of one gain (module docstring) for the loop ``modes``.
+def dwell_row(design, settings: DwellSettings = DwellSettings(), progress=None,
+              certified: tuple[float, float] = (0.0, 0.0), seeds=None, piece_tests=None) -> dict:
+    """The row of one gain (module docstring): the loop ``modes = design.polytope(settings.gain_at)`` of
+    the design (gain ``design.C``) with the dwell time, graphs, margins and budget of ``settings``.
 
     ``certified``: an interval ``[delta_min, delta_max]`` containing 0 already certified for
     arbitrary switching (e.g. by the quadratic test (16)); the pieces of each side start at its
@@ -151,15 +203,15 @@ def dwell_row(modes, C: float, dwell: int, form: str = "auto", margin: float = D
     the runs graph for small loops; ``"auto+cycles"``: then the cycle-boundary graph) are *phases*: each continues, with its own frozen
     certificates, from where the previous one stopped (the cheap graph covers the easy part,
     the rich one only the last stretch); ``phases_max``, ``phases_min`` record each phase's
-    bound, solves and seconds.  ``budget`` is shared by the phases of a side.  ``interior``: frozen
+    bound, solves and seconds.  ``settings.budget`` is shared by the phases of a side.  ``interior``: frozen
     solves the barrier method does not certify are solved again by interior point where small
     enough (:class:`~repswitch.robustness.dwell.lyapunov.FrozenDwellTest`).
 
-    ``piece_tests``: ``{name: test of (16)}`` on loops similar to ``modes`` for a constant
+    ``piece_tests``: ``{gain_at: test of (16)}`` on loops similar to ``modes`` for a constant
     ``delta`` (e.g. :func:`quadratic_tests`): a first phase (``"graph": "quadratic"``) extends
     each side by pieces of (16) (:func:`~repswitch.robustness.dwell.continuation.quadratic_pieces`, smallest half-width
-    ``h_min``, within the side's ``budget``); ``own`` names the test on ``modes`` itself, tried
-    first, whose outermost piece seeds the graph phase that follows.
+    ``h_min``, within the side's ``budget``); the test of ``settings.gain_at`` (on ``modes`` itself) is
+    tried first, and its outermost piece seeds the graph phase that follows.
 
     ``path``: a graph form (:data:`~repswitch.robustness.dwell.lyapunov.FORMS`); after the graph phases, a phase of
     :func:`~repswitch.robustness.dwell.path.path_interval` with that graph (constant ``delta`` only, module docstring)
@@ -167,12 +219,15 @@ def dwell_row(modes, C: float, dwell: int, form: str = "auto", margin: float = D
     graph (``form="gc"``, ``path="gc"``: the pieces of (16), then the path), and starts from the
     last gc certificate, else from the outermost certificate of (16).
     """
-    dwell = check_int(dwell, "dwell", minimum=1)
-    tol = check_positive(tol, "tol")
-    check_path(path)
+    st = settings
+    C, dwell, form, margin, tol, h_min, budget, interior, path = (
+        design.C, design.N if st.dwell is None else st.dwell, st.form, st.margin, st.tol, st.h_min, st.budget,
+        st.interior, st.path)
+    own = st.gain_at
     start = time.perf_counter()
+    modes = design.polytope(own)
     limits = search_limits(modes)
-    row = {"C": float(C), "dwell": dwell, "spectral_min": limits[0], "spectral_max": limits[1],
+    row = {"C": C, "dwell": dwell, "spectral_min": limits[0], "spectral_max": limits[1],
            "case": "constant delta", "interior": bool(interior), "path": path}
     lo, hi = (float(v) for v in certified)
     if not (lo <= 0.0 <= hi):
@@ -245,7 +300,7 @@ def dwell_row(modes, C: float, dwell: int, form: str = "auto", margin: float = D
     row["solves"] = solves
     row["gap_max"] = None if row["unstable_max"] is None else row["unstable_max"] - row["delta_max"]
     row["gap_min"] = None if row["unstable_min"] is None else row["delta_min"] - row["unstable_min"]
-    if time_varying:
+    if st.time_varying:
         tv = TimeVaryingDwellTest(modes, dwell, margin=margin)
         res = search_interval(tv, "bisection", tol=tol, limits=limits, progress=progress)
         row["tv_delta_min"], row["tv_delta_max"] = res.delta_min, res.delta_max
@@ -254,54 +309,51 @@ def dwell_row(modes, C: float, dwell: int, form: str = "auto", margin: float = D
     return row
 
 
-def dwell_gain_row(N: int, C: float, dwell: int | None = None, q=None, gain_at: str = "input", form: str = "auto",
-                   margin: float = DWELL_MARGIN, tol: float = 0.001, h_min: float = 1e-4, budget: float | None = None,
-                   time_varying: bool = False, progress=None, start: str = "pieces", interior: bool = False,
-                   path: str | None = None) -> dict:
-    """:func:`dwell_row` of the endoscope loop with period ``N`` and gain ``C`` (``dwell`` defaults to
-    ``N``: the default law), with ``certified_nominal``; a loop unstable at ``delta = 0`` gets a row of
-    zeros and the reason (``note``).  ``start="quadratic"``: the pieces start at the bounds of
-    :func:`quadratic_sides` (to ``tol``; ``quadratic`` in the row), each side's first frozen solve
-    from its certificate of (16) where it is of the realisation ``gain_at``; ``"pieces"`` (the
-    default): the same, then pieces of (16) in both realisations (:mod:`repswitch.robustness.dwell.continuation`, the phase
+def dwell_gain_row(design, settings: DwellSettings = DwellSettings(), progress=None) -> dict:
+    """:func:`dwell_row` of the design's loop (``settings.dwell`` defaults to the design's ``N``: the default
+    law), with ``certified_nominal``; a loop unstable at ``delta = 0`` gets a row of zeros and the reason
+    (``note``).  ``settings.start="quadratic"``: the pieces start at the bounds of :func:`quadratic_sides`
+    (to ``tol``; ``quadratic`` in the row), each side's first frozen solve from its certificate of (16)
+    where it is of the realisation ``settings.gain_at``; ``"pieces"`` (the default): the same, then
+    pieces of (16) in both realisations (:mod:`repswitch.robustness.dwell.continuation`, the phase
     ``"quadratic"`` of each side, accepted at ``margin`` as the dwell pieces, where the quadratic
     sides use the map's margin of (16)) before the dwell pieces; ``"zero"``: at ``delta = 0``.
-    ``interior`` and ``path`` as :func:`dwell_row`."""
-    N = check_int(N, "N", minimum=1)
-    dwell = N if dwell is None else check_int(dwell, "dwell", minimum=1)
-    check_start(start)
-    check_path(path)
-    C = float(C)
-    modes = loop_polytope(N, C, q=q, gain_at=gain_at)
+
+    Parameters
+    ----------
+    design : ControllerDesign
+        The design of the row (its model, ``N``, ``Q`` and gain ``C``).
+    settings : DwellSettings
+        Dwell time, realisation, graphs, margins, budget and start of the row.
+    progress : callable, optional
+        Called with one line of text per step.
+    """
+    st = settings
+    dwell = design.N if st.dwell is None else st.dwell
     try:
-        search_limits(modes)
+        search_limits(design.polytope(st.gain_at))
     except ValueError as exc:  # nominal loop unstable
-        return {"C": C, "dwell": dwell, "delta_min": 0.0, "delta_max": 0.0, "unstable_min": 0.0,
+        return {"C": design.C, "dwell": dwell, "delta_min": 0.0, "delta_max": 0.0, "unstable_min": 0.0,
                 "unstable_max": 0.0, "certified_nominal": False, "note": str(exc)}
-    tests = quadratic_tests(N, C, q) if start != "zero" else None
-    quadratic = quadratic_sides(N, C, q, tol, progress=progress, tests=tests) if tests is not None else None
+    tests = quadratic_tests(design) if st.start != "zero" else None
+    quadratic = quadratic_sides(design, st.tol, progress=progress, tests=tests) if tests is not None else None
     certified, seeds = (0.0, 0.0), {}
     if quadratic is not None:
         certified = (quadratic["delta_min"], quadratic["delta_max"])
         certificates = quadratic.pop("certificates")  # matrices: seeds, not part of the row
-        seeds = {k: v[1] for k, v in certificates.items() if v is not None and v[0] == gain_at}
-    pieces = quadratic_tests(N, C, q, margin) if start == "pieces" else None  # at the row's margin
-    row = dwell_row(modes, C, dwell, form, margin, tol, h_min, budget, time_varying, progress, certified, seeds,
-                    interior, piece_tests=pieces, own=gain_at, path=path)
+        seeds = {k: v[1] for k, v in certificates.items() if v is not None and v[0] == st.gain_at}
+    pieces = quadratic_tests(design, st.margin) if st.start == "pieces" else None  # at the row's margin
+    row = dwell_row(design, replace(st, dwell=dwell), progress, certified, seeds, piece_tests=pieces)
     row["certified_nominal"] = True
-    row["start"], row["quadratic"] = start, quadratic
+    row["start"], row["quadratic"] = st.start, quadratic
     if quadratic is not None:
         row["seconds"] += quadratic["seconds"]
     return row
 
 
-def dwell_map(N: int, gains, dwell: int | None = None, q=None, gain_at: str = "input", form: str = "auto",
-              margin: float = DWELL_MARGIN, tol: float = 0.001, h_min: float = 1e-4, budget: float | None = None,
-              time_varying: bool = False, progress=None, start: str = "pieces",
-              interior: bool = False, path: str | None = None) -> list[dict]:
-    """:func:`dwell_gain_row` for every gain at period ``N`` (``dwell`` defaults to ``N``: the default law;
-    ``start``, ``interior`` and ``path`` as there)."""
-    N = check_int(N, "N", minimum=1)
+def dwell_map(design, gains, settings: DwellSettings = DwellSettings(), progress=None) -> list[dict]:
+    """:func:`dwell_gain_row` of ``dataclasses.replace(design, C=C)`` for every gain ``C`` (``settings.dwell``
+    defaults to the design's ``N``: the default law)."""
     gains = [float(C) for C in gains]
     if not gains:
         raise ValueError("gains must contain at least one gain")
@@ -309,8 +361,7 @@ def dwell_map(N: int, gains, dwell: int | None = None, q=None, gain_at: str = "i
     for C in gains:
         if progress is not None:
             progress(f"C = {C:g}:")
-        row = dwell_gain_row(N, C, dwell, q, gain_at, form, margin, tol, h_min, budget, time_varying, progress,
-                             start, interior, path)
+        row = dwell_gain_row(replace(design, C=C), settings, progress)
         rows.append(row)
         if progress is not None and row["certified_nominal"]:
             progress(f"C = {C:g}: certified [{row['delta_min']:+.4f}, {row['delta_max']:+.4f}], destabilising "

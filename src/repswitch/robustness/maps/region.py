@@ -1,7 +1,8 @@
 """The Fig. 8 map over feedback gains and the certified region of the ``(delta_min, delta_max)`` plane.
 
 For each gain ``C`` the loop's polytope (:func:`~repswitch.robustness.polytope.loop_polytope`) is built for the
-design with that gain (the paper: ``N = 15``, its ``Q``, the endoscope axis), the per-mode
+design with that gain, ``dataclasses.replace(design, C=C)`` (the paper: ``ControllerDesign.paper(15)``,
+its ``Q``, the endoscope axis), the per-mode
 spectral-radius interval (:mod:`repswitch.robustness.bounds.spectral`) bounds the search from outside, and the search of
 :mod:`repswitch.robustness.maps.search` finds the largest certified interval.  :func:`region_boundary` traces, for one
 gain, the whole boundary of the certified region: for each upper bound ``delta_max`` on a grid,
@@ -10,19 +11,18 @@ the lowest certifiable ``delta_min``.
 from __future__ import annotations
 
 import time
-from dataclasses import replace
+from dataclasses import dataclass, field, replace
 
-from ..._validate import check_positive
-from ...design import as_design
+from ..._validate import check_choice, check_positive
 from ..quadratic.firstorder import FirstOrderTest
 from ..quadratic.kyp import MultiplierTest
 from ..certificate import DEFAULT_MARGIN
 from ..quadratic.lmi import LMITest
-from ..polytope import AffineModes, loop_polytope
-from .search import Recorder, bisection_leg, search_interval
+from ..polytope import AffineModes
+from .search import METHODS, Recorder, bisection_leg, search_interval
 from ..bounds.spectral import mode_intervals
 
-__all__ = ["BACKENDS", "default_backend", "make_test", "search_limits", "gain_map", "region_boundary"]
+__all__ = ["BACKENDS", "MapSettings", "default_backend", "make_test", "search_limits", "gain_map", "region_boundary"]
 
 BACKENDS = ("kyp", "first-order", "cvxpy")
 
@@ -70,24 +70,56 @@ def search_limits(modes: AffineModes, intervals=None) -> tuple[float, float]:
     return (max(lo, -1.5), min(hi, 1.5))
 
 
-def gain_map(N, gains, method: str = "bisection", kind: str = "quadratic", q=None,
-             gain_at: str = "input", backend: str | None = None, margin: float = DEFAULT_MARGIN,
-             step: float = 0.025, tol: float = 0.001, progress=None, model=None, **options) -> list[dict]:
+@dataclass(frozen=True)
+class MapSettings:
+    """How the largest certified interval of one gain is searched (everything of a map but the design).
+
+    Parameters
+    ----------
+    method : {"linear", "bisection", "screened"}
+        Search of :func:`~repswitch.robustness.maps.search.search_interval` (the paper: ``"linear"``).
+    kind : {"quadratic", "switched"}
+        Lyapunov test (:mod:`repswitch.robustness.conditions`): (16) or the switched test.
+    backend : {"kyp", "first-order", "cvxpy"} or None
+        Solver of :func:`make_test`; ``None``: :func:`default_backend` of ``kind``.
+    margin : float
+        Strictness margin of the test (:data:`~repswitch.robustness.certificate.DEFAULT_MARGIN`).
+    step, tol : float, > 0
+        Step of the linear search (paper: 0.025) and resolution of the bisection (0.001).
+    options : dict
+        Further keyword arguments of the test (:func:`make_test`).
+    """
+
+    method: str = "bisection"
+    kind: str = "quadratic"
+    backend: str | None = None
+    margin: float = DEFAULT_MARGIN
+    step: float = 0.025
+    tol: float = 0.001
+    options: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        check_choice(self.method, "method", METHODS)
+        object.__setattr__(self, "options", dict(self.options))
+
+
+def gain_map(design, gains, settings: MapSettings = MapSettings(), gain_at: str = "input",
+             progress=None) -> list[dict]:
     """Largest certified interval for every gain: the data behind Fig. 8.
 
     Parameters
     ----------
-    N : ControllerDesign or int
-        The design whose feedback gain ``C`` is swept (then ``q`` and ``model`` are its own and
-        must not be given), or the samples per period of the PRC.
+    design : ControllerDesign
+        The design whose feedback gain ``C`` is swept: gain ``C`` is analysed on
+        ``dataclasses.replace(design, C=C)`` (the paper: ``ControllerDesign.paper(15)``).
     gains : sequence of float
         The feedback gains ``C``.
-    q, model : optional
-        ``Q`` filter and plant model of the design given by ``N`` (default: paper's ``Q``,
-        endoscope axis).
-    method, kind, gain_at, backend, margin, step, tol, progress, **options
-        As for :func:`~repswitch.robustness.polytope.loop_polytope`, :func:`make_test` and
-        :func:`~repswitch.robustness.maps.search.search_interval`.
+    settings : MapSettings
+        Test and search of every gain.
+    gain_at : {"input", "output"}
+        Where ``1 + delta`` enters the plant realisation (:func:`~repswitch.robustness.polytope.loop_polytope`).
+    progress : callable, optional
+        Called with one line of text per test (:func:`~repswitch.robustness.maps.search.search_interval`).
 
     Returns
     -------
@@ -98,13 +130,13 @@ def gain_map(N, gains, method: str = "bisection", kind: str = "quadratic", q=Non
     gains = [float(C) for C in gains]
     if not gains:
         raise ValueError("gains must contain at least one gain")
-    design = as_design(N, q=q, model=model)
+    s = settings
     rows = []
     for C in gains:
         if progress is not None:
             progress(f"C = {C:g}:")
         start = time.perf_counter()
-        modes = loop_polytope(replace(design, C=C), gain_at=gain_at)
+        modes = replace(design, C=C).polytope(gain_at)
         try:
             limits = search_limits(modes)
         except ValueError as exc:  # nominal loop unstable: nothing to certify
@@ -112,8 +144,8 @@ def gain_map(N, gains, method: str = "bisection", kind: str = "quadratic", q=Non
                          "seconds": time.perf_counter() - start, "spectral_min": 0.0, "spectral_max": 0.0,
                          "certified_nominal": False, "note": str(exc)})
             continue
-        test = make_test(modes, kind, backend, margin, **options)
-        res = search_interval(test, method, step=step, tol=tol, limits=limits, progress=progress)
+        test = make_test(modes, s.kind, s.backend, s.margin, **s.options)
+        res = search_interval(test, s.method, step=s.step, tol=s.tol, limits=limits, progress=progress)
         row = res.summary()
         row.update({"C": C, "seconds": time.perf_counter() - start, "spectral_min": limits[0],
                     "spectral_max": limits[1]})
