@@ -10,10 +10,9 @@ from __future__ import annotations
 import numpy as np
 
 from ._validate import check_choice, check_finite, check_positive, check_same_ts
-from .design import ControllerDesign, as_design
+from .design import ControllerDesign
 from .plants import endoscope_axis
 from .schemes import SimulationResult, simulate_signals
-from .switching import SwitchingLaw
 
 __all__ = ["resample", "lag_correlation", "estimate_period", "MIN_CORRELATION", "MIN_PROMINENCE", "WEAK_CORRELATION", "replay", "replay_predictive", "rms_before_after"]
 
@@ -133,10 +132,9 @@ def estimate_period(x, Ts: float, min_period: float = 1.0, max_period: float = 2
     return (period, float(ac[i])) if full_output else period
 
 
-def replay(d, Ts: float, scheme: str, period, *, t_on: float | None = None, delta: float = 0.0,
-           C=None, Cref=None, switching: SwitchingLaw | None = None, noise_std: float | None = None,
+def replay(d, Ts: float, scheme: str, design: ControllerDesign, *, t_on: float | None = None, delta: float = 0.0,
            reference=None) -> SimulationResult:
-    """Close the loop of ``scheme`` on the model with the motion ``d`` (px, sampled at ``Ts``) as ``D``.
+    """Close the loop of ``scheme`` on the design's model with the motion ``d`` (px, sampled at ``Ts``) as ``D``.
 
     Parameters
     ----------
@@ -145,27 +143,21 @@ def replay(d, Ts: float, scheme: str, period, *, t_on: float | None = None, delt
     Ts : float
         Loop sampling period, s.
     scheme : {"prc", "feedforward", "feedback", "switching"}
-    period : float or ControllerDesign
-        Period given to the PRC, s: the design is
-        :meth:`ControllerDesign.for_recording(period, Ts, ...) <repswitch.design.ControllerDesign.for_recording>`
-        (endoscope axis at ``Ts``, paper's ``Q``, ``N = round(period / Ts)``) with ``C``, ``Cref``,
-        ``switching`` and ``noise_std``; or the design itself (model sampled at ``Ts``; ``C``,
-        ``Cref``, ``switching`` and ``noise_std`` must then not be given), whose period is ``N Ts``.
+    design : ControllerDesign
+        The design run, its model sampled at ``Ts``; its period is ``N Ts``.  For a recorded motion of
+        period ``period`` (s): :meth:`ControllerDesign.for_recording(period, Ts, ...)
+        <repswitch.design.ControllerDesign.for_recording>` (endoscope axis at ``Ts``, paper's ``Q``,
+        ``N = round(period / Ts)``, the default threshold for its ``noise_std``).
     t_on : float, optional
         Activation of the PRC, s; default one period.
     delta : float
         Gain error of the plant, eq. (21).
-    C, Cref : float, default 4
-        Feedback and feedforward gains.
-    switching : SwitchingLaw, optional
-        Default: threshold from ``noise_std`` (px, default 1), see
-        :attr:`~repswitch.design.ControllerDesign.sigma`.
     reference : 1-D array, optional
         Reference ``R`` (px); default 0.
     """
     d = np.asarray(d, dtype=float)
-    design = as_design(period, lambda p, **fields: ControllerDesign.for_recording(p, Ts, **fields),
-                       C=C, Cref=Cref, switching=switching, noise_std=noise_std)
+    if not isinstance(design, ControllerDesign):
+        raise ValueError(f"design must be a ControllerDesign, got {type(design).__name__}")
     Ts = check_same_ts(Ts=Ts, model=design.Ts)
     N = design.N
     if d.ndim != 1 or d.size < 2 * N:

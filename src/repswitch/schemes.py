@@ -35,10 +35,9 @@ from .difference import DifferenceEquation, sparse_terms
 from .metrics import window
 from .plants import DiscretePlant
 from .closedloop import check_controller
-from .design import ControllerDesign, as_design
-from .prc import RepetitiveController
+from .design import ControllerDesign
 from .scenarios import Scenario
-from .switching import FixedMode, SwitchingLaw, detector_filter
+from .switching import SwitchingLaw, detector_filter
 
 __all__ = ["SCHEMES", "SCHEME_ALIASES", "SchemeController", "SimulationResult", "simulate", "simulate_signals", "CSV_COLUMNS"]
 
@@ -154,7 +153,7 @@ class SchemeController:
 
     Parameters
     ----------
-    scheme, prc, C, Cref, switching
+    scheme, design
         As in :func:`simulate`.
 
     Attributes
@@ -167,13 +166,11 @@ class SchemeController:
     #: Names of the values returned by :meth:`step`, in order.
     SIGNALS = ("u", "yth", "yhat", "e", "uref", "uc", "ur", "url", "detector", "switch")
 
-    def __init__(self, scheme: str, prc: ControllerDesign | RepetitiveController, C=None, Cref=None,
-                 switching: SwitchingLaw | FixedMode | None = None):
+    def __init__(self, scheme: str, design: ControllerDesign):
         scheme = SCHEME_ALIASES.get(scheme, scheme)
         check_choice(scheme, "scheme", SCHEMES)
-        if not isinstance(prc, (ControllerDesign, RepetitiveController)):
-            raise ValueError(f"prc must be a ControllerDesign or a RepetitiveController, got {type(prc).__name__}")
-        design = as_design(prc, C=C, Cref=Cref, switching=switching)
+        if not isinstance(design, ControllerDesign):
+            raise ValueError(f"design must be a ControllerDesign, got {type(design).__name__}")
         self.design, self.scheme, self.prc = design, scheme, design.prc
         self.switching = design.law if scheme == "switching" else None
         self.C, self.Cref = design.C, design.Cref
@@ -249,9 +246,8 @@ def _simulate_samples(controller: SchemeController, plant: DiscretePlant, gain, 
     return dict(zip(names, cols))
 
 
-def simulate(scheme: str, scenario: Scenario, prc: ControllerDesign | RepetitiveController, *, delta=0.0,
-             plant: DiscretePlant | None = None, C=None, Cref=None,
-             switching: SwitchingLaw | FixedMode | None = None, method: str = "block") -> SimulationResult:
+def simulate(scheme: str, scenario: Scenario, design: ControllerDesign, *, delta=0.0,
+             plant: DiscretePlant | None = None, method: str = "block") -> SimulationResult:
     """Simulate one architecture of the paper sample by sample on a scenario.
 
     Parameters
@@ -261,22 +257,16 @@ def simulate(scheme: str, scenario: Scenario, prc: ControllerDesign | Repetitive
         ``"feedback"`` and ``"switching"``, see :data:`SCHEME_ALIASES`).
     scenario : Scenario
         Time grid, reference, output disturbance, PRC activation time.
-    prc : ControllerDesign or RepetitiveController
-        The design (:class:`~repswitch.design.ControllerDesign`: model ``P̂``, PRC, ``C``, ``Cref``,
-        switch rule; ``C``, ``Cref`` and ``switching`` must then not be given), or the PRC alone,
-        built on the model ``P̂``, with ``C``, ``Cref`` and ``switching`` (the design
-        :func:`~repswitch.design.as_design` makes of them).  ``P̂`` is also the simulated models.
+    design : ControllerDesign
+        The design (:class:`~repswitch.design.ControllerDesign`): model ``P̂``, PRC, ``C``, ``Cref``
+        (the paper uses gains 4) and switch rule for ``scheme="switching"`` (default threshold
+        :attr:`~repswitch.design.ControllerDesign.sigma`; ``FixedMode(1 or 2)`` holds the switch open
+        or closed, the loops of Figs. 9 and 10).  ``P̂`` is also the simulated models.
     delta : float or 1-D array
         Gain error of the true plant, ``P = (1 + delta) plant`` (eq. (21)); an array
         runs a batch.  Values outside ``(-1, 1)`` are allowed (instability is shown).
     plant : DiscretePlant, optional
         The true plant before the gain error; defaults to the model.
-    C, Cref : float or discrete SISO LTI, default 4
-        Standard feedback and feedforward controllers (the paper uses gains 4).
-    switching : SwitchingLaw or FixedMode, optional
-        Switch rule for ``scheme="switching"``; default threshold
-        :attr:`~repswitch.design.ControllerDesign.sigma`.  ``FixedMode(1 or 2)`` holds the
-        switch open or closed (the loops of Figs. 9 and 10).
     method : {"block", "sample"}
         ``"block"`` (default): :func:`~repswitch.blocksim.simulate_blocks`, the PRC
         computed a block at a time and the fast loop by ``lfilter``; ``"sample"``:
@@ -284,19 +274,17 @@ def simulate(scheme: str, scenario: Scenario, prc: ControllerDesign | Repetitive
     """
     if not isinstance(scenario, Scenario):
         raise ValueError(f"scenario must be a Scenario, got {type(scenario).__name__}")
-    Ts = check_same_ts(model=prc.Ts, scenario=scenario.Ts) \
-        if isinstance(prc, (ControllerDesign, RepetitiveController)) else None
-    res = simulate_signals(scheme, prc, scenario.reference(), scenario.disturbance(), Ts=Ts, k_on=scenario.k_on,
-                           noise=scenario.noise(), delta=delta, plant=plant, C=C, Cref=Cref, switching=switching,
-                           method=method)
+    Ts = check_same_ts(model=design.Ts, scenario=scenario.Ts) if isinstance(design, ControllerDesign) else None
+    res = simulate_signals(scheme, design, scenario.reference(), scenario.disturbance(), Ts=Ts, k_on=scenario.k_on,
+                           noise=scenario.noise(), delta=delta, plant=plant, method=method)
     res.settings.update(scenario=scenario.name, t_on=scenario.t_on, noise_std=scenario.noise_std,
                         seed=scenario.seed)
     return res
 
 
-def simulate_signals(scheme: str, prc: ControllerDesign | RepetitiveController, r, d, *, Ts: float | None = None,
-                     k_on: int = 0, noise=None, delta=0.0, plant: DiscretePlant | None = None, C=None, Cref=None,
-                     switching: SwitchingLaw | FixedMode | None = None, method: str = "block") -> SimulationResult:
+def simulate_signals(scheme: str, design: ControllerDesign, r, d, *, Ts: float | None = None,
+                     k_on: int = 0, noise=None, delta=0.0, plant: DiscretePlant | None = None,
+                     method: str = "block") -> SimulationResult:
     """Simulate a scheme on given signals ``R[k]`` and ``D[k]`` (e.g. a recorded motion).
 
     ``r`` and ``d`` (px) are sampled at ``Ts`` (default: the model's); the PRC acts and
@@ -305,7 +293,7 @@ def simulate_signals(scheme: str, prc: ControllerDesign | RepetitiveController, 
     """
     check_choice(method, "method", ("block", "sample"))
     scheme = SCHEME_ALIASES.get(scheme, scheme)
-    controller = SchemeController(scheme, prc, C, Cref, switching)
+    controller = SchemeController(scheme, design)
     prc = controller.prc
     plant = prc.model if plant is None else plant
     if not isinstance(plant, DiscretePlant):

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..design import ControllerDesign
 from ..io.output import check_finite_columns, check_output_path, dumps
 from ..predictive.predictors import PREDICTORS
 from ..replay import WEAK_CORRELATION, estimate_period, replay, replay_predictive, resample, rms_before_after
@@ -164,7 +165,8 @@ def run_replay(args) -> int:
                                     t_on=args.t_on, delta=args.delta, noise_std=noise_std,
                                     switching="none" if scheme == "c-alone" else "event")
         else:
-            res = replay(d, args.Ts, scheme, period, t_on=args.t_on, delta=args.delta, noise_std=noise_std)
+            res = replay(d, args.Ts, scheme, ControllerDesign.for_recording(period, args.Ts, noise_std=noise_std),
+                         t_on=args.t_on, delta=args.delta)
     # the predictive threshold `sigma` is NaN by design until the detector has a scale
     columns = [c for c in getattr(res, "COLUMNS", CSV_COLUMNS) if not (scheme in ("predictive", "c-alone") and c == "sigma")]
     check_finite_columns(res, columns, f"--scheme {args.scheme}, --delta {args.delta:g}, --noise-std {noise_std:g}, "
