@@ -82,7 +82,7 @@ def measured(fn):
 
 def one_test(out, reference):
     print("== one quadratic test (16), N = 15, C = 4, delta in [-0.325, 0.3] (delta at the plant output)")
-    modes = loop_polytope(15, 4.0, gain_at="output")
+    modes = loop_polytope(ControllerDesign.paper(15, 4.0), gain_at="output")
     tests = [("kyp (multiplier + Riccati)", "kyp", lambda: MultiplierTest(modes)),
              ("first-order (L-BFGS)", "first_order", lambda: FirstOrderTest(modes, warm_start=False))]
     if reference:
@@ -137,7 +137,7 @@ def cost_against_n(out, ns):
           f"{'test s':>8s} {'peak MiB':>9s}")
     table = []
     for N in ns:
-        modes, poly_s = timed(lambda: loop_polytope(N, 4.0, gain_at="input"))
+        modes, poly_s = timed(lambda: loop_polytope(ControllerDesign.paper(N, 4.0), gain_at="input"))
         test, build = timed(lambda: MultiplierTest(modes))
         r, s = timed(lambda: test(*PAPER))
         _, _, mem = measured(lambda: MultiplierTest(modes)(*PAPER))  # again, memory traced
@@ -212,7 +212,7 @@ def dwell_tests(out):
     print(f"  {'N':>4s} {'order':>6s} {'delta':>6s} {'verdict':>14s} {'graph':>6s} {'margin':>10s} {'test s':>8s}"
           f"   destabilising above (s)")
     for N, delta in DWELL_CASES:
-        modes = loop_polytope(N, 4.0, gain_at="output")
+        modes = loop_polytope(ControllerDesign.paper(N, 4.0), gain_at="output")
         test = FrozenDwellTest(modes, N)
         r, s = timed(lambda: test(delta))
         w, fs = timed(lambda: dwell_falsification_bound(modes, N, 1.0, start=0.4))
@@ -241,7 +241,7 @@ def dwell_interior(out):
     N, delta = INTERIOR_CASE
     print(f"== one frozen gc dwell problem, N = {N}, C = 4, delta = {delta} at the plant input: barrier "
           "against interior point (FrozenDwellTest(interior=True))")
-    modes = loop_polytope(N, 4.0, gain_at="input")
+    modes = loop_polytope(ControllerDesign.paper(N, 4.0), gain_at="input")
     for label, interior in (("barrier", False), ("barrier, then interior point", True)):
         test = FrozenDwellTest(modes, N, form="gc", interior=interior)
         r, s = timed(lambda: test(delta))
@@ -260,7 +260,7 @@ def dwell_pieces(out):
     tests = quadratic_tests(N, 4.0)
     sides = quadratic_sides(N, 4.0, tests=tests)
     start, seed = -sides["delta_min"], sides["certificates"]["min"]
-    modes = loop_polytope(N, 4.0, gain_at=seed[0])
+    modes = loop_polytope(ControllerDesign.paper(N, 4.0), gain_at=seed[0])
     test = FrozenDwellTest(modes, N, form="gc")
     gc, gc_s = timed(lambda: constant_interval(test, -1, 1.0, h_min=h_min, certified=start, seed=test.seed(seed[1])))
     qp, qp_s = timed(lambda: quadratic_pieces(tests, -1, start, 1.0, h_min=h_min))

@@ -16,8 +16,8 @@ import control
 import numpy as np
 
 from repswitch.closedloop import switched_loop
+from repswitch.design import ControllerDesign
 from repswitch.plants import endoscope_axis
-from repswitch.prc import RepetitiveController
 from repswitch.scenarios import get_scenario
 from repswitch.schemes import simulate
 
@@ -32,16 +32,16 @@ def best(fn, repeat: int) -> float:
 
 
 def main() -> dict:
-    prc = RepetitiveController(endoscope_axis(), 125)
+    design = ControllerDesign(endoscope_axis(), 125)
     sc = get_scenario("fig5", duration=200.0)
-    loop = switched_loop(prc, 4.0, 0.3, 1)
+    loop = switched_loop(design.prc, 4.0, 0.3, 1)
     U = np.vstack([sc.reference(), sc.disturbance()])
     deltas = np.linspace(-0.3, 0.3, 100)
 
-    sim_s = best(lambda: simulate("switching", sc, prc, delta=0.3), 7)
-    sample_s = best(lambda: simulate("switching", sc, prc, delta=0.3, method="sample"), 3)
+    sim_s = best(lambda: simulate("switching", sc, design, delta=0.3), 7)
+    sample_s = best(lambda: simulate("switching", sc, design, delta=0.3, method="sample"), 3)
     fr_s = best(lambda: control.forced_response(loop, T=sc.t, U=U), 3)
-    batch_s = best(lambda: simulate("switching", sc, prc, delta=deltas), 2)
+    batch_s = best(lambda: simulate("switching", sc, design, delta=deltas), 2)
     singles_s = 100 * sim_s
     figures = {
         "samples": int(sc.t.size),

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from repswitch.design import ControllerDesign
 from repswitch.io.recordings import load_breathing, recordings
 from repswitch.cli import main
 from repswitch.predictive.eventswitch import EventSwitch
@@ -190,7 +191,7 @@ def test_notebook_runner_bad_input_is_one_line_before_any_kernel(tmp_path, capsy
 
 # ----------------------------------------------------------------------------- Python API
 AXIS = endoscope_axis()
-PRC = RepetitiveController(AXIS, 15, paper_q())
+DESIGN15 = ControllerDesign(AXIS, 15, paper_q())
 API = [
     ("python: plant and filter", lambda: DiscretePlant(b=[0.04], a=[0.0, 1.0], d=4, Ts=0.04), ["a"]),
     ("python: plant and filter", lambda: DiscretePlant(b=[0.04], a=[1.0, -1.0], d=-1, Ts=0.04), ["d"]),
@@ -206,20 +207,20 @@ API = [
     ("python: controller", lambda: SwitchingLaw(1.0, "always"), ["hold"]),
     ("python: controller", lambda: EventSwitch(noise_std=-1.0), ["noise_std", ">= 0"]),
     ("python: controller", lambda: make_predictor("oracle", 4), ["oracle"]),
-    ("python: simulation", lambda: simulate_signals("prc", PRC, np.zeros(100), np.zeros(99)), ["same length"]),
-    ("python: simulation", lambda: simulate_signals("prc", PRC, np.zeros(100), np.full(100, np.nan)), ["finite"]),
-    ("python: simulation", lambda: simulate_signals("lqr", PRC, np.zeros(100), np.zeros(100)), ["scheme"]),
-    ("python: simulation", lambda: simulate_signals("prc", PRC, np.zeros(100), np.zeros(100), delta=[]), ["delta"]),
-    ("python: simulation", lambda: simulate_signals("prc", PRC, np.zeros(10), np.zeros(10)), ["N = 15", "samples"]),
-    ("python: simulation", lambda: replay(np.zeros(100), 0.04, "switching", 5.0), ["two periods"]),
+    ("python: simulation", lambda: simulate_signals("prc", DESIGN15, np.zeros(100), np.zeros(99)), ["same length"]),
+    ("python: simulation", lambda: simulate_signals("prc", DESIGN15, np.zeros(100), np.full(100, np.nan)), ["finite"]),
+    ("python: simulation", lambda: simulate_signals("lqr", DESIGN15, np.zeros(100), np.zeros(100)), ["scheme"]),
+    ("python: simulation", lambda: simulate_signals("prc", DESIGN15, np.zeros(100), np.zeros(100), delta=[]), ["delta"]),
+    ("python: simulation", lambda: simulate_signals("prc", DESIGN15, np.zeros(10), np.zeros(10)), ["N = 15", "samples"]),
+    ("python: simulation", lambda: replay(np.zeros(100), 0.04, "switching", ControllerDesign.for_recording(5.0, 0.04)), ["two periods"]),
     ("python: motion", lambda: estimate_period(np.ones(30), 0.04), ["too short"]),
     ("python: motion", lambda: estimate_period(np.zeros(3000), 0.04), ["no periodicity"]),
     ("python: motion", lambda: resample([0.0, 1.0, 1.0], [0.0, 1.0, 2.0], 0.04), ["increase"]),
     ("python: motion", lambda: resample([0.0, 1.0], [0.0], 0.04), ["same length"]),
     ("python: motion", lambda: load_breathing(recordings()[0], axis="q"), ["axis"]),
     ("python: motion", lambda: load_breathing(recordings()[0], Ts=50.0), ["Ts must be in"]),
-    ("python: robustness", lambda: loop_polytope(15, 4.0, gain_at="middle"), ["gain_at"]),
-    ("python: robustness", lambda: loop_polytope(0, 4.0), ["N must be >= 1"]),
+    ("python: robustness", lambda: loop_polytope(ControllerDesign.paper(15, 4.0), gain_at="middle"), ["gain_at"]),
+    ("python: robustness", lambda: loop_polytope(ControllerDesign.paper(0, 4.0)), ["N must be >= 1"]),
     ("python: robustness", lambda: check_budget(2000, "kyp"), ["--N 2000", "GB", "--N <="]),
     ("python: robustness", lambda: check_budget(15, "mosek"), ["backend must be one of"]),
 ]

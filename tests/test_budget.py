@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import pytest
 
+from repswitch.design import ControllerDesign
 from repswitch.cli.budget import (COSTS, MAX_SECONDS, check_budget, endoscope_loop_states, estimate,
                                          max_bytes)
 from repswitch.robustness.polytope import loop_polytope
@@ -11,7 +12,7 @@ from repswitch.robustness.polytope import loop_polytope
 @pytest.mark.parametrize("N", [7, 15, 31])
 @pytest.mark.parametrize("gain_at", ["input", "output"])
 def test_state_count_is_that_of_the_loop_built(N, gain_at):
-    assert endoscope_loop_states(N) == loop_polytope(N, 4.0, gain_at=gain_at).n
+    assert endoscope_loop_states(N) == loop_polytope(ControllerDesign.paper(N, 4.0), gain_at=gain_at).n
 
 
 @pytest.mark.parametrize("backend", sorted(COSTS))

@@ -3,6 +3,7 @@ import control
 import numpy as np
 import pytest
 
+from repswitch.design import ControllerDesign
 from repswitch.closedloop import mode_matrices, spectral_radius, switched_loop
 from repswitch.filters import paper_q
 from repswitch.plants import endoscope_axis
@@ -65,10 +66,10 @@ def test_eq8_with_a_gain_error(prc15, zgrid):
 
 
 def test_mode_matrices_are_the_loops_A_and_affine_in_delta():
-    A1, A2 = mode_matrices(15, 4.0, 0.2)
+    A1, A2 = mode_matrices(ControllerDesign.paper(15, 4.0), 0.2)
     assert A1.shape == A2.shape == (40, 40)
     assert not np.allclose(A1, A2)
-    a = [mode_matrices(15, 4.0, d) for d in (-0.3, 0.0, 0.3)]
+    a = [mode_matrices(ControllerDesign.paper(15, 4.0), d) for d in (-0.3, 0.0, 0.3)]
     for m in (0, 1):
         assert np.allclose(a[0][m] + a[2][m], 2 * a[1][m], atol=1e-12)
     assert spectral_radius(A1) < 1 and spectral_radius(A2) < 1
@@ -95,7 +96,8 @@ def _run_state_space(loop, r, d):
 @pytest.mark.parametrize("mode", [1, 2])
 def test_state_space_modes_agree_with_the_simulator(N, delta, mode):
     prc = RepetitiveController(endoscope_axis(), N, paper_q())
-    sim = simulate("switching", _scenario(N), prc, delta=delta, switching=FixedMode(mode))
+    sim = simulate("switching", _scenario(N), ControllerDesign(prc.model, N, prc.q, switching=FixedMode(mode)),
+                   delta=delta)
     assert np.all(sim.switch == (mode == 2))
     # the state space has R where the simulator has Yth (Figs. 9-10: no feedforward model)
     y = _run_state_space(switched_loop(prc, 4.0, delta, mode), sim.yth, sim.d)
@@ -107,7 +109,8 @@ def test_state_space_modes_agree_with_the_simulator(N, delta, mode):
 @pytest.mark.parametrize("mode", [1, 2])
 def test_forced_response_agrees_with_the_simulator_at_N15(mode):
     prc = RepetitiveController(endoscope_axis(), 15, paper_q())
-    sim = simulate("switching", _scenario(15, 30.0), prc, delta=0.3, switching=FixedMode(mode))
+    sim = simulate("switching", _scenario(15, 30.0), ControllerDesign(prc.model, 15, prc.q, switching=FixedMode(mode)),
+                   delta=0.3)
     loop = switched_loop(prc, 4.0, 0.3, mode)
     resp = control.forced_response(loop, T=sim.t, U=np.vstack([sim.yth, sim.d]))
     assert np.max(np.abs(resp.outputs[0] - sim.y)) < 1e-9
@@ -116,7 +119,8 @@ def test_forced_response_agrees_with_the_simulator_at_N15(mode):
 def test_dynamic_controller_is_interconnected():
     prc = RepetitiveController(endoscope_axis(), 15, paper_q())
     C = control.tf([3.0, -2.4], [1.0, -0.5], Ts)  # a lead-lag C(z)
-    sim = simulate("switching", _scenario(15, 30.0), prc, delta=-0.2, C=C, switching=FixedMode(1))
+    design = ControllerDesign(prc.model, 15, prc.q, C=C, switching=FixedMode(1))
+    sim = simulate("switching", _scenario(15, 30.0), design, delta=-0.2)
     loop = switched_loop(prc, C, -0.2, 1)
     assert loop.nstates == 41
     y = _run_state_space(loop, sim.yth, sim.d)
@@ -130,4 +134,4 @@ def test_bad_mode_and_controller():
     with pytest.raises(ValueError, match="C must be"):
         switched_loop(prc, "four", 0.0, 1)
     with pytest.raises(ValueError, match="delta"):
-        mode_matrices(15, 4.0, float("nan"))
+        mode_matrices(ControllerDesign.paper(15, 4.0), float("nan"))

@@ -13,6 +13,7 @@ import scipy.linalg
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from repswitch.design import ControllerDesign
 from repswitch.robustness.dwell.path import (_Derivatives, _Tables, cover_segment, path_interval,
                                             segment_margins)
 from repswitch.robustness.dwell.lyapunov import Edge, FrozenDwellTest, _low_rank, gc_graph, piece_margin
@@ -144,7 +145,7 @@ def test_bad_segment_and_words_are_refused():
 
 @pytest.fixture(scope="module")
 def loop15():
-    return loop_polytope(15, 4.0, gain_at="input")
+    return loop_polytope(ControllerDesign.paper(15, 4.0), gain_at="input")
 
 
 def test_path_covers_what_fixed_matrices_cannot_n15(loop15):

@@ -1,13 +1,13 @@
 """One design object for simulation and analysis (:mod:`repswitch.design`).
 
-* the design path and the former loose arguments give the same numbers, bit for bit
-  (``np.array_equal``): closed-loop matrices, polytopes, certificates, simulations, replays,
-  test-bed runs;
+* the analysis of a design is that of its loop built here from its parts, bit for bit
+  (``np.array_equal``): closed-loop matrices, polytopes, certificates, the Fig. 8 map of a design
+  with another model, ``N`` and ``Q``; the design keeps its loops (a bounded memo of its own);
+* the simulator, the replay and the test bed run the design's fields;
 * the default threshold is, in each of the four places that used to build it (the simulator, the
   replay, ``repswitch simulate``, the test bed), the formula of :mod:`repswitch.switching`
   computed here independently;
 * bad designs are one-line ``ValueError``\\ s naming the parameter;
-* a non-default model reaches the Fig. 8 map.
 """
 import json
 from dataclasses import replace
@@ -17,14 +17,18 @@ import numpy as np
 import pytest
 
 from repswitch import closedloop
+from repswitch import design as design_module
 from repswitch.cli import main
-from repswitch.design import ControllerDesign, as_design
+from repswitch.closedloop import switched_loop
+from repswitch.design import MEMO_SIZE, ControllerDesign
 from repswitch.filters import paper_q, unit_q
 from repswitch.plants import DiscretePlant, endoscope_axis
 from repswitch.prc import RepetitiveController
 from repswitch.replay import replay
-from repswitch.robustness.polytope import loop_polytope
-from repswitch.robustness.maps.region import gain_map, make_test, search_limits
+from repswitch.robustness.maps.dwell import DwellSettings, quadratic_sides, quadratic_tests
+from repswitch.robustness.maps.region import MapSettings, gain_map, make_test, search_limits
+from repswitch.robustness.maps.search import search_interval
+from repswitch.robustness.polytope import affine_modes, loop_polytope
 from repswitch.scenarios import get_scenario
 from repswitch.schemes import CSV_COLUMNS, SchemeController, simulate, simulate_signals
 from repswitch.switching import FixedMode, SwitchingLaw, default_sigma
@@ -49,58 +53,137 @@ def same_result(a, b):
     return all(np.array_equal(getattr(a, c), getattr(b, c)) for c in CSV_COLUMNS) and a.settings == b.settings
 
 
-# ------------------------------------------------------------------ the design path is the loose path
+# ------------------------------------------------------------------ the analysis of a design
+def direct_loop(model, N, q, C, delta, gain_at="input"):
+    """``(A1, A2)`` interconnected here from the PRC (:func:`repswitch.closedloop.switched_loop`), no design."""
+    prc = RepetitiveController(model, N, q)
+    return tuple(np.asarray(switched_loop(prc, C, delta, m, gain_at).A) for m in (1, 2))
+
+
+def direct_polytope(model, N, q, C, gain_at="input"):
+    return affine_modes(lambda delta: direct_loop(model, N, q, C, delta, gain_at))
+
+
 @pytest.mark.parametrize("gain_at", ["input", "output"])
-@pytest.mark.parametrize("model", [None, OTHER_MODEL], ids=["axis", "other"])
-def test_mode_matrices_of_a_design_are_the_loose_ones(gain_at, model):
-    design = ControllerDesign(endoscope_axis() if model is None else model, 15, C=3.0)
-    closedloop._CACHE.clear()
-    loose = closedloop.mode_matrices(15, 3.0, 0.3, model=model, gain_at=gain_at)
-    closedloop._CACHE.clear()                       # a new build, not the loop kept by the first call
-    ours = design.mode_matrices(0.3, gain_at)
-    assert all(np.array_equal(a, b) for a, b in zip(loose, ours))
-    assert all(np.array_equal(a, b) for a, b in zip(closedloop.mode_matrices(design, delta=0.3, gain_at=gain_at),
-                                                    ours))
+@pytest.mark.parametrize("model", [endoscope_axis(), OTHER_MODEL], ids=["axis", "other"])
+def test_mode_matrices_of_a_design_are_its_loop(gain_at, model):
+    design = ControllerDesign(model, 15, C=3.0)
+    direct = direct_loop(model, 15, paper_q(), 3.0, 0.3, gain_at)
+    assert all(np.array_equal(a, b) for a, b in zip(direct, design.mode_matrices(0.3, gain_at)))
+    assert all(np.array_equal(a, b) for a, b in zip(direct, closedloop.mode_matrices(design, 0.3, gain_at)))
 
 
 def test_mode_matrices_with_an_lti_feedback_controller():
-    C = control.tf([4.0, -2.0], [1.0, -0.5], 0.04)           # not kept: built twice
+    C = control.tf([4.0, -2.0], [1.0, -0.5], 0.04)
     design = ControllerDesign.paper(15, C=C)
-    loose = closedloop.mode_matrices(15, C, -0.2)
-    assert all(np.array_equal(a, b) for a, b in zip(loose, design.mode_matrices(-0.2)))
+    direct = direct_loop(endoscope_axis(), 15, paper_q(), C, -0.2)
+    assert direct[0].shape == (41, 41)
+    for _ in range(2):                                     # built, then from the memo
+        assert all(np.array_equal(a, b) for a, b in zip(direct, design.mode_matrices(-0.2)))
 
 
-def test_polytope_and_certificate_of_a_design_are_the_loose_ones():
+def test_polytope_and_certificate_of_a_design_are_those_of_its_loop():
     design = ControllerDesign.paper(7)
-    closedloop._CACHE.clear()
-    loose = loop_polytope(7, 4.0, gain_at="output")
-    closedloop._CACHE.clear()
+    direct = direct_polytope(endoscope_axis(), 7, paper_q(), 4.0, "output")
     ours = design.polytope("output")
-    assert all(np.array_equal(a, b) for a, b in zip(loose.A0 + loose.Ad, ours.A0 + ours.Ad))
-    a, b = make_test(loose)(-0.2, 0.2), make_test(ours)(-0.2, 0.2)
+    assert all(np.array_equal(a, b) for a, b in zip(direct.A0 + direct.Ad, ours.A0 + ours.Ad))
+    a, b = make_test(direct)(-0.2, 0.2), make_test(ours)(-0.2, 0.2)
     assert a.verdict == b.verdict == "certified"
     assert a.checked_margin == b.checked_margin and a.signed_margin == b.signed_margin
     assert len(a.P) == len(b.P) and all(np.array_equal(p, r) for p, r in zip(a.P, b.P))
 
 
-@pytest.mark.parametrize("method", ["block", "sample"])
+# ------------------------------------------------------------------ the memo of a design
+@pytest.fixture
+def builds(monkeypatch):
+    """The loops built by :func:`repswitch.closedloop.mode_matrices` for the designs' memos, in order."""
+    made = []
+
+    def counted(design, delta, gain_at):
+        made.append((id(design), delta, gain_at))
+        return closedloop.mode_matrices(design, delta, gain_at)
+
+    monkeypatch.setattr(design_module, "mode_matrices", counted)
+    return made
+
+
+def test_the_memo_returns_the_built_matrices_as_copies(builds):
+    design = ControllerDesign.paper(7, 3.0)
+    first = design.mode_matrices(0.3, "output")
+    first[0][0, 0] += 1.0                                  # a caller's copy
+    again = design.mode_matrices(0.3, "output")
+    assert len(builds) == 1
+    fresh = direct_loop(endoscope_axis(), 7, paper_q(), 3.0, 0.3, "output")
+    assert all(np.array_equal(a, b) for a, b in zip(again, fresh))
+    assert not np.array_equal(first[0], again[0])
+
+
+def test_the_memo_is_per_design_and_keyed_by_delta_and_realisation(builds):
+    design = ControllerDesign.paper(7, 3.0)
+    design.mode_matrices(0.3, "input")
+    design.mode_matrices(0.3, "output")
+    design.mode_matrices(-0.3, "input")
+    assert len(builds) == 3
+    twin = ControllerDesign.paper(7, 3.0)                  # the same fields, its own memo
+    twin.mode_matrices(0.3, "input")
+    other = replace(design, C=5.0)                         # another gain: another loop, built
+    A_other = other.mode_matrices(0.3, "input")
+    assert len(builds) == 5
+    assert not np.array_equal(A_other[0], design.mode_matrices(0.3, "input")[0])
+    assert len(builds) == 5                                # design's loop is still kept
+    assert all(np.array_equal(a, b) for a, b in zip(A_other, direct_loop(endoscope_axis(), 7, paper_q(), 5.0, 0.3)))
+
+
+def test_the_memo_is_bounded_least_recently_used_first_out(builds):
+    design = ControllerDesign.paper(7)
+    deltas = [0.01 * k for k in range(MEMO_SIZE + 1)]
+    for delta in deltas:
+        design.mode_matrices(delta)
+    assert len(builds) == MEMO_SIZE + 1
+    design.mode_matrices(deltas[-1])                       # kept
+    assert len(builds) == MEMO_SIZE + 1
+    design.mode_matrices(deltas[0])                        # the oldest went out: built again
+    assert len(builds) == MEMO_SIZE + 2
+
+
+def test_one_design_builds_each_polytope_once(builds):
+    design = ControllerDesign.paper(7)
+    tests = quadratic_tests(design)
+    quadratic_sides(design, tol=0.05, tests=tests)
+    design.polytope("input"), design.polytope("output")
+    # three loops (delta = 0, 1, -0.5: affine_modes) per realisation, however often the polytope is asked for
+    assert sorted(b[1:] for b in builds) == sorted((d, g) for g in ("input", "output") for d in (0.0, 1.0, -0.5))
+
+
+# ------------------------------------------------------------------ the simulation of a design
 @pytest.mark.parametrize("scheme", ["prc", "feedforward", "feedback", "switching"])
-def test_simulation_of_a_design_is_the_loose_one(scheme, method):
+def test_simulation_runs_the_fields_of_the_design(scheme):
     sc = get_scenario("fig5", duration=70.0)
-    prc = RepetitiveController(endoscope_axis(), 125, paper_q())
-    loose = simulate(scheme, sc, prc, delta=0.2, C=3.0, Cref=5.0, method=method)
-    ours = simulate(scheme, sc, ControllerDesign.paper(125, C=3.0, Cref=5.0), delta=0.2, method=method)
-    assert same_result(loose, ours)
+    design = ControllerDesign.paper(125, C=3.0, Cref=5.0)
+    block = simulate(scheme, sc, design, delta=0.2)
+    sample = simulate(scheme, sc, design, delta=0.2, method="sample")
+    assert block.settings["C"] == 3.0 and block.settings["Cref"] == 5.0 and block.settings["N"] == 125
+    assert block.settings["q_taps"] == paper_q().taps.tolist()
+    for col in CSV_COLUMNS:
+        assert np.max(np.abs(getattr(block, col) - getattr(sample, col))) < 1e-9, col
+    if scheme in ("feedback", "switching"):                # C acts: another gain, another run
+        other = simulate(scheme, sc, replace(design, C=4.0), delta=0.2)
+        assert np.max(np.abs(other.y - block.y)) > 1e-3
 
 
 @pytest.mark.parametrize("switching", [SwitchingLaw(30.0, "level"), FixedMode(2)], ids=["level", "closed"])
-def test_simulated_switch_rules_and_batches_are_the_loose_ones(switching):
+def test_simulated_switch_rules_and_batches_are_the_designs(switching):
     sc = get_scenario("fig5", duration=70.0)
     deltas = np.array([-0.3, 0.0, 0.3])
-    prc = RepetitiveController(endoscope_axis(), 125, unit_q())
-    loose = simulate("switching", sc, prc, delta=deltas, switching=switching)
-    ours = simulate("switching", sc, ControllerDesign.paper(125, q=unit_q(), switching=switching), delta=deltas)
-    assert same_result(loose, ours)
+    design = ControllerDesign.paper(125, q=unit_q(), switching=switching)
+    batch = simulate("switching", sc, design, delta=deltas)
+    for k, delta in enumerate(deltas):
+        single = simulate("switching", sc, design, delta=float(delta))
+        assert np.array_equal(batch.y[k], single.y) and np.array_equal(batch.switch[k], single.switch)
+    if isinstance(switching, FixedMode):
+        assert np.all(batch.switch)
+    else:
+        assert batch.settings["sigma"] == 30.0 and batch.settings["hold"] == "level"
 
 
 def _motion(n=1500, Ts=0.04):
@@ -108,16 +191,14 @@ def _motion(n=1500, Ts=0.04):
     return 30.0 * np.sin(2 * np.pi * t / 5.0) ** 4 + 40.0 * (t >= 35.0)
 
 
-def test_replay_of_a_design_is_the_loose_replay_and_the_former_code():
+def test_replay_of_a_design_is_the_simulation_of_the_motion():
     d = _motion()
-    loose = replay(d, 0.04, "switching", 5.0, delta=0.1, noise_std=0.577)
     ours = replay(d, 0.04, "switching", ControllerDesign.for_recording(5.0, 0.04, noise_std=0.577), delta=0.1)
-    assert same_result(loose, ours)
-    prc = RepetitiveController(endoscope_axis(0.04), 125)      # what replay computed before the design
-    former = simulate_signals("switching", prc, np.zeros_like(d), d, Ts=0.04, k_on=125, delta=0.1,
-                              switching=SwitchingLaw(default_sigma(prc, 0.577)))
-    former.settings["delta"] = 0.1
-    assert same_result(loose, former)
+    prc = RepetitiveController(endoscope_axis(0.04), 125)      # the motion as D, PRC on from one period
+    direct = simulate_signals("switching", ControllerDesign(prc.model, 125, switching=SwitchingLaw(
+        default_sigma(prc, 0.577))), np.zeros_like(d), d, Ts=0.04, k_on=125, delta=0.1)
+    direct.settings["delta"] = 0.1
+    assert same_result(ours, direct)
 
 
 def _short(scheme="switching", **kw):
@@ -146,15 +227,16 @@ def test_default_sigma_of_the_design_is_the_formula():
     assert ControllerDesign.paper(15, switching=law).law is law
 
 
-def test_default_sigma_in_the_simulator_is_the_formula(prc125):
+def test_default_sigma_in_the_simulator_is_the_formula():
     expected = formula_sigma(125, 4, paper_q())
-    assert SchemeController("switching", prc125).switching.sigma == pytest.approx(expected, rel=1e-12)
-    res = simulate("switching", get_scenario("fig5", duration=20.0), prc125)
+    assert SchemeController("switching", ControllerDesign.paper(125)).switching.sigma == pytest.approx(expected,
+                                                                                                      rel=1e-12)
+    res = simulate("switching", get_scenario("fig5", duration=20.0), ControllerDesign.paper(125))
     assert res.settings["sigma"] == pytest.approx(expected, rel=1e-12) and res.settings["hold"] == "period"
 
 
 def test_default_sigma_in_the_replay_is_the_formula():
-    res = replay(_motion(400), 0.04, "switching", 5.0, noise_std=0.577)
+    res = replay(_motion(400), 0.04, "switching", ControllerDesign.for_recording(5.0, 0.04, noise_std=0.577))
     assert res.settings["sigma"] == pytest.approx(formula_sigma(125, 4, paper_q(), 0.577), rel=1e-12)
 
 
@@ -194,15 +276,23 @@ BAD = [
     (lambda: ControllerDesign(AXIS, 15, noise_std=0.0).sigma, ["noise_std must be > 0"]),
     (lambda: ControllerDesign.for_recording(0.0, 0.04), ["period must be > 0"]),
     (lambda: ControllerDesign.for_recording(5.0, -0.04), ["Ts must be > 0"]),
-    (lambda: as_design(DESIGN, C=5.0, q=paper_q()), ["C, q must not be given with a ControllerDesign"]),
-    (lambda: closedloop.mode_matrices(DESIGN, 0.3), ["C must not be given with a ControllerDesign"]),
-    (lambda: loop_polytope(DESIGN, model=AXIS), ["model must not be given"]),
-    (lambda: simulate("feedback", get_scenario("fig5"), DESIGN, Cref=2.0), ["Cref must not be given"]),
-    (lambda: SchemeController("feedback", 125), ["prc must be a ControllerDesign or a RepetitiveController"]),
-    (lambda: replay(_motion(400), 0.04, "switching", DESIGN, noise_std=0.5), ["noise_std must not be given"]),
+    (lambda: DESIGN.mode_matrices(0.3, "middle"), ["gain_at must be 'input' or 'output'"]),
+    (lambda: DESIGN.mode_matrices(float("nan")), ["delta must be finite"]),
+    (lambda: loop_polytope(15), ["design must be a design with mode_matrices", "int"]),
+    (lambda: loop_polytope(DESIGN, "middle"), ["gain_at must be 'input' or 'output'"]),
+    (lambda: MapSettings(method="golden"), ["method must be one of"]),
+    (lambda: DwellSettings(dwell=0), ["dwell must be >= 1"]),
+    (lambda: DwellSettings(gain_at="middle"), ["gain_at must be 'input' or 'output'"]),
+    (lambda: DwellSettings(start="middle"), ["start must be one of"]),
+    (lambda: DwellSettings(path="middle"), ["path must be None or one of"]),
+    (lambda: DwellSettings(tol=0.0), ["tol must be > 0"]),
+    (lambda: simulate("feedback", get_scenario("fig5"), RepetitiveController(AXIS, 125)),
+     ["design must be a ControllerDesign", "RepetitiveController"]),
+    (lambda: SchemeController("feedback", 125), ["design must be a ControllerDesign", "int"]),
+    (lambda: replay(_motion(400), 0.04, "switching", 5.0), ["design must be a ControllerDesign", "float"]),
     (lambda: replay(_motion(400), 0.02, "switching", DESIGN), ["mismatched sampling periods"]),
     (lambda: run_experiment(TestBed(Ts=0.05), _short(), DESIGN), ["mismatched sampling periods"]),
-    (lambda: gain_map(DESIGN, [4.0], q=paper_q()), ["q must not be given"]),
+    (lambda: gain_map(DESIGN, []), ["gains must contain at least one gain"]),
 ]
 
 
@@ -217,11 +307,17 @@ def test_bad_design_is_a_one_line_value_error_naming_the_parameter(call, words):
 
 
 # ------------------------------------------------------------------ the model reaches the Fig. 8 map
-def test_gain_map_keeps_the_model_of_the_design():
-    modes = loop_polytope(7, 4.0, model=OTHER_MODEL)
-    limits = search_limits(modes)
-    assert limits != search_limits(loop_polytope(7, 4.0))      # the model changes the loop
-    for rows in (gain_map(ControllerDesign(OTHER_MODEL, 7, C=1.0), [4.0]), gain_map(7, [4.0], model=OTHER_MODEL)):
-        (row,) = rows
-        assert row["C"] == 4.0 and (row["spectral_min"], row["spectral_max"]) == limits
+@pytest.mark.parametrize("gain_at", ["input", "output"])
+def test_gain_map_of_a_design_is_the_direct_search_of_each_gain(gain_at):
+    design = ControllerDesign(OTHER_MODEL, 7, q=unit_q(), C=1.0)
+    settings = MapSettings(tol=0.01)
+    rows = gain_map(design, [4.0], settings, gain_at)
+    assert search_limits(direct_polytope(OTHER_MODEL, 7, unit_q(), 4.0)) != search_limits(
+        direct_polytope(endoscope_axis(), 7, unit_q(), 4.0))   # the model changes the loop
+    for C, row in zip([4.0], rows, strict=True):
+        modes = direct_polytope(OTHER_MODEL, 7, unit_q(), C, gain_at)
+        limits = search_limits(modes)
+        direct = search_interval(make_test(modes), "bisection", tol=0.01, limits=limits).summary()
+        assert row["C"] == C and (row["spectral_min"], row["spectral_max"]) == limits
+        assert {k: row[k] for k in direct if k != "seconds"} == {k: v for k, v in direct.items() if k != "seconds"}
         assert row["certified_nominal"] and row["delta_min"] < 0 < row["delta_max"] < limits[1]

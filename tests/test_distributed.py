@@ -5,6 +5,7 @@ import json
 
 import pytest
 
+from repswitch.design import ControllerDesign
 from repswitch.robustness.maps import distributed as dist
 from repswitch.robustness.maps.region import gain_map
 
@@ -108,7 +109,7 @@ def test_without_dask_the_message_says_how_to_install(monkeypatch):
 def test_a_test_state_is_checked_and_restored():
     from repswitch.robustness import MultiplierTest, loop_polytope
 
-    test = MultiplierTest(loop_polytope(N, 4.0))
+    test = MultiplierTest(loop_polytope(ControllerDesign.paper(N, 4.0)))
     assert test.state() == {"last_eta": None, "warm": False}
     with pytest.raises(ValueError, match="last_eta"):
         test.restore({"last_eta": 0.5, "warm": False})

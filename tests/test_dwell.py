@@ -11,6 +11,7 @@ import time
 import numpy as np
 import pytest
 
+from repswitch.design import ControllerDesign
 from repswitch.cli import main
 from repswitch.robustness import AffineModes, loop_polytope
 from repswitch.robustness.certificate import CERTIFIED, NOT_CERTIFIED, recheck
@@ -35,7 +36,7 @@ PAIR = AffineModes.certain(A1, A2)
 
 @pytest.fixture(scope="module")
 def loop15():
-    return loop_polytope(15, 4.0, gain_at="output")
+    return loop_polytope(ControllerDesign.paper(15, 4.0), gain_at="output")
 
 
 def rebuilt_conditions(graph, modes, delta):
@@ -257,14 +258,14 @@ def test_quadratic_sides_are_certified_by_16_and_refuted_just_beyond():
     assert set(q["by"].values()) <= {"input", "output"}
     for key, interval, beyond in (("min", (q["delta_min"], 0.0), (q["delta_min"] - 2 * tol, 0.0)),
                                   ("max", (0.0, q["delta_max"]), (0.0, q["delta_max"] + 2 * tol))):
-        test = MultiplierTest(loop_polytope(15, 4.0, gain_at=q["by"][key]))
+        test = MultiplierTest(loop_polytope(ControllerDesign.paper(15, 4.0), gain_at=q["by"][key]))
         r = test(*interval)
         assert r.certified
         P = r.P[0]
         assert eig_margin([P], [(0, A, 0) for A in test.modes.vertices(*interval)]) >= 1e-6
         for gain_at in ("input", "output"):
-            assert not MultiplierTest(loop_polytope(15, 4.0, gain_at=gain_at))(*beyond).certified
-    spectral = mode_intervals(loop_polytope(15, 4.0))
+            assert not MultiplierTest(loop_polytope(ControllerDesign.paper(15, 4.0), gain_at=gain_at))(*beyond).certified
+    spectral = mode_intervals(loop_polytope(ControllerDesign.paper(15, 4.0)))
     assert max(a for a, _ in spectral) < q["delta_min"] and q["delta_max"] < min(b for _, b in spectral)
 
 
@@ -412,7 +413,7 @@ def test_the_stored_dwell_rows_are_bracketed_by_signals_that_grow():
 
     for n, row in load_measurement("dwell_c4")["values"]["rows"].items():
         N = int(n)
-        modes = loop_polytope(N, 4.0, gain_at="input")
+        modes = loop_polytope(ControllerDesign.paper(N, 4.0), gain_at="input")
         assert row["unstable_min"] < row["delta_min"] <= row["certified_min"] < 0
         assert 0 < row["certified_max"] <= row["delta_max"] < row["unstable_max"]
         for side in ("min", "max"):
@@ -453,7 +454,7 @@ def test_too_large_a_problem_is_refused_with_its_size():
 
 @pytest.fixture(scope="module")
 def input15():
-    return loop_polytope(15, 4.0, gain_at="input")
+    return loop_polytope(ControllerDesign.paper(15, 4.0), gain_at="input")
 
 
 def test_interior_point_certifies_where_the_barrier_stops(input15):
@@ -664,14 +665,14 @@ def test_the_path_phase_extends_the_chain_pieces_for_a_constant_delta(tmp_path):
     where the frozen gc test stops, short of the law's destabilising cycles; a path of another graph
     follows the gc pieces."""
     with pytest.raises(ValueError, match="path must be None or one of"):
-        dwell_row(loop_polytope(8, 4.0, gain_at="input"), 4.0, 8, form="gc", path="auto")
+        dwell_row(loop_polytope(ControllerDesign.paper(8, 4.0), gain_at="input"), 4.0, 8, form="gc", path="auto")
     out = tmp_path / "path.json"
     assert main(["lmi-map", "--test", "dwell", "--N", "8", "--gains", "4", "--dwell-form", "gc", "--h-min", "1e-3",
                  "--tol", "0.01", "--dwell-path", "gc", "--json", str(out)]) == 0
     data = json.loads(out.read_text())
     row = data["gains"][0]
     assert data["path"] == "gc" and row["path"] == "gc"
-    modes = loop_polytope(8, 4.0, gain_at="input")
+    modes = loop_polytope(ControllerDesign.paper(8, 4.0), gain_at="input")
     for side, sign in (("min", -1), ("max", 1)):
         *before, path = row[f"phases_{side}"]
         assert [ph["graph"] for ph in before] == ["quadratic"]

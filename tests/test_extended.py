@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import repswitch.robustness.dwell.lyapunov as dwell
+from repswitch.design import ControllerDesign
 from repswitch.robustness import loop_polytope
 from repswitch.robustness.certificate import CERTIFIED, recheck
 from repswitch.robustness.dwell.lyapunov import Edge, gc_graph, rounding_floor, _Powers
@@ -131,7 +132,7 @@ def test_extended_words_equal_the_double_words():
 def test_a_frozen_test_decides_within_doubles_floor_by_the_extended_check(monkeypatch):
     """The double floor raised above every margin (as at N = 125): the frozen test then accepts a
     gc certificate on the extended check alone, and still refuses what is not one."""
-    modes = loop_polytope(15, 4.0, gain_at="input")
+    modes = loop_polytope(ControllerDesign.paper(15, 4.0), gain_at="input")
     plain = dwell.FrozenDwellTest(modes, 15, form="gc")(0.3)
     assert plain.verdict == CERTIFIED and "longdouble" not in plain.message
     monkeypatch.setattr(dwell, "rounding_floor", lambda Ps, conds: 1.0)

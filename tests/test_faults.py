@@ -10,6 +10,7 @@ import warnings
 import numpy as np
 import pytest
 
+from repswitch.design import ControllerDesign
 from repswitch.cli import main
 from repswitch.filters import paper_q, unit_q
 from repswitch.plants import DiscretePlant, endoscope_axis
@@ -95,7 +96,7 @@ def test_marginal_and_stable_matrices_at_the_threshold(kind, backend):
 
 
 def test_the_loop_at_its_spectral_limit_is_never_certified_by_any_backend():
-    modes = loop_polytope(15, 4.0)
+    modes = loop_polytope(ControllerDesign.paper(15, 4.0))
     lo, hi = search_limits(modes)                      # a mode has spectral radius 1 at each end
     assert max(np.max(np.abs(np.linalg.eigvals(A))) for A in modes.at(hi)) == pytest.approx(1.0, abs=1e-9)
     with warnings.catch_warnings():
@@ -122,7 +123,7 @@ def test_detector_window_states_its_smallest_n():
     with pytest.raises(ValueError, match=r"N must be >= 2 d - 1 = 7 .* got N = 6 with d = 4"):
         detector_window(6, 4)
     with pytest.raises(ValueError, match=r"N must be >= 2 d - 1 = 7"):
-        simulate_signals("prc", RepetitiveController(endoscope_axis(), 6, unit_q()), np.zeros(50), np.zeros(50))
+        simulate_signals("prc", ControllerDesign(endoscope_axis(), 6, unit_q()), np.zeros(50), np.zeros(50))
 
 
 def _signals(rng, N, n):
@@ -149,8 +150,8 @@ def test_block_simulator_equals_the_per_sample_reference_for_every_admissible_n(
             plant = None if rng.random() < 0.7 else DiscretePlant(b=[prc.Ts], a=[1.0, -1.0], d=5, Ts=prc.Ts)
             r, d = _signals(rng, N, 12 * N)
             kw = dict(k_on=int(rng.integers(0, 3 * N)), delta=deltas, C=C, Cref=C, switching=law, plant=plant)
-            a = simulate_signals(scheme, prc, r, d, method="block", **kw)
-            b = simulate_signals(scheme, prc, r, d, method="sample", **kw)
+            a = simulate_signals(scheme, ControllerDesign(prc.model, prc.N, prc.q), r, d, method="block", **kw)
+            b = simulate_signals(scheme, ControllerDesign(prc.model, prc.N, prc.q), r, d, method="sample", **kw)
             where = f"N = {N}, scheme {scheme}, delta {deltas}, C {C}, law {law}, plant {plant}"
             assert np.array_equal(a.switch, b.switch), where
             for col in CSV_COLUMNS:
@@ -166,7 +167,8 @@ def test_cli_simulate_at_the_smallest_n_equals_the_reference(tmp_path, capsys, N
     header = out.read_text().splitlines()[0].split(",")
     sc = get_scenario("fig5")
     prc = RepetitiveController(endoscope_axis(sc.Ts), N, paper_q())
-    ref = simulate(scheme, sc, prc, delta=0.2, switching=SwitchingLaw(default_sigma(prc)), method="sample")
+    design = ControllerDesign(prc.model, prc.N, prc.q, switching=SwitchingLaw(default_sigma(prc)))
+    ref = simulate(scheme, sc, design, delta=0.2, method="sample")
     assert np.max(np.abs(rows[:, header.index("y")] - ref.y)) < 1e-2   # the CSV has 3 decimals
     assert json.loads(capsys.readouterr().out)["peak_error_px"] == pytest.approx(np.max(np.abs(ref.error)), abs=1e-9)
 
@@ -282,7 +284,7 @@ def test_detector_noise_level_is_the_direct_convolution_and_scales_to_long_perio
 def test_a_period_longer_than_the_run_is_refused():
     prc = RepetitiveController(endoscope_axis(), 200, paper_q())
     with pytest.raises(ValueError, match=r"N = 200 must be smaller than the run's 200 samples"):
-        simulate_signals("feedback", prc, np.zeros(200), np.ones(200), k_on=0)
+        simulate_signals("feedback", ControllerDesign(prc.model, prc.N, prc.q), np.zeros(200), np.ones(200), k_on=0)
 
 
 def test_cli_simulate_refuses_n_beyond_the_run_before_allocating(tmp_path, capsys):
@@ -295,7 +297,7 @@ def test_cli_simulate_refuses_n_beyond_the_run_before_allocating(tmp_path, capsy
 
 @pytest.mark.parametrize("backend", ["kyp", "first-order", "cvxpy"])
 def test_c_zero_leaves_the_integrator_and_is_not_certified_by_any_backend(backend):
-    modes = loop_polytope(15, 0.0)
+    modes = loop_polytope(ControllerDesign.paper(15, 0.0))
     result = make_test(modes, "quadratic", backend)(-0.325, 0.3)
     assert result.verdict == NOT_CERTIFIED and not result.certified
     assert "spectral radius 1" in result.message
@@ -304,7 +306,7 @@ def test_c_zero_leaves_the_integrator_and_is_not_certified_by_any_backend(backen
 def test_kyp_with_an_unstable_nominal_loop_certifies_nothing():
     """An interval away from delta = 0 whose ends are stable, around a nominal loop that is not:
     the multiplier test (built around delta = 0) must not answer."""
-    modes = loop_polytope(15, 4.0)
+    modes = loop_polytope(ControllerDesign.paper(15, 4.0))
     result = make_test(modes, "quadratic", "kyp")
     result.nominal_radius = 1.0                     # as if mode 1 at delta = 0 were marginal
     out = result(-0.1, 0.1)

@@ -9,6 +9,7 @@ import cvxpy as cp
 import numpy as np
 import pytest
 
+from repswitch.design import ControllerDesign
 from repswitch.robustness import loop_polytope
 from repswitch.robustness.quadratic.kyp import MultiplierTest, UncertainLFT, frequency_grid
 from repswitch.robustness.refute.multiplier import (MultiplierRefutation, find_refutation, refute_quadratic,
@@ -51,7 +52,7 @@ def test_refutations_agree_with_the_lmis_in_p_on_random_loops():
 
 @pytest.fixture(scope="module")
 def n15():
-    return MultiplierTest(loop_polytope(15, 4.0, gain_at="output"))
+    return MultiplierTest(loop_polytope(ControllerDesign.paper(15, 4.0), gain_at="output"))
 
 
 def test_certified_and_refuted_intervals_meet_at_n15(n15):
@@ -96,7 +97,7 @@ def test_tampered_certificates_are_rejected(n15):
     assert not check_multiplier_refutation(n15.lft, MultiplierRefutation(-0.2, 0.45, cand.frequencies, H, cand.V)).refutes
     w = cand.frequencies + 1e-3
     assert not check_multiplier_refutation(n15.lft, MultiplierRefutation(-0.2, 0.45, w, cand.H, cand.V)).refutes
-    other = MultiplierTest(loop_polytope(15, 4.0, gain_at="input")).lft     # another loop
+    other = MultiplierTest(loop_polytope(ControllerDesign.paper(15, 4.0), gain_at="input")).lft     # another loop
     assert not check_multiplier_refutation(other, cand).refutes
     back = MultiplierRefutation.from_dict(cand.to_dict())
     assert check_multiplier_refutation(n15.lft, back) == check
@@ -129,9 +130,9 @@ def test_vertex_order_is_the_checkers():
 def test_the_real_design_with_delta_at_the_output_is_refuted_and_at_the_input_is_not():
     # N = 125, C = 4, the paper's interval: (16) has a certificate with delta at the plant input
     # (notebook 08) and none with delta at the output: refuted by a few frequencies
-    out = MultiplierTest(loop_polytope(125, 4.0, gain_at="output"))
+    out = MultiplierTest(loop_polytope(ControllerDesign.paper(125, 4.0), gain_at="output"))
     cand, check = refute_quadratic(out, -0.325, 0.3)
     assert check.refutes and check.h > 100 * check.threshold and check.frequencies <= 20
-    inp = MultiplierTest(loop_polytope(125, 4.0, gain_at="input"))
+    inp = MultiplierTest(loop_polytope(ControllerDesign.paper(125, 4.0), gain_at="input"))
     cand, check = refute_quadratic(inp, -0.325, 0.3)
     assert cand is None or not check.refutes

@@ -14,6 +14,7 @@ import pytest
 
 from pathlib import Path
 
+from repswitch.design import ControllerDesign
 from repswitch.book import runner as nbrun
 from repswitch.book.pages import SLOTS, report_markdown, write_pages
 from repswitch.book.results import STATUSES, claim, load_results
@@ -264,7 +265,7 @@ def test_06_dwell_bounds_are_matched_by_an_admissible_destabilising_cycle(execut
     first = d["phases_min"][0]
     assert d["start"] == "pieces" and first["graph"] == "quadratic" and first["pieces"] > 0
     assert d["unstable_min"] < d["delta_min"] <= first["bound"] <= -0.91 < d["certified_min"]
-    modes = loop_polytope(N, 4.0, gain_at="output")
+    modes = loop_polytope(ControllerDesign.paper(N, 4.0), gain_at="output")
     for side in ("min", "max"):                  # each refuting signal is one the law can produce, and grows
         w = d[f"unstable_{side}_signal"]
         A1, A2 = modes.at(w["delta"])
@@ -301,7 +302,7 @@ def test_08_real_design_certificate_is_checked_twice(executed):
     from repswitch.robustness.quadratic.kyp import MultiplierTest
     from repswitch.robustness.refute.multiplier import MultiplierRefutation
     from repswitch.robustness.refute.certificate import check_multiplier_refutation
-    lft = MultiplierTest(loop_polytope(r["N"], data["parameters"]["C_paper"], gain_at="output")).lft
+    lft = MultiplierTest(loop_polytope(ControllerDesign.paper(r["N"], data["parameters"]["C_paper"]), gain_at="output")).lft
     again = check_multiplier_refutation(lft, MultiplierRefutation.from_dict(out["certificate"]))
     assert again.refutes and again.h == pytest.approx(out["check"]["h"], rel=1e-6)
 

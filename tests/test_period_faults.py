@@ -12,6 +12,7 @@ import json
 import numpy as np
 import pytest
 
+from repswitch.design import ControllerDesign
 from repswitch.io.recordings import MAX_FACTOR
 from repswitch.cli import main
 from repswitch.replay import (MIN_CORRELATION, WEAK_CORRELATION, estimate_period, lag_correlation, replay,
@@ -94,7 +95,7 @@ def test_replay_with_the_estimated_period_cancels_a_clean_motion():
     d = breathing(t, 5.0)
     period = estimate_period(d, TS)
     assert round(period / TS) == 125
-    res = replay(d, TS, "switching", period)
+    res = replay(d, TS, "switching", ControllerDesign.for_recording(period, TS))
     before, after = rms_before_after(res, res.settings["t_on"] + 2 * period)
     assert before / after > 500     # 909 with N = 125; 45 with the old estimate's N = 124
 

@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 from scipy import signal
 
+from repswitch.design import ControllerDesign
 from repswitch.closedloop import prc_loop, spectral_radius, switched_loop
 from repswitch.filters import ZeroPhaseFIR, paper_q, unit_q
 from repswitch.plants import DiscretePlant, endoscope_axis
@@ -50,7 +51,7 @@ def test_law_10_has_the_impulse_response_of_the_minimal_cr():
 
 def test_q1_exact_model_cancels_a_periodic_disturbance_after_one_period(prc_unit125):
     sc = Scenario("periodic", duration=40.0, t_on=5.0)
-    res = simulate("prc", sc, prc_unit125, delta=0.0)
+    res = simulate("prc", sc, ControllerDesign.paper(125, q=unit_q()), delta=0.0)
     k0 = sc.k_on + sc.N + prc_unit125.model.d
     assert np.max(np.abs(res.error[k0:])) < 1e-9
     assert np.max(np.abs(res.error[sc.k_on: sc.k_on + sc.N])) > 50  # not cancelled during the first period
@@ -58,7 +59,7 @@ def test_q1_exact_model_cancels_a_periodic_disturbance_after_one_period(prc_unit
 
 def test_paper_q_residual_decays(prc125):
     sc = Scenario("periodic", duration=60.0, t_on=5.0)
-    res = simulate("prc", sc, prc125, delta=0.3)
+    res = simulate("prc", sc, ControllerDesign.paper(125), delta=0.3)
     peaks = [res.peak_error(t, t + 5) for t in np.arange(10, 60, 5)]
     assert all(b < a for a, b in zip(peaks[:4], peaks[1:5]))  # decreasing while converging
     assert peaks[-1] < 0.01 * peaks[0]
@@ -79,7 +80,7 @@ def test_prc_alone_pole_radius_is_delta_to_the_1_over_N(N, delta):
 def test_prc_alone_is_unstable_outside_the_unit_interval(delta):
     prc = RepetitiveController(endoscope_axis(), 125, unit_q())
     assert spectral_radius(prc_loop(prc, delta).A) > 1.0
-    res = simulate("prc", Scenario("p", duration=60.0), prc, delta=delta)
+    res = simulate("prc", Scenario("p", duration=60.0), ControllerDesign(prc.model, prc.N, prc.q), delta=delta)
     # Q = 1, exact shape: the error is multiplied by -delta every period (5)
     assert res.peak_error(55, 60) / res.peak_error(50, 55) == pytest.approx(abs(delta), rel=1e-6)
 
@@ -117,5 +118,5 @@ def test_stable_non_integral_model_and_dynamic_numerator():
     model = DiscretePlant(b=[0.5, 0.25], a=[1.0, -0.8], d=2, Ts=0.04)
     prc = RepetitiveController(model, 50, paper_q())
     sc = Scenario("p", duration=30.0, t_on=2.0, period=2.0)
-    res = simulate("prc", sc, prc)
+    res = simulate("prc", sc, ControllerDesign(prc.model, prc.N, prc.q))
     assert res.peak_error(25, 30) < 0.02 * res.peak_error(2, 4)

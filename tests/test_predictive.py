@@ -6,6 +6,7 @@ import copy
 import numpy as np
 import pytest
 
+from repswitch.design import ControllerDesign
 from repswitch.io.recordings import load_breathing, recordings
 from repswitch.studies.breathing import push_echo, push_profile, run, synthetic_breathing
 from repswitch.closedloop import spectral_radius
@@ -35,7 +36,7 @@ def _signals(n=3000, seed=1):
 def test_with_the_period_memory_the_scheme_is_the_papers_prc_plus_c(delta):
     r, d, noise = _signals()
     res = simulate_predictive(PredictiveController(MODEL, PeriodMemory(125, 4)), r, d, noise=noise, delta=delta)
-    ref = simulate_signals("feedback", RepetitiveController(MODEL, 125), r, d, noise=noise, delta=delta, k_on=0,
+    ref = simulate_signals("feedback", ControllerDesign(MODEL, 125), r, d, noise=noise, delta=delta, k_on=0,
                            method="sample")
     assert np.max(np.abs(ref.y)) > 40                                  # a real run, not a zero signal
     np.testing.assert_allclose(res.y, ref.y, rtol=0, atol=1e-9)
@@ -46,8 +47,8 @@ def test_with_the_period_memory_the_scheme_is_the_papers_prc_plus_c(delta):
 def test_with_no_predictor_the_scheme_is_c_alone():
     r, d, noise = _signals()
     res = simulate_predictive(PredictiveController(MODEL, ZeroPredictor(4)), r, d, noise=noise, delta=0.2)
-    ref = simulate_signals("feedback", RepetitiveController(MODEL, 125), r, d, noise=noise, delta=0.2,
-                           k_on=d.size, method="sample")                # PRC never switched on
+    ref = simulate_signals("feedback", ControllerDesign(MODEL, 125), r, d, noise=noise, delta=0.2, k_on=d.size,
+                           method="sample")                # PRC never switched on
     np.testing.assert_allclose(res.y, ref.y, rtol=0, atol=1e-10)
 
 

@@ -19,6 +19,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from repswitch.design import ControllerDesign
 from repswitch.filters import paper_q, unit_q
 from repswitch.plants import endoscope_axis
 from repswitch.prc import RepetitiveController
@@ -89,7 +90,7 @@ def test_a_stable_pair_is_certified_and_its_certificate_checks_out(seed, n, marg
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(N=st.integers(7, 15), C=st.floats(min_value=1.0, max_value=8.0), which=st.sampled_from(["low", "high"]))
 def test_the_loop_at_either_spectral_limit_is_never_certified_by_the_kyp_test(N, C, which):
-    modes = loop_polytope(N, C)
+    modes = loop_polytope(ControllerDesign.paper(N, C))
     lo, hi = search_limits(modes)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -126,8 +127,8 @@ def runs(draw):
 @given(run=runs())
 def test_block_simulator_equals_the_per_sample_reference(run):
     prc, scheme, r, d, kw = run
-    a = simulate_signals(scheme, prc, r, d, method="block", **kw)
-    b = simulate_signals(scheme, prc, r, d, method="sample", **kw)
+    a = simulate_signals(scheme, ControllerDesign(prc.model, prc.N, prc.q), r, d, method="block", **kw)
+    b = simulate_signals(scheme, ControllerDesign(prc.model, prc.N, prc.q), r, d, method="sample", **kw)
     assert np.array_equal(a.switch, b.switch)
     for col in CSV_COLUMNS:
         x, y = np.asarray(getattr(a, col)), np.asarray(getattr(b, col))

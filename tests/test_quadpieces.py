@@ -8,6 +8,7 @@ the switching law's own signals (a cycle found by the falsifier) and beyond the 
 import numpy as np
 import pytest
 
+from repswitch.design import ControllerDesign
 from repswitch.robustness import loop_polytope
 from repswitch.robustness.maps.dwell import dwell_gain_row, quadratic_sides, quadratic_tests
 from repswitch.robustness.bounds.falsify import dwell_worst_sequence
@@ -45,7 +46,7 @@ def test_pieces_extend_the_quadratic_interval_and_tile_it(lower15):
         assert inner == pytest.approx(outer, abs=1e-12)
     assert edges[-1][1] == pytest.approx(r.bound, abs=1e-12)
     assert all(h <= 0.02 + 1e-15 for _, h in r.pieces) and len(r.by) == len(r.pieces)
-    modes = loop_polytope(15, 4.0, gain_at="input")
+    modes = loop_polytope(ControllerDesign.paper(15, 4.0), gain_at="input")
     assert dwell_worst_sequence(modes, -0.967, 15).destabilising  # the outer bound it must stay inside
     assert r.bound > -0.967
 
@@ -57,14 +58,14 @@ def test_every_piece_is_a_certificate_rechecked_in_plant_coordinates(lower15):
         res = test(c - h, c + h)
         assert res.certified and res.checked_margin >= _floor(test, res.P[0], c - h, c + h)
         P = test.scaling.T @ res.P[0] @ test.scaling
-        assert vertex_margin(P, loop_polytope(15, 4.0, gain_at=name), c - h, c + h) > 0
+        assert vertex_margin(P, loop_polytope(ControllerDesign.paper(15, 4.0), gain_at=name), c - h, c + h) > 0
 
 
 def test_seed_is_a_common_lyapunov_matrix_at_the_bound(lower15):
     _, _, r = lower15
     name, P = r.seed
     assert name == r.by[-1]
-    assert vertex_margin(P, loop_polytope(15, 4.0, gain_at=name), r.bound, r.bound) > 0
+    assert vertex_margin(P, loop_polytope(ControllerDesign.paper(15, 4.0), gain_at=name), r.bound, r.bound) > 0
 
 
 def test_rounding_floor_of_a_piece_is_far_below_the_margins(lower15):

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 
+from repswitch.design import ControllerDesign
 from repswitch.robustness import loop_polytope
 from repswitch.robustness.quadratic.kyp import MultiplierTest
 from repswitch.robustness.quadratic.riccati import doubling_dare, solve_dare
@@ -32,7 +33,7 @@ def test_doubling_matches_scipy_on_random_lq_problems():
 
 def test_doubling_matches_scipy_on_the_kyp_equation_of_the_loop():
     # the equation MultiplierTest solves (indefinite Q and R) at N = 15, delta at the output
-    test = MultiplierTest(loop_polytope(15, 4.0, gain_at="output"))
+    test = MultiplierTest(loop_polytope(ControllerDesign.paper(15, 4.0), gain_at="output"))
     assert test(-0.325, 0.3).certified
     Pi = np.tensordot(test._pi.value, test._basis, axes=1)
     C, D, A, B = test.lft.C, test.lft.D, test.lft.A, test.lft.B

@@ -3,6 +3,7 @@ import json
 
 import pytest
 
+from repswitch.design import ControllerDesign
 from repswitch.cli import main
 
 
@@ -85,7 +86,7 @@ def test_certify_refute_writes_a_checked_refutation(tmp_path):
     from repswitch.robustness.quadratic.kyp import MultiplierTest
     from repswitch.robustness.refute.multiplier import MultiplierRefutation
     from repswitch.robustness.refute.certificate import check_multiplier_refutation
-    lft = MultiplierTest(loop_polytope(15, 4.0, gain_at="output")).lft
+    lft = MultiplierTest(loop_polytope(ControllerDesign.paper(15, 4.0), gain_at="output")).lft
     assert check_multiplier_refutation(lft, MultiplierRefutation.from_dict(data["refutation"])).refutes
     assert main(["certify", "--N", "15", "--gain-at", "output", "--refute", "--json", str(out)]) == 0
     data = json.loads(out.read_text())                 # the paper's interval: certified, nothing to refute

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 
+from repswitch.design import ControllerDesign
 from repswitch.robustness import (CERTIFIED, INCONCLUSIVE, NOT_CERTIFIED, AffineModes, LMITest, loop_polytope,
                                   search_interval)
 from repswitch.robustness.quadratic import kyp
@@ -23,12 +24,12 @@ PAPER = (-0.325, 0.3)
 
 @pytest.fixture(scope="module")
 def output15():
-    return loop_polytope(15, 4.0, gain_at="output")
+    return loop_polytope(ControllerDesign.paper(15, 4.0), gain_at="output")
 
 
 @pytest.fixture(scope="module")
 def input15():
-    return loop_polytope(15, 4.0, gain_at="input")
+    return loop_polytope(ControllerDesign.paper(15, 4.0), gain_at="input")
 
 
 @pytest.fixture(scope="module")
@@ -155,7 +156,7 @@ def test_rank_two_gain_error_on_the_real_loop_is_rejected(output15):
 
 
 def test_lft_of_the_n7_output_loop():
-    modes = loop_polytope(7, 4.0, gain_at="output")
+    modes = loop_polytope(ControllerDesign.paper(7, 4.0), gain_at="output")
     lft = loop_lft(modes)
     for delta in (-0.5, 0.2):
         for mode in (0, 1):
@@ -281,7 +282,7 @@ def test_agreement_with_stored_lmi_optimum(which, interval, t_star, in_test, out
 def test_live_agreement_with_interior_point_lmi_at_n7():
     # N = 7 (order 24): Clarabel ~1.3 s per interval (plus ~3 s to compile).  The input realisation (the
     # output one at N = 7 is rejected by loop_lft, see test_lft_of_the_n7_output_loop).
-    modes = loop_polytope(7, 4.0, gain_at="input")
+    modes = loop_polytope(ControllerDesign.paper(7, 4.0), gain_at="input")
     exact, fast = LMITest(modes), MultiplierTest(modes)
     np.testing.assert_allclose(exact.scaling, fast.scaling)  # same coordinates, comparable margins
     # well inside: the interior point is decisive (status optimal, t* ~ 0.026)
@@ -714,7 +715,7 @@ def test_largest_strictness_certifies_at_n125_with_one_riccati_solve(monkeypatch
     # eigenvalue on the grid, so it is not tried), and the multiplier of largest strictness gives
     # a certificate at its first eta (the decades of eta took a dozen solves here)
     interval = (-0.58, 0.0051)
-    test = MultiplierTest(loop_polytope(125, 2.0, gain_at="input"))
+    test = MultiplierTest(loop_polytope(ControllerDesign.paper(125, 2.0), gain_at="input"))
     calls = _count_riccati_solves(monkeypatch)
     r = test(*interval)
     assert r.certified and r.signed_margin > 0.02 and kyp.STRICT_MULTIPLIER in r.message
@@ -763,7 +764,7 @@ def test_the_stored_n125_map_is_a_map_of_certified_intervals():
     for gain_at, rows in N125_MAP.items():
         assert [r["C"] for r in rows] == [float(C) for C in range(1, 11)]
         r = rows[3]  # the spectral bounds at C = 4, from scratch
-        lo, hi = search_limits(loop_polytope(125, r["C"], gain_at=gain_at))
+        lo, hi = search_limits(loop_polytope(ControllerDesign.paper(125, r["C"]), gain_at=gain_at))
         assert (lo, hi) == pytest.approx((r["spectral_min"], r["spectral_max"]), abs=1e-9)
         assert all(r["spectral_min"] < r["delta_min"] < 0 < r["delta_max"] < r["spectral_max"] for r in rows)
     best = max(N125_MAP["output"], key=width)
@@ -774,7 +775,7 @@ def test_a_stored_n125_row_is_certified_again_and_is_the_boundary():
     """The stored row at C = 4, delta at the output, certified again from scratch (certificate
     re-checked here by eigvalsh on the four vertex LMIs); 0.01 beyond its upper end is not certified."""
     row = next(r for r in N125_MAP["output"] if r["C"] == 4.0)
-    test = MultiplierTest(loop_polytope(125, 4.0, gain_at="output"))
+    test = MultiplierTest(loop_polytope(ControllerDesign.paper(125, 4.0), gain_at="output"))
     interval = (row["delta_min"], row["delta_max"])
     r = test(*interval)
     assert r.certified

@@ -2,6 +2,7 @@
 import numpy as np
 import pytest
 
+from repswitch.design import ControllerDesign
 from repswitch.closedloop import mode_matrices, spectral_radius
 from repswitch.robustness import AffineModes, FirstOrderTest, LMITest, loop_polytope, search_interval
 from repswitch.robustness.certificate import CERTIFIED, NOT_CERTIFIED, LyapunovResult
@@ -11,12 +12,12 @@ from repswitch.robustness.bounds.spectral import mode_interval, mode_intervals
 
 @pytest.fixture(scope="module")
 def loop15():
-    return loop_polytope(15, 4.0)
+    return loop_polytope(ControllerDesign.paper(15, 4.0))
 
 
 def test_polytope_matches_the_closed_loop_at_any_delta(loop15):
     for delta in (-0.7, 0.13, 0.45):
-        for A, B in zip(loop15.at(delta), mode_matrices(15, 4.0, delta)):
+        for A, B in zip(loop15.at(delta), mode_matrices(ControllerDesign.paper(15, 4.0), delta)):
             np.testing.assert_allclose(A, B, atol=1e-12)
     assert loop15.n == 40
     assert np.linalg.matrix_rank(loop15.Ad[0]) == 1  # delta scales one input: rank-one perturbation
@@ -37,12 +38,12 @@ def test_spectral_interval_of_a_scalar_family():
 
 
 def test_spectral_intervals_are_realisation_invariant_and_exact(loop15):
-    out = loop_polytope(15, 4.0, gain_at="output")
+    out = loop_polytope(ControllerDesign.paper(15, 4.0), gain_at="output")
     for (a, b), (c, d) in zip(mode_intervals(loop15), mode_intervals(out)):
         assert a == pytest.approx(c, abs=1e-7) and b == pytest.approx(d, abs=1e-7)
     for m, (lo, hi) in enumerate(mode_intervals(loop15)):
-        assert spectral_radius(mode_matrices(15, 4.0, hi - 1e-4)[m]) < 1 < spectral_radius(
-            mode_matrices(15, 4.0, hi + 1e-4)[m])
+        assert spectral_radius(mode_matrices(ControllerDesign.paper(15, 4.0), hi - 1e-4)[m]) < 1 < spectral_radius(
+            mode_matrices(ControllerDesign.paper(15, 4.0), hi + 1e-4)[m])
 
 
 def test_paper_interval_is_certified_at_n15_by_both_methods(loop15):
@@ -53,7 +54,7 @@ def test_paper_interval_is_certified_at_n15_by_both_methods(loop15):
 
 
 def test_first_order_agrees_with_interior_point_at_n7():
-    modes = loop_polytope(7, 4.0)
+    modes = loop_polytope(ControllerDesign.paper(7, 4.0))
     exact, fast = LMITest(modes), FirstOrderTest(modes)
     inside = exact(-0.3, 0.3), fast(-0.3, 0.3)
     assert all(r.verdict == CERTIFIED for r in inside)
@@ -148,7 +149,7 @@ def test_search_bad_arguments():
 def test_loop_polytope_bad_arguments(kwargs, word):
     args = {"N": 15, "C": 4.0} | kwargs
     with pytest.raises(ValueError, match=word):
-        loop_polytope(args.pop("N"), args.pop("C"), **args)
+        loop_polytope(ControllerDesign.paper(args.pop("N"), args.pop("C")), **args)
 
 
 def test_search_limits_are_the_intersection(loop15):

@@ -1,9 +1,11 @@
 """The four architectures (Figs. 1, 3, 4, 6), the detector (11), the switching law and bad input."""
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
+from repswitch.design import ControllerDesign
 from repswitch.cli import main
 from repswitch.filters import paper_q
 from repswitch.plants import DiscretePlant, endoscope_axis
@@ -18,8 +20,8 @@ T_PUSH = 60.0  # fig5: output step at 60 s, period 5 s
 @pytest.mark.parametrize("delta", [0.0, 0.3])
 def test_fig5_repetition_and_its_removal_by_switching(prc125, delta):
     sc = get_scenario("fig5")
-    fb = simulate("feedback", sc, prc125, delta=delta)
-    sw = simulate("switching", sc, prc125, delta=delta)
+    fb = simulate("feedback", sc, ControllerDesign.paper(125), delta=delta)
+    sw = simulate("switching", sc, ControllerDesign.paper(125), delta=delta)
     step = sc.disturbance_steps[0][1]
     before = fb.peak_error(T_PUSH - 5, T_PUSH)
     assert before < 0.05 * step  # converged before the push
@@ -39,15 +41,15 @@ def test_fig5_repetition_and_its_removal_by_switching(prc125, delta):
 def test_literal_level_rule_reinjects_the_push_two_periods_later(prc125):
     sc = get_scenario("fig5")
     law = SwitchingLaw(default_sigma(prc125), hold="level")
-    sw = simulate("switching", sc, prc125, switching=law)
+    sw = simulate("switching", sc, ControllerDesign.paper(125, switching=law))
     assert sw.peak_error(T_PUSH + 5, T_PUSH + 10) < 25
     assert sw.peak_error(T_PUSH + 10, T_PUSH + 15) > 0.8 * sc.disturbance_steps[0][1]
 
 
 def test_feedforward_reference_change_is_invisible_to_the_prc(prc125):
     sc = get_scenario("fig5", disturbance_steps=())
-    on = simulate("feedforward", sc, prc125)
-    off = simulate("feedforward", sc.with_(amplitude=0.0, t_on=1e3), prc125)
+    on = simulate("feedforward", sc, ControllerDesign.paper(125))
+    off = simulate("feedforward", sc.with_(amplitude=0.0, t_on=1e3), ControllerDesign.paper(125))
     w = on.window(40, 60)
     # tracking is that of Cref on the model alone: y - (periodic part) equals Yth
     assert np.max(np.abs(on.e[..., w])) < 0.5
@@ -56,7 +58,7 @@ def test_feedforward_reference_change_is_invisible_to_the_prc(prc125):
 
 
 def test_detector_is_the_windowed_sum_of_e(prc125):
-    res = simulate("switching", get_scenario("fig5"), prc125, delta=0.3)
+    res = simulate("switching", get_scenario("fig5"), ControllerDesign.paper(125), delta=0.3)
     e = np.where(res.t >= 5.0 - 1e-9, res.e, 0.0)
     lags = detector_window(125, 4)
     direct = np.array([sum(e[k - l] for l in lags if k - l >= 0) for k in range(0, e.size, 7)])
@@ -69,14 +71,14 @@ def test_detector_noise_level_matches_a_monte_carlo_estimate(prc125):
     measured = []
     for seed in (1, 2):
         sc = Scenario("noise", duration=3000.0, amplitude=0.0, noise_std=1.0, seed=seed)
-        measured.append(simulate("feedback", sc, prc125).detector[2000:].std())
+        measured.append(simulate("feedback", sc, ControllerDesign.paper(125)).detector[2000:].std())
     assert np.mean(measured) == pytest.approx(predicted, rel=0.1)
     assert default_sigma(prc125) == pytest.approx(4 * predicted)
 
 
 def test_default_sigma_gives_no_false_switch_under_noise(prc125):
     sc = Scenario("noise", duration=200.0, noise_std=1.0, seed=7)
-    res = simulate("switching", sc, prc125)
+    res = simulate("switching", sc, ControllerDesign.paper(125))
     assert res.switch[res.t > 40].sum() == 0
     assert res.peak_error(150, 200) < 6.0  # the noise (1 px std) is all that is left
 
@@ -84,34 +86,34 @@ def test_default_sigma_gives_no_false_switch_under_noise(prc125):
 def test_batch_over_delta_equals_single_runs(prc125):
     sc = get_scenario("fig5")
     deltas = np.array([-0.3, 0.1, 0.3])
-    batch = simulate("switching", sc, prc125, delta=deltas)
+    batch = simulate("switching", sc, ControllerDesign.paper(125), delta=deltas)
     assert batch.y.shape == (3, sc.t.size)
     for i, d in enumerate(deltas):
-        single = simulate("switching", sc, prc125, delta=float(d))
+        single = simulate("switching", sc, ControllerDesign.paper(125), delta=float(d))
         assert np.array_equal(batch.select(i).y, single.y)
         assert np.array_equal(batch.select(i).switch, single.switch)
 
 
 def test_delta_outside_the_interval_is_simulated_and_diverges(prc125):
-    res = simulate("prc", Scenario("p", duration=60.0), prc125, delta=-1.2)
+    res = simulate("prc", Scenario("p", duration=60.0), ControllerDesign.paper(125), delta=-1.2)
     assert res.peak_error(55, 60) > 2 * res.peak_error(10, 15)
 
 
 @pytest.mark.parametrize("make, match", [
     (lambda p: simulate("switching", get_scenario("fig5"), p, delta=float("nan")), "delta must be finite"),
-    (lambda p: simulate("switching", get_scenario("fig5"), p, switching=SwitchingLaw(0.0)), "sigma must be > 0"),
+    (lambda p: simulate("switching", get_scenario("fig5"), replace(p, switching=SwitchingLaw(0.0))), "sigma must be > 0"),
     (lambda p: SwitchingLaw(-3.0), "sigma must be > 0"),
     (lambda p: simulate("switching", get_scenario("fig5", Ts=0.02), p), "mismatched sampling periods"),
     (lambda p: simulate("prc", get_scenario("fig5"), p,
                         plant=DiscretePlant([0.05], [1, -1], 4, 0.05)), "mismatched sampling periods"),
     (lambda p: Scenario("x", period=5.01), "whole number of samples"),
     (lambda p: simulate("pid", get_scenario("fig5"), p), "scheme must be one of"),
-    (lambda p: simulate("feedback", get_scenario("fig5"), p, C=float("inf")), "C must be finite"),
+    (lambda p: simulate("feedback", get_scenario("fig5"), replace(p, C=float("inf"))), "C must be finite"),
     (lambda p: get_scenario("fig99"), "scenario must be one of"),
 ])
-def test_bad_input_names_the_parameter(prc125, make, match):
+def test_bad_input_names_the_parameter(make, match):
     with pytest.raises(ValueError, match=match):
-        make(prc125)
+        make(ControllerDesign.paper(125))
 
 
 def test_cli_simulate_writes_every_column(tmp_path, capsys, prc125):
@@ -122,7 +124,7 @@ def test_cli_simulate_writes_every_column(tmp_path, capsys, prc125):
     assert summary["sigma"] == pytest.approx(default_sigma(prc125))
     data = np.genfromtxt(out, delimiter=",", names=True)
     assert data.dtype.names == CSV_COLUMNS
-    ref = simulate("switching", get_scenario("fig12"), prc125, delta=0.3)
+    ref = simulate("switching", get_scenario("fig12"), ControllerDesign.paper(125), delta=0.3)
     assert np.array_equal(data["y"], ref.y) and np.array_equal(data["switch"], ref.switch)
 
 
@@ -142,8 +144,9 @@ def test_block_simulator_equals_the_per_sample_controller(N, scheme):
     sc = get_scenario("fig5", period=N * 0.04, noise_std=0.5, seed=2, t_on=5.02)
     C = control.tf([3.0, -2.4], [1.0, -0.5], 0.04)  # a dynamic C as well as the paper's gain
     for delta, c in ((-0.3, 4.0), (0.3, C)):
-        a = simulate(scheme, sc, prc, delta=delta, C=c, Cref=c, method="block")
-        b = simulate(scheme, sc, prc, delta=delta, C=c, Cref=c, method="sample")
+        design = ControllerDesign(prc.model, N, prc.q, C=c, Cref=c)
+        a = simulate(scheme, sc, design, delta=delta, method="block")
+        b = simulate(scheme, sc, design, delta=delta, method="sample")
         assert np.array_equal(a.switch, b.switch)
         for col in CSV_COLUMNS:
             assert np.max(np.abs(getattr(a, col) - getattr(b, col))) < 1e-9, col

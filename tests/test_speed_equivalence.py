@@ -22,6 +22,7 @@ import numpy as np
 import pytest
 from scipy import signal
 
+from repswitch.design import ControllerDesign
 from repswitch import closedloop
 from repswitch.studies.breathing import (BATCHED, delta_sweep, oracle_linear_R, push_profile, run, run_batch,
                                        score, stored_run, study, synthetic_breathing)
@@ -276,15 +277,14 @@ def test_oracle_with_the_study_baseline_is_the_oracle(small_study):
 
 
 def test_kept_loops_are_new_builds():
-    closedloop._CACHE.clear()
-    first = closedloop.mode_matrices(15, 4.0, 0.3, gain_at="output")
-    again = closedloop.mode_matrices(15, 4.0, 0.3, gain_at="output")
-    closedloop._CACHE.clear()
-    fresh = closedloop.mode_matrices(15, 4.0, 0.3, gain_at="output")
+    design = ControllerDesign.paper(15, 4.0)
+    first = design.mode_matrices(0.3, gain_at="output")
+    again = design.mode_matrices(0.3, gain_at="output")
+    fresh = closedloop.mode_matrices(design, 0.3, gain_at="output")
     assert all(np.array_equal(a, b) and np.array_equal(a, c) for a, b, c in zip(first, again, fresh))
     again[0][0, 0] += 1.0                             # callers get copies
-    assert np.array_equal(closedloop.mode_matrices(15, 4.0, 0.3, gain_at="output")[0], fresh[0])
-    i0, o0 = (closedloop.mode_matrices(15, 4.0, 0.0, gain_at=g) for g in ("input", "output"))
+    assert np.array_equal(design.mode_matrices(0.3, gain_at="output")[0], fresh[0])
+    i0, o0 = (design.mode_matrices(0.0, gain_at=g) for g in ("input", "output"))
     assert all(np.array_equal(a, b) for a, b in zip(i0, o0))      # one loop at delta = 0
-    i1, o1 = (closedloop.mode_matrices(15, 4.0, 0.5, gain_at=g) for g in ("input", "output"))
+    i1, o1 = (design.mode_matrices(0.5, gain_at=g) for g in ("input", "output"))
     assert not np.array_equal(i1[0], o1[0])

@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from repswitch.design import ControllerDesign
 from repswitch.predictive.eventswitch import EventSwitch
 from repswitch.plants import endoscope_axis
 from repswitch.predictive.predictors import make_predictor
@@ -27,7 +28,7 @@ from repswitch.robustness.bounds.spectral import _crossing, mode_intervals
 @pytest.mark.parametrize("gain_at", ["input", "output"])
 @pytest.mark.parametrize("C", [1.0, 4.0, 10.0])
 def test_strided_scan_is_the_scan_of_every_point_on_the_paper_loop(C, gain_at):
-    modes = loop_polytope(15, C, gain_at=gain_at)
+    modes = loop_polytope(ControllerDesign.paper(15, C), gain_at=gain_at)
     for kwargs in ({}, {"reach": 1.5}):
         assert mode_intervals(modes, **kwargs) == mode_intervals(modes, stride=1, **kwargs)
 

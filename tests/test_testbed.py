@@ -4,6 +4,7 @@ import filecmp
 import numpy as np
 import pytest
 
+from repswitch.design import ControllerDesign
 from repswitch.cli import main
 from repswitch.replay import replay
 from repswitch.testbed import Camera, DeviceMotion, Experiment, HumanBreathing, Push, TestBed, run_experiment
@@ -37,8 +38,8 @@ def test_ideal_test_bed_is_the_control_model(gains):
     exp = short("feedback", duration=25.0)
     rec = run_experiment(bed, exp)
     for a, ax in enumerate("xy"):
-        ref = replay(rec.columns[f"d_{ax}"], 0.04, "feedback", 5.0, t_on=5.0, delta=gains[a] - 1.0,
-                     reference=rec.columns[f"r_{ax}"])
+        ref = replay(rec.columns[f"d_{ax}"], 0.04, "feedback", ControllerDesign.for_recording(5.0, 0.04), t_on=5.0,
+                     delta=gains[a] - 1.0, reference=rec.columns[f"r_{ax}"])
         np.testing.assert_allclose(rec.columns[f"y_{ax}"], ref.y, atol=1e-6)
         np.testing.assert_allclose(rec.columns[f"u_{ax}"], ref.u, atol=1e-5)
 

@@ -5,6 +5,7 @@ import shutil
 import numpy as np
 import pytest
 
+from repswitch.design import ControllerDesign
 from repswitch.cli import main
 from repswitch.replay import estimate_period, replay, resample, rms_before_after
 from repswitch.schemes import CSV_COLUMNS
@@ -138,7 +139,7 @@ def test_resample_and_period_estimate_on_known_signals():
 
 def test_replay_of_the_open_loop_recording_through_the_switching_scheme():
     trace = load_trace(DATA / "open_loop_device.csv")
-    res = replay(trace["y_y"], 0.04, "switching", 5.0, noise_std=0.577)
+    res = replay(trace["y_y"], 0.04, "switching", ControllerDesign.for_recording(5.0, 0.04, noise_std=0.577))
     before, after = rms_before_after(res, 15.0)
     assert before == pytest.approx(np.std(trace["y_y"][trace.t >= 15.0]))
     assert before / after > 30.0  # measured 42 (emulator 1.0.0)
