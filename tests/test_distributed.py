@@ -1,15 +1,28 @@
 """The Fig. 8 map as tasks (repswitch.robustness.maps.distributed, issue 12 item 4): same rows as the serial
 ``region.gain_map`` in this process and on a LocalCluster of 2 workers; the per-task cache resumes an
-interrupted map and recomputes a tampered file."""
+interrupted map and recomputes a tampered file; a map of any design is the direct calls on its per-gain
+designs; the cache key changes with every module of the package."""
 import json
+import shutil
+from dataclasses import replace
+from pathlib import Path
 
 import pytest
 
+import repswitch
+from repswitch import closedloop
+from repswitch import design as design_module
 from repswitch.design import ControllerDesign
+from repswitch.filters import unit_q
+from repswitch.plants import DiscretePlant
 from repswitch.robustness.maps import distributed as dist
-from repswitch.robustness.maps.region import gain_map
+from repswitch.robustness.maps.dwell import DwellSettings, dwell_gain_row, dwell_map
+from repswitch.robustness.maps.region import MapSettings, gain_map
 
 N, GAINS = 15, (4.0, 8.0)
+DESIGN = ControllerDesign.paper(N)
+#: Another design: another model (one zero, one sample less of delay), another Q.
+OTHER = ControllerDesign(DiscretePlant(b=[0.03, 0.01], a=[1.0, -1.0], d=3, Ts=0.04), 9, q=unit_q())
 
 
 def _same(rows, reference):
@@ -21,23 +34,23 @@ def _same(rows, reference):
 
 @pytest.fixture(scope="module")
 def serial():
-    return gain_map(N, GAINS, gain_at="output")
+    return gain_map(DESIGN, GAINS, gain_at="output")
 
 
 def test_in_process_tasks_give_the_serial_rows(serial, tmp_path):
-    run = dist.run_map(N, GAINS, ("output",), cache=tmp_path, progress=False)
+    run = dist.run_map(DESIGN, GAINS, ("output",), cache=tmp_path, progress=False)
     _same(run.rows["output"], serial)
     assert run.computed == len(run.tasks) == 3 * len(GAINS)
     assert len(list(tmp_path.glob("*.json"))) == 3 * len(GAINS)
 
 
 def test_cache_resumes_and_recomputes_a_tampered_file(serial, tmp_path):
-    part = dist.run_map(N, GAINS[:1], ("output",), cache=tmp_path, progress=False)  # an "interrupted" map
+    part = dist.run_map(DESIGN, GAINS[:1], ("output",), cache=tmp_path, progress=False)  # an "interrupted" map
     assert part.computed == 3
-    whole = dist.run_map(N, GAINS, ("output",), cache=tmp_path, progress=False)
+    whole = dist.run_map(DESIGN, GAINS, ("output",), cache=tmp_path, progress=False)
     assert whole.computed == 3 and [t["status"] for t in whole.tasks[:3]] == ["hit"] * 3
     _same(whole.rows["output"], serial)
-    again = dist.run_map(N, GAINS, ("output",), cache=tmp_path, progress=False)
+    again = dist.run_map(DESIGN, GAINS, ("output",), cache=tmp_path, progress=False)
     assert again.computed == 0
     _same(again.rows["output"], serial)
     legs = {tuple(json.loads(f.read_text())["legs"]): f for f in sorted(tmp_path.glob("*.json"))}
@@ -45,36 +58,68 @@ def test_cache_resumes_and_recomputes_a_tampered_file(serial, tmp_path):
     record["result"]["b"] += 0.1                       # a wrong bound: the checksum no longer matches
     legs["upper",].write_text(json.dumps(record))
     legs["diagonal",].write_text("{ truncated")        # and a file cut short
-    healed = dist.run_map(N, GAINS, ("output",), cache=tmp_path, progress=False)
+    healed = dist.run_map(DESIGN, GAINS, ("output",), cache=tmp_path, progress=False)
     assert sorted(t["status"] for t in healed.tasks if t["computed"]) == ["corrupt", "corrupt"]
     _same(healed.rows["output"], serial)
-    assert dist.run_map(N, GAINS, ("output",), cache=tmp_path, progress=False).computed == 0
+    assert dist.run_map(DESIGN, GAINS, ("output",), cache=tmp_path, progress=False).computed == 0
 
 
 def test_screened_tasks_give_the_serial_screened_rows_and_the_bisections_bounds(serial, tmp_path):
-    rows = gain_map(N, GAINS, method="screened", gain_at="output")
-    run = dist.run_map(N, GAINS, ("output",), method="screened", cache=tmp_path, progress=False)
+    rows = gain_map(DESIGN, GAINS, MapSettings(method="screened"), gain_at="output")
+    run = dist.run_map(DESIGN, GAINS, ("output",), MapSettings(method="screened"), cache=tmp_path, progress=False)
     _same(run.rows["output"], rows)
     for a, b in zip(rows, serial):
         assert a["delta_min"] == pytest.approx(b["delta_min"], abs=0.001)
         assert a["delta_max"] == pytest.approx(b["delta_max"], abs=0.001)
     with pytest.raises(ValueError, match="method 'screened' needs the kyp backend"):
-        dist.run_map(N, GAINS, ("output",), method="screened", backend="cvxpy", progress=False)
+        dist.run_map(DESIGN, GAINS, ("output",), MapSettings(method="screened", backend="cvxpy"), progress=False)
+
+
+def test_a_map_of_another_design_is_the_direct_calls(tmp_path):
+    settings = MapSettings(tol=0.01)
+    run = dist.run_map(OTHER, [2.0, 4.0], ("input", "output"), settings, cache=tmp_path, progress=False)
+    for gain_at in ("input", "output"):
+        direct = [gain_map(replace(OTHER, C=C), [C], settings, gain_at)[0] for C in (2.0, 4.0)]
+        _same(run.rows[gain_at], direct)
+        assert all(r["certified_nominal"] and r["delta_min"] < 0 < r["delta_max"] for r in direct)
+    assert run.rows["input"] != run.rows["output"]
+
+
+def _task(design=DESIGN, gain_at="input", **settings):
+    return dist.MapTask(design, gain_at, MapSettings(**dict({"backend": "kyp"}, **settings)))
 
 
 def test_the_key_names_everything_that_determines_a_task():
-    job = dist._job(N, 4.0, "input", None, "quadratic", "kyp", 1e-6, "bisection", 0.025, 0.001, {})
-    key = dist.task_key(job, ["diagonal"], None)
-    for change in ({"N": 16}, {"C": 4.5}, {"gain_at": "output"}, {"margin": 1e-7}, {"tol": 0.002},
-                   {"backend": "cvxpy"}, {"options": {"points": 100}}):
-        assert dist.task_key(dict(job, **change), ["diagonal"], None) != key, change
-    assert dist.task_key(job, ["lower"], None) != key
-    assert set(dist.code_version()) >= {"repswitch", "source_sha256", "numpy", "scipy", "cvxpy"}
+    key = dist.task_key(_task(), ["diagonal"], None)
+    assert dist.task_key(_task(ControllerDesign.paper(N)), ["diagonal"], None) == key   # another, equal design
+    for change in (_task(replace(DESIGN, N=16)), _task(replace(DESIGN, C=4.5)), _task(replace(DESIGN, q=unit_q())),
+                   _task(replace(DESIGN, model=OTHER.model)), _task(gain_at="output"), _task(margin=1e-7),
+                   _task(tol=0.002), _task(backend="cvxpy"), _task(options={"points": 100})):
+        assert dist.task_key(change, ["diagonal"], None) != key, change
+    assert dist.task_key(_task(), ["lower"], None) != key
+    assert set(dist.code_version()) >= {"repswitch", "source_sha256", "numpy", "scipy", "cvxpy", "clarabel", "scs",
+                                        "control"}
+
+
+@pytest.mark.parametrize("module", ["robustness/quadratic/riccati.py", "robustness/dwell/extended.py", "design.py",
+                                    "switching.py"])
+def test_the_key_changes_with_any_module_of_the_package(module, tmp_path, monkeypatch):
+    package = Path(repswitch.__file__).parent
+    copy = tmp_path / "repswitch"
+    shutil.copytree(package, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    version = dist.code_version()
+    assert dist.source_digest(copy) == dist.source_digest(package) == version["source_sha256"]
+    key = dist.task_key(_task(), ["diagonal"], None)
+    monkeypatch.setattr(dist, "code_version", lambda: dict(version, source_sha256=dist.source_digest(copy)))
+    assert dist.task_key(_task(), ["diagonal"], None) == key                # an unchanged copy: the same key
+    source = bytearray((copy / module).read_bytes())
+    source[len(source) // 2] ^= 0x01                                        # one byte of one module
+    (copy / module).write_bytes(bytes(source))
+    assert dist.task_key(_task(), ["diagonal"], None) != key
 
 
 def test_unsplittable_backend_runs_one_task_per_gain():
-    job = dist._job(N, 4.0, "input", None, "switched", "first-order", 1e-6, "bisection", 0.025, 0.001, {})
-    assert dist._chain(job) == [list(dist.LEGS)]
+    assert dist._chain(_task(kind="switched", backend="first-order")) == [list(dist.LEGS)]
 
 
 def test_a_local_cluster_of_two_workers_gives_the_serial_rows(serial, tmp_path):
@@ -82,10 +127,10 @@ def test_a_local_cluster_of_two_workers_gives_the_serial_rows(serial, tmp_path):
     with dist.connect(workers=2) as client:
         env = client.run(lambda: __import__("os").environ.get("OPENBLAS_NUM_THREADS"))
         assert len(env) == 2 and set(env.values()) == {"1"}
-        run = dist.run_map(N, GAINS, ("output",), client=client, cache=tmp_path, progress=False)
+        run = dist.run_map(DESIGN, GAINS, ("output",), client=client, cache=tmp_path, progress=False)
         _same(run.rows["output"], serial)
         assert run.computed == 3 * len(GAINS)
-        again = dist.run_map(N, GAINS, ("output",), client=client, cache=tmp_path, progress=False)
+        again = dist.run_map(DESIGN, GAINS, ("output",), client=client, cache=tmp_path, progress=False)
         assert again.computed == 0
         _same(again.rows["output"], serial)
 
@@ -118,40 +163,58 @@ def test_a_test_state_is_checked_and_restored():
 
 
 # the dwell-time rows as tasks: a small, fast configuration (Geromel-Colaneri graph, coarse pieces)
-DWELL = dict(form="gc", h_min=0.05, tol=0.01)
+DWELL = DwellSettings(form="gc", h_min=0.05, tol=0.01)
 
 
 @pytest.fixture(scope="module")
 def dwell_serial():
-    from repswitch.robustness.maps.dwell import dwell_map
-
-    return dwell_map(8, [4.0], **DWELL)
+    return dwell_map(ControllerDesign.paper(8), [4.0], DWELL)
 
 
 def test_dwell_rows_as_tasks_are_the_serial_rows_and_resume_from_the_cache(dwell_serial, tmp_path,
                                                                           without_times):
-    run = dist.run_dwell_grid([8], [4.0], cache=tmp_path, progress=False, **DWELL)
+    run = dist.run_dwell_grid(DESIGN, [8], [4.0], DWELL, cache=tmp_path, progress=False)
     assert list(run.rows) == [8] and run.computed == 1
     assert without_times(run.rows[8]) == without_times(dwell_serial)
     row = run.rows[8][0]
     assert row["certified_nominal"]
     assert row["unstable_min"] < row["delta_min"] < 0 < row["delta_max"] < row["unstable_max"]
-    again = dist.run_dwell_grid([8], [4.0], cache=tmp_path, progress=False, **DWELL)
+    again = dist.run_dwell_grid(DESIGN, [8], [4.0], DWELL, cache=tmp_path, progress=False)
     assert again.computed == 0 and again.rows == run.rows       # read back exactly, times included
-    other = dist.run_dwell_grid([8], [4.0], cache=tmp_path, progress=False, **dict(DWELL, h_min=0.04))
+    other = dist.run_dwell_grid(DESIGN, [8], [4.0], replace(DWELL, h_min=0.04), cache=tmp_path,
+                                 progress=False)
     assert other.computed == 1                                   # another setting is another task
 
 
 def test_dwell_rows_on_a_local_cluster_are_the_serial_rows(dwell_serial, tmp_path, without_times):
     pytest.importorskip("distributed")
     with dist.connect(workers=2) as client:
-        run = dist.run_dwell_grid([8], [4.0], client=client, cache=tmp_path, progress=False, **DWELL)
+        run = dist.run_dwell_grid(DESIGN, [8], [4.0], DWELL, client=client, cache=tmp_path, progress=False)
     assert without_times(run.rows[8]) == without_times(dwell_serial)
     assert run.expected_wall(64) == pytest.approx(run.tasks[0]["seconds"])
 
 
 def test_a_dwell_grid_needs_periods_and_gains():
     with pytest.raises(ValueError, match="Ns and gains"):
-        dist.run_dwell_grid([], [4.0], progress=False)
+        dist.run_dwell_grid(DESIGN, [], [4.0], progress=False)
     with pytest.raises(ValueError, match="N"):
-        dist.run_dwell_grid([0], [4.0], progress=False)
+        dist.run_dwell_grid(DESIGN, [0], [4.0], progress=False)
+
+
+def test_a_dwell_grid_of_another_design_is_the_direct_rows_each_building_its_loops_once(monkeypatch, without_times):
+    builds = []
+
+    def counted(design, delta, gain_at):
+        builds.append((design.N, design.C, delta, gain_at))
+        return closedloop.mode_matrices(design, delta, gain_at)
+
+    monkeypatch.setattr(design_module, "mode_matrices", counted)
+    run = dist.run_dwell_grid(OTHER, [9, 10], [4.0], DWELL, progress=False)
+    # per row, the loops of the polytope of each realisation (delta = 0, 1, -0.5), each built once
+    assert sorted(builds) == sorted((n, 4.0, d, g) for n in (9, 10) for g in ("input", "output")
+                                    for d in (0.0, 1.0, -0.5))
+    for n in (9, 10):
+        direct = dwell_gain_row(replace(OTHER, N=n, C=4.0), DWELL)
+        assert without_times(run.rows[n]) == without_times([direct])
+        assert direct["certified_nominal"] and direct["dwell"] == n
+        assert direct["unstable_min"] < direct["delta_min"] < 0 < direct["delta_max"] < direct["unstable_max"]
