@@ -49,6 +49,7 @@ import resource  # noqa: E402
 import time  # noqa: E402
 import tracemalloc  # noqa: E402
 
+from repswitch.design import ControllerDesign  # noqa: E402
 from repswitch.robustness import FirstOrderTest, LMITest, loop_polytope  # noqa: E402
 from repswitch.robustness.quadratic import kyp
 from repswitch.robustness.quadratic.kyp import MultiplierTest  # noqa: E402
@@ -57,7 +58,7 @@ from repswitch.robustness.maps.dwell import quadratic_sides, quadratic_tests  # 
 from repswitch.robustness.bounds.falsify import dwell_falsification_bound  # noqa: E402
 from repswitch.robustness.maps import distributed
 from repswitch.robustness.dwell.continuation import quadratic_pieces  # noqa: E402
-from repswitch.robustness.maps.region import gain_map  # noqa: E402
+from repswitch.robustness.maps.region import MapSettings, gain_map  # noqa: E402
 
 PAPER = (-0.325, 0.3)
 
@@ -110,7 +111,7 @@ def maps(out, gains, maps_json, repeats):
         seconds = {"bisection": [], "linear": []}
         for _ in range(repeats):
             for method in seconds:
-                rows, s = timed(lambda: gain_map(15, gains, method=method, gain_at=gain_at))
+                rows, s = timed(lambda: gain_map(ControllerDesign.paper(15), gains, MapSettings(method=method), gain_at))
                 rows_all[f"{method}, {gain_at}"] = rows
                 seconds[method].append(s)
         for method, times in seconds.items():
@@ -167,7 +168,8 @@ def map_n125(out, gains, workers, methods=("bisection", "screened"), gain_ats=("
           f"{' and '.join(gain_ats)}: serial ({', '.join(methods)}) and as tasks ({methods[-1]})")
     serial, t_serial = {}, {}
     for m in methods:
-        serial[m], t_serial[m] = timed(lambda: {g: gain_map(125, gains, method=m, gain_at=g) for g in gain_ats})
+        serial[m], t_serial[m] = timed(lambda: {g: gain_map(ControllerDesign.paper(125), gains, MapSettings(method=m), g)
+                                                for g in gain_ats})
         solves = sum(r["solves"] for g in gain_ats for r in serial[m][g])
         out[f"map_n125_serial_{m}_s"], out[f"map_n125_serial_{m}_solves"] = t_serial[m], solves
         print(f"  serial, {m:9s} (region.gain_map)  {t_serial[m]:8.1f} s  {solves:4d} tests"
@@ -180,7 +182,8 @@ def map_n125(out, gains, workers, methods=("bisection", "screened"), gain_ats=("
     last = methods[-1]
     for k in workers:
         with distributed.connect(workers=k) as client:
-            run = distributed.run_map(125, gains, gain_ats, method=last, client=client, progress=False)
+            run = distributed.run_map(ControllerDesign.paper(125), gains, gain_ats, MapSettings(method=last),
+                                      client=client, progress=False)
         same = all(_without_seconds(run.rows[g]) == _without_seconds(serial[last][g]) for g in gain_ats)
         tasks = sum(t["seconds"] for t in run.tasks)
         longest = max(t["seconds"] for t in run.tasks)
@@ -257,10 +260,11 @@ def dwell_pieces(out):
     N, h_min = 15, 1e-3
     print(f"== constant delta beyond the quadratic interval, N = {N}, C = 4, lower side, pieces down to {h_min:g}: "
           "Geromel-Colaneri dwell pieces against pieces of (16) (robustness.quadpieces)")
-    tests = quadratic_tests(N, 4.0)
-    sides = quadratic_sides(N, 4.0, tests=tests)
+    design = ControllerDesign.paper(N, 4.0)
+    tests = quadratic_tests(design)
+    sides = quadratic_sides(design, tests=tests)
     start, seed = -sides["delta_min"], sides["certificates"]["min"]
-    modes = loop_polytope(ControllerDesign.paper(N, 4.0), gain_at=seed[0])
+    modes = design.polytope(seed[0])
     test = FrozenDwellTest(modes, N, form="gc")
     gc, gc_s = timed(lambda: constant_interval(test, -1, 1.0, h_min=h_min, certified=start, seed=test.seed(seed[1])))
     qp, qp_s = timed(lambda: quadratic_pieces(tests, -1, start, 1.0, h_min=h_min))
@@ -280,10 +284,10 @@ def popov_guard(out, gains):
     rtol = kyp.POPOV_RTOL
     try:
         kyp.POPOV_RTOL = float("inf")
-        solved, solved_s = timed(lambda: gain_map(125, gains, method="bisection", gain_at="input"))
+        solved, solved_s = timed(lambda: gain_map(ControllerDesign.paper(125), gains))
     finally:
         kyp.POPOV_RTOL = rtol
-    skipped, skipped_s = timed(lambda: gain_map(125, gains, method="bisection", gain_at="input"))
+    skipped, skipped_s = timed(lambda: gain_map(ControllerDesign.paper(125), gains))
     same = _without_seconds(solved) == _without_seconds(skipped)
     print(f"  all solved {solved_s:7.1f} s   skipped {skipped_s:7.1f} s   ratio {solved_s / skipped_s:5.2f}   "
           f"rows identical: {same}")

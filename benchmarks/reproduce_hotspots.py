@@ -25,13 +25,12 @@ import numpy as np  # noqa: E402
 
 from repswitch.io.recordings import recordings  # noqa: E402
 from repswitch.studies.breathing import NOISE_STD, PIXEL_SIZE, signals  # noqa: E402
-from repswitch.design import as_design  # noqa: E402
+from repswitch.design import ControllerDesign  # noqa: E402
 from repswitch.predictive.eventswitch import EventSwitch  # noqa: E402
 from repswitch.plants import endoscope_axis  # noqa: E402
 from repswitch.predictive.predictors import make_predictor  # noqa: E402
 from repswitch.predictive.controller import PredictiveController, simulate_predictive  # noqa: E402
 from repswitch.predictive.closedloop import predictive_polytope  # noqa: E402
-from repswitch.robustness.polytope import loop_polytope  # noqa: E402
 from repswitch.robustness.bounds.spectral import mode_intervals  # noqa: E402
 
 
@@ -81,9 +80,9 @@ def main(argv=None) -> dict:
     args = ap.parse_args(argv)
     paths = recordings()[1:2] if args.quick else recordings()
     gains = (1.0, 4.0, 7.0, 10.0) if args.quick else tuple(float(c) for c in range(1, 11))
-    design = as_design(15)
+    design = ControllerDesign.paper(15)
     groups = {"09 frozen loops": frozen_loops(paths),
-              "06 gain maps": {f"C = {C:g}, delta at {g}": loop_polytope(replace(design, C=C), gain_at=g)
+              "06 gain maps": {f"C = {C:g}, delta at {g}": replace(design, C=C).polytope(g)
                                for g in ("output", "input") for C in gains}}
     result = {"spectral": {}, "rounding": rounding()}
     for group, loops in groups.items():

@@ -15,7 +15,7 @@ from repswitch.design import ControllerDesign
 from repswitch.cli import main
 from repswitch.robustness import AffineModes, loop_polytope
 from repswitch.robustness.certificate import CERTIFIED, NOT_CERTIFIED, recheck
-from repswitch.robustness.maps.dwell import dwell_gain_row, dwell_row, quadratic_sides
+from repswitch.robustness.maps.dwell import DwellSettings, dwell_gain_row, dwell_row, quadratic_sides
 from repswitch.robustness.dwell.lyapunov import (FrozenDwellTest, TimeVaryingDwellTest, _Powers, constant_interval,
                                         cycles_graph, default_graphs, gc_graph, piece_margin, rounding_floor,
                                         runs_graph)
@@ -244,7 +244,7 @@ def test_constant_interval_continues_from_an_interval_certified_by_the_quadratic
     with pytest.raises(ValueError, match="certified must be in"):
         constant_interval(FrozenDwellTest(loop15, 15, form="gc"), 1, 0.3, certified=0.4)
     with pytest.raises(ValueError, match="containing 0"):
-        dwell_row(loop15, 4.0, 15, form="gc", certified=(0.1, 0.3))
+        dwell_row(ControllerDesign.paper(15), DwellSettings(gain_at="output", form="gc"), certified=(0.1, 0.3))
 
 
 def test_quadratic_sides_are_certified_by_16_and_refuted_just_beyond():
@@ -253,7 +253,7 @@ def test_quadratic_sides_are_certified_by_16_and_refuted_just_beyond():
     step beyond in either realisation; both sides contain the map's row (notebook 06: [-0.375, 0.35],
     delta at the input) and lie inside the per-mode spectral bounds."""
     tol = 0.004
-    q = quadratic_sides(15, 4.0, tol=tol)
+    q = quadratic_sides(ControllerDesign.paper(15, 4.0), tol=tol)
     assert q["delta_min"] <= -0.375 and q["delta_max"] >= 0.35
     assert set(q["by"].values()) <= {"input", "output"}
     for key, interval, beyond in (("min", (q["delta_min"], 0.0), (q["delta_min"] - 2 * tol, 0.0)),
@@ -264,7 +264,7 @@ def test_quadratic_sides_are_certified_by_16_and_refuted_just_beyond():
         P = r.P[0]
         assert eig_margin([P], [(0, A, 0) for A in test.modes.vertices(*interval)]) >= 1e-6
         for gain_at in ("input", "output"):
-            assert not MultiplierTest(loop_polytope(ControllerDesign.paper(15, 4.0), gain_at=gain_at))(*beyond).certified
+            assert not MultiplierTest(ControllerDesign.paper(15, 4.0).polytope(gain_at))(*beyond).certified
     spectral = mode_intervals(loop_polytope(ControllerDesign.paper(15, 4.0)))
     assert max(a for a, _ in spectral) < q["delta_min"] and q["delta_max"] < min(b for _, b in spectral)
 
@@ -310,17 +310,18 @@ def test_dwell_row_starts_its_pieces_at_the_quadratic_sides():
     default "pieces" adds pieces of (16) first: tests/test_quadpieces.py); start="zero" starts at
     the nominal loop; another start is refused."""
     kwargs = dict(form="gc", h_min=0.05, tol=0.01)
-    row = dwell_gain_row(8, 4.0, start="quadratic", **kwargs)
+    design = ControllerDesign.paper(8, 4.0)
+    row = dwell_gain_row(design, DwellSettings(start="quadratic", **kwargs))
     q = row["quadratic"]
-    again = quadratic_sides(8, 4.0, tol=0.01)
+    again = quadratic_sides(ControllerDesign.paper(8, 4.0), tol=0.01)
     assert set(again.pop("certificates")) == {"min", "max"}      # matrices: seeds, not in the row
     assert row["start"] == "quadratic" and q == again | {"seconds": q["seconds"]}
     assert (row["certified_min"], row["certified_max"]) == (q["delta_min"], q["delta_max"])
     assert row["delta_min"] <= q["delta_min"] < 0 < q["delta_max"] <= row["delta_max"]
-    zero = dwell_gain_row(8, 4.0, start="zero", **kwargs)
+    zero = dwell_gain_row(design, DwellSettings(start="zero", **kwargs))
     assert zero["quadratic"] is None and (zero["certified_min"], zero["certified_max"]) == (0.0, 0.0)
     with pytest.raises(ValueError, match="start must be one of"):
-        dwell_gain_row(8, 4.0, start="middle", **kwargs)
+        DwellSettings(start="middle", **kwargs)
 
 
 def test_piece_certificate_holds_for_sampled_time_varying_delta(loop15):
@@ -665,7 +666,7 @@ def test_the_path_phase_extends_the_chain_pieces_for_a_constant_delta(tmp_path):
     where the frozen gc test stops, short of the law's destabilising cycles; a path of another graph
     follows the gc pieces."""
     with pytest.raises(ValueError, match="path must be None or one of"):
-        dwell_row(loop_polytope(ControllerDesign.paper(8, 4.0), gain_at="input"), 4.0, 8, form="gc", path="auto")
+        DwellSettings(form="gc", path="auto")
     out = tmp_path / "path.json"
     assert main(["lmi-map", "--test", "dwell", "--N", "8", "--gains", "4", "--dwell-form", "gc", "--h-min", "1e-3",
                  "--tol", "0.01", "--dwell-path", "gc", "--json", str(out)]) == 0
@@ -681,5 +682,5 @@ def test_the_path_phase_extends_the_chain_pieces_for_a_constant_delta(tmp_path):
         assert "frozen test" in path["stop"] and path["segments"] >= path["pieces"]
         assert sign * row[f"delta_{side}"] < sign * row[f"unstable_{side}"]
         assert not dwell_worst_sequence(modes, row[f"delta_{side}"], 8).destabilising
-    row = dwell_row(modes, 4.0, 8, form="gc", h_min=1e-3, budget=15.0, path="runs")
+    row = dwell_row(ControllerDesign.paper(8, 4.0), DwellSettings(form="gc", h_min=1e-3, budget=15.0, path="runs"))
     assert [(ph["graph"], ph.get("kind")) for ph in row["phases_max"]] == [("gc", None), ("runs", "path")]

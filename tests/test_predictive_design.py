@@ -63,5 +63,5 @@ def test_bad_designs_are_refused_naming_the_parameter():
         PredictiveDesign(MODEL, pred, C="four")
     with pytest.raises(ValueError, match="switching must be an EventSwitch"):
         PredictiveDesign(MODEL, pred, switching=SwitchingLaw(1.0))
-    with pytest.raises(ValueError, match="C must not be given with a PredictiveDesign"):
-        loop_polytope(PredictiveDesign(MODEL, pred), C=3.0)
+    with pytest.raises(ValueError, match="gain_at must be 'input' or 'output'"):
+        loop_polytope(PredictiveDesign(MODEL, pred), "middle")

@@ -118,17 +118,17 @@ def runs(draw):
     k = np.arange(n)
     dist = rng.uniform(5, 40) * np.sin(2 * np.pi * k / N) + rng.uniform(-30, 30) * (k >= rng.integers(2 * N, n))
     r = rng.uniform(0, 20) * np.sin(2 * np.pi * k / N + rng.uniform(0, 6))
-    kw = dict(k_on=draw(st.integers(0, 3 * N)), delta=np.asarray(delta) if isinstance(delta, list) else delta,
-              C=C, Cref=draw(st.floats(0.5, 6.0)), switching=law)
-    return prc, scheme, r, dist + rng.normal(0, 0.5, n), kw
+    kw = dict(k_on=draw(st.integers(0, 3 * N)), delta=np.asarray(delta) if isinstance(delta, list) else delta)
+    design = ControllerDesign(prc.model, N, q, C=C, Cref=draw(st.floats(0.5, 6.0)), switching=law)
+    return design, scheme, r, dist + rng.normal(0, 0.5, n), kw
 
 
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(run=runs())
 def test_block_simulator_equals_the_per_sample_reference(run):
-    prc, scheme, r, d, kw = run
-    a = simulate_signals(scheme, ControllerDesign(prc.model, prc.N, prc.q), r, d, method="block", **kw)
-    b = simulate_signals(scheme, ControllerDesign(prc.model, prc.N, prc.q), r, d, method="sample", **kw)
+    design, scheme, r, d, kw = run
+    a = simulate_signals(scheme, design, r, d, method="block", **kw)
+    b = simulate_signals(scheme, design, r, d, method="sample", **kw)
     assert np.array_equal(a.switch, b.switch)
     for col in CSV_COLUMNS:
         x, y = np.asarray(getattr(a, col)), np.asarray(getattr(b, col))

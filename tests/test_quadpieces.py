@@ -10,7 +10,7 @@ import pytest
 
 from repswitch.design import ControllerDesign
 from repswitch.robustness import loop_polytope
-from repswitch.robustness.maps.dwell import dwell_gain_row, quadratic_sides, quadratic_tests
+from repswitch.robustness.maps.dwell import DwellSettings, dwell_gain_row, quadratic_sides, quadratic_tests
 from repswitch.robustness.bounds.falsify import dwell_worst_sequence
 from repswitch.robustness.dwell.continuation import _floor, quadratic_pieces
 
@@ -18,8 +18,9 @@ from repswitch.robustness.dwell.continuation import _floor, quadratic_pieces
 @pytest.fixture(scope="module")
 def lower15():
     """N = 15, C = 4, lower side: the interval of (16) from 0, then pieces to h_min = 1e-3."""
-    tests = quadratic_tests(15, 4.0)
-    sides = quadratic_sides(15, 4.0, tests=tests)
+    design = ControllerDesign.paper(15, 4.0)
+    tests = quadratic_tests(design)
+    sides = quadratic_sides(design, tests=tests)
     start = -sides["delta_min"]
     return tests, start, quadratic_pieces(tests, -1, start, 1.0, h_min=1e-3)
 
@@ -79,7 +80,7 @@ def test_rounding_floor_of_a_piece_is_far_below_the_margins(lower15):
 def test_no_piece_beyond_a_mode_spectral_bound():
     """Upper side at N = 8: a piece reaching the open mode's spectral bound (+0.482) cannot be certified;
     with the limit there the pieces stop strictly inside it."""
-    tests = quadratic_tests(8, 4.0)
+    tests = quadratic_tests(ControllerDesign.paper(8, 4.0))
     r = quadratic_pieces(tests, +1, 0.41, 0.4820, h_min=1e-3)
     assert r.bound < 0.4820
     assert r.stop.startswith("no piece of (16)")
@@ -103,8 +104,9 @@ def test_dwell_row_runs_the_pieces_first_by_default():
     """start="pieces" (the default): a phase "quadratic" before the graph phases, which start at its bound;
     start="quadratic" has none and certifies no more on the lower side."""
     kwargs = dict(form="gc", h_min=0.05, tol=0.01)
-    row = dwell_gain_row(8, 4.0, **kwargs)
-    plain = dwell_gain_row(8, 4.0, start="quadratic", **kwargs)
+    design = ControllerDesign.paper(8, 4.0)
+    row = dwell_gain_row(design, DwellSettings(**kwargs))
+    plain = dwell_gain_row(design, DwellSettings(start="quadratic", **kwargs))
     first = row["phases_min"][0]
     assert row["start"] == "pieces" and first["graph"] == "quadratic" and first["pieces"] > 0
     assert row["phases_min"][1]["graph"] == "gc" and row["delta_min"] <= first["bound"] < row["certified_min"]

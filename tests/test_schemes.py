@@ -101,7 +101,8 @@ def test_delta_outside_the_interval_is_simulated_and_diverges(prc125):
 
 @pytest.mark.parametrize("make, match", [
     (lambda p: simulate("switching", get_scenario("fig5"), p, delta=float("nan")), "delta must be finite"),
-    (lambda p: simulate("switching", get_scenario("fig5"), replace(p, switching=SwitchingLaw(0.0))), "sigma must be > 0"),
+    (lambda p: simulate("switching", get_scenario("fig5"), replace(p, switching=SwitchingLaw(0.0))),
+     "sigma must be > 0"),
     (lambda p: SwitchingLaw(-3.0), "sigma must be > 0"),
     (lambda p: simulate("switching", get_scenario("fig5", Ts=0.02), p), "mismatched sampling periods"),
     (lambda p: simulate("prc", get_scenario("fig5"), p,
