@@ -4,7 +4,7 @@
   (``np.array_equal``): closed-loop matrices, polytopes, certificates, the Fig. 8 map of a design
   with another model, ``N`` and ``Q``; the design keeps its loops (a bounded memo of its own);
 * the simulator, the replay and the test bed run the design's fields;
-* the default threshold is, in each of the four places that used to build it (the simulator, the
+* the default threshold is, in each of the four places that build it (the simulator, the
   replay, ``repswitch simulate``, the test bed), the formula of :mod:`repswitch.switching`
   computed here independently;
 * bad designs are one-line ``ValueError``\\ s naming the parameter;
