@@ -15,8 +15,8 @@ test's continuation (:meth:`~repswitch.robustness.quadratic.kyp.MultiplierTest.s
 of its fall-back Riccati search, and whether the multiplier programmes have been solved before,
 which decides how cvxpy hands them to Clarabel).  Each task therefore runs exactly the tests the
 serial search runs, in the same state, and the rows are identical to :func:`~repswitch.robustness.maps.region.gain_map`'s, except ``seconds``: here the
-sum of the times of the gain's tasks (each builds its own loop and test), there the wall time of
-the gain.  A backend that cannot hand its state over (the first-order test's warm start, cvxpy)
+sum of the times of the gain's tasks (each builds its own test, and the loop where the task's design
+has not built it yet: on a cluster every task), there the wall time of the gain.  A backend that cannot hand its state over (the first-order test's warm start, cvxpy)
 runs its whole search as one task.
 
 A map's tasks are :class:`MapTask` (a design, a realisation, :class:`~repswitch.robustness.maps.region.MapSettings`):
