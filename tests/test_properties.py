@@ -19,6 +19,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from repswitch.design import ControllerDesign
 from repswitch.filters import paper_q, unit_q
 from repswitch.plants import endoscope_axis
 from repswitch.prc import RepetitiveController
@@ -89,7 +90,7 @@ def test_a_stable_pair_is_certified_and_its_certificate_checks_out(seed, n, marg
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(N=st.integers(7, 15), C=st.floats(min_value=1.0, max_value=8.0), which=st.sampled_from(["low", "high"]))
 def test_the_loop_at_either_spectral_limit_is_never_certified_by_the_kyp_test(N, C, which):
-    modes = loop_polytope(N, C)
+    modes = loop_polytope(ControllerDesign.paper(N, C))
     lo, hi = search_limits(modes)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -117,17 +118,17 @@ def runs(draw):
     k = np.arange(n)
     dist = rng.uniform(5, 40) * np.sin(2 * np.pi * k / N) + rng.uniform(-30, 30) * (k >= rng.integers(2 * N, n))
     r = rng.uniform(0, 20) * np.sin(2 * np.pi * k / N + rng.uniform(0, 6))
-    kw = dict(k_on=draw(st.integers(0, 3 * N)), delta=np.asarray(delta) if isinstance(delta, list) else delta,
-              C=C, Cref=draw(st.floats(0.5, 6.0)), switching=law)
-    return prc, scheme, r, dist + rng.normal(0, 0.5, n), kw
+    kw = dict(k_on=draw(st.integers(0, 3 * N)), delta=np.asarray(delta) if isinstance(delta, list) else delta)
+    design = ControllerDesign(prc.model, N, q, C=C, Cref=draw(st.floats(0.5, 6.0)), switching=law)
+    return design, scheme, r, dist + rng.normal(0, 0.5, n), kw
 
 
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(run=runs())
 def test_block_simulator_equals_the_per_sample_reference(run):
-    prc, scheme, r, d, kw = run
-    a = simulate_signals(scheme, prc, r, d, method="block", **kw)
-    b = simulate_signals(scheme, prc, r, d, method="sample", **kw)
+    design, scheme, r, d, kw = run
+    a = simulate_signals(scheme, design, r, d, method="block", **kw)
+    b = simulate_signals(scheme, design, r, d, method="sample", **kw)
     assert np.array_equal(a.switch, b.switch)
     for col in CSV_COLUMNS:
         x, y = np.asarray(getattr(a, col)), np.asarray(getattr(b, col))

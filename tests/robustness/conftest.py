@@ -3,19 +3,20 @@ that rebuild and re-check the conditions of a certificate."""
 import numpy as np
 import pytest
 
+from repswitch.design import ControllerDesign
 from repswitch.robustness import loop_polytope
 
 
 @pytest.fixture(scope="session")
 def output15():
     """``N = 15``, ``C = 4``, the gain error at the plant output (the paper's Fig. 8 loop)."""
-    return loop_polytope(15, 4.0, gain_at="output")
+    return loop_polytope(ControllerDesign.paper(15, 4.0), gain_at="output")
 
 
 @pytest.fixture(scope="session")
 def input15():
     """``N = 15``, ``C = 4``, the gain error at the plant input."""
-    return loop_polytope(15, 4.0, gain_at="input")
+    return loop_polytope(ControllerDesign.paper(15, 4.0), gain_at="input")
 
 
 def _rebuilt_conditions(graph, modes, delta):

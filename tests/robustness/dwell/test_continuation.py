@@ -7,13 +7,14 @@ the certified set, and the bounds inside the destabilising bounds of the switchi
 import numpy as np
 import pytest
 
+from repswitch.design import ControllerDesign
 from repswitch.robustness import loop_polytope
 from repswitch.robustness.bounds.falsify import dwell_worst_sequence
 from repswitch.robustness.bounds.spectral import mode_intervals
 from repswitch.robustness.dwell.continuation import (constant_interval, path_interval, piece_margin, quadratic_floor,
                                                      quadratic_pieces)
 from repswitch.robustness.dwell.lyapunov import FrozenDwellTest
-from repswitch.robustness.maps.dwell import dwell_row, quadratic_sides, quadratic_tests
+from repswitch.robustness.maps.dwell import DwellSettings, dwell_row, quadratic_sides, quadratic_tests
 from repswitch.robustness.quadratic.kyp import MultiplierTest
 
 
@@ -52,7 +53,7 @@ def test_constant_interval_continues_from_an_interval_certified_by_the_quadratic
     with pytest.raises(ValueError, match="certified must be in"):
         constant_interval(FrozenDwellTest(output15, 15, form="gc"), 1, 0.3, certified=0.4)
     with pytest.raises(ValueError, match="containing 0"):
-        dwell_row(output15, 4.0, 15, form="gc", certified=(0.1, 0.3))
+        dwell_row(ControllerDesign.paper(15), DwellSettings(gain_at="output", form="gc"), certified=(0.1, 0.3))
 
 
 def test_piece_certificate_holds_for_sampled_time_varying_delta(output15):
@@ -75,8 +76,9 @@ def test_piece_certificate_holds_for_sampled_time_varying_delta(output15):
 @pytest.fixture(scope="module")
 def lower15():
     """N = 15, C = 4, lower side: the interval of (16) from 0, then pieces to h_min = 1e-3."""
-    tests = quadratic_tests(15, 4.0)
-    sides = quadratic_sides(15, 4.0, tests=tests)
+    design = ControllerDesign.paper(15, 4.0)
+    tests = quadratic_tests(design)
+    sides = quadratic_sides(design, tests=tests)
     start = -sides["delta_min"]
     return tests, start, quadratic_pieces(tests, -1, start, 1.0, h_min=1e-3)
 
@@ -103,7 +105,7 @@ def test_pieces_extend_the_quadratic_interval_and_tile_it(lower15):
         assert inner == pytest.approx(outer, abs=1e-12)
     assert edges[-1][1] == pytest.approx(r.bound, abs=1e-12)
     assert all(h <= 0.02 + 1e-15 for _, h in r.pieces) and len(r.by) == len(r.pieces)
-    modes = loop_polytope(15, 4.0, gain_at="input")
+    modes = loop_polytope(ControllerDesign.paper(15, 4.0), gain_at="input")
     assert dwell_worst_sequence(modes, -0.967, 15).destabilising  # the outer bound it must stay inside
     assert r.bound > -0.967
 
@@ -115,14 +117,14 @@ def test_every_piece_is_a_certificate_rechecked_in_plant_coordinates(lower15):
         res = test(c - h, c + h)
         assert res.certified and res.checked_margin >= quadratic_floor(test, res.P[0], c - h, c + h)
         P = test.scaling.T @ res.P[0] @ test.scaling
-        assert vertex_margin(P, loop_polytope(15, 4.0, gain_at=name), c - h, c + h) > 0
+        assert vertex_margin(P, loop_polytope(ControllerDesign.paper(15, 4.0), gain_at=name), c - h, c + h) > 0
 
 
 def test_seed_is_a_common_lyapunov_matrix_at_the_bound(lower15):
     _, _, r = lower15
     name, P = r.seed
     assert name == r.by[-1]
-    assert vertex_margin(P, loop_polytope(15, 4.0, gain_at=name), r.bound, r.bound) > 0
+    assert vertex_margin(P, loop_polytope(ControllerDesign.paper(15, 4.0), gain_at=name), r.bound, r.bound) > 0
 
 
 def test_rounding_floor_of_a_piece_is_far_below_the_margins(lower15):
@@ -136,7 +138,7 @@ def test_rounding_floor_of_a_piece_is_far_below_the_margins(lower15):
 def test_no_piece_beyond_a_mode_spectral_bound():
     """Upper side at N = 8: a piece reaching the open mode's spectral bound (+0.482) cannot be certified;
     with the limit there the pieces stop strictly inside it."""
-    tests = quadratic_tests(8, 4.0)
+    tests = quadratic_tests(ControllerDesign.paper(8, 4.0))
     r = quadratic_pieces(tests, +1, 0.41, 0.4820, h_min=1e-3)
     assert r.bound < 0.4820
     assert r.stop.startswith("no piece of (16)")
@@ -160,7 +162,7 @@ def test_a_path_of_frozen_certificates_reaches_its_limit_contiguously():
     """N = 8, C = 4, input, gc: from -0.90 (certified) to the limit -0.91 by intervals of at most
     0.0025 between warm-started frozen certificates, each proved with a positive bound, inside the
     destabilising bound of the law's signals (no admissible cycle grows at -0.91)."""
-    modes = loop_polytope(8, 4.0, gain_at="input")
+    modes = loop_polytope(ControllerDesign.paper(8, 4.0), gain_at="input")
     r = path_interval(FrozenDwellTest(modes, 8, form="gc"), -1, 0.91, 0.90, step=0.0025)
     assert r.bound == pytest.approx(-0.91) and r.stop == "limit reached" and r.frozen_bound == r.bound
     assert r.pieces[0][0] == pytest.approx(-0.90) and r.pieces[-1][1] == pytest.approx(-0.91)

@@ -9,13 +9,14 @@ import json
 import numpy as np
 import pytest
 
+from repswitch.design import ControllerDesign
 from repswitch.cli import main
 from repswitch.robustness import loop_polytope
 from repswitch.robustness.bounds.falsify import dwell_worst_sequence
 from repswitch.robustness.bounds.spectral import mode_intervals
 from repswitch.robustness.dwell.continuation import PathCover
 from repswitch.robustness.maps import dwell as maps_dwell
-from repswitch.robustness.maps.dwell import dwell_gain_row, dwell_row, quadratic_sides
+from repswitch.robustness.maps.dwell import DwellSettings, dwell_gain_row, dwell_row, quadratic_sides
 from repswitch.robustness.quadratic.kyp import MultiplierTest
 
 
@@ -26,19 +27,19 @@ def test_quadratic_sides_are_certified_by_16_and_refuted_just_beyond(eig_margin)
     step beyond in either realisation; both sides contain the map's row (notebook 06: [-0.375, 0.35],
     delta at the input) and lie inside the per-mode spectral bounds."""
     tol = 0.004
-    q = quadratic_sides(15, 4.0, tol=tol)
+    q = quadratic_sides(ControllerDesign.paper(15, 4.0), tol=tol)
     assert q["delta_min"] <= -0.375 and q["delta_max"] >= 0.35
     assert set(q["by"].values()) <= {"input", "output"}
     for key, interval, beyond in (("min", (q["delta_min"], 0.0), (q["delta_min"] - 2 * tol, 0.0)),
                                   ("max", (0.0, q["delta_max"]), (0.0, q["delta_max"] + 2 * tol))):
-        test = MultiplierTest(loop_polytope(15, 4.0, gain_at=q["by"][key]))
+        test = MultiplierTest(loop_polytope(ControllerDesign.paper(15, 4.0), gain_at=q["by"][key]))
         r = test(*interval)
         assert r.certified
         P = r.P[0]
         assert eig_margin([P], [(0, A, 0) for A in test.modes.vertices(*interval)]) >= 1e-6
         for gain_at in ("input", "output"):
-            assert not MultiplierTest(loop_polytope(15, 4.0, gain_at=gain_at))(*beyond).certified
-    spectral = mode_intervals(loop_polytope(15, 4.0))
+            assert not MultiplierTest(loop_polytope(ControllerDesign.paper(15, 4.0), gain_at=gain_at))(*beyond).certified
+    spectral = mode_intervals(loop_polytope(ControllerDesign.paper(15, 4.0)))
     assert max(a for a, _ in spectral) < q["delta_min"] and q["delta_max"] < min(b for _, b in spectral)
 
 
@@ -48,17 +49,18 @@ def test_dwell_row_starts_its_pieces_at_the_quadratic_sides():
     default "pieces" adds pieces of (16) first: test_dwell_row_runs_the_pieces_first_by_default); start="zero" starts at
     the nominal loop; another start is refused."""
     kwargs = dict(form="gc", h_min=0.05, tol=0.01)
-    row = dwell_gain_row(8, 4.0, start="quadratic", **kwargs)
+    design = ControllerDesign.paper(8, 4.0)
+    row = dwell_gain_row(design, DwellSettings(start="quadratic", **kwargs))
     q = row["quadratic"]
-    again = quadratic_sides(8, 4.0, tol=0.01)
+    again = quadratic_sides(ControllerDesign.paper(8, 4.0), tol=0.01)
     assert set(again.pop("certificates")) == {"min", "max"}      # matrices: seeds, not in the row
     assert row["start"] == "quadratic" and q == again | {"seconds": q["seconds"]}
     assert (row["certified_min"], row["certified_max"]) == (q["delta_min"], q["delta_max"])
     assert row["delta_min"] <= q["delta_min"] < 0 < q["delta_max"] <= row["delta_max"]
-    zero = dwell_gain_row(8, 4.0, start="zero", **kwargs)
+    zero = dwell_gain_row(design, DwellSettings(start="zero", **kwargs))
     assert zero["quadratic"] is None and (zero["certified_min"], zero["certified_max"]) == (0.0, 0.0)
     with pytest.raises(ValueError, match="start must be one of"):
-        dwell_gain_row(8, 4.0, start="middle", **kwargs)
+        DwellSettings(start="middle", **kwargs)
 
 
 @pytest.mark.slow
@@ -66,8 +68,9 @@ def test_dwell_row_runs_the_pieces_first_by_default():
     """start="pieces" (the default): a phase "quadratic" before the graph phases, which start at its bound;
     start="quadratic" has none and certifies no more on the lower side."""
     kwargs = dict(form="gc", h_min=0.05, tol=0.01)
-    row = dwell_gain_row(8, 4.0, **kwargs)
-    plain = dwell_gain_row(8, 4.0, start="quadratic", **kwargs)
+    design = ControllerDesign.paper(8, 4.0)
+    row = dwell_gain_row(design, DwellSettings(**kwargs))
+    plain = dwell_gain_row(design, DwellSettings(start="quadratic", **kwargs))
     first = row["phases_min"][0]
     assert row["start"] == "pieces" and first["graph"] == "quadratic" and first["pieces"] > 0
     assert row["phases_min"][1]["graph"] == "gc" and row["delta_min"] <= first["bound"] < row["certified_min"]
@@ -88,7 +91,7 @@ def test_lmi_map_dwell_json(tmp_path):
     assert g["spectral_min"] <= g["unstable_min"] + 0.01 and g["unstable_max"] <= g["spectral_max"] + 0.01
     for side in ("min", "max"):   # each destabilising signal is one the law produces, and it grows (matrix_power)
         w = g[f"unstable_{side}_signal"]
-        A1, A2 = loop_polytope(8, 4.0).at(w["delta"])
+        A1, A2 = loop_polytope(ControllerDesign.paper(8, 4.0)).at(w["delta"])
         if w["kind"] == "cycle":
             assert w["closed"] >= 8 and w["open"] >= 1
             M = np.linalg.matrix_power(A2, w["closed"]) @ np.linalg.matrix_power(A1, w["open"])
@@ -143,7 +146,7 @@ def test_the_stored_dwell_rows_are_bracketed_by_signals_that_grow():
 
     for n, row in load_measurement("dwell_c4")["values"]["rows"].items():
         N = int(n)
-        modes = loop_polytope(N, 4.0, gain_at="input")
+        modes = loop_polytope(ControllerDesign.paper(N, 4.0), gain_at="input")
         assert row["unstable_min"] < row["delta_min"] <= row["certified_min"] < 0
         assert 0 < row["certified_max"] <= row["delta_max"] < row["unstable_max"]
         for side in ("min", "max"):
@@ -164,14 +167,14 @@ def test_the_path_phase_extends_the_chain_pieces_for_a_constant_delta(tmp_path):
     constant delta) replaces its chain pieces and continues both sides from the pieces of (16) to
     where the frozen gc test stops, short of the law's destabilising cycles."""
     with pytest.raises(ValueError, match="path must be None or one of"):
-        dwell_row(loop_polytope(8, 4.0, gain_at="input"), 4.0, 8, form="gc", path="auto")
+        DwellSettings(form="gc", path="auto")
     out = tmp_path / "path.json"
     assert main(["lmi-map", "--test", "dwell", "--N", "8", "--gains", "4", "--dwell-form", "gc", "--h-min", "1e-3",
                  "--tol", "0.01", "--dwell-path", "gc", "--json", str(out)]) == 0
     data = json.loads(out.read_text())
     row = data["gains"][0]
     assert data["path"] == "gc" and row["path"] == "gc"
-    modes = loop_polytope(8, 4.0, gain_at="input")
+    modes = loop_polytope(ControllerDesign.paper(8, 4.0), gain_at="input")
     for side, sign in (("min", -1), ("max", 1)):
         *before, path = row[f"phases_{side}"]
         assert [ph["graph"] for ph in before] == ["quadratic"]
@@ -196,8 +199,8 @@ def test_a_path_of_another_graph_starts_from_the_last_gc_certificate(monkeypatch
         return PathCover(end, end, [(side * certified, end)], 1, 0.0, "stub", 2, [1e-3])
 
     monkeypatch.setattr(maps_dwell, "path_interval", path_interval)
-    modes = loop_polytope(8, 4.0, gain_at="input")
-    row = dwell_row(modes, 4.0, 8, form="gc", h_min=1e-2, path="runs")
+    modes = loop_polytope(ControllerDesign.paper(8, 4.0), gain_at="input")
+    row = dwell_row(ControllerDesign.paper(8, 4.0), DwellSettings(form="gc", h_min=1e-2, path="runs"))
     for (test, side, certified, seed), key in zip(calls, ("max", "min")):
         gc, path = row[f"phases_{key}"]
         assert (gc["graph"], path["graph"], path["kind"]) == ("gc", "runs", "path") and path["stop"] == "stub"
