@@ -8,7 +8,7 @@ STAMP  := $(VENV)/.installed
 OPENBLAS_NUM_THREADS ?= 1
 export OPENBLAS_NUM_THREADS
 
-.PHONY: venv reproduce book-html book-check browser install-check mathjax test bench data clean
+.PHONY: venv reproduce book-html book-check browser install-check mathjax test test-fast bench data clean
 
 venv: $(STAMP)
 
@@ -58,8 +58,16 @@ mathjax: $(MATHJAX)
 $(MATHJAX):
 	tools/mathjax.sh $(EXEC)/_static/mathjax
 
+# The whole suite (notebooks with their fast parameters included) on JOBS pytest-xdist workers.
+# --dist loadgroup: the tests of the session fixture that executes the notebooks share one
+# xdist_group (tests/conftest.py), so the notebooks run once per run, on one worker.
+PYTEST := $(VENV)/bin/pytest -q -n $(JOBS) --dist loadgroup
 test: $(STAMP)
-	$(VENV)/bin/pytest -q
+	$(PYTEST)
+
+# Everything but the notebooks and the checks marked slow.
+test-fast: $(STAMP)
+	$(PYTEST) -m "not slow and not notebook"
 
 # Benchmarks print their figures, the last line of each is one JSON object (lmi.py takes ~15-30 min).
 bench: $(STAMP)

@@ -45,3 +45,12 @@ def _without_times(obj):
 def without_times():
     """The rows of a run without their wall-clock fields: what two runs of the same computation share."""
     return _without_times
+
+
+def pytest_collection_modifyitems(items):
+    """Every test of the session fixture ``executed`` (tests/test_notebooks.py: the notebooks run
+    with their fast parameters) in one ``xdist_group``: with ``-n 2 --dist loadgroup`` (``make
+    test``) they go to one worker, so the notebooks are executed once per run, not once per worker."""
+    for item in items:
+        if "executed" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.xdist_group("executed-notebooks"))
