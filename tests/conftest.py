@@ -1,3 +1,6 @@
+import shutil
+
+import numpy as np
 import pytest
 
 from repswitch.filters import paper_q, unit_q
@@ -54,3 +57,56 @@ def pytest_collection_modifyitems(items):
     for item in items:
         if "executed" in getattr(item, "fixturenames", ()):
             item.add_marker(pytest.mark.xdist_group("executed-notebooks"))
+
+
+def _copy_data(folder):
+    """Writable copies of every file of ``data/`` in ``folder`` (returned)."""
+    from repswitch.io.traces import data_dir
+
+    for p in data_dir().iterdir():
+        shutil.copy(p, folder / p.name)
+        (folder / p.name).chmod(0o644)
+    return folder
+
+
+def _change_one_digit(path):
+    """Change the last digit of the second column on line 101 of the CSV ``path`` (a tampered trace)."""
+    lines = path.read_text().splitlines(keepends=True)
+    cells = lines[100].split(",")
+    last = cells[1].rstrip()[-1]
+    cells[1] = cells[1][:-1] + ("1" if last != "1" else "2")
+    lines[100] = ",".join(cells)
+    path.write_text("".join(lines))
+
+
+@pytest.fixture
+def copy_data():
+    """``copy_data(folder)``: writable copies of the files of ``data/`` (MANIFEST included) in ``folder``."""
+    return _copy_data
+
+
+@pytest.fixture
+def change_one_digit():
+    """``change_one_digit(path)``: one digit of a recorded trace's CSV changed in place."""
+    return _change_one_digit
+
+
+def _breathing_increments(n=2500, runs=1, seed=0):
+    """Increments of breathing-like motion with noise, and event masks (about 6 % events, in bursts)."""
+    from repswitch.studies.breathing import synthetic_breathing
+
+    rng = np.random.default_rng(seed)
+    d = synthetic_breathing(0.1, n * 0.04)
+    v = np.array([np.r_[0.0, np.diff(d)] * (1 + 0.2 * i) + rng.normal(0, 0.7, d.size) for i in range(runs)])
+    learn = np.ones(v.shape, dtype=bool)
+    for i in range(runs):
+        for k in rng.integers(0, n - 20, size=n // 150):
+            learn[i, k:k + rng.integers(1, 15)] = False
+    return v, learn
+
+
+@pytest.fixture
+def breathing_increments():
+    """``breathing_increments(n=2500, runs=1, seed=0) -> (v, learn)``: ``runs`` rows of ``n`` increments
+    of breathing-like motion with noise, and masks that are False during events (about 6 %, in bursts)."""
+    return _breathing_increments

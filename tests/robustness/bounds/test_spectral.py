@@ -1,27 +1,24 @@
-"""The strided spectral scan and the loop's rounding give the numbers of the code they replace, bit for bit.
+"""The strided spectral scan (:mod:`repswitch.robustness.bounds.spectral`) gives the interval of the
+scan of every point, bit for bit.
 
-* :func:`repswitch.robustness.bounds.spectral.mode_interval` looks at every ``stride``-th grid point
-  first; ``stride=1`` is the scan of every point that it replaces.  Both must hand Brent's method
-  the same bracket, hence return the same interval (notebooks 06, 08 and 09 take their search
-  limits from it, and the bisection path of the certified interval depends on those limits to
-  the last bit).
-* :func:`repswitch.loop.close_loop` quantises with ``np.rint``: the function ``np.round`` calls at
-  0 decimals, without its per-call overhead.
-
-Equality is exact (``==`` on the floats, ``tobytes`` on the arrays).
+:func:`mode_intervals` looks at every ``stride``-th grid point first; ``stride=1`` is the scan
+of every point.  Both must hand Brent's method the same bracket, hence return the same
+interval (notebooks 06, 08 and 09 take their search limits from it, and the bisection path of
+the certified interval depends on those limits to the last bit).  Equality is exact (``==`` on
+the floats).
 """
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from repswitch.predictive.eventswitch import EventSwitch
 from repswitch.plants import endoscope_axis
-from repswitch.predictive.predictors import make_predictor
-from repswitch.predictive.controller import PredictiveController, simulate_predictive
 from repswitch.predictive.closedloop import predictive_polytope
-from repswitch.robustness.polytope import loop_polytope
+from repswitch.predictive.controller import PredictiveController, simulate_predictive
+from repswitch.predictive.eventswitch import EventSwitch
+from repswitch.predictive.predictors import make_predictor
 from repswitch.robustness.bounds.spectral import _crossing, mode_intervals
+from repswitch.robustness.polytope import loop_polytope
 
 
 @pytest.mark.parametrize("gain_at", ["input", "output"])
@@ -32,6 +29,7 @@ def test_strided_scan_is_the_scan_of_every_point_on_the_paper_loop(C, gain_at):
         assert mode_intervals(modes, **kwargs) == mode_intervals(modes, stride=1, **kwargs)
 
 
+@pytest.mark.slow   # the reference scans every grid point of a 138-state loop: ~4 s alone
 def test_strided_scan_is_the_scan_of_every_point_on_a_frozen_predictive_loop():
     model = endoscope_axis()
     pred = make_predictor("rls+memory", model.d, N=40, loop=(model, 4.0))
@@ -62,11 +60,3 @@ def test_each_point_is_computed_once():
 
     _crossing(f, 1.0, 0.005, 1.5, 1e-9, 8)
     assert len(calls) == len(set(calls))
-
-
-def test_rint_is_round_at_zero_decimals():
-    x = np.concatenate([np.random.default_rng(1).normal(0.0, 100.0, 100_000), np.arange(-50, 50) + 0.5,
-                        [-0.0, 0.0, -0.3, 0.3, -0.5, 0.5, 1e300, -1e-300]])
-    assert np.rint(x).tobytes() == np.round(x).tobytes()
-    for v in x[-10:]:
-        assert np.rint(np.float64(v)).tobytes() == np.round(np.float64(v)).tobytes()

@@ -1,0 +1,317 @@
+"""Bad input on the command line: one table of what a new user might type.
+
+Every row of ``CLI`` runs ``repswitch.cli.main`` in a working folder of copied traces and
+hand-made CSV files (the fixture ``work``, also the current directory) and must give exit
+status 2 and one line ``repswitch <command>: error: ...`` naming the parameter (``certify`` and
+``lmi-map`` may print progress lines before it), nothing on standard output, no traceback, and
+write or change nothing: not the working folder, not ``data/``.  The tests after the table are
+the faults that need their own setting: a tampered ``data/`` copy, an OS or memory error raised
+inside a command, a disk that fills during a write, Dask missing.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import repswitch.cli.simulate as cli_simulate
+from repswitch.cli import main
+from repswitch.io.recordings import recordings
+from repswitch.io.traces import data_dir
+from repswitch.scenarios import breathing
+
+DATA = data_dir()
+NOTEBOOKS = Path(__file__).resolve().parents[2] / "notebooks"
+TRACE = "open_loop_human"
+EXT = recordings()[1].name          # the 138 s ExtMarker recording
+TS = 0.04
+
+
+def _snapshot(folder):
+    """``{name: (sha256, mtime_ns)}`` of every file under ``folder``."""
+    return {str(p.relative_to(folder)): (hashlib.sha256(p.read_bytes()).hexdigest(), p.stat().st_mtime_ns)
+            for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def _csv(path, t, y):
+    np.savetxt(path, np.c_[t, y], delimiter=",", header="t,y", comments="")
+
+
+@pytest.fixture
+def work(tmp_path, monkeypatch):
+    """A working folder (and current directory) with copies of a recorded trace and of an
+    ExtMarker recording, and CSV files a user might write."""
+    monkeypatch.chdir(tmp_path)
+    for name in (f"{TRACE}.csv", f"{TRACE}.json", EXT, EXT.replace(".csv", ".json")):
+        shutil.copy(DATA / name, tmp_path / name)
+    t = np.arange(0.0, 30.0, TS)
+    (tmp_path / "empty.csv").write_text("")
+    (tmp_path / "header.csv").write_text("t,y\n")
+    (tmp_path / "binary.csv").write_bytes(bytes(range(256)) * 4)
+    (tmp_path / "nan.csv").write_text("t,y\n" + "".join(f"{a:.2f},{'nan' if i == 9 else 1.0}\n" for i, a in enumerate(t)))
+    (tmp_path / "back.csv").write_text("t,y\n" + "".join(f"{a:.2f},{np.sin(a)}\n" for a in np.r_[t[:50], t[40:]]))
+    (tmp_path / "short.csv").write_text("t,y\n" + "".join(f"{a:.2f},{np.sin(a)}\n" for a in t[:20]))
+    (tmp_path / "ms.csv").write_text("t,y\n" + "".join(f"{1e3 * a:.0f},{np.sin(a)}\n" for a in t))
+    tg = np.r_[t[:300], t[300:] + 20.0]
+    (tmp_path / "gap.csv").write_text("t,y\n" + "".join(f"{a:.2f},{np.sin(2 * np.pi * a / 5)}\n" for a in tg))
+    noise = np.random.default_rng(0).standard_normal(t.size)
+    (tmp_path / "noise.csv").write_text("t,y\n" + "".join(f"{a:.2f},{b}\n" for a, b in zip(t, noise)))
+    (tmp_path / "words.csv").write_text("t,y\n" + "".join(f"{a:.2f},one\n" for a in t))
+    _csv(tmp_path / "clean.csv", t, breathing(t, 5.0))                  # a 5 s breathing motion
+    _csv(tmp_path / "breathing_ms.csv", 1e3 * t, breathing(t, 5.0))     # its time in ms
+    _csv(tmp_path / "breathing_gap.csv", tg, breathing(tg, 5.0))        # a 20 s hole in it
+    (tmp_path / "sub").mkdir()
+    return tmp_path
+
+
+def R(*extra):
+    """``repswitch replay`` of the emulator's open-loop trace."""
+    return ["replay", "--trace", "{dir}/" + TRACE + ".csv", *extra, "--out", "{dir}/o.csv"]
+
+
+def T(*extra):
+    """``repswitch replay`` of the emulator's open-loop trace, ``--out`` in ``extra``."""
+    return ["replay", "--trace", "{dir}/" + TRACE + ".csv", *extra]
+
+
+def F(name, *extra):
+    """``repswitch replay`` of a CSV made by the fixture."""
+    return ["replay", "--trace", "{dir}/" + name, *extra, "--out", "{dir}/o.csv"]
+
+
+def W(name, *extra):
+    """``repswitch replay`` of a CSV made by the fixture, on paths relative to the working folder."""
+    return ["replay", "--trace", name, *extra, "--out", "out.csv"]
+
+
+def S(*extra):
+    return ["simulate", *extra, "--out", "{dir}/s.csv"]
+
+
+def C(*extra):
+    return ["certify", "--N", "7", *extra, "--json", "{dir}/c.json"]
+
+
+def M(*extra):
+    return ["lmi-map", "--N", "7", *extra, "--json", "{dir}/m.json"]
+
+
+def B(*extra):
+    """``repswitch book run`` into ``{dir}/out``: refused before any kernel starts."""
+    return ["book", "run", *extra, "--out", "{dir}/out", "--notebooks", str(NOTEBOOKS)]
+
+
+# (class, argv with {dir} for the working folder, words the one-line message must contain)
+CLI = [
+    ("number out of range", S("--delta", "nan"), ["delta", "finite"]),
+    ("number out of range", S("--C", "inf"), ["C"]),
+    ("number out of range", S("--N", "0"), ["N", ">="]),
+    ("number out of range", S("--N", "5"), ["N must be >= m + d"]),
+    ("number out of range", R("--Ts", "0"), ["Ts", "> 0"]),
+    ("number out of range", R("--Ts", "-0.04"), ["Ts", "> 0"]),
+    ("number out of range", R("--scale", "0"), ["--scale", "non-zero"]),
+    ("number out of range", R("--t-on", "nan"), ["t_on", "finite"]),
+    ("not a number", S("--N", "abc"), ["--N", "invalid int value"]),
+    ("not a number", S("--delta", "x"), ["--delta", "invalid float value"]),
+    ("not a number", R("--period", "five"), ["--period", "number of seconds"]),
+    ("not a number", ["simulate", "--scheme", "pid", "--out", "{dir}/s.csv"], ["--scheme", "invalid choice"]),
+    ("unreadable input file", F("missing.csv"), ["--trace", "file not found"]),
+    ("unreadable input file", F("sub"), ["--trace", "file not found"]),
+    ("unreadable input file", F("empty.csv"), ["empty.csv"]),
+    ("unreadable input file", F("header.csv"), ["header.csv"]),
+    ("unreadable input file", F("binary.csv"), ["binary.csv"]),
+    ("unreadable input file", F("words.csv"), ["words.csv"]),
+    ("bad samples", F("nan.csv"), ["NaN"]),
+    ("bad samples", F("back.csv"), ["increase"]),
+    ("bad samples", F("short.csv", "--period", "5"), ["two periods"]),
+    ("bad samples", F("gap.csv"), ["gap of 20.04 s", "hole"]),
+    ("bad samples", F("ms.csv"), ["1000 loop periods", "--time-unit ms"]),
+    ("bad samples", W("breathing_ms.csv"), ["1000 loop periods"]),
+    ("bad samples", W("breathing_gap.csv"), ["the recording has a hole"]),
+    ("output would destroy or cannot be written", F(TRACE + ".csv")[:-1] + ["{dir}/" + TRACE + ".csv"], ["--out", "input"]),
+    ("output would destroy or cannot be written", S()[:-1] + ["{dir}/nowhere/s.csv"], ["--out", "does not exist"]),
+    ("output would destroy or cannot be written", S()[:-1] + ["{dir}/sub"], ["--out", "directory"]),
+    ("output would destroy or cannot be written", S()[:-1] + [str(DATA / "x.csv")], ["--out", "data directory"]),
+    ("output would destroy or cannot be written", C()[:-1] + ["{dir}/sub"], ["--json", "directory"]),
+    ("output would destroy or cannot be written", T("--out", "{dir}/" + TRACE + ".csv"), ["--out", "input", TRACE + ".csv"]),
+    ("output would destroy or cannot be written", T("--out", "{dir}/" + TRACE + ".json"), ["--out", "sidecar", TRACE + ".json"]),
+    ("output would destroy or cannot be written", T("--out", "{dir}/./sub/../" + TRACE + ".csv"), ["--out", "input"]),
+    ("output would destroy or cannot be written", T("--out", "{dir}/missing/out.csv"), ["--out", "does not exist"]),
+    ("output would destroy or cannot be written", T("--out", "{dir}"), ["--out", "directory"]),
+    ("output would destroy or cannot be written", T("--out", str(DATA / "new_output.csv")), ["--out", "data directory"]),
+    ("output would destroy or cannot be written", ["simulate", "--out", str(DATA / "fig13a_prc.csv")], ["--out", "data directory"]),
+    ("output would destroy or cannot be written", ["simulate", "--out", "{dir}/missing/out.csv"], ["--out", "does not exist"]),
+    ("output would destroy or cannot be written", M("--gains", "4")[:-1] + ["{dir}/missing/m.json"], ["--json", "does not exist"]),
+    ("output would destroy or cannot be written", C()[:-1] + [str(DATA / "c.json")], ["--json", "data directory"]),
+    ("period", R("--period", "0"), ["--period", "> 0"]),
+    ("period", R("--period", "-5"), ["--period", "> 0"]),
+    ("period", R("--period", "inf"), ["--period", "> 0"]),
+    ("period", F("noise.csv"), ["no periodicity", "--period SECONDS"]),
+    ("period", F("noise.csv", "--period", "auto"), ["no periodicity"]),
+    ("period", W("noise.csv"), ["no periodicity found"]),
+    ("period", W("clean.csv", "--period", "0"), ["--period must be a number of seconds > 0"]),
+    ("noise level", R("--noise-std", "0"), ["--noise-std", "> 0 px for the switching scheme"]),
+    ("noise level", R("--noise-std", "-1"), ["--noise-std", ">= 0"]),
+    ("noise level", R("--noise-std", "nan"), ["--noise-std"]),
+    ("noise level", W("clean.csv", "--noise-std", "0"), ["--noise-std must be > 0 px for the switching scheme"]),
+    ("noise level", W("clean.csv", "--noise-std", "-1", "--scheme", "predictive"), ["--noise-std must be a finite number"]),
+    ("size beyond the machine", S("--N", "10000000"), ["--N must be smaller than the run's 2501 samples"]),
+    ("size beyond the machine", S("--N", "2501"), ["--N must be smaller"]),
+    ("robustness parameters", C("--margin", "1e-20"), ["margin", "[1e-09, 1)"]),
+    ("robustness parameters", ["certify", "--N", "15", "--margin", "1e-20", "--json", "{dir}/c.json"],
+     ["margin must be a number in [1e-09, 1)", "1e-20"]),
+    ("robustness parameters", C("--margin", "1"), ["margin", "[1e-09, 1)"]),
+    ("robustness parameters", C("--delta-min", "0.3", "--delta-max", "-0.3"), ["delta"]),
+    ("robustness parameters", C("--delta-min", "nan"), ["delta"]),
+    ("robustness parameters", M("--gains", "a,b"), ["--gains", "comma-separated"]),
+    ("robustness parameters", ["lmi-map", "--gains", "a,b", "--json", "{dir}/m.json"], ["--gains", "comma-separated", "'a,b'"]),
+    ("robustness parameters", ["lmi-map", "--gains", ",", "--json", "{dir}/m.json"], ["--gains", "at least one"]),
+    ("robustness parameters", ["lmi-map", "--gains", "1,nan", "--json", "{dir}/m.json"], ["--gains", "finite"]),
+    ("robustness parameters", M("--gains", "4", "--tol", "10"), ["--tol", "(0, 0.1]"]),
+    ("robustness parameters", M("--gains", "4", "--tol", "0"), ["--tol", "(0, 0.1]"]),
+    ("robustness parameters", M("--gains", "4", "--tol", "-1e-3"), ["--tol"]),
+    ("robustness parameters", M("--gains", "4", "--tol", "inf"), ["--tol"]),
+    ("robustness parameters", M("--gains", "4", "--method", "linear", "--step", "0"), ["--step", "(0, 0.1]"]),
+    ("robustness parameters", M("--gains", "4", "--method", "linear", "--step", "5"), ["--step", "(0, 0.1]"]),
+    ("robustness parameters", ["lmi-map", "--N", "0", "--gains", "4", "--json", "{dir}/m.json"], ["--N", ">= 1"]),
+    ("robustness parameters", M("--gains", "4", "--workers", "0"), ["--workers", "[1, 64]"]),
+    ("robustness parameters", M("--gains", "4", "--workers", "65"), ["--workers", "[1, 64]"]),
+    ("robustness parameters", M("--gains", "4", "--workers", "two"), ["--workers", "invalid int value"]),
+    ("robustness parameters", M("--gains", "4", "--scheduler", "tcp://"), ["--scheduler", "host:port"]),
+    ("robustness parameters", M("--gains", "4", "--scheduler", "nowhere"), ["--scheduler", "host:port"]),
+    ("robustness parameters", M("--gains", "4", "--scheduler", "tcp://127.0.0.1:8786", "--workers", "2"),
+     ["--workers", "--scheduler"]),
+    ("robustness parameters", M("--gains", "4", "--cache", "{dir}/" + TRACE + ".csv"), ["--cache", "not a directory"]),
+    ("robustness parameters", M("--gains", "4", "--cache", "{dir}/nowhere/c"), ["--cache", "does not exist"]),
+    ("robustness parameters", M("--gains", "4", "--cache", "{dir}/missing/cache"), ["--cache", "does not exist"]),
+    ("diverged or unstable loop", S("--C", "-400"), ["diverged", "--C -400", "--delta", "--noise-std"]),
+    ("diverged or unstable loop", S("--noise-std", "1e308"), ["diverged", "--noise-std 1e+308"]),
+    ("diverged or unstable loop", S("--C", "40"), ["unstable", "--C 40"]),
+    ("diverged or unstable loop", S("--delta", "3"), ["unstable", "--delta 3"]),
+    ("diverged or unstable loop", R("--delta", "5"), ["diverged", "--delta 5", "--noise-std"]),
+    ("ExtMarker recording", F(EXT, "--axis", "w"), ["axis"]),
+    ("ExtMarker recording", F(EXT, "--peak-to-peak", "0"), ["peak_to_peak"]),
+    ("ExtMarker recording", F(EXT, "--peak-to-peak", "-3"), ["peak_to_peak"]),
+    ("ExtMarker recording", F(EXT, "--Ts", "10"), ["Ts must be in"]),
+    ("notebook runner", B("02_prc_stability", "-p", "Nn=100"), ["no parameter 'Nn'"]),
+    ("notebook runner", B("02_prc_stability", "-p", "pole_deltas=0.2"), ["must be a list", "pole_deltas=[0.2]"]),
+    ("notebook runner", B("02_prc_stability", "-p", "N=12.5"), ["must be an integer"]),
+    ("notebook runner", B("02_prc_stability", "-p", "pole_deltas=[0.2"), ["not a YAML value"]),
+    ("notebook runner", B("02_prc_stability", "-p", "N"), ["KEY=VALUE"]),
+    ("notebook runner", B("99_nothing"), ["no such notebook"]),
+]
+
+
+@pytest.mark.parametrize("cls, argv, words", CLI, ids=[f"{c}#{i}" for i, (c, _, _) in enumerate(CLI)])
+def test_command_line_bad_input_is_one_line_exit_2_and_writes_nothing(work, capsys, cls, argv, words):
+    before, data_before = _snapshot(work), _snapshot(DATA)
+    argv = [a.replace("{dir}", str(work)) for a in argv]
+    with pytest.raises(SystemExit) as exc:          # any other exception is a traceback: a failure
+        main(argv)
+    out, err = capsys.readouterr()
+    lines = err.strip().splitlines()
+    assert exc.value.code == 2 and out == "", (out, err)
+    assert "Traceback" not in err and lines, err
+    assert len(lines) == 1 or argv[0] in ("certify", "lmi-map"), err   # these two print progress lines first
+    line = lines[-1]
+    assert line.startswith(f"repswitch {argv[0]}: error: "), line
+    for word in words:
+        assert word in line, (word, line)
+    assert _snapshot(work) == before and _snapshot(DATA) == data_before
+
+
+def test_the_table_covers_the_classes():
+    classes = Counter(c for c, _, _ in CLI)
+    assert len(CLI) >= 60 and len(classes) >= 10, (len(CLI), classes)
+
+
+# ----------------------------------------------------------------- faults with their own setting
+
+def test_cli_replay_refuses_a_tampered_trace(tmp_path, capsys, copy_data, change_one_digit):
+    (tmp_path / "data").mkdir()
+    d = copy_data(tmp_path / "data")
+    change_one_digit(d / "open_loop_human.csv")
+    out = tmp_path / "out.csv"
+    with pytest.raises(SystemExit) as exc:
+        main(["replay", "--trace", str(d / "open_loop_human.csv"), "--out", str(out)])
+    assert exc.value.code == 2
+    assert "open_loop_human.csv: the file differs from" in capsys.readouterr().err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("exc, code, words", [
+    (OSError(28, "No space left on device", "sim.csv"), 2, ["No space left on device", "sim.csv"]),
+    (PermissionError(13, "Permission denied", "/x/sim.csv"), 2, ["Permission denied"]),
+    (MemoryError("Unable to allocate 30 GiB"), 2, ["out of memory", "30 GiB"]),
+    (MemoryError(), 2, ["out of memory"]),
+    (KeyboardInterrupt(), 130, ["interrupted"]),
+])
+def test_os_and_memory_errors_are_one_line(monkeypatch, work, capsys, exc, code, words):
+    def boom(*args, **kwargs):
+        raise exc
+
+    monkeypatch.setattr(cli_simulate, "simulate", boom)
+    before = _snapshot(work)
+    with pytest.raises(SystemExit) as info:
+        main(["simulate", "--out", str(work / "sim.csv")])
+    assert info.value.code == code
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("repswitch simulate: "), err
+    for word in words:
+        assert word in err[0]
+    assert _snapshot(work) == before
+
+
+def test_a_failed_write_leaves_the_old_file_and_no_temporary(monkeypatch, work, capsys):
+    """Disk full in the middle of to_csv: the previous output stays intact, exit 2, no half file."""
+    out = work / "sim.csv"
+    out.write_text("previous result\n")
+    before = _snapshot(work)
+    real_fdopen = os.fdopen
+
+    class Full:
+        def __init__(self, fh):
+            self.fh, self.n = fh, 0
+
+        def write(self, text):
+            self.n += 1
+            if self.n > 100:
+                raise OSError(28, "No space left on device")
+            return self.fh.write(text)
+
+        def __getattr__(self, name):
+            return getattr(self.fh, name)
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            return self.fh.__exit__(*exc)
+
+    monkeypatch.setattr("repswitch.io.output.os.fdopen", lambda *a, **k: Full(real_fdopen(*a, **k)))
+    with pytest.raises(SystemExit) as exc:
+        main(["simulate", "--out", str(out)])
+    assert exc.value.code == 2
+    assert "No space left on device" in capsys.readouterr().err
+    assert _snapshot(work) == before
+
+
+def test_workers_without_dask_say_how_to_install(monkeypatch, work, capsys):
+    from repswitch.robustness.maps import distributed
+
+    def missing():
+        raise ImportError(f"Dask is not installed; {distributed.INSTALL_HINT}")
+
+    monkeypatch.setattr(distributed, "dask_distributed", missing)
+    before = _snapshot(work)
+    with pytest.raises(SystemExit) as exc:
+        main(["lmi-map", "--N", "7", "--gains", "4", "--workers", "2", "--json", str(work / "m.json")])
+    assert exc.value.code == 2
+    line = capsys.readouterr().err.strip().splitlines()[-1]
+    assert line.startswith("repswitch lmi-map: error: --workers 2 needs Dask") and "pip install 'repswitch[parallel]'" in line
+    assert _snapshot(work) == before

@@ -1,0 +1,89 @@
+"""``repswitch replay`` on files a user might write: it writes beside its input and nothing else,
+says where its period came from (estimated from the whole record, or given) and warns when
+the record's periodicity is weak."""
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from repswitch.cli import main
+from repswitch.io.traces import data_dir
+from repswitch.replay import WEAK_CORRELATION, estimate_period
+from repswitch.scenarios import breathing
+
+DATA = data_dir()
+TRACE = "open_loop_human"
+TS = 0.04
+
+
+def _snapshot(folder):
+    """``{name: (sha256, mtime_ns)}`` of every file under ``folder``."""
+    return {str(p.relative_to(folder)): (hashlib.sha256(p.read_bytes()).hexdigest(), p.stat().st_mtime_ns)
+            for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+@pytest.fixture
+def work(tmp_path):
+    for suffix in (".csv", ".json"):
+        shutil.copy(DATA / f"{TRACE}{suffix}", tmp_path / f"{TRACE}{suffix}")
+    return tmp_path
+
+
+def test_a_good_replay_writes_beside_the_input(work, capsys):
+    before = _snapshot(work)
+    assert main(["replay", "--trace", str(work / f"{TRACE}.csv"), "--out", str(work / "out.csv")]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["rms_after_px"] < summary["rms_before_px"]
+    after = _snapshot(work)
+    assert set(after) == set(before) | {"out.csv"}
+    assert {k: after[k] for k in before} == before
+
+
+@pytest.fixture
+def csvs(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    t = np.arange(0.0, 30.0, TS)
+    files = {"clean.csv": (t, breathing(t, 5.0)), "ms.csv": (1e3 * t, breathing(t, 5.0))}
+    for name, (tt, x) in files.items():
+        np.savetxt(tmp_path / name, np.c_[tt, x], delimiter=",", header="t,y", comments="")
+    return tmp_path
+
+
+def _replay(capsys, *argv):
+    try:
+        code = main(["replay", *argv, "--out", "out.csv"])
+    except SystemExit as exc:       # argparse's exit for an error
+        code = exc.code
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_replay_says_where_its_period_came_from(csvs, capsys):
+    code, out, _ = _replay(capsys, "--trace", "clean.csv")
+    rec = json.loads(out)
+    assert code == 0 and rec["N"] == 125 and rec["period_source"] == "estimated from the whole record"
+    assert rec["period_lag_correlation"] > 0.99 and rec["reduction_factor"] > 500
+    code, out, _ = _replay(capsys, "--trace", "ms.csv", "--time-unit", "ms", "--period", "5")
+    rec = json.loads(out)
+    assert code == 0 and rec["period_source"] == "given" and rec["period_lag_correlation"] is None
+    code, out, _ = _replay(capsys, "--trace", "clean.csv", "--noise-std", "0", "--scheme", "predictive")
+    assert code == 0 and json.loads(out)["period_source"] == "estimated from the whole record"
+
+
+def test_replay_warns_when_the_period_is_weak(csvs, capsys):
+    t = np.arange(0.0, 30.0, TS)
+    for seed in range(60):
+        x = np.convolve(np.random.default_rng(seed).standard_normal(800), np.ones(50) / 50, "valid")[: t.size]
+        try:
+            estimate_period(x, TS)
+            break
+        except ValueError:
+            continue
+    np.savetxt(csvs / "weak.csv", np.c_[t, 100 * x], delimiter=",", header="t,y", comments="")
+    code, out, err = _replay(capsys, "--trace", "weak.csv", "--scheme", "predictive")
+    assert code == 0 and "warning: weak periodicity" in err and "give --period" in err
+    assert json.loads(out)["period_lag_correlation"] < WEAK_CORRELATION

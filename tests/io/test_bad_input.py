@@ -1,0 +1,120 @@
+"""Bad input in files: one table of refusals by the loaders and writers of :mod:`repswitch.io`.
+
+Every row of ``IO`` prepares a copy of ``data/`` (a broken ``MANIFEST``, ...), calls a loader or
+writer on it and must get a ``ValueError`` of one line naming the problem, with nothing written
+or changed in the folder.  The tests after the table follow one tampered file through the
+checks: a changed digit or sidecar is refused by its digest in ``data/MANIFEST``, a file
+without a MANIFEST loads unchecked, files the MANIFEST does not list are reported.
+"""
+from __future__ import annotations
+
+import hashlib
+import shutil
+from collections import Counter
+
+import numpy as np
+import pytest
+
+from repswitch.io.recordings import load_breathing, recordings
+from repswitch.io.traces import check_manifest, data_dir, load_trace, save_trace
+
+DATA = data_dir()
+
+
+def _snapshot(folder):
+    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def _manifest(text):
+    """Write ``text`` as the MANIFEST of a data copy, ``LINE0`` standing for its open_loop_device.csv line."""
+    def prepare(d):
+        line0 = [ln for ln in (DATA / "MANIFEST").read_text().splitlines() if ln.endswith("  open_loop_device.csv")][0]
+        (d / "MANIFEST").write_text(text.replace("LINE0", line0))
+    return prepare
+
+
+BROKEN_MANIFESTS = [
+    ("", "the MANIFEST is empty"),
+    ("\n", "line 1 is blank"),
+    ("LINE0\n\n", "line 2 is blank"),
+    ("LINE0\n   \n", "line 2 is blank"),
+    ("LINE0\nnot-a-digest  open_loop_device.csv\n", "line 2 is malformed"),
+    ("LINE0\n" + "0" * 63 + "  open_loop_device.csv\n", "line 2 is malformed"),
+    ("LINE0\n" + "g" * 64 + "  open_loop_device.csv\n", "line 2 is malformed"),
+    ("LINE0\n" + "0" * 64 + "\n", "line 2 is malformed"),
+    ("LINE0\nLINE0\n", "line 2 lists 'open_loop_device.csv' a second time"),
+]
+
+# (class, prepare(folder) or None, call(folder), words the one-line message must contain)
+IO = [
+    ("recording", None, lambda d: load_breathing(recordings()[0], axis="q"), ["axis"]),
+    ("recording", None, lambda d: load_breathing(recordings()[0], Ts=50.0), ["Ts must be in"]),
+    ("trace columns", None,
+     lambda d: save_trace(d / "a.csv", {"t": np.arange(5) * 0.04, "y_x": np.zeros(4)}, {"t": "s", "y_x": "px"}, {}),
+     ["same length", "'t': 5, 'y_x': 4"]),
+    *[("broken MANIFEST", _manifest(text), call, [words])
+      for text, words in BROKEN_MANIFESTS
+      for call in (check_manifest, lambda d: load_trace(d / "open_loop_device.csv"))],
+]
+
+
+@pytest.mark.parametrize("cls, prepare, call, words", IO, ids=[f"{c}#{i}" for i, (c, _, _, _) in enumerate(IO)])
+def test_file_bad_input_is_a_one_line_value_error_and_writes_nothing(copy_data, tmp_path, cls, prepare, call, words):
+    d = copy_data(tmp_path)
+    if prepare is not None:
+        prepare(d)
+    before, data_before = _snapshot(d), _snapshot(DATA)
+    with pytest.raises(ValueError) as exc:
+        call(d)
+    message = str(exc.value)
+    assert "\n" not in message.strip(), message
+    for word in words:
+        assert word in message, (word, message)
+    assert _snapshot(d) == before and _snapshot(DATA) == data_before
+
+
+def test_the_table_covers_the_classes():
+    classes = Counter(c for c, _, _, _ in IO)
+    assert len(IO) >= 20 and len(classes) >= 3, (len(IO), classes)
+
+
+# ----------------------------------------------------------------------- tampered and unlisted files
+def test_one_changed_digit_is_refused_by_load_trace(tmp_path, copy_data, change_one_digit):
+    d = copy_data(tmp_path)
+    assert load_trace(d / "open_loop_device.csv").t.size == 1501     # the intact copy loads
+    expected = [ln.split()[0] for ln in (d / "MANIFEST").read_text().splitlines()
+                if ln.endswith("  open_loop_device.csv")][0]
+    change_one_digit(d / "open_loop_device.csv")
+    with pytest.raises(ValueError, match=rf"open_loop_device.csv: the file differs from .*MANIFEST: "
+                                         rf"sha256 expected {expected}, actual [0-9a-f]{{64}}"):
+        load_trace(d / "open_loop_device.csv")
+    assert check_manifest(d) == ["open_loop_device.csv"]
+
+
+def test_a_changed_sidecar_is_refused(tmp_path, copy_data):
+    d = copy_data(tmp_path)
+    side = d / "fig13a_prc.json"
+    side.write_text(side.read_text().replace('"period_s": 5.0', '"period_s": 4.0'))
+    with pytest.raises(ValueError, match=r"fig13a_prc.json: the file differs from .*MANIFEST"):
+        load_trace(d / "fig13a_prc.csv")
+
+
+def test_a_file_without_manifest_loads_unchecked(tmp_path, change_one_digit):
+    for suffix in (".csv", ".json"):
+        shutil.copy(DATA / f"open_loop_device{suffix}", tmp_path / f"open_loop_device{suffix}")
+    change_one_digit(tmp_path / "open_loop_device.csv")      # a user's own edited file
+    assert load_trace(tmp_path / "open_loop_device.csv").t.size == 1501
+
+
+def test_data_files_the_manifest_does_not_list_are_reported(tmp_path, copy_data):
+    d = copy_data(tmp_path)
+    shutil.copy(d / "open_loop_device.csv", d / "extra.csv")
+    (d / "extra.json").write_text("{}")
+    (d / "notes.txt").write_text("not a data file")
+    assert check_manifest(d) == ["extra.csv", "extra.json"]
+    lines = (d / "MANIFEST").read_text().splitlines()
+    (d / "MANIFEST").write_text("\n".join(ln for ln in lines if "fig13b" not in ln) + "\n")
+    assert check_manifest(d) == ["extra.csv", "extra.json", "fig13b_feedback.csv", "fig13b_feedback.json"]
+    (d / "open_loop_human.json").unlink()
+    assert check_manifest(d)[0] == "open_loop_human.json"  # listed but missing

@@ -1,0 +1,151 @@
+"""The predictors' fast paths and batches (:mod:`repswitch.predictive.predictors`) give the numbers
+of the plain algorithms, bit for bit.
+
+:class:`RLSPredictor` (regressors of the learnt pair kept from ``h`` samples earlier, the
+sensitivity weighting without ``scipy.signal.lfilter``'s per-call overhead, the bound's scale
+with its strip distances precomputed) and :class:`HarmonicKalman` (the model of an ``omega``
+computed once) against the straightforward code (``PlainRLS``, ``PlainKalman`` here, the
+reference); :meth:`RLSPredictor.batch` and :meth:`HarmonicKalman.batch` against one run at a
+time, row by row.
+
+Equality is exact (``np.array_equal``): the same operations in the same order, so the same
+floating-point numbers.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy import signal
+
+from repswitch.plants import endoscope_axis
+from repswitch.predictive.predictors import FeedbackBound, HarmonicKalman, RLSPredictor, make_predictor, sensitivity
+
+MODEL = endoscope_axis()
+
+
+class PlainRLS(RLSPredictor):
+    """The RLS predictor as first written: every product recomputed, ``lfilter`` and ``scale_of``."""
+
+    def change(self, v, learn):
+        w = v if learn else self._expected(self._v)
+        self._v[1:] = self._v[:-1]
+        self._v[0] = w
+        self._measured = self._measured + 1 if learn else 0
+        self._seen += 1
+        h, L = self.horizon, self._L
+        if self._seen > L + h:
+            pair = np.r_[self._W @ np.cumsum(self._v[h:h + L]), self._v[:h].sum()]
+            if self.weight is not None:
+                pair, self._zi = signal.lfilter(*self.weight, pair[:, None], axis=1, zi=self._zi)
+                pair = pair[:, 0]
+            if learn and self.adapt and self._measured >= self.clean:
+                self._update(pair[:-1], float(pair[-1]))
+        return float(self.scale * (self.theta @ (self._W @ np.cumsum(self._v[:L]))))
+
+    def _update(self, phi, target):
+        Pphi = self.P @ phi
+        gain = Pphi / (self.lam + phi @ Pphi)
+        self.theta = self.theta + gain * (target - self.theta @ phi)
+        self.P = (self.P - np.outer(gain, Pphi)) / self.lam
+        self.P = 0.5 * (self.P + self.P.T)
+        tr = np.trace(self.P)
+        if tr > self.max_trace:
+            self.P *= self.max_trace / tr
+        dev = self.theta - self.theta0
+        norm = np.linalg.norm(dev)
+        if norm > self.radius:
+            self.theta = self.theta0 + dev * (self.radius / norm)
+        if self.bound is not None:
+            self.scale = self.bound.scale_of(self._bound_T0, self._bound_R @ self.theta)
+        self.updates += 1
+
+
+class PlainKalman(HarmonicKalman):
+    """The harmonic Kalman predictor as first written: ``Phi`` and ``H Phi^h`` rebuilt at every use."""
+
+    def step(self, v, learn=True):
+        n = 2 * self.harmonics
+        Phi = self._phi(self.omega)
+        xp = Phi @ self.x
+        if not self.adapt:
+            self.x = xp + self.K * (v - self._H @ xp) if learn else xp
+            return float(self._horizon_row(self.omega) @ self.x)
+        J = np.zeros((n + 1, n + 1))
+        J[:n, :n] = Phi
+        J[n, n] = 1.0
+        for i in range(self.harmonics):
+            c, s = np.cos((i + 1) * self.omega), np.sin((i + 1) * self.omega)
+            dR = (i + 1) * self.rho * np.array([[-s, -c], [c, -s]])
+            J[2 * i:2 * i + 2, n] = dR @ self.x[2 * i:2 * i + 2]
+        P = J @ self.P @ J.T + self._Q
+        if learn:
+            Hf = np.r_[self._H, 0.0]
+            PH = P @ Hf
+            gain = PH / (Hf @ PH + self.r ** 2)
+            state = np.r_[xp, self.omega] + gain * (v - self._H @ xp)
+            self.P = P - np.outer(gain, PH)
+            self.P = 0.5 * (self.P + self.P.T)
+            self.x = state[:n]
+            self.omega = float(np.clip(state[n], *self.omega_range))
+            self.K = gain[:n]
+        else:
+            self.P = 0.5 * (P + P.T)
+            self.x = xp
+        return float(self._horizon_row(self.omega) @ self.x)
+
+
+def _rls(kind, cls=RLSPredictor):
+    """The predictor ``make_predictor(kind, 4, N=129, loop=(MODEL, 4.0))`` builds, as ``cls``."""
+    return cls(4, period=129 if kind == "rls+memory" else None, weight=sensitivity(MODEL, 4.0),
+               bound=FeedbackBound(MODEL, 4.0))
+
+
+@pytest.mark.parametrize("kind", ["rls", "rls+memory"])
+def test_rls_fast_path_is_the_plain_algorithm(kind, breathing_increments):
+    v, learn = breathing_increments()
+    fast, plain = _rls(kind), _rls(kind, PlainRLS)
+    a = [fast.step(float(x), bool(l)) for x, l in zip(v[0], learn[0])]
+    b = [plain.step(float(x), bool(l)) for x, l in zip(v[0], learn[0])]
+    assert np.array_equal(a, b)
+    assert np.array_equal(fast.theta, plain.theta) and np.array_equal(fast.P, plain.P)
+    assert fast.scale == plain.scale and fast.updates == plain.updates > 1000
+
+
+def test_bound_scaler_is_scale_of():
+    bound = FeedbackBound(MODEL, 4.0)
+    pred = make_predictor("rls+memory", 4, N=129, loop=(MODEL, 4.0))
+    T0, R = pred._bound_T0, pred._bound_R
+    scaler = bound.scaler(T0, R)
+    rng = np.random.default_rng(2)
+    thetas = [np.zeros(pred.order), pred.theta0] + [rng.normal(0, s, pred.order) for s in (0.01, 0.1, 1, 10) for _ in range(5)]
+    for th in thetas:
+        assert scaler(th) == bound.scale_of(T0, R @ th)
+    assert np.array_equal(scaler.many(np.array(thetas)), [bound.scale_of(T0, R @ th) for th in thetas])
+    with pytest.raises(ValueError, match="finite"):
+        scaler(np.full(pred.order, np.nan))
+
+
+def test_kalman_fast_path_is_the_plain_algorithm(breathing_increments):
+    v, learn = breathing_increments()
+    fast, plain = HarmonicKalman(4, period=5.0), PlainKalman(4, period=5.0)
+    a = [fast.step(float(x), bool(l)) for x, l in zip(v[0], learn[0])]
+    b = [plain.step(float(x), bool(l)) for x, l in zip(v[0], learn[0])]
+    assert np.array_equal(a, b)
+    assert np.array_equal(fast.P, plain.P) and fast.omega == plain.omega and np.array_equal(fast.x, plain.x)
+    fast.adapt = plain.adapt = False                  # frozen: the cached model of omega is still its own
+    a = [fast.step(float(x), bool(l)) for x, l in zip(v[0][:300], learn[0][:300])]
+    b = [plain.step(float(x), bool(l)) for x, l in zip(v[0][:300], learn[0][:300])]
+    assert np.array_equal(a, b)
+
+
+@pytest.mark.parametrize("kind", ["rls", "rls+memory", "kalman"])
+def test_predictor_batch_is_each_run_alone(kind, breathing_increments):
+    v, learn = breathing_increments(n=1500, runs=4, seed=1)
+    make = (lambda: make_predictor("kalman", 4, N=129, Ts=0.04)) if kind == "kalman" else (lambda: _rls(kind))
+    alone = []
+    for i in range(v.shape[0]):
+        p = make()
+        alone.append([p.step(float(x), bool(l)) for x, l in zip(v[i], learn[i])])
+    batch = make().batch(v.shape[0])
+    together = np.array([batch.step(v[:, k], learn[:, k]) for k in range(v.shape[1])]).T
+    assert np.array_equal(together, alone)

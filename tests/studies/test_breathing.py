@@ -1,0 +1,114 @@
+"""The breathing study (:mod:`repswitch.studies.breathing`) reuses its runs without changing a number.
+
+:func:`run_batch` against one run at a time, row by row (and the error a diverging run
+raises); the study's reuse of its runs (:func:`stored_run`, :func:`delta_sweep`, the oracle's
+baseline) and the loops kept by :func:`repswitch.closedloop.mode_matrices` against new
+computations.
+
+Equality is exact (``np.array_equal``): the same operations in the same order, so the same
+floating-point numbers.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from repswitch import closedloop
+from repswitch.studies.breathing import (BATCHED, delta_sweep, oracle_linear_R, push_profile, run, run_batch,
+                                       score, stored_run, study, synthetic_breathing)
+
+
+@pytest.mark.parametrize("scheme", BATCHED)
+def test_run_batch_is_each_run_alone(scheme):
+    d = synthetic_breathing(0.1, 70.0)
+    t = np.arange(d.size) * 0.04
+    cases = [(-0.3, d, 0.5, 1.0, 0), (0.3, d, 0.5, 1.0, 0), (0.0, d + push_profile(t, 50.0, 1.0), 0.5, 1.0, 0),
+             (0.0, d, 0.0, 0.0, 0), (0.1, d, 0.5, 1.0, 7)]
+    alone = [run(scheme, dd, 125, delta=dl, noise_std=ns, pixel_size=px, seed=sd) for dl, dd, ns, px, sd in cases]
+    together = run_batch(scheme, np.array([c[1] for c in cases]), 125, delta=[c[0] for c in cases],
+                         noise_std=[c[2] for c in cases], pixel_size=[c[3] for c in cases], seed=[c[4] for c in cases])
+    for a, b in zip(alone, together):
+        assert np.array_equal(a["error"], b["error"]) and np.array_equal(a["switch"], b["switch"])
+        assert np.array_equal(a["t"], b["t"]) and a["N"] == b["N"]
+
+
+def test_run_batch_raises_what_the_diverging_run_raises():
+    d = synthetic_breathing(0.0, 60.0)
+    with pytest.raises(ValueError) as alone:
+        run("predictive-rls+memory", d, 125, delta=3.0)
+    with pytest.raises(ValueError) as together:
+        run_batch("predictive-rls+memory", np.array([d, d]), 125, delta=[0.0, 3.0])
+    assert str(together.value) == str(alone.value) and "diverged" in str(alone.value)
+
+
+@pytest.fixture(scope="module")
+def small_study():
+    d = synthetic_breathing(0.1, 110.0)
+    sigs = {"s10": {"d": d, "period": 5.0, "kind": "recording"},
+            "s0": {"d": synthetic_breathing(0.0, 110.0), "period": 5.0, "kind": "synthetic", "spread": 0.0}}
+    return sigs, study(sigs, deltas=(-0.3, 0.0, 0.3), workers=2, keep_runs=True)
+
+
+def test_study_rows_and_stored_runs_are_the_runs_themselves(small_study):
+    sigs, out = small_study
+    for scheme in ("c-alone", "prc+c+switch", "predictive-rls+memory"):
+        for delta in (-0.3, 0.0):
+            res = run(scheme, sigs["s10"]["d"], 125, delta=delta)
+            kept = stored_run(out, scheme, "s10", 125, delta)
+            assert np.array_equal(kept["error"], res["error"]) and np.array_equal(kept["switch"], res["switch"])
+            row = next(r for r in out["runs"] if (r["scheme"], r["signal"], r["delta"], r["case"]) == (scheme, "s10", delta, "none"))
+            assert row["rms_px"] == score(res)["rms_px"]
+    pushed = run("predictive-rls+memory", sigs["s0"]["d"] + push_profile(np.arange(2750) * 0.04, 90.0, 1.0), 125)
+    assert np.array_equal(stored_run(out, "predictive-rls+memory", "s0", 125, case="push-1s")["error"], pushed["error"])
+    assert stored_run(out, "prc+c", "s10", 124) is None       # another period: not the same run
+
+
+def test_delta_sweep_is_the_ratio_of_two_runs(small_study):
+    sigs, out = small_study
+    d, deltas = sigs["s10"]["d"], [-0.3, 0.0, 0.45]
+    sweep = delta_sweep(d, 125, ("prc+c", "predictive-rls+memory"), deltas, out=out, name="s10", workers=2)
+    for scheme, values in sweep.items():
+        want = [score(run(scheme, d, 125, delta=dl))["rms_px"] / score(run("c-alone", d, 125, delta=dl))["rms_px"]
+                for dl in deltas]
+        assert values == want
+    assert delta_sweep(d, 125, ("prc+c",), deltas, workers=1)["prc+c"] == sweep["prc+c"]
+
+
+def test_delta_sweep_batches_and_reports_divergence_as_inf():
+    d = synthetic_breathing(0.1, 80.0)
+    deltas = [-0.5, 0.35, 0.7, 0.9]
+
+    def ratio(scheme, dl):
+        base = score(run("c-alone", d, 125, delta=dl))["rms_px"]
+        try:
+            return score(run(scheme, d, 125, delta=dl))["rms_px"] / base
+        except ValueError:
+            return np.inf
+
+    sweep = delta_sweep(d, 125, ("prc+c+switch", "predictive-rls+memory"), deltas, workers=2)
+    for scheme, values in sweep.items():
+        assert values == [ratio(scheme, dl) for dl in deltas]
+    assert np.isinf(sweep["predictive-rls+memory"]).any() and np.isfinite(sweep["predictive-rls+memory"]).any()
+
+
+def test_oracle_with_the_study_baseline_is_the_oracle(small_study):
+    sigs, out = small_study
+    d = sigs["s10"]["d"]
+    a = oracle_linear_R(d, 125)
+    b = oracle_linear_R(d, 125, baseline=stored_run(out, "c-alone", "s10", 125))
+    assert a["R"] == b["R"] and a["scale_needed"] == b["scale_needed"]
+
+
+def test_kept_loops_are_new_builds():
+    closedloop._CACHE.clear()
+    first = closedloop.mode_matrices(15, 4.0, 0.3, gain_at="output")
+    again = closedloop.mode_matrices(15, 4.0, 0.3, gain_at="output")
+    closedloop._CACHE.clear()
+    fresh = closedloop.mode_matrices(15, 4.0, 0.3, gain_at="output")
+    assert all(np.array_equal(a, b) and np.array_equal(a, c) for a, b, c in zip(first, again, fresh))
+    again[0][0, 0] += 1.0                             # callers get copies
+    assert np.array_equal(closedloop.mode_matrices(15, 4.0, 0.3, gain_at="output")[0], fresh[0])
+    i0, o0 = (closedloop.mode_matrices(15, 4.0, 0.0, gain_at=g) for g in ("input", "output"))
+    assert all(np.array_equal(a, b) for a, b in zip(i0, o0))      # one loop at delta = 0
+    i1, o1 = (closedloop.mode_matrices(15, 4.0, 0.5, gain_at=g) for g in ("input", "output"))
+    assert not np.array_equal(i1[0], o1[0])

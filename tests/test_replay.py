@@ -1,0 +1,83 @@
+"""The period and the loop-rate motion of a replay (:mod:`repswitch.replay`).
+
+The period estimate is checked against exactly periodic records of known period (its error
+must not depend on the record's length), against noise that has no period (refused, or
+flagged as weak) and against periodic motion under noise and drift; :func:`resample`
+upsamples a smooth record; a replay with the estimated period cancels a clean motion.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from repswitch.replay import (MIN_CORRELATION, WEAK_CORRELATION, estimate_period, lag_correlation, replay,
+                              resample, rms_before_after)
+from repswitch.scenarios import breathing
+
+TS = 0.04
+
+
+@pytest.mark.parametrize("period", [1.7, 3.3, 4.3, 5.0, 7.7, 12.0])
+@pytest.mark.parametrize("length", [30.0, 45.0, 120.0])
+def test_period_of_an_exactly_periodic_record_is_found_whatever_its_length(period, length):
+    if length < 2 * period:
+        pytest.skip("shorter than two periods")
+    t = np.arange(0.0, length, TS)
+    est, corr = estimate_period(breathing(t, period, phase=0.7), TS, full_output=True)
+    assert est == pytest.approx(period, abs=2e-3)   # the biased estimate was 5 s -> 4.9586 s at 30 s
+    assert corr > 0.99
+
+
+def test_lag_correlation_is_one_at_the_period_and_matches_numpy():
+    rng = np.random.default_rng(4)
+    x = rng.standard_normal(400)
+    lags = [0, 3, 50, 199]
+    ref = [np.corrcoef(x[: x.size - l], x[l:])[0, 1] for l in lags]
+    np.testing.assert_allclose(lag_correlation(x, lags), ref, rtol=1e-12)
+    periodic = np.tile(rng.standard_normal(125), 4)
+    assert lag_correlation(periodic, [125])[0] == pytest.approx(1.0, abs=1e-12)
+
+
+def test_white_noise_has_no_period():
+    for seed in range(20):
+        x = np.random.default_rng(seed).standard_normal(750)
+        with pytest.raises(ValueError, match=r"no periodicity found between 1 s and 15 s .*give the period"):
+            estimate_period(x, TS)
+
+
+def test_low_pass_noise_is_refused_or_flagged_weak():
+    """30 s of noise with a 2 s correlation time can look periodic; it is then below the weak level."""
+    flagged = 0
+    for seed in range(60):
+        x = np.convolve(np.random.default_rng(seed).standard_normal(800), np.ones(50) / 50, "valid")
+        try:
+            _, corr = estimate_period(x, TS, full_output=True)
+        except ValueError:
+            continue
+        assert MIN_CORRELATION <= corr < WEAK_CORRELATION, f"seed {seed}: correlation {corr:.3f}"
+        flagged += 1
+    assert flagged > 0          # the weak band is exercised, not only the refusal
+
+
+def test_periodic_motion_with_noise_and_drift_keeps_its_period():
+    t = np.arange(0.0, 60.0, TS)
+    for seed in range(10):
+        rng = np.random.default_rng(seed)
+        x = breathing(t, 4.0) + 20.0 * rng.standard_normal(t.size) + np.cumsum(rng.standard_normal(t.size))
+        assert estimate_period(x, TS) == pytest.approx(4.0, rel=0.03)
+
+
+def test_resample_upsamples_a_smooth_record():
+    t = np.arange(0.0, 30.0, TS)
+    tk, xk = resample(t[::5], np.sin(t[::5]), TS)      # 5x upsampling of a smooth signal is fine
+    assert tk.size == 746 and np.max(np.abs(xk - np.sin(tk))) < 0.02
+
+
+def test_replay_with_the_estimated_period_cancels_a_clean_motion():
+    t = np.arange(0.0, 30.0, TS)
+    d = breathing(t, 5.0)
+    period = estimate_period(d, TS)
+    assert round(period / TS) == 125
+    res = replay(d, TS, "switching", period)
+    before, after = rms_before_after(res, res.settings["t_on"] + 2 * period)
+    assert before / after > 500     # 909 with N = 125; 45 with the old estimate's N = 124
