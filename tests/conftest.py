@@ -1,7 +1,11 @@
+"""Fixtures shared by the tests: the paper's plant and PRCs, copies of ``data/`` and a tampered
+trace, breathing-like increments for the predictors, the hypothesis profile, and the
+``xdist_group`` that keeps the executed notebooks on one pytest-xdist worker."""
 import shutil
 
 import numpy as np
 import pytest
+from hypothesis import settings
 
 from repswitch.filters import paper_q, unit_q
 from repswitch.plants import endoscope_axis
@@ -29,10 +33,8 @@ def prc_unit125():
 
 
 # hypothesis (tests/test_properties.py): derandomised, so that every run draws the same examples
-from hypothesis import settings as _hypothesis_settings  # noqa: E402
-
-_hypothesis_settings.register_profile("ci", derandomize=True, deadline=None, print_blob=True)
-_hypothesis_settings.load_profile("ci")
+settings.register_profile("ci", derandomize=True, deadline=None, print_blob=True)
+settings.load_profile("ci")
 
 
 def _without_times(obj):

@@ -99,7 +99,6 @@ def test_the_table_covers_the_classes():
 
 # ----------------------------------------------------------------------- limits accepted, warned
 
-
 def test_the_default_margin_and_the_floor_are_accepted():
     assert MIN_MARGIN == 1e-9 and DEFAULT_MARGIN == 1e-6
     assert check_margin(DEFAULT_MARGIN) == 1e-6 and check_margin(MIN_MARGIN) == 1e-9
