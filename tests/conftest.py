@@ -54,11 +54,13 @@ def without_times():
 
 def pytest_collection_modifyitems(items):
     """Every test of the session fixture ``executed`` (tests/test_notebooks.py: the notebooks run
-    with their fast parameters) in one ``xdist_group``: with ``-n 2 --dist loadgroup`` (``make
-    test``) they go to one worker, so the notebooks are executed once per run, not once per worker."""
+    with their fast parameters) in one ``xdist_group``, collected first: with ``-n 2 --dist
+    loadgroup`` (``make test``) they go to one worker as soon as the run starts, so the notebooks
+    are executed once per run, not once per worker, while the other worker takes the other tests."""
     for item in items:
         if "executed" in getattr(item, "fixturenames", ()):
             item.add_marker(pytest.mark.xdist_group("executed-notebooks"))
+    items.sort(key=lambda item: "executed" not in getattr(item, "fixturenames", ()))   # stable: order kept otherwise
 
 
 def _copy_data(folder):
