@@ -41,6 +41,10 @@ def test_run_batch_raises_what_the_diverging_run_raises():
     assert str(together.value) == str(alone.value) and "diverged" in str(alone.value)
 
 
+# the tests of the module fixture below share one pytest-xdist worker (--dist loadgroup): one study a run
+STUDY_GROUP = pytest.mark.xdist_group("small-study")
+
+
 @pytest.fixture(scope="module")
 def small_study():
     d = synthetic_breathing(0.1, 110.0)
@@ -49,6 +53,7 @@ def small_study():
     return sigs, study(sigs, deltas=(-0.3, 0.0, 0.3), workers=2, keep_runs=True)
 
 
+@STUDY_GROUP
 def test_study_rows_and_stored_runs_are_the_runs_themselves(small_study):
     sigs, out = small_study
     for scheme in ("c-alone", "prc+c+switch", "predictive-rls+memory"):
@@ -63,6 +68,7 @@ def test_study_rows_and_stored_runs_are_the_runs_themselves(small_study):
     assert stored_run(out, "prc+c", "s10", 124) is None       # another period: not the same run
 
 
+@STUDY_GROUP
 def test_delta_sweep_is_the_ratio_of_two_runs(small_study):
     sigs, out = small_study
     d, deltas = sigs["s10"]["d"], [-0.3, 0.0, 0.45]
@@ -91,6 +97,7 @@ def test_delta_sweep_batches_and_reports_divergence_as_inf():
     assert np.isinf(sweep["predictive-rls+memory"]).any() and np.isfinite(sweep["predictive-rls+memory"]).any()
 
 
+@STUDY_GROUP
 def test_oracle_with_the_study_baseline_is_the_oracle(small_study):
     sigs, out = small_study
     d = sigs["s10"]["d"]
