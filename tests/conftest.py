@@ -1,4 +1,11 @@
+"""Fixtures shared by the tests: the paper's plant and PRCs, copies of ``data/`` and a tampered
+trace, breathing-like increments for the predictors, the hypothesis profile, and the
+``xdist_group`` that keeps the executed notebooks on one pytest-xdist worker."""
+import shutil
+
+import numpy as np
 import pytest
+from hypothesis import settings
 
 from repswitch.filters import paper_q, unit_q
 from repswitch.plants import endoscope_axis
@@ -26,10 +33,8 @@ def prc_unit125():
 
 
 # hypothesis (tests/test_properties.py): derandomised, so that every run draws the same examples
-from hypothesis import settings as _hypothesis_settings  # noqa: E402
-
-_hypothesis_settings.register_profile("ci", derandomize=True, deadline=None, print_blob=True)
-_hypothesis_settings.load_profile("ci")
+settings.register_profile("ci", derandomize=True, deadline=None, print_blob=True)
+settings.load_profile("ci")
 
 
 def _without_times(obj):
@@ -45,3 +50,67 @@ def _without_times(obj):
 def without_times():
     """The rows of a run without their wall-clock fields: what two runs of the same computation share."""
     return _without_times
+
+
+def pytest_collection_modifyitems(items):
+    """Every test of the session fixture ``executed`` (tests/test_notebooks.py: the notebooks run
+    with their fast parameters) in one ``xdist_group``, collected first: with ``-n 2 --dist
+    loadgroup`` (``make test``) they go to one worker as soon as the run starts, so the notebooks
+    are executed once per run, not once per worker, while the other worker takes the other tests."""
+    for item in items:
+        if "executed" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.xdist_group("executed-notebooks"))
+    items.sort(key=lambda item: "executed" not in getattr(item, "fixturenames", ()))   # stable: order kept otherwise
+
+
+def _copy_data(folder):
+    """Writable copies of every file of ``data/`` in ``folder`` (returned)."""
+    from repswitch.io.paths import data_dir
+
+    for p in data_dir().iterdir():
+        shutil.copy(p, folder / p.name)
+        (folder / p.name).chmod(0o644)
+    return folder
+
+
+def _change_one_digit(path):
+    """Change the last digit of the second column on line 101 of the CSV ``path`` (a tampered trace)."""
+    lines = path.read_text().splitlines(keepends=True)
+    cells = lines[100].split(",")
+    last = cells[1].rstrip()[-1]
+    cells[1] = cells[1][:-1] + ("1" if last != "1" else "2")
+    lines[100] = ",".join(cells)
+    path.write_text("".join(lines))
+
+
+@pytest.fixture
+def copy_data():
+    """``copy_data(folder)``: writable copies of the files of ``data/`` (MANIFEST included) in ``folder``."""
+    return _copy_data
+
+
+@pytest.fixture
+def change_one_digit():
+    """``change_one_digit(path)``: one digit of a recorded trace's CSV changed in place."""
+    return _change_one_digit
+
+
+def _breathing_increments(n=2500, runs=1, seed=0):
+    """Increments of breathing-like motion with noise, and event masks (about 6 % events, in bursts)."""
+    from repswitch.studies.breathing import synthetic_breathing
+
+    rng = np.random.default_rng(seed)
+    d = synthetic_breathing(0.1, n * 0.04)
+    v = np.array([np.r_[0.0, np.diff(d)] * (1 + 0.2 * i) + rng.normal(0, 0.7, d.size) for i in range(runs)])
+    learn = np.ones(v.shape, dtype=bool)
+    for i in range(runs):
+        for k in rng.integers(0, n - 20, size=n // 150):
+            learn[i, k:k + rng.integers(1, 15)] = False
+    return v, learn
+
+
+@pytest.fixture
+def breathing_increments():
+    """``breathing_increments(n=2500, runs=1, seed=0) -> (v, learn)``: ``runs`` rows of ``n`` increments
+    of breathing-like motion with noise, and masks that are False during events (about 6 %, in bursts)."""
+    return _breathing_increments
