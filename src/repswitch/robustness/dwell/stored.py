@@ -40,9 +40,11 @@ from unittest import mock
 import numpy as np
 
 from ..._validate import check_choice, check_int
+from ...io.traces import data_dir, load_measurement
 from ...plants import GAIN_AT
 from ..certificate import CERTIFIED, DEFAULT_MARGIN, MIN_MARGIN, NOT_CERTIFIED, prepared_modes, recheck
 from ..conditions import vertex_conditions
+from ..maps import dwell as dwell_map
 from ..polytope import loop_polytope
 from .extended import GAIN, extended_margin
 from .lyapunov import DWELL_MARGIN, DwellResult, FrozenDwellTest, TimeVaryingDwellTest, default_graphs, rounding_floor
@@ -140,7 +142,8 @@ class CertificateCheck:
 
 
 class _Recorder:
-    """The certified solves of one :func:`dwell_gain_row` call, and the intervals its phases kept."""
+    """The certified solves of one :func:`~repswitch.robustness.maps.dwell.dwell_gain_row` call and what its
+    phases returned: classes recording every certified test, wrappers recording each phase's result."""
 
     def __init__(self):
         self.frozen = []      # (test, delta, graph form, node matrices) of every certified frozen solve
@@ -175,13 +178,13 @@ class _Recorder:
 
     def wrap(self, function, kind):
         def recorded(*args, **kwargs):
-            first = len(self.quadratic if kind == "pieces" else self.frozen)
+            first = len(self.frozen if kind == "paths" else self.quadratic)
             out = function(*args, **kwargs)
             if kind == "sides":
                 self.sides = (kwargs["tests"], out, self.quadratic[first:])
             else:
                 key = "max" if args[1] > 0 else "min"
-                records = (self.quadratic if kind == "pieces" else self.frozen)[first:]
+                records = (self.frozen if kind == "paths" else self.quadratic)[first:]
                 getattr(self, kind)[key] = (args[0], out, records)
             return out
 
@@ -197,6 +200,8 @@ def _last(records, test, lo, hi):
 
 
 def _frozen_last(records, test, delta, form):
+    """The node matrices of the last frozen certificate of ``test`` at ``delta`` with the graph ``form``
+    (the one the path interpolated from: a path never solves again at a ``delta`` it has passed)."""
     found = [P for t, d, g, P in records if t is test and d == delta and g == form]
     if not found:
         raise RuntimeError(f"no frozen certificate recorded at {delta!r}")
@@ -208,9 +213,13 @@ def search_certificates(N: int, C: float, dwell: int | None = None, gain_at: str
                         tv_interval=None, tv_gain_at: str = "output", progress=None) -> StoredCertificates:
     """Run :func:`~repswitch.robustness.maps.dwell.dwell_gain_row` (``start="pieces"``) and keep its certificates.
 
-    The row is the search's own (same calls, same numbers); its certified frozen solves are
-    recorded, the certificates of the quadratic sides and of the pieces of (16) are solved once more
-    by the tests that certified them.  ``tv_interval``: also the clock-dependent certificate of
+    The row is the search's own (same calls, same numbers): for the duration of the call the names
+    ``FrozenDwellTest``, ``MultiplierTest``, ``quadratic_sides``, ``quadratic_pieces`` and
+    ``path_interval`` of :mod:`repswitch.robustness.maps.dwell` are subclasses and wrappers that
+    record every certified solve and each phase's result (nothing else changes), from which the
+    certificates the row's intervals rest on are kept.  ``form`` and ``path``: the same graph (the
+    path replaces that graph's pieces, so each side is (16), its pieces, then the path).
+    ``tv_interval``: also the clock-dependent certificate of
     :class:`~repswitch.robustness.dwell.lyapunov.TimeVaryingDwellTest` on it (loop of ``tv_gain_at``).
     Every certificate is re-checked (:func:`recheck_certificates`) before it is returned.
 
@@ -218,8 +227,6 @@ def search_certificates(N: int, C: float, dwell: int | None = None, gain_at: str
     -------
     StoredCertificates
     """
-    from ..maps import dwell as dwell_map  # the maps import the dwell tests, not the other way round
-
     N = check_int(N, "N", minimum=1)
     dwell = N if dwell is None else check_int(dwell, "dwell", minimum=1)
     check_choice(gain_at, "gain_at", GAIN_AT)
@@ -239,7 +246,7 @@ def search_certificates(N: int, C: float, dwell: int | None = None, gain_at: str
         raise ValueError(f"the nominal loop at N = {N}, C = {C:g} is unstable: nothing to store")
     quadratic, pieces, chains = {}, {}, {}
     tests, sides, records = rec.sides
-    for key, side in SIDES.items():
+    for key in SIDES:
         g = sides["by"][key]
         lo, hi = (sides["delta_min"], 0.0) if key == "min" else (0.0, sides["delta_max"])
         quadratic[key] = None if g is None else {"gain_at": g, "delta_min": lo, "delta_max": hi,
@@ -340,8 +347,6 @@ def load_certificates(name: str, directory=None) -> StoredCertificates:
     ValueError
         A missing file, a sha256 that differs, a missing array.
     """
-    from ...io.traces import data_dir, load_measurement
-
     doc = load_measurement(name, directory)
     v = doc["values"]
     npz = (data_dir() if directory is None else Path(directory)) / v["matrices"]["file"]
@@ -397,6 +402,11 @@ def recheck_certificates(stored: StoredCertificates, N: int | None = None, C: fl
     ``certified`` only if both reach the stored row's bounds and the time-varying certificate
     (if any) holds.
 
+    Raises
+    ------
+    ValueError
+        ``N`` not a positive integer, or a loop whose order is not that of the stored matrices.
+
     Returns
     -------
     CertificateCheck
@@ -407,6 +417,10 @@ def recheck_certificates(stored: StoredCertificates, N: int | None = None, C: fl
     C = d["C"] if C is None else float(C)
     dwell = d["dwell"]
     loops = {g: prepared_modes(loop_polytope(N, C, gain_at=g), True)[0] for g in GAIN_AT}
+    order = next(np.shape(c["P"])[-1] for c in [*stored.quadratic.values(), *stored.path.values()] if c is not None)
+    if loops[d["gain_at"]].n != order:
+        raise ValueError(f"N = {N}: the loop has order {loops[d['gain_at']].n}, the stored certificates are of order "
+                         f"{order} (stored for N = {d['N']})")
     checks, bounds = [], {}
     for key, side in SIDES.items():
         reached, broken = 0.0, False

@@ -1,0 +1,135 @@
+"""Stored dwell certificates (repswitch.robustness.dwell.stored): re-checked, refused when tampered or for another design."""
+import copy
+import hashlib
+import shutil
+
+import numpy as np
+import pytest
+
+from repswitch.io.traces import data_dir, write_manifest
+from repswitch.robustness import loop_polytope
+from repswitch.robustness.certificate import prepared_modes
+from repswitch.robustness.dwell.lyapunov import TimeVaryingDwellTest
+from repswitch.robustness.dwell.stored import (
+    load_certificates, recheck_certificates, save_certificates, search_certificates)
+
+NAME = "dwell_certificates_n15_c4"
+
+
+@pytest.fixture(scope="module")
+def stored():
+    return load_certificates(NAME)
+
+
+@pytest.fixture(scope="module")
+def check(stored):
+    return recheck_certificates(stored)
+
+
+def test_stored_certificates_recheck_to_the_rows_bounds(stored, check):
+    assert check.certified
+    # the bounds notebook 06 reports (the search's row at N = 15, C = 4)
+    assert (check.delta_min, check.delta_max) == (stored.row["delta_min"], stored.row["delta_max"])
+    assert check.delta_min == pytest.approx(-0.93838, abs=1e-5) and check.delta_max == pytest.approx(0.44618, abs=1e-5)
+    assert all(c["ok"] for c in check.checks)
+    # the intervals of the path are the ones the search proved, segment for segment
+    for key in ("min", "max"):
+        path = next(ph for ph in stored.row[f"phases_{key}"] if ph.get("kind") == "path")
+        intervals = [c for c in check.checks if c["side"] == key and c["kind"] == "interval"]
+        assert len(intervals) == path["pieces"] and sum(c["segments"] for c in intervals) == path["segments"]
+
+
+def test_quadratic_side_margin_against_numpy(stored, check):
+    # P - A' P A > 0 at both vertices of [-0.6325, 0] for both modes, formed here with numpy alone
+    q = stored.quadratic["min"]
+    modes = prepared_modes(loop_polytope(15, 4.0, gain_at=q["gain_at"]), True)[0]
+    P = 0.5 * (q["P"] + q["P"].T)
+    worst = min(np.linalg.eigvalsh(P - (modes.A0[m] + d * modes.Ad[m]).T @ P @ (modes.A0[m] + d * modes.Ad[m]))[0]
+                for m in (0, 1) for d in (q["delta_min"], q["delta_max"]))
+    worst = min(worst, np.linalg.eigvalsh(P)[0]) / (np.trace(P) / P.shape[0])
+    got = next(c for c in check.checks if c["side"] == "min" and c["kind"] == "quadratic")
+    assert got["margin"] == pytest.approx(worst, rel=1e-6) and worst > 1e-6
+
+
+def test_time_varying_certificate_matches_a_fresh_solve(check):
+    fresh = TimeVaryingDwellTest(loop_polytope(15, 4.0, gain_at="output"), 15)(-0.35, 0.35)
+    assert fresh.certified and check.time_varying.certified
+    assert check.time_varying.checked_margin == pytest.approx(fresh.checked_margin, rel=1e-9)
+
+
+@pytest.mark.parametrize("where", ["path", "piece", "time_varying"])
+def test_one_changed_entry_is_refused(stored, check, where):
+    bad = copy.deepcopy(stored)
+    if where == "path":       # the last frozen certificate of the lower side, its open node
+        P = bad.path["min"]["P"]
+        P[-1, 0, 3, 5] += 0.05 * np.trace(P[-1, 0]) / P.shape[-1]
+    elif where == "piece":    # the outermost piece of (16)
+        P = bad.pieces["min"][-1]["P"]
+        P[0, 0] -= 0.5 * np.trace(P) / P.shape[0]
+    else:
+        P = bad.time_varying["P"]
+        P[3, 2, 7] += 0.05 * np.trace(P[3]) / P.shape[-1]
+    out = recheck_certificates(bad)
+    assert not out.certified
+    assert any(not c["ok"] for c in out.checks) or not out.time_varying.certified
+    if where != "time_varying":   # the lower side's chain stops before the changed certificate
+        assert out.delta_min > check.delta_min
+        assert out.delta_max == check.delta_max
+
+
+def test_certificates_of_one_design_do_not_certify_another(stored, check):
+    other = recheck_certificates(stored, C=5.0)
+    assert not other.certified
+    assert other.delta_min > check.delta_min and other.delta_max < check.delta_max
+    assert not other.time_varying.certified
+    with pytest.raises(ValueError, match="order 42"):     # another period: a loop of another order
+        recheck_certificates(stored, N=16)
+
+
+def _snapshot(folder):
+    return {p.name: (p.stat().st_mtime_ns, hashlib.sha256(p.read_bytes()).hexdigest())
+            for p in sorted(folder.iterdir()) if p.is_file()}
+
+
+def test_loading_and_rechecking_never_write_into_data():
+    folder = data_dir()
+    before = _snapshot(folder)
+    recheck_certificates(load_certificates(NAME))
+    assert _snapshot(folder) == before
+
+
+def test_save_and_load_round_trip(stored, tmp_path):
+    npz, sidecar = save_certificates(stored, tmp_path / "c", {"commit": None}, "none")
+    write_manifest(tmp_path, [npz.name, sidecar.name])
+    back = load_certificates("c", tmp_path)
+    assert back.row == stored.row and back.design == stored.design and back.settings == stored.settings
+    for key in ("min", "max"):
+        assert np.array_equal(back.path[key]["P"], stored.path[key]["P"])
+        assert np.array_equal(back.path[key]["deltas"], stored.path[key]["deltas"])
+        assert [p["delta_min"] for p in back.pieces[key]] == [p["delta_min"] for p in stored.pieces[key]]
+    assert np.array_equal(back.time_varying["P"], stored.time_varying["P"])
+
+
+def test_a_changed_matrix_file_is_refused_on_loading(tmp_path):
+    for suffix in (".json", ".npz"):
+        shutil.copy(data_dir() / f"{NAME}{suffix}", tmp_path)
+    write_manifest(tmp_path, [f"{NAME}.json", f"{NAME}.npz"])
+    with np.load(tmp_path / f"{NAME}.npz") as f:
+        arrays = {k: f[k] for k in f.files}
+    arrays["path_max"][0, 1, 0, 0] *= 1.0 + 1e-12
+    np.savez_compressed(tmp_path / f"{NAME}.npz", **arrays)
+    with pytest.raises(ValueError, match="sha256"):
+        load_certificates(NAME, tmp_path)
+
+
+def test_bad_input():
+    with pytest.raises(ValueError, match="form and path"):
+        search_certificates(15, 4.0, form="gc", path="cycles")
+    with pytest.raises(ValueError, match="gain_at"):
+        search_certificates(15, 4.0, gain_at="plant")
+    with pytest.raises(ValueError, match="N"):
+        recheck_certificates(load_certificates(NAME), N=0)
+    with pytest.raises(ValueError, match="name"):
+        load_certificates(NAME + ".json")
+    with pytest.raises(ValueError, match="suffix"):
+        save_certificates(load_certificates(NAME), "x.npz", {}, "")
