@@ -32,7 +32,8 @@ from repswitch.robustness.dwell.stored import load_certificates, recheck_certifi
 
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", required=True, help="path of the files without suffix, e.g. data/dwell_certificates_n15_c4")
+    ap.add_argument("--out", required=True,
+                    help="path of the files without suffix, e.g. data/dwell_certificates_n15_c4")
     ap.add_argument("--N", type=int, default=15)
     ap.add_argument("--C", type=float, default=4.0)
     ap.add_argument("--h-min", type=float, default=0.002)

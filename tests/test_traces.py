@@ -17,7 +17,7 @@ CLOSED_LOOP = {"fig13a_prc": "prc", "fig13b_feedback": "feedback", "fig13c_switc
 def test_every_file_matches_the_manifest_and_every_trace_is_listed():
     assert check_manifest(DATA) == []
     listed = {line.split()[1] for line in (DATA / "MANIFEST").read_text().splitlines()}
-    data_files = {p.name for p in DATA.glob("*.csv")} | {p.name for p in DATA.glob("*.json")}
+    data_files = {p.name for pattern in ("*.csv", "*.json", "*.npz") for p in DATA.glob(pattern)}
     licences = {p.name for p in DATA.glob("LICENSE*")}                     # the recordings' licence
     assert data_files | licences == listed
 

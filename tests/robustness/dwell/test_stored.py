@@ -1,4 +1,4 @@
-"""Stored dwell certificates (repswitch.robustness.dwell.stored): re-checked, refused when tampered or for another design."""
+"""Stored dwell certificates (robustness.dwell.stored): re-checked; refused when tampered or for another design."""
 import copy
 import hashlib
 import shutil

@@ -474,7 +474,8 @@ def recheck_certificates(stored: StoredCertificates, N: int | None = None, C: fl
         floor = max(test.margin, MIN_MARGIN, rounding_floor(Ps, conds)) if conds else np.inf
         tv = DwellResult(CERTIFIED if m >= floor else NOT_CERTIFIED, test.margin, None, m, test.solver + "/stored",
                          "stored", Ps, 0.0, (t["delta_min"], t["delta_max"]),
-                         f"stored clock-dependent certificate re-checked by eigvalsh: margin {m:.3g}, floor {floor:.2g}",
+                         f"stored clock-dependent certificate re-checked by eigvalsh: margin {m:.3g}, "
+                         f"floor {floor:.2g}",
                          signed_margin=m, graph=test.graph)
     row = stored.row
     certified = (bounds["min"] <= row["delta_min"] and bounds["max"] >= row["delta_max"]
