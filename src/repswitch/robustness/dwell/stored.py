@@ -25,8 +25,8 @@ every condition is formed again from them and checked by ``eigvalsh``
 :func:`~repswitch.robustness.dwell.lyapunov.rounding_floor`; a frozen margin within that floor
 with the conditions formed in ``longdouble``, :func:`~repswitch.robustness.dwell.extended.extended_margin`),
 each interpolation interval by :func:`~repswitch.robustness.dwell.path.cover_segment`, and the
-intervals must join without a gap from 0 to the row's bounds.  A changed matrix entry, another
-gain ``C`` or another period ``N`` fails the conditions.
+intervals must join without a gap from 0 to the row's bounds.  A changed matrix entry or another
+gain ``C`` fails the conditions; another period ``N`` (a loop of another order) is refused.
 """
 from __future__ import annotations
 
@@ -39,7 +39,7 @@ from unittest import mock
 
 import numpy as np
 
-from ..._validate import check_choice, check_int
+from ..._validate import check_choice, check_finite, check_int
 from ...io.traces import data_dir, load_measurement
 from ...plants import GAIN_AT
 from ..certificate import CERTIFIED, DEFAULT_MARGIN, MIN_MARGIN, NOT_CERTIFIED, prepared_modes, recheck
@@ -405,7 +405,8 @@ def recheck_certificates(stored: StoredCertificates, N: int | None = None, C: fl
     Raises
     ------
     ValueError
-        ``N`` not a positive integer, or a loop whose order is not that of the stored matrices.
+        ``N`` not a positive integer, ``C`` not finite, or a loop whose order is not that of the
+        stored matrices.
 
     Returns
     -------
@@ -414,7 +415,7 @@ def recheck_certificates(stored: StoredCertificates, N: int | None = None, C: fl
     start = time.perf_counter()
     d, s = stored.design, stored.settings
     N = d["N"] if N is None else check_int(N, "N", minimum=1)
-    C = d["C"] if C is None else float(C)
+    C = d["C"] if C is None else check_finite(C, "C")
     dwell = d["dwell"]
     loops = {g: prepared_modes(loop_polytope(N, C, gain_at=g), True)[0] for g in GAIN_AT}
     order = next(np.shape(c["P"])[-1] for c in [*stored.quadratic.values(), *stored.path.values()] if c is not None)
