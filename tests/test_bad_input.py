@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from repswitch.cli.budget import check_budget
+from repswitch.design import ControllerDesign
 from repswitch.filters import ZeroPhaseFIR, paper_q, unit_q
 from repswitch.signals import MAX_FACTOR, resample_linear
 from repswitch.plants import DiscretePlant, endoscope_axis
@@ -29,7 +30,7 @@ from repswitch.schemes import simulate_signals
 from repswitch.switching import SwitchingLaw
 
 AXIS = endoscope_axis()
-PRC = RepetitiveController(AXIS, 15, paper_q())
+DESIGN = ControllerDesign(AXIS, 15, q=paper_q())
 TS = 0.04
 T30 = np.arange(0.0, 30.0, TS)
 T30_GAP = np.r_[T30[:300], T30[300:] + 20.0]
@@ -52,27 +53,28 @@ API = [
     ("python: controller", lambda: SwitchingLaw(1.0, "always"), ["hold"]),
     ("python: controller", lambda: EventSwitch(noise_std=-1.0), ["noise_std", ">= 0"]),
     ("python: controller", lambda: make_predictor("oracle", 4), ["oracle"]),
-    ("python: simulation", lambda: simulate_signals("prc", PRC, np.zeros(100), np.zeros(99)), ["same length"]),
-    ("python: simulation", lambda: simulate_signals("prc", PRC, np.zeros(100), np.full(100, np.nan)), ["finite"]),
-    ("python: simulation", lambda: simulate_signals("lqr", PRC, np.zeros(100), np.zeros(100)), ["scheme"]),
-    ("python: simulation", lambda: simulate_signals("prc", PRC, np.zeros(100), np.zeros(100), delta=[]), ["delta"]),
-    ("python: simulation", lambda: simulate_signals("prc", PRC, np.zeros(10), np.zeros(10)), ["N = 15", "samples"]),
-    ("python: simulation", lambda: replay(np.zeros(100), 0.04, "switching", 5.0), ["two periods"]),
+    ("python: simulation", lambda: simulate_signals("prc", DESIGN, np.zeros(100), np.zeros(99)), ["same length"]),
+    ("python: simulation", lambda: simulate_signals("prc", DESIGN, np.zeros(100), np.full(100, np.nan)), ["finite"]),
+    ("python: simulation", lambda: simulate_signals("lqr", DESIGN, np.zeros(100), np.zeros(100)), ["scheme"]),
+    ("python: simulation", lambda: simulate_signals("prc", DESIGN, np.zeros(100), np.zeros(100), delta=[]), ["delta"]),
+    ("python: simulation", lambda: simulate_signals("prc", DESIGN, np.zeros(10), np.zeros(10)), ["N = 15", "samples"]),
+    ("python: simulation", lambda: replay(np.zeros(100), 0.04, "switching",
+                                          ControllerDesign.for_recording(5.0, 0.04)), ["two periods"]),
     ("python: motion", lambda: estimate_period(np.ones(30), 0.04), ["too short"]),
     ("python: motion", lambda: estimate_period(np.zeros(3000), 0.04), ["no periodicity"]),
     ("python: motion", lambda: resample_linear([0.0, 1.0, 1.0], [0.0, 1.0, 2.0], 0.04), ["increase"]),
     ("python: motion", lambda: resample_linear([0.0, 1.0], [0.0], 0.04), ["same length"]),
-    ("python: robustness", lambda: loop_polytope(15, 4.0, gain_at="middle"), ["gain_at"]),
-    ("python: robustness", lambda: loop_polytope(0, 4.0), ["N must be >= 1"]),
+    ("python: robustness", lambda: loop_polytope(ControllerDesign.paper(15, 4.0), gain_at="middle"), ["gain_at"]),
+    ("python: robustness", lambda: loop_polytope(ControllerDesign.paper(0, 4.0)), ["N must be >= 1"]),
     ("python: robustness", lambda: check_budget(2000, "kyp"), ["--N 2000", "GB", "--N <="]),
     ("python: robustness", lambda: check_budget(15, "mosek"), ["backend must be one of"]),
-    ("python: simulation", lambda: simulate_signals("feedback", RepetitiveController(AXIS, 200, paper_q()),
+    ("python: simulation", lambda: simulate_signals("feedback", ControllerDesign(AXIS, 200, q=paper_q()),
                                                     np.zeros(200), np.ones(200), k_on=0),
      ["N = 200 must be smaller than the run's 200 samples"]),
     ("python: plant and filter", lambda: RepetitiveController(DiscretePlant(b=[0.04], a=[1.0, -(1 + 1e-5)], d=4, Ts=TS), 15),
      ["pole(s) 1.00001 on or outside the unit circle"]),
     ("python: motion", lambda: estimate_period(np.ones(40), TS), ["too short", "at least two periods"]),
-    ("python: motion", lambda: estimate_period(np.r_[np.ones(100), np.nan], TS), ["finite 1-D record"]),
+    ("python: motion", lambda: estimate_period(np.r_[np.ones(100), np.nan], TS), ["x must be a finite 1-D array"]),
     ("python: motion", lambda: resample_linear(T30_GAP, np.sin(T30_GAP), TS), ["gap of 20.04 s after t = 11.96 s"]),
     ("python: motion", lambda: resample_linear(T30 * 1e3, np.sin(T30), TS),
      [f"1000 loop periods (Ts = 0.04 s; at most {MAX_FACTOR:g})", "ms"]),

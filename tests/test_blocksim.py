@@ -3,6 +3,7 @@ the per-sample reference (``method="sample"``) to 1e-9 for every admissible N, e
 random gain errors, controllers, switch laws and plants."""
 import numpy as np
 
+from repswitch.design import ControllerDesign
 from repswitch.filters import paper_q
 from repswitch.plants import DiscretePlant, endoscope_axis
 from repswitch.prc import RepetitiveController
@@ -35,9 +36,10 @@ def test_block_simulator_equals_the_per_sample_reference_for_every_admissible_n(
                    if pick < 2 else FixedMode(int(pick - 1)))
             plant = None if rng.random() < 0.7 else DiscretePlant(b=[prc.Ts], a=[1.0, -1.0], d=5, Ts=prc.Ts)
             r, d = _signals(rng, N, 12 * N)
-            kw = dict(k_on=int(rng.integers(0, 3 * N)), delta=deltas, C=C, Cref=C, switching=law, plant=plant)
-            a = simulate_signals(scheme, prc, r, d, method="block", **kw)
-            b = simulate_signals(scheme, prc, r, d, method="sample", **kw)
+            design = ControllerDesign(prc.model, N, q=prc.q, C=C, Cref=C, switching=law)
+            kw = dict(k_on=int(rng.integers(0, 3 * N)), delta=deltas, plant=plant)
+            a = simulate_signals(scheme, design, r, d, method="block", **kw)
+            b = simulate_signals(scheme, design, r, d, method="sample", **kw)
             where = f"N = {N}, scheme {scheme}, delta {deltas}, C {C}, law {law}, plant {plant}"
             assert np.array_equal(a.switch, b.switch), where
             for col in CSV_COLUMNS:

@@ -2,17 +2,20 @@
 
 The period estimate is checked against exactly periodic records of known period (its error
 must not depend on the record's length), against noise that has no period (refused, or
-flagged as weak) and against periodic motion under noise and drift; :func:`resample`
-upsamples a smooth record; a replay with the estimated period cancels a clean motion.
+flagged as weak) and against periodic motion under noise and drift;
+:func:`repswitch.signals.resample_linear` upsamples a smooth record; a replay with the estimated
+period cancels a clean motion.
 """
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
+from repswitch.design import ControllerDesign
 from repswitch.replay import (MIN_CORRELATION, WEAK_CORRELATION, estimate_period, lag_correlation, replay,
-                              resample, rms_before_after)
+                              rms_before_after)
 from repswitch.scenarios import breathing
+from repswitch.signals import resample_linear
 
 TS = 0.04
 
@@ -69,7 +72,7 @@ def test_periodic_motion_with_noise_and_drift_keeps_its_period():
 
 def test_resample_upsamples_a_smooth_record():
     t = np.arange(0.0, 30.0, TS)
-    tk, xk = resample(t[::5], np.sin(t[::5]), TS)      # 5x upsampling of a smooth signal is fine
+    tk, xk = resample_linear(t[::5], np.sin(t[::5]), TS)      # 5x upsampling of a smooth signal is fine
     assert tk.size == 746 and np.max(np.abs(xk - np.sin(tk))) < 0.02
 
 
@@ -78,6 +81,6 @@ def test_replay_with_the_estimated_period_cancels_a_clean_motion():
     d = breathing(t, 5.0)
     period = estimate_period(d, TS)
     assert round(period / TS) == 125
-    res = replay(d, TS, "switching", period)
+    res = replay(d, TS, "switching", ControllerDesign.for_recording(period, TS))
     before, after = rms_before_after(res, res.settings["t_on"] + 2 * period)
     assert before / after > 500     # 909 with N = 125; 45 with the old estimate's N = 124

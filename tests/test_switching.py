@@ -4,6 +4,7 @@ learning signal's impulse response, computed without an O(N^2) cost at long peri
 import numpy as np
 import pytest
 
+from repswitch.design import ControllerDesign
 from repswitch.filters import paper_q, unit_q
 from repswitch.plants import endoscope_axis
 from repswitch.prc import RepetitiveController
@@ -16,7 +17,7 @@ def test_detector_window_states_its_smallest_n():
     with pytest.raises(ValueError, match=r"N must be >= 2 d - 1 = 7 .* got N = 6 with d = 4"):
         detector_window(6, 4)
     with pytest.raises(ValueError, match=r"N must be >= 2 d - 1 = 7"):
-        simulate_signals("prc", RepetitiveController(endoscope_axis(), 6, unit_q()), np.zeros(50), np.zeros(50))
+        simulate_signals("prc", ControllerDesign(endoscope_axis(), 6, q=unit_q()), np.zeros(50), np.zeros(50))
 
 
 def test_detector_noise_level_is_the_direct_convolution_and_scales_to_long_periods():

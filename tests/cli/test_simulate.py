@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from repswitch.cli import main
+from repswitch.design import ControllerDesign
 from repswitch.filters import paper_q
 from repswitch.plants import endoscope_axis
 from repswitch.prc import RepetitiveController
@@ -23,6 +24,7 @@ def test_cli_simulate_at_the_smallest_n_equals_the_reference(tmp_path, capsys, N
     header = out.read_text().splitlines()[0].split(",")
     sc = get_scenario("fig5")
     prc = RepetitiveController(endoscope_axis(sc.Ts), N, paper_q())
-    ref = simulate(scheme, sc, prc, delta=0.2, switching=SwitchingLaw(default_sigma(prc)), method="sample")
+    design = ControllerDesign(prc.model, N, q=prc.q, switching=SwitchingLaw(default_sigma(prc)))
+    ref = simulate(scheme, sc, design, delta=0.2, method="sample")
     assert np.max(np.abs(rows[:, header.index("y")] - ref.y)) < 1e-2   # the CSV has 3 decimals
     assert json.loads(capsys.readouterr().out)["peak_error_px"] == pytest.approx(np.max(np.abs(ref.error)), abs=1e-9)

@@ -12,6 +12,7 @@ import warnings
 import numpy as np
 import pytest
 
+from repswitch.design import ControllerDesign
 from repswitch.robustness import FirstOrderTest, LMITest
 from repswitch.robustness.certificate import CERTIFIED, DEFAULT_MARGIN, NOT_CERTIFIED, SPECTRAL_TOL
 from repswitch.robustness.maps.region import make_test, search_limits
@@ -60,7 +61,7 @@ def test_marginal_and_stable_matrices_at_the_threshold(kind, backend):
 
 
 def test_the_loop_at_its_spectral_limit_is_never_certified_by_any_backend():
-    modes = loop_polytope(7, 4.0)                      # the smallest admissible N: a mode of radius 1 at each end too
+    modes = loop_polytope(ControllerDesign.paper(7, 4.0))   # the smallest admissible N
     lo, hi = search_limits(modes)                      # a mode has spectral radius 1 at each end
     assert max(np.max(np.abs(np.linalg.eigvals(A))) for A in modes.at(hi)) == pytest.approx(1.0, abs=1e-9)
     with warnings.catch_warnings():
@@ -82,7 +83,7 @@ def test_lmi_and_first_order_agree_on_a_stable_pair():
 
 @pytest.mark.parametrize("backend", ["kyp", "first-order", "cvxpy"])
 def test_c_zero_leaves_the_integrator_and_is_not_certified_by_any_backend(backend):
-    modes = loop_polytope(15, 0.0)
+    modes = loop_polytope(ControllerDesign.paper(15, 0.0))
     result = make_test(modes, "quadratic", backend)(-0.325, 0.3)
     assert result.verdict == NOT_CERTIFIED and not result.certified
     assert "spectral radius 1" in result.message
@@ -91,7 +92,7 @@ def test_c_zero_leaves_the_integrator_and_is_not_certified_by_any_backend(backen
 def test_kyp_with_an_unstable_nominal_loop_certifies_nothing():
     """An interval away from delta = 0 whose ends are stable, around a nominal loop that is not:
     the multiplier test (built around delta = 0) must not answer."""
-    modes = loop_polytope(15, 4.0)
+    modes = loop_polytope(ControllerDesign.paper(15, 4.0))
     result = make_test(modes, "quadratic", "kyp")
     result.nominal_radius = 1.0                     # as if mode 1 at delta = 0 were marginal
     out = result(-0.1, 0.1)
