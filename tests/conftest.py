@@ -53,7 +53,7 @@ def without_times():
 
 
 def pytest_collection_modifyitems(items):
-    """Every test of the session fixture ``executed`` (tests/test_notebooks.py: the notebooks run
+    """Every test of the session fixture ``executed`` (tests/book/test_notebooks.py: the notebooks run
     with their fast parameters) in one ``xdist_group``, collected first: with ``-n 2 --dist
     loadgroup`` (``make test``) they go to one worker as soon as the run starts, so the notebooks
     are executed once per run, not once per worker, while the other worker takes the other tests."""

@@ -269,7 +269,7 @@ def test_data_dir_is_the_environment_folder_or_the_checkout(tmp_path, monkeypatc
     with pytest.raises(ValueError, match="data directory not found .*REPSWITCH_DATA"):
         data_dir()
     monkeypatch.delenv("REPSWITCH_DATA")
-    assert data_dir() == DATA == Path(__file__).resolve().parents[1] / "data"
+    assert data_dir() == DATA == Path(__file__).resolve().parents[2] / "data"
 
 
 def test_a_sidecar_must_be_a_json_object(tmp_path):

@@ -7,7 +7,7 @@
   green book check means something.
 * The built book itself: ``make book-check`` runs the tool on ``book/_build/html`` after
   ``make reproduce``; here it is run when ``REPSWITCH_BOOK_HTML`` names a built book
-  (``REPSWITCH_BOOK_HTML=book/_build/html pytest tests/test_book_browser.py``).
+  (``REPSWITCH_BOOK_HTML=book/_build/html pytest tests/tools/test_book_check.py``).
 """
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _tool():

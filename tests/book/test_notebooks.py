@@ -19,7 +19,7 @@ from repswitch.book import runner as nbrun
 from repswitch.book.pages import SLOTS, report_markdown, write_pages
 from repswitch.book.results import STATUSES, claim, load_results
 
-NOTEBOOKS = Path(__file__).resolve().parents[1] / "notebooks"
+NOTEBOOKS = Path(__file__).resolve().parents[2] / "notebooks"
 
 PATHS = nbrun.notebook_paths(NOTEBOOKS)
 NAMES = [p.stem for p in PATHS]

@@ -23,7 +23,7 @@ from repswitch.book.pages import (build_book, evidence_anchors, report_markdown,
                                   summary_markdown, write_pages)
 from repswitch.book.results import claim, extension, setting
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 PATHS = nbrun.notebook_paths(ROOT / "notebooks")
 
 
