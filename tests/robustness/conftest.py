@@ -1,10 +1,11 @@
-"""Fixtures of the robustness tests: the ``N = 15``, ``C = 4`` loops and the independent references
-that rebuild and re-check the conditions of a certificate."""
+"""Fixtures of the robustness tests: the ``N = 15``, ``C = 4`` loops, the independent references
+that rebuild and re-check the conditions of a certificate, and a fake test of a known certified region."""
 import numpy as np
 import pytest
 
 from repswitch.design import ControllerDesign
 from repswitch.robustness import loop_polytope
+from repswitch.robustness.certificate import CERTIFIED, NOT_CERTIFIED, LyapunovResult
 
 
 @pytest.fixture(scope="session")
@@ -51,3 +52,20 @@ def rebuilt_conditions():
 def eig_margin():
     """``eig_margin(Ps, conditions)``: the normalised margin by ``eigvalsh``, written out."""
     return _eig_margin
+
+
+def _region_test(lo_limit, hi_limit, width):
+    """Fake test: certified iff lo >= lo_limit, hi <= hi_limit and hi - lo <= width."""
+    def test(lo, hi):
+        m = min(lo - lo_limit, hi_limit - hi, width - (hi - lo))
+        verdict = CERTIFIED if m >= 0 else NOT_CERTIFIED
+        return LyapunovResult(verdict, 1e-6, m, m, "fake", "optimal", [], 0.0, (lo, hi))
+    return test
+
+
+@pytest.fixture(scope="session")
+def region_test():
+    """``region_test(lo_limit, hi_limit, width)``: a fake test (a callable ``(lo, hi)`` ->
+    :class:`~repswitch.robustness.certificate.LyapunovResult`) certifying exactly the intervals with
+    ``lo >= lo_limit``, ``hi <= hi_limit`` and ``hi - lo <= width``, its margin the smallest slack."""
+    return _region_test

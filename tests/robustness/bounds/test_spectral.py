@@ -1,5 +1,6 @@
-"""The strided spectral scan (:mod:`repswitch.robustness.bounds.spectral`) gives the interval of the
-scan of every point, bit for bit.
+"""The spectral intervals of the modes (:mod:`repswitch.robustness.bounds.spectral`): a scalar family's
+interval in closed form, the endoscope loop's intervals exact and the same for either realisation of
+the gain error, and the strided scan giving the interval of the scan of every point, bit for bit.
 
 :func:`mode_intervals` looks at every ``stride``-th grid point first; ``stride=1`` is the scan
 of every point.  Both must hand Brent's method the same bracket, hence return the same
@@ -12,14 +13,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from repswitch.closedloop import mode_matrices, spectral_radius
 from repswitch.design import ControllerDesign
 from repswitch.plants import endoscope_axis
 from repswitch.predictive.closedloop import predictive_polytope
 from repswitch.predictive.controller import PredictiveController, simulate_predictive
 from repswitch.predictive.eventswitch import EventSwitch
 from repswitch.predictive.predictors import make_predictor
-from repswitch.robustness.bounds.spectral import _crossing, mode_intervals
-from repswitch.robustness.polytope import loop_polytope
+from repswitch.robustness.bounds.spectral import _crossing, mode_interval, mode_intervals
+from repswitch.robustness.polytope import AffineModes, loop_polytope
 
 
 @pytest.mark.parametrize("gain_at", ["input", "output"])
@@ -61,3 +63,18 @@ def test_each_point_is_computed_once():
 
     _crossing(f, 1.0, 0.005, 1.5, 1e-9, 8)
     assert len(calls) == len(set(calls))
+
+
+def test_spectral_interval_of_a_scalar_family():
+    modes = AffineModes((np.array([[0.5]]),), (np.array([[1.0]]),))  # eigenvalue 0.5 + delta
+    lo, hi = mode_interval(modes, 0)
+    assert lo == pytest.approx(-1.5, abs=1e-8) and hi == pytest.approx(0.5, abs=1e-8)
+
+
+def test_spectral_intervals_are_realisation_invariant_and_exact(input15):
+    out = loop_polytope(ControllerDesign.paper(15, 4.0), gain_at="output")
+    for (a, b), (c, d) in zip(mode_intervals(input15), mode_intervals(out)):
+        assert a == pytest.approx(c, abs=1e-7) and b == pytest.approx(d, abs=1e-7)
+    for m, (lo, hi) in enumerate(mode_intervals(input15)):
+        assert spectral_radius(mode_matrices(ControllerDesign.paper(15, 4.0), hi - 1e-4)[m]) < 1 < spectral_radius(
+            mode_matrices(ControllerDesign.paper(15, 4.0), hi + 1e-4)[m])

@@ -1,4 +1,6 @@
-"""No false certificate from :func:`repswitch.robustness.maps.region.make_test`, whatever the backend.
+"""The certified region (:mod:`repswitch.robustness.maps.region`): no false certificate from
+:func:`~repswitch.robustness.maps.region.make_test`, whatever the backend; the region's boundary traced on
+a known region; the search limits the intersection of the modes' spectral intervals.
 
 Rotation pairs and matrices scaled to a spectral radius at, within ``SPECTRAL_TOL`` of, or
 just beyond 1 are never certified; stable ones are, with the margin checked.  The paper's loop
@@ -15,7 +17,8 @@ import pytest
 from repswitch.design import ControllerDesign
 from repswitch.robustness import FirstOrderTest, LMITest
 from repswitch.robustness.certificate import CERTIFIED, DEFAULT_MARGIN, NOT_CERTIFIED, SPECTRAL_TOL
-from repswitch.robustness.maps.region import make_test, search_limits
+from repswitch.robustness.bounds.spectral import mode_intervals
+from repswitch.robustness.maps.region import make_test, region_boundary, search_limits
 from repswitch.robustness.polytope import AffineModes, loop_polytope
 
 
@@ -97,3 +100,16 @@ def test_kyp_with_an_unstable_nominal_loop_certifies_nothing():
     result.nominal_radius = 1.0                     # as if mode 1 at delta = 0 were marginal
     out = result(-0.1, 0.1)
     assert out.verdict != CERTIFIED and "built around mode 1 at delta = 0" in out.message
+
+
+def test_region_boundary_of_a_known_region(region_test):
+    boundary = region_boundary(region_test(-0.3, 0.2, 0.44), (-1.0, 1.0), [0.0, 0.1, 0.2, 0.3], tol=0.001)
+    assert [b for b, _ in boundary] == [0.0, 0.1, 0.2]  # 0.3 is beyond the upper limit
+    for b, a in boundary:
+        assert a == pytest.approx(max(-0.3, b - 0.44), abs=0.0011)
+
+
+def test_search_limits_are_the_intersection(input15):
+    lo, hi = search_limits(input15)
+    intervals = mode_intervals(input15)
+    assert lo == pytest.approx(max(a for a, _ in intervals)) and hi == pytest.approx(min(b for _, b in intervals))
