@@ -1,6 +1,6 @@
 """``repswitch replay`` on files a user might write: it writes beside its input and nothing else,
 says where its period came from (estimated from the whole record, or given) and warns when
-the record's periodicity is weak."""
+the record's periodicity is weak; the predictive scheme on a real recording with ``--period auto``."""
 from __future__ import annotations
 
 import hashlib
@@ -12,6 +12,7 @@ import pytest
 
 from repswitch.cli import main
 from repswitch.io.paths import data_dir
+from repswitch.io.recordings import recordings
 from repswitch.replay import WEAK_CORRELATION, estimate_period
 from repswitch.scenarios import breathing
 
@@ -87,3 +88,23 @@ def test_replay_warns_when_the_period_is_weak(csvs, capsys):
     code, out, err = _replay(capsys, "--trace", "weak.csv", "--scheme", "predictive")
     assert code == 0 and "warning: weak periodicity" in err and "give --period" in err
     assert json.loads(out)["period_lag_correlation"] < WEAK_CORRELATION
+
+
+# ------------------------------------------------------------------ command line
+def test_replay_runs_the_predictive_scheme_on_a_recording_with_period_auto(tmp_path, capsys):
+    import json
+
+    from repswitch.cli import main
+
+    rec = str(recordings()[1])
+    out = {}
+    for scheme in ("c-alone", "prc+c", "predictive"):
+        assert main(["replay", "--trace", rec, "--scheme", scheme, "--period", "auto", "--t-on", "5",
+                     "--out", str(tmp_path / f"{scheme}.csv")]) == 0
+        out[scheme] = json.loads(capsys.readouterr().out)
+    assert out["predictive"]["N"] == out["prc+c"]["N"] and 150 <= out["predictive"]["N"] <= 190   # ~6.7 s breaths
+    assert out["predictive"]["rms_after_px"] < 0.4 * out["c-alone"]["rms_after_px"]
+    assert out["prc+c"]["rms_after_px"] > 0.8 * out["c-alone"]["rms_after_px"]          # the paper's PRC + C: no gain
+    with pytest.raises(SystemExit):
+        main(["replay", "--trace", rec, "--period", "abc", "--out", str(tmp_path / "x.csv")])
+    assert "--period must be a number of seconds > 0 or 'auto'" in capsys.readouterr().err

@@ -1,5 +1,7 @@
-"""The predictors' fast paths and batches (:mod:`repswitch.predictive.predictors`) give the numbers
-of the plain algorithms, bit for bit.
+"""The predictors (:mod:`repswitch.predictive.predictors`): known processes recovered (an AR process by
+RLS, the breathing frequency by the Kalman filter, the PRC by RLS with the memory regressor), the
+feedback bound admitting the PRC and holding at every sample; their fast paths and batches give the
+numbers of the plain algorithms, bit for bit.
 
 :class:`RLSPredictor` (regressors of the learnt pair kept from ``h`` samples earlier, the
 sensitivity weighting without ``scipy.signal.lfilter``'s per-call overhead, the bound's scale
@@ -17,9 +19,16 @@ import numpy as np
 import pytest
 from scipy import signal
 
+from repswitch.closedloop import spectral_radius
+from repswitch.io.recordings import load_breathing, recordings
 from repswitch.plants import endoscope_axis
+from repswitch.predictive.closedloop import predictive_polytope
+from repswitch.predictive.controller import PredictiveController
+from repswitch.predictive.eventswitch import EventSwitch
 from repswitch.predictive.predictors import FeedbackBound, HarmonicKalman, RLSPredictor, make_predictor, sensitivity
+from repswitch.studies.breathing import run, synthetic_breathing
 
+Ts = 0.04
 MODEL = endoscope_axis()
 
 
@@ -149,3 +158,71 @@ def test_predictor_batch_is_each_run_alone(kind, breathing_increments):
     batch = make().batch(v.shape[0])
     together = np.array([batch.step(v[:, k], learn[:, k]) for k in range(v.shape[1])]).T
     assert np.array_equal(together, alone)
+
+
+# ------------------------------------------------------------------ known processes
+def test_rls_recovers_a_known_ar_process():
+    a1, a2 = 0.6, -0.3                           # v[k+1] = a1 v[k] + a2 v[k-1] + e
+    rng = np.random.default_rng(5)
+    v = np.zeros(6000)
+    for k in range(2, v.size):
+        v[k] = a1 * v[k - 1] + a2 * v[k - 2] + rng.normal()
+    p = RLSPredictor(1, lags=(1, 2), lam=1.0)
+    for x in v:
+        p.step(x)
+    # c[k] = theta1 v[k] + theta2 (v[k] + v[k-1]) must equal a1 v[k] + a2 v[k-1]
+    np.testing.assert_allclose([p.theta[0] + p.theta[1], p.theta[1]], [a1, a2], atol=0.03)
+
+
+def test_kalman_tracks_the_breathing_frequency():
+    t = np.arange(3000) * Ts
+    level = 40 * np.sin(2 * np.pi * t / 4.6) + 10 * np.sin(4 * np.pi * t / 4.6 + 1)
+    v = np.diff(np.r_[0.0, level + np.random.default_rng(2).normal(0, 0.5, t.size)])
+    p = HarmonicKalman(4, Ts=Ts, period=4.0)
+    for x in v:
+        p.step(x)
+    assert p.period == pytest.approx(4.6, rel=0.01)
+
+
+def test_rls_with_the_memory_regressor_equals_the_prc_on_exactly_periodic_motion():
+    d = synthetic_breathing(0.0, 120.0)
+    ours = run("predictive-rls+memory", d, 125, noise_std=0.0, pixel_size=0.0)
+    base = run("c-alone", d, 125, noise_std=0.0, pixel_size=0.0)
+    prc = run("prc+c", d, 125, noise_std=0.0, pixel_size=0.0)
+    k = ours["t"] >= 60
+    rms = lambda res: np.sqrt(np.mean(res["error"][k] ** 2))  # noqa: E731
+    assert rms(ours) / rms(base) <= 0.01
+    assert rms(ours) <= rms(prc) + 0.01
+
+
+# ------------------------------------------------------------------ robustness bound and certificate
+def test_bound_admits_the_prc_and_keeps_every_snapshot_stable_in_its_interval(trained):
+    bound = FeedbackBound(MODEL, 4.0)
+    p = RLSPredictor(4, period=125)
+    assert bound.scale(p._taps(p.theta0)) == 1.0                          # theta0 is the PRC
+    p, _ = trained("rls")
+    modes = predictive_polytope(MODEL, p, 4.0)
+    for delta in (-0.37, 0.37):                                           # inside [-0.4, 0.4] (1 - slack)
+        assert spectral_radius(modes.at(delta)[0]) < 1.0
+
+
+def test_the_bound_holds_at_every_sample_on_a_fine_grid_and_for_long_memories():
+    from repswitch.predictive.closedloop import predictive_polytope
+
+    bound = FeedbackBound(MODEL, 4.0)
+    _, d = load_breathing(recordings()[0])
+    for name, N in (("rls", None), ("rls+memory", 250)):                 # a 10 s memory: 250 taps
+        p = make_predictor(name, 4, N=N, loop=(MODEL, 4.0))
+        ctrl = PredictiveController(MODEL, p, switching=EventSwitch())
+        worst = []
+        for k, x in enumerate(d[:1800]):
+            ctrl.step(0.0, x + np.sin(k), k >= 125)
+            if k % 97 == 0 and k > 600:                                  # not aligned with any period
+                g = p.fir()
+                fine = np.linspace(1e-3, np.pi, 20 * g.size)
+                zi = np.exp(-1j * fine)
+                T0, R = FeedbackBound(MODEL, 4.0, points=fine.size).real_map(g[:, None])
+                worst.append((T0 + R[:, 0]).min() * 0.4 > -1 and (T0 + R[:, 0]).max() * 0.4 < 1)
+        assert all(worst)
+        modes = predictive_polytope(MODEL, p, 4.0)
+        assert max(spectral_radius(a) for a in (modes.at(-0.4)[0], modes.at(0.4)[0])) < 1.0

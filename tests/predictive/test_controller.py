@@ -1,0 +1,75 @@
+"""The predictive scheme (:mod:`repswitch.predictive.controller`): with the period memory it is the paper's
+PRC + C, with no predictor C alone; one run and a batch share one step, a batch row is its own run
+whatever the switch; bad input to the scheme and its parts refused with a clear message."""
+import numpy as np
+import pytest
+
+from repswitch.design import ControllerDesign
+from repswitch.predictive.eventswitch import EventSwitch
+from repswitch.plants import DiscretePlant, endoscope_axis
+from repswitch.predictive.predictors import FeedbackBound, PeriodMemory, RLSPredictor, ZeroPredictor, make_predictor
+from repswitch.predictive.controller import PredictiveController, simulate_predictive
+from repswitch.schemes import simulate_signals
+
+Ts = 0.04
+MODEL = endoscope_axis()
+
+
+def _signals(n=3000, seed=1):
+    t = np.arange(n) * Ts
+    d = 50 * np.sin(2 * np.pi * t / 5) ** 4 + 30.0 * (t > 60)
+    r = 20.0 * (t > 40)
+    return r, d, np.random.default_rng(seed).normal(0, 0.5, n)
+
+
+# ------------------------------------------------------------------ reductions to the paper
+@pytest.mark.parametrize("delta", [0.0, 0.3, -0.3])
+def test_with_the_period_memory_the_scheme_is_the_papers_prc_plus_c(delta):
+    r, d, noise = _signals()
+    res = simulate_predictive(PredictiveController(MODEL, PeriodMemory(125, 4)), r, d, noise=noise, delta=delta)
+    ref = simulate_signals("feedback", ControllerDesign(MODEL, 125), r, d, noise=noise, delta=delta, k_on=0,
+                           method="sample")
+    assert np.max(np.abs(ref.y)) > 40                                  # a real run, not a zero signal
+    np.testing.assert_allclose(res.y, ref.y, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(res.u, ref.u, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(res.yth, ref.yth, rtol=0, atol=1e-12)
+
+
+def test_with_no_predictor_the_scheme_is_c_alone():
+    r, d, noise = _signals()
+    res = simulate_predictive(PredictiveController(MODEL, ZeroPredictor(4)), r, d, noise=noise, delta=0.2)
+    ref = simulate_signals("feedback", ControllerDesign(MODEL, 125), r, d, noise=noise, delta=0.2, k_on=d.size,
+                           method="sample")                # PRC never switched on
+    np.testing.assert_allclose(res.y, ref.y, rtol=0, atol=1e-10)
+
+
+# ------------------------------------------------------------------ bad input
+def test_bad_input_is_refused_with_a_clear_message():
+    with pytest.raises(ValueError, match="horizon"):
+        PredictiveController(MODEL, RLSPredictor(3))
+    with pytest.raises(ValueError, match="one integrator"):
+        PredictiveController(DiscretePlant([1.0], [1.0, -0.5], 4, Ts), ZeroPredictor(4))
+    with pytest.raises(ValueError, match="lags"):
+        RLSPredictor(4, lags=(4, 2))
+    with pytest.raises(ValueError, match="lam"):
+        RLSPredictor(4, lam=1.5)
+    with pytest.raises(ValueError, match="max_closed"):
+        EventSwitch(hold=10, max_closed=5)
+    with pytest.raises(ValueError, match="out of reach"):
+        FeedbackBound(MODEL, 4.0, delta_min=-0.9, delta_max=0.9)
+    with pytest.raises(ValueError, match="weight"):
+        RLSPredictor(4, weight=([1.0], [2.0]))
+    with pytest.raises(ValueError, match="period"):
+        make_predictor("memory", 4)
+    with pytest.raises(ValueError, match="C = -1"):
+        FeedbackBound(MODEL, -1.0)
+    with pytest.raises(ValueError, match="finite"):
+        PredictiveController(MODEL, ZeroPredictor(4)).step(0.0, float("nan"))
+    with pytest.raises(ValueError, match="k_on"):
+        simulate_predictive(PredictiveController(MODEL, ZeroPredictor(4)), np.zeros(50), np.ones(50), k_on=2.5)
+    with pytest.raises(ValueError, match="period"):
+        RLSPredictor(4, q=PeriodMemory(20, 4).q)
+    with pytest.raises(ValueError, match="rls"):
+        make_predictor("rls", 4, unknown_option=1)
+    with pytest.raises(ValueError, match="diverged"):
+        simulate_predictive(PredictiveController(MODEL, ZeroPredictor(4)), np.zeros(500), np.ones(500), delta=5.0)
