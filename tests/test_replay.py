@@ -4,7 +4,8 @@ The period estimate is checked against exactly periodic records of known period 
 must not depend on the record's length), against noise that has no period (refused, or
 flagged as weak) and against periodic motion under noise and drift;
 :func:`repswitch.signals.resample_linear` upsamples a smooth record; a replay with the estimated
-period cancels a clean motion.
+period cancels a clean motion; :func:`repswitch.replay.replay_predictive` runs the same loop from its
+loose arguments or from the :class:`~repswitch.predictive.design.PredictiveDesign` they build.
 """
 from __future__ import annotations
 
@@ -12,8 +13,12 @@ import numpy as np
 import pytest
 
 from repswitch.design import ControllerDesign
+from repswitch.plants import endoscope_axis
+from repswitch.predictive.design import PredictiveDesign
+from repswitch.predictive.eventswitch import EventSwitch
+from repswitch.predictive.predictors import make_predictor
 from repswitch.replay import (MIN_CORRELATION, WEAK_CORRELATION, estimate_period, lag_correlation, replay,
-                              rms_before_after)
+                              replay_predictive, rms_before_after)
 from repswitch.scenarios import breathing
 from repswitch.signals import resample_linear
 
@@ -84,3 +89,22 @@ def test_replay_with_the_estimated_period_cancels_a_clean_motion():
     res = replay(d, TS, "switching", ControllerDesign.for_recording(period, TS))
     before, after = rms_before_after(res, res.settings["t_on"] + 2 * period)
     assert before / after > 500     # 909 with N = 125; 45 with the old estimate's N = 124
+
+
+def test_replay_predictive_runs_the_design_it_is_given():
+    # the loose arguments build a PredictiveDesign; giving that design runs the same loop, bit for bit
+    Ts, period = 0.04, 4.0
+    t = np.arange(0.0, 30.0, Ts)
+    d = 20.0 * np.sin(2 * np.pi * t / period) + 3.0 * np.sin(4 * np.pi * t / period + 0.4)
+    loose = replay_predictive(d, Ts, period, predictor="rls+memory", C=3.0, noise_std=0.7)
+    model = endoscope_axis(Ts)
+    design = PredictiveDesign(model, make_predictor("rls+memory", model.d, N=100, loop=(model, 3.0)), 3.0, 4.0,
+                              EventSwitch(noise_std=0.7))
+    given = replay_predictive(d, Ts, design)
+    for name in ("y", "u", "switch"):
+        assert np.array_equal(getattr(loose, name), getattr(given, name)), name
+    assert np.std(loose.y[-int(2 * period / Ts):]) < 0.2 * np.std(d)   # and it compensates the motion
+    with pytest.raises(ValueError, match="C, noise_std must not be given with a PredictiveDesign"):
+        replay_predictive(d, Ts, design, C=3.0, noise_std=0.7)
+    with pytest.raises(ValueError, match="mismatched sampling periods"):
+        replay_predictive(d, 0.02, design)

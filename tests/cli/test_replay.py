@@ -90,7 +90,6 @@ def test_replay_warns_when_the_period_is_weak(csvs, capsys):
     assert json.loads(out)["period_lag_correlation"] < WEAK_CORRELATION
 
 
-# ------------------------------------------------------------------ command line
 def test_replay_runs_the_predictive_scheme_on_a_recording_with_period_auto(tmp_path, capsys):
     import json
 

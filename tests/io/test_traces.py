@@ -1,4 +1,6 @@
-"""Recorded traces: checksums, loading, bad files rejected, replay through the switching scheme."""
+"""Recorded traces and stored measurements (:mod:`repswitch.io.traces`): checksums, loading, bad files rejected,
+replay through the switching scheme; the measurement of notebook 08 found in ``data/``, ``REPSWITCH_DATA`` or a
+given folder and checked against the ``MANIFEST``."""
 import json
 import shutil
 from pathlib import Path
@@ -14,7 +16,8 @@ from repswitch.signals import MAX_GAP, resample_linear
 from repswitch.io import output
 from repswitch.io.output import write_columns
 from repswitch.io.paths import data_dir, sidecar_path
-from repswitch.io.traces import check_manifest, load_motion, load_trace, read_json_object, save_trace
+from repswitch.io.traces import (MEASUREMENT_KEYS, check_manifest, load_measurement, load_motion, load_trace,
+                                read_json_object, save_trace)
 
 DATA = data_dir()
 CLOSED_LOOP = {"fig13a_prc": "prc", "fig13b_feedback": "feedback", "fig13c_switching": "switching"}
@@ -282,3 +285,45 @@ def test_a_sidecar_must_be_a_json_object(tmp_path):
     side.write_bytes(b"\xff{}")
     with pytest.raises(ValueError, match="open_loop_device.json: not valid JSON"):
         load_trace(p)
+
+
+def test_the_stored_first_order_measurement_is_the_one_of_notebook_08():
+    m = load_measurement("first_order_n125")
+    assert set(MEASUREMENT_KEYS) <= set(m)
+    n125 = m["values"]["first_order_n125"]
+    assert n125["verdict"] == "inconclusive" and n125["checked_margin"] == -0.031573
+    assert [row["N"] for row in m["values"]["first_order_cost_vs_N"]] == [15, 25, 50, 75, 100, 125]
+    assert m["measured"]["commit"].startswith("906b9dc") and "lmi.py" in m["regenerate"]["first_order_cost_vs_N"]
+
+
+def test_a_measurement_is_found_through_repswitch_data_or_a_given_folder(tmp_path, monkeypatch, copy_data):
+    d = copy_data(tmp_path)
+    expected = load_measurement("first_order_n125")
+    assert load_measurement("first_order_n125", d) == expected
+    monkeypatch.setenv("REPSWITCH_DATA", str(d))
+    assert load_measurement("first_order_n125") == expected
+
+
+def test_a_changed_measurement_is_refused(tmp_path, copy_data):
+    d = copy_data(tmp_path)
+    path = d / "first_order_n125.json"
+    path.write_text(path.read_text().replace("-0.031573", "-0.031574", 1))
+    with pytest.raises(ValueError, match=r"first_order_n125.json: the file differs from .*MANIFEST"):
+        load_measurement("first_order_n125", d)
+
+
+@pytest.mark.parametrize("name, match", [("../first_order_n125", "name must be a file name"),
+                                         ("first_order_n125.json", "without '.json'"), ("", "name must be"),
+                                         ("absent", "measurement not found")])
+def test_bad_measurement_names_are_named(name, match):
+    with pytest.raises(ValueError, match=match):
+        load_measurement(name)
+
+
+def test_a_users_measurement_without_its_keys_is_refused(tmp_path):
+    (tmp_path / "mine.json").write_text(json.dumps({"values": {}}))         # no MANIFEST: a user's own file
+    with pytest.raises(ValueError, match=r"missing key\(s\) \['description', 'measured', 'regenerate'\]"):
+        load_measurement("mine", tmp_path)
+    (tmp_path / "mine.json").write_text("{")
+    with pytest.raises(ValueError, match="not valid JSON"):
+        load_measurement("mine", tmp_path)

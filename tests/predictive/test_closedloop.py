@@ -114,3 +114,11 @@ def test_frozen_predictive_loop_is_certified_on_the_papers_interval():
     assert np.linalg.eigvalsh(P).min() > 0
     for A in test.modes.vertices(-0.325, 0.3):
         assert np.linalg.eigvalsh(P - A.T @ P @ A).min() > 0
+
+
+def test_predictive_polytope_is_the_affine_fit_of_the_frozen_loops():
+    pred = make_predictor("rls+memory", MODEL.d, N=25, loop=(MODEL, 4.0))
+    modes = predictive_polytope(MODEL, pred, 4.0)
+    for f, a0, a_half in zip(frozen_modes(pred), modes.A0, modes.at(0.3)):
+        assert np.array_equal(a0, np.asarray(predictive_loop(MODEL, f, 4.0, 0.0).A))
+        np.testing.assert_allclose(a_half, np.asarray(predictive_loop(MODEL, f, 4.0, 0.3).A), rtol=0, atol=1e-12)

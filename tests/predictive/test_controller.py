@@ -5,11 +5,13 @@ import numpy as np
 import pytest
 
 from repswitch.design import ControllerDesign
+from repswitch.loop import close_loop, close_loop_batch
 from repswitch.predictive.eventswitch import EventSwitch
 from repswitch.plants import DiscretePlant, endoscope_axis
 from repswitch.predictive.predictors import FeedbackBound, PeriodMemory, RLSPredictor, ZeroPredictor, make_predictor
-from repswitch.predictive.controller import PredictiveController, simulate_predictive
+from repswitch.predictive.controller import PredictiveBatch, PredictiveController, simulate_predictive
 from repswitch.schemes import simulate_signals
+from repswitch.switching import FixedMode
 
 Ts = 0.04
 MODEL = endoscope_axis()
@@ -73,3 +75,29 @@ def test_bad_input_is_refused_with_a_clear_message():
         make_predictor("rls", 4, unknown_option=1)
     with pytest.raises(ValueError, match="diverged"):
         simulate_predictive(PredictiveController(MODEL, ZeroPredictor(4)), np.zeros(500), np.ones(500), delta=5.0)
+
+
+# ------------------------------------------------------------------ one step for one run and a batch
+def test_one_run_and_a_batch_share_one_step():
+    assert PredictiveBatch.step is PredictiveController.step
+
+
+@pytest.mark.parametrize("switching", [None, FixedMode(1), FixedMode(2), EventSwitch()])
+def test_a_batch_row_is_its_own_run_whatever_the_switch(switching):
+    n, k_on = 400, 60
+    t = np.arange(n) * MODEL.Ts
+    D = np.array([30 * np.sin(2 * np.pi * t / 2.0), 20 * np.sin(2 * np.pi * t / 2.0 + 1.0) + (t > 8) * 15.0])
+    noise = np.random.default_rng(3).normal(0.0, 0.5, D.shape)
+
+    def predictor():
+        return make_predictor("rls", MODEL.d, loop=(MODEL, 4.0))
+
+    batch = PredictiveBatch(MODEL, predictor(), switching=switching, size=2)
+    rows = close_loop_batch(batch, MODEL, np.zeros(n), D, noise=noise, delta=[0.0, 0.2], pixel_size=1.0, k_on=k_on)
+    for b in range(2):
+        one = close_loop(PredictiveController(MODEL, predictor(), switching=switching), MODEL, np.zeros(n), D[b],
+                         noise=noise[b], delta=[0.0, 0.2][b], pixel_size=1.0, k_on=k_on)
+        for name in ("y", "u", "p_inc", "switch"):
+            assert np.array_equal(np.asarray(rows[b][name], dtype=float), np.asarray(one[name], dtype=float)), name
+    if switching == FixedMode(2):
+        assert not np.asarray(rows[0]["switch"])[:k_on].any() and np.asarray(rows[0]["switch"])[k_on:].all()

@@ -31,7 +31,6 @@ def test_event_switch_batch_is_each_run_alone(breathing_increments):
     assert any(np.array([o[2] for o in out])[:, 1].tolist())
 
 
-# ------------------------------------------------------------------ the event switching law
 def test_push_and_release_both_close_the_switch_and_leave_no_echo():
     d = synthetic_breathing(0.05, 110.0)
     t = np.arange(d.size) * Ts

@@ -1,4 +1,6 @@
-"""The breathing study (:mod:`repswitch.studies.breathing`) reuses its runs without changing a number.
+"""The breathing study (:mod:`repswitch.studies.breathing`) reuses its runs without changing a number, and
+:func:`build_controller` builds the paper's schemes from a :class:`~repswitch.design.ControllerDesign` (its
+default threshold) and the predictive schemes with their predictor and law.
 
 :func:`run_batch` against one run at a time, row by row (and the error a diverging run
 raises); the study's reuse of its runs (:func:`stored_run`, :func:`delta_sweep`, the oracle's
@@ -12,8 +14,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from repswitch.studies.breathing import (BATCHED, delta_sweep, oracle_linear_R, push_profile, run, run_batch,
-                                       score, stored_run, study, synthetic_breathing)
+from repswitch.design import ControllerDesign
+from repswitch.plants import endoscope_axis
+from repswitch.prc import RepetitiveController
+from repswitch.predictive.eventswitch import EventSwitch
+from repswitch.studies.breathing import (BATCHED, build_controller, delta_sweep, oracle_linear_R, push_profile, run,
+                                       run_batch, score, stored_run, study, synthetic_breathing)
+from repswitch.switching import SwitchingLaw, default_sigma
+
+MODEL = endoscope_axis()
 
 
 @pytest.mark.parametrize("scheme", BATCHED)
@@ -102,3 +111,28 @@ def test_oracle_with_the_study_baseline_is_the_oracle(small_study):
     a = oracle_linear_R(d, 125)
     b = oracle_linear_R(d, 125, baseline=stored_run(out, "c-alone", "s10", 125))
     assert a["R"] == b["R"] and a["scale_needed"] == b["scale_needed"]
+
+
+def test_the_paper_schemes_of_the_study_run_the_design_and_its_default_threshold():
+    switched = build_controller("prc+c+switch", 125, C=2.0, Cref=3.0)
+    assert switched.switching == SwitchingLaw(default_sigma(RepetitiveController(MODEL, 125)))   # the former law
+    assert switched.switching == ControllerDesign(MODEL, 125).law
+    assert (switched.design.N, switched.design.C, switched.design.Cref) == (125, 2.0, 3.0)
+    plain = build_controller("prc+c", 125)
+    assert plain.scheme == "feedback" and plain.switching is None and plain.design.C == 4.0
+
+
+@pytest.mark.parametrize("scheme, law", [("c-alone", False), ("predictive-rls", True),
+                                         ("predictive-rls-noswitch", False), ("predictive-kalman", True),
+                                         ("predictive-rls+memory", True)])
+def test_the_predictive_schemes_of_the_study_keep_their_predictor_and_law(scheme, law):
+    c = build_controller(scheme, 125, noise_std=0.7)
+    assert c.switching == (EventSwitch(noise_std=0.7) if law else None)
+    assert c.predictor.horizon == MODEL.d
+
+
+def test_bad_arguments_of_build_controller_are_named():
+    with pytest.raises(ValueError, match="scheme must be one of"):
+        build_controller("pid", 125)
+    with pytest.raises(ValueError, match="noise_std must be >= 0"):
+        build_controller("c-alone", 125, noise_std=-1.0)                # checked even where it is not used

@@ -1,14 +1,17 @@
 """Destabilising signals of the switching law (repswitch.robustness.bounds.falsify).
 
 References: the growth of each signal by simulating the switched system sample by sample and by
-``matrix_power``; the signal checked to be one the law can produce.
+``matrix_power``; the signal checked to be one the law can produce; the growth of a cycle is
+:func:`repswitch.closedloop.spectral_radius` of its product.
 """
 import numpy as np
 import pytest
 
-from repswitch.robustness.bounds.falsify import dwell_falsification_bound, dwell_worst_sequence
+from repswitch.closedloop import spectral_radius
+from repswitch.robustness.bounds.falsify import dwell_falsification_bound, dwell_worst_sequence, worst_sequence
 from repswitch.robustness.certificate import CERTIFIED
 from repswitch.robustness.dwell.lyapunov import FrozenDwellTest
+from repswitch.robustness.polytope import AffineModes
 
 
 def simulate_growth(modes, delta, sequence, periods):
@@ -71,3 +74,12 @@ def test_refined_cycle_destabilises_between_the_grid_lengths(output15):
     rho = np.max(np.abs(np.linalg.eigvals(np.linalg.matrix_power(A2, b) @ np.linalg.matrix_power(A1, a))))
     assert rho ** (1.0 / (a + b)) == pytest.approx(w.growth, rel=1e-12) and rho > 1.0
     assert simulate_growth(output15, -0.9653, w.sequence, 300) > 1.0
+
+
+def test_falsification_growth_is_the_spectral_radius_of_the_cycle():
+    rot = np.array([[0.0, -1.0], [1.0, 0.0]])
+    modes = AffineModes.certain(0.5 * np.eye(2), 1.2 * rot)
+    frozen = dwell_worst_sequence(modes, 0.0, dwell=2)
+    assert frozen.sequence == (1,) and frozen.growth == spectral_radius(1.2 * rot)
+    one = worst_sequence(modes, 0.0, max_length=1, max_dwell=1)
+    assert one.sequence == (1,) and one.growth == spectral_radius(1.2 * rot @ np.eye(2))
