@@ -1,10 +1,10 @@
-"""Plants (eq. (1), (3), (12)-(13)) and zero-phase filters Q against independent evaluations."""
+"""Plants (eq. (1), (3), (12)-(13), :mod:`repswitch.plants`) against independent evaluations: the endoscope
+axis, gain-error copies, a general plant against python-control, the minimum-phase and stability
+checks, the exact division by ``1 - z^-1``, bad plants and gain errors refused."""
 import control
 import numpy as np
 import pytest
 
-from repswitch.filters import ZeroPhaseFIR, paper_q, unit_q
-from repswitch._validate import check_signal
 from repswitch.plants import DiscretePlant, divide_by_one_minus_z
 
 W = np.linspace(0.05, 78.0, 57)  # rad/s, below the Nyquist frequency pi/Ts = 78.5 rad/s
@@ -71,24 +71,6 @@ def test_non_finite_delta_is_rejected(axis, bad):
         axis.with_gain_error(bad)
 
 
-def test_paper_q_is_zero_phase_with_unit_dc_gain():
-    q = paper_q()
-    assert q.m == 3 and q.dc_gain == pytest.approx(1.0, abs=1e-15)
-    w = np.linspace(0, np.pi, 101)
-    direct = sum(c * np.exp(-1j * w * (i - 3)) for i, c in enumerate(q.taps))  # taps of z^3 ... z^-3
-    assert np.allclose(direct.imag, 0, atol=1e-15)
-    assert np.allclose(q.frequency_response(w), direct.real, atol=1e-14)
-    assert q.max_gain() == pytest.approx(1.0, abs=1e-12)  # all taps positive: max at DC
-    assert q.frequency_response(np.pi) == pytest.approx(0.35 - 0.48 + 0.15 - 0.02)
-    assert unit_q().m == 0 and unit_q().max_gain() == 1.0
-
-
-@pytest.mark.parametrize("taps, match", [([0.2, 0.5, 0.3], "symmetric"), ([0.5, 0.5], "odd length")])
-def test_bad_q_is_rejected(taps, match):
-    with pytest.raises(ValueError, match=match):
-        ZeroPhaseFIR(taps)
-
-
 def test_division_by_one_minus_z_is_exact():
     p = np.convolve([1.0, -1.0], [1.0, 2.0, -0.5])               # (1 - z^-1)(1 + 2 z^-1 - 0.5 z^-2)
     np.testing.assert_array_equal(p, [1.0, 1.0, -2.5, 0.5])
@@ -98,17 +80,3 @@ def test_division_by_one_minus_z_is_exact():
         divide_by_one_minus_z([1.0, -0.5])
     plant = DiscretePlant(b=[0.04], a=[1.0, -2.0, 1.0], d=4, Ts=0.04)    # two integrators
     assert plant.integrator_order() == 2 and plant.reduced_denominator().tolist() == [1.0]
-
-
-def test_check_signal_returns_floats_and_names_the_bad_sample():
-    out = check_signal([1, 2, 3], "x", 2)
-    assert out.dtype == float and out.tolist() == [1.0, 2.0, 3.0]
-    for bad, message in [([1.0], r"x must be a finite 1-D array of at least 2 sample\(s\), got shape \(1,\)"),
-                         (np.ones((2, 2)), r"got shape \(2, 2\)"),
-                         ([1.0, np.nan, np.inf], r"got 2 non-finite value\(s\), the first at index 1"),
-                         ([1.0, 2.0j], "real numbers, got complex"),
-                         (["a", "b"], "real numbers")]:
-        with pytest.raises(ValueError, match=message):
-            check_signal(bad, "x", 2)
-    with pytest.raises(ValueError, match="b must be a finite 1-D array of real numbers"):
-        DiscretePlant(b=[1.0 + 1.0j], a=[1.0], d=1, Ts=0.1)
