@@ -207,8 +207,6 @@ def test_bound_admits_the_prc_and_keeps_every_snapshot_stable_in_its_interval(tr
 
 
 def test_the_bound_holds_at_every_sample_on_a_fine_grid_and_for_long_memories():
-    from repswitch.predictive.closedloop import predictive_polytope
-
     bound = FeedbackBound(MODEL, 4.0)
     _, d = load_breathing(recordings()[0])
     for name, N in (("rls", None), ("rls+memory", 250)):                 # a 10 s memory: 250 taps
