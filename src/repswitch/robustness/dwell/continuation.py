@@ -340,7 +340,7 @@ def quadratic_floor(test, P, lo: float, hi: float) -> float:
 
 
 def quadratic_pieces(tests: dict, side: float, start: float, limit: float, h0: float = 0.02,
-                     h_min: float = 1e-4, budget: float | None = None, progress=None) -> QuadraticPieces:
+                     h_min: float = 1e-4, budget: float | None = None, progress=None, record=None) -> QuadraticPieces:
     """Extend the certified set ``[0, start]`` (one side) towards ``side * limit`` by pieces of (16).
 
     Each step tests ``[covered, covered + 2 h]`` (signed by ``side``); a certified piece extends
@@ -365,6 +365,9 @@ def quadratic_pieces(tests: dict, side: float, start: float, limit: float, h0: f
         Seconds after which no new piece is tried.
     progress : callable, optional
         Called with a line of text after each certified piece.
+    record : callable, optional
+        Called as ``record(name, delta_min, delta_max, P)`` with each accepted piece: the key of
+        its test in ``tests`` and its certificate of (16), ``P`` in that test's coordinates.
 
     Returns
     -------
@@ -404,6 +407,8 @@ def quadratic_pieces(tests: dict, side: float, start: float, limit: float, h0: f
         covered = outer
         pieces.append((0.5 * (lo + hi), 0.5 * (hi - lo)))
         by.append(won)
+        if record is not None:
+            record(won, lo, hi, r.P[0])
         seed = (won, test.scaling.T @ r.P[0] @ test.scaling)
         order = [won] + [k for k in order if k != won]
         if progress is not None:
@@ -433,7 +438,7 @@ class PathCover(ConstantInterval):
 
 def path_interval(test: FrozenDwellTest, side: float, limit: float, certified: float, step: float = 1e-3,
                   step_min: float = 1.25e-4, s_min: float = 1e-6, budget: float | None = None, progress=None,
-                  seed=None) -> PathCover:
+                  seed=None, record=None) -> PathCover:
     """Extend ``[0, side * certified]`` (already certified for every constant ``delta``) towards
     ``side * limit`` by interpolation intervals between frozen certificates (module docstring).
 
@@ -461,6 +466,9 @@ def path_interval(test: FrozenDwellTest, side: float, limit: float, certified: f
         Called with a line of text after each certified interval.
     seed : list of arrays, optional
         Node matrices to start the first frozen solve from (:meth:`FrozenDwellTest.seed`).
+    record : callable, optional
+        Called as ``record(delta_a, P_a, delta_b, P_b)`` with each accepted interval: its ends and
+        the node matrices of the frozen certificates there (lists of arrays, the test's coordinates).
 
     Returns
     -------
@@ -508,6 +516,8 @@ def path_interval(test: FrozenDwellTest, side: float, limit: float, certified: f
             ok, k, worst = cover_segment(test.modes, edges, Pa, b.P, side * covered, side * c, test.margin, s_min)
             segments += k
         if ok:
+            if record is not None:
+                record(side * covered, Pa, side * c, list(b.P))
             pieces.append((side * covered, side * c))
             margins.append(worst)
             covered, Pa, h = c, list(b.P), min(2.0 * h, step)

@@ -137,7 +137,8 @@ def quadratic_tests(design, margin: float = DEFAULT_MARGIN) -> dict:
     return {gain_at: MultiplierTest(design.polytope(gain_at), margin=margin) for gain_at in GAIN_AT}
 
 
-def quadratic_sides(design, tol: float = 0.001, margin: float = DEFAULT_MARGIN, progress=None, tests=None) -> dict:
+def quadratic_sides(design, tol: float = 0.001, margin: float = DEFAULT_MARGIN, progress=None, tests=None,
+                    record=None) -> dict:
     """Per side, how far the quadratic test (16) certifies the loop from ``delta = 0``.
 
     For each realisation of the gain error (:data:`~repswitch.plants.GAIN_AT`), the multiplier
@@ -147,6 +148,7 @@ def quadratic_sides(design, tol: float = 0.001, margin: float = DEFAULT_MARGIN, 
     ``delta`` in it in both (they are similar for a constant ``delta``) and for arbitrary
     switching, hence for the signals of the switching law: the sides are the larger of the two.
     ``tests``: those of :func:`quadratic_tests` (built here by default; ``margin`` is theirs).
+    ``record``: a callable told of each side's certificate (:func:`dwell_row`, event ``"quadratic"``).
 
     Returns
     -------
@@ -177,17 +179,21 @@ def quadratic_sides(design, tol: float = 0.001, margin: float = DEFAULT_MARGIN, 
         certificates[key] = None
         if won is not None:
             gain_at, test = won
-            r = test(*((-sides[key], 0.0) if key == "min" else (0.0, sides[key])))
+            lo, hi = (-sides[key], 0.0) if key == "min" else (0.0, sides[key])
+            r = test(lo, hi)
             solves += 1
             if r.certified:
                 certificates[key] = (gain_at, test.scaling.T @ r.P[0] @ test.scaling)
+                if record is not None:
+                    record({"kind": "quadratic", "side": key, "gain_at": gain_at, "delta_min": lo,
+                            "delta_max": hi, "P": r.P[0]})
     return {"delta_min": -sides["min"], "delta_max": sides["max"],
             "by": {k: None if v is None else v[0] for k, v in best.items()}, "solves": solves,
             "seconds": time.perf_counter() - start, "certificates": certificates}
 
 
 def dwell_row(design, settings: DwellSettings = DwellSettings(), progress=None,
-              certified: tuple[float, float] = (0.0, 0.0), seeds=None, piece_tests=None) -> dict:
+              certified: tuple[float, float] = (0.0, 0.0), seeds=None, piece_tests=None, record=None) -> dict:
     """The row of one gain (module docstring): the loop ``modes = design.polytope(settings.gain_at)`` of
     the design (gain ``design.C``) with the dwell time, graphs, margins and budget of ``settings``.
 
@@ -217,6 +223,20 @@ def dwell_row(design, settings: DwellSettings = DwellSettings(), progress=None,
     continues each side within what is left of its ``budget``.  It replaces the pieces of the same
     graph (``form="gc"``, ``path="gc"``: the pieces of (16), then the path), and starts from the
     last gc certificate, else from the outermost certificate of (16).
+
+    ``record``: a callable told of every certificate the row's bounds rest on, called with one dict
+    per accepted certificate (the row is the same with and without it):
+
+    * ``{"kind": "quadratic", "side", "gain_at", "delta_min", "delta_max", "P"}``: the certificate of
+      (16) on a side's interval from 0 (:func:`quadratic_sides`, from :func:`dwell_gain_row`);
+    * ``{"kind": "piece", "side", "gain_at", "delta_min", "delta_max", "P"}``: each piece of (16),
+      in order;
+    * ``{"kind": "interval", "side", "graph", "delta_a", "P_a", "delta_b", "P_b"}``: each
+      interpolation interval of the path, in order, with the node matrices (a list) of the frozen
+      certificates of ``graph`` at its two ends.
+
+    ``side`` is ``"min"`` or ``"max"``; every ``P`` is in the coordinates of its test (the
+    Lyapunov-scaled loop of ``design.polytope(gain_at)``, ``gain_at = settings.gain_at`` for the path).
     """
     st = settings
     C, dwell, form, margin, tol, h_min, budget, interior, path = (
@@ -243,7 +263,11 @@ def dwell_row(design, settings: DwellSettings = DwellSettings(), progress=None,
         phases, frozen, t_side = [], 0.0, time.perf_counter()
         if piece_tests:
             tests = {k: piece_tests[k] for k in sorted(piece_tests, key=lambda k: k != own)}
-            qp = quadratic_pieces(tests, side, covered, limit, h_min=h_min, budget=budget, progress=progress)
+            told = None if record is None else (
+                lambda name, a, b, P, key=key: record({"kind": "piece", "side": key, "gain_at": name, "delta_min": a,
+                                                       "delta_max": b, "P": P}))
+            qp = quadratic_pieces(tests, side, covered, limit, h_min=h_min, budget=budget, progress=progress,
+                                  record=told)
             if qp.pieces:
                 covered = frozen = abs(qp.bound)
                 seed = qp.seed[1] if qp.seed[0] == own else None
@@ -277,7 +301,10 @@ def dwell_row(design, settings: DwellSettings = DwellSettings(), progress=None,
                 first = gc_nodes(gc, test.graphs[0])  # a gc certificate is one of every graph
             else:  # the outermost certificate of (16), unless a graph phase used it
                 first = None if seed is None else test.seed(seed)
-            r = path_interval(test, side, limit, covered, budget=left, progress=progress, seed=first)
+            told = None if record is None else (
+                lambda a, Pa, b, Pb, key=key: record({"kind": "interval", "side": key, "graph": path, "delta_a": a,
+                                                      "P_a": Pa, "delta_b": b, "P_b": Pb}))
+            r = path_interval(test, side, limit, covered, budget=left, progress=progress, seed=first, record=told)
             covered, frozen = max(covered, abs(r.bound)), max(frozen, abs(r.frozen_bound))
             solves += r.solves
             phases.append({"graph": path, "kind": "path", "bound": r.bound, "solves": r.solves,
@@ -308,7 +335,7 @@ def dwell_row(design, settings: DwellSettings = DwellSettings(), progress=None,
     return row
 
 
-def dwell_gain_row(design, settings: DwellSettings = DwellSettings(), progress=None) -> dict:
+def dwell_gain_row(design, settings: DwellSettings = DwellSettings(), progress=None, record=None) -> dict:
     """:func:`dwell_row` of the design's loop (``settings.dwell`` defaults to the design's ``N``: the default
     law), with ``certified_nominal``; a loop unstable at ``delta = 0`` gets a row of zeros and the reason
     (``note``).  ``settings.start="quadratic"``: the pieces start at the bounds of :func:`quadratic_sides`
@@ -326,6 +353,8 @@ def dwell_gain_row(design, settings: DwellSettings = DwellSettings(), progress=N
         Dwell time, realisation, graphs, margins, budget and start of the row.
     progress : callable, optional
         Called with one line of text per step.
+    record : callable, optional
+        Told of every certificate the row rests on, the quadratic sides' included (:func:`dwell_row`).
     """
     st = settings
     dwell = design.N if st.dwell is None else st.dwell
@@ -335,14 +364,15 @@ def dwell_gain_row(design, settings: DwellSettings = DwellSettings(), progress=N
         return {"C": design.C, "dwell": dwell, "delta_min": 0.0, "delta_max": 0.0, "unstable_min": 0.0,
                 "unstable_max": 0.0, "certified_nominal": False, "note": str(exc)}
     tests = quadratic_tests(design) if st.start != "zero" else None
-    quadratic = quadratic_sides(design, st.tol, progress=progress, tests=tests) if tests is not None else None
+    quadratic = (quadratic_sides(design, st.tol, progress=progress, tests=tests, record=record)
+                 if tests is not None else None)
     certified, seeds = (0.0, 0.0), {}
     if quadratic is not None:
         certified = (quadratic["delta_min"], quadratic["delta_max"])
         certificates = quadratic.pop("certificates")  # matrices: seeds, not part of the row
         seeds = {k: v[1] for k, v in certificates.items() if v is not None and v[0] == st.gain_at}
     pieces = quadratic_tests(design, st.margin) if st.start == "pieces" else None  # at the row's margin
-    row = dwell_row(design, replace(st, dwell=dwell), progress, certified, seeds, piece_tests=pieces)
+    row = dwell_row(design, replace(st, dwell=dwell), progress, certified, seeds, piece_tests=pieces, record=record)
     row["certified_nominal"] = True
     row["start"], row["quadratic"] = st.start, quadratic
     if quadratic is not None:
