@@ -5,8 +5,8 @@ Run from the repository root::
     OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/dwell_certificates.py --out data/dwell_certificates_n15_c4
 
 Searches the row of :func:`~repswitch.robustness.maps.dwell.dwell_gain_row` at notebook 06's full
-settings (``N = 15``, ``C = 4``, ``delta`` at the plant input, gc graph, gc path, ``h_min = 0.002``,
-``tol = 0.001``, margin ``1e-9``) and the clock-dependent certificate of a time-varying ``delta`` in
+settings (``ControllerDesign.paper(15, 4.0)``, ``DwellSettings`` with ``delta`` at the plant input,
+gc graph, gc path, ``h_min = 0.002``, ``tol = 0.001``, margin ``1e-9``) and the clock-dependent certificate of a time-varying ``delta`` in
 ``[-0.35, 0.35]`` (``delta`` at the output) with
 :func:`~repswitch.robustness.dwell.stored.search_certificates`, writes ``OUT.npz`` and ``OUT.json``
 (:func:`~repswitch.robustness.dwell.stored.save_certificates`) and their ``MANIFEST`` lines, loads
@@ -25,9 +25,12 @@ import time
 from pathlib import Path
 
 import repswitch
+from repswitch.design import ControllerDesign
 from repswitch.io.traces import write_manifest
+from repswitch.robustness.dwell.lyapunov import DWELL_MARGIN
 from repswitch.robustness.dwell.stored import load_certificates, recheck_certificates, save_certificates, \
     search_certificates
+from repswitch.robustness.maps.dwell import DwellSettings
 
 
 def main(argv=None) -> dict:
@@ -43,13 +46,16 @@ def main(argv=None) -> dict:
     args = ap.parse_args(argv)
     out = Path(args.out)
     t0 = time.perf_counter()
-    stored = search_certificates(args.N, args.C, gain_at="input", form=args.form, path=args.form, h_min=args.h_min,
-                                 tol=args.tol, tv_interval=args.tv_interval, tv_gain_at="output")
+    design = ControllerDesign.paper(args.N, args.C)
+    settings = DwellSettings(gain_at="input", form=args.form, margin=DWELL_MARGIN, tol=args.tol, h_min=args.h_min,
+                             path=args.form)
+    stored = search_certificates(design, settings, tv_interval=args.tv_interval, tv_gain_at="output")
     search_s = time.perf_counter() - t0
     commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
                             cwd=Path(__file__).resolve().parent).stdout.strip() or None
-    call = (f"search_certificates({args.N}, {args.C:g}, gain_at='input', form={args.form!r}, path={args.form!r}, "
-            f"h_min={args.h_min:g}, tol={args.tol:g}, tv_interval={tuple(args.tv_interval)}, tv_gain_at='output')")
+    call = (f"search_certificates(ControllerDesign.paper({args.N}, {args.C:g}), DwellSettings(gain_at='input', "
+            f"form={args.form!r}, margin={DWELL_MARGIN:g}, tol={args.tol:g}, h_min={args.h_min:g}, path={args.form!r}), "
+            f"tv_interval={tuple(args.tv_interval)}, tv_gain_at='output')")
     measured = {"commit": commit, "version": repswitch.__version__, "calls": call,
                 "machine": f"{platform.machine()}, OPENBLAS_NUM_THREADS=1",
                 "search_seconds": round(search_s, 1)}
@@ -58,7 +64,7 @@ def main(argv=None) -> dict:
     npz, sidecar = save_certificates(stored, out, measured, regenerate)
     write_manifest(out.parent, [npz.name, sidecar.name])
     t0 = time.perf_counter()
-    check = recheck_certificates(load_certificates(out.name, out.parent))
+    check = recheck_certificates(load_certificates(out.name, out.parent), design)
     recheck_s = time.perf_counter() - t0
     s = check.summary()
     row = stored.row

@@ -3,17 +3,24 @@ import copy
 import hashlib
 import shutil
 
+import dataclasses
+
 import numpy as np
 import pytest
 
-from repswitch.io.traces import data_dir, write_manifest
-from repswitch.robustness import loop_polytope
+from repswitch.design import ControllerDesign
+from repswitch.filters import ZeroPhaseFIR
+from repswitch.io.paths import data_dir
+from repswitch.io.traces import write_manifest
+from repswitch.plants import endoscope_axis
 from repswitch.robustness.certificate import prepared_modes
 from repswitch.robustness.dwell.lyapunov import TimeVaryingDwellTest
 from repswitch.robustness.dwell.stored import (
-    load_certificates, recheck_certificates, save_certificates, search_certificates)
+    design_record, load_certificates, recheck_certificates, save_certificates, search_certificates)
+from repswitch.robustness.maps.dwell import DwellSettings, dwell_gain_row
 
 NAME = "dwell_certificates_n15_c4"
+DESIGN = ControllerDesign.paper(15, 4.0)
 
 
 @pytest.fixture(scope="module")
@@ -23,7 +30,7 @@ def stored():
 
 @pytest.fixture(scope="module")
 def check(stored):
-    return recheck_certificates(stored)
+    return recheck_certificates(stored, DESIGN)
 
 
 def test_stored_certificates_recheck_to_the_rows_bounds(stored, check):
@@ -42,7 +49,7 @@ def test_stored_certificates_recheck_to_the_rows_bounds(stored, check):
 def test_quadratic_side_margin_against_numpy(stored, check):
     # P - A' P A > 0 at both vertices of [-0.6325, 0] for both modes, formed here with numpy alone
     q = stored.quadratic["min"]
-    modes = prepared_modes(loop_polytope(15, 4.0, gain_at=q["gain_at"]), True)[0]
+    modes = prepared_modes(DESIGN.polytope(q["gain_at"]), True)[0]
     P = 0.5 * (q["P"] + q["P"].T)
     worst = min(np.linalg.eigvalsh(P - (modes.A0[m] + d * modes.Ad[m]).T @ P @ (modes.A0[m] + d * modes.Ad[m]))[0]
                 for m in (0, 1) for d in (q["delta_min"], q["delta_max"]))
@@ -52,7 +59,7 @@ def test_quadratic_side_margin_against_numpy(stored, check):
 
 
 def test_time_varying_certificate_matches_a_fresh_solve(check):
-    fresh = TimeVaryingDwellTest(loop_polytope(15, 4.0, gain_at="output"), 15)(-0.35, 0.35)
+    fresh = TimeVaryingDwellTest(DESIGN.polytope("output"), 15)(-0.35, 0.35)
     assert fresh.certified and check.time_varying.certified
     assert check.time_varying.checked_margin == pytest.approx(fresh.checked_margin, rel=1e-9)
 
@@ -69,7 +76,7 @@ def test_one_changed_entry_is_refused(stored, check, where):
     else:
         P = bad.time_varying["P"]
         P[3, 2, 7] += 0.05 * np.trace(P[3]) / P.shape[-1]
-    out = recheck_certificates(bad)
+    out = recheck_certificates(bad, DESIGN)
     assert not out.certified
     assert any(not c["ok"] for c in out.checks) or not out.time_varying.certified
     if where != "time_varying":   # the lower side's chain stops before the changed certificate
@@ -78,12 +85,31 @@ def test_one_changed_entry_is_refused(stored, check, where):
 
 
 def test_certificates_of_one_design_do_not_certify_another(stored, check):
-    other = recheck_certificates(stored, C=5.0)
+    # the matrices of C = 4 on the conditions of C = 5 (the stored design relabelled): they fail
+    relabelled = copy.deepcopy(stored)
+    relabelled.design["C"] = 5.0
+    other = recheck_certificates(relabelled, ControllerDesign.paper(15, 5.0))
     assert not other.certified
     assert other.delta_min > check.delta_min and other.delta_max < check.delta_max
     assert not other.time_varying.certified
-    with pytest.raises(ValueError, match="order 42"):     # another period: a loop of another order
-        recheck_certificates(stored, N=16)
+
+
+@pytest.mark.parametrize("design, what", [
+    (ControllerDesign.paper(15, 5.0), "C"),
+    (ControllerDesign.paper(16, 4.0), "N"),
+    (ControllerDesign.paper(15, 4.0, q=ZeroPhaseFIR([0.25, 0.5, 0.25])), "Q"),
+    (ControllerDesign(endoscope_axis(0.02), 15), "plant"),
+])
+def test_another_design_is_refused(stored, design, what):
+    with pytest.raises(ValueError, match=f"design must be the one .* differs in {what} "):
+        recheck_certificates(stored, design)
+
+
+def test_stored_design_is_the_papers(stored):
+    assert stored.design == design_record(DESIGN)
+    assert stored.design["plant"] == {"b": [0.04], "a": [1.0, -1.0], "d": 4, "Ts": 0.04, "gain": 1.0}
+    assert (stored.design["N"], stored.design["C"]) == (15, 4.0)
+    assert stored.settings["dwell"] == 15 and stored.settings["gain_at"] == "input"
 
 
 def _snapshot(folder):
@@ -94,7 +120,7 @@ def _snapshot(folder):
 def test_loading_and_rechecking_never_write_into_data():
     folder = data_dir()
     before = _snapshot(folder)
-    recheck_certificates(load_certificates(NAME))
+    recheck_certificates(load_certificates(NAME), DESIGN)
     assert _snapshot(folder) == before
 
 
@@ -124,12 +150,49 @@ def test_a_changed_matrix_file_is_refused_on_loading(tmp_path):
 
 def test_bad_input():
     with pytest.raises(ValueError, match="form and path"):
-        search_certificates(15, 4.0, form="gc", path="cycles")
-    with pytest.raises(ValueError, match="gain_at"):
-        search_certificates(15, 4.0, gain_at="plant")
-    with pytest.raises(ValueError, match="N"):
-        recheck_certificates(load_certificates(NAME), N=0)
+        search_certificates(DESIGN, DwellSettings(form="gc", path="cycles"))
+    with pytest.raises(ValueError, match="form and path"):
+        search_certificates(DESIGN, DwellSettings(form="gc"))
+    with pytest.raises(ValueError, match="settings"):
+        search_certificates(DESIGN, {"form": "gc", "path": "gc"})
+    with pytest.raises(ValueError, match="tv_gain_at"):
+        search_certificates(DESIGN, DwellSettings(form="gc", path="gc"), tv_gain_at="plant")
+    with pytest.raises(ValueError, match="design"):
+        recheck_certificates(load_certificates(NAME), DESIGN.polytope("input"))
     with pytest.raises(ValueError, match="name"):
         load_certificates(NAME + ".json")
     with pytest.raises(ValueError, match="suffix"):
         save_certificates(load_certificates(NAME), "x.npz", {}, "")
+
+
+def _numbers(row):
+    """The row without its timings."""
+    if isinstance(row, dict):
+        return {k: _numbers(v) for k, v in row.items() if not k.endswith("seconds")}
+    if isinstance(row, list):
+        return [_numbers(v) for v in row]
+    return row
+
+
+def test_record_hook_leaves_the_row_unchanged_and_is_told_of_its_certificates():
+    design = ControllerDesign.paper(8, 4.0)
+    settings = DwellSettings(form="gc", path="gc", h_min=0.01, tol=0.01)
+    events = []
+    told = dwell_gain_row(design, settings, record=events.append)
+    assert _numbers(told) == _numbers(dwell_gain_row(design, settings))
+    for key, side in (("min", -1.0), ("max", 1.0)):
+        mine = [e for e in events if e["side"] == key]
+        quadratic = [e for e in mine if e["kind"] == "quadratic"]
+        pieces = [e for e in mine if e["kind"] == "piece"]
+        intervals = [e for e in mine if e["kind"] == "interval"]
+        path = next(ph for ph in told[f"phases_{key}"] if ph.get("kind") == "path")
+        assert len(pieces) == told[f"phases_{key}"][0]["pieces"] and len(intervals) == path["pieces"]
+        # the intervals join from 0 to the row's bound: (16) from 0, its pieces, then the path
+        chain = [(e["delta_min"], e["delta_max"]) for e in quadratic + pieces] + \
+                [tuple(sorted((e["delta_a"], e["delta_b"]))) for e in intervals]
+        reached = 0.0
+        for lo, hi in chain:
+            near, far = sorted((side * lo, side * hi))
+            assert near <= reached
+            reached = max(reached, far)
+        assert side * reached == told[f"delta_{key}"]

@@ -19,38 +19,40 @@ row, the intervals, the code version and the sha256 of the ``.npz``), :func:`loa
 reads them back (read only).
 
 The re-check trusts nothing stored but the matrices: the mode matrices are rebuilt from the design
-(``loop_polytope(N, C, gain_at=...)`` and its Lyapunov scaling, :func:`~repswitch.robustness.certificate.prepared_modes`),
+(``design.polytope(gain_at)`` and its Lyapunov scaling, :func:`~repswitch.robustness.certificate.prepared_modes`),
 every condition is formed again from them and checked by ``eigvalsh``
 (:func:`~repswitch.robustness.certificate.recheck`, above the rounding floor
 :func:`~repswitch.robustness.dwell.lyapunov.rounding_floor`; a frozen margin within that floor
 with the conditions formed in ``longdouble``, :func:`~repswitch.robustness.dwell.extended.extended_margin`),
 each interpolation interval by :func:`~repswitch.robustness.dwell.path.cover_segment`, and the
-intervals must join without a gap from 0 to the row's bounds.  A changed matrix entry or another
-gain ``C`` fails the conditions; another period ``N`` (a loop of another order) is refused.
+intervals must join without a gap from 0 to the row's bounds.  A changed matrix entry fails the
+conditions; a design other than the stored one (plant, ``N``, ``Q`` or ``C``, :func:`design_record`)
+is refused.
 """
 from __future__ import annotations
 
 import hashlib
 import json
 import time
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
-from unittest import mock
 
 import numpy as np
 
-from ..._validate import check_choice, check_finite, check_int
-from ...io.traces import data_dir, load_measurement
+from ..._validate import check_choice
+from ...design import ControllerDesign
+from ...io.paths import data_dir
+from ...io.traces import load_measurement
 from ...plants import GAIN_AT
 from ..certificate import CERTIFIED, DEFAULT_MARGIN, MIN_MARGIN, NOT_CERTIFIED, prepared_modes, recheck
 from ..conditions import vertex_conditions
-from ..maps import dwell as dwell_map
-from ..polytope import loop_polytope
+from ..maps.dwell import DwellSettings, dwell_gain_row
 from .extended import GAIN, extended_margin
-from .lyapunov import DWELL_MARGIN, DwellResult, FrozenDwellTest, TimeVaryingDwellTest, default_graphs, rounding_floor
+from .graphs import default_graphs
+from .lyapunov import DwellResult, FrozenDwellTest, TimeVaryingDwellTest, rounding_floor
 from .path import cover_segment
 
-__all__ = ["SIDES", "SEGMENT_MIN", "StoredCertificates", "CertificateCheck", "search_certificates",
+__all__ = ["SIDES", "SEGMENT_MIN", "StoredCertificates", "CertificateCheck", "design_record", "search_certificates",
            "save_certificates", "load_certificates", "recheck_certificates"]
 
 #: The two sides of a row, ``"min"`` (``delta < 0``) and ``"max"`` (``delta > 0``), and their signs.
@@ -67,11 +69,13 @@ class StoredCertificates:
     Attributes
     ----------
     design : dict
-        ``N``, ``C``, ``dwell``, ``gain_at`` (the realisation of the dwell certificates),
-        ``tv_gain_at`` (that of the time-varying one).
+        The design of :func:`design_record`: ``plant`` (``b``, ``a``, ``d``, ``Ts``, ``gain``), ``N``,
+        ``Q`` (taps), ``C``.
     settings : dict
-        The search's ``form``, ``path``, ``h_min``, ``tol``, ``margin`` (the row's, of the dwell
-        certificates and the pieces of (16)) and ``quadratic_margin`` (of the quadratic sides).
+        The fields of the row's :class:`~repswitch.robustness.maps.dwell.DwellSettings` (``dwell``
+        resolved; ``gain_at`` the realisation of the dwell certificates, ``margin`` that of the
+        dwell certificates and the pieces of (16)), ``quadratic_margin`` (of the quadratic sides)
+        and ``tv_gain_at`` (the realisation of the time-varying certificate).
     row : dict
         The row of :func:`~repswitch.robustness.maps.dwell.dwell_gain_row` (numbers only).
     quadratic : dict
@@ -142,140 +146,106 @@ class CertificateCheck:
 
 
 class _Recorder:
-    """The certified solves of one :func:`~repswitch.robustness.maps.dwell.dwell_gain_row` call and what its
-    phases returned: classes recording every certified test, wrappers recording each phase's result."""
+    """The certificates one :func:`~repswitch.robustness.maps.dwell.dwell_gain_row` call is told of
+    (its ``record`` hook), per kind and side, in order."""
 
     def __init__(self):
-        self.frozen = []      # (test, delta, graph form, node matrices) of every certified frozen solve
-        self.quadratic = []   # (test, lo, hi, P) of every certified test of (16)
-        self.sides = None     # the result of quadratic_sides
-        self.pieces = {}      # side -> (tests, QuadraticPieces, records during the call)
-        self.paths = {}       # side -> (test, PathCover, records during the call)
+        self.quadratic = {}                          # side -> {"gain_at", "delta_min", "delta_max", "P"}
+        self.pieces = {key: [] for key in SIDES}     # side -> pieces of (16), in order
+        self.intervals = {key: [] for key in SIDES}  # side -> interpolation intervals of the path, in order
 
-    def frozen_class(self):
-        recorder = self
+    def __call__(self, event: dict):
+        kind, key = event["kind"], event["side"]
+        if kind == "quadratic":
+            self.quadratic[key] = {k: event[k] for k in ("gain_at", "delta_min", "delta_max")}
+            self.quadratic[key]["P"] = np.array(event["P"])
+        elif kind == "piece":
+            self.pieces[key].append({k: event[k] for k in ("gain_at", "delta_min", "delta_max")}
+                                    | {"P": np.array(event["P"])})
+        else:
+            self.intervals[key].append(event)
 
-        class RecordingFrozenDwellTest(FrozenDwellTest):
-            def __call__(self, delta, *args, **kwargs):
-                r = super().__call__(delta, *args, **kwargs)
-                if r.certified and r.graph is not None:
-                    recorder.frozen.append((self, float(delta), r.graph.form, [np.array(P) for P in r.P]))
-                return r
-
-        return RecordingFrozenDwellTest
-
-    def multiplier_class(self, base):
-        recorder = self
-
-        class RecordingMultiplierTest(base):
-            def __call__(self, delta_min, delta_max):
-                r = super().__call__(delta_min, delta_max)
-                if r.certified:
-                    recorder.quadratic.append((self, float(r.interval[0]), float(r.interval[1]), np.array(r.P[0])))
-                return r
-
-        return RecordingMultiplierTest
-
-    def wrap(self, function, kind):
-        def recorded(*args, **kwargs):
-            first = len(self.frozen if kind == "paths" else self.quadratic)
-            out = function(*args, **kwargs)
-            if kind == "sides":
-                self.sides = (kwargs["tests"], out, self.quadratic[first:])
-            else:
-                key = "max" if args[1] > 0 else "min"
-                records = (self.frozen if kind == "paths" else self.quadratic)[first:]
-                getattr(self, kind)[key] = (args[0], out, records)
-            return out
-
-        return recorded
+    def path(self, key: str, graph: str):
+        """The side's chain ``{"graph", "deltas", "P"}`` (``None`` without an interval)."""
+        steps = self.intervals[key]
+        if not steps:
+            return None
+        ends = [steps[0]["delta_a"]] + [e["delta_b"] for e in steps]
+        nodes = [steps[0]["P_a"]] + [e["P_b"] for e in steps]
+        return {"graph": graph, "deltas": np.array(ends), "P": np.array([[np.array(P) for P in Ps] for Ps in nodes])}
 
 
-def _last(records, test, lo, hi):
-    """The matrix of the last record of ``test`` on ``[lo, hi]``."""
-    found = [P for t, a, b, P in records if t is test and a == lo and b == hi]
-    if not found:
-        raise RuntimeError(f"no certificate recorded on [{lo!r}, {hi!r}]")
-    return found[-1]
+def design_record(design) -> dict:
+    """What the stored certificates are of: the design's plant (``b``, ``a``, ``d``, ``Ts``, ``gain``),
+    ``N``, the taps of ``Q`` and the gain ``C`` (a float), as JSON values.
+
+    Raises
+    ------
+    ValueError
+        ``design`` is not a :class:`~repswitch.design.ControllerDesign` with a real gain ``C``.
+    """
+    if not isinstance(design, ControllerDesign):
+        raise ValueError(f"design must be a ControllerDesign, got {type(design).__name__}")
+    if not isinstance(design.C, float):
+        raise ValueError(f"C must be a real gain to store its certificates, got {type(design.C).__name__}")
+    m = design.model
+    return {"plant": {"b": [float(v) for v in m.b], "a": [float(v) for v in m.a], "d": int(m.d), "Ts": float(m.Ts),
+                      "gain": float(m.gain)},
+            "N": int(design.N), "Q": [float(v) for v in design.q.taps], "C": float(design.C)}
 
 
-def _frozen_last(records, test, delta, form):
-    """The node matrices of the last frozen certificate of ``test`` at ``delta`` with the graph ``form``
-    (the one the path interpolated from: a path never solves again at a ``delta`` it has passed)."""
-    found = [P for t, d, g, P in records if t is test and d == delta and g == form]
-    if not found:
-        raise RuntimeError(f"no frozen certificate recorded at {delta!r}")
-    return found[-1]
+def search_certificates(design, settings: DwellSettings, tv_interval=None, tv_gain_at: str = "output",
+                        progress=None) -> StoredCertificates:
+    """Run :func:`~repswitch.robustness.maps.dwell.dwell_gain_row` and keep the certificates of its row.
 
+    The row is the search's own: the certificates are those its ``record`` hook is told of (the
+    quadratic sides, the pieces of (16), the frozen certificates at the ends of the path's
+    interpolation intervals).  ``settings.form`` and ``settings.path`` must be the same graph (the
+    path replaces that graph's pieces, so each side is (16), its pieces, then the path: nothing is
+    certified by a certificate that is not kept).  ``tv_interval``: also the clock-dependent
+    certificate of :class:`~repswitch.robustness.dwell.lyapunov.TimeVaryingDwellTest` on it (loop
+    of ``tv_gain_at``).  Every certificate is re-checked (:func:`recheck_certificates`) before it
+    is returned.
 
-def search_certificates(N: int, C: float, dwell: int | None = None, gain_at: str = "input", form: str = "gc",
-                        path: str = "gc", h_min: float = 0.002, tol: float = 0.001, margin: float = DWELL_MARGIN,
-                        tv_interval=None, tv_gain_at: str = "output", progress=None) -> StoredCertificates:
-    """Run :func:`~repswitch.robustness.maps.dwell.dwell_gain_row` (``start="pieces"``) and keep its certificates.
-
-    The row is the search's own (same calls, same numbers): for the duration of the call the names
-    ``FrozenDwellTest``, ``MultiplierTest``, ``quadratic_sides``, ``quadratic_pieces`` and
-    ``path_interval`` of :mod:`repswitch.robustness.maps.dwell` are subclasses and wrappers that
-    record every certified solve and each phase's result (nothing else changes), from which the
-    certificates the row's intervals rest on are kept.  ``form`` and ``path``: the same graph (the
-    path replaces that graph's pieces, so each side is (16), its pieces, then the path).
-    ``tv_interval``: also the clock-dependent certificate of
-    :class:`~repswitch.robustness.dwell.lyapunov.TimeVaryingDwellTest` on it (loop of ``tv_gain_at``).
-    Every certificate is re-checked (:func:`recheck_certificates`) before it is returned.
+    Parameters
+    ----------
+    design : ControllerDesign
+        The design of the row (a real gain ``C``, :func:`design_record`).
+    settings : DwellSettings
+        The row's settings (:class:`~repswitch.robustness.maps.dwell.DwellSettings`).
+    tv_interval : (float, float), optional
+    tv_gain_at : {"input", "output"}
+    progress : callable, optional
+        Called with one line of text per step.
 
     Returns
     -------
     StoredCertificates
     """
-    N = check_int(N, "N", minimum=1)
-    dwell = N if dwell is None else check_int(dwell, "dwell", minimum=1)
-    check_choice(gain_at, "gain_at", GAIN_AT)
+    record = design_record(design)
+    if not isinstance(settings, DwellSettings):
+        raise ValueError(f"settings must be a DwellSettings, got {type(settings).__name__}")
     check_choice(tv_gain_at, "tv_gain_at", GAIN_AT)
-    if path is None or form != path:
-        raise ValueError(f"form and path must be the same graph form (the path replaces its pieces), got {form!r}, "
-                         f"{path!r}")
+    if settings.path is None or settings.form != settings.path:
+        raise ValueError(f"form and path must be the same graph form (the path replaces its pieces), got "
+                         f"{settings.form!r}, {settings.path!r}")
+    settings = replace(settings, dwell=design.N if settings.dwell is None else settings.dwell)
     rec = _Recorder()
-    with mock.patch.object(dwell_map, "FrozenDwellTest", rec.frozen_class()), \
-            mock.patch.object(dwell_map, "MultiplierTest", rec.multiplier_class(dwell_map.MultiplierTest)), \
-            mock.patch.object(dwell_map, "quadratic_sides", rec.wrap(dwell_map.quadratic_sides, "sides")), \
-            mock.patch.object(dwell_map, "quadratic_pieces", rec.wrap(dwell_map.quadratic_pieces, "pieces")), \
-            mock.patch.object(dwell_map, "path_interval", rec.wrap(dwell_map.path_interval, "paths")):
-        row = dwell_map.dwell_gain_row(N, C, dwell, gain_at=gain_at, form=form, margin=margin, tol=tol, h_min=h_min,
-                                       path=path, progress=progress)
+    row = dwell_gain_row(design, settings, progress, record=rec)
     if not row.get("certified_nominal"):
-        raise ValueError(f"the nominal loop at N = {N}, C = {C:g} is unstable: nothing to store")
-    quadratic, pieces, chains = {}, {}, {}
-    tests, sides, records = rec.sides
-    for key in SIDES:
-        g = sides["by"][key]
-        lo, hi = (sides["delta_min"], 0.0) if key == "min" else (0.0, sides["delta_max"])
-        quadratic[key] = None if g is None else {"gain_at": g, "delta_min": lo, "delta_max": hi,
-                                                 "P": _last(records, tests[g], lo, hi)}
-        pieces[key] = []
-        if key in rec.pieces:
-            tests_q, qp, records_q = rec.pieces[key]
-            for (c, h), name in zip(qp.pieces, qp.by):
-                a, b = next((a, b) for t, a, b, _ in records_q
-                            if t is tests_q[name] and 0.5 * (a + b) == c and 0.5 * (b - a) == h)
-                pieces[key].append({"gain_at": name, "delta_min": a, "delta_max": b,
-                                    "P": _last(records_q, tests_q[name], a, b)})
-        chains[key] = None
-        if key in rec.paths and rec.paths[key][1].pieces:
-            test, cover, records_f = rec.paths[key]
-            ends = [cover.pieces[0][0]] + [b for _, b in cover.pieces]
-            chains[key] = {"graph": path, "deltas": np.array(ends),
-                           "P": np.array([_frozen_last(records_f, test, e, path) for e in ends])}
+        raise ValueError(f"the nominal loop at N = {design.N}, C = {design.C:g} is unstable: nothing to store")
+    quadratic = {key: rec.quadratic.get(key) for key in SIDES}
+    chains = {key: rec.path(key, settings.path) for key in SIDES}
     tv = None
     if tv_interval is not None:
         lo, hi = (float(v) for v in tv_interval)
-        r = TimeVaryingDwellTest(loop_polytope(N, C, gain_at=tv_gain_at), dwell)(lo, hi)
+        r = TimeVaryingDwellTest(design.polytope(tv_gain_at), settings.dwell)(lo, hi)
         if r.certified:
             tv = {"delta_min": lo, "delta_max": hi, "P": np.array(r.P)}
-    stored = StoredCertificates(
-        {"N": N, "C": float(C), "dwell": dwell, "gain_at": gain_at, "tv_gain_at": tv_gain_at},
-        {"form": form, "path": path, "h_min": float(h_min), "tol": float(tol), "margin": float(margin),
-         "quadratic_margin": DEFAULT_MARGIN}, row, quadratic, pieces, chains, tv)
-    check = recheck_certificates(stored)
+    stored = StoredCertificates(record, {**asdict(settings), "quadratic_margin": DEFAULT_MARGIN,
+                                         "tv_gain_at": tv_gain_at},
+                                row, quadratic, rec.pieces, chains, tv)
+    check = recheck_certificates(stored, design)
     if not check.certified:
         bad = next(c for c in check.checks if not c["ok"])
         raise RuntimeError(f"a recorded certificate does not re-check: {bad}")
@@ -394,19 +364,24 @@ def _frozen_check(test, graph, side, delta, Ps):
             "floor": float(floor), "ok": bool(m >= floor), "check": f"{check}, {graph.form} graph (D1)"}
 
 
-def recheck_certificates(stored: StoredCertificates, N: int | None = None, C: float | None = None) -> CertificateCheck:
-    """Verify every stored certificate on the design ``N``, ``C`` (default: the stored design's).
+def recheck_certificates(stored: StoredCertificates, design) -> CertificateCheck:
+    """Verify every stored certificate on ``design``, the design they were stored for.
 
-    The conditions are rebuilt from the mode matrices of ``loop_polytope(N, C, gain_at=...)``
-    (module docstring); each side's bound is where its chain of checked intervals from 0 ends,
+    The conditions are rebuilt from the mode matrices of ``design.polytope(gain_at)`` (module
+    docstring); each side's bound is where its chain of checked intervals from 0 ends,
     ``certified`` only if both reach the stored row's bounds and the time-varying certificate
     (if any) holds.
+
+    Parameters
+    ----------
+    stored : StoredCertificates
+    design : ControllerDesign
+        Its plant, ``N``, ``Q`` and ``C`` must be the stored ones (:func:`design_record`).
 
     Raises
     ------
     ValueError
-        ``N`` not a positive integer, ``C`` not finite, or a loop whose order is not that of the
-        stored matrices.
+        ``design`` is not the stored design (naming what differs).
 
     Returns
     -------
@@ -414,14 +389,13 @@ def recheck_certificates(stored: StoredCertificates, N: int | None = None, C: fl
     """
     start = time.perf_counter()
     d, s = stored.design, stored.settings
-    N = d["N"] if N is None else check_int(N, "N", minimum=1)
-    C = d["C"] if C is None else check_finite(C, "C")
-    dwell = d["dwell"]
-    loops = {g: prepared_modes(loop_polytope(N, C, gain_at=g), True)[0] for g in GAIN_AT}
-    order = next(np.shape(c["P"])[-1] for c in [*stored.quadratic.values(), *stored.path.values()] if c is not None)
-    if loops[d["gain_at"]].n != order:
-        raise ValueError(f"N = {N}: the loop has order {loops[d['gain_at']].n}, the stored certificates are of order "
-                         f"{order} (stored for N = {d['N']})")
+    have = design_record(design)
+    differ = [k for k in ("plant", "N", "Q", "C") if have[k] != d[k]]
+    if differ:
+        raise ValueError("design must be the one the certificates were stored for; it differs in "
+                         + ", ".join(f"{k} ({have[k]!r}, stored {d[k]!r})" for k in differ))
+    dwell, gain_at = s["dwell"], s["gain_at"]
+    loops = {g: prepared_modes(design.polytope(g), True)[0] for g in GAIN_AT}
     checks, bounds = [], {}
     for key, side in SIDES.items():
         reached, broken = 0.0, False
@@ -448,8 +422,8 @@ def recheck_certificates(stored: StoredCertificates, N: int | None = None, C: fl
             extend(p["delta_min"], p["delta_max"], c["ok"])
         chain = stored.path[key]
         if chain is not None:
-            test = FrozenDwellTest(loop_polytope(N, C, gain_at=d["gain_at"]), dwell, margin=s["margin"],
-                                   graphs=default_graphs(dwell, loops[d["gain_at"]].n, chain["graph"]))
+            test = FrozenDwellTest(design.polytope(gain_at), dwell, margin=s["margin"],
+                                   graphs=default_graphs(dwell, loops[gain_at].n, chain["graph"]))
             graph = test.graphs[-1]
             deltas, Ps = [float(x) for x in chain["deltas"]], chain["P"]
             frozen = [_frozen_check(test, graph, key, dl, list(P)) for dl, P in zip(deltas, Ps)]
@@ -468,7 +442,7 @@ def recheck_certificates(stored: StoredCertificates, N: int | None = None, C: fl
     tv = None
     if stored.time_varying is not None:
         t = stored.time_varying
-        test = TimeVaryingDwellTest(loop_polytope(N, C, gain_at=d["tv_gain_at"]), dwell, margin=s["margin"])
+        test = TimeVaryingDwellTest(design.polytope(s["tv_gain_at"]), dwell, margin=s["margin"])
         Ps = list(t["P"])
         conds = test.conditions(t["delta_min"], t["delta_max"]) if len(Ps) == test.graph.K else []
         m = recheck(Ps, conds) if conds else -np.inf
