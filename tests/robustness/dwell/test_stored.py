@@ -17,7 +17,7 @@ from repswitch.robustness.certificate import prepared_modes
 from repswitch.robustness.dwell.lyapunov import TimeVaryingDwellTest
 from repswitch.robustness.dwell.stored import (
     design_record, load_certificates, recheck_certificates, save_certificates, search_certificates)
-from repswitch.robustness.maps.dwell import DwellSettings, dwell_gain_row
+from repswitch.robustness.maps.dwell import DwellSettings, dwell_gain_row, quadratic_sides, quadratic_tests
 
 NAME = "dwell_certificates_n15_c4"
 DESIGN = ControllerDesign.paper(15, 4.0)
@@ -174,8 +174,27 @@ def _numbers(row):
     return row
 
 
-def test_record_hook_leaves_the_row_unchanged_and_is_told_of_its_certificates():
+def test_record_hook_of_the_quadratic_sides():
     design = ControllerDesign.paper(8, 4.0)
+    events = []
+    told = quadratic_sides(design, tol=0.01, record=events.append)
+    plain = quadratic_sides(design, tol=0.01)
+    assert _numbers({k: v for k, v in told.items() if k != "certificates"}) == \
+        _numbers({k: v for k, v in plain.items() if k != "certificates"})
+    assert sorted(e["side"] for e in events) == ["max", "min"] and all(e["kind"] == "quadratic" for e in events)
+    tests = quadratic_tests(design)
+    for e in events:   # P in the test's coordinates: the certificate of the row in the plant's, scaled back
+        gain_at, P = plain["certificates"][e["side"]]
+        assert e["gain_at"] == gain_at == told["by"][e["side"]]
+        assert (e["delta_min"], e["delta_max"]) == ((told["delta_min"], 0.0) if e["side"] == "min"
+                                                    else (0.0, told["delta_max"]))
+        S = tests[gain_at].scaling
+        assert np.array_equal(S.T @ e["P"] @ S, P)
+
+
+@pytest.mark.slow
+def test_record_hook_leaves_the_row_unchanged_and_is_told_of_its_certificates():
+    design = ControllerDesign.paper(8, 8.0)
     settings = DwellSettings(form="gc", path="gc", h_min=0.01, tol=0.01)
     events = []
     told = dwell_gain_row(design, settings, record=events.append)
