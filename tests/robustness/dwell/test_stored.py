@@ -3,8 +3,6 @@ import copy
 import hashlib
 import shutil
 
-import dataclasses
-
 import numpy as np
 import pytest
 
