@@ -224,8 +224,10 @@ def dwell_row(design, settings: DwellSettings = DwellSettings(), progress=None,
     graph (``form="gc"``, ``path="gc"``: the pieces of (16), then the path), and starts from the
     last gc certificate, else from the outermost certificate of (16).
 
-    ``record``: a callable told of every certificate the row's bounds rest on, called with one dict
-    per accepted certificate (the row is the same with and without it):
+    ``record``: a callable told of the accepted certificates of (16) and of the path, one dict each
+    (the row is the same with and without it; the pieces of the graph phases are not told, so with
+    ``form == path`` these are all the certificates the row's bounds rest on,
+    :func:`~repswitch.robustness.dwell.stored.search_certificates`):
 
     * ``{"kind": "quadratic", "side", "gain_at", "delta_min", "delta_max", "P"}``: the certificate of
       (16) on a side's interval from 0 (:func:`quadratic_sides`, from :func:`dwell_gain_row`);
@@ -354,7 +356,8 @@ def dwell_gain_row(design, settings: DwellSettings = DwellSettings(), progress=N
     progress : callable, optional
         Called with one line of text per step.
     record : callable, optional
-        Told of every certificate the row rests on, the quadratic sides' included (:func:`dwell_row`).
+        Told of the accepted certificates of (16) and of the path, the quadratic sides' included
+        (:func:`dwell_row`).
     """
     st = settings
     dwell = design.N if st.dwell is None else st.dwell
