@@ -193,7 +193,7 @@ def test_a_path_of_another_graph_starts_from_the_last_gc_certificate(monkeypatch
     the side's.  The walk itself is replaced by a stub that records its arguments."""
     calls = []
 
-    def path_interval(test, side, limit, certified, budget=None, progress=None, seed=None):
+    def path_interval(test, side, limit, certified, budget=None, progress=None, seed=None, record=None):
         calls.append((test, side, certified, seed))
         end = side * (certified + 1e-3)
         return PathCover(end, end, [(side * certified, end)], 1, 0.0, "stub", 2, [1e-3])
