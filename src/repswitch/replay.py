@@ -22,7 +22,7 @@ __all__ = ["lag_correlation", "estimate_period", "MIN_CORRELATION", "MIN_PROMINE
 #: rises :data:`MIN_PROMINENCE` above the troughs around it (``scipy.signal.find_peaks``).  A
 #: clean breathing trace gives about (0.95, 1.8), the most irregular ExtMarker recording
 #: (0.34, 0.55) over its first 30 s; white, low-pass filtered noise and random walks of 30 s stay
-#: below (see ``tests/test_traces.py``).
+#: below (see ``tests/test_replay.py``).
 MIN_CORRELATION = 0.25
 MIN_PROMINENCE = 0.4
 #: Below this peak correlation the periodicity is weak: 30 s of low-pass noise can reach it, so
