@@ -1,11 +1,21 @@
 """Fixtures shared by the tests: the paper's plant and PRCs, copies of ``data/`` and a tampered
 trace, breathing-like increments for the predictors, the hypothesis profile, and the
-``xdist_group`` that keeps the executed notebooks on one pytest-xdist worker."""
-import shutil
+``xdist_group`` that keeps the executed notebooks on one pytest-xdist worker.
 
-import numpy as np
-import pytest
-from hypothesis import settings
+One BLAS thread per process, as ``make`` sets it (before numpy is imported, and inherited by the
+xdist workers and the notebook kernels): the pinned numbers of the tests are those of the locked
+environment with one thread, and two workers with threaded BLAS on two cores are much slower.
+"""
+import os
+
+for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_name, "1")
+
+import shutil  # noqa: E402
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+from hypothesis import settings  # noqa: E402
 
 from repswitch.filters import paper_q, unit_q
 from repswitch.plants import endoscope_axis
