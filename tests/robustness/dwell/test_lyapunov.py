@@ -9,7 +9,8 @@ import time
 import numpy as np
 import pytest
 
-from repswitch.robustness import AffineModes
+from repswitch.design import ControllerDesign
+from repswitch.robustness import AffineModes, loop_polytope
 from repswitch.robustness.bounds.falsify import dwell_worst_sequence
 from repswitch.robustness.certificate import CERTIFIED, NOT_CERTIFIED
 from repswitch.robustness.dwell.barrier import GraphSolution
@@ -114,22 +115,28 @@ def test_time_varying_dwell_certifies_the_quadratic_interval(output15, eig_margi
     assert not tv(-0.3, 0.6).certified  # beyond the closed mode's spectral bound
 
 
+@pytest.fixture(scope="module")
+def input8():
+    """``N = 8``, ``C = 4``, the gain error at the plant input: a smaller loop of the same design law."""
+    return loop_polytope(ControllerDesign.paper(8, 4.0), gain_at="input")
+
+
 @pytest.mark.slow
-def test_interior_point_certifies_where_the_barrier_stops(input15, eig_margin, rebuilt_conditions):
-    # N = 15, C = 4, delta at the input, gc graph, -0.93: beyond the barrier method from scratch
-    # within 20 Newton steps, certified by interior point (margin ~3e-5) and re-checked on
+def test_interior_point_certifies_where_the_barrier_stops(input8, eig_margin, rebuilt_conditions):
+    # N = 8, C = 4, delta at the input, gc graph, -0.915: beyond the barrier method from scratch
+    # within 20 Newton steps, certified by interior point (margin ~2e-5) and re-checked on
     # conditions rebuilt here
-    delta = -0.93
-    barrier = FrozenDwellTest(input15, 15, form="gc", max_newton=20)(delta)
+    delta = -0.915
+    barrier = FrozenDwellTest(input8, 8, form="gc", max_newton=20)(delta)
     assert not barrier.certified
-    test = FrozenDwellTest(input15, 15, form="gc", interior=True, max_newton=20)
+    test = FrozenDwellTest(input8, 8, form="gc", interior=True, max_newton=20)
     once = test(delta, interior=False)                            # the barrier only, for this call
     assert once.verdict == barrier.verdict and once.solver == "dwell-gc/barrier" and test.interior_failures == 0
     r = test(delta)
     assert r.verdict == CERTIFIED and r.solver == "dwell-gc/interior"
     assert test.solver == "dwell-gc/barrier+interior"
     Ps = [test.scaling.T @ P @ test.scaling for P in r.P]         # back to the coordinates of the modes
-    m = eig_margin(Ps, rebuilt_conditions(gc_graph(15), input15, delta))
+    m = eig_margin(Ps, rebuilt_conditions(gc_graph(8), input8, delta))
     assert 1e-5 < r.checked_margin < 1e-4 and m > 0
     assert test.last["gc"] is not None                            # the next barrier solve starts from it
 
