@@ -6,6 +6,8 @@ References: scalar problems with an analytic optimum, and the dual bound of
 import numpy as np
 import pytest
 
+from repswitch.design import ControllerDesign
+from repswitch.robustness import loop_polytope
 from repswitch.robustness.dwell.interior import interior_fits, INTERIOR_MAX_UNKNOWNS, solve_graph_interior
 from repswitch.robustness.dwell.lyapunov import FrozenDwellTest
 from repswitch.robustness.refute.certificate import dual_bound
@@ -34,12 +36,18 @@ def test_too_large_a_problem_is_refused_with_its_size():
         solve_graph_interior([(0, np.eye(n), 1)], 2, n)
 
 
+@pytest.fixture(scope="module")
+def input8():
+    """``N = 8``, ``C = 4``, the gain error at the plant input: a smaller loop of the same design law."""
+    return loop_polytope(ControllerDesign.paper(8, 4.0), gain_at="input")
+
+
 @pytest.mark.slow
-def test_beyond_the_gc_graph_interior_point_finds_no_certificate_and_its_dual_bounds_its_margin(input15):
-    # at -0.95 the best gc function by interior point fails the re-check (margin about -1.7e-5); the
-    # dual matrices it returns, checked by eigvalsh, bound every margin from above (weak duality)
-    test = FrozenDwellTest(input15, 15, form="gc", interior=True)
-    conds = test.conditions(-0.95)
+def test_beyond_the_gc_graph_interior_point_finds_no_certificate_and_its_dual_bounds_its_margin(input8):
+    # N = 8: at -0.92 the best gc function by interior point fails the re-check (margin about -1.3e-5);
+    # the dual matrices it returns, checked by eigvalsh, bound every margin from above (weak duality)
+    test = FrozenDwellTest(input8, 8, form="gc", interior=True)
+    conds = test.conditions(-0.92)
     sol = solve_graph_interior(conds, 2, test.modes.n)
     assert -1e-4 < sol.margin < 0
     check = dual_bound(conds, 2, sol.weights, sol.node_weights)
