@@ -173,12 +173,14 @@ def test_a_path_of_frozen_certificates_reaches_its_limit_contiguously():
 
 
 @pytest.mark.slow
-def test_a_path_of_frozen_certificates_stops_where_the_frozen_test_does_n15(input15):
-    """N = 15, C = 4, input, gc, from -0.90: the path stops where no frozen gc certificate is found,
-    short of the law's destabilising cycle (91, 102) at -0.9653."""
-    r = path_interval(FrozenDwellTest(input15, 15, form="gc"), -1, 1.0, 0.90, step=0.002)
-    assert -0.9653 < r.bound <= -0.932 and r.pieces[0][0] == pytest.approx(-0.90)
+def test_a_path_of_frozen_certificates_stops_where_the_frozen_test_does_n8():
+    """N = 8, C = 4, input, gc, from -0.90: the path stops where no frozen gc certificate is found,
+    short of the law's destabilising cycle (60, 71) at -0.96."""
+    modes = loop_polytope(ControllerDesign.paper(8, 4.0), gain_at="input")
+    r = path_interval(FrozenDwellTest(modes, 8, form="gc"), -1, 1.0, 0.90, step=0.002)
+    assert -0.96 < r.bound <= -0.919 and r.pieces[0][0] == pytest.approx(-0.90)
     assert all(0 < a - b <= 0.002 + 1e-12 for a, b in r.pieces)   # contiguous, outward
     assert all(p[1] == pytest.approx(q[0]) for p, q in zip(r.pieces, r.pieces[1:]))
     assert r.pieces[-1][1] == pytest.approx(r.bound) and "frozen test" in r.stop
-    assert dwell_worst_sequence(input15, -0.9653, 15).destabilising
+    w = dwell_worst_sequence(modes, -0.96, 8)
+    assert w.destabilising and (w.sequence.count(0), w.sequence.count(1)) == (60, 71)
