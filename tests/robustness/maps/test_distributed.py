@@ -19,7 +19,10 @@ from repswitch.robustness.maps import distributed as dist
 from repswitch.robustness.maps.dwell import DwellSettings, dwell_gain_row, dwell_map
 from repswitch.robustness.maps.region import MapSettings, gain_map
 
-N, GAINS = 15, (4.0, 8.0)
+#: every test of the module runs on one xdist worker, so the module's one LocalCluster is started once
+pytestmark = pytest.mark.xdist_group("distributed")
+
+N, GAINS = 8, (4.0, 8.0)
 DESIGN = ControllerDesign.paper(N)
 #: Another design: another model (one zero, one sample less of delay), another Q.
 OTHER = ControllerDesign(DiscretePlant(b=[0.03, 0.01], a=[1.0, -1.0], d=3, Ts=0.04), 9, q=unit_q())
@@ -30,6 +33,14 @@ def _same(rows, reference):
     strip = lambda rs: [{k: v for k, v in r.items() if k != "seconds"} for r in rs]  # noqa: E731
     assert strip(rows) == strip(reference)
     assert [list(r) for r in rows] == [list(r) for r in reference]  # same keys, same order
+
+
+@pytest.fixture(scope="module")
+def client():
+    """A LocalCluster of 2 workers, started once for the module."""
+    pytest.importorskip("distributed")
+    with dist.connect(workers=2) as client:
+        yield client
 
 
 @pytest.fixture(scope="module")
@@ -92,7 +103,7 @@ def _task(design=DESIGN, gain_at="input", **settings):
 def test_the_key_names_everything_that_determines_a_task():
     key = dist.task_key(_task(), ["diagonal"], None)
     assert dist.task_key(_task(ControllerDesign.paper(N)), ["diagonal"], None) == key   # another, equal design
-    for change in (_task(replace(DESIGN, N=16)), _task(replace(DESIGN, C=4.5)), _task(replace(DESIGN, q=unit_q())),
+    for change in (_task(replace(DESIGN, N=N + 1)), _task(replace(DESIGN, C=4.5)), _task(replace(DESIGN, q=unit_q())),
                    _task(replace(DESIGN, model=OTHER.model)), _task(gain_at="output"), _task(margin=1e-7),
                    _task(tol=0.002), _task(backend="cvxpy"), _task(options={"points": 100})):
         assert dist.task_key(change, ["diagonal"], None) != key, change
@@ -122,17 +133,15 @@ def test_unsplittable_backend_runs_one_task_per_gain():
     assert dist._chain(_task(kind="switched", backend="first-order")) == [list(dist.LEGS)]
 
 
-def test_a_local_cluster_of_two_workers_gives_the_serial_rows(serial, tmp_path):
-    pytest.importorskip("distributed")
-    with dist.connect(workers=2) as client:
-        env = client.run(lambda: __import__("os").environ.get("OPENBLAS_NUM_THREADS"))
-        assert len(env) == 2 and set(env.values()) == {"1"}
-        run = dist.run_map(DESIGN, GAINS, ("output",), client=client, cache=tmp_path, progress=False)
-        _same(run.rows["output"], serial)
-        assert run.computed == 3 * len(GAINS)
-        again = dist.run_map(DESIGN, GAINS, ("output",), client=client, cache=tmp_path, progress=False)
-        assert again.computed == 0
-        _same(again.rows["output"], serial)
+def test_a_local_cluster_of_two_workers_gives_the_serial_rows(client, serial, tmp_path):
+    env = client.run(lambda: __import__("os").environ.get("OPENBLAS_NUM_THREADS"))
+    assert len(env) == 2 and set(env.values()) == {"1"}
+    run = dist.run_map(DESIGN, GAINS, ("output",), client=client, cache=tmp_path, progress=False)
+    _same(run.rows["output"], serial)
+    assert run.computed == 3 * len(GAINS)
+    again = dist.run_map(DESIGN, GAINS, ("output",), client=client, cache=tmp_path, progress=False)
+    assert again.computed == 0
+    _same(again.rows["output"], serial)
 
 
 def test_without_dask_the_message_says_how_to_install(monkeypatch):
@@ -154,7 +163,7 @@ def test_without_dask_the_message_says_how_to_install(monkeypatch):
 def test_a_test_state_is_checked_and_restored():
     from repswitch.robustness import MultiplierTest, loop_polytope
 
-    test = MultiplierTest(loop_polytope(ControllerDesign.paper(N, 4.0)))
+    test = MultiplierTest(loop_polytope(replace(DESIGN, C=4.0)))
     assert test.state() == {"last_eta": None, "warm": False}
     with pytest.raises(ValueError, match="last_eta"):
         test.restore({"last_eta": 0.5, "warm": False})
@@ -186,10 +195,8 @@ def test_dwell_rows_as_tasks_are_the_serial_rows_and_resume_from_the_cache(dwell
     assert other.computed == 1                                   # another setting is another task
 
 
-def test_dwell_rows_on_a_local_cluster_are_the_serial_rows(dwell_serial, tmp_path, without_times):
-    pytest.importorskip("distributed")
-    with dist.connect(workers=2) as client:
-        run = dist.run_dwell_grid(DESIGN, [8], [4.0], DWELL, client=client, cache=tmp_path, progress=False)
+def test_dwell_rows_on_a_local_cluster_are_the_serial_rows(client, dwell_serial, tmp_path, without_times):
+    run = dist.run_dwell_grid(DESIGN, [8], [4.0], DWELL, client=client, cache=tmp_path, progress=False)
     assert without_times(run.rows[8]) == without_times(dwell_serial)
     assert run.expected_wall(64) == pytest.approx(run.tasks[0]["seconds"])
 
@@ -209,11 +216,11 @@ def test_a_dwell_grid_of_another_design_is_the_direct_rows_each_building_its_loo
         return closedloop.mode_matrices(design, delta, gain_at)
 
     monkeypatch.setattr(design_module, "mode_matrices", counted)
-    run = dist.run_dwell_grid(OTHER, [9, 10], [4.0], DWELL, progress=False)
+    run = dist.run_dwell_grid(OTHER, [8, 9], [4.0], DWELL, progress=False)
     # per row, the loops of the polytope of each realisation (delta = 0, 1, -0.5), each built once
-    assert sorted(builds) == sorted((n, 4.0, d, g) for n in (9, 10) for g in ("input", "output")
+    assert sorted(builds) == sorted((n, 4.0, d, g) for n in (8, 9) for g in ("input", "output")
                                     for d in (0.0, 1.0, -0.5))
-    for n in (9, 10):
+    for n in (8, 9):
         direct = dwell_gain_row(replace(OTHER, N=n, C=4.0), DWELL)
         assert without_times(run.rows[n]) == without_times([direct])
         assert direct["certified_nominal"] and direct["dwell"] == n
