@@ -73,6 +73,10 @@ def test_piece_certificate_holds_for_sampled_time_varying_delta(output15):
             assert np.linalg.eigvalsh(0.5 * (F + F.T))[0] > 0
 
 
+# the tests of the module fixture below share one pytest-xdist worker (--dist loadgroup): one set of pieces a run
+PIECES = pytest.mark.xdist_group("pieces-n15")
+
+
 @pytest.fixture(scope="module")
 def lower15():
     """N = 15, C = 4, lower side: the interval of (16) from 0, then pieces to h_min = 1e-3."""
@@ -93,6 +97,7 @@ def vertex_margin(P, modes, lo, hi):
     return worst / (np.trace(P) / P.shape[0])
 
 
+@PIECES
 def test_pieces_extend_the_quadratic_interval_and_tile_it(lower15):
     """At N = 15 the pieces carry the lower side from -0.6325 (one P) beyond -0.9 at h_min 1e-3,
     contiguously, inside the destabilising cycle of the law at -0.967."""
@@ -110,16 +115,19 @@ def test_pieces_extend_the_quadratic_interval_and_tile_it(lower15):
     assert r.bound > -0.967
 
 
-def test_every_piece_is_a_certificate_rechecked_in_plant_coordinates(lower15):
+@PIECES
+def test_every_piece_is_a_certificate_rechecked_in_plant_coordinates(lower15, input15, output15):
     tests, _, r = lower15
+    plant_loops = {"input": input15, "output": output15}
     for (c, h), name in zip(r.pieces, r.by):
         test = tests[name]
         res = test(c - h, c + h)
         assert res.certified and res.checked_margin >= quadratic_floor(test, res.P[0], c - h, c + h)
         P = test.scaling.T @ res.P[0] @ test.scaling
-        assert vertex_margin(P, loop_polytope(ControllerDesign.paper(15, 4.0), gain_at=name), c - h, c + h) > 0
+        assert vertex_margin(P, plant_loops[name], c - h, c + h) > 0
 
 
+@PIECES
 def test_seed_is_a_common_lyapunov_matrix_at_the_bound(lower15):
     _, _, r = lower15
     name, P = r.seed
@@ -127,6 +135,7 @@ def test_seed_is_a_common_lyapunov_matrix_at_the_bound(lower15):
     assert vertex_margin(P, loop_polytope(ControllerDesign.paper(15, 4.0), gain_at=name), r.bound, r.bound) > 0
 
 
+@PIECES
 def test_rounding_floor_of_a_piece_is_far_below_the_margins(lower15):
     """The floor (4 n eps ||.|| / mean eigenvalue) is what a row's margin of 1e-9 must clear."""
     tests, _, r = lower15

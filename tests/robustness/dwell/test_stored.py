@@ -21,6 +21,10 @@ NAME = "dwell_certificates_n15_c4"
 DESIGN = ControllerDesign.paper(15, 4.0)
 
 
+# the tests of the module fixtures below share one pytest-xdist worker (--dist loadgroup): one load and recheck a run
+STORED = pytest.mark.xdist_group("stored-certificates")
+
+
 @pytest.fixture(scope="module")
 def stored():
     return load_certificates(NAME)
@@ -31,6 +35,7 @@ def check(stored):
     return recheck_certificates(stored, DESIGN)
 
 
+@STORED
 def test_stored_certificates_recheck_to_the_rows_bounds(stored, check):
     assert check.certified
     # the bounds notebook 06 reports (the search's row at N = 15, C = 4)
@@ -44,6 +49,7 @@ def test_stored_certificates_recheck_to_the_rows_bounds(stored, check):
         assert len(intervals) == path["pieces"] and sum(c["segments"] for c in intervals) == path["segments"]
 
 
+@STORED
 def test_quadratic_side_margin_against_numpy(stored, check):
     # P - A' P A > 0 at both vertices of [-0.6325, 0] for both modes, formed here with numpy alone
     q = stored.quadratic["min"]
@@ -56,12 +62,14 @@ def test_quadratic_side_margin_against_numpy(stored, check):
     assert got["margin"] == pytest.approx(worst, rel=1e-6) and worst > 1e-6
 
 
+@STORED
 def test_time_varying_certificate_matches_a_fresh_solve(check):
     fresh = TimeVaryingDwellTest(DESIGN.polytope("output"), 15)(-0.35, 0.35)
     assert fresh.certified and check.time_varying.certified
     assert check.time_varying.checked_margin == pytest.approx(fresh.checked_margin, rel=1e-9)
 
 
+@STORED
 @pytest.mark.parametrize("where", ["path", "piece", "time_varying"])
 def test_one_changed_entry_is_refused(stored, check, where):
     bad = copy.deepcopy(stored)
@@ -82,6 +90,7 @@ def test_one_changed_entry_is_refused(stored, check, where):
         assert out.delta_max == check.delta_max
 
 
+@STORED
 def test_certificates_of_one_design_do_not_certify_another(stored, check):
     # the matrices of C = 4 on the conditions of C = 5 (the stored design relabelled): they fail
     relabelled = copy.deepcopy(stored)
@@ -98,11 +107,13 @@ def test_certificates_of_one_design_do_not_certify_another(stored, check):
     (ControllerDesign.paper(15, 4.0, q=ZeroPhaseFIR([0.25, 0.5, 0.25])), "Q"),
     (ControllerDesign(endoscope_axis(0.02), 15), "plant"),
 ])
+@STORED
 def test_another_design_is_refused(stored, design, what):
     with pytest.raises(ValueError, match=f"design must be the one .* differs in {what} "):
         recheck_certificates(stored, design)
 
 
+@STORED
 def test_stored_design_is_the_papers(stored):
     assert stored.design == design_record(DESIGN)
     assert stored.design["plant"] == {"b": [0.04], "a": [1.0, -1.0], "d": 4, "Ts": 0.04, "gain": 1.0}
@@ -122,6 +133,7 @@ def test_loading_and_rechecking_never_write_into_data():
     assert _snapshot(folder) == before
 
 
+@STORED
 def test_save_and_load_round_trip(stored, tmp_path):
     npz, sidecar = save_certificates(stored, tmp_path / "c", {"commit": None}, "none")
     write_manifest(tmp_path, [npz.name, sidecar.name])
