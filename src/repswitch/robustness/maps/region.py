@@ -104,7 +104,7 @@ class MapSettings:
 
 
 def gain_map(design, gains, settings: MapSettings = MapSettings(), gain_at: str = "input",
-             progress=None) -> list[dict]:
+             progress=None, designs: dict | None = None) -> list[dict]:
     """Largest certified interval for every gain: the data behind Fig. 8.
 
     Parameters
@@ -120,6 +120,12 @@ def gain_map(design, gains, settings: MapSettings = MapSettings(), gain_at: str 
         Where ``1 + delta`` enters the plant realisation (:func:`~repswitch.robustness.polytope.loop_polytope`).
     progress : callable, optional
         Called with one line of text per test (:func:`~repswitch.robustness.maps.search.search_interval`).
+    designs : dict, optional
+        Designs by gain shared between maps of the same ``design``: gain ``C`` is analysed on
+        ``designs[C]`` when present, and the design made for it is stored there, so that several maps
+        (other settings, the other ``gain_at``) build each loop once, in the design's memo of mode
+        matrices (:meth:`~repswitch.design.ControllerDesign.mode_matrices`); the numbers are those of
+        new designs.
 
     Returns
     -------
@@ -136,7 +142,12 @@ def gain_map(design, gains, settings: MapSettings = MapSettings(), gain_at: str 
         if progress is not None:
             progress(f"C = {C:g}:")
         start = time.perf_counter()
-        modes = replace(design, C=C).polytope(gain_at)
+        gain_design = designs.get(C) if designs is not None else None
+        if gain_design is None:
+            gain_design = replace(design, C=C)
+            if designs is not None:
+                designs[C] = gain_design
+        modes = gain_design.polytope(gain_at)
         try:
             limits = search_limits(modes)
         except ValueError as exc:  # nominal loop unstable: nothing to certify
