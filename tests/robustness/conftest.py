@@ -20,6 +20,12 @@ def input15():
     return loop_polytope(ControllerDesign.paper(15, 4.0), gain_at="input")
 
 
+@pytest.fixture(scope="session")
+def input8():
+    """``N = 8``, ``C = 4``, the gain error at the plant input: a smaller loop of the same design law."""
+    return loop_polytope(ControllerDesign.paper(8, 4.0), gain_at="input")
+
+
 def _rebuilt_conditions(graph, modes, delta):
     """The graph's conditions ``(i, M_w, j)`` from scratch (``matrix_power``), independent of the package."""
     mats = modes.at(delta)

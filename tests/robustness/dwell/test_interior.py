@@ -6,8 +6,6 @@ References: scalar problems with an analytic optimum, and the dual bound of
 import numpy as np
 import pytest
 
-from repswitch.design import ControllerDesign
-from repswitch.robustness import loop_polytope
 from repswitch.robustness.dwell.interior import interior_fits, INTERIOR_MAX_UNKNOWNS, solve_graph_interior
 from repswitch.robustness.dwell.lyapunov import FrozenDwellTest
 from repswitch.robustness.refute.certificate import dual_bound
@@ -34,12 +32,6 @@ def test_too_large_a_problem_is_refused_with_its_size():
     assert not interior_fits(2, n, 4) and 2 * n * (n + 1) // 2 > INTERIOR_MAX_UNKNOWNS
     with pytest.raises(ValueError, match="too large for interior point.*10100 unknowns"):
         solve_graph_interior([(0, np.eye(n), 1)], 2, n)
-
-
-@pytest.fixture(scope="module")
-def input8():
-    """``N = 8``, ``C = 4``, the gain error at the plant input: a smaller loop of the same design law."""
-    return loop_polytope(ControllerDesign.paper(8, 4.0), gain_at="input")
 
 
 @pytest.mark.slow

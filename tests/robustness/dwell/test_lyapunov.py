@@ -9,8 +9,7 @@ import time
 import numpy as np
 import pytest
 
-from repswitch.design import ControllerDesign
-from repswitch.robustness import AffineModes, loop_polytope
+from repswitch.robustness import AffineModes
 from repswitch.robustness.bounds.falsify import dwell_worst_sequence
 from repswitch.robustness.certificate import CERTIFIED, NOT_CERTIFIED
 from repswitch.robustness.dwell.barrier import GraphSolution
@@ -113,12 +112,6 @@ def test_time_varying_dwell_certifies_the_quadratic_interval(output15, eig_margi
         conds += [(e.source, mats[e.runs[0][0]], e.target) for e in r.graph.edges]
     assert len(r.P) == 16 and eig_margin(r.P, conds) >= r.margin
     assert not tv(-0.3, 0.6).certified  # beyond the closed mode's spectral bound
-
-
-@pytest.fixture(scope="module")
-def input8():
-    """``N = 8``, ``C = 4``, the gain error at the plant input: a smaller loop of the same design law."""
-    return loop_polytope(ControllerDesign.paper(8, 4.0), gain_at="input")
 
 
 @pytest.mark.slow

@@ -19,17 +19,8 @@ PAPER = (-0.325, 0.3)
 
 
 # --------------------------------------------------------------------------------------------
-# fixtures: the N = 15 loop (~1 s to build) and its tests (~0.05 s to build, ~0.1 s a call)
+# fixtures: the tests of the N = 15 loops of tests/robustness/conftest.py (~0.1 s a call)
 # --------------------------------------------------------------------------------------------
-
-@pytest.fixture(scope="module")
-def output15():
-    return loop_polytope(ControllerDesign.paper(15, 4.0), gain_at="output")
-
-
-@pytest.fixture(scope="module")
-def input15():
-    return loop_polytope(ControllerDesign.paper(15, 4.0), gain_at="input")
 
 
 @pytest.fixture(scope="module")
