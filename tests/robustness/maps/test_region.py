@@ -18,7 +18,7 @@ from repswitch.design import ControllerDesign
 from repswitch.robustness import FirstOrderTest, LMITest
 from repswitch.robustness.certificate import CERTIFIED, DEFAULT_MARGIN, NOT_CERTIFIED, SPECTRAL_TOL
 from repswitch.robustness.bounds.spectral import mode_intervals
-from repswitch.robustness.maps.region import make_test, region_boundary, search_limits
+from repswitch.robustness.maps.region import MapSettings, gain_map, make_test, region_boundary, search_limits
 from repswitch.robustness.polytope import AffineModes, loop_polytope
 
 
@@ -113,3 +113,17 @@ def test_search_limits_are_the_intersection(input15):
     lo, hi = search_limits(input15)
     intervals = mode_intervals(input15)
     assert lo == pytest.approx(max(a for a, _ in intervals)) and hi == pytest.approx(min(b for _, b in intervals))
+
+
+def test_maps_sharing_designs_give_the_rows_of_new_designs_and_keep_one_design_per_gain():
+    """``gain_map(designs=...)``: the second map (the other realisation) reuses the designs the first made
+    (one per gain, with that gain and the base design's N and Q); its rows equal those of maps on new designs."""
+    base = ControllerDesign.paper(7)
+    settings = MapSettings(tol=0.01)
+    shared = {}
+    rows = [gain_map(base, [2.0, 4.0], settings, gain_at=g, designs=shared) for g in ("input", "output")]
+    fresh = [gain_map(base, [2.0, 4.0], settings, gain_at=g) for g in ("input", "output")]
+    strip = lambda rs: [{k: v for k, v in r.items() if k != "seconds"} for r in rs]  # noqa: E731
+    assert [strip(r) for r in rows] == [strip(r) for r in fresh]
+    assert sorted(shared) == [2.0, 4.0] and all(d.C == C for C, d in shared.items())
+    assert all(d.N == 7 and d.q == base.q for d in shared.values())
