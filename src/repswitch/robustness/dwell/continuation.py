@@ -109,16 +109,16 @@ class ConstantInterval:
     stop: str = ""
 
 
-def _walk_args(side, limit, begun: float, name: str) -> tuple[float, float, float]:
-    """The checked ``side`` (``-1.0`` or ``1.0``), ``limit > 0`` and start ``begun`` in ``[0, limit]``
-    (the parameter ``name``) of a walker."""
+def _walk_args(side, limit, begun: float, name: str, budget) -> tuple[float, float, float, float | None]:
+    """The checked ``side`` (``-1.0`` or ``1.0``), ``limit > 0``, start ``begun`` in ``[0, limit]``
+    (the parameter ``name``) and ``budget`` (``None`` or ``> 0`` s) of a walker."""
     if side not in (-1, 1, -1.0, 1.0):
         raise ValueError(f"side must be -1 or +1, got {side!r}")
     limit = check_positive(limit, "limit")
     begun = float(begun)
     if not (np.isfinite(begun) and 0.0 <= begun <= limit):
         raise ValueError(f"{name} must be in [0, limit = {limit:g}], got {begun!r}")
-    return float(side), limit, begun
+    return float(side), limit, begun, None if budget is None else check_positive(budget, "budget")
 
 
 def _spent(budget: float | None, start: float) -> str:
@@ -256,11 +256,9 @@ def constant_interval(test: FrozenDwellTest, side: float, limit: float, h0: floa
     -------
     ConstantInterval
     """
-    side, limit, certified = _walk_args(side, limit, certified, "certified")
+    side, limit, certified, budget = _walk_args(side, limit, certified, "certified", budget)
     h0 = check_positive(h0, "h0")
     h_min = check_positive(h_min, "h_min")
-    if budget is not None:
-        budget = check_positive(budget, "budget")
     start = time.perf_counter()
     r = test(0.0)
     solves, pieces, frozen_bound, covered = 1, [], 0.0, certified
@@ -375,11 +373,9 @@ def quadratic_pieces(tests: dict, side: float, start: float, limit: float, h0: f
     """
     if not tests:
         raise ValueError("tests must name at least one test of (16)")
-    side, limit, start = _walk_args(side, limit, start, "start")
+    side, limit, start, budget = _walk_args(side, limit, start, "start", budget)
     h0 = check_positive(h0, "h0")
     h_min = check_positive(h_min, "h_min")
-    if budget is not None:
-        budget = check_positive(budget, "budget")
     t0 = time.perf_counter()
     order, covered, h = list(tests), start, h0
     pieces, by, seed, solves, stop = [], [], None, 0, "limit reached"
@@ -476,14 +472,12 @@ def path_interval(test: FrozenDwellTest, side: float, limit: float, certified: f
         ``bound`` (every constant ``delta`` between 0 and it is certified), ``frozen_bound``,
         ``pieces`` = the intervals ``(delta_a, delta_b)``.
     """
-    side, limit, certified = _walk_args(side, limit, certified, "certified")
+    side, limit, certified, budget = _walk_args(side, limit, certified, "certified", budget)
     step = check_positive(step, "step")
     step_min = check_positive(step_min, "step_min")
     s_min = check_positive(s_min, "s_min")
     if step_min > step:
         raise ValueError(f"step_min must be <= step = {step:g}, got {step_min:g}")
-    if budget is not None:
-        budget = check_positive(budget, "budget")
     start = time.perf_counter()
     deadline = None if budget is None else start + budget  # also ends a frozen solve's constraint generation
     edges = test.graphs[-1].edges
