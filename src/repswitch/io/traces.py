@@ -32,7 +32,7 @@ from .output import write_columns, write_text
 from .paths import data_dir, sidecar_path
 
 __all__ = ["UNITS", "Trace", "load_trace", "save_trace", "load_motion", "write_manifest", "check_manifest",
-           "check_listed", "read_json_object", "load_measurement", "MEASUREMENT_KEYS"]
+           "check_listed", "read_json_object", "load_measurement", "file_sha256", "MEASUREMENT_KEYS"]
 
 #: Known units and the number of decimals they are written with.
 UNITS = {"s": 2, "ms": 1, "px": 3, "px/s": 3, "px*sample": 3, "1": 0}
@@ -155,7 +155,7 @@ def check_listed(*files) -> None:
     listed = _read_manifest(files[0].parent)
     for f in files:
         if listed and f.name in listed and f.is_file():
-            actual = _sha256(f)
+            actual = file_sha256(f)
             if actual != listed[f.name]:
                 raise ValueError(f"{f}: the file differs from {f.parent / 'MANIFEST'}: sha256 expected "
                                  f"{listed[f.name]}, actual {actual} (modified or corrupted; restore it, or "
@@ -336,8 +336,9 @@ def load_measurement(name: str, directory=None) -> dict:
     return out
 
 
-def _sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
+def file_sha256(path) -> str:
+    """The sha256 of a file's bytes, as ``sha256sum`` prints it (the digests of ``MANIFEST``)."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 def write_manifest(directory, names) -> Path:
@@ -354,7 +355,7 @@ def write_manifest(directory, names) -> Path:
             parts = line.split(maxsplit=1)
             if len(parts) == 2 and (directory / parts[1]).is_file():
                 entries[parts[1]] = parts[0]
-    entries.update({n: _sha256(directory / n) for n in names})
+    entries.update({n: file_sha256(directory / n) for n in names})
     write_text(out, "".join(f"{entries[n]}  {n}\n" for n in sorted(entries)))
     return out
 
@@ -414,7 +415,7 @@ def check_manifest(directory) -> list[str]:
     if listed is None:
         raise ValueError(f"no MANIFEST in {directory}")
     bad = [name for name, digest in listed.items()
-           if not (directory / name).is_file() or _sha256(directory / name) != digest]
+           if not (directory / name).is_file() or file_sha256(directory / name) != digest]
     unlisted = sorted(p.name for pattern in ("*.csv", "*.json") for p in directory.glob(pattern)
                       if p.is_file() and p.name not in listed)
     return bad + unlisted

@@ -31,8 +31,6 @@ is refused.
 """
 from __future__ import annotations
 
-import hashlib
-import json
 import time
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -42,7 +40,8 @@ import numpy as np
 from ..._validate import check_choice
 from ...design import ControllerDesign
 from ...io.paths import data_dir
-from ...io.traces import load_measurement
+from ...io.output import atomic_open, write_json
+from ...io.traces import file_sha256, load_measurement
 from ...plants import GAIN_AT
 from ..certificate import CERTIFIED, DEFAULT_MARGIN, MIN_MARGIN, NOT_CERTIFIED, prepared_modes, recheck
 from ..conditions import vertex_conditions
@@ -252,20 +251,6 @@ def search_certificates(design, settings: DwellSettings, tv_interval=None, tv_ga
     return stored
 
 
-def _json_default(x):
-    if isinstance(x, np.integer):
-        return int(x)
-    if isinstance(x, np.floating):
-        return float(x)
-    if isinstance(x, np.bool_):
-        return bool(x)
-    raise TypeError(f"not JSON serialisable: {type(x).__name__}")
-
-
-def _sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
-
-
 def save_certificates(stored: StoredCertificates, path, measured: dict, regenerate: str) -> tuple[Path, Path]:
     """Write ``PATH.npz`` (the matrices, compressed) and ``PATH.json`` (everything else, a measurement).
 
@@ -293,7 +278,8 @@ def save_certificates(stored: StoredCertificates, path, measured: dict, regenera
     if tv is not None:
         arrays["time_varying"] = tv["P"]
     npz, sidecar = base.with_suffix(".npz"), base.with_suffix(".json")
-    np.savez_compressed(npz, **arrays)
+    with atomic_open(npz, "wb") as f:
+        np.savez_compressed(f, **arrays)
     doc = {"description": (f"Dwell-time certificates of the row of repswitch.robustness.maps.dwell.dwell_gain_row at "
                            f"N = {stored.design['N']}, C = {stored.design['C']:g} (the switching law's signals, a "
                            "constant gain error) and the clock-dependent certificate of a time-varying delta: the "
@@ -301,8 +287,8 @@ def save_certificates(stored: StoredCertificates, path, measured: dict, regenera
                            "recheck_certificates"),
            "measured": measured, "regenerate": regenerate,
            "values": {"design": stored.design, "settings": stored.settings, "row": stored.row, **meta,
-                      "matrices": {"file": npz.name, "sha256": _sha256(npz), "arrays": sorted(arrays)}}}
-    sidecar.write_text(json.dumps(doc, indent=1, default=_json_default) + "\n", encoding="utf-8")
+                      "matrices": {"file": npz.name, "sha256": file_sha256(npz), "arrays": sorted(arrays)}}}
+    write_json(sidecar, doc)
     return npz, sidecar
 
 
@@ -322,7 +308,7 @@ def load_certificates(name: str, directory=None) -> StoredCertificates:
     npz = (data_dir() if directory is None else Path(directory)) / v["matrices"]["file"]
     if not npz.is_file():
         raise ValueError(f"certificate matrices not found: {npz}")
-    actual = _sha256(npz)
+    actual = file_sha256(npz)
     if actual != v["matrices"]["sha256"]:
         raise ValueError(f"{npz}: sha256 {actual} differs from the one of {name}.json, {v['matrices']['sha256']} "
                          "(modified or corrupted; regenerate it)")
