@@ -275,3 +275,28 @@ def test_pages_read_the_timings_the_runner_writes(tmp_path):
     pages = write_pages(tmp_path, ROOT / "notebooks")
     assert [p.stem for p in PATHS] == [p for p in pages if not p.endswith("_pending")]
     assert "**12.5 s** wall-clock" in (tmp_path / "status.md").read_text(encoding="utf-8")
+
+
+def test_computational_notes_get_a_page_under_their_chapter(tmp_path):
+    from repswitch.book.results import note, write_results
+    notebooks, out = tmp_path / "notebooks", tmp_path / "executed"
+    notebooks.mkdir()
+    out.mkdir()
+    for name in ("01_alpha", "02_beta"):
+        (notebooks / f"{name}.md").write_text("# x\n", encoding="utf-8")
+        _ipynb(out / f"{name}.ipynb", [])
+    write_results(out / "01_alpha.json", "01_alpha", {"N": 15}, {}, [], [],
+                  notes=[note("Solver", "SCS reached a margin of 0.25 in 3 iterations.")])
+    write_results(out / "02_beta.json", "02_beta", {}, {}, [], [])
+    (out / "02_beta_notes.md").write_text("stale", encoding="utf-8")
+    write_pages(out, notebook_dir=notebooks)
+    page = (out / "01_alpha_notes.md").read_text(encoding="utf-8")
+    assert "## Solver" in page and "margin of 0.25" in page and "`N = 15`" in page
+    assert not (out / "02_beta_notes.md").exists()          # no notes, no page (stale one removed)
+    toc = (out / "_toc.yml").read_text(encoding="utf-8")
+    assert "executed/01_alpha\n        sections:\n          - file: executed/01_alpha_notes" in toc
+    assert "02_beta_notes" not in toc
+    with pytest.raises(ValueError, match="note title"):
+        note("", "x")
+    with pytest.raises(ValueError, match="notes: each entry"):
+        write_results(out / "x.json", "x", {}, {}, [], [], notes=["plain text"])

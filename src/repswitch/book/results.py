@@ -2,8 +2,10 @@
 
 A notebook reports what it measured through :func:`write_results`: its parameters, its
 results, one :func:`claim` row per claim of the paper it checks (the paper's value, ours, the
-difference and a status ✓/≈/✗), :func:`extension` rows for results beyond the paper and
-:func:`setting` rows for the settings the paper does not give.  :mod:`repswitch.book.pages`
+difference and a status ✓/≈/✗), :func:`extension` rows for results beyond the paper,
+:func:`setting` rows for the settings the paper does not give and :func:`note` entries: the
+chapter's *computational notes* (solver settings, timings, margins, what a maintainer needs), which
+the book shows on a page of their own beside the chapter, never in its argument.  :mod:`repswitch.book.pages`
 turns the files into the reproduction report.  Only the standard library is used.
 """
 from __future__ import annotations
@@ -14,7 +16,7 @@ from pathlib import Path
 
 from .._validate import check_choice
 
-__all__ = ["STATUSES", "claim", "extension", "gap_status", "setting", "write_results", "load_results"]
+__all__ = ["STATUSES", "claim", "extension", "gap_status", "setting", "note", "write_results", "load_results"]
 
 STATUSES = ("✓", "≈", "✗")
 
@@ -76,19 +78,38 @@ def setting(name: str, value, why: str) -> dict:
             "why": why}
 
 
+def note(title: str, text: str) -> dict:
+    """One computational note of a chapter: a titled block of MyST Markdown.
+
+    ``text`` is built by the notebook from the numbers it computed (an f-string over its results),
+    so a re-run changes it and nothing is typed by hand.
+    """
+    if not isinstance(title, str) or not title.strip():
+        raise ValueError(f"note title must be a non-empty string, got {title!r}")
+    if not isinstance(text, str):
+        raise ValueError(f"note {title!r}: text must be a string, got {type(text).__name__}")
+    return {"title": title.strip(), "text": text.strip()}
+
+
 def write_results(path, notebook: str, parameters: dict, results: dict, claims: list, unspecified_settings: list,
-                  extensions: list = ()):
+                  extensions: list = (), notes: list = ()):
     """Write a notebook's results JSON (validated) and return the dict written.
 
     ``extensions`` (:func:`extension` rows) are results beyond the paper: they are reported in
-    their own table and never counted as claims of the paper.
+    their own table and never counted as claims of the paper.  ``notes`` (:func:`note` entries)
+    become the chapter's computational-notes page.
     """
     for c in list(claims) + list(extensions):
         check_choice(c.get("status"), f"claim {c.get('id')!r}: status", STATUSES)
+    for n in notes:
+        if not (isinstance(n, dict) and set(n) == {"title", "text"}):
+            raise ValueError(f"notes: each entry must come from note(title, text), got {n!r}")
     data = {"notebook": notebook, "parameters": _plain(dict(parameters)), "results": _plain(dict(results)),
             "claims": list(claims), "unspecified_settings": list(unspecified_settings)}
     if extensions:
         data["extensions"] = list(extensions)
+    if notes:
+        data["notes"] = list(notes)
     Path(path).write_text(json.dumps(data, indent=1, ensure_ascii=False) + "\n", encoding="utf-8")
     return data
 
