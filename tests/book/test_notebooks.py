@@ -136,6 +136,7 @@ def test_runner_refuses_an_override_the_notebook_cannot_take(tmp_path, overrides
     nbrun.check_parameters(nb, {"N": 100.0, "deltas": [0.3], "label": "b", "fail": True})  # accepted
 
 
+@pytest.mark.notebook
 def test_failed_run_leaves_no_results_behind(tmp_path):
     md = _write(tmp_path / "98_tiny.md", TINY)
     out = tmp_path / "out"

@@ -63,6 +63,7 @@ def test_quadratic_side_margin_against_numpy(stored, check):
 
 
 @STORED
+@pytest.mark.slow
 def test_time_varying_certificate_matches_a_fresh_solve(check):
     fresh = TimeVaryingDwellTest(DESIGN.polytope("output"), 15)(-0.35, 0.35)
     assert fresh.certified and check.time_varying.certified

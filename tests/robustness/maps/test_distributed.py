@@ -24,6 +24,8 @@ pytestmark = pytest.mark.xdist_group("distributed")
 
 N, GAINS = 8, (4.0, 8.0)
 DESIGN = ControllerDesign.paper(N)
+#: a coarse bisection: the rows as tasks must equal the serial rows at any tolerance
+COARSE = MapSettings(tol=0.02)
 #: Another design: another model (one zero, one sample less of delay), another Q.
 OTHER = ControllerDesign(DiscretePlant(b=[0.03, 0.01], a=[1.0, -1.0], d=3, Ts=0.04), 9, q=unit_q())
 
@@ -37,7 +39,8 @@ def _same(rows, reference):
 
 @pytest.fixture(scope="module")
 def client():
-    """A LocalCluster of 2 workers, started once for the module."""
+    """A LocalCluster of 2 workers, started once for the module (its tests are ``slow``: two worker
+    processes, each importing the package, cost more than the rows they compute)."""
     pytest.importorskip("distributed")
     with dist.connect(workers=2) as client:
         yield client
@@ -45,23 +48,23 @@ def client():
 
 @pytest.fixture(scope="module")
 def serial():
-    return gain_map(DESIGN, GAINS, gain_at="output")
+    return gain_map(DESIGN, GAINS, COARSE, gain_at="output")
 
 
 def test_in_process_tasks_give_the_serial_rows(serial, tmp_path):
-    run = dist.run_map(DESIGN, GAINS, ("output",), cache=tmp_path, progress=False)
+    run = dist.run_map(DESIGN, GAINS, ("output",), COARSE, cache=tmp_path, progress=False)
     _same(run.rows["output"], serial)
     assert run.computed == len(run.tasks) == 3 * len(GAINS)
     assert len(list(tmp_path.glob("*.json"))) == 3 * len(GAINS)
 
 
 def test_cache_resumes_and_recomputes_a_tampered_file(serial, tmp_path):
-    part = dist.run_map(DESIGN, GAINS[:1], ("output",), cache=tmp_path, progress=False)  # an "interrupted" map
+    part = dist.run_map(DESIGN, GAINS[:1], ("output",), COARSE, cache=tmp_path, progress=False)  # an "interrupted" map
     assert part.computed == 3
-    whole = dist.run_map(DESIGN, GAINS, ("output",), cache=tmp_path, progress=False)
+    whole = dist.run_map(DESIGN, GAINS, ("output",), COARSE, cache=tmp_path, progress=False)
     assert whole.computed == 3 and [t["status"] for t in whole.tasks[:3]] == ["hit"] * 3
     _same(whole.rows["output"], serial)
-    again = dist.run_map(DESIGN, GAINS, ("output",), cache=tmp_path, progress=False)
+    again = dist.run_map(DESIGN, GAINS, ("output",), COARSE, cache=tmp_path, progress=False)
     assert again.computed == 0
     _same(again.rows["output"], serial)
     legs = {tuple(json.loads(f.read_text())["legs"]): f for f in sorted(tmp_path.glob("*.json"))}
@@ -69,19 +72,20 @@ def test_cache_resumes_and_recomputes_a_tampered_file(serial, tmp_path):
     record["result"]["b"] += 0.1                       # a wrong bound: the checksum no longer matches
     legs["upper",].write_text(json.dumps(record))
     legs["diagonal",].write_text("{ truncated")        # and a file cut short
-    healed = dist.run_map(DESIGN, GAINS, ("output",), cache=tmp_path, progress=False)
+    healed = dist.run_map(DESIGN, GAINS, ("output",), COARSE, cache=tmp_path, progress=False)
     assert sorted(t["status"] for t in healed.tasks if t["computed"]) == ["corrupt", "corrupt"]
     _same(healed.rows["output"], serial)
-    assert dist.run_map(DESIGN, GAINS, ("output",), cache=tmp_path, progress=False).computed == 0
+    assert dist.run_map(DESIGN, GAINS, ("output",), COARSE, cache=tmp_path, progress=False).computed == 0
 
 
 def test_screened_tasks_give_the_serial_screened_rows_and_the_bisections_bounds(serial, tmp_path):
-    rows = gain_map(DESIGN, GAINS, MapSettings(method="screened"), gain_at="output")
-    run = dist.run_map(DESIGN, GAINS, ("output",), MapSettings(method="screened"), cache=tmp_path, progress=False)
+    screened = replace(COARSE, method="screened")
+    rows = gain_map(DESIGN, GAINS, screened, gain_at="output")
+    run = dist.run_map(DESIGN, GAINS, ("output",), screened, cache=tmp_path, progress=False)
     _same(run.rows["output"], rows)
     for a, b in zip(rows, serial):
-        assert a["delta_min"] == pytest.approx(b["delta_min"], abs=0.001)
-        assert a["delta_max"] == pytest.approx(b["delta_max"], abs=0.001)
+        assert a["delta_min"] == pytest.approx(b["delta_min"], abs=COARSE.tol)
+        assert a["delta_max"] == pytest.approx(b["delta_max"], abs=COARSE.tol)
     with pytest.raises(ValueError, match="method 'screened' needs the kyp backend"):
         dist.run_map(DESIGN, GAINS, ("output",), MapSettings(method="screened", backend="cvxpy"), progress=False)
 
@@ -133,13 +137,14 @@ def test_unsplittable_backend_runs_one_task_per_gain():
     assert dist._chain(_task(kind="switched", backend="first-order")) == [list(dist.LEGS)]
 
 
+@pytest.mark.slow
 def test_a_local_cluster_of_two_workers_gives_the_serial_rows(client, serial, tmp_path):
     env = client.run(lambda: __import__("os").environ.get("OPENBLAS_NUM_THREADS"))
     assert len(env) == 2 and set(env.values()) == {"1"}
-    run = dist.run_map(DESIGN, GAINS, ("output",), client=client, cache=tmp_path, progress=False)
+    run = dist.run_map(DESIGN, GAINS, ("output",), COARSE, client=client, cache=tmp_path, progress=False)
     _same(run.rows["output"], serial)
     assert run.computed == 3 * len(GAINS)
-    again = dist.run_map(DESIGN, GAINS, ("output",), client=client, cache=tmp_path, progress=False)
+    again = dist.run_map(DESIGN, GAINS, ("output",), COARSE, client=client, cache=tmp_path, progress=False)
     assert again.computed == 0
     _same(again.rows["output"], serial)
 
@@ -195,6 +200,7 @@ def test_dwell_rows_as_tasks_are_the_serial_rows_and_resume_from_the_cache(dwell
     assert other.computed == 1                                   # another setting is another task
 
 
+@pytest.mark.slow
 def test_dwell_rows_on_a_local_cluster_are_the_serial_rows(client, dwell_serial, tmp_path, without_times):
     run = dist.run_dwell_grid(DESIGN, [8], [4.0], DWELL, client=client, cache=tmp_path, progress=False)
     assert without_times(run.rows[8]) == without_times(dwell_serial)
@@ -220,8 +226,9 @@ def test_a_dwell_grid_of_another_design_is_the_direct_rows_each_building_its_loo
     # per row, the loops of the polytope of each realisation (delta = 0, 1, -0.5), each built once
     assert sorted(builds) == sorted((n, 4.0, d, g) for n in (8, 9) for g in ("input", "output")
                                     for d in (0.0, 1.0, -0.5))
+    direct = dwell_gain_row(replace(OTHER, N=9, C=4.0), DWELL)        # the row after another one
+    assert without_times(run.rows[9]) == without_times([direct])
     for n in (8, 9):
-        direct = dwell_gain_row(replace(OTHER, N=n, C=4.0), DWELL)
-        assert without_times(run.rows[n]) == without_times([direct])
-        assert direct["certified_nominal"] and direct["dwell"] == n
-        assert direct["unstable_min"] < direct["delta_min"] < 0 < direct["delta_max"] < direct["unstable_max"]
+        row = run.rows[n][0]
+        assert row["certified_nominal"] and row["dwell"] == n
+        assert row["unstable_min"] < row["delta_min"] < 0 < row["delta_max"] < row["unstable_max"]
