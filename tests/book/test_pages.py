@@ -300,3 +300,14 @@ def test_computational_notes_get_a_page_under_their_chapter(tmp_path):
         note("", "x")
     with pytest.raises(ValueError, match="notes: each entry"):
         write_results(out / "x.json", "x", {}, {}, [], [], notes=["plain text"])
+
+
+def test_parameters_show_paths_from_the_repository_never_a_machine_path(tmp_path):
+    from repswitch.book.pages import notes_markdown, parameters_text
+    root = tmp_path / "repo"
+    params = {"data_dir": str(root / "data"), "elsewhere": "/opt/site/recordings", "N": 125, "name": "unit"}
+    text = parameters_text(params, root)
+    assert text == '`data_dir = "data"`, `elsewhere = "recordings"`, `N = 125`, `name = "unit"`'
+    results = [{"notebook": "07_gamma", "parameters": params, "claims": [], "unspecified_settings": []}]
+    for page in (report_markdown(results, root=root), notes_markdown({**results[0], "notes": []}, root)):
+        assert str(tmp_path) not in page and "/opt/site" not in page and '`data_dir = "data"`' in page
