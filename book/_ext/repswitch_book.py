@@ -28,10 +28,12 @@ What it does to the book, and why:
   resolve.  An image output without a caption, and malformed metadata, are build warnings
   (the book is built with ``-W``), so every figure of the book has a caption.
   ``repswitch.book.pages`` reads the same metadata to link each claim to its evidence.
-* **No figure numbers of the book's own.**  The captions name the paper's figure they reproduce
-  ("Reproduces the paper's Fig. 2."); a second numbering ("Fig. 1" for it) would only confuse.
-  ``sphinx_jupyterbook_latex`` forces ``numfig = True`` when the configuration is read, so it is
-  switched off again here, later.
+* **The book's own figure numbers, apart from the paper's.**  Each caption starts with the
+  book's number, "Figure 2.3" for the third figure entry of chapter 02
+  (:func:`repswitch.book.pages.figure_number`, which the report's links use too), then names the
+  paper's figure it reproduces ("Reproduces the paper's Fig. 2."): the two numberings never read
+  alike.  Sphinx's own numbering ("Fig. 1") is off: ``sphinx_jupyterbook_latex`` forces
+  ``numfig = True`` when the configuration is read, so it is switched off again here, later.
 * **Each script once.**  sphinx-thebe and sphinx-togglebutton add inline configuration scripts
   (no file) once the builder exists; Sphinx keeps each twice (as file ``None`` and as file
   ``""``, so its own de-duplication misses them), and the second ``const THEBE_JS_URL = ...`` is
@@ -55,6 +57,8 @@ from pathlib import Path
 from docutils import nodes
 from sphinx.transforms import SphinxTransform
 from sphinx.util import logging
+
+from repswitch.book.pages import figure_number
 
 logger = logging.getLogger(__name__)
 
@@ -137,6 +141,7 @@ class NotebookFigures(SphinxTransform):
         return target
 
     def apply(self, **kwargs) -> None:
+        numbered = 0                        # figure entries of the page so far (drawn or not)
         for cell in list(self.document.findall(nodes.container)):
             if cell.get("nb_element") != "cell_code":
                 continue
@@ -159,6 +164,7 @@ class NotebookFigures(SphinxTransform):
                                location=cell)
             anchors = [self._target(meta["label"])] if "label" in meta else []
             for k, entry in enumerate(entries):
+                numbered += 1
                 if k >= len(images):                 # not drawn (fast parameters): anchor the cell instead
                     anchors.append(self._target(entry["label"]))
                     continue
@@ -168,10 +174,12 @@ class NotebookFigures(SphinxTransform):
                 self.document.note_explicit_target(figure, figure)
                 bundle.replace_self(figure)
                 figure += bundle
-                caption = nodes.caption("", "", nodes.strong("", paper_phrase(entry.get("paper"))), nodes.Text(" "),
+                number = figure_number(self.env.docname, numbered)
+                caption = nodes.caption("", "", nodes.strong("", f"{number}. " if number else ""),
+                                        nodes.emphasis("", paper_phrase(entry.get("paper"))), nodes.Text(" "),
                                         *caption_nodes(entry["caption"].strip()))
                 figure += caption
-                alt = f"{paper_phrase(entry.get('paper'))} {plain(entry['caption'])}"
+                alt = f"{number + '. ' if number else ''}{paper_phrase(entry.get('paper'))} {plain(entry['caption'])}"
                 for image in bundle.findall(nodes.image):
                     image["alt"] = alt
             for target in reversed(anchors):

@@ -119,12 +119,23 @@ def test_evidence_anchors_come_from_the_cell_metadata(tmp_path):
         {"repswitch": {"figures": [{"label": "nb01-fig2", "short": "Fig. 2", "paper": "Fig. 2", "caption": "c",
                                     "claims": ["a-one", "a-two"]}]}},
         {"repswitch": {"label": "nb01-cell", "short": "the table", "claims": ["a-three"]}},
+        {"repswitch": {"figures": [{"label": "nb01-map", "short": "pole map", "paper": None, "caption": "c",
+                                    "claims": ["a-four"]}]}},
         {"repswitch": "not a mapping"}, {"tags": ["parameters"]}])
     (tmp_path / "02_beta.ipynb").write_text("{not json", encoding="utf-8")
     anchors = evidence_anchors(tmp_path)
-    assert anchors["01_alpha"] == {"a-one": ("nb01-fig2", "01 · Fig. 2"), "a-two": ("nb01-fig2", "01 · Fig. 2"),
-                                   "a-three": ("nb01-cell", "01 · the table")}
+    assert anchors["01_alpha"] == {"a-one": ("nb01-fig2", "Figure 1.1 (paper's Fig. 2)"),
+                                   "a-two": ("nb01-fig2", "Figure 1.1 (paper's Fig. 2)"),
+                                   "a-three": ("nb01-cell", "01 · the table"),
+                                   "a-four": ("nb01-map", "Figure 1.2 · pole map")}
     assert "02_beta" not in anchors
+
+
+def test_the_books_figure_numbers_are_per_chapter_and_never_read_like_the_papers():
+    from repswitch.book.pages import figure_number
+    assert figure_number("executed/02_prc_stability", 3) == "Figure 2.3"
+    assert figure_number("10_extra", 1) == "Figure 10.1"
+    assert figure_number("executed/report", 1) == ""
 
 
 def test_write_pages_writes_the_report_and_the_landing_summary(tmp_path):

@@ -39,7 +39,7 @@ from .results import STATUSES, load_results
 from .runner import TIMINGS, notebook_paths
 
 __all__ = ["report_markdown", "status_markdown", "notes_markdown", "parameters_text", "toc_yaml", "write_pages", "build_book", "fill_build_time",
-           "build_sentence", "SLOTS",
+           "build_sentence", "SLOTS", "figure_number",
            "evidence_anchors", "score", "score_sentence", "summary_markdown"]
 
 #: The book's notebook slots: a missing notebook keeps its place with a placeholder page.
@@ -83,6 +83,19 @@ def parameters_text(parameters: dict, root: Path | str | None = None) -> str:
                      for k, v in parameters.items())
 
 
+def figure_number(page: str, k: int) -> str:
+    """The book's number of the ``k``-th figure entry (from 1) of a chapter page: ``"Figure 2.3"``
+    for ``executed/02_prc_stability``; ``""`` for a page that is not a numbered chapter.
+
+    Counted over the ``repswitch: figures:`` entries of the page in order (drawn or not), so the
+    caption (``book/_ext/repswitch_book.py``) and the report's links give the same number.
+    """
+    import re
+
+    m = re.match(r"(\d\d)_", Path(str(page)).name)
+    return f"Figure {int(m.group(1))}.{k}" if m else ""
+
+
 def _where(where: str, pages: set) -> str:
     """A link to the notebook page when ``where`` starts with a notebook name present."""
     import re
@@ -105,7 +118,8 @@ def evidence_anchors(directory) -> dict[str, dict[str, tuple[str, str]]]:
 
     Read from the ``repswitch`` metadata of the code cells of the executed notebooks in
     ``directory`` (``NN_name.ipynb``): every ``figures`` entry and the cell's own ``label`` list
-    the claim ids they show.  The book's extension (``book/_ext/repswitch_book.py``) makes each
+    the claim ids they show; the link text of a figure is its number in the book
+    (:func:`figure_number`) and the paper's figure it reproduces.  The book's extension (``book/_ext/repswitch_book.py``) makes each
     of those labels an anchor (the figure, or the cell when the figure was not drawn), so a link
     to it always resolves.  Malformed metadata is skipped here (the book build warns about it).
     """
@@ -116,16 +130,25 @@ def evidence_anchors(directory) -> dict[str, dict[str, tuple[str, str]]]:
         except (OSError, json.JSONDecodeError, AttributeError):
             continue
         found: dict[str, tuple[str, str]] = {}
+        numbered = 0
         for cell in cells:
             meta = cell.get("metadata", {}).get("repswitch") if isinstance(cell, dict) else None
             if not isinstance(meta, dict):
                 continue
             figures = meta.get("figures") if isinstance(meta.get("figures"), list) else []
             for entry in [f for f in figures if isinstance(f, dict)] + [meta]:
+                if entry is not meta:
+                    numbered += 1
                 label, short, claims = entry.get("label"), entry.get("short"), entry.get("claims", [])
                 if isinstance(label, str) and isinstance(short, str) and isinstance(claims, list):
+                    if entry is meta:                            # the cell itself: its printed output
+                        text = f"{path.stem[:2]} · {short}"
+                    elif entry.get("paper"):                     # the book's number, then the paper's
+                        text = f"{figure_number(path.stem, numbered)} (paper's {entry['paper']})"
+                    else:
+                        text = f"{figure_number(path.stem, numbered)} · {short}"
                     for c in claims:
-                        found.setdefault(str(c), (label, f"{path.stem[:2]} · {short}"))
+                        found.setdefault(str(c), (label, text))
         out[path.stem] = found
     return out
 
