@@ -10,9 +10,17 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
-__all__ = ["paper_axes", "mark_events", "plot_output", "plot_runs", "plot_batch", "plot_detector"]
+__all__ = ["WIDTH", "FONT", "paper_axes", "mark_events", "legend_above", "plot_output", "plot_runs", "plot_batch",
+           "plot_detector"]
 
 YLABEL = "image position (px)"
+#: Width (in) of a full-width figure of the book: shown about 672 px wide, so 9 pt text stays 9 pt.
+WIDTH = 7.0
+#: Smallest font size (pt) of the book's figures (legends, event labels).
+FONT = 9
+#: Head room above the data (fraction of the range) where :func:`mark_events` writes its labels.
+HEADROOM = 0.22
+SIGNALS = {"y": "output $Y_d$", "e": "PRC error $E$", "yth": "ideal response $Y_{th}$"}
 
 
 def paper_axes(ax, t_range=(0.0, 100.0), ylabel: str = YLABEL, xlabel: str = "time (s)"):
@@ -24,49 +32,65 @@ def paper_axes(ax, t_range=(0.0, 100.0), ylabel: str = YLABEL, xlabel: str = "ti
     return ax
 
 
-def mark_events(ax, scenario, color: str = "0.5"):
-    """Dotted vertical lines at the PRC activation and at every reference/disturbance step.
+def mark_events(ax, scenario, color: str = "0.4"):
+    """Dotted vertical lines at the PRC activation ("on") and at every reference ("R") and
+    disturbance ("D") step, labelled in a band of head room kept free above the data.
 
-    Call it after the time range is set: events outside ``ax.get_xlim()`` are skipped.
+    Call it after the data are drawn and the time range is set: events outside ``ax.get_xlim()``
+    are skipped.
     """
     events = [(scenario.t_on, "on")] + [(t, "R") for t, _ in scenario.reference_steps] + \
              [(t, "D") for t, _ in scenario.disturbance_steps]
     lo, hi = ax.get_xlim()
+    if ax.get_yscale() == "linear":
+        y0, y1 = ax.get_ylim()
+        ax.set_ylim(y0, y1 + HEADROOM * (y1 - y0))
     for t, label in events:
         if not lo <= t <= hi:
             continue
         ax.axvline(t, color=color, ls=":", lw=0.8)
-        ax.annotate(label, (t, 1.0), xycoords=("data", "axes fraction"), fontsize=7, color=color,
-                    ha="left", va="top")
+        ax.annotate(label, (t, 1.0), xycoords=("data", "axes fraction"), xytext=(2, -2), textcoords="offset points",
+                    fontsize=FONT, color=color, ha="left", va="top")
     return ax
+
+
+def legend_above(ax, ncol: int = 3):
+    """The legend of ``ax`` in one row above it, right-aligned, clear of the data."""
+    return ax.legend(loc="lower right", bbox_to_anchor=(1.0, 1.0), ncol=ncol, frameon=False, fontsize=FONT,
+                     borderaxespad=0.2, handlelength=1.6, columnspacing=1.0)
 
 
 def plot_output(ax, res, label: str | None = None, signal: str = "y", reference: bool = True,
                 t_range=(0.0, 100.0), **kw):
     """Draw one run's ``signal`` (default the measured output ``Yd``) and the reference ``R``."""
-    ax.plot(res.t, getattr(res, signal), lw=0.9, label=label or signal, **kw)
+    ax.plot(res.t, getattr(res, signal), lw=0.9, label=label or SIGNALS.get(signal, signal), **kw)
     if reference:
-        ax.plot(res.t, res.r, "k--", lw=0.8, label="reference R")
+        ax.plot(res.t, res.r, "k--", lw=0.8, label="reference $R$")
     return paper_axes(ax, t_range)
 
 
 def plot_runs(results, labels, title: str = "", scenario=None, signal: str = "y", t_range=(0.0, 100.0),
-              reference: bool = True, height: float = 1.9, ylim=None):
-    """One panel per run (shared time axis), as in the paper's stacked simulation figures."""
-    fig, axes = plt.subplots(len(results), 1, figsize=(8, height * len(results) + 0.6), sharex=True,
+              reference: bool = True, height: float = 1.7, ylim=None):
+    """One panel per run (shared time axis), as in the paper's stacked simulation figures.
+
+    Each panel is named by its entry of ``labels`` (left, above it); the legend of the curves is
+    drawn once, above the first panel.  ``title`` (optional) goes above the figure.
+    """
+    fig, axes = plt.subplots(len(results), 1, figsize=(WIDTH, height * len(results) + 0.7), sharex=True,
                              squeeze=False)
     for ax, res, lab in zip(axes[:, 0], results, labels):
-        plot_output(ax, res, lab, signal, reference, t_range)
-        if scenario is not None:
-            mark_events(ax, scenario)
+        plot_output(ax, res, None, signal, reference, t_range, color="C0")
         if ylim is not None:
             ax.set_ylim(*ylim)
-        ax.legend(loc="lower right", fontsize=7)
+        if scenario is not None:
+            mark_events(ax, scenario)
+        ax.set_title(lab, loc="left", fontsize=FONT + 1, pad=3)
         if ax is not axes[-1, 0]:
             ax.set_xlabel("")
+    legend_above(axes[0, 0])
     if title:
-        fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
+        fig.suptitle(title, fontsize=FONT + 1)
+    fig.tight_layout(h_pad=0.6)
     return fig
 
 
@@ -74,18 +98,19 @@ def plot_batch(res, title: str = "", scenario=None, signal: str = "y", t_range=(
     """:func:`plot_runs` for a batch result over ``delta`` (one panel per value)."""
     deltas = np.atleast_1d(res.delta)
     runs = [res.select(i) for i in range(deltas.size)] if np.ndim(res.y) == 2 else [res]
-    return plot_runs(runs, [f"Yd, δ = {d:g}" for d in deltas], title, scenario, signal, t_range, ylim=ylim)
+    return plot_runs(runs, [f"$\\delta = {d:g}$" for d in deltas], title, scenario, signal, t_range, ylim=ylim)
 
 
-def plot_detector(ax, res, sigma: float, t_range=(0.0, 100.0), label: str = "|S|"):
-    """``|S|`` (11) on a log scale against the threshold ``sigma``, switch-closed intervals shaded."""
+def plot_detector(ax, res, sigma: float, t_range=(0.0, 100.0), label: str = "$|S|$ (11)"):
+    """``|S|`` (11) on a log scale against the threshold ``sigma``, switch-closed intervals shaded;
+    the legend above the panel (:func:`legend_above`)."""
     s = np.abs(np.asarray(res.detector))
     ax.semilogy(res.t, np.maximum(s, 1e-3), lw=0.9, label=label)
-    ax.axhline(sigma, color="r", ls="--", lw=0.9, label=f"σ = {sigma:.3g}")
+    ax.axhline(sigma, color="r", ls="--", lw=0.9, label=f"$\\sigma = {sigma:.3g}$")
     closed = np.asarray(res.switch) > 0.5
     if closed.any():
         ax.fill_between(res.t, 1e-3, s.max() * 10, where=closed, color="orange", alpha=0.25, step="post",
                         label="switch closed")
     ax.set_ylim(1e-3, max(s.max(), sigma) * 10)
-    ax.legend(loc="lower right", fontsize=7)
-    return paper_axes(ax, t_range, ylabel="|S| (px · samples)")
+    legend_above(ax)
+    return paper_axes(ax, t_range, ylabel="$|S|$ (px · samples)")
