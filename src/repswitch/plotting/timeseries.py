@@ -42,9 +42,9 @@ def mark_events(ax, scenario, color: str = "0.4"):
     events = [(scenario.t_on, "on")] + [(t, "R") for t, _ in scenario.reference_steps] + \
              [(t, "D") for t, _ in scenario.disturbance_steps]
     lo, hi = ax.get_xlim()
-    if ax.get_yscale() == "linear":
-        y0, y1 = ax.get_ylim()
-        ax.set_ylim(y0, y1 + HEADROOM * (y1 - y0))
+    y0, y1 = ax.get_ylim()
+    log = ax.get_yscale() == "log"
+    ax.set_ylim(y0, y1 * (y1 / y0) ** HEADROOM if log else y1 + HEADROOM * (y1 - y0))
     for t, label in events:
         if not lo <= t <= hi:
             continue
