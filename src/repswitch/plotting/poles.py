@@ -26,8 +26,8 @@ def plot_radius_law(ax, deltas, radii, n: int, span: float = 1.2):
     ``deltas``, e.g. the spectral radii of the closed-loop state space) as markers on the curve
     :math:`|\\delta|^{1/N}` of (5), with the unit radius; ``span`` is the range of :math:`\\delta` drawn."""
     grid = np.linspace(-span, span, 961)
-    ax.plot(grid, np.abs(grid) ** (1.0 / n), "k-", lw=0.9, label=f"$|\\delta|^{{1/N}}$, $N = {n}$")
-    ax.axhline(1.0, color="0.5", ls="--", lw=0.8, label="unit circle")
+    ax.plot(grid, np.abs(grid) ** (1.0 / n), "k-", lw=0.9, label="$|\\delta|^{1/N}$")
+    ax.axhline(1.0, color="0.5", ls="--", lw=0.8, label="unit radius")
     ax.plot(deltas, radii, "o", ms=6, mfc="none", color="C3", label="state space")
     ax.set_xlabel("gain error $\\delta$")
     ax.set_ylabel("pole radius")
