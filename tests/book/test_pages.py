@@ -74,6 +74,8 @@ def test_the_claims_table_is_compact_and_links_each_claim_to_its_evidence():
     assert "**difference:** 1e-4" in block and "**note:** note one" in block
     assert "shown in {ref}`01 · Fig. 2 <nb01-fig2>`" in block
     assert md.count("::::{dropdown}") == 3 + 2 + 1                         # claims, extensions, settings of 01
+    # out of a table a pipe stays a pipe: an escaped one would reach the maths as a double bar
+    assert "::::{dropdown} ≈ `a-two` · second | piped" in details
     assert "**3 claims**: 1 ✓, 1 ≈, 1 ✗" in md
     assert md.startswith("---\nhtml_theme.sidebar_secondary.remove: true\n---\n")   # the table gets the width
 
@@ -311,6 +313,13 @@ def test_computational_notes_get_a_page_under_their_chapter(tmp_path):
         note("", "x")
     with pytest.raises(ValueError, match="notes: each entry"):
         write_results(out / "x.json", "x", {}, {}, [], [], notes=["plain text"])
+
+
+def test_maths_in_a_claim_row_keeps_its_bars_in_the_table_and_in_the_details():
+    row = claim("m", "radius $|\\delta|^{1/N}$", "$]-1, 1[$", "$|x| < 1$", "—", "✓", "01_alpha")
+    md = report_markdown([{"notebook": "01_alpha", "parameters": {}, "claims": [row], "unspecified_settings": []}])
+    assert "| radius $\\|\\delta\\|^{1/N}$ |" in md                     # the table parser unescapes it
+    assert "- **ours:** $|x| < 1$" in md and "· radius $|\\delta|^{1/N}$" in md
 
 
 def test_parameters_show_paths_from_the_repository_never_a_machine_path(tmp_path):

@@ -58,7 +58,15 @@ VERSIONS = ("numpy", "scipy", "control", "cvxpy", "clarabel", "scs", "matplotlib
 
 
 def _cell(text) -> str:
-    return str(text).replace("|", "\\|").replace("\n", " ")
+    """Text for a cell of a pipe table: one line, its pipes escaped (also inside maths: the table
+    parser unescapes them before the maths is read)."""
+    return _line(text).replace("|", "\\|")
+
+
+def _line(text) -> str:
+    """Text on one line outside a table (a title, a bullet): pipes kept as they are, since an
+    escaped pipe would reach the maths as ``\\|``, a double bar."""
+    return str(text).replace("\n", " ")
 
 
 def _shown_path(value, root: Path | None):
@@ -199,12 +207,12 @@ def _details(rows: list[tuple[dict, str]], prefix: str, fields: list[tuple[str, 
     """One folded block per row: its full record (the table above keeps only what is read at a glance)."""
     lines = []
     for row, notebook in rows:
-        title = f"{row.get('status', '')} `{row.get('id', '')}` · {_cell(row.get('quantity', ''))}"
+        title = f"{row.get('status', '')} `{row.get('id', '')}` · {_line(row.get('quantity', ''))}"
         lines += [f"::::{{dropdown}} {title}", f":name: {prefix}-{_slug(row.get('id', ''))}",
                   ":class-container: repswitch-detail", ""]
-        lines += [f"- **{name}:** {_cell(row.get(key, '')) or '—'}" for key, name in fields]
+        lines += [f"- **{name}:** {_line(row.get(key, '')) or '—'}" for key, name in fields]
         shown = anchors.get(notebook, {}).get(str(row.get("id", "")))
-        where = _cell(row.get("where", "")) or "—"
+        where = _line(row.get("where", "")) or "—"
         if shown is not None and notebook in pages:
             where += f" — shown in {{ref}}`{_role_text(shown[1])} <{shown[0]}>`"
         lines += [f"- **where:** {where}", "::::", ""]
@@ -245,8 +253,9 @@ def report_markdown(results: list[dict], pages: set | None = None, anchors: dict
     ext = [(e, r["notebook"]) for r in results for e in r.get("extensions", [])]
     if ext:
         lines += ["(report-extensions)=", "## Beyond the paper (extensions, not claims of the paper)", "",
-                  "Goals this repository sets itself where the paper stops (real breathing, pushes that are "
-                  "released, the switching law's own signals); ✓ goal met, ≈ nearly, ✗ missed. Not counted in the claims above.", "",
+                  "Results where the paper stops: bounds it does not state, the design at its real $N$, "
+                  "real breathing, pushes that are released, the switching law's own signals. Each row has a "
+                  "goal set here, not by the paper: ✓ met, ≈ nearly, ✗ missed. Not counted in the claims above.", "",
                   ":::{container} repswitch-claims", "",
                   "| | quantity | goal | ours | shown in |", "|:-:|---|---|---|---|"]
         lines += _rows(ext, "extension", "goal", pages, anchors) + ["", ":::", ""]
