@@ -8,6 +8,7 @@ numerical assertions below are for the notebooks of issue 3 and skip when one is
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -181,6 +182,9 @@ def test_notebook_runs_and_writes_its_results(executed, name):
     for c in data["claims"]:
         assert set(c) >= {"id", "quantity", "paper", "ours", "difference", "status", "where"}
         assert c["status"] in STATUSES
+    for row in data["claims"] + data.get("extensions", []):     # values rounded to their tolerance, not raw floats
+        raw = [m.group(0) for v in row.values() for m in re.finditer(r"\d\.\d{7,}", str(v))]
+        assert not raw, f"{name}, row {row['id']!r}: unrounded value(s) {raw}"
     fast = nbrun.fast_parameters(nbrun.read_notebook(NOTEBOOKS / f"{name}.md"))
     for k, v in fast.items():                   # the fast parameters really were used
         if k in data["parameters"]:
@@ -332,6 +336,9 @@ def test_04_feedback_repeats_the_push_one_period_later(executed):
     assert r["eq8_max_deviation"] < 1e-9 and r["simulator_vs_state_space_px"] < 1e-9
     conv = r["convergence_time_s"]
     assert conv["0.3"] > conv["0"] and conv["-0.3"] > conv["0"]
+    # exact model: cancelled from one period after activation, once the C loop has settled (Fig. 5)
+    assert 125 * 0.04 < conv["0"] < 2 * 125 * 0.04 and r["residual_from_second_period_px"]["0"] < 0.5
+    assert _claims(_results(executed, "04_feedback_decoupling"))["fig5-one-period"]["status"] == "≈"
 
 
 @pytest.mark.notebook
