@@ -339,6 +339,8 @@ def test_04_feedback_repeats_the_push_one_period_later(executed):
     # exact model: cancelled from one period after activation, once the C loop has settled (Fig. 5)
     assert 125 * 0.04 < conv["0"] < 2 * 125 * 0.04 and r["residual_from_second_period_px"]["0"] < 0.5
     assert _claims(_results(executed, "04_feedback_decoupling"))["fig5-one-period"]["status"] == "≈"
+    rise = r["reference_rise_time_s"]                              # (9): the C loop after C_ref's response
+    assert rise["yth"] < rise["yd"] < 125 * 0.04
 
 
 @pytest.mark.notebook
