@@ -74,6 +74,8 @@ def test_the_claims_table_is_compact_and_links_each_claim_to_its_evidence():
     assert "**difference:** 1e-4" in block and "**note:** note one" in block
     assert "shown in {ref}`01 · Fig. 2 <nb01-fig2>`" in block
     assert md.count("::::{dropdown}") == 3 + 2 + 1                         # claims, extensions, settings of 01
+    # out of a table a pipe stays a pipe: an escaped one would reach the maths as a double bar
+    assert "::::{dropdown} ≈ `a-two` · second | piped" in details
     assert "**3 claims**: 1 ✓, 1 ≈, 1 ✗" in md
     assert md.startswith("---\nhtml_theme.sidebar_secondary.remove: true\n---\n")   # the table gets the width
 
@@ -119,12 +121,23 @@ def test_evidence_anchors_come_from_the_cell_metadata(tmp_path):
         {"repswitch": {"figures": [{"label": "nb01-fig2", "short": "Fig. 2", "paper": "Fig. 2", "caption": "c",
                                     "claims": ["a-one", "a-two"]}]}},
         {"repswitch": {"label": "nb01-cell", "short": "the table", "claims": ["a-three"]}},
+        {"repswitch": {"figures": [{"label": "nb01-map", "short": "pole map", "paper": None, "caption": "c",
+                                    "claims": ["a-four"]}]}},
         {"repswitch": "not a mapping"}, {"tags": ["parameters"]}])
     (tmp_path / "02_beta.ipynb").write_text("{not json", encoding="utf-8")
     anchors = evidence_anchors(tmp_path)
-    assert anchors["01_alpha"] == {"a-one": ("nb01-fig2", "01 · Fig. 2"), "a-two": ("nb01-fig2", "01 · Fig. 2"),
-                                   "a-three": ("nb01-cell", "01 · the table")}
+    assert anchors["01_alpha"] == {"a-one": ("nb01-fig2", "Figure 1.1 (paper's Fig. 2)"),
+                                   "a-two": ("nb01-fig2", "Figure 1.1 (paper's Fig. 2)"),
+                                   "a-three": ("nb01-cell", "01 · the table"),
+                                   "a-four": ("nb01-map", "Figure 1.2 · pole map")}
     assert "02_beta" not in anchors
+
+
+def test_the_books_figure_numbers_are_per_chapter_and_never_read_like_the_papers():
+    from repswitch.book.pages import figure_number
+    assert figure_number("executed/02_prc_stability", 3) == "Figure 2.3"
+    assert figure_number("10_extra", 1) == "Figure 10.1"
+    assert figure_number("executed/report", 1) == ""
 
 
 def test_write_pages_writes_the_report_and_the_landing_summary(tmp_path):
@@ -300,3 +313,21 @@ def test_computational_notes_get_a_page_under_their_chapter(tmp_path):
         note("", "x")
     with pytest.raises(ValueError, match="notes: each entry"):
         write_results(out / "x.json", "x", {}, {}, [], [], notes=["plain text"])
+
+
+def test_maths_in_a_claim_row_keeps_its_bars_in_the_table_and_in_the_details():
+    row = claim("m", "radius $|\\delta|^{1/N}$", "$]-1, 1[$", "$|x| < 1$", "—", "✓", "01_alpha")
+    md = report_markdown([{"notebook": "01_alpha", "parameters": {}, "claims": [row], "unspecified_settings": []}])
+    assert "| radius $\\|\\delta\\|^{1/N}$ |" in md                     # the table parser unescapes it
+    assert "- **ours:** $|x| < 1$" in md and "· radius $|\\delta|^{1/N}$" in md
+
+
+def test_parameters_show_paths_from_the_repository_never_a_machine_path(tmp_path):
+    from repswitch.book.pages import notes_markdown, parameters_text
+    root = tmp_path / "repo"
+    params = {"data_dir": str(root / "data"), "elsewhere": "/opt/site/recordings", "N": 125, "name": "unit"}
+    text = parameters_text(params, root)
+    assert text == '`data_dir = "data"`, `elsewhere = "recordings"`, `N = 125`, `name = "unit"`'
+    results = [{"notebook": "07_gamma", "parameters": params, "claims": [], "unspecified_settings": []}]
+    for page in (report_markdown(results, root=root), notes_markdown({**results[0], "notes": []}, root)):
+        assert str(tmp_path) not in page and "/opt/site" not in page and '`data_dir = "data"`' in page

@@ -38,8 +38,8 @@ from pathlib import Path
 from .results import STATUSES, load_results
 from .runner import TIMINGS, notebook_paths
 
-__all__ = ["report_markdown", "status_markdown", "notes_markdown", "toc_yaml", "write_pages", "build_book", "fill_build_time",
-           "build_sentence", "SLOTS",
+__all__ = ["report_markdown", "status_markdown", "notes_markdown", "parameters_text", "toc_yaml", "write_pages", "build_book", "fill_build_time",
+           "build_sentence", "SLOTS", "figure_number",
            "evidence_anchors", "score", "score_sentence", "summary_markdown"]
 
 #: The book's notebook slots: a missing notebook keeps its place with a placeholder page.
@@ -58,7 +58,50 @@ VERSIONS = ("numpy", "scipy", "control", "cvxpy", "clarabel", "scs", "matplotlib
 
 
 def _cell(text) -> str:
-    return str(text).replace("|", "\\|").replace("\n", " ")
+    """Text for a cell of a pipe table: one line, its pipes escaped (also inside maths: the table
+    parser unescapes them before the maths is read)."""
+    return _line(text).replace("|", "\\|")
+
+
+def _line(text) -> str:
+    """Text on one line outside a table (a title, a bullet): pipes kept as they are, since an
+    escaped pipe would reach the maths as ``\\|``, a double bar."""
+    return str(text).replace("\n", " ")
+
+
+def _shown_path(value, root: Path | None):
+    """An absolute path as the reader's checkout has it: relative to ``root`` (the repository) when
+    inside it, else its last component; any other value unchanged."""
+    if not (isinstance(value, str) and value and os.path.isabs(value)):
+        return value
+    path = Path(value)
+    if root is not None:
+        try:
+            return path.resolve().relative_to(Path(root).resolve()).as_posix() or "."
+        except ValueError:
+            pass
+    return path.name
+
+
+def parameters_text(parameters: dict, root: Path | str | None = None) -> str:
+    """A notebook's parameters as inline code, ``name = value`` (JSON), comma-separated; an
+    absolute path is shown relative to the repository ``root`` (its last component when outside
+    it): a machine's folders say nothing to a reader."""
+    return ", ".join(f"`{k} = {json.dumps(_shown_path(v, root), ensure_ascii=False)}`"
+                     for k, v in parameters.items())
+
+
+def figure_number(page: str, k: int) -> str:
+    """The book's number of the ``k``-th figure entry (from 1) of a chapter page: ``"Figure 2.3"``
+    for ``executed/02_prc_stability``; ``""`` for a page that is not a numbered chapter.
+
+    Counted over the ``repswitch: figures:`` entries of the page in order (drawn or not), so the
+    caption (``book/_ext/repswitch_book.py``) and the report's links give the same number.
+    """
+    import re
+
+    m = re.match(r"(\d\d)_", Path(str(page)).name)
+    return f"Figure {int(m.group(1))}.{k}" if m else ""
 
 
 def _where(where: str, pages: set) -> str:
@@ -83,7 +126,8 @@ def evidence_anchors(directory) -> dict[str, dict[str, tuple[str, str]]]:
 
     Read from the ``repswitch`` metadata of the code cells of the executed notebooks in
     ``directory`` (``NN_name.ipynb``): every ``figures`` entry and the cell's own ``label`` list
-    the claim ids they show.  The book's extension (``book/_ext/repswitch_book.py``) makes each
+    the claim ids they show; the link text of a figure is its number in the book
+    (:func:`figure_number`) and the paper's figure it reproduces.  The book's extension (``book/_ext/repswitch_book.py``) makes each
     of those labels an anchor (the figure, or the cell when the figure was not drawn), so a link
     to it always resolves.  Malformed metadata is skipped here (the book build warns about it).
     """
@@ -94,16 +138,25 @@ def evidence_anchors(directory) -> dict[str, dict[str, tuple[str, str]]]:
         except (OSError, json.JSONDecodeError, AttributeError):
             continue
         found: dict[str, tuple[str, str]] = {}
+        numbered = 0
         for cell in cells:
             meta = cell.get("metadata", {}).get("repswitch") if isinstance(cell, dict) else None
             if not isinstance(meta, dict):
                 continue
             figures = meta.get("figures") if isinstance(meta.get("figures"), list) else []
             for entry in [f for f in figures if isinstance(f, dict)] + [meta]:
+                if entry is not meta:
+                    numbered += 1
                 label, short, claims = entry.get("label"), entry.get("short"), entry.get("claims", [])
                 if isinstance(label, str) and isinstance(short, str) and isinstance(claims, list):
+                    if entry is meta:                            # the cell itself: its printed output
+                        text = f"{path.stem[:2]} · {short}"
+                    elif entry.get("paper"):                     # the book's number, then the paper's
+                        text = f"{figure_number(path.stem, numbered)} (paper's {entry['paper']})"
+                    else:
+                        text = f"{figure_number(path.stem, numbered)} · {short}"
                     for c in claims:
-                        found.setdefault(str(c), (label, f"{path.stem[:2]} · {short}"))
+                        found.setdefault(str(c), (label, text))
         out[path.stem] = found
     return out
 
@@ -154,23 +207,25 @@ def _details(rows: list[tuple[dict, str]], prefix: str, fields: list[tuple[str, 
     """One folded block per row: its full record (the table above keeps only what is read at a glance)."""
     lines = []
     for row, notebook in rows:
-        title = f"{row.get('status', '')} `{row.get('id', '')}` · {_cell(row.get('quantity', ''))}"
+        title = f"{row.get('status', '')} `{row.get('id', '')}` · {_line(row.get('quantity', ''))}"
         lines += [f"::::{{dropdown}} {title}", f":name: {prefix}-{_slug(row.get('id', ''))}",
                   ":class-container: repswitch-detail", ""]
-        lines += [f"- **{name}:** {_cell(row.get(key, '')) or '—'}" for key, name in fields]
+        lines += [f"- **{name}:** {_line(row.get(key, '')) or '—'}" for key, name in fields]
         shown = anchors.get(notebook, {}).get(str(row.get("id", "")))
-        where = _cell(row.get("where", "")) or "—"
+        where = _line(row.get("where", "")) or "—"
         if shown is not None and notebook in pages:
             where += f" — shown in {{ref}}`{_role_text(shown[1])} <{shown[0]}>`"
         lines += [f"- **where:** {where}", "::::", ""]
     return lines
 
 
-def report_markdown(results: list[dict], pages: set | None = None, anchors: dict | None = None) -> str:
+def report_markdown(results: list[dict], pages: set | None = None, anchors: dict | None = None,
+                    root: Path | str | None = None) -> str:
     """The reproduction report page (MyST Markdown) from the notebooks' results.
 
     ``anchors`` (:func:`evidence_anchors`) links each claim to the figure or cell that shows it;
-    without it (or for a claim it does not list) the link goes to the notebook's page.
+    without it (or for a claim it does not list) the link goes to the notebook's page.  ``root``
+    (the repository) is where the parameters' paths are shown from (:func:`parameters_text`).
     """
     pages = set(pages if pages is not None else (r["notebook"] for r in results))
     anchors = anchors or {}
@@ -179,8 +234,8 @@ def report_markdown(results: list[dict], pages: set | None = None, anchors: dict
     # no right-hand "Contents" column on this page: the claim tables get the full width
     # (book/_ext/static/repswitch.css); the sections are listed under the title instead
     lines = ["---", "html_theme.sidebar_secondary.remove: true", "---", "", "# Reproduction report", "",
-             "Generated by `repswitch.book.pages` from the results JSON written by the last cell of each "
-             "executed notebook (`book/executed/*.json`); one row per claim of the paper.", "",
+             "One row per claim of the paper, each measured by the chapter it links to; the page is "
+             "written from the chapters' results each time the book is built.", "",
              f"**{n['claims']} claims**: {n['✓']} ✓, {n['≈']} ≈, {n['✗']} ✗ "
              f"(from {len(results)} notebook(s)).", "",
              "Status: ✓ reproduced within the stated tolerance, ≈ reproduced qualitatively or with a "
@@ -198,8 +253,9 @@ def report_markdown(results: list[dict], pages: set | None = None, anchors: dict
     ext = [(e, r["notebook"]) for r in results for e in r.get("extensions", [])]
     if ext:
         lines += ["(report-extensions)=", "## Beyond the paper (extensions, not claims of the paper)", "",
-                  "Goals this repository sets itself where the paper stops (real breathing, pushes that are "
-                  "released, the switching law's own signals); ✓ goal met, ≈ nearly, ✗ missed. Not counted in the claims above.", "",
+                  "Results where the paper stops: bounds it does not state, the design at its real $N$, "
+                  "real breathing, pushes that are released, the switching law's own signals. Each row has a "
+                  "goal set here, not by the paper: ✓ met, ≈ nearly, ✗ missed. Not counted in the claims above.", "",
                   ":::{container} repswitch-claims", "",
                   "| | quantity | goal | ours | shown in |", "|:-:|---|---|---|---|"]
         lines += _rows(ext, "extension", "goal", pages, anchors) + ["", ":::", ""]
@@ -224,8 +280,7 @@ def report_markdown(results: list[dict], pages: set | None = None, anchors: dict
         lines += ["", "::::", ""]
     lines += ["(report-parameters)=", "## Parameters of the executed notebooks", ""]
     for r in results:
-        params = ", ".join(f"`{k} = {json.dumps(v, ensure_ascii=False)}`" for k, v in r.get("parameters", {}).items())
-        lines.append(f"- {_where(r['notebook'], pages)}: {params}")
+        lines.append(f"- {_where(r['notebook'], pages)}: {parameters_text(r.get('parameters', {}), root)}")
     return "\n".join(lines) + "\n"
 
 
@@ -349,16 +404,17 @@ def _placeholder(num: str, title: str, reason: str) -> str:
 NOTES = "_notes"
 
 
-def notes_markdown(result: dict) -> str:
+def notes_markdown(result: dict, root: Path | str | None = None) -> str:
     """The computational-notes page of one chapter (MyST Markdown) from its results' ``notes``:
     what a maintainer needs (solver settings, timings, margins, what a re-run measured), kept out of
-    the chapter's argument; then the chapter's parameters."""
+    the chapter's argument; then the chapter's parameters (paths shown from ``root``, see
+    :func:`parameters_text`)."""
     name = result["notebook"]
     lines = [f"# Computational notes: {name[:2]}", "",
              f"Generated from the results of {{doc}}`{name}` (`{name}.json`); a re-run rewrites this page.", ""]
     for n in result.get("notes", []):
         lines += [f"## {n['title']}", "", n["text"], ""]
-    params = ", ".join(f"`{k} = {json.dumps(v, ensure_ascii=False)}`" for k, v in result.get("parameters", {}).items())
+    params = parameters_text(result.get("parameters", {}), root)
     if params:
         lines += ["## Parameters of this run", "", params, ""]
     return "\n".join(lines)
@@ -420,9 +476,9 @@ def write_pages(out: Path, notebook_dir: Path, build_seconds: float | None = Non
     noted = {r["notebook"] for r in results if r.get("notes")}
     for r in results:
         if r["notebook"] in noted:
-            (out / f"{r['notebook']}{NOTES}.md").write_text(notes_markdown(r), encoding="utf-8")
+            (out / f"{r['notebook']}{NOTES}.md").write_text(notes_markdown(r, root), encoding="utf-8")
     anchors = evidence_anchors(out)
-    (out / "report.md").write_text(report_markdown(results, set(pages), anchors), encoding="utf-8")
+    (out / "report.md").write_text(report_markdown(results, set(pages), anchors, root), encoding="utf-8")
     (out / "summary.md").write_text(summary_markdown(results, set(pages)), encoding="utf-8")
     timings_path = out / TIMINGS
     timings = json.loads(timings_path.read_text()) if timings_path.exists() else {}
