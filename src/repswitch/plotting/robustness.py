@@ -1,4 +1,8 @@
-"""Robust stability figures: the Fig. 8 map over gains, the certified region and the bounds of one gain (§III-B)."""
+"""Robust stability figures: the Fig. 8 map over gains, the certified region and the bounds of one gain (§III-B).
+
+Text keeps matplotlib's default size (10 pt): a figure at most 7 in wide, shown about 672 px
+wide, keeps it readable.  Legends are drawn below the axes, clear of the data.
+"""
 from __future__ import annotations
 
 import numpy as np
@@ -48,11 +52,17 @@ def plot_gain_map(ax, maps: dict, paper: dict | None = PAPER_FIG8, necessary=Non
                     yerr=[[0.5 * (paper["delta_max"] - paper["delta_min"])]] * 2, fmt="none", ecolor="k",
                     capsize=6, lw=2, label=f"paper: C = {paper['C']:g}, [{paper['delta_min']}, {paper['delta_max']}]")
     ax.axhline(0, color="k", lw=0.5)
-    ax.set_xlabel("feedback gain C")
-    ax.set_ylabel("certified δ bounds")
+    ax.set_xlabel("feedback gain $C$")
+    ax.set_ylabel(r"certified bounds of $\delta$")
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=7, loc="best")
+    _legend_below(ax)
     return ax
+
+
+def _legend_below(ax, ncol: int = 2):
+    """The legend of ``ax`` under its x label, in ``ncol`` columns, without a frame."""
+    return ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=ncol, frameon=False,
+                     handlelength=1.8, columnspacing=1.2)
 
 
 def plot_region(ax, boundaries: dict, points: dict | None = None, paper: dict | None = PAPER_FIG8,
@@ -73,17 +83,17 @@ def plot_region(ax, boundaries: dict, points: dict | None = None, paper: dict | 
         p = np.array(pts, dtype=float)
         ax.plot(p[:, 1], p[:, 0], "-", color=f"C{k}", label=label)
         ax.fill_betweenx(p[:, 0], p[:, 1], 0, color=f"C{k}", alpha=0.12)
-    for k, (label, (lo, hi)) in enumerate((points or {}).items()):
-        ax.plot([lo], [hi], "os^dv"[k % 5], color="k", mfc="none", label=label)
     if paper is not None:
         ax.plot([paper["delta_min"]], [paper["delta_max"]], "r*", ms=10, label="paper (Fig. 8)")
+    for k, (label, (lo, hi)) in enumerate((points or {}).items()):      # open markers over the star
+        ax.plot([lo], [hi], "os^dv"[k % 5], color="k", mfc="none", ms=9, label=label)
     if necessary is not None:
         lo, hi = necessary
         ax.plot([lo, lo, 0], [0, hi, hi], "k--", lw=0.8, label="spectral-radius limit")
-    ax.set_xlabel("δmin")
-    ax.set_ylabel("δmax")
+    ax.set_xlabel(r"$\delta_{\min}$")
+    ax.set_ylabel(r"$\delta_{\max}$")
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=7, loc="best")
+    _legend_below(ax)
     return ax
 
 
@@ -115,11 +125,11 @@ def plot_bounds(ax, certified: dict, outer: dict | None = None, paper: dict | No
             right = hi if hi is not None else max(ends + [0.0])
             ax.plot([left, right], [y, y], "-", color="0.4", lw=1)
             ax.plot(ends, [y] * len(ends), "kx", ms=8)
-    ax.set_yticks(range(len(rows)), [r[0] for r in rows][::-1], fontsize=7)
+    ax.set_yticks(range(len(rows)), [r[0] for r in rows][::-1])
     if paper is not None:
         for v in (paper["delta_min"], paper["delta_max"]):
             ax.axvline(v, color="k", ls=":", lw=1)
     ax.axvline(0, color="k", lw=0.5)
-    ax.set_xlabel("gain error δ")
+    ax.set_xlabel(r"gain error $\delta$")
     ax.grid(True, axis="x", alpha=0.3)
     return ax
