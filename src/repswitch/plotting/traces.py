@@ -4,6 +4,10 @@ Fig. 13 of the paper shows, for each controller, the image position of the targe
 (px) against time (s) during one experiment: activation of the controller, two
 reference steps, a manual push.  :func:`plot_experiment` draws one such panel from a
 :class:`repswitch.io.traces.Trace`; :func:`fig13` stacks the three panels (a)(b)(c).
+
+Text keeps matplotlib's default size (10 pt): the figures are at most 7 in wide, shown about
+672 px wide.  Legends sit outside the axes and event labels in head room above the data, so
+that neither hides a curve.
 """
 from __future__ import annotations
 
@@ -14,59 +18,82 @@ from ..testbed.analysis import events
 
 __all__ = ["plot_experiment", "fig13", "plot_imperfections", "plot_variability"]
 
+#: Head room above the data (fraction of its range) where :func:`plot_experiment` labels the events.
+HEADROOM = 0.25
+
 
 def plot_experiment(ax, trace, axis: str = "y", title: str = "", show_switch: bool = True):
-    """Measured position ``Yd``, reference ``R`` and events of one recorded experiment (one image axis)."""
+    """Measured position ``Yd``, reference ``R`` and events of one recorded experiment (one image axis).
+
+    The events (activation "on", reference steps "R", pushes) are dotted lines labelled in a band
+    of head room added above the data.
+    """
     t = trace.t
     ev = events(trace.metadata)
-    ax.plot(t, trace[f"d_{axis}"], color="0.75", lw=0.6, label="target motion D (open loop)")
-    ax.plot(t, trace[f"y_{axis}"], lw=0.8, label=f"measured {axis} (Yd)")
-    ax.plot(t, trace[f"r_{axis}"], "k--", lw=0.8, label="reference R")
+    ax.plot(t, trace[f"d_{axis}"], color="0.75", lw=0.6, label="target motion $D$ (robot still)")
+    ax.plot(t, trace[f"y_{axis}"], lw=0.8, label=f"measured position $Y_d$ ({axis})")
+    ax.plot(t, trace[f"r_{axis}"], "k--", lw=0.8, label="reference $R$")
     sw = trace[f"switch_{axis}"]
     if show_switch and np.any(sw > 0.5):
         ax.fill_between(t, 0, 1, where=sw > 0.5, transform=ax.get_xaxis_transform(), color="C3", alpha=0.15,
                         lw=0, label="switch closed")
+    y0, y1 = ax.get_ylim()
+    ax.set_ylim(y0, y1 + HEADROOM * (y1 - y0))
     for tt, label in [(ev["t_on"], "on")] + [(s, "R") for s in ev["steps"]] + [(p, "push") for p in ev["pushes"]]:
         ax.axvline(tt, color="0.4", ls=":", lw=0.8)
-        ax.annotate(label, (tt, 1.0), xycoords=("data", "axes fraction"), fontsize=7, ha="left", va="top")
+        ax.annotate(label, (tt, 1.0), xycoords=("data", "axes fraction"), xytext=(2, -2), textcoords="offset points",
+                    ha="left", va="top")
     ax.set_xlim(t[0], t[-1])
     ax.set_xlabel("time (s)")
     ax.set_ylabel("image position (px)")
-    ax.set_title(title, fontsize=9, loc="left")
+    ax.set_title(title, loc="left")
     ax.grid(True, alpha=0.3)
     return ax
 
 
-def fig13(traces: dict, axis: str = "y", figsize=(9, 8)):
-    """Three stacked panels, one per ``label -> Trace`` (Fig. 13 (a), (b), (c))."""
+def fig13(traces: dict, axis: str = "y", figsize=(7, 7.6)):
+    """Three stacked panels, one per ``label -> Trace`` (Fig. 13 (a), (b), (c)); one legend above them."""
     fig, axes = plt.subplots(len(traces), 1, figsize=figsize, squeeze=False)
     for ax, (label, trace) in zip(axes[:, 0], traces.items()):
         plot_experiment(ax, trace, axis, label)
-    axes[0, 0].legend(fontsize=7, loc="lower right", ncol=4)
+        if ax is not axes[-1, 0]:
+            ax.set_xlabel("")
+    handles = {h.get_label(): h for ax in axes[:, 0] for h in ax.get_legend_handles_labels()[0]}
+    fig.legend(handles.values(), handles.keys(), loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=2, frameon=False)
     fig.tight_layout()
     return fig
 
 
 def plot_imperfections(table: dict, keys=("overshoot_px", "next_period_peak_px", "residual_rms_px"),
-                       figsize=(9, 4.0)):
-    """Bar charts of ``table[scheme][imperfection][key]``: one panel per key, one bar group per imperfection."""
-    fig, axes = plt.subplots(1, len(keys), figsize=figsize)
+                       titles: dict | None = None, figsize=(7, 4.2)):
+    """Horizontal bar charts of ``table[scheme][imperfection][key]``: one panel per key, one bar
+    group per imperfection (named once, on the left).
+
+    ``titles`` maps a key to its panel title (default: the key, underscores as spaces); a key
+    ending in ``_px`` or ``_s`` gives its unit as the x label; one legend of the schemes is drawn
+    above the panels.
+    """
+    fig, axes = plt.subplots(1, len(keys), figsize=figsize, sharey=True, squeeze=False)
     schemes = list(table)
     names = list(table[schemes[0]])
-    x = np.arange(len(names))
-    for ax, key in zip(np.atleast_1d(axes), keys):
+    y = np.arange(len(names))
+    h = 0.8 / len(schemes)
+    for ax, key in zip(axes[0], keys):
         for i, scheme in enumerate(schemes):
-            ax.bar(x + (i - (len(schemes) - 1) / 2) * 0.8 / len(schemes),
-                   [table[scheme][n][key] for n in names], 0.8 / len(schemes), label=scheme)
-        ax.set_xticks(x, names, rotation=60, ha="right", fontsize=7)
-        ax.set_title(key.replace("_", " "), fontsize=9)
-        ax.grid(True, axis="y", alpha=0.3)
-    np.atleast_1d(axes)[0].legend(fontsize=7)
+            ax.barh(y + (i - (len(schemes) - 1) / 2) * h, [table[scheme][n][key] for n in names], h,
+                    label=scheme, color=f"C{i}")
+        ax.set_title((titles or {}).get(key, key.replace("_", " ")))
+        ax.set_xlabel({"px": "px", "s": "s"}.get(key.rsplit("_", 1)[-1], ""))
+        ax.grid(True, axis="x", alpha=0.3)
+    axes[0, 0].set_yticks(y, names)
+    axes[0, 0].invert_yaxis()
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=len(schemes), frameon=False)
     fig.tight_layout()
     return fig
 
 
-def plot_variability(period_cvs, sweep: dict, figsize=(9, 3.2)):
+def plot_variability(period_cvs, sweep: dict, figsize=(7, 3.0)):
     """Residual RMS (both schemes), false switches per minute and closed fraction against the period CV."""
     cv = 100 * np.asarray(period_cvs, dtype=float)
     fig, axes = plt.subplots(1, 3, figsize=figsize)
@@ -78,9 +105,9 @@ def plot_variability(period_cvs, sweep: dict, figsize=(9, 3.2)):
     axes[2].errorbar(cv, 100 * sw["closed_fraction"].mean(1), 100 * sw["closed_fraction"].std(1), marker="o",
                      capsize=3)
     for ax, lab in zip(axes, ("residual RMS (px)", "false switches per minute", "time switch closed (%)")):
-        ax.set_xlabel("period variability (CV, %)")
-        ax.set_ylabel(lab)
+        ax.set_xlabel("period CV (%)")
+        ax.set_title(lab)
         ax.grid(True, alpha=0.3)
-    axes[0].legend(fontsize=8)
+    axes[0].legend(loc="lower center", bbox_to_anchor=(0.5, 1.12), ncol=2, frameon=False)
     fig.tight_layout()
     return fig
