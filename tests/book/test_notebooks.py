@@ -289,14 +289,15 @@ def test_08_real_design_certificate_is_checked_twice(executed):
     assert run["order"] == 2 * r["N"] + 10
     assert min(r["certificate_checks"]["scaled"]) >= 1e-6            # the notebook's own eigvalsh check
     assert min(r["certificate_checks"]["raw"]) > 0                   # and in the plant's coordinates
-    assert _claims(data)["n125-quadratic"]["status"] in ("≈", "✓")
+    extensions = {e["id"]: e for e in data["extensions"]}               # the paper computes N = 15 only
+    assert extensions["n125-quadratic"]["status"] == "✓" and not data["claims"]
     # delta at the output: (16) refuted on the paper's interval, decided within the bracket
     out = r["output_refutation"]
     assert out["check"]["refutes"] and out["check"]["h"] > out["check"]["threshold"] > 0
     assert out["bracket_certified"] == "certified" and out["bracket_certified_margin"] >= 1e-6
     assert out["bracket_refuted"]["refutes"] and round(out["bracket"][1] - out["bracket"][0], 9) <= 0.01
-    assert "refuted (δ at output)" in _claims(data)["n125-quadratic"]["ours"]
-    assert {e["id"]: e for e in data["extensions"]}["n125-output-decided"]["status"] == "✓"
+    assert "refuted (δ at plant output)" in extensions["n125-quadratic"]["ours"]
+    assert extensions["n125-output-decided"]["status"] == "✓"
     # the stored weights, checked again here against the loop rebuilt from the parameters
     from repswitch.robustness import loop_polytope
     from repswitch.robustness.quadratic.kyp import MultiplierTest
