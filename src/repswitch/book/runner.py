@@ -21,6 +21,7 @@ import time
 from pathlib import Path
 
 from .._validate import check_finite
+from ..io.output import check_file_name, check_output_dir, write_json
 
 __all__ = ["notebook_paths", "read_notebook", "fast_parameters", "parameters_cell", "parameter_names",
            "parameter_defaults", "check_parameters", "parse_assignments", "check_notebook", "to_ipynb", "execute",
@@ -86,11 +87,21 @@ def parameters_cell(nb):
     return cells[0]
 
 
+def _parameters_tree(nb):
+    """The parsed ``parameters`` cell; a ``ValueError`` naming the line where it is not valid Python."""
+    import ast
+
+    try:
+        return ast.parse(parameters_cell(nb)["source"])
+    except SyntaxError as exc:
+        raise ValueError(f"the parameters cell is not valid Python (line {exc.lineno}: {exc.msg})") from None
+
+
 def parameter_names(nb) -> set[str]:
     """Names assigned in the ``parameters`` cell."""
     import ast
 
-    tree = ast.parse(parameters_cell(nb)["source"])
+    tree = _parameters_tree(nb)
     return {t.id for node in tree.body if isinstance(node, (ast.Assign, ast.AnnAssign))
             for t in (node.targets if isinstance(node, ast.Assign) else [node.target]) if isinstance(t, ast.Name)}
 
@@ -101,7 +112,7 @@ def parameter_defaults(nb) -> dict:
     import ast
 
     out = {}
-    for node in ast.parse(parameters_cell(nb)["source"]).body:
+    for node in _parameters_tree(nb).body:
         if isinstance(node, ast.Assign) and len(node.targets) == 1 and isinstance(node.targets[0], ast.Name):
             try:
                 out[node.targets[0].id] = ast.literal_eval(node.value)
@@ -129,7 +140,10 @@ def check_parameters(nb, parameters: dict, name: str = "notebook") -> None:
     (papermill would inject it and the run would ignore it), or a value of another kind than the
     default (a number where the default is a list, ...; ``None`` defaults accept anything, and an
     integer default wants an integer).  Raises ``ValueError`` naming the parameter."""
-    names = parameter_names(nb)
+    try:
+        names = parameter_names(nb)
+    except ValueError as exc:
+        raise ValueError(f"{name}: {exc}") from None
     unknown = sorted(set(parameters) - names)
     if unknown:
         raise ValueError(f"{name} has no parameter {', '.join(map(repr, unknown))}; its parameters are "
@@ -147,6 +161,9 @@ def check_parameters(nb, parameters: dict, name: str = "notebook") -> None:
                 and not float(value).is_integer()):
             raise ValueError(f"parameter {key} of {name} must be an integer (default {defaults[key]!r}), "
                              f"got {value!r}")
+    results_json = parameters.get("results_json", defaults.get("results_json"))
+    if results_json is not None:
+        check_file_name(results_json, f"parameter results_json of {name}", ".json")
 
 
 def _cells(nb) -> list[tuple[str, str, tuple]]:
@@ -170,7 +187,7 @@ def check_notebook(md: Path | str, ipynb: Path | str | None = None) -> list[str]
     nb = read_notebook(md)
     try:
         names = parameter_names(nb)
-    except (ValueError, SyntaxError) as exc:
+    except ValueError as exc:
         return [f"{md.name}: {exc}"]
     if "results_json" not in names:
         problems.append(f"{md.name}: the parameters cell does not define results_json")
@@ -243,16 +260,18 @@ def execute(md: Path | str, out_dir: Path | str, parameters: dict | None = None,
     for var in BLAS_THREAD_VARS:
         os.environ.setdefault(var, "1")
     md = Path(md).resolve()
-    out_dir = Path(out_dir).resolve()
+    out_dir = Path(check_output_dir(out_dir, "out_dir", forbidden=[md.parent])).resolve()
     out_dir.mkdir(parents=True, exist_ok=True)
     nb = read_notebook(md)
     params = fast_parameters(nb) if fast else {}
     params.update(parameters or {})
     check_parameters(nb, params, md.stem)
-    # a run that fails must not leave the previous run's results behind for the report to read
+    # a run that fails must not leave the previous run's results behind for the report to read;
+    # the results name is a plain file name (check_parameters), so only files of out_dir go
     results_json = params.get("results_json", parameter_defaults(nb).get("results_json"))
     for stale in ([out_dir / results_json] if isinstance(results_json, str) else []) + [out_dir / f"{md.stem}.ipynb"]:
-        stale.unlink(missing_ok=True)
+        if stale.parent == out_dir and stale.is_file():
+            stale.unlink()
     t0 = time.perf_counter()
     error = None
     with tempfile.TemporaryDirectory(prefix="repswitch-nb-") as tmp:
@@ -279,6 +298,7 @@ def run_all(names, out_dir: Path | str, directory: Path | str, fast: bool = Fals
     each notebook is then measured while others run.
     """
     paths = notebook_paths(directory)
+    check_output_dir(out_dir, "--out", forbidden=[directory])   # never the notebooks (their paired .ipynb)
     if names:
         wanted = {n.removesuffix(".md") for n in names}
         unknown = wanted - {p.stem for p in paths}
@@ -289,6 +309,16 @@ def run_all(names, out_dir: Path | str, directory: Path | str, fast: bool = Fals
         nb = read_notebook(p)
         check_parameters(nb, {**(fast_parameters(nb) if fast else {}), **(parameters or {})}, p.stem)
     out_dir = Path(out_dir).resolve()
+    timings_path = out_dir / TIMINGS
+    old = {}
+    if names and timings_path.is_file():   # a partial run keeps the other notebooks' previous records
+        try:
+            old = json.loads(timings_path.read_text(encoding="utf-8-sig"))
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+            raise ValueError(f"{timings_path}: not valid JSON ({exc}); delete it or run every notebook") from None
+        if not isinstance(old, dict) or not isinstance(old.get("notebooks", []), list):
+            raise ValueError(f"{timings_path}: not a timings file (a JSON object with a list 'notebooks'); "
+                             "delete it or run every notebook")
     out_dir.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
 
@@ -311,16 +341,13 @@ def run_all(names, out_dir: Path | str, directory: Path | str, fast: bool = Fals
         records = [show(execute(p, out_dir, parameters=parameters, fast=fast)) for p in paths]
     total = time.perf_counter() - t0
     print(f"{'all notebooks':<32s} {total:7.2f} s", file=stream, flush=True)
-    timings_path = out_dir / TIMINGS
-    old = json.loads(timings_path.read_text()) if timings_path.exists() else {}
-    # a partial run (names given) keeps the other notebooks' previous records
-    by_name = {r["notebook"]: r for r in old.get("notebooks", [])} if names else {}
+    by_name = {r["notebook"]: r for r in old.get("notebooks", []) if isinstance(r, dict) and "notebook" in r}
     by_name.update({r["notebook"]: r for r in records})
     timings = {"notebooks": [by_name[k] for k in sorted(by_name)], "total_seconds": round(total, 2), "jobs": jobs,
                "mode": "fast" if fast else "full", "cpu_count": os.cpu_count(),
                "blas_threads": {v: os.environ.get(v, "1") for v in BLAS_THREAD_VARS},
                "finished": time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime())}
-    timings_path.write_text(json.dumps(timings, indent=1, ensure_ascii=False) + "\n")
+    write_json(timings_path, timings)
     return records
 
 

@@ -8,7 +8,10 @@ from pathlib import Path
 
 import numpy as np
 
+from .._validate import check_finite, check_positive
 from ..design import ControllerDesign
+from ..filters import paper_q
+from ..plants import endoscope_axis
 from ..io.output import check_finite_columns, check_output_path, dumps
 from ..predictive.predictors import PREDICTORS
 from ..replay import WEAK_CORRELATION, estimate_period, replay, replay_predictive, rms_before_after
@@ -16,7 +19,7 @@ from ..signals import resample_linear
 from ..schemes import CSV_COLUMNS, SCHEME_ALIASES, SCHEMES
 from ..switching import DEFAULT_NOISE_STD
 from ..io.paths import sidecar_path
-from ..io.traces import load_motion, load_trace
+from ..io.traces import load_motion, load_trace, read_json_object
 
 
 def register(sub) -> None:
@@ -50,7 +53,8 @@ def register(sub) -> None:
     p.add_argument("--peak-to-peak", type=float, default=100.0,
                    help="robust peak to peak (px) an ExtMarker recording is scaled to (default 100)")
     p.add_argument("--delta", type=float, default=0.0, help="gain error of the plant, P = (1 + delta) P̂")
-    p.add_argument("--t-on", type=float, default=None, help="activation of the PRC, s (default: one period)")
+    p.add_argument("--t-on", type=float, default=None,
+                   help="activation of the PRC, s (default: one period; predictive: 5 s)")
     p.add_argument("--Ts", type=float, default=0.04, help="loop sampling period, s (default 0.04)")
     p.add_argument("--noise-std", type=float, default=None,
                    help=f"measurement noise (px) the switch threshold is set for (default: the sidecar's "
@@ -68,7 +72,8 @@ def run_record(args) -> int:
 
 
 def _sidecar_noise(meta) -> float | None:
-    """Detection noise plus quantisation (px) of an emulator recording, if the sidecar says."""
+    """Detection noise plus quantisation (px) of an emulator recording, if the sidecar says (keys checked
+    by :func:`~repswitch.io.traces.check_sidecar`)."""
     par = meta.get("emulator", {}).get("parameters", {})
     if "detection_noise_std_px" not in par:
         return None
@@ -76,29 +81,35 @@ def _sidecar_noise(meta) -> float | None:
 
 
 def _is_extmarker(path: Path) -> bool:
+    """Whether ``path`` is an ExtMarker recording: its sidecar says so, else its first line is the header."""
     side = sidecar_path(path)
     if side.is_file():
         try:
-            return json.loads(side.read_text()).get("format") == "extmarker"
-        except (OSError, json.JSONDecodeError):
+            meta = read_json_object(side)
+        except ValueError:   # load_trace reports the sidecar, naming the file and the key
             return False
+        return meta.get("format") == "extmarker"
     with open(path, "rb") as fh:
-        return fh.readline().replace(b'"', b"").strip().startswith(b"Frame;Timestamp;")
+        first = fh.readline().removeprefix(b"\xef\xbb\xbf")
+    return first.replace(b'"', b"").strip().startswith(b"Frame;Timestamp;")
+
+
+#: Largest displacement (px) a replayed motion may reach after ``--scale`` or ``--peak-to-peak``:
+#: far beyond any image, and small enough that every RMS and loop signal stays finite.
+MAX_DISPLACEMENT_PX = 1e9
 
 
 def _motion(args):
     """``(displacement px on the loop grid, period s or None, noise px or None)`` from the trace file."""
     path = Path(args.trace)
-    if not path.is_file():
-        raise ValueError(f"--trace: file not found: {path}")
     if _is_extmarker(path):
         from ..io.recordings import load_breathing
 
         _, d = load_breathing(path, Ts=args.Ts, axis=args.axis, peak_to_peak=args.peak_to_peak)   # resampled
-        return d, None, None
+        return d, None, None, "--peak-to-peak"
     if not sidecar_path(path).is_file():
         t, x = load_motion(path, args.time_column or "t", args.value_column, args.time_unit or "s", args.scale)
-        return resample_linear(t, x, args.Ts)[1], None, None
+        return resample_linear(t, x, args.Ts)[1], None, None, "--scale"
     trace = load_trace(path)  # validated; its time column is converted to s
     meta = trace.metadata
     tcol = meta.get("time_column", "t")
@@ -109,37 +120,45 @@ def _motion(args):
     vcol = args.value_column or meta.get("primary_column")
     if vcol is None:
         raise ValueError(f"give --value-column (one of {meta['columns']})")
-    return resample_linear(trace.t, trace[vcol] * args.scale, args.Ts)[1], meta.get("period_s"), _sidecar_noise(meta)
+    with np.errstate(over="ignore"):
+        x = trace[vcol] * args.scale
+    return resample_linear(trace.t, x, args.Ts)[1], meta.get("period_s"), _sidecar_noise(meta), "--scale"
 
 
 AUTO_WINDOW_S = 30.0
 
 
-def _period(arg, sidecar_period, d, Ts) -> tuple[float, str, float | None]:
-    """``--period``: a number of s, ``auto`` (first 30 s), or the default (sidecar's, else the record).
-
-    Returns the period, where it came from and, when estimated, its lag correlation.
-    """
-    if arg is None and sidecar_period:
-        return float(sidecar_period), "sidecar", None
+def _period_option(arg):
+    """``--period`` as given: ``None`` (the default), ``"auto"`` or a number of s ``> 0``."""
     if arg is None or str(arg).strip().lower() == "auto":
-        window = d if arg is None else d[:int(round(AUTO_WINDOW_S / Ts))]
-        source = "estimated from the whole record" if arg is None else f"estimated from the first {AUTO_WINDOW_S:g} s"
-        try:
-            period, corr = estimate_period(window, Ts, full_output=True)
-        except ValueError as exc:
-            raise ValueError(f"--period {arg or '(default)'}: {exc} with --period SECONDS") from None
-        if corr < WEAK_CORRELATION:
-            print(f"warning: weak periodicity, the period {period:.3f} s {source} has a lag correlation of only "
-                  f"{corr:.2f} (< {WEAK_CORRELATION}); check it or give --period", file=sys.stderr)
-        return period, source, corr
+        return None if arg is None else "auto"
     try:
         value = float(arg)
     except ValueError:
         raise ValueError(f"--period must be a number of seconds > 0 or 'auto', got {arg!r}") from None
     if not (math.isfinite(value) and value > 0):
         raise ValueError(f"--period must be a number of seconds > 0 or 'auto', got {arg!r}")
-    return value, "given", None
+    return value
+
+
+def _period(arg, sidecar_period, d, Ts) -> tuple[float, str, float | None]:
+    """``--period`` (checked by :func:`_period_option`): a number of s, ``auto`` (first 30 s), or the default
+    (sidecar's, else the record).  Returns the period, where it came from and, when estimated, its lag
+    correlation."""
+    if isinstance(arg, float):
+        return arg, "given", None
+    if arg is None and sidecar_period:
+        return float(sidecar_period), "sidecar", None
+    window = d if arg is None else d[:int(round(AUTO_WINDOW_S / Ts))]
+    source = "estimated from the whole record" if arg is None else f"estimated from the first {AUTO_WINDOW_S:g} s"
+    try:
+        period, corr = estimate_period(window, Ts, full_output=True)
+    except ValueError as exc:
+        raise ValueError(f"--period {arg or '(default)'}: {exc} with --period SECONDS") from None
+    if corr < WEAK_CORRELATION:
+        print(f"warning: weak periodicity, the period {period:.3f} s {source} has a lag correlation of only "
+              f"{corr:.2f} (< {WEAK_CORRELATION}); check it or give --period", file=sys.stderr)
+    return period, source, corr
 
 
 def _noise_std(arg, sidecar_noise, scheme: str) -> float:
@@ -153,14 +172,95 @@ def _noise_std(arg, sidecar_noise, scheme: str) -> float:
     return float(value)
 
 
+def _check_options(args) -> None:
+    """Every option of ``replay`` that can be checked before the trace is read, named with its range."""
+    check_positive(args.Ts, "--Ts")
+    if not (math.isfinite(args.scale) and args.scale != 0 and abs(args.scale) <= MAX_DISPLACEMENT_PX):
+        raise ValueError(f"--scale must be a finite non-zero number of px per unit of the value column, at most "
+                         f"{MAX_DISPLACEMENT_PX:g} in size, got {args.scale:g}")
+    if not (math.isfinite(args.peak_to_peak) and 0 < args.peak_to_peak <= MAX_DISPLACEMENT_PX):
+        raise ValueError(f"--peak-to-peak must be a number of px in (0, {MAX_DISPLACEMENT_PX:g}], got "
+                         f"{args.peak_to_peak:g}")
+    check_finite(args.delta, "--delta")
+    if args.t_on is not None and not (math.isfinite(args.t_on) and args.t_on >= 0):
+        raise ValueError(f"--t-on must be a finite number of seconds >= 0, got {args.t_on:g}")
+    if args.noise_std is not None and not (math.isfinite(args.noise_std) and args.noise_std >= 0):
+        raise ValueError(f"--noise-std must be a finite number of px >= 0, got {args.noise_std:g}")
+    args.period = _period_option(args.period)
+    path = Path(args.trace)
+    if path.is_dir():
+        raise ValueError(f"--trace {path}: is a directory; give a CSV file")
+    if not path.is_file():
+        raise ValueError(f"--trace {path}: file not found")
+    _check_loop_rate(args.Ts)
+
+
+def _check_loop_rate(Ts: float) -> None:
+    """Refuse a ``--Ts`` at which the replay's feedback ``C`` (the paper's 4; ``replay`` has no ``--C``) does not
+    stabilise ``P̂ = Ts z^-4 / (1 - z^-1)``; the message gives the largest ``--Ts`` that it stabilises."""
+    from ..predictive.predictors.bound import sensitivity
+
+    def stable(h):
+        try:
+            sensitivity(endoscope_axis(h), REPLAY_C)
+        except ValueError:
+            return False
+        return True
+
+    if stable(Ts):
+        return
+    lo, hi = 0.0, Ts          # the loop is stable for a small enough Ts (C Ts -> 0)
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if stable(mid) else (lo, mid)
+    raise ValueError(f"--Ts must be < {hi:.4g} s: at --Ts {Ts:g} s the feedback C = {REPLAY_C:g} of the replayed "
+                     f"schemes (the paper's gain; replay has no --C) does not stabilise P̂ = Ts z^-4/(1 - z^-1)")
+
+
+#: Feedback gain of every replayed scheme (the paper's ``C = 4``; ``replay`` has no option for it).
+REPLAY_C = 4.0
+
+
+def _check_record(d, period: float, Ts: float, scheme: str, predictor: str, t_on, period_from: str) -> None:
+    """Periods, record length and the RMS window in the options' terms, before the loop is simulated."""
+    N = int(round(period / Ts))
+    if scheme in ("predictive", "c-alone"):
+        need, who = 1, "the predictive scheme"
+    else:
+        need, who = paper_q().m + endoscope_axis(Ts).d, "the PRC (P̂^-1 Q z^-N causal)"
+    if N < need:
+        raise ValueError(f"{period_from} {period:g} s at --Ts {Ts:g} s gives N = round(period / Ts) = {N} samples "
+                         f"per period; {who} needs N >= {need}: a period >= {(need - 0.5) * Ts:g} s or "
+                         f"--Ts <= {period / (need - 0.5):g} s")
+    if d.size < 2 * N:
+        raise ValueError(f"--trace: the record gives {d.size} samples at --Ts {Ts:g} s ({d.size * Ts:g} s); two "
+                         f"periods of {period:g} s ({2 * N} samples) are needed: a longer trace or a shorter --period")
+    default_on = 5.0 if scheme in ("predictive", "c-alone") else N * Ts
+    k_on = int(round((default_on if t_on is None else t_on) / Ts))
+    t0 = k_on * Ts + 2 * period
+    if (d.size - 1) * Ts < t0 + Ts - 1e-9:
+        raise ValueError(f"--t-on {'(default) ' if t_on is None else ''}{k_on * Ts:g} s: the RMS under control is "
+                         f"taken from t_on + 2 periods = {t0:g} s, but the record ends at {(d.size - 1) * Ts:g} s; "
+                         "give a smaller --t-on (or --period), or a longer trace")
+
+
 def run_replay(args) -> int:
-    if not (math.isfinite(args.scale) and args.scale != 0):
-        raise ValueError(f"--scale must be a finite non-zero number, got {args.scale}")
+    _check_options(args)
     check_output_path(args.out, "--out", inputs=[args.trace])   # not the trace, its sidecar nor data/
-    d, period, noise = _motion(args)
+    try:
+        d, period, noise, size_option = _motion(args)
+    except ValueError as exc:
+        raise ValueError(f"--trace {args.trace} at --Ts {args.Ts:g} s: {exc}") from None
+    peak = float(np.max(np.abs(d))) if d.size else 0.0
+    if not peak <= MAX_DISPLACEMENT_PX:
+        raise ValueError(f"{size_option}: the motion reaches {peak:.3g} px, more than {MAX_DISPLACEMENT_PX:g} px; "
+                         f"give a smaller {size_option}")
     scheme = SCHEME_ALIASES.get(args.scheme, args.scheme)
     noise_std = _noise_std(args.noise_std, noise, scheme)
+    period_from = "--period" if isinstance(args.period, float) else (
+        "the sidecar's period_s" if args.period is None and period else "the estimated period")
     period, period_source, period_corr = _period(args.period, period, d, args.Ts)
+    _check_record(d, period, args.Ts, scheme, args.predictor, args.t_on, period_from)
     with np.errstate(over="ignore", invalid="ignore"):   # a diverged loop is reported below, once
         if scheme in ("predictive", "c-alone"):
             res = replay_predictive(d, args.Ts, period, predictor="none" if scheme == "c-alone" else args.predictor,
@@ -173,12 +273,14 @@ def run_replay(args) -> int:
     columns = [c for c in getattr(res, "COLUMNS", CSV_COLUMNS) if not (scheme in ("predictive", "c-alone") and c == "sigma")]
     check_finite_columns(res, columns, f"--scheme {args.scheme}, --delta {args.delta:g}, --noise-std {noise_std:g}, "
                                        f"--period {period:g} s, --scale {args.scale:g}")
-    res.to_csv(args.out)
     t0 = res.settings["t_on"] + 2 * period
-    before, after = rms_before_after(res, t0)
-    print(dumps({"out": args.out, "scheme": args.scheme, "period_s": period, "period_source": period_source,
-                 "period_lag_correlation": None if period_corr is None else round(period_corr, 3), "N": res.settings["N"],
-                 "samples": int(d.size), "rms_window_s": [round(t0, 6), round(float(res.t[-1]), 6)],
-                 "rms_before_px": round(before, 4), "rms_after_px": round(after, 4),
-                 "reduction_factor": round(before / after, 3) if after > 0 else None}))
+    before, after = rms_before_after(res, t0)          # checked before anything is written
+    summary = dumps({"out": args.out, "scheme": args.scheme, "period_s": period, "period_source": period_source,
+                     "period_lag_correlation": None if period_corr is None else round(period_corr, 3),
+                     "N": res.settings["N"], "samples": int(d.size), "rms_window_s": [round(t0, 6),
+                                                                                       round(float(res.t[-1]), 6)],
+                     "rms_before_px": round(before, 4), "rms_after_px": round(after, 4),
+                     "reduction_factor": round(before / after, 3) if after > 0 else None})
+    res.to_csv(args.out)
+    print(summary)
     return 0

@@ -3,9 +3,11 @@
 * :func:`check_output_path` is called by every command that writes a file, *before* it
   computes anything: it refuses a path that is a directory, whose folder is missing or
   not writable, that resolves to one of the run's inputs (or an input's ``.json``
-  sidecar), or that lies in the repository's ``data/`` directory (the recorded traces
-  and their ``MANIFEST``, which only ``repswitch record-traces`` regenerates, through
-  :func:`repswitch.io.traces.save_trace`).
+  sidecar), or that lies in a protected data folder (:func:`~repswitch.io.paths.protected_data_dirs`:
+  the checkout's ``data/`` whatever ``REPSWITCH_DATA`` says, and the data folder it names; the
+  recorded traces and their ``MANIFEST``, which only ``repswitch record-traces`` regenerates,
+  through :func:`repswitch.io.traces.save_trace`).  :func:`check_output_dir` does the same for
+  a command that writes a folder of files (``repswitch book run --out``).
 * :func:`atomic_open` writes to a temporary file in the same directory and renames it
   over the target with :func:`os.replace` once the content is complete; on any failure
   the temporary file is removed and the target is left as it was.  The writers built on it:
@@ -25,9 +27,9 @@ from pathlib import Path
 import numpy as np
 
 from .._validate import check_choice, check_int
-from .paths import data_dir, sidecar_path
+from .paths import protected_data_dirs, sidecar_path
 
-__all__ = ["OutputPathError", "DivergedError", "check_output_path", "atomic_open", "write_columns", "write_text",
+__all__ = ["OutputPathError", "DivergedError", "check_output_path", "check_output_dir", "check_file_name", "atomic_open", "write_columns", "write_text",
            "write_json", "json_safe", "dumps", "check_finite_columns", "DIVERGENCE_FACTOR"]
 
 
@@ -39,19 +41,12 @@ class DivergedError(ValueError):
     """A simulation whose output is not finite (an unstable / diverged loop)."""
 
 
-def _protected_data_dir() -> Path | None:
-    """The repository's ``data/``, or ``None`` outside a repository checkout (nothing to protect)."""
-    try:
-        return data_dir()
-    except ValueError:
-        return None
-
-
 def check_output_path(path, option: str = "--out", inputs=()) -> Path:
     """Return ``Path(path)`` if it can be written safely; raise :class:`OutputPathError` otherwise.
 
     ``inputs`` are the files the run reads; the output may be none of them nor any of
-    their ``.json`` sidecars.  Files in the repository's ``data/`` are always refused.
+    their ``.json`` sidecars.  Files in a protected data folder
+    (:func:`~repswitch.io.paths.protected_data_dirs`) are always refused.
     """
     if path is None or str(path).strip() == "":
         raise OutputPathError(f"{option} must name a file, got {path!r}")
@@ -68,10 +63,10 @@ def check_output_path(path, option: str = "--out", inputs=()) -> Path:
                 kind = "input" if protected == item else "input's JSON sidecar"
                 raise OutputPathError(f"{option} {path}: is the {kind} {item.name if protected == item else protected.name}"
                                       f"; refusing to overwrite it, choose another file")
-    data = _protected_data_dir()
-    if data is not None and (target == data or data in target.parents):
-        raise OutputPathError(f"{option} {path}: is inside the repository's data directory {data}; "
-                              f"refusing to write there (use `repswitch record-traces` to regenerate it)")
+    for data in protected_data_dirs():
+        if target == data or data in target.parents:
+            raise OutputPathError(f"{option} {path}: is inside the repository's data directory {data}; "
+                                  f"refusing to write there (use `repswitch record-traces` to regenerate it)")
     folder = target.parent
     if not folder.is_dir():
         raise OutputPathError(f"{option} {path}: the folder {folder} does not exist")
@@ -80,6 +75,48 @@ def check_output_path(path, option: str = "--out", inputs=()) -> Path:
     if target.exists() and not target.is_file():
         raise OutputPathError(f"{option} {path}: exists and is not a regular file")
     return out
+
+
+def check_output_dir(path, option: str = "--out", forbidden=()) -> Path:
+    """Return ``Path(path)`` if a command may write its files into that folder (created later if missing).
+
+    Refused: an empty name, an existing path that is not a folder, a folder whose parent is
+    missing, one of the folders ``forbidden`` (e.g. the notebooks' folder, whose paired files the
+    output would replace) and any folder inside a protected data folder
+    (:func:`~repswitch.io.paths.protected_data_dirs`).  Raises :class:`OutputPathError` naming ``option``.
+    """
+    if path is None or str(path).strip() == "":
+        raise OutputPathError(f"{option} must name a folder, got {path!r}")
+    out = Path(path)
+    target = out.resolve()
+    if target.exists() and not target.is_dir():
+        raise OutputPathError(f"{option} {path}: exists and is not a folder")
+    for item in forbidden:
+        if item is not None and target == Path(item).resolve():
+            raise OutputPathError(f"{option} {path}: is the folder {item} the run reads; give another folder")
+    for data in protected_data_dirs():
+        if target == data or data in target.parents:
+            raise OutputPathError(f"{option} {path}: is inside the repository's data directory {data}; "
+                                  "refusing to write there")
+    if not target.exists() and not target.parent.is_dir():
+        raise OutputPathError(f"{option} {path}: the folder {target.parent} does not exist")
+    return out
+
+
+def check_file_name(name, option: str, suffix: str | None = None) -> str:
+    """Return ``name`` if it is a plain file name (no folder, not ``.`` or ``..``, ending in ``suffix``).
+
+    A results name given by the user is written inside the output folder and nowhere else:
+    ``../x.json``, ``/tmp/x.json`` or ``sub/x.json`` are refused with a ``ValueError`` naming ``option``.
+    """
+    text = name if isinstance(name, str) else None
+    if (not text or text in (".", "..") or Path(text).name != text or "/" in text or "\\" in text
+            or text != text.strip() or "\0" in text):
+        raise ValueError(f"{option} must be a plain file name (no folder; written inside the output folder), "
+                         f"got {name!r}")
+    if suffix is not None and (not text.endswith(suffix) or text == suffix):
+        raise ValueError(f"{option} must be a file name ending in {suffix!r}, got {name!r}")
+    return text
 
 
 def _default_mode(target: Path) -> int:

@@ -8,7 +8,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-__all__ = ["data_dir", "sidecar_path"]
+__all__ = ["data_dir", "checkout_data_dir", "protected_data_dirs", "sidecar_path"]
 
 
 def data_dir() -> Path:
@@ -24,12 +24,36 @@ def data_dir() -> Path:
         The folder does not exist.
     """
     env = os.environ.get("REPSWITCH_DATA")
-    here = Path(env) if env else Path(__file__).resolve().parents[3] / "data"
+    here = Path(env) if env else checkout_data_dir()
     if not here.is_dir():
         where = "REPSWITCH_DATA" if env else "the source checkout"
         raise ValueError(f"data directory not found at {here} ({where}); set REPSWITCH_DATA to the repository's "
                          "data/ folder or pass the files' paths explicitly")
     return here
+
+
+def checkout_data_dir() -> Path:
+    """The ``data/`` folder of the source checkout the package runs from (next to ``src/``; it may not exist)."""
+    return Path(__file__).resolve().parents[3] / "data"
+
+
+def protected_data_dirs() -> list[Path]:
+    """The folders no command may write into (:func:`repswitch.io.output.check_output_path`), resolved.
+
+    The source checkout's ``data/`` whenever it exists, whatever ``REPSWITCH_DATA`` says, and the
+    folder ``REPSWITCH_DATA`` names if it is a data folder (a directory holding a ``MANIFEST``);
+    a missing folder, or one without ``MANIFEST`` (e.g. a parent folder), protects nothing more.
+    """
+    out = []
+    checkout = checkout_data_dir()
+    if checkout.is_dir():
+        out.append(checkout.resolve())
+    env = os.environ.get("REPSWITCH_DATA")
+    if env and (Path(env) / "MANIFEST").is_file():
+        here = Path(env).resolve()
+        if here not in out:
+            out.append(here)
+    return out
 
 
 def sidecar_path(path) -> Path:

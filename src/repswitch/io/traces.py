@@ -9,9 +9,11 @@ sidecar ``NAME.json`` describes it::
 
 Signals of the image axis ``a`` are named ``<signal>_<a>`` with the signals of
 :data:`repswitch.schemes.CSV_COLUMNS` (e.g. ``y_x`` is the measured feature position
-``Yd`` along the image axis x).  :func:`load_trace` raises a ``ValueError`` naming the
-problem for a missing column, a non-numeric cell, a NaN, a non-uniform or wrong
-sampling period, or an unknown unit.  :func:`load_motion` reads a user's CSV of time
+``Yd`` along the image axis x).  The sidecar's keys and their types are :data:`SIDECAR_KEYS`,
+checked by :func:`check_sidecar`.  :func:`load_trace` raises a ``ValueError`` naming the file
+and the key, column or row for a sidecar key of the wrong type, a missing column, a
+non-numeric cell, a NaN, a non-uniform or wrong sampling period, or an unknown unit.  Every
+text file is read as UTF-8 with or without a byte-order mark, with ``\n`` or ``\r\n`` line ends.  :func:`load_motion` reads a user's CSV of time
 and displacement (no sidecar needed).  :func:`load_measurement` reads a stored measurement
 (``data/NAME.json``: a costly result a notebook shows, with how it was measured).
 """
@@ -31,13 +33,93 @@ from ..schemes import CSV_COLUMNS, SimulationResult
 from .output import write_columns, write_text
 from .paths import data_dir, sidecar_path
 
-__all__ = ["UNITS", "Trace", "load_trace", "save_trace", "load_motion", "write_manifest", "check_manifest",
+__all__ = ["UNITS", "SIDECAR_KEYS", "check_sidecar", "Trace", "load_trace", "save_trace", "load_motion", "write_manifest", "check_manifest",
            "check_listed", "read_json_object", "load_measurement", "file_sha256", "MEASUREMENT_KEYS"]
 
 #: Known units and the number of decimals they are written with.
 UNITS = {"s": 2, "ms": 1, "px": 3, "px/s": 3, "px*sample": 3, "1": 0}
 #: Allowed deviation of a time step from the sampling period, relative.
 TS_RTOL = 1e-6
+
+#: The keys of a trace's sidecar that the package reads, and what each must be (``required``:
+#: present in every sidecar).  Other keys (``description``, ``experiment``, ...) are kept as they are.
+SIDECAR_KEYS = {
+    "columns": ("a non-empty list of distinct column names (strings)", True),
+    "units": ("an object mapping each column name to its unit (a string)", True),
+    "sampling_period_s": ("a finite number of seconds > 0", True),
+    "time_column": ("a column name (a string)", False),
+    "primary_column": ("a column name (a string) listed in 'columns'", False),
+    "period_s": ("null or a finite number of seconds > 0", False),
+    "format": ("a string", False),
+    "synthetic": ("true or false", False),
+    "controller": ("an object", False),
+    "emulator": ("an object", False),
+    "emulator.parameters": ("an object", False),
+    "emulator.parameters.detection_noise_std_px": ("a finite number of px >= 0", False),
+    "emulator.parameters.pixel_size_px": ("a finite number of px >= 0", False),
+}
+
+
+def _number(value, positive: bool) -> bool:
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    return ok and (value > 0 if positive else value >= 0)
+
+
+def _key_ok(key: str, value) -> bool:
+    if key == "columns":
+        return (isinstance(value, list) and bool(value) and all(isinstance(c, str) and c for c in value)
+                and len(set(value)) == len(value))
+    if key == "units":
+        return isinstance(value, dict) and all(isinstance(u, str) for u in value.values())
+    if key in ("sampling_period_s",):
+        return _number(value, positive=True)
+    if key == "period_s":
+        return value is None or _number(value, positive=True)
+    if key in ("time_column", "primary_column", "format"):
+        return isinstance(value, str) and bool(value)
+    if key == "synthetic":
+        return isinstance(value, bool)
+    if key in ("controller", "emulator", "emulator.parameters"):
+        return isinstance(value, dict)
+    return _number(value, positive=False)   # the emulator's noise and pixel size
+
+
+def check_sidecar(meta, side) -> dict:
+    """Return the sidecar object ``meta`` (read from the file ``side``) if its keys are as :data:`SIDECAR_KEYS` says.
+
+    Raises
+    ------
+    ValueError
+        Naming ``side`` and the key: not a JSON object, a required key missing, a key of the
+        wrong type (e.g. ``"columns": 5``, a noise given as a string), a ``primary_column``
+        not in ``columns``.
+    """
+    if not isinstance(meta, dict):
+        raise ValueError(f"{side}: must be a JSON object ({{...}}), got a {type(meta).__name__}")
+    for key, (what, required) in SIDECAR_KEYS.items():
+        holder, parts = meta, key.split(".")
+        for part in parts[:-1]:
+            holder = holder.get(part) if isinstance(holder, dict) else None
+        if not isinstance(holder, dict) or parts[-1] not in holder:
+            if required:
+                raise ValueError(f"{side}: missing key {key!r} ({what})")
+            continue
+        value = holder[parts[-1]]
+        if not _key_ok(key, value):
+            raise ValueError(f"{side}: key {key!r} must be {what}, got {json.dumps(value)[:80]}")
+    if "primary_column" in meta and meta["primary_column"] not in meta["columns"]:
+        raise ValueError(f"{side}: key 'primary_column' must be one of 'columns' {meta['columns']}, got "
+                         f"{meta['primary_column']!r}")
+    return meta
+
+
+def _text_file(path: Path, what: str) -> Path:
+    """``path`` if it is a file; a ``ValueError`` saying it is missing or a directory otherwise."""
+    if path.is_dir():
+        raise ValueError(f"{what} {path}: is a directory, not a file")
+    if not path.is_file():
+        raise ValueError(f"{what} not found: {path}")
+    return path
 
 
 @dataclass
@@ -78,9 +160,9 @@ def read_json_object(path) -> dict:
     ValueError
         Naming the file: not UTF-8 text, not valid JSON, or valid JSON that is not an object.
     """
-    path = Path(path)
+    path = _text_file(Path(path), "JSON file")
     try:
-        obj = json.loads(path.read_text(encoding="utf-8"))
+        obj = json.loads(path.read_text(encoding="utf-8-sig"))
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise ValueError(f"{path}: not valid JSON ({exc})") from None
     if not isinstance(obj, dict):
@@ -90,10 +172,9 @@ def read_json_object(path) -> dict:
 
 def _read_csv(path: Path):
     """Header and float matrix of a CSV; errors name the row and column."""
-    if not path.is_file():
-        raise ValueError(f"trace file not found: {path}")
+    _text_file(path, "trace file")
     try:
-        with open(path, newline="", encoding="utf-8") as fh:
+        with open(path, newline="", encoding="utf-8-sig") as fh:
             rows = list(csv.reader(fh))
     except UnicodeDecodeError as exc:
         raise ValueError(f"{path}: not a text CSV file (byte {exc.start} is not UTF-8 text)") from None
@@ -192,11 +273,9 @@ def load_trace(path, required=(), Ts: float | None = None) -> Trace:
     side = sidecar_path(path)
     if not side.is_file():
         raise ValueError(f"sidecar not found: {side} (use load_motion for a CSV without sidecar)")
+    _text_file(path, "trace file")
     check_listed(path, side)
-    meta = read_json_object(side)
-    for key in ("columns", "units", "sampling_period_s"):
-        if key not in meta:
-            raise ValueError(f"{side}: missing key {key!r}")
+    meta = check_sidecar(read_json_object(side), side)
     header, data = _read_csv(path)
     for name in list(meta["columns"]) + list(required):
         if name not in header:
@@ -288,7 +367,12 @@ def load_motion(path, time_column: str = "t", value_column: str | None = None, t
     t = data[:, header.index(time_column)] / (1000.0 if time_unit == "ms" else 1.0)
     if np.any(np.diff(t) <= 0):
         raise ValueError(f"{path}: time column {time_column!r} must increase strictly")
-    return t, data[:, header.index(value_column)] * scale
+    with np.errstate(over="ignore"):
+        x = data[:, header.index(value_column)] * scale
+    if not np.all(np.isfinite(x)):
+        raise ValueError(f"{path}: column {value_column!r} times scale = {scale:g} overflows (not finite); "
+                         "give a smaller scale")
+    return t, x
 
 
 #: Keys of a stored measurement (:func:`load_measurement`).
