@@ -117,17 +117,12 @@ def replay(d, Ts: float, scheme: str, design: ControllerDesign, *, t_on: float |
     reference : 1-D array, optional
         Reference ``R`` (px); default 0.
     """
-    d = np.asarray(d, dtype=float)
     if not isinstance(design, ControllerDesign):
         raise ValueError(f"design must be a ControllerDesign, got {type(design).__name__}")
-    Ts = check_same_ts(Ts=Ts, model=design.Ts)
+    Ts = check_same_ts(Ts=check_positive(Ts, "Ts"), model=design.Ts)
     N = design.N
-    if d.ndim != 1 or d.size < 2 * N:
-        raise ValueError(f"d must be 1-D and cover at least two periods ({2 * N} samples), got shape {d.shape}")
-    r = np.zeros_like(d) if reference is None else np.asarray(reference, dtype=float)
-    if r.shape != d.shape:
-        raise ValueError(f"reference must have the shape of d {d.shape}, got {r.shape}")
-    k_on = N if t_on is None else int(round(check_finite(t_on, "t_on") / Ts))
+    d, r = _record(d, reference, 2 * N, f"two periods ({2 * N} samples)")
+    k_on = N if t_on is None else _activation(t_on, Ts, d.size)
     res = simulate_signals(scheme, design, r, d, Ts=Ts, k_on=k_on, delta=check_finite(delta, "delta"))
     res.settings["delta"] = delta
     return res
@@ -163,7 +158,6 @@ def replay_predictive(d, Ts: float, period=None, *, predictor: str | None = None
     from .predictive.controller import simulate_predictive
     from .predictive.design import PredictiveDesign
 
-    d = np.asarray(d, dtype=float)
     Ts = check_positive(Ts, "Ts")
     loose = {"predictor": predictor, "C": C, "Cref": Cref, "switching": switching, "noise_std": noise_std}
     if isinstance(period, PredictiveDesign):
@@ -174,8 +168,8 @@ def replay_predictive(d, Ts: float, period=None, *, predictor: str | None = None
     else:
         design, N = _predictive_design(Ts, period, **loose)
     Ts = check_same_ts(Ts=Ts, model=design.model.Ts)
-    r = np.zeros_like(d) if reference is None else np.asarray(reference, dtype=float)
-    k_on = int(round((5.0 if t_on is None else check_finite(t_on, "t_on")) / Ts))
+    d, r = _record(d, reference, 2 * N if N else 2, f"two periods ({2 * N} samples)" if N else "2 samples")
+    k_on = _activation(5.0 if t_on is None else t_on, Ts, d.size)
     res = simulate_predictive(design.controller(), r, d, delta=check_finite(delta, "delta"), k_on=k_on, Ts=Ts)
     res.settings.update(t_on=k_on * Ts, N=N)
     return res
@@ -192,11 +186,35 @@ def _predictive_design(Ts, period, predictor, C, Cref, switching, noise_std):
     C = 4.0 if C is None else C
     model = endoscope_axis(Ts)
     N = None if period is None else int(round(check_positive(period, "period") / Ts))
+    if N is not None and N < 1:
+        raise ValueError(f"period must be >= Ts / 2 = {Ts / 2:g} s (N = round(period / Ts) >= 1 sample), got "
+                         f"{period!r} s")
     options = {"Ts": Ts} if predictor == "kalman" else {}
     pred = make_predictor("rls+memory" if predictor is None else predictor, model.d, N=N, loop=(model, C), **options)
     noise_std = 0.5 if noise_std is None else check_finite(noise_std, "noise_std")
     law = EventSwitch(noise_std=noise_std) if switching == "event" else None
     return PredictiveDesign(model, pred, C, 4.0 if Cref is None else Cref, law), N
+
+
+def _record(d, reference, min_length: int, what: str):
+    """``d`` and the reference (default zeros) as real, finite 1-D arrays of one length ``>= min_length``."""
+    d = check_signal(d, "d")
+    if d.size < min_length:
+        raise ValueError(f"d must cover at least {what}, got {d.size} samples")
+    r = np.zeros_like(d) if reference is None else check_signal(reference, "reference")
+    if r.shape != d.shape:
+        raise ValueError(f"reference must have the shape of d {d.shape}, got {r.shape}")
+    return d, r
+
+
+def _activation(t_on, Ts: float, samples: int) -> int:
+    """The sample of ``t_on`` (s), which must fall inside the record of ``samples`` samples."""
+    t_on = check_finite(t_on, "t_on")
+    k_on = int(round(t_on / Ts))
+    if not 0 <= k_on < samples:
+        raise ValueError(f"t_on must be in [0, {(samples - 1) * Ts:g}] s (inside the record of {samples} samples), "
+                         f"got {t_on:g} s")
+    return k_on
 
 
 def rms_before_after(result: SimulationResult, t0: float) -> tuple[float, float]:

@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._validate import check_choice, check_same_ts
+from ._validate import check_choice, check_int, check_same_ts, check_signal
 from .blocksim import simulate_blocks
 from .difference import DifferenceEquation, sparse_terms
 from .io.output import write_columns
@@ -299,16 +299,23 @@ def simulate_signals(scheme: str, design: ControllerDesign, r, d, *, Ts: float |
     if not isinstance(plant, DiscretePlant):
         raise ValueError(f"plant must be a DiscretePlant, got {type(plant).__name__}")
     Ts = check_same_ts(plant=plant.Ts, model=prc.Ts, signals=prc.Ts if Ts is None else Ts)
-    r_sig = np.asarray(r, dtype=float)
-    d_sig = np.asarray(d, dtype=float)
-    if d_sig.ndim != 1 or r_sig.shape != d_sig.shape or not np.all(np.isfinite(d_sig)) \
-            or not np.all(np.isfinite(r_sig)):
+    r_sig = check_signal(r, "r")
+    d_sig = check_signal(d, "d")
+    if r_sig.shape != d_sig.shape:
         raise ValueError(f"r and d must be finite 1-D arrays of the same length, got shapes {r_sig.shape}, "
                          f"{d_sig.shape}")
     if prc.N >= d_sig.size:
         raise ValueError(f"N = {prc.N} must be smaller than the run's {d_sig.size} samples: the PRC would never "
                          "repeat a period; lengthen the run or lower N")
-    dn = d_sig if noise is None else d_sig + np.asarray(noise, dtype=float)
+    k_on = check_int(k_on, "k_on", minimum=0)
+    if noise is None:
+        dn = d_sig
+    else:
+        noise_sig = check_signal(noise, "noise")
+        if noise_sig.shape != d_sig.shape:
+            raise ValueError(f"noise must be a finite 1-D array of the length of d ({d_sig.size}), got shape "
+                             f"{noise_sig.shape}")
+        dn = d_sig + noise_sig
     delta_arr = np.asarray(delta, dtype=float)
     if delta_arr.ndim > 1 or delta_arr.size == 0:
         raise ValueError(f"delta must be a number or a non-empty 1-D array, got shape {delta_arr.shape}")
