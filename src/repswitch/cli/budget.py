@@ -120,10 +120,14 @@ def _human(seconds: float) -> str:
 
 
 def check_budget(N: int, backend: str, kind: str = "quadratic", tests: int = 1, name: str = "--N",
-                 max_seconds: float = MAX_SECONDS, max_memory: float | None = None) -> tuple[float, float]:
+                 max_seconds: float = MAX_SECONDS, max_memory: float | None = None, fixed_seconds: float = 0.0,
+                 what: str | None = None) -> tuple[float, float]:
     """Refuse a request of ``tests`` tests of the endoscope loop at ``N`` that is estimated to run
     longer than ``max_seconds`` or to need more than ``max_memory`` bytes (default
     :func:`max_bytes`); return the estimate ``(seconds, bytes)`` otherwise.
+
+    ``fixed_seconds``: time the request spends on top of its tests whatever ``N`` (e.g. the time
+    budgets of the pieces of a dwell map); ``what``: the request in the message (default: the tests).
 
     Raises
     ------
@@ -133,12 +137,16 @@ def check_budget(N: int, backend: str, kind: str = "quadratic", tests: int = 1, 
     tests = check_int(tests, "tests", minimum=1)
     limit_s = check_positive(max_seconds, "max_seconds")
     limit_b = check_positive(max_bytes() if max_memory is None else max_memory, "max_memory")
+    fixed = float(fixed_seconds)
+    if not fixed >= 0:
+        raise ValueError(f"fixed_seconds must be >= 0, got {fixed_seconds!r}")
     n = endoscope_loop_states(N)
     seconds, nbytes = estimate(n, backend, kind)
-    seconds *= tests
+    seconds = seconds * tests + fixed
     if seconds > limit_s or nbytes > limit_b:
-        largest = _largest_N(backend, kind, limit_s / tests, limit_b)
-        what = f"{tests} {kind} tests" if tests > 1 else f"the {kind} test"
+        largest = _largest_N(backend, kind, max(limit_s - fixed, 1e-9) / tests, limit_b)
+        if what is None:
+            what = f"{tests} {kind} tests" if tests > 1 else f"the {kind} test"
         raise ValueError(f"{name} {N}: {what} with the {backend} backend on the loop's {n} states would need about "
                          f"{_human(seconds)} and {nbytes / 1e9:.1f} GB (measured costs, "
                          f"repswitch.cli.budget); the limits are {_human(limit_s)} and {limit_b / 1e9:.0f} GB, "

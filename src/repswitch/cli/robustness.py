@@ -236,6 +236,7 @@ def run_dwell_map(args, N: int) -> int:
     h_min = _check_resolution(args.h_min, "--h-min", "smallest half-width of a certified piece of delta")
     budget = _check_budget(args.budget)
     margin = check_margin(_margin(args))
+    _check_dwell_size(N, args, budget)
     start = time.perf_counter()
     settings = DwellSettings(dwell=dwell, gain_at=args.gain_at, form=args.dwell_form, margin=margin, tol=args.tol,
                              h_min=h_min, budget=budget, time_varying=args.time_varying, start=args.dwell_start,
@@ -258,6 +259,26 @@ def run_dwell_map(args, N: int) -> int:
     write_json(args.json, out)                       # atomic; non-finite numbers as null
     print(dumps({"json": args.json, "best": out["best"], "seconds": out["seconds"]}))
     return 0
+
+
+#: Frozen dwell solves counted per side of a gain when ``--budget`` does not bound them (each about
+#: one test of (16) with the kyp backend: the gc graph's four conditions on the loop's states)
+DWELL_SOLVES_PER_SIDE = 20
+
+
+def _check_dwell_size(N: int, args, budget) -> None:
+    """``lmi-map --test dwell`` sized before any work, as the quadratic map (:func:`~repswitch.cli.budget.check_budget`):
+    per gain, the bisections of (16) from ``delta = 0`` in both realisations (``--dwell-start`` other than
+    zero), then per side ``--budget`` seconds, or :data:`DWELL_SOLVES_PER_SIDE` frozen solves without one."""
+    legs = 0 if args.dwell_start == "zero" else 2 * (1 + 2 * math.ceil(math.log2(1.5 / args.tol))) + 2
+    frozen = 0 if budget is not None else 2 * DWELL_SOLVES_PER_SIDE
+    gains = len(args.gains)
+    workers = MAX_WORKERS if args.scheduler is not None else args.workers
+    check_budget(N, "kyp", "quadratic", tests=max(1, (legs + frozen) * gains), max_seconds=MAX_SECONDS * workers,
+                 fixed_seconds=0.0 if budget is None else 2 * budget * gains,
+                 what=f"the dwell map of {gains} gain(s) ({legs} tests of (16) and "
+                      f"{'2 x --budget ' + format(budget, 'g') + ' s' if budget is not None else str(frozen) + ' frozen dwell solves'}"
+                      " per gain)")
 
 
 def run_map(args) -> int:

@@ -189,18 +189,19 @@ def piece_margin(modes: AffineModes, graph: DwellGraph, Ps, center: float, h: fl
         return sym(Q2) + bound * np.eye(n)
 
     def chain(j, runs):
-        """``Q`` after the word ``runs`` (applied in order) backward from ``P_j``; memoised on suffixes."""
-        key = (j, runs)
-        if key in memo:
-            return memo[key]
-        if not runs:
-            Q = Ps[j]
-        else:
-            m, k = runs[0]
-            rest = runs[1:]
-            Q = chain(j, rest) if k == 1 else chain(j, ((m, k - 1),) + rest)
-            Q = step(Q, m)
-        memo[key] = Q
+        """``Q`` after the word ``runs`` (applied in order) backward from ``P_j``; memoised on suffixes.
+
+        A loop over the samples from the last one back (no recursion: a word may be a thousand samples)."""
+        suffixes, rest = [], ()
+        for m, k in reversed(runs):       # the suffixes of the word, shortest first
+            suffixes += [((m, i),) + rest for i in range(1, k + 1)]
+            rest = ((m, k),) + rest
+        Q = Ps[j]
+        for suffix in suffixes:
+            key = (j, suffix)
+            if key not in memo:
+                memo[key] = step(Q, suffix[0][0])
+            Q = memo[key]
         return Q
 
     Qs = [chain(e.target, tuple(e.runs)) for e in graph.edges]

@@ -29,6 +29,25 @@ Mode 1 = switch open (Fig. 9), mode 2 = closed (Fig. 10), one sample = one step
   maximum dwell is not modelled here (dropping it only enlarges the set of signals, so a
   certificate with ``dwell = min(hold + 1, max_closed)`` remains valid).
 
+Which graphs certify the law (:func:`check_graph`)
+--------------------------------------------------
+Let ``L_d`` be the switching signals whose every closed run that ends (is followed by an open
+sample) lasts at least ``d`` samples; a graph certifies the law with dwell ``d`` if every signal
+of ``L_d`` is the label of an infinite path (the words of its edges, concatenated).  Since
+every edge word has at least one sample and the graph is finite, this holds iff every finite
+prefix of a signal of ``L_d`` is a prefix of the label of a path that can be continued forever
+(König's lemma on the paths consistent with longer and longer prefixes).  Both sets are regular:
+the prefixes of ``L_d`` are the words accepted by the automaton with states "open" and "closed for
+``k = 1 .. d`` samples" (an open sample after ``k < d`` closed ones rejects); the prefixes of path
+labels are read by the automaton whose states are the positions inside the edge words (after
+the last sample of an edge, the first of every edge leaving its target), restricted to the nodes
+from which an infinite path starts.  :func:`uncovered_signal` explores their product with the
+subset construction (sets of positions as bit masks) and returns the shortest prefix that the
+law admits and no path reads, ``None`` if there is none; :func:`check_graph` refuses a graph
+with one.  The graphs built here all pass (``tests/robustness/dwell/test_graphs.py``); a graph
+given by the user to :class:`~repswitch.robustness.dwell.lyapunov.FrozenDwellTest` is checked
+before it is used.
+
 Signals with closed runs ``>= d`` include those with closed runs ``>= d'`` for ``d' >= d``: a
 certificate for dwell ``d`` holds for every longer dwell.
 
@@ -86,12 +105,14 @@ words, each contracting; within a word the state is bounded).  Three graphs for 
 """
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 from ..._validate import check_choice, check_int
 
 __all__ = ["FORMS", "SEQUENCES", "Edge", "DwellGraph", "gc_graph", "runs_graph", "cycles_graph", "clock_graph",
-           "default_graphs", "gc_nodes"]
+           "default_graphs", "gc_nodes", "check_graph", "uncovered_signal"]
 
 #: Graph forms for a constant ``delta`` (module docstring).
 FORMS = ("gc", "runs", "cycles")
@@ -277,3 +298,142 @@ def gc_nodes(P, graph: DwellGraph) -> list:
     """
     Po, Pc = P
     return [Po] * (graph.K - 1) + [Pc]
+
+
+def _checked_edges(graph: DwellGraph) -> tuple:
+    """The edges of ``graph`` as ``(source, word, target)`` with the word a tuple of modes, one per sample;
+    a ``ValueError`` naming the edge for a node out of range, a mode other than 0 / 1 or an empty word."""
+    K = len(graph.nodes)
+    out = []
+    for i, e in enumerate(graph.edges):
+        where = f"graph {graph.form!r}: edge {i}"
+        if not isinstance(e, Edge):
+            raise ValueError(f"{where} must be an Edge, got {type(e).__name__}")
+        for name, node in (("source", e.source), ("target", e.target)):
+            if check_int(node, f"{where} {name}", minimum=0) >= K:
+                raise ValueError(f"{where} {name} must be a node index in [0, {K - 1}], got {node}")
+        try:
+            runs = [(check_int(m, f"{where} mode", minimum=0), check_int(k, f"{where} run length", minimum=1))
+                    for m, k in e.runs]
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{where}: runs must be (mode, length) pairs with mode 0 (open) or 1 (closed) and "
+                             f"length >= 1 ({exc})") from None
+        if not runs or any(m > 1 for m, _ in runs):
+            raise ValueError(f"{where}: runs must be a non-empty sequence of (mode, length) with mode 0 (open) or "
+                             f"1 (closed), got {e.runs!r}")
+        out.append((int(e.source), tuple(m for m, k in runs for _ in range(k)), int(e.target)))
+    return tuple(out)
+
+
+@lru_cache(maxsize=32)
+def _uncovered(dwell: int, K: int, edges: tuple):
+    """:func:`uncovered_signal` on checked edges (cached: a map builds the same graphs for every gain)."""
+    live = set(range(K))
+    while True:   # the nodes from which an infinite path starts
+        keep = {s for s, _, t in edges if s in live and t in live}
+        if keep == live:
+            break
+        live = keep
+    used = [(s, w, t) for s, w, t in edges if s in live and t in live]
+    label, ends, starts, first = [0, 0], [0] * K, [0] * K, 0
+    pos = 0
+    for s, w, t in used:
+        starts[s] |= 1 << pos
+        for k, m in enumerate(w):
+            label[m] |= 1 << (pos + k)
+        ends[t] |= 1 << (pos + len(w) - 1)
+        pos += len(w)
+    all_ends = 0
+    for j in range(K):
+        all_ends |= ends[j]
+        first |= starts[j]
+    dead = -1
+
+    def law(q, m):   # q: 0 open (or start), k in 1..dwell closed for k samples (dwell: at least dwell)
+        if m == 1:
+            return min(q + 1, dwell)
+        return 0 if q in (0, dwell) else dead
+
+    def read(S, m):
+        S = S & label[m]
+        nxt = (S & ~all_ends) << 1
+        if S & all_ends:
+            for j in range(K):
+                if S & ends[j]:
+                    nxt |= starts[j]
+        return nxt
+
+    parent = {(0, first): None}   # breadth first: the first miss is a shortest one
+    queue = deque([(0, first)])
+    while queue:
+        state = queue.popleft()
+        for m in (0, 1):
+            q2 = law(state[0], m)
+            if q2 == dead:
+                continue
+            S2 = read(state[1], m)
+            if not S2:
+                word, back = [m], state
+                while parent[back] is not None:
+                    back, mode = parent[back]
+                    word.append(mode)
+                return tuple(reversed(word))
+            if (q2, S2) not in parent:
+                parent[q2, S2] = (state, m)
+                queue.append((q2, S2))
+    return None
+
+
+def uncovered_signal(graph: DwellGraph, dwell: int | None = None):
+    """The shortest start of a signal of the law with dwell ``dwell`` (default ``graph.dwell``) that no path of
+    ``graph`` reads (module docstring, "Which graphs certify the law"), as a tuple of modes (0 open, 1
+    closed) one per sample; ``None`` if every signal of the law is a path of ``graph``."""
+    if not isinstance(graph, DwellGraph):
+        raise ValueError(f"graph must be a DwellGraph, got {type(graph).__name__}")
+    d = check_int(graph.dwell if dwell is None else dwell, "dwell", minimum=1)
+    return _uncovered(d, len(graph.nodes), _checked_edges(graph))
+
+
+def _runs_text(word) -> str:
+    runs = []
+    for m in word:
+        if runs and runs[-1][0] == m:
+            runs[-1][1] += 1
+        else:
+            runs.append([m, 1])
+    return ", ".join(f"{'closed' if m else 'open'} {k}" for m, k in runs)
+
+
+def _built(graph: DwellGraph):
+    """The graph this module's builder of ``graph.form`` makes with ``graph``'s dwell and parameters, or ``None``."""
+    p = {k: v for k, v in graph.params.items() if k != "lazy"}
+    try:
+        if graph.form in ("gc", "clock"):
+            return (gc_graph if graph.form == "gc" else clock_graph)(graph.dwell) if not p else None
+        if graph.form in ("runs", "cycles"):
+            return (runs_graph if graph.form == "runs" else cycles_graph)(graph.dwell, **p)
+    except (TypeError, ValueError):
+        return None
+    return None
+
+
+def check_graph(graph: DwellGraph, dwell: int | None = None) -> DwellGraph:
+    """Return ``graph`` if its paths cover every signal of the law with dwell ``dwell`` (default ``graph.dwell``);
+    raise a ``ValueError`` giving a signal they miss otherwise (module docstring): a certificate on such a
+    graph would not be one for the law.
+
+    A graph equal to the one this module builds for its form, dwell and parameters covers the law by
+    construction (module docstring; ``tests/robustness/dwell/test_graphs.py`` runs :func:`uncovered_signal` on
+    them): it is accepted without the exploration, which for the cycle-boundary graph at a long dwell takes
+    minutes.  Any other graph is explored."""
+    if not isinstance(graph, DwellGraph):
+        raise ValueError(f"graph must be a DwellGraph, got {type(graph).__name__}")
+    if (dwell is None or dwell == graph.dwell) and _built(graph) == graph:
+        return graph
+    word = uncovered_signal(graph, dwell)
+    if word is not None:
+        d = graph.dwell if dwell is None else dwell
+        raise ValueError(f"graph {graph.form!r} does not cover the switching law with dwell {d}: no path of it reads "
+                         f"the start of the signal ({_runs_text(word)}) that the law can produce, so a certificate "
+                         "on it would not certify the law; refusing it")
+    return graph

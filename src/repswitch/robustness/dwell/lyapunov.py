@@ -48,7 +48,7 @@ from ..linalg import sym
 from ..polytope import AffineModes, check_interval
 from .barrier import solve_graph
 from .extended import GAIN, extended_margin
-from .graphs import DwellGraph, clock_graph, default_graphs, gc_graph, gc_nodes
+from .graphs import DwellGraph, check_graph, clock_graph, default_graphs, gc_graph, gc_nodes
 from .interior import interior_fits, solve_graph_interior
 from .lazy import solve_lazy
 
@@ -150,7 +150,9 @@ class FrozenDwellTest:
     accept : float
         Margin at which an earlier graph's certificate is accepted without trying the next.
     graphs : sequence of DwellGraph, optional
-        The graphs to try instead of ``form``'s (e.g. a smaller :func:`runs_graph`).
+        The graphs to try instead of ``form``'s (e.g. a smaller :func:`runs_graph`); each must cover
+        every signal of the law with this dwell (:func:`~repswitch.robustness.dwell.graphs.check_graph`,
+        checked here: a ``ValueError`` with a signal it misses otherwise).
     interior : bool
         Where the barrier solve of a graph does not certify and the problem is small enough
         (:func:`~repswitch.robustness.dwell.interior.interior_fits`: the gc graph up to ``N = 26``), solve it again by
@@ -174,6 +176,8 @@ class FrozenDwellTest:
         self.graphs = default_graphs(self.dwell, self.modes.n, form) if graphs is None else tuple(graphs)
         if not self.graphs or any(not isinstance(g, DwellGraph) or g.dwell != self.dwell for g in self.graphs):
             raise ValueError(f"graphs must be DwellGraph objects of dwell {self.dwell}")
+        for g in self.graphs:   # a certificate on a graph that misses a signal of the law would not be one
+            check_graph(g, self.dwell)
         self.warm_start = bool(warm_start)
         self.max_newton = check_int(max_newton, "max_newton", minimum=1)
         self.polish = check_int(polish, "polish", minimum=0)

@@ -156,17 +156,19 @@ def quadratic_sides(design, tol: float = 0.001, margin: float = DEFAULT_MARGIN, 
         ``delta_min``, ``delta_max`` (``0.0`` where nothing is certified), ``by`` (the realisation
         of each side, ``None`` for 0), ``solves``, ``seconds`` and ``certificates``: per side,
         ``(gain_at, P)`` with ``P`` the certificate of (16) on that side's interval in the plant
-        coordinates of ``design.polytope(gain_at)`` (``None`` for 0).
+        coordinates of ``design.polytope(gain_at)`` (``None`` for 0); ``nominal``: whether a re-checked
+        certificate of (16) holds at ``delta = 0`` in either realisation.
     """
     start = time.perf_counter()
     tol = check_positive(tol, "tol")
-    sides, best, solves = {"min": 0.0, "max": 0.0}, {"min": None, "max": None}, 0
+    sides, best, solves, nominal_ok = {"min": 0.0, "max": 0.0}, {"min": None, "max": None}, 0, False
     tests = quadratic_tests(design, margin) if tests is None else tests
     for gain_at in GAIN_AT:
         limits = search_limits(design.polytope(gain_at))
         check = Recorder(tests[gain_at], progress)
         ok, _ = check(0.0, 0.0, "nominal")
         nominal = check.last_certified
+        nominal_ok = nominal_ok or bool(ok)
         if ok:
             for key, leg in (("min", "lower"), ("max", "upper")):
                 check.last_certified = nominal  # both legs start from the nominal loop
@@ -187,7 +189,7 @@ def quadratic_sides(design, tol: float = 0.001, margin: float = DEFAULT_MARGIN, 
                 if record is not None:
                     record({"kind": "quadratic", "side": key, "gain_at": gain_at, "delta_min": lo,
                             "delta_max": hi, "P": r.P[0]})
-    return {"delta_min": -sides["min"], "delta_max": sides["max"],
+    return {"delta_min": -sides["min"], "delta_max": sides["max"], "nominal": nominal_ok,
             "by": {k: None if v is None else v[0] for k, v in best.items()}, "solves": solves,
             "seconds": time.perf_counter() - start, "certificates": certificates}
 
@@ -339,7 +341,8 @@ def dwell_row(design, settings: DwellSettings = DwellSettings(), progress=None,
 
 def dwell_gain_row(design, settings: DwellSettings = DwellSettings(), progress=None, record=None) -> dict:
     """:func:`dwell_row` of the design's loop (``settings.dwell`` defaults to the design's ``N``: the default
-    law), with ``certified_nominal``; a loop unstable at ``delta = 0`` gets a row of zeros and the reason
+    law), with ``certified_nominal`` (true only when a certificate re-checked by ``eigvalsh`` holds at
+    ``delta = 0``: the quadratic sides' of (16), else a frozen dwell certificate); a loop unstable at ``delta = 0`` gets a row of zeros and the reason
     (``note``).  ``settings.start="quadratic"``: the pieces start at the bounds of :func:`quadratic_sides`
     (to ``tol``; ``quadratic`` in the row), each side's first frozen solve from its certificate of (16)
     where it is of the realisation ``settings.gain_at``; ``"pieces"`` (the default): the same, then
@@ -376,11 +379,20 @@ def dwell_gain_row(design, settings: DwellSettings = DwellSettings(), progress=N
         seeds = {k: v[1] for k, v in certificates.items() if v is not None and v[0] == st.gain_at}
     pieces = quadratic_tests(design, st.margin) if st.start == "pieces" else None  # at the row's margin
     row = dwell_row(design, replace(st, dwell=dwell), progress, certified, seeds, piece_tests=pieces, record=record)
-    row["certified_nominal"] = True
+    row["certified_nominal"] = _nominal_certified(design, st, dwell, quadratic)
     row["start"], row["quadratic"] = st.start, quadratic
     if quadratic is not None:
         row["seconds"] += quadratic["seconds"]
     return row
+
+
+def _nominal_certified(design, settings: DwellSettings, dwell: int, quadratic) -> bool:
+    """Whether a re-checked certificate holds at ``delta = 0``: the quadratic sides' of (16), else a frozen dwell
+    certificate of the settings' graphs (:class:`~repswitch.robustness.dwell.lyapunov.FrozenDwellTest`)."""
+    if quadratic is not None and quadratic["nominal"]:
+        return True
+    test = FrozenDwellTest(design.polytope(settings.gain_at), dwell, form=settings.form, margin=settings.margin)
+    return bool(test(0.0).certified)
 
 
 def dwell_map(design, gains, settings: DwellSettings = DwellSettings(), progress=None) -> list[dict]:
