@@ -114,6 +114,16 @@ def _margin(args) -> float:
     return DWELL_MARGIN if getattr(args, "test", None) == "dwell" else DEFAULT_MARGIN
 
 
+def _check_margin(margin) -> float:
+    """``--margin`` as :func:`~repswitch.robustness.certificate.check_margin` accepts it, checked before any work."""
+    from ..robustness.certificate import check_margin
+
+    try:
+        return check_margin(margin)
+    except ValueError as exc:
+        raise ValueError(f"--margin: {exc}") from None
+
+
 def _progress(line: str) -> None:
     print(line, file=sys.stderr, flush=True)
 
@@ -226,7 +236,6 @@ def _backend(args) -> str:
 
 def run_dwell_map(args, N: int) -> int:
     """``lmi-map --test dwell``: certified and destabilising bounds per gain (module docstring)."""
-    from ..robustness.certificate import check_margin
     from ..robustness.maps.dwell import DwellSettings, dwell_map
 
     if args.backend is not None:
@@ -235,7 +244,7 @@ def run_dwell_map(args, N: int) -> int:
     dwell = _check_dwell(args.dwell, N)
     h_min = _check_resolution(args.h_min, "--h-min", "smallest half-width of a certified piece of delta")
     budget = _check_budget(args.budget)
-    margin = check_margin(_margin(args))
+    margin = _check_margin(_margin(args))
     _check_dwell_size(N, args, budget)
     start = time.perf_counter()
     settings = DwellSettings(dwell=dwell, gain_at=args.gain_at, form=args.dwell_form, margin=margin, tol=args.tol,
@@ -291,7 +300,7 @@ def run_map(args) -> int:
     _check_parallel(args)
     if args.test == "dwell":
         return run_dwell_map(args, N)
-    args.margin = _margin(args)
+    args.margin = _check_margin(_margin(args))
     args.backend = _backend(args)
     # sized before any work: a bisection is about 20 tests a gain, a linear search one per step;
     # on K local workers the wall time is about 1/K of the serial one (a cluster: up to MAX_WORKERS)
@@ -369,10 +378,15 @@ def run_certify(args) -> int:
 
     N = check_int(args.N, "--N", minimum=1)
     check_output_path(args.json, "--json")           # before any computation
-    args.margin = _margin(args)
+    args.margin = _check_margin(_margin(args))
     args.backend = _backend(args)
     C = check_finite(args.C, "--C")
-    lo, hi = check_interval(args.delta_min, args.delta_max)
+    try:
+        lo, hi = check_interval(args.delta_min, args.delta_max)
+    except ValueError as exc:
+        raise ValueError(f"--delta-min {args.delta_min:g} / --delta-max {args.delta_max:g}: {exc}") from None
+    check_int(args.rounds, "--rounds", minimum=1)
+    check_int(args.max_iter, "--max-iter", minimum=1)
     _check_refute(args)
     seconds, nbytes = check_budget(N, args.backend, args.test)   # before the loop is built
     start = time.perf_counter()

@@ -154,10 +154,14 @@ def task_key(task, legs, state) -> str:
 
 
 def _load(cache, key: str):
-    """``(state, status)``: the cached result and ``"hit"``, or ``None`` and ``"miss"`` / ``"corrupt"``."""
+    """``(state, status)``: the cached result and ``"hit"``, or ``None`` and ``"miss"`` / ``"corrupt"``; a
+    ``ValueError`` naming the entry if it is a directory."""
     if cache is None:
         return None, "miss"
     path = Path(cache) / f"{key}.json"
+    if path.is_dir():   # refused before the task runs: its result could not be written there
+        raise ValueError(f"cache entry {path} is a directory, not a file; remove it (the task's result is written "
+                         "there)")
     if not path.exists():
         return None, "miss"
     try:
