@@ -66,6 +66,12 @@ def work(tmp_path, monkeypatch):
     _csv(tmp_path / "breathing_ms.csv", 1e3 * t, breathing(t, 5.0))     # its time in ms
     _csv(tmp_path / "breathing_gap.csv", tg, breathing(tg, 5.0))        # a 20 s hole in it
     (tmp_path / "sub").mkdir()
+    side = (DATA / f"{TRACE}.json").read_text()
+    for name, text in (("side_list", "[]"), ("side_cols", side.replace('"columns": [', '"columns": 5, "x": [')),
+                       ("side_noise", side.replace('"detection_noise_std_px": ', '"detection_noise_std_px": "0.2", "x": ')),
+                       ("side_period", side.replace('"period_s": 5.0', '"period_s": -5.0'))):
+        shutil.copy(DATA / f"{TRACE}.csv", tmp_path / f"{name}.csv")
+        (tmp_path / f"{name}.json").write_text(text)
     return tmp_path
 
 
@@ -190,7 +196,8 @@ CLI = [
     ("robustness parameters", M("--gains", "4", "--cache", "{dir}/nowhere/c"), ["--cache", "does not exist"]),
     ("robustness parameters", M("--gains", "4", "--cache", "{dir}/missing/cache"), ["--cache", "does not exist"]),
     ("diverged or unstable loop", S("--C", "-400"), ["diverged", "--C -400", "--delta", "--noise-std"]),
-    ("diverged or unstable loop", S("--noise-std", "1e308"), ["diverged", "--noise-std 1e+308"]),
+    ("number out of range", S("--noise-std", "1e308"), ["--noise-std", "[0, 1e+09]"]),
+    ("number out of range", S("--noise-std", "-0.1"), ["--noise-std", "[0, 1e+09]"]),
     ("diverged or unstable loop", S("--C", "40"), ["unstable", "--C 40"]),
     ("diverged or unstable loop", S("--delta", "3"), ["unstable", "--delta 3"]),
     ("diverged or unstable loop", R("--delta", "5"), ["diverged", "--delta 5", "--noise-std"]),
@@ -205,6 +212,52 @@ CLI = [
     ("notebook runner", B("02_prc_stability", "-p", "pole_deltas=[0.2"), ["not a YAML value"]),
     ("notebook runner", B("02_prc_stability", "-p", "N"), ["KEY=VALUE"]),
     ("notebook runner", B("99_nothing"), ["no such notebook"]),
+    ("notebook runner", B("02_prc_stability", "-p", "results_json=../victim.json"), ["results_json", "plain file name"]),
+    ("notebook runner", B("02_prc_stability", "-p", "results_json={dir}/victim.json"), ["results_json", "plain file name"]),
+    ("notebook runner", B("02_prc_stability", "-p", "results_json=victim.txt"), ["results_json", "'.json'"]),
+    ("notebook runner", ["book", "run", "02_prc_stability", "--out", str(NOTEBOOKS), "--notebooks", str(NOTEBOOKS)],
+     ["--out", "the folder", "the run reads"]),
+    ("notebook runner", ["book", "run", "02_prc_stability", "--out", str(DATA / "executed"), "--notebooks",
+                         str(NOTEBOOKS)], ["--out", "data directory"]),
+    ("notebook runner", ["book", "run", "02_prc_stability", "--out", "{dir}/" + TRACE + ".csv", "--notebooks",
+                         str(NOTEBOOKS)], ["--out", "not a folder"]),
+    ("replay in the user's terms", R("--period", "0.01"), ["--period 0.01 s", "N = round(period / Ts) = 0", "N >= 7"]),
+    ("replay in the user's terms", R("--Ts", "1"), ["--Ts must be < 0.1113 s", "replay has no --C"]),
+    ("replay in the user's terms", R("--Ts", "0.5", "--scheme", "predictive"), ["--Ts must be <", "replay has no --C"]),
+    ("replay in the user's terms", R("--scheme", "predictive", "--predictor", "rls", "--period", "1e-9"),
+     ["--period 1e-09 s", "N >= 1"]),
+    ("replay in the user's terms", R("--scheme", "predictive", "--predictor", "memory", "--period", "0.01"),
+     ["--period 0.01 s", "N >= 1"]),
+    ("replay in the user's terms", R("--Ts", "0.1", "--period", "0.3"), ["--period 0.3 s", "N >= 7"]),
+    ("replay in the user's terms", R("--t-on", "1000"), ["--t-on 1000 s", "the record ends at 60 s"]),
+    ("replay in the user's terms", R("--scheme", "predictive", "--t-on", "1000"), ["--t-on 1000 s", "record ends"]),
+    ("replay in the user's terms", R("--period", "40"), ["two periods", "--period"]),
+    ("replay in the user's terms", R("--delta", "nan"), ["--delta", "finite"]),
+    ("replay in the user's terms", R("--noise-std", "-1"), ["--noise-std", ">= 0"]),
+    ("replay in the user's terms", R("--noise-std", "inf"), ["--noise-std", ">= 0"]),
+    ("replay in the user's terms", R("--t-on", "-1"), ["--t-on", ">= 0"]),
+    ("robust numbers", R("--scale", "1e200"), ["--scale", "at most 1e+09"]),
+    ("robust numbers", R("--scale", "1e8"), ["--scale", "more than 1e+09 px"]),
+    ("robust numbers", R("--scale", "-inf"), ["--scale"]),
+    ("robust numbers", F(EXT, "--peak-to-peak", "1e300"), ["--peak-to-peak", "(0, 1e+09]"]),
+    ("robust numbers", F(EXT, "--peak-to-peak", "nan"), ["--peak-to-peak"]),
+    ("robust numbers", F("clean.csv", "--scale", "1e300"), ["--scale"]),
+    ("sidecar schema", F("side_list.csv"), ["side_list.json", "JSON object", "list"]),
+    ("sidecar schema", F("side_cols.csv"), ["side_cols.json", "key 'columns'", "got 5"]),
+    ("sidecar schema", F("side_noise.csv"), ["side_noise.json", "detection_noise_std_px", '"0.2"']),
+    ("sidecar schema", F("side_period.csv"), ["side_period.json", "key 'period_s'", "-5.0"]),
+    ("checked before any computation", C("--margin", "0"), ["--margin", "[1e-09, 1)"]),
+    ("checked before any computation", C("--margin", "nan"), ["--margin"]),
+    ("checked before any computation", C("--delta-min", "0.3", "--delta-max", "-0.3"), ["--delta-min", "--delta-max"]),
+    ("checked before any computation", C("--rounds", "0"), ["--rounds", ">= 1"]),
+    ("checked before any computation", M("--gains", "4", "--margin", "2"), ["--margin", "[1e-09, 1)"]),
+    ("checked before any computation", M("--test", "dwell", "--gains", "4", "--margin", "0"), ["--margin"]),
+    ("dwell map sized up front", M("--test", "dwell", "--N", "2000", "--gains", "4", "--budget", "5"),
+     ["--N 2000", "dwell map", "2 x --budget 5 s", "h and", "--N <="]),
+    ("dwell map sized up front", M("--test", "dwell", "--N", "100000", "--gains", "4"),
+     ["--N 100000", "dwell map", "GB", "--N <="]),
+    ("dwell map sized up front", M("--test", "dwell", "--N", "125", "--gains", "1,2,3,4,5,6,7,8,9,10"),
+     ["--N 125", "10 gain(s)", "--N <="]),
 ]
 
 

@@ -1,6 +1,8 @@
 """``repswitch simulate``: run one scheme of the paper on a named scenario and write a CSV."""
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .._validate import check_int
@@ -11,6 +13,10 @@ from ..scenarios import SCENARIOS, get_scenario
 from ..io.output import check_finite_columns, check_output_path, dumps
 from ..schemes import CSV_COLUMNS, SCHEMES, simulate
 from ..switching import DEFAULT_KAPPA, DEFAULT_NOISE_STD, HOLDS, SwitchingLaw
+
+
+#: Largest measurement noise (px) accepted: far beyond any image, small enough for finite signals.
+MAX_NOISE_PX = 1e9
 
 
 def register(sub) -> None:
@@ -36,6 +42,8 @@ def register(sub) -> None:
 
 def run(args) -> int:
     check_output_path(args.out, "--out")              # before any computation
+    if args.noise_std is not None and not (math.isfinite(args.noise_std) and 0 <= args.noise_std <= MAX_NOISE_PX):
+        raise ValueError(f"--noise-std must be a number of px in [0, {MAX_NOISE_PX:g}], got {args.noise_std:g}")
     changes = {} if args.noise_std is None else {"noise_std": args.noise_std}
     scenario = get_scenario(args.scenario, **changes)
     N = scenario.N if args.N is None else check_int(args.N, "--N", minimum=1)
