@@ -17,12 +17,14 @@ import pytest
 from repswitch.cli.budget import check_budget
 from repswitch.design import ControllerDesign
 from repswitch.filters import ZeroPhaseFIR, paper_q, unit_q
-from repswitch.signals import MAX_FACTOR, resample_linear
+from repswitch.signals import MAX_FACTOR, resample_linear, resample_polyphase
 from repswitch.plants import DiscretePlant, endoscope_axis
 from repswitch.prc import RepetitiveController
 from repswitch.predictive.eventswitch import EventSwitch
 from repswitch.predictive.predictors import make_predictor
-from repswitch.replay import estimate_period, replay
+from repswitch.replay import estimate_period, replay, replay_predictive
+from repswitch.robustness.dwell.graphs import DwellGraph, Edge, check_graph, gc_graph
+from repswitch.robustness.dwell.lyapunov import FrozenDwellTest
 from repswitch.robustness.certificate import DEFAULT_MARGIN, MIN_MARGIN, check_margin
 from repswitch.robustness.maps.region import make_test
 from repswitch.robustness.polytope import AffineModes, loop_polytope
@@ -34,6 +36,12 @@ DESIGN = ControllerDesign(AXIS, 15, q=paper_q())
 TS = 0.04
 T30 = np.arange(0.0, 30.0, TS)
 T30_GAP = np.r_[T30[:300], T30[300:] + 20.0]
+NOISE_NAN = np.r_[np.zeros(250), np.nan, np.zeros(249)]
+# the graph: a self-loop per mode, no edge between them (misses every signal that switches)
+LOOPS_ONLY = DwellGraph("gc", 1, ("open", "closed"), (Edge(0, ((0, 1),), 0), Edge(1, ((1, 1),), 1)), {})
+GROWING = AffineModes((0.81 * np.array([[1.0, 1.0], [0.0, 1.0]]), 0.81 * np.array([[1.0, 0.0], [1.0, 1.0]])),
+                      (np.zeros((2, 2)), np.zeros((2, 2))))
+D3000 = np.sin(2 * np.pi * np.arange(3000) * TS / 5.0)
 MARGINS = [1e-300, 1e-20, 1e-10, 0.999e-9, 0.0, -1e-6, 1.0, 2.0, float("nan"), True, "1e-6"]
 MODES = AffineModes.certain(0.5 * np.eye(2), 0.5 * np.eye(2))
 
@@ -78,6 +86,41 @@ API = [
     ("python: motion", lambda: resample_linear(T30_GAP, np.sin(T30_GAP), TS), ["gap of 20.04 s after t = 11.96 s"]),
     ("python: motion", lambda: resample_linear(T30 * 1e3, np.sin(T30), TS),
      [f"1000 loop periods (Ts = 0.04 s; at most {MAX_FACTOR:g})", "ms"]),
+    ("python: library signals", lambda: simulate_signals("prc", DESIGN, np.zeros(500), np.zeros(500), noise=NOISE_NAN),
+     ["noise", "non-finite", "index 250"]),
+    ("python: library signals", lambda: simulate_signals("prc", DESIGN, np.zeros(500), np.zeros(500), noise=np.zeros(5)),
+     ["noise", "length of d (500)"]),
+    ("python: library signals", lambda: simulate_signals("prc", DESIGN, np.zeros(500), np.zeros(500, complex)),
+     ["d", "complex"]),
+    ("python: library signals", lambda: simulate_signals("prc", DESIGN, np.zeros(500), np.zeros(500), k_on=-1),
+     ["k_on", ">= 0"]),
+    ("python: library signals", lambda: resample_linear(T30, T30 * 1j, TS), ["x", "complex"]),
+    ("python: library signals", lambda: resample_polyphase(T30, T30 + 0j, TS), ["x", "complex"]),
+    ("python: library signals", lambda: resample_polyphase(T30 + 0j, T30, TS), ["t", "complex"]),
+    ("python: library signals", lambda: resample_linear(T30, np.zeros((T30.size, 2)), TS), ["x", "1-D"]),
+    ("python: library signals", lambda: replay(D3000 + 0j, TS, "switching", ControllerDesign.for_recording(5.0, TS)),
+     ["d", "complex"]),
+    ("python: library signals", lambda: replay(D3000, TS, "switching", ControllerDesign.for_recording(5.0, TS),
+                                               reference=np.full(3000, np.inf)), ["reference", "non-finite"]),
+    ("python: library signals", lambda: replay(D3000, TS, "switching", ControllerDesign.for_recording(5.0, TS),
+                                               t_on=1e3), ["t_on must be in [0, 119.96] s"]),
+    ("python: library signals", lambda: replay_predictive(np.zeros(0), TS, 5.0), ["d", "at least"]),
+    ("python: library signals", lambda: replay_predictive(np.zeros(10), TS, 5.0), ["d must cover", "two periods"]),
+    ("python: library signals", lambda: replay_predictive(np.zeros(10), TS, None, predictor="rls"), ["t_on"]),
+    ("python: library signals", lambda: replay_predictive(D3000 + 0j, TS, 5.0), ["d", "complex"]),
+    ("python: library signals", lambda: replay_predictive(D3000, TS, 1e-9, predictor="rls"),
+     ["period must be >= Ts / 2", "N = round(period / Ts) >= 1"]),
+    ("python: library signals", lambda: replay_predictive(np.r_[D3000, np.nan], TS, 5.0), ["d", "non-finite"]),
+    ("python: dwell graph", lambda: FrozenDwellTest(GROWING, 1, graphs=[LOOPS_ONLY]),
+     ["does not cover", "(open 1, closed 1)"]),
+    ("python: dwell graph", lambda: check_graph(DwellGraph("gc", 3, ("open", "closed"),
+                                                           gc_graph(3).edges[:3] + (Edge(1, ((1, 4),), 0),), {})),
+     ["does not cover", "closed 3, open 1"]),
+    ("python: dwell graph", lambda: check_graph(DwellGraph("x", 2, ("a",), (Edge(0, ((2, 1),), 0),), {})), ["mode"]),
+    ("python: dwell graph", lambda: check_graph(DwellGraph("x", 2, ("a",), (Edge(0, ((0, 0),), 0),), {})),
+     ["run length", ">= 1"]),
+    ("python: dwell graph", lambda: check_graph(DwellGraph("x", 2, ("a",), (Edge(0, ((0, 1),), 1),), {})),
+     ["target", "[0, 0]"]),
     *[("python: certificate margin", partial(make_test, MODES, "quadratic", backend, margin=margin),
        ["margin must be a number in [1e-09, 1)"])
       for margin in MARGINS for backend in ("kyp", "first-order", "cvxpy")],

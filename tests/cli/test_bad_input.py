@@ -369,3 +369,56 @@ def test_workers_without_dask_say_how_to_install(monkeypatch, work, capsys):
     line = capsys.readouterr().err.strip().splitlines()[-1]
     assert line.startswith("repswitch lmi-map: error: --workers 2 needs Dask") and "pip install 'repswitch[parallel]'" in line
     assert _snapshot(work) == before
+
+
+# ----------------------------------------------------------------- the output policy
+@pytest.mark.parametrize("env", ["other", "missing", "parent"])
+def test_repswitch_data_never_switches_off_the_protection_of_data(work, capsys, monkeypatch, env):
+    """``REPSWITCH_DATA`` pointing at another folder, a missing one or a parent of everything: the
+    checkout's ``data/`` is still refused, and a parent folder does not make every output refused."""
+    target = {"other": work / "sub", "missing": work / "nowhere", "parent": Path("/")}[env]
+    monkeypatch.setenv("REPSWITCH_DATA", str(target))
+    data_before = _snapshot(DATA)
+    with pytest.raises(SystemExit) as exc:
+        main(["replay", "--trace", str(work / f"{TRACE}.csv"), "--out", str(DATA / "open_loop_device.csv")])
+    assert exc.value.code == 2 and "data directory" in capsys.readouterr().err
+    assert _snapshot(DATA) == data_before
+    assert main(["replay", "--trace", str(work / f"{TRACE}.csv"), "--out", str(work / "ok.csv")]) == 0
+    assert (work / "ok.csv").is_file()
+
+
+def test_a_data_folder_named_by_repswitch_data_is_protected_too(work, capsys, monkeypatch, copy_data):
+    (work / "copy").mkdir()
+    d = copy_data(work / "copy")
+    monkeypatch.setenv("REPSWITCH_DATA", str(d))
+    before = _snapshot(d)
+    with pytest.raises(SystemExit):
+        main(["replay", "--trace", str(work / f"{TRACE}.csv"), "--out", str(d / "new.csv")])
+    assert "data directory" in capsys.readouterr().err and _snapshot(d) == before
+
+
+@pytest.mark.parametrize("extra", [["--t-on", "1000"], ["--scheme", "predictive", "--period", "5", "--t-on", "1000"],
+                                   ["--scheme", "predictive", "--period", "200", "--predictor", "rls"]])
+def test_a_run_that_fails_leaves_the_output_file_as_it_was(work, capsys, extra):
+    keep = work / "k.csv"
+    keep.write_text("keep\n")
+    with pytest.raises(SystemExit) as exc:
+        main(["replay", "--trace", str(work / EXT), *extra, "--out", str(keep)])
+    assert exc.value.code == 2 and keep.read_text() == "keep\n", capsys.readouterr().err
+    assert sorted(p.name for p in work.iterdir() if p.name.startswith(".")) == []   # no temporary file left
+
+
+def test_certify_refuses_a_margin_before_building_the_loop(work, capsys):
+    with pytest.raises(SystemExit):
+        main(["certify", "--N", "125", "--margin", "0", "--json", str(work / "c.json")])
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--margin" in err and "building" not in err
+
+
+def test_a_sidecar_and_a_csv_with_bom_and_crlf_replay_as_the_originals(work, capsys):
+    for suffix in (".csv", ".json"):
+        text = (work / f"{TRACE}{suffix}").read_text()
+        (work / f"bom{suffix}").write_bytes(b"\xef\xbb\xbf" + text.replace("\r\n", "\n").replace("\n", "\r\n").encode())
+    assert main(["replay", "--trace", str(work / f"{TRACE}.csv"), "--out", str(work / "a.csv")]) == 0
+    assert main(["replay", "--trace", str(work / "bom.csv"), "--out", str(work / "b.csv")]) == 0
+    assert (work / "a.csv").read_bytes() == (work / "b.csv").read_bytes()

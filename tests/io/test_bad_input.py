@@ -9,6 +9,7 @@ without a MANIFEST loads unchecked, files the MANIFEST does not list are reporte
 from __future__ import annotations
 
 import hashlib
+import json
 import shutil
 from collections import Counter
 
@@ -17,7 +18,7 @@ import pytest
 
 from repswitch.io.recordings import load_breathing, recordings
 from repswitch.io.paths import data_dir
-from repswitch.io.traces import check_manifest, load_trace, save_trace
+from repswitch.io.traces import check_manifest, load_motion, load_trace, read_json_object, save_trace
 
 DATA = data_dir()
 
@@ -47,8 +48,82 @@ BROKEN_MANIFESTS = [
     ("LINE0\nLINE0\n", "line 2 lists 'open_loop_device.csv' a second time"),
 ]
 
+def _sidecar(change):
+    """Replace the sidecar of ``open_loop_device`` in a copy of ``data/`` (MANIFEST dropped: a user's own file)."""
+    def prepare(d):
+        (d / "MANIFEST").unlink()
+        side = d / "open_loop_device.json"
+        meta = json.loads(side.read_text())
+        side.write_text(change(meta) if callable(change) else change)
+    return prepare
+
+
+def _set(key, value):
+    """The sidecar with ``key`` (dotted for nested objects) set to ``value``, as JSON text."""
+    def change(meta):
+        holder, parts = meta, key.split(".")
+        for part in parts[:-1]:
+            holder = holder.setdefault(part, {})
+        holder[parts[-1]] = value
+        return json.dumps(meta)
+    return change
+
+
+def _drop(key):
+    def change(meta):
+        meta.pop(key)
+        return json.dumps(meta)
+    return change
+
+
+LOAD = lambda d: load_trace(d / "open_loop_device.csv")   # noqa: E731
+SIDECARS = [
+    ("[]", ["open_loop_device.json", "JSON object", "list"]),
+    ("5", ["open_loop_device.json", "JSON object", "int"]),
+    ("{", ["open_loop_device.json", "not valid JSON"]),
+    (_drop("columns"), ["open_loop_device.json", "missing key 'columns'"]),
+    (_drop("sampling_period_s"), ["open_loop_device.json", "missing key 'sampling_period_s'"]),
+    (_set("columns", 5), ["open_loop_device.json", "key 'columns'", "got 5"]),
+    (_set("columns", []), ["key 'columns'"]),
+    (_set("columns", ["t", "t"]), ["key 'columns'", "distinct"]),
+    (_set("columns", ["t", 3]), ["key 'columns'"]),
+    (_set("units", ["s"]), ["key 'units'"]),
+    (_set("units", {"t": 1}), ["key 'units'"]),
+    (_set("sampling_period_s", "0.04"), ["key 'sampling_period_s'", '"0.04"']),
+    (_set("sampling_period_s", 0), ["key 'sampling_period_s'", "> 0"]),
+    (_set("sampling_period_s", True), ["key 'sampling_period_s'"]),
+    (_set("sampling_period_s", float("nan")), ["key 'sampling_period_s'"]),
+    (_set("period_s", -5.0), ["key 'period_s'"]),
+    (_set("period_s", "5"), ["key 'period_s'"]),
+    (_set("time_column", 0), ["key 'time_column'"]),
+    (_set("primary_column", "nothing"), ["key 'primary_column'", "'nothing'"]),
+    (_set("synthetic", "yes"), ["key 'synthetic'"]),
+    (_set("emulator", []), ["key 'emulator'"]),
+    (_set("emulator.parameters", 3), ["key 'emulator.parameters'"]),
+    (_set("emulator.parameters.detection_noise_std_px", "0.2"), ["detection_noise_std_px", '"0.2"']),
+    (_set("emulator.parameters.detection_noise_std_px", -1), ["detection_noise_std_px", ">= 0"]),
+    (_set("emulator.parameters.pixel_size_px", None), ["pixel_size_px"]),
+]
+
+
+def _directory(name):
+    def prepare(d):
+        (d / name).mkdir()
+    return prepare
+
+
 # (class, prepare(folder) or None, call(folder), words the one-line message must contain)
 IO = [
+    *[("sidecar schema", _sidecar(change), LOAD, words) for change, words in SIDECARS],
+    ("directory", _directory("dir.csv"), lambda d: load_motion(d / "dir.csv"), ["dir.csv", "is a directory"]),
+    ("directory", _directory("dir.json"), lambda d: read_json_object(d / "dir.json"), ["dir.json", "is a directory"]),
+    ("directory", None, lambda d: load_motion(d / "none.csv"), ["none.csv", "not found"]),
+    ("scaling", None, lambda d: load_motion(d / "open_loop_device.csv", value_column="y_y", scale=1e308),
+     ["scale", "overflows", "y_y"]),
+    ("scaling", None, lambda d: load_motion(d / "open_loop_device.csv", value_column="y_y", scale=float("nan")),
+     ["scale", "finite"]),
+    ("scaling", None, lambda d: load_motion(d / "open_loop_device.csv", value_column="y_y", scale=0.0),
+     ["scale", "non-zero"]),
     ("recording", None, lambda d: load_breathing(recordings()[0], axis="q"), ["axis"]),
     ("recording", None, lambda d: load_breathing(recordings()[0], Ts=50.0), ["Ts must be in"]),
     ("trace columns", None,
@@ -119,3 +194,15 @@ def test_data_files_the_manifest_does_not_list_are_reported(tmp_path, copy_data)
     assert check_manifest(d) == ["extra.csv", "extra.json", "fig13b_feedback.csv", "fig13b_feedback.json"]
     (d / "open_loop_human.json").unlink()
     assert check_manifest(d)[0] == "open_loop_human.json"  # listed but missing
+
+
+def test_bom_and_crlf_load_as_the_original(tmp_path):
+    """A trace and its sidecar saved with a UTF-8 byte-order mark and CRLF line ends load as the originals."""
+    for suffix in (".csv", ".json"):
+        text = (DATA / f"open_loop_device{suffix}").read_text()
+        (tmp_path / f"t{suffix}").write_bytes(b"\xef\xbb\xbf" + text.replace("\n", "\r\n").encode())
+    a, b = load_trace(DATA / "open_loop_device.csv"), load_trace(tmp_path / "t.csv")
+    assert list(a.columns) == list(b.columns) and a.metadata == b.metadata
+    assert all(np.array_equal(a.columns[k], b.columns[k]) for k in a.columns)
+    t, x = load_motion(tmp_path / "t.csv", value_column="y_y")
+    assert np.array_equal(x, a["y_y"])
