@@ -193,3 +193,15 @@ def test_a_path_of_frozen_certificates_stops_where_the_frozen_test_does_n8():
     assert r.pieces[-1][1] == pytest.approx(r.bound) and "frozen test" in r.stop
     w = dwell_worst_sequence(modes, -0.96, 8)
     assert w.destabilising and (w.sequence.count(0), w.sequence.count(1)) == (60, 71)
+
+
+def test_piece_margin_of_a_word_of_thousands_of_samples_needs_no_recursion():
+    """``--dwell 1000`` and longer: the chain of a word is a loop over its samples.  Reference: with
+    ``A_1 = A_2 = I / 2`` and ``P = I`` every one-step edge has ``P - A' P A = 3/4 I`` and the long
+    words contract to nothing, so the normalised margin is 3/4 (to the rounding terms)."""
+    from repswitch.robustness.dwell.graphs import gc_graph
+    from repswitch.robustness.polytope import AffineModes
+
+    modes = AffineModes.certain(0.5 * np.eye(3), 0.5 * np.eye(3))
+    margin, floor = piece_margin(modes, gc_graph(5000), [np.eye(3), np.eye(3)], 0.0, 0.0)
+    assert margin == pytest.approx(0.75, abs=1e-12) and floor < 1e-8

@@ -5,7 +5,8 @@ every long run is decomposed by hand into edges of the graph, and the run length
 """
 import pytest
 
-from repswitch.robustness.dwell.graphs import cycles_graph, default_graphs, gc_graph, runs_graph
+from repswitch.robustness.dwell.graphs import (DwellGraph, Edge, check_graph, clock_graph, cycles_graph, default_graphs,
+                                                gc_graph, runs_graph, uncovered_signal)
 
 
 def test_gc_graph_is_geromel_colaneri():
@@ -93,3 +94,104 @@ def test_default_graphs_name_the_cycles_form():
     with pytest.raises(ValueError, match="f must be in"):
         cycles_graph(15, am=3, f=4)
     assert len(runs_graph(15).edges) == 173 and len(gc_graph(15).edges) == 4
+
+
+# ----------------------------------------------------------------- check_graph: the graph covers the law
+def _admitted(word, dwell) -> bool:
+    """Reference: ``word`` starts a signal of the law (every closed run followed by an open sample >= dwell)."""
+    run = 0
+    for m in word:
+        if m == 1:
+            run += 1
+        else:
+            if 0 < run < dwell:
+                return False
+            run = 0
+    return True
+
+
+def _read(graph, word) -> bool:
+    """Reference: some path of ``graph`` that can go on forever reads ``word`` (depth-first over its edges)."""
+    live = set(range(graph.K))
+    while True:
+        keep = {e.source for e in graph.edges if e.source in live and e.target in live}
+        if keep == live:
+            break
+        live = keep
+    labels = [(e.source, tuple(m for m, k in e.runs for _ in range(k)), e.target) for e in graph.edges
+              if e.source in live and e.target in live]
+
+    def from_node(node, rest):
+        if not rest:
+            return True
+        for s, w, t in labels:
+            if s == node and tuple(rest[:len(w)]) == w[:len(rest)] and (len(rest) <= len(w) or from_node(t, rest[len(w):])):
+                return True
+        return False
+
+    return any(from_node(n, tuple(word)) for n in live)
+
+
+def _first_miss(graph, dwell, longest=11):
+    """Reference: the shortest word (then the first in order, open before closed) the law admits and no path reads."""
+    words = [()]
+    for _ in range(longest):
+        words = [w + (m,) for w in words for m in (0, 1) if _admitted(w + (m,), dwell)]
+        for w in words:
+            if not _read(graph, w):
+                return w
+    return None
+
+
+SMALL = [gc_graph(1), gc_graph(3), clock_graph(1), clock_graph(4), runs_graph(2, am=2, bm=2, co=2, cc=2, f=1),
+         runs_graph(3), cycles_graph(2, am=3, bm=3, co=2, cc=2, f=1), cycles_graph(3, am=4, bm=2, co=3, cc=2, f=2)]
+
+
+@pytest.mark.parametrize("graph", SMALL, ids=[f"{g.form}-{g.dwell}-{len(g.edges)}" for g in SMALL])
+def test_the_package_graphs_cover_the_law_as_the_reference_finds(graph):
+    assert _first_miss(graph, graph.dwell) is None
+    assert uncovered_signal(graph) is None and check_graph(graph) is graph
+
+
+@pytest.mark.parametrize("dwell", [1, 2, 15, 125])
+def test_the_default_graphs_cover_the_law_by_exploration(dwell):
+    for graph in (gc_graph(dwell), runs_graph(dwell), clock_graph(dwell)):
+        assert uncovered_signal(graph) is None, (graph.form, dwell)
+
+
+@pytest.mark.slow
+def test_the_cycle_boundary_graph_covers_the_law_by_exploration():
+    assert uncovered_signal(cycles_graph(15)) is None
+
+
+def _variant(graph, drop=None, replace=None):
+    edges = [e for i, e in enumerate(graph.edges) if i != drop]
+    if replace is not None:
+        i, edge = replace
+        edges[i] = edge
+    return DwellGraph(graph.form, graph.dwell, graph.nodes, tuple(edges), {})
+
+
+BROKEN = [
+    DwellGraph("gc", 1, ("open", "closed"), (Edge(0, ((0, 1),), 0), Edge(1, ((1, 1),), 1)), {}),   # the issue's
+    _variant(gc_graph(3), drop=1),                                   # open never leads to closed
+    _variant(gc_graph(3), replace=(3, Edge(1, ((1, 4),), 0))),       # a closed run of exactly 3 is missed
+    _variant(gc_graph(3), drop=0),                                   # no open run longer than one sample
+    _variant(runs_graph(2, am=2, bm=2, co=2, cc=2, f=1), drop=5),
+    _variant(runs_graph(2, am=2, bm=2, co=2, cc=2, f=1), drop=9),
+    _variant(cycles_graph(2, am=3, bm=3, co=2, cc=2, f=1), drop=0),
+    _variant(clock_graph(3), drop=3),
+]
+
+
+@pytest.mark.parametrize("graph", BROKEN, ids=[f"{g.form}-{g.dwell}-{len(g.edges)}" for g in BROKEN])
+def test_a_graph_that_misses_a_signal_is_refused_with_the_shortest_one(graph):
+    word = _first_miss(graph, graph.dwell)
+    assert word is not None and uncovered_signal(graph) == word
+    with pytest.raises(ValueError, match="does not cover the switching law"):
+        check_graph(graph)
+
+
+def test_a_graph_for_a_longer_dwell_does_not_cover_a_shorter_one():
+    assert uncovered_signal(gc_graph(5), dwell=4) == (1, 1, 1, 1, 0)
+    assert uncovered_signal(gc_graph(4), dwell=5) is None          # fewer signals: still covered

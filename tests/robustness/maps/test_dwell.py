@@ -209,3 +209,19 @@ def test_a_path_of_another_graph_starts_from_the_last_gc_certificate(monkeypatch
         assert len(seed) == 4 and all(np.array_equal(P, seed[0]) for P in seed[:3])   # P_o, P_o, P_o, P_c
         assert eig_margin(seed, rebuilt_conditions(test.graphs[0], test.modes, gc["bound"])) > 0
     assert len(calls) == 2
+
+
+@pytest.mark.slow
+def test_certified_nominal_only_with_a_certificate_at_zero(tmp_path, capsys):
+    """``--gains 1e-12``: the loop is marginal at ``delta = 0`` (an integrator the gain hardly closes), no test
+    certifies it, and the row says so (the quadratic map says the same for that gain); ``C = 4`` is certified."""
+    settings = DwellSettings(form="gc", h_min=0.05, tol=0.01, budget=1.0)
+    tiny = dwell_gain_row(ControllerDesign.paper(8, 1e-12), settings)
+    assert tiny["certified_nominal"] is False and tiny["quadratic"]["nominal"] is False
+    assert dwell_gain_row(ControllerDesign.paper(8, 4.0), settings)["certified_nominal"] is True
+    out = tmp_path / "d.json"
+    assert main(["lmi-map", "--test", "dwell", "--N", "8", "--gains", "1e-12", "--budget", "1", "--h-min", "0.05",
+                 "--tol", "0.01", "--dwell-form", "gc", "--json", str(out)]) == 0
+    data = json.loads(out.read_text())
+    assert data["gains"][0]["certified_nominal"] is False and data["best"] is None
+    assert "certified [" not in capsys.readouterr().err
