@@ -9,8 +9,11 @@ Two resamplers, for two kinds of record:
   polyphase rate change of :func:`scipy.signal.resample_poly`, for the real breathing
   recordings (:func:`repswitch.io.recordings.load_breathing`, about 10 Hz to the loop's 25 Hz).
 
-Both take the time ``t`` in s (strictly increasing, finite) and the samples ``x`` (finite, same
-length) and return ``(t_k, x_k)``.
+Both take the time ``t`` in s (strictly increasing, finite) and the samples ``x`` (real, finite,
+same length) and return ``(t_k, x_k)``, finite: both are linear in ``x`` and work on ``x`` divided by
+a power of two near its largest magnitude when that is far from one (:data:`MAX_SIZE`), so values
+near the floating-point range neither overflow inside nor come back infinite (an overshoot beyond
+it is a ``ValueError``).
 """
 from __future__ import annotations
 
@@ -22,7 +25,7 @@ from scipy.signal import resample_poly
 
 from ._validate import check_positive, check_signal
 
-__all__ = ["resample_linear", "resample_polyphase", "MAX_GAP", "MAX_FACTOR", "MAX_DENOMINATOR", "WINDOW"]
+__all__ = ["resample_linear", "resample_polyphase", "MAX_GAP", "MAX_FACTOR", "MAX_DENOMINATOR", "MAX_SIZE", "WINDOW"]
 
 #: A step of more than this many median spacings (and, for :func:`resample_linear`, loop
 #: periods) is a hole in the record: an error.
@@ -49,6 +52,31 @@ def _samples(t, x, min_length: int) -> tuple[np.ndarray, np.ndarray]:
         i = int(np.argmax(dt <= 0)) + 1
         raise ValueError(f"t must increase strictly, but t[{i}] = {t[i]:g} <= t[{i - 1}] = {t[i - 1]:g}")
     return t, x
+
+
+#: Signals whose largest magnitude lies outside ``[1 / MAX_SIZE, MAX_SIZE]`` are resampled divided by a
+#: power of two that brings them to order one (exact: the result is the same to the last bit).
+MAX_SIZE = 1e100
+
+
+def _size(x: np.ndarray) -> float:
+    """A power of two ``size`` near the largest ``|x|`` if it is outside ``[1 / MAX_SIZE, MAX_SIZE]``, else 1:
+    both resamplers are linear in ``x``, so they work on ``x / size`` (values where the spline's slopes and
+    the interpolation cannot overflow)."""
+    peak = float(np.max(np.abs(x)))
+    if peak == 0 or 1.0 / MAX_SIZE <= peak <= MAX_SIZE:
+        return 1.0
+    return float(2.0 ** np.floor(np.log2(peak)))
+
+
+def _scaled_back(y: np.ndarray, size: float) -> np.ndarray:
+    """``y * size``; a ``ValueError`` if that leaves the floating-point range (an overshoot of values near it)."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        out = y * size
+    if not np.all(np.isfinite(out)):
+        raise ValueError(f"x: the resampled signal overflows (|x| of order {size:.3g}, the largest float is "
+                         f"{np.finfo(float).max:.3g}); rescale x")
+    return out
 
 
 def resample_linear(t, x, Ts: float) -> tuple[np.ndarray, np.ndarray]:
@@ -96,7 +124,8 @@ def resample_linear(t, x, Ts: float) -> tuple[np.ndarray, np.ndarray]:
                          "without gaps")
     n = int(np.floor((t[-1] - t[0]) / Ts + 1e-9)) + 1
     grid = t[0] + np.arange(n) * Ts
-    return grid - t[0], np.interp(grid, t, x)
+    size = _size(x)
+    return grid - t[0], _scaled_back(np.interp(grid, t, x / size), size)
 
 
 def resample_polyphase(t, x, Ts: float) -> tuple[np.ndarray, np.ndarray]:
@@ -148,8 +177,9 @@ def resample_polyphase(t, x, Ts: float) -> tuple[np.ndarray, np.ndarray]:
     h = Ts * up / down
     n = int(np.floor((t[-1] - t[0]) / h + 1e-9)) + 1
     t_native = np.arange(n) * h
-    native = CubicSpline(t - t[0], x)(t_native)
+    size = _size(x)
+    native = CubicSpline(t - t[0], x / size)(t_native)
     line = np.polynomial.Polynomial.fit(t_native, native, 1)
     t_k = np.arange(int(np.floor(t_native[-1] / Ts + 1e-9)) + 1) * Ts
     x_k = resample_poly(native - line(t_native), up, down, window=WINDOW, padtype="antireflect")[: t_k.size]
-    return t[0] + t_k, x_k + line(t_k)
+    return t[0] + t_k, _scaled_back(x_k + line(t_k), size)
