@@ -40,7 +40,8 @@ from .design import ControllerDesign
 from .scenarios import Scenario
 from .switching import SwitchingLaw, detector_filter
 
-__all__ = ["SCHEMES", "SCHEME_ALIASES", "SchemeController", "SimulationResult", "simulate", "simulate_signals", "CSV_COLUMNS"]
+__all__ = ["SCHEMES", "SCHEME_ALIASES", "SchemeController", "SimulationResult", "simulate", "simulate_signals", "CSV_COLUMNS",
+           "MAX_SIGNAL"]
 
 SCHEMES = ("prc", "feedforward", "feedback", "switching")
 
@@ -282,6 +283,18 @@ def simulate(scheme: str, scenario: Scenario, design: ControllerDesign, *, delta
     return res
 
 
+#: Largest magnitude (px) of a signal given to :func:`simulate_signals`: far beyond any image, and far
+#: enough below the floating-point range that a stable loop's signals stay finite.
+MAX_SIGNAL = 1e100
+
+
+def _check_size(x: np.ndarray, name: str) -> np.ndarray:
+    peak = float(np.max(np.abs(x))) if x.size else 0.0
+    if peak > MAX_SIGNAL:
+        raise ValueError(f"{name} must stay within +-{MAX_SIGNAL:g} px, got a sample of {peak:.3g}")
+    return x
+
+
 def simulate_signals(scheme: str, design: ControllerDesign, r, d, *, Ts: float | None = None,
                      k_on: int = 0, noise=None, delta=0.0, plant: DiscretePlant | None = None,
                      method: str = "block") -> SimulationResult:
@@ -308,6 +321,8 @@ def simulate_signals(scheme: str, design: ControllerDesign, r, d, *, Ts: float |
         raise ValueError(f"N = {prc.N} must be smaller than the run's {d_sig.size} samples: the PRC would never "
                          "repeat a period; lengthen the run or lower N")
     k_on = check_int(k_on, "k_on", minimum=0)
+    for name, sig in (("r", r_sig), ("d", d_sig)):
+        _check_size(sig, name)
     if noise is None:
         dn = d_sig
     else:
@@ -315,7 +330,7 @@ def simulate_signals(scheme: str, design: ControllerDesign, r, d, *, Ts: float |
         if noise_sig.shape != d_sig.shape:
             raise ValueError(f"noise must be a finite 1-D array of the length of d ({d_sig.size}), got shape "
                              f"{noise_sig.shape}")
-        dn = d_sig + noise_sig
+        dn = d_sig + _check_size(noise_sig, "noise")
     delta_arr = np.asarray(delta, dtype=float)
     if delta_arr.ndim > 1 or delta_arr.size == 0:
         raise ValueError(f"delta must be a number or a non-empty 1-D array, got shape {delta_arr.shape}")
