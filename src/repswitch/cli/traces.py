@@ -1,4 +1,12 @@
-"""``repswitch record-traces`` (the emulated test-bed recordings of ``data/``) and ``repswitch replay``."""
+"""``repswitch record-traces`` (the emulated test-bed recordings of ``data/``) and ``repswitch replay``.
+
+``replay`` follows the output policy of :mod:`repswitch.io.output`: every option is checked first, in
+its own terms and with its allowed range (the loop period ``--Ts`` against the feedback ``C = 4`` the
+replay uses, ``--period`` against the ``N`` it gives, ``--t-on`` against the record), the output path
+next, then the trace is read and sized (``--scale``, ``--peak-to-peak``: at most
+:data:`MAX_DISPLACEMENT_PX`), the loop simulated and checked (finite, bounded, the RMS window
+inside the record), and only then is the CSV written, atomically.
+"""
 from __future__ import annotations
 
 import json
@@ -100,7 +108,8 @@ MAX_DISPLACEMENT_PX = 1e9
 
 
 def _motion(args):
-    """``(displacement px on the loop grid, period s or None, noise px or None)`` from the trace file."""
+    """``(displacement px on the loop grid, period s or None, noise px or None, the option that sizes it)``
+    from the trace file (``--peak-to-peak`` for an ExtMarker recording, ``--scale`` otherwise)."""
     path = Path(args.trace)
     if _is_extmarker(path):
         from ..io.recordings import load_breathing
@@ -221,7 +230,7 @@ def _check_loop_rate(Ts: float) -> None:
 REPLAY_C = 4.0
 
 
-def _check_record(d, period: float, Ts: float, scheme: str, predictor: str, t_on, period_from: str) -> None:
+def _check_record(d, period: float, Ts: float, scheme: str, t_on, period_from: str) -> None:
     """Periods, record length and the RMS window in the options' terms, before the loop is simulated."""
     N = int(round(period / Ts))
     if scheme in ("predictive", "c-alone"):
@@ -260,7 +269,7 @@ def run_replay(args) -> int:
     period_from = "--period" if isinstance(args.period, float) else (
         "the sidecar's period_s" if args.period is None and period else "the estimated period")
     period, period_source, period_corr = _period(args.period, period, d, args.Ts)
-    _check_record(d, period, args.Ts, scheme, args.predictor, args.t_on, period_from)
+    _check_record(d, period, args.Ts, scheme, args.t_on, period_from)
     with np.errstate(over="ignore", invalid="ignore"):   # a diverged loop is reported below, once
         if scheme in ("predictive", "c-alone"):
             res = replay_predictive(d, args.Ts, period, predictor="none" if scheme == "c-alone" else args.predictor,
