@@ -225,3 +225,15 @@ def test_a_dwell_grid_of_another_design_is_the_direct_rows_each_building_its_loo
         assert without_times(run.rows[n]) == without_times([direct])
         assert direct["certified_nominal"] and direct["dwell"] == n
         assert direct["unstable_min"] < direct["delta_min"] < 0 < direct["delta_max"] < direct["unstable_max"]
+
+
+def test_a_cache_entry_that_is_a_directory_is_named_before_the_task_runs(tmp_path):
+    dist.gain_map(DESIGN, [4.0], cache=tmp_path)
+    entries = sorted(tmp_path.glob("*.json"))
+    assert entries
+    for entry in entries:
+        entry.unlink()
+        entry.mkdir()
+    with pytest.raises(ValueError, match=rf"cache entry {tmp_path}/[0-9a-f]{{64}}\.json is a directory"):
+        dist.gain_map(DESIGN, [4.0], cache=tmp_path)
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]      # no temporary file left
