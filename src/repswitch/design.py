@@ -144,6 +144,8 @@ class ControllerDesign(AnalysedDesign):
         ``Ts`` (s), the paper's ``Q`` and ``N = round(period / Ts)`` for the motion's ``period`` (s)."""
         period = check_positive(period, "period")
         Ts = check_positive(Ts, "Ts")
+        if not period / Ts < 1e8:   # N samples of memory
+            raise ValueError(f"period must be below 1e8 loop periods Ts = {Ts:g} s, got {period!r} s")
         return cls(endoscope_axis(Ts), int(round(period / Ts)), **fields)
 
     # ----------------------------------------------------------------- the law

@@ -15,7 +15,7 @@ from .plants import endoscope_axis
 from .schemes import SimulationResult, simulate_signals
 
 __all__ = ["lag_correlation", "estimate_period", "MIN_CORRELATION", "MIN_PROMINENCE", "WEAK_CORRELATION", "replay",
-           "replay_predictive", "rms_before_after"]
+           "replay_predictive", "rms_before_after", "MAX_PERIOD_SAMPLES"]
 
 
 #: A lag correlation peak is taken as a periodicity when it reaches :data:`MIN_CORRELATION` and
@@ -175,6 +175,10 @@ def replay_predictive(d, Ts: float, period=None, *, predictor: str | None = None
     return res
 
 
+#: Longest period accepted by :func:`replay_predictive`, in loop periods (a memory of that many samples).
+MAX_PERIOD_SAMPLES = 1e8
+
+
 def _predictive_design(Ts, period, predictor, C, Cref, switching, noise_std):
     """The design of :func:`replay_predictive` from its loose arguments (``None``: the default), and ``N``."""
     from .predictive.eventswitch import EventSwitch
@@ -185,7 +189,9 @@ def _predictive_design(Ts, period, predictor, C, Cref, switching, noise_std):
     check_choice(switching, "switching", ("event", "none"))
     C = 4.0 if C is None else C
     model = endoscope_axis(Ts)
-    N = None if period is None else int(round(check_positive(period, "period") / Ts))
+    if period is not None and not check_positive(period, "period") / Ts < MAX_PERIOD_SAMPLES:
+        raise ValueError(f"period must be below {MAX_PERIOD_SAMPLES:g} loop periods Ts = {Ts:g} s, got {period!r} s")
+    N = None if period is None else int(round(period / Ts))
     if N is not None and N < 1:
         raise ValueError(f"period must be >= Ts / 2 = {Ts / 2:g} s (N = round(period / Ts) >= 1 sample), got "
                          f"{period!r} s")

@@ -107,6 +107,11 @@ def _is_extmarker(path: Path) -> bool:
 MAX_DISPLACEMENT_PX = 1e9
 
 
+#: Smallest peak to peak (px) of a replayed motion: below it there is nothing to cancel and the RMS
+#: figures of the summary are rounding noise.
+MIN_MOTION_PX = 1e-6
+
+
 def _motion(args):
     """``(displacement px on the loop grid, period s or None, noise px or None, the option that sizes it)``
     from the trace file (``--peak-to-peak`` for an ExtMarker recording, ``--scale`` otherwise)."""
@@ -232,6 +237,9 @@ REPLAY_C = 4.0
 
 def _check_record(d, period: float, Ts: float, scheme: str, t_on, period_from: str) -> None:
     """Periods, record length and the RMS window in the options' terms, before the loop is simulated."""
+    if 2 * period > d.size * Ts:
+        raise ValueError(f"--trace: the record gives {d.size} samples at --Ts {Ts:g} s ({d.size * Ts:g} s); two "
+                         f"periods of {period:g} s ({period_from}) are needed: a longer trace or a shorter --period")
     N = int(round(period / Ts))
     if scheme in ("predictive", "c-alone"):
         need, who = 1, "the predictive scheme"
@@ -264,6 +272,10 @@ def run_replay(args) -> int:
     if not peak <= MAX_DISPLACEMENT_PX:
         raise ValueError(f"{size_option}: the motion reaches {peak:.3g} px, more than {MAX_DISPLACEMENT_PX:g} px; "
                          f"give a smaller {size_option}")
+    spread = float(np.ptp(d)) if d.size else 0.0
+    if not spread >= MIN_MOTION_PX:
+        raise ValueError(f"{size_option}: the motion's peak to peak is {spread:.3g} px, less than {MIN_MOTION_PX:g} px: "
+                         f"nothing to cancel (check --value-column and {size_option})")
     scheme = SCHEME_ALIASES.get(args.scheme, args.scheme)
     noise_std = _noise_std(args.noise_std, noise, scheme)
     period_from = "--period" if isinstance(args.period, float) else (
