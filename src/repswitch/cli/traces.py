@@ -192,9 +192,9 @@ def _check_options(args) -> None:
     if not (math.isfinite(args.scale) and args.scale != 0 and abs(args.scale) <= MAX_DISPLACEMENT_PX):
         raise ValueError(f"--scale must be a finite non-zero number of px per unit of the value column, at most "
                          f"{MAX_DISPLACEMENT_PX:g} in size, got {args.scale:g}")
-    if not (math.isfinite(args.peak_to_peak) and 0 < args.peak_to_peak <= MAX_DISPLACEMENT_PX):
-        raise ValueError(f"--peak-to-peak must be a number of px in (0, {MAX_DISPLACEMENT_PX:g}], got "
-                         f"{args.peak_to_peak:g}")
+    if not (math.isfinite(args.peak_to_peak) and MIN_MOTION_PX <= args.peak_to_peak <= MAX_DISPLACEMENT_PX):
+        raise ValueError(f"--peak-to-peak must be a number of px in [{MIN_MOTION_PX:g}, {MAX_DISPLACEMENT_PX:g}], "
+                         f"got {args.peak_to_peak:g}")
     check_finite(args.delta, "--delta")
     if args.t_on is not None and not (math.isfinite(args.t_on) and args.t_on >= 0):
         raise ValueError(f"--t-on must be a finite number of seconds >= 0, got {args.t_on:g}")

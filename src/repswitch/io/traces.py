@@ -364,6 +364,8 @@ def load_motion(path, time_column: str = "t", value_column: str | None = None, t
         value_column = others[0]
     if value_column not in header:
         raise ValueError(f"{path}: missing value column {value_column!r} (columns are {header})")
+    if value_column == time_column:
+        raise ValueError(f"{path}: the value column must differ from the time column {time_column!r}")
     t = data[:, header.index(time_column)] / (1000.0 if time_unit == "ms" else 1.0)
     if np.any(np.diff(t) <= 0):
         raise ValueError(f"{path}: time column {time_column!r} must increase strictly")
