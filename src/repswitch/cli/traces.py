@@ -198,8 +198,8 @@ def _check_options(args) -> None:
     check_finite(args.delta, "--delta")
     if args.t_on is not None and not (math.isfinite(args.t_on) and args.t_on >= 0):
         raise ValueError(f"--t-on must be a finite number of seconds >= 0, got {args.t_on:g}")
-    if args.noise_std is not None and not (math.isfinite(args.noise_std) and args.noise_std >= 0):
-        raise ValueError(f"--noise-std must be a finite number of px >= 0, got {args.noise_std:g}")
+    if args.noise_std is not None and not (math.isfinite(args.noise_std) and 0 <= args.noise_std <= MAX_DISPLACEMENT_PX):
+        raise ValueError(f"--noise-std must be a number of px in [0, {MAX_DISPLACEMENT_PX:g}], got {args.noise_std:g}")
     args.period = _period_option(args.period)
     path = Path(args.trace)
     if path.is_dir():
@@ -235,13 +235,15 @@ def _check_loop_rate(Ts: float) -> None:
 REPLAY_C = 4.0
 
 
-def _check_record(d, period: float, Ts: float, scheme: str, t_on, period_from: str) -> None:
+def _check_record(d, period: float, Ts: float, scheme: str, predictor: str, t_on, period_from: str) -> None:
     """Periods, record length and the RMS window in the options' terms, before the loop is simulated."""
     if 2 * period > d.size * Ts:
         raise ValueError(f"--trace: the record gives {d.size} samples at --Ts {Ts:g} s ({d.size * Ts:g} s); two "
                          f"periods of {period:g} s ({period_from}) are needed: a longer trace or a shorter --period")
     N = int(round(period / Ts))
-    if scheme in ("predictive", "c-alone"):
+    if scheme in ("predictive", "c-alone") and predictor in ("memory", "rls+memory"):
+        need, who = paper_q().m + endoscope_axis(Ts).d, f"the {predictor} predictor (Q z^-(N - h) causal)"
+    elif scheme in ("predictive", "c-alone"):
         need, who = 1, "the predictive scheme"
     else:
         need, who = paper_q().m + endoscope_axis(Ts).d, "the PRC (P̂^-1 Q z^-N causal)"
@@ -281,15 +283,20 @@ def run_replay(args) -> int:
     period_from = "--period" if isinstance(args.period, float) else (
         "the sidecar's period_s" if args.period is None and period else "the estimated period")
     period, period_source, period_corr = _period(args.period, period, d, args.Ts)
-    _check_record(d, period, args.Ts, scheme, args.t_on, period_from)
-    with np.errstate(over="ignore", invalid="ignore"):   # a diverged loop is reported below, once
-        if scheme in ("predictive", "c-alone"):
-            res = replay_predictive(d, args.Ts, period, predictor="none" if scheme == "c-alone" else args.predictor,
-                                    t_on=args.t_on, delta=args.delta, noise_std=noise_std,
-                                    switching="none" if scheme == "c-alone" else "event")
-        else:
-            res = replay(d, args.Ts, scheme, ControllerDesign.for_recording(period, args.Ts, noise_std=noise_std),
-                         t_on=args.t_on, delta=args.delta)
+    _check_record(d, period, args.Ts, scheme, "none" if scheme == "c-alone" else args.predictor, args.t_on,
+                  period_from)
+    try:
+        with np.errstate(over="ignore", invalid="ignore"):   # a diverged loop is reported below, once
+            if scheme in ("predictive", "c-alone"):
+                res = replay_predictive(d, args.Ts, period, predictor="none" if scheme == "c-alone" else args.predictor,
+                                        t_on=args.t_on, delta=args.delta, noise_std=noise_std,
+                                        switching="none" if scheme == "c-alone" else "event")
+            else:
+                res = replay(d, args.Ts, scheme, ControllerDesign.for_recording(period, args.Ts, noise_std=noise_std),
+                             t_on=args.t_on, delta=args.delta)
+    except ValueError as exc:   # the options of the run, in the user's terms, before the library's reason
+        raise ValueError(f"--scheme {args.scheme}, --delta {args.delta:g}, --noise-std {noise_std:g}, --period "
+                         f"{period:g} s, --Ts {args.Ts:g} s: {exc}") from None
     # the predictive threshold `sigma` is NaN by design until the detector has a scale
     columns = [c for c in getattr(res, "COLUMNS", CSV_COLUMNS) if not (scheme in ("predictive", "c-alone") and c == "sigma")]
     check_finite_columns(res, columns, f"--scheme {args.scheme}, --delta {args.delta:g}, --noise-std {noise_std:g}, "
