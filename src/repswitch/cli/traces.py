@@ -242,7 +242,8 @@ def _check_record(d, period: float, Ts: float, scheme: str, predictor: str, t_on
                          f"periods of {period:g} s ({period_from}) are needed: a longer trace or a shorter --period")
     N = int(round(period / Ts))
     if scheme in ("predictive", "c-alone") and predictor in ("memory", "rls+memory"):
-        need, who = paper_q().m + endoscope_axis(Ts).d, f"the {predictor} predictor (Q z^-(N - h) causal)"
+        need = paper_q().m + endoscope_axis(Ts).d + (predictor == "rls+memory")
+        who = f"the {predictor} predictor (Q z^-(N - h) causal{', one sample to fit' if predictor == 'rls+memory' else ''})"
     elif scheme in ("predictive", "c-alone"):
         need, who = 1, "the predictive scheme"
     else:
