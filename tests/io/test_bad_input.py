@@ -206,3 +206,10 @@ def test_bom_and_crlf_load_as_the_original(tmp_path):
     assert all(np.array_equal(a.columns[k], b.columns[k]) for k in a.columns)
     t, x = load_motion(tmp_path / "t.csv", value_column="y_y")
     assert np.array_equal(x, a["y_y"])
+
+
+def test_a_manifest_with_bom_and_crlf_is_read_as_the_original(tmp_path, copy_data):
+    d = copy_data(tmp_path)
+    text = (d / "MANIFEST").read_text()
+    (d / "MANIFEST").write_bytes(b"\xef\xbb\xbf" + text.replace("\n", "\r\n").encode())
+    assert check_manifest(d) == [] and load_trace(d / "open_loop_device.csv").t.size == 1501

@@ -437,7 +437,7 @@ def write_manifest(directory, names) -> Path:
     out = directory / "MANIFEST"
     entries = {}
     if out.is_file():
-        for line in out.read_text().splitlines():
+        for line in out.read_text(encoding="utf-8-sig").splitlines():
             parts = line.split(maxsplit=1)
             if len(parts) == 2 and (directory / parts[1]).is_file():
                 entries[parts[1]] = parts[0]
@@ -459,7 +459,7 @@ def _read_manifest(directory: Path) -> dict | None:
     if not manifest.is_file():
         return None
     entries = {}
-    for number, line in enumerate(manifest.read_text().splitlines(), start=1):
+    for number, line in enumerate(manifest.read_text(encoding="utf-8-sig").splitlines(), start=1):
         digest, sep, name = line.partition("  ")
         if not line.strip():
             raise ValueError(f"{manifest}: line {number} is blank; every line must be '<sha256>  <name>'")
