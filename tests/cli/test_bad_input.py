@@ -66,6 +66,12 @@ def work(tmp_path, monkeypatch):
     _csv(tmp_path / "breathing_ms.csv", 1e3 * t, breathing(t, 5.0))     # its time in ms
     _csv(tmp_path / "breathing_gap.csv", tg, breathing(tg, 5.0))        # a 20 s hole in it
     (tmp_path / "sub").mkdir()
+    side = (DATA / f"{TRACE}.json").read_text()
+    for name, text in (("side_list", "[]"), ("side_cols", side.replace('"columns": [', '"columns": 5, "x": [')),
+                       ("side_noise", side.replace('"detection_noise_std_px": ', '"detection_noise_std_px": "0.2", "x": ')),
+                       ("side_period", side.replace('"period_s": 5.0', '"period_s": -5.0'))):
+        shutil.copy(DATA / f"{TRACE}.csv", tmp_path / f"{name}.csv")
+        (tmp_path / f"{name}.json").write_text(text)
     return tmp_path
 
 
@@ -115,13 +121,13 @@ CLI = [
     ("number out of range", R("--Ts", "0"), ["Ts", "> 0"]),
     ("number out of range", R("--Ts", "-0.04"), ["Ts", "> 0"]),
     ("number out of range", R("--scale", "0"), ["--scale", "non-zero"]),
-    ("number out of range", R("--t-on", "nan"), ["t_on", "finite"]),
+    ("number out of range", R("--t-on", "nan"), ["--t-on", "finite"]),
     ("not a number", S("--N", "abc"), ["--N", "invalid int value"]),
     ("not a number", S("--delta", "x"), ["--delta", "invalid float value"]),
     ("not a number", R("--period", "five"), ["--period", "number of seconds"]),
     ("not a number", ["simulate", "--scheme", "pid", "--out", "{dir}/s.csv"], ["--scheme", "invalid choice"]),
     ("unreadable input file", F("missing.csv"), ["--trace", "file not found"]),
-    ("unreadable input file", F("sub"), ["--trace", "file not found"]),
+    ("unreadable input file", F("sub"), ["--trace", "is a directory"]),
     ("unreadable input file", F("empty.csv"), ["empty.csv"]),
     ("unreadable input file", F("header.csv"), ["header.csv"]),
     ("unreadable input file", F("binary.csv"), ["binary.csv"]),
@@ -156,10 +162,10 @@ CLI = [
     ("period", W("noise.csv"), ["no periodicity found"]),
     ("period", W("clean.csv", "--period", "0"), ["--period must be a number of seconds > 0"]),
     ("noise level", R("--noise-std", "0"), ["--noise-std", "> 0 px for the switching scheme"]),
-    ("noise level", R("--noise-std", "-1"), ["--noise-std", ">= 0"]),
+    ("noise level", R("--noise-std", "-1"), ["--noise-std", "[0, 1e+09]"]),
     ("noise level", R("--noise-std", "nan"), ["--noise-std"]),
     ("noise level", W("clean.csv", "--noise-std", "0"), ["--noise-std must be > 0 px for the switching scheme"]),
-    ("noise level", W("clean.csv", "--noise-std", "-1", "--scheme", "predictive"), ["--noise-std must be a finite number"]),
+    ("noise level", W("clean.csv", "--noise-std", "-1", "--scheme", "predictive"), ["--noise-std must be a number of px in [0, 1e+09]"]),
     ("size beyond the machine", S("--N", "10000000"), ["--N must be smaller than the run's 2501 samples"]),
     ("size beyond the machine", S("--N", "2501"), ["--N must be smaller"]),
     ("robustness parameters", C("--margin", "1e-20"), ["margin", "[1e-09, 1)"]),
@@ -190,20 +196,78 @@ CLI = [
     ("robustness parameters", M("--gains", "4", "--cache", "{dir}/nowhere/c"), ["--cache", "does not exist"]),
     ("robustness parameters", M("--gains", "4", "--cache", "{dir}/missing/cache"), ["--cache", "does not exist"]),
     ("diverged or unstable loop", S("--C", "-400"), ["diverged", "--C -400", "--delta", "--noise-std"]),
-    ("diverged or unstable loop", S("--noise-std", "1e308"), ["diverged", "--noise-std 1e+308"]),
+    ("number out of range", S("--noise-std", "1e308"), ["--noise-std", "[0, 1e+09]"]),
+    ("number out of range", S("--noise-std", "-0.1"), ["--noise-std", "[0, 1e+09]"]),
     ("diverged or unstable loop", S("--C", "40"), ["unstable", "--C 40"]),
     ("diverged or unstable loop", S("--delta", "3"), ["unstable", "--delta 3"]),
     ("diverged or unstable loop", R("--delta", "5"), ["diverged", "--delta 5", "--noise-std"]),
     ("ExtMarker recording", F(EXT, "--axis", "w"), ["axis"]),
-    ("ExtMarker recording", F(EXT, "--peak-to-peak", "0"), ["peak_to_peak"]),
-    ("ExtMarker recording", F(EXT, "--peak-to-peak", "-3"), ["peak_to_peak"]),
-    ("ExtMarker recording", F(EXT, "--Ts", "10"), ["Ts must be in"]),
+    ("ExtMarker recording", F(EXT, "--peak-to-peak", "0"), ["--peak-to-peak", "[1e-06, 1e+09]"]),
+    ("ExtMarker recording", F(EXT, "--peak-to-peak", "-3"), ["--peak-to-peak", "[1e-06, 1e+09]"]),
+    ("ExtMarker recording", F(EXT, "--Ts", "10"), ["--Ts must be < 0.1113 s", "replay has no --C"]),
+    ("ExtMarker recording", F(EXT, "--Ts", "0.0001"), ["--Ts 0.0001 s", "Ts must be in", EXT]),
     ("notebook runner", B("02_prc_stability", "-p", "Nn=100"), ["no parameter 'Nn'"]),
     ("notebook runner", B("02_prc_stability", "-p", "pole_deltas=0.2"), ["must be a list", "pole_deltas=[0.2]"]),
     ("notebook runner", B("02_prc_stability", "-p", "N=12.5"), ["must be an integer"]),
     ("notebook runner", B("02_prc_stability", "-p", "pole_deltas=[0.2"), ["not a YAML value"]),
     ("notebook runner", B("02_prc_stability", "-p", "N"), ["KEY=VALUE"]),
     ("notebook runner", B("99_nothing"), ["no such notebook"]),
+    ("notebook runner", B("02_prc_stability", "-p", "results_json=../victim.json"), ["results_json", "plain file name"]),
+    ("notebook runner", B("02_prc_stability", "-p", "results_json={dir}/victim.json"), ["results_json", "plain file name"]),
+    ("notebook runner", B("02_prc_stability", "-p", "results_json=victim.txt"), ["results_json", "'.json'"]),
+    ("notebook runner", ["book", "run", "02_prc_stability", "--out", str(NOTEBOOKS), "--notebooks", str(NOTEBOOKS)],
+     ["--out", "the folder", "the run reads"]),
+    ("notebook runner", ["book", "run", "02_prc_stability", "--out", str(DATA / "executed"), "--notebooks",
+                         str(NOTEBOOKS)], ["--out", "data directory"]),
+    ("notebook runner", ["book", "run", "02_prc_stability", "--out", "{dir}/" + TRACE + ".csv", "--notebooks",
+                         str(NOTEBOOKS)], ["--out", "not a folder"]),
+    ("replay in the user's terms", R("--period", "0.01"), ["--period 0.01 s", "N = round(period / Ts) = 0", "N >= 7"]),
+    ("replay in the user's terms", R("--Ts", "1"), ["--Ts must be < 0.1113 s", "replay has no --C"]),
+    ("replay in the user's terms", R("--Ts", "0.5", "--scheme", "predictive"), ["--Ts must be <", "replay has no --C"]),
+    ("replay in the user's terms", R("--scheme", "predictive", "--predictor", "rls", "--period", "1e-9"),
+     ["--period 1e-09 s", "N >= 1"]),
+    ("replay in the user's terms", R("--scheme", "predictive", "--predictor", "kalman", "--period", "0.01"),
+     ["--period 0.01 s", "N >= 1"]),
+    ("replay in the user's terms", R("--Ts", "0.1", "--period", "0.3"), ["--period 0.3 s", "N >= 7"]),
+    ("replay in the user's terms", R("--scheme", "predictive", "--predictor", "memory", "--period", "0.03"),
+     ["--period 0.03 s", "memory predictor", "N >= 7"]),
+    ("replay in the user's terms", R("--scheme", "predictive", "--period", "0.28"),
+     ["--period 0.28 s", "rls+memory predictor", "N >= 8"]),
+    ("replay in the user's terms", R("--scheme", "predictive", "--delta", "-3"), ["--delta -3", "diverged"]),
+    ("replay in the user's terms", R("--noise-std", "1e308"), ["--noise-std", "[0, 1e+09]"]),
+    ("replay in the user's terms", R("--t-on", "1000"), ["--t-on 1000 s", "the record ends at 60 s"]),
+    ("replay in the user's terms", R("--scheme", "predictive", "--t-on", "1000"), ["--t-on 1000 s", "record ends"]),
+    ("replay in the user's terms", R("--period", "40"), ["two periods", "--period"]),
+    ("replay in the user's terms", R("--delta", "nan"), ["--delta", "finite"]),
+    ("replay in the user's terms", R("--noise-std", "-1"), ["--noise-std", "[0, 1e+09]"]),
+    ("replay in the user's terms", R("--noise-std", "inf"), ["--noise-std", "[0, 1e+09]"]),
+    ("replay in the user's terms", R("--t-on", "-1"), ["--t-on", ">= 0"]),
+    ("robust numbers", R("--scale", "1e200"), ["--scale", "at most 1e+09"]),
+    ("robust numbers", R("--scale", "1e8"), ["--scale", "more than 1e+09 px"]),
+    ("robust numbers", R("--scale", "-inf"), ["--scale"]),
+    ("robust numbers", F(EXT, "--peak-to-peak", "1e300"), ["--peak-to-peak", "[1e-06, 1e+09]"]),
+    ("robust numbers", F(EXT, "--peak-to-peak", "nan"), ["--peak-to-peak"]),
+    ("robust numbers", F(EXT, "--peak-to-peak", "1e-300"), ["--peak-to-peak", "[1e-06, 1e+09]"]),
+    ("robust numbers", R("--scale", "1e-30"), ["--scale", "nothing to cancel"]),
+    ("robust numbers", R("--period", "1e308"), ["two periods of 1e+308 s", "--period"]),
+    ("robust numbers", F("clean.csv", "--value-column", "t", "--time-column", "t"), ["value column must differ"]),
+    ("robust numbers", F("clean.csv", "--scale", "1e300"), ["--scale"]),
+    ("sidecar schema", F("side_list.csv"), ["side_list.json", "JSON object", "list"]),
+    ("sidecar schema", F("side_cols.csv"), ["side_cols.json", "key 'columns'", "got 5"]),
+    ("sidecar schema", F("side_noise.csv"), ["side_noise.json", "detection_noise_std_px", '"0.2"']),
+    ("sidecar schema", F("side_period.csv"), ["side_period.json", "key 'period_s'", "-5.0"]),
+    ("checked before any computation", C("--margin", "0"), ["--margin", "[1e-09, 1)"]),
+    ("checked before any computation", C("--margin", "nan"), ["--margin"]),
+    ("checked before any computation", C("--delta-min", "0.3", "--delta-max", "-0.3"), ["--delta-min", "--delta-max"]),
+    ("checked before any computation", C("--rounds", "0"), ["--rounds", ">= 1"]),
+    ("checked before any computation", M("--gains", "4", "--margin", "2"), ["--margin", "[1e-09, 1)"]),
+    ("checked before any computation", M("--test", "dwell", "--gains", "4", "--margin", "0"), ["--margin"]),
+    ("dwell map sized up front", M("--test", "dwell", "--N", "2000", "--gains", "4", "--budget", "5"),
+     ["--N 2000", "dwell map", "2 x --budget 5 s", "h and", "--N <="]),
+    ("dwell map sized up front", M("--test", "dwell", "--N", "100000", "--gains", "4"),
+     ["--N 100000", "dwell map", "GB", "--N <="]),
+    ("dwell map sized up front", M("--test", "dwell", "--N", "125", "--gains", "1,2,3,4,5,6,7,8,9,10"),
+     ["--N 125", "10 gain(s)", "--N <="]),
 ]
 
 
@@ -315,3 +379,56 @@ def test_workers_without_dask_say_how_to_install(monkeypatch, work, capsys):
     line = capsys.readouterr().err.strip().splitlines()[-1]
     assert line.startswith("repswitch lmi-map: error: --workers 2 needs Dask") and "pip install 'repswitch[parallel]'" in line
     assert _snapshot(work) == before
+
+
+# ----------------------------------------------------------------- the output policy
+@pytest.mark.parametrize("env", ["other", "missing", "parent"])
+def test_repswitch_data_never_switches_off_the_protection_of_data(work, capsys, monkeypatch, env):
+    """``REPSWITCH_DATA`` pointing at another folder, a missing one or a parent of everything: the
+    checkout's ``data/`` is still refused, and a parent folder does not make every output refused."""
+    target = {"other": work / "sub", "missing": work / "nowhere", "parent": Path("/")}[env]
+    monkeypatch.setenv("REPSWITCH_DATA", str(target))
+    data_before = _snapshot(DATA)
+    with pytest.raises(SystemExit) as exc:
+        main(["replay", "--trace", str(work / f"{TRACE}.csv"), "--out", str(DATA / "open_loop_device.csv")])
+    assert exc.value.code == 2 and "data directory" in capsys.readouterr().err
+    assert _snapshot(DATA) == data_before
+    assert main(["replay", "--trace", str(work / f"{TRACE}.csv"), "--out", str(work / "ok.csv")]) == 0
+    assert (work / "ok.csv").is_file()
+
+
+def test_a_data_folder_named_by_repswitch_data_is_protected_too(work, capsys, monkeypatch, copy_data):
+    (work / "copy").mkdir()
+    d = copy_data(work / "copy")
+    monkeypatch.setenv("REPSWITCH_DATA", str(d))
+    before = _snapshot(d)
+    with pytest.raises(SystemExit):
+        main(["replay", "--trace", str(work / f"{TRACE}.csv"), "--out", str(d / "new.csv")])
+    assert "data directory" in capsys.readouterr().err and _snapshot(d) == before
+
+
+@pytest.mark.parametrize("extra", [["--t-on", "1000"], ["--scheme", "predictive", "--period", "5", "--t-on", "1000"],
+                                   ["--scheme", "predictive", "--period", "200", "--predictor", "rls"]])
+def test_a_run_that_fails_leaves_the_output_file_as_it_was(work, capsys, extra):
+    keep = work / "k.csv"
+    keep.write_text("keep\n")
+    with pytest.raises(SystemExit) as exc:
+        main(["replay", "--trace", str(work / EXT), *extra, "--out", str(keep)])
+    assert exc.value.code == 2 and keep.read_text() == "keep\n", capsys.readouterr().err
+    assert sorted(p.name for p in work.iterdir() if p.name.startswith(".")) == []   # no temporary file left
+
+
+def test_certify_refuses_a_margin_before_building_the_loop(work, capsys):
+    with pytest.raises(SystemExit):
+        main(["certify", "--N", "125", "--margin", "0", "--json", str(work / "c.json")])
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--margin" in err and "building" not in err
+
+
+def test_a_sidecar_and_a_csv_with_bom_and_crlf_replay_as_the_originals(work, capsys):
+    for suffix in (".csv", ".json"):
+        text = (work / f"{TRACE}{suffix}").read_text()
+        (work / f"bom{suffix}").write_bytes(b"\xef\xbb\xbf" + text.replace("\r\n", "\n").replace("\n", "\r\n").encode())
+    assert main(["replay", "--trace", str(work / f"{TRACE}.csv"), "--out", str(work / "a.csv")]) == 0
+    assert main(["replay", "--trace", str(work / "bom.csv"), "--out", str(work / "b.csv")]) == 0
+    assert (work / "a.csv").read_bytes() == (work / "b.csv").read_bytes()
