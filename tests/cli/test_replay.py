@@ -95,7 +95,7 @@ def test_replay_runs_the_predictive_scheme_on_a_recording_with_period_auto(tmp_p
 
     from repswitch.cli import main
 
-    rec = str(recordings()[1])
+    rec = str(data_dir() / "extmarker_201205101522-LAC-1-N-138-6.csv")
     out = {}
     for scheme in ("c-alone", "prc+c", "predictive"):
         assert main(["replay", "--trace", rec, "--scheme", scheme, "--period", "auto", "--t-on", "5",

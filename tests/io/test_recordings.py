@@ -7,23 +7,27 @@ import numpy as np
 import pytest
 
 from repswitch.io.paths import data_dir
-from repswitch.io.recordings import (load_breathing, load_extmarker, pixel_scale, recordings, robust_peak_to_peak,
-                                    to_pixels)
+from repswitch.io.recordings import (import_recording, load_breathing, load_extmarker, main_axis, pixel_scale,
+                                    recording_sidecar, recordings, robust_peak_to_peak, to_pixels)
 from repswitch.signals import resample_polyphase
 
 DATA = data_dir()
 # sha256 of the source files (SHA256SUMS of the copy received; the files must stay byte-identical)
 SOURCE_SHA256 = {
     "extmarker_201205101519-LAC-1-T-222-6.csv": "fbab2db89dfabbb92dc6b9c597023baee0a453a3bef9bec74cccc21da930b6eb",
+    "extmarker_201205101519-UAC-1-T-222-6.csv": "9fc33f2140039345b34d21a79145df958c158a70832f1a43a2ba16f85b3aeebb",
+    "extmarker_201205101519-UCC-1-T-222-6.csv": "ed680038a33b8169c09e7f1adac476468617b2a74d176249b64029ef6405f693",
     "extmarker_201205101522-LAC-1-N-138-6.csv": "4272c024a35fc76ed0314aa8113dfb3b26acf955f9b369c368a0ae85b635db9f",
+    "extmarker_201205101522-UAC-1-N-138-6.csv": "c59ff6aab7677d84966cafca71efeccafd8c153f64618b79201eafab513d148b",
+    "extmarker_201205101522-UCC-1-N-138-6.csv": "3be5a3eeaa4b8ee87b9e1ab2248a6a157d9f8d1fcf9b51057e8940a88743b3e8",
     "extmarker_201205181211-LAC-1-N-320-6.csv": "8bf621f603f5fc6a59d80d43fbe1748d166de32c956f00cc658324e9646502b5",
+    "extmarker_201205181211-UAC-1-N-320-6.csv": "c0a055b5c02a68176d5fcbe5645dd8be2a6500f3338a836d64884f335031bf31",
+    "extmarker_201205181211-UCC-1-N-320-6.csv": "63ffe330ff251dd40170c1180529ccaa6fb07105a1b0a9c6907b633fc7a187b0",
 }
-# rows (terminator excluded), duration (s), repaired data rows
-SHIPPED = {
-    "extmarker_201205101519-LAC-1-T-222-6.csv": (2220, 221.95, ()),
-    "extmarker_201205101522-LAC-1-N-138-6.csv": (1383, 138.317, ()),
-    "extmarker_201205181211-LAC-1-N-320-6.csv": (3199, 319.983, (3072,)),
-}
+# rows (terminator excluded), duration (s), repaired data rows, main axis (largest breathing-band RMS)
+SESSIONS = {"201205101519": (2220, 221.95, ()), "201205101522": (1383, 138.317, ()),
+            "201205181211": (3199, 319.983, (3072,))}
+SHIPPED = {n: SESSIONS[n[10:22]] + ("x" if "1211-UCC" in n or "1522-UCC" in n else "z",) for n in SOURCE_SHA256}
 LONG = DATA / "extmarker_201205181211-LAC-1-N-320-6.csv"
 
 
@@ -31,7 +35,7 @@ LONG = DATA / "extmarker_201205181211-LAC-1-N-320-6.csv"
 def test_shipped_recording_is_the_source_file_and_loads(name):
     path = DATA / name
     assert hashlib.sha256(path.read_bytes()).hexdigest() == SOURCE_SHA256[name]
-    rows, duration, repaired = SHIPPED[name]
+    rows, duration, repaired, axis = SHIPPED[name]
     rec = load_extmarker(path)
     assert rec.t.size == rows and rec.terminator is True and rec.repaired_rows == repaired
     assert rec.t[0] == 0.0 and rec.t[-1] == pytest.approx(duration, abs=1e-9)
@@ -41,18 +45,19 @@ def test_shipped_recording_is_the_source_file_and_loads(name):
     assert meta["synthetic"] is False and meta["format"] == "extmarker" and meta["licence"] == "CC BY 4.0"
     assert meta["sha256"] == SOURCE_SHA256[name] and meta["rows"] == rows and meta["duration_s"] == duration
     assert [r["data_row"] for r in meta["quirks"]["repaired_timestamps"]] == list(repaired)
-    assert meta["quirks"]["terminator_row"] is True and meta["primary_axis"] == "z"
+    assert meta["quirks"]["terminator_row"] is True and meta["primary_axis"] == axis == main_axis(rec)
     assert meta["nominal_sampling_period_s"] == 0.1 and meta["columns"] == ["Frame", "Timestamp", "x", "y", "z"]
     assert meta["source"]["snapshot"] == "051dc384964ede156128cb6127c4fe9a75b85d79"
     assert len(meta["attribution"]) == 2 and "Krilavicius" in meta["attribution"][0]
     assert "Pohl" in meta["attribution"][1]
-    assert meta["z_robust_peak_to_peak_mm"] == pytest.approx(robust_peak_to_peak(rec.axis("z")), abs=1e-3)
+    assert meta[f"{axis}_robust_peak_to_peak_mm"] == pytest.approx(robust_peak_to_peak(rec.axis(axis)), abs=1e-3)
+    assert meta == recording_sidecar(path, name.removeprefix("extmarker_"))     # what the package writes
 
 
 def test_the_glitched_stamp_of_the_320_s_file_is_rebuilt():
     rec = load_extmarker(LONG)
     assert rec.repaired_rows == (3072,)
-    assert rec.t[3072] == pytest.approx(307.333, abs=1e-6)  # the file has 614.67 ms; Frame 18440 gives 307,333 ms
+    assert rec.t[3072] == pytest.approx(18440 / 60, abs=1e-9)  # the file has 614.67 ms; Frame 18440 gives 307,333 ms
     assert rec.t[3071] == 307.233 and rec.t[3073] == 307.45
 
 
@@ -71,7 +76,9 @@ def test_real_recording_through_load_breathing(name):
     t, d = load_breathing(DATA / name)
     np.testing.assert_allclose(np.diff(t), 0.04, atol=1e-9)
     assert t[0] == 0.0 and t[-1] > SHIPPED[name][1] - 0.1 - 0.04  # up to the last native sample
-    assert robust_peak_to_peak(d) == pytest.approx(100.0) and abs(d.mean()) < 1e-9
+    assert robust_peak_to_peak(d) == pytest.approx(100.0, rel=0.05) and abs(d.mean()) < 1e-9   # scaled natively
+    if "-LAC-" not in name:
+        return                                  # weak markers: their spectrum peaks at the drift
     spectrum = np.abs(np.fft.rfft(d))
     f = np.fft.rfftfreq(d.size, 0.04)
     assert 3.0 < 1.0 / f[1 + np.argmax(spectrum[1:])] < 7.0  # measured 4.7, 6.6, 5.9 s
@@ -128,25 +135,76 @@ def test_a_glitched_frame_counter_does_not_move_a_good_stamp(tmp_path):
     assert load_extmarker(_write(tmp_path / "a.csv", rows)).repaired_rows == ()
 
 
-def test_two_consecutive_glitches_are_an_error(tmp_path):
+def test_runs_of_glitches_anywhere_are_rebuilt_from_the_frame_clock(tmp_path):
+    rows = _rows(200)
+    bad = [0, 1, 30, 31, 32, 100, 150, 151, 198, 199]  # first and last rows, runs of 1 to 3
+    rows[bad, 1] = rows[bad, 1] / 500.0
+    rows[0, 1] = 777.0
+    rec = load_extmarker(_write(tmp_path / "a.csv", rows))
+    assert rec.repaired_rows == tuple(bad)
+    np.testing.assert_allclose(rec.t, np.arange(200) * 0.1, atol=1e-9)
+
+
+def test_a_clock_reset_is_an_error(tmp_path):
     rows = _rows()
-    rows[30:32, 1] = [5.0, 7.0]
-    with pytest.raises(ValueError, match=r"line 32 \(data row 30\) and the next row: two consecutive"):
+    rows[50:, 1] -= 3000.0  # the stamps jump, the frames do not: a step, not a glitch
+    with pytest.raises(ValueError, match=r"line 52 \(data row 50\): from this row on, Timestamp is -3000 ms off what "
+                                         r"the Frame clock gives"):
         load_extmarker(_write(tmp_path / "a.csv", rows))
 
 
-def test_many_glitches_are_an_error(tmp_path):
+def test_stamps_that_disagree_with_the_frames_everywhere_are_an_error(tmp_path):
     rows = _rows()
-    rows[[10, 40, 70], 1] = 1.0
-    with pytest.raises(ValueError, match=r"3 time stamps out of line \(data rows \[10, 40, 70\]\), at most 1"):
+    rows[:, 1] = np.sort(np.random.default_rng(0).uniform(0, 9900, 100))
+    with pytest.raises(ValueError, match=r"time stamps disagree with the Frame clock .* disagree everywhere"):
         load_extmarker(_write(tmp_path / "a.csv", rows))
 
 
-def test_time_going_back_for_good_is_an_error(tmp_path):
-    rows = _rows()
-    rows[50:, 1] -= 3000.0  # a clock reset: a step, not a glitch
-    with pytest.raises(ValueError, match=r"line 52 \(data row 50\): Timestamp 2000 ms is not after"):
-        load_extmarker(_write(tmp_path / "a.csv", rows))
+def _shipped_rows(name):
+    """The data rows (terminator excluded) of a shipped recording as text lines, and its header."""
+    lines = (DATA / name).read_text().splitlines()
+    return lines[0], lines[1:-1]
+
+
+def _inject(tmp_path, name, edit):
+    header, rows = _shipped_rows(name)
+    cells = [r.split(";") for r in rows]
+    edit(cells)
+    path = tmp_path / name
+    path.write_text("\r\n".join([header] + [";".join(c) for c in cells] + ["0;0;0;0;0"]) + "\r\n")
+    return path
+
+
+def _stamp(cells, i, factor):
+    cells[i][1] = f"{float(cells[i][1].replace(',', '.')) * factor:.1f}".replace(".", ",")
+
+
+@pytest.mark.parametrize("name", sorted(SHIPPED))
+@pytest.mark.parametrize("bad", [(0,), (0, 1), (-1,), (-2, -1), (10, 11), (10, 11, 12, 500, 900, 901),
+                                 tuple(range(300, 320))])
+def test_glitches_injected_into_the_shipped_files_are_repaired(tmp_path, name, bad):
+    ref = load_extmarker(DATA / name)
+    n = ref.t.size
+    rows = sorted(i % n for i in bad)
+    path = _inject(tmp_path, name, lambda cells: [_stamp(cells, i, 1 / 500) if i else cells[i].__setitem__(1, "777")
+                                                  for i in rows])
+    rec = load_extmarker(path)
+    assert set(rows) <= set(rec.repaired_rows) <= set(rows) | set(ref.repaired_rows)
+    np.testing.assert_allclose(rec.t, ref.t, atol=1e-3)          # within the stamps' 1 ms resolution
+    for a in "xyz":
+        np.testing.assert_array_equal(rec.axis(a), ref.axis(a))
+
+
+@pytest.mark.parametrize("name", sorted(SHIPPED)[::4])
+@pytest.mark.parametrize("edit, message", [
+    (lambda c: c.__delitem__(slice(400, 430)), r"data row 399\): gap of 3.\d+ s"),                 # a real gap
+    (lambda c: c.__setitem__(slice(400, 402), c[400:402][::-1]), r"data row 401\): Frame .* is not after"),
+    (lambda c: [c[i].__setitem__(1, f"{float(c[i][1].replace(',', '.')) + 5000:.1f}".replace(".", ",")) for i in range(700, len(c))],
+     r"data row 700\): from this row on, Timestamp is \+5000 ms off"),           # a gap of the stamps only
+])
+def test_what_the_frame_clock_cannot_explain_is_refused(tmp_path, name, edit, message):
+    with pytest.raises(ValueError, match=message):
+        load_extmarker(_inject(tmp_path, name, edit))
 
 
 def test_a_gap_is_an_error_naming_where(tmp_path):
@@ -299,3 +357,59 @@ def test_to_pixels_gives_a_robust_peak_to_peak_of_100_px():
         to_pixels(x, peak_to_peak=0.0)
     with pytest.raises(ValueError, match="finite 1-D array"):
         to_pixels([1.0, np.inf, 2.0])
+
+
+def test_a_utf8_bom_and_lf_line_ends_are_accepted(tmp_path):
+    path = _write(tmp_path / "a.csv", _rows())
+    path.write_bytes(b"\xef\xbb\xbf" + path.read_bytes().replace(b"\r\n", b"\n"))
+    np.testing.assert_allclose(load_extmarker(path).t, np.arange(100) * 0.1, atol=1e-12)
+
+
+def test_a_huge_cell_is_named_by_file_row_and_column(tmp_path):
+    rows = _rows()
+    rows[40, 4] = 1e308
+    with pytest.raises(ValueError, match=r"a.csv: line 42 \(data row 40\), column 'z': '1e\+308' is out of range"):
+        load_extmarker(_write(tmp_path / "a.csv", rows))
+
+
+def test_a_tracker_spike_is_refused_by_load_breathing_and_does_not_set_the_scale(tmp_path):
+    rows = _rows(600)
+    rows[300, 4] = 1e6
+    path = _write(tmp_path / "a.csv", rows)
+    with pytest.raises(ValueError, match=r"a.csv: line 302 \(data row 300\): z = 1e\+06 lies .* robust peaks to peak "
+                                         r"from the median, more than 10"):
+        load_breathing(path)
+    rows[300, 4] = 60.0 + 3 * 20.0                 # a spike of 3 peaks to peak: kept, the scale unchanged
+    _, d = load_breathing(_write(tmp_path / "b.csv", rows))
+    assert np.percentile(d, 99.5) - np.percentile(d, 0.5) == pytest.approx(100.0, rel=0.02)
+
+
+def test_complex_input_is_refused_not_cut_to_its_real_part():
+    with pytest.raises(ValueError, match="x must be a finite 1-D array of real numbers, got complex values"):
+        to_pixels(np.ones(10) * (1 + 1j))
+
+
+def test_main_axis_is_the_largest_breathing_motion_and_can_be_overridden(tmp_path):
+    rows = _rows(600)
+    rows[:, 2] = -490.0 + 0.05 * np.arange(600)    # a drift of 30 mm on x: not breathing
+    rows[:, 3] = 4.0 + 20.0 * np.sin(2 * np.pi * rows[:, 1] / 4000.0)
+    path = _write(tmp_path / "a.csv", rows)
+    assert main_axis(load_extmarker(path)) == "y"
+    _, dy = load_breathing(path)
+    _, dz = load_breathing(path, axis="z")
+    assert np.corrcoef(dy[50:-50], np.sin(2 * np.pi * np.arange(dy.size)[50:-50] * 0.04 / 4.0))[0, 1] > 0.99
+    assert not np.allclose(dy, dz)
+
+
+def test_import_recording_copies_the_file_writes_its_sidecar_and_lists_both(tmp_path):
+    src = DATA / "extmarker_201205101522-UCC-1-N-138-6.csv"
+    csv, side = import_recording(src, tmp_path)
+    assert csv.read_bytes() == src.read_bytes() and csv.name == src.name
+    assert json.loads(side.read_text()) == json.loads(src.with_suffix(".json").read_text())
+    listed = dict(line.split()[::-1] for line in (tmp_path / "MANIFEST").read_text().splitlines())
+    assert listed == {csv.name: SOURCE_SHA256[csv.name], side.name: hashlib.sha256(side.read_bytes()).hexdigest()}
+    bad = tmp_path / "bad.csv"
+    bad.write_text("nothing")
+    with pytest.raises(ValueError, match="header"):
+        import_recording(bad, tmp_path / "elsewhere")
+    assert not (tmp_path / "elsewhere").exists()

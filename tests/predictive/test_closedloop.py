@@ -7,7 +7,8 @@ import copy
 import numpy as np
 import pytest
 
-from repswitch.io.recordings import load_breathing, recordings
+from repswitch.io.paths import data_dir
+from repswitch.io.recordings import load_breathing
 from repswitch.closedloop import spectral_radius
 from repswitch.plants import endoscope_axis
 from repswitch.predictive.eventswitch import EventSwitch
@@ -101,7 +102,7 @@ def test_state_space_of_both_modes_matches_the_simulated_loop_under_switching(tr
 def test_frozen_predictive_loop_is_certified_on_the_papers_interval():
     from repswitch.robustness.quadratic.kyp import MultiplierTest
 
-    _, d = load_breathing(recordings()[1])
+    _, d = load_breathing(data_dir() / "extmarker_201205101522-LAC-1-N-138-6.csv")
     pred = make_predictor("rls+memory", 4, N=60, loop=(MODEL, 4.0))
     simulate_predictive(PredictiveController(MODEL, pred, switching=EventSwitch()), np.zeros(1500), d[:1500],
                         noise=np.random.default_rng(0).normal(0, 0.5, 1500), pixel_size=1.0)

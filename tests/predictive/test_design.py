@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from repswitch.io.recordings import load_breathing, recordings
+from repswitch.io.paths import data_dir
+from repswitch.io.recordings import load_breathing
 from repswitch.predictive.eventswitch import EventSwitch
 from repswitch.plants import endoscope_axis
 from repswitch.predictive.predictors import RLSPredictor, make_predictor
@@ -19,7 +20,7 @@ MODEL = endoscope_axis()
 
 
 def _trained(design, n=800):
-    _, d = load_breathing(recordings()[1])
+    _, d = load_breathing(data_dir() / "extmarker_201205101522-LAC-1-N-138-6.csv")
     return simulate_predictive(design.controller(), np.zeros(n), d[:n],
                                noise=np.random.default_rng(0).normal(0, 0.5, n), pixel_size=1.0)
 
@@ -33,7 +34,7 @@ def test_the_simulated_controller_is_the_one_built_from_the_same_parts():
     design = PredictiveDesign(MODEL, make_predictor("rls+memory", 4, N=60, loop=(MODEL, 4.0)), switching=EventSwitch())
     via_design = _trained(design)
     twin = make_predictor("rls+memory", 4, N=60, loop=(MODEL, 4.0))
-    _, d = load_breathing(recordings()[1])
+    _, d = load_breathing(data_dir() / "extmarker_201205101522-LAC-1-N-138-6.csv")
     direct = simulate_predictive(PredictiveController(MODEL, twin, switching=EventSwitch()), np.zeros(800), d[:800],
                                  noise=np.random.default_rng(0).normal(0, 0.5, 800), pixel_size=1.0)
     assert np.array_equal(via_design.y, direct.y) and np.array_equal(via_design.u, direct.u)

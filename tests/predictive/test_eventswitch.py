@@ -6,7 +6,8 @@ law closes and re-arms) and a long change cut at ``max_closed``."""
 import numpy as np
 import pytest
 
-from repswitch.io.recordings import load_breathing, recordings
+from repswitch.io.paths import data_dir
+from repswitch.io.recordings import load_breathing
 from repswitch.predictive.eventswitch import EventSwitch
 from repswitch.studies.breathing import push_echo, push_profile, run, synthetic_breathing
 
@@ -47,7 +48,7 @@ def test_push_and_release_both_close_the_switch_and_leave_no_echo():
 
 
 def test_on_real_breathing_the_switch_is_closed_less_than_a_fifth_of_the_time():
-    _, d = load_breathing(recordings()[1])
+    _, d = load_breathing(data_dir() / "extmarker_201205101522-LAC-1-N-138-6.csv")
     res = run("predictive-rls", d, 168)
     assert np.mean(res["switch"][res["t"] >= 60]) < 0.2
     paper = run("prc+c+switch", d, 168)

@@ -46,7 +46,9 @@ def register(sub) -> None:
                         "Fig. 6), c-alone (C alone, the baseline) or predictive (repswitch.predictive.controller)")
     p.add_argument("--predictor", choices=PREDICTORS, default="rls+memory",
                    help="predictor of the predictive scheme (default rls+memory)")
-    p.add_argument("--axis", default="z", help="axis of an ExtMarker recording (default z)")
+    p.add_argument("--axis", default="auto", choices=("auto", "x", "y", "z"),
+                   help="axis of an ExtMarker recording (default auto: the largest breathing motion, "
+                        "repswitch.io.recordings.main_axis)")
     p.add_argument("--peak-to-peak", type=float, default=100.0,
                    help="robust peak to peak (px) an ExtMarker recording is scaled to (default 100)")
     p.add_argument("--delta", type=float, default=0.0, help="gain error of the plant, P = (1 + delta) P̂")
