@@ -29,6 +29,10 @@ MIN_PROMINENCE = 0.4
 #: the command line warns that the period is uncertain (the first 30 s of the irregular
 #: ExtMarker recording give 0.34).
 WEAK_CORRELATION = 0.75
+#: Relative half-width of the spectral band of :func:`estimate_period` (a band ``[f / w, f w]``).
+SPECTRAL_WIDTH = 1.15
+#: The lag correlation peak is searched within this factor of the spectral period.
+SEARCH_FACTOR = 1.35
 
 
 def lag_correlation(x, lags) -> np.ndarray:
@@ -45,13 +49,23 @@ def lag_correlation(x, lags) -> np.ndarray:
 
 
 def estimate_period(x, Ts: float, min_period: float = 1.0, max_period: float = 20.0, full_output: bool = False):
-    """Dominant period (s) of ``x`` from its lag correlation over lags ``[min_period, max_period]``.
+    """Dominant period (s) of ``x``: the breathing band's spectral peak, refined by the lag correlation.
 
-    The correlation coefficient of the record with itself shifted by ``l`` samples
-    (:func:`lag_correlation`) is 1 at the period of an exactly periodic record whatever its
-    length.  The multiples of the period correlate as well as the period itself, so the
-    shortest lag whose local maximum reaches 90 % of the highest one is taken, refined by
-    parabolic interpolation.  Lags up to half the record are searched (a period is seen twice).
+    Real breathing is not periodic: its cycle length varies by 10-25 % from one breath to the
+    next and its baseline drifts, so the multiples of the period correlate less than the period
+    itself and a slow drift can dominate the lag correlation.  Two steps:
+
+    1. **Where.**  The power spectrum of ``x`` (least-squares line removed, Hann window), summed
+       over a band of relative width :data:`SPECTRAL_WIDTH` around each frequency of
+       ``[1 / max_period, 1 / min_period]``: the most powerful band gives the period's
+       neighbourhood (a jitter of the cycles widens the peak, it does not move it; a drift
+       slower than ``max_period`` is outside).
+    2. **How much.**  The lag correlation (:func:`lag_correlation`) has its highest local
+       maximum within a factor :data:`SEARCH_FACTOR` of that neighbourhood; it is refined by
+       parabolic interpolation and is the estimate (1 at the period of an exactly periodic
+       record whatever its length).
+
+    Lags up to half the record are searched (a period is seen twice).
 
     Returns
     -------
@@ -62,12 +76,18 @@ def estimate_period(x, Ts: float, min_period: float = 1.0, max_period: float = 2
     Raises
     ------
     ValueError
-        If the record is shorter than two ``min_period``, or no lag correlation peak reaches
-        :data:`MIN_CORRELATION` with a prominence of :data:`MIN_PROMINENCE` (no periodicity:
-        give the period instead).
+        ``x`` not a finite real 1-D array; ``Ts`` not positive; ``min_period`` / ``max_period``
+        not positive and increasing; the record shorter than two ``min_period``; no usable
+        period: no lag correlation peak near the spectral peak that reaches
+        :data:`MIN_CORRELATION` and stands :data:`MIN_PROMINENCE` above its troughs (white or
+        low-pass noise, a random walk, a weak marker's quantisation noise: give the period
+        instead, or use a predictor that needs none).
     """
     Ts = check_positive(Ts, "Ts")
     x = check_signal(x, "x")
+    min_period, max_period = check_positive(min_period, "min_period"), check_positive(max_period, "max_period")
+    if not min_period < max_period:
+        raise ValueError(f"min_period must be < max_period, got {min_period:g} s and {max_period:g} s")
     lo = max(1, int(np.ceil(min_period / Ts)))
     hi = min(int(max_period / Ts), x.size // 2)
     if hi <= lo + 1:
@@ -75,23 +95,39 @@ def estimate_period(x, Ts: float, min_period: float = 1.0, max_period: float = 2
                          f"it must last at least two periods")
     from scipy.signal import find_peaks
 
+    guess = _spectral_period(x, Ts, lo * Ts, hi * Ts)
     lags = np.arange(0, hi + 2)             # from lag 0, so the first trough counts in the prominence
     ac = lag_correlation(x, lags)
     peaks, _ = find_peaks(ac, height=MIN_CORRELATION, prominence=MIN_PROMINENCE)
-    keep = (lags[peaks] >= lo) & (lags[peaks] <= hi)
-    peaks = peaks[keep]
-    if peaks.size == 0:
+    near = (lags[peaks] >= max(lo, guess / SEARCH_FACTOR / Ts)) & (lags[peaks] <= min(hi, guess * SEARCH_FACTOR / Ts))
+    if not near.any():
         found, _ = find_peaks(ac[: hi + 1])
-        found = found[lags[found] >= lo]
-        best = f"highest peak {ac[found].max():.2f}" if found.size else "no peak"
-        raise ValueError(f"no periodicity found between {min_period:g} s and {hi * Ts:g} s ({best}; a period needs a "
-                         f"lag correlation >= {MIN_CORRELATION} standing {MIN_PROMINENCE} above its troughs); "
-                         "give the period")
-    i = int(peaks[np.argmax(ac[peaks] >= 0.9 * ac[peaks].max())])
+        found = found[(lags[found] >= lo) & (np.abs(np.log(lags[found] * Ts / guess)) <= np.log(SEARCH_FACTOR))]
+        best = f"its highest lag correlation there {ac[found].max():.2f}" if found.size else "no lag correlation peak there"
+        raise ValueError(f"no periodicity found between {min_period:g} s and {hi * Ts:g} s (no usable period: the "
+                         f"spectrum peaks at {guess:.2f} s, {best}; a period needs a lag correlation >= "
+                         f"{MIN_CORRELATION} standing {MIN_PROMINENCE} above its troughs); give the period")
+    peaks = peaks[near]
+    i = int(peaks[np.argmax(ac[peaks])])
     den = ac[i - 1] - 2 * ac[i] + ac[i + 1]
     shift = 0.5 * (ac[i - 1] - ac[i + 1]) / den if den < 0 else 0.0
     period = float((lags[i] + shift) * Ts)
     return (period, float(ac[i])) if full_output else period
+
+
+def _spectral_period(x, Ts: float, shortest: float, longest: float) -> float:
+    """The period (s) in ``[shortest, longest]`` whose band ``[f / w, f w]`` (``w`` =
+    :data:`SPECTRAL_WIDTH`) holds the most power of ``x`` (line removed, Hann window, zero-padded)."""
+    n = x.size
+    t = np.arange(n)
+    y = x - np.polyval(np.polyfit(t, x, 1), t)
+    nfft = 1 << int(np.ceil(np.log2(8 * n)))
+    power = np.abs(np.fft.rfft(y * np.hanning(n), nfft)) ** 2
+    f = np.fft.rfftfreq(nfft, Ts)
+    cum = np.r_[0.0, np.cumsum(0.5 * (power[1:] + power[:-1]))]       # trapezoid integral from f = 0
+    grid = np.geomspace(1 / longest, 1 / shortest, 400)
+    band = np.interp(grid * SPECTRAL_WIDTH, f, cum) - np.interp(grid / SPECTRAL_WIDTH, f, cum)
+    return float(1 / grid[np.argmax(band)])
 
 
 def replay(d, Ts: float, scheme: str, design: ControllerDesign, *, t_on: float | None = None, delta: float = 0.0,

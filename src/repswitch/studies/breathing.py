@@ -88,15 +88,30 @@ def build_controller(scheme: str, N: int, C=4.0, Cref=4.0, noise_std: float = NO
 
 
 def synthetic_breathing(spread: float, duration: float, Ts: float = 0.04, seed: int = 1,
-                        period: float = 5.0, peak_to_peak: float = 100.0) -> np.ndarray:
-    """Breathing (px) whose cycle lengths vary with coefficient of variation ``spread`` (0: periodic)."""
+                        period: float = 5.0, peak_to_peak: float = 100.0, amplitude_spread: float = 0.0,
+                        drift: float = 0.0) -> np.ndarray:
+    """Breathing (px) whose cycle lengths vary with coefficient of variation ``spread`` (0: periodic).
+
+    ``amplitude_spread``: the same for the cycles' amplitudes; ``drift``: peak to peak (px) of a
+    slow baseline wander added to it (two sines of 90 s and 210 s with seeded phases, as a
+    respiratory belt or a marker drifts).
+    """
     spread = check_finite(spread, "spread")
     if not 0.0 <= spread <= 0.3:
         raise ValueError(f"spread must lie in [0, 0.3], got {spread}")
     t = np.arange(int(round(check_positive(duration, "duration") / Ts))) * Ts
-    motion = HumanBreathing(period=period, amplitude=(0.0, peak_to_peak), period_cv=spread, amplitude_cv=0.0,
-                            seed=seed)
-    return motion(t)[:, 1] - 0.5 * peak_to_peak
+    motion = HumanBreathing(period=period, amplitude=(0.0, peak_to_peak), period_cv=spread,
+                            amplitude_cv=amplitude_spread, seed=seed)
+    d = motion(t)[:, 1] - 0.5 * peak_to_peak
+    if check_finite(drift, "drift"):
+        phase = np.random.default_rng(seed).uniform(0, 2 * np.pi, 2)
+        d = d + 0.25 * drift * (np.sin(2 * np.pi * t / 90.0 + phase[0]) + np.sin(2 * np.pi * t / 210.0 + phase[1]))
+    return d
+
+
+#: The belt-like synthetic signal of the study: faster breathing (3.25 s) with 25 % cycle spread,
+#: 15 % amplitude spread and a 50 px baseline drift (the arguments of :func:`synthetic_breathing`).
+BELT = {"spread": 0.25, "period": 3.25, "amplitude_spread": 0.15, "drift": 50.0}
 
 
 def push_profile(t, t_push: float, hold: float | None, amplitude: float = PUSH_AMPLITUDE,
