@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from repswitch.io.paths import data_dir
-from repswitch.io.recordings import (import_recording, load_breathing, load_extmarker, main_axis, pixel_scale,
+from repswitch.io.recordings import (import_recording, load_breathing, load_extmarker, main_direction, pixel_scale,
                                     recording_sidecar, recordings, robust_peak_to_peak, to_pixels)
 from repswitch.signals import resample_polyphase
 
@@ -45,7 +45,9 @@ def test_shipped_recording_is_the_source_file_and_loads(name):
     assert meta["synthetic"] is False and meta["format"] == "extmarker" and meta["licence"] == "CC BY 4.0"
     assert meta["sha256"] == SOURCE_SHA256[name] and meta["rows"] == rows and meta["duration_s"] == duration
     assert [r["data_row"] for r in meta["quirks"]["repaired_timestamps"]] == list(repaired)
-    assert meta["quirks"]["terminator_row"] is True and meta["primary_axis"] == axis == main_axis(rec)
+    assert meta["quirks"]["terminator_row"] is True and meta["primary_axis"] == axis
+    assert "xyz"[np.argmax(np.abs(meta["main_direction"]))] == axis
+    assert np.linalg.norm(meta["main_direction"]) == pytest.approx(1.0, abs=1e-3)
     assert meta["nominal_sampling_period_s"] == 0.1 and meta["columns"] == ["Frame", "Timestamp", "x", "y", "z"]
     assert meta["source"]["snapshot"] == "051dc384964ede156128cb6127c4fe9a75b85d79"
     assert len(meta["attribution"]) == 2 and "Krilavicius" in meta["attribution"][0]
@@ -389,16 +391,18 @@ def test_complex_input_is_refused_not_cut_to_its_real_part():
         to_pixels(np.ones(10) * (1 + 1j))
 
 
-def test_main_axis_is_the_largest_breathing_motion_and_can_be_overridden(tmp_path):
+def test_the_main_direction_is_the_largest_breathing_motion_and_can_be_overridden(tmp_path):
     rows = _rows(600)
     rows[:, 2] = -490.0 + 0.05 * np.arange(600)    # a drift of 30 mm on x: not breathing
-    rows[:, 3] = 4.0 + 20.0 * np.sin(2 * np.pi * rows[:, 1] / 4000.0)
+    breath = np.sin(2 * np.pi * rows[:, 1] / 4000.0)
+    rows[:, 3] = 4.0 + 12.0 * breath                # y and z breathe together, 3 : 4
+    rows[:, 4] = 60.0 + 16.0 * breath
     path = _write(tmp_path / "a.csv", rows)
-    assert main_axis(load_extmarker(path)) == "y"
-    _, dy = load_breathing(path)
-    _, dz = load_breathing(path, axis="z")
-    assert np.corrcoef(dy[50:-50], np.sin(2 * np.pi * np.arange(dy.size)[50:-50] * 0.04 / 4.0))[0, 1] > 0.99
-    assert not np.allclose(dy, dz)
+    np.testing.assert_allclose(main_direction(load_extmarker(path)), [0.0, 0.6, 0.8], atol=1e-3)
+    _, d = load_breathing(path)
+    _, dx = load_breathing(path, axis="x")
+    ref = np.sin(2 * np.pi * np.arange(d.size)[50:-50] * 0.04 / 4.0)
+    assert np.corrcoef(d[50:-50], ref)[0, 1] > 0.999 and abs(np.corrcoef(dx[50:-50], ref)[0, 1]) < 0.2
 
 
 def test_import_recording_copies_the_file_writes_its_sidecar_and_lists_both(tmp_path):

@@ -47,8 +47,8 @@ def register(sub) -> None:
     p.add_argument("--predictor", choices=PREDICTORS, default="rls+memory",
                    help="predictor of the predictive scheme (default rls+memory)")
     p.add_argument("--axis", default="auto", choices=("auto", "x", "y", "z"),
-                   help="axis of an ExtMarker recording (default auto: the largest breathing motion, "
-                        "repswitch.io.recordings.main_axis)")
+                   help="axis of an ExtMarker recording (default auto: the direction of the largest breathing motion, "
+                        "repswitch.io.recordings.main_direction)")
     p.add_argument("--peak-to-peak", type=float, default=100.0,
                    help="robust peak to peak (px) an ExtMarker recording is scaled to (default 100)")
     p.add_argument("--delta", type=float, default=0.0, help="gain error of the plant, P = (1 + delta) P̂")

@@ -27,7 +27,7 @@ spacings in both clocks, a jump of the stamps the frames do not show (a clock re
 median spacing outside 1 ms to 1 s (time in the wrong unit).
 
 :func:`load_breathing` is the chain the controllers are evaluated with: load, pick the axis
-(:func:`main_axis` by default), scale to px on the native samples (:func:`pixel_scale`),
+(projected onto :func:`main_direction` by default), scale to px on the native samples (:func:`pixel_scale`),
 :func:`~repswitch.signals.resample_polyphase` to the loop rate (anti-aliased).
 :func:`import_recording` copies a file of the data set into ``data/`` with its sidecar and
 ``MANIFEST`` entry.
@@ -48,7 +48,7 @@ from . import paths
 from .traces import check_listed, read_json_object
 
 __all__ = ["BreathingRecording", "load_extmarker", "robust_peak_to_peak", "pixel_scale",
-           "to_pixels", "main_axis", "load_breathing", "import_recording", "recordings", "cycle_lengths", "HEADER", "AXES"]
+           "to_pixels", "main_direction", "load_breathing", "import_recording", "recordings", "cycle_lengths", "HEADER", "AXES"]
 
 #: Column names of the header line.
 HEADER = ("Frame", "Timestamp", "x", "y", "z")
@@ -67,7 +67,7 @@ MAX_GLITCH_FRACTION = 0.2
 MAX_ABS = 1e9
 #: Plausible median spacing of the rows, s.
 SPACING_RANGE_S = (1e-3, 1.0)
-#: Band of the breathing, Hz (:func:`main_axis`).
+#: Band of the breathing, Hz (:func:`main_direction`).
 BREATHING_BAND = (0.1, 1.0)
 #: A sample further than this many robust peaks to peak from the median is an outlier (:func:`load_breathing`).
 MAX_SPIKE = 10.0
@@ -289,13 +289,18 @@ def to_pixels(x, peak_to_peak: float = 100.0) -> np.ndarray:
     return (x - x.mean()) * pixel_scale(x, peak_to_peak)
 
 
-def main_axis(rec: BreathingRecording, band=BREATHING_BAND) -> str:
-    """The breathing axis of ``rec``: the one whose motion in the breathing band (``band`` Hz,
-    default 0.1-1 Hz, zero-phase Butterworth of order 2) has the largest RMS.
+def main_direction(rec: BreathingRecording, band=BREATHING_BAND) -> np.ndarray:
+    """The breathing direction of ``rec``: the unit vector (``x, y, z`` components) along which its
+    motion in the breathing band (``band`` Hz, default 0.1-1 Hz, zero-phase Butterworth of order 2)
+    has the largest RMS — the first principal direction of the band-passed 3-D motion, its largest
+    component positive.
 
     The marker moves along a direction that depends on where it sits (the lower abdomen mostly
-    along ``z``, the upper chest often as much or more along ``x``); a slow drift or a single
-    spike of another axis does not count.  Give the axis explicitly to override it.
+    along ``z``, the upper chest often as much along ``x``); projected onto this direction, a weak
+    marker keeps all its breathing while the tracker's noise of the axes does not add up.  A slow
+    drift or a single spike does not count (outside the band; each axis clipped to its 0.5-99.5
+    percentiles).  :func:`load_breathing` uses it by default (``axis="auto"``); give ``"x"``,
+    ``"y"`` or ``"z"`` to take one coordinate instead.
     """
     from scipy import signal
 
@@ -304,18 +309,18 @@ def main_axis(rec: BreathingRecording, band=BREATHING_BAND) -> str:
     if not 0 < lo < hi < 0.5 * fs:
         raise ValueError(f"band must satisfy 0 < low < high < the Nyquist frequency {0.5 * fs:g} Hz, got {band}")
     sos = signal.butter(2, [lo, hi], btype="band", fs=fs, output="sos")
-    power = {}
-    for name, x in rec.position.items():
-        x = x - np.median(x)
-        power[name] = float(np.std(signal.sosfiltfilt(sos, np.clip(x, *np.percentile(x, PERCENTILES)))))
-    return max(AXES, key=lambda name: power[name])
+    X = np.column_stack([np.clip(x - np.median(x), *np.percentile(x - np.median(x), PERCENTILES))
+                         for x in (rec.position[a] for a in AXES)])
+    _, _, vt = np.linalg.svd(signal.sosfiltfilt(sos, X, axis=0), full_matrices=False)
+    u = vt[0]
+    return u if u[np.argmax(np.abs(u))] > 0 else -u
 
 
 def load_breathing(path, Ts: float = 0.04, axis: str = "auto", peak_to_peak: float = 100.0):
     """A recording as a target motion for the controllers: ``(t, d_px)`` at the loop period ``Ts``.
 
     :func:`load_extmarker`; the position along ``axis`` (``"x"``, ``"y"``, ``"z"``, or ``"auto"``:
-    :func:`main_axis`); scaled to px on the native samples (:func:`pixel_scale`: robust peak to
+    projected onto :func:`main_direction`); scaled to px on the native samples (:func:`pixel_scale`: robust peak to
     peak ``peak_to_peak`` px, so that a tracker spike does not set the scale); resampled onto
     ``t[0] + k Ts`` (:func:`~repswitch.signals.resample_polyphase`); zero mean.
 
@@ -327,19 +332,23 @@ def load_breathing(path, Ts: float = 0.04, axis: str = "auto", peak_to_peak: flo
         row: the loop would take it for motion).
     """
     rec = load_extmarker(path)
-    axis = main_axis(rec) if axis == "auto" else axis
-    x = rec.axis(axis)
+    if axis != "auto":
+        rec.axis(axis)                              # a known axis
+    for name in AXES if axis == "auto" else (axis,):
+        y = rec.position[name] - np.median(rec.position[name])
+        spread = robust_peak_to_peak(y)
+        far = np.abs(y) > MAX_SPIKE * spread
+        if spread > 0 and far.any():
+            i = int(np.argmax(far))
+            raise ValueError(f"{_where(rec.path, i)}: {name} = {rec.position[name][i]:g} lies {abs(y[i]) / spread:.3g} "
+                             f"robust peaks to peak from the median, more than {MAX_SPIKE:g}: a tracker outlier, not "
+                             "motion (remove the row)")
+    x = np.column_stack([rec.position[a] for a in AXES]) @ main_direction(rec) if axis == "auto" else rec.axis(axis)
     try:
         scale = pixel_scale(x, peak_to_peak)
     except ValueError as exc:
         raise ValueError(f"{rec.path}: axis {axis!r}: {exc}") from None
     x = x - np.median(x)
-    far = np.abs(x) > MAX_SPIKE * robust_peak_to_peak(x)
-    if far.any():
-        i = int(np.argmax(far))
-        raise ValueError(f"{_where(rec.path, i)}: {axis} = {rec.axis(axis)[i]:g} lies {abs(x[i]) / robust_peak_to_peak(x):.3g} "
-                         f"robust peaks to peak from the median, more than {MAX_SPIKE:g}: a tracker outlier, not motion "
-                         "(remove the row)")
     t, d = resample_polyphase(rec.t, x * scale, Ts)
     return t, d - d.mean()
 
@@ -398,7 +407,7 @@ MARKERS = {"LAC": "lower abdomen", "UAC": "upper abdomen", "UCC": "upper chest"}
 def recording_sidecar(path, original: str) -> dict:
     """The JSON sidecar of the ExtMarker recording ``path`` (copied unchanged from the data set's file
     ``original``): source, licence, attribution (:data:`EXTMARKER_SOURCE`), columns, units, main axis
-    (:func:`main_axis`), rows, duration, the quirks the loader met and the sha256."""
+    (:func:`main_direction`), rows, duration, the quirks the loader met and the sha256."""
     from collections import Counter
 
     from .traces import file_sha256
@@ -410,7 +419,8 @@ def recording_sidecar(path, original: str) -> dict:
     t_ms = np.array([float(line.split(";")[1].replace(",", ".")) for line in lines[1:len(rec.t) + 1]])
     steps = Counter(int(round(1e3 * s)) for s in np.diff(rec.t))
     code = next((c for c in MARKERS if f"-{c}-" in path.name), None)
-    axis = main_axis(rec)
+    direction = main_direction(rec)
+    axis = AXES[int(np.argmax(np.abs(direction)))]
     src = EXTMARKER_SOURCE
     return {
         "synthetic": False,
@@ -426,7 +436,9 @@ def recording_sidecar(path, original: str) -> dict:
         "units": {"Frame": "1 (tracker frame counter, 60 per s)", "Timestamp": "ms",
                   **{a: "mm (presumed; the source does not state it)" for a in AXES}},
         "primary_axis": axis,
-        "primary_axis_rule": "repswitch.io.recordings.main_axis: largest RMS in the 0.1-1 Hz breathing band",
+        "main_direction": [round(float(c), 4) for c in direction],
+        "main_direction_rule": "repswitch.io.recordings.main_direction: largest RMS in the 0.1-1 Hz breathing "
+                               "band (first principal direction); primary_axis is its largest component",
         "nominal_sampling_period_s": round(rec.sampling_period, 6),
         "rows": int(rec.t.size), "duration_s": round(float(rec.t[-1] - rec.t[0]), 6),
         f"{axis}_robust_peak_to_peak_mm": round(robust_peak_to_peak(rec.axis(axis)), 3),
