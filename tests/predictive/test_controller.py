@@ -53,8 +53,8 @@ def test_bad_input_is_refused_with_a_clear_message():
         PredictiveController(DiscretePlant([1.0], [1.0, -0.5], 4, Ts), ZeroPredictor(4))
     with pytest.raises(ValueError, match="lags"):
         RLSPredictor(4, lags=(4, 2))
-    with pytest.raises(ValueError, match="lam"):
-        RLSPredictor(4, lam=1.5)
+    with pytest.raises(ValueError, match=r"memory must be > Ts = 0.04 s \(a forgetting factor in \(0, 1\]\)"):
+        RLSPredictor(4, memory=0.01)
     with pytest.raises(ValueError, match="max_closed"):
         EventSwitch(hold=10, max_closed=5)
     with pytest.raises(ValueError, match="out of reach"):

@@ -15,6 +15,8 @@ floating-point numbers.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from scipy import signal
@@ -167,7 +169,7 @@ def test_rls_recovers_a_known_ar_process():
     v = np.zeros(6000)
     for k in range(2, v.size):
         v[k] = a1 * v[k - 1] + a2 * v[k - 2] + rng.normal()
-    p = RLSPredictor(1, lags=(1, 2), lam=1.0)
+    p = RLSPredictor(1, lags=(0.04, 0.08), memory=math.inf)
     for x in v:
         p.step(x)
     # c[k] = theta1 v[k] + theta2 (v[k] + v[k-1]) must equal a1 v[k] + a2 v[k-1]
@@ -224,3 +226,39 @@ def test_the_bound_holds_at_every_sample_on_a_fine_grid_and_for_long_memories():
         assert all(worst)
         modes = predictive_polytope(MODEL, p, 4.0)
         assert max(spectral_radius(a) for a in (modes.at(-0.4)[0], modes.at(0.4)[0])) < 1.0
+
+
+# ------------------------------------------------------------------ settings in seconds, bad increments
+def test_lags_and_memories_are_seconds_the_same_at_every_rate():
+    from repswitch.predictive.predictors.rls import lags_in_samples
+
+    assert lags_in_samples((0.04, 0.08, 0.16, 0.32, 0.64, 1.28, 2.56, 5.0), 0.04) == (1, 2, 4, 8, 16, 32, 64, 125)
+    assert lags_in_samples((0.04, 0.08, 0.16, 0.32, 0.64, 1.28, 2.56, 5.0), 0.1) == (1, 2, 3, 6, 13, 26, 50)
+    fast, slow = RLSPredictor(4), RLSPredictor(2, Ts=0.1)
+    assert fast.lam == 0.999 and slow.lam == pytest.approx(0.9975, abs=1e-15)        # 40 s either way
+    assert (fast.lags[-1] * fast.Ts, slow.lags[-1] * slow.Ts) == pytest.approx((5.0, 5.0))
+    assert HarmonicKalman(4).rho == 0.998 and HarmonicKalman(2, Ts=0.1).rho == pytest.approx(0.995, abs=1e-15)
+    with pytest.raises(ValueError, match="lags must be a non-empty, strictly increasing sequence of seconds > 0"):
+        RLSPredictor(4, lags=(0.5, 0.2))
+    with pytest.raises(ValueError, match=r"memory must be > Ts = 0.04 s, got 0.01 s"):
+        HarmonicKalman(4, memory=0.01)
+
+
+@pytest.mark.parametrize("make", [lambda: make_predictor("none", 4), lambda: make_predictor("memory", 4, N=129),
+                                  lambda: make_predictor("rls", 4, loop=(MODEL, 4.0)),
+                                  lambda: make_predictor("rls+memory", 4, N=129, loop=(MODEL, 4.0)),
+                                  lambda: make_predictor("kalman", 4), lambda: make_predictor("kalman", 4).frozen()])
+@pytest.mark.parametrize("bad", [float("nan"), float("inf"), 1 + 2j, np.complex128(1), "1"])
+def test_a_bad_increment_is_refused_and_poisons_nothing(make, bad):
+    rng = np.random.default_rng(3)
+    v = np.diff(40 * np.sin(2 * np.pi * np.arange(400) * Ts / 4.0)) + rng.normal(0, 0.3, 399)
+    a, b = make(), make()
+    for x in v[:200]:
+        a.step(x)
+        b.step(x)
+    with pytest.raises(ValueError, match="v must be a finite real number"):
+        a.step(bad)
+    out_a = [a.step(x) for x in v[200:]]
+    out_b = [b.step(x) for x in v[200:]]
+    assert np.all(np.isfinite(out_a))
+    np.testing.assert_array_equal(out_a, out_b)          # the refused sample changed nothing

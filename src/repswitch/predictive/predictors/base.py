@@ -27,17 +27,33 @@ PRC is the special case ``F = Q z^-(N-h)``.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..._validate import check_int
 
-__all__ = ["Predictor", "LinearPredictor", "ZeroPredictor", "ChangePredictor", "check_horizon", "fir_ss",
-           "change_to_increment"]
+__all__ = ["Predictor", "LinearPredictor", "ZeroPredictor", "ChangePredictor", "check_horizon", "check_increment",
+           "fir_ss", "change_to_increment"]
 
 
 def check_horizon(horizon) -> int:
     """The prediction horizon ``h`` in samples, an integer ``>= 1``."""
     return check_int(horizon, "horizon", minimum=1)
+
+
+def check_increment(v) -> float:
+    """``v`` as a float; raise unless it is a finite real number (a NaN would poison every later
+    prediction of a predictor with memory)."""
+    if isinstance(v, (str, bytes, complex, np.complexfloating)):
+        raise ValueError(f"v must be a finite real number (px/sample), got {v!r}")
+    try:
+        out = float(v)
+    except (TypeError, ValueError):
+        raise ValueError(f"v must be a finite real number (px/sample), got {v!r}") from None
+    if not math.isfinite(out):
+        raise ValueError(f"v must be a finite real number (px/sample), got {v!r}")
+    return out
 
 
 def fir_ss(taps):
@@ -70,7 +86,8 @@ class Predictor:
         self.adapt = True
 
     def step(self, v: float, learn: bool = True) -> float:
-        """Take ``v[k]`` and return ``p̃[k]``; ``learn=False``: an event sample (see the module docstring)."""
+        """Take ``v[k]`` and return ``p̃[k]``; ``learn=False``: an event sample (see the module docstring).
+        A ``v`` that is not a finite real number is a ``ValueError`` (:func:`check_increment`)."""
         raise NotImplementedError
 
     def reset(self) -> None:
@@ -108,6 +125,7 @@ class LinearPredictor(Predictor):
         self._x = np.zeros(self.A.shape[0])
 
     def step(self, v, learn=True):
+        v = check_increment(v)
         out = float(self.C[0] @ self._x + self.D[0, 0] * v)
         self._x = self.A @ self._x + self.B[:, 0] * v
         return out
@@ -137,6 +155,7 @@ class ZeroPredictor(Predictor):
     """``p = 0``: no cancellation, the feedback controller ``C`` alone (the honest baseline)."""
 
     def step(self, v, learn=True):
+        check_increment(v)
         return 0.0
 
     def reset(self):
@@ -163,6 +182,7 @@ class ChangePredictor(Predictor):
         raise NotImplementedError
 
     def step(self, v, learn=True):
+        v = check_increment(v)
         c = self.change(v, learn)
         out = v + c - self._c_prev
         self._c_prev = c

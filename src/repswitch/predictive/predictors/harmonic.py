@@ -6,8 +6,9 @@ slowly varying fundamental ``omega`` (rad/sample) in measurement noise:
     x_i[k+1] = rho R(i omega) x_i[k] + w_i,   omega[k+1] = omega[k] + w_omega,
     v[k] = sum_i [1 0] x_i[k] + n[k],
 
-with ``R`` a plane rotation and ``rho < 1`` a damping that keeps the filter's memory finite
-(and its event mode strictly stable).  The state ``[x_1, ..., x_H, omega]`` is estimated by an
+with ``R`` a plane rotation and ``rho = 1 - Ts / memory < 1`` a damping that keeps the filter's
+memory finite (``memory`` in seconds, the same at every sampling rate; its event mode strictly
+stable).  The state ``[x_1, ..., x_H, omega]`` is estimated by an
 extended Kalman filter (the model is bilinear in ``omega`` and ``x``), and the predictor returns
 the increment expected ``h`` samples ahead, ``p̃[k] = H_v Phi^h x̂[k|k]``: an LTI map from ``v``
 to ``p̃`` is the same map from ``d̂`` to ``p`` (it commutes with the difference), so this is the
@@ -26,8 +27,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..._validate import check_finite, check_int, check_positive
-from .base import LinearPredictor, Predictor
+from ..._validate import check_int, check_positive
+from .base import LinearPredictor, Predictor, check_increment
 
 __all__ = ["HarmonicKalman", "HarmonicKalmanBatch"]
 
@@ -52,8 +53,9 @@ class HarmonicKalman(Predictor):
         Initial period guess, s (default 4 s).
     period_range : (float, float)
         Allowed periods, s (projection of ``omega``).
-    rho : float
-        Damping of the harmonics per sample, in ``(0, 1)``.
+    memory : float
+        Memory of the harmonics, s (> ``Ts``): their damping per sample is ``rho = 1 - Ts / memory``
+        (default 20 s, ``rho = 0.998`` at 25 Hz).
     q_x, q_omega : float
         Process-noise standard deviations of the harmonic states (px/sample) and of ``omega``
         (rad/sample per sample).
@@ -62,7 +64,7 @@ class HarmonicKalman(Predictor):
     """
 
     def __init__(self, horizon: int, Ts: float = 0.04, harmonics: int = 3, period: float = 4.0,
-                 period_range=(1.5, 12.0), rho: float = 0.998, q_x: float = 0.05, q_omega: float = 2e-5,
+                 period_range=(1.5, 12.0), memory: float = 20.0, q_x: float = 0.05, q_omega: float = 2e-5,
                  r: float = 1.0):
         super().__init__(horizon)
         self.Ts = check_positive(Ts, "Ts")
@@ -80,9 +82,10 @@ class HarmonicKalman(Predictor):
                              f"Ts = {Ts} s (the highest harmonic must stay below the Nyquist frequency)")
         self.omega_range = (2 * np.pi * Ts / hi, 2 * np.pi * Ts / lo)
         self.omega0 = 2 * np.pi * Ts / period
-        self.rho = check_finite(rho, "rho")
-        if not 0.0 < self.rho < 1.0:
-            raise ValueError(f"rho must lie in (0, 1), got {self.rho}")
+        self.memory = check_positive(memory, "memory")
+        if not self.memory > self.Ts:
+            raise ValueError(f"memory must be > Ts = {self.Ts:g} s, got {self.memory:g} s")
+        self.rho = 1.0 - self.Ts / self.memory
         self.q_x, self.q_omega, self.r = (check_positive(x, n) for x, n in ((q_x, "q_x"), (q_omega, "q_omega"),
                                                                            (r, "r")))
         n = 2 * self.harmonics
@@ -138,6 +141,7 @@ class HarmonicKalman(Predictor):
         return at
 
     def step(self, v, learn=True):
+        v = check_increment(v)
         n = 2 * self.harmonics
         _, c, s, Phi, row = self._model_at(self.omega)
         xp = Phi @ self.x
@@ -188,7 +192,7 @@ class HarmonicKalman(Predictor):
         return HarmonicKalmanBatch(self, size)
 
     def describe(self):
-        return dict(super().describe(), harmonics=self.harmonics, rho=self.rho, q_x=self.q_x,
+        return dict(super().describe(), harmonics=self.harmonics, memory_s=self.memory, rho=self.rho, q_x=self.q_x,
                     q_omega=self.q_omega, r=self.r, period_s=self.period)
 
 

@@ -18,7 +18,7 @@ import numpy as np
 
 from ..._validate import check_finite, check_int
 from ...filters import ZeroPhaseFIR, paper_q
-from .base import LinearPredictor, Predictor, fir_ss
+from .base import LinearPredictor, Predictor, check_increment, fir_ss
 
 __all__ = ["PeriodMemory"]
 
@@ -61,6 +61,7 @@ class PeriodMemory(Predictor):
         self._k = 0
 
     def step(self, v, learn=True):
+        v = check_increment(v)
         i = self._k % self._size
         self._buf[i] = v if learn else self.event_decay * self._out[-1]
         out = float(self.taps[self._nz] @ self._buf[(i - self._nz) % self._size])

@@ -5,16 +5,17 @@ Direct multi-step regression on increments: the predicted change over the horizo
     c[k] = theta' phi[k],     phi_j[k] = d̂[k] - d̂[k - l_j] = v[k] + ... + v[k - l_j + 1],
 
 the changes of the disturbance estimate over the last ``l_j`` samples, for a set of lags
-``l_1 < ... < l_n`` (default multi-scale, 1 to 125 samples: from the last increment to the last
-breath; ``lags = 1..n`` is the plain AR on increments).  Given the period ``N``, one more
+``l_1 < ... < l_n`` given in seconds (default multi-scale, :data:`LAGS_S`, 0.04 s to 5 s: from
+the last increment to the last breath; 1 to 125 samples at 25 Hz, 1 to 50 at 10 Hz).  Given the period ``N``, one more
 regressor is the period memory of the PRC: ``phi_m[k] = sum_j q_j (d̂[k] - d̂[k - N + h - j])``,
 whose coefficient ``-1`` (all others 0) is exactly the prediction ``Q z^-(N-h) d̂`` of the
 PRC.  The fit then weighs the period memory against the short-horizon terms online: close to
 the PRC on periodic motion, close to the plain AR when the cycle length jitters.  The
 parameters are learnt online from the pairs
 ``(phi[k-h], d̂[k] - d̂[k-h])`` by
-recursive least squares with exponential forgetting ``lam`` (memory ``1 / (1 - lam)`` samples, a
-few breaths), so the model follows the breath-to-breath changes of real breathing.  On increments
+recursive least squares with exponential forgetting ``lam = 1 - Ts / memory`` (``memory`` in
+seconds, default :data:`MEMORY_S`: a few breaths whatever the sampling rate), so the model
+follows the breath-to-breath changes of real breathing.  On increments
 ``F(1) = 1`` exactly: a constant offset (a held push, a baseline drift) is predicted exactly.
 
 Weighted fit.  What the loop leaves in the image is not the prediction error ``eps`` itself but
@@ -58,7 +59,29 @@ from ...filters import ZeroPhaseFIR, paper_q
 from .base import ChangePredictor, LinearPredictor
 from .bound import FeedbackBound
 
-__all__ = ["RLSPredictor", "RLSBatch"]
+__all__ = ["RLSPredictor", "RLSBatch", "LAGS_S", "MEMORY_S", "lags_in_samples"]
+
+#: Default lags of the regressors, s (from one sample at 25 Hz to one breath).
+LAGS_S = (0.04, 0.08, 0.16, 0.32, 0.64, 1.28, 2.56, 5.0)
+#: Default memory of the forgetting, s (``lam = 1 - Ts / memory``: 0.999 at 25 Hz).
+MEMORY_S = 40.0
+
+
+def lags_in_samples(lags, Ts: float) -> tuple:
+    """Lags given in seconds as samples at ``Ts``: ``round(l / Ts)``, at least 1, duplicates merged.
+
+    Raises
+    ------
+    ValueError
+        ``lags`` not a non-empty, strictly increasing sequence of positive finite seconds.
+    """
+    try:
+        lags = tuple(check_positive(l, "lags") for l in lags)
+    except TypeError:
+        raise ValueError(f"lags must be a sequence of seconds > 0, got {lags!r}") from None
+    if not lags or any(b <= a for a, b in zip(lags, lags[1:])):
+        raise ValueError(f"lags must be a non-empty, strictly increasing sequence of seconds > 0, got {lags}")
+    return tuple(dict.fromkeys(max(1, int(round(l / Ts))) for l in lags))
 
 
 def _check_weight(weight):
@@ -81,14 +104,18 @@ class RLSPredictor(ChangePredictor):
     ----------
     horizon : int
         ``h``, samples ahead.
-    lags : sequence of int
-        ``l_j``, strictly increasing, >= 1 (default ``(1, 2, 4, 8, 16, 32, 64, 125)``).
+    lags : sequence of float
+        ``l_j`` in s, strictly increasing, > 0 (default :data:`LAGS_S`); as samples at ``Ts``
+        (:func:`lags_in_samples`).
     period : int, optional
         ``N`` (samples): adds the period-memory regressor (``N >= m + h``).
     q : ZeroPhaseFIR, optional
         ``Q`` of the period-memory regressor (default the paper's).
-    lam : float
-        Forgetting factor in ``(0, 1]`` (default 0.999: a memory of 1000 samples, 40 s at 25 Hz).
+    memory : float
+        Memory of the exponential forgetting, s (default :data:`MEMORY_S`); the forgetting factor
+        is ``lam = 1 - Ts / memory``; ``math.inf``: no forgetting.
+    Ts : float
+        Sampling period, s (default 0.04, the endoscope axis at 25 Hz).
     p0 : float
         Initial covariance ``P = p0 I`` (> 0).
     radius : float
@@ -111,18 +138,14 @@ class RLSPredictor(ChangePredictor):
         old event, which the fit then sees only as one more slow change).
     """
 
-    def __init__(self, horizon: int, lags=(1, 2, 4, 8, 16, 32, 64, 125), period: int | None = None, q=None,
-                 lam: float = 0.999, p0: float = 1.0,
+    def __init__(self, horizon: int, lags=LAGS_S, period: int | None = None, q=None,
+                 memory: float = MEMORY_S, Ts: float = 0.04, p0: float = 1.0,
                  radius: float = 20.0, theta0=None, max_trace: float = 1e3, weight=None,
                  bound: FeedbackBound | None = None, event_decay: float = 0.8,
                  clean: int | None = None):
         super().__init__(horizon)
-        try:
-            lags = tuple(check_int(l, "lags", minimum=1) for l in lags)
-        except TypeError:
-            raise ValueError(f"lags must be a sequence of integers >= 1, got {lags!r}") from None
-        if not lags or any(b <= a for a, b in zip(lags, lags[1:])):
-            raise ValueError(f"lags must be a non-empty, strictly increasing sequence of integers >= 1, got {lags}")
+        self.Ts = check_positive(Ts, "Ts")
+        lags = lags_in_samples(lags, self.Ts)
         self.lags = np.array(lags)
         self.period = None if period is None else check_int(period, "period", minimum=1)
         rows = [np.r_[np.zeros(l - 1), 1.0, np.zeros(lags[-1] - l)] for l in lags]   # phi = W cs, cs_i = d̂[k] - d̂[k-1-i]
@@ -143,9 +166,12 @@ class RLSPredictor(ChangePredictor):
         self._W = np.array(rows)
         self._L = self._W.shape[1]
         self.order = self._W.shape[0]
-        self.lam = check_finite(lam, "lam")
-        if not 0.0 < self.lam <= 1.0:
-            raise ValueError(f"lam must lie in (0, 1], got {self.lam}")
+        if not (isinstance(memory, float) and memory == math.inf):
+            memory = check_positive(memory, "memory")
+            if memory <= self.Ts:
+                raise ValueError(f"memory must be > Ts = {self.Ts:g} s (a forgetting factor in (0, 1]), got {memory:g} s")
+        self.memory = memory
+        self.lam = 1.0 - self.Ts / memory
         self.p0 = check_positive(p0, "p0")
         self.radius = check_positive(radius, "radius")
         self.max_trace = check_positive(max_trace, "max_trace")
@@ -295,7 +321,8 @@ class RLSPredictor(ChangePredictor):
         return RLSBatch(self, size)
 
     def describe(self):
-        return dict(super().describe(), lags=self.lags.tolist(), period=self.period, lam=self.lam, p0=self.p0, radius=self.radius,
+        return dict(super().describe(), Ts=self.Ts, lags=self.lags.tolist(), lags_s=(self.lags * self.Ts).tolist(),
+                    period=self.period, memory_s=self.memory, lam=self.lam, p0=self.p0, radius=self.radius,
                     max_trace=self.max_trace, clean=self.clean, event_decay=self.event_decay,
                     weight=None if self.weight is None else [w.tolist() for w in self.weight],
                     bound=None if self.bound is None else [self.bound.delta_min, self.bound.delta_max],
