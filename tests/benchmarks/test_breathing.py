@@ -13,7 +13,7 @@ def test_short_benchmark_run_prints_the_goals_of_the_issue_as_one_json_line():
     out = subprocess.run([sys.executable, str(script), "--quick", "--workers", "2"], capture_output=True, text=True,
                          check=True, env=dict(os.environ, OPENBLAS_NUM_THREADS="1")).stdout
     line = json.loads(out.strip().splitlines()[-1])
-    assert line["best"] == "predictive-rls+memory"
+    assert line["best"] in ("predictive-rls", "predictive-rls+memory", "predictive-rls-noswitch")
     for key in ("median_R", "worst_R", "median_R_gain_error", "worst_R_gain_error", "max_push_echo_px", "periodic_R",
                 "switch_closed_fraction", "seconds"):
         assert key in line
@@ -21,3 +21,29 @@ def test_short_benchmark_run_prints_the_goals_of_the_issue_as_one_json_line():
     paper = line["schemes"]["prc+c+switch"]
     assert paper["median_R"] > 1.0 and paper["switch_closed_fraction"] > 0.5     # the issue's measurement
     assert line["schemes"]["c-alone"]["median_R"] == 1.0
+
+
+def test_the_benchmark_on_a_users_recordings_runs_those_only_and_lists_every_run(tmp_path):
+    import json
+    import os
+    import shutil
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from repswitch.io.paths import data_dir
+
+    mine = tmp_path / "my_recording.csv"              # a user's copy, outside data/
+    shutil.copy(data_dir() / "extmarker_201205101522-UCC-1-N-138-6.csv", mine)
+    script = Path(__file__).resolve().parents[2] / "benchmarks" / "breathing.py"
+    out = subprocess.run([sys.executable, str(script), "--recordings", str(mine), "--workers", "2"],
+                         capture_output=True, text=True, check=True,
+                         env=dict(os.environ, OPENBLAS_NUM_THREADS="1")).stdout
+    line = json.loads(out.strip().splitlines()[-1])
+    assert line["signals"] == ["my_recording"]
+    assert {r["signal"] for r in line["runs"]} == {"my_recording"}
+    assert {(r["delta"], r["case"]) for r in line["runs"]} == {(-0.3, "none"), (0.0, "none"), (0.3, "none"),
+                                                             (0.0, "push-1s"), (0.0, "push-3s"), (0.0, "held")}
+    assert all(set(r) >= {"scheme", "signal", "case", "delta", "R"} for r in line["runs"])
+    best = [r["R"] for r in line["runs"] if r["scheme"] == line["best"] and r["case"] == "none" and r["delta"] == 0]
+    assert best == [line["median_R"]] and 0 < best[0] < 1

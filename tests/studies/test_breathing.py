@@ -136,3 +136,26 @@ def test_bad_arguments_of_build_controller_are_named():
         build_controller("pid", 125)
     with pytest.raises(ValueError, match="noise_std must be >= 0"):
         build_controller("c-alone", 125, noise_std=-1.0)                # checked even where it is not used
+
+
+def test_a_signal_without_period_or_outside_a_range_is_a_row_with_its_reason_not_an_error():
+    d = synthetic_breathing(0.1, 70.0)
+    sigs = {"ok": {"d": d, "period": 5.0, "kind": "recording", "marker": "LAC"},
+            "none": {"d": d, "period": None, "period_note": "first 30 s: no periodicity", "echo_period": 5.0,
+                     "kind": "recording", "marker": "UCC"},
+            "slow": {"d": d, "period": 13.4, "kind": "recording", "marker": "UCC"}}
+    out = study(sigs, schemes=("c-alone", "predictive-rls", "predictive-kalman", "predictive-rls+memory"),
+                deltas=(0.0,), pushes={}, workers=1)
+    rows = {(r["scheme"], r["signal"]): r for r in out["runs"]}
+    assert rows["predictive-rls+memory", "none"]["R"] is None
+    assert rows["predictive-rls+memory", "none"]["reason"] == "no usable period (first 30 s: no periodicity)"
+    assert "period must lie in period_range [1.5, 12.0] s, got 13.4" in rows["predictive-kalman", "slow"]["reason"]
+    assert rows["predictive-kalman", "none"]["R"] > 0        # the filter needs no period: its default guess
+    for s in ("ok", "none", "slow"):
+        assert 0 < rows["predictive-rls", s]["R"] < 1 and rows["c-alone", s]["R"] == 1.0
+    summary = out["summary"]
+    assert summary["predictive-rls+memory"]["not_run"] == 1 and summary["predictive-kalman"]["not_run"] == 1
+    assert summary["predictive-rls"]["median_R_LAC"] == rows["predictive-rls", "ok"]["R"]
+    assert summary["predictive-rls"]["median_R_UCC"] == np.median([rows["predictive-rls", s]["R"] for s in ("none", "slow")])
+    with pytest.raises(ValueError, match="needs the period N of the motion"):
+        run("prc+c", d, None)

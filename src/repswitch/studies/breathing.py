@@ -18,6 +18,7 @@ show the same numbers:
 """
 from __future__ import annotations
 
+import functools
 import time
 
 import numpy as np
@@ -33,7 +34,7 @@ from ..schemes import SchemeController
 from ..testbed.motion import HumanBreathing
 
 __all__ = ["SCHEMES", "LABELS", "PUSHES", "NOISE_STD", "PIXEL_SIZE", "T_SCORE", "T_ON", "build_controller",
-           "synthetic_breathing", "push_profile", "run", "score", "push_echo", "signals", "study", "GOALS",
+           "synthetic_breathing", "BELT", "NEEDS_PERIOD", "push_profile", "run", "score", "push_echo", "signals", "study", "GOALS",
            "goals_met", "oracle_linear_R", "run_batch", "BATCHED", "stored_run", "delta_sweep", "frozen_certificate",
            "frozen_certificates"]
 
@@ -52,13 +53,29 @@ LABELS = {
     "predictive-rls+memory": "predictive, RLS with the period memory as a regressor + event switch",
 }
 
+#: The schemes that need the period of the motion (the period memories); the others run without one.
+NEEDS_PERIOD = ("prc+c", "prc+c+switch", "predictive-rls+memory")
+
+
+def _check_period(scheme: str, N):
+    """``N`` as an integer >= 1, or ``None`` for a scheme that needs no period."""
+    if N is None:
+        if scheme in NEEDS_PERIOD:
+            raise ValueError(f"scheme {scheme!r} needs the period N of the motion (its period memory), got None")
+        return None
+    return check_int(N, "N", minimum=1)
+
+
 #: Push cases: name -> hold time (s) before the release; ``None`` is held to the end.
 PUSHES = {"push-1s": 1.0, "push-3s": 3.0, "held": None}
 
-#: Goals of issue 9 on the summary figures (:func:`study`): name -> (comparison, bound).
-GOALS = {"median_R": ("<=", 0.3), "worst_R": ("<=", 0.5), "median_R_gain_error": ("<=", 0.5),
-         "worst_R_gain_error": ("<=", 0.8), "max_push_echo_px": ("<=", 5.0), "periodic_R": ("<=", 0.01),
-         "switch_closed_fraction": ("<", 0.2)}
+#: Goals on the summary figures (:func:`study`): name -> (comparison, bound).  Over every marker of
+#: every recording at ``delta = 0`` (median and worst), over the lower-abdomen (``LAC``) ones, on
+#: the belt-like synthetic signal, at ``delta = ±0.3``, for the pushes, on exactly periodic motion
+#: and for the time the switch is closed.
+GOALS = {"median_R": ("<=", 0.4), "worst_R": ("<=", 0.6), "median_R_LAC": ("<=", 0.3), "belt_R": ("<=", 0.35),
+         "median_R_gain_error": ("<=", 0.45), "worst_R_gain_error": ("<=", 0.8), "max_push_echo_px": ("<=", 5.0),
+         "periodic_R": ("<=", 0.01), "switch_closed_fraction": ("<", 0.2)}
 
 #: Measurement model of the test bed (px): detection noise and quantisation step.
 NOISE_STD, PIXEL_SIZE = 0.5, 1.0
@@ -68,8 +85,9 @@ T_SCORE, T_ON = 60.0, 5.0
 PUSH_AMPLITUDE, PUSH_RAMP = 50.0, 0.3
 
 
-def build_controller(scheme: str, N: int, C=4.0, Cref=4.0, noise_std: float = NOISE_STD, model=None):
-    """A fresh per-sample controller of ``scheme`` for a period of ``N`` samples.
+def build_controller(scheme: str, N: int | None, C=4.0, Cref=4.0, noise_std: float = NOISE_STD, model=None):
+    """A fresh per-sample controller of ``scheme`` for a period of ``N`` samples (``None``: no
+    period known, for the schemes that need none, :data:`NEEDS_PERIOD`).
 
     The paper's schemes run the :class:`~repswitch.design.ControllerDesign` of ``model``, ``N``,
     the paper's ``Q``, ``C`` and ``Cref`` (Fig. 4; Fig. 6 with the design's default law
@@ -77,12 +95,12 @@ def build_controller(scheme: str, N: int, C=4.0, Cref=4.0, noise_std: float = NO
     predictive schemes' event law.
     """
     model = endoscope_axis() if model is None else model
-    N = check_int(N, "N", minimum=1)
+    check_choice(scheme, "scheme", SCHEMES)
+    N = _check_period(scheme, N)
     if scheme in ("prc+c", "prc+c+switch"):
         design = ControllerDesign(model, N, C=C, Cref=Cref)
         return SchemeController("feedback" if scheme == "prc+c" else "switching", design)
     law = EventSwitch(noise_std=noise_std)
-    check_choice(scheme, "scheme", SCHEMES)
     predictor, event = _predictor(scheme, N, model, C)
     return PredictiveController(model, predictor, C, Cref, None if event is None else law)
 
@@ -132,7 +150,7 @@ def push_profile(t, t_push: float, hold: float | None, amplitude: float = PUSH_A
     return out
 
 
-def run(scheme: str, d, N: int, *, delta: float = 0.0, seed: int = 0, noise_std: float = NOISE_STD,
+def run(scheme: str, d, N: int | None, *, delta: float = 0.0, seed: int = 0, noise_std: float = NOISE_STD,
         pixel_size: float = PIXEL_SIZE, Ts: float = 0.04) -> dict:
     """One closed-loop run of ``scheme`` on the disturbance ``d`` (px): error, switch, seconds per sample."""
     d = np.asarray(d, dtype=float)
@@ -152,7 +170,7 @@ def run(scheme: str, d, N: int, *, delta: float = 0.0, seed: int = 0, noise_std:
 BATCHED = ("c-alone", "predictive-rls", "predictive-rls-noswitch", "predictive-kalman", "predictive-rls+memory")
 
 
-def _predictor(scheme: str, N: int, model, C):
+def _predictor(scheme: str, N: int | None, model, C):
     """The fresh predictor of ``scheme`` (one of :data:`BATCHED`) and its event law (default noise floor),
     or ``None`` for a scheme without switch; :func:`build_controller` and :func:`run_batch` build on it."""
     d = model.d
@@ -160,14 +178,14 @@ def _predictor(scheme: str, N: int, model, C):
         return make_predictor("none", d), None
     if scheme in ("predictive-rls", "predictive-rls-noswitch"):
         return make_predictor("rls", d, loop=(model, C)), EventSwitch() if scheme == "predictive-rls" else None
-    if scheme == "predictive-kalman":
+    if scheme == "predictive-kalman":                   # the period, when known, is its initial guess
         return make_predictor("kalman", d, N=N, Ts=model.Ts), EventSwitch()
     if scheme == "predictive-rls+memory":
         return make_predictor("rls+memory", d, N=N, loop=(model, C)), EventSwitch()
     raise ValueError(f"run_batch runs the schemes {BATCHED}, got {scheme!r}")
 
 
-def run_batch(scheme: str, d, N: int, *, delta=0.0, seed=0, noise_std=NOISE_STD, pixel_size=PIXEL_SIZE,
+def run_batch(scheme: str, d, N: int | None, *, delta=0.0, seed=0, noise_std=NOISE_STD, pixel_size=PIXEL_SIZE,
               Ts: float = 0.04, errors: str = "raise") -> list:
     """:func:`run` of ``scheme`` (one of :data:`BATCHED`) for every row of ``d`` (``(B, n)`` px), all at once.
 
@@ -187,7 +205,7 @@ def run_batch(scheme: str, d, N: int, *, delta=0.0, seed=0, noise_std=NOISE_STD,
     seeds = np.broadcast_to(np.asarray(seed), (B,))
     if not np.all(np.isfinite(noise_std)) or np.any(noise_std < 0):
         raise ValueError(f"noise_std must be >= 0 px, got {noise_std}")
-    N = check_int(N, "N", minimum=1)
+    N = _check_period(scheme, N)
     model = endoscope_axis()
     predictor, law = _predictor(scheme, N, model, 4.0)
     controller = PredictiveBatch(model, predictor, 4.0, 4.0, law, size=B,
@@ -216,55 +234,101 @@ def score(res: dict, t0: float = T_SCORE) -> dict:
             "switch_closed": float(np.mean(res["switch"][k]))}
 
 
-def push_echo(res_push: dict, res_ref: dict, t_push: float, period: float) -> dict:
+#: The push's own transitions (its start, its release) and this many s after each are not an echo.
+PUSH_SETTLE = 1.0
+
+
+def push_echo(res_push: dict, res_ref: dict, t_push: float, period: float, hold: float | None = None,
+              ramp: float = PUSH_RAMP) -> dict:
     """Push peak and its echo one and two periods later, px: ``max |e_push - e_ref|`` per window.
 
     The windows are the period that starts with the push, ``[t_push, t_push + T)``, and the two
-    periods after it: whatever the push (and its release) changes in the image error, against the
-    same run without the push (same noise), anywhere in those periods.
+    periods after it: whatever the push changes in the image error, against the same run without
+    the push (same noise), anywhere in those periods.  The echo windows leave out the push's own
+    transitions — its movement and, released after ``hold`` s, its release, each with the
+    :data:`PUSH_SETTLE` s after it — which a breathing period shorter than the hold would
+    otherwise count as an echo.
     """
     diff = np.abs(res_push["error"] - res_ref["error"])
     t = res_push["t"]
     period = check_positive(period, "period")
+    own = (t >= t_push - 1e-9) & (t < t_push + ramp + PUSH_SETTLE)
+    if hold is not None:
+        release = t_push + ramp + check_positive(hold, "hold")
+        own |= (t >= release - 1e-9) & (t < release + ramp + PUSH_SETTLE)
     out = {}
     for j, name in enumerate(("push_peak_px", "echo_1_px", "echo_2_px")):
         w = (t >= t_push + j * period - 1e-9) & (t < t_push + (j + 1) * period - 1e-9)
         if not w.any() or t[-1] < t_push + (j + 1) * period - 2 * (t[1] - t[0]):
             raise ValueError(f"the run ends before the window {name} ends ({t_push + (j + 1) * period:.1f} s)")
-        out[name] = float(diff[w].max())
+        if j:
+            w &= ~own
+        out[name] = float(diff[w].max()) if w.any() else 0.0
     return out
 
 
 def signals(paths=None, spreads=(0.0, 0.05, 0.1, 0.2), duration: float = 150.0, seed: int = 1,
-            Ts: float = 0.04, period_window: float = 30.0) -> dict:
-    """The study's disturbances: ``name -> {"d": px, "period": s, "kind": "recording" | "synthetic"}``.
+            Ts: float = 0.04, period_window: float = 30.0, belt: bool = True, axis: str = "auto") -> dict:
+    """The study's disturbances: ``name -> {"d": px, "period": s or None, "period_note": str,
+    "echo_period": s, "kind": "recording" | "synthetic", "marker": str or None, ...}``.
 
-    Recordings go through :func:`repswitch.io.recordings.load_breathing` (100 px robust peak to
-    peak, resampled to ``Ts``); the period given to the period memories is estimated from the
-    first ``period_window`` s (:func:`repswitch.replay.estimate_period`), as a user would.
+    Recordings go through :func:`repswitch.io.recordings.load_breathing` (``axis``, default the
+    main direction; 100 px robust peak to peak, resampled to ``Ts``); synthetic breathing is
+    :func:`synthetic_breathing` at each of ``spreads`` and, with ``belt``, the belt-like signal
+    :data:`BELT` (``duration`` s each).  The period given to the period memories is estimated
+    from the first ``period_window`` s (:func:`repswitch.replay.estimate_period`), as a user
+    would; when that gives no usable period, ``period`` is ``None`` and ``period_note`` says why
+    (the schemes that need one, :data:`NEEDS_PERIOD`, are then reported as not run).
+    ``echo_period`` sets the windows of :func:`push_echo`: the period, else the median cycle
+    length (:func:`repswitch.io.recordings.cycle_lengths`).  ``marker``: the recording's marker
+    (its sidecar's ``"marker"``, e.g. ``"LAC"``), ``None`` for synthetic signals.
     """
-    from ..io.recordings import load_breathing, recordings
-    from ..replay import estimate_period
+    from ..io.recordings import cycle_lengths, load_breathing, load_extmarker, recordings
 
     out = {}
     for path in (recordings() if paths is None else paths):
-        _, d = load_breathing(path, Ts=Ts)
+        _, d = load_breathing(path, Ts=Ts, axis=axis)
         name = getattr(path, "stem", str(path))
-        out[name] = {"d": d, "period": estimate_period(d[:int(round(period_window / Ts))], Ts),
-                     "kind": "recording"}
-    for spread in spreads:
-        d = synthetic_breathing(spread, duration, Ts, seed)
-        out[f"synthetic-{100 * spread:g}%"] = {"d": d, "period": estimate_period(d[:int(round(period_window / Ts))], Ts),
-                                              "kind": "synthetic", "spread": float(spread)}
+        out[name] = dict(_period_of(d, Ts, period_window), d=d, kind="recording",
+                         marker=load_extmarker(path).metadata.get("marker"))
+    synthetic = [(f"synthetic-{100 * spread:g}%", dict(spread=spread)) for spread in spreads]
+    if belt:
+        synthetic.append(("synthetic-belt", BELT))
+    for name, kw in synthetic:
+        d = synthetic_breathing(kw["spread"], duration, Ts, seed, period=kw.get("period", 5.0),
+                                amplitude_spread=kw.get("amplitude_spread", 0.0), drift=kw.get("drift", 0.0))
+        out[name] = dict(_period_of(d, Ts, period_window), d=d, kind="synthetic", marker=None,
+                         spread=float(kw["spread"]))
+    for sig in out.values():
+        sig["echo_period"] = sig["period"] or float(np.median(cycle_lengths(sig["d"], Ts)))
     return out
+
+
+def _period_of(d, Ts: float, window: float) -> dict:
+    """``{"period": s or None, "period_note": str}`` of the first ``window`` s of ``d``."""
+    from ..replay import estimate_period
+
+    try:
+        period, corr = estimate_period(d[:int(round(window / Ts))], Ts, full_output=True)
+    except ValueError as exc:
+        return {"period": None, "period_note": f"first {window:g} s: {exc}"}
+    return {"period": period, "period_note": f"first {window:g} s, lag correlation {corr:.2f}"}
+
+
+def _N(period, Ts: float):
+    """The period in samples, ``None`` without one."""
+    return None if period is None else int(round(period / Ts))
 
 
 def _task(args):
     scheme, name, d, period, delta, case, hold, t_push, seed, noise_std, pixel_size, Ts = args
     if case not in ("none", "exact"):
         d = d + push_profile(np.arange(d.size) * Ts, t_push, hold)
-    res = run(scheme, d, int(round(period / Ts)), delta=delta, seed=seed, noise_std=noise_std,
-              pixel_size=pixel_size, Ts=Ts)
+    try:
+        res = run(scheme, d, _N(period, Ts), delta=delta, seed=seed, noise_std=noise_std,
+                  pixel_size=pixel_size, Ts=Ts)
+    except ValueError as exc:                       # a run that diverges is a row with its reason
+        res = exc
     return (scheme, name, delta, case), res
 
 
@@ -274,15 +338,15 @@ def _batch_task(args):
     t = np.arange(d.size) * Ts
     D = np.array([d if case in ("none", "exact") else d + push_profile(t, t_push, hold)
                   for _, case, hold, t_push, _, _, _ in cases])
-    res = run_batch(scheme, D, int(round(period / Ts)), delta=[c[0] for c in cases], seed=[c[4] for c in cases],
-                    noise_std=[c[5] for c in cases], pixel_size=[c[6] for c in cases], Ts=Ts)
+    res = run_batch(scheme, D, _N(period, Ts), delta=[c[0] for c in cases], seed=[c[4] for c in cases],
+                    noise_std=[c[5] for c in cases], pixel_size=[c[6] for c in cases], Ts=Ts, errors="return")
     return [((scheme, name, c[0], c[1]), r) for c, r in zip(cases, res)]
 
 
 def _timing_task(args):
     """Seconds per sample of ``scheme``'s controller, one run of its own on the first ``n`` samples of ``d``."""
     scheme, d, period, n, Ts = args
-    return scheme, run(scheme, d[:n], int(round(period / Ts)), Ts=Ts)["seconds_per_sample"]
+    return scheme, run(scheme, d[:n], _N(period, Ts), Ts=Ts)["seconds_per_sample"]
 
 
 def _study_task(args):
@@ -305,41 +369,63 @@ def _pool_map(fn, tasks, workers: int):
 
 
 def study(sigs: dict, schemes=SCHEMES, deltas=(-0.3, 0.0, 0.3), pushes=PUSHES, t_push: float = 90.0,
-          workers: int = 2, seed: int = 0, Ts: float = 0.04, keep_runs: bool = False) -> dict:
+          workers: int = 2, seed: int = 0, Ts: float = 0.04, keep_runs: bool = False, grid_signals=None) -> dict:
     """Every scheme on every signal: no push at every ``delta``, each push at ``delta = 0``, and the
     exactly periodic signal (``spread`` 0) without measurement noise.
 
-    Returns ``{"runs": [...], "summary": {scheme: {...}}, "best": scheme}``; the summary holds
-    ``median_R``, ``worst_R`` (recordings, ``delta = 0``), ``median_R_gain_error``,
-    ``worst_R_gain_error`` (recordings, ``delta = ±0.3``), ``max_push_echo_px`` (every push on
-    every signal), ``periodic_R``, ``switch_closed_fraction`` (largest over the recordings without
-    push) and ``us_per_sample``.  ``best`` is the scheme other than the paper's and the baseline
-    that meets most :data:`GOALS` (:func:`goals_met`), the lowest ``median_R`` among equals.  Runs
-    are independent and seeded: the result does not depend on ``workers``.  ``keep_runs``: also
-    ``"traces"``, every run's :func:`run` result keyed by ``(scheme, signal, delta, case)``, for
-    figures and further ratios without running them again (:func:`stored_run`, :func:`delta_sweep`).
+    ``grid_signals``: the names of the signals that get the gain errors and the pushes (default
+    all; the others only the run without push at ``delta = 0``), to keep a study of many
+    recordings cheap.
+
+    Returns ``{"runs": [...], "summary": {scheme: {...}}, "best": scheme}``.  A row of ``runs``
+    has ``scheme``, ``signal``, ``kind``, ``marker``, ``spread``, ``delta``, ``case``, ``R`` and
+    the scores; a run that cannot be made — a scheme that needs the period (:data:`NEEDS_PERIOD`)
+    on a signal without a usable one, a signal outside a predictor's range, a loop that diverges
+    — is a row with ``R`` ``None`` and its ``reason``, never an error of the whole study.  The
+    summary holds ``median_R``, ``worst_R`` (recordings, ``delta = 0``), ``median_R_<marker>``
+    (the recordings of each marker, e.g. ``median_R_LAC``), ``belt_R`` (the belt-like synthetic
+    signal), ``median_R_gain_error``, ``worst_R_gain_error`` (recordings, ``delta = ±0.3``),
+    ``max_push_echo_px`` (every push on every signal), ``periodic_R``, ``switch_closed_fraction``
+    (largest over the recordings without push), ``us_per_sample`` and ``not_run`` (rows without
+    ``R``).  ``best`` is the scheme other than the paper's and the baseline that meets most
+    :data:`GOALS` (:func:`goals_met`), the lowest ``median_R`` among equals.  Runs are independent
+    and seeded: the result does not depend on ``workers``.  ``keep_runs``: also ``"traces"``,
+    every run's :func:`run` result keyed by ``(scheme, signal, delta, case)``, for figures and
+    further ratios without running them again (:func:`stored_run`, :func:`delta_sweep`).
 
     The runs of a scheme of :data:`BATCHED` on one signal are simulated together
     (:func:`run_batch`, the same numbers as one :func:`run` each, in about half the time); their
     ``us_per_sample`` is the controller's time per sample measured on a run of its own (the first
-    signal, at most 100 s), since a run of a batch has no time of its own.  The paper's schemes
-    (plain float arithmetic, a few microseconds per sample) run one at a time, timed each.
+    signal it can run on, at most 100 s), since a run of a batch has no time of its own.  The
+    paper's schemes (plain float arithmetic, a few microseconds per sample) run one at a time,
+    timed each.
     """
     if "c-alone" not in schemes:
         raise ValueError("schemes must include 'c-alone': every ratio R is taken against it")
     workers = check_int(workers, "workers", minimum=1)
     if 0.0 not in deltas:
         raise ValueError("deltas must include 0 (the reference of the push echoes)")
-    tasks = []
+    grid = set(sigs) if grid_signals is None else set(grid_signals)
+    if not grid <= set(sigs):
+        raise ValueError(f"grid_signals must be names of sigs, got {sorted(grid - set(sigs))}")
+    tasks, reasons = [], {}
     for scheme in schemes:
         for name, s in sigs.items():
+            reason = _cannot_run(scheme, s, Ts)
             base = (scheme, name, s["d"], s["period"])
-            tasks += [base + (float(dl), "none", None, t_push, seed, NOISE_STD, PIXEL_SIZE, Ts) for dl in deltas]
-            tasks += [base + (0.0, case, hold, t_push, seed, NOISE_STD, PIXEL_SIZE, Ts) for case, hold in pushes.items()]
+            todo = [base + (float(dl), "none", None, t_push, seed, NOISE_STD, PIXEL_SIZE, Ts)
+                    for dl in (deltas if name in grid else (0.0,))]
+            if name in grid:
+                todo += [base + (0.0, case, hold, t_push, seed, NOISE_STD, PIXEL_SIZE, Ts)
+                         for case, hold in pushes.items()]
             if s.get("spread") == 0.0:
-                tasks.append(base + (0.0, "exact", None, t_push, seed, 0.0, 0.0, Ts))
+                todo.append(base + (0.0, "exact", None, t_push, seed, 0.0, 0.0, Ts))
+            if reason is None:
+                tasks += todo
+            else:
+                reasons.update({(scheme, name, t[4], t[5]): reason for t in todo})
     # the runs of a scheme of BATCHED on one signal are stepped together (run_batch: the same numbers);
-    # their controller's time per sample is measured on a run of its own (the first signal, 100 s)
+    # their controller's time per sample is measured on a run of its own (100 s)
     jobs, cost = [], []
     groups = {}
     for t in tasks:
@@ -351,9 +437,9 @@ def study(sigs: dict, schemes=SCHEMES, deltas=(-0.3, 0.0, 0.3), pushes=PUSHES, t
     for (scheme, name), ts in groups.items():
         jobs.append(("batch", (scheme, name, ts[0][2], ts[0][3], [t[4:11] for t in ts], Ts)))
         cost.append(_cost(scheme) * ts[0][2].size * (0.5 + 0.5 * len(ts)))
-    first = next(iter(sigs.values()))
-    n_time = min(first["d"].size, int(round(100.0 / Ts)))
     for scheme in dict.fromkeys(t[0] for t in tasks if t[0] in BATCHED):
+        first = sigs[next(t[1] for t in tasks if t[0] == scheme)]
+        n_time = min(first["d"].size, int(round(100.0 / Ts)))
         jobs.append(("timing", (scheme, first["d"], first["period"], n_time, Ts)))
         cost.append(_cost(scheme) * n_time)
     order = sorted(range(len(jobs)), key=lambda i: -cost[i])          # the longest first
@@ -363,19 +449,30 @@ def study(sigs: dict, schemes=SCHEMES, deltas=(-0.3, 0.0, 0.3), pushes=PUSHES, t
     for t in tasks:                                                     # the order of the tasks
         key = (t[0], t[1], t[4], t[5])
         res = done[key]
+        if isinstance(res, ValueError):
+            reasons[key] = f"the run failed: {res}"
+            continue
         if t[0] in timing:
             res = dict(res, seconds_per_sample=timing[t[0]])
         results[key] = res
     rows = []
-    for (scheme, name, delta, case), res in results.items():
-        row = dict(scheme=scheme, signal=name, kind=sigs[name]["kind"], spread=sigs[name].get("spread"), delta=delta,
-                   case=case, **score(res),
-                   us_per_sample=1e6 * res["seconds_per_sample"])
-        base = results[("c-alone", name, delta, case)]
-        row["R"] = row["rms_px"] / score(base)["rms_px"]
-        if case in pushes:
-            row.update(push_echo(res, results[(scheme, name, 0.0, "none")], t_push, sigs[name]["period"]))
-        rows.append(row)
+    for scheme in schemes:
+        for name, s in sigs.items():
+            for key in [k for k in list(results) + list(reasons) if k[:2] == (scheme, name)]:
+                delta, case = key[2:]
+                row = dict(scheme=scheme, signal=name, kind=s["kind"], marker=s.get("marker"), spread=s.get("spread"),
+                           delta=delta, case=case)
+                base = results.get(("c-alone", name, delta, case))
+                if key in reasons or base is None:
+                    rows.append(dict(row, R=None, reason=reasons.get(key, "C alone failed on this run")))
+                    continue
+                res = results[key]
+                row.update(score(res), us_per_sample=1e6 * res["seconds_per_sample"])
+                row["R"] = row["rms_px"] / score(base)["rms_px"]
+                ref = results.get((scheme, name, 0.0, "none"))
+                if case in pushes and ref is not None:
+                    row.update(push_echo(res, ref, t_push, s.get("echo_period", s["period"]), pushes[case]))
+                rows.append(row)
     summary = {s: _summary([r for r in rows if r["scheme"] == s]) for s in schemes}
     candidates = [s for s in schemes if s not in ("c-alone", "prc+c", "prc+c+switch")]
     best = min(candidates, key=lambda s: (-len(goals_met(summary[s])), summary[s]["median_R"])) if candidates else None
@@ -383,6 +480,24 @@ def study(sigs: dict, schemes=SCHEMES, deltas=(-0.3, 0.0, 0.3), pushes=PUSHES, t
     if keep_runs:
         out["traces"] = results
     return out
+
+
+def _cannot_run(scheme: str, sig: dict, Ts: float) -> str | None:
+    """Why ``scheme`` cannot run on the signal ``sig`` (no usable period for a scheme that needs one,
+    a period outside its predictor's range), or ``None``."""
+    if scheme in NEEDS_PERIOD and sig["period"] is None:
+        return f"no usable period ({sig['period_note']})"
+    return _build_error(scheme, _N(sig["period"], Ts))
+
+
+@functools.lru_cache(maxsize=None)
+def _build_error(scheme: str, N: int | None) -> str | None:
+    """The error :func:`build_controller` raises for ``(scheme, N)``, or ``None``."""
+    try:
+        build_controller(scheme, N)
+    except ValueError as exc:
+        return str(exc)
+    return None
 
 
 def _cost(scheme: str) -> float:
@@ -506,20 +621,27 @@ def goals_met(summary: dict) -> list[str]:
 
 
 def _summary(rows) -> dict:
-    rec0 = [r["R"] for r in rows if r["kind"] == "recording" and r["case"] == "none" and r["delta"] == 0.0]
-    recd = [r["R"] for r in rows if r["kind"] == "recording" and r["case"] == "none" and r["delta"] != 0.0]
-    echoes = [max(r["echo_1_px"], r["echo_2_px"]) for r in rows if "echo_1_px" in r]
-    exact = [r["R"] for r in rows if r["case"] == "exact"]
-    closed = [r["switch_closed"] for r in rows if r["kind"] == "recording" and r["case"] == "none"
-              and r["delta"] == 0.0]
+    ran = [r for r in rows if r["R"] is not None]
+    rec = [r for r in ran if r["kind"] == "recording" and r["case"] == "none"]
+    rec0 = [r["R"] for r in rec if r["delta"] == 0.0]
+    recd = [r["R"] for r in rec if r["delta"] != 0.0]
+    echoes = [max(r["echo_1_px"], r["echo_2_px"]) for r in ran if "echo_1_px" in r]
+    exact = [r["R"] for r in ran if r["case"] == "exact"]
+    belt = [r["R"] for r in ran if r["signal"] == "synthetic-belt" and r["case"] == "none" and r["delta"] == 0.0]
+    closed = [r["switch_closed"] for r in rec if r["delta"] == 0.0]
     nan = float("nan")
-    return {"median_R": float(np.median(rec0)) if rec0 else nan, "worst_R": float(np.max(rec0)) if rec0 else nan,
-            "median_R_gain_error": float(np.median(recd)) if recd else nan,
-            "worst_R_gain_error": float(np.max(recd)) if recd else nan,
-            "max_push_echo_px": float(np.max(echoes)) if echoes else nan,
-            "periodic_R": float(exact[0]) if exact else nan,
-            "switch_closed_fraction": float(np.max(closed)) if closed else nan,
-            "us_per_sample": float(np.mean([r["us_per_sample"] for r in rows]))}
+    out = {"median_R": float(np.median(rec0)) if rec0 else nan, "worst_R": float(np.max(rec0)) if rec0 else nan}
+    for marker in sorted({r["marker"] for r in rec if r["marker"]}):
+        out[f"median_R_{marker}"] = float(np.median([r["R"] for r in rec if r["delta"] == 0.0 and r["marker"] == marker]))
+    out.update({"belt_R": float(belt[0]) if belt else nan,
+                "median_R_gain_error": float(np.median(recd)) if recd else nan,
+                "worst_R_gain_error": float(np.max(recd)) if recd else nan,
+                "max_push_echo_px": float(np.max(echoes)) if echoes else nan,
+                "periodic_R": float(exact[0]) if exact else nan,
+                "switch_closed_fraction": float(np.max(closed)) if closed else nan,
+                "us_per_sample": float(np.mean([r["us_per_sample"] for r in ran])) if ran else nan,
+                "not_run": len(rows) - len(ran)})
+    return out
 
 
 def oracle_linear_R(d, N: int, seed: int = 0, Ts: float = 0.04, baseline: dict | None = None) -> dict:

@@ -155,7 +155,8 @@ class ZeroPredictor(Predictor):
     """``p = 0``: no cancellation, the feedback controller ``C`` alone (the honest baseline)."""
 
     def step(self, v, learn=True):
-        check_increment(v)
+        if np.ndim(v) == 0:                     # one run (a batch of runs of C alone steps arrays)
+            check_increment(v)
         return 0.0
 
     def reset(self):
