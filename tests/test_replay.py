@@ -108,3 +108,34 @@ def test_replay_predictive_runs_the_design_it_is_given():
         replay_predictive(d, Ts, design, C=3.0, noise_std=0.7)
     with pytest.raises(ValueError, match="mismatched sampling periods"):
         replay_predictive(d, 0.02, design)
+
+
+@pytest.mark.parametrize("seed", range(1, 6))
+def test_the_period_of_belt_like_breathing_with_spread_and_drift(seed):
+    """3.25 s breathing, 25 % cycle spread, 15 % amplitude spread, 50 px drift: the whole record and its
+    first 30 s give the median cycle length (the lag correlation alone can be dominated by the drift)."""
+    from repswitch.io.recordings import cycle_lengths
+    from repswitch.studies.breathing import BELT, synthetic_breathing
+
+    d = synthetic_breathing(BELT["spread"], 300.0, TS, seed, BELT["period"], amplitude_spread=BELT["amplitude_spread"],
+                            drift=BELT["drift"])
+    for window in (d, d[:750]):
+        assert estimate_period(window, TS) == pytest.approx(np.median(cycle_lengths(window, TS)), rel=0.15)
+
+
+def test_the_recordings_give_their_breathing_period_or_say_they_have_none():
+    from repswitch.io.paths import data_dir
+    from repswitch.io.recordings import cycle_lengths, load_breathing, recordings
+
+    for path in recordings():
+        _, d = load_breathing(path)
+        try:
+            period, corr = estimate_period(d[:750], TS, full_output=True)
+        except ValueError as exc:
+            assert path.name == "extmarker_201205101519-UCC-1-T-222-6.csv"     # the weakest periodicity
+            assert "no usable period: the spectrum peaks at 5.31 s" in str(exc)
+            continue
+        assert period == pytest.approx(np.median(cycle_lengths(d[:750], TS)), rel=0.2) and corr >= MIN_CORRELATION
+    _, d = load_breathing(data_dir() / "extmarker_201205101519-UCC-1-T-222-6.csv")
+    with pytest.raises(ValueError, match="no usable period"):     # nor its whole record (lag correlation < 0.25)
+        estimate_period(d, TS)

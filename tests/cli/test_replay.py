@@ -107,3 +107,16 @@ def test_replay_runs_the_predictive_scheme_on_a_recording_with_period_auto(tmp_p
     with pytest.raises(SystemExit):
         main(["replay", "--trace", rec, "--period", "abc", "--out", str(tmp_path / "x.csv")])
     assert "--period must be a number of seconds > 0 or 'auto'" in capsys.readouterr().err
+
+
+def test_a_predictor_that_needs_no_period_runs_on_a_recording_without_one(tmp_path, capsys):
+    rec = str(data_dir() / "extmarker_201205101519-UCC-1-T-222-6.csv")    # no usable period in its first 30 s
+    out = tmp_path / "rls.csv"
+    assert main(["replay", "--trace", rec, "--scheme", "predictive", "--predictor", "rls", "--period", "auto",
+                 "--out", str(out)]) == 0
+    line = json.loads(capsys.readouterr().out)
+    assert line["period_s"] is None and line["period_source"].startswith("not needed, none found")
+    assert line["rms_after_px"] < 0.5 * line["rms_before_px"] and out.is_file()
+    with pytest.raises(SystemExit):                                         # the period memory needs one
+        main(["replay", "--trace", rec, "--scheme", "predictive", "--period", "auto", "--out", str(tmp_path / "m.csv")])
+    assert "no usable period" in capsys.readouterr().err and not (tmp_path / "m.csv").exists()

@@ -115,6 +115,8 @@ def _motion(args):
 
 
 AUTO_WINDOW_S = 30.0
+#: Without a period, the RMS after activation is taken from this many s after it (two periods otherwise).
+NO_PERIOD_SETTLE_S = 10.0
 
 
 def _period(arg, sidecar_period, d, Ts) -> tuple[float, str, float | None]:
@@ -162,7 +164,13 @@ def run_replay(args) -> int:
     d, period, noise = _motion(args)
     scheme = SCHEME_ALIASES.get(args.scheme, args.scheme)
     noise_std = _noise_std(args.noise_std, noise, scheme)
-    period, period_source, period_corr = _period(args.period, period, d, args.Ts)
+    try:
+        period, period_source, period_corr = _period(args.period, period, d, args.Ts)
+    except ValueError as exc:               # no usable period: an error only for a scheme that needs one
+        if args.period not in (None, "auto") or scheme not in ("predictive", "c-alone") \
+                or (scheme == "predictive" and args.predictor in ("memory", "rls+memory")):
+            raise
+        period, period_source, period_corr = None, f"not needed, none found ({exc})", None
     with np.errstate(over="ignore", invalid="ignore"):   # a diverged loop is reported below, once
         if scheme in ("predictive", "c-alone"):
             res = replay_predictive(d, args.Ts, period, predictor="none" if scheme == "c-alone" else args.predictor,
@@ -174,9 +182,9 @@ def run_replay(args) -> int:
     # the predictive threshold `sigma` is NaN by design until the detector has a scale
     columns = [c for c in getattr(res, "COLUMNS", CSV_COLUMNS) if not (scheme in ("predictive", "c-alone") and c == "sigma")]
     check_finite_columns(res, columns, f"--scheme {args.scheme}, --delta {args.delta:g}, --noise-std {noise_std:g}, "
-                                       f"--period {period:g} s, --scale {args.scale:g}")
+                                       f"--period {'none' if period is None else f'{period:g} s'}, --scale {args.scale:g}")
     res.to_csv(args.out)
-    t0 = res.settings["t_on"] + 2 * period
+    t0 = res.settings["t_on"] + (2 * period if period else NO_PERIOD_SETTLE_S)
     before, after = rms_before_after(res, t0)
     print(dumps({"out": args.out, "scheme": args.scheme, "period_s": period, "period_source": period_source,
                  "period_lag_correlation": None if period_corr is None else round(period_corr, 3), "N": res.settings["N"],
