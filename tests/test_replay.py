@@ -139,3 +139,8 @@ def test_the_recordings_give_their_breathing_period_or_say_they_have_none():
     _, d = load_breathing(data_dir() / "extmarker_201205101519-UCC-1-T-222-6.csv")
     with pytest.raises(ValueError, match="no usable period"):     # nor its whole record (lag correlation < 0.25)
         estimate_period(d, TS)
+
+
+def test_complex_input_to_the_period_estimate_is_refused_not_cut():
+    with pytest.raises(ValueError, match="x must be a finite 1-D array of real numbers, got complex values"):
+        estimate_period(np.exp(1j * np.arange(1000) * 0.05), TS)

@@ -17,7 +17,7 @@ Ts = 0.04
 def test_event_switch_batch_is_each_run_alone(breathing_increments):
     v, learn = breathing_increments(n=2000, runs=3, seed=3)
     res = v * 3.0
-    res[1, 900:930] += 40.0                           # a push and its release: the law closes and re-arms
+    res[1, 900:930] += 80.0                           # a push and its release: the law closes and re-arms
     res[2, 1200:1400] += np.linspace(0, 60, 200)      # a long change: cut at max_closed
     noise = [0.5, 0.5, 1e-3]
     law = EventSwitch()

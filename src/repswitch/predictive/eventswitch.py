@@ -51,7 +51,9 @@ class EventSwitch:
     Parameters
     ----------
     kappa : float
-        Threshold in robust standard deviations of ``S_w`` (> 0, default 5).
+        Threshold in robust standard deviations of ``S_w`` (> 0, default 8: real breathing, with
+        its sudden deep inspirations, stays below it but for a few % of the time, so the predictor
+        keeps learning from it; a 50 px push still crosses it within two samples).
     window : int
         ``w``, samples summed by the statistic (>= 1, default 4 = the plant delay ``d``).
     hold : int
@@ -66,7 +68,7 @@ class EventSwitch:
         Longest closing, samples (>= hold + 1).
     """
 
-    kappa: float = 5.0
+    kappa: float = 8.0
     window: int = 4
     hold: int = 10
     scale_window: int = 375
