@@ -7,12 +7,16 @@ show the same numbers:
   every ratio is taken against), the paper's ``prc+c`` (Fig. 4, called ``feedback`` in
   :mod:`repswitch.schemes`) and ``prc+c+switch`` (Fig. 6 with its switching law), and the
   predictive scheme (:mod:`repswitch.predictive.controller`) with several predictors and the event law;
-* **signals**: recordings (:func:`repswitch.io.recordings.load_breathing`) and synthetic breathing
-  with a given cycle-length spread (:class:`repswitch.testbed.motion.HumanBreathing`);
+* **signals**: recordings (:func:`repswitch.io.recordings.load_breathing`, every marker, projected
+  onto its main direction), synthetic breathing with a given cycle-length spread
+  (:class:`repswitch.testbed.motion.HumanBreathing`) and the belt-like signal :data:`BELT`; the
+  period the period memories need is estimated as a user would (:func:`signals`), and a scheme
+  that needs a period (:data:`NEEDS_PERIOD`) on a signal without a usable one, or a signal
+  outside a predictor's range, is a row with its reason (:func:`study`);
 * **events**: a 50 px push (minimum-jerk, 0.3 s) released after 1 s or 3 s, or held;
 * **measurement** of the test bed's camera: 0.5 px noise and 1 px quantisation (seeded);
 * **metrics**: RMS and 95th percentile of the image error after 60 s, ``R`` = RMS / RMS of
-  ``c-alone`` on the same signal, gain error and noise; the echo of a push one and two periods
+  ``c-alone`` on the same signal, gain error and noise, summarised per marker; the echo of a push one and two periods
   later (largest change of the error that the push causes in each of those periods, against the
   same run without the push); the time the switch is closed; the time per sample.
 """
