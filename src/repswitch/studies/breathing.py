@@ -337,14 +337,21 @@ def _task(args):
 
 
 def _batch_task(args):
-    """The runs of one scheme on one signal (:func:`run_batch`): ``[((scheme, name, delta, case), res), ...]``."""
-    scheme, name, d, period, cases, Ts = args
-    t = np.arange(d.size) * Ts
+    """Runs of one scheme with one period ``N`` on signals of one length, stepped together (:func:`run_batch`):
+    ``[((scheme, name, delta, case), res), ...]``."""
+    scheme, N, cases, Ts = args
+    t = np.arange(cases[0][1].size) * Ts
     D = np.array([d if case in ("none", "exact") else d + push_profile(t, t_push, hold)
-                  for _, case, hold, t_push, _, _, _ in cases])
-    res = run_batch(scheme, D, _N(period, Ts), delta=[c[0] for c in cases], seed=[c[4] for c in cases],
-                    noise_std=[c[5] for c in cases], pixel_size=[c[6] for c in cases], Ts=Ts, errors="return")
-    return [((scheme, name, c[0], c[1]), r) for c, r in zip(cases, res)]
+                  for _, d, _, case, hold, t_push, _, _, _ in cases])
+    res = run_batch(scheme, D, N, delta=[c[2] for c in cases], seed=[c[6] for c in cases],
+                    noise_std=[c[7] for c in cases], pixel_size=[c[8] for c in cases], Ts=Ts, errors="return")
+    return [((scheme, c[0], c[2], c[3]), r) for c, r in zip(cases, res)]
+
+
+def _uses_period(scheme: str) -> bool:
+    """Whether the controller of ``scheme`` depends on the period (the period memories; the Kalman
+    filter's initial guess)."""
+    return scheme in NEEDS_PERIOD or scheme == "predictive-kalman"
 
 
 def _timing_task(args):
@@ -397,8 +404,9 @@ def study(sigs: dict, schemes=SCHEMES, deltas=(-0.3, 0.0, 0.3), pushes=PUSHES, t
     every run's :func:`run` result keyed by ``(scheme, signal, delta, case)``, for figures and
     further ratios without running them again (:func:`stored_run`, :func:`delta_sweep`).
 
-    The runs of a scheme of :data:`BATCHED` on one signal are simulated together
-    (:func:`run_batch`, the same numbers as one :func:`run` each, in about half the time); their
+    The runs of a scheme of :data:`BATCHED` with one period on signals of one length (the markers of
+    one session) are simulated together (:func:`run_batch`, the same numbers as one :func:`run`
+    each, in a fraction of the time); their
     ``us_per_sample`` is the controller's time per sample measured on a run of its own (the first
     signal it can run on, at most 100 s), since a run of a batch has no time of its own.  The
     paper's schemes (plain float arithmetic, a few microseconds per sample) run one at a time,
@@ -428,19 +436,20 @@ def study(sigs: dict, schemes=SCHEMES, deltas=(-0.3, 0.0, 0.3), pushes=PUSHES, t
                 tasks += todo
             else:
                 reasons.update({(scheme, name, t[4], t[5]): reason for t in todo})
-    # the runs of a scheme of BATCHED on one signal are stepped together (run_batch: the same numbers);
+    # the runs of a scheme of BATCHED on signals of one length are stepped together (run_batch: the same numbers);
     # their controller's time per sample is measured on a run of its own (100 s)
     jobs, cost = [], []
     groups = {}
     for t in tasks:
-        if t[0] in BATCHED:
-            groups.setdefault((t[0], t[1]), []).append(t)
+        if t[0] in BATCHED:                         # one batch per scheme, period and length of the signals
+            N = _N(t[3], Ts) if _uses_period(t[0]) else None
+            groups.setdefault((t[0], N, t[2].size), []).append(t)
         else:
             jobs.append(("task", t))
             cost.append(_cost(t[0]) * t[2].size)
-    for (scheme, name), ts in groups.items():
-        jobs.append(("batch", (scheme, name, ts[0][2], ts[0][3], [t[4:11] for t in ts], Ts)))
-        cost.append(_cost(scheme) * ts[0][2].size * (0.5 + 0.5 * len(ts)))
+    for (scheme, N, n), ts in groups.items():
+        jobs.append(("batch", (scheme, N, [(t[1], t[2]) + t[4:11] for t in ts], Ts)))
+        cost.append(_cost(scheme) * n * (0.5 + 0.5 * len(ts)))
     for scheme in dict.fromkeys(t[0] for t in tasks if t[0] in BATCHED):
         first = sigs[next(t[1] for t in tasks if t[0] == scheme)]
         n_time = min(first["d"].size, int(round(100.0 / Ts)))
@@ -511,10 +520,11 @@ def _cost(scheme: str) -> float:
 
 def stored_run(out: dict, scheme: str, name: str, N: int, delta: float = 0.0, case: str = "none"):
     """The run of ``study(..., keep_runs=True)`` for ``(scheme, name, delta, case)`` if it was made with
-    period ``N`` (samples), else ``None``: :func:`run` with the same arguments returns the same arrays
+    period ``N`` (samples; any ``N`` for a scheme whose controller does not use it), else ``None``:
+    :func:`run` with the same arguments returns the same arrays
     (runs are seeded and deterministic), so a figure may use it instead of running it again."""
     res = out.get("traces", {}).get((scheme, name, float(delta), case))
-    return res if res is not None and res.get("N") == N else None
+    return res if res is not None and (res.get("N") == N or not _uses_period(scheme)) else None
 
 
 def _sweep_task(args):
