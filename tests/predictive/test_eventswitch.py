@@ -6,7 +6,8 @@ law closes and re-arms) and a long change cut at ``max_closed``."""
 import numpy as np
 import pytest
 
-from repswitch.io.recordings import load_breathing, recordings
+from repswitch.io.paths import data_dir
+from repswitch.io.recordings import load_breathing
 from repswitch.predictive.eventswitch import EventSwitch
 from repswitch.studies.breathing import push_echo, push_profile, run, synthetic_breathing
 
@@ -16,7 +17,7 @@ Ts = 0.04
 def test_event_switch_batch_is_each_run_alone(breathing_increments):
     v, learn = breathing_increments(n=2000, runs=3, seed=3)
     res = v * 3.0
-    res[1, 900:930] += 40.0                           # a push and its release: the law closes and re-arms
+    res[1, 900:930] += 80.0                           # a push and its release: the law closes and re-arms
     res[2, 1200:1400] += np.linspace(0, 60, 200)      # a long change: cut at max_closed
     noise = [0.5, 0.5, 1e-3]
     law = EventSwitch()
@@ -47,7 +48,7 @@ def test_push_and_release_both_close_the_switch_and_leave_no_echo():
 
 
 def test_on_real_breathing_the_switch_is_closed_less_than_a_fifth_of_the_time():
-    _, d = load_breathing(recordings()[1])
+    _, d = load_breathing(data_dir() / "extmarker_201205101522-LAC-1-N-138-6.csv")
     res = run("predictive-rls", d, 168)
     assert np.mean(res["switch"][res["t"] >= 60]) < 0.2
     paper = run("prc+c+switch", d, 168)

@@ -57,7 +57,9 @@ def register(sub) -> None:
                         "Fig. 6), c-alone (C alone, the baseline) or predictive (repswitch.predictive.controller)")
     p.add_argument("--predictor", choices=PREDICTORS, default="rls+memory",
                    help="predictor of the predictive scheme (default rls+memory)")
-    p.add_argument("--axis", default="z", help="axis of an ExtMarker recording (default z)")
+    p.add_argument("--axis", default="auto", choices=("auto", "x", "y", "z"),
+                   help="axis of an ExtMarker recording (default auto: the direction of the largest breathing motion, "
+                        "repswitch.io.recordings.main_direction)")
     p.add_argument("--peak-to-peak", type=float, default=100.0,
                    help="robust peak to peak (px) an ExtMarker recording is scaled to (default 100)")
     p.add_argument("--delta", type=float, default=0.0, help="gain error of the plant, P = (1 + delta) P̂")
@@ -140,6 +142,8 @@ def _motion(args):
 
 
 AUTO_WINDOW_S = 30.0
+#: Without a period, the RMS after activation is taken from this many s after it (two periods otherwise).
+NO_PERIOD_SETTLE_S = 10.0
 
 
 def _period_option(arg):
@@ -235,8 +239,17 @@ def _check_loop_rate(Ts: float) -> None:
 REPLAY_C = 4.0
 
 
-def _check_record(d, period: float, Ts: float, scheme: str, predictor: str, t_on, period_from: str) -> None:
-    """Periods, record length and the RMS window in the options' terms, before the loop is simulated."""
+def _check_record(d, period: float | None, Ts: float, scheme: str, predictor: str, t_on, period_from: str) -> None:
+    """Periods, record length and the RMS window in the options' terms, before the loop is simulated
+    (``period`` None: a predictor that needs none, the RMS taken from :data:`NO_PERIOD_SETTLE_S` after ``t_on``)."""
+    if period is None:
+        k_on = int(round((5.0 if t_on is None else t_on) / Ts))
+        t0 = k_on * Ts + NO_PERIOD_SETTLE_S
+        if (d.size - 1) * Ts < t0 + Ts - 1e-9:
+            raise ValueError(f"--t-on {'(default) ' if t_on is None else ''}{k_on * Ts:g} s: without a period the RMS "
+                             f"under control is taken from t_on + {NO_PERIOD_SETTLE_S:g} s = {t0:g} s, but the record "
+                             f"ends at {(d.size - 1) * Ts:g} s; give a smaller --t-on, or a longer trace")
+        return
     if 2 * period > d.size * Ts:
         raise ValueError(f"--trace: the record gives {d.size} samples at --Ts {Ts:g} s ({d.size * Ts:g} s); two "
                          f"periods of {period:g} s ({period_from}) are needed: a longer trace or a shorter --period")
@@ -283,9 +296,16 @@ def run_replay(args) -> int:
     noise_std = _noise_std(args.noise_std, noise, scheme)
     period_from = "--period" if isinstance(args.period, float) else (
         "the sidecar's period_s" if args.period is None and period else "the estimated period")
-    period, period_source, period_corr = _period(args.period, period, d, args.Ts)
+    try:
+        period, period_source, period_corr = _period(args.period, period, d, args.Ts)
+    except ValueError as exc:               # no usable period: an error only for a scheme that needs one
+        if args.period not in (None, "auto") or scheme not in ("predictive", "c-alone") \
+                or (scheme == "predictive" and args.predictor in ("memory", "rls+memory")):
+            raise
+        period, period_source, period_corr = None, f"not needed, none found ({exc})", None
     _check_record(d, period, args.Ts, scheme, "none" if scheme == "c-alone" else args.predictor, args.t_on,
                   period_from)
+    period_text = "none" if period is None else f"{period:g} s"
     try:
         with np.errstate(over="ignore", invalid="ignore"):   # a diverged loop is reported below, once
             if scheme in ("predictive", "c-alone"):
@@ -297,12 +317,12 @@ def run_replay(args) -> int:
                              t_on=args.t_on, delta=args.delta)
     except ValueError as exc:   # the options of the run, in the user's terms, before the library's reason
         raise ValueError(f"--scheme {args.scheme}, --delta {args.delta:g}, --noise-std {noise_std:g}, --period "
-                         f"{period:g} s, --Ts {args.Ts:g} s: {exc}") from None
+                         f"{period_text}, --Ts {args.Ts:g} s: {exc}") from None
     # the predictive threshold `sigma` is NaN by design until the detector has a scale
     columns = [c for c in getattr(res, "COLUMNS", CSV_COLUMNS) if not (scheme in ("predictive", "c-alone") and c == "sigma")]
     check_finite_columns(res, columns, f"--scheme {args.scheme}, --delta {args.delta:g}, --noise-std {noise_std:g}, "
-                                       f"--period {period:g} s, --scale {args.scale:g}")
-    t0 = res.settings["t_on"] + 2 * period
+                                       f"--period {period_text}, --scale {args.scale:g}")
+    t0 = res.settings["t_on"] + (2 * period if period else NO_PERIOD_SETTLE_S)
     before, after = rms_before_after(res, t0)          # checked before anything is written
     summary = dumps({"out": args.out, "scheme": args.scheme, "period_s": period, "period_source": period_source,
                      "period_lag_correlation": None if period_corr is None else round(period_corr, 3),
