@@ -8,6 +8,12 @@ only_build_toc_files: true
 execute:
   execute_notebooks: "off"
 
+# The bibliography (book/references.md): sphinxcontrib-bibtex, offline, from this file; chapters
+# cite with {cite:p}`key` / {cite:t}`key`.
+bibtex_bibfiles:
+  - references.bib
+bibtex_reference_style: author_year
+
 parse:
   myst_enable_extensions:
     - dollarmath
@@ -34,6 +40,12 @@ latex:
     targetname: book.tex
 
 sphinx:
+  # The API reference (book/api.md): autodoc + autosummary (stubs generated into
+  # executed/api/ at build time, templates in _ext/templates) + napoleon (numpy docstrings).
+  extra_extensions:
+    - sphinx.ext.autodoc
+    - sphinx.ext.autosummary
+    - sphinx.ext.napoleon
   # book/_ext/repswitch_book.py: MathJax on every page (the navigation shows maths), figure
   # captions and anchors from the notebooks' cell metadata, the book's stylesheet.
   local_extensions:
@@ -45,7 +57,29 @@ sphinx:
     mathjax_path: mathjax/tex-chtml.js
     # No intersphinx, no remote inventories: the build must be offline.
     intersphinx_mapping: {}
-    suppress_warnings: ["mystnb.unknown_mime_type"]
+    # etoc.toctree: the toctrees autosummary writes into the generated API pages; the
+    # navigation comes from _toc.yml (glob executed/api/*) instead.
+    suppress_warnings: ["mystnb.unknown_mime_type", "etoc.toctree"]
+    templates_path: ["_ext/templates"]
+    autosummary_generate: true
+    autosummary_imported_members: false
+    autodoc_member_order: bysource
+    # the docstrings' Parameters / Returns sections give the types; signatures stay short
+    autodoc_typehints: none
+    autodoc_class_signature: separated
+    napoleon_google_docstring: false
+    napoleon_numpy_docstring: true
+    # parameter and return types stay text as written ("(n, n) array, optional"), not links
+    napoleon_use_param: false
+    napoleon_use_rtype: false
+    add_module_names: false
+    # Offline, so without the inventories of other projects: their names (numpy.ndarray,
+    # pathlib.Path, scipy.signal.lfilter, ...) cannot resolve; only those are ignored.
+    nitpick_ignore_regex:
+      - ["py:(class|func|meth|attr|obj|data|mod|exc)", "(numpy|np|scipy|control|cvxpy|matplotlib|pathlib|json|os|argparse|dask|distributed|concurrent|typing|collections|dataclasses|hashlib|subprocess|io|sympy|papermill|nbformat)(\\..*)?"]
+      - ["py:class", "(ndarray|Path|Axes|Figure|StateSpace|TransferFunction|Generator)"]
+      # the words of a numpy docstring's type that are prose, not names ("ndarray, shape (k, 2)")
+      - ["py:class", "(shape|[a-z]|[0-9]+|mode|length|complex|px)"]
     nb_merge_streams: true
     # Markdown the notebooks display (display(Markdown(table))) is parsed as MyST, whose tables
     # and maths CommonMark (the default) does not know: the tables of notebooks 07 and 09.

@@ -41,6 +41,15 @@ What it does to the book, and why:
   to a folded block opens it).  They are not kept in ``book/_static``: once that folder exists,
   jupyter-book adds every ``.js`` file of the static paths as a script of every page, which
   would load each of MathJax's component files (served from ``executed/_static/mathjax``).
+* **Generated pages of the book's frame.**  When the builder starts, the block diagrams of the
+  paper's Figs. 1, 3, 4, 6 and 7 are drawn by ``repswitch.plotting.diagrams`` into
+  ``executed/diagrams/*.svg`` (shown by ``schemes.md``), and the command-line reference,
+  ``executed/cli.md`` (included by ``using.md``), is written from ``repswitch.cli.build_parser``:
+  a table of the sub-commands and each one's ``--help``, folded.  Both are outputs of the code, so
+  they cannot fall behind it.
+* **Plain-text page titles.**  A page's ``<title>`` (browser tab, search results) is plain text:
+  the TeX of a chapter's title is reduced to its symbols (``$\\delta \\in (-1, 1)$`` becomes
+  ``δ ∈ (-1, 1)``), by the same rules for every page.
 * **A redirect page with the book's icon.**  The book's root page is ``intro``, so
   ``sphinx-external-toc`` writes ``index.html`` as a bare ``<meta http-equiv="Refresh">`` line;
   a browser opening it asks for ``/favicon.ico``, which does not exist (a 404 in the console,
@@ -217,6 +226,103 @@ def _redirect_page(app, exception) -> None:
     index.write_text(REDIRECT_PAGE.format(title=title, icon=icon, target=f"{root}.html"), encoding="utf-8")
 
 
+#: TeX commands of the chapters' titles and the text a browser's tab shows for them.
+TEX_TEXT = {"delta": "δ", "in": "∈", "sigma": "σ", "infty": "∞", "le": "≤", "ge": "≥", "leq": "≤", "geq": "≥",
+            "pm": "±", "approx": "≈", "times": "×", "cdot": "·", "to": "→", "alpha": "α", "beta": "β",
+            "gamma": "γ", "omega": "ω", "tau": "τ", "lambda": "λ", "mu": "μ", "pi": "π", "hat": "", "mathrm": "",
+            "text": "", "left": "", "right": "", ",": " ", ";": " ", "!": "", "quad": " "}
+
+
+def plain_title(title: str) -> str:
+    """A page title as plain text: maths (``$...$``, ``\\(...\\)``) reduced to symbols.
+
+    ``TEX_TEXT`` maps the commands; any other command loses its backslash, braces and the
+    maths delimiters are dropped, and HTML tags (MathJax's spans) are removed.
+    """
+    text = re.sub(r"<[^>]+>", "", str(title))
+    text = text.replace("\\(", "").replace("\\)", "").replace("$", "")
+    text = re.sub(r"\\([A-Za-z]+|[,;!])", lambda m: TEX_TEXT.get(m.group(1), m.group(1)), text)
+    text = text.replace("{", "").replace("}", "").replace("^", "").replace("_", "")
+    return re.sub(r"\s+", " ", text).strip()
+
+
+def _plain_titles(app, pagename, templatename, context, doctree) -> None:
+    """The ``<title>`` of every page (and the page's own title in the navigation data) as plain text."""
+    if context.get("title"):
+        context["title"] = plain_title(context["title"])
+
+
+def _write_diagrams(app) -> None:
+    """The block diagrams of the paper's schemes, drawn by the package, as SVG (``schemes.md``)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from repswitch.plotting.diagrams import write_svgs
+
+    write_svgs(Path(app.srcdir) / "executed" / "diagrams")
+
+
+def cli_markdown() -> str:
+    """The command-line reference (MyST): a table of the sub-commands, then each one's ``--help``
+    in a folded block, from the parser itself (``repswitch.cli.build_parser``)."""
+    import argparse
+    import os
+
+    from repswitch.cli import build_parser
+
+    os.environ.setdefault("COLUMNS", "88")        # argparse wraps --help at the terminal's width
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    helps = {a.dest: a.help for a in sub._choices_actions}
+    lines = ["| command | what it does |", "|---|---|"]
+    lines += [f"| `repswitch {name}` | {str(helps.get(name, '')).replace('|', '/')} |" for name in sub.choices]
+    lines.append("")
+    for name, command in sub.choices.items():
+        lines += [f":::{{dropdown}} `repswitch {name} --help`", "", "```text", command.format_help().rstrip(), "```",
+                  "", ":::", ""]
+    return "\n".join(lines)
+
+
+def _write_cli(app) -> None:
+    path = Path(app.srcdir) / "executed" / "cli.md"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    text = cli_markdown()
+    if not path.exists() or path.read_text(encoding="utf-8") != text:   # unchanged: no rebuild of using.md
+        path.write_text(text, encoding="utf-8")
+
+
+def _prose_constant_docstring(app, what, name, obj, options, lines) -> None:
+    """A module constant's or attribute's docstring (``#: text``) is prose: napoleon, which runs
+    after this, would read a first line ``"Half-length: ..."`` as ``type: description``; a
+    blank first line keeps it the description."""
+    if what in ("data", "attribute") and lines and ":" in lines[0]:
+        lines.insert(0, "")
+
+
+def _public_bases(app, name, obj, options, bases) -> None:
+    """Private base classes (``_PredictiveSteps``) are not part of the API: not listed."""
+    bases[:] = [b for b in bases if not getattr(b, "__name__", "").startswith("_")]
+
+
+def _unique_suffix(app, env, node, contnode):
+    """A Python reference written without its module (``:func:`recheck```, ``:class:`MultiplierTest```
+    in another module's docstring) resolves to the one documented object whose full name ends
+    with it; with none or several it stays unresolved (a warning under ``-n``)."""
+    if node.get("refdomain") != "py":
+        return None
+    target = node.get("reftarget", "").lstrip(".~")
+    if not target or target.startswith("_") or "._" in target:
+        return None
+    domain = env.get_domain("py")
+    matches = [n for n in domain.objects if n == target or n.endswith("." + target)]
+    if len(matches) != 1:
+        return None
+    from sphinx.util.nodes import make_refnode
+
+    obj = domain.objects[matches[0]]
+    return make_refnode(app.builder, node["refdoc"], obj.docname, obj.node_id, contnode, matches[0])
+
+
 def _no_figure_numbers(app, config) -> None:
     config.numfig = False
 
@@ -228,6 +334,12 @@ def setup(app):
     app.add_css_file("repswitch.css")
     app.add_js_file("repswitch.js")
     app.connect("html-page-context", _unique_assets, priority=900)   # after every extension added its own
+    app.connect("html-page-context", _plain_titles, priority=901)
+    app.connect("builder-inited", _write_diagrams)
+    app.connect("builder-inited", _write_cli)
+    app.connect("autodoc-process-docstring", _prose_constant_docstring, priority=400)  # before napoleon (500)
+    app.connect("autodoc-process-bases", _public_bases)
+    app.connect("missing-reference", _unique_suffix)
     app.add_transform(NotebookFigures)
     app.connect("build-finished", _redirect_page, priority=400)     # before sphinx-external-toc's (500)
     return {"version": "1", "parallel_read_safe": True, "parallel_write_safe": True}
