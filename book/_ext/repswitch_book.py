@@ -292,11 +292,21 @@ def _write_cli(app) -> None:
 
 
 def _prose_constant_docstring(app, what, name, obj, options, lines) -> None:
-    """A module constant's or attribute's docstring (``#: text``) is prose: napoleon, which runs
-    after this, would read a first line ``"Half-length: ..."`` as ``type: description``; a
-    blank first line keeps it the description."""
-    if what in ("data", "attribute") and lines and ":" in lines[0]:
-        lines.insert(0, "")
+    """A constant's, attribute's or property's docstring (``#: text``) is prose.  napoleon reads a
+    first line ``"Half-length: ..."`` as ``type: description`` and moves the words before the
+    colon into a ``:type:`` field; this runs after it and puts them back."""
+    if what not in ("data", "attribute", "property"):
+        return
+    types = [i for i, line in enumerate(lines) if line.startswith(":type: ")]
+    if not types:
+        return
+    head = lines[types[0]][len(":type: "):]
+    del lines[types[0]]
+    first = next((i for i, line in enumerate(lines) if line.strip()), None)
+    if first is None:
+        lines.insert(0, head)
+    else:
+        lines[first] = f"{head}: {lines[first].lstrip()}"
 
 
 def _public_bases(app, name, obj, options, bases) -> None:
@@ -304,23 +314,68 @@ def _public_bases(app, name, obj, options, bases) -> None:
     bases[:] = [b for b in bases if not getattr(b, "__name__", "").startswith("_")]
 
 
-def _unique_suffix(app, env, node, contnode):
-    """A Python reference written without its module (``:func:`recheck```, ``:class:`MultiplierTest```
-    in another module's docstring) resolves to the one documented object whose full name ends
-    with it; with none or several it stays unresolved (a warning under ``-n``)."""
+def _import(dotted: str):
+    """The object named ``dotted`` (a module, then attributes), or ``None``."""
+    import importlib
+
+    parts = dotted.split(".")
+    for cut in range(len(parts), 0, -1):
+        try:
+            obj = importlib.import_module(".".join(parts[:cut]))
+        except ImportError:
+            continue
+        try:
+            for attr in parts[cut:]:
+                obj = getattr(obj, attr)
+        except AttributeError:
+            return None
+        return obj
+    return None
+
+
+def _resolve_python(app, env, node, contnode):
+    """Python references a docstring writes without the documented object's full name.
+
+    * A name re-exported by a package (``repswitch.predictive.predictors.Predictor``) or written
+      relative to the current module or class resolves to where the object is documented (its
+      ``__module__`` and ``__qualname__``);
+    * a name written without its module (``:func:`recheck``` in another module) resolves to the
+      one documented object whose full name ends with it;
+    * a name that exists but is not part of the API (private, or not in the module's
+      ``__all__``: ``MIN_SAMPLES``) is shown as code, without a link.
+
+    Anything else stays unresolved, a warning under ``-n``.
+    """
     if node.get("refdomain") != "py":
-        return None
-    target = node.get("reftarget", "").lstrip(".~")
-    if not target or target.startswith("_") or "._" in target:
-        return None
-    domain = env.get_domain("py")
-    matches = [n for n in domain.objects if n == target or n.endswith("." + target)]
-    if len(matches) != 1:
         return None
     from sphinx.util.nodes import make_refnode
 
-    obj = domain.objects[matches[0]]
-    return make_refnode(app.builder, node["refdoc"], obj.docname, obj.node_id, contnode, matches[0])
+    domain = env.get_domain("py")
+    target = node.get("reftarget", "").lstrip(".~")
+    if not target:
+        return None
+    module, cls = node.get("py:module"), node.get("py:class")
+    candidates = [target] + ([f"{module}.{cls}.{target}"] if module and cls else []) \
+        + ([f"{module}.{target}"] if module else [])
+    for name in candidates:
+        obj = _import(name) if name.startswith("repswitch") else None
+        if obj is None:
+            continue
+        canonical = name
+        if getattr(obj, "__module__", None) and getattr(obj, "__qualname__", None):
+            canonical = f"{obj.__module__}.{obj.__qualname__}"
+        for full in (canonical, name):
+            if full in domain.objects:
+                entry = domain.objects[full]
+                return make_refnode(app.builder, node["refdoc"], entry.docname, entry.node_id, contnode, full)
+        return contnode                       # exists, not documented: code, no link
+    if target.startswith("_") or "._" in target:
+        return None
+    matches = [n for n in domain.objects if n.endswith("." + target)]
+    if len(matches) == 1:
+        entry = domain.objects[matches[0]]
+        return make_refnode(app.builder, node["refdoc"], entry.docname, entry.node_id, contnode, matches[0])
+    return None
 
 
 def _no_figure_numbers(app, config) -> None:
@@ -337,9 +392,9 @@ def setup(app):
     app.connect("html-page-context", _plain_titles, priority=901)
     app.connect("builder-inited", _write_diagrams)
     app.connect("builder-inited", _write_cli)
-    app.connect("autodoc-process-docstring", _prose_constant_docstring, priority=400)  # before napoleon (500)
+    app.connect("autodoc-process-docstring", _prose_constant_docstring, priority=600)  # after napoleon (500)
     app.connect("autodoc-process-bases", _public_bases)
-    app.connect("missing-reference", _unique_suffix)
+    app.connect("missing-reference", _resolve_python)
     app.add_transform(NotebookFigures)
     app.connect("build-finished", _redirect_page, priority=400)     # before sphinx-external-toc's (500)
     return {"version": "1", "parallel_read_safe": True, "parallel_write_safe": True}

@@ -58,12 +58,20 @@ class SimulationResult:
 
     Attributes
     ----------
-    t : time (s); r : reference ``R``; d : output disturbance ``D``;
-    y : measured output ``Yd``; yth : ideal response ``Yth`` of the feedforward model
-    (``R`` for the PRC alone); yhat : the model output the PRC error is formed with
-    (``e = yhat - y``); e : PRC error ``E``; u : plant input ``U``; uref : feedforward
-    action; uc : feedback action ``Uc``; ur : PRC output ``Ur``; url : learning part
-    ``Url``; detector : ``S`` (11); switch : 1 while the switch is closed.
+    t
+        Time (s).
+    r, d
+        Reference ``R`` and output disturbance ``D``.
+    y, yth, yhat
+        Measured output ``Yd``; ideal response ``Yth`` of the feedforward model (``R`` for the
+        PRC alone); the model output the PRC error is formed with (``e = yhat - y``).
+    e
+        PRC error ``E``.
+    u, uref, uc, ur, url
+        Plant input ``U``; feedforward action; feedback action ``Uc``; PRC output ``Ur``; its
+        learning part ``Url``.
+    detector, switch
+        ``S`` (11); 1 while the switch is closed.
     """
 
     t: np.ndarray

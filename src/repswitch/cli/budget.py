@@ -5,16 +5,10 @@ A test of the endoscope loop with a PRC of ``N`` samples works on ``n = 2 N + 10
 the plant model's delay line, plus ``Q`` and ``C``).  Its cost grows as a power of ``n``, with
 an exponent that depends on the backend:
 
-============  ==========================  =============================================
-backend       time                        memory
-============  ==========================  =============================================
-kyp           ``n^3.5`` (Riccati equations ``n``
-              of order ``n``, QZ)
-cvxpy         ``n^5`` (interior point on  ``n^3.3`` (dense KKT systems)
-              ``n (n + 1) / 2`` unknowns)
-first-order   ``n^2`` (iterations of      ``n^1.2``
-              ``n x n`` eigenvalues)
-============  ==========================  =============================================
+* kyp: time ``n^3.5`` (Riccati equations of order ``n``, QZ), memory ``n``;
+* cvxpy: time ``n^5`` (interior point on ``n (n + 1) / 2`` unknowns), memory ``n^3.3`` (dense
+  KKT systems);
+* first-order: time ``n^2`` (iterations of ``n x n`` eigenvalues), memory ``n^1.2``.
 
 The reference points were measured with ``repswitch certify`` on the 2-core machine of this
 repository (1 BLAS thread; kyp: 30 s and 0.4 GB at ``N = 125``, 418 s and 0.4 GB at ``N = 250``

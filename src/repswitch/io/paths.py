@@ -1,7 +1,7 @@
 """Where the package's files are: the repository's ``data/`` folder and the JSON sidecar of a file.
 
 The lowest module of :mod:`repswitch.io`: it imports nothing of the package, so the readers
-(:mod:`.traces`, :mod:`.recordings`) and the writers (:mod:`.output`) can all use it.
+(:mod:`~repswitch.io.traces`, :mod:`~repswitch.io.recordings`) and the writers (:mod:`~repswitch.io.output`) can all use it.
 """
 from __future__ import annotations
 

@@ -1,1 +1,1 @@
-"""Studies that compare schemes over many signals: :mod:`.breathing`, the real-breathing study."""
+"""Studies that compare schemes over many signals: :mod:`~repswitch.studies.breathing`, the real-breathing study."""

@@ -192,7 +192,7 @@ def run_batch(scheme: str, d, N: int, *, delta=0.0, seed=0, noise_std=NOISE_STD,
 
 
 def score(res: dict, t0: float = T_SCORE) -> dict:
-    """RMS and 95th percentile of |error| (px) and the closed-switch fraction over ``t >= t0``."""
+    """RMS and 95th percentile of ``|error|`` (px) and the closed-switch fraction over ``t >= t0``."""
     k = res["t"] >= t0 - 1e-9
     if k.sum() < 2:
         raise ValueError(f"the run is too short to be scored after t0 = {t0} s")

@@ -7,7 +7,7 @@ constant gain error ``delta``) is proved by a chain of certificates on each side
 * the pieces of (16) beyond it, each interval with its own ``P``
   (:func:`~repswitch.robustness.dwell.continuation.quadratic_pieces`);
 * the interpolation intervals of a path of frozen dwell certificates (D1)
-  (:func:`~repswitch.robustness.dwell.path.path_interval`), each ``[delta_a, delta_b]`` proved from
+  (:func:`~repswitch.robustness.dwell.continuation.path_interval`), each ``[delta_a, delta_b]`` proved from
   the node matrices at its two ends.
 
 With the clock-dependent certificate of a time-varying ``delta`` (:class:`~repswitch.robustness.dwell.lyapunov.TimeVaryingDwellTest`)
@@ -57,7 +57,7 @@ __all__ = ["SIDES", "SEGMENT_MIN", "StoredCertificates", "CertificateCheck", "de
 #: The two sides of a row, ``"min"`` (``delta < 0``) and ``"max"`` (``delta > 0``), and their signs.
 SIDES = {"min": -1.0, "max": 1.0}
 #: Smallest half-width of a segment of :func:`~repswitch.robustness.dwell.path.cover_segment` (that of
-#: :func:`~repswitch.robustness.dwell.path.path_interval`'s search).
+#: :func:`~repswitch.robustness.dwell.continuation.path_interval`'s search).
 SEGMENT_MIN = 1e-6
 
 

@@ -221,7 +221,7 @@ def find_refutation(lft: UncertainLFT, delta_min: float, delta_max: float, frequ
     delta_min, delta_max : float
         The interval of the gain error.
     frequencies : array_like
-        The grid the dual programme is solved on (e.g. :attr:`~repswitch.robustness.quadratic.kyp.MultiplierTest.frequencies`);
+        The grid the dual programme is solved on (e.g. ``MultiplierTest.frequencies``);
         the certificate keeps the frequencies that carry weight.
     solver : str
         cvxpy conic solver.
