@@ -11,7 +11,14 @@ Every HTML page of the built book (``book/_build/html``) is served from 127.0.0.
 * width: no element of the article (folded blocks opened) reaches past the content area, and
   the page does not scroll sideways;
 * images: each is loaded with a non-zero natural size, and shown with a non-zero size;
-* figures: every image of a notebook's output is in a figure with a caption;
+* figures: every image of a notebook's output is in a figure with a caption, and every figure
+  has a caption and a number (Sphinx's, or "Fig. N" / "Table N" in the caption); a PNG is at
+  least ``SHARPNESS`` (1.4) times as wide in pixels as it is shown;
+* a reader's page: no machine path (``/work/``, ``/home/``, ``/tmp/``, ``site-packages``) in
+  the text, no stderr block of a notebook, a page title (``<title>``, the browser's tab) without
+  raw TeX, no paragraph over ``MAX_WORDS`` (200) words, no table header that breaks inside a
+  word, no reference to an API name that is not documented (a ``py`` cross-reference without
+  its link);
 * links: every internal link resolves, to an existing file and, for ``#anchor``, to an element
   with that id on the target page; nothing is loaded from outside the book (it works offline);
 * console: no error in the JavaScript console (uncaught exceptions, failed loads), no request
@@ -62,6 +69,10 @@ PAGE_TIMEOUT = 30.0
 REFRESH = re.compile(r"<meta[^>]+http-equiv=[\"']?refresh", re.I)
 #: Tallest full-page screenshot (px); taller pages are cut there.
 MAX_SHOT_HEIGHT = 30000
+#: Longest paragraph a reader takes in one pass (words).
+MAX_WORDS = 200
+#: A PNG must be this many times wider (px) than it is shown, or its text blurs.
+SHARPNESS = 1.4
 
 
 class Unavailable(RuntimeError):
@@ -196,6 +207,8 @@ Promise.all([mathjax(), images()]).then(([m]) => done(m));
 """
 
 CHECK_JS = r"""
+const MAX_WORDS = %(max_words)d, SHARPNESS = %(sharpness)s;
+const FIG_NUMBER = /\b(Fig\.|Figure|Table)\s*[0-9A-Z]/;
 const out = {problems: [], links: [], ids: [], score: null};
 const say = (kind, msg) => out.problems.push([kind, msg]);
 const describe = el => {
@@ -249,6 +262,63 @@ for (const img of document.querySelectorAll('div.cell_output img')) {
   if (!cap || !cap.innerText.trim()) say('figure', `figure without a caption: ${img.getAttribute('src')}`);
 }
 
+// a reader's page: no machine path, no stderr block, a plain-text title, paragraphs a reader
+// takes in one pass, PNG figures sharp at their size, table headers whole, numbered figures,
+// no reference to an API name that is not documented
+const PATH = /(\/work\/|\/home\/|\/tmp\/|site-packages)\S*/;
+const article0 = document.querySelector('article.bd-article') || document.querySelector('main') || document.body;
+const walker3 = document.createTreeWalker(document.body, NodeFilter.SHOW_TEXT);
+let paths = 0;
+for (let n = walker3.nextNode(); n; n = walker3.nextNode()) {
+  const el = n.parentElement;
+  const m = PATH.exec(n.nodeValue);
+  if (!el || !m || el.closest('script, style')) continue;
+  if (paths++ < 3) say('path', `machine path in the page: ${describe(el)}: "${m[0].slice(0, 80)}"`);
+}
+if (paths > 3) say('path', `... ${paths - 3} more text nodes with a machine path`);
+for (const el of [...document.querySelectorAll('div.stderr, div.output.stderr')].slice(0, 3))
+  say('stderr', `a stderr block is shown: ${describe(el)}`);
+if (TEX.test(document.title) || /\$|\\\(/.test(document.title))
+  say('title', `raw TeX in the page title: "${document.title.slice(0, 100)}"`);
+for (const el of article0.querySelectorAll('p')) {
+  if (el.closest('pre, table, nav, .sig, dt, .cell_output')) continue;
+  const words = (el.innerText || '').trim().split(/\s+/).filter(Boolean).length;
+  if (words > MAX_WORDS) say('paragraph', `a paragraph of ${words} words (over ${MAX_WORDS}): ${describe(el)}`);
+}
+for (const img of article0.querySelectorAll('img')) {
+  const src = img.currentSrc || img.src || '';
+  if (!/\.png($|\?)|^data:image\/png/i.test(src) || !img.complete || !visible(img)) continue;
+  const shown = img.getBoundingClientRect().width;
+  if (shown > 0 && img.naturalWidth < SHARPNESS * shown)
+    say('sharpness', `PNG ${img.getAttribute('src')} is ${img.naturalWidth} px wide, shown at ` +
+        `${Math.round(shown)} px (needs ${SHARPNESS} x)`);
+}
+for (const th of article0.querySelectorAll('th')) {
+  if (!visible(th)) continue;
+  const walker4 = document.createTreeWalker(th, NodeFilter.SHOW_TEXT);
+  let broken = null;
+  for (let n = walker4.nextNode(); n && !broken; n = walker4.nextNode()) {
+    for (const m of n.nodeValue.matchAll(/\S+/g)) {
+      const range = document.createRange();
+      range.setStart(n, m.index);
+      range.setEnd(n, m.index + m[0].length);
+      const lines = new Set([...range.getClientRects()].filter(r => r.width > 0).map(r => Math.round(r.top)));
+      if (lines.size > 1) { broken = m[0]; break; }
+    }
+  }
+  if (broken) say('table', `a table header breaks inside the word "${broken.slice(0, 40)}": ${describe(th)}`);
+}
+for (const fig of article0.querySelectorAll('figure')) {
+  const cap = fig.querySelector('figcaption');
+  const text = cap ? cap.innerText.trim() : '';
+  const src = (fig.querySelector('img') || {getAttribute: () => ''}).getAttribute('src');
+  if (!text) say('figure', `figure without a caption: ${src || describe(fig)}`);
+  else if (!fig.querySelector('.caption-number') && !FIG_NUMBER.test(text))
+    say('figure', `figure without a number: ${src || describe(fig)} "${text.slice(0, 60)}"`);
+}
+for (const x of [...article0.querySelectorAll('.xref.py')].filter(x => !x.closest('a')).slice(0, 5))
+  say('api', `a reference to an API name that is not documented: ${describe(x)}`);
+
 // width: open every folded block, then measure against the article (the content area)
 for (const d of document.querySelectorAll('details')) d.open = true;
 const article = document.querySelector('article.bd-article') || document.querySelector('main') || document.body;
@@ -292,7 +362,7 @@ const counts = document.body.innerText.match(/(\d+) claims: (\d+) ✓, (\d+) ≈
 if (counts) out.counts = counts.slice(1).map(Number);
 if (out.score) out.score = out.score.slice(1).map(Number);
 return out;
-"""
+""" % {"max_words": MAX_WORDS, "sharpness": SHARPNESS}
 
 
 # --- the check -------------------------------------------------------------------------------------

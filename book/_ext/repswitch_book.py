@@ -310,8 +310,9 @@ def _prose_constant_docstring(app, what, name, obj, options, lines) -> None:
 
 
 def _public_bases(app, name, obj, options, bases) -> None:
-    """Private base classes (``_PredictiveSteps``) are not part of the API: not listed."""
-    bases[:] = [b for b in bases if not getattr(b, "__name__", "").startswith("_")]
+    """Private base classes (``_PredictiveSteps``) are not part of the API, and every class
+    derives from ``object``: neither is listed."""
+    bases[:] = [b for b in bases if b is not object and not getattr(b, "__name__", "").startswith("_")]
 
 
 def _import(dotted: str):
@@ -368,6 +369,7 @@ def _resolve_python(app, env, node, contnode):
             if full in domain.objects:
                 entry = domain.objects[full]
                 return make_refnode(app.builder, node["refdoc"], entry.docname, entry.node_id, contnode, full)
+        contnode["classes"] = [c for c in contnode.get("classes", []) if c != "xref"]
         return contnode                       # exists, not documented: code, no link
     if target.startswith("_") or "._" in target:
         return None

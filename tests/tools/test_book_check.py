@@ -97,8 +97,12 @@ CLEAN = HEAD + """
 <p>Rendered maths: <span class="math"><mjx-container>x</mjx-container></span>, code <code>\\(raw\\) $$ok$$</code>.</p>
 <pre>| a | b |
 |---|---|</pre>
-<div class="cell_output"><figure><img src="dot.png" width="10" height="10">
-<figcaption>A caption.</figcaption></figure></div>
+<div class="cell_output"><figure><img src="sharp.png" width="20" height="20">
+<figcaption>Fig. 1. A caption.</figcaption></figure></div>
+<figure><img src="box.svg" width="200"><figcaption><span class="caption-number">Fig. 2 </span>A diagram.</figcaption></figure>
+<table><tr><th>overshoot (px)</th><th>median R</th></tr><tr><td>121</td><td>0.28</td></tr></table>
+<p>""" + " ".join(["word"] * 200) + """</p>
+<p>A <a href="#top"><code class="xref py py-func">repswitch.design</code></a> link.</p>
 <details><summary>more</summary><p>folded text</p></details>
 <p><a href="#top">up</a> <a href="bad.html">the other page</a> <a href="https://example.org/">out</a></p>
 """ + TAIL
@@ -114,8 +118,18 @@ BAD = HEAD + """
 <img src="missing.png">
 <div class="cell_output"><img src="dot.png"></div>
 <p><a href="nowhere.html">broken</a> <a href="clean.html#no-such-anchor">bad anchor</a> <a href="#gone">gone</a></p>
+<div class="output stderr"><pre>/work/main/src/repswitch/robustness/lmi.py:88: UserWarning: inaccurate</pre></div>
+<p>Installed in /home/user/.venv/lib/python3.11/site-packages/repswitch.</p>
+<p>""" + " ".join(["word"] * 201) + """</p>
+<figure><img src="wide.png" style="width:20px"><figcaption>Fig. 3. Blurred: 20 px shown, 20 px wide.</figcaption></figure>
+<figure><img src="box.svg" width="100"><figcaption>A caption without a number.</figcaption></figure>
+<figure><img src="box.svg" width="100"></figure>
+<table><tr><th style="width:40px;word-break:break-all">overshoot_px</th></tr><tr><td>1</td></tr></table>
+<p>Calls <code class="xref py py-func docutils literal">repswitch.nowhere()</code>.</p>
 <script>console.error("an error in the console"); null.boom();</script>
 """ + TAIL
+
+TEX_TITLE = HEAD.replace("<title>t</title>", "<title>02 — Stability for \\(\\delta \\in (-1, 1)\\)</title>") + "<p>ok</p>" + TAIL
 
 LANDING = HEAD + """
 <div style="height:1200px">tall introduction</div>
@@ -124,6 +138,19 @@ LANDING = HEAD + """
 """ + TAIL
 
 REPORT = HEAD + "<p><strong>4 claims</strong>: 3 ✓, 1 ≈, 0 ✗ (from 2 notebook(s)).</p>" + TAIL
+
+
+def _png(width: int, height: int) -> bytes:
+    """A grey PNG of ``width`` x ``height`` px."""
+    import struct
+    import zlib
+
+    def chunk(kind, data):
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
+
+    rows = b"".join(b"\x00" + b"\x80" * width for _ in range(height))
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, 8, 0, 0, 0, 0))
+            + chunk(b"IDAT", zlib.compress(rows)) + chunk(b"IEND", b""))
 
 
 @pytest.fixture(scope="module")
@@ -137,7 +164,11 @@ def checked(tmp_path_factory):
     _write(site / "bad.html", BAD)
     _write(site / "landing.html", LANDING)
     _write(site / "executed/report.html", REPORT)
+    _write(site / "tex-title.html", TEX_TITLE)
     (site / "dot.png").write_bytes(PNG)
+    (site / "wide.png").write_bytes(_png(20, 4))
+    (site / "sharp.png").write_bytes(_png(30, 30))                      # 1.5 x its 20 px
+    _write(site / "box.svg", '<svg xmlns="http://www.w3.org/2000/svg" width="10" height="10"><rect width="10" height="10"/></svg>')
     screens = site.parent / f"{site.name}-screens"
     result = bc.check_book(site, screens, stream=open(os.devnull, "w"))
     return result, {r["page"]: r for r in result["pages"]}, screens
@@ -154,7 +185,7 @@ def test_a_clean_page_passes_and_is_screenshot(checked):
     assert (screens / "clean.png").stat().st_size > 0 and (screens / "clean.full.png").stat().st_size > 0
     assert (screens / "report.json").exists()
     assert pages["index.html"]["redirect"] == "/clean.html" and pages["index.html"]["problems"] == []
-    assert (result["passed"], result["failed"]) == (3, 2)                   # clean, index, report | bad, landing
+    assert (result["passed"], result["failed"]) == (3, 3)           # clean, index, report | bad, landing, tex-title
 
 
 def test_every_kind_of_problem_on_a_page_is_found(checked):
@@ -172,6 +203,21 @@ def test_every_kind_of_problem_on_a_page_is_found(checked):
     assert "clean.html#no-such-anchor" in messages and "#gone" in messages
     assert "an error in the console" in messages and "boom" in messages
     assert "HTTP 404 for /missing.png" in messages
+    assert {"path", "stderr", "paragraph", "sharpness", "table", "api"} <= _kinds(bad), messages
+    assert "/work/main/src/repswitch/robustness/lmi.py:88:" in messages and "/home/user/.venv" in messages
+    assert "a stderr block is shown" in messages
+    assert "a paragraph of 201 words (over 200)" in messages and "of 200 words" not in messages
+    assert "PNG wide.png is 20 px wide, shown at 20 px (needs 1.4 x)" in messages
+    assert "figure without a number: box.svg" in messages and "figure without a caption: box.svg" in messages
+    assert 'breaks inside the word "overshoot_px"' in messages
+    assert "not documented: code.xref" in messages and "repswitch.nowhere()" in messages
+
+
+def test_a_page_title_with_raw_tex_fails(checked):
+    _, pages, _ = checked
+    problems = pages["tex-title.html"]["problems"]
+    assert [k for k, _ in problems] == ["title"], problems
+    assert "\\delta" in problems[0][1]
 
 
 def test_the_landing_page_summary_must_be_above_the_fold_and_match_the_report(checked):
