@@ -368,7 +368,7 @@ def _mathjax_note(out: Path) -> str:
 
 
 def write_pages(out: Path, notebook_dir: Path, build_seconds: float | None = None) -> list[str]:
-    """Write ``report.md``, ``summary.md``, ``status.md``, placeholders and ``_toc.yml`` into ``out``
+    """Write ``report.md``, ``summary.md``, ``discussion.md``, ``status.md``, placeholders and ``_toc.yml`` into ``out``
     (the executed notebooks' folder) for the notebooks of ``notebook_dir``; return the pages."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
