@@ -40,6 +40,8 @@ latex:
     targetname: book.tex
 
 sphinx:
+  # the `config:` below merges into jupyter-book's own (html_theme_options included)
+  recursive_update: true
   # The API reference (book/api.md): autodoc + autosummary (stubs generated into
   # executed/api/ at build time, templates in _ext/templates) + napoleon (numpy docstrings).
   extra_extensions:
@@ -88,3 +90,8 @@ sphinx:
     # console error ("Got invalid theme mode") on every page until the reader picks one.
     html_context:
       default_mode: light
+    # The left navigation lists pages (chapters, API modules), not the objects of the API pages:
+    # every page renders the whole navigation, and the API's thousand objects in it would make
+    # the book build ten times slower.
+    html_theme_options:
+      max_navbar_depth: 2

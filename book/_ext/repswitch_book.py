@@ -369,7 +369,8 @@ def _resolve_python(app, env, node, contnode):
             if full in domain.objects:
                 entry = domain.objects[full]
                 return make_refnode(app.builder, node["refdoc"], entry.docname, entry.node_id, contnode, full)
-        contnode["classes"] = [c for c in contnode.get("classes", []) if c != "xref"]
+        if isinstance(contnode, nodes.Element):
+            contnode["classes"] = [c for c in contnode["classes"] if c != "xref"]
         return contnode                       # exists, not documented: code, no link
     if target.startswith("_") or "._" in target:
         return None
