@@ -10,7 +10,7 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
-__all__ = ["WIDTH", "FONT", "paper_axes", "mark_events", "legend_above", "plot_output", "plot_runs", "plot_batch",
+__all__ = ["WIDTH", "FONT", "HEADROOM", "paper_axes", "mark_events", "legend_above", "plot_output", "plot_runs", "plot_batch",
            "plot_detector"]
 
 YLABEL = "image position (px)"
