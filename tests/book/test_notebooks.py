@@ -296,7 +296,7 @@ def test_08_real_design_certificate_is_checked_twice(executed):
     assert out["check"]["refutes"] and out["check"]["h"] > out["check"]["threshold"] > 0
     assert out["bracket_certified"] == "certified" and out["bracket_certified_margin"] >= 1e-6
     assert out["bracket_refuted"]["refutes"] and round(out["bracket"][1] - out["bracket"][0], 9) <= 0.01
-    assert "refuted (δ at plant output)" in extensions["n125-quadratic"]["ours"]
+    assert "refuted ($\\delta$ at plant output)" in extensions["n125-quadratic"]["ours"]
     assert extensions["n125-output-decided"]["status"] == "✓"
     # the stored weights, checked again here against the loop rebuilt from the parameters
     from repswitch.robustness import loop_polytope
