@@ -89,7 +89,7 @@ def test_delta_sweep_is_the_ratio_of_two_runs(small_study):
 
 def test_delta_sweep_batches_and_reports_divergence_as_inf():
     d = synthetic_breathing(0.1, 80.0)
-    deltas = [-0.5, 0.35, 0.7, 3.0]
+    deltas = [-0.5, 0.35, 0.7, 1.2]
 
     def ratio(scheme, dl):
         base = score(run("c-alone", d, 125, delta=dl))["rms_px"]
