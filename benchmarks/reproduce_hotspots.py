@@ -78,7 +78,8 @@ def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="one recording, four gains")
     args = ap.parse_args(argv)
-    paths = recordings()[1:2] if args.quick else recordings()
+    lac = [p for p in recordings() if "-LAC-" in p.name]          # the recordings notebook 09 certifies
+    paths = lac[1:2] if args.quick else lac
     gains = (1.0, 4.0, 7.0, 10.0) if args.quick else tuple(float(c) for c in range(1, 11))
     design = ControllerDesign.paper(15)
     groups = {"09 frozen loops": frozen_loops(paths),

@@ -2,7 +2,7 @@
 
 The real recordings of ``data/`` (``extmarker_*.csv``, see ``data/README.md``; CC BY 4.0,
 attribution in ``data/LICENSE-extmarker.md``) are the 3-D position of an external marker on
-the abdomen of a healthy volunteer, sampled at about 10 Hz.  The format::
+the abdomen or the chest of a healthy volunteer, sampled at about 10 Hz.  The format::
 
     "Frame";"Timestamp";"x";"y";"z"
     0;0;-541,6;-13,6;147,6
@@ -11,7 +11,7 @@ the abdomen of a healthy volunteer, sampled at about 10 Hz.  The format::
     0;0;0;0;0
 
 ``;``-separated, decimal comma (a dot is accepted too), quotes around the header names
-optional.  ``Frame`` is the tracker's frame counter (a 60 Hz clock in the shipped files),
+optional, CRLF or LF line ends, a UTF-8 byte-order mark ignored.  ``Frame`` is the tracker's frame counter (a 60 Hz clock in the shipped files),
 ``Timestamp`` is in ms from the start, ``x, y, z`` are presumably mm.  An all-zero last row
 is a terminator, not a sample.
 
@@ -48,7 +48,8 @@ from . import paths
 from .traces import check_listed, read_json_object
 
 __all__ = ["BreathingRecording", "load_extmarker", "robust_peak_to_peak", "pixel_scale",
-           "to_pixels", "main_direction", "load_breathing", "import_recording", "recordings", "cycle_lengths", "HEADER", "AXES"]
+           "to_pixels", "main_direction", "load_breathing", "recording_sidecar", "import_recording",
+           "EXTMARKER_SOURCE", "MARKERS", "recordings", "cycle_lengths", "HEADER", "AXES"]
 
 #: Column names of the header line.
 HEADER = ("Frame", "Timestamp", "x", "y", "z")
