@@ -75,13 +75,6 @@ sphinx:
     napoleon_use_param: false
     napoleon_use_rtype: false
     add_module_names: false
-    # Offline, so without the inventories of other projects: their names (numpy.ndarray,
-    # pathlib.Path, scipy.signal.lfilter, ...) cannot resolve; only those are ignored.
-    nitpick_ignore_regex:
-      - ["py:(class|func|meth|attr|obj|data|mod|exc)", "(numpy|np|scipy|control|cvxpy|matplotlib|pathlib|json|os|argparse|dask|distributed|concurrent|typing|collections|dataclasses|hashlib|subprocess|io|sympy|papermill|nbformat)(\\..*)?"]
-      - ["py:class", "(ndarray|Path|Axes|Figure|StateSpace|TransferFunction|Generator)"]
-      # the words of a numpy docstring's type that are prose, not names ("ndarray, shape (k, 2)")
-      - ["py:class", "(shape|[a-z]|[0-9]+|mode|length|complex|px)"]
     nb_merge_streams: true
     # Markdown the notebooks display (display(Markdown(table))) is parsed as MyST, whose tables
     # and maths CommonMark (the default) does not know: the tables of notebooks 07 and 09.

@@ -293,8 +293,10 @@ for (const img of article0.querySelectorAll('img')) {
     say('sharpness', `PNG ${img.getAttribute('src')} is ${img.naturalWidth} px wide, shown at ` +
         `${Math.round(shown)} px (needs ${SHARPNESS} x)`);
 }
+const brokenTables = new Set();
 for (const th of article0.querySelectorAll('th')) {
-  if (!visible(th)) continue;
+  const table = th.closest('table');
+  if (!visible(th) || brokenTables.has(table)) continue;
   const walker4 = document.createTreeWalker(th, NodeFilter.SHOW_TEXT);
   let broken = null;
   for (let n = walker4.nextNode(); n && !broken; n = walker4.nextNode()) {
@@ -306,7 +308,10 @@ for (const th of article0.querySelectorAll('th')) {
       if (lines.size > 1) { broken = m[0]; break; }
     }
   }
-  if (broken) say('table', `a table header breaks inside the word "${broken.slice(0, 40)}": ${describe(th)}`);
+  if (broken) {
+    brokenTables.add(table);                  // one report per table
+    say('table', `a table header breaks inside the word "${broken.slice(0, 40)}": ${describe(th)}`);
+  }
 }
 for (const fig of article0.querySelectorAll('figure')) {
   const cap = fig.querySelector('figcaption');

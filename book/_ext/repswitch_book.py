@@ -334,6 +334,33 @@ def _import(dotted: str):
     return None
 
 
+#: Packages whose names the docstrings use (``numpy.ndarray``, ``scipy.signal.lfilter``): the book is
+#: built offline, without their inventories, so their names are shown as code, not links.
+OTHER_PACKAGES = {"numpy", "np", "scipy", "control", "cvxpy", "matplotlib", "pathlib", "json", "os", "argparse",
+                  "dask", "distributed", "concurrent", "typing", "collections", "dataclasses", "hashlib",
+                  "subprocess", "io", "sympy", "papermill", "nbformat"}
+#: Their short names, as the docstrings' types write them.
+OTHER_NAMES = {"ndarray", "Path", "Axes", "Figure", "StateSpace", "TransferFunction", "Generator"}
+#: The words of a numpy docstring's type that are prose, not names (``ndarray, shape (k, 2)``).
+TYPE_WORDS = re.compile(r"^(shape|[a-z]|[0-9]+|mode|length|complex|px)$")
+
+
+def _not_ours(target: str) -> bool:
+    """A name of Python, of another package, or a word of a type's prose (not this package's API)."""
+    import builtins
+
+    root = target.split(".")[0]
+    return (root in OTHER_PACKAGES or target in OTHER_NAMES or bool(TYPE_WORDS.match(target))
+            or (root == target and hasattr(builtins, target)))
+
+
+def _as_code(contnode):
+    """``contnode`` without the ``xref`` class: code, not a (missing) link."""
+    if isinstance(contnode, nodes.Element):
+        contnode["classes"] = [c for c in contnode["classes"] if c != "xref"]
+    return contnode
+
+
 def _resolve_python(app, env, node, contnode):
     """Python references a docstring writes without the documented object's full name.
 
@@ -343,7 +370,9 @@ def _resolve_python(app, env, node, contnode):
     * a name written without its module (``:func:`recheck``` in another module) resolves to the
       one documented object whose full name ends with it;
     * a name that exists but is not part of the API (private, or not in the module's
-      ``__all__``: ``MIN_SAMPLES``) is shown as code, without a link.
+      ``__all__``: ``MIN_SAMPLES``), a name of Python or of another package (``ValueError``,
+      ``numpy.ndarray``: the build is offline, without their inventories) and a word of a
+      type's prose are shown as code, without a link.
 
     Anything else stays unresolved, a warning under ``-n``.
     """
@@ -369,9 +398,9 @@ def _resolve_python(app, env, node, contnode):
             if full in domain.objects:
                 entry = domain.objects[full]
                 return make_refnode(app.builder, node["refdoc"], entry.docname, entry.node_id, contnode, full)
-        if isinstance(contnode, nodes.Element):
-            contnode["classes"] = [c for c in contnode["classes"] if c != "xref"]
-        return contnode                       # exists, not documented: code, no link
+        return _as_code(contnode)             # exists, not documented: code, no link
+    if _not_ours(target):
+        return _as_code(contnode)
     if target.startswith("_") or "._" in target:
         return None
     matches = [n for n in domain.objects if n.endswith("." + target)]

@@ -52,3 +52,12 @@ def test_the_table_of_contents_has_the_frame_around_the_chapters():
                      "- file: executed/02_b", "- caption: Results", "- file: executed/report",
                      "- file: executed/discussion", "- file: executed/status", "- caption: The package",
                      "- file: using", "- file: api", "- glob: executed/api/*", "- file: references"]
+
+
+def test_names_of_python_and_other_packages_are_not_the_apis():
+    ext = _extension()
+    for name in ("numpy.ndarray", "scipy.signal.lfilter", "control.interconnect", "ValueError", "object",
+                 "ndarray", "Path", "shape", "k", "2"):
+        assert ext._not_ours(name), name
+    for name in ("repswitch.nowhere", "recheckk", "SwitchingLaw", "numpyish.x"):
+        assert not ext._not_ours(name), name
