@@ -37,10 +37,13 @@ the same class that maximises ``eta`` (a second programme of the same kind,
 :meth:`MultiplierTest._strict`); an ``eta`` at which the multiplier's Popov function is not
 negative semidefinite on the grid admits no such solution and is not tried
 (:meth:`MultiplierTest._popov_violated`: at ``N = 125`` half the Riccati solves of a map, most
-of them the slow QZ fall-back, with the same bounds); it certifies only
-if :func:`~repswitch.robustness.certificate.recheck` (``eigvalsh``) confirms the four vertex LMIs of (16) with the
+of them the slow QZ fall-back, with the same bounds).
+
+It certifies only if :func:`~repswitch.robustness.certificate.recheck` (``eigvalsh``) confirms the four vertex LMIs of (16) with the
 required margin: the frequency grid, the solver's accuracy and the Riccati solver are never
-trusted.  A failure (``gamma <= 0``, verdict *not certified*)
+trusted.
+
+A failure (``gamma <= 0``, verdict *not certified*)
 means that no multiplier of this class exists on the grid (hence none on the unit circle); it
 does not refute (16).  :mod:`repswitch.robustness.refute.multiplier` does: the dual of the same programme without the
 concavity restriction, checked by :func:`~repswitch.robustness.refute.certificate.check_multiplier_refutation`.
