@@ -26,6 +26,8 @@ def test_rows_go_to_the_section_of_their_status_with_their_values():
     assert "worst R" in open_ and "0.641" in open_ and "sudden deep breaths." in open_
     assert "{doc}`01 <01_a>`" in md and "`09_b`" in md            # a link only to a page present
     assert "check 2 claims of the paper and set 2 goals" in md
+    assert "1 of the 2 claims reproduced" in same and "1 claim reproduced only qualitatively" in differ
+    assert "1 of the 2 goals" in beyond and "1 goal met only in part" in open_
 
 
 def test_empty_sections_say_so():

@@ -42,6 +42,11 @@ def _item(row: dict, notebook: str, pages: set, reference: str, why: bool) -> st
     return "- " + " ".join(parts)
 
 
+def _count(n: int, word: str) -> str:
+    """``"1 claim"``, ``"3 claims"``."""
+    return f"{n} {word}{'' if n == 1 else 's'}"
+
+
 def _section(title: str, intro: str, items: list[str], empty: str) -> list[str]:
     return [f"## {title}", "", intro, "", *(items or [f"*{empty}*"]), ""]
 
@@ -78,18 +83,18 @@ def discussion_markdown(results: list[dict], pages: set | None = None) -> str:
              "chapter that computes it; the {doc}`reproduction report <report>` gives every row in "
              "full, with its tolerance and where it is measured.", ""]
     lines += _section("What reproduces",
-                      "The paper's claims that the chapters reproduce within their stated tolerance: the "
-                      "paper's value, then ours.", same, "No claim reproduced in this build.")
+                      f"{len(same)} of the {_count(len(claims), 'claim')} reproduced within their stated tolerance: "
+                      "the paper's value, then ours.", same, "No claim reproduced in this build.")
     lines += _section("What differs, and why",
-                      "The claims reproduced only qualitatively, or not at all, with the difference and the "
-                      "reason the chapter gives. Most come from what the paper does not state: a setting it "
-                      "leaves open, a quantity it shows only as a curve, or a test it did not run.",
-                      differ, "Every claim is reproduced within its tolerance.")
+                      f"{_count(len(differ), 'claim')} reproduced only qualitatively, or not at all; each with the "
+                      "difference and the reason its chapter gives. A difference often comes from what the "
+                      "paper does not state: a setting it leaves open, a quantity it shows only as a curve, "
+                      "or a test it did not run.", differ, "Every claim is reproduced within its tolerance.")
     lines += _section("What goes beyond the paper",
-                      "Results the paper does not claim, with the goal each chapter set itself and what it "
-                      "reached: the switched loop certified where the paper stops, and the schemes on real "
-                      "breathing.", beyond, "No goal beyond the paper is met in this build.")
+                      f"{len(beyond)} of the {_count(len(ext), 'goal')} the chapters set themselves beyond the "
+                      "paper met: the goal, then what was reached.", beyond,
+                      "No goal beyond the paper is met in this build.")
     lines += _section("What stays open",
-                      "Goals met only in part or missed, and what limits them.", open_,
+                      f"{_count(len(open_), 'goal')} met only in part, or missed, and what limits them.", open_,
                       "Every goal beyond the paper is met.")
     return "\n".join(lines) + "\n"
