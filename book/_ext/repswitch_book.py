@@ -47,7 +47,8 @@ What it does to the book, and why:
   ``executed/cli.md`` (included by ``using.md``), is written from ``repswitch.cli.build_parser``:
   a table of the sub-commands and each one's ``--help``, folded.  Both are outputs of the code, so
   they cannot fall behind it.
-* **Plain-text page titles.**  A page's ``<title>`` (browser tab, search results) is plain text:
+* **Plain-text page titles.**  A page's ``<title>`` (browser tab) and its title in the search
+  index (search results) are plain text:
   the TeX of a chapter's title is reduced to its symbols (``$\\delta \\in (-1, 1)$`` becomes
   ``δ ∈ (-1, 1)``), by the same rules for every page.
 * **A redirect page with the book's icon.**  The book's root page is ``intro``, so
@@ -252,6 +253,31 @@ def _plain_titles(app, pagename, templatename, context, doctree) -> None:
         context["title"] = plain_title(context["title"])
 
 
+def plain_search_index(text: str) -> str:
+    """``searchindex.js`` with the page titles the search shows (``titles``, ``alltitles``) as
+    plain text (:func:`plain_title`); the rest unchanged."""
+    import json
+
+    prefix, suffix = "Search.setIndex(", ")"
+    body = text.strip()
+    if not (body.startswith(prefix) and body.endswith(suffix)):
+        return text
+    data = json.loads(body[len(prefix):-len(suffix)])
+    data["titles"] = [plain_title(t) for t in data.get("titles", [])]
+    alltitles: dict = {}
+    for title, where in data.get("alltitles", {}).items():
+        alltitles.setdefault(plain_title(title), []).extend(where)
+    data["alltitles"] = alltitles
+    return prefix + json.dumps(data, ensure_ascii=False, separators=(",", ":")) + suffix
+
+
+def _plain_search_titles(app, exception) -> None:
+    """The search's page titles as plain text (the tab's title is done by :func:`_plain_titles`)."""
+    path = Path(app.outdir) / "searchindex.js"
+    if exception is None and app.builder.name == "html" and path.is_file():
+        path.write_text(plain_search_index(path.read_text(encoding="utf-8")), encoding="utf-8")
+
+
 def _write_diagrams(app) -> None:
     """The block diagrams of the paper's schemes, drawn by the package, as SVG (``schemes.md``)."""
     import matplotlib
@@ -429,4 +455,5 @@ def setup(app):
     app.connect("missing-reference", _resolve_python)
     app.add_transform(NotebookFigures)
     app.connect("build-finished", _redirect_page, priority=400)     # before sphinx-external-toc's (500)
+    app.connect("build-finished", _plain_search_titles)
     return {"version": "1", "parallel_read_safe": True, "parallel_write_safe": True}

@@ -61,3 +61,15 @@ def test_names_of_python_and_other_packages_are_not_the_apis():
         assert ext._not_ours(name), name
     for name in ("repswitch.nowhere", "recheckk", "SwitchingLaw", "numpyish.x"):
         assert not ext._not_ours(name), name
+
+
+def test_the_search_shows_plain_page_titles():
+    ext = _extension()
+    index = ('Search.setIndex({"docnames":["a","b"],"titles":["02 \\u2014 Stability for <span class=\\"math\\">'
+             '\\\\(\\\\delta \\\\in (-1, 1)\\\\)</span>","Report"],"alltitles":{"02 \\u2014 Stability for '
+             '\\\\delta \\\\in (-1, 1)":[[0,null]],"Report":[[1,null]]},"terms":{"x":[0]}})')
+    out = ext.plain_search_index(index)
+    assert '"titles":["02 — Stability for δ ∈ (-1, 1)","Report"]' in out
+    assert '"alltitles":{"02 — Stability for δ ∈ (-1, 1)":[[0,null]],"Report":[[1,null]]}' in out
+    assert '"terms":{"x":[0]}' in out and out.startswith("Search.setIndex(") and out.endswith(")")
+    assert ext.plain_search_index("not an index") == "not an index"
