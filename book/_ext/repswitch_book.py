@@ -49,7 +49,8 @@ What it does to the book, and why:
   ``executed/cli.md`` (included by ``using.md``), is written from ``repswitch.cli.build_parser``:
   a table of the sub-commands and each one's ``--help``, folded.  Both are outputs of the code, so
   they cannot fall behind it.
-* **Plain-text page titles.**  A page's ``<title>`` (browser tab, search results) is plain text:
+* **Plain-text page titles.**  A page's ``<title>`` (browser tab) and its title in the search
+  index (search results) are plain text:
   the TeX of a chapter's title is reduced to its symbols (``$\\delta \\in (-1, 1)$`` becomes
   ``δ ∈ (-1, 1)``), by the same rules for every page.
 * **A redirect page with the book's icon.**  The book's root page is ``intro``, so
@@ -260,6 +261,31 @@ def _plain_titles(app, pagename, templatename, context, doctree) -> None:
         context["title"] = plain_title(context["title"])
 
 
+def plain_search_index(text: str) -> str:
+    """``searchindex.js`` with the page titles the search shows (``titles``, ``alltitles``) as
+    plain text (:func:`plain_title`); the rest unchanged."""
+    import json
+
+    prefix, suffix = "Search.setIndex(", ")"
+    body = text.strip()
+    if not (body.startswith(prefix) and body.endswith(suffix)):
+        return text
+    data = json.loads(body[len(prefix):-len(suffix)])
+    data["titles"] = [plain_title(t) for t in data.get("titles", [])]
+    alltitles: dict = {}
+    for title, where in data.get("alltitles", {}).items():
+        alltitles.setdefault(plain_title(title), []).extend(where)
+    data["alltitles"] = alltitles
+    return prefix + json.dumps(data, ensure_ascii=False, separators=(",", ":")) + suffix
+
+
+def _plain_search_titles(app, exception) -> None:
+    """The search's page titles as plain text (the tab's title is done by :func:`_plain_titles`)."""
+    path = Path(app.outdir) / "searchindex.js"
+    if exception is None and app.builder.name == "html" and path.is_file():
+        path.write_text(plain_search_index(path.read_text(encoding="utf-8")), encoding="utf-8")
+
+
 def _write_diagrams(app) -> None:
     """The block diagrams of the paper's schemes, drawn by the package, as SVG (``schemes.md``)."""
     import matplotlib
@@ -342,6 +368,33 @@ def _import(dotted: str):
     return None
 
 
+#: Packages whose names the docstrings use (``numpy.ndarray``, ``scipy.signal.lfilter``): the book is
+#: built offline, without their inventories, so their names are shown as code, not links.
+OTHER_PACKAGES = {"numpy", "np", "scipy", "control", "cvxpy", "matplotlib", "pathlib", "json", "os", "argparse",
+                  "dask", "distributed", "concurrent", "typing", "collections", "dataclasses", "hashlib",
+                  "subprocess", "io", "sympy", "papermill", "nbformat"}
+#: Their short names, as the docstrings' types write them.
+OTHER_NAMES = {"ndarray", "Path", "Axes", "Figure", "StateSpace", "TransferFunction", "Generator"}
+#: The words of a numpy docstring's type that are prose, not names (``ndarray, shape (k, 2)``).
+TYPE_WORDS = re.compile(r"^(shape|[a-z]|[0-9]+|mode|length|complex|px)$")
+
+
+def _not_ours(target: str) -> bool:
+    """A name of Python, of another package, or a word of a type's prose (not this package's API)."""
+    import builtins
+
+    root = target.split(".")[0]
+    return (root in OTHER_PACKAGES or target in OTHER_NAMES or bool(TYPE_WORDS.match(target))
+            or (root == target and hasattr(builtins, target)))
+
+
+def _as_code(contnode):
+    """``contnode`` without the ``xref`` class: code, not a (missing) link."""
+    if isinstance(contnode, nodes.Element):
+        contnode["classes"] = [c for c in contnode["classes"] if c != "xref"]
+    return contnode
+
+
 def _resolve_python(app, env, node, contnode):
     """Python references a docstring writes without the documented object's full name.
 
@@ -351,7 +404,9 @@ def _resolve_python(app, env, node, contnode):
     * a name written without its module (``:func:`recheck``` in another module) resolves to the
       one documented object whose full name ends with it;
     * a name that exists but is not part of the API (private, or not in the module's
-      ``__all__``: ``MIN_SAMPLES``) is shown as code, without a link.
+      ``__all__``: ``MIN_SAMPLES``), a name of Python or of another package (``ValueError``,
+      ``numpy.ndarray``: the build is offline, without their inventories) and a word of a
+      type's prose are shown as code, without a link.
 
     Anything else stays unresolved, a warning under ``-n``.
     """
@@ -377,9 +432,9 @@ def _resolve_python(app, env, node, contnode):
             if full in domain.objects:
                 entry = domain.objects[full]
                 return make_refnode(app.builder, node["refdoc"], entry.docname, entry.node_id, contnode, full)
-        if isinstance(contnode, nodes.Element):
-            contnode["classes"] = [c for c in contnode["classes"] if c != "xref"]
-        return contnode                       # exists, not documented: code, no link
+        return _as_code(contnode)             # exists, not documented: code, no link
+    if _not_ours(target):
+        return _as_code(contnode)
     if target.startswith("_") or "._" in target:
         return None
     matches = [n for n in domain.objects if n.endswith("." + target)]
@@ -408,4 +463,5 @@ def setup(app):
     app.connect("missing-reference", _resolve_python)
     app.add_transform(NotebookFigures)
     app.connect("build-finished", _redirect_page, priority=400)     # before sphinx-external-toc's (500)
+    app.connect("build-finished", _plain_search_titles)
     return {"version": "1", "parallel_read_safe": True, "parallel_write_safe": True}
