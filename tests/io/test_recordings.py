@@ -417,3 +417,27 @@ def test_import_recording_copies_the_file_writes_its_sidecar_and_lists_both(tmp_
     with pytest.raises(ValueError, match="header"):
         import_recording(bad, tmp_path / "elsewhere")
     assert not (tmp_path / "elsewhere").exists()
+
+
+# -- properties: any pattern of glitches the frame clock explains is rebuilt ----------------------
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(runs=st.lists(st.tuples(st.integers(0, 299), st.integers(1, 8), st.sampled_from([1 / 500, 0.0, 3.0, -1.0])),
+                     max_size=6),
+       jitter=st.booleans())
+def test_property_glitch_runs_anywhere_are_rebuilt_exactly(tmp_path, runs, jitter):
+    rows = _rows(300)
+    if jitter:                                          # 6 or 7 frames per row, as the tracker does
+        rows[:, 0] = np.cumsum(np.r_[0, np.where(np.arange(299) % 9 == 4, 7, 6)])
+        rows[:, 1] = np.round(rows[:, 0] * 1000 / 60)
+    clean = rows[:, 1] / 1e3
+    bad = sorted({i for start, n, _ in runs for i in range(start, min(start + n, 300))})
+    for start, n, factor in runs:
+        rows[start:start + n, 1] = rows[start:start + n, 1] * factor - (5000.0 if factor == 0 else 0.0)
+    hit = [i for i in bad if abs(rows[i, 1] / 1e3 - clean[i]) > 0.05]
+    rec = load_extmarker(_write(tmp_path / "p.csv", rows))
+    assert set(hit) <= set(rec.repaired_rows)
+    np.testing.assert_allclose(rec.t, clean, atol=1e-3)

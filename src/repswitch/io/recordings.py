@@ -154,10 +154,11 @@ def _parse(path: Path, raw: bytes) -> np.ndarray:
 
 def _off_clock(t: np.ndarray, clock: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
     """Stamps further than ``tol`` from ``clock`` plus its offset's running median over
-    :data:`CLOCK_WINDOW` rows (reflected at the first and last rows); and that median."""
+    :data:`CLOCK_WINDOW` rows (the first and last windows held over the first and last rows, so
+    that a run of bad stamps at an end is outvoted as anywhere else); and that median."""
     offset = t - clock
     w = min(CLOCK_WINDOW, offset.size - (offset.size + 1) % 2) // 2
-    local = np.median(sliding_window_view(np.pad(offset, w, mode="reflect"), 2 * w + 1), axis=1)
+    local = np.pad(np.median(sliding_window_view(offset, 2 * w + 1), axis=1), w, mode="edge")
     return np.abs(offset - local) > tol, local
 
 
