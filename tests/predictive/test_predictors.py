@@ -262,3 +262,19 @@ def test_a_bad_increment_is_refused_and_poisons_nothing(make, bad):
     out_b = [b.step(x) for x in v[200:]]
     assert np.all(np.isfinite(out_a))
     np.testing.assert_array_equal(out_a, out_b)          # the refused sample changed nothing
+
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@settings(max_examples=25, deadline=None)
+@given(name=st.sampled_from(["none", "memory", "rls", "rls+memory", "kalman"]),
+       seed=st.integers(0, 2 ** 16), amplitude=st.floats(1e-6, 1e4), spikes=st.integers(0, 5))
+def test_property_finite_increments_give_finite_predictions(name, seed, amplitude, spikes):
+    rng = np.random.default_rng(seed)
+    v = amplitude * rng.standard_normal(600)
+    v[rng.integers(0, 600, spikes)] *= 100.0
+    p = make_predictor(name, 4, N=129 if "memory" in name else None, loop=(MODEL, 4.0))
+    out = np.array([p.step(x, learn=bool(k % 50)) for k, x in enumerate(v)])
+    assert np.all(np.isfinite(out))
