@@ -258,6 +258,11 @@ def test_bad_files_are_named(tmp_path, edit, message):
 def test_missing_file_and_unknown_axis_are_named(tmp_path):
     with pytest.raises(ValueError, match="recording not found"):
         load_extmarker(tmp_path / "none.csv")
+    with pytest.raises(ValueError, match="is a directory, not a file"):
+        load_extmarker(tmp_path)
+    for bad in (0.0, float("nan"), 1e300):
+        with pytest.raises(ValueError, match="peak_to_peak must be"):
+            load_breathing(tmp_path / "a.csv", peak_to_peak=bad)
     rec = load_extmarker(_write(tmp_path / "a.csv", _rows()))
     with pytest.raises(ValueError, match=r"axis must be one of 'x', 'y', 'z', got 'w'"):
         rec.axis("w")

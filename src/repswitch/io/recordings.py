@@ -72,6 +72,8 @@ SPACING_RANGE_S = (1e-3, 1.0)
 BREATHING_BAND = (0.1, 1.0)
 #: A sample further than this many robust peaks to peak from the median is an outlier (:func:`load_breathing`).
 MAX_SPIKE = 10.0
+#: Largest robust peak to peak (px) :func:`load_breathing` scales a recording to.
+MAX_PEAK_TO_PEAK = 1e6
 #: Percentiles whose difference is the robust peak-to-peak of :func:`robust_peak_to_peak`.
 PERCENTILES = (0.5, 99.5)
 
@@ -232,6 +234,8 @@ def load_extmarker(path) -> BreathingRecording:
         (:func:`~repswitch.io.traces.check_listed`), an unreadable sidecar.
     """
     path = Path(path)
+    if path.is_dir():
+        raise ValueError(f"recording {path} is a directory, not a file")
     if not path.is_file():
         raise ValueError(f"recording not found: {path}")
     check_listed(path)
@@ -329,10 +333,14 @@ def load_breathing(path, Ts: float = 0.04, axis: str = "auto", peak_to_peak: flo
     Raises
     ------
     ValueError
-        As :func:`load_extmarker`; an unknown axis; a constant axis; a sample further than
+        As :func:`load_extmarker`; ``peak_to_peak`` not in ``(0, MAX_PEAK_TO_PEAK]``; an unknown
+        axis; a constant motion; a sample further than
         :data:`MAX_SPIKE` robust peaks to peak from the median (a tracker outlier, named by its
         row: the loop would take it for motion).
     """
+    peak_to_peak = check_positive(peak_to_peak, "peak_to_peak")
+    if peak_to_peak > MAX_PEAK_TO_PEAK:
+        raise ValueError(f"peak_to_peak must be in (0, {MAX_PEAK_TO_PEAK:g}] px, got {peak_to_peak:g}")
     rec = load_extmarker(path)
     if axis != "auto":
         rec.axis(axis)                              # a known axis
@@ -346,10 +354,10 @@ def load_breathing(path, Ts: float = 0.04, axis: str = "auto", peak_to_peak: flo
                              f"robust peaks to peak from the median, more than {MAX_SPIKE:g}: a tracker outlier, not "
                              "motion (remove the row)")
     x = np.column_stack([rec.position[a] for a in AXES]) @ main_direction(rec) if axis == "auto" else rec.axis(axis)
-    try:
-        scale = pixel_scale(x, peak_to_peak)
-    except ValueError as exc:
-        raise ValueError(f"{rec.path}: axis {axis!r}: {exc}") from None
+    if not robust_peak_to_peak(x) > 0:
+        raise ValueError(f"{rec.path}: the motion along axis {axis!r} is constant (robust peak-to-peak, 99.5th minus "
+                         "0.5th percentile, is 0): cannot scale it to px")
+    scale = pixel_scale(x, peak_to_peak)
     x = x - np.median(x)
     t, d = resample_polyphase(rec.t, x * scale, Ts)
     return t, d - d.mean()
