@@ -1,4 +1,4 @@
-"""Performance measures of a run or a recorded trace (Fig. 13 and the issue's comparison table).
+"""Performance measures of a run or a recorded trace (Fig. 13 and the comparison of the schemes).
 
 Every function takes the time ``t`` (s, increasing) and a signal sampled on it
 (usually the image error ``Yd - R`` in px); windows are half-open ``[t0, t1)``.

@@ -1,6 +1,6 @@
 """Simulation scenarios: time grid, reference, output disturbance, PRC activation.
 
-The paper's figures give the timings (§II, §IV; see the brief) but not the
+The paper's figures give the timings (§II, §IV) but not the
 disturbance's amplitude or shape nor the step sizes.  Those are parameters with
 documented defaults, in pixels:
 
