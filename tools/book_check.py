@@ -285,7 +285,7 @@ for (const el of article0.querySelectorAll('p')) {
   const words = (el.innerText || '').trim().split(/\s+/).filter(Boolean).length;
   if (words > MAX_WORDS) say('paragraph', `a paragraph of ${words} words (over ${MAX_WORDS}): ${describe(el)}`);
 }
-for (const img of article0.querySelectorAll('img')) {
+for (const img of article0.querySelectorAll('figure img, .cell_output img')) {   // figures, not the theme's icons
   const src = img.currentSrc || img.src || '';
   if (!/\.png($|\?)|^data:image\/png/i.test(src) || !img.complete || !visible(img)) continue;
   const shown = img.getBoundingClientRect().width;

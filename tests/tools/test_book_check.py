@@ -126,6 +126,7 @@ BAD = HEAD + """
 <figure><img src="box.svg" width="100"></figure>
 <table><tr><th style="width:40px;word-break:break-all">overshoot_px</th></tr><tr><td>1</td></tr></table>
 <p>Calls <code class="xref py py-func docutils literal">repswitch.nowhere()</code>.</p>
+<p><img src="wide.png" style="width:20px" alt="an icon of the theme, not a figure"></p>
 <script>console.error("an error in the console"); null.boom();</script>
 """ + TAIL
 
@@ -208,6 +209,7 @@ def test_every_kind_of_problem_on_a_page_is_found(checked):
     assert "a stderr block is shown" in messages
     assert "a paragraph of 201 words (over 200)" in messages and "of 200 words" not in messages
     assert "PNG wide.png is 20 px wide, shown at 20 px (needs 1.4 x)" in messages
+    assert messages.count("PNG wide.png") == 1                         # the icon outside a figure is not one
     assert "figure without a number: box.svg" in messages and "figure without a caption: box.svg" in messages
     assert 'breaks inside the word "overshoot_px"' in messages
     assert "not documented: code.xref" in messages and "repswitch.nowhere()" in messages
