@@ -42,8 +42,9 @@ latex:
 sphinx:
   # the `config:` below merges into jupyter-book's own (html_theme_options included)
   recursive_update: true
-  # The API reference (book/api.md): autodoc + autosummary (stubs generated into
-  # executed/api/ at build time, templates in _ext/templates) + napoleon (numpy docstrings).
+  # The API reference (book/api.md): autodoc (its pages written into executed/api/ at build
+  # time by _ext/repswitch_book.py) + autosummary (the table of modules) + napoleon (numpy
+  # docstrings).
   extra_extensions:
     - sphinx.ext.autodoc
     - sphinx.ext.autosummary
@@ -59,12 +60,8 @@ sphinx:
     mathjax_path: mathjax/tex-chtml.js
     # No intersphinx, no remote inventories: the build must be offline.
     intersphinx_mapping: {}
-    # etoc.toctree: the toctrees autosummary writes into the generated API pages; the
-    # navigation comes from _toc.yml (glob executed/api/*) instead.
-    suppress_warnings: ["mystnb.unknown_mime_type", "etoc.toctree"]
-    templates_path: ["_ext/templates"]
-    autosummary_generate: true
-    autosummary_imported_members: false
+    suppress_warnings: ["mystnb.unknown_mime_type"]
+    autosummary_generate: false
     autodoc_member_order: bysource
     # the docstrings' Parameters / Returns sections give the types; signatures stay short
     autodoc_typehints: none
@@ -75,6 +72,9 @@ sphinx:
     napoleon_use_param: false
     napoleon_use_rtype: false
     add_module_names: false
+    # a page's contents list its sections (a subpackage's modules), not every documented object:
+    # the navigation copies every page's contents on every page
+    toc_object_entries: false
     nb_merge_streams: true
     # Markdown the notebooks display (display(Markdown(table))) is parsed as MyST, whose tables
     # and maths CommonMark (the default) does not know: the tables of notebooks 07 and 09.

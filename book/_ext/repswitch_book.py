@@ -45,8 +45,9 @@ What it does to the book, and why:
   paper's Figs. 1, 3, 4, 6 and 7 are drawn by ``repswitch.plotting.diagrams`` into
   ``executed/diagrams/*.svg`` (shown by ``schemes.md``), and the command-line reference,
   ``executed/cli.md`` (included by ``using.md``), is written from ``repswitch.cli.build_parser``:
-  a table of the sub-commands and each one's ``--help``, folded.  Both are outputs of the code, so
-  they cannot fall behind it.
+  a table of the sub-commands and each one's ``--help``, folded.  The API reference's pages
+  (``executed/api/``, one per module or subpackage, autodoc) are written too.  All are outputs of
+  the code, so they cannot fall behind it.
 * **Plain-text page titles.**  A page's ``<title>`` (browser tab) and its title in the search
   index (search results) are plain text:
   the TeX of a chapter's title is reduced to its symbols (``$\\delta \\in (-1, 1)$`` becomes
@@ -278,6 +279,53 @@ def _plain_search_titles(app, exception) -> None:
         path.write_text(plain_search_index(path.read_text(encoding="utf-8")), encoding="utf-8")
 
 
+def api_pages(package: str = "repswitch") -> dict[str, str]:
+    """The API reference's pages (reStructuredText), one per module or subpackage of ``package``:
+    ``{page name: text}``.  A subpackage's page documents the subpackage, then each of its modules
+    (at any depth, in the order of the package's files) in a section of its own, with autodoc;
+    private modules (``_validate``, ``__main__``) are left out.  Fewer pages than one per module
+    keep the build fast: every page renders the whole navigation."""
+    import importlib
+    import pkgutil
+
+    root = importlib.import_module(package)
+    pages = {}
+    for info in sorted(pkgutil.iter_modules(root.__path__), key=lambda m: m.name):
+        if info.name.startswith("_"):
+            continue
+        name = f"{package}.{info.name}"
+        lines = [name, "=" * len(name), "", f".. automodule:: {name}"]
+        if not info.ispkg:
+            lines += ["   :members:", "   :show-inheritance:", ""]
+        else:
+            lines += ["   :no-members:", ""]
+            module = importlib.import_module(name)
+            subs = [m.name for m in pkgutil.walk_packages(module.__path__, prefix=f"{name}.")
+                    if not any(part.startswith("_") for part in m.name.split("."))]
+            for sub in sorted(subs):
+                lines += [sub, "-" * len(sub), "", f".. automodule:: {sub}", "   :members:",
+                          "   :show-inheritance:", ""]
+        pages[name] = "\n".join(lines)
+    return pages
+
+
+def _write_api(app) -> None:
+    """The API reference's pages into ``executed/api/`` (the table of contents takes them by a
+    glob) and their autosummary table into ``executed/api_table.md`` (included by ``api.md``);
+    a file is rewritten only when its text changed."""
+    folder = Path(app.srcdir) / "executed" / "api"
+    folder.mkdir(parents=True, exist_ok=True)
+    pages = api_pages()
+    for stale in folder.glob("*.rst"):
+        if stale.stem not in pages:
+            stale.unlink()
+    table = "\n".join(["```{eval-rst}", ".. autosummary::", ""] + [f"   {name}" for name in pages] + ["```", ""])
+    for path, text in [(folder / f"{name}.rst", text) for name, text in pages.items()] \
+            + [(folder.parent / "api_table.md", table)]:
+        if not path.exists() or path.read_text(encoding="utf-8") != text:
+            path.write_text(text, encoding="utf-8")
+
+
 def _write_diagrams(app) -> None:
     """The block diagrams of the paper's schemes, drawn by the package, as SVG (``schemes.md``)."""
     import matplotlib
@@ -450,6 +498,7 @@ def setup(app):
     app.connect("html-page-context", _plain_titles, priority=901)
     app.connect("builder-inited", _write_diagrams)
     app.connect("builder-inited", _write_cli)
+    app.connect("builder-inited", _write_api)
     app.connect("autodoc-process-docstring", _prose_constant_docstring, priority=600)  # after napoleon (500)
     app.connect("autodoc-process-bases", _public_bases)
     app.connect("missing-reference", _resolve_python)

@@ -73,3 +73,20 @@ def test_the_search_shows_plain_page_titles():
     assert '"alltitles":{"02 — Stability for δ ∈ (-1, 1)":[[0,null]],"Report":[[1,null]]}' in out
     assert '"terms":{"x":[0]}' in out and out.startswith("Search.setIndex(") and out.endswith(")")
     assert ext.plain_search_index("not an index") == "not an index"
+
+
+def test_the_api_reference_has_a_page_per_module_or_subpackage_with_every_public_module():
+    import pkgutil
+
+    import repswitch
+
+    pages = _extension().api_pages()
+    top = sorted(f"repswitch.{m.name}" for m in pkgutil.iter_modules(repswitch.__path__) if not m.name.startswith("_"))
+    assert sorted(pages) == top and "repswitch.switching" in pages
+    every = [m.name for m in pkgutil.walk_packages(repswitch.__path__, prefix="repswitch.")
+             if not any(p.startswith("_") for p in m.name.split("."))]
+    documented = [line.split(":: ")[1] for text in pages.values() for line in text.splitlines()
+                  if line.startswith(".. automodule:: ")]
+    assert sorted(documented) == sorted(every)                      # each public module once
+    assert ".. automodule:: repswitch.robustness.dwell.barrier\n   :members:" in pages["repswitch.robustness"]
+    assert "repswitch.__main__" not in "".join(pages.values())
