@@ -13,12 +13,31 @@ def _run(seed):
     return {"t": t, "error": error, "switch": (np.sin(t) > 0.5).astype(float)}
 
 
-def test_recordings_histograms_name_mean_and_spread(readable):
+def test_recordings_one_row_per_session_each_box_labelled_with_its_mean_and_spread(readable):
+    t = np.arange(0, 80, 0.04)
+    rng = np.random.default_rng(3)
+    names = [f"s{s}-{m}" for s in (1, 2, 3) for m in ("LAC", "UAC", "UCC")]
+    traces = {n: (t, np.sin(2 * np.pi * t / 5 + k)) for k, n in enumerate(names)}
+    cycles = {n: rng.uniform(3.0, 7.0, 20) for n in names}
+    groups = {f"session {s}": {m: f"s{s}-{m}" for m in ("LAC", "UAC", "UCC")} for s in (1, 2, 3)}
+    fig = plot_recordings(traces, cycles, groups)
+    assert fig.get_size_inches()[1] <= 7.0                        # nine recordings, three rows
+    assert [a.get_title(loc="left") for a in fig.axes[::2]] == ["session 1", "session 2", "session 3"]
+    c = cycles["s2-UAC"]
+    labels = [x.get_text() for x in fig.axes[3].get_yticklabels()]
+    assert labels[1] == f"{np.mean(c):.2f} s ± {100 * np.std(c) / np.mean(c):.0f} %"
+    assert [x.get_text() for x in fig.legends[0].get_texts()] == ["LAC", "UAC", "UCC"]
+    assert [line.get_color() for line in fig.axes[4].lines[:3]] == ["C0", "C1", "C2"]
+    assert max(fig.axes[0].lines[0].get_xdata()) < 60.0
+    assert readable(fig) == []
+
+
+def test_one_recording_alone_needs_no_legend(readable):
     t = np.arange(0, 80, 0.04)
     cycles = np.array([4.0, 5.0, 6.0])
     fig = plot_recordings({"rec": (t, np.sin(2 * np.pi * t / 5))}, {"rec": cycles})
-    assert fig.axes[1].get_title() == f"5.00 s ± {100 * np.std(cycles) / 5:.0f} %"
-    assert max(fig.axes[0].lines[0].get_xdata()) < 60.0
+    assert [x.get_text() for x in fig.axes[1].get_yticklabels()] == [f"5.00 s ± {100 * np.std(cycles) / 5:.0f} %"]
+    assert fig.legends == []
     assert readable(fig) == []
 
 

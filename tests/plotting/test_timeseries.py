@@ -7,7 +7,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
-from repswitch.plotting.timeseries import FONT, HEADROOM, WIDTH, legend_above, mark_events, plot_runs  # noqa: E402
+from repswitch.plotting.style import FONT, HEADROOM, WIDTH  # noqa: E402
+from repswitch.plotting.timeseries import mark_events, plot_runs  # noqa: E402
 from repswitch.scenarios import get_scenario  # noqa: E402
 
 
@@ -53,18 +54,5 @@ def test_event_labels_get_head_room_above_the_data_on_linear_and_log_axes():
         assert np.log10(log.get_ylim()[1]) == pytest.approx(2 + 6 * HEADROOM)
         assert [t.get_text() for t in lin.texts] == ["on", "R", "D"]
         assert [t.xy[0] for t in lin.texts] == [5.0, 50.0, 80.0]
-    finally:
-        plt.close(fig)
-
-
-def test_legend_above_sits_over_the_axes():
-    fig, ax = plt.subplots(figsize=(WIDTH, 3))
-    try:
-        ax.plot([0, 1], [0, 1], label="a"); ax.plot([0, 1], [1, 0], label="b")
-        leg = legend_above(ax)
-        fig.canvas.draw()
-        renderer = fig.canvas.get_renderer()
-        assert leg.get_window_extent(renderer).y0 >= ax.get_window_extent(renderer).y1 - 1
-        assert all(t.get_fontsize() >= FONT for t in leg.get_texts())
     finally:
         plt.close(fig)

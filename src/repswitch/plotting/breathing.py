@@ -1,23 +1,16 @@
 """Figures of the real-breathing study (notebook 09): recordings, residuals, spread sweep, pushes, gain error.
 
-Text keeps matplotlib's default size (10 pt): the figures are at most 7 in wide, shown about
-672 px wide.  Legends sit outside the axes (below a single panel, above stacked panels), clear of
-the data.
+The figures follow :mod:`repswitch.plotting.style`: at most 7 in wide, legends outside the axes
+(below a single panel, above stacked panels), clear of the data.
 """
 from __future__ import annotations
 
 import matplotlib.pyplot as plt
 import numpy as np
 
+from .style import WIDTH, figure_legend_above, legend_below
+
 __all__ = ["plot_recordings", "plot_errors", "plot_spread_sweep", "plot_push_effect", "plot_delta_grid"]
-
-
-def _legend_below(ax):
-    """The legend of ``ax`` under its x label, without a frame: two columns when every label is
-    short enough for half the width of a 7 in figure, else one."""
-    labels = ax.get_legend_handles_labels()[1]
-    ncol = 2 if max(map(len, labels), default=0) <= 38 else 1
-    return ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=ncol, frameon=False)
 
 
 def _finish_R(fig, ax, xlabel):
@@ -26,35 +19,68 @@ def _finish_R(fig, ax, xlabel):
     ax.set_ylabel("R = RMS / RMS of C alone")
     ax.set_yscale("log")
     ax.grid(True, which="both", alpha=0.3)
-    _legend_below(ax)
+    legend_below(ax)
     fig.tight_layout()
     return fig
 
 
-def plot_recordings(traces: dict, cycles: dict, window: float = 60.0, figsize=(7.0, 1.7)):
-    """Per recording: the motion (px) over the first ``window`` s, and the histogram of its cycle lengths.
+def plot_recordings(traces: dict, cycles: dict, groups: dict | None = None, window: float = 60.0,
+                    row_height: float = 1.9):
+    """The recordings, one row per group: their motion (px) over the first ``window`` s, overlaid,
+    and the distribution of their cycle lengths (a box each, labelled with its mean and spread).
 
-    ``figsize`` is the width and the height of one row (one recording).
+    Parameters
+    ----------
+    traces : dict
+        ``name -> (t, d)``: time (s) and motion (px) of each recording.
+    cycles : dict
+        ``name -> cycle lengths (s)`` (:func:`repswitch.io.recordings.cycle_lengths`).
+    groups : dict, optional
+        ``row title -> {label: name}``: the recordings drawn together (e.g. the three markers of
+        one session), a label keeping its colour in every row; default one row per recording.
+    window : float
+        Length (s) of motion drawn.
+    row_height : float
+        Height (in) of one row; the figure is :data:`~repswitch.plotting.style.WIDTH` wide.
     """
-    fig, axes = plt.subplots(len(traces), 2, figsize=(figsize[0], figsize[1] * len(traces) + 0.4), squeeze=False,
-                             sharex="col", gridspec_kw={"width_ratios": [3, 1]})
-    for (name, (t, d)), (ax, hx) in zip(traces.items(), axes):
-        k = t < window
-        ax.plot(t[k], d[k], lw=0.8)
-        ax.set_title(name, loc="left")
+    groups = groups or {name: {name: name} for name in traces}
+    colours = {}
+    for members in groups.values():
+        for label in members:
+            colours.setdefault(label, f"C{len(colours)}")
+    fig, axes = plt.subplots(len(groups), 2, figsize=(WIDTH, row_height * len(groups) + 0.5), squeeze=False,
+                             sharex="col", gridspec_kw={"width_ratios": [2.6, 1]})
+    for (title, members), (ax, bx) in zip(groups.items(), axes):
+        stats = []
+        for label, name in members.items():
+            t, d = traces[name]
+            k = t < window
+            ax.plot(t[k], d[k], lw=0.8, color=colours[label], label=label)
+            c = np.asarray(cycles[name], dtype=float)
+            stats.append(f"{np.mean(c):.2f} s ± {100 * np.std(c) / np.mean(c):.0f} %")
+        ax.set_title(title, loc="left")
         ax.set_ylabel("D (px)")
         ax.grid(True, alpha=0.3)
-        c = cycles[name]
-        hx.hist(c, bins=np.arange(1.0, 9.01, 0.25), color="C1")
-        hx.set_title(f"{np.mean(c):.2f} s ± {100 * np.std(c) / np.mean(c):.0f} %")
-        hx.set_yticks([])
+        y = np.arange(len(members))[::-1]
+        box = bx.boxplot([cycles[name] for name in members.values()], positions=y, orientation="horizontal", widths=0.6,
+                         patch_artist=True, showfliers=False, medianprops={"color": "k"})
+        for patch, label in zip(box["boxes"], members):
+            patch.set_facecolor(colours[label])
+            patch.set_alpha(0.6)
+        bx.set_yticks(y, stats)
+        bx.yaxis.tick_right()
+        bx.set_ylim(-0.6, len(members) - 0.4)
+        bx.grid(True, axis="x", alpha=0.3)
     axes[-1, 0].set_xlabel("time (s)")
     axes[-1, 1].set_xlabel("cycle length (s)")
-    fig.tight_layout(h_pad=0.4)
+    fig.tight_layout(h_pad=0.6)
+    if len(colours) > 1:
+        handles = {h.get_label(): h for ax in axes[:, 0] for h in ax.get_lines()}
+        figure_legend_above(fig, [handles[label] for label in colours], list(colours), ncol=len(colours))
     return fig
 
 
-def plot_errors(runs: dict, t0: float, t1: float, title: str = "", figsize=(7.0, 1.5)):
+def plot_errors(runs: dict, t0: float, t1: float, title: str = "", figsize=(WIDTH, 1.5)):
     """Image error (px) of each run over ``[t0, t1)``, the closed switch shaded; one legend above.
 
     ``figsize`` is the width and the height of one panel (one run).
@@ -76,14 +102,14 @@ def plot_errors(runs: dict, t0: float, t1: float, title: str = "", figsize=(7.0,
         ax.grid(True, alpha=0.3)
     axes[-1, 0].set_xlabel("time (s)")
     if shaded is not None:
-        fig.legend([shaded], ["switch closed"], loc="lower right", bbox_to_anchor=(1.0, 1.0), frameon=False)
+        figure_legend_above(fig, [shaded], ["switch closed"], ncol=1, loc="lower right")
     if title:
         fig.suptitle(title, x=0.0, ha="left", y=1.0, va="bottom")
     fig.tight_layout(h_pad=0.4)
     return fig
 
 
-def plot_spread_sweep(rows: list, labels: dict, figsize=(7.0, 5.2)):
+def plot_spread_sweep(rows: list, labels: dict, figsize=(WIDTH, 5.2)):
     """``R`` against the cycle-length spread of synthetic breathing, one line per scheme."""
     fig, ax = plt.subplots(figsize=figsize)
     for k, (scheme, label) in enumerate(labels.items()):
@@ -93,7 +119,7 @@ def plot_spread_sweep(rows: list, labels: dict, figsize=(7.0, 5.2)):
     return _finish_R(fig, ax, "cycle-length spread (%)")
 
 
-def plot_push_effect(effects: dict, t_push: float, period: float, figsize=(7.0, 4.0)):
+def plot_push_effect(effects: dict, t_push: float, period: float, figsize=(WIDTH, 4.0)):
     """What a push changes in the image error (run with push minus the same run without), per scheme;
     dotted lines one and two periods after the push (where an echo would be)."""
     fig, ax = plt.subplots(figsize=figsize)
@@ -105,12 +131,12 @@ def plot_push_effect(effects: dict, t_push: float, period: float, figsize=(7.0, 
     ax.set_xlabel("time (s)")
     ax.set_ylabel("effect of the push on Yd - R (px)")
     ax.grid(True, alpha=0.3)
-    _legend_below(ax)
+    legend_below(ax)
     fig.tight_layout()
     return fig
 
 
-def plot_delta_grid(deltas, R: dict, certified: tuple | None = None, paper=(-0.325, 0.3), figsize=(7.0, 5.2)):
+def plot_delta_grid(deltas, R: dict, certified: tuple | None = None, paper=(-0.325, 0.3), figsize=(WIDTH, 5.2)):
     """``R`` against a constant gain error ``delta`` (adaptation on), the certified interval shaded."""
     fig, ax = plt.subplots(figsize=figsize)
     for label, values in R.items():

@@ -1,8 +1,8 @@
 """Block diagrams of the paper's schemes (Figs. 1, 3, 4, 6) and of the visual servo loop (Fig. 7).
 
 Each function draws one diagram with matplotlib patches and returns its
-:class:`matplotlib.figure.Figure`, 7 in wide with 10 pt text, so that it reads at its size in
-the book:
+:class:`matplotlib.figure.Figure`, 7 in wide with 10 pt text (:mod:`repswitch.plotting.style`), so
+that it reads at its size in the book:
 
 * :func:`prc_loop` — Fig. 1, the PRC ``Cr = P̂^-1 Q z^-N / (1 - Q z^-N)`` in the loop (§II-A);
 * :func:`feedforward_scheme` — Fig. 3, reference tracking by ``Cref`` through the model ``P̂``,
@@ -22,10 +22,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from .style import TEXT
+
 __all__ = ["Diagram", "prc_loop", "feedforward_scheme", "feedback_scheme", "switching_scheme",
            "visual_servo_loop", "DIAGRAMS", "write_svgs"]
 
-FONT = 10.0
 BLOCK_H = 0.48
 RADIUS = 0.13
 
@@ -57,7 +58,7 @@ class Diagram:
         from matplotlib.patches import Rectangle
 
         self.ax.add_patch(Rectangle((x - w / 2, y - h / 2), w, h, fill=False, lw=1.2))
-        self.ax.text(x, y, text, ha="center", va="center", fontsize=FONT)
+        self.ax.text(x, y, text, ha="center", va="center", fontsize=TEXT)
         self.elements[name] = (x, y, w / 2, h / 2)
 
     def junction(self, name: str, x: float, y: float, signs: dict[str, str] | None = None):
@@ -70,7 +71,7 @@ class Diagram:
         offsets = {"l": (-0.2, 0.15), "r": (0.22, -0.17), "t": (0.15, 0.21), "b": (0.15, -0.23)}
         for side, sign in (signs or {}).items():
             dx, dy = offsets[side]
-            self.ax.text(x + dx, y + dy, sign, ha="center", va="center", fontsize=FONT)
+            self.ax.text(x + dx, y + dy, sign, ha="center", va="center", fontsize=TEXT)
 
     def port(self, name: str, side: str) -> tuple[float, float]:
         """The middle of side ``"l"``, ``"r"``, ``"t"`` or ``"b"`` of a named element."""
@@ -91,9 +92,9 @@ class Diagram:
             (x0, y0), (x1, y1) = points[at], points[at + 1]
             if y0 == y1:
                 self.ax.text((x0 + x1) / 2, y0 + (0.1 if above else -0.1), label, ha="center",
-                             va="bottom" if above else "top", fontsize=FONT)
+                             va="bottom" if above else "top", fontsize=TEXT)
             else:
-                self.ax.text(x0 - 0.08, (y0 + y1) / 2, label, ha="right", va="center", fontsize=FONT)
+                self.ax.text(x0 - 0.08, (y0 + y1) / 2, label, ha="right", va="center", fontsize=TEXT)
 
     def dot(self, x: float, y: float):
         """A branch point."""
@@ -101,7 +102,7 @@ class Diagram:
 
     def text(self, x: float, y: float, text: str, **kw):
         """Free text (a signal's name at a wire's end, a note)."""
-        self.ax.text(x, y, text, fontsize=kw.pop("fontsize", FONT), **kw)
+        self.ax.text(x, y, text, fontsize=kw.pop("fontsize", TEXT), **kw)
 
     def labels(self) -> list[str]:
         """Every text of the diagram, in drawing order (what a test or a caption can check)."""
@@ -261,7 +262,7 @@ def switching_scheme() -> Diagram:
     d.dot(3.4, sw)
     d.wire((3.4, sw), d.port("m", "b"))
     d.ax.plot([d.port("s", "l")[0], 4.5], [sw + 0.0, 1.6], "k--", lw=0.8)
-    d.text(4.7, 1.28, "switch", fontsize=FONT - 1)
+    d.text(4.7, 1.28, "switch", fontsize=TEXT - 1)
     return d
 
 
@@ -293,7 +294,7 @@ def visual_servo_loop() -> Diagram:
     d.wire(d.port("d", "r"), d.port("cam", "l"))
     d.wire(d.port("cam", "b"), (6.45, back), d.port("ctrl", "r"), label=r"$Y$", at=0)
     d.wire(d.port("ctrl", "l"), (0.2, back), (0.2, y), d.port("zoh", "l"), label=r"$U$", at=1)
-    d.text(6.45, 1.9, "camera", fontsize=FONT - 1, ha="center", va="bottom")
+    d.text(6.45, 1.9, "camera", fontsize=TEXT - 1, ha="center", va="bottom")
     return d
 
 

@@ -1,11 +1,13 @@
 """Robust stability figures: the Fig. 8 map over gains, the certified region and the bounds of one gain (§III-B).
 
-Text keeps matplotlib's default size (10 pt): a figure at most 7 in wide, shown about 672 px
-wide, keeps it readable.  Legends are drawn below the axes, clear of the data.
+The figures follow :mod:`repswitch.plotting.style`: at most 7 in wide, legends below the axes,
+clear of the data.
 """
 from __future__ import annotations
 
 import numpy as np
+
+from .style import legend_below
 
 __all__ = ["plot_gain_map", "plot_region", "plot_bounds", "PAPER_FIG8"]
 
@@ -55,14 +57,8 @@ def plot_gain_map(ax, maps: dict, paper: dict | None = PAPER_FIG8, necessary=Non
     ax.set_xlabel("feedback gain $C$")
     ax.set_ylabel(r"certified bounds of $\delta$")
     ax.grid(True, alpha=0.3)
-    _legend_below(ax)
+    legend_below(ax, ncol=2)
     return ax
-
-
-def _legend_below(ax, ncol: int = 2):
-    """The legend of ``ax`` under its x label, in ``ncol`` columns, without a frame."""
-    return ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=ncol, frameon=False,
-                     handlelength=1.8, columnspacing=1.2)
 
 
 def plot_region(ax, boundaries: dict, points: dict | None = None, paper: dict | None = PAPER_FIG8,
@@ -93,7 +89,7 @@ def plot_region(ax, boundaries: dict, points: dict | None = None, paper: dict | 
     ax.set_xlabel(r"$\delta_{\min}$")
     ax.set_ylabel(r"$\delta_{\max}$")
     ax.grid(True, alpha=0.3)
-    _legend_below(ax)
+    legend_below(ax, ncol=2)
     return ax
 
 

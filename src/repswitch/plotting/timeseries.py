@@ -10,16 +10,11 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
-__all__ = ["WIDTH", "FONT", "HEADROOM", "paper_axes", "mark_events", "legend_above", "plot_output", "plot_runs", "plot_batch",
-           "plot_detector"]
+from .style import TEXT, WIDTH, legend_above, mark_times
+
+__all__ = ["paper_axes", "mark_events", "plot_output", "plot_runs", "plot_batch", "plot_detector"]
 
 YLABEL = "image position (px)"
-#: Width (in) of a full-width figure of the book: shown about 672 px wide, so 9 pt text stays 9 pt.
-WIDTH = 7.0
-#: Smallest font size (pt) of the book's figures (legends, event labels).
-FONT = 9
-#: Head room above the data (fraction of the range) where :func:`mark_events` writes its labels.
-HEADROOM = 0.22
 SIGNALS = {"y": "output $Y_d$", "e": "PRC error $E$", "yth": "ideal response $Y_{th}$"}
 
 
@@ -34,30 +29,15 @@ def paper_axes(ax, t_range=(0.0, 100.0), ylabel: str = YLABEL, xlabel: str = "ti
 
 def mark_events(ax, scenario, color: str = "0.4"):
     """Dotted vertical lines at the PRC activation ("on") and at every reference ("R") and
-    disturbance ("D") step, labelled in a band of head room kept free above the data.
+    disturbance ("D") step of ``scenario``, labelled in head room above the data
+    (:func:`repswitch.plotting.style.mark_times`).
 
     Call it after the data are drawn and the time range is set: events outside ``ax.get_xlim()``
     are skipped.
     """
     events = [(scenario.t_on, "on")] + [(t, "R") for t, _ in scenario.reference_steps] + \
              [(t, "D") for t, _ in scenario.disturbance_steps]
-    lo, hi = ax.get_xlim()
-    y0, y1 = ax.get_ylim()
-    log = ax.get_yscale() == "log"
-    ax.set_ylim(y0, y1 * (y1 / y0) ** HEADROOM if log else y1 + HEADROOM * (y1 - y0))
-    for t, label in events:
-        if not lo <= t <= hi:
-            continue
-        ax.axvline(t, color=color, ls=":", lw=0.8)
-        ax.annotate(label, (t, 1.0), xycoords=("data", "axes fraction"), xytext=(2, -2), textcoords="offset points",
-                    fontsize=FONT, color=color, ha="left", va="top")
-    return ax
-
-
-def legend_above(ax, ncol: int = 3):
-    """The legend of ``ax`` in one row above it, right-aligned, clear of the data."""
-    return ax.legend(loc="lower right", bbox_to_anchor=(1.0, 1.0), ncol=ncol, frameon=False, fontsize=FONT,
-                     borderaxespad=0.2, handlelength=1.6, columnspacing=1.0)
+    return mark_times(ax, events, color)
 
 
 def plot_output(ax, res, label: str | None = None, signal: str = "y", reference: bool = True,
@@ -84,12 +64,12 @@ def plot_runs(results, labels, title: str = "", scenario=None, signal: str = "y"
             ax.set_ylim(*ylim)
         if scenario is not None:
             mark_events(ax, scenario)
-        ax.set_title(lab, loc="left", fontsize=FONT + 1, pad=3)
+        ax.set_title(lab, loc="left", fontsize=TEXT, pad=3)
         if ax is not axes[-1, 0]:
             ax.set_xlabel("")
     legend_above(axes[0, 0])
     if title:
-        fig.suptitle(title, fontsize=FONT + 1)
+        fig.suptitle(title, fontsize=TEXT)
     fig.tight_layout(h_pad=0.6)
     return fig
 
@@ -103,7 +83,7 @@ def plot_batch(res, title: str = "", scenario=None, signal: str = "y", t_range=(
 
 def plot_detector(ax, res, sigma: float, t_range=(0.0, 100.0), label: str = "$|S|$ (11)"):
     """``|S|`` (11) on a log scale against the threshold ``sigma``, switch-closed intervals shaded;
-    the legend above the panel (:func:`legend_above`)."""
+    the legend above the panel (:func:`repswitch.plotting.style.legend_above`)."""
     s = np.abs(np.asarray(res.detector))
     ax.semilogy(res.t, np.maximum(s, 1e-3), lw=0.9, label=label)
     ax.axhline(sigma, color="r", ls="--", lw=0.9, label=f"$\\sigma = {sigma:.3g}$")

@@ -5,9 +5,8 @@ Fig. 13 of the paper shows, for each controller, the image position of the targe
 reference steps, a manual push.  :func:`plot_experiment` draws one such panel from a
 :class:`repswitch.io.traces.Trace`; :func:`fig13` stacks the three panels (a)(b)(c).
 
-Text keeps matplotlib's default size (10 pt): the figures are at most 7 in wide, shown about
-672 px wide.  Legends sit outside the axes and event labels in head room above the data, so
-that neither hides a curve.
+The figures follow :mod:`repswitch.plotting.style`: at most 7 in wide, legends outside the axes
+and event labels in head room above the data, so that neither hides a curve.
 """
 from __future__ import annotations
 
@@ -15,18 +14,16 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from ..testbed.analysis import events
+from .style import WIDTH, figure_legend_above, mark_times
 
 __all__ = ["plot_experiment", "fig13", "plot_imperfections", "plot_variability"]
-
-#: Head room above the data (fraction of its range) where :func:`plot_experiment` labels the events.
-HEADROOM = 0.25
 
 
 def plot_experiment(ax, trace, axis: str = "y", title: str = "", show_switch: bool = True):
     """Measured position ``Yd``, reference ``R`` and events of one recorded experiment (one image axis).
 
     The events (activation "on", reference steps "R", pushes) are dotted lines labelled in a band
-    of head room added above the data.
+    of head room added above the data (:func:`repswitch.plotting.style.mark_times`).
     """
     t = trace.t
     ev = events(trace.metadata)
@@ -37,13 +34,8 @@ def plot_experiment(ax, trace, axis: str = "y", title: str = "", show_switch: bo
     if show_switch and np.any(sw > 0.5):
         ax.fill_between(t, 0, 1, where=sw > 0.5, transform=ax.get_xaxis_transform(), color="C3", alpha=0.15,
                         lw=0, label="switch closed")
-    y0, y1 = ax.get_ylim()
-    ax.set_ylim(y0, y1 + HEADROOM * (y1 - y0))
-    for tt, label in [(ev["t_on"], "on")] + [(s, "R") for s in ev["steps"]] + [(p, "push") for p in ev["pushes"]]:
-        ax.axvline(tt, color="0.4", ls=":", lw=0.8)
-        ax.annotate(label, (tt, 1.0), xycoords=("data", "axes fraction"), xytext=(2, -2), textcoords="offset points",
-                    ha="left", va="top")
     ax.set_xlim(t[0], t[-1])
+    mark_times(ax, [(ev["t_on"], "on")] + [(s, "R") for s in ev["steps"]] + [(p, "push") for p in ev["pushes"]])
     ax.set_xlabel("time (s)")
     ax.set_ylabel("image position (px)")
     ax.set_title(title, loc="left")
@@ -51,7 +43,7 @@ def plot_experiment(ax, trace, axis: str = "y", title: str = "", show_switch: bo
     return ax
 
 
-def fig13(traces: dict, axis: str = "y", figsize=(7, 7.6)):
+def fig13(traces: dict, axis: str = "y", figsize=(WIDTH, 7.6)):
     """Three stacked panels, one per ``label -> Trace`` (Fig. 13 (a), (b), (c)); one legend above them."""
     fig, axes = plt.subplots(len(traces), 1, figsize=figsize, squeeze=False)
     for ax, (label, trace) in zip(axes[:, 0], traces.items()):
@@ -59,13 +51,13 @@ def fig13(traces: dict, axis: str = "y", figsize=(7, 7.6)):
         if ax is not axes[-1, 0]:
             ax.set_xlabel("")
     handles = {h.get_label(): h for ax in axes[:, 0] for h in ax.get_legend_handles_labels()[0]}
-    fig.legend(handles.values(), handles.keys(), loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=2, frameon=False)
+    figure_legend_above(fig, list(handles.values()), list(handles.keys()), ncol=2)
     fig.tight_layout()
     return fig
 
 
 def plot_imperfections(table: dict, keys=("overshoot_px", "next_period_peak_px", "residual_rms_px"),
-                       titles: dict | None = None, figsize=(7, 4.2)):
+                       titles: dict | None = None, figsize=(WIDTH, 4.2)):
     """Horizontal bar charts of ``table[scheme][imperfection][key]``: one panel per key, one bar
     group per imperfection (named once, on the left).
 
@@ -88,12 +80,12 @@ def plot_imperfections(table: dict, keys=("overshoot_px", "next_period_peak_px",
     axes[0, 0].set_yticks(y, names)
     axes[0, 0].invert_yaxis()
     handles, labels = axes[0, 0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=len(schemes), frameon=False)
+    figure_legend_above(fig, handles, labels, ncol=len(schemes))
     fig.tight_layout()
     return fig
 
 
-def plot_variability(period_cvs, sweep: dict, figsize=(7, 3.0)):
+def plot_variability(period_cvs, sweep: dict, figsize=(WIDTH, 3.0)):
     """Residual RMS (both schemes), false switches per minute and closed fraction against the period CV."""
     cv = 100 * np.asarray(period_cvs, dtype=float)
     fig, axes = plt.subplots(1, 3, figsize=figsize)
@@ -108,6 +100,7 @@ def plot_variability(period_cvs, sweep: dict, figsize=(7, 3.0)):
         ax.set_xlabel("period CV (%)")
         ax.set_title(lab)
         ax.grid(True, alpha=0.3)
-    axes[0].legend(loc="lower center", bbox_to_anchor=(0.5, 1.12), ncol=2, frameon=False)
+    handles, labels = axes[0].get_legend_handles_labels()
+    figure_legend_above(fig, handles, labels, ncol=2)
     fig.tight_layout()
     return fig
