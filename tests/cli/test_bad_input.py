@@ -114,8 +114,11 @@ def B(*extra):
 
 # (class, argv with {dir} for the working folder, words the one-line message must contain)
 CLI = [
-    ("number out of range", S("--delta", "nan"), ["delta", "finite"]),
-    ("number out of range", S("--C", "inf"), ["C"]),
+    ("number out of range", S("--delta", "nan"), ["--delta", "finite"]),
+    ("number out of range", S("--C", "inf"), ["--C", "finite"]),
+    ("number out of range", S("--cref", "nan"), ["--cref", "finite"]),
+    ("number out of range", S("--sigma", "0"), ["--sigma", "> 0"]),
+    ("number out of range", S("--sigma", "nan"), ["--sigma"]),
     ("number out of range", S("--N", "0"), ["N", ">="]),
     ("number out of range", S("--N", "5"), ["N must be >= m + d"]),
     ("number out of range", R("--Ts", "0"), ["Ts", "> 0"]),

@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 
-from .._validate import check_int
+from .._validate import check_finite, check_int, check_positive
 from ..filters import paper_q, unit_q
 from ..design import ControllerDesign
 from ..plants import endoscope_axis
@@ -42,6 +42,10 @@ def register(sub) -> None:
 
 def run(args) -> int:
     check_output_path(args.out, "--out")              # before any computation
+    for value, option in ((args.C, "--C"), (args.cref, "--cref"), (args.delta, "--delta")):
+        check_finite(value, option)
+    if args.sigma is not None:
+        check_positive(args.sigma, "--sigma")
     if args.noise_std is not None and not (math.isfinite(args.noise_std) and 0 <= args.noise_std <= MAX_NOISE_PX):
         raise ValueError(f"--noise-std must be a number of px in [0, {MAX_NOISE_PX:g}], got {args.noise_std:g}")
     changes = {} if args.noise_std is None else {"noise_std": args.noise_std}
@@ -58,7 +62,8 @@ def run(args) -> int:
     with np.errstate(over="ignore", invalid="ignore"):   # a diverged loop is reported below, once
         res = simulate(args.scheme, scenario, design, delta=args.delta)
     noise = getattr(scenario, "noise_std", args.noise_std)
-    check_finite_columns(res, CSV_COLUMNS, f"--scheme {args.scheme}, --C {args.C:g}, --delta {args.delta:g}, "
+    check_finite_columns(res, CSV_COLUMNS, f"--scheme {args.scheme}, --C {args.C:g}, --cref {args.cref:g}, "
+                                           f"--delta {args.delta:g}, "
                                            f"--noise-std {noise:g}, --N {N}")
     res.to_csv(args.out)
     summary = {"out": args.out, "scheme": args.scheme, "scenario": args.scenario, "delta": args.delta, "N": N,
