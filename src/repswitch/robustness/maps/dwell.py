@@ -325,7 +325,8 @@ def dwell_row(design, settings: DwellSettings = DwellSettings(), progress=None,
         row[f"unstable_{key}_signal"] = _signal(w)
         row[f"falsification_{key}_seconds"] = time.perf_counter() - t0
         if progress is not None:
-            progress(f"C = {C:g}: certified {side * covered:+.4f}, destabilising {row[f'unstable_{key}']} "
+            reached = f"certified {side * covered:+.4f}" if covered > 0 else "nothing certified on this side"
+            progress(f"C = {C:g}: {reached}, destabilising {row[f'unstable_{key}']} "
                      f"({row[f'falsification_{key}_seconds']:.1f} s)")
     row["solves"] = solves
     row["gap_max"] = None if row["unstable_max"] is None else row["unstable_max"] - row["delta_max"]
