@@ -38,6 +38,8 @@ BLAS_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"
 def notebook_paths(directory: Path | str) -> list[Path]:
     """The notebooks ``NN_name.md`` present in ``directory``, in order."""
     directory = Path(directory)
+    if directory.exists() and not directory.is_dir():
+        raise ValueError(f"notebook folder {directory}: is not a folder")
     if not directory.is_dir():
         raise ValueError(f"notebook folder not found: {directory}")
     return sorted(p for p in directory.glob("*.md") if NOTEBOOK_PATTERN.match(p.stem))
