@@ -107,7 +107,7 @@ def check_file_name(name, option: str, suffix: str | None = None) -> str:
     """Return ``name`` if it is a plain file name (no folder, not ``.`` or ``..``, ending in ``suffix``).
 
     A results name given by the user is written inside the output folder and nowhere else:
-    ``../x.json``, ``/tmp/x.json`` or ``sub/x.json`` are refused with a ``ValueError`` naming ``option``.
+    ``../x.json``, an absolute path or ``sub/x.json`` are refused with a ``ValueError`` naming ``option``.
     """
     text = name if isinstance(name, str) else None
     if (not text or text in (".", "..") or Path(text).name != text or "/" in text or "\\" in text

@@ -36,8 +36,9 @@ sample) lasts at least ``d`` samples; a graph certifies the law with dwell ``d``
 of ``L_d`` is the label of an infinite path (the words of its edges, concatenated).  Since
 every edge word has at least one sample and the graph is finite, this holds iff every finite
 prefix of a signal of ``L_d`` is a prefix of the label of a path that can be continued forever
-(König's lemma on the paths consistent with longer and longer prefixes).  Both sets are regular:
-the prefixes of ``L_d`` are the words accepted by the automaton with states "open" and "closed for
+(König's lemma on the paths consistent with longer and longer prefixes).
+
+Both sets are regular: the prefixes of ``L_d`` are the words accepted by the automaton with states "open" and "closed for
 ``k = 1 .. d`` samples" (an open sample after ``k < d`` closed ones rejects); the prefixes of path
 labels are read by the automaton whose states are the positions inside the edge words (after
 the last sample of an edge, the first of every edge leaving its target), restricted to the nodes
