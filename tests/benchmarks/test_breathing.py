@@ -2,6 +2,7 @@
 as one JSON line, the predictive scheme the best, the paper's switched scheme repeating pushes."""
 
 
+@pytest.mark.slow
 def test_short_benchmark_run_prints_the_goals_of_the_issue_as_one_json_line():
     import json
     import os

@@ -59,6 +59,7 @@ def test_lmi_map_refute_decides_each_bound_to_the_tolerance(tmp_path):
             assert how == "unstable vertex" or how["h"] > how["threshold"]
 
 
+@pytest.mark.slow
 def test_backend_follows_the_test_kind(tmp_path):
     out = tmp_path / "map.json"
     assert main(["lmi-map", "--N", "7", "--gains", "4", "--method", "linear", "--test", "switched",

@@ -98,6 +98,7 @@ def vertex_margin(P, modes, lo, hi):
 
 
 @PIECES
+@pytest.mark.slow
 def test_pieces_extend_the_quadratic_interval_and_tile_it(lower15):
     """At N = 15 the pieces carry the lower side from -0.6325 (one P) beyond -0.9 at h_min 1e-3,
     contiguously, inside the destabilising cycle of the law at -0.967."""

@@ -90,6 +90,7 @@ def test_screened_tasks_give_the_serial_screened_rows_and_the_bisections_bounds(
         dist.run_map(DESIGN, GAINS, ("output",), MapSettings(method="screened", backend="cvxpy"), progress=False)
 
 
+@pytest.mark.slow
 def test_a_map_of_another_design_is_the_direct_calls(tmp_path):
     settings = MapSettings(tol=0.01)
     run = dist.run_map(OTHER, [2.0, 4.0], ("input", "output"), settings, cache=tmp_path, progress=False)
@@ -185,6 +186,7 @@ def dwell_serial():
     return dwell_map(ControllerDesign.paper(8), [4.0], DWELL)
 
 
+@pytest.mark.slow
 def test_dwell_rows_as_tasks_are_the_serial_rows_and_resume_from_the_cache(dwell_serial, tmp_path,
                                                                           without_times):
     run = dist.run_dwell_grid(DESIGN, [8], [4.0], DWELL, cache=tmp_path, progress=False)
@@ -214,6 +216,7 @@ def test_a_dwell_grid_needs_periods_and_gains():
         dist.run_dwell_grid(DESIGN, [0], [4.0], progress=False)
 
 
+@pytest.mark.slow
 def test_a_dwell_grid_of_another_design_is_the_direct_rows_each_building_its_loops_once(monkeypatch, without_times):
     builds = []
 
