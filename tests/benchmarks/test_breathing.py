@@ -1,9 +1,11 @@
-"""The real-breathing benchmark (``benchmarks/breathing.py``): a short run prints the goals of issue 9
-as one JSON line, the predictive scheme the best, the paper's switched scheme repeating pushes."""
+"""The real-breathing benchmark (``benchmarks/breathing.py``): a short run prints its goals as one JSON
+line, the predictive scheme the best, the paper's switched scheme repeating pushes."""
+import pytest
+
 
 
 @pytest.mark.slow
-def test_short_benchmark_run_prints_the_goals_of_the_issue_as_one_json_line():
+def test_short_benchmark_run_prints_its_goals_as_one_json_line():
     import json
     import os
     import subprocess
