@@ -1,15 +1,19 @@
 """The switching law's detector (:mod:`repswitch.switching`): its window's smallest admissible N
 (``2 d - 1``), and its noise level equal to the direct convolution of the window with the
-learning signal's impulse response, computed without an O(N^2) cost at long periods."""
+learning signal's impulse response, computed without an O(N^2) cost at long periods; the memory gate: a released push kept out of the
+PRC's memory, the block and sample simulators agreeing on it, and the modes it adds."""
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from repswitch.design import ControllerDesign
 from repswitch.filters import paper_q, unit_q
-from repswitch.plants import endoscope_axis
+from repswitch.plants import DiscretePlant, endoscope_axis
 from repswitch.prc import RepetitiveController
-from repswitch.schemes import simulate_signals
-from repswitch.switching import detector_noise_level, detector_window
+from repswitch.scenarios import Scenario
+from repswitch.schemes import simulate, simulate_signals
+from repswitch.switching import SwitchingLaw, detector_noise_level, detector_window
 
 
 def test_detector_window_states_its_smallest_n():
@@ -32,3 +36,72 @@ def test_detector_noise_level_is_the_direct_convolution_and_scales_to_long_perio
         assert detector_noise_level(prc) == pytest.approx(np.linalg.norm(np.convolve(w, s)), rel=1e-13)
     big = RepetitiveController(endoscope_axis(), 2_000_000, paper_q())   # O(N^2) before: hours
     assert np.isfinite(detector_noise_level(big))
+
+
+STAGE = DiscretePlant(b=[0.02, 0.015], a=[1, -1.6, 0.64], d=2, Ts=0.01)
+
+
+def _push_excess(model, q, gate, release):
+    """Excess (px) over C alone of the push's effect, the periods +1 and +2 after its release."""
+    N, Ts = 50, model.Ts
+    T = N * Ts
+    sc = Scenario("push", Ts=Ts, duration=16 * T, period=T, t_on=2 * T, amplitude=100.0,
+                  disturbance_steps=((10.3 * T, 20.0), ((10.3 + release) * T, -20.0)))
+    sc0 = replace(sc, disturbance_steps=())
+    des = ControllerDesign(model=model, N=N, q=q, C=2.0, Cref=2.0)
+    des = replace(des, switching=SwitchingLaw(des.sigma, gate=gate))
+    sw, sw0 = simulate("switching", sc, des), simulate("switching", sc0, des)
+    ca, ca0 = (simulate("feedback", replace(s, t_on=1e9), des) for s in (sc, sc0))
+    kr = int(round((10.3 + release) * N))
+    ex = [np.abs(sw.error[w] - sw0.error[w]).max() - np.abs(ca.error[w] - ca0.error[w]).max()
+          for w in (slice(kr + N, kr + 2 * N), slice(kr + 2 * N, kr + 3 * N))]
+    return np.array(ex), sw, sw0
+
+
+@pytest.mark.parametrize("model", [STAGE, endoscope_axis(0.04)], ids=["stage", "endoscope"])
+def test_memory_gate_keeps_a_released_push_out_of_the_memory(model):
+    ex_action, _, _ = _push_excess(model, unit_q(), "action", 0.5)
+    ex_memory, sw, sw0 = _push_excess(model, unit_q(), "memory", 0.5)
+    assert ex_action.max() > 10.0                 # the paper's law replays the released push
+    assert np.abs(ex_memory).max() < 0.02 * 20.0  # the gate: <= 2 % of the push
+    # the analytic reason: the closed window covered every sample of the push, the memory never
+    # learnt it, so the PRC's action is the push-free run's
+    assert np.abs(sw.ur - sw0.ur).max() < 1e-9 * np.abs(sw0.ur).max()
+    ex_paper_q, _, _ = _push_excess(model, paper_q(), "memory", 0.5)
+    assert np.abs(ex_paper_q).max() < 0.03 * 20.0  # Q's taps read 3 samples past the window
+
+
+@pytest.mark.parametrize("q", [unit_q(), paper_q()], ids=["unit", "paper"])
+def test_memory_gate_block_and_sample_simulators_agree(q):
+    import control
+
+    for model, C in ((STAGE, 2.0), (endoscope_axis(0.04), control.tf([2.0, -1.8], [1, -1], 0.04))):
+        T = 50 * model.Ts
+        sc = Scenario("push", Ts=model.Ts, duration=14 * T, period=T, t_on=2 * T, amplitude=100.0,
+                      disturbance_steps=((6.3 * T, 20.0), (6.8 * T, -20.0)), noise_std=0.5)
+        des = ControllerDesign(model=model, N=50, q=q, C=C, Cref=2.0)
+        des = replace(des, switching=SwitchingLaw(des.sigma, gate="memory"))
+        a = simulate("switching", sc, des, method="sample")
+        b = simulate("switching", sc, des, method="block", delta=np.array([0.0, 0.3])).select(0)
+        assert a.switch.sum() >= 50
+        for c in ("y", "ur", "url", "u", "switch"):
+            assert np.abs(getattr(a, c) - getattr(b, c)).max() < 1e-9 * max(1.0, np.abs(getattr(a, c)).max())
+
+
+def test_memory_gate_modes():
+    from repswitch.closedloop import spectral_radius, switched_loop
+
+    for model, N, q in ((STAGE, 20, unit_q()), (endoscope_axis(), 15, paper_q())):
+        prc = RepetitiveController(model, N, q)
+        paper = [switched_loop(prc, 2.0, 0.1, m) for m in (1, 2)]
+        gated = [switched_loop(prc, 2.0, 0.1, m, gate="memory") for m in (1, 2)]
+        # mode 1: the paper's transfer functions (R, D -> Yd, E)
+        for z in np.exp(1j * np.array([0.1, 0.7, 2.0])):
+            assert np.allclose(gated[0](z), paper[0](z), rtol=1e-8, atol=1e-10)
+        assert spectral_radius(gated[0].A) == pytest.approx(spectral_radius(paper[0].A), rel=1e-9)
+        # mode 2: the memory runs free, its roots are eigenvalues of the loop
+        _, _, memory = prc.gated_tf()
+        eig2 = np.linalg.eigvals(gated[1].A)
+        roots = np.roots(memory)
+        assert max(np.min(np.abs(eig2 - r)) for r in roots) < 1e-6
+        assert spectral_radius(paper[1].A) < 1.0 <= spectral_radius(gated[1].A) + 1e-9

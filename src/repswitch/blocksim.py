@@ -118,6 +118,7 @@ def simulate_blocks(scheme: str, prc: RepetitiveController, plant: DiscretePlant
     lo, hi = detector_window(N, model.d)[[0, -1]]
     law = switching if scheme == "switching" else None
     hold = N if isinstance(law, SwitchingLaw) and law.hold == "period" else 0
+    gated = isinstance(law, SwitchingLaw) and law.gate == "memory"
 
     pad = 2 * N + gnum.size + fir_up.size + 2           # zeros before k = 0: no index checks
     hist = lambda dtype=float: np.zeros((runs, pad + n), dtype=dtype)  # noqa: E731
@@ -130,15 +131,13 @@ def simulate_blocks(scheme: str, prc: RepetitiveController, plant: DiscretePlant
     zi_m = np.zeros((runs, max(model.b.size, model.a.size) - 1))
     zi_c = np.zeros((runs, max(nc.size, dc.size) - 1))
     zi_g = np.zeros((runs, max(gnum.size, lden.size) - 1))
+    zi_gate = zi_g.copy()
     esum = np.zeros((runs, pad + n + 1))                # esum[:, pad + j] = sum of e_prc before sample j
 
     def prc_part(k0, k1):
         """``Ur``, ``Url``, ``S`` and the switch on ``[k0, k1)``; reads ``E`` up to the lags of the PRC."""
+        nonlocal zi_gate
         p0, p1 = pad + k0, pad + k1
-        url = ge[:, p0 - Ld: p1 - Ld]
-        ur = url.copy()
-        for j, c in enumerate(q):
-            ur += c * ur_h[:, p0 - (N - m) - j: p1 - (N - m) - j]
         s = esum[:, p0 - lo + 1: p1 - lo + 1] - esum[:, p0 - hi: p1 - hi]
         if isinstance(law, FixedMode):
             closed = np.full((runs, k1 - k0), law.mode == 2)
@@ -153,8 +152,17 @@ def simulate_blocks(scheme: str, prc: RepetitiveController, plant: DiscretePlant
                 closed = over
         else:
             closed = np.zeros((runs, k1 - k0), dtype=bool)
-        up_h[:, p0:p1] = ur - closed * url + uff[k0:k1]
-        cu_h[:, p0:p1] = closed * url
+        if gated:            # G on the samples of E read while open (GatedRepetitiveLaw)
+            url, zi_gate = signal.lfilter(gnum, lden, e_prc[:, p0 - Ld: p1 - Ld] * ~closed, axis=1, zi=zi_gate)
+            blocked = np.zeros_like(url)
+        else:
+            url = ge[:, p0 - Ld: p1 - Ld]
+            blocked = closed * url
+        ur = url.copy()
+        for j, c in enumerate(q):
+            ur += c * ur_h[:, p0 - (N - m) - j: p1 - (N - m) - j]
+        up_h[:, p0:p1] = ur - blocked + uff[k0:k1]
+        cu_h[:, p0:p1] = blocked
         ur_h[:, p0:p1] = ur
         url_h[:, p0:p1] = url
         return s, closed

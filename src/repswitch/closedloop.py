@@ -25,9 +25,9 @@ import numbers
 
 import numpy as np
 
-from ._validate import check_finite
+from ._validate import check_choice, check_finite
 from .plants import DiscretePlant
-from .prc import RepetitiveController
+from .prc import RepetitiveController, direct_form_ss
 
 __all__ = ["check_controller", "controller_ss", "switched_loop", "prc_loop", "mode_matrices", "spectral_radius"]
 
@@ -67,7 +67,24 @@ def _plant_ss(plant: DiscretePlant, name, u, y, gain_at):
     return control.ss(*plant.state_space(gain_at), plant.Ts, inputs=u, outputs=y, name=name)
 
 
-def switched_loop(prc: RepetitiveController, C, delta: float, mode: int, gain_at: str = "input"):
+def _gated_prc_blocks(prc: RepetitiveController, mode: int):
+    """``Cr`` of the memory gate in series: delay ``z^-Ld``, switch, ``G``, memory ``1 / M``
+    (:meth:`~repswitch.prc.RepetitiveController.gated_tf`); input ``e``, output ``ur``."""
+    import control
+
+    gnum, gden, memory = prc.gated_tf()
+    Ts = prc.Ts
+    delay = np.zeros(prc.learning_delay + 1)
+    delay[-1] = 1.0
+    return [control.ss(*direct_form_ss(delay, [1.0]), Ts, inputs="e", outputs="ed", name="delay"),
+            control.ss(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), [[2.0 - mode]], Ts,
+                       inputs="ed", outputs="eg", name="gate"),
+            control.ss(*direct_form_ss(gnum, gden), Ts, inputs="eg", outputs="url", name="G"),
+            control.ss(*direct_form_ss([1.0], memory), Ts, inputs="url", outputs="ur", name="memory")]
+
+
+def switched_loop(prc: RepetitiveController, C, delta: float, mode: int, gain_at: str = "input",
+                  gate: str = "action"):
     """Closed loop of Fig. 9 (``mode=1``) or Fig. 10 (``mode=2``) as a python-control ``StateSpace``.
 
     Parameters
@@ -82,9 +99,18 @@ def switched_loop(prc: RepetitiveController, C, delta: float, mode: int, gain_at
         Switch open (1) or closed (2).
     gain_at : {"input", "output"}
         Where ``1 + delta`` enters the plant realisation (same transfer function).
+    gate : {"action", "memory"}
+        What the closed switch acts on (:class:`~repswitch.switching.SwitchingLaw`).  ``"action"``:
+        Figs. 9-10, state ``[Xp; Xr; Xl; Xp̂; Xc]``.  ``"memory"``: ``Cr`` realised as the delay
+        ``z^-Ld`` (state ``Xd``), the switch, ``G`` (``Xg``) and the memory ``1 / M`` (``Xm``) in
+        series, ``u = uc + ur`` and ``um = uc`` in both modes; state ``[Xp; Xd; Xg; Xm; Xp̂; Xc]``
+        (in python-control's order of the blocks).  Mode 1 then has the transfer functions of the
+        paper's mode 1; mode 2 has the loop ``P``, ``C`` alone with the memory running free (its
+        eigenvalues: the roots of ``M``, on the unit circle for ``Q = 1``).
     """
     import control
 
+    check_choice(gate, "gate", ("action", "memory"))
     if mode not in (1, 2):
         raise ValueError(f"mode must be 1 (switch open) or 2 (switch closed), got {mode!r}")
     delta = check_finite(delta, "delta")
@@ -95,6 +121,13 @@ def switched_loop(prc: RepetitiveController, C, delta: float, mode: int, gain_at
     M = _plant_ss(prc.model, "P_hat", "um", "ym", "input")
     Cc = controller_ss(C, Ts, "ec", "uc", "C")
     sj = control.summing_junction
+    if gate == "memory":
+        blocks = [P, *_gated_prc_blocks(prc, mode), M, Cc,
+                  sj(["yp", "d"], "yd", name="sum_yd"), sj(["ym", "-yd"], "e", name="sum_e"),
+                  sj(["r", "-yd"], "ec", name="sum_ec"), sj(["uc", "ur"], "u", name="sum_u"),
+                  sj(["uc"], "um", name="sum_um"), sj(["r", "-yd"], "et", name="sum_et")]
+        return control.interconnect(blocks, inputs=["r", "d"], outputs=["yd", "et"],
+                                    name=f"mode{mode}", check_unused=False)
     url = ["-url"] if mode == 2 else []
     blocks = [
         P, Cr, L, M, Cc,
@@ -138,7 +171,9 @@ def mode_matrices(design, delta: float, gain_at: str = "input") -> tuple[np.ndar
     gain_at : {"input", "output"}
         Where ``1 + delta`` enters the plant realisation (same transfer function).
     """
-    return tuple(np.asarray(switched_loop(design.prc, design.C, delta, m, gain_at).A) for m in (1, 2))
+    law = design.law
+    gate = getattr(law, "gate", "action")
+    return tuple(np.asarray(switched_loop(design.prc, design.C, delta, m, gain_at, gate).A) for m in (1, 2))
 
 
 def spectral_radius(A) -> float:

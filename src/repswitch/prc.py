@@ -29,7 +29,7 @@ from .difference import DifferenceEquation, sparse_terms
 from .filters import ZeroPhaseFIR, paper_q
 from .plants import DiscretePlant, divide_by_one_minus_z
 
-__all__ = ["RepetitiveController", "RepetitiveLaw", "direct_form_ss"]
+__all__ = ["RepetitiveController", "RepetitiveLaw", "GatedRepetitiveLaw", "direct_form_ss"]
 
 
 def direct_form_ss(num, den):
@@ -188,8 +188,32 @@ class RepetitiveController:
         num, den = self.repetitive_tf()
         return np.polyval(num[::-1], zinv) / np.polyval(den[::-1], zinv)
 
-    def law(self) -> "RepetitiveLaw":
-        """A fresh per-sample law (10) with zero memory."""
+    def gated_tf(self):
+        """``(num, den, memory)`` of the learning filter ``G`` and the memory of the gated law.
+
+        ``Cr = z^-Ld G / M`` with ``G = num / den = A Q_c / B`` and ``M = memory = 1 - Q_c z^-(N-m)``
+        (ascending powers of ``z^-1``, ``den`` and ``memory`` monic); one factor ``1 - z^-1`` is divided
+        out of ``A`` and ``M`` as in :meth:`repetitive_tf` when the model has integral effect and
+        ``Q(1) = 1``.  :class:`GatedRepetitiveLaw` and the closed loops of the ``"memory"`` gate
+        (:func:`repswitch.closedloop.switched_loop`) realise ``Cr`` as the delay ``z^-Ld``, the switch,
+        ``G`` and ``1 / M`` in series.
+        """
+        b0 = self.model.b[0]
+        rep = self.memory_polynomial()
+        a = self.model.a
+        if self.model.has_integral_effect() and abs(self.q.dc_gain - 1.0) <= 1e-12:
+            a = divide_by_one_minus_z(a)
+            rep = divide_by_one_minus_z(rep)
+        return np.convolve(a, self.q.causal_taps) / b0, self.model.b / b0, rep
+
+    def law(self, gate: str = "action"):
+        """A fresh per-sample law with zero memory: (10) (``gate="action"``, :class:`RepetitiveLaw`)
+        or the law whose switch keeps the learning out of the memory (``gate="memory"``,
+        :class:`GatedRepetitiveLaw`)."""
+        if gate == "memory":
+            return GatedRepetitiveLaw(self)
+        if gate != "action":
+            raise ValueError(f"gate must be 'action' or 'memory', got {gate!r}")
         return RepetitiveLaw(self)
 
 
@@ -209,5 +233,34 @@ class RepetitiveLaw:
     def step(self, e):
         """Return ``(ur, url)`` at sample ``k`` for the PRC input ``e = E[k]`` and advance."""
         url = self._learning.step(e)
+        ur = self._repetition.step(url)
+        return ur, url
+
+
+class GatedRepetitiveLaw:
+    """The law (10) with a switch between the period delay and the memory (``gate="memory"``).
+
+    ``Ur = Q z^-N Ur + G (1 - s) z^-Ld E`` with ``G = A Q_c / B``: while the switch is closed
+    (``s = 1``) the samples of ``E`` the law would learn from do not enter the learning filter, and
+    ``Ur`` repeats its memory; an event detected while closed is never learnt, so never replayed.
+    With the switch open it is ``Cr E`` of eq. (2), as :class:`RepetitiveLaw`.  The learning filter
+    keeps the full ``A`` (the integrator of an integral model is cancelled by the memory's root at
+    ``z = 1`` on every reachable state); :meth:`RepetitiveController.gated_tf` gives the minimal split
+    the closed loops use.
+    """
+
+    def __init__(self, prc: RepetitiveController):
+        b0 = prc.model.b[0]
+        num, den = np.convolve(prc.model.a, prc.q.causal_taps) / b0, prc.model.b / b0
+        self._delay = DifferenceEquation([(prc.learning_delay, 1.0)])
+        self._learning = DifferenceEquation(sparse_terms(num), sparse_terms(den[1:], offset=1))
+        rep = sparse_terms(-prc.q.causal_taps, offset=prc.N - prc.q.m)
+        self._repetition = DifferenceEquation([(0, 1.0)], rep)
+
+    def step(self, e, closed=False):
+        """Return ``(ur, url)`` at sample ``k`` for ``e = E[k]`` and the switch position, and advance;
+        ``url`` is what enters the memory (0 from the samples read while closed)."""
+        delayed = self._delay.step(e)
+        url = self._learning.step(delayed * (1 - closed))
         ur = self._repetition.step(url)
         return ur, url

@@ -184,7 +184,8 @@ class SchemeController:
         self.switching = design.law if scheme == "switching" else None
         self.C, self.Cref = design.C, design.Cref
         prc, Ts = design.prc, design.Ts
-        self._law = prc.law()
+        self._gated = isinstance(self.switching, SwitchingLaw) and self.switching.gate == "memory"
+        self._law = prc.law("memory" if self._gated else "action")
         self._detector = detector_filter(prc.N, prc.model.d)
         self._switch = self.switching.runner(prc.N) if self.switching is not None else None
         self._ref = scheme != "prc"
@@ -210,14 +211,19 @@ class SchemeController:
             yhat, uc = yth, 0.0
         e = yhat - y
         e_prc = e if active else 0.0
-        ur, url = self._law.step(e_prc)
         s = self._detector.step(e_prc)
         closed = self._switch.step(s) if self._switch is not None else False
-        u = uc + ur - closed * url
+        if self._gated:
+            ur, url = self._law.step(e_prc, closed)
+            blocked = 0.0
+        else:
+            ur, url = self._law.step(e_prc)
+            blocked = closed * url
+        u = uc + ur - blocked
         if self._ff_to_plant:
             u = u + uref
         if self._fb:
-            self._fb_model.push(uc - closed * url, yhat)
+            self._fb_model.push(uc - blocked, yhat)
         return u, yth, yhat, e, uref, uc, ur, url, s, closed
 
     def settings(self) -> dict:
@@ -225,7 +231,7 @@ class SchemeController:
         out = {"scheme": self.scheme, "N": self.prc.N, "Ts": self.prc.Ts, "q_taps": self.prc.q.taps.tolist(),
                "C": describe_gain(self.C), "Cref": describe_gain(self.Cref)}
         if isinstance(self.switching, SwitchingLaw):
-            out.update(sigma=self.switching.sigma, hold=self.switching.hold)
+            out.update(sigma=self.switching.sigma, hold=self.switching.hold, gate=self.switching.gate)
         elif self.switching is not None:
             out.update(fixed_mode=self.switching.mode)
         return out

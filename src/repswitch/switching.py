@@ -35,6 +35,32 @@ Dwell times (the switching signals each rule can produce, which the stability an
 * ``SwitchingLaw(hold="level")``: no dwell time in either mode (arbitrary switching: the
   quadratic test (16) and the switched test are the ones that apply).
 * :class:`FixedMode`: never switches (the stability of one mode: its spectral radius).
+
+The memory gate (``SwitchingLaw(gate="memory")``).  With an exact model the paper's law
+(``gate="action"``) has ``E = Ŷ - Yd = -P̂ Ur - D`` whatever ``C`` and the switch (the closed
+switch removes ``Url`` from the plant's input and the model's alike), so ``E = -(1 - Q z^-N) D``
+and ``Ur = -P̂^-1 Q z^-N D``: every event enters the PRC's memory, and the switch only keeps its
+learning ``Url`` from the plant while closed.  An event the memory keeps longer than the closed
+switch reaches the plant: a push of ``L < N`` samples released comes back one period after its
+release, un-learnt one period later (the learnt action of a pulse is not an impulse, on any
+plant); on an integral plant the learnt action of a held step is an impulse, blocked, and its
+replay is cancelled by the un-learning.  The memory gate places the switch between the period
+delay and the learning filter (:class:`~repswitch.prc.GatedRepetitiveLaw`): the samples of ``E``
+read while closed never enter the memory, the plant gets ``Uc + Ur`` and the model ``Uc``.  The
+closed window of ``hold="period"`` keeps out the samples ``E[k_c - Ld .. k_c - Ld + N)``
+(``Ld = N - m - d``, ``k_c`` the closing), which hold a push detected at ``k_c`` and released
+within ``Ld`` samples of its start.  A push held longer is learnt from the end of the window: on
+an integral plant, where ``C`` has already rejected it, that learning is an echo of the push.
+Neither gate removes a held push's release learnt as a new event.
+
+Modes of the memory gate (:func:`repswitch.closedloop.switched_loop` with ``gate="memory"``):
+mode 1 has the transfer functions of the paper's mode 1 (``Cr`` realised as the delay, ``G`` and
+``1 / M`` in series instead of the minimal ``Cr`` and the unobservable ``L``); mode 2 is the loop of
+``P`` and ``C`` with the model and the memory running free: it adds the roots of ``M``
+(:meth:`~repswitch.prc.RepetitiveController.gated_tf`, on the unit circle for ``Q = 1``, of modulus
+``|Q(e^{jw})|^{1/(N-m)}`` otherwise) and the poles of ``P̂``, and removes the dead-beat PRC loop
+``1 + P̂ Cr`` of the paper's mode 2.  Mode 2 is therefore not Schur-stable: the switched loop is
+stable only through its closed runs being bounded (``hold="period"``: ``N`` samples per crossing).
 """
 from __future__ import annotations
 
@@ -47,7 +73,7 @@ from ._validate import check_choice, check_positive
 from .difference import DifferenceEquation
 from .prc import RepetitiveController
 
-__all__ = ["SwitchingLaw", "FixedMode", "HOLDS", "check_hold", "detector_window", "detector_filter", "detector_noise_level", "default_sigma",
+__all__ = ["SwitchingLaw", "FixedMode", "HOLDS", "GATES", "check_hold", "detector_window", "detector_filter", "detector_noise_level", "default_sigma",
            "DEFAULT_NOISE_STD", "DEFAULT_KAPPA"]
 
 #: Feature-tracking noise (px, one standard deviation) the default threshold is designed for.
@@ -56,6 +82,8 @@ DEFAULT_NOISE_STD = 1.0
 DEFAULT_KAPPA = 4.0
 #: Switch rules of :class:`SwitchingLaw` (see the module docstring).
 HOLDS = ("period", "level")
+#: What the closed switch acts on (:class:`SwitchingLaw`): the paper's ``"action"`` or ``"memory"``.
+GATES = ("action", "memory")
 
 
 def check_hold(hold) -> str:
@@ -128,14 +156,22 @@ class SwitchingLaw:
     hold : {"period", "level"}
         ``"period"``: closed for ``N`` samples from each upward crossing of ``sigma``;
         ``"level"``: closed while ``|S| > sigma`` (the literal reading).
+    gate : {"action", "memory"}
+        ``"action"`` (Fig. 6, the paper's): the closed switch subtracts ``Url`` from the plant's
+        input and the model's, the PRC's memory keeps it.  ``"memory"``: the closed switch keeps
+        the samples of ``E`` being learnt out of the learning filter and the memory
+        (:class:`~repswitch.prc.GatedRepetitiveLaw`); the model's input is ``Uc`` in both modes.
+        See the section "The memory gate" of the module docstring.
     """
 
     sigma: float
     hold: str = "period"
+    gate: str = "action"
 
     def __post_init__(self):
         object.__setattr__(self, "sigma", check_positive(self.sigma, "sigma"))
         check_hold(self.hold)
+        check_choice(self.gate, "gate", GATES)
 
     def runner(self, N: int) -> "_SwitchRunner":
         """Per-sample state machine for a PRC of period ``N``."""
