@@ -135,3 +135,27 @@ def test_bad_mode_and_controller():
         switched_loop(prc, "four", 0.0, 1)
     with pytest.raises(ValueError, match="delta"):
         mode_matrices(ControllerDesign.paper(15, 4.0), float("nan"))
+
+
+@pytest.mark.parametrize("gate", ["action", "memory"])
+@pytest.mark.parametrize("mode", [1, 2])
+def test_exported_controller_matches_the_simulator_sample_for_sample(gate, mode):
+    from dataclasses import replace
+
+    from repswitch.plants import DiscretePlant
+    from repswitch.switching import SwitchingLaw
+
+    stage = DiscretePlant(b=[0.02, 0.015], a=[1, -1.6, 0.64], d=2, Ts=0.01)
+    for model, C, Cref in ((endoscope_axis(), 4.0, 4.0),
+                           (stage, control.tf([2.0, -1.8], [1, -1], 0.01), control.tf([1.5, 0.3], [1, -0.2], 0.01))):
+        design = ControllerDesign(model, 20, q=paper_q(), C=C, Cref=Cref)
+        design = replace(design, switching=SwitchingLaw(1.0, gate=gate))
+        T = 20 * model.Ts
+        sc = Scenario("export", Ts=model.Ts, duration=8 * T, period=T, t_on=0.0, amplitude=30.0,
+                      reference_steps=((2.3 * T, 10.0),), disturbance_steps=((4.6 * T, 5.0),), noise_std=0.3)
+        run = simulate("switching", sc, replace(design, switching=FixedMode(mode, gate)), method="sample")
+        K = design.controller_ss(mode)
+        assert K.ninputs == 2 and K.noutputs == 2 and K.dt == model.Ts
+        out = control.forced_response(K, U=np.vstack([run.r, run.y])).outputs
+        assert np.abs(out[0] - run.u).max() < 1e-9 * np.abs(run.u).max()
+        assert np.abs(out[1] - run.e).max() < 1e-9 * max(1.0, np.abs(run.e).max())

@@ -118,7 +118,7 @@ def simulate_blocks(scheme: str, prc: RepetitiveController, plant: DiscretePlant
     lo, hi = detector_window(N, model.d)[[0, -1]]
     law = switching if scheme == "switching" else None
     hold = N if isinstance(law, SwitchingLaw) and law.hold == "period" else 0
-    gated = isinstance(law, SwitchingLaw) and law.gate == "memory"
+    gated = getattr(law, "gate", "action") == "memory"
 
     pad = 2 * N + gnum.size + fir_up.size + 2           # zeros before k = 0: no index checks
     hist = lambda dtype=float: np.zeros((runs, pad + n), dtype=dtype)  # noqa: E731

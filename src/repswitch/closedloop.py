@@ -29,7 +29,8 @@ from ._validate import check_choice, check_finite
 from .plants import DiscretePlant
 from .prc import RepetitiveController, direct_form_ss
 
-__all__ = ["check_controller", "controller_ss", "switched_loop", "prc_loop", "mode_matrices", "spectral_radius"]
+__all__ = ["check_controller", "controller_ss", "switched_loop", "scheme_controller", "prc_loop", "mode_matrices",
+           "spectral_radius"]
 
 
 def check_controller(C, Ts: float, name: str):
@@ -142,6 +143,53 @@ def switched_loop(prc: RepetitiveController, C, delta: float, mode: int, gain_at
                                 name=f"mode{mode}", check_unused=False)
 
 
+def scheme_controller(design, mode: int):
+    """The controller of the switching scheme (Fig. 6) in one switch mode: ``R, Yd -> U, E``.
+
+    Everything the simulator (:class:`repswitch.schemes.SchemeController`) runs except the switch
+    rule: the feedforward loop ``Uref = Cref (R - Yth)``, ``Yth = P̂ Uref`` (Fig. 3), the feedback
+    ``Uc = C (Yth - Yd)`` (Fig. 4), the model ``Ŷ = P̂ (Uc - s Url)``, the PRC on ``E = Ŷ - Yd``
+    (eq. (2), realised as a shift register, :func:`~repswitch.prc.direct_form_ss`) and
+    ``U = Uc + Ur - s Url`` with ``s = mode - 1``; for a law with ``gate="memory"`` the PRC is the
+    series of :func:`switched_loop` and ``U = Uc + Ur``, ``Ŷ = P̂ Uc``.  The PRC acts from the first
+    sample (activation at ``k = 0``).  Run the detector ``S`` (11) on the output ``E``
+    (:func:`repswitch.switching.detector_filter`) to choose the mode.
+
+    Parameters
+    ----------
+    design : ControllerDesign
+        The design; its law's ``gate`` chooses the realisation.
+    mode : {1, 2}
+        Switch open (1, the feedback scheme of Fig. 4) or closed (2).
+
+    Returns
+    -------
+    control.StateSpace
+        Inputs ``["r", "yd"]``, outputs ``["u", "e"]``, ``dt = Ts``.
+    """
+    import control
+
+    if mode not in (1, 2):
+        raise ValueError(f"mode must be 1 (switch open) or 2 (switch closed), got {mode!r}")
+    prc, Ts = design.prc, design.Ts
+    gate = getattr(design.law, "gate", "action")
+    sj = control.summing_junction
+    blocks = [_plant_ss(prc.model, "P_ref", "uref", "yth", "input"),
+              controller_ss(design.Cref, Ts, "eref", "uref", "Cref"),
+              controller_ss(design.C, Ts, "ec", "uc", "C"),
+              _plant_ss(prc.model, "P_hat", "um", "ym", "input"),
+              sj(["r", "-yth"], "eref", name="sum_eref"), sj(["yth", "-yd"], "ec", name="sum_ec"),
+              sj(["ym", "-yd"], "e", name="sum_e")]
+    if gate == "memory":
+        blocks += [*_gated_prc_blocks(prc, mode), sj(["uc", "ur"], "u", name="sum_u"), sj(["uc"], "um", name="sum_um")]
+    else:
+        url = ["-url"] if mode == 2 else []
+        blocks += [prc.to_ss("repetitive"), prc.to_ss("learning"), sj(["uc", "ur"] + url, "u", name="sum_u"),
+                   sj(["uc"] + url, "um", name="sum_um")]
+    return control.interconnect(blocks, inputs=["r", "yd"], outputs=["u", "e"], name=f"controller_mode{mode}",
+                                check_unused=False)
+
+
 def prc_loop(prc: RepetitiveController, delta: float, gain_at: str = "input"):
     """PRC alone (Fig. 1): ``E = R - Yd``, ``U = Cr E``; inputs ``[R, D]``, outputs ``[Yd, E]``."""
     import control
@@ -171,8 +219,7 @@ def mode_matrices(design, delta: float, gain_at: str = "input") -> tuple[np.ndar
     gain_at : {"input", "output"}
         Where ``1 + delta`` enters the plant realisation (same transfer function).
     """
-    law = design.law
-    gate = getattr(law, "gate", "action")
+    gate = getattr(design.law, "gate", "action")
     return tuple(np.asarray(switched_loop(design.prc, design.C, delta, m, gain_at, gate).A) for m in (1, 2))
 
 

@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ._validate import check_finite, check_positive
-from .closedloop import check_controller, mode_matrices
+from .closedloop import check_controller, mode_matrices, scheme_controller
 from .filters import ZeroPhaseFIR
 from .plants import DiscretePlant, check_gain_at, endoscope_axis
 from .prc import RepetitiveController
@@ -164,6 +164,14 @@ class ControllerDesign(AnalysedDesign):
     def law(self) -> SwitchingLaw | FixedMode:
         """The switch rule run by the switching scheme (Fig. 6): :attr:`switching`, else the default law."""
         return self.switching if self.switching is not None else SwitchingLaw(self.sigma, self.hold)
+
+    # ---------------------------------------------------------------- export
+    def controller_ss(self, mode: int = 1):
+        """The controller of the switching scheme in switch mode ``mode`` (1 open, 2 closed) as one
+        python-control ``StateSpace``, inputs ``[r, yd]``, outputs ``[u, e]``
+        (:func:`repswitch.closedloop.scheme_controller`): Cref, the two models, the PRC and C,
+        sample for sample the simulator's controller with the PRC active from ``k = 0``."""
+        return scheme_controller(self, mode)
 
     # ---------------------------------------------------------------- analysis
     def mode_matrices(self, delta: float, gain_at: str = "input") -> tuple[np.ndarray, np.ndarray]:

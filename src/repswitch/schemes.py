@@ -184,7 +184,7 @@ class SchemeController:
         self.switching = design.law if scheme == "switching" else None
         self.C, self.Cref = design.C, design.Cref
         prc, Ts = design.prc, design.Ts
-        self._gated = isinstance(self.switching, SwitchingLaw) and self.switching.gate == "memory"
+        self._gated = getattr(self.switching, "gate", "action") == "memory"
         self._law = prc.law("memory" if self._gated else "action")
         self._detector = detector_filter(prc.N, prc.model.d)
         self._switch = self.switching.runner(prc.N) if self.switching is not None else None
@@ -233,7 +233,7 @@ class SchemeController:
         if isinstance(self.switching, SwitchingLaw):
             out.update(sigma=self.switching.sigma, hold=self.switching.hold, gate=self.switching.gate)
         elif self.switching is not None:
-            out.update(fixed_mode=self.switching.mode)
+            out.update(fixed_mode=self.switching.mode, gate=self.switching.gate)
         return out
 
 

@@ -184,13 +184,22 @@ class FixedMode:
 
     Runs the loop of one mode only, e.g. to compare the simulator with the state
     space of that mode.
+
+    Parameters
+    ----------
+    mode : {1, 2}
+        Switch open (1) or closed (2).
+    gate : {"action", "memory"}
+        What the closed switch acts on, as in :class:`SwitchingLaw`.
     """
 
     mode: int
+    gate: str = "action"
 
     def __post_init__(self):
         if self.mode not in (1, 2):
             raise ValueError(f"mode must be 1 (switch open) or 2 (switch closed), got {self.mode!r}")
+        check_choice(self.gate, "gate", GATES)
 
     def runner(self, N: int) -> "_FixedRunner":
         """Per-sample "state machine" returning the fixed position."""
