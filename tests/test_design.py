@@ -7,9 +7,12 @@
 * the default threshold is, in each of the four places that build it (the simulator, the
   replay, ``repswitch simulate``, the test bed), the formula of :mod:`repswitch.switching`
   computed here independently;
-* bad designs are one-line ``ValueError``\\ s naming the parameter;
+* bad designs are one-line ``ValueError``\\ s naming the parameter; a ``C`` or ``Cref`` that
+  destabilises the model is refused with its closed-loop poles (computed here independently), the
+  defaults are named, a scenario's period other than ``N`` warns, the map refuses a dynamic ``C``;
 """
 import json
+import warnings
 from dataclasses import replace
 
 import control
@@ -20,7 +23,7 @@ from repswitch import closedloop
 from repswitch import design as design_module
 from repswitch.cli import main
 from repswitch.closedloop import switched_loop
-from repswitch.design import MEMO_SIZE, ControllerDesign
+from repswitch.design import DEFAULT_GAIN, MEMO_SIZE, ControllerDesign
 from repswitch.filters import paper_q, unit_q
 from repswitch.plants import DiscretePlant, endoscope_axis
 from repswitch.prc import RepetitiveController
@@ -29,7 +32,7 @@ from repswitch.robustness.maps.dwell import DwellSettings, quadratic_sides, quad
 from repswitch.robustness.maps.region import MapSettings, gain_map, make_test, search_limits
 from repswitch.robustness.maps.search import search_interval
 from repswitch.robustness.polytope import affine_modes, loop_polytope
-from repswitch.scenarios import get_scenario
+from repswitch.scenarios import Scenario, get_scenario
 from repswitch.schemes import CSV_COLUMNS, SchemeController, simulate, simulate_signals
 from repswitch.switching import FixedMode, SwitchingLaw, default_sigma
 from repswitch.testbed import Experiment, Push, TestBed, run_experiment
@@ -321,3 +324,50 @@ def test_gain_map_of_a_design_is_the_direct_search_of_each_gain(gain_at):
         assert row["C"] == C and (row["spectral_min"], row["spectral_max"]) == limits
         assert {k: row[k] for k in direct if k != "seconds"} == {k: v for k, v in direct.items() if k != "seconds"}
         assert row["certified_nominal"] and row["delta_min"] < 0 < row["delta_max"] < limits[1]
+
+
+STAGE = DiscretePlant(b=[0.02, 0.015], a=[1, -1.6, 0.64], d=2, Ts=0.01)
+
+
+def test_a_destabilising_c_or_cref_is_refused_with_its_closed_loop_poles():
+    # 1 + P̂ C = 0 with C = 10: z (z^2 - 1.6 z + 0.64) + 10 (0.02 z + 0.015) = 0, independently
+    poles = np.roots([1.0, -1.6, 0.64 + 0.2, 0.15])
+    worst = np.abs(poles).max()
+    assert worst > 1
+    with pytest.raises(ValueError, match=rf"C must not destabilise the model .* C = 10 gives the pole\(s\) .*"
+                                         rf"\|p\| = {worst:.6g}"):
+        ControllerDesign(STAGE, 50, C=10.0)
+    with pytest.raises(ValueError, match=r"the TransferFunction C gives"):
+        ControllerDesign(STAGE, 50, C=control.tf([20.0, -18.0], [1.0, -1.0], 0.01))
+    with pytest.raises(ValueError, match=r"Cref must not destabilise the model .* Cref = 30"):
+        ControllerDesign(STAGE, 50, C=2.0, Cref=30.0)
+    ControllerDesign(endoscope_axis(), 15, C=0.0)       # a pole on the circle: no feedback is allowed
+
+
+def test_defaults_are_named():
+    design = ControllerDesign(STAGE, 50)
+    assert design.defaulted == ("q", "C", "Cref") and design.C == design.Cref == DEFAULT_GAIN
+    assert replace(design, C=2.0).defaulted == ("q", "Cref")
+    assert ControllerDesign(STAGE, 50, unit_q(), C=2.0, Cref=2.0).defaulted == ()
+    with pytest.raises(ValueError, match=r"C = 4 \(the default: the paper's gain for the endoscope axis\)"):
+        ControllerDesign(DiscretePlant(b=[0.5, 0.25], a=[1.0, -0.8], d=2, Ts=0.04), 50)
+
+
+def test_a_scenario_whose_period_is_not_n_warns():
+    design = ControllerDesign(STAGE, 50, unit_q(), C=2.0, Cref=2.0)
+    sc = Scenario("p", Ts=0.01, duration=3.0, period=0.49, t_on=0.5)
+    with pytest.warns(UserWarning, match=r"period 0.49 s is 49 samples of Ts = 0.01 s, the design's N = 50"):
+        simulate("feedback", sc, design)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        simulate("feedback", replace(sc, period=0.5), design)
+        simulate("feedback", replace(sc, amplitude=0.0), design)    # no periodic disturbance: no period
+
+
+def test_gain_map_refuses_a_dynamic_c_and_reports_a_destabilising_gain():
+    pi = ControllerDesign(endoscope_axis(), 15, C=control.tf([2.0, -1.8], [1.0, -1.0], 0.04))
+    with pytest.raises(ValueError, match=r"gain_map sweeps a gain C: the design's C is a TransferFunction"):
+        gain_map(pi, [2.0])
+    assert np.abs(np.roots([1.0, -1.0, 0, 0, 12 * 0.04])).max() == pytest.approx(1.015667, abs=1e-6)
+    row, = gain_map(ControllerDesign.paper(15), [12.0])   # 1 + P̂ 12 has poles of modulus 1.0157
+    assert not row["certified_nominal"] and "C = 12 gives the pole(s)" in row["note"]

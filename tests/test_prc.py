@@ -118,5 +118,5 @@ def test_stable_non_integral_model_and_dynamic_numerator():
     model = DiscretePlant(b=[0.5, 0.25], a=[1.0, -0.8], d=2, Ts=0.04)
     prc = RepetitiveController(model, 50, paper_q())
     sc = Scenario("p", duration=30.0, t_on=2.0, period=2.0)
-    res = simulate("prc", sc, ControllerDesign(prc.model, prc.N, prc.q))
+    res = simulate("prc", sc, ControllerDesign(prc.model, prc.N, prc.q, C=0.2, Cref=0.2))
     assert res.peak_error(25, 30) < 0.02 * res.peak_error(2, 4)

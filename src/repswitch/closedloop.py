@@ -29,7 +29,7 @@ from ._validate import check_choice, check_finite
 from .plants import DiscretePlant
 from .prc import RepetitiveController, direct_form_ss
 
-__all__ = ["check_controller", "controller_ss", "switched_loop", "scheme_controller", "prc_loop", "mode_matrices",
+__all__ = ["check_controller", "controller_ss", "loop_poles", "check_stabilises", "switched_loop", "scheme_controller", "prc_loop", "mode_matrices",
            "spectral_radius"]
 
 
@@ -66,6 +66,29 @@ def _plant_ss(plant: DiscretePlant, name, u, y, gain_at):
     import control
 
     return control.ss(*plant.state_space(gain_at), plant.Ts, inputs=u, outputs=y, name=name)
+
+
+def loop_poles(model: DiscretePlant, C) -> np.ndarray:
+    """Poles of the loop of ``model`` and the controller ``C`` (the roots of ``1 + P̂ C``): of
+    ``Yd = P C / (1 + P C) Yth`` in eq. (9) for ``C``, of the ideal response ``Yth = P̂ Cref /
+    (1 + P̂ Cref) R`` of Fig. 3 for ``Cref``; every state of both realisations counts."""
+    import control
+
+    loop = control.feedback(controller_ss(C, model.Ts, "e", "u", "C") * _plant_ss(model, "P_hat", "u", "y", "input"), 1)
+    return np.linalg.eigvals(np.asarray(loop.A)) if loop.nstates else np.zeros(0)
+
+
+def check_stabilises(model: DiscretePlant, C, name: str, note: str = "") -> None:
+    """Raise when a pole of the loop of ``model`` and ``C`` (:func:`loop_poles`) is outside the unit
+    circle (by more than ``1e-9``); the message gives those poles and ``note``.  A pole on the circle
+    is allowed: ``C = 0`` on an integral model (no feedback, as in the PRC and feedforward schemes)."""
+    poles = loop_poles(model, C)
+    bad = poles[np.abs(poles) > 1 + 1e-9]
+    if bad.size:
+        shown = ", ".join(f"{complex(p).real:.6g}{complex(p).imag:+.6g}j (|p| = {abs(p):.6g})" for p in bad)
+        given = f"{name} = {C:g}" if isinstance(C, numbers.Real) else f"the {type(C).__name__} {name}"
+        raise ValueError(f"{name} must not destabilise the model (no pole of 1 + P̂ {name} outside the unit "
+                         f"circle); {given}{note} gives the pole(s) {shown}")
 
 
 def _gated_prc_blocks(prc: RepetitiveController, mode: int):

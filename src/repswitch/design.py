@@ -28,14 +28,17 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ._validate import check_finite, check_positive
-from .closedloop import check_controller, mode_matrices, scheme_controller
-from .filters import ZeroPhaseFIR
+from .closedloop import check_controller, check_stabilises, mode_matrices, scheme_controller
+from .filters import ZeroPhaseFIR, paper_q
 from .plants import DiscretePlant, check_gain_at, endoscope_axis
 from .prc import RepetitiveController
 from .robustness.polytope import AffineModes, loop_polytope
 from .switching import DEFAULT_KAPPA, DEFAULT_NOISE_STD, FixedMode, SwitchingLaw, check_hold, default_sigma
 
-__all__ = ["AnalysedDesign", "ControllerDesign", "MEMO_SIZE"]
+__all__ = ["AnalysedDesign", "ControllerDesign", "MEMO_SIZE", "DEFAULT_GAIN"]
+
+#: ``C`` and ``Cref`` of a design that leaves them out: the paper's gains for the endoscope axis (§III).
+DEFAULT_GAIN = 4.0
 
 #: Loops a :class:`ControllerDesign` keeps (:meth:`ControllerDesign.mode_matrices`); a loop at
 #: ``N = 125`` is 2 x 0.5 MB.
@@ -72,9 +75,10 @@ class ControllerDesign(AnalysedDesign):
         Samples per disturbance period, ``N >= m + d``.
     q : ZeroPhaseFIR, default :func:`~repswitch.filters.paper_q`
         Robustness filter ``Q`` of the PRC (§II-A); ``Q = 1`` gives eq. (2).
-    C, Cref : float or discrete SISO LTI, default 4
+    C, Cref : float or discrete SISO LTI, default :data:`DEFAULT_GAIN`
         Feedback controller (Fig. 4, eqs. (6)-(9)) and feedforward controller (Fig. 3); the paper
-        uses gains 4.
+        uses gains 4.  Neither may destabilise the model: no root of ``1 + P̂ C`` (or of
+        ``1 + P̂ Cref``) outside the unit circle (:func:`~repswitch.closedloop.loop_poles`).
     switching : SwitchingLaw, FixedMode or None
         Switch rule of Fig. 6; ``None``: ``SwitchingLaw(sigma, hold)`` with the default threshold
         :attr:`sigma`.  ``FixedMode(1 | 2)`` holds the switch open or closed (Figs. 9, 10).
@@ -85,6 +89,10 @@ class ControllerDesign(AnalysedDesign):
     kappa : float, > 0
         Default threshold in standard deviations of the detector ``S`` (11) in steady state.
 
+    defaulted : tuple of str
+        The parameters among ``q``, ``C``, ``Cref`` left out, so set to the paper's values (set by the
+        design; :func:`dataclasses.replace` keeps a name while its value is still the default).
+
     Attributes
     ----------
     prc : RepetitiveController
@@ -92,6 +100,11 @@ class ControllerDesign(AnalysedDesign):
 
     Notes
     -----
+    The defaults are the paper's design for the endoscope axis; on another model they are a
+    starting point, named in :attr:`defaulted` (an attribute rather than a warning: the paper's own
+    notebooks use them, and a warning would print on every page of the book) and in the error when
+    they destabilise the model.
+
     The design keeps the last :data:`MEMO_SIZE` loops it built (:meth:`mode_matrices`, keyed by
     ``(delta, gain_at)``): the analyses ask for the same loop many times (the polytope of each
     realisation, the tests of one gain of a map).  The memo belongs to the instance; a design made
@@ -106,22 +119,32 @@ class ControllerDesign(AnalysedDesign):
     model: DiscretePlant
     N: int
     q: ZeroPhaseFIR | None = None
-    C: object = 4.0
-    Cref: object = 4.0
+    C: object = None
+    Cref: object = None
     switching: SwitchingLaw | FixedMode | None = None
     hold: str = "period"
     noise_std: float = DEFAULT_NOISE_STD
     kappa: float = DEFAULT_KAPPA
+    defaulted: tuple = field(default=(), repr=False, compare=False)
     prc: RepetitiveController = field(init=False, repr=False, compare=False)
     _memo: OrderedDict = field(init=False, repr=False, compare=False, default_factory=OrderedDict)
 
     def __post_init__(self):
+        still = {"q": lambda q: isinstance(q, ZeroPhaseFIR) and np.array_equal(q.taps, paper_q().taps),
+                 "C": lambda c: c is DEFAULT_GAIN or c == DEFAULT_GAIN, "Cref": lambda c: c is DEFAULT_GAIN or c == DEFAULT_GAIN}
+        defaulted = [n for n in ("q", "C", "Cref")
+                     if getattr(self, n) is None or (n in self.defaulted and still[n](getattr(self, n)))]
         prc = RepetitiveController(self.model, self.N, self.q)
         object.__setattr__(self, "prc", prc)
         object.__setattr__(self, "N", prc.N)
         object.__setattr__(self, "q", prc.q)
-        object.__setattr__(self, "C", check_controller(self.C, prc.Ts, "C"))
-        object.__setattr__(self, "Cref", check_controller(self.Cref, prc.Ts, "Cref"))
+        object.__setattr__(self, "defaulted", tuple(defaulted))
+        for name in ("C", "Cref"):
+            value = DEFAULT_GAIN if getattr(self, name) is None else getattr(self, name)
+            value = check_controller(value, prc.Ts, name)
+            check_stabilises(self.model, value, name, " (the default: the paper's gain for the endoscope axis)"
+                             if name in defaulted else "")
+            object.__setattr__(self, name, value)
         if self.switching is not None and not isinstance(self.switching, (SwitchingLaw, FixedMode)):
             raise ValueError(f"switching must be a SwitchingLaw or FixedMode, got {type(self.switching).__name__}")
         check_hold(self.hold)

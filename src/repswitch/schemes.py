@@ -25,6 +25,7 @@ run per value.
 from __future__ import annotations
 
 import numbers
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -231,9 +232,11 @@ class SchemeController:
         out = {"scheme": self.scheme, "N": self.prc.N, "Ts": self.prc.Ts, "q_taps": self.prc.q.taps.tolist(),
                "C": describe_gain(self.C), "Cref": describe_gain(self.Cref)}
         if isinstance(self.switching, SwitchingLaw):
-            out.update(sigma=self.switching.sigma, hold=self.switching.hold, gate=self.switching.gate)
+            out.update(sigma=self.switching.sigma, hold=self.switching.hold)
         elif self.switching is not None:
-            out.update(fixed_mode=self.switching.mode, gate=self.switching.gate)
+            out.update(fixed_mode=self.switching.mode)
+        if self.switching is not None and self.switching.gate != "action":   # the paper's gate goes unsaid
+            out.update(gate=self.switching.gate)
         return out
 
 
@@ -290,6 +293,11 @@ def simulate(scheme: str, scenario: Scenario, design: ControllerDesign, *, delta
     if not isinstance(scenario, Scenario):
         raise ValueError(f"scenario must be a Scenario, got {type(scenario).__name__}")
     Ts = check_same_ts(model=design.Ts, scenario=scenario.Ts) if isinstance(design, ControllerDesign) else None
+    if Ts is not None and scenario.amplitude != 0.0 and abs(scenario.period / Ts - design.N) > 1e-6 * design.N:
+        warnings.warn(f"the scenario's period {scenario.period:g} s is {scenario.period / Ts:.6g} samples of "
+                      f"Ts = {Ts:g} s, the design's N = {design.N}: the PRC learns a period the disturbance does "
+                      f"not have (set N = round(period / Ts), or the scenario's period to N Ts = {design.N * Ts:g} s, "
+                      "unless the mismatch is what is studied)", UserWarning, stacklevel=2)
     res = simulate_signals(scheme, design, scenario.reference(), scenario.disturbance(), Ts=Ts, k_on=scenario.k_on,
                            noise=scenario.noise(), delta=delta, plant=plant, method=method)
     res.settings.update(scenario=scenario.name, t_on=scenario.t_on, noise_std=scenario.noise_std,

@@ -10,6 +10,8 @@ the lowest certifiable ``delta_min``.
 """
 from __future__ import annotations
 
+import numbers
+
 import time
 from dataclasses import dataclass, field, replace
 
@@ -111,9 +113,11 @@ def gain_map(design, gains, settings: MapSettings = MapSettings(), gain_at: str 
     ----------
     design : ControllerDesign
         The design whose feedback gain ``C`` is swept: gain ``C`` is analysed on
-        ``dataclasses.replace(design, C=C)`` (the paper: ``ControllerDesign.paper(15)``).
+        ``dataclasses.replace(design, C=C)`` (the paper: ``ControllerDesign.paper(15)``).  Its ``C``
+        must be a gain: a dynamic ``C`` (a PI, ...) is refused, the map would replace it by gains.
     gains : sequence of float
-        The feedback gains ``C``.
+        The feedback gains ``C``; a gain that does not stabilise the model gives a row with
+        ``certified_nominal`` False and the reason in ``note``.
     settings : MapSettings
         Test and search of every gain.
     gain_at : {"input", "output"}
@@ -136,6 +140,9 @@ def gain_map(design, gains, settings: MapSettings = MapSettings(), gain_at: str 
     gains = [float(C) for C in gains]
     if not gains:
         raise ValueError("gains must contain at least one gain")
+    if not isinstance(design.C, numbers.Real):
+        raise ValueError(f"gain_map sweeps a gain C: the design's C is a {type(design.C).__name__}; map the designs "
+                         "dataclasses.replace(design, C=k * C) yourself to scale a dynamic C")
     s = settings
     rows = []
     for C in gains:
@@ -144,7 +151,13 @@ def gain_map(design, gains, settings: MapSettings = MapSettings(), gain_at: str 
         start = time.perf_counter()
         gain_design = designs.get(C) if designs is not None else None
         if gain_design is None:
-            gain_design = replace(design, C=C)
+            try:
+                gain_design = replace(design, C=C)
+            except ValueError as exc:  # C does not stabilise the model: nothing to certify
+                rows.append({"C": C, "delta_min": 0.0, "delta_max": 0.0, "solves": 0,
+                             "seconds": time.perf_counter() - start, "spectral_min": 0.0, "spectral_max": 0.0,
+                             "certified_nominal": False, "note": str(exc)})
+                continue
             if designs is not None:
                 designs[C] = gain_design
         modes = gain_design.polytope(gain_at)
