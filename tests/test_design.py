@@ -272,7 +272,7 @@ BAD = [
     (lambda: ControllerDesign(AXIS, 15, C=control.ss(np.zeros((1, 1)), np.zeros((1, 2)), np.zeros((1, 1)),
                                                      np.zeros((1, 2)), 0.04)), ["C must be SISO"]),
     (lambda: ControllerDesign(AXIS, 15, switching="always"), ["switching must be a SwitchingLaw or FixedMode"]),
-    (lambda: ControllerDesign(AXIS, 15, hold="always"), ["hold must be 'period' or 'level'"]),
+    (lambda: ControllerDesign(AXIS, 15, hold="always"), ["hold must be one of 'period', 'level', 'event'"]),
     (lambda: ControllerDesign(AXIS, 15, noise_std=-1.0), ["noise_std must be >= 0"]),
     (lambda: ControllerDesign(AXIS, 15, noise_std=float("nan")), ["noise_std must be finite"]),
     (lambda: ControllerDesign(AXIS, 15, kappa=0.0), ["kappa must be > 0"]),

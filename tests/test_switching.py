@@ -39,36 +39,49 @@ def test_detector_noise_level_is_the_direct_convolution_and_scales_to_long_perio
 
 
 STAGE = DiscretePlant(b=[0.02, 0.015], a=[1, -1.6, 0.64], d=2, Ts=0.01)
+LAG = DiscretePlant(b=[0.1], a=[1, -0.9], d=1, Ts=0.01)
+PUSH = 20.0
 
 
-def _push_excess(model, q, gate, release):
-    """Excess (px) over C alone of the push's effect, the periods +1 and +2 after its release."""
+def _push_excess(model, q, law, release):
+    """Excess (px) over C alone of the push's effect in the periods +1 and +2 after it ends (the
+    metric of ``benchmarks/push_echo.py``), and the runs with and without the push."""
     N, Ts = 50, model.Ts
     T = N * Ts
-    sc = Scenario("push", Ts=Ts, duration=16 * T, period=T, t_on=2 * T, amplitude=100.0,
-                  disturbance_steps=((10.3 * T, 20.0), ((10.3 + release) * T, -20.0)))
+    steps = ((10.3 * T, PUSH),) if release is None else ((10.3 * T, PUSH), ((10.3 + release) * T, -PUSH))
+    sc = Scenario("push", Ts=Ts, duration=16 * T, period=T, t_on=2 * T, amplitude=100.0, disturbance_steps=steps)
     sc0 = replace(sc, disturbance_steps=())
     des = ControllerDesign(model=model, N=N, q=q, C=2.0, Cref=2.0)
-    des = replace(des, switching=SwitchingLaw(des.sigma, gate=gate))
+    des = replace(des, switching=replace(law, sigma=des.sigma))
     sw, sw0 = simulate("switching", sc, des), simulate("switching", sc0, des)
     ca, ca0 = (simulate("feedback", replace(s, t_on=1e9), des) for s in (sc, sc0))
-    kr = int(round((10.3 + release) * N))
+    kr = int(round((10.3 + (release or 0.0)) * N))
     ex = [np.abs(sw.error[w] - sw0.error[w]).max() - np.abs(ca.error[w] - ca0.error[w]).max()
           for w in (slice(kr + N, kr + 2 * N), slice(kr + 2 * N, kr + 3 * N))]
     return np.array(ex), sw, sw0
 
 
-@pytest.mark.parametrize("model", [STAGE, endoscope_axis(0.04)], ids=["stage", "endoscope"])
-def test_memory_gate_keeps_a_released_push_out_of_the_memory(model):
-    ex_action, _, _ = _push_excess(model, unit_q(), "action", 0.5)
-    ex_memory, sw, sw0 = _push_excess(model, unit_q(), "memory", 0.5)
-    assert ex_action.max() > 10.0                 # the paper's law replays the released push
-    assert np.abs(ex_memory).max() < 0.02 * 20.0  # the gate: <= 2 % of the push
-    # the analytic reason: the closed window covered every sample of the push, the memory never
-    # learnt it, so the PRC's action is the push-free run's
-    assert np.abs(sw.ur - sw0.ur).max() < 1e-9 * np.abs(sw0.ur).max()
-    ex_paper_q, _, _ = _push_excess(model, paper_q(), "memory", 0.5)
-    assert np.abs(ex_paper_q).max() < 0.03 * 20.0  # Q's taps read 3 samples past the window
+PAPER_LAW = SwitchingLaw(1.0)
+EVENT_LAW = SwitchingLaw(1.0, hold="event", gate="memory")
+
+
+@pytest.mark.parametrize("model", [STAGE, LAG, endoscope_axis(0.04)], ids=["stage", "lag", "endoscope"])
+def test_the_memory_gate_neither_repeats_nor_echoes_a_push(model):
+    for release in (0.5, 1.0):
+        ex_paper, _, _ = _push_excess(model, unit_q(), PAPER_LAW, release)
+        assert ex_paper.max() > 10.0                    # the paper's law replays the released push
+        ex, sw, sw0 = _push_excess(model, unit_q(), EVENT_LAW, release)
+        assert np.abs(ex).max() <= 0.02 * PUSH          # the goal: <= 2 % of the push
+        # the analytic reason: the switch was closed over every sample of the push the PRC reads, it
+        # learnt none of them, so its action is the push-free run's
+        assert np.abs(sw.ur - sw0.ur).max() < 1e-9 * np.abs(sw0.ur).max()
+        ex_q, _, _ = _push_excess(model, paper_q(), EVENT_LAW, release)
+        assert np.abs(ex_q).max() <= 0.025 * PUSH       # Q's taps read 3 samples past the closed window
+    ex_held, _, sw0 = _push_excess(model, paper_q(), EVENT_LAW, None)
+    assert np.abs(ex_held).max() <= 0.02 * PUSH and sw0.switch.sum() == 0   # no closing without a push
+    _, _, paper0 = _push_excess(model, paper_q(), PAPER_LAW, None)
+    tail = slice(-4 * 50, None)                         # the periodic residual is the paper law's
+    assert np.sqrt(np.mean(sw0.error[tail] ** 2)) == pytest.approx(np.sqrt(np.mean(paper0.error[tail] ** 2)), rel=1e-9)
 
 
 @pytest.mark.parametrize("q", [unit_q(), paper_q()], ids=["unit", "paper"])
@@ -78,14 +91,15 @@ def test_memory_gate_block_and_sample_simulators_agree(q):
     for model, C in ((STAGE, 2.0), (endoscope_axis(0.04), control.tf([2.0, -1.8], [1, -1], 0.04))):
         T = 50 * model.Ts
         sc = Scenario("push", Ts=model.Ts, duration=14 * T, period=T, t_on=2 * T, amplitude=100.0,
-                      disturbance_steps=((6.3 * T, 20.0), (6.8 * T, -20.0)), noise_std=0.5)
+                      disturbance_steps=((6.3 * T, 20.0), (6.8 * T, -20.0), (9.1 * T, 20.0)), noise_std=0.5)
         des = ControllerDesign(model=model, N=50, q=q, C=C, Cref=2.0)
-        des = replace(des, switching=SwitchingLaw(des.sigma, gate="memory"))
-        a = simulate("switching", sc, des, method="sample")
-        b = simulate("switching", sc, des, method="block", delta=np.array([0.0, 0.3])).select(0)
-        assert a.switch.sum() >= 50
-        for c in ("y", "ur", "url", "u", "switch"):
-            assert np.abs(getattr(a, c) - getattr(b, c)).max() < 1e-9 * max(1.0, np.abs(getattr(a, c)).max())
+        for law in (SwitchingLaw(des.sigma, gate="memory"), SwitchingLaw(des.sigma, "event", "memory", max_closed=80)):
+            des = replace(des, switching=law)
+            a = simulate("switching", sc, des, method="sample")
+            b = simulate("switching", sc, des, method="block", delta=np.array([0.0, 0.3])).select(0)
+            assert a.switch.sum() >= 50
+            for c in ("y", "ur", "url", "u", "switch"):
+                assert np.abs(getattr(a, c) - getattr(b, c)).max() < 1e-9 * max(1.0, np.abs(getattr(a, c)).max())
 
 
 def test_memory_gate_modes():
@@ -99,9 +113,8 @@ def test_memory_gate_modes():
         for z in np.exp(1j * np.array([0.1, 0.7, 2.0])):
             assert np.allclose(gated[0](z), paper[0](z), rtol=1e-8, atol=1e-10)
         assert spectral_radius(gated[0].A) == pytest.approx(spectral_radius(paper[0].A), rel=1e-9)
-        # mode 2: the memory runs free, its roots are eigenvalues of the loop
-        _, _, memory = prc.gated_tf()
+        # mode 2: the memory repeats Ur[k - N]: the N-th roots of unity are eigenvalues
         eig2 = np.linalg.eigvals(gated[1].A)
-        roots = np.roots(memory)
+        roots = np.exp(2j * np.pi * np.arange(N) / N)
         assert max(np.min(np.abs(eig2 - r)) for r in roots) < 1e-6
-        assert spectral_radius(paper[1].A) < 1.0 <= spectral_radius(gated[1].A) + 1e-9
+        assert spectral_radius(paper[1].A) < 1.0 == pytest.approx(spectral_radius(gated[1].A), abs=1e-9)

@@ -119,6 +119,10 @@ def simulate_blocks(scheme: str, prc: RepetitiveController, plant: DiscretePlant
     law = switching if scheme == "switching" else None
     hold = N if isinstance(law, SwitchingLaw) and law.hold == "period" else 0
     gated = getattr(law, "gate", "action") == "memory"
+    event = isinstance(law, SwitchingLaw) and law.hold == "event"
+    limit = law.closing_limit(N) if event else 0
+    ev = {"active": 0, "armed": np.zeros(runs, bool), "forced": np.zeros(runs, bool),
+          "closed_for": np.zeros(runs, int)}
 
     pad = 2 * N + gnum.size + fir_up.size + 2           # zeros before k = 0: no index checks
     hist = lambda dtype=float: np.zeros((runs, pad + n), dtype=dtype)  # noqa: E731
@@ -141,6 +145,19 @@ def simulate_blocks(scheme: str, prc: RepetitiveController, plant: DiscretePlant
         s = esum[:, p0 - lo + 1: p1 - lo + 1] - esum[:, p0 - hi: p1 - hi]
         if isinstance(law, FixedMode):
             closed = np.full((runs, k1 - k0), law.mode == 2)
+        elif event:
+            over = np.abs(s) > law.sigma
+            closed = np.zeros_like(over)
+            for j in range(k1 - k0):      # the state machine of hold="event", all runs at once
+                ev["active"] += k0 + j >= k_on
+                o = over[:, j]
+                armed = ev["armed"]
+                ev["forced"] |= armed & (ev["closed_for"] >= limit)
+                c = armed & ~ev["forced"] & o
+                ev["forced"] &= o | ~armed
+                ev["closed_for"] = np.where(c, ev["closed_for"] + 1, 0)
+                ev["armed"] = armed | ((ev["active"] > 2 * N) & ~o)
+                closed[:, j] = c
         elif law is not None:
             over = np.abs(s) > law.sigma
             over_h[:, p0:p1] = over
@@ -152,7 +169,7 @@ def simulate_blocks(scheme: str, prc: RepetitiveController, plant: DiscretePlant
                 closed = over
         else:
             closed = np.zeros((runs, k1 - k0), dtype=bool)
-        if gated:            # G on the samples of E read while open (GatedRepetitiveLaw)
+        if gated:            # G on E read while open, 0 while closed; closed, Ur repeats Ur[k - N]
             url, zi_gate = signal.lfilter(gnum, lden, e_prc[:, p0 - Ld: p1 - Ld] * ~closed, axis=1, zi=zi_gate)
             blocked = np.zeros_like(url)
         else:
@@ -161,6 +178,8 @@ def simulate_blocks(scheme: str, prc: RepetitiveController, plant: DiscretePlant
         ur = url.copy()
         for j, c in enumerate(q):
             ur += c * ur_h[:, p0 - (N - m) - j: p1 - (N - m) - j]
+        if gated:
+            ur = np.where(closed, ur_h[:, p0 - N: p1 - N], ur)
         up_h[:, p0:p1] = ur - blocked + uff[k0:k1]
         cu_h[:, p0:p1] = blocked
         ur_h[:, p0:p1] = ur

@@ -93,13 +93,19 @@ def check_stabilises(model: DiscretePlant, C, name: str, note: str = "") -> None
 
 def _gated_prc_blocks(prc: RepetitiveController, mode: int):
     """``Cr`` of the memory gate in series: delay ``z^-Ld``, switch, ``G``, memory ``1 / M``
-    (:meth:`~repswitch.prc.RepetitiveController.gated_tf`); input ``e``, output ``ur``."""
+    (:meth:`~repswitch.prc.RepetitiveController.gated_tf`), its state the past ``Ur``; closed, the
+    switch gives ``G`` no input and the memory repeats ``Ur[k - N]``.  Input ``e``, output ``ur``."""
     import control
 
     gnum, gden, memory = prc.gated_tf()
     Ts = prc.Ts
     delay = np.zeros(prc.learning_delay + 1)
     delay[-1] = 1.0
+    if mode == 2 and memory.size > prc.N:
+        memory = np.zeros(memory.size)
+        memory[[0, prc.N]] = 1.0, -1.0
+    # (an integral model with Q = 1 has M = 1 + z^-1 + ... + z^-(N-1): without input it repeats the
+    # zero-mean Ur a plant with integral effect receives)
     return [control.ss(*direct_form_ss(delay, [1.0]), Ts, inputs="e", outputs="ed", name="delay"),
             control.ss(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), [[2.0 - mode]], Ts,
                        inputs="ed", outputs="eg", name="gate"),
@@ -128,9 +134,9 @@ def switched_loop(prc: RepetitiveController, C, delta: float, mode: int, gain_at
         Figs. 9-10, state ``[Xp; Xr; Xl; Xp̂; Xc]``.  ``"memory"``: ``Cr`` realised as the delay
         ``z^-Ld`` (state ``Xd``), the switch, ``G`` (``Xg``) and the memory ``1 / M`` (``Xm``) in
         series, ``u = uc + ur`` and ``um = uc`` in both modes; state ``[Xp; Xd; Xg; Xm; Xp̂; Xc]``
-        (in python-control's order of the blocks).  Mode 1 then has the transfer functions of the
-        paper's mode 1; mode 2 has the loop ``P``, ``C`` alone with the memory running free (its
-        eigenvalues: the roots of ``M``, on the unit circle for ``Q = 1``).
+        (python-control's order of the blocks).  Mode 1 has the transfer functions of the paper's
+        mode 1; in mode 2 the memory repeats ``Ur[k - N]``, cut off from ``E`` (eigenvalues: the
+        ``N``-th roots of unity, on the unit circle).
     """
     import control
 

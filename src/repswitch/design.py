@@ -82,7 +82,7 @@ class ControllerDesign(AnalysedDesign):
     switching : SwitchingLaw, FixedMode or None
         Switch rule of Fig. 6; ``None``: ``SwitchingLaw(sigma, hold)`` with the default threshold
         :attr:`sigma`.  ``FixedMode(1 | 2)`` holds the switch open or closed (Figs. 9, 10).
-    hold : {"period", "level"}
+    hold : {"period", "level", "event"}
         Rule of the default law (:class:`~repswitch.switching.SwitchingLaw`).
     noise_std : float, >= 0
         Measurement noise (px) the default threshold is designed for (> 0 when it is used).

@@ -240,13 +240,14 @@ class RepetitiveLaw:
 class GatedRepetitiveLaw:
     """The law (10) with a switch between the period delay and the memory (``gate="memory"``).
 
-    ``Ur = Q z^-N Ur + G (1 - s) z^-Ld E`` with ``G = A Q_c / B``: while the switch is closed
-    (``s = 1``) the samples of ``E`` the law would learn from do not enter the learning filter, and
-    ``Ur`` repeats its memory; an event detected while closed is never learnt, so never replayed.
-    With the switch open it is ``Cr E`` of eq. (2), as :class:`RepetitiveLaw`.  The learning filter
-    keeps the full ``A`` (the integrator of an integral model is cancelled by the memory's root at
-    ``z = 1`` on every reachable state); :meth:`RepetitiveController.gated_tf` gives the minimal split
-    the closed loops use.
+    Open, ``Ur = Q z^-N Ur + G z^-Ld E`` with ``G = A Q_c / B`` (:class:`RepetitiveLaw`'s ``Cr E``).
+    Closed (``s = 1``), ``Ur[k] = Ur[k - N]``: the PRC repeats last period's action, and the samples
+    of ``E`` read meanwhile enter neither the learning filter (its input is 0) nor the memory, so an
+    event detected while closed is never learnt, never replayed; the periodic residual is that of
+    the action repeated (with ``Q != 1`` the recursion ``Q z^-N Ur`` without learning would decay).
+    The learning filter keeps the full ``A`` (the integrator of an integral model is cancelled by the
+    memory's root at ``z = 1`` on every reachable state); :meth:`RepetitiveController.gated_tf` gives
+    the minimal split the closed loops use.
     """
 
     def __init__(self, prc: RepetitiveController):
@@ -256,11 +257,14 @@ class GatedRepetitiveLaw:
         self._learning = DifferenceEquation(sparse_terms(num), sparse_terms(den[1:], offset=1))
         rep = sparse_terms(-prc.q.causal_taps, offset=prc.N - prc.q.m)
         self._repetition = DifferenceEquation([(0, 1.0)], rep)
+        self._last_period = DifferenceEquation([], [(prc.N, -1.0)])   # reads Ur[k - N] from its outputs
 
     def step(self, e, closed=False):
         """Return ``(ur, url)`` at sample ``k`` for ``e = E[k]`` and the switch position, and advance;
-        ``url`` is what enters the memory (0 from the samples read while closed)."""
-        delayed = self._delay.step(e)
-        url = self._learning.step(delayed * (1 - closed))
-        ur = self._repetition.step(url)
+        ``url`` is what enters the memory (0 while closed)."""
+        url = self._learning.step(self._delay.step(e) * (1 - closed))
+        open_ur = self._repetition.output(url)
+        ur = open_ur + closed * (self._last_period.output() - open_ur)
+        self._repetition.push(url, ur)
+        self._last_period.push(0.0, ur)
         return ur, url

@@ -213,7 +213,7 @@ class SchemeController:
         e = yhat - y
         e_prc = e if active else 0.0
         s = self._detector.step(e_prc)
-        closed = self._switch.step(s) if self._switch is not None else False
+        closed = self._switch.step(s, active) if self._switch is not None else False
         if self._gated:
             ur, url = self._law.step(e_prc, closed)
             blocked = 0.0
@@ -233,6 +233,8 @@ class SchemeController:
                "C": describe_gain(self.C), "Cref": describe_gain(self.Cref)}
         if isinstance(self.switching, SwitchingLaw):
             out.update(sigma=self.switching.sigma, hold=self.switching.hold)
+            if self.switching.hold == "event":
+                out.update(max_closed=self.switching.closing_limit(self.prc.N))
         elif self.switching is not None:
             out.update(fixed_mode=self.switching.mode)
         if self.switching is not None and self.switching.gate != "action":   # the paper's gate goes unsaid

@@ -42,25 +42,28 @@ switch removes ``Url`` from the plant's input and the model's alike), so ``E = -
 and ``Ur = -P̂^-1 Q z^-N D``: every event enters the PRC's memory, and the switch only keeps its
 learning ``Url`` from the plant while closed.  An event the memory keeps longer than the closed
 switch reaches the plant: a push of ``L < N`` samples released comes back one period after its
-release, un-learnt one period later (the learnt action of a pulse is not an impulse, on any
+release and is un-learnt one period later (the learnt action of a pulse is not an impulse, on any
 plant); on an integral plant the learnt action of a held step is an impulse, blocked, and its
 replay is cancelled by the un-learning.  The memory gate places the switch between the period
-delay and the learning filter (:class:`~repswitch.prc.GatedRepetitiveLaw`): the samples of ``E``
-read while closed never enter the memory, the plant gets ``Uc + Ur`` and the model ``Uc``.  The
-closed window of ``hold="period"`` keeps out the samples ``E[k_c - Ld .. k_c - Ld + N)``
-(``Ld = N - m - d``, ``k_c`` the closing), which hold a push detected at ``k_c`` and released
-within ``Ld`` samples of its start.  A push held longer is learnt from the end of the window: on
-an integral plant, where ``C`` has already rejected it, that learning is an echo of the push.
-Neither gate removes a held push's release learnt as a new event.
+delay and the learning filter (:class:`~repswitch.prc.GatedRepetitiveLaw`): while closed the PRC
+repeats last period's action ``Ur[k - N]`` and learns nothing, so the samples of ``E`` read
+meanwhile never enter the memory; the plant gets ``Uc + Ur`` and the model ``Uc``.  It needs a
+closing that lasts as long as the event: ``hold="event"`` (closed while ``|S| > sigma``, armed once
+the PRC has learnt its start, at most ``max_closed`` samples).  Then a push released within
+``max_closed`` samples of its detection is never learnt; a push held longer is learnt from the cut
+on, as the new normal (on an integral plant, where ``C`` has already rejected it, that learning is
+an echo of the push).  ``benchmarks/push_echo.py`` measures the excess over ``C`` alone.
 
 Modes of the memory gate (:func:`repswitch.closedloop.switched_loop` with ``gate="memory"``):
-mode 1 has the transfer functions of the paper's mode 1 (``Cr`` realised as the delay, ``G`` and
-``1 / M`` in series instead of the minimal ``Cr`` and the unobservable ``L``); mode 2 is the loop of
-``P`` and ``C`` with the model and the memory running free: it adds the roots of ``M``
-(:meth:`~repswitch.prc.RepetitiveController.gated_tf`, on the unit circle for ``Q = 1``, of modulus
-``|Q(e^{jw})|^{1/(N-m)}`` otherwise) and the poles of ``P̂``, and removes the dead-beat PRC loop
-``1 + P̂ Cr`` of the paper's mode 2.  Mode 2 is therefore not Schur-stable: the switched loop is
-stable only through its closed runs being bounded (``hold="period"``: ``N`` samples per crossing).
+mode 1 has the transfer functions of the paper's mode 1 (``Cr`` realised as the delay ``z^-Ld``,
+``G`` and ``1 / M`` in series, :meth:`~repswitch.prc.RepetitiveController.gated_tf`, instead of the
+minimal ``Cr`` and the unobservable ``L``); mode 2 is the loop of ``P`` and ``C`` with the model
+open and the memory repeating itself: it adds the ``N``-th roots of unity (the repetition
+``Ur[k] = Ur[k - N]``) and the poles of ``P̂``, and removes the dead-beat PRC loop ``1 + P̂ Cr`` of
+the paper's mode 2.  Mode 2 is therefore not Schur-stable (its repetition keeps its norm, it does
+not grow): the switched loop's stability rests on mode 1 and on the closed runs being bounded
+(``hold="event"``: at most ``max_closed`` samples, then open for at least one sample; open runs
+have no lower bound).
 """
 from __future__ import annotations
 
@@ -69,7 +72,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.signal import fftconvolve
 
-from ._validate import check_choice, check_positive
+from ._validate import check_choice, check_int, check_positive
 from .difference import DifferenceEquation
 from .prc import RepetitiveController
 
@@ -81,7 +84,7 @@ DEFAULT_NOISE_STD = 1.0
 #: Threshold in standard deviations of the detector's steady-state noise.
 DEFAULT_KAPPA = 4.0
 #: Switch rules of :class:`SwitchingLaw` (see the module docstring).
-HOLDS = ("period", "level")
+HOLDS = ("period", "level", "event")
 #: What the closed switch acts on (:class:`SwitchingLaw`): the paper's ``"action"`` or ``"memory"``.
 GATES = ("action", "memory")
 
@@ -156,26 +159,41 @@ class SwitchingLaw:
     hold : {"period", "level"}
         ``"period"``: closed for ``N`` samples from each upward crossing of ``sigma``;
         ``"level"``: closed while ``|S| > sigma`` (the literal reading).
+        ``"event"``: closed while ``|S| > sigma``, at most ``max_closed`` samples in a row (then open
+        until ``|S| <= sigma``), and never before it is armed: at the first sample with
+        ``|S| <= sigma`` after ``2 N`` samples of PRC activity (the PRC's own start is not an event).
     gate : {"action", "memory"}
         ``"action"`` (Fig. 6, the paper's): the closed switch subtracts ``Url`` from the plant's
         input and the model's, the PRC's memory keeps it.  ``"memory"``: the closed switch keeps
         the samples of ``E`` being learnt out of the learning filter and the memory
         (:class:`~repswitch.prc.GatedRepetitiveLaw`); the model's input is ``Uc`` in both modes.
         See the section "The memory gate" of the module docstring.
+    max_closed : int, optional
+        Longest closing of ``hold="event"`` (samples, ``>= 1``); default ``3 N``: a push held longer
+        is learnt as the new normal.
     """
 
     sigma: float
     hold: str = "period"
     gate: str = "action"
+    max_closed: int | None = None
 
     def __post_init__(self):
         object.__setattr__(self, "sigma", check_positive(self.sigma, "sigma"))
         check_hold(self.hold)
         check_choice(self.gate, "gate", GATES)
+        if self.max_closed is not None:
+            object.__setattr__(self, "max_closed", check_int(self.max_closed, "max_closed", minimum=1))
 
-    def runner(self, N: int) -> "_SwitchRunner":
-        """Per-sample state machine for a PRC of period ``N``."""
+    def runner(self, N: int):
+        """Per-sample state machine for a PRC of period ``N``: ``step(S[k], active) -> closed``."""
+        if self.hold == "event":
+            return _EventHoldRunner(self.sigma, N, self.closing_limit(N))
         return _SwitchRunner(self.sigma, N if self.hold == "period" else 0)
+
+    def closing_limit(self, N: int) -> int:
+        """``max_closed``, default ``3 N`` (``hold="event"``)."""
+        return 3 * N if self.max_closed is None else self.max_closed
 
 
 @dataclass(frozen=True)
@@ -210,7 +228,7 @@ class _FixedRunner:
     def __init__(self, closed: bool):
         self.closed = closed
 
-    def step(self, s):
+    def step(self, s, active=True):
         return self.closed
 
 
@@ -222,7 +240,7 @@ class _SwitchRunner:
         self.prev_over = False
         self.remaining = 0
 
-    def step(self, s):
+    def step(self, s, active=True):
         over = abs(s) > self.sigma
         if not self.hold:
             return over
@@ -231,3 +249,31 @@ class _SwitchRunner:
         self.remaining = left + trigger * (self.hold - left)
         self.prev_over = over
         return self.remaining > 0
+
+
+class _EventHoldRunner:
+    """``hold="event"``: armed after ``2 N`` active samples at ``|S| <= sigma``; closed while over,
+    cut after ``max_closed`` samples and then open until ``|S| <= sigma``."""
+
+    def __init__(self, sigma: float, N: int, max_closed: int):
+        self.sigma, self.N, self.max_closed = sigma, N, max_closed
+        self.n_active = 0
+        self.armed = False
+        self.closed_for = 0
+        self.forced = False
+
+    def step(self, s, active=True):
+        self.n_active += bool(active)
+        over = abs(s) > self.sigma
+        if not self.armed:
+            self.armed = self.n_active > 2 * self.N and not over
+            return False
+        if self.closed_for >= self.max_closed:
+            self.forced = True
+        if self.forced:
+            self.forced = over
+            closed = False
+        else:
+            closed = over
+        self.closed_for = self.closed_for + 1 if closed else 0
+        return closed
