@@ -14,7 +14,8 @@ error when the PRC *un-learns* it one period later; subtracting that second
 ``Url`` re-injects the step two periods later.  The default ``hold="period"``
 closes the switch for exactly ``N`` samples at each upward crossing of ``sigma``
 (the "next period"), which covers the learning event and not the un-learning one.
-Both are available; notebook 05 compares them.
+All three are available (``hold="event"`` goes with the memory gate below); notebook 05
+compares the first two.
 
 Threshold.  ``sigma`` is set from the detector's steady-state level: with the PRC
 converged and an exact model, ``E = -(1 - Q z^-N) n`` for white measurement noise
@@ -34,6 +35,8 @@ Dwell times (the switching signals each rule can produce, which the stability an
   be of either mode.
 * ``SwitchingLaw(hold="level")``: no dwell time in either mode (arbitrary switching: the
   quadratic test (16) and the switched test are the ones that apply).
+* ``SwitchingLaw(hold="event")``: every closed run lasts at most ``max_closed`` samples and is
+  followed by at least one open sample; open and closed runs have no lower bound.
 * :class:`FixedMode`: never switches (the stability of one mode: its spectral radius).
 
 The memory gate (``SwitchingLaw(gate="memory")``).  With an exact model the paper's law
