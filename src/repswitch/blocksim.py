@@ -118,6 +118,11 @@ def simulate_blocks(scheme: str, prc: RepetitiveController, plant: DiscretePlant
     lo, hi = detector_window(N, model.d)[[0, -1]]
     law = switching if scheme == "switching" else None
     hold = N if isinstance(law, SwitchingLaw) and law.hold == "period" else 0
+    gated = getattr(law, "gate", "action") == "memory"
+    event = isinstance(law, SwitchingLaw) and law.hold == "event"
+    limit = law.closing_limit(N) if event else 0
+    ev = {"active": 0, "armed": np.zeros(runs, bool), "forced": np.zeros(runs, bool),
+          "closed_for": np.zeros(runs, int)}
 
     pad = 2 * N + gnum.size + fir_up.size + 2           # zeros before k = 0: no index checks
     hist = lambda dtype=float: np.zeros((runs, pad + n), dtype=dtype)  # noqa: E731
@@ -130,18 +135,29 @@ def simulate_blocks(scheme: str, prc: RepetitiveController, plant: DiscretePlant
     zi_m = np.zeros((runs, max(model.b.size, model.a.size) - 1))
     zi_c = np.zeros((runs, max(nc.size, dc.size) - 1))
     zi_g = np.zeros((runs, max(gnum.size, lden.size) - 1))
+    zi_gate = zi_g.copy()
     esum = np.zeros((runs, pad + n + 1))                # esum[:, pad + j] = sum of e_prc before sample j
 
     def prc_part(k0, k1):
         """``Ur``, ``Url``, ``S`` and the switch on ``[k0, k1)``; reads ``E`` up to the lags of the PRC."""
+        nonlocal zi_gate
         p0, p1 = pad + k0, pad + k1
-        url = ge[:, p0 - Ld: p1 - Ld]
-        ur = url.copy()
-        for j, c in enumerate(q):
-            ur += c * ur_h[:, p0 - (N - m) - j: p1 - (N - m) - j]
         s = esum[:, p0 - lo + 1: p1 - lo + 1] - esum[:, p0 - hi: p1 - hi]
         if isinstance(law, FixedMode):
             closed = np.full((runs, k1 - k0), law.mode == 2)
+        elif event:
+            over = np.abs(s) > law.sigma
+            closed = np.zeros_like(over)
+            for j in range(k1 - k0):      # the state machine of hold="event", all runs at once
+                ev["active"] += k0 + j >= k_on
+                o = over[:, j]
+                armed = ev["armed"]
+                ev["forced"] |= armed & (ev["closed_for"] >= limit)
+                c = armed & ~ev["forced"] & o
+                ev["forced"] &= o | ~armed
+                ev["closed_for"] = np.where(c, ev["closed_for"] + 1, 0)
+                ev["armed"] = armed | ((ev["active"] > 2 * N) & ~o)
+                closed[:, j] = c
         elif law is not None:
             over = np.abs(s) > law.sigma
             over_h[:, p0:p1] = over
@@ -153,8 +169,19 @@ def simulate_blocks(scheme: str, prc: RepetitiveController, plant: DiscretePlant
                 closed = over
         else:
             closed = np.zeros((runs, k1 - k0), dtype=bool)
-        up_h[:, p0:p1] = ur - closed * url + uff[k0:k1]
-        cu_h[:, p0:p1] = closed * url
+        if gated:            # G on E read while open, 0 while closed; closed, Ur repeats Ur[k - N]
+            url, zi_gate = signal.lfilter(gnum, lden, e_prc[:, p0 - Ld: p1 - Ld] * ~closed, axis=1, zi=zi_gate)
+            blocked = np.zeros_like(url)
+        else:
+            url = ge[:, p0 - Ld: p1 - Ld]
+            blocked = closed * url
+        ur = url.copy()
+        for j, c in enumerate(q):
+            ur += c * ur_h[:, p0 - (N - m) - j: p1 - (N - m) - j]
+        if gated:
+            ur = np.where(closed, ur_h[:, p0 - N: p1 - N], ur)
+        up_h[:, p0:p1] = ur - blocked + uff[k0:k1]
+        cu_h[:, p0:p1] = blocked
         ur_h[:, p0:p1] = ur
         url_h[:, p0:p1] = url
         return s, closed

@@ -25,11 +25,12 @@ import numbers
 
 import numpy as np
 
-from ._validate import check_finite
+from ._validate import check_choice, check_finite
 from .plants import DiscretePlant
-from .prc import RepetitiveController
+from .prc import RepetitiveController, direct_form_ss
 
-__all__ = ["check_controller", "controller_ss", "switched_loop", "prc_loop", "mode_matrices", "spectral_radius"]
+__all__ = ["check_controller", "controller_ss", "loop_poles", "check_stabilises", "switched_loop", "scheme_controller", "prc_loop", "mode_matrices",
+           "spectral_radius"]
 
 
 def check_controller(C, Ts: float, name: str):
@@ -67,7 +68,53 @@ def _plant_ss(plant: DiscretePlant, name, u, y, gain_at):
     return control.ss(*plant.state_space(gain_at), plant.Ts, inputs=u, outputs=y, name=name)
 
 
-def switched_loop(prc: RepetitiveController, C, delta: float, mode: int, gain_at: str = "input"):
+def loop_poles(model: DiscretePlant, C) -> np.ndarray:
+    """Poles of the loop of ``model`` and the controller ``C`` (the roots of ``1 + P̂ C``): of
+    ``Yd = P C / (1 + P C) Yth`` in eq. (9) for ``C``, of the ideal response ``Yth = P̂ Cref /
+    (1 + P̂ Cref) R`` of Fig. 3 for ``Cref``; every state of both realisations counts."""
+    import control
+
+    loop = control.feedback(controller_ss(C, model.Ts, "e", "u", "C") * _plant_ss(model, "P_hat", "u", "y", "input"), 1)
+    return np.linalg.eigvals(np.asarray(loop.A)) if loop.nstates else np.zeros(0)
+
+
+def check_stabilises(model: DiscretePlant, C, name: str, note: str = "") -> None:
+    """Raise when a pole of the loop of ``model`` and ``C`` (:func:`loop_poles`) is outside the unit
+    circle (by more than ``1e-9``); the message gives those poles and ``note``.  A pole on the circle
+    is allowed: ``C = 0`` on an integral model (no feedback, as in the PRC and feedforward schemes)."""
+    poles = loop_poles(model, C)
+    bad = poles[np.abs(poles) > 1 + 1e-9]
+    if bad.size:
+        shown = ", ".join(f"{complex(p).real:.6g}{complex(p).imag:+.6g}j (|p| = {abs(p):.6g})" for p in bad)
+        given = f"{name} = {C:g}" if isinstance(C, numbers.Real) else f"the {type(C).__name__} {name}"
+        raise ValueError(f"{name} must not destabilise the model (no pole of 1 + P̂ {name} outside the unit "
+                         f"circle); {given}{note} gives the pole(s) {shown}")
+
+
+def _gated_prc_blocks(prc: RepetitiveController, mode: int):
+    """``Cr`` of the memory gate in series: delay ``z^-Ld``, switch, ``G``, memory ``1 / M``
+    (:meth:`~repswitch.prc.RepetitiveController.gated_tf`), its state the past ``Ur``; closed, the
+    switch gives ``G`` no input and the memory repeats ``Ur[k - N]``.  Input ``e``, output ``ur``."""
+    import control
+
+    gnum, gden, memory = prc.gated_tf()
+    Ts = prc.Ts
+    delay = np.zeros(prc.learning_delay + 1)
+    delay[-1] = 1.0
+    if mode == 2 and memory.size > prc.N:
+        memory = np.zeros(memory.size)
+        memory[[0, prc.N]] = 1.0, -1.0
+    # (an integral model with Q = 1 has M = 1 + z^-1 + ... + z^-(N-1): without input it repeats the
+    # zero-mean Ur a plant with integral effect receives)
+    return [control.ss(*direct_form_ss(delay, [1.0]), Ts, inputs="e", outputs="ed", name="delay"),
+            control.ss(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), [[2.0 - mode]], Ts,
+                       inputs="ed", outputs="eg", name="gate"),
+            control.ss(*direct_form_ss(gnum, gden), Ts, inputs="eg", outputs="url", name="G"),
+            control.ss(*direct_form_ss([1.0], memory), Ts, inputs="url", outputs="ur", name="memory")]
+
+
+def switched_loop(prc: RepetitiveController, C, delta: float, mode: int, gain_at: str = "input",
+                  gate: str = "action"):
     """Closed loop of Fig. 9 (``mode=1``) or Fig. 10 (``mode=2``) as a python-control ``StateSpace``.
 
     Parameters
@@ -82,9 +129,18 @@ def switched_loop(prc: RepetitiveController, C, delta: float, mode: int, gain_at
         Switch open (1) or closed (2).
     gain_at : {"input", "output"}
         Where ``1 + delta`` enters the plant realisation (same transfer function).
+    gate : {"action", "memory"}
+        What the closed switch acts on (:class:`~repswitch.switching.SwitchingLaw`).  ``"action"``:
+        Figs. 9-10, state ``[Xp; Xr; Xl; Xp̂; Xc]``.  ``"memory"``: ``Cr`` realised as the delay
+        ``z^-Ld`` (state ``Xd``), the switch, ``G`` (``Xg``) and the memory ``1 / M`` (``Xm``) in
+        series, ``u = uc + ur`` and ``um = uc`` in both modes; state ``[Xp; Xd; Xg; Xm; Xp̂; Xc]``
+        (python-control's order of the blocks).  Mode 1 has the transfer functions of the paper's
+        mode 1; in mode 2 the memory repeats ``Ur[k - N]``, cut off from ``E`` (eigenvalues: the
+        ``N``-th roots of unity, on the unit circle).
     """
     import control
 
+    check_choice(gate, "gate", ("action", "memory"))
     if mode not in (1, 2):
         raise ValueError(f"mode must be 1 (switch open) or 2 (switch closed), got {mode!r}")
     delta = check_finite(delta, "delta")
@@ -95,6 +151,13 @@ def switched_loop(prc: RepetitiveController, C, delta: float, mode: int, gain_at
     M = _plant_ss(prc.model, "P_hat", "um", "ym", "input")
     Cc = controller_ss(C, Ts, "ec", "uc", "C")
     sj = control.summing_junction
+    if gate == "memory":
+        blocks = [P, *_gated_prc_blocks(prc, mode), M, Cc,
+                  sj(["yp", "d"], "yd", name="sum_yd"), sj(["ym", "-yd"], "e", name="sum_e"),
+                  sj(["r", "-yd"], "ec", name="sum_ec"), sj(["uc", "ur"], "u", name="sum_u"),
+                  sj(["uc"], "um", name="sum_um"), sj(["r", "-yd"], "et", name="sum_et")]
+        return control.interconnect(blocks, inputs=["r", "d"], outputs=["yd", "et"],
+                                    name=f"mode{mode}", check_unused=False)
     url = ["-url"] if mode == 2 else []
     blocks = [
         P, Cr, L, M, Cc,
@@ -107,6 +170,53 @@ def switched_loop(prc: RepetitiveController, C, delta: float, mode: int, gain_at
     ]
     return control.interconnect(blocks, inputs=["r", "d"], outputs=["yd", "et"],
                                 name=f"mode{mode}", check_unused=False)
+
+
+def scheme_controller(design, mode: int):
+    """The controller of the switching scheme (Fig. 6) in one switch mode: ``R, Yd -> U, E``.
+
+    Everything the simulator (:class:`repswitch.schemes.SchemeController`) runs except the switch
+    rule: the feedforward loop ``Uref = Cref (R - Yth)``, ``Yth = P̂ Uref`` (Fig. 3), the feedback
+    ``Uc = C (Yth - Yd)`` (Fig. 4), the model ``Ŷ = P̂ (Uc - s Url)``, the PRC on ``E = Ŷ - Yd``
+    (eq. (2), realised as a shift register, :func:`~repswitch.prc.direct_form_ss`) and
+    ``U = Uc + Ur - s Url`` with ``s = mode - 1``; for a law with ``gate="memory"`` the PRC is the
+    series of :func:`switched_loop` and ``U = Uc + Ur``, ``Ŷ = P̂ Uc``.  The PRC acts from the first
+    sample (activation at ``k = 0``).  Run the detector ``S`` (11) on the output ``E``
+    (:func:`repswitch.switching.detector_filter`) to choose the mode.
+
+    Parameters
+    ----------
+    design : ControllerDesign
+        The design; its law's ``gate`` chooses the realisation.
+    mode : {1, 2}
+        Switch open (1, the feedback scheme of Fig. 4) or closed (2).
+
+    Returns
+    -------
+    control.StateSpace
+        Inputs ``["r", "yd"]``, outputs ``["u", "e"]``, ``dt = Ts``.
+    """
+    import control
+
+    if mode not in (1, 2):
+        raise ValueError(f"mode must be 1 (switch open) or 2 (switch closed), got {mode!r}")
+    prc, Ts = design.prc, design.Ts
+    gate = getattr(design.law, "gate", "action")
+    sj = control.summing_junction
+    blocks = [_plant_ss(prc.model, "P_ref", "uref", "yth", "input"),
+              controller_ss(design.Cref, Ts, "eref", "uref", "Cref"),
+              controller_ss(design.C, Ts, "ec", "uc", "C"),
+              _plant_ss(prc.model, "P_hat", "um", "ym", "input"),
+              sj(["r", "-yth"], "eref", name="sum_eref"), sj(["yth", "-yd"], "ec", name="sum_ec"),
+              sj(["ym", "-yd"], "e", name="sum_e")]
+    if gate == "memory":
+        blocks += [*_gated_prc_blocks(prc, mode), sj(["uc", "ur"], "u", name="sum_u"), sj(["uc"], "um", name="sum_um")]
+    else:
+        url = ["-url"] if mode == 2 else []
+        blocks += [prc.to_ss("repetitive"), prc.to_ss("learning"), sj(["uc", "ur"] + url, "u", name="sum_u"),
+                   sj(["uc"] + url, "um", name="sum_um")]
+    return control.interconnect(blocks, inputs=["r", "yd"], outputs=["u", "e"], name=f"controller_mode{mode}",
+                                check_unused=False)
 
 
 def prc_loop(prc: RepetitiveController, delta: float, gain_at: str = "input"):
@@ -138,7 +248,8 @@ def mode_matrices(design, delta: float, gain_at: str = "input") -> tuple[np.ndar
     gain_at : {"input", "output"}
         Where ``1 + delta`` enters the plant realisation (same transfer function).
     """
-    return tuple(np.asarray(switched_loop(design.prc, design.C, delta, m, gain_at).A) for m in (1, 2))
+    gate = getattr(design.law, "gate", "action")
+    return tuple(np.asarray(switched_loop(design.prc, design.C, delta, m, gain_at, gate).A) for m in (1, 2))
 
 
 def spectral_radius(A) -> float:

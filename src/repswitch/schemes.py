@@ -25,6 +25,7 @@ run per value.
 from __future__ import annotations
 
 import numbers
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -184,7 +185,8 @@ class SchemeController:
         self.switching = design.law if scheme == "switching" else None
         self.C, self.Cref = design.C, design.Cref
         prc, Ts = design.prc, design.Ts
-        self._law = prc.law()
+        self._gated = getattr(self.switching, "gate", "action") == "memory"
+        self._law = prc.law("memory" if self._gated else "action")
         self._detector = detector_filter(prc.N, prc.model.d)
         self._switch = self.switching.runner(prc.N) if self.switching is not None else None
         self._ref = scheme != "prc"
@@ -210,14 +212,19 @@ class SchemeController:
             yhat, uc = yth, 0.0
         e = yhat - y
         e_prc = e if active else 0.0
-        ur, url = self._law.step(e_prc)
         s = self._detector.step(e_prc)
-        closed = self._switch.step(s) if self._switch is not None else False
-        u = uc + ur - closed * url
+        closed = self._switch.step(s, active) if self._switch is not None else False
+        if self._gated:
+            ur, url = self._law.step(e_prc, closed)
+            blocked = 0.0
+        else:
+            ur, url = self._law.step(e_prc)
+            blocked = closed * url
+        u = uc + ur - blocked
         if self._ff_to_plant:
             u = u + uref
         if self._fb:
-            self._fb_model.push(uc - closed * url, yhat)
+            self._fb_model.push(uc - blocked, yhat)
         return u, yth, yhat, e, uref, uc, ur, url, s, closed
 
     def settings(self) -> dict:
@@ -226,8 +233,12 @@ class SchemeController:
                "C": describe_gain(self.C), "Cref": describe_gain(self.Cref)}
         if isinstance(self.switching, SwitchingLaw):
             out.update(sigma=self.switching.sigma, hold=self.switching.hold)
+            if self.switching.hold == "event":
+                out.update(max_closed=self.switching.closing_limit(self.prc.N))
         elif self.switching is not None:
             out.update(fixed_mode=self.switching.mode)
+        if self.switching is not None and self.switching.gate != "action":   # the paper's gate goes unsaid
+            out.update(gate=self.switching.gate)
         return out
 
 
@@ -284,6 +295,11 @@ def simulate(scheme: str, scenario: Scenario, design: ControllerDesign, *, delta
     if not isinstance(scenario, Scenario):
         raise ValueError(f"scenario must be a Scenario, got {type(scenario).__name__}")
     Ts = check_same_ts(model=design.Ts, scenario=scenario.Ts) if isinstance(design, ControllerDesign) else None
+    if Ts is not None and scenario.amplitude != 0.0 and abs(scenario.period / Ts - design.N) > 1e-6 * design.N:
+        warnings.warn(f"the scenario's period {scenario.period:g} s is {scenario.period / Ts:.6g} samples of "
+                      f"Ts = {Ts:g} s, the design's N = {design.N}: the PRC learns a period the disturbance does "
+                      f"not have (set N = round(period / Ts), or the scenario's period to N Ts = {design.N * Ts:g} s, "
+                      "unless the mismatch is what is studied)", UserWarning, stacklevel=2)
     res = simulate_signals(scheme, design, scenario.reference(), scenario.disturbance(), Ts=Ts, k_on=scenario.k_on,
                            noise=scenario.noise(), delta=delta, plant=plant, method=method)
     res.settings.update(scenario=scenario.name, t_on=scenario.t_on, noise_std=scenario.noise_std,

@@ -14,7 +14,8 @@ error when the PRC *un-learns* it one period later; subtracting that second
 ``Url`` re-injects the step two periods later.  The default ``hold="period"``
 closes the switch for exactly ``N`` samples at each upward crossing of ``sigma``
 (the "next period"), which covers the learning event and not the un-learning one.
-Both are available; notebook 05 compares them.
+All three are available (``hold="event"`` goes with the memory gate below); notebook 05
+compares the first two.
 
 Threshold.  ``sigma`` is set from the detector's steady-state level: with the PRC
 converged and an exact model, ``E = -(1 - Q z^-N) n`` for white measurement noise
@@ -34,7 +35,38 @@ Dwell times (the switching signals each rule can produce, which the stability an
   be of either mode.
 * ``SwitchingLaw(hold="level")``: no dwell time in either mode (arbitrary switching: the
   quadratic test (16) and the switched test are the ones that apply).
+* ``SwitchingLaw(hold="event")``: every closed run lasts at most ``max_closed`` samples and is
+  followed by at least one open sample; open and closed runs have no lower bound.
 * :class:`FixedMode`: never switches (the stability of one mode: its spectral radius).
+
+The memory gate (``SwitchingLaw(gate="memory")``).  With an exact model the paper's law
+(``gate="action"``) has ``E = Ŷ - Yd = -P̂ Ur - D`` whatever ``C`` and the switch (the closed
+switch removes ``Url`` from the plant's input and the model's alike), so ``E = -(1 - Q z^-N) D``
+and ``Ur = -P̂^-1 Q z^-N D``: every event enters the PRC's memory, and the switch only keeps its
+learning ``Url`` from the plant while closed.  An event the memory keeps longer than the closed
+switch reaches the plant: a push of ``L < N`` samples released comes back one period after its
+release and is un-learnt one period later (the learnt action of a pulse is not an impulse, on any
+plant); on an integral plant the learnt action of a held step is an impulse, blocked, and its
+replay is cancelled by the un-learning.  The memory gate places the switch between the period
+delay and the learning filter (:class:`~repswitch.prc.GatedRepetitiveLaw`): while closed the PRC
+repeats last period's action ``Ur[k - N]`` and learns nothing, so the samples of ``E`` read
+meanwhile never enter the memory; the plant gets ``Uc + Ur`` and the model ``Uc``.  It needs a
+closing that lasts as long as the event: ``hold="event"`` (closed while ``|S| > sigma``, armed once
+the PRC has learnt its start, at most ``max_closed`` samples).  Then a push released within
+``max_closed`` samples of its detection is never learnt; a push held longer is learnt from the cut
+on, as the new normal (on an integral plant, where ``C`` has already rejected it, that learning is
+an echo of the push).  ``benchmarks/push_echo.py`` measures the excess over ``C`` alone.
+
+Modes of the memory gate (:func:`repswitch.closedloop.switched_loop` with ``gate="memory"``):
+mode 1 has the transfer functions of the paper's mode 1 (``Cr`` realised as the delay ``z^-Ld``,
+``G`` and ``1 / M`` in series, :meth:`~repswitch.prc.RepetitiveController.gated_tf`, instead of the
+minimal ``Cr`` and the unobservable ``L``); mode 2 is the loop of ``P`` and ``C`` with the model
+open and the memory repeating itself: it adds the ``N``-th roots of unity (the repetition
+``Ur[k] = Ur[k - N]``) and the poles of ``P̂``, and removes the dead-beat PRC loop ``1 + P̂ Cr`` of
+the paper's mode 2.  Mode 2 is therefore not Schur-stable (its repetition keeps its norm, it does
+not grow): the switched loop's stability rests on mode 1 and on the closed runs being bounded
+(``hold="event"``: at most ``max_closed`` samples, then open for at least one sample; open runs
+have no lower bound).
 """
 from __future__ import annotations
 
@@ -43,11 +75,11 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.signal import fftconvolve
 
-from ._validate import check_choice, check_positive
+from ._validate import check_choice, check_int, check_positive
 from .difference import DifferenceEquation
 from .prc import RepetitiveController
 
-__all__ = ["SwitchingLaw", "FixedMode", "HOLDS", "check_hold", "detector_window", "detector_filter", "detector_noise_level", "default_sigma",
+__all__ = ["SwitchingLaw", "FixedMode", "HOLDS", "GATES", "check_hold", "detector_window", "detector_filter", "detector_noise_level", "default_sigma",
            "DEFAULT_NOISE_STD", "DEFAULT_KAPPA"]
 
 #: Feature-tracking noise (px, one standard deviation) the default threshold is designed for.
@@ -55,7 +87,9 @@ DEFAULT_NOISE_STD = 1.0
 #: Threshold in standard deviations of the detector's steady-state noise.
 DEFAULT_KAPPA = 4.0
 #: Switch rules of :class:`SwitchingLaw` (see the module docstring).
-HOLDS = ("period", "level")
+HOLDS = ("period", "level", "event")
+#: What the closed switch acts on (:class:`SwitchingLaw`): the paper's ``"action"`` or ``"memory"``.
+GATES = ("action", "memory")
 
 
 def check_hold(hold) -> str:
@@ -128,18 +162,41 @@ class SwitchingLaw:
     hold : {"period", "level"}
         ``"period"``: closed for ``N`` samples from each upward crossing of ``sigma``;
         ``"level"``: closed while ``|S| > sigma`` (the literal reading).
+        ``"event"``: closed while ``|S| > sigma``, at most ``max_closed`` samples in a row (then open
+        until ``|S| <= sigma``), and never before it is armed: at the first sample with
+        ``|S| <= sigma`` after ``2 N`` samples of PRC activity (the PRC's own start is not an event).
+    gate : {"action", "memory"}
+        ``"action"`` (Fig. 6, the paper's): the closed switch subtracts ``Url`` from the plant's
+        input and the model's, the PRC's memory keeps it.  ``"memory"``: the closed switch keeps
+        the samples of ``E`` being learnt out of the learning filter and the memory
+        (:class:`~repswitch.prc.GatedRepetitiveLaw`); the model's input is ``Uc`` in both modes.
+        See the section "The memory gate" of the module docstring.
+    max_closed : int, optional
+        Longest closing of ``hold="event"`` (samples, ``>= 1``); default ``3 N``: a push held longer
+        is learnt as the new normal.
     """
 
     sigma: float
     hold: str = "period"
+    gate: str = "action"
+    max_closed: int | None = None
 
     def __post_init__(self):
         object.__setattr__(self, "sigma", check_positive(self.sigma, "sigma"))
         check_hold(self.hold)
+        check_choice(self.gate, "gate", GATES)
+        if self.max_closed is not None:
+            object.__setattr__(self, "max_closed", check_int(self.max_closed, "max_closed", minimum=1))
 
-    def runner(self, N: int) -> "_SwitchRunner":
-        """Per-sample state machine for a PRC of period ``N``."""
+    def runner(self, N: int):
+        """Per-sample state machine for a PRC of period ``N``: ``step(S[k], active) -> closed``."""
+        if self.hold == "event":
+            return _EventHoldRunner(self.sigma, N, self.closing_limit(N))
         return _SwitchRunner(self.sigma, N if self.hold == "period" else 0)
+
+    def closing_limit(self, N: int) -> int:
+        """``max_closed``, default ``3 N`` (``hold="event"``)."""
+        return 3 * N if self.max_closed is None else self.max_closed
 
 
 @dataclass(frozen=True)
@@ -148,13 +205,22 @@ class FixedMode:
 
     Runs the loop of one mode only, e.g. to compare the simulator with the state
     space of that mode.
+
+    Parameters
+    ----------
+    mode : {1, 2}
+        Switch open (1) or closed (2).
+    gate : {"action", "memory"}
+        What the closed switch acts on, as in :class:`SwitchingLaw`.
     """
 
     mode: int
+    gate: str = "action"
 
     def __post_init__(self):
         if self.mode not in (1, 2):
             raise ValueError(f"mode must be 1 (switch open) or 2 (switch closed), got {self.mode!r}")
+        check_choice(self.gate, "gate", GATES)
 
     def runner(self, N: int) -> "_FixedRunner":
         """Per-sample "state machine" returning the fixed position."""
@@ -165,7 +231,7 @@ class _FixedRunner:
     def __init__(self, closed: bool):
         self.closed = closed
 
-    def step(self, s):
+    def step(self, s, active=True):
         return self.closed
 
 
@@ -177,7 +243,7 @@ class _SwitchRunner:
         self.prev_over = False
         self.remaining = 0
 
-    def step(self, s):
+    def step(self, s, active=True):
         over = abs(s) > self.sigma
         if not self.hold:
             return over
@@ -186,3 +252,31 @@ class _SwitchRunner:
         self.remaining = left + trigger * (self.hold - left)
         self.prev_over = over
         return self.remaining > 0
+
+
+class _EventHoldRunner:
+    """``hold="event"``: armed after ``2 N`` active samples at ``|S| <= sigma``; closed while over,
+    cut after ``max_closed`` samples and then open until ``|S| <= sigma``."""
+
+    def __init__(self, sigma: float, N: int, max_closed: int):
+        self.sigma, self.N, self.max_closed = sigma, N, max_closed
+        self.n_active = 0
+        self.armed = False
+        self.closed_for = 0
+        self.forced = False
+
+    def step(self, s, active=True):
+        self.n_active += bool(active)
+        over = abs(s) > self.sigma
+        if not self.armed:
+            self.armed = self.n_active > 2 * self.N and not over
+            return False
+        if self.closed_for >= self.max_closed:
+            self.forced = True
+        if self.forced:
+            self.forced = over
+            closed = False
+        else:
+            closed = over
+        self.closed_for = self.closed_for + 1 if closed else 0
+        return closed
