@@ -1,11 +1,11 @@
 """A robustness filter ``Q`` proposed from the model (§II-A): band, model error, learning gain.
 
 The PRC of eq. (2) with ``Q`` on a true plant ``P = P̂ (1 + Δ)`` (``Δ`` a stable multiplicative model
-error; the gain error of eq. (21) is ``Δ = delta``) has the characteristic factor
+error; the gain error of eq. (21) is ``Δ = delta``) has the characteristic factor::
 
     1 - Q z^-N + (1 + Δ) Q z^-N = 1 + Δ Q z^-N,
 
-so the loop of Fig. 1 is stable for every such ``Δ`` with ``|Δ(e^{jw})| <= margin(w)`` when
+so the loop of Fig. 1 is stable for every such ``Δ`` with ``|Δ(e^{jw})| <= margin(w)`` when::
 
     max_w margin(w) |Q(e^{jw})| < 1                                    (small-gain condition)
 

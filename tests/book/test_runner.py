@@ -55,9 +55,9 @@ def test_a_results_name_outside_the_output_folder_is_refused_before_anything_run
 
 def test_the_notebooks_folder_is_never_the_output(folder):
     (folder / "nb" / "98_tiny.ipynb").write_text("{}")
-    with pytest.raises(ValueError, match="--out .*the run reads"):
+    with pytest.raises(ValueError, match="--out .*never writes into"):
         nbrun.run_all(["98_tiny"], folder / "nb", folder / "nb")
-    with pytest.raises(ValueError, match="out_dir .*the run reads"):
+    with pytest.raises(ValueError, match="out_dir .*never writes into"):
         nbrun.execute(folder / "nb" / "98_tiny.md", folder / "nb")
     assert (folder / "nb" / "98_tiny.ipynb").read_text() == "{}"
 

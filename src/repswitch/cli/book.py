@@ -5,7 +5,10 @@ Folders default to the layout of the repository seen from the current directory
 """
 from __future__ import annotations
 
+import math
 from pathlib import Path
+
+from ..io.output import check_output_dir
 
 
 def register(sub) -> None:
@@ -40,7 +43,10 @@ def run(args) -> int:
         records = run_all(args.names, out, args.notebooks, fast=args.fast,
                           parameters=parse_assignments(args.parameter), jobs=args.jobs)
         return 0 if all(r["ok"] for r in records) else 1
+    check_output_dir(out, "--out", forbidden=[args.notebooks])   # never data/ nor the notebooks' folder
     if args.verb == "build":
         return build_book(args.book, out, args.notebooks)
+    if args.build_seconds is not None and not (math.isfinite(args.build_seconds) and args.build_seconds >= 0):
+        raise ValueError(f"--build-seconds must be a finite number of seconds >= 0, got {args.build_seconds:g}")
     write_pages(out, args.notebooks, build_seconds=args.build_seconds)
     return 0

@@ -20,13 +20,13 @@ from .._validate import check_finite, check_positive
 from ..design import ControllerDesign
 from ..filters import paper_q
 from ..plants import endoscope_axis
-from ..io.output import check_finite_columns, check_output_path, dumps
+from ..io.output import check_finite_columns, check_output_dir, check_output_path, dumps
 from ..predictive.predictors import PREDICTORS
 from ..replay import WEAK_CORRELATION, estimate_period, replay, replay_predictive, rms_before_after
 from ..signals import resample_linear
 from ..schemes import CSV_COLUMNS, SCHEME_ALIASES, SCHEMES
 from ..switching import DEFAULT_NOISE_STD
-from ..io.paths import sidecar_path
+from ..io.paths import checkout_data_dir, sidecar_path
 from ..io.traces import load_motion, load_trace, read_json_object
 
 
@@ -76,6 +76,11 @@ def register(sub) -> None:
 def run_record(args) -> int:
     from ..testbed.fig13 import record
 
+    out = Path(str(args.out))
+    if str(args.out).strip() and out.resolve() == checkout_data_dir().resolve():
+        pass                                  # the documented regeneration of the repository's data/
+    else:                                     # anywhere else: a folder outside data/ and the notebooks
+        check_output_dir(args.out, "--out", forbidden=[checkout_data_dir().parent / "notebooks"])
     written = record(args.out)
     print(json.dumps({"out": str(args.out), "files": [p.name for p in written]}))
     return 0
@@ -87,7 +92,7 @@ def _sidecar_noise(meta) -> float | None:
     par = meta.get("emulator", {}).get("parameters", {})
     if "detection_noise_std_px" not in par:
         return None
-    return (par["detection_noise_std_px"] ** 2 + par.get("pixel_size_px", 0.0) ** 2 / 12) ** 0.5
+    return math.hypot(par["detection_noise_std_px"], par.get("pixel_size_px", 0.0) / math.sqrt(12.0))  # no overflow
 
 
 def _is_extmarker(path: Path) -> bool:

@@ -50,6 +50,8 @@ def check_output_path(path, option: str = "--out", inputs=()) -> Path:
     """
     if path is None or str(path).strip() == "":
         raise OutputPathError(f"{option} must name a file, got {path!r}")
+    if str(path).endswith(("/", os.sep)):
+        raise OutputPathError(f"{option} {path}: ends with a path separator, so it names a folder; give a file name")
     out = Path(path)
     target = out.resolve()
     if target.is_dir():
@@ -93,7 +95,8 @@ def check_output_dir(path, option: str = "--out", forbidden=()) -> Path:
         raise OutputPathError(f"{option} {path}: exists and is not a folder")
     for item in forbidden:
         if item is not None and target == Path(item).resolve():
-            raise OutputPathError(f"{option} {path}: is the folder {item} the run reads; give another folder")
+            raise OutputPathError(f"{option} {path}: is the folder {item}, which this command never writes into "
+                                  "(its files would be replaced); give another folder")
     for data in protected_data_dirs():
         if target == data or data in target.parents:
             raise OutputPathError(f"{option} {path}: is inside the repository's data directory {data}; "
