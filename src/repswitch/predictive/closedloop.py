@@ -8,11 +8,16 @@ With its adaptation frozen the predictor is an LTI filter ``p̃ = F_i(z^-1) v`` 
 
 * ``P``    plant ``(1 + delta) P̂``            input ``u``,   output ``yp``
 * ``C``    feedback controller                 input ``ec``,  output ``uc``  (``ec = R - Yd``)
-* ``Dy``   difference ``1 - z^-1``             input ``yd``,  output ``dy``
-* ``Mi``   model increment ``z^-d B / A'``     input ``uc``,  output ``dm``
+* ``Dy``   difference ``Δ^n = (1 - z^-1)^n``   input ``yd``,  output ``dy``
+* ``Mi``   model difference ``z^-d B / A0``    input ``uc``,  output ``dm``
 * ``F``    frozen predictor of the mode        input ``v``,   output ``pi``  (``v = dy - dm + pd``)
 * ``Z``    delay ``z^-d``                      input ``pi``,  output ``pd``
-* ``Inv``  ``-(A' / B)``                       input ``pi``,  output ``ur``  (``u = uc + ur``)
+* ``Inv``  ``-(A0 / B)``                       input ``pi``,  output ``ur``  (``u = uc + ur``)
+
+with ``A = Δ^n A0`` the model's denominator, ``n`` its integrators (0 for a stable plant, 1 for the
+endoscope axis; :mod:`repswitch.predictive.controller`).  Every block is stable; the plant's ``n``
+integrators are cancelled by ``Δ^n`` on the way to ``v`` only and are moved by ``C``, so no
+eigenvalue sits at ``z = 1``.
 
 Inputs ``[R, D]``, outputs ``[Yd, E]`` with ``E = R - Yd``; as in Figs. 9-10 the reference enters
 ``C`` directly (``R`` plays ``Yth``).  The gain error enters one channel and the two modes differ
@@ -30,7 +35,7 @@ from ..plants import check_gain_at
 from ..plants import DiscretePlant
 from ..prc import direct_form_ss
 from .predictors import LinearPredictor, Predictor
-from .controller import check_predictive_model
+from .controller import check_predictive_model, difference_polynomial
 from ..robustness.polytope import AffineModes, affine_modes
 
 __all__ = ["frozen_modes", "predictive_loop", "predictive_polytope", "certified_interval"]
@@ -53,7 +58,8 @@ def predictive_loop(model: DiscretePlant, frozen: LinearPredictor, C, delta: flo
     Parameters
     ----------
     model : DiscretePlant
-        ``P̂`` (one integrator, minimum phase).
+        ``P̂``, minimum phase, stable or with integrators
+        (:func:`~repswitch.predictive.controller.check_predictive_model`).
     frozen : LinearPredictor
         ``F_i`` of the mode (see :func:`frozen_modes`).
     C : float or LTI
@@ -65,7 +71,7 @@ def predictive_loop(model: DiscretePlant, frozen: LinearPredictor, C, delta: flo
     """
     import control
 
-    a_red = check_predictive_model(model)
+    n_int, a0 = check_predictive_model(model)
     if not isinstance(frozen, LinearPredictor):
         raise ValueError(f"frozen must be a LinearPredictor, got {type(frozen).__name__}")
     if frozen.horizon != model.d:
@@ -78,11 +84,11 @@ def predictive_loop(model: DiscretePlant, frozen: LinearPredictor, C, delta: flo
     blocks = [
         ss(model.with_gain_error(delta).state_space(gain_at), "u", "yp", "P"),
         controller_ss(C, Ts, "ec", "uc", "C"),
-        ss(direct_form_ss([1.0, -1.0], [1.0]), "yd", "dy", "Dy"),
-        ss(direct_form_ss(model_inc, a_red), "uc", "dm", "Mi"),
+        ss(direct_form_ss(difference_polynomial(n_int), [1.0]), "yd", "dy", "Dy"),
+        ss(direct_form_ss(model_inc, a0), "uc", "dm", "Mi"),
         ss(frozen.state_space(), "v", "pi", "F"),
         ss(direct_form_ss(np.r_[np.zeros(d), 1.0], [1.0]), "pi", "pd", "Z"),
-        ss(direct_form_ss(-a_red / b0, model.b / b0), "pi", "ur", "Inv"),
+        ss(direct_form_ss(-a0 / b0, model.b / b0), "pi", "ur", "Inv"),
     ]
     sj = control.summing_junction
     blocks += [sj(["yp", "d"], "yd", name="sum_yd"), sj(["r", "-yd"], "ec", name="sum_ec"),

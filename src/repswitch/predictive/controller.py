@@ -11,21 +11,50 @@ Block diagram (Fig. 4 / Fig. 6 of the paper with ``Q z^-N`` replaced by a predic
   (``learn=False``): no adaptation, and nothing of the event enters its long memory; what that
   means for each predictor (and for its frozen loop) is in :mod:`repswitch.predictive.predictors`.
 
-Everything runs on increments (:mod:`repswitch.predictive.predictors.base`): with ``A = (1 - z^-1) A'``,
+Every plant of the paper's scope (eq. (1): minimum phase, stable or with integral effect) is
+``P̂ = z^-d B / A`` with ``A = Δ^n A0``, ``Δ = 1 - z^-1``, ``n >= 0`` integrators and ``A0`` stable
+(:func:`check_predictive_model`).  The scheme runs on the ``n``-th differences of the signals
+(``n = 1`` for the endoscope axis: increments; ``n = 0``: the signals themselves):
 
-    r̃ = Δ Yd - z^-d (B / A') Uc          (increment of the prediction residual, = -Δ E)
-    v  = r̃ + z^-d p̃                       (increment of d̂: exact, P̂ Ur = -z^-d p)
-    p̃ = predictor(v, learn = switch open)
-    Ur = -(A' / B) p̃,    U = Uc + Ur
+    r_n = Δ^n Yd - z^-d (B / A0) Uc       (= Δ^n of the prediction error d̂ - z^-d p)
+    v   = r_n + z^-d p̃                    (= Δ^n d̂: exact, because P̂ Ur = -z^-d p)
+    p̃  = predictor(v, learn = switch open)   (= Δ^n p, the prediction of v h samples ahead)
+    Ur  = -(A0 / B) p̃,    U = Uc + Ur
 
-so the controller holds no integrator and the closed loop has no hidden mode at ``z = 1``.  The
-loop characteristic factor with the predictor frozen, ``p̃ = F v``, is
-``1 + (1 + delta) P̂ C + delta F z^-d`` (switch open): the prediction enters the stability of the
-loop only through the gain error.  With ``F = Q z^-(N-d)`` (the period memory) this is the
-paper's eq. (8) denominator, and the scheme *is* the PRC + C of Fig. 4 (tested to rounding)
-when both start at ``k = 0``.  With a later activation they differ by design: the PRC's ``E`` is
-forced to 0 before activation, so it then sees a jump of ``E[k_on]``, learns it as a step and
-repeats it one period later; on increments the predictive scheme starts bumpless.
+``Δ^n A0 p = A0 Δ^n p``, so ``Ur = -(A / B) p = -(A0 / B) p̃``: the ``n`` differences of ``P̂^-1``
+are taken by the predictor's input, and ``Δ^n P̂ = z^-d B / A0`` is what the controller models.
+Every block is stable (``A0`` stable, ``B`` minimum phase, ``Δ^n`` a FIR): the controller holds no
+integrator, and the plant's ``n`` integrators, cancelled only by ``Δ^n``, stay observable through
+``C``, so the closed loop has no hidden mode at ``z = 1``.  ``n`` differences are the fewest that
+do this (with ``j < n`` the model copy ``z^-d B / (Δ^(n-j) A0)`` would integrate ``Uc`` open loop) and
+the most that need no accumulation (with ``j > n`` the inverse would be ``-A0 / (Δ^(j-n) B)``).
+A predictor predicts its input ``h`` samples ahead whatever that input is (an LTI snapshot
+``p̃ = F v`` is ``p = F d̂`` at every ``n``); the learning of an adaptive predictor is on ``v``.
+So on a stable plant (``v = d̂``, the disturbance's level included) a predictor whose learning
+assumes increments (:attr:`~repswitch.predictive.predictors.base.Predictor.needs_increments`: the
+RLS and Kalman predictors) is refused; the period memory takes any sequence.  With ``n >= 2`` every
+predictor learns from ``Δ^n d̂``, which has no constant level either.
+
+The switching law always sees the increment of the prediction error, ``r̃ = Δ^(1-n) r_n``
+(``r̃ = Δ r_0`` for a stable plant, ``r̃ = r_1`` for one integrator, ``n - 1`` running sums of
+``r_n`` for more), so its statistic means the same on every plant (``-Δ E`` in the paper's
+notation, :mod:`repswitch.predictive.eventswitch`); it is not part of the loop's dynamics.
+
+The loop characteristic factor with the predictor frozen, ``p̃ = F v``, is
+``1 + (1 + delta) P̂ C + delta F z^-d`` (switch open), whatever ``n``:
+
+    v = Δ^n ((1 + delta) P̂ (Uc + Ur) + D) - Δ^n P̂ Uc + z^-d p̃ = delta Δ^n P̂ Uc - delta z^-d p̃ + Δ^n D,
+
+so the prediction enters the stability of the loop only through the gain error, and
+``Yd / D = (1 - F z^-d) / (1 + (1 + delta) P̂ C + delta F z^-d)`` (``R = 0``).  With
+``F = Q z^-(N-d)`` (the period memory) this is the paper's eq. (8) denominator, and the scheme
+*is* the PRC + C of Fig. 4 (tested to rounding) when both start at sample 0.  With a later
+activation they differ by design when ``n >= 1``: the PRC's ``E`` is forced to 0 before
+activation, so it then sees a jump of ``E[k_on]``, learns it as a step and repeats it one period
+later; on differences the predictive scheme starts bumpless (what ``d̂`` had reached at the
+activation, a polynomial of degree ``n - 1``, is left to ``C`` and the plant's integrators).  On
+a stable plant (``n = 0``) the predictor sees ``d̂`` itself from the activation on, its level
+included, as the PRC does.
 """
 from __future__ import annotations
 
@@ -38,18 +67,42 @@ from .._validate import check_same_ts
 from ..difference import DifferenceEquation, sparse_terms
 from .eventswitch import EventSwitch
 from ..io.output import write_columns
-from ..plants import DiscretePlant, divide_by_one_minus_z
+from ..plants import DiscretePlant
 from .predictors import Predictor
 from ..loop import close_loop
 from ..schemes import as_difference, describe_gain, plant_difference
 from ..switching import FixedMode
 
 __all__ = ["PredictiveController", "PredictiveBatch", "PredictiveResult", "simulate_predictive",
-           "check_predictive_model", "check_predictive_parts"]
+           "check_predictive_model", "check_predictive_parts", "difference_polynomial"]
 
 
-def check_predictive_model(model: DiscretePlant) -> np.ndarray:
-    """``A' = A / (1 - z^-1)`` of a minimum-phase model with exactly one integrator (eq. (1))."""
+def check_predictive_model(model: DiscretePlant) -> tuple[int, np.ndarray]:
+    """``(n, A0)`` of a model of the paper's scope, ``A = (1 - z^-1)^n A0`` (eq. (1), module docstring).
+
+    Parameters
+    ----------
+    model : DiscretePlant
+        The nominal ``P̂ = z^-d B / A`` (gain 1).
+
+    Returns
+    -------
+    n : int
+        The integrators of the model, :meth:`~repswitch.plants.DiscretePlant.integrator_order`
+        (0: a stable plant).
+    A0 : ndarray
+        :meth:`~repswitch.plants.DiscretePlant.reduced_denominator`, roots strictly inside the
+        unit circle.
+
+    Raises
+    ------
+    ValueError
+        Not a nominal :class:`~repswitch.plants.DiscretePlant`; a zero of ``B`` on or outside the
+        unit circle (``P̂^-1`` would be unstable); a pole on or outside the unit circle other than
+        the integrators at ``z = 1`` (an unstable plant, or an undamped oscillator such as a pole at
+        ``z = -1``): the controller runs the model copy ``z^-d B / A0`` open loop and cancels
+        ``A0`` by ``P̂^-1``, so such a pole would be a mode of the closed loop that no feedback moves.
+    """
     if not isinstance(model, DiscretePlant):
         raise ValueError(f"model must be a DiscretePlant, got {type(model).__name__}")
     if model.gain != 1.0:
@@ -57,31 +110,79 @@ def check_predictive_model(model: DiscretePlant) -> np.ndarray:
     if not model.is_minimum_phase():
         raise ValueError(f"model must be minimum phase (|zeros of B| < 1) for P̂^-1, zeros are "
                          f"{np.round(model.zeros, 4).tolist()}")
-    if model.integrator_order() != 1 or not model.is_stable_or_integral():
-        raise ValueError("the predictive scheme needs a model with exactly one integrator and otherwise stable "
-                         f"poles (the endoscope axis Ts z^-4/(1 - z^-1)); poles are {np.round(model.poles, 4).tolist()}")
-    return divide_by_one_minus_z(model.a)
+    if not model.is_stable_or_integral():
+        a0 = model.reduced_denominator()
+        bad = ", ".join(f"{p.real:.4g}" if abs(p.imag) < 1e-12 else f"{p.real:.4g}{p.imag:+.4g}j"
+                        for p in np.roots(a0) if abs(p) >= 1 - 1e-9)
+        raise ValueError("the predictive scheme needs a model that is stable or has integral effect "
+                         "(A = (1 - z^-1)^n A0 with every root of A0 strictly inside the unit circle): the model "
+                         "copy z^-d B/A0 in the controller runs open loop, so a pole on or outside the unit circle "
+                         "other than the integrators at z = 1 would be a closed-loop mode no feedback moves; "
+                         f"the model has {model.integrator_order()} integrator(s) and the poles {bad} "
+                         "(|z| >= 1)")
+    return model.integrator_order(), model.reduced_denominator()
 
 
 def check_predictive_parts(model: DiscretePlant, predictor: Predictor, switching) -> np.ndarray:
-    """Check the model (:func:`check_predictive_model`), the predictor (horizon ``d``) and the switch
-    rule of the predictive scheme; return ``A'``."""
-    a_red = check_predictive_model(model)
+    """Check the model (:func:`check_predictive_model`), the predictor (horizon ``d``; on a stable
+    model, one that takes levels: not :attr:`~repswitch.predictive.predictors.base.Predictor.needs_increments`)
+    and the switch rule of the predictive scheme; return ``(n, A0)``."""
+    out = check_predictive_model(model)
     if not isinstance(predictor, Predictor):
         raise ValueError(f"predictor must be a repswitch.predictive.predictors.Predictor, got {type(predictor).__name__}")
     if predictor.horizon != model.d:
         raise ValueError(f"the predictor's horizon must be the model delay d = {model.d}, got {predictor.horizon}")
+    if out[0] == 0 and predictor.needs_increments:
+        raise ValueError(f"predictor {type(predictor).__name__} learns from increments (an input without a constant "
+                         "level) and a stable model (no integrator) gives the predictor the disturbance estimate "
+                         "itself: use the period memory (PeriodMemory, 'memory') or no predictor ('none') on a "
+                         "stable plant")
     if switching is not None and not isinstance(switching, (EventSwitch, FixedMode)):
         raise ValueError(f"switching must be an EventSwitch, a FixedMode or None, got {type(switching).__name__}")
-    return a_red
+    return out
+
+
+def difference_polynomial(n: int) -> np.ndarray:
+    """Coefficients of ``Δ^n = (1 - z^-1)^n`` in ascending powers of ``z^-1`` (``[1.]`` for ``n = 0``)."""
+    out = np.array([1.0])
+    for _ in range(n):
+        out = np.convolve(out, [1.0, -1.0])
+    return out
+
+
+class _DeltaPower:
+    """``Δ^j x`` per sample, ``Δ = 1 - z^-1``, for an integer ``j``: ``j`` cascaded first differences
+    ``x[k] - x[k-1]`` (``j > 0``), ``-j`` running sums (``j < 0``), ``x`` itself (``j = 0``).
+
+    Values may be floats or arrays (a batch); zero initial conditions.  The running sums are
+    marginally stable: they serve only the switching law's input (``Δ^(1-n) r_n``, bounded when
+    the loop is), never the loop.
+    """
+
+    def __init__(self, j: int):
+        self.j = int(j)
+        self._mem = [0.0] * abs(self.j)
+
+    def step(self, x):
+        """``(Δ^j x)[k]`` for ``x[k]``, then advance."""
+        mem = self._mem
+        if self.j > 0:
+            for i, prev in enumerate(mem):
+                mem[i], x = x, x - prev
+        else:
+            for i, acc in enumerate(mem):
+                x = acc + x
+                mem[i] = x
+        return x
 
 
 class _PredictiveSteps:
     """One sample of the predictive scheme (module docstring), written once for one run and for a batch.
 
     :class:`PredictiveController` and :class:`PredictiveBatch` build the same blocks (``_ref_model``
-    ``Yth = P̂ Uref``, ``_cref``, ``_c``, ``_model_inc`` ``z^-d (B / A') Uc``, ``_p_delay`` ``z^-d``,
-    ``_inverse`` ``-(A' / B)``), the predictor and the law's runner; they differ only in what a
+    ``Yth = P̂ Uref``, ``_cref``, ``_c``, ``_diff_y`` ``Δ^n Yd``, ``_model_inc`` ``z^-d (B / A0) Uc``,
+    ``_p_delay`` ``z^-d``, ``_inverse`` ``-(A0 / B)``, ``_law_input`` ``Δ^(1-n)``), the predictor and the
+    law's runner; they differ only in what a
     switch state is (a bool, or one per run), given by :meth:`_finite`, :meth:`_idle` and
     :meth:`_learn`.  Both step through the same operations in the same order, hence the same numbers.
     """
@@ -91,10 +192,11 @@ class _PredictiveSteps:
     def step(self, r, y, active=True):
         """One sample: the values named by :attr:`SIGNALS` for reference ``R[k]``, measurement ``Yd[k]``.
 
-        ``Yth = P̂ Uref``, ``Uref = Cref (R - Yth)``, ``Uc = C (Yth - Yd)``; the residual increment
-        ``r̃ = Δ Yd - z^-d (B / A') Uc`` drives the law, ``v = r̃ + z^-d p̃`` the predictor (learning
-        while the switch is open), and ``U = Uc - (A' / B) p̃``.  ``active`` False (before the
-        activation): the predictor and the law neither act nor learn.
+        ``Yth = P̂ Uref``, ``Uref = Cref (R - Yth)``, ``Uc = C (Yth - Yd)``; ``r_n = Δ^n Yd -
+        z^-d (B / A0) Uc``, its increment ``r̃ = Δ^(1-n) r_n`` drives the law, ``v = r_n + z^-d p̃`` the
+        predictor (learning while the switch is open), and ``U = Uc - (A0 / B) p̃`` (module
+        docstring).  ``active`` False (before the activation): the predictor and the law neither
+        act nor learn.
         """
         if not self._finite(r, y):
             raise ValueError(f"the reference r and the measurement y must be finite, got r = {r!r}, y = {y!r}")
@@ -103,10 +205,10 @@ class _PredictiveSteps:
         self._ref_model.push(uref, yth)
         uc = self._c.step(yth - y)
         dm = self._model_inc.output()
-        residual = (y - self._y_prev) - dm
-        self._y_prev = y
+        r_n = self._diff_y.step(y) - dm
+        residual = self._law_input.step(r_n)
         expected = self._p_delay.output()
-        v = residual + expected
+        v = r_n + expected
         if self._runner is not None and active:
             s, sigma, closed = self._runner.step(residual)
         else:
@@ -124,9 +226,10 @@ class PredictiveController(_PredictiveSteps):
     Parameters
     ----------
     model : DiscretePlant
-        ``P̂ = z^-d B/A`` with one integrator (the endoscope axis).
+        ``P̂ = z^-d B/A``, minimum phase, stable or with ``n >= 1`` integrators
+        (:func:`check_predictive_model`; the endoscope axis: ``n = 1``).
     predictor : Predictor
-        Predictor of the disturbance estimate, horizon ``d``; reset on construction.
+        Predictor of ``Δ^n d̂`` (module docstring), horizon ``d``; reset on construction.
     C, Cref : float or discrete SISO LTI
         Feedback and feedforward controllers (the paper: gains 4).
     switching : EventSwitch, FixedMode or None
@@ -139,7 +242,7 @@ class PredictiveController(_PredictiveSteps):
 
     def __init__(self, model: DiscretePlant, predictor: Predictor, C=4.0, Cref=4.0, switching=None,
                  reset_predictor: bool = True):
-        a_red = check_predictive_parts(model, predictor, switching)
+        n_int, a0 = check_predictive_parts(model, predictor, switching)
         self.model, self.predictor, self.switching = model, predictor, switching
         self.C, self.Cref = C, Cref
         Ts, d, b0 = model.Ts, model.d, model.b[0]
@@ -148,12 +251,12 @@ class PredictiveController(_PredictiveSteps):
         self._ref_model = plant_difference(model, 1.0)
         self._cref = as_difference(Cref, Ts, "Cref")
         self._c = as_difference(C, Ts, "C")
-        # z^-d (B / A') Uc: the increment of the model output P̂ Uc
-        self._model_inc = DifferenceEquation(sparse_terms(model.b, offset=d), sparse_terms(a_red[1:], offset=1))
+        self._diff_y, self._law_input = _DeltaPower(n_int), _DeltaPower(1 - n_int)
+        # z^-d (B / A0) Uc = Δ^n P̂ Uc
+        self._model_inc = DifferenceEquation(sparse_terms(model.b, offset=d), sparse_terms(a0[1:], offset=1))
         self._p_delay = DifferenceEquation([(d, 1.0)])
-        # Ur = -(A' / B) p̃
-        self._inverse = DifferenceEquation(sparse_terms(-a_red / b0), sparse_terms(model.b[1:] / b0, offset=1))
-        self._y_prev = 0.0
+        # Ur = -(A0 / B) p̃
+        self._inverse = DifferenceEquation(sparse_terms(-a0 / b0), sparse_terms(model.b[1:] / b0, offset=1))
         self._runner = switching.runner() if isinstance(switching, EventSwitch) else None
         self._fixed_closed = isinstance(switching, FixedMode) and switching.mode == 2
 
@@ -203,7 +306,7 @@ class PredictiveBatch(_PredictiveSteps):
         self.predictor = predictor.batch(size)
         self._ref_model, self._cref, self._c = one._ref_model, one._cref, one._c
         self._model_inc, self._p_delay, self._inverse = one._model_inc, one._p_delay, one._inverse
-        self._y_prev = 0.0
+        self._diff_y, self._law_input = one._diff_y, one._law_input
         self._runner = switching.batch_runner(size, noise_std) if isinstance(switching, EventSwitch) else None
         self._fixed_closed = one._fixed_closed
         self.rows = np.ones(size, dtype=bool)
@@ -239,8 +342,10 @@ class PredictiveBatch(_PredictiveSteps):
 class PredictiveResult:
     """Signals of a run of the predictive scheme (arrays of shape ``(n,)``).
 
-    ``y`` measured output ``Yd``; ``v`` increment of the disturbance estimate; ``p_inc`` the
-    predictor's output ``p̃``; ``residual`` ``r̃``; ``detector`` ``S_w``; ``sigma`` the threshold;
+    ``y`` measured output ``Yd``; ``v`` the predictor's input ``Δ^n d̂`` (``n`` the model's integrators:
+    the increment of the disturbance estimate on the endoscope axis, the estimate itself on a stable
+    plant); ``p_inc`` the predictor's output ``p̃ = Δ^n p``; ``residual`` the law's input ``r̃``, the
+    increment of the prediction error; ``detector`` ``S_w``; ``sigma`` the threshold;
     ``switch`` 1 while closed.  Other names as in :class:`repswitch.schemes.SimulationResult`.
     """
 

@@ -33,7 +33,8 @@ class PredictiveDesign(AnalysedDesign):
     Parameters
     ----------
     model : DiscretePlant
-        Nominal model ``P̂ = z^-d B/A`` (eq. (1)) with one integrator (the endoscope axis).
+        Nominal model ``P̂ = z^-d B/A`` (eq. (1)), minimum phase, stable or with integrators
+        (:func:`~repswitch.predictive.controller.check_predictive_model`; the endoscope axis has one).
     predictor : Predictor
         Predictor of the disturbance over the loop's delay, horizon ``d``.  The design shares it
         with the controllers it builds: what a run learns is what :meth:`mode_matrices` freezes.

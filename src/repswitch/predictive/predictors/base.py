@@ -1,19 +1,23 @@
-"""The predictor contract: increments of the disturbance estimate in, predicted increments out.
+"""The predictor contract: a signal in, its prediction ``h`` samples ahead out.
 
 The predictive scheme (:mod:`repswitch.predictive.controller`) cancels the disturbance through the model
 inverse, ``Ur = -P̂^-1 p``, with ``p[k]`` a prediction of the disturbance estimate
-``d̂ = Yd - P̂ U`` ``h = d`` samples ahead, ``p[k] ≈ d̂[k + h]``.  For the integral plant of the
-endoscope (``A = 1 - z^-1``) the scheme works on *increments* only:
+``d̂ = Yd - P̂ U`` ``h = d`` samples ahead, ``p[k] ≈ d̂[k + h]``.  For a model with ``n``
+integrators, ``A = Δ^n A0`` (``Δ = 1 - z^-1``), the scheme works on ``n``-th differences only:
 
-* the predictor receives ``v[k] = d̂[k] - d̂[k - 1]`` (px/sample), which the scheme computes
-  without any integrator (``v = Δ Yd - z^-d B Uc + z^-d p̃``);
-* it returns ``p̃[k] = p[k] - p[k - 1]``, the increment of its prediction, and the scheme applies
-  ``Ur = -(A' / B) p̃`` with ``A = (1 - z^-1) A'``.
+* the predictor receives ``v = Δ^n d̂``, which the scheme computes without any integrator
+  (``v = Δ^n Yd - z^-d (B / A0) Uc + z^-d p̃``);
+* it returns ``p̃ = Δ^n p``, its prediction of ``v[k + h]``, and the scheme applies
+  ``Ur = -(A0 / B) p̃``.
 
-The level of ``d̂`` never enters: a held push is invisible once it is held, and the closed loop
-has no hidden mode at ``z = 1`` (the model integrator and the differentiator of ``P̂^-1`` are
-cancelled exactly, as in the paper's minimal realisation of ``Cr``).  Most predictors predict the
-*change* over the horizon, ``c[k] ≈ d̂[k + h] - d̂[k]``, and return ``p̃[k] = v[k] + c[k] - c[k-1]``.
+For the integral plant of the endoscope (``A = 1 - z^-1``, ``n = 1``) these are *increments*
+(``v[k] = d̂[k] - d̂[k - 1]``, px/sample): the level of ``d̂`` never enters, a held push is
+invisible once it is held, and the closed loop has no hidden mode at ``z = 1`` (the model
+integrator and the differentiator of ``P̂^-1`` are cancelled exactly, as in the paper's minimal
+realisation of ``Cr``).  For a stable plant (``n = 0``) ``v`` is ``d̂`` itself.  The names below
+speak of increments, the endoscope's case; a predictor predicts whatever sequence it is given.
+Most predictors predict the *change* over the horizon, ``c[k] ≈ d̂[k + h] - d̂[k]`` (the sum of
+the next ``h`` inputs), and return ``p̃[k] = v[k] + c[k] - c[k-1]``.
 
 ``learn=False`` marks an *event* sample (the switching law has detected a non-periodic
 disturbance): the predictor neither adapts nor lets the sample into its long memory.  Each
@@ -78,7 +82,17 @@ class Predictor:
     ----------
     horizon : int
         ``h >= 1``, samples ahead (the plant delay ``d``: 4 for the endoscope axis).
+
+    Attributes
+    ----------
+    needs_increments : bool
+        True for a predictor whose learning assumes an input without a constant level (the
+        increments of ``d̂``, or higher differences): it is refused on a stable model, where the
+        scheme would give it ``d̂`` itself (:func:`repswitch.predictive.controller.check_predictive_parts`).
     """
+
+    #: The learning assumes a zero-mean input (see the class docstring); False: any sequence.
+    needs_increments = False
 
     def __init__(self, horizon: int):
         self.horizon = check_horizon(horizon)

@@ -41,6 +41,10 @@ def _rot(theta):
 class HarmonicKalman(Predictor):
     """EKF on ``H`` harmonics with a tracked fundamental, on increments (module docstring).
 
+    Needs increments (:attr:`~repswitch.predictive.predictors.base.Predictor.needs_increments`):
+    the harmonics have no constant term, so a level's mean would be an unmodelled, biased
+    innovation at every sample.
+
     Parameters
     ----------
     horizon : int
@@ -62,6 +66,8 @@ class HarmonicKalman(Predictor):
     r : float
         Measurement-noise standard deviation of the increments (px/sample).
     """
+
+    needs_increments = True
 
     def __init__(self, horizon: int, Ts: float = 0.04, harmonics: int = 3, period: float = 4.0,
                  period_range=(1.5, 12.0), memory: float = 20.0, q_x: float = 0.05, q_omega: float = 2e-5,

@@ -100,6 +100,12 @@ def _check_weight(weight):
 class RLSPredictor(ChangePredictor):
     """Online least-squares AR predictor on increments (see the module docstring).
 
+    Needs increments (:attr:`~repswitch.predictive.predictors.base.Predictor.needs_increments`): on a
+    level ``x`` its regressors would be the sums of ``l_j`` samples of ``x``, so a constant level
+    ``mu`` makes them ``l_j mu``, and a parameter update of ``epsilon`` moves the predicted change
+    ``c`` by ``l_j mu epsilon`` at once: an impulse of ``p̃ = v + c[k] - c[k-1]``, which ``P̂^-1``
+    amplifies.
+
     Parameters
     ----------
     horizon : int
@@ -137,6 +143,8 @@ class RLSPredictor(ChangePredictor):
         the target window and the shortest regressors; the long regressors may still hold an
         old event, which the fit then sees only as one more slow change).
     """
+
+    needs_increments = True
 
     def __init__(self, horizon: int, lags=LAGS_S, period: int | None = None, q=None,
                  memory: float = MEMORY_S, Ts: float = 0.04, p0: float = 1.0,
