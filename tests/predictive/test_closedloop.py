@@ -1,18 +1,24 @@
 """The frozen predictive loop (:mod:`repswitch.predictive.closedloop`): the increment loop is the paper's
 loop (no hidden mode at one, the same transfer function), a frozen predictor is its two-mode LTI
 snapshot, the state space of both modes is the simulated loop under switching, the frozen loop
-is certified on the paper's interval, and the predictive polytope is the affine fit of the frozen loops."""
+is certified on the paper's interval, and the predictive polytope is the affine fit of the frozen loops.
+On a stable plant and a double integrator as well: the loop is python-control's ``feedback`` of the
+same pieces and has the closed-form transfer function and poles, the simulation is its state space
+sample for sample under switching, and the frozen loop is certified."""
 import copy
+import functools
 
+import control
 import numpy as np
 import pytest
 
 from repswitch.io.paths import data_dir
 from repswitch.io.recordings import load_breathing
 from repswitch.closedloop import spectral_radius
-from repswitch.plants import endoscope_axis
+from repswitch.plants import DiscretePlant, endoscope_axis
 from repswitch.predictive.eventswitch import EventSwitch
-from repswitch.prc import RepetitiveController
+from repswitch.prc import RepetitiveController, direct_form_ss
+from repswitch.schemes import lti_zinv
 from repswitch.predictive.predictors import PeriodMemory, make_predictor
 from repswitch.predictive.controller import PredictiveController, simulate_predictive
 from repswitch.predictive.closedloop import frozen_modes, predictive_loop, predictive_polytope
@@ -123,3 +129,132 @@ def test_predictive_polytope_is_the_affine_fit_of_the_frozen_loops():
     for f, a0, a_half in zip(frozen_modes(pred), modes.A0, modes.at(0.3)):
         assert np.array_equal(a0, np.asarray(predictive_loop(MODEL, f, 4.0, 0.0).A))
         np.testing.assert_allclose(a_half, np.asarray(predictive_loop(MODEL, f, 4.0, 0.3).A), rtol=0, atol=1e-12)
+
+
+# ------------------------------------------------------------------ every plant in the paper's scope
+STAGE = DiscretePlant([0.02, 0.015], [1.0, -1.6, 0.64], 2, 0.01)          # stable, no integrator
+DOUBLE = DiscretePlant([0.006, 0.004], [1.0, -2.0, 1.0], 2, 0.01)         # two integrators, zero at -2/3
+C_DOUBLE = control.tf([20.0, -18.0], [1.0, -0.2], 0.01)
+IN_SCOPE = [(STAGE, 2.0, "memory"), (DOUBLE, C_DOUBLE, "memory"), (DOUBLE, C_DOUBLE, "rls+memory"),
+            (MODEL, 4.0, "rls+memory")]
+IDS = ["stable-memory", "double-memory", "double-rls+memory", "endoscope-rls+memory"]
+
+
+def _feedback_reference(model, F, C, delta):
+    """``(Yd/D, Yd/R)`` of the frozen loop by python-control's ``feedback`` and series / parallel
+    algebra of the pieces (not :func:`control.interconnect`): ``p̃ = F (x + z^-d p̃)`` with
+    ``x = Δ^n Yd - Mi Uc``, ``Ur = Inv p̃``, ``U = Uc + Ur``, ``Uc = C (R - Yd)``, ``Yd = P U + D``."""
+    Ts, d, b0 = model.Ts, model.d, model.b[0]
+    n, a0 = model.integrator_order(), model.reduced_denominator()
+    ss = lambda mats: control.ss(*mats, Ts)                                    # noqa: E731
+    P = ss(model.with_gain_error(delta).state_space())
+    Cs = control.ss(C) if not isinstance(C, float) else control.ss([], [], [], [[C]], Ts)
+    Dy = ss(direct_form_ss(np.polynomial.polynomial.polypow([1.0, -1.0], n), [1.0]))       # (1 - z^-1)^n
+    Mi = ss(direct_form_ss(np.r_[np.zeros(d), model.b], a0))
+    Z = ss(direct_form_ss(np.r_[np.zeros(d), 1.0], [1.0]))
+    Inv = ss(direct_form_ss(-a0 / b0, model.b / b0))
+    loop_f = control.feedback(ss(F.state_space()), Z, sign=1)
+    k_y, k_uc = Inv * loop_f * Dy, -1 * (Inv * loop_f * Mi)                  # Yd -> Ur, Uc -> Ur
+    k_fb = (1 + k_uc) * Cs - k_y                                              # U = (1 + k_uc) C R - k_fb Yd
+    one = control.ss([], [], [], [[1.0]], Ts)
+    return control.feedback(one, P * k_fb), control.feedback(P, k_fb) * ((1 + k_uc) * Cs)
+
+
+def _characteristic(model, F, C, delta):
+    """Coefficients (powers of ``z^-1``) of ``A Dc Df + (1 + delta) z^-d B Nc Df + delta z^-d Nf A Dc``:
+    ``1 + (1 + delta) P̂ C + delta F z^-d`` with ``C = Nc/Dc``, ``F = Nf/Df`` cleared of denominators."""
+    nc, dc = lti_zinv(C, model.Ts, "C")
+    tf = control.ss2tf(*F.state_space(), model.Ts)
+    nf, df = (np.atleast_1d(np.squeeze(x[0][0])) for x in (tf.num, tf.den))
+    nf, df = np.r_[np.zeros(df.size - nf.size), nf] / df[0], df / df[0]
+    zd = np.r_[np.zeros(model.d), 1.0]
+    conv = lambda *ps: functools.reduce(np.convolve, ps)                     # noqa: E731
+    terms = [conv(model.a, dc, df), (1 + delta) * conv(zd, model.b, nc, df), delta * conv(zd, nf, model.a, dc)]
+    out = np.zeros(max(t.size for t in terms))
+    for t in terms:
+        out[:t.size] += t
+    return out
+
+
+@pytest.mark.parametrize("model, C, name", IN_SCOPE, ids=IDS)
+@pytest.mark.parametrize("delta", [0.0, 0.3, -0.3])
+def test_the_frozen_loop_of_every_plant_in_scope_is_the_python_control_loop(model, C, name, delta):
+    f1, _ = frozen_modes(make_predictor(name, model.d, N=12, loop=(model, C)))
+    ours = predictive_loop(model, f1, C, delta)
+    yd_d, yd_r = _feedback_reference(model, f1, C, delta)
+    t = np.arange(300) * model.Ts
+    for j, ref in ((1, yd_d), (0, yd_r)):                                     # inputs [R, D], output Yd
+        y_ours = control.forced_response(ours[0, j], T=t, U=np.ones(t.size)).outputs
+        y_ref = control.forced_response(ref, T=t, U=np.ones(t.size)).outputs
+        assert np.max(np.abs(y_ref)) > 0.5
+        np.testing.assert_allclose(y_ours, y_ref, rtol=0, atol=1e-10)
+    # Yd / D = (1 - F z^-d) / (1 + (1 + delta) P̂ C + delta F z^-d)
+    z = np.exp(1j * np.linspace(0.05, 3.0, 13))
+    F, zd = f1.frequency_response(np.angle(z)), z ** -model.d
+    PC = model.with_gain_error(delta).frequency_response(np.angle(z) / model.Ts) * (C if isinstance(C, float) else C(z))
+    np.testing.assert_allclose(ours[0, 1](z), (1 - F * zd) / (1 + PC + delta * F * zd), rtol=0, atol=1e-10)
+    # poles: the roots of the characteristic polynomial, every other eigenvalue hidden and stable, none at 1
+    eig = np.linalg.eigvals(np.asarray(ours.A))
+    roots = np.roots(_characteristic(model, f1, C, delta))
+    assert spectral_radius(ours.A) == pytest.approx(np.max(np.abs(roots)), abs=1e-9)
+    assert spectral_radius(ours.A) < 1.0 and np.min(np.abs(eig - 1.0)) > 0.05
+    if delta:                                                                 # simple roots: each an eigenvalue
+        for root in roots[np.abs(roots) > 0.05]:
+            assert np.min(np.abs(eig - root)) < 1e-9
+
+
+def _trained_on(model, C, name, n=1500):
+    """The predictor ``name`` after a run of the scheme on ``model`` (period 0.5 s plus a push), frozen."""
+    t = np.arange(n) * model.Ts
+    d = 5 * np.sin(2 * np.pi * t / 0.5) + 2 * np.sin(4 * np.pi * t / 0.5 + 1.0) + 4.0 * (t > 9)
+    pred = make_predictor(name, model.d, N=50, loop=(model, C), **({"Ts": model.Ts} if "rls" in name else {}))
+    simulate_predictive(PredictiveController(model, pred, C, C), np.zeros(n), d,
+                        noise=np.random.default_rng(1).normal(0, 0.05, n))
+    pred.adapt = False
+    return pred
+
+
+@pytest.mark.parametrize("model, C, name", IN_SCOPE[:3], ids=IDS[:3])
+def test_on_every_plant_in_scope_the_simulated_loop_is_the_state_space_sample_for_sample(model, C, name):
+    p = _trained_on(model, C, name)
+    n = 1200
+    t = np.arange(n) * model.Ts
+    r = 1.0 * (t > 2)
+    d = 5 * np.sin(2 * np.pi * t / 0.5) + 3.0 * (t > 5)
+    schedule = (t > 3) & (t < 3.5) | (t > 5) & (t < 5.3) | (t > 8) & (t < 9)
+
+    class Scripted:
+        k = 0
+
+        def step(self, residual):
+            closed = bool(schedule[Scripted.k])
+            Scripted.k += 1
+            return 0.0, 0.0, closed
+
+    ctrl = PredictiveController(model, _zero_signal_state(p), C, C, reset_predictor=False)
+    ctrl._runner = Scripted()
+    sim = simulate_predictive(ctrl, r, d, delta=0.2)
+    loops = [predictive_loop(model, F, C, 0.2) for F in frozen_modes(p)]
+    x = np.zeros(loops[0].A.shape[0])
+    y = []
+    for k in range(n):
+        L = loops[int(schedule[k])]
+        u = np.array([sim.yth[k], d[k]])                                      # R plays Yth (module docstring)
+        y.append(float(np.asarray(L.C)[0] @ x + np.asarray(L.D)[0] @ u))
+        x = np.asarray(L.A) @ x + np.asarray(L.B) @ u
+    assert np.max(np.abs(sim.y)) > 1.0
+    np.testing.assert_allclose(sim.y, y, rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("model, C, name, reach", [case + (reach,) for case, reach in zip(IN_SCOPE[:3], (0.1, 0.3, 0.25))],
+                         ids=IDS[:3])
+def test_the_frozen_loop_of_every_plant_in_scope_is_certified(model, C, name, reach):
+    from repswitch.robustness.quadratic.kyp import MultiplierTest
+
+    test = MultiplierTest(predictive_polytope(model, make_predictor(name, model.d, N=12, loop=(model, C)), C))
+    result = test(-reach, reach)
+    assert result.certified
+    P = 0.5 * (result.P[0] + result.P[0].T)                   # independent re-check: one P for both modes
+    assert np.linalg.eigvalsh(P).min() > 0
+    for A in test.modes.vertices(-reach, reach):
+        assert np.linalg.eigvalsh(P - A.T @ P @ A).min() > 0

@@ -66,3 +66,23 @@ def test_bad_designs_are_refused_naming_the_parameter():
         PredictiveDesign(MODEL, pred, switching=SwitchingLaw(1.0))
     with pytest.raises(ValueError, match="gain_at must be 'input' or 'output'"):
         loop_polytope(PredictiveDesign(MODEL, pred), "middle")
+
+
+def test_a_stable_plant_and_a_double_integrator_are_designs_the_lmi_tests_analyse():
+    import control
+
+    from repswitch.plants import DiscretePlant
+    from repswitch.predictive.closedloop import frozen_modes, predictive_loop
+
+    cases = [(DiscretePlant([0.02, 0.015], [1.0, -1.6, 0.64], 2, 0.01), 2.0, "memory"),
+             (DiscretePlant([0.006, 0.004], [1.0, -2.0, 1.0], 2, 0.01), control.tf([20.0, -18.0], [1.0, -0.2], 0.01),
+              "rls+memory")]
+    for model, C, name in cases:
+        design = PredictiveDesign(model, make_predictor(name, 2, N=12, loop=(model, C), **({"Ts": 0.01} if "rls" in name
+                                                                                           else {})), C, C)
+        A1, A2 = design.mode_matrices(0.1)
+        f1, f2 = frozen_modes(design.predictor)
+        assert np.array_equal(A1, np.asarray(predictive_loop(model, f1, design.C, 0.1).A))
+        assert np.array_equal(A2, np.asarray(predictive_loop(model, f2, design.C, 0.1).A))
+        assert _equal_modes(loop_polytope(design), predictive_polytope(model, design.predictor, design.C))
+        assert max(np.max(np.abs(np.linalg.eigvals(A))) for A in (A1, A2)) < 1.0
