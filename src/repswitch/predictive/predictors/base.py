@@ -82,16 +82,11 @@ class Predictor:
     ----------
     horizon : int
         ``h >= 1``, samples ahead (the plant delay ``d``: 4 for the endoscope axis).
-
-    Attributes
-    ----------
-    needs_increments : bool
-        True for a predictor whose learning assumes an input without a constant level (the
-        increments of ``d̂``, or higher differences): it is refused on a stable model, where the
-        scheme would give it ``d̂`` itself (:func:`repswitch.predictive.controller.check_predictive_parts`).
     """
 
-    #: The learning assumes a zero-mean input (see the class docstring); False: any sequence.
+    #: True for a predictor whose learning assumes an input without a constant level (the
+    #: increments of ``d̂``, or higher differences): it is refused on a stable model, where the
+    #: scheme would give it ``d̂`` itself (:func:`repswitch.predictive.controller.check_predictive_parts`).
     needs_increments = False
 
     def __init__(self, horizon: int):
