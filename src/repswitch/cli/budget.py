@@ -19,6 +19,11 @@ and building the loop itself takes 1.4 s at ``N = 125``, 13 s at ``N = 500`` and
 ``N = 2000``.  The switched test (two Lyapunov matrices, more vertex conditions) is counted
 :data:`SWITCHED_FACTOR` times the quadratic one.
 
+Another design (``--design FILE``) has ``n = 2 N + c`` states too, each sample of the period adding
+one state to the PRC's shift register and one to its learning filter; the constant ``c`` of the
+design's model, ``Q`` and ``C`` is counted on the design's loop at its shortest period
+(:func:`loop_state_offset`).
+
 The estimates are orders of magnitude, not promises: they are used to refuse, before any
 work, a request that would run for hours or exhaust the memory (:func:`check_budget`).
 """
@@ -30,7 +35,7 @@ from dataclasses import dataclass
 from .._validate import check_choice, check_int, check_positive
 
 __all__ = ["Cost", "COSTS", "LOOP_BUILD", "SWITCHED_FACTOR", "MAX_SECONDS", "max_bytes",
-           "endoscope_loop_states", "estimate", "check_budget"]
+           "ENDOSCOPE_OFFSET", "endoscope_loop_states", "loop_state_offset", "estimate", "check_budget"]
 
 
 @dataclass(frozen=True)
@@ -71,10 +76,24 @@ def max_bytes() -> float:
         return 8e9
 
 
+#: ``n - 2 N`` of the endoscope loop of the paper's design (``C = 4``, the paper's ``Q``).
+ENDOSCOPE_OFFSET = 10
+
+
 def endoscope_loop_states(N: int) -> int:
     """States of the endoscope loop with a PRC of ``N`` samples, both realisations of the gain
     error (:func:`~repswitch.robustness.polytope.loop_polytope` with its defaults)."""
-    return 2 * check_int(N, "N", minimum=1) + 10
+    return 2 * check_int(N, "N", minimum=1) + ENDOSCOPE_OFFSET
+
+
+def loop_state_offset(design) -> int:
+    """``n - 2 N`` of the loop of ``design`` (a :class:`~repswitch.design.ControllerDesign`): its loop's
+    states (:meth:`~repswitch.design.ControllerDesign.mode_matrices`) at the shortest period the design
+    allows, ``N0 = max(m + d, 2 d - 1)`` (the PRC causal, the detector (11) causal), less ``2 N0``."""
+    from dataclasses import replace
+
+    N0 = max(design.q.m + design.model.d, 2 * design.model.d - 1)
+    return replace(design, N=N0).mode_matrices(0.0)[0].shape[0] - 2 * N0
 
 
 def estimate(n: int, backend: str, kind: str = "quadratic", build: bool = True) -> tuple[float, float]:
@@ -91,16 +110,16 @@ def estimate(n: int, backend: str, kind: str = "quadratic", build: bool = True) 
     return seconds, nbytes
 
 
-def _largest_N(backend: str, kind: str, limit_s: float, limit_b: float) -> int:
-    """Largest ``N`` whose estimate stays within both limits (at least 1)."""
+def _largest_N(backend: str, kind: str, limit_s: float, limit_b: float, offset: int) -> int:
+    """Largest ``N`` whose estimate on ``2 N + offset`` states stays within both limits (at least 1)."""
     lo, hi = 1, 1
-    while all(e <= lim for e, lim in zip(estimate(endoscope_loop_states(hi), backend, kind), (limit_s, limit_b))):
+    while all(e <= lim for e, lim in zip(estimate(2 * hi + offset, backend, kind), (limit_s, limit_b))):
         lo, hi = hi, 2 * hi
         if hi > 10 ** 7:
             return lo
     while hi - lo > 1:
         mid = (lo + hi) // 2
-        ok = all(e <= lim for e, lim in zip(estimate(endoscope_loop_states(mid), backend, kind), (limit_s, limit_b)))
+        ok = all(e <= lim for e, lim in zip(estimate(2 * mid + offset, backend, kind), (limit_s, limit_b)))
         lo, hi = (mid, hi) if ok else (lo, mid)
     return lo
 
@@ -115,9 +134,10 @@ def _human(seconds: float) -> str:
 
 def check_budget(N: int, backend: str, kind: str = "quadratic", tests: int = 1, name: str = "--N",
                  max_seconds: float = MAX_SECONDS, max_memory: float | None = None, fixed_seconds: float = 0.0,
-                 what: str | None = None) -> tuple[float, float]:
-    """Refuse a request of ``tests`` tests of the endoscope loop at ``N`` that is estimated to run
-    longer than ``max_seconds`` or to need more than ``max_memory`` bytes (default
+                 what: str | None = None, offset: int = ENDOSCOPE_OFFSET) -> tuple[float, float]:
+    """Refuse a request of ``tests`` tests of the loop of ``2 N + offset`` states (default: the
+    endoscope loop, :func:`endoscope_loop_states`; another design: :func:`loop_state_offset`) that is
+    estimated to run longer than ``max_seconds`` or to need more than ``max_memory`` bytes (default
     :func:`max_bytes`); return the estimate ``(seconds, bytes)`` otherwise.
 
     ``fixed_seconds``: time the request spends on top of its tests whatever ``N`` (e.g. the time
@@ -134,11 +154,11 @@ def check_budget(N: int, backend: str, kind: str = "quadratic", tests: int = 1, 
     fixed = float(fixed_seconds)
     if not fixed >= 0:
         raise ValueError(f"fixed_seconds must be >= 0, got {fixed_seconds!r}")
-    n = endoscope_loop_states(N)
+    n = 2 * check_int(N, "N", minimum=1) + check_int(offset, "offset")
     seconds, nbytes = estimate(n, backend, kind)
     seconds = seconds * tests + fixed
     if seconds > limit_s or nbytes > limit_b:
-        largest = _largest_N(backend, kind, max(limit_s - fixed, 1e-9) / tests, limit_b)
+        largest = _largest_N(backend, kind, max(limit_s - fixed, 1e-9) / tests, limit_b, offset)
         if what is None:
             what = f"{tests} {kind} tests" if tests > 1 else f"the {kind} test"
         raise ValueError(f"{name} {N}: {what} with the {backend} backend on the loop's {n} states would need about "

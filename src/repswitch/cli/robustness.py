@@ -22,7 +22,8 @@ from pathlib import Path
 from .._validate import check_finite, check_int
 from ..io.output import check_output_path, dumps, write_json
 from ..plants import GAIN_AT
-from .budget import MAX_SECONDS, check_budget
+from .budget import ENDOSCOPE_OFFSET, MAX_SECONDS, check_budget, loop_state_offset
+from .design import add_design_option, design_file, record
 from ..robustness.certificate import DEFAULT_MARGIN
 from ..robustness.conditions import KINDS
 from ..robustness.dwell.graphs import FORMS, SEQUENCES
@@ -128,8 +129,8 @@ def _progress(line: str) -> None:
     print(line, file=sys.stderr, flush=True)
 
 
-def _common(p) -> None:
-    p.add_argument("--N", type=int, default=15, help="samples per period of the PRC (paper's Fig. 8: 15)")
+def _common(p, N: int, N_help: str) -> None:
+    p.add_argument("--N", type=int, default=None, help=f"samples per period of the PRC (default {N}: {N_help})")
     p.add_argument("--gain-at", choices=GAIN_AT, default="input",
                    help="where 1 + delta enters the plant realisation (same transfer function): 'output' reproduces the "
                         "paper's Fig. 8 exactly (C = 4: [-0.325, 0.3]); default 'input', the realisation certified at "
@@ -141,15 +142,17 @@ def _common(p) -> None:
                    help="normalised LMI margin: smallest eigenvalue / mean eigenvalue of P (default 1e-6; "
                         "1e-9 for --test dwell, plus a rounding floor)")
     p.add_argument("--json", required=True, help="output JSON file")
+    add_design_option(p)
 
 
 def register(sub) -> None:
     p = sub.add_parser("lmi-map", help="largest certified delta interval for several gains C (Fig. 8)",
                        description="For each feedback gain C, search the largest interval [delta_min, "
                                    "delta_max] on which the Lyapunov test certifies the switched loop.")
-    _common(p)
+    _common(p, MAP_N, "the paper's Fig. 8")
     p.add_argument("--gains", type=_gains, default=_gains("1,2,3,4,5,6,7,8,9,10"),
-                   help="comma-separated gains C (default 1,...,10)")
+                   help="comma-separated gains C (default 1,...,10); with --design they replace the file's C, "
+                        "which must then be a gain")
     p.add_argument("--method", choices=METHODS, default="bisection",
                    help="paper's fixed-step search or bisection along the same path; screened: the bisection on "
                         "the multiplier programme alone first, one Riccati certificate per leg (kyp backend; "
@@ -204,9 +207,8 @@ def register(sub) -> None:
     c = sub.add_parser("certify", help="certify quadratic stability (16) for one gain and interval",
                        description="Quadratic-stability certificate of the switched loop on "
                                    "[delta_min, delta_max], re-checked by eigvalsh.")
-    _common(c)
-    c.set_defaults(N=125)
-    c.add_argument("--C", type=float, default=4.0, help="feedback gain (paper: 4)")
+    _common(c, CERTIFY_N, "the paper's simulations")
+    c.add_argument("--C", type=float, default=None, help="feedback gain (default 4, the paper's)")
     c.add_argument("--delta-min", type=float, default=-0.325)
     c.add_argument("--delta-max", type=float, default=0.3)
     c.add_argument("--test", choices=KINDS, default="quadratic")
@@ -218,13 +220,39 @@ def register(sub) -> None:
     c.set_defaults(func=run_certify)
 
 
-def _design(N: int, C: float = 4.0):
-    """The paper's design (:meth:`~repswitch.design.ControllerDesign.paper`) with period ``N``, gain ``C`` and
-    the paper's ``Q`` (:func:`~repswitch.filters.paper_q`)."""
+#: ``--N`` of ``lmi-map`` (Fig. 8) and of ``certify`` (the simulations' period) without ``--design``.
+MAP_N, CERTIFY_N = 15, 125
+
+#: The options a design file replaces (:func:`repswitch.cli.design.design_file`).
+DESIGN_OPTIONS = {"--N": "N", "--C": "C"}
+
+
+def _source(args, default_N: int):
+    """``(N, source)``: the file of ``--design`` (read and checked) and its ``N``, else ``None`` and ``--N``
+    (default ``default_N``)."""
+    source = design_file(args, {option: dest for option, dest in DESIGN_OPTIONS.items() if hasattr(args, dest)})
+    if source is not None:
+        return source.design.N, source
+    return check_int(default_N if args.N is None else args.N, "--N", minimum=1), None
+
+
+def _design(N: int, source, C=None):
+    """The design analysed: the file's (``C`` replaced by the map's gain ``C``, if given), else the paper's
+    (:meth:`~repswitch.design.ControllerDesign.paper`, the paper's ``Q``) with period ``N`` and gain ``C``
+    (default 4)."""
+    from dataclasses import replace
+
     from ..design import ControllerDesign
     from ..filters import paper_q
 
-    return ControllerDesign.paper(N, C, q=paper_q())
+    if source is not None:
+        return source.design if C is None else replace(source.design, C=C)
+    return ControllerDesign.paper(N, 4.0 if C is None else C, q=paper_q())
+
+
+def _offset(source) -> int:
+    """``n - 2 N`` of the analysed loop (:func:`~repswitch.cli.budget.check_budget`)."""
+    return ENDOSCOPE_OFFSET if source is None else loop_state_offset(source.design)
 
 
 def _backend(args) -> str:
@@ -234,7 +262,7 @@ def _backend(args) -> str:
     return args.backend if args.backend is not None else default_backend(args.test)
 
 
-def run_dwell_map(args, N: int) -> int:
+def run_dwell_map(args, N: int, source) -> int:
     """``lmi-map --test dwell``: certified and destabilising bounds per gain (module docstring)."""
     from ..robustness.maps.dwell import DwellSettings, dwell_map
 
@@ -245,12 +273,12 @@ def run_dwell_map(args, N: int) -> int:
     h_min = _check_resolution(args.h_min, "--h-min", "smallest half-width of a certified piece of delta")
     budget = _check_budget(args.budget)
     margin = _check_margin(_margin(args))
-    _check_dwell_size(N, args, budget)
+    _check_dwell_size(N, args, budget, _offset(source))
     start = time.perf_counter()
     settings = DwellSettings(dwell=dwell, gain_at=args.gain_at, form=args.dwell_form, margin=margin, tol=args.tol,
                              h_min=h_min, budget=budget, time_varying=args.time_varying, start=args.dwell_start,
                              interior=args.dwell_interior, path=args.dwell_path)
-    design = _design(N)
+    design = _design(N, source)
     if args.workers == 1 and args.scheduler is None and args.cache is None:
         rows = dwell_map(design, args.gains, settings, progress=_progress)
     else:
@@ -260,7 +288,7 @@ def run_dwell_map(args, N: int) -> int:
            "form": args.dwell_form, "start": args.dwell_start, "interior": args.dwell_interior, "path": args.dwell_path,
            "margin": margin,
            "tol": args.tol, "h_min": h_min, "budget": budget,
-           "gains": rows, "seconds": time.perf_counter() - start}
+           "gains": rows, "seconds": time.perf_counter() - start, "design": record(design, source)}
     best = max((r for r in rows if r.get("certified_nominal")), key=lambda r: r["delta_max"] - r["delta_min"],
                default=None)
     out["best"] = None if best is None else {k: best[k] for k in ("C", "delta_min", "delta_max", "unstable_min",
@@ -275,7 +303,7 @@ def run_dwell_map(args, N: int) -> int:
 DWELL_SOLVES_PER_SIDE = 20
 
 
-def _check_dwell_size(N: int, args, budget) -> None:
+def _check_dwell_size(N: int, args, budget, offset: int) -> None:
     """``lmi-map --test dwell`` sized before any work, as the quadratic map (:func:`~repswitch.cli.budget.check_budget`):
     per gain, the bisections of (16) from ``delta = 0`` in both realisations (``--dwell-start`` other than
     zero), then per side ``--budget`` seconds, or :data:`DWELL_SOLVES_PER_SIDE` frozen solves without one."""
@@ -287,41 +315,45 @@ def _check_dwell_size(N: int, args, budget) -> None:
                  fixed_seconds=0.0 if budget is None else 2 * budget * gains,
                  what=f"the dwell map of {gains} gain(s) ({legs} tests of (16) and "
                       f"{'2 x --budget ' + format(budget, 'g') + ' s' if budget is not None else str(frozen) + ' frozen dwell solves'}"
-                      " per gain)")
+                      " per gain)", offset=offset)
 
 
 def run_map(args) -> int:
     from ..robustness.maps.region import MapSettings, gain_map
 
-    N = check_int(args.N, "--N", minimum=1)
+    N, source = _source(args, MAP_N)
+    if source is not None and not isinstance(source.design.C, float):
+        raise ValueError(f"--design {args.design}: lmi-map sweeps a gain C (--gains), and the file's C is dynamic "
+                         "(num / den); give the file a gain C, or certify the dynamic C with `repswitch certify`")
     check_output_path(args.json, "--json")           # before any computation
     _check_resolution(args.tol, "--tol", "resolution of the bisection on delta in (-1, 1)")
     _check_resolution(args.step, "--step", "step of the linear search on delta in (-1, 1)")
     _check_parallel(args)
     if args.test == "dwell":
-        return run_dwell_map(args, N)
+        return run_dwell_map(args, N, source)
     args.margin = _check_margin(_margin(args))
     args.backend = _backend(args)
     # sized before any work: a bisection is about 20 tests a gain, a linear search one per step;
     # on K local workers the wall time is about 1/K of the serial one (a cluster: up to MAX_WORKERS)
     per_gain = int(1.0 / args.step) if args.method == "linear" else 20
     workers = MAX_WORKERS if args.scheduler is not None else args.workers
-    check_budget(N, args.backend, args.test, tests=per_gain * len(args.gains), max_seconds=MAX_SECONDS * workers)
+    check_budget(N, args.backend, args.test, tests=per_gain * len(args.gains), max_seconds=MAX_SECONDS * workers,
+                 offset=_offset(source))
     start = time.perf_counter()
     settings = MapSettings(method=args.method, kind=args.test, backend=args.backend, margin=args.margin,
                            step=args.step, tol=args.tol)
     _check_refute(args)
-    design = _design(N)
+    design = _design(N, source)
     if args.workers == 1 and args.scheduler is None and args.cache is None:
         rows = gain_map(design, args.gains, settings, args.gain_at, progress=_progress)
     else:
         rows = _tasks(args, lambda distributed, client: distributed.gain_map(
             design, args.gains, settings, args.gain_at, client=client, cache=args.cache))
     if args.refute:
-        _refute_rows(rows, N, args)
+        _refute_rows(rows, design, args)
     out = {"N": N, "method": args.method, "test": args.test, "gain_at": args.gain_at, "backend": args.backend,
            "margin": args.margin, "step": args.step, "tol": args.tol, "gains": rows,
-           "seconds": time.perf_counter() - start}
+           "seconds": time.perf_counter() - start, "design": record(design, source)}
     best = max((r for r in rows if r["certified_nominal"]), key=lambda r: r["delta_max"] - r["delta_min"],
                default=None)
     out["best"] = None if best is None else {k: best[k] for k in ("C", "delta_min", "delta_max")}
@@ -337,8 +369,11 @@ def _check_refute(args) -> None:
                          f"the multiplier test), got --backend {args.backend} --test {args.test}")
 
 
-def _refute_rows(rows, N: int, args) -> None:
-    """``--refute``: each gain's certified bounds moved out by the resolution (else twice it), refuted or not."""
+def _refute_rows(rows, design, args) -> None:
+    """``--refute``: each gain's certified bounds moved out by the resolution (else twice it), refuted or not
+    (the loops of ``design`` with the rows' gains)."""
+    from dataclasses import replace
+
     from ..robustness.quadratic.kyp import MultiplierTest
     from ..robustness.refute.multiplier import refuted_bounds
 
@@ -347,7 +382,7 @@ def _refute_rows(rows, N: int, args) -> None:
         if not r["certified_nominal"]:
             r.update({"refuted_min": None, "refuted_max": None, "refutations": None})
             continue
-        test = MultiplierTest(_design(N, r["C"]).polytope(args.gain_at), margin=args.margin)
+        test = MultiplierTest(replace(design, C=r["C"]).polytope(args.gain_at), margin=args.margin)
         r.update(refuted_bounds(test, r["delta_min"], r["delta_max"], step))
         _progress(f"C = {r['C']:g}: [{r['delta_min']:+.4f}, {r['delta_max']:+.4f}] certified; refuted within two "
                   f"{'steps' if args.method == 'linear' else 'tolerances'} out: lower "
@@ -373,14 +408,15 @@ def _tasks(args, run):
 
 def run_certify(args) -> int:
     from ..closedloop import spectral_radius
+    from ..robustness.certificate import NOT_CERTIFIED, LyapunovResult, unstable_vertex, unstable_vertex_message
     from ..robustness.polytope import check_interval
     from ..robustness.maps.region import make_test
 
-    N = check_int(args.N, "--N", minimum=1)
+    N, source = _source(args, CERTIFY_N)
     check_output_path(args.json, "--json")           # before any computation
     args.margin = _check_margin(_margin(args))
     args.backend = _backend(args)
-    C = check_finite(args.C, "--C")
+    C = 4.0 if args.C is None else check_finite(args.C, "--C")
     try:
         lo, hi = check_interval(args.delta_min, args.delta_max)
     except ValueError as exc:
@@ -388,24 +424,35 @@ def run_certify(args) -> int:
     check_int(args.rounds, "--rounds", minimum=1)
     check_int(args.max_iter, "--max-iter", minimum=1)
     _check_refute(args)
-    seconds, nbytes = check_budget(N, args.backend, args.test)   # before the loop is built
+    seconds, nbytes = check_budget(N, args.backend, args.test, offset=_offset(source))   # before the loop is built
     start = time.perf_counter()
     _progress(f"estimated {seconds:.0f} s and {nbytes / 1e9:.1f} GB for the {args.test} test with the {args.backend} "
               "backend (repswitch.cli.budget)")
-    _progress(f"building the N = {N} loop (C = {C:g}, delta in [{lo:g}, {hi:g}], gain at {args.gain_at})")
-    modes = _design(N, C).polytope(args.gain_at)
+    design = _design(N, source, None if source is not None else C)
+    _progress(f"building the N = {N} loop ({'--design ' + args.design if source is not None else f'C = {C:g}'}, "
+              f"delta in [{lo:g}, {hi:g}], gain at {args.gain_at})")
+    modes = design.polytope(args.gain_at)
     _progress(f"closed-loop order {modes.n}: {modes.n * (modes.n + 1) // 2} unknowns per P; solving")
     budget = {"rounds": args.rounds, "max_iter": args.max_iter} if args.backend == "first-order" else {}
-    test = make_test(modes, args.test, args.backend, args.margin, **budget)
-    result = test(lo, hi)
+    bad = unstable_vertex(modes, lo, hi)
+    if bad is None:
+        test = make_test(modes, args.test, args.backend, args.margin, **budget)
+        result = test(lo, hi)
+    else:   # decided without a solver (and without the kyp backend's LFT, which a memory gate's loop is not)
+        result = LyapunovResult(NOT_CERTIFIED, args.margin, None, None, args.backend, "unstable_vertex", [], 0.0,
+                                (lo, hi), unstable_vertex_message(bad), 0)
     rho = {f"mode{m + 1}_delta{d:+g}": spectral_radius(A) for d in (lo, hi) for m, A in enumerate(modes.at(d))}
     out = result.summary()
-    if args.refute:
+    if args.refute and bad is not None:   # a vertex that is not Schur stable refutes (16)
+        out.update({"refuted": True, "refutation_check": None,
+                    "refutation": {"unstable_vertex": {"mode": bad[0] + 1, "delta": bad[1], "spectral_radius": bad[2]}}})
+    elif args.refute:
         out.update(_refutation(test, lo, hi, result.certified))
-    out.update({"N": N, "C": C, "order": modes.n, "gain_at": args.gain_at, "test": args.test,
+    rec = record(design, source)
+    out.update({"N": N, "C": rec["C"], "order": modes.n, "gain_at": args.gain_at, "test": args.test,
                 "backend": args.backend,
                 "vertex_spectral_radius": rho, "seconds": time.perf_counter() - start,
-                "solve_seconds": result.seconds})
+                "solve_seconds": result.seconds, "design": rec})
     write_json(args.json, out)                       # atomic; non-finite numbers as null
     _progress(f"{result.verdict}: {result.message}")
     keys = ("certified", "verdict", "margin", "solver_status", "seconds") + (("refuted",) if args.refute else ())

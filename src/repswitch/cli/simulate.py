@@ -11,6 +11,7 @@ from ..design import ControllerDesign
 from ..plants import endoscope_axis
 from ..scenarios import SCENARIOS, get_scenario
 from ..io.output import check_finite_columns, check_output_path, dumps
+from .design import add_design_option, design_file, record
 from ..schemes import CSV_COLUMNS, SCHEMES, simulate
 from ..switching import DEFAULT_KAPPA, DEFAULT_NOISE_STD, HOLDS, SwitchingLaw
 
@@ -22,53 +23,80 @@ MAX_NOISE_PX = 1e9
 def register(sub) -> None:
     p = sub.add_parser("simulate", help="simulate a scheme on a scenario (Figs. 2, 5, 11, 12)",
                        description="Simulate one architecture of the paper on the endoscope axis "
-                                   "Ts z^-4/(1 - z^-1), Ts = 0.04 s, and write every signal to a CSV.")
+                                   "Ts z^-4/(1 - z^-1), Ts = 0.04 s, or on the design of --design FILE (the "
+                                   "scenario then on its Ts and period N Ts, with the file's [scenario]), and "
+                                   "write every signal to a CSV.")
     p.add_argument("--scheme", choices=SCHEMES, default="switching")
     p.add_argument("--scenario", choices=sorted(SCENARIOS), default="fig5")
     p.add_argument("--delta", type=float, default=0.0, help="gain error of the plant, P = (1 + delta) P̂")
-    p.add_argument("--C", type=float, default=4.0, help="standard feedback gain (paper: 4)")
-    p.add_argument("--cref", type=float, default=4.0, help="feedforward gain (paper: 4)")
+    p.add_argument("--C", type=float, default=None, help="standard feedback gain (default 4, the paper's)")
+    p.add_argument("--cref", type=float, default=None, help="feedforward gain (default 4, the paper's)")
     p.add_argument("--N", type=int, default=None, help="samples per period (default: scenario period / Ts)")
-    p.add_argument("--q", choices=("paper", "unit"), default="paper", help="robustness filter Q")
+    p.add_argument("--q", choices=("paper", "unit"), default=None, help="robustness filter Q (default paper)")
     p.add_argument("--sigma", type=float, default=None,
                    help=f"switch threshold on |S| (px samples); default {DEFAULT_KAPPA:g} standard deviations "
                         f"of S in steady state under {DEFAULT_NOISE_STD:g} px measurement noise")
-    p.add_argument("--hold", choices=HOLDS, default="period",
-                   help="switch closed one period per detection (default) or while |S| > sigma")
+    p.add_argument("--hold", choices=HOLDS, default=None,
+                   help="switch closed one period per detection (period, the default), while |S| > sigma (level) "
+                        "or while |S| > sigma and bounded (event)")
     p.add_argument("--noise-std", type=float, default=None, help="measurement noise (px) added to Yd")
+    add_design_option(p)
     p.add_argument("--out", required=True, help="output CSV file")
     p.set_defaults(func=run)
 
 
+#: The options a design file replaces (:func:`repswitch.cli.design.design_file`).
+DESIGN_OPTIONS = {"--C": "C", "--cref": "cref", "--N": "N", "--q": "q", "--sigma": "sigma", "--hold": "hold"}
+
+
 def run(args) -> int:
     check_output_path(args.out, "--out")              # before any computation
-    for value, option in ((args.C, "--C"), (args.cref, "--cref"), (args.delta, "--delta")):
-        check_finite(value, option)
+    source = design_file(args, DESIGN_OPTIONS)
+    check_finite(args.delta, "--delta")
+    for value, option in ((args.C, "--C"), (args.cref, "--cref")):
+        if value is not None:
+            check_finite(value, option)
     if args.sigma is not None:
         check_positive(args.sigma, "--sigma")
     if args.noise_std is not None and not (math.isfinite(args.noise_std) and 0 <= args.noise_std <= MAX_NOISE_PX):
         raise ValueError(f"--noise-std must be a number of px in [0, {MAX_NOISE_PX:g}], got {args.noise_std:g}")
+    if source is not None and args.noise_std is not None and "noise_std" in source.scenario_fields:
+        raise ValueError(f"--noise-std cannot be combined with --design {args.design}, whose [scenario] sets "
+                         "noise_std; change the file or leave out --noise-std")
     changes = {} if args.noise_std is None else {"noise_std": args.noise_std}
     scenario = get_scenario(args.scenario, **changes)
-    N = scenario.N if args.N is None else check_int(args.N, "--N", minimum=1)
+    if source is not None:
+        scenario = source.scenario(scenario)
+    if source is not None:
+        N, what = source.design.N, f"the N of --design {args.design}"
+    else:
+        N, what = (scenario.N if args.N is None else check_int(args.N, "--N", minimum=1)), "--N"
     samples = int(round(scenario.duration / scenario.Ts)) + 1
     if N >= samples:   # checked before the PRC's memory of N samples is allocated
-        raise ValueError(f"--N must be smaller than the run's {samples} samples (scenario {args.scenario}: "
+        raise ValueError(f"{what} must be smaller than the run's {samples} samples (scenario {args.scenario}: "
                          f"{scenario.duration:g} s at Ts = {scenario.Ts:g} s), got {N}: the PRC would never "
                          "repeat a period")
-    design = ControllerDesign(endoscope_axis(scenario.Ts), N, paper_q() if args.q == "paper" else unit_q(),
-                              C=args.C, Cref=args.cref, hold=args.hold,
-                              switching=None if args.sigma is None else SwitchingLaw(args.sigma, args.hold))
+    if source is None:
+        C = 4.0 if args.C is None else args.C
+        Cref = 4.0 if args.cref is None else args.cref
+        hold = "period" if args.hold is None else args.hold
+        design = ControllerDesign(endoscope_axis(scenario.Ts), N, unit_q() if args.q == "unit" else paper_q(),
+                                  C=C, Cref=Cref, hold=hold,
+                                  switching=None if args.sigma is None else SwitchingLaw(args.sigma, hold))
+    else:
+        design = source.design
     with np.errstate(over="ignore", invalid="ignore"):   # a diverged loop is reported below, once
         res = simulate(args.scheme, scenario, design, delta=args.delta)
     noise = getattr(scenario, "noise_std", args.noise_std)
-    check_finite_columns(res, CSV_COLUMNS, f"--scheme {args.scheme}, --C {args.C:g}, --cref {args.cref:g}, "
-                                           f"--delta {args.delta:g}, "
+    given = (f"--design {args.design}" if source is not None
+             else f"--C {design.C:g}, --cref {design.Cref:g}")
+    check_finite_columns(res, CSV_COLUMNS, f"--scheme {args.scheme}, {given}, --delta {args.delta:g}, "
                                            f"--noise-std {noise:g}, --N {N}")
     res.to_csv(args.out)
     summary = {"out": args.out, "scheme": args.scheme, "scenario": args.scenario, "delta": args.delta, "N": N,
                "samples": int(res.t.size), "peak_error_px": float(abs(res.error).max())}
     if args.scheme == "switching":
         summary["sigma"] = design.law.sigma
+    summary["design"] = record(design, source)
     print(dumps(summary))
     return 0

@@ -28,6 +28,12 @@ from ..schemes import CSV_COLUMNS, SCHEME_ALIASES, SCHEMES
 from ..switching import DEFAULT_NOISE_STD
 from ..io.paths import checkout_data_dir, sidecar_path
 from ..io.traces import load_motion, load_trace, read_json_object
+from .design import add_design_option, design_file, record
+from ..io.designfile import plant_record
+
+
+#: Loop sampling period of ``replay`` without ``--Ts`` or ``--design`` (the endoscope's camera, §III-A).
+REPLAY_TS = 0.04
 
 
 def register(sub) -> None:
@@ -65,11 +71,12 @@ def register(sub) -> None:
     p.add_argument("--delta", type=float, default=0.0, help="gain error of the plant, P = (1 + delta) P̂")
     p.add_argument("--t-on", type=float, default=None,
                    help="activation of the PRC, s (default: one period; predictive: 5 s)")
-    p.add_argument("--Ts", type=float, default=0.04, help="loop sampling period, s (default 0.04)")
+    p.add_argument("--Ts", type=float, default=None, help=f"loop sampling period, s (default {REPLAY_TS:g})")
     p.add_argument("--noise-std", type=float, default=None,
                    help=f"measurement noise (px) the switch threshold is set for (default: the sidecar's "
                         f"detection noise, else {DEFAULT_NOISE_STD:g})")
     p.add_argument("--out", required=True, help="output CSV file")
+    add_design_option(p)
     p.set_defaults(func=run_replay)
 
 
@@ -195,8 +202,20 @@ def _noise_std(arg, sidecar_noise, scheme: str) -> float:
     return float(value)
 
 
-def _check_options(args) -> None:
-    """Every option of ``replay`` that can be checked before the trace is read, named with its range."""
+#: The options a design file replaces (:func:`repswitch.cli.design.design_file`).
+DESIGN_OPTIONS = {"--Ts": "Ts", "--period": "period", "--noise-std": "noise_std"}
+
+
+def _check_options(args):
+    """Every option of ``replay`` that can be checked before the trace is read, named with its range; the
+    design file of ``--design`` read and checked (returned, else ``None``), ``args.Ts`` set."""
+    source = design_file(args, DESIGN_OPTIONS)
+    if source is not None and SCHEME_ALIASES.get(args.scheme, args.scheme) not in SCHEMES:
+        raise ValueError(f"--scheme {args.scheme} cannot be combined with --design {args.design}: the design file is "
+                         f"a design of the paper's schemes ({', '.join(SCHEMES)}); the predictive scheme and C alone "
+                         "are replayed on the endoscope axis")
+    if args.Ts is None:
+        args.Ts = REPLAY_TS if source is None else source.design.Ts
     check_positive(args.Ts, "--Ts")
     if not (math.isfinite(args.scale) and args.scale != 0 and abs(args.scale) <= MAX_DISPLACEMENT_PX):
         raise ValueError(f"--scale must be a finite non-zero number of px per unit of the value column, at most "
@@ -215,7 +234,9 @@ def _check_options(args) -> None:
         raise ValueError(f"--trace {path}: is a directory; give a CSV file")
     if not path.is_file():
         raise ValueError(f"--trace {path}: file not found")
-    _check_loop_rate(args.Ts)
+    if source is None:          # a design file's C is checked against its own model
+        _check_loop_rate(args.Ts)
+    return source
 
 
 def _check_loop_rate(Ts: float) -> None:
@@ -244,9 +265,11 @@ def _check_loop_rate(Ts: float) -> None:
 REPLAY_C = 4.0
 
 
-def _check_record(d, period: float | None, Ts: float, scheme: str, predictor: str, t_on, period_from: str) -> None:
+def _check_record(d, period: float | None, Ts: float, scheme: str, predictor: str, t_on, period_from: str,
+                  designed: bool = False) -> None:
     """Periods, record length and the RMS window in the options' terms, before the loop is simulated
-    (``period`` None: a predictor that needs none, the RMS taken from :data:`NO_PERIOD_SETTLE_S` after ``t_on``)."""
+    (``period`` None: a predictor that needs none, the RMS taken from :data:`NO_PERIOD_SETTLE_S` after ``t_on``;
+    ``designed``: the period is a design file's ``N Ts``, whose ``N`` its design has checked)."""
     if period is None:
         k_on = int(round((5.0 if t_on is None else t_on) / Ts))
         t0 = k_on * Ts + NO_PERIOD_SETTLE_S
@@ -265,7 +288,7 @@ def _check_record(d, period: float | None, Ts: float, scheme: str, predictor: st
     elif scheme in ("predictive", "c-alone"):
         need, who = 1, "the predictive scheme"
     else:
-        need, who = paper_q().m + endoscope_axis(Ts).d, "the PRC (P̂^-1 Q z^-N causal)"
+        need, who = (1 if designed else paper_q().m + endoscope_axis(Ts).d), "the PRC (P̂^-1 Q z^-N causal)"
     if N < need:
         raise ValueError(f"{period_from} {period:g} s at --Ts {Ts:g} s gives N = round(period / Ts) = {N} samples "
                          f"per period; {who} needs N >= {need}: a period >= {(need - 0.5) * Ts:g} s or "
@@ -283,7 +306,7 @@ def _check_record(d, period: float | None, Ts: float, scheme: str, predictor: st
 
 
 def run_replay(args) -> int:
-    _check_options(args)
+    source = _check_options(args)
     check_output_path(args.out, "--out", inputs=[args.trace])   # not the trace, its sidecar nor data/
     try:
         d, period, noise, size_option = _motion(args)
@@ -298,18 +321,25 @@ def run_replay(args) -> int:
         raise ValueError(f"{size_option}: the motion's peak to peak is {spread:.3g} px, less than {MIN_MOTION_PX:g} px: "
                          f"nothing to cancel (check --value-column and {size_option})")
     scheme = SCHEME_ALIASES.get(args.scheme, args.scheme)
-    noise_std = _noise_std(args.noise_std, noise, scheme)
-    period_from = "--period" if isinstance(args.period, float) else (
-        "the sidecar's period_s" if args.period is None and period else "the estimated period")
-    try:
-        period, period_source, period_corr = _period(args.period, period, d, args.Ts)
-    except ValueError as exc:               # no usable period: an error only for a scheme that needs one
-        if args.period not in (None, "auto") or scheme not in ("predictive", "c-alone") \
-                or (scheme == "predictive" and args.predictor in ("memory", "rls+memory")):
-            raise
-        period, period_source, period_corr = None, f"not needed, none found ({exc})", None
+    if source is not None:
+        design = source.design
+        noise_std = design.noise_std
+        _check_design_period(period, design, args.design)
+        period, period_source, period_corr = design.N * design.Ts, "design file", None
+        period_from = "the design file's N Ts"
+    else:
+        noise_std = _noise_std(args.noise_std, noise, scheme)
+        period_from = "--period" if isinstance(args.period, float) else (
+            "the sidecar's period_s" if args.period is None and period else "the estimated period")
+        try:
+            period, period_source, period_corr = _period(args.period, period, d, args.Ts)
+        except ValueError as exc:               # no usable period: an error only for a scheme that needs one
+            if args.period not in (None, "auto") or scheme not in ("predictive", "c-alone") \
+                    or (scheme == "predictive" and args.predictor in ("memory", "rls+memory")):
+                raise
+            period, period_source, period_corr = None, f"not needed, none found ({exc})", None
     _check_record(d, period, args.Ts, scheme, "none" if scheme == "c-alone" else args.predictor, args.t_on,
-                  period_from)
+                  period_from, designed=source is not None)
     period_text = "none" if period is None else f"{period:g} s"
     try:
         with np.errstate(over="ignore", invalid="ignore"):   # a diverged loop is reported below, once
@@ -317,12 +347,17 @@ def run_replay(args) -> int:
                 res = replay_predictive(d, args.Ts, period, predictor="none" if scheme == "c-alone" else args.predictor,
                                         t_on=args.t_on, delta=args.delta, noise_std=noise_std,
                                         switching="none" if scheme == "c-alone" else "event")
+                design_entry = {"plant": plant_record(endoscope_axis(args.Ts)), "N": res.settings["N"],
+                                "period": period, "predictive": res.settings}
             else:
-                res = replay(d, args.Ts, scheme, ControllerDesign.for_recording(period, args.Ts, noise_std=noise_std),
-                             t_on=args.t_on, delta=args.delta)
+                if source is None:
+                    design = ControllerDesign.for_recording(period, args.Ts, noise_std=noise_std)
+                res = replay(d, args.Ts, scheme, design, t_on=args.t_on, delta=args.delta)
+                design_entry = record(design, source)
     except ValueError as exc:   # the options of the run, in the user's terms, before the library's reason
-        raise ValueError(f"--scheme {args.scheme}, --delta {args.delta:g}, --noise-std {noise_std:g}, --period "
-                         f"{period_text}, --Ts {args.Ts:g} s: {exc}") from None
+        given = f"--design {args.design}" if source is not None else (
+            f"--noise-std {noise_std:g}, --period {period_text}, --Ts {args.Ts:g} s")
+        raise ValueError(f"--scheme {args.scheme}, --delta {args.delta:g}, {given}: {exc}") from None
     # the predictive threshold `sigma` is NaN by design until the detector has a scale
     columns = [c for c in getattr(res, "COLUMNS", CSV_COLUMNS) if not (scheme in ("predictive", "c-alone") and c == "sigma")]
     check_finite_columns(res, columns, f"--scheme {args.scheme}, --delta {args.delta:g}, --noise-std {noise_std:g}, "
@@ -334,7 +369,16 @@ def run_replay(args) -> int:
                      "N": res.settings["N"], "samples": int(d.size), "rms_window_s": [round(t0, 6),
                                                                                        round(float(res.t[-1]), 6)],
                      "rms_before_px": round(before, 4), "rms_after_px": round(after, 4),
-                     "reduction_factor": round(before / after, 3) if after > 0 else None})
+                     "reduction_factor": round(before / after, 3) if after > 0 else None,
+                     "design": design_entry})
     res.to_csv(args.out)
     print(summary)
     return 0
+
+
+def _check_design_period(sidecar_period, design, path) -> None:
+    """Warn when the trace's sidecar gives a period that is not the design file's ``N`` samples."""
+    if sidecar_period and int(round(float(sidecar_period) / design.Ts)) != design.N:
+        print(f"warning: the trace's sidecar gives the period {float(sidecar_period):g} s = "
+              f"{float(sidecar_period) / design.Ts:.4g} samples of Ts = {design.Ts:g} s, the design file {path} has "
+              f"N = {design.N} ({design.N * design.Ts:g} s): the PRC learns the design's period", file=sys.stderr)
