@@ -1,18 +1,45 @@
 """Issue 10, item 7: a robustness request is sized before any work (repswitch.cli.budget)."""
 from __future__ import annotations
 
+from dataclasses import replace
+
 import pytest
 
 from repswitch.design import ControllerDesign
-from repswitch.cli.budget import (COSTS, MAX_SECONDS, check_budget, endoscope_loop_states, estimate,
-                                         max_bytes)
+from repswitch.cli.budget import (COSTS, ENDOSCOPE_OFFSET, MAX_SECONDS, check_budget, endoscope_loop_states, estimate,
+                                  loop_state_offset, max_bytes)
+from repswitch.plants import DiscretePlant
+from repswitch.qdesign import hann_q
 from repswitch.robustness.polytope import loop_polytope
+from repswitch.switching import SwitchingLaw
 
 
 @pytest.mark.parametrize("N", [7, 15, 31])
 @pytest.mark.parametrize("gain_at", ["input", "output"])
 def test_state_count_is_that_of_the_loop_built(N, gain_at):
     assert endoscope_loop_states(N) == loop_polytope(ControllerDesign.paper(N, 4.0), gain_at=gain_at).n
+
+
+STAGE = DiscretePlant(b=[0.02, 0.015], a=[1, -1.6, 0.64], d=2, Ts=0.01)
+
+
+@pytest.mark.parametrize("gate", ["action", "memory"])
+@pytest.mark.parametrize("m", [0, 3])
+def test_another_designs_state_count_is_that_of_its_loop(gate, m):
+    design = ControllerDesign(STAGE, 40, hann_q(m), C=2.0, Cref=2.0)
+    design = replace(design, switching=SwitchingLaw(design.sigma, "event", gate))
+    assert 2 * 40 + loop_state_offset(design) == loop_polytope(design).n
+    assert loop_state_offset(ControllerDesign.paper(40)) == ENDOSCOPE_OFFSET
+
+
+def test_the_refusal_names_the_largest_N_of_the_designs_loop():
+    # 100 states more than the endoscope's loop at every N: 50 samples of N fewer than its largest, 504
+    with pytest.raises(ValueError) as info:
+        check_budget(2000, "kyp", max_memory=12e9, offset=ENDOSCOPE_OFFSET + 100)
+    assert "on the loop's 4110 states" in str(info.value) and "--N <= 454 " in str(info.value)
+    check_budget(454, "kyp", max_memory=12e9, offset=ENDOSCOPE_OFFSET + 100)
+    with pytest.raises(ValueError):
+        check_budget(455, "kyp", max_memory=12e9, offset=ENDOSCOPE_OFFSET + 100)
 
 
 @pytest.mark.parametrize("backend", sorted(COSTS))

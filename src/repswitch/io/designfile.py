@@ -17,7 +17,7 @@ Polynomials are arrays of numbers in ascending powers of ``z^-1``, as in :mod:`r
     Ts = 0.01                  # sampling period, s > 0                    (required)
 
     [design]
-    N = 50                     # samples per period, or instead:
+    N = 50                     # samples per period (at most MAX_N), or instead:
     # period = 0.5             #   the period in s, a whole number of samples Ts (exactly one of N, period)
     C = 2.0                    # feedback controller: a number, or
     # C = {num = [1.0, -0.9], den = [1.0, -1.0]}   # C(z^-1) = num / den, den[0] != 0
@@ -78,8 +78,8 @@ from ..scenarios import Scenario
 from ..schemes import lti_zinv
 from ..switching import DEFAULT_KAPPA, DEFAULT_NOISE_STD, GATES, HOLDS, FixedMode, SwitchingLaw
 
-__all__ = ["DesignFile", "DesignFileError", "load_design", "design_record", "plant_record", "KEYS", "Q_KINDS",
-           "Q_OPTIONS"]
+__all__ = ["DesignFile", "DesignFileError", "load_design", "design_record", "plant_record", "KEYS", "MAX_N",
+           "Q_KINDS", "Q_OPTIONS"]
 
 #: The tables of a design file and the keys each may hold (``[design.q]``: :data:`Q_OPTIONS`).
 KEYS = {
@@ -89,6 +89,9 @@ KEYS = {
     "scenario": ("duration", "t_on", "amplitude", "shape_n", "noise_std", "seed", "reference_steps",
                  "disturbance_steps"),
 }
+#: Longest period of a design file, samples: the PRC's memory and the default threshold's computation
+#: (about 7 s and 1.5 GB at ``N = 10^7``).
+MAX_N = 10 ** 7
 #: The kinds of ``Q`` (``q = "paper"`` / ``"unit"`` / ``[taps]``, or ``[design.q] kind = ...``).
 Q_KINDS = ("paper", "unit", "taps", "designed")
 #: The keys of the table ``[design.q]`` besides ``kind``, per kind (``designed``: :func:`~repswitch.qdesign.design_q`'s).
@@ -297,11 +300,14 @@ def _period(f: _File, spec: dict, Ts: float) -> int:
     if "N" not in spec and "period" not in spec:
         f.fail("design.N", "missing: [design] needs exactly one of N (samples per period) and period (s)")
     if "N" in spec:
-        return f.integer(spec, "design", "N", minimum=1)
+        N = f.integer(spec, "design", "N", minimum=1)
+        if N > MAX_N:
+            f.fail("design.N", f"must be an integer in [1, {MAX_N:g}] samples, got {N}")
+        return N
     period = f.number(spec, "design", "period", lower=0.0)
     n = period / Ts
-    if not n < 1e8:
-        f.fail("design.period", f"must be below 1e8 samples of Ts = {Ts:g} s, got {period!r} s")
+    if not n <= MAX_N:
+        f.fail("design.period", f"must be at most {MAX_N:g} samples of Ts = {Ts:g} s, got {period!r} s")
     N = int(round(n))
     if N < 1 or abs(n - N) > 1e-9 * max(1.0, n):
         f.fail("design.period", f"must be a whole number of samples of Ts = {Ts:g} s, got {period!r} s = {n:.6g} "
