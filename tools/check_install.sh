@@ -33,6 +33,7 @@ $rs replay --trace "$repo/data/extmarker_201205101522-LAC-1-N-138-6.csv" --schem
 REPSWITCH_DATA="$repo/data" "$py" -c "from repswitch.io.recordings import recordings; assert len(recordings()) == 3"
 $rs certify --N 7 --json cert.json >/dev/null
 $rs lmi-map --N 7 --gains 4 --json map.json >/dev/null
+$rs certify --design "$repo/examples/stage.toml" --json stage.json >/dev/null
 $rs record-traces --out traces >/dev/null
 $rs book run 01_prc_derivation --fast --notebooks "$repo/notebooks" --out executed >/dev/null
 $rs book pages --notebooks "$repo/notebooks" --out executed

@@ -93,14 +93,14 @@ def test_every_form_of_each_key(tmp_path):
     table = load_design(_write(tmp_path, PLANT + '[design]\nN = 50\n[design.q]\nkind = "taps"\n'
                                                  'taps = [0.25, 0.5, 0.25]\n')).record()["Q"]
     assert taps == table == {"kind": "taps", "taps": [0.25, 0.5, 0.25]}
-    # a PI: C(z^-1) = (1 - 0.9 z^-1) / (1 - z^-1); its closed loop with P̂ from the polynomials
+    # a PI C(z^-1) = (1 - 0.9 z^-1) / (1 - z^-1) and a FIR Cref(z^-1) = 1.5 + 0.5 z^-1 (den[0] = 2 normalised)
     pi = load_design(_write(tmp_path, PLANT + '[design]\nN = 50\nC = {num = [1.0, -0.9], den = [1.0, -1.0]}\n'
-                                              'Cref = {num = [2.0], den = [1.0]}\n'))
-    assert pi.record()["C"] == {"num": [1.0, -0.9], "den": [1.0, -1.0]} and pi.record()["Cref"] == {"num": [2.0], "den": [1.0]}
-    z = np.exp(1j * 0.3)
-    P = z ** -2 * (0.02 + 0.015 / z) / (1 - 1.6 / z + 0.64 / z ** 2)
-    assert complex(pi.design.C(z)) == pytest.approx((1 - 0.9 / z) / (1 - 1 / z))
-    assert abs(1 + P * complex(pi.design.C(z))) > 0
+                                              'Cref = {num = [3.0, 1.0], den = [2.0]}\n'))
+    assert pi.record()["C"] == {"num": [1.0, -0.9], "den": [1.0, -1.0]}
+    assert pi.record()["Cref"] == {"num": [1.5, 0.5], "den": [1.0]}
+    for z in np.exp(1j * np.array([0.3, 2.0])):
+        assert complex(pi.design.C(z)) == pytest.approx((1 - 0.9 / z) / (1 - 1 / z))
+        assert complex(pi.design.Cref(z)) == pytest.approx(1.5 + 0.5 / z)
     sigma = load_design(_write(tmp_path, PLANT + '[design]\nN = 50\n[law]\nhold = "level"\nsigma = 25.0\n'
                                                  'noise_std = 0\n')).record()["law"]
     assert sigma == {"rule": "switching", "hold": "level", "gate": "action", "sigma": 25.0, "kappa": None,

@@ -5,9 +5,7 @@ unless ``--design FILE`` names such a file (:func:`load_design`); every JSON the
 design it was computed for (:func:`design_record`).  The file is read with the standard library's
 :mod:`tomllib`, as UTF-8 with or without a byte-order mark.
 
-Schema
-------
-Four tables; ``[plant]`` and ``[design]`` are required, ``[law]`` and ``[scenario]`` optional.
+The schema.  Four tables; ``[plant]`` and ``[design]`` are required, ``[law]`` and ``[scenario]`` optional.
 Polynomials are arrays of numbers in ascending powers of ``z^-1``, as in :mod:`repswitch.plants`::
 
     [plant]                    # the model P̂ = z^-d B(z^-1) / A(z^-1) of eq. (1)
@@ -51,9 +49,7 @@ Left out, ``q``, ``C`` and ``Cref`` take the paper's values (:attr:`ControllerDe
 names).  The simulated scenario is the one named on the command line with the plant's ``Ts``, the
 period ``N Ts`` and the fields of ``[scenario]``.
 
-Errors
-------
-:class:`DesignFileError` (a ``ValueError``), one line naming the file and the key (``plant.b``,
+Errors.  :class:`DesignFileError` (a ``ValueError``), one line naming the file and the key (``plant.b``,
 ``design.q.band``, ...): a file that is missing or not TOML, an unknown table or key (the message
 lists the known ones), a value of the wrong type or out of range (the allowed values), a required
 key left out, and every refusal of the design itself (:class:`~repswitch.design.ControllerDesign`:
@@ -94,7 +90,8 @@ KEYS = {
 MAX_N = 10 ** 7
 #: The kinds of ``Q`` (``q = "paper"`` / ``"unit"`` / ``[taps]``, or ``[design.q] kind = ...``).
 Q_KINDS = ("paper", "unit", "taps", "designed")
-#: The keys of the table ``[design.q]`` besides ``kind``, per kind (``designed``: :func:`~repswitch.qdesign.design_q`'s).
+#: The keys of the table ``[design.q]`` besides ``kind``, per kind (``designed``: the options of
+#: :func:`~repswitch.qdesign.design_q`).
 Q_OPTIONS = {"paper": (), "unit": (), "taps": ("taps",),
              "designed": ("band", "margin", "max_learning_gain", "band_error", "max_m")}
 
@@ -445,7 +442,8 @@ def design_record(design: ControllerDesign) -> dict:
     return {"plant": plant_record(design.model),
             "N": int(design.N), "period": float(design.N * design.Ts),
             "Q": {"kind": kind, "taps": taps.tolist()},
-            "C": _controller_record(design.C, design.Ts, "C"), "Cref": _controller_record(design.Cref, design.Ts, "Cref"),
+            "C": _controller_record(design.C, design.Ts, "C"),
+            "Cref": _controller_record(design.Cref, design.Ts, "Cref"),
             "law": _law_record(design), "noise_std": float(design.noise_std), "defaulted": list(design.defaulted)}
 
 
@@ -459,9 +457,8 @@ def plant_record(model: DiscretePlant) -> dict:
 def _controller_record(C, Ts: float, name: str):
     if isinstance(C, float):
         return C
-    num, den = lti_zinv(C, Ts, name)
-    size = max(np.flatnonzero(num).max(initial=0), np.flatnonzero(den).max(initial=0)) + 1   # no trailing zeros
-    return {"num": num[:size].tolist(), "den": den[:size].tolist()}
+    num, den = lti_zinv(C, Ts, name)           # ascending powers of z^-1: trailing zeros say nothing
+    return {part: poly[:np.flatnonzero(poly).max(initial=0) + 1].tolist() for part, poly in (("num", num), ("den", den))}
 
 
 def _law_record(design: ControllerDesign) -> dict:
