@@ -19,7 +19,8 @@ def add_design_option(parser) -> None:
     """Add ``--design FILE`` to the sub-command's parser."""
     parser.add_argument("--design", default=None, metavar="FILE",
                         help="TOML design file: plant (b, a, d, Ts), N or period, Q, C, Cref, switch law and noise "
-                             "(schema: repswitch.io.designfile); default: the paper's endoscope axis")
+                             "(schema: repswitch.io.designfile; the options it sets, such as --N, are then refused); "
+                             "default: the paper's endoscope axis")
 
 
 def design_file(args, fixed: dict) -> DesignFile | None:
