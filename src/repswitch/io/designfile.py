@@ -109,8 +109,8 @@ class DesignFile:
     path : Path
         The file.
     design : ControllerDesign
-        The design it describes, its switch rule explicit (:attr:`ControllerDesign.switching
-        <repswitch.design.ControllerDesign.switching>`, a :class:`~repswitch.switching.SwitchingLaw`).
+        The design it describes, its switch rule explicit (the field ``switching`` of
+        :class:`~repswitch.design.ControllerDesign`, a :class:`~repswitch.switching.SwitchingLaw`).
     q_options : dict or None
         The options ``Q`` was designed with (``[design.q] kind = "designed"``), else ``None``.
     scenario_fields : dict
