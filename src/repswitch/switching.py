@@ -47,7 +47,9 @@ learning ``Url`` from the plant while closed.  An event the memory keeps longer 
 switch reaches the plant: a push of ``L < N`` samples released comes back one period after its
 release and is un-learnt one period later (the learnt action of a pulse is not an impulse, on any
 plant); on an integral plant the learnt action of a held step is an impulse, blocked, and its
-replay is cancelled by the un-learning.  The memory gate places the switch between the period
+replay is cancelled by the un-learning.
+
+The memory gate places the switch between the period
 delay and the learning filter (:class:`~repswitch.prc.GatedRepetitiveLaw`): while closed the PRC
 repeats last period's action ``Ur[k - N]`` and learns nothing, so the samples of ``E`` read
 meanwhile never enter the memory; the plant gets ``Uc + Ur`` and the model ``Uc``.  It needs a

@@ -394,6 +394,8 @@ def cycle_lengths(d, Ts: float, band=(0.1, 0.8)) -> np.ndarray:
 
 #: The ExtMarker data set the shipped recordings come from: source, licence and the attribution
 #: every copy must carry (``data/LICENSE-extmarker.md``).
+#:
+#: :meta hide-value:
 EXTMARKER_SOURCE = {
     "dataset": "ExtMarker",
     "repository": "pohl-michel/time-series-forecasting-with-UORO-RTRL-LMS-and-linear-regression",

@@ -28,6 +28,7 @@ integrator, and the plant's ``n`` integrators, cancelled only by ``Δ^n``, stay 
 ``C``, so the closed loop has no hidden mode at ``z = 1``.  ``n`` differences are the fewest that
 do this (with ``j < n`` the model copy ``z^-d B / (Δ^(n-j) A0)`` would integrate ``Uc`` open loop) and
 the most that need no accumulation (with ``j > n`` the inverse would be ``-A0 / (Δ^(j-n) B)``).
+
 A predictor predicts its input ``h`` samples ahead whatever that input is (an LTI snapshot
 ``p̃ = F v`` is ``p = F d̂`` at every ``n``); the learning of an adaptive predictor is on ``v``.
 So on a stable plant (``v = d̂``, the disturbance's level included) a predictor whose learning
