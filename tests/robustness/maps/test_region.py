@@ -9,6 +9,7 @@ made marginal, is not certified by any backend.  The seeded loops over random dr
 grids (each failure message names the draw); ``tests/test_properties.py`` searches the same
 properties with ``hypothesis``.
 """
+import re
 import warnings
 
 import numpy as np
@@ -127,3 +128,11 @@ def test_maps_sharing_designs_give_the_rows_of_new_designs_and_keep_one_design_p
     assert [strip(r) for r in rows] == [strip(r) for r in fresh]
     assert sorted(shared) == [2.0, 4.0] and all(d.C == C for C, d in shared.items())
     assert all(d.N == 7 and d.q == base.q for d in shared.values())
+
+
+@pytest.mark.parametrize("gains, named", [([float("nan")], "gains[0] must be finite"),
+                                          ([4.0, float("inf")], "gains[1] must be finite"),
+                                          ([4.0, "2"], "gains[1] must be a finite real number")])
+def test_a_gain_that_is_not_a_finite_number_is_refused_by_its_position(gains, named):
+    with pytest.raises(ValueError, match=re.escape(named)):
+        gain_map(ControllerDesign.paper(15), gains)

@@ -15,7 +15,7 @@ import numbers
 import time
 from dataclasses import dataclass, field, replace
 
-from ..._validate import check_choice, check_positive
+from ..._validate import check_choice, check_finite, check_positive
 from ..quadratic.firstorder import FirstOrderTest
 from ..quadratic.kyp import MultiplierTest
 from ..certificate import DEFAULT_MARGIN
@@ -137,7 +137,7 @@ def gain_map(design, gains, settings: MapSettings = MapSettings(), gain_at: str 
         One per gain: ``C``, ``delta_min``, ``delta_max``, ``solves``, ``seconds``,
         ``spectral_min``, ``spectral_max`` (necessary bounds), ``certified_nominal``.
     """
-    gains = [float(C) for C in gains]
+    gains = [check_finite(C, f"gains[{i}]") for i, C in enumerate(gains)]
     if not gains:
         raise ValueError("gains must contain at least one gain")
     if not isinstance(design.C, numbers.Real):
