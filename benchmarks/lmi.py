@@ -1,4 +1,4 @@
-"""Cost of the robust-stability tests (issue 4): one test, the Fig. 8 map, cost against N.
+"""Cost of the robust-stability tests: one test, the Fig. 8 map, cost against N.
 
 Run: ``.venv/bin/python benchmarks/lmi.py [--gains 1,...,10] [--ns 15,25,50,75,100,125]``.
 Prints tables and, on its last line, one JSON object with ``test_n15_s``, ``map_bisection_s``, ``dwell_n15_s``,
@@ -22,7 +22,7 @@ the ratios are what carries over to another machine, wall-clock figures depend o
   rows checked identical, the speed-ups measured in this process, and the expected wall time on 64
   cores from the measured cost of every task (sum of the task times / 64, bounded below by the
   longest chain of one gain's legs);
-* one dwell-time test (issue 12: the signals of the switching law, closed runs of at least ``N``
+* one dwell-time test (the signals of the switching law, closed runs of at least ``N``
   samples, constant ``delta``, :class:`~repswitch.robustness.dwell.lyapunov.FrozenDwellTest`) at ``N = 15``
   and ``N = 125``, ``C = 4``, and the destabilising bound under the same constraint
   (:func:`~repswitch.robustness.bounds.falsify.dwell_falsification_bound`), side by side; and one frozen

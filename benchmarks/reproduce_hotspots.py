@@ -1,4 +1,4 @@
-"""Benchmark: the hot spots of ``make reproduce`` (issue 13), old and new path in the same process.
+"""Benchmark: the hot spots of ``make reproduce``, old and new path in the same process.
 
 * the per-mode spectral intervals (:func:`repswitch.robustness.bounds.spectral.mode_intervals`) of
   notebook 09's frozen predictive loops (the ``rls+memory`` predictor trained on each recording,
