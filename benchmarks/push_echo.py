@@ -22,10 +22,9 @@ import json
 import warnings
 from dataclasses import replace
 
-import numpy as np
-
 from repswitch.design import ControllerDesign
 from repswitch.filters import paper_q, unit_q
+from repswitch.metrics import push_excess
 from repswitch.plants import DiscretePlant, endoscope_axis
 from repswitch.scenarios import Scenario
 from repswitch.schemes import simulate
@@ -53,9 +52,7 @@ def excess(model, q, law, release):
     design = replace(design, switching=SwitchingLaw(design.sigma, **LAWS[law]))
     sw, sw0 = simulate("switching", sc, design), simulate("switching", sc0, design)
     ca, ca0 = (simulate("feedback", replace(s, t_on=1e9), design) for s in (sc, sc0))
-    kr = int(round((10.3 + (release or 0.0)) * N))
-    return [float(np.abs(sw.error[w] - sw0.error[w]).max() - np.abs(ca.error[w] - ca0.error[w]).max())
-            for w in (slice(kr + j * N, kr + (j + 1) * N) for j in (1, 2))]
+    return push_excess(sw.t, sw.error - sw0.error, ca.error - ca0.error, (10.3 + (release or 0.0)) * T, T)
 
 
 def main() -> dict:

@@ -46,6 +46,20 @@ def test_fig13_summary_of_a_hand_made_push_and_echo():
     assert s["convergence_time_s"] == 0.0 and s["switch_closings_s"] == pytest.approx([33.0])
 
 
+def test_push_excess_is_what_the_scheme_adds_to_c_alone_in_each_period_after_the_push():
+    t = grid(40.0)
+    baseline = np.where(t >= 10.0, 7.0, 0.0)                            # C alone leaves 7 px of a held push
+    echo = np.interp(t, [15.0, 15.4, 16.0], [0.0, 9.0, 0.0])            # the PRC brings 9 px back at +T
+    effect = 7.0 * metrics.window(t, 10.0, 15.0) + echo - 3.0 * metrics.window(t, 20.0, 25.0)
+    # +T: max(7, 9) - 7 = 2; +2T: |-3| - 7 = -4 (less than C alone leaves); +3T: 0 - 7
+    assert metrics.push_excess(t, effect, baseline, 10.0, 5.0) == pytest.approx([2.0, -4.0])
+    assert metrics.push_excess(t, effect, baseline, 10.0, 5.0, periods=(0, 3)) == pytest.approx([0.0, -7.0])
+    with pytest.raises(ValueError, match="period must be > 0"):
+        metrics.push_excess(t, effect, baseline, 10.0, -5.0)
+    with pytest.raises(ValueError, match="no sample in the window"):
+        metrics.push_excess(t, effect, baseline, 36.0, 5.0)
+
+
 def test_period_peaks_and_rms_count_only_full_periods():
     t = grid(23.0)
     level = np.floor(t / 5.0 + 1e-9) + 1.0  # 1 in the first period, 2 in the second, ...

@@ -9,6 +9,7 @@ import pytest
 
 from repswitch.design import ControllerDesign
 from repswitch.filters import paper_q, unit_q
+from repswitch.metrics import push_excess
 from repswitch.plants import DiscretePlant, endoscope_axis
 from repswitch.prc import RepetitiveController
 from repswitch.scenarios import Scenario
@@ -44,8 +45,9 @@ PUSH = 20.0
 
 
 def _push_excess(model, q, law, release):
-    """Excess (px) over C alone of the push's effect in the periods +1 and +2 after it ends (the
-    metric of ``benchmarks/push_echo.py``), and the runs with and without the push."""
+    """Excess (px) over C alone of the push's effect in the periods +1 and +2 after it ends
+    (:func:`repswitch.metrics.push_excess`, as ``benchmarks/push_echo.py``), and the runs with and
+    without the push."""
     N, Ts = 50, model.Ts
     T = N * Ts
     steps = ((10.3 * T, PUSH),) if release is None else ((10.3 * T, PUSH), ((10.3 + release) * T, -PUSH))
@@ -55,9 +57,7 @@ def _push_excess(model, q, law, release):
     des = replace(des, switching=replace(law, sigma=des.sigma))
     sw, sw0 = simulate("switching", sc, des), simulate("switching", sc0, des)
     ca, ca0 = (simulate("feedback", replace(s, t_on=1e9), des) for s in (sc, sc0))
-    kr = int(round((10.3 + (release or 0.0)) * N))
-    ex = [np.abs(sw.error[w] - sw0.error[w]).max() - np.abs(ca.error[w] - ca0.error[w]).max()
-          for w in (slice(kr + N, kr + 2 * N), slice(kr + 2 * N, kr + 3 * N))]
+    ex = push_excess(sw.t, sw.error - sw0.error, ca.error - ca0.error, (10.3 + (release or 0.0)) * T, T)
     return np.array(ex), sw, sw0
 
 

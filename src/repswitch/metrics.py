@@ -9,7 +9,7 @@ import numpy as np
 
 from ._validate import check_finite, check_positive
 
-__all__ = ["window", "peak", "rms", "push_overshoot", "period_peaks", "period_rms", "residual_rms",
+__all__ = ["window", "peak", "rms", "push_overshoot", "push_excess", "period_peaks", "period_rms", "residual_rms",
            "convergence_time", "rise_time", "switch_closings", "closings_per_minute",
            "closed_fraction"]
 
@@ -51,6 +51,22 @@ def rms(t, x, t0: float, t1: float) -> float:
 def push_overshoot(t, error, t_push: float, period: float) -> float:
     """Peak image error (px) in the period that starts with the push: Fig. 13's "overshoot"."""
     return peak(t, error, t_push, t_push + check_positive(period, "period"))
+
+
+def push_excess(t, effect, baseline, t_end: float, period: float, periods=(1, 2)) -> list[float]:
+    """What a scheme adds to a push after it has ended, px: one value per period ``j`` of ``periods``::
+
+        max |effect| - max |baseline|   over [t_end + j T, t_end + (j + 1) T)
+
+    where ``effect`` is the image error of a run minus that of the same run without the push, and
+    ``baseline`` the same difference for the reference controller (``C`` alone, the PRC never
+    active).  ``t_end`` is the push's release (its start for a push that is held).  Positive: the
+    push comes back (the PRC repeats or echoes it); at most 0: no more of it than ``C`` alone leaves.
+    """
+    period = check_positive(period, "period")
+    t_end = check_finite(t_end, "t_end")
+    return [peak(t, effect, t_end + j * period, t_end + (j + 1) * period)
+            - peak(t, baseline, t_end + j * period, t_end + (j + 1) * period) for j in periods]
 
 
 def _periods(t, t0, period):
