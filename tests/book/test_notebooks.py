@@ -362,6 +362,37 @@ def test_05_switching_removes_the_repetition(executed):
 
 
 @pytest.mark.notebook
+def test_11_stage_the_prc_carries_over_the_papers_law_does_not_the_memory_gate_does(executed):
+    data = _results(executed, "11_your_own_plant")
+    r, p = data["results"], data["parameters"]
+    static = sum(p["b"]) / sum(p["a"])                                   # B(1) / A(1) of the stage
+    assert r["prc_residual_px"]["Q = 1"] < 1e-9                          # eq. (2): one period, exact model
+    assert r["prc_steady_residual_px"]["designed Q"] < 0.02 * p["amplitude"]
+    assert r["small_gain_level"] < 1.0 and r["learning_gain"] <= p["max_learning_gain"]
+    assert r["feedforward_decoupling_px"] < 1e-9                         # §II-B: the step is invisible to the PRC
+    track = r["tracking_error_fraction"]                                 # (9): Yd = PC / (1 + PC) Yth
+    assert track[f"feedback, C = {p['C']:g}"] == pytest.approx(1 / (1 + p["C"] * static), abs=0.01)
+    assert abs(track["feedback, C = PI"]) < 0.01 and abs(track["feedforward"]) < 0.01
+    stage, endo = r["learning"]["stage"], r["learning"]["endoscope axis model"]
+    assert stage["learnt"] == pytest.approx(-p["push"] / static, rel=1e-6)   # P̂^-1 of a held step: -a A(1)/B(1)
+    assert abs(endo["learnt"]) < 1e-6                                    # A(1) = 0: nothing left
+    assert stage["on"] >= p["N"] - 2 > stage["covered"] and endo["covered"] >= endo["on"] - 1
+    goal = 0.02 * p["push"]
+    assert r["paper_law_worst_excess_px"] > 10 * goal and r["paper_law_held_push_pi_excess_px"] > goal
+    assert r["memory_gate_worst_excess_px"] <= goal
+    res = list(r["periodic_residual_rms_px"].values())                  # the periodic residual unchanged
+    assert max(res) == pytest.approx(min(res), rel=1e-9)
+    radius = r["mode_spectral_radius"]
+    assert max(radius["paper"]) < 1 and radius["memory gate"][1] == pytest.approx(1.0, abs=1e-9)
+    for row in r["map"]:
+        assert row["delta_min"] < 0 < row["delta_max"] <= row["spectral_max"] and row["spectral_min"] <= row["delta_min"]
+    for mode in r["export_max_difference"].values():                     # python-control against the simulator
+        assert mode["u"] <= 1e-9 * mode["u_peak"] and mode["e"] <= 1e-9
+    assert _claims(data)["scope-stable-plants"]["status"] == "✗"
+    assert {e["id"]: e["status"] for e in data["extensions"]}["stage-memory-gate"] == "✓"
+
+
+@pytest.mark.notebook
 def test_book_pages_are_generated_from_the_results(executed):
     out, _ = executed
     pages = write_pages(out, NOTEBOOKS)

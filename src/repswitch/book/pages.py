@@ -49,7 +49,7 @@ SLOTS = {
     "01": "PRC derivation", "02": "PRC stability", "03": "Feedforward decoupling",
     "04": "Feedback decoupling", "05": "Switching law", "06": "LMI robustness map",
     "07": "Emulated robot traces", "08": "The real design, N = 125",
-    "09": "Real breathing (beyond the paper)",
+    "09": "Real breathing (beyond the paper)", "11": "Your own plant",
 }
 BUILD = "build.json"
 #: Performance goals (s) of ``make reproduce`` on a 2-core machine.
