@@ -290,6 +290,20 @@ def test_pages_read_the_timings_the_runner_writes(tmp_path):
     assert "**12.5 s** wall-clock" in (tmp_path / "status.md").read_text(encoding="utf-8")
 
 
+def test_a_gap_in_the_numbering_gets_no_page_and_the_chapters_keep_their_order(tmp_path):
+    notebooks, out = tmp_path / "notebooks", tmp_path / "executed"
+    notebooks.mkdir()
+    out.mkdir()
+    for name in ("09_iota", "11_kappa"):                    # no 10: a slot of no notebook
+        (notebooks / f"{name}.md").write_text("# x\n", encoding="utf-8")
+        _ipynb(out / f"{name}.ipynb", [])
+    pages = write_pages(out, notebook_dir=notebooks)
+    assert not any(p.startswith("10") for p in pages) and pages.index("09_iota") < pages.index("11_kappa")
+    toc = [line.strip() for line in (out / "_toc.yml").read_text(encoding="utf-8").splitlines()]
+    assert toc.index("- file: executed/09_iota") < toc.index("- file: executed/11_kappa")
+    assert not list(out.glob("10_*"))
+
+
 def test_computational_notes_get_a_page_under_their_chapter(tmp_path):
     from repswitch.book.results import note, write_results
     notebooks, out = tmp_path / "notebooks", tmp_path / "executed"
