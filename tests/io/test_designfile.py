@@ -40,7 +40,8 @@ def test_the_stage_file_round_trips_to_its_values():
     assert json.loads(json.dumps(rec, allow_nan=False)) == rec                  # JSON values only
     assert rec["plant"] == {k: raw["plant"][k] for k in ("b", "a", "d", "Ts")}
     assert (rec["N"], rec["period"]) == (50, pytest.approx(0.5))
-    assert rec["C"] == raw["design"]["C"] == 2.0 and rec["Cref"] == raw["design"]["Cref"] == 2.0
+    assert rec["C"] == raw["design"]["C"] == 2.0
+    assert rec["Cref"] == raw["design"]["Cref"] == {"num": [1.1, -1.0], "den": [1.0, -1.0]}
     assert rec["defaulted"] == []
     # Q: the Hann filter of the smallest m whose learning gain max |P̂^-1 Q| is within the file's bound 10
     b, a = np.array(raw["plant"]["b"]), np.array(raw["plant"]["a"])
