@@ -69,7 +69,7 @@ API = [
     ("python: simulation", lambda: replay(np.zeros(100), 0.04, "switching",
                                           ControllerDesign.for_recording(5.0, 0.04)), ["two periods"]),
     ("python: motion", lambda: estimate_period(np.ones(30), 0.04), ["too short"]),
-    ("python: motion", lambda: estimate_period(np.zeros(3000), 0.04), ["no periodicity"]),
+    ("python: motion", lambda: estimate_period(np.zeros(3000), 0.04), ["x is constant"]),
     ("python: motion", lambda: resample_linear([0.0, 1.0, 1.0], [0.0, 1.0, 2.0], 0.04), ["increase"]),
     ("python: motion", lambda: resample_linear([0.0, 1.0], [0.0], 0.04), ["same length"]),
     ("python: robustness", lambda: loop_polytope(ControllerDesign.paper(15, 4.0), gain_at="middle"), ["gain_at"]),

@@ -65,15 +65,34 @@ def check_same_ts(rel_tol: float = 1e-12, **periods) -> float:
 
 def check_signal(x, name: str, min_length: int = 1):
     """Return ``x`` as a float ndarray; raise unless it is a real, finite 1-D array of at least
-    ``min_length`` samples (a sampled signal, a record, a coefficient sequence)."""
+    ``min_length`` samples (a sampled signal, a record, a coefficient sequence).
+
+    Checked before any conversion, each refusal naming ``name``: a ragged nested sequence, ``None``,
+    text, booleans and complex numbers are refused (not cut to their real part, nor counted as 0/1);
+    integers and floats of any width are accepted.
+    """
     import numpy as np  # here, not at the top: the book's tooling uses the other checks without numpy
 
-    if np.iscomplexobj(x):
-        raise ValueError(f"{name} must be a finite 1-D array of real numbers, got complex values")
+    what = f"{name} must be a finite 1-D array of real numbers"
     try:
-        arr = np.asarray(x, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a finite 1-D array of real numbers, got {x!r}") from None
+        arr = np.asarray(x)
+    except (TypeError, ValueError):  # a ragged nested sequence
+        raise ValueError(f"{what}, got a ragged sequence (rows of different lengths)") from None
+    kind = arr.dtype.kind
+    if kind == "O" and arr.size and all(isinstance(v, numbers.Real) and not isinstance(v, (bool, np.bool_))
+                                        for v in arr.flat):
+        kind = "f"              # Python numbers of mixed types (Fraction, Decimal, ...)
+    if kind == "c":
+        raise ValueError(f"{what}, got complex values")
+    if kind == "b":
+        raise ValueError(f"{what}, got booleans")
+    if kind not in "iuf":
+        raise ValueError(f"{what}, got {x!r}" if arr.ndim == 0 else f"{what}, got elements of type {arr.dtype}")
+    try:
+        arr = arr.astype(float, copy=False)
+    except OverflowError:   # an integer beyond the float range
+        raise ValueError(f"{name} must be a finite 1-D array (no NaN or infinity), got a value beyond the float "
+                         "range") from None
     if arr.ndim != 1 or arr.size < min_length:
         raise ValueError(f"{name} must be a finite 1-D array of at least {min_length} sample(s), got shape {arr.shape}")
     bad = ~np.isfinite(arr)

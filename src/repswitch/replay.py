@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._validate import check_choice, check_finite, check_positive, check_same_ts, check_signal
+from ._validate import check_choice, check_finite, check_int, check_positive, check_same_ts, check_signal
 from .design import ControllerDesign
 from .plants import endoscope_axis
 from .schemes import SimulationResult, simulate_signals
@@ -37,8 +37,28 @@ SEARCH_FACTOR = 1.35
 
 def lag_correlation(x, lags) -> np.ndarray:
     """Correlation coefficient of ``x[:n-l]`` and ``x[l:]`` for each lag ``l`` (each segment with its
-    own mean and energy, so that neither the record's length nor its drift biases the peak)."""
-    x = np.asarray(x, dtype=float)
+    own mean and energy, so that neither the record's length nor its drift biases the peak); 0 where a
+    segment is constant.
+
+    Parameters
+    ----------
+    x : 1-D array
+        The record, ``n >= 2`` finite real samples.
+    lags : sequence of int
+        Lags in samples, each in ``[0, n - 2]`` (two samples overlap at least).
+
+    Raises
+    ------
+    ValueError
+        ``x`` not a finite real 1-D array of at least 2 samples; a lag not an integer of that range.
+    """
+    x = check_signal(x, "x", 2)
+    if isinstance(lags, (str, bytes)) or not hasattr(lags, "__len__"):
+        raise ValueError(f"lags must be a sequence of integers, got {lags!r}")
+    lags = [check_int(lag, "lags", minimum=0) for lag in lags]
+    if lags and max(lags) > x.size - 2:
+        raise ValueError(f"lags must be in [0, {x.size - 2}] samples (two samples of x overlap at least), got "
+                         f"{max(lags)}")
     out = np.empty(len(lags))
     for j, lag in enumerate(lags):
         a = x[: x.size - lag] - x[: x.size - lag].mean()
@@ -76,7 +96,7 @@ def estimate_period(x, Ts: float, min_period: float = 1.0, max_period: float = 2
     Raises
     ------
     ValueError
-        ``x`` not a finite real 1-D array; ``Ts`` not positive; ``min_period`` / ``max_period``
+        ``x`` not a finite real 1-D array, or constant; ``Ts`` not positive; ``min_period`` / ``max_period``
         not positive and increasing; the record shorter than two ``min_period``; no usable
         period: no lag correlation peak near the spectral peak that reaches
         :data:`MIN_CORRELATION` and stands :data:`MIN_PROMINENCE` above its troughs (white or
@@ -91,8 +111,10 @@ def estimate_period(x, Ts: float, min_period: float = 1.0, max_period: float = 2
     lo = max(1, int(np.ceil(min_period / Ts)))
     hi = min(int(max_period / Ts), x.size // 2)
     if hi <= lo + 1:
-        raise ValueError(f"the record ({x.size * Ts:g} s) is too short to estimate a period >= {min_period:g} s: "
-                         f"it must last at least two periods")
+        raise ValueError(f"x: the record ({x.size} samples, {x.size * Ts:g} s) is too short to estimate a period "
+                         f">= min_period = {min_period:g} s: it must last at least two periods")
+    if np.ptp(x) == 0:
+        raise ValueError(f"x is constant ({x[0]:g}): it has no period to estimate; give the period")
     from scipy.signal import find_peaks
 
     guess = _spectral_period(x, Ts, lo * Ts, hi * Ts)
@@ -104,7 +126,7 @@ def estimate_period(x, Ts: float, min_period: float = 1.0, max_period: float = 2
         found, _ = find_peaks(ac[: hi + 1])
         found = found[(lags[found] >= lo) & (np.abs(np.log(lags[found] * Ts / guess)) <= np.log(SEARCH_FACTOR))]
         best = f"its highest lag correlation there {ac[found].max():.2f}" if found.size else "no lag correlation peak there"
-        raise ValueError(f"no periodicity found between {min_period:g} s and {hi * Ts:g} s (no usable period: the "
+        raise ValueError(f"x: no periodicity found between {min_period:g} s and {hi * Ts:g} s (no usable period: the "
                          f"spectrum peaks at {guess:.2f} s, {best}; a period needs a lag correlation >= "
                          f"{MIN_CORRELATION} standing {MIN_PROMINENCE} above its troughs); give the period")
     peaks = peaks[near]

@@ -13,11 +13,11 @@ documented defaults, in pixels:
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
-from ._validate import check_choice, check_finite, check_positive
+from ._validate import check_choice, check_finite, check_int, check_positive
 from .plants import ENDOSCOPE_TS
 
 __all__ = ["Scenario", "breathing", "get_scenario", "SCENARIOS"]
@@ -72,7 +72,9 @@ class Scenario:
         check_positive(self.period, "period")
         check_finite(self.t_on, "t_on")
         check_finite(self.amplitude, "amplitude")
-        if self.noise_std < 0 or not np.isfinite(self.noise_std):
+        check_int(self.shape_n, "shape_n", minimum=1)
+        check_int(self.seed, "seed", minimum=0)
+        if check_finite(self.noise_std, "noise_std") < 0:
             raise ValueError(f"noise_std must be finite and >= 0, got {self.noise_std}")
         n = self.period / self.Ts
         if abs(n - round(n)) > 1e-9 * max(1.0, n):
@@ -83,8 +85,13 @@ class Scenario:
         for label, steps in (("reference_steps", self.reference_steps),
                              ("disturbance_steps", self.disturbance_steps)):
             for step in steps:
-                if len(step) != 2 or not all(np.isfinite(step)):
-                    raise ValueError(f"{label} must be (time, amplitude) pairs of finite numbers, got {step!r}")
+                try:
+                    if isinstance(step, (str, bytes)) or len(step) != 2:
+                        raise ValueError
+                    for value in step:
+                        check_finite(value, label)
+                except (TypeError, ValueError):
+                    raise ValueError(f"{label} must be (time, amplitude) pairs of finite numbers, got {step!r}") from None
 
     @property
     def N(self) -> int:
@@ -127,7 +134,11 @@ class Scenario:
         return np.random.default_rng(self.seed).normal(0.0, self.noise_std, self.t.size)
 
     def with_(self, **changes) -> "Scenario":
-        """A copy with some fields changed (validated again)."""
+        """A copy with some fields changed (validated again); a keyword that is not a field is refused."""
+        allowed = [f.name for f in fields(self)]
+        unknown = [key for key in changes if key not in allowed]
+        if unknown:
+            raise ValueError(f"{', '.join(unknown)}: not a field of a Scenario; the fields are {', '.join(allowed)}")
         return replace(self, **changes)
 
 

@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._validate import check_choice, check_int, check_same_ts, check_signal
+from ._validate import check_choice, check_finite, check_int, check_same_ts, check_signal
 from .blocksim import simulate_blocks
 from .difference import DifferenceEquation, sparse_terms
 from .io.output import write_columns
@@ -355,12 +355,10 @@ def simulate_signals(scheme: str, design: ControllerDesign, r, d, *, Ts: float |
             raise ValueError(f"noise must be a finite 1-D array of the length of d ({d_sig.size}), got shape "
                              f"{noise_sig.shape}")
         dn = d_sig + _check_size(noise_sig, "noise")
-    delta_arr = np.asarray(delta, dtype=float)
-    if delta_arr.ndim > 1 or delta_arr.size == 0:
-        raise ValueError(f"delta must be a number or a non-empty 1-D array, got shape {delta_arr.shape}")
-    if not np.all(np.isfinite(delta_arr)):
-        raise ValueError(f"delta must be finite, got {delta!r}")
-    batch = delta_arr.ndim == 1
+    if isinstance(delta, np.ndarray) and delta.ndim == 0:
+        delta = delta[()]
+    batch = isinstance(delta, (list, tuple, np.ndarray))
+    delta_arr = check_signal(delta, "delta") if batch else np.asarray(check_finite(delta, "delta"))
     gain = (1.0 + delta_arr) if batch else 1.0 + float(delta_arr)
     if method == "block":
         out = simulate_blocks(scheme, prc, plant, np.atleast_1d(gain), lti_zinv(controller.C, Ts, "C"),

@@ -13,10 +13,15 @@ Both take the time ``t`` in s (strictly increasing, finite) and the samples ``x`
 same length) and return ``(t_k, x_k)``, finite: both are linear in ``x`` and work on ``x`` divided by
 a power of two near its largest magnitude when that is far from one (:data:`MAX_SIZE`), so values
 near the floating-point range neither overflow inside nor come back infinite (an overshoot beyond
-it is a ``ValueError``).
+it is a ``ValueError``).  :func:`resample_polyphase` mixes each sample into its neighbours, so it
+refuses an outlier that would bury the rest of the signal in its rounding (:data:`MAX_OUTLIER`).
+
+:func:`robust_peak_to_peak` is the size of a motion that isolated spikes do not set (the scaling to
+px of :mod:`repswitch.io.recordings` and the outlier rule).
 """
 from __future__ import annotations
 
+import math
 from fractions import Fraction
 
 import numpy as np
@@ -25,7 +30,8 @@ from scipy.signal import resample_poly
 
 from ._validate import check_positive, check_signal
 
-__all__ = ["resample_linear", "resample_polyphase", "MAX_GAP", "MAX_FACTOR", "MAX_DENOMINATOR", "MAX_SIZE", "WINDOW"]
+__all__ = ["resample_linear", "resample_polyphase", "robust_peak_to_peak", "binary_size", "MAX_GAP", "MAX_FACTOR",
+           "MAX_DENOMINATOR", "MAX_SIZE", "MAX_OUTLIER", "PERCENTILES", "WINDOW"]
 
 #: A step of more than this many median spacings (and, for :func:`resample_linear`, loop
 #: periods) is a hole in the record: an error.
@@ -38,12 +44,19 @@ MAX_DENOMINATOR = 100
 #: Window of the low-pass of :func:`resample_polyphase` (:func:`scipy.signal.resample_poly`): 73 dB of
 #: attenuation above 1.25 times the lower Nyquist frequency, pass band flat to 5e-5 below 0.4 times it.
 WINDOW = ("kaiser", 8.0)
+#: Percentiles whose difference is the robust peak-to-peak of :func:`robust_peak_to_peak`.
+PERCENTILES = (0.5, 99.5)
+#: :func:`resample_polyphase` refuses a sample further than this many robust peaks to peak
+#: (:func:`robust_peak_to_peak`) from the median: the spline and the low-pass spread it over its
+#: neighbours, and the rest of the signal, about ``2.2e-16 * MAX_OUTLIER`` (2e-7) of it in size, would be
+#: lost in its rounding.
+MAX_OUTLIER = 1e9
 
 
 def _samples(t, x, min_length: int) -> tuple[np.ndarray, np.ndarray]:
     """``t`` and ``x`` as float arrays: finite, 1-D, the same length ``>= min_length``, ``t`` increasing."""
-    t = check_signal(t, "t", min_length)
     x = check_signal(x, "x")
+    t = check_signal(t, "t", min_length)
     if x.size != t.size:
         raise ValueError(f"t and x must be 1-D arrays of the same length >= {min_length}, got shapes {t.shape} "
                          f"and {x.shape}")
@@ -59,10 +72,12 @@ def _samples(t, x, min_length: int) -> tuple[np.ndarray, np.ndarray]:
 MAX_SIZE = 1e100
 
 
-def _size(x: np.ndarray) -> float:
-    """A power of two ``size`` near the largest ``|x|`` if it is outside ``[1 / MAX_SIZE, MAX_SIZE]``, else 1:
-    both resamplers are linear in ``x``, so they work on ``x / size`` (values where the spline's slopes and
-    the interpolation cannot overflow)."""
+def binary_size(x) -> float:
+    """A power of two ``size`` near the largest ``|x|`` if it is outside ``[1 / MAX_SIZE, MAX_SIZE]``, else 1.
+
+    Dividing by it is exact.  The resamplers and the scaling to px
+    (:func:`repswitch.io.recordings.to_pixels`) are linear in ``x``, so they work on ``x / size``, where
+    no intermediate (the spline's slopes, a mean, the interpolation) can overflow."""
     peak = float(np.max(np.abs(x)))
     if peak == 0 or 1.0 / MAX_SIZE <= peak <= MAX_SIZE:
         return 1.0
@@ -77,6 +92,38 @@ def _scaled_back(y: np.ndarray, size: float) -> np.ndarray:
         raise ValueError(f"x: the resampled signal overflows (|x| of order {size:.3g}, the largest float is "
                          f"{np.finfo(float).max:.3g}); rescale x")
     return out
+
+
+def robust_peak_to_peak(x) -> float:
+    """Difference between the 99.5th and the 0.5th percentile of ``x`` (:data:`PERCENTILES`; isolated
+    spikes ignored).
+
+    Raises
+    ------
+    ValueError
+        ``x`` not a finite real 1-D array of at least 2 samples; a difference beyond the largest float.
+    """
+    x = check_signal(x, "x", 2)
+    size = binary_size(x)
+    lo, hi = np.percentile(x / size, PERCENTILES)
+    spread = float(hi - lo) * size
+    if not math.isfinite(spread):
+        raise ValueError(f"x: its robust peak to peak (99.5th minus 0.5th percentile) exceeds the largest float "
+                         f"{np.finfo(float).max:.3g}; rescale x")
+    return spread
+
+
+def _outlier(x: np.ndarray):
+    """Refuse a sample of ``x`` further than :data:`MAX_OUTLIER` robust peaks to peak from the median."""
+    size = binary_size(x)
+    y = x / size
+    spread = robust_peak_to_peak(y)
+    dev = np.abs(y - np.median(y))
+    i = int(np.argmax(dev))
+    if spread > 0 and dev[i] > MAX_OUTLIER * spread:
+        raise ValueError(f"x[{i}] = {x[i]:.6g} lies {dev[i] / spread:.3g} robust peaks to peak (99.5th minus 0.5th "
+                         f"percentile) from the median, more than {MAX_OUTLIER:g}: resampling would spread it over "
+                         "the rest of x and lose that in its rounding; remove the outlier")
 
 
 def resample_linear(t, x, Ts: float) -> tuple[np.ndarray, np.ndarray]:
@@ -124,7 +171,7 @@ def resample_linear(t, x, Ts: float) -> tuple[np.ndarray, np.ndarray]:
                          "without gaps")
     n = int(np.floor((t[-1] - t[0]) / Ts + 1e-9)) + 1
     grid = t[0] + np.arange(n) * Ts
-    size = _size(x)
+    size = binary_size(x)
     return grid - t[0], _scaled_back(np.interp(grid, t, x / size), size)
 
 
@@ -164,10 +211,12 @@ def resample_polyphase(t, x, Ts: float) -> tuple[np.ndarray, np.ndarray]:
     ------
     ValueError
         ``Ts`` not positive and finite or out of the factor range; ``t`` or ``x`` not finite
-        1-D arrays of the same length ``>= 4``; ``t`` not increasing.
+        1-D arrays of the same length ``>= 4``; ``t`` not increasing; a sample of ``x`` further than
+        :data:`MAX_OUTLIER` robust peaks to peak from the median; a result beyond the float range.
     """
     Ts = check_positive(Ts, "Ts")
     t, x = _samples(t, x, 4)
+    _outlier(x)
     spacing = float(np.median(np.diff(t)))
     if not spacing / MAX_FACTOR <= Ts <= spacing * MAX_FACTOR:
         raise ValueError(f"Ts must be in [{spacing / MAX_FACTOR:g}, {spacing * MAX_FACTOR:g}] s (up- or downsampling "
@@ -177,7 +226,7 @@ def resample_polyphase(t, x, Ts: float) -> tuple[np.ndarray, np.ndarray]:
     h = Ts * up / down
     n = int(np.floor((t[-1] - t[0]) / h + 1e-9)) + 1
     t_native = np.arange(n) * h
-    size = _size(x)
+    size = binary_size(x)
     native = CubicSpline(t - t[0], x / size)(t_native)
     line = np.polynomial.Polynomial.fit(t_native, native, 1)
     t_k = np.arange(int(np.floor(t_native[-1] / Ts + 1e-9)) + 1) * Ts

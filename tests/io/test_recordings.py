@@ -7,9 +7,10 @@ import numpy as np
 import pytest
 
 from repswitch.io.paths import data_dir
-from repswitch.io.recordings import (import_recording, load_breathing, load_extmarker, main_direction, pixel_scale,
-                                    recording_sidecar, recordings, robust_peak_to_peak, to_pixels)
-from repswitch.signals import resample_polyphase
+from repswitch.io.recordings import (MAX_DISPLACEMENT_PX, MIN_MOTION_PX, import_recording, load_breathing,
+                                    load_extmarker, main_direction, pixel_scale, recording_sidecar, recordings,
+                                    to_pixels)
+from repswitch.signals import resample_polyphase, robust_peak_to_peak
 
 DATA = data_dir()
 # sha256 of the source files (SHA256SUMS of the copy received; the files must stay byte-identical)

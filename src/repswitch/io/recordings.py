@@ -43,13 +43,13 @@ import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
 from .._validate import check_choice, check_positive, check_signal
-from ..signals import MAX_GAP, resample_polyphase
+from ..signals import MAX_GAP, PERCENTILES, binary_size, resample_polyphase, robust_peak_to_peak
 from . import paths
 from .traces import check_listed, read_json_object
 
-__all__ = ["BreathingRecording", "load_extmarker", "robust_peak_to_peak", "pixel_scale",
-           "to_pixels", "main_direction", "load_breathing", "recording_sidecar", "import_recording",
-           "EXTMARKER_SOURCE", "MARKERS", "recordings", "cycle_lengths", "HEADER", "AXES"]
+__all__ = ["BreathingRecording", "load_extmarker", "pixel_scale", "to_pixels", "main_direction", "load_breathing",
+           "recording_sidecar", "import_recording", "EXTMARKER_SOURCE", "MARKERS", "recordings", "cycle_lengths",
+           "HEADER", "AXES", "MIN_MOTION_PX", "MAX_DISPLACEMENT_PX"]
 
 #: Column names of the header line.
 HEADER = ("Frame", "Timestamp", "x", "y", "z")
@@ -72,10 +72,13 @@ SPACING_RANGE_S = (1e-3, 1.0)
 BREATHING_BAND = (0.1, 1.0)
 #: A sample further than this many robust peaks to peak from the median is an outlier (:func:`load_breathing`).
 MAX_SPIKE = 10.0
-#: Largest robust peak to peak (px) :func:`load_breathing` scales a recording to.
-MAX_PEAK_TO_PEAK = 1e6
-#: Percentiles whose difference is the robust peak-to-peak of :func:`robust_peak_to_peak`.
-PERCENTILES = (0.5, 99.5)
+#: Smallest robust peak to peak (px) a motion is scaled to (:func:`pixel_scale`, :func:`to_pixels`,
+#: :func:`load_breathing`): below it there is nothing to cancel and every RMS is rounding noise.
+MIN_MOTION_PX = 1e-6
+#: Largest displacement (px) of a motion scaled to px (the robust peak to peak asked for, and every
+#: sample of the result): far beyond any image, and small enough that every RMS and loop signal
+#: stays finite.
+MAX_DISPLACEMENT_PX = 1e9
 
 _NUMBER = re.compile(r"[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?|[+-]?(nan|inf|infinity)", re.IGNORECASE)
 
@@ -266,33 +269,60 @@ def load_extmarker(path) -> BreathingRecording:
     return BreathingRecording(t, position, path, repaired, terminator, metadata)
 
 
-def robust_peak_to_peak(x) -> float:
-    """Difference between the 99.5th and the 0.5th percentile of ``x`` (isolated spikes ignored)."""
-    lo, hi = np.percentile(check_signal(x, "x", 2), PERCENTILES)
-    return float(hi - lo)
+def _check_peak_to_peak(peak_to_peak) -> float:
+    peak_to_peak = check_positive(peak_to_peak, "peak_to_peak")
+    if not MIN_MOTION_PX <= peak_to_peak <= MAX_DISPLACEMENT_PX:
+        raise ValueError(f"peak_to_peak must be in [{MIN_MOTION_PX:g}, {MAX_DISPLACEMENT_PX:g}] px, got {peak_to_peak:g}")
+    return peak_to_peak
 
 
 def pixel_scale(x, peak_to_peak: float = 100.0) -> float:
-    """Factor (px per unit of ``x``) that makes the robust peak-to-peak of ``x`` equal ``peak_to_peak`` px.
+    """Factor (px per unit of ``x``) that makes the robust peak-to-peak of ``x``
+    (:func:`~repswitch.signals.robust_peak_to_peak`) equal ``peak_to_peak`` px.
 
     Raises
     ------
     ValueError
-        ``peak_to_peak`` not positive and finite; ``x`` not finite, or constant (robust
-        peak-to-peak 0).
+        ``peak_to_peak`` not in ``[MIN_MOTION_PX, MAX_DISPLACEMENT_PX]``; ``x`` not a finite real 1-D
+        array, constant (robust peak-to-peak 0), or of a spread so small that the factor overflows.
     """
-    peak_to_peak = check_positive(peak_to_peak, "peak_to_peak")
+    peak_to_peak = _check_peak_to_peak(peak_to_peak)
     spread = robust_peak_to_peak(x)
     if not spread > 0:
         raise ValueError("x is constant (robust peak-to-peak, 99.5th minus 0.5th percentile, is 0): "
                          "cannot scale it to px")
-    return peak_to_peak / spread
+    scale = peak_to_peak / spread
+    if not math.isfinite(scale):
+        raise ValueError(f"x: its robust peak-to-peak {spread:.3g} is too small to scale to {peak_to_peak:g} px (the "
+                         "factor exceeds the largest float); rescale x")
+    return scale
 
 
 def to_pixels(x, peak_to_peak: float = 100.0) -> np.ndarray:
-    """``x`` minus its mean, scaled by :func:`pixel_scale` (robust peak-to-peak ``peak_to_peak`` px)."""
+    """``x`` minus its mean, scaled by :func:`pixel_scale` (robust peak-to-peak ``peak_to_peak`` px).
+
+    Computed on ``x`` divided by :func:`~repswitch.signals.binary_size` (exact), so values near the
+    floating-point range do not overflow in the mean.
+
+    Raises
+    ------
+    ValueError
+        As :func:`pixel_scale`; a sample of the result beyond :data:`MAX_DISPLACEMENT_PX` (an outlier
+        far from the robust peak to peak of the rest).
+    """
     x = check_signal(x, "x", 2)
-    return (x - x.mean()) * pixel_scale(x, peak_to_peak)
+    scale = pixel_scale(x, peak_to_peak)
+    size = binary_size(x)
+    y = x / size
+    with np.errstate(over="ignore", invalid="ignore"):
+        px = (y - y.mean()) * (scale * size)
+    if not np.max(np.abs(px)) <= MAX_DISPLACEMENT_PX:
+        i = int(np.argmax(np.abs(y - np.median(y))))
+        raise ValueError(f"x: scaled to a robust peak to peak of {peak_to_peak:g} px it reaches beyond "
+                         f"{MAX_DISPLACEMENT_PX:g} px; x[{i}] = {x[i]:.6g} lies "
+                         f"{abs(y[i] - np.median(y)) / robust_peak_to_peak(y):.3g} robust peaks to peak from "
+                         "the median: an outlier (remove it)")
+    return px
 
 
 def main_direction(rec: BreathingRecording, band=BREATHING_BAND) -> np.ndarray:
@@ -333,14 +363,12 @@ def load_breathing(path, Ts: float = 0.04, axis: str = "auto", peak_to_peak: flo
     Raises
     ------
     ValueError
-        As :func:`load_extmarker`; ``peak_to_peak`` not in ``(0, MAX_PEAK_TO_PEAK]``; an unknown
+        As :func:`load_extmarker`; ``peak_to_peak`` not in ``[MIN_MOTION_PX, MAX_DISPLACEMENT_PX]``; an unknown
         axis; a constant motion; a sample further than
         :data:`MAX_SPIKE` robust peaks to peak from the median (a tracker outlier, named by its
         row: the loop would take it for motion).
     """
-    peak_to_peak = check_positive(peak_to_peak, "peak_to_peak")
-    if peak_to_peak > MAX_PEAK_TO_PEAK:
-        raise ValueError(f"peak_to_peak must be in (0, {MAX_PEAK_TO_PEAK:g}] px, got {peak_to_peak:g}")
+    peak_to_peak = _check_peak_to_peak(peak_to_peak)
     rec = load_extmarker(path)
     if axis != "auto":
         rec.axis(axis)                              # a known axis

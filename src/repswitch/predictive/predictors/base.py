@@ -38,7 +38,12 @@ import numpy as np
 from ..._validate import check_int
 
 __all__ = ["Predictor", "LinearPredictor", "ZeroPredictor", "ChangePredictor", "check_horizon", "check_increment",
-           "fir_ss", "change_to_increment"]
+           "fir_ss", "change_to_increment", "MAX_INCREMENT"]
+
+#: Largest ``|v|`` (px/sample) a predictor takes: far beyond any image (the loop declares a run
+#: diverged at 1e9 px, :data:`repswitch.loop.DIVERGED_PX`), and far enough below the float range
+#: that the predictors' states and covariances, quadratic in ``v``, stay finite.
+MAX_INCREMENT = 1e100
 
 
 def check_horizon(horizon) -> int:
@@ -47,8 +52,8 @@ def check_horizon(horizon) -> int:
 
 
 def check_increment(v) -> float:
-    """``v`` as a float; raise unless it is a finite real number (a NaN would poison every later
-    prediction of a predictor with memory)."""
+    """``v`` as a float; raise unless it is a finite real number within ``+-MAX_INCREMENT`` (a NaN
+    would poison every later prediction of a predictor with memory, a larger value its covariance)."""
     if isinstance(v, (str, bytes, complex, np.complexfloating)):
         raise ValueError(f"v must be a finite real number (px/sample), got {v!r}")
     try:
@@ -57,6 +62,9 @@ def check_increment(v) -> float:
         raise ValueError(f"v must be a finite real number (px/sample), got {v!r}") from None
     if not math.isfinite(out):
         raise ValueError(f"v must be a finite real number (px/sample), got {v!r}")
+    if abs(out) > MAX_INCREMENT:
+        raise ValueError(f"v must be within +-{MAX_INCREMENT:g} px/sample (the predictor's state would overflow), "
+                         f"got {v!r}")
     return out
 
 

@@ -152,8 +152,8 @@ class HarmonicKalman(Predictor):
         _, c, s, Phi, row = self._model_at(self.omega)
         xp = Phi @ self.x
         if not self.adapt:
-            self.x = xp + self.K * (v - self._H @ xp) if learn else xp
-            return float(row @ self.x)
+            x = xp + self.K * (v - self._H @ xp) if learn else xp
+            return self._commit(v, float(row @ x), x)
         J = np.zeros((n + 1, n + 1))                        # Jacobian of the transition in [x, omega]
         J[:n, :n] = Phi
         J[n, n] = 1.0
@@ -164,21 +164,31 @@ class HarmonicKalman(Predictor):
         dR[:, 1, 0] = c
         J[:n, n] = (kr * dR @ self.x.reshape(self.harmonics, 2, 1)).ravel()
         P = J @ self.P @ J.T + self._Q                      # time update (also for an event sample)
+        omega, K = self.omega, self.K
         if learn:
             Hf = self._Hf
             PH = P @ Hf
             gain = PH / (Hf @ PH + self.r ** 2)
             state = np.append(xp, self.omega) + gain * (v - self._H @ xp)
             P = P - gain[:, None] * PH                       # np.outer(gain, PH)
-            self.P = 0.5 * (P + P.T)
-            self.x = state[:n]
+            x = state[:n]
             lo, hi = self.omega_range
-            self.omega = float(min(max(state[n], lo), hi))  # np.clip of a finite number
-            self.K = gain[:n]
+            omega = float(min(max(state[n], lo), hi))       # np.clip of a finite number
+            K = gain[:n]
         else:
-            self.P = 0.5 * (P + P.T)
-            self.x = xp
-        return float(self._model_at(self.omega)[4] @ self.x)
+            x = xp
+        return self._commit(v, float(self._model_at(omega)[4] @ x), x, 0.5 * (P + P.T), omega, K)
+
+    def _commit(self, v, out, x, P=None, omega=None, K=None):
+        """Take the updated state ``x`` (and ``P``, ``omega``, ``K`` of the adaptive filter) and return
+        ``out``; a ``ValueError`` naming ``v``, the filter unchanged, if any of them overflowed."""
+        if not (np.isfinite(out) and np.isfinite(x).all() and (P is None or np.isfinite(P).all())):
+            raise ValueError(f"v = {v!r} px/sample overflows the filter's state or covariance (far beyond the "
+                             "increments it has seen): refused, the filter unchanged")
+        self.x = x
+        if P is not None:
+            self.P, self.omega, self.K = P, omega, K
+        return out
 
     def _horizon_row(self, omega):
         """``H_v Phi^h``: the increment expected ``h`` samples ahead from ``x̂[k|k]``."""
