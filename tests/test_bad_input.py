@@ -22,13 +22,17 @@ from repswitch.plants import DiscretePlant, endoscope_axis
 from repswitch.prc import RepetitiveController
 from repswitch.predictive.eventswitch import EventSwitch
 from repswitch.predictive.predictors import make_predictor
-from repswitch.replay import estimate_period, replay, replay_predictive
+from repswitch.predictive.predictors import HarmonicKalman
+from repswitch.predictive.predictors.base import MAX_INCREMENT
+from repswitch.replay import estimate_period, lag_correlation, replay, replay_predictive
 from repswitch.robustness.dwell.graphs import DwellGraph, Edge, check_graph, gc_graph
 from repswitch.robustness.dwell.lyapunov import FrozenDwellTest
 from repswitch.robustness.certificate import DEFAULT_MARGIN, MIN_MARGIN, check_margin
 from repswitch.robustness.maps.region import make_test
 from repswitch.robustness.polytope import AffineModes, loop_polytope
+from repswitch.scenarios import get_scenario
 from repswitch.schemes import simulate_signals
+from repswitch.signals import MAX_OUTLIER, robust_peak_to_peak
 from repswitch.switching import SwitchingLaw
 
 AXIS = endoscope_axis()
@@ -44,6 +48,10 @@ GROWING = AffineModes((0.81 * np.array([[1.0, 1.0], [0.0, 1.0]]), 0.81 * np.arra
 D3000 = np.sin(2 * np.pi * np.arange(3000) * TS / 5.0)
 MARGINS = [1e-300, 1e-20, 1e-10, 0.999e-9, 0.0, -1e-6, 1.0, 2.0, float("nan"), True, "1e-6"]
 MODES = AffineModes.certain(0.5 * np.eye(2), 0.5 * np.eye(2))
+S30 = 20.0 * np.sin(2 * np.pi * T30 / 5.0)
+RAGGED = [[1.0, 2.0], [3.0]]
+BOOL30 = np.ones(T30.size, dtype=bool)
+R5 = ControllerDesign.for_recording(5.0, TS)
 
 # (class, call, words the one-line message must contain)
 API = [
@@ -127,6 +135,60 @@ API = [
      ["run length", ">= 1"]),
     ("python: dwell graph", lambda: check_graph(DwellGraph("x", 2, ("a",), (Edge(0, ((0, 1),), 1),), {})),
      ["target", "[0, 0]"]),
+    # signals: real numbers, named before any conversion (booleans are not samples, nor ragged rows)
+    *[("python: signal dtype and shape", call, words) for call, words in [
+        (lambda: resample_linear(T30, BOOL30, TS), ["x", "booleans"]),
+        (lambda: resample_polyphase(T30, BOOL30, TS), ["x", "booleans"]),
+        (lambda: replay(BOOL30, TS, "switching", R5), ["d", "booleans"]),
+        (lambda: replay_predictive(BOOL30, TS, 5.0), ["d", "booleans"]),
+        (lambda: estimate_period(BOOL30, TS), ["x", "booleans"]),
+        (lambda: resample_linear(T30[:2], RAGGED, TS), ["x", "ragged"]),
+        (lambda: resample_polyphase(T30[:2], RAGGED, TS), ["x", "ragged"]),
+        (lambda: estimate_period(RAGGED, TS), ["x", "ragged"]),
+        (lambda: replay(RAGGED, TS, "switching", R5), ["d", "ragged"]),
+        (lambda: replay_predictive(RAGGED, TS, 5.0), ["d", "ragged"]),
+        (lambda: simulate_signals("prc", DESIGN, np.zeros(100), np.zeros(100), noise=RAGGED), ["noise", "ragged"]),
+        (lambda: simulate_signals("prc", DESIGN, [None] * 100, np.zeros(100)), ["r", "object"]),
+        (lambda: resample_linear(np.array([]), np.array([]), TS), ["x", "at least 1"]),
+        (lambda: resample_polyphase(np.array([]), np.array([]), TS), ["x", "at least 1"]),
+        (lambda: resample_polyphase(T30, np.r_[S30[:-1], 1e308], TS),
+         ["x[749] = 1e+308", "robust peaks to peak", f"more than {MAX_OUTLIER:g}", "outlier"]),
+        (lambda: resample_polyphase(T30, np.r_[S30[:-1], 1e12], TS), ["x[749]", "outlier"]),
+        (lambda: robust_peak_to_peak(np.r_[np.full(10, 1.7e308), np.full(10, -1.7e308)]),
+         ["x: its robust peak to peak", "exceeds the largest float"]),
+    ]],
+    # lags, the period estimate
+    *[("python: period estimate", call, words) for call, words in [
+        (lambda: lag_correlation(np.r_[S30[:-1], np.nan], [1, 2]), ["x", "non-finite"]),
+        (lambda: lag_correlation(S30, [-1]), ["lags must be >= 0, got -1"]),
+        (lambda: lag_correlation(S30, [10 ** 6]), ["lags must be in [0, 748] samples", "10000"]),
+        (lambda: lag_correlation(S30, [1.5]), ["lags must be an integer, got 1.5"]),
+        (lambda: lag_correlation(S30, 3), ["lags must be a sequence of integers"]),
+        (lambda: lag_correlation(S30, [True]), ["lags must be an integer"]),
+        (lambda: estimate_period(np.ones(1500), TS), ["x is constant (1)", "give the period"]),
+        (lambda: estimate_period(S30[:10], TS), ["x: the record (10 samples, 0.4 s) is too short",
+                                                 "min_period = 1 s"]),
+    ]],
+    # keyword arguments: the gain error, the scenario's fields, the predictors' increments
+    *[("python: keyword arguments", call, words) for call, words in [
+        (lambda: simulate_signals("switching", DESIGN, np.zeros(100), np.zeros(100), delta=1j),
+         ["delta must be a finite real number, got 1j"]),
+        (lambda: simulate_signals("switching", DESIGN, np.zeros(100), np.zeros(100), delta=[0.1, 1j]),
+         ["delta", "complex"]),
+        (lambda: simulate_signals("switching", DESIGN, np.zeros(100), np.zeros(100), delta="0.1"), ["delta", "'0.1'"]),
+        (lambda: simulate_signals("switching", DESIGN, np.zeros(100), np.zeros(100), delta=[[0.1]]),
+         ["delta", "1-D", "(1, 1)"]),
+        (lambda: replay(D3000, TS, "switching", R5, delta=1j), ["delta must be a finite real number"]),
+        (lambda: get_scenario("fig5", bogus=1), ["bogus: not a field of a Scenario", "the fields are name, Ts,"]),
+        (lambda: get_scenario("fig5", noise_std="a"), ["noise_std must be a finite real number"]),
+        (lambda: get_scenario("fig5", seed=1.5), ["seed must be an integer, got 1.5"]),
+        (lambda: get_scenario("fig5", shape_n=0), ["shape_n must be >= 1"]),
+        (lambda: get_scenario("fig5", reference_steps=((1.0, "a"),)), ["reference_steps", "(time, amplitude) pairs"]),
+        (lambda: get_scenario("fig5", disturbance_steps=(3.0,)), ["disturbance_steps", "pairs"]),
+        (lambda: HarmonicKalman(4).step(1e308), [f"v must be within +-{MAX_INCREMENT:g} px/sample", "1e+308"]),
+        (lambda: make_predictor("rls", 4).step(-1e51), ["v must be within", "-1e+51"]),
+        (lambda: make_predictor("memory", 4, N=125).step(np.float64(2e50)), ["v must be within"]),
+    ]],
     *[("python: certificate margin", partial(make_test, MODES, "quadratic", backend, margin=margin),
        ["margin must be a number in [1e-09, 1)"])
       for margin in MARGINS for backend in ("kyp", "first-order", "cvxpy")],

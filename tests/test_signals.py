@@ -5,7 +5,9 @@ For any time axis (increasing or not, any spacing from 1e-6 s to 10 s, with hole
 (from 1e-300 to 1e300 in size, NaN, complex) and any loop period, :func:`~repswitch.signals.resample_linear` and
 :func:`~repswitch.signals.resample_polyphase` return a finite signal on the uniform grid ``k Ts``, or raise a
 one-line ``ValueError`` naming ``t``, ``x`` or ``Ts``.  The linear resampler's output stays within the
-range of its input (it makes up nothing), a reference property checked on every accepted example.
+range of its input (it makes up nothing), a reference property checked on every accepted example.  A sine with
+spikes of any size up to the float range is resampled with its sine kept (never all zeros), or refused naming
+the outlier.
 """
 from __future__ import annotations
 
@@ -13,7 +15,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from repswitch.signals import resample_linear, resample_polyphase
+from repswitch.signals import resample_linear, resample_polyphase, robust_peak_to_peak
 
 STEPS = st.lists(st.floats(-1.0, 10.0), min_size=0, max_size=40)
 SIZES = st.sampled_from([1e-300, 1e-3, 1.0, 1e6, 1e300])
@@ -48,3 +50,22 @@ def test_resampling_is_finite_or_a_named_error(steps, size, Ts, seed, bad, which
     assert np.allclose(np.diff(tk), Ts, rtol=1e-9, atol=1e-12 * max(1.0, abs(tk).max()))
     if which == "linear":
         assert x.min() <= xk.min() and xk.max() <= x.max()
+
+
+@settings(max_examples=100, deadline=None)
+@given(spikes=st.lists(st.tuples(st.integers(0, 749), st.sampled_from([1e3, 1e9, 1e11, 1e300, 1.7e308, -1.7e308])),
+                       max_size=3), which=st.sampled_from(["linear", "polyphase"]), Ts=st.sampled_from([0.04, 0.1, 0.03]))
+def test_a_spike_of_any_size_keeps_the_rest_of_the_signal_or_is_named(spikes, which, Ts):
+    t = np.arange(750) * 0.04
+    x = 20.0 * np.sin(2 * np.pi * t / 5.0)
+    for i, value in spikes:
+        x[i] = value
+    resample = resample_linear if which == "linear" else resample_polyphase
+    try:
+        tk, xk = resample(t, x, Ts)
+    except ValueError as exc:
+        text = str(exc)
+        assert "\n" not in text.strip() and text.startswith("x"), text
+        return
+    assert np.all(np.isfinite(xk))
+    assert robust_peak_to_peak(xk) >= 20.0               # the sine's 40 px, not lost in the spikes' rounding

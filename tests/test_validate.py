@@ -19,3 +19,36 @@ def test_check_signal_returns_floats_and_names_the_bad_sample():
             check_signal(bad, "x", 2)
     with pytest.raises(ValueError, match="b must be a finite 1-D array of real numbers"):
         DiscretePlant(b=[1.0 + 1.0j], a=[1.0], d=1, Ts=0.1)
+
+
+@pytest.mark.parametrize("bad, message", [
+    (np.ones(4, dtype=bool), "x must be a finite 1-D array of real numbers, got booleans"),
+    ([True, False, True], "got booleans"),
+    (np.arange(4) + 0j, "got complex values"),
+    ([[1.0, 2.0], [3.0]], r"got a ragged sequence \(rows of different lengths\)"),
+    (None, "real numbers, got None"),
+    ("abc", "real numbers, got 'abc'"),
+    (np.array([object()] * 3), "got elements of type object"),
+    ([10 ** 400, 1], "a value beyond the float range"),
+])
+def test_check_signal_refuses_what_is_not_a_real_signal_before_converting_it(bad, message):
+    with pytest.raises(ValueError, match=message):
+        check_signal(bad, "x")
+
+
+def test_check_signal_takes_every_real_number_type_unchanged():
+    from fractions import Fraction
+
+    for good in ([1, 2, 3], np.arange(1, 4, dtype=np.uint8), np.arange(1, 4, dtype=np.float32),
+                 [Fraction(1), 2, np.float64(3.0)]):
+        out = check_signal(good, "x")
+        assert out.dtype == float and out.tolist() == [1.0, 2.0, 3.0]
+
+
+def test_check_int_takes_integral_numbers_and_refuses_bools():
+    from repswitch._validate import check_int
+
+    assert check_int(3, "k") == 3 and check_int(3.0, "k") == 3 and check_int(np.int64(3), "k", minimum=3) == 3
+    for bad in (True, np.bool_(True), 1.5, float("inf"), float("nan"), "3", None):
+        with pytest.raises(ValueError, match="k must be an integer"):
+            check_int(bad, "k")

@@ -26,9 +26,9 @@ def check_positive(value, name: str) -> float:
 
 
 def check_int(value, name: str, minimum: int | None = None) -> int:
-    """Return ``int(value)``; raise unless it is an integer ``>= minimum``."""
+    """Return ``int(value)``; raise unless it is an integer ``>= minimum`` (an integral float counts, a bool not)."""
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        if isinstance(value, numbers.Real) and float(value).is_integer():
+        if not isinstance(value, bool) and isinstance(value, numbers.Real) and float(value).is_integer():
             value = int(value)
         else:
             raise ValueError(f"{name} must be an integer, got {value!r}")

@@ -1,10 +1,14 @@
-"""Property-based tests (``hypothesis``) of the trace loaders: finite in, finite out or a clear error.
+"""Property-based tests (``hypothesis``) of the trace loaders and the scaling to px: finite in, finite out or a
+clear error.
 
 Any CSV text a user might save (numbers of every size, NaN, words, short rows, a byte-order mark,
 CRLF line ends, any time order) and any ``scale``: :func:`~repswitch.io.traces.load_motion` returns
 finite arrays of one length with the time increasing strictly, or raises a ``ValueError`` of one
 line that names the file or the parameter.  A sidecar of random values for its keys is loaded by
-:func:`~repswitch.io.traces.load_trace` or refused naming the file.
+:func:`~repswitch.io.traces.load_trace` or refused naming the file.  Any signal (from 1e-300 to 1e300 in
+size, with spikes up to the float range) and any ``peak_to_peak``: :func:`~repswitch.io.recordings.to_pixels`
+returns px of that robust peak to peak, within ``MAX_DISPLACEMENT_PX``, or a one-line ``ValueError`` naming
+``x`` or ``peak_to_peak``.
 """
 from __future__ import annotations
 
@@ -18,6 +22,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from repswitch.io.paths import data_dir
+from repswitch.io.recordings import MAX_DISPLACEMENT_PX, to_pixels
+from repswitch.signals import robust_peak_to_peak
 from repswitch.io.traces import SIDECAR_KEYS, load_motion, load_trace
 
 FLOATS = st.floats(allow_nan=True, allow_infinity=True, width=64)
@@ -68,3 +74,23 @@ def test_a_sidecar_with_any_value_for_a_key_loads_or_names_the_file(tmp_path, ke
         _one_line_naming(exc, "t.json", "t.csv")
         return
     assert trace.Ts > 0 and all(np.all(np.isfinite(c)) for c in trace.columns.values())
+
+
+@settings(max_examples=150, deadline=None)
+@given(n=st.integers(0, 60), size=st.sampled_from([1e-300, 1e-3, 1.0, 1e6, 1e300]), seed=st.integers(0, 2 ** 16),
+       spikes=st.lists(st.tuples(st.integers(0, 59), st.sampled_from([1e3, 1e9, 1e12, 1e300, 1.7e308, -1.7e308])),
+                       max_size=3),
+       peak_to_peak=st.one_of(st.sampled_from([100.0, 1e-6, 1e9, 0.0, -1.0, 1e300, float("nan")]),
+                              st.floats(1e-6, 1e9)))
+def test_scaling_to_px_is_finite_and_bounded_or_a_named_error(n, size, seed, spikes, peak_to_peak):
+    x = size * np.random.default_rng(seed).standard_normal(n)
+    for i, value in spikes:
+        if i < n:
+            x[i] = value
+    try:
+        px = to_pixels(x, peak_to_peak)
+    except ValueError as exc:
+        _one_line_naming(exc, "x ", "x:", "x[", "peak_to_peak")
+        return
+    assert np.all(np.isfinite(px)) and np.abs(px).max() <= MAX_DISPLACEMENT_PX
+    assert robust_peak_to_peak(px) == pytest.approx(peak_to_peak, rel=1e-9)

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from repswitch.io.paths import data_dir
-from repswitch.io.recordings import (MAX_DISPLACEMENT_PX, MIN_MOTION_PX, import_recording, load_breathing,
-                                    load_extmarker, main_direction, pixel_scale, recording_sidecar, recordings,
-                                    to_pixels)
+from repswitch.io.recordings import (MAX_DISPLACEMENT_PX, MIN_MOTION_PX, cycle_lengths, import_recording,
+                                    load_breathing, load_extmarker, main_direction, pixel_scale, recording_sidecar,
+                                    recordings, to_pixels)
 from repswitch.signals import resample_polyphase, robust_peak_to_peak
 
 DATA = data_dir()
@@ -447,3 +447,40 @@ def test_property_glitch_runs_anywhere_are_rebuilt_exactly(tmp_path, runs, jitte
     rec = load_extmarker(_write(tmp_path / "p.csv", rows))
     assert set(hit) <= set(rec.repaired_rows)
     np.testing.assert_allclose(rec.t, clean, atol=1e-3)
+
+
+X20 = 20.0 * np.sin(2 * np.pi * np.arange(1500) * 0.04 / 5.0)
+
+
+@pytest.mark.parametrize("call, words", [
+    (lambda: to_pixels(X20, 1e300), ["peak_to_peak must be in [1e-06, 1e+09] px, got 1e+300"]),
+    (lambda: to_pixels(X20, 1e-7), ["peak_to_peak must be in [1e-06, 1e+09] px"]),
+    (lambda: pixel_scale(X20, 2e9), ["peak_to_peak must be in"]),
+    (lambda: to_pixels(X20, 1j), ["peak_to_peak must be a finite real number"]),
+    (lambda: to_pixels(np.r_[X20, 1e308, -1e308]),
+     ["x: scaled to a robust peak to peak of 100 px it reaches beyond 1e+09 px", "x[1500] = 1e+308", "outlier"]),
+    (lambda: to_pixels(np.r_[X20, 1e12]), ["x[1500] = 1e+12", "robust peaks to peak from the median"]),
+    (lambda: pixel_scale(np.r_[np.zeros(10), np.full(10, 5e-324)]), ["too small to scale", "largest float"]),
+    (lambda: pixel_scale(np.full(20, 3.0)), ["x is constant"]),
+    (lambda: to_pixels([[1.0, 2.0], [3.0]]), ["x", "ragged"]),
+    (lambda: to_pixels(np.ones(10, dtype=bool)), ["x", "booleans"]),
+    (lambda: pixel_scale("abc"), ["x", "'abc'"]),
+    (lambda: cycle_lengths([[1.0, 2.0], [3.0]], 0.04), ["d", "ragged"]),
+])
+def test_bad_input_to_the_scaling_is_a_value_error_naming_it(call, words):
+    with pytest.raises(ValueError) as exc:
+        call()
+    message = str(exc.value)
+    assert "\n" not in message and all(w in message for w in words), message
+
+
+@pytest.mark.parametrize("power", [-900, -340, 0, 330, 1000])
+def test_the_scaling_to_px_is_exactly_scale_invariant_and_bounded(power):
+    """``x 2^p`` gives the same px to the last bit for every ``p`` that leaves no sample subnormal (values
+    near both ends of the float range included); the limits of the range of ``peak_to_peak`` are accepted."""
+    ref = to_pixels(X20)
+    np.testing.assert_array_equal(to_pixels(X20 * 2.0 ** power), ref)
+    assert robust_peak_to_peak(ref) == pytest.approx(100.0, rel=1e-12)
+    for ptp in (MIN_MOTION_PX, MAX_DISPLACEMENT_PX):
+        px = to_pixels(X20 * 2.0 ** power, ptp)
+        assert robust_peak_to_peak(px) == pytest.approx(ptp, rel=1e-12) and np.abs(px).max() <= MAX_DISPLACEMENT_PX

@@ -16,6 +16,7 @@ floating-point numbers.
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -28,6 +29,7 @@ from repswitch.predictive.closedloop import predictive_polytope
 from repswitch.predictive.controller import PredictiveController
 from repswitch.predictive.eventswitch import EventSwitch
 from repswitch.predictive.predictors import FeedbackBound, HarmonicKalman, RLSPredictor, make_predictor, sensitivity
+from repswitch.predictive.predictors.base import MAX_INCREMENT
 from repswitch.studies.breathing import run, synthetic_breathing
 
 Ts = 0.04
@@ -268,13 +270,52 @@ from hypothesis import given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
 
-@settings(max_examples=25, deadline=None)
-@given(name=st.sampled_from(["none", "memory", "rls", "rls+memory", "kalman"]),
-       seed=st.integers(0, 2 ** 16), amplitude=st.floats(1e-6, 1e4), spikes=st.integers(0, 5))
-def test_property_finite_increments_give_finite_predictions(name, seed, amplitude, spikes):
+@settings(max_examples=40, deadline=None)
+@given(name=st.sampled_from(["none", "memory", "rls", "rls+memory", "kalman", "kalman-frozen"]),
+       seed=st.integers(0, 2 ** 16), amplitude=st.one_of(st.floats(1e-6, 1e4), st.sampled_from([1e-300, 1e20, 1e49])),
+       spikes=st.lists(st.sampled_from([1e2, 1e20, 1e49, -1e50, 1.01e50, 1e200, 1e308, -1e308]), max_size=5))
+def test_property_finite_increments_give_finite_predictions_or_a_named_refusal(name, seed, amplitude, spikes):
+    """Finite in, finite out; an increment beyond ``MAX_INCREMENT`` is refused naming ``v`` and changes nothing
+    (the predictor then gives the numbers of a twin that never saw it)."""
     rng = np.random.default_rng(seed)
     v = amplitude * rng.standard_normal(600)
-    v[rng.integers(0, 600, spikes)] *= 100.0
-    p = make_predictor(name, 4, N=129 if "memory" in name else None, loop=(MODEL, 4.0))
-    out = np.array([p.step(x, learn=bool(k % 50)) for k, x in enumerate(v)])
+    for value in spikes:
+        v[rng.integers(0, 600)] = value
+
+    def make():
+        p = make_predictor(name.removesuffix("-frozen"), 4, N=129 if "memory" in name else None, loop=(MODEL, 4.0))
+        return p.frozen() if name.endswith("frozen") else p
+
+    p, twin = make(), make()
+    out, ref = [], []
+    for k, x in enumerate(v):
+        learn = bool(k % 50)
+        if abs(x) > MAX_INCREMENT:
+            with pytest.raises(ValueError, match=r"v must be within \+-1e\+50 px/sample"):
+                p.step(x, learn=learn)
+            continue
+        out.append(p.step(x, learn=learn))
+        ref.append(twin.step(x, learn=learn))
     assert np.all(np.isfinite(out))
+    np.testing.assert_array_equal(out, ref)
+
+
+def test_a_kalman_update_that_overflows_is_refused_and_leaves_the_filter_unchanged(monkeypatch,
+                                                                                  breathing_increments):
+    """Beyond the bound on ``v`` the filter's own check after the update holds: an update whose state or
+    covariance is not finite is refused naming ``v``, the filter's state exactly as before the call."""
+    from repswitch.predictive.predictors import base
+
+    monkeypatch.setattr(base, "MAX_INCREMENT", math.inf)
+    v = breathing_increments(300)[0][0]
+    for big in (1e300, 1.7e308):
+        p = HarmonicKalman(4)
+        for x in v[:100]:
+            p.step(x)
+        with pytest.raises(ValueError, match=re.escape(f"v = {big!r} px/sample overflows the filter's state")):
+            for _ in range(3):              # the covariance overflows at the latest one step after the state
+                before = (p.x.copy(), p.P.copy(), p.omega, p.K.copy())
+                p.step(big)
+        np.testing.assert_array_equal(p.x, before[0])
+        np.testing.assert_array_equal(p.P, before[1])
+        assert p.omega == before[2] and np.array_equal(p.K, before[3])

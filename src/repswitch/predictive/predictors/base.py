@@ -42,8 +42,8 @@ __all__ = ["Predictor", "LinearPredictor", "ZeroPredictor", "ChangePredictor", "
 
 #: Largest ``|v|`` (px/sample) a predictor takes: far beyond any image (the loop declares a run
 #: diverged at 1e9 px, :data:`repswitch.loop.DIVERGED_PX`), and far enough below the float range
-#: that the predictors' states and covariances, quadratic in ``v``, stay finite.
-MAX_INCREMENT = 1e100
+#: that the predictors' states, covariances and regressor energies (squares of sums of ``v``) stay finite.
+MAX_INCREMENT = 1e50
 
 
 def check_horizon(horizon) -> int:

@@ -32,7 +32,9 @@ scaled by the largest ``t <= 1`` that keeps ``Re T_F`` in the bound's strip on i
 in use is stable, up to the grid, for every constant gain error in the bound's interval (each
 one certified exactly on request: :func:`repswitch.predictive.closedloop.certified_interval`);
 ``theta`` is projected onto the ball ``||theta - theta0||_2 <= radius`` after every update, the
-covariance trace is capped (no blow-up when the data stop exciting), and a sample is learnt from
+covariance trace is capped (no blow-up when the data stop exciting) and restarts at ``p0 I`` where
+rounding has left it no longer positive along the regressor (``phi' P phi < 0``, after a regressor
+far larger than those learnt from: the gain would then have no bound), and a sample is learnt from
 only after ``clean`` consecutive samples were learnt from (``learn=True``: the switching law
 keeps non-periodic events out of what is learnt).
 
@@ -274,7 +276,12 @@ class RLSPredictor(ChangePredictor):
 
     def _update(self, phi, target):
         Pphi = self.P @ phi
-        gain = Pphi / (self.lam + phi @ Pphi)
+        q = phi @ Pphi
+        if not q >= 0:          # P no longer positive along phi (rounding): the covariance restarts, below
+            self.P = self.p0 * np.eye(self.order)
+            Pphi = self.P @ phi
+            q = phi @ Pphi
+        gain = Pphi / (self.lam + q)
         self.theta = self.theta + gain * (target - self.theta @ phi)
         P = (self.P - gain[:, None] * Pphi) / self.lam          # np.outer(gain, Pphi), as a broadcast
         P = 0.5 * (P + P.T)
@@ -417,7 +424,13 @@ class RLSBatch:
     def _update(self, phi, target, upd):
         p = self.p
         Pphi = (self.P @ phi[:, :, None])[:, :, 0]
-        gain = Pphi / (p.lam + (phi[:, None, :] @ Pphi[:, :, None])[:, 0, 0])[:, None]
+        q = (phi[:, None, :] @ Pphi[:, :, None])[:, 0, 0]
+        lost = ~(q >= 0)        # as RLSPredictor._update: those runs' covariance restarts
+        if lost.any():
+            self.P = np.where(lost[:, None, None], p.p0 * np.eye(p.order), self.P)
+            Pphi = (self.P @ phi[:, :, None])[:, :, 0]
+            q = (phi[:, None, :] @ Pphi[:, :, None])[:, 0, 0]
+        gain = Pphi / (p.lam + q)[:, None]
         theta = self.theta + gain * (target - (self.theta[:, None, :] @ phi[:, :, None])[:, 0, 0])[:, None]
         P = (self.P - gain[:, :, None] * Pphi[:, None, :]) / p.lam
         P = 0.5 * (P + P.transpose(0, 2, 1))

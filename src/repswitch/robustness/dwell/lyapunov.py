@@ -144,7 +144,11 @@ class FrozenDwellTest:
         Start each solve from the last certificate of the same graph (continuations in ``delta``),
         with the barrier just below its margin there (``warm`` of :func:`~repswitch.robustness.dwell.barrier.solve_graph`).
     max_newton : int
-        Newton steps of the barrier solver (:func:`~repswitch.robustness.dwell.barrier.solve_graph`).
+        Newton steps of the barrier solver (:func:`~repswitch.robustness.dwell.barrier.solve_graph`): the
+        bound on the work of each graph's solve.  Near the boundary of the certified set a solve that
+        does not reach the margin takes all of them and the call answers *inconclusive*; a count, not a
+        time budget, so the verdict is the same on every machine (``deadline`` of :meth:`__call__` is
+        the time budget of a lazy graph).
     polish : int
         Newton steps after the margin is reached (larger margins, larger pieces).
     accept : float
