@@ -300,6 +300,25 @@ def test_property_finite_increments_give_finite_predictions_or_a_named_refusal(n
     np.testing.assert_array_equal(out, ref)
 
 
+def test_a_regressor_far_beyond_the_data_is_not_learnt_from_and_predictions_stay_finite():
+    """One increment of 1e40 in unit noise: the pairs whose regressors hold it have an energy ``phi' P phi``
+    beyond ``MAX_ENERGY lam``, where the update's rounding would leave ``P`` indefinite; they are not learnt
+    from.  Every prediction stays finite, ``P`` positive definite, and a batch gives each run's numbers."""
+    rng = np.random.default_rng(10779)
+    v = rng.standard_normal((2, 600))
+    v[0, 47] = 1e40
+    learn = np.ones(v.shape, dtype=bool)
+    learn[:, ::50] = False
+    make = lambda: make_predictor("rls+memory", 4, N=129, loop=(MODEL, 4.0))  # noqa: E731
+    alone = []
+    for i in range(2):
+        p = make()
+        alone.append([p.step(float(x), bool(l)) for x, l in zip(v[i], learn[i])])
+        assert np.all(np.isfinite(alone[-1])) and np.linalg.eigvalsh(p.P).min() > 0
+    batch = make().batch(2)
+    assert np.array_equal(np.array([batch.step(v[:, k], learn[:, k]) for k in range(600)]).T, alone)
+
+
 def test_a_kalman_update_that_overflows_is_refused_and_leaves_the_filter_unchanged(monkeypatch,
                                                                                   breathing_increments):
     """Beyond the bound on ``v`` the filter's own check after the update holds: an update whose state or
@@ -312,7 +331,8 @@ def test_a_kalman_update_that_overflows_is_refused_and_leaves_the_filter_unchang
         p = HarmonicKalman(4)
         for x in v[:100]:
             p.step(x)
-        with pytest.raises(ValueError, match=re.escape(f"v = {big!r} px/sample overflows the filter's state")):
+        with pytest.raises(ValueError, match=re.escape(f"v = {big!r} px/sample overflows the filter's state")), \
+                np.errstate(over="ignore", invalid="ignore"):
             for _ in range(3):              # the covariance overflows at the latest one step after the state
                 before = (p.x.copy(), p.P.copy(), p.omega, p.K.copy())
                 p.step(big)

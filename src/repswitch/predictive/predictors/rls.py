@@ -32,10 +32,10 @@ scaled by the largest ``t <= 1`` that keeps ``Re T_F`` in the bound's strip on i
 in use is stable, up to the grid, for every constant gain error in the bound's interval (each
 one certified exactly on request: :func:`repswitch.predictive.closedloop.certified_interval`);
 ``theta`` is projected onto the ball ``||theta - theta0||_2 <= radius`` after every update, the
-covariance trace is capped (no blow-up when the data stop exciting) and restarts at ``p0 I`` where
-rounding has left it no longer positive along the regressor (``phi' P phi < 0``, after a regressor
-far larger than those learnt from: the gain would then have no bound), and a sample is learnt from
-only after ``clean`` consecutive samples were learnt from (``learn=True``: the switching law
+covariance trace is capped (no blow-up when the data stop exciting), a pair whose regressor energy
+``phi' P phi`` exceeds :data:`MAX_ENERGY` ``lam`` is not learnt from (a regressor far larger than those
+learnt from: the update's rounding along ``phi`` would exceed its size there and leave ``P`` indefinite,
+its gain unbounded), and a sample is learnt from only after ``clean`` consecutive samples were learnt from (``learn=True``: the switching law
 keeps non-periodic events out of what is learnt).
 
 Events.  Nor does an event enter the regressors: the history they are built from stores, for an
@@ -61,12 +61,16 @@ from ...filters import ZeroPhaseFIR, paper_q
 from .base import ChangePredictor, LinearPredictor
 from .bound import FeedbackBound
 
-__all__ = ["RLSPredictor", "RLSBatch", "LAGS_S", "MEMORY_S", "lags_in_samples"]
+__all__ = ["RLSPredictor", "RLSBatch", "LAGS_S", "MEMORY_S", "MAX_ENERGY", "lags_in_samples"]
 
 #: Default lags of the regressors, s (from one sample at 25 Hz to one breath).
 LAGS_S = (0.04, 0.08, 0.16, 0.32, 0.64, 1.28, 2.56, 5.0)
 #: Default memory of the forgetting, s (``lam = 1 - Ts / memory``: 0.999 at 25 Hz).
 MEMORY_S = 40.0
+#: Largest regressor energy ``phi' P phi`` (in units of ``lam``) an update is made with: the update
+#: subtracts from ``P`` along ``phi`` a term of that size to leave about ``lam``, so beyond ``1 / eps``
+#: (here ``1e12``, a margin of 4000) its rounding would exceed what is left.
+MAX_ENERGY = 1e12
 
 
 def lags_in_samples(lags, Ts: float) -> tuple:
@@ -277,10 +281,8 @@ class RLSPredictor(ChangePredictor):
     def _update(self, phi, target):
         Pphi = self.P @ phi
         q = phi @ Pphi
-        if not q >= 0:          # P no longer positive along phi (rounding): the covariance restarts, below
-            self.P = self.p0 * np.eye(self.order)
-            Pphi = self.P @ phi
-            q = phi @ Pphi
+        if not q <= MAX_ENERGY * self.lam:      # beyond what the update resolves (module docstring): not learnt
+            return
         gain = Pphi / (self.lam + q)
         self.theta = self.theta + gain * (target - self.theta @ phi)
         P = (self.P - gain[:, None] * Pphi) / self.lam          # np.outer(gain, Pphi), as a broadcast
@@ -425,11 +427,13 @@ class RLSBatch:
         p = self.p
         Pphi = (self.P @ phi[:, :, None])[:, :, 0]
         q = (phi[:, None, :] @ Pphi[:, :, None])[:, 0, 0]
-        lost = ~(q >= 0)        # as RLSPredictor._update: those runs' covariance restarts
-        if lost.any():
-            self.P = np.where(lost[:, None, None], p.p0 * np.eye(p.order), self.P)
-            Pphi = (self.P @ phi[:, :, None])[:, :, 0]
-            q = (phi[:, None, :] @ Pphi[:, :, None])[:, 0, 0]
+        resolved = q <= MAX_ENERGY * p.lam      # as RLSPredictor._update: the other runs do not learn
+        if not resolved.all():
+            upd = upd & resolved
+            if not upd.any():
+                return
+            phi, target = np.where(resolved[:, None], phi, 0.0), np.where(resolved, target, 0.0)
+            Pphi, q = np.where(resolved[:, None], Pphi, 0.0), np.where(resolved, q, 0.0)
         gain = Pphi / (p.lam + q)[:, None]
         theta = self.theta + gain * (target - (self.theta[:, None, :] @ phi[:, :, None])[:, 0, 0])[:, None]
         P = (self.P - gain[:, :, None] * Pphi[:, None, :]) / p.lam
