@@ -54,7 +54,8 @@ def test_resampling_is_finite_or_a_named_error(steps, size, Ts, seed, bad, which
 
 @settings(max_examples=100, deadline=None)
 @given(spikes=st.lists(st.tuples(st.integers(0, 749), st.sampled_from([1e3, 1e9, 1e11, 1e300, 1.7e308, -1.7e308])),
-                       max_size=3), which=st.sampled_from(["linear", "polyphase"]), Ts=st.sampled_from([0.04, 0.1, 0.03]))
+                       max_size=3),
+       which=st.sampled_from(["linear", "polyphase"]), Ts=st.sampled_from([0.04, 0.1, 0.03]))
 def test_a_spike_of_any_size_keeps_the_rest_of_the_signal_or_is_named(spikes, which, Ts):
     t = np.arange(750) * 0.04
     x = 20.0 * np.sin(2 * np.pi * t / 5.0)

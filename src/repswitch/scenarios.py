@@ -91,7 +91,8 @@ class Scenario:
                     for value in step:
                         check_finite(value, label)
                 except (TypeError, ValueError):
-                    raise ValueError(f"{label} must be (time, amplitude) pairs of finite numbers, got {step!r}") from None
+                    raise ValueError(f"{label} must be (time, amplitude) pairs of finite numbers, "
+                                     f"got {step!r}") from None
 
     @property
     def N(self) -> int:

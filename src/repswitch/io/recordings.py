@@ -272,7 +272,8 @@ def load_extmarker(path) -> BreathingRecording:
 def _check_peak_to_peak(peak_to_peak) -> float:
     peak_to_peak = check_positive(peak_to_peak, "peak_to_peak")
     if not MIN_MOTION_PX <= peak_to_peak <= MAX_DISPLACEMENT_PX:
-        raise ValueError(f"peak_to_peak must be in [{MIN_MOTION_PX:g}, {MAX_DISPLACEMENT_PX:g}] px, got {peak_to_peak:g}")
+        raise ValueError(f"peak_to_peak must be in [{MIN_MOTION_PX:g}, {MAX_DISPLACEMENT_PX:g}] px, got "
+                         f"{peak_to_peak:g}")
     return peak_to_peak
 
 

@@ -35,8 +35,8 @@ one certified exactly on request: :func:`repswitch.predictive.closedloop.certifi
 covariance trace is capped (no blow-up when the data stop exciting), a pair whose regressor energy
 ``phi' P phi`` exceeds :data:`MAX_ENERGY` ``lam`` is not learnt from (a regressor far larger than those
 learnt from: the update's rounding along ``phi`` would exceed its size there and leave ``P`` indefinite,
-its gain unbounded), and a sample is learnt from only after ``clean`` consecutive samples were learnt from (``learn=True``: the switching law
-keeps non-periodic events out of what is learnt).
+its gain unbounded), and a sample is learnt from only after ``clean`` consecutive samples were learnt
+from (``learn=True``: the switching law keeps non-periodic events out of what is learnt).
 
 Events.  Nor does an event enter the regressors: the history they are built from stores, for an
 event sample, the increment expected from the period memory, ``w = lam sum_j q_j w[k - N - j]``
