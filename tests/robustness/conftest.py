@@ -1,5 +1,6 @@
 """Fixtures of the robustness tests: the ``N = 15``, ``C = 4`` loops, the independent references
-that rebuild and re-check the conditions of a certificate, and a fake test of a known certified region."""
+that rebuild and re-check the conditions of a certificate, a fake test of a known certified region,
+and one dwell map with a path phase."""
 import numpy as np
 import pytest
 
@@ -75,3 +76,19 @@ def region_test():
     :class:`~repswitch.robustness.certificate.LyapunovResult`) certifying exactly the intervals with
     ``lo >= lo_limit``, ``hi <= hi_limit`` and ``hi - lo <= width``, its margin the smallest slack."""
     return _region_test
+
+
+@pytest.fixture(scope="session")
+def path_map8(tmp_path_factory):
+    """The JSON of ``repswitch lmi-map --test dwell`` at N = 8, C = 8 (gc graph, pieces of (16) to
+    ``--h-min 1e-3``, ``--tol 0.01``, then ``--dwell-path gc``): one row (``gains[0]``) whose sides end
+    in a path phase of interpolated gc certificates.  Its tests (maps/test_dwell.py,
+    dwell/test_stored.py) share the ``xdist_group`` "dwell-path-n8", so that it is computed once a run."""
+    import json
+
+    from repswitch.cli import main
+
+    out = tmp_path_factory.mktemp("path-map8") / "path.json"
+    assert main(["lmi-map", "--test", "dwell", "--N", "8", "--gains", "8", "--dwell-form", "gc", "--h-min", "1e-3",
+                 "--tol", "0.01", "--dwell-path", "gc", "--json", str(out)]) == 0
+    return json.loads(out.read_text())

@@ -11,6 +11,7 @@ import pytest
 
 from repswitch.design import ControllerDesign
 from repswitch.cli import main
+from repswitch.io.output import dumps
 from repswitch.robustness import loop_polytope
 from repswitch.robustness.bounds.falsify import dwell_worst_sequence
 from repswitch.robustness.bounds.spectral import mode_intervals
@@ -43,35 +44,62 @@ def test_quadratic_sides_are_certified_by_16_and_refuted_just_beyond(eig_margin)
     assert max(a for a, _ in spectral) < q["delta_min"] and q["delta_max"] < min(b for _, b in spectral)
 
 
+#: N = 8, C = 4, the Geromel-Colaneri graph and coarse pieces: a small, fast row
+COARSE = dict(form="gc", h_min=0.05, tol=0.01)
+COARSE_ARGS = ["lmi-map", "--test", "dwell", "--N", "8", "--gains", "4", "--dwell-form", "gc", "--h-min", "0.05",
+               "--tol", "0.01"]
+
+# the tests of the module fixtures below share one pytest-xdist worker (--dist loadgroup): each row once a run
+ROWS8 = pytest.mark.xdist_group("dwell-rows-n8")
+# the tests of the session fixture path_map8 (tests/robustness/conftest.py) share one with dwell/test_stored.py
+PATH_MAP8 = pytest.mark.xdist_group("dwell-path-n8")
+
+
+@pytest.fixture(scope="module")
+def pieces8():
+    """:func:`dwell_gain_row` of ``COARSE`` with the default start, ``"pieces"``."""
+    return dwell_gain_row(ControllerDesign.paper(8, 4.0), DwellSettings(**COARSE))
+
+
+@pytest.fixture(scope="module")
+def quadratic8():
+    """:func:`dwell_gain_row` of ``COARSE`` with ``start="quadratic"``."""
+    return dwell_gain_row(ControllerDesign.paper(8, 4.0), DwellSettings(start="quadratic", **COARSE))
+
+
+def _as_json(row):
+    """``row`` as the JSON of ``lmi-map`` holds it (tuples as lists, non-finite numbers as null)."""
+    return json.loads(dumps(row))
+
+
+@ROWS8
 @pytest.mark.slow
-def test_dwell_row_starts_its_pieces_at_the_quadratic_sides():
+def test_dwell_row_starts_its_pieces_at_the_quadratic_sides(quadratic8):
     """start="quadratic": the row records the quadratic sides and certifies at least them (the
     default "pieces" adds pieces of (16) first: test_dwell_row_runs_the_pieces_first_by_default); start="zero" starts at
     the nominal loop; another start is refused."""
-    kwargs = dict(form="gc", h_min=0.05, tol=0.01)
-    design = ControllerDesign.paper(8, 4.0)
-    row = dwell_gain_row(design, DwellSettings(start="quadratic", **kwargs))
+    row = quadratic8
     q = row["quadratic"]
     again = quadratic_sides(ControllerDesign.paper(8, 4.0), tol=0.01)
     assert set(again.pop("certificates")) == {"min", "max"}      # matrices: seeds, not in the row
     assert row["start"] == "quadratic" and q == again | {"seconds": q["seconds"]}
     assert (row["certified_min"], row["certified_max"]) == (q["delta_min"], q["delta_max"])
     assert row["delta_min"] <= q["delta_min"] < 0 < q["delta_max"] <= row["delta_max"]
-    zero = dwell_gain_row(design, DwellSettings(start="zero", **kwargs))
+    zero = dwell_gain_row(ControllerDesign.paper(8, 4.0), DwellSettings(start="zero", **COARSE))
     assert zero["quadratic"] is None and (zero["certified_min"], zero["certified_max"]) == (0.0, 0.0)
+    assert zero["start"] == "zero"
     with pytest.raises(ValueError, match="start must be one of"):
-        DwellSettings(start="middle", **kwargs)
+        DwellSettings(start="middle", **COARSE)
 
 
+@ROWS8
 @pytest.mark.slow
-def test_dwell_row_runs_the_pieces_first_by_default():
+def test_dwell_row_runs_the_pieces_first_by_default(pieces8, quadratic8):
     """start="pieces" (the default): a phase "quadratic" before the graph phases, which start at its bound;
     start="quadratic" has none and certifies no more on the lower side."""
-    kwargs = dict(form="gc", h_min=0.05, tol=0.01)
-    design = ControllerDesign.paper(8, 4.0)
-    row = dwell_gain_row(design, DwellSettings(**kwargs))
-    plain = dwell_gain_row(design, DwellSettings(start="quadratic", **kwargs))
+    row, plain = pieces8, quadratic8
     first = row["phases_min"][0]
+    assert DwellSettings().start == "pieces"
     assert row["start"] == "pieces" and first["graph"] == "quadratic" and first["pieces"] > 0
     assert row["phases_min"][1]["graph"] == "gc" and row["delta_min"] <= first["bound"] < row["certified_min"]
     assert sum(first["by"].values()) == first["pieces"]
@@ -79,12 +107,13 @@ def test_dwell_row_runs_the_pieces_first_by_default():
     assert row["delta_min"] < plain["delta_min"] - 0.05
 
 
-def test_lmi_map_dwell_json(tmp_path):
+@ROWS8
+def test_lmi_map_dwell_json(tmp_path, pieces8, without_times):
     out = tmp_path / "dwell.json"
-    assert main(["lmi-map", "--test", "dwell", "--N", "8", "--gains", "4", "--dwell-form", "gc", "--h-min", "0.05",
-                 "--tol", "0.01", "--json", str(out)]) == 0
+    assert main(COARSE_ARGS + ["--json", str(out)]) == 0
     data = json.loads(out.read_text())
     assert data["test"] == "dwell" and data["dwell"] == 8 and data["case"] == "constant delta"
+    assert data["start"] == "pieces" and without_times(data["gains"]) == without_times([_as_json(pieces8)])
     g = data["gains"][0]
     assert {"delta_min", "delta_max", "unstable_min", "unstable_max"} <= set(g)
     assert g["unstable_min"] < g["delta_min"] < 0 < g["delta_max"] < g["unstable_max"]
@@ -101,17 +130,24 @@ def test_lmi_map_dwell_json(tmp_path):
         assert growth > 1.0 and growth == pytest.approx(w["growth"], rel=1e-9)
 
 
+@ROWS8
 @pytest.mark.parametrize("interior", [[], pytest.param(["--dwell-interior"], marks=pytest.mark.slow)])
-def test_lmi_map_dwell_as_cached_tasks_gives_the_serial_rows(tmp_path, without_times, interior):
-    common = ["lmi-map", "--test", "dwell", "--N", "8", "--gains", "4", "--dwell-form", "gc", "--h-min", "0.05",
-              "--tol", "0.01"] + interior
+def test_lmi_map_dwell_as_cached_tasks_gives_the_serial_rows(tmp_path, without_times, pieces8, interior):
+    """The row as a cached task is the serial row (:func:`dwell_gain_row`, the module fixture without
+    ``--dwell-interior``, else the serial command), and is read back from the cache."""
+    common = COARSE_ARGS + interior
     assert main(common + ["--cache", str(tmp_path / "cache"), "--json", str(tmp_path / "tasks.json")]) == 0
-    assert main(common + ["--json", str(tmp_path / "serial.json")]) == 0
     assert len(list((tmp_path / "cache").glob("*.json"))) == 1
-
-    runs = [json.loads((tmp_path / name).read_text()) for name in ("tasks.json", "serial.json")]
+    assert main(common + ["--cache", str(tmp_path / "cache"), "--json", str(tmp_path / "again.json")]) == 0
+    if interior:
+        assert main(common + ["--json", str(tmp_path / "serial.json")]) == 0
+        serial = json.loads((tmp_path / "serial.json").read_text())
+    else:
+        serial = {"interior": False, "path": None, "gains": [_as_json(pieces8)]}
+    runs = [json.loads((tmp_path / name).read_text()) for name in ("tasks.json", "again.json")] + [serial]
     rows = [without_times(run["gains"]) for run in runs]
-    assert rows[0] == rows[1]
+    assert rows[0] == rows[1] == rows[2]
+    assert runs[0]["gains"] == runs[1]["gains"]                  # read back exactly, times included
     assert all(run["interior"] is bool(interior) and run["gains"][0]["interior"] is bool(interior) for run in runs)
     assert all(run["path"] is None and run["gains"][0]["path"] is None for run in runs)
 
@@ -161,20 +197,18 @@ def test_the_stored_dwell_rows_are_bracketed_by_signals_that_grow():
             assert growth > 1.0 and growth == pytest.approx(w["growth"], rel=1e-9)
 
 
+@PATH_MAP8
 @pytest.mark.slow
-def test_the_path_phase_extends_the_chain_pieces_for_a_constant_delta(tmp_path):
-    """N = 8, C = 4, gc, h_min 1e-3: the path phase of the gc graph (interpolated frozen certificates,
-    constant delta) replaces its chain pieces and continues both sides from the pieces of (16) to
-    where the frozen gc test stops, short of the law's destabilising cycles."""
+def test_the_path_phase_extends_the_chain_pieces_for_a_constant_delta(path_map8):
+    """N = 8, C = 8, gc, h_min 1e-3 (the session fixture ``path_map8``): the path phase of the gc graph
+    (interpolated frozen certificates, constant delta) replaces its chain pieces and continues both
+    sides from the pieces of (16) to where the frozen gc test stops, short of the law's destabilising cycles."""
     with pytest.raises(ValueError, match="path must be None or one of"):
         DwellSettings(form="gc", path="auto")
-    out = tmp_path / "path.json"
-    assert main(["lmi-map", "--test", "dwell", "--N", "8", "--gains", "4", "--dwell-form", "gc", "--h-min", "1e-3",
-                 "--tol", "0.01", "--dwell-path", "gc", "--json", str(out)]) == 0
-    data = json.loads(out.read_text())
+    data = path_map8
     row = data["gains"][0]
-    assert data["path"] == "gc" and row["path"] == "gc"
-    modes = loop_polytope(ControllerDesign.paper(8, 4.0), gain_at="input")
+    assert data["path"] == "gc" and row["path"] == "gc" and row["C"] == 8.0
+    modes = loop_polytope(ControllerDesign.paper(8, 8.0), gain_at="input")
     for side, sign in (("min", -1), ("max", 1)):
         *before, path = row[f"phases_{side}"]
         assert [ph["graph"] for ph in before] == ["quadratic"]
@@ -199,8 +233,7 @@ def test_a_path_of_another_graph_starts_from_the_last_gc_certificate(monkeypatch
         return PathCover(end, end, [(side * certified, end)], 1, 0.0, "stub", 2, [1e-3])
 
     monkeypatch.setattr(maps_dwell, "path_interval", path_interval)
-    modes = loop_polytope(ControllerDesign.paper(8, 4.0), gain_at="input")
-    row = dwell_row(ControllerDesign.paper(8, 4.0), DwellSettings(form="gc", h_min=1e-2, path="runs"))
+    row = dwell_row(ControllerDesign.paper(8, 4.0), DwellSettings(path="runs", **COARSE))
     for (test, side, certified, seed), key in zip(calls, ("max", "min")):
         gc, path = row[f"phases_{key}"]
         assert (gc["graph"], path["graph"], path["kind"]) == ("gc", "runs", "path") and path["stop"] == "stub"
@@ -211,17 +244,17 @@ def test_a_path_of_another_graph_starts_from_the_last_gc_certificate(monkeypatch
     assert len(calls) == 2
 
 
+@ROWS8
 @pytest.mark.slow
-def test_certified_nominal_only_with_a_certificate_at_zero(tmp_path, capsys):
+def test_certified_nominal_only_with_a_certificate_at_zero(tmp_path, capsys, pieces8):
     """``--gains 1e-12``: the loop is marginal at ``delta = 0`` (an integrator the gain hardly closes), no test
     certifies it, and the row says so (the quadratic map says the same for that gain); ``C = 4`` is certified."""
-    settings = DwellSettings(form="gc", h_min=0.05, tol=0.01, budget=1.0)
-    tiny = dwell_gain_row(ControllerDesign.paper(8, 1e-12), settings)
-    assert tiny["certified_nominal"] is False and tiny["quadratic"]["nominal"] is False
-    assert dwell_gain_row(ControllerDesign.paper(8, 4.0), settings)["certified_nominal"] is True
+    assert pieces8["certified_nominal"] is True and pieces8["quadratic"]["nominal"] is True
     out = tmp_path / "d.json"
     assert main(["lmi-map", "--test", "dwell", "--N", "8", "--gains", "1e-12", "--budget", "1", "--h-min", "0.05",
                  "--tol", "0.01", "--dwell-form", "gc", "--json", str(out)]) == 0
     data = json.loads(out.read_text())
-    assert data["gains"][0]["certified_nominal"] is False and data["best"] is None
+    tiny = data["gains"][0]
+    assert tiny["certified_nominal"] is False and tiny["quadratic"]["nominal"] is False and data["best"] is None
+    assert (tiny["delta_min"], tiny["delta_max"]) == (0.0, 0.0)
     assert "certified [" not in capsys.readouterr().err
