@@ -1,6 +1,7 @@
 """Stored dwell certificates (robustness.dwell.stored): re-checked; refused when tampered or for another design."""
 import copy
 import hashlib
+import json
 import shutil
 
 import numpy as np
@@ -8,6 +9,7 @@ import pytest
 
 from repswitch.design import ControllerDesign
 from repswitch.filters import ZeroPhaseFIR
+from repswitch.io.output import dumps
 from repswitch.io.paths import data_dir
 from repswitch.io.traces import write_manifest
 from repswitch.plants import endoscope_axis
@@ -203,20 +205,24 @@ def test_record_hook_of_the_quadratic_sides():
         assert np.array_equal(S.T @ e["P"] @ S, P)
 
 
+@pytest.mark.xdist_group("dwell-path-n8")   # with the other test of the session fixture path_map8
 @pytest.mark.slow
-def test_record_hook_leaves_the_row_unchanged_and_is_told_of_its_certificates():
+def test_record_hook_leaves_the_row_unchanged_and_is_told_of_its_certificates(path_map8):
+    """The row of ``path_map8`` (N = 8, C = 8, gc graph and gc path, computed by ``lmi-map`` without a
+    hook) computed again with ``record``: the same row, and the events chain from 0 to its bounds."""
     design = ControllerDesign.paper(8, 8.0)
-    settings = DwellSettings(form="gc", path="gc", h_min=0.01, tol=0.01)
+    settings = DwellSettings(form="gc", path="gc", h_min=1e-3, tol=0.01)
     events = []
     told = dwell_gain_row(design, settings, record=events.append)
-    assert _numbers(told) == _numbers(dwell_gain_row(design, settings))
+    assert _numbers(json.loads(dumps(told))) == _numbers(path_map8["gains"][0])
     for key, side in (("min", -1.0), ("max", 1.0)):
         mine = [e for e in events if e["side"] == key]
         quadratic = [e for e in mine if e["kind"] == "quadratic"]
         pieces = [e for e in mine if e["kind"] == "piece"]
         intervals = [e for e in mine if e["kind"] == "interval"]
         path = next(ph for ph in told[f"phases_{key}"] if ph.get("kind") == "path")
-        assert len(pieces) == told[f"phases_{key}"][0]["pieces"] and len(intervals) == path["pieces"]
+        assert len(quadratic) == 1 and len(pieces) == told[f"phases_{key}"][0]["pieces"] > 0
+        assert len(intervals) == path["pieces"] > 0
         # the intervals join from 0 to the row's bound: (16) from 0, its pieces, then the path
         chain = [(e["delta_min"], e["delta_max"]) for e in quadratic + pieces] + \
                 [tuple(sorted((e["delta_a"], e["delta_b"]))) for e in intervals]
