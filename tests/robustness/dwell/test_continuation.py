@@ -18,15 +18,21 @@ from repswitch.robustness.maps.dwell import DwellSettings, dwell_row, quadratic_
 from repswitch.robustness.quadratic.kyp import MultiplierTest
 
 
+@pytest.fixture(scope="module")
+def output8():
+    """``N = 8``, ``C = 4``, the gain error at the plant output: (16) certifies [-0.325, 0.3] there too."""
+    return loop_polytope(ControllerDesign.paper(8, 4.0), gain_at="output")
+
+
 @pytest.mark.slow
-def test_constant_interval_contains_quadratic_and_lies_in_the_necessary_bounds(output15):
-    """Pieces cover [-0.325, 0.3] (the quadratic interval, itself re-derived by the KYP test)."""
-    assert MultiplierTest(output15)(-0.325, 0.3).certified
-    spectral = mode_intervals(output15)
+def test_constant_interval_contains_quadratic_and_lies_in_the_necessary_bounds(output8):
+    """Pieces cover [-0.325, 0.3] (an interval of (16) at N = 8, re-derived by the KYP test)."""
+    assert MultiplierTest(output8)(-0.325, 0.3).certified
+    spectral = mode_intervals(output8)
     lower = max(a for a, _ in spectral)
     upper = min(b for _, b in spectral)
     for side, limit in ((1, 0.3), (-1, 0.325)):
-        r = constant_interval(FrozenDwellTest(output15, 15, form="gc"), side, limit, h0=0.05)
+        r = constant_interval(FrozenDwellTest(output8, 8, form="gc"), side, limit, h0=0.05)
         assert abs(r.bound) == pytest.approx(limit)
         assert lower < r.bound < upper
         spans = sorted((side * c - h, side * c + h) for c, h in r.pieces)   # in |delta|
@@ -37,11 +43,11 @@ def test_constant_interval_contains_quadratic_and_lies_in_the_necessary_bounds(o
         assert reach >= limit - 1e-12
 
 
-def test_constant_interval_continues_from_an_interval_certified_by_the_quadratic_test(output15):
+def test_constant_interval_continues_from_an_interval_certified_by_the_quadratic_test(output8):
     """Starting at the end of [0, 0.3] (certified by (16), re-derived here) the pieces extend it
     contiguously from there; a start beyond the limit or a certified interval without 0 is refused."""
-    assert MultiplierTest(output15)(-0.325, 0.3).certified
-    r = constant_interval(FrozenDwellTest(output15, 15, form="gc"), 1, 0.36, h0=0.02, certified=0.3)
+    assert MultiplierTest(output8)(-0.325, 0.3).certified
+    r = constant_interval(FrozenDwellTest(output8, 8, form="gc"), 1, 0.36, h0=0.02, certified=0.3)
     assert r.bound == pytest.approx(0.36) and r.frozen_bound >= 0.3
     spans = sorted((c - h, c + h) for c, h in r.pieces)
     assert spans[0][0] <= 0.3 + 1e-12                       # no gap at the start
@@ -51,7 +57,7 @@ def test_constant_interval_continues_from_an_interval_certified_by_the_quadratic
         reach = max(reach, b)
     assert reach >= 0.36 - 1e-12
     with pytest.raises(ValueError, match="certified must be in"):
-        constant_interval(FrozenDwellTest(output15, 15, form="gc"), 1, 0.3, certified=0.4)
+        constant_interval(FrozenDwellTest(output8, 8, form="gc"), 1, 0.3, certified=0.4)
     with pytest.raises(ValueError, match="containing 0"):
         dwell_row(ControllerDesign.paper(15), DwellSettings(gain_at="output", form="gc"), certified=(0.1, 0.3))
 
@@ -73,7 +79,7 @@ def test_piece_certificate_holds_for_sampled_time_varying_delta(output15):
             assert np.linalg.eigvalsh(0.5 * (F + F.T))[0] > 0
 
 
-# the tests of the module fixture below share one pytest-xdist worker (--dist loadgroup): one set of pieces a run
+# the tests of the module fixture lower15 share one pytest-xdist worker (--dist loadgroup): one set of pieces a run
 PIECES = pytest.mark.xdist_group("pieces-n15")
 
 
@@ -84,7 +90,19 @@ def lower15():
     tests = quadratic_tests(design)
     sides = quadratic_sides(design, tests=tests)
     start = -sides["delta_min"]
-    return tests, start, quadratic_pieces(tests, -1, start, 1.0, h_min=1e-3)
+    return tests, start, quadratic_pieces(tests, -1, start, 1.0, h_min=1e-3), 15
+
+
+@pytest.fixture(scope="module")
+def outer8():
+    """N = 8, C = 4, lower side: pieces of (16) from -0.7 to -0.76 (h_min = 1e-2), each certified on its own
+    (the walk's start is not: these tests look at the pieces only)."""
+    tests = quadratic_tests(ControllerDesign.paper(8, 4.0))
+    return tests, 0.7, quadratic_pieces(tests, -1, 0.7, 0.76, h_min=1e-2), 8
+
+
+#: the pieces whose certificates are re-checked: a short walk at N = 8, and the whole lower side at N = 15 (slow)
+WALKS = pytest.mark.parametrize("walk", ["outer8", pytest.param("lower15", marks=[pytest.mark.slow, PIECES])])
 
 
 def vertex_margin(P, modes, lo, hi):
@@ -102,7 +120,7 @@ def vertex_margin(P, modes, lo, hi):
 def test_pieces_extend_the_quadratic_interval_and_tile_it(lower15):
     """At N = 15 the pieces carry the lower side from -0.6325 (one P) beyond -0.9 at h_min 1e-3,
     contiguously, inside the destabilising cycle of the law at -0.967."""
-    _, start, r = lower15
+    _, start, r, _ = lower15
     assert start == pytest.approx(0.6325, abs=1e-3)
     assert r.bound < -0.9 and r.frozen_bound == r.bound
     edges = sorted((c + h, c - h) for c, h in r.pieces)[::-1]  # from 0 outwards: (inner, outer)
@@ -116,10 +134,11 @@ def test_pieces_extend_the_quadratic_interval_and_tile_it(lower15):
     assert r.bound > -0.967
 
 
-@PIECES
-def test_every_piece_is_a_certificate_rechecked_in_plant_coordinates(lower15, input15, output15):
-    tests, _, r = lower15
-    plant_loops = {"input": input15, "output": output15}
+@WALKS
+def test_every_piece_is_a_certificate_rechecked_in_plant_coordinates(walk, request):
+    tests, _, r, N = request.getfixturevalue(walk)
+    assert r.pieces
+    plant_loops = {name: loop_polytope(ControllerDesign.paper(N, 4.0), gain_at=name) for name in set(r.by)}
     for (c, h), name in zip(r.pieces, r.by):
         test = tests[name]
         res = test(c - h, c + h)
@@ -128,18 +147,18 @@ def test_every_piece_is_a_certificate_rechecked_in_plant_coordinates(lower15, in
         assert vertex_margin(P, plant_loops[name], c - h, c + h) > 0
 
 
-@PIECES
-def test_seed_is_a_common_lyapunov_matrix_at_the_bound(lower15):
-    _, _, r = lower15
+@WALKS
+def test_seed_is_a_common_lyapunov_matrix_at_the_bound(walk, request):
+    _, _, r, N = request.getfixturevalue(walk)
     name, P = r.seed
     assert name == r.by[-1]
-    assert vertex_margin(P, loop_polytope(ControllerDesign.paper(15, 4.0), gain_at=name), r.bound, r.bound) > 0
+    assert vertex_margin(P, loop_polytope(ControllerDesign.paper(N, 4.0), gain_at=name), r.bound, r.bound) > 0
 
 
-@PIECES
-def test_rounding_floor_of_a_piece_is_far_below_the_margins(lower15):
+@WALKS
+def test_rounding_floor_of_a_piece_is_far_below_the_margins(walk, request):
     """The floor (4 n eps ||.|| / mean eigenvalue) is what a row's margin of 1e-9 must clear."""
-    tests, _, r = lower15
+    tests, _, r, _ = request.getfixturevalue(walk)
     (c, h), name = r.pieces[-1], r.by[-1]
     res = tests[name](c - h, c + h)
     assert 0 < quadratic_floor(tests[name], res.P[0], c - h, c + h) < 1e-11
