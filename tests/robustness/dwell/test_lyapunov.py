@@ -9,7 +9,8 @@ import time
 import numpy as np
 import pytest
 
-from repswitch.robustness import AffineModes
+from repswitch.design import ControllerDesign
+from repswitch.robustness import AffineModes, loop_polytope
 from repswitch.robustness.bounds.falsify import dwell_worst_sequence
 from repswitch.robustness.certificate import CERTIFIED, NOT_CERTIFIED
 from repswitch.robustness.dwell.barrier import GraphSolution
@@ -101,17 +102,17 @@ def test_a_certificate_of_16_seeds_every_graph(output15, eig_margin, rebuilt_con
     assert eig_margin(res.P, rebuilt_conditions(gc_graph(15), test.modes, 0.3)) >= res.margin
 
 
-def test_time_varying_dwell_certifies_the_quadratic_interval(output15, eig_margin):
-    """A delta varying in [-0.325, 0.3] (the polytope of (16)) under the dwell: clock-dependent certificate."""
-    tv = TimeVaryingDwellTest(output15, 15)
+def test_time_varying_dwell_certifies_the_quadratic_interval(eig_margin):
+    """A delta varying in [-0.325, 0.3] (a polytope of (16), N = 8) under the dwell: clock-dependent certificate."""
+    tv = TimeVaryingDwellTest(loop_polytope(ControllerDesign.paper(8, 4.0), gain_at="output"), 8)
     r = tv(-0.325, 0.3)
     assert r.certified
     conds = []  # independent: every single-step edge at both vertices, rebuilt from the modes
     for d in (-0.325, 0.3):
         mats = tv.modes.at(d)
         conds += [(e.source, mats[e.runs[0][0]], e.target) for e in r.graph.edges]
-    assert len(r.P) == 16 and eig_margin(r.P, conds) >= r.margin
-    assert not tv(-0.3, 0.6).certified  # beyond the closed mode's spectral bound
+    assert len(r.P) == 9 and eig_margin(r.P, conds) >= r.margin
+    assert not tv(-0.3, 0.6).certified  # beyond the open mode's spectral bound (0.482)
 
 
 @pytest.mark.slow
