@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 from pathlib import Path
 
@@ -66,6 +67,10 @@ def main(argv=None) -> dict:
         if r["R"] is None and r["case"] == "none" and r["delta"] == 0.0:
             print(f"  not run: {r['scheme']} on {r['signal']}: {r['reason']}")
     best = out["best"]
+    if best is None:
+        print("breathing: no scheme other than the paper's and C alone could be scored on the signals given "
+              "(the reasons above)", file=sys.stderr)
+        raise SystemExit(2)
     runs = [{k: r.get(k) for k in ("scheme", "signal", "marker", "case", "delta", "R", "reason")} for r in out["runs"]]
     line = dict(out["summary"][best], best=best, seconds=round(seconds, 1), workers=args.workers,
                 signals=list(sigs), schemes=out["summary"], runs=runs)

@@ -50,3 +50,22 @@ def test_the_benchmark_on_a_users_recordings_runs_those_only_and_lists_every_run
     assert all(set(r) >= {"scheme", "signal", "case", "delta", "R"} for r in line["runs"])
     best = [r["R"] for r in line["runs"] if r["scheme"] == line["best"] and r["case"] == "none" and r["delta"] == 0]
     assert best == [line["median_R"]] and 0 < best[0] < 1
+
+
+def test_the_benchmark_on_a_recording_too_short_to_score_says_so_and_exits_2(tmp_path):
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from repswitch.io.paths import data_dir
+
+    lines = (data_dir() / "extmarker_201205101522-LAC-1-N-138-6.csv").read_text(encoding="utf-8").splitlines()
+    short = tmp_path / "short.csv"                    # 60 s at 10 Hz: nothing is scored before 60 s
+    short.write_text("\n".join(lines[:601]) + "\n", encoding="utf-8")
+    script = Path(__file__).resolve().parents[2] / "benchmarks" / "breathing.py"
+    run = subprocess.run([sys.executable, str(script), "--recordings", str(short), "--workers", "1"],
+                         capture_output=True, text=True, env=dict(os.environ, OPENBLAS_NUM_THREADS="1"))
+    assert run.returncode == 2 and "Traceback" not in run.stderr
+    assert "could be scored on the signals given" in run.stderr
+    assert "too short for 'none': it must last more than 60.0 s" in run.stdout

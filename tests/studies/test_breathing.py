@@ -159,3 +159,21 @@ def test_a_signal_without_period_or_outside_a_range_is_a_row_with_its_reason_not
     assert summary["predictive-rls"]["median_R_UCC"] == np.median([rows["predictive-rls", s]["R"] for s in ("none", "slow")])
     with pytest.raises(ValueError, match="needs the period N of the motion"):
         run("prc+c", d, None)
+
+
+def test_a_record_too_short_for_a_case_is_a_row_with_its_reason_and_no_scheme_is_best_when_none_ran():
+    # scored from T_SCORE = 60 s; a push at t_push = 90 s needs three periods (5 s) after it: 105 s
+    sigs = {"short": {"d": synthetic_breathing(0.0, 59.0), "period": 5.0, "kind": "recording", "marker": "LAC"},
+            "mid": {"d": synthetic_breathing(0.0, 100.0), "period": 5.0, "kind": "recording", "marker": "LAC"}}
+    out = study(sigs, schemes=("c-alone", "prc+c", "predictive-rls"), deltas=(0.0,), pushes={"held": None},
+                workers=1)
+    rows = {(r["scheme"], r["signal"], r["case"]): r for r in out["runs"]}
+    assert rows["prc+c", "short", "none"]["R"] is None
+    assert "too short for 'none': it must last more than 60.0 s" in rows["prc+c", "short", "none"]["reason"]
+    assert 0 < rows["prc+c", "mid", "none"]["R"] < 1                      # long enough to be scored
+    assert rows["prc+c", "mid", "held"]["R"] is None
+    assert "it must last more than 105.0 s (a push at 90 s" in rows["prc+c", "mid", "held"]["reason"]
+    assert out["best"] == "predictive-rls"
+    alone = study({"short": sigs["short"]}, schemes=("c-alone", "predictive-rls"), deltas=(0.0,), pushes={},
+                  workers=1)
+    assert alone["best"] is None and alone["summary"]["predictive-rls"]["not_run"] == 1

@@ -432,10 +432,12 @@ def study(sigs: dict, schemes=SCHEMES, deltas=(-0.3, 0.0, 0.3), pushes=PUSHES, t
                          for case, hold in pushes.items()]
             if s.get("spread") == 0.0:
                 todo.append(base + (0.0, "exact", None, t_push, seed, 0.0, 0.0, Ts))
-            if reason is None:
-                tasks += todo
-            else:
-                reasons.update({(scheme, name, t[4], t[5]): reason for t in todo})
+            for t in todo:
+                why = reason or _too_short(s["d"].size * Ts, t[5], t_push, s.get("echo_period", s["period"]), pushes)
+                if why is None:
+                    tasks.append(t)
+                else:
+                    reasons[(scheme, name, t[4], t[5])] = why
     # the runs of a scheme of BATCHED on signals of one length are stepped together (run_batch: the same numbers);
     # their controller's time per sample is measured on a run of its own (100 s)
     jobs, cost = [], []
@@ -487,12 +489,25 @@ def study(sigs: dict, schemes=SCHEMES, deltas=(-0.3, 0.0, 0.3), pushes=PUSHES, t
                     row.update(push_echo(res, ref, t_push, s.get("echo_period", s["period"]), pushes[case]))
                 rows.append(row)
     summary = {s: _summary([r for r in rows if r["scheme"] == s]) for s in schemes}
-    candidates = [s for s in schemes if s not in ("c-alone", "prc+c", "prc+c+switch")]
+    candidates = [s for s in schemes if s not in ("c-alone", "prc+c", "prc+c+switch")
+                  and np.isfinite(summary[s]["median_R"])]             # a scheme that ran on some recording
     best = min(candidates, key=lambda s: (-len(goals_met(summary[s])), summary[s]["median_R"])) if candidates else None
     out = {"runs": rows, "summary": summary, "best": best}
     if keep_runs:
         out["traces"] = results
     return out
+
+
+def _too_short(duration: float, case: str, t_push: float, period: float | None, pushes: dict) -> str | None:
+    """Why a record of ``duration`` s cannot be scored for ``case``, or ``None``: a run is scored
+    from :data:`T_SCORE` s on (:func:`score`), a push at ``t_push`` by three periods of echo
+    windows from there (:func:`push_echo`)."""
+    need, what = T_SCORE, f"scored from t = {T_SCORE:g} s on"
+    if case in pushes and period:
+        need, what = max(need, t_push + 3 * period), f"a push at {t_push:g} s and three periods of {period:.2f} s after it"
+    if duration <= need:
+        return f"the record ({duration:.1f} s) is too short for {case!r}: it must last more than {need:.1f} s ({what})"
+    return None
 
 
 def _cannot_run(scheme: str, sig: dict, Ts: float) -> str | None:
