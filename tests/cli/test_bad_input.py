@@ -169,8 +169,8 @@ CLI = [
     ("noise level", R("--noise-std", "nan"), ["--noise-std"]),
     ("noise level", W("clean.csv", "--noise-std", "0"), ["--noise-std must be > 0 px for the switching scheme"]),
     ("noise level", W("clean.csv", "--noise-std", "-1", "--scheme", "predictive"), ["--noise-std must be a number of px in [0, 1e+09]"]),
-    ("size beyond the machine", S("--N", "10000000"), ["--N must be smaller than the run's 2501 samples"]),
-    ("size beyond the machine", S("--N", "2501"), ["--N must be smaller"]),
+    ("size beyond the machine", S("--N", "10000000"), ["--N must be an integer in [7, 1250]", "2501 samples"]),
+    ("size beyond the machine", S("--N", "2501"), ["--N must be an integer in [7, 1250]"]),
     ("robustness parameters", C("--margin", "1e-20"), ["margin", "[1e-09, 1)"]),
     ("robustness parameters", ["certify", "--N", "15", "--margin", "1e-20", "--json", "{dir}/c.json"],
      ["margin must be a number in [1e-09, 1)", "1e-20"]),
@@ -281,6 +281,42 @@ CLI = [
      ["--N 100000", "dwell map", "GB", "--N <="]),
     ("dwell map sized up front", M("--test", "dwell", "--N", "125", "--gains", "1,2,3,4,5,6,7,8,9,10"),
      ["--N 125", "10 gain(s)", "--N <="]),
+    ("dwell map sized up front", M("--test", "dwell", "--gains", "4", "--budget", "1e300"),
+     ["--budget must be a number of seconds > 0 and at most 1800", "1e+300"]),
+    ("dwell map sized up front", M("--test", "dwell", "--gains", "1,2,3,4,5,6,7,8,9,10", "--budget", "200"),
+     ["--budget", "at most 180", "10 gain(s)"]),
+    ("dwell map sized up front", M("--test", "dwell", "--N", "15", "--gains", "4", "--budget", "1800"),
+     ["--budget must be a number of seconds > 0 and at most 17", "--N 15", "tests of (16)"]),
+    *[("design checked first", argv, words) for argv, words in [
+        (S("--C", "-4"), ["--C -4: C must be in [0, 11.13]", "C must not destabilise the model"]),
+        (S("--C", "1e300"), ["--C 1e+300: C must be in [0, 11.13]"]),
+        (S("--C", "12"), ["--C 12: C must be in [0, 11.13]"]),
+        (S("--cref", "1e308"), ["--cref 1e+308: Cref must be in [0, 11.13]"]),
+        (S("--cref", "-0.5"), ["--cref -0.5: Cref must be in [0, 11.13]"]),
+        (S("--N", "1"), ["--N must be an integer in [7, 1250], got 1", "N must be >= m + d = 3 + 4 = 7"]),
+        (S("--q", "unit", "--N", "5"), ["--N must be an integer in [7, 1250], got 5", "2 d - 1 = 7"]),
+        (S("--N", "2500"), ["--N must be an integer in [7, 1250], got 2500", "scenario fig5 lasts 100 s = 2501 samples",
+                            "two periods"]),
+        (S("--N", "1251"), ["--N must be an integer in [7, 1250]"]),
+        (S("--scenario", "fig2", "--N", "1300"), ["--N", "scenario fig2"]),
+        (C("--N", "5"), ["--N must be an integer >= 7, got 5"]),
+        (C("--N", "1"), ["--N must be an integer >= 7, got 1"]),
+        (C("--C", "20"), ["--C 20: C must be in [0, 11.13]"]),
+        (C("--C", "1e300"), ["--C 1e+300: C must be in [0, 11.13]"]),
+        (C("--C", "-1"), ["--C -1: C must be in [0, 11.13]"]),
+        (M("--N", "6", "--gains", "4"), ["--N must be an integer >= 7, got 6"]),
+        (M("--test", "dwell", "--N", "6", "--gains", "4,9", "--budget", "2"), ["--N must be an integer >= 7, got 6"]),
+        (M("--test", "dwell", "--gains", "4,40", "--budget", "2"), ["--gains entry 40: C must be in [0, 11.13]"]),
+    ]],
+    *[("flags checked before the budget", argv, words) for argv, words in [
+        (["lmi-map", "--refute", "--test", "switched", "--json", "{dir}/m.json"], ["--refute needs --backend kyp"]),
+        (M("--gains", "4", "--h-min", "0.01"), ["--h-min applies only to --test dwell"]),
+        (M("--gains", "4", "--budget", "5", "--dwell", "3"), ["--dwell, --budget apply only to --test dwell"]),
+        (M("--gains", "4", "--test", "switched", "--time-varying"), ["--time-varying", "with --test switched"]),
+        (M("--test", "dwell", "--gains", "4", "--method", "linear"), ["--method does not apply to --test dwell"]),
+        (M("--test", "dwell", "--gains", "4", "--refute", "--step", "0.05"), ["--refute, --step do not apply"]),
+        (M("--test", "dwell", "--gains", "4", "--backend", "kyp"), ["--backend does not apply to --test dwell"]),
+    ]],
 ]
 
 
@@ -429,6 +465,17 @@ def test_a_run_that_fails_leaves_the_output_file_as_it_was(work, capsys, extra):
         main(["replay", "--trace", str(work / EXT), *extra, "--out", str(keep)])
     assert exc.value.code == 2 and keep.read_text() == "keep\n", capsys.readouterr().err
     assert sorted(p.name for p in work.iterdir() if p.name.startswith(".")) == []   # no temporary file left
+
+
+@pytest.mark.parametrize("argv", [C("--C", "20"), C("--N", "5"), M("--test", "dwell", "--N", "6", "--gains", "4"),
+                                  M("--test", "dwell", "--gains", "4,40"), ["lmi-map", "--refute", "--test", "switched",
+                                                                           "--json", "{dir}/m.json"]])
+def test_the_design_and_the_flags_are_checked_before_anything_is_printed(work, capsys, argv):
+    """certify and lmi-map print their budget and progress only for a design they have built and checked."""
+    with pytest.raises(SystemExit) as exc:
+        main([a.replace("{dir}", str(work)) for a in argv])
+    err = capsys.readouterr().err
+    assert exc.value.code == 2 and err.count("\n") == 1 and err.startswith(f"repswitch {argv[0]}: error: "), err
 
 
 def test_certify_refuses_a_margin_before_building_the_loop(work, capsys):

@@ -130,3 +130,31 @@ def test_lmi_map_refuses_a_dynamic_c(tmp_path, capsys):
                   encoding="utf-8")
     err = _refused(["lmi-map", "--design", str(pi), "--json", str(tmp_path / "m.json")], capsys)
     assert "lmi-map sweeps a gain C (--gains), and the file's C is dynamic" in err
+
+
+def _schur(b, a, d, C):
+    """Largest root modulus of ``z^n (A(z^-1) + C z^-d B(z^-1))``, the loop of a static gain, by numpy."""
+    n = max(len(a) - 1, d + len(b) - 1)
+    p = np.zeros(n + 1)
+    p[:len(a)] += a
+    p[d:d + len(b)] += C * np.asarray(b)
+    return max(abs(np.roots(p)))
+
+
+@pytest.mark.parametrize("b, a, d, Ts, expected", [
+    ([0.04], [1.0, -1.0], 4, 0.04, None),            # the endoscope axis: [0, C_max], C_max from the roots
+    ([0.5], [1.0, -0.5], 2, 0.01, (-1.0, 2.0)),      # Jury: z^2 - 0.5 z + 0.5 C Schur iff -1 < C < 2
+    ([1.0, 0.5], [1.0, -1.6, 0.8], 1, 0.01, None),   # a resonant stable plant
+])
+def test_stabilising_gains_are_where_the_characteristic_polynomial_is_schur(b, a, d, Ts, expected):
+    from repswitch.cli.design import gain_range, stabilising_gains
+    from repswitch.plants import DiscretePlant
+
+    [(lo, hi)] = stabilising_gains(DiscretePlant(np.array(b), np.array(a), d, Ts))
+    if expected is not None:
+        assert (lo, hi) == pytest.approx(expected, abs=1e-9)
+    for inside in (lo + 1e-6, 0.5 * (lo + hi), hi - 1e-6):
+        assert _schur(b, a, d, inside) < 1.0
+    for outside in (lo - 1e-6, hi + 1e-6):
+        assert _schur(b, a, d, outside) > 1.0
+    assert gain_range(DiscretePlant(np.array(b), np.array(a), d, Ts)) == f"in [{lo:.4g}, {hi:.4g}]"

@@ -33,6 +33,7 @@ import os
 from dataclasses import dataclass
 
 from .._validate import check_choice, check_int, check_positive
+from .design import shortest_period
 
 __all__ = ["Cost", "COSTS", "LOOP_BUILD", "SWITCHED_FACTOR", "MAX_SECONDS", "max_bytes",
            "ENDOSCOPE_OFFSET", "endoscope_loop_states", "loop_state_offset", "estimate", "check_budget"]
@@ -89,10 +90,11 @@ def endoscope_loop_states(N: int) -> int:
 def loop_state_offset(design) -> int:
     """``n - 2 N`` of the loop of ``design`` (a :class:`~repswitch.design.ControllerDesign`): its loop's
     states (:meth:`~repswitch.design.ControllerDesign.mode_matrices`) at the shortest period the design
-    allows, ``N0 = max(m + d, 2 d - 1)`` (the PRC causal, the detector (11) causal), less ``2 N0``."""
+    allows, ``N0 = max(m + d, 2 d - 1)`` (:func:`~repswitch.cli.design.shortest_period`: the PRC and the
+    detector (11) causal), less ``2 N0``."""
     from dataclasses import replace
 
-    N0 = max(design.q.m + design.model.d, 2 * design.model.d - 1)
+    N0 = shortest_period(design.model, design.q)
     return replace(design, N=N0).mode_matrices(0.0)[0].shape[0] - 2 * N0
 
 
@@ -129,7 +131,8 @@ def _human(seconds: float) -> str:
         return f"{seconds:.0f} s"
     if seconds < 7200:
         return f"{seconds / 60:.0f} min"
-    return f"{seconds / 3600:.0f} h"
+    hours = seconds / 3600
+    return f"{hours:.0f} h" if hours < 1e6 else f"{hours:.3g} h"
 
 
 def check_budget(N: int, backend: str, kind: str = "quadratic", tests: int = 1, name: str = "--N",

@@ -22,8 +22,8 @@ from pathlib import Path
 from .._validate import check_finite, check_int
 from ..io.output import check_output_path, dumps, write_json
 from ..plants import GAIN_AT
-from .budget import ENDOSCOPE_OFFSET, MAX_SECONDS, check_budget, loop_state_offset
-from .design import add_design_option, design_file, record
+from .budget import ENDOSCOPE_OFFSET, MAX_SECONDS, check_budget, estimate, loop_state_offset
+from .design import add_design_option, check_period, checked_design, design_file, record
 from ..robustness.certificate import DEFAULT_MARGIN
 from ..robustness.conditions import KINDS
 from ..robustness.dwell.graphs import FORMS, SEQUENCES
@@ -73,11 +73,19 @@ def _check_dwell(dwell, N: int) -> int:
     return int(dwell)
 
 
-def _check_budget(budget):
-    """``--budget`` (seconds per side of each gain) ``> 0`` or absent."""
-    if budget is not None and not (math.isfinite(budget) and budget > 0):
-        raise ValueError(f"--budget must be a number of seconds > 0 (time allowed per side of each gain), "
-                         f"got {budget!r}")
+def _workers(args) -> int:
+    """Processes the tasks run on: ``--workers``, or up to :data:`MAX_WORKERS` on the cluster of ``--scheduler``."""
+    return MAX_WORKERS if args.scheduler is not None else args.workers
+
+
+def _check_budget(budget, gains: int, workers: int):
+    """``--budget`` (seconds per side of each gain) absent, or ``> 0`` and at most the time limit
+    :data:`~repswitch.cli.budget.MAX_SECONDS` (times ``workers``) shared by both sides of the ``gains`` gains."""
+    largest = MAX_SECONDS * workers / (2 * gains)
+    if budget is not None and not (math.isfinite(budget) and 0 < budget <= largest):
+        raise ValueError(f"--budget must be a number of seconds > 0 and at most {largest:g} (time allowed per side of "
+                         f"each gain: 2 sides x {gains} gain(s) x --budget within the limit of {MAX_SECONDS * workers:g} "
+                         f"s on {workers} worker(s)), got {budget!r}")
     return budget
 
 
@@ -106,6 +114,37 @@ def _check_parallel(args) -> None:
             raise ValueError(f"--cache {args.cache}: exists and is not a directory; give a folder for the task cache")
         if not path.resolve().parent.is_dir():
             raise ValueError(f"--cache {args.cache}: the folder {path.resolve().parent} does not exist")
+
+
+#: The options of ``lmi-map --test dwell`` alone: attribute of ``args`` and default (given to the parser).
+DWELL_OPTIONS = {"--dwell": ("dwell", None), "--dwell-form": ("dwell_form", "auto"),
+                 "--dwell-start": ("dwell_start", "pieces"), "--dwell-interior": ("dwell_interior", False),
+                 "--dwell-path": ("dwell_path", None), "--h-min": ("h_min", 1e-4), "--budget": ("budget", None),
+                 "--time-varying": ("time_varying", False)}
+#: The options of ``lmi-map`` that the dwell map does not use (it has its own solver, bisection and
+#: certificates): attribute and default.
+NOT_DWELL_OPTIONS = {"--backend": ("backend", None), "--refute": ("refute", False),
+                     "--method": ("method", "bisection"), "--step": ("step", 0.025)}
+
+
+def _given(args, options: dict) -> list[str]:
+    """The options of ``options`` whose value in ``args`` is not their default."""
+    return [option for option, (dest, default) in options.items() if getattr(args, dest) != default]
+
+
+def _check_flags(args) -> None:
+    """``lmi-map``'s options that only one kind of map uses, refused with the other, before anything is sized."""
+    if args.test == "dwell":
+        given = _given(args, NOT_DWELL_OPTIONS)
+        if given:
+            raise ValueError(f"{', '.join(given)} {'does' if len(given) == 1 else 'do'} not apply to --test dwell (it "
+                             f"has its own barrier solver, bisection along --tol and chain certificates); omit "
+                             f"{', '.join(given)}")
+        return
+    given = _given(args, DWELL_OPTIONS)
+    if given:
+        raise ValueError(f"{', '.join(given)} {'applies' if len(given) == 1 else 'apply'} only to --test dwell (the "
+                         f"dwell-time map); with --test {args.test} omit {', '.join(given)}")
 
 
 def _margin(args) -> float:
@@ -153,7 +192,7 @@ def register(sub) -> None:
     p.add_argument("--gains", type=_gains, default=_gains("1,2,3,4,5,6,7,8,9,10"),
                    help="comma-separated gains C (default 1,...,10); with --design they replace the file's C, "
                         "which must then be a gain")
-    p.add_argument("--method", choices=METHODS, default="bisection",
+    p.add_argument("--method", choices=METHODS, default=NOT_DWELL_OPTIONS["--method"][1],
                    help="paper's fixed-step search or bisection along the same path; screened: the bisection on "
                         "the multiplier programme alone first, one Riccati certificate per leg (kyp backend; "
                         "several times faster at N = 125)")
@@ -164,17 +203,17 @@ def register(sub) -> None:
     p.add_argument("--test", choices=KINDS + ("dwell",), default="quadratic",
                    help="common P (16), switched P_i (Daafouz et al. 2002), or dwell: the signals of the switching "
                         "law (closed for at least --dwell samples), constant delta, with destabilising bounds")
-    p.add_argument("--step", type=float, default=0.025, help="step of the linear search, in (0, 0.1] (paper: 0.025)")
+    p.add_argument("--step", type=float, default=NOT_DWELL_OPTIONS["--step"][1], help="step of the linear search, in (0, 0.1] (paper: 0.025)")
     p.add_argument("--tol", type=float, default=0.001, help="resolution of the bisection, in (0, 0.1] (default 0.001)")
     d = p.add_argument_group("--test dwell")
-    d.add_argument("--dwell", type=int, default=None,
+    d.add_argument("--dwell", type=int, default=DWELL_OPTIONS["--dwell"][1],
                    help=f"minimum closed run of the switching law in samples, in [1, {MAX_DWELL}] (default --N)")
-    d.add_argument("--dwell-form", choices=SEQUENCES + FORMS, default="auto",
+    d.add_argument("--dwell-form", choices=SEQUENCES + FORMS, default=DWELL_OPTIONS["--dwell-form"][1],
                    help="graph of the dwell-time Lyapunov function: Geromel-Colaneri, the future-dependent runs "
                         "graph, the cycle-boundary graph (solved by constraint generation), auto (gc, then runs "
                         "where gc falls short; runs only up to state dimension 80, N <= 35), or auto+cycles (auto, "
                         "then cycles)")
-    d.add_argument("--dwell-start", choices=STARTS, default="pieces",
+    d.add_argument("--dwell-start", choices=STARTS, default=DWELL_OPTIONS["--dwell-start"][1],
                    help="where the dwell pieces start: beyond pieces of (16) that extend the quadratic test's "
                         "bounds for [delta, 0] and [0, delta], both realisations (default), at those bounds "
                         "(quadratic), or at delta = 0")
@@ -182,15 +221,16 @@ def register(sub) -> None:
                    help="solve again by interior point (cvxpy/Clarabel, about 15 s each at N = 15) the frozen "
                         "problems the barrier method does not certify, where small enough (the gc graph up to "
                         "N = 26): more accurate near the boundary, slower")
-    d.add_argument("--dwell-path", choices=FORMS, default=None,
+    d.add_argument("--dwell-path", choices=FORMS, default=DWELL_OPTIONS["--dwell-path"][1],
                    help="then extend each side by intervals between frozen certificates of this graph with "
                         "interpolated matrices, instead of that graph's pieces (constant delta only; at N = 15 "
                         "gc: one to two minutes in all, cycles: about 20 s per 0.001)")
-    d.add_argument("--h-min", type=float, default=1e-4,
+    d.add_argument("--h-min", type=float, default=DWELL_OPTIONS["--h-min"][1],
                    help="smallest half-width of a certified piece of delta, in (0, 0.1] (default 1e-4; larger: "
                         "faster, stops further from the boundary)")
-    d.add_argument("--budget", type=float, default=None,
-                   help="seconds allowed per side of each gain for the certified pieces (default: no limit)")
+    d.add_argument("--budget", type=float, default=DWELL_OPTIONS["--budget"][1],
+                   help=f"seconds allowed per side of each gain for the certified pieces, > 0 and at most "
+                        f"{MAX_SECONDS:g} / (2 x the number of gains) per worker (default: no limit)")
     d.add_argument("--time-varying", action="store_true",
                    help="also certify an interval for a delta varying arbitrarily in it (tv_delta_min/max)")
     par = p.add_argument_group("tasks (repswitch.robustness.maps.distributed)")
@@ -236,18 +276,26 @@ def _source(args, default_N: int):
     return check_int(default_N if args.N is None else args.N, "--N", minimum=1), None
 
 
-def _design(N: int, source, C=None):
-    """The design analysed: the file's (``C`` replaced by the map's gain ``C``, if given), else the paper's
-    (:meth:`~repswitch.design.ControllerDesign.paper`, the paper's ``Q``) with period ``N`` and gain ``C``
-    (default 4)."""
+def _design(N: int, source, C=None, option: str = "--C"):
+    """The design analysed, built and checked before anything is sized, computed or printed
+    (:func:`~repswitch.cli.design.checked_design`): the file's (``C`` replaced by the map's gain ``C``, if
+    given), else the paper's (:meth:`~repswitch.design.ControllerDesign.paper`, the paper's ``Q``) with
+    period ``N`` (:func:`~repswitch.cli.design.check_period`, ``--N``) and gain ``C`` (default 4), which
+    ``option`` sets."""
     from dataclasses import replace
 
     from ..design import ControllerDesign
     from ..filters import paper_q
+    from ..plants import endoscope_axis
 
     if source is not None:
-        return source.design if C is None else replace(source.design, C=C)
-    return ControllerDesign.paper(N, 4.0 if C is None else C, q=paper_q())
+        model = source.design.model
+        make = (lambda: source.design) if C is None else (lambda: replace(source.design, C=C))
+    else:
+        model = endoscope_axis()          # the model of ControllerDesign.paper
+        check_period(N, "--N", model, paper_q())
+        make = lambda: ControllerDesign.paper(N, 4.0 if C is None else C, q=paper_q())   # noqa: E731
+    return checked_design(make, model, {} if C is None else {"C": f"{option} {C:g}"})
 
 
 def _offset(source) -> int:
@@ -266,19 +314,18 @@ def run_dwell_map(args, N: int, source) -> int:
     """``lmi-map --test dwell``: certified and destabilising bounds per gain (module docstring)."""
     from ..robustness.maps.dwell import DwellSettings, dwell_map
 
-    if args.backend is not None:
-        raise ValueError(f"--backend {args.backend} does not apply to --test dwell (it has its own barrier solver "
-                         "and chain certificates); omit --backend")
     dwell = _check_dwell(args.dwell, N)
     h_min = _check_resolution(args.h_min, "--h-min", "smallest half-width of a certified piece of delta")
-    budget = _check_budget(args.budget)
+    budget = _check_budget(args.budget, len(args.gains), _workers(args))
     margin = _check_margin(_margin(args))
-    _check_dwell_size(N, args, budget, _offset(source))
-    start = time.perf_counter()
     settings = DwellSettings(dwell=dwell, gain_at=args.gain_at, form=args.dwell_form, margin=margin, tol=args.tol,
                              h_min=h_min, budget=budget, time_varying=args.time_varying, start=args.dwell_start,
                              interior=args.dwell_interior, path=args.dwell_path)
     design = _design(N, source)
+    for C in args.gains:                              # every gain's design, before the map is sized
+        _design(N, source, C, "--gains entry")
+    _check_dwell_size(N, args, budget, _offset(source))
+    start = time.perf_counter()
     if args.workers == 1 and args.scheduler is None and args.cache is None:
         rows = dwell_map(design, args.gains, settings, progress=_progress)
     else:
@@ -310,8 +357,17 @@ def _check_dwell_size(N: int, args, budget, offset: int) -> None:
     legs = 0 if args.dwell_start == "zero" else 2 * (1 + 2 * math.ceil(math.log2(1.5 / args.tol))) + 2
     frozen = 0 if budget is not None else 2 * DWELL_SOLVES_PER_SIDE
     gains = len(args.gains)
-    workers = MAX_WORKERS if args.scheduler is not None else args.workers
-    check_budget(N, "kyp", "quadratic", tests=max(1, (legs + frozen) * gains), max_seconds=MAX_SECONDS * workers,
+    workers = _workers(args)
+    tests = max(1, (legs + frozen) * gains)
+    if budget is not None:        # the tests of (16) fit: the time left for the pieces bounds --budget
+        spent = estimate(2 * N + offset, "kyp", "quadratic")[0] * tests
+        largest = (MAX_SECONDS * workers - spent) / (2 * gains)
+        if largest > 0 and budget > largest:
+            raise ValueError(f"--budget must be a number of seconds > 0 and at most {largest:.4g} at --N {N}: the "
+                             f"{tests} tests of (16) of the dwell map of {gains} gain(s) take about {spent:.0f} s of "
+                             f"the limit of {MAX_SECONDS * workers:g} s on {workers} worker(s), 2 sides x {gains} "
+                             f"gain(s) x --budget the rest; got {budget:g}")
+    check_budget(N, "kyp", "quadratic", tests=tests, max_seconds=MAX_SECONDS * workers,
                  fixed_seconds=0.0 if budget is None else 2 * budget * gains,
                  what=f"the dwell map of {gains} gain(s) ({legs} tests of (16) and "
                       f"{'2 x --budget ' + format(budget, 'g') + ' s' if budget is not None else str(frozen) + ' frozen dwell solves'}"
@@ -329,21 +385,21 @@ def run_map(args) -> int:
     _check_resolution(args.tol, "--tol", "resolution of the bisection on delta in (-1, 1)")
     _check_resolution(args.step, "--step", "step of the linear search on delta in (-1, 1)")
     _check_parallel(args)
+    _check_flags(args)
     if args.test == "dwell":
         return run_dwell_map(args, N, source)
     args.margin = _check_margin(_margin(args))
     args.backend = _backend(args)
-    # sized before any work: a bisection is about 20 tests a gain, a linear search one per step;
-    # on K local workers the wall time is about 1/K of the serial one (a cluster: up to MAX_WORKERS)
-    per_gain = int(1.0 / args.step) if args.method == "linear" else 20
-    workers = MAX_WORKERS if args.scheduler is not None else args.workers
-    check_budget(N, args.backend, args.test, tests=per_gain * len(args.gains), max_seconds=MAX_SECONDS * workers,
-                 offset=_offset(source))
-    start = time.perf_counter()
     settings = MapSettings(method=args.method, kind=args.test, backend=args.backend, margin=args.margin,
                            step=args.step, tol=args.tol)
     _check_refute(args)
     design = _design(N, source)
+    # sized before any work: a bisection is about 20 tests a gain, a linear search one per step;
+    # on K local workers the wall time is about 1/K of the serial one (a cluster: up to MAX_WORKERS)
+    per_gain = int(1.0 / args.step) if args.method == "linear" else 20
+    check_budget(N, args.backend, args.test, tests=per_gain * len(args.gains), max_seconds=MAX_SECONDS * _workers(args),
+                 offset=_offset(source))
+    start = time.perf_counter()
     if args.workers == 1 and args.scheduler is None and args.cache is None:
         rows = gain_map(design, args.gains, settings, args.gain_at, progress=_progress)
     else:
@@ -424,11 +480,11 @@ def run_certify(args) -> int:
     check_int(args.rounds, "--rounds", minimum=1)
     check_int(args.max_iter, "--max-iter", minimum=1)
     _check_refute(args)
+    design = _design(N, source, None if source is not None else C)
     seconds, nbytes = check_budget(N, args.backend, args.test, offset=_offset(source))   # before the loop is built
     start = time.perf_counter()
     _progress(f"estimated {seconds:.0f} s and {nbytes / 1e9:.1f} GB for the {args.test} test with the {args.backend} "
               "backend (repswitch.cli.budget)")
-    design = _design(N, source, None if source is not None else C)
     _progress(f"building the N = {N} loop ({'--design ' + args.design if source is not None else f'C = {C:g}'}, "
               f"delta in [{lo:g}, {hi:g}], gain at {args.gain_at})")
     modes = design.polytope(args.gain_at)

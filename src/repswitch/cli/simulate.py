@@ -11,7 +11,7 @@ from ..design import ControllerDesign
 from ..plants import endoscope_axis
 from ..scenarios import SCENARIOS, get_scenario
 from ..io.output import check_finite_columns, check_output_path, dumps
-from .design import add_design_option, design_file, record
+from .design import add_design_option, check_period, checked_design, design_file, record
 from ..schemes import CSV_COLUMNS, SCHEMES, simulate
 from ..switching import DEFAULT_KAPPA, DEFAULT_NOISE_STD, HOLDS, SwitchingLaw
 
@@ -67,24 +67,26 @@ def run(args) -> int:
     scenario = get_scenario(args.scenario, **changes)
     if source is not None:
         scenario = source.scenario(scenario)
-    if source is not None:
-        N, what = source.design.N, f"the N of --design {args.design}"
-    else:
-        N, what = (scenario.N if args.N is None else check_int(args.N, "--N", minimum=1)), "--N"
     samples = int(round(scenario.duration / scenario.Ts)) + 1
-    if N >= samples:   # checked before the PRC's memory of N samples is allocated
-        raise ValueError(f"{what} must be smaller than the run's {samples} samples (scenario {args.scenario}: "
-                         f"{scenario.duration:g} s at Ts = {scenario.Ts:g} s), got {N}: the PRC would never "
-                         "repeat a period")
-    if source is None:
+    longest = (samples - 1) // 2   # checked before the PRC's memory of N samples is allocated
+    why = (f"the run of scenario {args.scenario} lasts {scenario.duration:g} s = {samples} samples at Ts = "
+           f"{scenario.Ts:g} s, and the PRC needs two periods of N samples in it (one to learn, one to repeat)")
+    if source is not None:
+        design, N = source.design, source.design.N
+        if N > longest:
+            raise ValueError(f"--design {args.design}: its N = {N} is too long for the run: {why}, so N <= {longest}")
+    else:
+        model = endoscope_axis(scenario.Ts)
+        q = unit_q() if args.q == "unit" else paper_q()
+        N = scenario.N if args.N is None else check_int(args.N, "--N", minimum=1)
+        check_period(N, "--N" if args.N is not None else "the scenario's N = period / Ts", model, q, longest, why)
         C = 4.0 if args.C is None else args.C
         Cref = 4.0 if args.cref is None else args.cref
         hold = "period" if args.hold is None else args.hold
-        design = ControllerDesign(endoscope_axis(scenario.Ts), N, unit_q() if args.q == "unit" else paper_q(),
-                                  C=C, Cref=Cref, hold=hold,
-                                  switching=None if args.sigma is None else SwitchingLaw(args.sigma, hold))
-    else:
-        design = source.design
+        design = checked_design(
+            lambda: ControllerDesign(model, N, q, C=C, Cref=Cref, hold=hold,
+                                     switching=None if args.sigma is None else SwitchingLaw(args.sigma, hold)),
+            model, {"C": f"--C {C:g}", "Cref": f"--cref {Cref:g}"})
     with np.errstate(over="ignore", invalid="ignore"):   # a diverged loop is reported below, once
         res = simulate(args.scheme, scenario, design, delta=args.delta)
     noise = getattr(scenario, "noise_std", args.noise_std)
