@@ -120,3 +120,32 @@ def test_a_predictor_that_needs_no_period_runs_on_a_recording_without_one(tmp_pa
     with pytest.raises(SystemExit):                                         # the period memory needs one
         main(["replay", "--trace", rec, "--scheme", "predictive", "--period", "auto", "--out", str(tmp_path / "m.csv")])
     assert "no usable period" in capsys.readouterr().err and not (tmp_path / "m.csv").exists()
+
+
+@pytest.mark.parametrize("scheme", [["--scheme", "predictive"], ["--scheme", "predictive", "--predictor", "kalman"],
+                                    ["--scheme", "c-alone"]])
+def test_the_predictive_csv_holds_no_nan_and_reads_back_as_the_run(work, scheme):
+    """The threshold ``sigma`` is undefined while no law runs: an empty field, read back as NaN; every other
+    field is the run's number (the output policy of repswitch.io.output)."""
+    from repswitch.replay import replay_predictive
+    from repswitch.io.traces import load_trace
+    from repswitch.signals import resample_linear
+
+    out = work / "p.csv"
+    assert main(["replay", "--trace", str(work / f"{TRACE}.csv"), *scheme, "--out", str(out)]) == 0
+    text = out.read_text()
+    assert "nan" not in text.lower() and "inf" not in text.lower()
+    table = np.genfromtxt(out, delimiter=",", names=True)
+    trace = load_trace(work / f"{TRACE}.csv")
+    d = resample_linear(trace.t, trace["y_y"], TS)[1]
+    alone = scheme[1] == "c-alone"
+    par = trace.metadata["emulator"]["parameters"]       # the sidecar's noise: detection and quantisation
+    ref = replay_predictive(d, TS, trace.metadata["period_s"], predictor="none" if alone else
+                            (scheme[3] if len(scheme) > 2 else "rls+memory"), delta=0.0,
+                            noise_std=float(np.hypot(par["detection_noise_std_px"], par["pixel_size_px"] / np.sqrt(12.0))),
+                            switching="none" if alone else "event")
+    undefined = np.isnan(ref.sigma)
+    assert undefined.any() and np.array_equal(np.isnan(table["sigma"]), undefined)
+    assert np.array_equal(table["sigma"][~undefined], ref.sigma[~undefined])
+    assert (alone and undefined.all()) or not undefined[-1]
+    assert np.array_equal(table["y"], ref.y) and np.isfinite(table["y"]).all()

@@ -32,3 +32,34 @@ def test_json_never_holds_nan(tmp_path):
 
 def test_check_output_path_accepts_a_new_file(tmp_path):
     assert check_output_path(tmp_path / "new.csv", inputs=[tmp_path / "in.csv"]) == tmp_path / "new.csv"
+
+
+def test_an_undefined_value_is_an_empty_field_and_reads_back_as_nan(tmp_path):
+    import numpy as np
+
+    from repswitch.io.output import write_columns
+
+    out = tmp_path / "u.csv"
+    sigma = np.array([np.nan, np.nan, 2.5, 0.125])
+    write_columns(out, ["t", "sigma"], [[0.0, 0.04, 0.08, 0.12], sigma], undefined=["sigma"])
+    assert out.read_bytes().decode().split("\r\n") == ["t,sigma", "0.0,", "0.04,", "0.08,2.5", "0.12,0.125", ""]
+    back = np.genfromtxt(out, delimiter=",", names=True)
+    assert np.array_equal(np.isnan(back["sigma"]), np.isnan(sigma)) and list(back["sigma"][2:]) == [2.5, 0.125]
+
+
+@pytest.mark.parametrize("columns, undefined, words", [
+    ([[0.0, 1.0], [1.0, float("nan")]], (), ["column 'y'", "nan", "row 3"]),
+    ([[0.0, 1.0], [float("inf"), 1.0]], ("y",), ["column 'y'", "inf", "row 2"]),
+    ([[0.0, float("nan")], [1.0, 1.0]], ("y",), ["column 't'", "row 3"]),
+    ([[0.0, 1.0], [1.0, 1.0]], ("z",), ["undefined must name columns", "'z'"]),
+])
+def test_a_non_finite_value_is_refused_and_nothing_is_written(tmp_path, columns, undefined, words):
+    from repswitch.io.output import write_columns
+
+    out = tmp_path / "x.csv"
+    out.write_text("keep")
+    with pytest.raises(ValueError) as exc:
+        write_columns(out, ["t", "y"], columns, undefined=undefined)
+    for word in words:
+        assert word in str(exc.value), (word, str(exc.value))
+    assert out.read_text() == "keep" and sorted(p.name for p in tmp_path.iterdir()) == ["x.csv"]

@@ -358,10 +358,9 @@ def run_replay(args) -> int:
         given = f"--design {args.design}" if source is not None else (
             f"--noise-std {noise_std:g}, --period {period_text}, --Ts {args.Ts:g} s")
         raise ValueError(f"--scheme {args.scheme}, --delta {args.delta:g}, {given}: {exc}") from None
-    # the predictive threshold `sigma` is NaN by design until the detector has a scale
-    columns = [c for c in getattr(res, "COLUMNS", CSV_COLUMNS) if not (scheme in ("predictive", "c-alone") and c == "sigma")]
-    check_finite_columns(res, columns, f"--scheme {args.scheme}, --delta {args.delta:g}, --noise-std {noise_std:g}, "
-                                       f"--period {period_text}, --scale {args.scale:g}")
+    check_finite_columns(res, getattr(res, "COLUMNS", CSV_COLUMNS),
+                         f"--scheme {args.scheme}, --delta {args.delta:g}, --noise-std {noise_std:g}, "
+                         f"--period {period_text}, --scale {args.scale:g}", undefined=getattr(res, "UNDEFINED", ()))
     t0 = res.settings["t_on"] + (2 * period if period else NO_PERIOD_SETTLE_S)
     before, after = rms_before_after(res, t0)          # checked before anything is written
     summary = dumps({"out": args.out, "scheme": args.scheme, "period_s": period, "period_source": period_source,

@@ -12,8 +12,14 @@
   over the target with :func:`os.replace` once the content is complete; on any failure
   the temporary file is removed and the target is left as it was.  The writers built on it:
   :func:`write_columns` (the package's CSV writer), :func:`write_text`, :func:`write_json`.
-* :func:`check_finite_columns` and :func:`json_safe` keep NaN / infinity out of the
-  files (a diverged loop is an error, not a CSV of NaN rows; JSON has no NaN).
+* No file holds NaN or infinity.  A number that is *undefined* at a sample by design (the
+  threshold of the predictive scheme's detector before it has a scale,
+  :attr:`repswitch.predictive.controller.PredictiveResult.UNDEFINED`) is an empty field in a CSV
+  (``numpy.genfromtxt`` and ``pandas.read_csv`` read it back as NaN) and ``null`` in JSON
+  (:func:`json_safe`); only the columns declared undefined may have such fields.  Any other
+  non-finite value is an error and nothing is written: :func:`write_columns` refuses it, and
+  :func:`check_finite_columns` reports it before, in the terms of the run (a diverged loop is an
+  error, not a CSV of NaN rows).
 """
 from __future__ import annotations
 
@@ -157,7 +163,7 @@ def atomic_open(path, mode: str = "w", **kwargs):
         raise
 
 
-def write_columns(path, names, columns, decimals=None, line_end: str = "\r\n") -> None:
+def write_columns(path, names, columns, decimals=None, line_end: str = "\r\n", undefined=()) -> None:
     r"""Write equal-length 1-D columns as a CSV, atomically (:func:`atomic_open`).
 
     The file is the header line ``names`` (comma-separated) and one line per sample.  It is
@@ -178,12 +184,17 @@ def write_columns(path, names, columns, decimals=None, line_end: str = "\r\n") -
         default: every value as ``repr(float)``, the shortest text that reads back exactly.
     line_end : {"\r\n", "\n"}
         End of each line: ``"\r\n"`` (the CSV standard, RFC 4180) by default.
+    undefined : sequence of str
+        Names of the columns in which NaN means "not defined at this sample": written as an empty
+        field (the output policy of the module docstring).
 
     Raises
     ------
     ValueError
         A name with a separator in it, columns of different lengths or not 1-D, ``decimals``
-        not one non-negative integer per column, an unknown ``line_end``.
+        not one non-negative integer per column, an unknown ``line_end``, a name of ``undefined``
+        that is not a column; an infinity, or a NaN outside the ``undefined`` columns (named with
+        its first row; nothing written).
     """
     names = [str(n) for n in names]
     for name in names:
@@ -195,6 +206,15 @@ def write_columns(path, names, columns, decimals=None, line_end: str = "\r\n") -
     if len(cols) != len(names) or len(set(lengths.values())) > 1 or any(col.ndim != 1 for col in cols):
         raise ValueError(f"columns must be {len(names)} 1-D arrays (one per name) of the same length, got "
                          f"{len(cols)} of lengths {lengths}")
+    undefined = set(undefined)
+    if not undefined <= set(names):
+        raise ValueError(f"undefined must name columns among {names}, got {sorted(undefined - set(names))}")
+    for name, col in zip(names, cols):
+        bad = np.isinf(col) if name in undefined else ~np.isfinite(col)
+        if bad.any():
+            k = int(np.argmax(bad))
+            raise ValueError(f"column {name!r} has {int(bad.sum())} non-finite value(s), the first {col[k]!r} at "
+                             f"row {k + 2}; a file never holds NaN or infinity (nothing written)")
     if decimals is None:
         cells = [[repr(float(x)) for x in col] for col in cols]
     else:
@@ -203,6 +223,8 @@ def write_columns(path, names, columns, decimals=None, line_end: str = "\r\n") -
             raise ValueError(f"decimals must give one integer per column ({len(cols)}), got {len(decimals)}")
         cells = [_fixed(col, check_int(k, f"decimals[{j}]", minimum=0))
                  for j, (col, k) in enumerate(zip(cols, decimals))]
+    cells = [[c if name not in undefined or math.isfinite(x) else "" for c, x in zip(col_cells, col)]
+             for name, col_cells, col in zip(names, cells, cols)]
     with atomic_open(path, "w", newline="") as fh:
         fh.write(",".join(names) + line_end)
         for row in zip(*cells):
@@ -254,13 +276,15 @@ DIVERGENCE_FACTOR = 1e6
 
 
 def check_finite_columns(result, columns, what: str, inputs=("r", "d"),
-                         factor: float = DIVERGENCE_FACTOR) -> None:
+                         factor: float = DIVERGENCE_FACTOR, undefined=()) -> None:
     """Raise :class:`DivergedError` naming ``what`` unless the run stayed finite and bounded.
 
     Every column of ``columns`` must be finite, and no column other than ``t`` may exceed
     ``factor * max(1, max |input|)`` over the columns ``inputs`` (a stable loop keeps its
     signals of the size of its reference and disturbance; an unstable one grows
-    geometrically).  ``what`` describes the run, e.g. ``"--C -400, --delta 0, --noise-std 0.2"``.
+    geometrically).  In the columns ``undefined`` a NaN is a value not defined at that sample
+    (an empty field of the CSV, :func:`write_columns`), checked only where it is defined.
+    ``what`` describes the run, e.g. ``"--C -400, --delta 0, --noise-std 0.2"``.
     """
     t = np.asarray(getattr(result, "t", []), dtype=float)
     with np.errstate(invalid="ignore", over="ignore"):
@@ -272,6 +296,8 @@ def check_finite_columns(result, columns, what: str, inputs=("r", "d"),
         col = np.asarray(getattr(result, name), dtype=float)
         with np.errstate(invalid="ignore"):
             bad = ~np.isfinite(col) if name == "t" else ~(np.abs(col) <= limit)
+        if name in undefined:
+            bad &= ~np.isnan(col)
         if bad.any():
             k = int(np.argmax(bad.reshape(col.shape[0], -1).any(axis=1))) if col.ndim else 0
             if first is None or k < first[1]:

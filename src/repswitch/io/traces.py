@@ -327,8 +327,6 @@ def save_trace(path, columns: dict, units: dict, metadata: dict) -> tuple[Path, 
     for name in names:
         if units.get(name) not in UNITS:
             raise ValueError(f"unknown unit {units.get(name)!r} for column {name!r}; known units are {sorted(UNITS)}")
-        if not np.all(np.isfinite(columns[name])):
-            raise ValueError(f"column {name!r} has NaN/infinite values")
     lengths = {name: np.size(columns[name]) for name in names}
     if len(set(lengths.values())) > 1 or any(np.ndim(columns[name]) != 1 for name in names):
         raise ValueError(f"every column must be 1-D and of the same length (rows are written side by side), got "

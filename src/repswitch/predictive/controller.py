@@ -369,6 +369,9 @@ class PredictiveResult:
 
     COLUMNS = ("t", "r", "d", "y", "yth", "u", "uref", "uc", "ur", "v", "p_inc", "residual", "detector", "sigma",
                "switch")
+    #: Columns that are NaN where they are not defined: ``sigma``, the threshold, while no switching law
+    #: runs (before the scheme's activation ``k_on``, and throughout without a law, e.g. C alone).
+    UNDEFINED = ("sigma",)
 
     @property
     def error(self) -> np.ndarray:
@@ -376,8 +379,9 @@ class PredictiveResult:
         return self.y - self.r
 
     def to_csv(self, path) -> None:
-        """Write :attr:`COLUMNS` with full float precision, atomically (:func:`repswitch.io.output.write_columns`)."""
-        write_columns(path, self.COLUMNS, [getattr(self, c) for c in self.COLUMNS])
+        """Write :attr:`COLUMNS` with full float precision, atomically (:func:`repswitch.io.output.write_columns`);
+        an undefined value of :attr:`UNDEFINED` is an empty field."""
+        write_columns(path, self.COLUMNS, [getattr(self, c) for c in self.COLUMNS], undefined=self.UNDEFINED)
 
 
 def simulate_predictive(controller: PredictiveController, r, d, *, noise=None, delta: float = 0.0,
