@@ -89,3 +89,32 @@ def test_a_corrupt_timings_file_is_named_before_any_kernel_starts(folder):
     with pytest.raises(ValueError, match="timings.json: not valid JSON"):
         nbrun.run_all(["98_tiny"], folder / "out", folder / "nb")
     assert not (folder / "out" / "98_tiny.ipynb").exists()
+
+
+@pytest.mark.parametrize("default", ['"../" + "victim.json"', 'f"../victim.json"', "NAME", '"a.json"\nresults_json = "../victim.json"',
+                                     'name = "x.json"\nresults_json: str', "'98_tiny.json' if fail else '../victim.json'"])
+def test_a_results_default_that_is_not_one_string_literal_is_refused_before_anything_runs(folder, capsys, default):
+    md = folder / "nb" / "98_tiny.md"
+    md.write_text(TINY.replace('results_json = "98_tiny.json"', "NAME = 'x'\nresults_json = " + default), encoding="utf-8")
+    with pytest.raises(ValueError, match="parameter results_json of 98_tiny|98_tiny: the parameters cell"):
+        nbrun.run_all(["98_tiny"], folder / "out", folder / "nb")
+    with pytest.raises(SystemExit) as exc:
+        main(["book", "run", "--out", str(folder / "out"), "--notebooks", str(folder / "nb")])
+    err = capsys.readouterr().err
+    assert exc.value.code == 2 and err.count("\n") == 1 and "98_tiny" in err and "results_json" in err, err
+    assert any("results_json" in p for p in nbrun.check_notebook(md))
+    assert (folder / "victim.json").read_text() == "keep" and not (folder / "out").exists()
+
+
+def test_an_override_makes_a_non_literal_default_harmless(folder):
+    md = folder / "nb" / "98_tiny.md"
+    md.write_text(TINY.replace('results_json = "98_tiny.json"', 'results_json = "../" + "victim.json"'), encoding="utf-8")
+    assert nbrun.results_name(nbrun.read_notebook(md), {"results_json": "ok.json"}, "98_tiny") == "ok.json"
+
+
+def test_a_results_file_that_links_out_of_the_output_folder_is_refused(folder):
+    (folder / "out").mkdir()
+    (folder / "out" / "98_tiny.json").symlink_to(folder / "victim.json")
+    with pytest.raises(ValueError, match="results_json of 98_tiny: .* leads out of the output folder"):
+        nbrun.run_all(["98_tiny"], folder / "out", folder / "nb")
+    assert (folder / "victim.json").read_text() == "keep"

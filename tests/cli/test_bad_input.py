@@ -32,6 +32,29 @@ EXT = recordings()[1].name          # the 138 s ExtMarker recording
 TS = 0.04
 
 
+NOTEBOOK = """---
+jupytext:
+  text_representation:
+    extension: .md
+    format_name: myst
+kernelspec:
+  display_name: Python 3
+  language: python
+  name: python3
+---
+
+```{code-cell} ipython3
+:tags: [parameters]
+
+results_json = RESULTS
+```
+
+```{code-cell} ipython3
+open(results_json, "w").write("{}")
+```
+"""
+
+
 def _snapshot(folder):
     """``{name: (sha256, mtime_ns)}`` of every file under ``folder``."""
     return {str(p.relative_to(folder)): (hashlib.sha256(p.read_bytes()).hexdigest(), p.stat().st_mtime_ns)
@@ -66,6 +89,9 @@ def work(tmp_path, monkeypatch):
     _csv(tmp_path / "breathing_ms.csv", 1e3 * t, breathing(t, 5.0))     # its time in ms
     _csv(tmp_path / "breathing_gap.csv", tg, breathing(tg, 5.0))        # a 20 s hole in it
     (tmp_path / "sub").mkdir()
+    (tmp_path / "nb_expr").mkdir()      # a notebook whose results name is an expression leading out of --out
+    (tmp_path / "nb_expr" / "98_expr.md").write_text(NOTEBOOK.replace("RESULTS", '"../" + "victim.json"'))
+    (tmp_path / "victim.json").write_text("keep")
     side = (DATA / f"{TRACE}.json").read_text()
     for name, text in (("side_list", "[]"), ("side_cols", side.replace('"columns": [', '"columns": 5, "x": [')),
                        ("side_noise", side.replace('"detection_noise_std_px": ', '"detection_noise_std_px": "0.2", "x": ')),
@@ -226,6 +252,10 @@ CLI = [
      ["--out", "never writes into"]),
     ("notebook runner", ["book", "pages", "--out", "{dir}/pages", "--notebooks", str(NOTEBOOKS), "--build-seconds", "nan"],
      ["--build-seconds", ">= 0"]),
+    ("notebook runner", ["book", "run", "--notebooks", "{dir}/nb_expr", "--out", "{dir}/out"],
+     ["parameter results_json of 98_expr", "plain string literal", "'../' + 'victim.json'"]),
+    ("notebook runner", ["book", "run", "--notebooks", "{dir}/nb_expr", "--out", "{dir}/out", "-p",
+                         "results_json=../victim.json"], ["parameter results_json of 98_expr", "plain file name"]),
     ("output policy", ["record-traces", "--out", str(DATA / "sub")], ["--out", "data directory"]),
     ("output policy", ["record-traces", "--out", str(NOTEBOOKS)], ["--out", "never writes into"]),
     ("output policy", ["record-traces", "--out", ""], ["--out must name a folder"]),

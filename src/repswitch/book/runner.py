@@ -24,8 +24,8 @@ from .._validate import check_finite
 from ..io.output import check_file_name, check_output_dir, write_json
 
 __all__ = ["notebook_paths", "read_notebook", "fast_parameters", "parameters_cell", "parameter_names",
-           "parameter_defaults", "check_parameters", "parse_assignments", "check_notebook", "to_ipynb", "execute",
-           "run_all", "NOTEBOOK_PATTERN", "TIMINGS"]
+           "parameter_defaults", "results_name", "results_path", "check_parameters", "parse_assignments",
+           "check_notebook", "to_ipynb", "execute", "run_all", "NOTEBOOK_PATTERN", "TIMINGS"]
 
 #: ``NN_name.md``: two digits, an underscore, a lowercase name.
 NOTEBOOK_PATTERN = re.compile(r"^(\d\d)_[a-z0-9_]+$")
@@ -123,6 +123,52 @@ def parameter_defaults(nb) -> dict:
     return out
 
 
+def results_name(nb, parameters: dict, name: str = "notebook") -> str:
+    """The name of the results file a run of ``nb`` writes into its output folder: the override
+    ``parameters["results_json"]`` if given, else the default of the ``parameters`` cell.
+
+    The default must be one plain string literal (``results_json = "NN_name.json"``) assigned once in
+    the cell, so that the name is known before the kernel starts: an expression
+    (``"../" + "x.json"``), a name assigned twice or by unpacking is refused.  Either way the name must
+    be a plain file name ending in ``.json`` (:func:`~repswitch.io.output.check_file_name`).
+
+    Raises
+    ------
+    ValueError
+        Naming ``name`` (the notebook) and the parameter ``results_json``.
+    """
+    import ast
+
+    option = f"parameter results_json of {name}"
+    if "results_json" in parameters:
+        return check_file_name(parameters["results_json"], option, ".json")
+    tree = _parameters_tree(nb)
+    binds = [node for node in ast.walk(tree) if isinstance(node, ast.Name) and node.id == "results_json"
+             and isinstance(node.ctx, ast.Store)]
+    if not binds:
+        raise ValueError(f"{name}: the parameters cell does not define results_json")
+    plain = [node for node in tree.body if isinstance(node, ast.Assign) and len(node.targets) == 1
+             and isinstance(node.targets[0], ast.Name) and node.targets[0].id == "results_json"]
+    if len(binds) > 1 or len(plain) != 1:
+        raise ValueError(f"{option}: the parameters cell must assign it once, as results_json = \"NN_name.json\", "
+                         f"got {len(binds)} assignment(s)")
+    value = plain[0].value
+    if not (isinstance(value, ast.Constant) and isinstance(value.value, str)):
+        raise ValueError(f"{option}: its default must be a plain string literal (a file name, e.g. "
+                         f"\"{name}.json\"), got the expression {ast.unparse(value)}")
+    return check_file_name(value.value, option, ".json")
+
+
+def results_path(nb, parameters: dict, out_dir: Path, name: str = "notebook") -> Path:
+    """``out_dir / results_name(...)``, refused unless it stays inside ``out_dir`` (not a link out of it)."""
+    out_dir = Path(out_dir).resolve()
+    path = out_dir / results_name(nb, parameters, name)
+    if path.resolve().parent != out_dir:
+        raise ValueError(f"parameter results_json of {name}: {path} leads out of the output folder {out_dir} "
+                         f"(to {path.resolve()}); remove it or choose another name")
+    return path
+
+
 def _kind(value) -> str:
     if isinstance(value, bool):
         return "bool"
@@ -163,9 +209,8 @@ def check_parameters(nb, parameters: dict, name: str = "notebook") -> None:
                 and not float(value).is_integer()):
             raise ValueError(f"parameter {key} of {name} must be an integer (default {defaults[key]!r}), "
                              f"got {value!r}")
-    results_json = parameters.get("results_json", defaults.get("results_json"))
-    if results_json is not None:
-        check_file_name(results_json, f"parameter results_json of {name}", ".json")
+    if "results_json" in parameters:   # the default's own checks: results_name, before any kernel starts
+        results_name(nb, parameters, name)
 
 
 def _cells(nb) -> list[tuple[str, str, tuple]]:
@@ -191,8 +236,10 @@ def check_notebook(md: Path | str, ipynb: Path | str | None = None) -> list[str]
         names = parameter_names(nb)
     except ValueError as exc:
         return [f"{md.name}: {exc}"]
-    if "results_json" not in names:
-        problems.append(f"{md.name}: the parameters cell does not define results_json")
+    try:
+        results_name(nb, {}, md.name)
+    except ValueError as exc:
+        problems.append(str(exc))
     import logging
 
     from papermill.translators import PythonTranslator
@@ -269,10 +316,9 @@ def execute(md: Path | str, out_dir: Path | str, parameters: dict | None = None,
     params.update(parameters or {})
     check_parameters(nb, params, md.stem)
     # a run that fails must not leave the previous run's results behind for the report to read;
-    # the results name is a plain file name (check_parameters), so only files of out_dir go
-    results_json = params.get("results_json", parameter_defaults(nb).get("results_json"))
-    for stale in ([out_dir / results_json] if isinstance(results_json, str) else []) + [out_dir / f"{md.stem}.ipynb"]:
-        if stale.parent == out_dir and stale.is_file():
+    # the results file is a plain file name inside out_dir (results_path), so only files of out_dir go
+    for stale in (results_path(nb, params, out_dir, md.stem), out_dir / f"{md.stem}.ipynb"):
+        if stale.is_file():
             stale.unlink()
     t0 = time.perf_counter()
     error = None
@@ -307,9 +353,11 @@ def run_all(names, out_dir: Path | str, directory: Path | str, fast: bool = Fals
         if unknown:
             raise ValueError(f"no such notebook(s) {sorted(unknown)}; present: {[p.stem for p in paths]}")
         paths = [p for p in paths if p.stem in wanted]
-    for p in paths:  # every override checked before the first kernel starts
+    for p in paths:  # every override and results name checked before the first kernel starts
         nb = read_notebook(p)
-        check_parameters(nb, {**(fast_parameters(nb) if fast else {}), **(parameters or {})}, p.stem)
+        params = {**(fast_parameters(nb) if fast else {}), **(parameters or {})}
+        check_parameters(nb, params, p.stem)
+        results_path(nb, params, out_dir, p.stem)
     out_dir = Path(out_dir).resolve()
     timings_path = out_dir / TIMINGS
     old = {}
