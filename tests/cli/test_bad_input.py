@@ -11,6 +11,7 @@ inside a command, a disk that fills during a write, Dask missing.
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import shutil
 from collections import Counter
@@ -98,6 +99,15 @@ def work(tmp_path, monkeypatch):
                        ("side_period", side.replace('"period_s": 5.0', '"period_s": -5.0'))):
         shutil.copy(DATA / f"{TRACE}.csv", tmp_path / f"{name}.csv")
         (tmp_path / f"{name}.json").write_text(text)
+    meta = json.loads(side)
+    for name, change in (("side_timecol", {"time_column": "tt"}), ("side_ts", {"sampling_period_s": 0.05}),
+                         ("side_ms", {"units": {**meta["units"], "t": "ms"}}),
+                         ("side_huge", {"emulator": {**meta["emulator"], "parameters": {
+                             **meta["emulator"]["parameters"], "detection_noise_std_px": 1e308}}})):
+        shutil.copy(DATA / f"{TRACE}.csv", tmp_path / f"{name}.csv")
+        (tmp_path / f"{name}.json").write_text(json.dumps({**meta, **change}))
+    shutil.copy(DATA / f"{TRACE}.csv", tmp_path / "side_dir.csv")
+    (tmp_path / "side_dir.json").mkdir()
     return tmp_path
 
 
@@ -299,6 +309,12 @@ CLI = [
     ("sidecar schema", F("side_cols.csv"), ["side_cols.json", "key 'columns'", "got 5"]),
     ("sidecar schema", F("side_noise.csv"), ["side_noise.json", "detection_noise_std_px", '"0.2"']),
     ("sidecar schema", F("side_period.csv"), ["side_period.json", "key 'period_s'", "-5.0"]),
+    ("sidecar schema", F("side_timecol.csv"), ["side_timecol.json", "key 'time_column' must be one of 'columns'"]),
+    ("sidecar schema", F("side_ts.csv"), ["side_ts.json", "key 'sampling_period_s' is 0.05 s", "steps by 0.04 s"]),
+    ("sidecar schema", F("side_ms.csv"), ["side_ms.json", "key 'sampling_period_s'", "key 'units.t'", "factor 1000"]),
+    ("sidecar schema", F("side_huge.csv"), ["side_huge.json", "detection_noise_std_px", "[0, 1e+09]"]),
+    ("sidecar schema", F("side_dir.csv"), ["side_dir.json", "is a directory"]),
+    ("sidecar schema", F("side_dir.csv", "--value-column", "y_y"), ["side_dir.json", "is a directory"]),
     ("checked before any computation", C("--margin", "0"), ["--margin", "[1e-09, 1)"]),
     ("checked before any computation", C("--margin", "nan"), ["--margin"]),
     ("checked before any computation", C("--delta-min", "0.3", "--delta-max", "-0.3"), ["--delta-min", "--delta-max"]),

@@ -104,16 +104,17 @@ def test_non_uniform_sampling_is_rejected(tmp_path):
 def test_wrong_sampling_period_is_rejected(tmp_path):
     p = _copy(tmp_path)
     _edit_json(p, lambda m: m.update(sampling_period_s=0.05))
-    with pytest.raises(ValueError, match="wrong sampling period: the time column has 0.04 s, expected 0.05 s"):
+    with pytest.raises(ValueError, match=r"\.json: key 'sampling_period_s' is 0.05 s, but the time column 't' of "
+                                         r"\S+\.csv steps by 0.04 s \(read in 's', key 'units.t'\)$"):
         load_trace(p)
-    with pytest.raises(ValueError, match="wrong sampling period"):
+    with pytest.raises(ValueError, match=r"\.json: key 'sampling_period_s' is 0.04 s, expected 0.02 s"):
         load_trace(_copy(tmp_path / ".." / tmp_path.name), Ts=0.02)
 
 
 def test_unknown_unit_is_rejected(tmp_path):
     p = _copy(tmp_path)
     _edit_json(p, lambda m: m["units"].update(y_x="mm"))
-    with pytest.raises(ValueError, match="unknown unit 'mm' for column 'y_x'"):
+    with pytest.raises(ValueError, match=r"\.json: key 'units.y_x' must be one of the known units .*, got 'mm'"):
         load_trace(p)
 
 
@@ -180,7 +181,7 @@ def test_replay_cli_rejects_a_bad_trace(tmp_path, capsys):
     _edit_json(p, lambda m: m["units"].update(t="h"))
     with pytest.raises(SystemExit) as exc:
         main(["replay", "--trace", str(p), "--out", str(tmp_path / "o.csv")])
-    assert exc.value.code == 2 and "unknown unit 'h' for column 't'" in capsys.readouterr().err
+    assert exc.value.code == 2 and "key 'units.t' must be one of the known units" in capsys.readouterr().err
 
 
 def test_fig13_figure_has_one_panel_per_experiment_with_its_events():

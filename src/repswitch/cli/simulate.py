@@ -11,13 +11,11 @@ from ..design import ControllerDesign
 from ..plants import endoscope_axis
 from ..scenarios import SCENARIOS, get_scenario
 from ..io.output import check_finite_columns, check_output_path, dumps
+from ..io.traces import MAX_NOISE_PX
 from .design import add_design_option, check_period, checked_design, design_file, record
 from ..schemes import CSV_COLUMNS, SCHEMES, simulate
 from ..switching import DEFAULT_KAPPA, DEFAULT_NOISE_STD, HOLDS, SwitchingLaw
 
-
-#: Largest measurement noise (px) accepted: far beyond any image, small enough for finite signals.
-MAX_NOISE_PX = 1e9
 
 
 def register(sub) -> None:

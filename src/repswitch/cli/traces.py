@@ -26,8 +26,8 @@ from ..replay import WEAK_CORRELATION, estimate_period, replay, replay_predictiv
 from ..signals import resample_linear
 from ..schemes import CSV_COLUMNS, SCHEME_ALIASES, SCHEMES
 from ..switching import DEFAULT_NOISE_STD
-from ..io.paths import checkout_data_dir, sidecar_path
-from ..io.traces import load_motion, load_trace, read_json_object
+from ..io.paths import checkout_data_dir
+from ..io.traces import MAX_NOISE_PX, find_sidecar, load_motion, load_trace, read_json_object
 from .design import add_design_option, design_file, record
 from ..io.designfile import plant_record
 
@@ -104,8 +104,8 @@ def _sidecar_noise(meta) -> float | None:
 
 def _is_extmarker(path: Path) -> bool:
     """Whether ``path`` is an ExtMarker recording: its sidecar says so, else its first line is the header."""
-    side = sidecar_path(path)
-    if side.is_file():
+    side = find_sidecar(path)
+    if side is not None:
         try:
             meta = read_json_object(side)
         except ValueError:   # load_trace reports the sidecar, naming the file and the key
@@ -135,7 +135,7 @@ def _motion(args):
 
         _, d = load_breathing(path, Ts=args.Ts, axis=args.axis, peak_to_peak=args.peak_to_peak)   # resampled
         return d, None, None, "--peak-to-peak"
-    if not sidecar_path(path).is_file():
+    if find_sidecar(path) is None:
         t, x = load_motion(path, args.time_column or "t", args.value_column, args.time_unit or "s", args.scale)
         return resample_linear(t, x, args.Ts)[1], None, None, "--scale"
     trace = load_trace(path)  # validated; its time column is converted to s
@@ -226,8 +226,8 @@ def _check_options(args):
     check_finite(args.delta, "--delta")
     if args.t_on is not None and not (math.isfinite(args.t_on) and args.t_on >= 0):
         raise ValueError(f"--t-on must be a finite number of seconds >= 0, got {args.t_on:g}")
-    if args.noise_std is not None and not (math.isfinite(args.noise_std) and 0 <= args.noise_std <= MAX_DISPLACEMENT_PX):
-        raise ValueError(f"--noise-std must be a number of px in [0, {MAX_DISPLACEMENT_PX:g}], got {args.noise_std:g}")
+    if args.noise_std is not None and not (math.isfinite(args.noise_std) and 0 <= args.noise_std <= MAX_NOISE_PX):
+        raise ValueError(f"--noise-std must be a number of px in [0, {MAX_NOISE_PX:g}], got {args.noise_std:g}")
     args.period = _period_option(args.period)
     path = Path(args.trace)
     if path.is_dir():

@@ -33,21 +33,24 @@ from ..schemes import CSV_COLUMNS, SimulationResult
 from .output import write_columns, write_text
 from .paths import data_dir, sidecar_path
 
-__all__ = ["UNITS", "SIDECAR_KEYS", "check_sidecar", "Trace", "load_trace", "save_trace", "load_motion", "write_manifest", "check_manifest",
+__all__ = ["UNITS", "SIDECAR_KEYS", "MAX_NOISE_PX", "check_sidecar", "find_sidecar", "Trace", "load_trace", "save_trace", "load_motion", "write_manifest", "check_manifest",
            "check_listed", "read_json_object", "load_measurement", "file_sha256", "MEASUREMENT_KEYS"]
 
 #: Known units and the number of decimals they are written with.
 UNITS = {"s": 2, "ms": 1, "px": 3, "px/s": 3, "px*sample": 3, "1": 0}
 #: Allowed deviation of a time step from the sampling period, relative.
 TS_RTOL = 1e-6
+#: Largest noise level (px) a sidecar (or ``--noise-std``) may give: far beyond any image, small
+#: enough that the switch threshold designed from it and every loop signal stay finite.
+MAX_NOISE_PX = 1e9
 
 #: The keys of a trace's sidecar that the package reads, and what each must be (``required``:
 #: present in every sidecar).  Other keys (``description``, ``experiment``, ...) are kept as they are.
 SIDECAR_KEYS = {
     "columns": ("a non-empty list of distinct column names (strings)", True),
-    "units": ("an object mapping each column name to its unit (a string)", True),
-    "sampling_period_s": ("a finite number of seconds > 0", True),
-    "time_column": ("a column name (a string)", False),
+    "units": (f"an object mapping each column name of 'columns' to its unit, one of {sorted(UNITS)}", True),
+    "sampling_period_s": ("a finite number of seconds > 0, the step of the time column", True),
+    "time_column": ("a column name (a string) listed in 'columns', in 's' or 'ms'; default 't'", False),
     "primary_column": ("a column name (a string) listed in 'columns'", False),
     "period_s": ("null or a finite number of seconds > 0", False),
     "format": ("a string", False),
@@ -55,14 +58,18 @@ SIDECAR_KEYS = {
     "controller": ("an object", False),
     "emulator": ("an object", False),
     "emulator.parameters": ("an object", False),
-    "emulator.parameters.detection_noise_std_px": ("a finite number of px >= 0", False),
-    "emulator.parameters.pixel_size_px": ("a finite number of px >= 0", False),
+    "emulator.parameters.detection_noise_std_px": (f"a number of px in [0, {MAX_NOISE_PX:g}]", False),
+    "emulator.parameters.pixel_size_px": (f"a number of px in [0, {MAX_NOISE_PX:g}]", False),
 }
 
 
 def _number(value, positive: bool) -> bool:
     ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
     return ok and (value > 0 if positive else value >= 0)
+
+
+def _noise(value) -> bool:
+    return _number(value, positive=False) and value <= MAX_NOISE_PX
 
 
 def _key_ok(key: str, value) -> bool:
@@ -81,18 +88,22 @@ def _key_ok(key: str, value) -> bool:
         return isinstance(value, bool)
     if key in ("controller", "emulator", "emulator.parameters"):
         return isinstance(value, dict)
-    return _number(value, positive=False)   # the emulator's noise and pixel size
+    return _noise(value)   # the emulator's noise and pixel size
 
 
 def check_sidecar(meta, side) -> dict:
     """Return the sidecar object ``meta`` (read from the file ``side``) if its keys are as :data:`SIDECAR_KEYS` says.
 
+    The one schema check of a sidecar: :func:`load_trace` then only compares it with its CSV (the
+    columns present, the time column's step against ``sampling_period_s``), naming the key at fault.
+
     Raises
     ------
     ValueError
         Naming ``side`` and the key: not a JSON object, a required key missing, a key of the
-        wrong type (e.g. ``"columns": 5``, a noise given as a string), a ``primary_column``
-        not in ``columns``.
+        wrong type (e.g. ``"columns": 5``, a noise given as a string) or out of its range (a noise
+        above :data:`MAX_NOISE_PX`, an unknown unit), a ``time_column`` or ``primary_column`` not
+        in ``columns``, a column without a unit, a time column in a unit other than ``s`` or ``ms``.
     """
     if not isinstance(meta, dict):
         raise ValueError(f"{side}: must be a JSON object ({{...}}), got a {type(meta).__name__}")
@@ -107,10 +118,39 @@ def check_sidecar(meta, side) -> dict:
         value = holder[parts[-1]]
         if not _key_ok(key, value):
             raise ValueError(f"{side}: key {key!r} must be {what}, got {json.dumps(value)[:80]}")
-    if "primary_column" in meta and meta["primary_column"] not in meta["columns"]:
-        raise ValueError(f"{side}: key 'primary_column' must be one of 'columns' {meta['columns']}, got "
-                         f"{meta['primary_column']!r}")
+    for key in ("time_column", "primary_column"):
+        if key in meta and meta[key] not in meta["columns"]:
+            raise ValueError(f"{side}: key {key!r} must be one of 'columns' {meta['columns']}, got {meta[key]!r}")
+    for name, unit in meta["units"].items():
+        if unit not in UNITS:
+            raise ValueError(f"{side}: key 'units.{name}' must be one of the known units {sorted(UNITS)}, got {unit!r}")
+    missing = [c for c in meta["columns"] if c not in meta["units"]]
+    if missing:
+        raise ValueError(f"{side}: key 'units' must give the unit of every column of 'columns', it has none for "
+                         f"{missing}")
+    tcol = meta.get("time_column", "t")
+    if tcol in meta["units"] and meta["units"][tcol] not in ("s", "ms"):
+        raise ValueError(f"{side}: key 'units.{tcol}' (the time column) must be 's' or 'ms', got "
+                         f"{meta['units'][tcol]!r}")
     return meta
+
+
+def find_sidecar(path) -> Path | None:
+    """The JSON sidecar of the data file ``path`` (:func:`~repswitch.io.paths.sidecar_path`) if it is a
+    file, ``None`` if there is nothing by that name.
+
+    Raises
+    ------
+    ValueError
+        Something other than a file has the sidecar's name (a directory, ...): named, never taken
+        for a missing sidecar.
+    """
+    side = sidecar_path(path)
+    if side.is_dir():
+        raise ValueError(f"sidecar {side}: is a directory, not a file; remove it or give the trace's JSON sidecar")
+    if side.exists() and not side.is_file():
+        raise ValueError(f"sidecar {side}: is not a regular file")
+    return side if side.is_file() else None
 
 
 def _text_file(path: Path, what: str) -> Path:
@@ -202,7 +242,7 @@ def _read_csv(path: Path):
     return header, data
 
 
-def _check_time(t: np.ndarray, Ts: float | None, where: str) -> float:
+def _check_time(t: np.ndarray, where: str) -> float:
     """Uniform, increasing time (s); return the sampling period."""
     dt = np.diff(t)
     if np.any(dt <= 0):
@@ -213,8 +253,6 @@ def _check_time(t: np.ndarray, Ts: float | None, where: str) -> float:
         i = int(np.argmax(np.abs(dt - step)))
         raise ValueError(f"{where}: non-uniform sampling: step {dt[i]:.6g} s at t = {t[i]:.6g} s, "
                          f"median step {step:.6g} s")
-    if Ts is not None and abs(step - Ts) > TS_RTOL * Ts + 1e-9:
-        raise ValueError(f"{where}: wrong sampling period: the time column has {step:.6g} s, expected {Ts:.6g} s")
     return step
 
 
@@ -264,41 +302,43 @@ def load_trace(path, required=(), Ts: float | None = None) -> Trace:
     Raises
     ------
     ValueError
-        Missing file, sidecar, or column; non-numeric cell, NaN; unknown unit;
-        non-uniform sampling or a sampling period other than the sidecar's or ``Ts``;
+        Missing file, sidecar, or column; a trace or sidecar that is a directory; a sidecar
+        refused by :func:`check_sidecar`; non-numeric cell, NaN; non-uniform sampling, or a
+        step of the time column other than the sidecar's ``sampling_period_s`` (named as the
+        sidecar's key) or than ``Ts``;
         a file whose sha256 differs from the ``MANIFEST`` of its directory, or a malformed
         ``MANIFEST``.
     """
-    path = Path(path)
-    side = sidecar_path(path)
-    if not side.is_file():
-        raise ValueError(f"sidecar not found: {side} (use load_motion for a CSV without sidecar)")
-    _text_file(path, "trace file")
+    path = _text_file(Path(path), "trace file")
+    side = find_sidecar(path)
+    if side is None:
+        raise ValueError(f"sidecar not found: {sidecar_path(path)} (use load_motion for a CSV without sidecar)")
     check_listed(path, side)
     meta = check_sidecar(read_json_object(side), side)
     header, data = _read_csv(path)
     for name in list(meta["columns"]) + list(required):
         if name not in header:
-            raise ValueError(f"{path}: missing column {name!r} (columns are {header})")
+            raise ValueError(f"{path}: missing column {name!r} (columns are {header}; the sidecar {side.name} lists "
+                             f"{meta['columns']})")
     for name in header:
         if name not in meta["units"]:
-            raise ValueError(f"{side}: no unit for column {name!r}")
-        if meta["units"][name] not in UNITS:
-            raise ValueError(f"{side}: unknown unit {meta['units'][name]!r} for column {name!r}; "
-                             f"known units are {sorted(UNITS)}")
+            raise ValueError(f"{side}: key 'units' has no unit for the column {name!r} of {path.name}")
     columns = {name: data[:, j].copy() for j, name in enumerate(header)}
     tcol = meta.get("time_column", "t")
-    if tcol not in columns:
-        raise ValueError(f"{path}: missing time column {tcol!r}")
     unit = meta["units"][tcol]
-    if unit not in ("s", "ms"):
-        raise ValueError(f"{side}: the time column {tcol!r} must be in 's' or 'ms', got {unit!r}")
     if unit == "ms":
         columns[tcol] = columns[tcol] / 1000.0
     side_ts = float(meta["sampling_period_s"])
     if Ts is not None and not math.isclose(side_ts, Ts, rel_tol=TS_RTOL):
-        raise ValueError(f"{side}: wrong sampling period: sampling_period_s = {side_ts} s, expected {Ts} s")
-    _check_time(columns[tcol], side_ts, str(path))
+        raise ValueError(f"{side}: key 'sampling_period_s' is {side_ts:g} s, expected {Ts:g} s")
+    step = _check_time(columns[tcol], str(path))
+    if abs(step - side_ts) > TS_RTOL * side_ts + 1e-9:
+        hint = ""
+        for factor in (1000.0, 1e-3):
+            if math.isclose(step * factor, side_ts, rel_tol=1e-3):
+                hint = f"; they differ by a factor {factor:g}: check key 'units.{tcol}'"
+        raise ValueError(f"{side}: key 'sampling_period_s' is {side_ts:g} s, but the time column {tcol!r} of "
+                         f"{path.name} steps by {step:.6g} s (read in {unit!r}, key 'units.{tcol}'){hint}")
     return Trace(columns, meta, path)
 
 
@@ -333,7 +373,7 @@ def save_trace(path, columns: dict, units: dict, metadata: dict) -> tuple[Path, 
                          f"lengths {lengths}")
     tcol = metadata.get("time_column", "t")
     t = np.asarray(columns[tcol], dtype=float) / (1000.0 if units[tcol] == "ms" else 1.0)
-    Ts = round(_check_time(t, None, f"column {tcol!r}"), 9)
+    Ts = round(_check_time(t, f"column {tcol!r}"), 9)
     write_columns(path, names, [columns[n] for n in names], decimals=[UNITS[units[n]] for n in names], line_end="\n")
     meta = dict(metadata, columns=names, units={n: units[n] for n in names}, sampling_period_s=Ts)
     side = sidecar_path(path)
