@@ -538,3 +538,10 @@ def test_a_sidecar_and_a_csv_with_bom_and_crlf_replay_as_the_originals(work, cap
     assert main(["replay", "--trace", str(work / f"{TRACE}.csv"), "--out", str(work / "a.csv")]) == 0
     assert main(["replay", "--trace", str(work / "bom.csv"), "--out", str(work / "b.csv")]) == 0
     assert (work / "a.csv").read_bytes() == (work / "b.csv").read_bytes()
+
+
+def test_blank_lines_at_the_end_of_a_csv_replay_as_the_original(work, capsys):
+    (work / "tail.csv").write_text((work / "clean.csv").read_text() + "\n\n")
+    assert main(["replay", "--trace", str(work / "clean.csv"), "--out", str(work / "a.csv")]) == 0
+    assert main(["replay", "--trace", str(work / "tail.csv"), "--out", str(work / "b.csv")]) == 0
+    assert (work / "a.csv").read_bytes() == (work / "b.csv").read_bytes()

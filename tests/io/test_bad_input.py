@@ -38,9 +38,10 @@ def _manifest(text):
 
 BROKEN_MANIFESTS = [
     ("", "the MANIFEST is empty"),
-    ("\n", "line 1 is blank"),
-    ("LINE0\n\n", "line 2 is blank"),
-    ("LINE0\n   \n", "line 2 is blank"),
+    ("\n", "the MANIFEST is empty"),
+    ("\nLINE0\n", "line 1 is blank"),
+    ("LINE0\n\nLINE0\n", "line 2 is blank"),
+    ("LINE0\n   \nLINE0\n", "line 2 is blank"),
     ("LINE0\nnot-a-digest  open_loop_device.csv\n", "line 2 is malformed"),
     ("LINE0\n" + "0" * 63 + "  open_loop_device.csv\n", "line 2 is malformed"),
     ("LINE0\n" + "g" * 64 + "  open_loop_device.csv\n", "line 2 is malformed"),
@@ -226,3 +227,25 @@ def test_a_manifest_with_bom_and_crlf_is_read_as_the_original(tmp_path, copy_dat
     text = (d / "MANIFEST").read_text()
     (d / "MANIFEST").write_bytes(b"\xef\xbb\xbf" + text.replace("\n", "\r\n").encode())
     assert check_manifest(d) == [] and load_trace(d / "open_loop_device.csv").t.size == 1501
+
+
+@pytest.mark.parametrize("tail", ["\n\n", "\r\n\r\n\r\n", "\n   \n\t\n"])
+def test_blank_lines_at_the_end_load_as_the_original(tmp_path, copy_data, tail):
+    """A trace, its sidecar, a user's CSV and a MANIFEST ending in blank lines read as the originals."""
+    for suffix in (".csv", ".json"):
+        text = (DATA / f"open_loop_device{suffix}").read_text()
+        (tmp_path / f"t{suffix}").write_bytes(b"\xef\xbb\xbf" + (text + tail).encode())
+    a, b = load_trace(DATA / "open_loop_device.csv"), load_trace(tmp_path / "t.csv")
+    assert a.metadata == b.metadata and all(np.array_equal(a.columns[k], b.columns[k]) for k in a.columns)
+    assert np.array_equal(load_motion(tmp_path / "t.csv", value_column="y_y")[1], a["y_y"])
+    (tmp_path / "data").mkdir()
+    d = copy_data(tmp_path / "data")
+    (d / "MANIFEST").write_text((d / "MANIFEST").read_text() + tail)
+    assert check_manifest(d) == [] and load_trace(d / "open_loop_device.csv").t.size == 1501
+
+
+def test_a_blank_line_inside_a_csv_is_named(tmp_path):
+    lines = (DATA / "open_loop_device.csv").read_text().splitlines()
+    (tmp_path / "t.csv").write_text("\n".join(lines[:10] + [""] + lines[10:]) + "\n")
+    with pytest.raises(ValueError, match=r"t.csv: row 11 has 0 fields, the header has 5"):
+        load_motion(tmp_path / "t.csv", value_column="y_y")

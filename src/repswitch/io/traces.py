@@ -13,7 +13,8 @@ Signals of the image axis ``a`` are named ``<signal>_<a>`` with the signals of
 checked by :func:`check_sidecar`.  :func:`load_trace` raises a ``ValueError`` naming the file
 and the key, column or row for a sidecar key of the wrong type, a missing column, a
 non-numeric cell, a NaN, a non-uniform or wrong sampling period, or an unknown unit.  Every
-text file is read as UTF-8 with or without a byte-order mark, with ``\n`` or ``\r\n`` line ends.  :func:`load_motion` reads a user's CSV of time
+text file is read as UTF-8 with or without a byte-order mark, with ``\n`` or ``\r\n`` line ends and
+with or without blank lines at its end.  :func:`load_motion` reads a user's CSV of time
 and displacement (no sidecar needed).  :func:`load_measurement` reads a stored measurement
 (``data/NAME.json``: a costly result a notebook shows, with how it was measured).
 """
@@ -220,6 +221,8 @@ def _read_csv(path: Path):
         raise ValueError(f"{path}: not a text CSV file (byte {exc.start} is not UTF-8 text)") from None
     except csv.Error as exc:
         raise ValueError(f"{path}: not a readable CSV file ({exc})") from None
+    while rows and not "".join(rows[-1]).strip():    # blank lines at the end of the file
+        rows.pop()
     if len(rows) < 3:
         raise ValueError(f"{path}: a trace needs a header line and at least two rows")
     header = [h.strip() for h in rows[0]]
@@ -490,14 +493,18 @@ def _read_manifest(directory: Path) -> dict | None:
     Raises
     ------
     ValueError
-        An empty ``MANIFEST``; a blank or malformed line (not ``<64 hex digits>  <name>``,
-        the ``sha256sum`` format), named by its line number; a name listed twice.
+        An empty ``MANIFEST``; a blank line before the last entry or a malformed line (not
+        ``<64 hex digits>  <name>``, the ``sha256sum`` format), named by its line number; a name
+        listed twice.  Blank lines at the end are ignored.
     """
     manifest = Path(directory) / "MANIFEST"
     if not manifest.is_file():
         return None
     entries = {}
-    for number, line in enumerate(manifest.read_text(encoding="utf-8-sig").splitlines(), start=1):
+    lines = manifest.read_text(encoding="utf-8-sig").splitlines()
+    while lines and not lines[-1].strip():            # blank lines at the end of the file
+        lines.pop()
+    for number, line in enumerate(lines, start=1):
         digest, sep, name = line.partition("  ")
         if not line.strip():
             raise ValueError(f"{manifest}: line {number} is blank; every line must be '<sha256>  <name>'")
