@@ -91,11 +91,13 @@ def test_a_corrupt_timings_file_is_named_before_any_kernel_starts(folder):
     assert not (folder / "out" / "98_tiny.ipynb").exists()
 
 
-@pytest.mark.parametrize("default", ['"../" + "victim.json"', 'f"../victim.json"', "NAME", '"a.json"\nresults_json = "../victim.json"',
-                                     'name = "x.json"\nresults_json: str', "'98_tiny.json' if fail else '../victim.json'"])
+@pytest.mark.parametrize("default", ['"../" + "victim.json"', 'f"../victim.json"', "NAME",
+                                     '"a.json"\nresults_json = "../victim.json"', 'name = "x.json"\nresults_json: str',
+                                     "'98_tiny.json' if fail else '../victim.json'"])
 def test_a_results_default_that_is_not_one_string_literal_is_refused_before_anything_runs(folder, capsys, default):
     md = folder / "nb" / "98_tiny.md"
-    md.write_text(TINY.replace('results_json = "98_tiny.json"', "NAME = 'x'\nresults_json = " + default), encoding="utf-8")
+    md.write_text(TINY.replace('results_json = "98_tiny.json"', "NAME = 'x'\nresults_json = " + default),
+                  encoding="utf-8")
     with pytest.raises(ValueError, match="parameter results_json of 98_tiny|98_tiny: the parameters cell"):
         nbrun.run_all(["98_tiny"], folder / "out", folder / "nb")
     with pytest.raises(SystemExit) as exc:
@@ -108,7 +110,8 @@ def test_a_results_default_that_is_not_one_string_literal_is_refused_before_anyt
 
 def test_an_override_makes_a_non_literal_default_harmless(folder):
     md = folder / "nb" / "98_tiny.md"
-    md.write_text(TINY.replace('results_json = "98_tiny.json"', 'results_json = "../" + "victim.json"'), encoding="utf-8")
+    md.write_text(TINY.replace('results_json = "98_tiny.json"', 'results_json = "../" + "victim.json"'),
+                  encoding="utf-8")
     assert nbrun.results_name(nbrun.read_notebook(md), {"results_json": "ok.json"}, "98_tiny") == "ok.json"
 
 

@@ -142,7 +142,8 @@ def test_the_predictive_csv_holds_no_nan_and_reads_back_as_the_run(work, scheme)
     par = trace.metadata["emulator"]["parameters"]       # the sidecar's noise: detection and quantisation
     ref = replay_predictive(d, TS, trace.metadata["period_s"], predictor="none" if alone else
                             (scheme[3] if len(scheme) > 2 else "rls+memory"), delta=0.0,
-                            noise_std=float(np.hypot(par["detection_noise_std_px"], par["pixel_size_px"] / np.sqrt(12.0))),
+                            noise_std=float(np.hypot(par["detection_noise_std_px"],
+                                                     par["pixel_size_px"] / np.sqrt(12.0))),
                             switching="none" if alone else "event")
     undefined = np.isnan(ref.sigma)
     assert undefined.any() and np.array_equal(np.isnan(table["sigma"]), undefined)

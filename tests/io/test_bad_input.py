@@ -111,7 +111,8 @@ SIDECARS = [
     (_set("units.t", "px"), ["open_loop_device.json", "key 'units.t' (the time column) must be 's' or 'ms'"]),
     (_set("units.t", "ms"), ["open_loop_device.json", "key 'sampling_period_s' is 0.04 s", "steps by 4e-05 s",
                              "factor 1000", "key 'units.t'"]),
-    (_set("sampling_period_s", 0.05), ["open_loop_device.json", "key 'sampling_period_s' is 0.05 s", "steps by 0.04 s"]),
+    (_set("sampling_period_s", 0.05),
+     ["open_loop_device.json", "key 'sampling_period_s' is 0.05 s", "steps by 0.04 s"]),
     (lambda meta: json.dumps({**meta, "units": {k: v for k, v in meta["units"].items() if k != "y_x"}}),
      ["open_loop_device.json", "key 'units' must give the unit of every column", "'y_x'"]),
 ]

@@ -74,7 +74,9 @@ def check_period(N: int, option: str, model, q, longest: int | None = None, why:
     if N < shortest or (longest is not None and N > longest):
         allowed = f"in [{shortest}, {longest}]" if longest is not None else f">= {shortest}"
         reasons = [f"N must be >= m + d = {q.m} + {model.d} = {q.m + model.d} (P̂^-1 Q z^-N causal) and >= 2 d - 1 = "
-                   f"{2 * model.d - 1} (the detector S (11) causal)"] + ([why] if longest is not None and N > longest else [])
+                   f"{2 * model.d - 1} (the detector S (11) causal)"]
+        if longest is not None and N > longest:
+            reasons.append(why)
         raise ValueError(f"{option} must be an integer {allowed}, got {N}: {'; '.join(reasons)}")
     return N
 
@@ -149,7 +151,7 @@ def checked_design(make, model, gains: dict):
     ``gains`` maps each gain of the design that an option sets (``"C"``, ``"Cref"``) to the option as
     given (``"--C 20"``, ``"--gains entry 40"``).  The design refuses a gain that destabilises the model
     ``model`` with a ``ValueError`` whose message starts with the gain's name (the convention of
-    :mod:`repswitch._validate`); it is raised again naming the option and the gains allowed
+    ``repswitch._validate``); it is raised again naming the option and the gains allowed
     (:func:`gain_range`), the design's reason kept.  Other refusals are raised as they are.
     """
     try:

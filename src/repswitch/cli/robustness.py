@@ -84,8 +84,8 @@ def _check_budget(budget, gains: int, workers: int):
     largest = MAX_SECONDS * workers / (2 * gains)
     if budget is not None and not (math.isfinite(budget) and 0 < budget <= largest):
         raise ValueError(f"--budget must be a number of seconds > 0 and at most {largest:g} (time allowed per side of "
-                         f"each gain: 2 sides x {gains} gain(s) x --budget within the limit of {MAX_SECONDS * workers:g} "
-                         f"s on {workers} worker(s)), got {budget!r}")
+                         f"each gain: 2 sides x {gains} gain(s) x --budget within the limit of "
+                         f"{MAX_SECONDS * workers:g} s on {workers} worker(s)), got {budget!r}")
     return budget
 
 
@@ -203,7 +203,8 @@ def register(sub) -> None:
     p.add_argument("--test", choices=KINDS + ("dwell",), default="quadratic",
                    help="common P (16), switched P_i (Daafouz et al. 2002), or dwell: the signals of the switching "
                         "law (closed for at least --dwell samples), constant delta, with destabilising bounds")
-    p.add_argument("--step", type=float, default=NOT_DWELL_OPTIONS["--step"][1], help="step of the linear search, in (0, 0.1] (paper: 0.025)")
+    p.add_argument("--step", type=float, default=NOT_DWELL_OPTIONS["--step"][1],
+                   help="step of the linear search, in (0, 0.1] (paper: 0.025)")
     p.add_argument("--tol", type=float, default=0.001, help="resolution of the bisection, in (0, 0.1] (default 0.001)")
     d = p.add_argument_group("--test dwell")
     d.add_argument("--dwell", type=int, default=DWELL_OPTIONS["--dwell"][1],

@@ -34,8 +34,9 @@ from ..schemes import CSV_COLUMNS, SimulationResult
 from .output import write_columns, write_text
 from .paths import data_dir, sidecar_path
 
-__all__ = ["UNITS", "SIDECAR_KEYS", "MAX_NOISE_PX", "check_sidecar", "find_sidecar", "Trace", "load_trace", "save_trace", "load_motion", "write_manifest", "check_manifest",
-           "check_listed", "read_json_object", "load_measurement", "file_sha256", "MEASUREMENT_KEYS"]
+__all__ = ["UNITS", "SIDECAR_KEYS", "MAX_NOISE_PX", "check_sidecar", "find_sidecar", "Trace", "load_trace",
+           "save_trace", "load_motion", "write_manifest", "check_manifest", "check_listed", "read_json_object",
+           "load_measurement", "file_sha256", "MEASUREMENT_KEYS"]
 
 #: Known units and the number of decimals they are written with.
 UNITS = {"s": 2, "ms": 1, "px": 3, "px/s": 3, "px*sample": 3, "1": 0}

@@ -369,8 +369,9 @@ class PredictiveResult:
 
     COLUMNS = ("t", "r", "d", "y", "yth", "u", "uref", "uc", "ur", "v", "p_inc", "residual", "detector", "sigma",
                "switch")
-    #: Columns that are NaN where they are not defined: ``sigma``, the threshold, while no switching law
-    #: runs (before the scheme's activation ``k_on``, and throughout without a law, e.g. C alone).
+    #: Columns that are NaN where they are not defined, written as empty fields by :meth:`to_csv`; here
+    #: ``sigma``, the threshold, while no switching law runs (before the scheme's activation ``k_on``, and
+    #: throughout without a law, e.g. C alone).
     UNDEFINED = ("sigma",)
 
     @property
