@@ -158,3 +158,26 @@ def test_stabilising_gains_are_where_the_characteristic_polynomial_is_schur(b, a
     for outside in (lo - 1e-6, hi + 1e-6):
         assert _schur(b, a, d, outside) > 1.0
     assert gain_range(DiscretePlant(np.array(b), np.array(a), d, Ts)) == f"in [{lo:.4g}, {hi:.4g}]"
+
+
+def test_simulate_refuses_a_design_whose_period_the_run_cannot_repeat(tmp_path, capsys):
+    short = tmp_path / "short.toml"
+    text = STAGE.read_text(encoding="utf-8")
+    for old, new in (("duration = 20.0", "duration = 0.9"), ("t_on = 1.0", "t_on = 0.1"), ("[[4.0, 10.0]]", "[]"),
+                     ("[[10.15, 20.0]]", "[]")):
+        text = text.replace(old, new)
+    short.write_text(text, encoding="utf-8")
+    err = _refused(["simulate", "--design", str(short), "--out", str(tmp_path / "s.csv")], capsys)
+    assert f"--design {short}: its N = 50 is too long for the run" in err
+    assert "0.9 s = 91 samples at Ts = 0.01 s" in err and "two periods" in err and "N <= 45" in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["short.toml"]
+
+
+def test_a_dwell_map_gain_that_destabilises_the_files_model_is_refused_before_the_map(tmp_path, capsys):
+    from repswitch.cli.design import stabilising_gains
+
+    [(lo, hi)] = stabilising_gains(load_design(STAGE).design.model)
+    err = _refused(["lmi-map", "--design", str(STAGE), "--test", "dwell", "--gains", f"2,{hi + 1:g}",
+                    "--json", str(tmp_path / "m.json")], capsys)
+    assert f"--gains entry {hi + 1:g}: C must be in [{lo:.4g}, {hi:.4g}] for the model P̂ (Ts = 0.01 s)" in err
+    assert list(tmp_path.iterdir()) == []

@@ -67,7 +67,8 @@ def run(args) -> int:
         scenario = source.scenario(scenario)
     samples = int(round(scenario.duration / scenario.Ts)) + 1
     longest = (samples - 1) // 2   # checked before the PRC's memory of N samples is allocated
-    why = (f"the run of scenario {args.scenario} lasts {scenario.duration:g} s = {samples} samples at Ts = "
+    label = args.scenario + ("" if source is None else f" with the [scenario] of --design {args.design}")
+    why = (f"the run of scenario {label} lasts {scenario.duration:g} s = {samples} samples at Ts = "
            f"{scenario.Ts:g} s, and the PRC needs two periods of N samples in it (one to learn, one to repeat)")
     if source is not None:
         design, N = source.design, source.design.N
