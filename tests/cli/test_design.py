@@ -157,7 +157,9 @@ def test_stabilising_gains_are_where_the_characteristic_polynomial_is_schur(b, a
         assert _schur(b, a, d, inside) < 1.0
     for outside in (lo - 1e-6, hi + 1e-6):
         assert _schur(b, a, d, outside) > 1.0
-    assert gain_range(DiscretePlant(np.array(b), np.array(a), d, Ts)) == f"in [{lo:.4g}, {hi:.4g}]"
+    shown = gain_range(DiscretePlant(np.array(b), np.array(a), d, Ts))        # rounded inwards to 4 digits
+    low, high = (float(x) for x in shown.removeprefix("in [").removesuffix("]").split(", "))
+    assert lo <= low <= lo + 1e-3 * max(1.0, abs(lo)) and hi - 1e-3 * abs(hi) <= high <= hi, (shown, lo, hi)
 
 
 def test_simulate_refuses_a_design_whose_period_the_run_cannot_repeat(tmp_path, capsys):
@@ -174,10 +176,11 @@ def test_simulate_refuses_a_design_whose_period_the_run_cannot_repeat(tmp_path, 
 
 
 def test_a_dwell_map_gain_that_destabilises_the_files_model_is_refused_before_the_map(tmp_path, capsys):
-    from repswitch.cli.design import stabilising_gains
+    from repswitch.cli.design import gain_range, stabilising_gains
 
-    [(lo, hi)] = stabilising_gains(load_design(STAGE).design.model)
+    model = load_design(STAGE).design.model
+    [(lo, hi)] = stabilising_gains(model)
     err = _refused(["lmi-map", "--design", str(STAGE), "--test", "dwell", "--gains", f"2,{hi + 1:g}",
                     "--json", str(tmp_path / "m.json")], capsys)
-    assert f"--gains entry {hi + 1:g}: C must be in [{lo:.4g}, {hi:.4g}] for the model P̂ (Ts = 0.01 s)" in err
+    assert f"--gains entry {hi + 1:g}: C must be {gain_range(model)} for the model P̂ (Ts = 0.01 s)" in err
     assert list(tmp_path.iterdir()) == []

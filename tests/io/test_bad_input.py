@@ -250,3 +250,18 @@ def test_a_blank_line_inside_a_csv_is_named(tmp_path):
     (tmp_path / "t.csv").write_text("\n".join(lines[:10] + [""] + lines[10:]) + "\n")
     with pytest.raises(ValueError, match=r"t.csv: row 11 has 0 fields, the header has 5"):
         load_motion(tmp_path / "t.csv", value_column="y_y")
+
+
+def test_a_sidecar_without_time_column_needs_a_column_t(tmp_path):
+    for suffix in (".csv", ".json"):
+        shutil.copy(DATA / f"open_loop_device{suffix}", tmp_path / f"t{suffix}")
+    meta = json.loads((tmp_path / "t.json").read_text())
+    meta.pop("time_column", None)
+    meta["columns"] = [c for c in meta["columns"] if c != "t"]
+    (tmp_path / "t.json").write_text(json.dumps(meta))
+    with pytest.raises(ValueError, match=r"t.json: key 'time_column' must be one of 'columns' .*, absent, so 't'"):
+        load_trace(tmp_path / "t.csv")
+    (tmp_path / "t.json").unlink()
+    (tmp_path / "t.json").symlink_to(tmp_path / "nowhere.json")
+    with pytest.raises(ValueError, match=r"t.json: is a link to nothing"):
+        load_trace(tmp_path / "t.csv")

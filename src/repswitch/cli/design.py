@@ -128,16 +128,25 @@ def stabilising_gains(model) -> list[tuple[float, float]]:
     return out
 
 
+def _inward(value: float, up: bool) -> str:
+    """``value`` with 4 significant digits, rounded towards the inside of its interval (up for a lower
+    end): every gain the text shows as allowed is allowed."""
+    if value == 0 or math.isinf(value):
+        return f"{value:g}"
+    scale = 10.0 ** (math.floor(math.log10(abs(value))) - 3)
+    return f"{(math.ceil(value / scale) if up else math.floor(value / scale)) * scale:.4g}"
+
+
 def gain_range(model, name: str = "C") -> str:
-    """The gains of :func:`stabilising_gains` as text, e.g. ``"in [0, 27.44]"``."""
+    """The gains of :func:`stabilising_gains` as text, e.g. ``"in [0, 11.12]"`` (4 digits, rounded inwards)."""
     def interval(lo, hi):
         if math.isinf(lo) and math.isinf(hi):
             return "any real number"
         if math.isinf(lo):
-            return f"<= {hi:.4g}"
+            return f"<= {_inward(hi, False)}"
         if math.isinf(hi):
-            return f">= {lo:.4g}"
-        return f"in [{lo:.4g}, {hi:.4g}]"
+            return f">= {_inward(lo, True)}"
+        return f"in [{_inward(lo, True)}, {_inward(hi, False)}]"
 
     intervals = stabilising_gains(model)
     if not intervals:

@@ -120,9 +120,11 @@ def check_sidecar(meta, side) -> dict:
         value = holder[parts[-1]]
         if not _key_ok(key, value):
             raise ValueError(f"{side}: key {key!r} must be {what}, got {json.dumps(value)[:80]}")
-    for key in ("time_column", "primary_column"):
-        if key in meta and meta[key] not in meta["columns"]:
-            raise ValueError(f"{side}: key {key!r} must be one of 'columns' {meta['columns']}, got {meta[key]!r}")
+    for key, default in (("time_column", "t"), ("primary_column", None)):
+        value = meta.get(key, default)
+        if value is not None and value not in meta["columns"]:
+            given = f"got {value!r}" if key in meta else f"absent, so {value!r}"
+            raise ValueError(f"{side}: key {key!r} must be one of 'columns' {meta['columns']}, {given}")
     for name, unit in meta["units"].items():
         if unit not in UNITS:
             raise ValueError(f"{side}: key 'units.{name}' must be one of the known units {sorted(UNITS)}, got {unit!r}")
@@ -150,6 +152,8 @@ def find_sidecar(path) -> Path | None:
     side = sidecar_path(path)
     if side.is_dir():
         raise ValueError(f"sidecar {side}: is a directory, not a file; remove it or give the trace's JSON sidecar")
+    if side.is_symlink() and not side.exists():
+        raise ValueError(f"sidecar {side}: is a link to nothing; remove it or give the trace's JSON sidecar")
     if side.exists() and not side.is_file():
         raise ValueError(f"sidecar {side}: is not a regular file")
     return side if side.is_file() else None
