@@ -362,6 +362,8 @@ CLI = [
         (M("--test", "dwell", "--gains", "4", "--method", "linear"), ["--method does not apply to --test dwell"]),
         (M("--test", "dwell", "--gains", "4", "--refute", "--step", "0.05"), ["--refute, --step do not apply"]),
         (M("--test", "dwell", "--gains", "4", "--backend", "kyp"), ["--backend does not apply to --test dwell"]),
+        (C("--rounds", "3"), ["--rounds applies only to --backend first-order", "--backend kyp"]),
+        (C("--rounds", "3", "--max-iter", "10", "--backend", "cvxpy"), ["--rounds, --max-iter apply only"]),
     ]],
 ]
 

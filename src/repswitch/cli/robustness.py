@@ -125,6 +125,8 @@ DWELL_OPTIONS = {"--dwell": ("dwell", None), "--dwell-form": ("dwell_form", "aut
 #: certificates): attribute and default.
 NOT_DWELL_OPTIONS = {"--backend": ("backend", None), "--refute": ("refute", False),
                      "--method": ("method", "bisection"), "--step": ("step", 0.025)}
+#: The options of ``certify`` that only the first-order backend uses: attribute and default.
+FIRST_ORDER_OPTIONS = {"--rounds": ("rounds", 7), "--max-iter": ("max_iter", 200)}
 
 
 def _given(args, options: dict) -> list[str]:
@@ -253,8 +255,10 @@ def register(sub) -> None:
     c.add_argument("--delta-min", type=float, default=-0.325)
     c.add_argument("--delta-max", type=float, default=0.3)
     c.add_argument("--test", choices=KINDS, default="quadratic")
-    c.add_argument("--rounds", type=int, default=7, help="first-order: smoothing levels (budget)")
-    c.add_argument("--max-iter", type=int, default=200, help="first-order: L-BFGS iterations per level")
+    c.add_argument("--rounds", type=int, default=FIRST_ORDER_OPTIONS["--rounds"][1],
+                   help="first-order: smoothing levels (budget)")
+    c.add_argument("--max-iter", type=int, default=FIRST_ORDER_OPTIONS["--max-iter"][1],
+                   help="first-order: L-BFGS iterations per level")
     c.add_argument("--refute", action="store_true",
                    help="kyp backend, quadratic test: if not certified, look for a refutation of (16) (the "
                         "multiplier test's dual, checked by numpy) and add it to the JSON")
@@ -480,6 +484,10 @@ def run_certify(args) -> int:
         raise ValueError(f"--delta-min {args.delta_min:g} / --delta-max {args.delta_max:g}: {exc}") from None
     check_int(args.rounds, "--rounds", minimum=1)
     check_int(args.max_iter, "--max-iter", minimum=1)
+    given = _given(args, FIRST_ORDER_OPTIONS)
+    if given and args.backend != "first-order":
+        raise ValueError(f"{', '.join(given)} {'applies' if len(given) == 1 else 'apply'} only to --backend "
+                         f"first-order (its smoothing levels and iterations), got --backend {args.backend}")
     _check_refute(args)
     design = _design(N, source, None if source is not None else C)
     seconds, nbytes = check_budget(N, args.backend, args.test, offset=_offset(source))   # before the loop is built
