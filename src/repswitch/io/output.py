@@ -223,7 +223,7 @@ def write_columns(path, names, columns, decimals=None, line_end: str = "\r\n", u
             raise ValueError(f"decimals must give one integer per column ({len(cols)}), got {len(decimals)}")
         cells = [_fixed(col, check_int(k, f"decimals[{j}]", minimum=0))
                  for j, (col, k) in enumerate(zip(cols, decimals))]
-    cells = [[c if name not in undefined or math.isfinite(x) else "" for c, x in zip(col_cells, col)]
+    cells = [[c if math.isfinite(x) else "" for c, x in zip(col_cells, col)] if name in undefined else col_cells
              for name, col_cells, col in zip(names, cells, cols)]
     with atomic_open(path, "w", newline="") as fh:
         fh.write(",".join(names) + line_end)
