@@ -11,6 +11,7 @@ inside a command, a disk that fills during a write, Dask missing.
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import shutil
 from collections import Counter
@@ -30,6 +31,29 @@ NOTEBOOKS = Path(__file__).resolve().parents[2] / "notebooks"
 TRACE = "open_loop_human"
 EXT = recordings()[1].name          # the 138 s ExtMarker recording
 TS = 0.04
+
+
+NOTEBOOK = """---
+jupytext:
+  text_representation:
+    extension: .md
+    format_name: myst
+kernelspec:
+  display_name: Python 3
+  language: python
+  name: python3
+---
+
+```{code-cell} ipython3
+:tags: [parameters]
+
+results_json = RESULTS
+```
+
+```{code-cell} ipython3
+open(results_json, "w").write("{}")
+```
+"""
 
 
 def _snapshot(folder):
@@ -66,12 +90,24 @@ def work(tmp_path, monkeypatch):
     _csv(tmp_path / "breathing_ms.csv", 1e3 * t, breathing(t, 5.0))     # its time in ms
     _csv(tmp_path / "breathing_gap.csv", tg, breathing(tg, 5.0))        # a 20 s hole in it
     (tmp_path / "sub").mkdir()
+    (tmp_path / "nb_expr").mkdir()      # a notebook whose results name is an expression leading out of --out
+    (tmp_path / "nb_expr" / "98_expr.md").write_text(NOTEBOOK.replace("RESULTS", '"../" + "victim.json"'))
+    (tmp_path / "victim.json").write_text("keep")
     side = (DATA / f"{TRACE}.json").read_text()
     for name, text in (("side_list", "[]"), ("side_cols", side.replace('"columns": [', '"columns": 5, "x": [')),
                        ("side_noise", side.replace('"detection_noise_std_px": ', '"detection_noise_std_px": "0.2", "x": ')),
                        ("side_period", side.replace('"period_s": 5.0', '"period_s": -5.0'))):
         shutil.copy(DATA / f"{TRACE}.csv", tmp_path / f"{name}.csv")
         (tmp_path / f"{name}.json").write_text(text)
+    meta = json.loads(side)
+    for name, change in (("side_timecol", {"time_column": "tt"}), ("side_ts", {"sampling_period_s": 0.05}),
+                         ("side_ms", {"units": {**meta["units"], "t": "ms"}}),
+                         ("side_huge", {"emulator": {**meta["emulator"], "parameters": {
+                             **meta["emulator"]["parameters"], "detection_noise_std_px": 1e308}}})):
+        shutil.copy(DATA / f"{TRACE}.csv", tmp_path / f"{name}.csv")
+        (tmp_path / f"{name}.json").write_text(json.dumps({**meta, **change}))
+    shutil.copy(DATA / f"{TRACE}.csv", tmp_path / "side_dir.csv")
+    (tmp_path / "side_dir.json").mkdir()
     return tmp_path
 
 
@@ -169,8 +205,8 @@ CLI = [
     ("noise level", R("--noise-std", "nan"), ["--noise-std"]),
     ("noise level", W("clean.csv", "--noise-std", "0"), ["--noise-std must be > 0 px for the switching scheme"]),
     ("noise level", W("clean.csv", "--noise-std", "-1", "--scheme", "predictive"), ["--noise-std must be a number of px in [0, 1e+09]"]),
-    ("size beyond the machine", S("--N", "10000000"), ["--N must be smaller than the run's 2501 samples"]),
-    ("size beyond the machine", S("--N", "2501"), ["--N must be smaller"]),
+    ("size beyond the machine", S("--N", "10000000"), ["--N must be an integer in [7, 1250]", "2501 samples"]),
+    ("size beyond the machine", S("--N", "2501"), ["--N must be an integer in [7, 1250]"]),
     ("robustness parameters", C("--margin", "1e-20"), ["margin", "[1e-09, 1)"]),
     ("robustness parameters", ["certify", "--N", "15", "--margin", "1e-20", "--json", "{dir}/c.json"],
      ["margin must be a number in [1e-09, 1)", "1e-20"]),
@@ -226,6 +262,10 @@ CLI = [
      ["--out", "never writes into"]),
     ("notebook runner", ["book", "pages", "--out", "{dir}/pages", "--notebooks", str(NOTEBOOKS), "--build-seconds", "nan"],
      ["--build-seconds", ">= 0"]),
+    ("notebook runner", ["book", "run", "--notebooks", "{dir}/nb_expr", "--out", "{dir}/out"],
+     ["parameter results_json of 98_expr", "plain string literal", "'../' + 'victim.json'"]),
+    ("notebook runner", ["book", "run", "--notebooks", "{dir}/nb_expr", "--out", "{dir}/out", "-p",
+                         "results_json=../victim.json"], ["parameter results_json of 98_expr", "plain file name"]),
     ("output policy", ["record-traces", "--out", str(DATA / "sub")], ["--out", "data directory"]),
     ("output policy", ["record-traces", "--out", str(NOTEBOOKS)], ["--out", "never writes into"]),
     ("output policy", ["record-traces", "--out", ""], ["--out must name a folder"]),
@@ -269,6 +309,12 @@ CLI = [
     ("sidecar schema", F("side_cols.csv"), ["side_cols.json", "key 'columns'", "got 5"]),
     ("sidecar schema", F("side_noise.csv"), ["side_noise.json", "detection_noise_std_px", '"0.2"']),
     ("sidecar schema", F("side_period.csv"), ["side_period.json", "key 'period_s'", "-5.0"]),
+    ("sidecar schema", F("side_timecol.csv"), ["side_timecol.json", "key 'time_column' must be one of 'columns'"]),
+    ("sidecar schema", F("side_ts.csv"), ["side_ts.json", "key 'sampling_period_s' is 0.05 s", "steps by 0.04 s"]),
+    ("sidecar schema", F("side_ms.csv"), ["side_ms.json", "key 'sampling_period_s'", "key 'units.t'", "factor 1000"]),
+    ("sidecar schema", F("side_huge.csv"), ["side_huge.json", "detection_noise_std_px", "[0, 1e+09]"]),
+    ("sidecar schema", F("side_dir.csv"), ["side_dir.json", "is a directory"]),
+    ("sidecar schema", F("side_dir.csv", "--value-column", "y_y"), ["side_dir.json", "is a directory"]),
     ("checked before any computation", C("--margin", "0"), ["--margin", "[1e-09, 1)"]),
     ("checked before any computation", C("--margin", "nan"), ["--margin"]),
     ("checked before any computation", C("--delta-min", "0.3", "--delta-max", "-0.3"), ["--delta-min", "--delta-max"]),
@@ -281,6 +327,44 @@ CLI = [
      ["--N 100000", "dwell map", "GB", "--N <="]),
     ("dwell map sized up front", M("--test", "dwell", "--N", "125", "--gains", "1,2,3,4,5,6,7,8,9,10"),
      ["--N 125", "10 gain(s)", "--N <="]),
+    ("dwell map sized up front", M("--test", "dwell", "--gains", "4", "--budget", "1e300"),
+     ["--budget must be a number of seconds > 0 and at most 1800", "1e+300"]),
+    ("dwell map sized up front", M("--test", "dwell", "--gains", "1,2,3,4,5,6,7,8,9,10", "--budget", "200"),
+     ["--budget", "at most 180", "10 gain(s)"]),
+    ("dwell map sized up front", M("--test", "dwell", "--N", "15", "--gains", "4", "--budget", "1800"),
+     ["--budget must be a number of seconds > 0 and at most 17", "--N 15", "tests of (16)"]),
+    *[("design checked first", argv, words) for argv, words in [
+        (S("--C", "-4"), ["--C -4: C must be in [0, 11.12]", "C must not destabilise the model"]),
+        (S("--C", "1e300"), ["--C 1e+300: C must be in [0, 11.12]"]),
+        (S("--C", "12"), ["--C 12: C must be in [0, 11.12]"]),
+        (S("--cref", "1e308"), ["--cref 1e+308: Cref must be in [0, 11.12]"]),
+        (S("--cref", "-0.5"), ["--cref -0.5: Cref must be in [0, 11.12]"]),
+        (S("--N", "1"), ["--N must be an integer in [7, 1250], got 1", "N must be >= m + d = 3 + 4 = 7"]),
+        (S("--q", "unit", "--N", "5"), ["--N must be an integer in [7, 1250], got 5", "2 d - 1 = 7"]),
+        (S("--N", "2500"), ["--N must be an integer in [7, 1250], got 2500", "scenario fig5 lasts 100 s = 2501 samples",
+                            "two periods"]),
+        (S("--N", "1251"), ["--N must be an integer in [7, 1250]"]),
+        (S("--scenario", "fig2", "--N", "1300"), ["--N", "scenario fig2"]),
+        (C("--N", "5"), ["--N must be an integer >= 7, got 5"]),
+        (C("--N", "1"), ["--N must be an integer >= 7, got 1"]),
+        (C("--C", "20"), ["--C 20: C must be in [0, 11.12]"]),
+        (C("--C", "1e300"), ["--C 1e+300: C must be in [0, 11.12]"]),
+        (C("--C", "-1"), ["--C -1: C must be in [0, 11.12]"]),
+        (M("--N", "6", "--gains", "4"), ["--N must be an integer >= 7, got 6"]),
+        (M("--test", "dwell", "--N", "6", "--gains", "4,9", "--budget", "2"), ["--N must be an integer >= 7, got 6"]),
+        (M("--test", "dwell", "--gains", "4,40", "--budget", "2"), ["--gains entry 40: C must be in [0, 11.12]"]),
+    ]],
+    *[("flags checked before the budget", argv, words) for argv, words in [
+        (["lmi-map", "--refute", "--test", "switched", "--json", "{dir}/m.json"], ["--refute needs --backend kyp"]),
+        (M("--gains", "4", "--h-min", "0.01"), ["--h-min applies only to --test dwell"]),
+        (M("--gains", "4", "--budget", "5", "--dwell", "3"), ["--dwell, --budget apply only to --test dwell"]),
+        (M("--gains", "4", "--test", "switched", "--time-varying"), ["--time-varying", "with --test switched"]),
+        (M("--test", "dwell", "--gains", "4", "--method", "linear"), ["--method does not apply to --test dwell"]),
+        (M("--test", "dwell", "--gains", "4", "--refute", "--step", "0.05"), ["--refute, --step do not apply"]),
+        (M("--test", "dwell", "--gains", "4", "--backend", "kyp"), ["--backend does not apply to --test dwell"]),
+        (C("--rounds", "3"), ["--rounds applies only to --backend first-order", "--backend kyp"]),
+        (C("--rounds", "3", "--max-iter", "10", "--backend", "cvxpy"), ["--rounds, --max-iter apply only"]),
+    ]],
 ]
 
 
@@ -431,6 +515,17 @@ def test_a_run_that_fails_leaves_the_output_file_as_it_was(work, capsys, extra):
     assert sorted(p.name for p in work.iterdir() if p.name.startswith(".")) == []   # no temporary file left
 
 
+@pytest.mark.parametrize("argv", [C("--C", "20"), C("--N", "5"), M("--test", "dwell", "--N", "6", "--gains", "4"),
+                                  M("--test", "dwell", "--gains", "4,40"), ["lmi-map", "--refute", "--test", "switched",
+                                                                           "--json", "{dir}/m.json"]])
+def test_the_design_and_the_flags_are_checked_before_anything_is_printed(work, capsys, argv):
+    """certify and lmi-map print their budget and progress only for a design they have built and checked."""
+    with pytest.raises(SystemExit) as exc:
+        main([a.replace("{dir}", str(work)) for a in argv])
+    err = capsys.readouterr().err
+    assert exc.value.code == 2 and err.count("\n") == 1 and err.startswith(f"repswitch {argv[0]}: error: "), err
+
+
 def test_certify_refuses_a_margin_before_building_the_loop(work, capsys):
     with pytest.raises(SystemExit):
         main(["certify", "--N", "125", "--margin", "0", "--json", str(work / "c.json")])
@@ -444,4 +539,11 @@ def test_a_sidecar_and_a_csv_with_bom_and_crlf_replay_as_the_originals(work, cap
         (work / f"bom{suffix}").write_bytes(b"\xef\xbb\xbf" + text.replace("\r\n", "\n").replace("\n", "\r\n").encode())
     assert main(["replay", "--trace", str(work / f"{TRACE}.csv"), "--out", str(work / "a.csv")]) == 0
     assert main(["replay", "--trace", str(work / "bom.csv"), "--out", str(work / "b.csv")]) == 0
+    assert (work / "a.csv").read_bytes() == (work / "b.csv").read_bytes()
+
+
+def test_blank_lines_at_the_end_of_a_csv_replay_as_the_original(work, capsys):
+    (work / "tail.csv").write_text((work / "clean.csv").read_text() + "\n\n")
+    assert main(["replay", "--trace", str(work / "clean.csv"), "--out", str(work / "a.csv")]) == 0
+    assert main(["replay", "--trace", str(work / "tail.csv"), "--out", str(work / "b.csv")]) == 0
     assert (work / "a.csv").read_bytes() == (work / "b.csv").read_bytes()

@@ -38,9 +38,10 @@ def _manifest(text):
 
 BROKEN_MANIFESTS = [
     ("", "the MANIFEST is empty"),
-    ("\n", "line 1 is blank"),
-    ("LINE0\n\n", "line 2 is blank"),
-    ("LINE0\n   \n", "line 2 is blank"),
+    ("\n", "the MANIFEST is empty"),
+    ("\nLINE0\n", "line 1 is blank"),
+    ("LINE0\n\nLINE0\n", "line 2 is blank"),
+    ("LINE0\n   \nLINE0\n", "line 2 is blank"),
     ("LINE0\nnot-a-digest  open_loop_device.csv\n", "line 2 is malformed"),
     ("LINE0\n" + "0" * 63 + "  open_loop_device.csv\n", "line 2 is malformed"),
     ("LINE0\n" + "g" * 64 + "  open_loop_device.csv\n", "line 2 is malformed"),
@@ -101,8 +102,19 @@ SIDECARS = [
     (_set("emulator", []), ["key 'emulator'"]),
     (_set("emulator.parameters", 3), ["key 'emulator.parameters'"]),
     (_set("emulator.parameters.detection_noise_std_px", "0.2"), ["detection_noise_std_px", '"0.2"']),
-    (_set("emulator.parameters.detection_noise_std_px", -1), ["detection_noise_std_px", ">= 0"]),
+    (_set("emulator.parameters.detection_noise_std_px", -1), ["detection_noise_std_px", "[0, 1e+09]", "got -1"]),
     (_set("emulator.parameters.pixel_size_px", None), ["pixel_size_px"]),
+    (_set("time_column", "tt"), ["open_loop_device.json", "key 'time_column' must be one of 'columns'", "'tt'"]),
+    (_set("emulator.parameters.detection_noise_std_px", 1e308), ["detection_noise_std_px", "[0, 1e+09]", "1e+308"]),
+    (_set("emulator.parameters.pixel_size_px", 2e9), ["pixel_size_px", "[0, 1e+09]"]),
+    (_set("units.t", "h"), ["open_loop_device.json", "key 'units.t' must be one of the known units", "'h'"]),
+    (_set("units.t", "px"), ["open_loop_device.json", "key 'units.t' (the time column) must be 's' or 'ms'"]),
+    (_set("units.t", "ms"), ["open_loop_device.json", "key 'sampling_period_s' is 0.04 s", "steps by 4e-05 s",
+                             "factor 1000", "key 'units.t'"]),
+    (_set("sampling_period_s", 0.05),
+     ["open_loop_device.json", "key 'sampling_period_s' is 0.05 s", "steps by 0.04 s"]),
+    (lambda meta: json.dumps({**meta, "units": {k: v for k, v in meta["units"].items() if k != "y_x"}}),
+     ["open_loop_device.json", "key 'units' must give the unit of every column", "'y_x'"]),
 ]
 
 
@@ -118,6 +130,9 @@ IO = [
     ("directory", _directory("dir.csv"), lambda d: load_motion(d / "dir.csv"), ["dir.csv", "is a directory"]),
     ("directory", _directory("dir.json"), lambda d: read_json_object(d / "dir.json"), ["dir.json", "is a directory"]),
     ("directory", None, lambda d: load_motion(d / "none.csv"), ["none.csv", "not found"]),
+    ("directory", _directory("dir.csv"), lambda d: load_trace(d / "dir.csv"), ["dir.csv", "is a directory"]),
+    ("directory", lambda d: ((d / "open_loop_device.json").unlink(), (d / "open_loop_device.json").mkdir()), LOAD,
+     ["open_loop_device.json", "is a directory"]),
     ("scaling", None, lambda d: load_motion(d / "open_loop_device.csv", value_column="y_y", scale=1e308),
      ["scale", "overflows", "y_y"]),
     ("scaling", None, lambda d: load_motion(d / "open_loop_device.csv", value_column="y_y", scale=float("nan")),
@@ -213,3 +228,40 @@ def test_a_manifest_with_bom_and_crlf_is_read_as_the_original(tmp_path, copy_dat
     text = (d / "MANIFEST").read_text()
     (d / "MANIFEST").write_bytes(b"\xef\xbb\xbf" + text.replace("\n", "\r\n").encode())
     assert check_manifest(d) == [] and load_trace(d / "open_loop_device.csv").t.size == 1501
+
+
+@pytest.mark.parametrize("tail", ["\n\n", "\r\n\r\n\r\n", "\n   \n\t\n"])
+def test_blank_lines_at_the_end_load_as_the_original(tmp_path, copy_data, tail):
+    """A trace, its sidecar, a user's CSV and a MANIFEST ending in blank lines read as the originals."""
+    for suffix in (".csv", ".json"):
+        text = (DATA / f"open_loop_device{suffix}").read_text()
+        (tmp_path / f"t{suffix}").write_bytes(b"\xef\xbb\xbf" + (text + tail).encode())
+    a, b = load_trace(DATA / "open_loop_device.csv"), load_trace(tmp_path / "t.csv")
+    assert a.metadata == b.metadata and all(np.array_equal(a.columns[k], b.columns[k]) for k in a.columns)
+    assert np.array_equal(load_motion(tmp_path / "t.csv", value_column="y_y")[1], a["y_y"])
+    (tmp_path / "data").mkdir()
+    d = copy_data(tmp_path / "data")
+    (d / "MANIFEST").write_text((d / "MANIFEST").read_text() + tail)
+    assert check_manifest(d) == [] and load_trace(d / "open_loop_device.csv").t.size == 1501
+
+
+def test_a_blank_line_inside_a_csv_is_named(tmp_path):
+    lines = (DATA / "open_loop_device.csv").read_text().splitlines()
+    (tmp_path / "t.csv").write_text("\n".join(lines[:10] + [""] + lines[10:]) + "\n")
+    with pytest.raises(ValueError, match=r"t.csv: row 11 has 0 fields, the header has 5"):
+        load_motion(tmp_path / "t.csv", value_column="y_y")
+
+
+def test_a_sidecar_without_time_column_needs_a_column_t(tmp_path):
+    for suffix in (".csv", ".json"):
+        shutil.copy(DATA / f"open_loop_device{suffix}", tmp_path / f"t{suffix}")
+    meta = json.loads((tmp_path / "t.json").read_text())
+    meta.pop("time_column", None)
+    meta["columns"] = [c for c in meta["columns"] if c != "t"]
+    (tmp_path / "t.json").write_text(json.dumps(meta))
+    with pytest.raises(ValueError, match=r"t.json: key 'time_column' must be one of 'columns' .*, absent, so 't'"):
+        load_trace(tmp_path / "t.csv")
+    (tmp_path / "t.json").unlink()
+    (tmp_path / "t.json").symlink_to(tmp_path / "nowhere.json")
+    with pytest.raises(ValueError, match=r"t.json: is a link to nothing"):
+        load_trace(tmp_path / "t.csv")
