@@ -4,8 +4,8 @@
 its own terms and with its allowed range (the loop period ``--Ts`` against the feedback ``C = 4`` the
 replay uses, ``--period`` against the ``N`` it gives, ``--t-on`` against the record), the output path
 next, then the trace is read and sized (``--scale``, ``--peak-to-peak``: at most
-:data:`MAX_DISPLACEMENT_PX`), the loop simulated and checked (finite, bounded, the RMS window
-inside the record), and only then is the CSV written, atomically.
+:data:`~repswitch.io.recordings.MAX_DISPLACEMENT_PX`), the loop simulated and checked (finite,
+bounded, the RMS window inside the record), and only then is the CSV written, atomically.
 """
 from __future__ import annotations
 
@@ -27,6 +27,7 @@ from ..signals import resample_linear
 from ..schemes import CSV_COLUMNS, SCHEME_ALIASES, SCHEMES
 from ..switching import DEFAULT_NOISE_STD
 from ..io.paths import checkout_data_dir
+from ..io.recordings import MAX_DISPLACEMENT_PX, MIN_MOTION_PX
 from ..io.traces import MAX_NOISE_PX, find_sidecar, load_motion, load_trace, read_json_object
 from .design import add_design_option, design_file, record
 from ..io.designfile import plant_record
@@ -114,16 +115,6 @@ def _is_extmarker(path: Path) -> bool:
     with open(path, "rb") as fh:
         first = fh.readline().removeprefix(b"\xef\xbb\xbf")
     return first.replace(b'"', b"").strip().startswith(b"Frame;Timestamp;")
-
-
-#: Largest displacement (px) a replayed motion may reach after ``--scale`` or ``--peak-to-peak``:
-#: far beyond any image, and small enough that every RMS and loop signal stays finite.
-MAX_DISPLACEMENT_PX = 1e9
-
-
-#: Smallest peak to peak (px) of a replayed motion: below it there is nothing to cancel and the RMS
-#: figures of the summary are rounding noise.
-MIN_MOTION_PX = 1e-6
 
 
 def _motion(args):
