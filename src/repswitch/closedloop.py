@@ -29,7 +29,7 @@ from ._validate import check_choice, check_finite
 from .plants import DiscretePlant
 from .prc import RepetitiveController, direct_form_ss
 
-__all__ = ["check_controller", "controller_ss", "loop_poles", "check_stabilises", "switched_loop", "scheme_controller", "prc_loop", "mode_matrices",
+__all__ = ["check_controller", "controller_ss", "loop_poles", "check_stabilises", "loop_blocks", "switched_loop", "scheme_controller", "prc_loop", "mode_matrices",
            "spectral_radius"]
 
 
@@ -113,6 +113,49 @@ def _gated_prc_blocks(prc: RepetitiveController, mode: int):
             control.ss(*direct_form_ss([1.0], memory), Ts, inputs="url", outputs="ur", name="memory")]
 
 
+def loop_blocks(prc: RepetitiveController, C, delta: float, mode: int, gain_at: str = "input",
+                gate: str = "action") -> list:
+    """The blocks of the closed loop of Fig. 9 (``mode=1``) or Fig. 10 (``mode=2``), not yet connected.
+
+    :func:`switched_loop` interconnects them; the two-axis loop
+    (:func:`repswitch.jacobian.loop.two_axis_loop`) connects one set per image axis.  Arguments as in
+    :func:`switched_loop`.
+
+    Returns
+    -------
+    list of control.StateSpace
+        The plant first (name ``"P"``, input ``u``, output ``yp``), then the blocks of the other
+        states in the order of the state vector, then the summing junctions.  External signals:
+        ``r``, ``d`` in; ``yd``, ``et`` out.
+    """
+    import control
+
+    check_choice(gate, "gate", ("action", "memory"))
+    if mode not in (1, 2):
+        raise ValueError(f"mode must be 1 (switch open) or 2 (switch closed), got {mode!r}")
+    delta = check_finite(delta, "delta")
+    Ts = prc.Ts
+    P = _plant_ss(prc.model.with_gain_error(delta), "P", "u", "yp", gain_at)
+    M = _plant_ss(prc.model, "P_hat", "um", "ym", "input")
+    Cc = controller_ss(C, Ts, "ec", "uc", "C")
+    sj = control.summing_junction
+    if gate == "memory":
+        return [P, *_gated_prc_blocks(prc, mode), M, Cc,
+                sj(["yp", "d"], "yd", name="sum_yd"), sj(["ym", "-yd"], "e", name="sum_e"),
+                sj(["r", "-yd"], "ec", name="sum_ec"), sj(["uc", "ur"], "u", name="sum_u"),
+                sj(["uc"], "um", name="sum_um"), sj(["r", "-yd"], "et", name="sum_et")]
+    url = ["-url"] if mode == 2 else []
+    return [
+        P, prc.to_ss("repetitive"), prc.to_ss("learning"), M, Cc,
+        sj(["yp", "d"], "yd", name="sum_yd"),
+        sj(["ym", "-yd"], "e", name="sum_e"),
+        sj(["r", "-yd"], "ec", name="sum_ec"),
+        sj(["uc", "ur"] + url, "u", name="sum_u"),
+        sj(["uc"] + url, "um", name="sum_um"),
+        sj(["r", "-yd"], "et", name="sum_et"),
+    ]
+
+
 def switched_loop(prc: RepetitiveController, C, delta: float, mode: int, gain_at: str = "input",
                   gate: str = "action"):
     """Closed loop of Fig. 9 (``mode=1``) or Fig. 10 (``mode=2``) as a python-control ``StateSpace``.
@@ -140,36 +183,8 @@ def switched_loop(prc: RepetitiveController, C, delta: float, mode: int, gain_at
     """
     import control
 
-    check_choice(gate, "gate", ("action", "memory"))
-    if mode not in (1, 2):
-        raise ValueError(f"mode must be 1 (switch open) or 2 (switch closed), got {mode!r}")
-    delta = check_finite(delta, "delta")
-    Ts = prc.Ts
-    P = _plant_ss(prc.model.with_gain_error(delta), "P", "u", "yp", gain_at)
-    Cr = prc.to_ss("repetitive")
-    L = prc.to_ss("learning")
-    M = _plant_ss(prc.model, "P_hat", "um", "ym", "input")
-    Cc = controller_ss(C, Ts, "ec", "uc", "C")
-    sj = control.summing_junction
-    if gate == "memory":
-        blocks = [P, *_gated_prc_blocks(prc, mode), M, Cc,
-                  sj(["yp", "d"], "yd", name="sum_yd"), sj(["ym", "-yd"], "e", name="sum_e"),
-                  sj(["r", "-yd"], "ec", name="sum_ec"), sj(["uc", "ur"], "u", name="sum_u"),
-                  sj(["uc"], "um", name="sum_um"), sj(["r", "-yd"], "et", name="sum_et")]
-        return control.interconnect(blocks, inputs=["r", "d"], outputs=["yd", "et"],
-                                    name=f"mode{mode}", check_unused=False)
-    url = ["-url"] if mode == 2 else []
-    blocks = [
-        P, Cr, L, M, Cc,
-        sj(["yp", "d"], "yd", name="sum_yd"),
-        sj(["ym", "-yd"], "e", name="sum_e"),
-        sj(["r", "-yd"], "ec", name="sum_ec"),
-        sj(["uc", "ur"] + url, "u", name="sum_u"),
-        sj(["uc"] + url, "um", name="sum_um"),
-        sj(["r", "-yd"], "et", name="sum_et"),
-    ]
-    return control.interconnect(blocks, inputs=["r", "d"], outputs=["yd", "et"],
-                                name=f"mode{mode}", check_unused=False)
+    return control.interconnect(loop_blocks(prc, C, delta, mode, gain_at, gate), inputs=["r", "d"],
+                                outputs=["yd", "et"], name=f"mode{mode}", check_unused=False)
 
 
 def scheme_controller(design, mode: int):

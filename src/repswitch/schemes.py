@@ -198,7 +198,21 @@ class SchemeController:
         self._c = as_difference(self.C, Ts, "C") if self._fb else None
 
     def step(self, r, y, active=True):
-        """One sample: returns the values named by :attr:`SIGNALS`."""
+        """One sample: returns the values named by :attr:`SIGNALS`.
+
+        The same as :meth:`detect` then :meth:`act` with the switch position the design's law gives
+        for the detector's ``S[k]``.
+        """
+        s = self.detect(r, y, active)
+        return self.act(self._switch.step(s, active) if self._switch is not None else False)
+
+    def detect(self, r, y, active=True):
+        """First half of a sample: the feedforward and feedback actions, ``E[k]`` and the detector.
+
+        Returns ``S[k]`` (11); :meth:`act` completes the sample with a switch position.  A switch
+        common to several controllers (both image axes of :mod:`repswitch.jacobian`) is decided
+        between the two from all their detectors.
+        """
         if self._ref:
             yth = self._ref_model.output()
             uref = self._cref.step(r - yth)
@@ -213,7 +227,13 @@ class SchemeController:
         e = yhat - y
         e_prc = e if active else 0.0
         s = self._detector.step(e_prc)
-        closed = self._switch.step(s, active) if self._switch is not None else False
+        self._sample = (yth, yhat, e, e_prc, uref, uc, s)
+        return s
+
+    def act(self, closed):
+        """Second half of a sample (after :meth:`detect`) with the switch position ``closed``: the PRC
+        law (10), the plant input; returns the values named by :attr:`SIGNALS`."""
+        yth, yhat, e, e_prc, uref, uc, s = self._sample
         if self._gated:
             ur, url = self._law.step(e_prc, closed)
             blocked = 0.0

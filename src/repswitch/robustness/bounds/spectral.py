@@ -22,7 +22,7 @@ from ..._validate import check_int, check_positive
 from ...closedloop import spectral_radius
 from ..polytope import AffineModes
 
-__all__ = ["spectral_radius_at", "mode_interval", "mode_intervals"]
+__all__ = ["spectral_radius_at", "first_crossing", "mode_interval", "mode_intervals"]
 
 
 def spectral_radius_at(modes: AffineModes, mode: int, delta: float) -> float:
@@ -30,8 +30,13 @@ def spectral_radius_at(modes: AffineModes, mode: int, delta: float) -> float:
     return spectral_radius(modes.at(delta)[mode])
 
 
-def _crossing(f, direction, step, reach, xtol, stride):
+def first_crossing(f, direction, step, reach, xtol, stride):
     """First crossing of ``f = 0`` along ``direction``: ``direction * root`` or ``direction * inf``.
+
+    ``f`` is a continuous function of a real argument with ``f(0) < 0`` (e.g. a spectral radius
+    minus 1); ``direction`` is ``+1`` or ``-1``, ``step`` the scan's grid spacing up to ``reach``,
+    ``xtol`` the accuracy of Brent's method and ``stride`` the coarse scan's stride (module
+    docstring).
 
     The grid is ``s_k = s_(k-1) + step`` (``s_0 = 0``) up to ``reach``; the bracket handed to
     Brent's method is ``[s_(k-1), s_k]`` with ``s_k`` the first grid point where ``f >= 0``,
@@ -98,7 +103,7 @@ def mode_interval(modes: AffineModes, mode: int, step: float = 0.005, reach: flo
     f0 = f(0.0)
     if f0 >= 0:
         raise ValueError(f"mode {mode} is not stable at delta = 0 (spectral radius {f0 + 1:.6f})")
-    return _crossing(f, -1.0, step, reach, xtol, stride), _crossing(f, 1.0, step, reach, xtol, stride)
+    return first_crossing(f, -1.0, step, reach, xtol, stride), first_crossing(f, 1.0, step, reach, xtol, stride)
 
 
 def mode_intervals(modes: AffineModes, **kwargs) -> list[tuple[float, float]]:
