@@ -1,0 +1,15 @@
+"""Two image axes and a wrong Jacobian estimate: the loop of eq. (12) with ``M = J Ĵ^-1`` a 2 x 2 matrix.
+
+The paper's analysis (§III-B, Fig. 8) covers a real gain error ``delta`` on one axis; a real
+estimate errs in scale and direction, ``M`` near ``s R(theta)``.
+
+===========================================================  ==========================================
+question                                                     where
+===========================================================  ==========================================
+the two-axis loop of both switch modes, affine in ``M``      :mod:`.loop`
+the same loop run sample by sample                           :mod:`.simulate`
+identical axes and one switch: SISO loops with gains λ(M)    :mod:`.complexgain`
+the set ``|theta| <= theta_max``, ``s in [s_min, s_max]``    :mod:`.uncertainty`
+is that set certified by (16)?  where is it destabilised?    :mod:`.certificate`
+===========================================================  ==========================================
+"""

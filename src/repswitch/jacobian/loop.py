@@ -1,0 +1,223 @@
+"""The two-axis closed loop of both switch modes with a 2 x 2 Jacobian error ``M = J Ĵ^-1``, eq. (12).
+
+The robot's open loop is ``P(z) = J Ĵ^-1 Ts z^-4 / (1 - z^-1)`` (12): the two image axes are the
+SISO loops of Figs. 9 and 10 only when ``M = J Ĵ^-1 = I`` (13).  Here each axis keeps its own
+blocks (PRC ``Cr``, learning part ``L``, model ``P̂``, feedback controller ``C``:
+:func:`repswitch.closedloop.loop_blocks`) and the plant of both axes is ``M P̂``, realised as two
+copies of ``P̂`` whose inputs are mixed by ``M`` (``gain_at="input"``: plant input ``M u``) or whose
+outputs are (``gain_at="output"``: plant output ``M yp``).  The two realisations have the same
+transfer matrix; ``M = (1 + delta) I`` gives the two realisations of eq. (21).
+
+State ``x = [x_x; x_y]``, each axis in the order of its SISO loop (``[Xp; Xr; Xl; Xp̂; Xc]`` for the
+paper's gate), inputs ``[r_x, r_y, d_x, d_y]``, outputs ``[yd_x, yd_y, et_x, et_y]`` (as Figs. 9-10
+per axis; ``R`` enters ``C`` directly).  ``M = I`` gives ``blockdiag(A_1, A_1)`` exactly.
+
+Switch modes (:data:`LAWS`):
+
+* ``"common"``: one switch for both axes, closed on both when either detector fires; modes
+  ``(1, 1)`` (open) and ``(2, 2)`` (closed);
+* ``"per-axis"``: a switch per axis (the emulated test bed, :mod:`repswitch.testbed`); the four
+  modes ``(1, 1), (1, 2), (2, 1), (2, 2)``.
+
+The loop is an LFT in ``M``: with the mixing opened, ``w = M z`` (``z = u``, ``w`` the plants'
+inputs, for ``gain_at="input"``; ``z`` the plants' outputs, ``w`` what the loop measures, for
+``"output"``) and no direct feedthrough from ``w`` to ``z`` (the plant is strictly proper), so every
+mode matrix is ``A + B M C`` exactly (:class:`CouplingModes`): affine in the entries of ``M``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._validate import check_choice, check_same_ts
+from ..closedloop import loop_blocks
+from ..design import ControllerDesign
+from ..plants import check_gain_at
+from ..testbed.experiment import AXES
+
+__all__ = ["LAWS", "check_coupling", "axis_designs", "law_modes", "two_axis_loop", "coupling_channel",
+           "CouplingModes", "coupling_modes"]
+
+#: Switching laws of the two-axis loop (module docstring).
+LAWS = ("common", "per-axis")
+
+
+def check_coupling(M, name: str = "M") -> np.ndarray:
+    """``M`` as a finite real 2 x 2 float array (the gain matrix ``J Ĵ^-1`` of eq. (12))."""
+    if np.iscomplexobj(M):
+        raise ValueError(f"{name} must be a real 2x2 matrix, got complex entries")
+    try:
+        M = np.array(M, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a real 2x2 matrix, got {M!r}") from None
+    if M.shape != (2, 2) or not np.all(np.isfinite(M)):
+        raise ValueError(f"{name} must be a finite real 2x2 matrix, got {M.tolist()!r}")
+    return M
+
+
+def axis_designs(design) -> tuple[ControllerDesign, ControllerDesign]:
+    """The controllers of the axes ``x`` and ``y``: one :class:`~repswitch.design.ControllerDesign`
+    for both, or a pair; both on the same model ``P̂`` (the plant is ``M P̂``)."""
+    pair = (design, design) if isinstance(design, ControllerDesign) else tuple(design) if isinstance(
+        design, (tuple, list)) else ()
+    if len(pair) != 2 or not all(isinstance(d, ControllerDesign) for d in pair):
+        raise ValueError("design must be a ControllerDesign or a pair (x axis, y axis) of them, got "
+                         f"{type(design).__name__}")
+    check_same_ts(x=pair[0].Ts, y=pair[1].Ts)
+    a, b = pair[0].model, pair[1].model
+    if not (np.array_equal(a.b, b.b) and np.array_equal(a.a, b.a) and (a.d, a.gain) == (b.d, b.gain)):
+        raise ValueError("the designs of both axes must have the same model P̂ (the plant is M P̂), got "
+                         f"{pair[0].model!r} and {pair[1].model!r}")
+    return pair
+
+
+def law_modes(law: str) -> tuple[tuple[int, int], ...]:
+    """The modes ``(mode of x, mode of y)`` a law can produce (1 open, 2 closed), in the order of
+    :attr:`CouplingModes.modes`."""
+    check_choice(law, "law", LAWS)
+    return ((1, 1), (2, 2)) if law == "common" else ((1, 1), (1, 2), (2, 1), (2, 2))
+
+
+def _check_modes(modes) -> tuple[int, int]:
+    if not (isinstance(modes, (tuple, list)) and len(modes) == 2 and all(m in (1, 2) for m in modes)):
+        raise ValueError(f"modes must be a pair (mode of x, mode of y) of 1 (open) or 2 (closed), got {modes!r}")
+    return int(modes[0]), int(modes[1])
+
+
+def _axis_blocks(design: ControllerDesign, mode: int, axis: str, plant_rename: dict):
+    """The SISO loop's blocks with every signal suffixed by the axis; the plant's input or output
+    renamed by ``plant_rename`` so that a mixing block can couple the axes."""
+    import control
+
+    gate = getattr(design.law, "gate", "action")
+    out = []
+    for block in loop_blocks(design.prc, design.C, 0.0, mode, "input", gate):
+        rename = plant_rename if block.name == "P" else {}
+        ins = [f"{rename.get(n, n)}_{axis}" for n in block.input_labels]
+        outs = [f"{rename.get(n, n)}_{axis}" for n in block.output_labels]
+        out.append(control.ss(block.A, block.B, block.C, block.D, block.dt, inputs=ins, outputs=outs,
+                              name=f"{block.name}_{axis}"))
+    return out
+
+
+def _channel_names(gain_at: str):
+    """``(z, w, rename)``: the loop's signals ``w = M z`` of a realisation (module docstring) and the
+    renaming of the plant's signal that opens the loop there."""
+    if check_gain_at(gain_at) == "input":
+        return "u", "v", {"u": "v"}      # the plant's input v = M u
+    return "yraw", "yp", {"yp": "yraw"}  # the plant's output yraw, measured yp = M yraw
+
+
+def _blocks(design, modes, gain_at):
+    designs = axis_designs(design)
+    modes = _check_modes(modes)
+    z, w, rename = _channel_names(gain_at)
+    blocks = []
+    for axis, d, m in zip(AXES, designs, modes):
+        blocks += _axis_blocks(d, m, axis, rename)
+    return blocks, designs[0].Ts, z, w
+
+
+_EXTERNAL_IN = [f"{s}_{a}" for s in ("r", "d") for a in AXES]
+_EXTERNAL_OUT = [f"{s}_{a}" for s in ("yd", "et") for a in AXES]
+
+
+def two_axis_loop(design, M, modes, gain_at: str = "input"):
+    """The two-axis loop with the Jacobian error ``M`` in the switch modes ``modes``.
+
+    Parameters
+    ----------
+    design : ControllerDesign or pair of them
+        The controller of both axes, or of the axes ``x`` and ``y`` (same model ``P̂``).
+    M : (2, 2) array_like
+        ``J Ĵ^-1`` of eq. (12); ``I`` decouples the axes (13).
+    modes : (int, int)
+        Switch mode of the axis ``x`` and of ``y``: 1 open (Fig. 9), 2 closed (Fig. 10).
+    gain_at : {"input", "output"}
+        Where ``M`` acts: on the plants' inputs or on their outputs (same transfer matrix).
+
+    Returns
+    -------
+    control.StateSpace
+        State ``[x_x; x_y]``, inputs ``[r_x, r_y, d_x, d_y]``, outputs ``[yd_x, yd_y, et_x, et_y]``.
+    """
+    import control
+
+    M = check_coupling(M)
+    blocks, Ts, z, w = _blocks(design, modes, gain_at)
+    mix = control.ss(np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((2, 0)), M, Ts,
+                     inputs=[f"{z}_{a}" for a in AXES], outputs=[f"{w}_{a}" for a in AXES], name="M")
+    return control.interconnect(blocks + [mix], inputs=_EXTERNAL_IN, outputs=_EXTERNAL_OUT,
+                                name=f"modes{modes[0]}{modes[1]}", check_unused=False)
+
+
+def coupling_channel(design, modes, gain_at: str = "input"):
+    """The two-axis loop with the mixing by ``M`` opened: the channel ``w = M z`` of the module docstring.
+
+    Returns
+    -------
+    control.StateSpace
+        Inputs ``[r_x, r_y, d_x, d_y, w_x, w_y]``, outputs ``[yd_x, yd_y, et_x, et_y, z_x, z_y]``,
+        the state of :func:`two_axis_loop`.
+    """
+    import control
+
+    blocks, _, z, w = _blocks(design, modes, gain_at)
+    return control.interconnect(blocks, inputs=_EXTERNAL_IN + [f"{w}_{a}" for a in AXES],
+                                outputs=_EXTERNAL_OUT + [f"{z}_{a}" for a in AXES],
+                                name=f"channel{modes[0]}{modes[1]}", check_unused=False)
+
+
+@dataclass(frozen=True)
+class CouplingModes:
+    """Mode matrices ``A_k(M) = A[k] + B[k] M C[k]`` of the two-axis loop, exact for every ``M``.
+
+    Attributes
+    ----------
+    A : tuple of (n, n) arrays
+        The loops with the channel ``w = M z`` open (``M = 0``), one per mode.
+    B : tuple of (n, 2) arrays
+        From ``w`` into the state.
+    C : tuple of (2, n) arrays
+        From the state to ``z``.
+    modes : tuple of (int, int)
+        ``(mode of x, mode of y)`` of each matrix (:func:`law_modes`).
+    gain_at : str
+        The realisation.
+    """
+
+    A: tuple
+    B: tuple
+    C: tuple
+    modes: tuple
+    gain_at: str
+
+    @property
+    def n(self) -> int:
+        """State dimension (twice the SISO loop's)."""
+        return self.A[0].shape[0]
+
+    def at(self, M) -> list[np.ndarray]:
+        """``[A_k(M)]`` for the modes :attr:`modes`."""
+        M = check_coupling(M)
+        return [a + b @ M @ c for a, b, c in zip(self.A, self.B, self.C)]
+
+
+def coupling_modes(design, law: str = "common", gain_at: str = "input") -> CouplingModes:
+    """The :class:`CouplingModes` of a law (:data:`LAWS`) from :func:`coupling_channel`.
+
+    Raises
+    ------
+    ValueError
+        If the opened channel has a direct feedthrough ``w -> z`` (then ``A(M)`` would not be affine).
+    """
+    parts = []
+    for modes in law_modes(law):
+        ch = coupling_channel(design, modes, gain_at)
+        A, B, C, D = (np.asarray(m) for m in (ch.A, ch.B, ch.C, ch.D))
+        if np.any(D[4:, 4:]):
+            raise ValueError("the coupling channel has a direct feedthrough: the loop is not affine in M")
+        parts.append((A, B[:, 4:], C[4:, :]))
+    A, B, C = zip(*parts)
+    return CouplingModes(tuple(A), tuple(B), tuple(C), law_modes(law), gain_at)
