@@ -1,0 +1,221 @@
+"""Is a set of Jacobian errors certified by the quadratic test (16)?  How far does it reach for a rotation?
+
+The quadratic test asks for one ``P > 0`` with ``A' P A - P < 0`` for every mode matrix of the
+two-axis loop (:mod:`.loop`) at every vertex of the polygon of :mod:`.uncertainty`, the two-axis
+counterpart of (16).  The mode matrices are affine in ``M`` and the condition is convex in the
+matrix, so such a ``P`` is a common Lyapunov function of every ``A_k(M)``, ``M`` in the polygon:
+the loop is stable for any Jacobian error that varies in time within the set, under arbitrary
+switching of the law's modes (common law: both axes open or both closed; a law per axis: the four
+combinations).
+
+The vertices enter the tests of :mod:`repswitch.robustness.quadratic` as the modes of an
+:class:`~repswitch.robustness.polytope.AffineModes` without uncertainty (one common ``P`` for all
+of them is exactly (16) over the polygon): the first-order test (default; ``2n x 2n`` matrices, the
+loop at ``N = 15`` has ``n = 80``) or the LMIs in cvxpy (the reference, at small ``N``).  Whatever
+the test says, a set is *certified* only if the certificate also passes an independent re-check:
+``eigvalsh`` of ``P`` and of ``P - A' P A`` at every vertex, with the mode matrices built anew
+by interconnection with ``M`` in the loop (:func:`~repswitch.jacobian.loop.two_axis_loop`), not from
+the affine form the test used.
+
+:func:`certified_rotation` bisects the largest certified ``theta_max`` at a fixed scale below the
+destabilising rotation of the frozen spectra (:func:`~repswitch.jacobian.complexgain.destabilising_rotation`).
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .._validate import check_choice, check_positive
+from ..robustness.certificate import (CERTIFIED, DEFAULT_MARGIN, INCONCLUSIVE, LyapunovResult, check_margin,
+                                      recheck)
+from ..robustness.maps.search import bisection_leg
+from ..robustness.polytope import AffineModes
+from ..robustness.quadratic.firstorder import FirstOrderTest
+from ..robustness.quadratic.lmi import LMITest
+from .complexgain import destabilising_rotation
+from .loop import coupling_modes, law_modes, two_axis_loop
+from .uncertainty import RotationScaleSet
+
+__all__ = ["METHODS", "JacobianCertificate", "JacobianQuadraticTest", "RotationSearch", "certified_rotation"]
+
+#: Backends of :class:`JacobianQuadraticTest`.
+METHODS = ("first-order", "lmi")
+
+
+@dataclass
+class JacobianCertificate:
+    """The verdict of the quadratic test over a set of Jacobian errors.
+
+    Attributes
+    ----------
+    region : RotationScaleSet
+        The set tested.
+    law, gain_at : str
+        The two-axis loop's law and realisation.
+    result : LyapunovResult
+        The backend's answer (its ``P`` in the coordinates it ran in).
+    vertices : int
+        Vertices of the polygon (each with every mode of the law).
+    excess : float
+        How far the polygon reaches beyond the set's hull (:meth:`RotationScaleSet.excess`).
+    rechecked_margin : float or None
+        The independent re-check's normalised margin (``None`` when there is no certificate).
+    P : ndarray or None
+        The certificate in the loop's own coordinates, ``x' P x`` (state of
+        :func:`~repswitch.jacobian.loop.two_axis_loop`).
+    """
+
+    region: RotationScaleSet
+    law: str
+    gain_at: str
+    result: LyapunovResult
+    vertices: int
+    excess: float
+    rechecked_margin: float | None = None
+    P: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def certified(self) -> bool:
+        """The backend certified and the independent re-check confirms its margin."""
+        return (self.result.certified and self.rechecked_margin is not None
+                and self.rechecked_margin >= self.result.margin)
+
+    @property
+    def verdict(self) -> str:
+        """``"certified"``; the backend's verdict when it did not certify; ``"inconclusive"`` when the
+        independent re-check refutes the backend's certificate."""
+        if self.certified:
+            return CERTIFIED
+        return INCONCLUSIVE if self.result.certified else self.result.verdict
+
+    def summary(self) -> dict:
+        """JSON-friendly fields (no matrices)."""
+        return {**self.region.describe(), "excess": self.excess, "vertices": self.vertices, "law": self.law,
+                "gain_at": self.gain_at, "certified": self.certified, "verdict": self.verdict,
+                "rechecked_margin": self.rechecked_margin, "test": self.result.summary()}
+
+
+class JacobianQuadraticTest:
+    """The quadratic test (16) of the two-axis loop over sets ``RotationScaleSet``, compiled once per loop.
+
+    Parameters
+    ----------
+    design : ControllerDesign or pair of them
+        The axes' controllers (:func:`~repswitch.jacobian.loop.axis_designs`).
+    law : {"common", "per-axis"}
+    gain_at : {"input", "output"}
+    tol : float
+        Largest excess of the polygon over the set's hull (``||.||_2`` of ``M``).
+    margin : float
+        Normalised margin a certificate must reach (:func:`~repswitch.robustness.certificate.check_margin`).
+    method : {"first-order", "lmi"}
+        :class:`~repswitch.robustness.quadratic.firstorder.FirstOrderTest` or
+        :class:`~repswitch.robustness.quadratic.lmi.LMITest` (solver options as keywords).
+    """
+
+    def __init__(self, design, law: str = "common", gain_at: str = "input", tol: float = 1e-3,
+                 margin: float = DEFAULT_MARGIN, method: str = "first-order", **options):
+        self.design, self.law, self.gain_at = design, law, gain_at
+        self.tol = check_positive(tol, "tol")
+        self.margin = check_margin(margin)
+        self.method = check_choice(method, "method", METHODS)
+        self.options = options
+        self.modes = coupling_modes(design, law, gain_at)
+
+    def vertex_matrices(self, region: RotationScaleSet) -> list[np.ndarray]:
+        """Every mode matrix at every vertex of the polygon (the affine form ``A + B M C``)."""
+        return [a for V in region.vertices(self.tol) for a in self.modes.at(V)]
+
+    def __call__(self, region: RotationScaleSet) -> JacobianCertificate:
+        """Test the set ``region``."""
+        if not isinstance(region, RotationScaleSet):
+            raise ValueError(f"region must be a RotationScaleSet, got {type(region).__name__}")
+        vertices = region.vertices(self.tol)
+        modes = AffineModes.certain(*self.vertex_matrices(region))
+        backend = FirstOrderTest if self.method == "first-order" else LMITest
+        test = backend(modes, margin=self.margin, **self.options)
+        result = test(0.0, 0.0)
+        cert = JacobianCertificate(region, self.law, self.gain_at, result, len(vertices),
+                                   region.excess(region.pieces(self.tol)))
+        if result.certified:
+            S = test.scaling
+            Sinv = np.linalg.inv(S)
+            fresh = [S @ np.asarray(two_axis_loop(self.design, V, m, self.gain_at).A) @ Sinv
+                     for V in vertices for m in law_modes(self.law)]
+            cert.rechecked_margin = recheck(result.P[:1], [(0, A, 0) for A in fresh])
+            cert.P = S.T @ result.P[0] @ S
+        return cert
+
+
+@dataclass
+class RotationSearch:
+    """The largest certified rotation at a fixed scale, beside the destabilising one.
+
+    Attributes
+    ----------
+    theta_max : float
+        Largest certified ``theta_max`` found (rad; 0 if not even ``M = s I`` is certified).
+    theta_unstable : float
+        The destabilising constant rotation of the frozen spectra (rad).
+    s : float
+        The scale.
+    certificate : JacobianCertificate or None
+        The certificate of ``theta_max``.
+    history : list of dict
+        Every test: ``theta_deg``, ``verdict``, ``margin``, ``seconds``.
+    seconds : float
+    """
+
+    theta_max: float
+    theta_unstable: float
+    s: float
+    certificate: JacobianCertificate | None
+    history: list
+    seconds: float
+
+    def summary(self) -> dict:
+        """JSON-friendly fields: ``theta_max_deg`` (certified), ``theta_unstable_deg`` (destabilising)."""
+        return {"theta_max_deg": float(np.degrees(self.theta_max)),
+                "theta_unstable_deg": float(np.degrees(self.theta_unstable)), "s": self.s,
+                "tests": len(self.history), "seconds": self.seconds,
+                "certificate": None if self.certificate is None else self.certificate.summary()}
+
+
+def certified_rotation(test: JacobianQuadraticTest, s: float = 1.0, tol_deg: float = 0.1) -> RotationSearch:
+    """Bisect the largest ``theta_max`` of ``RotationScaleSet(theta_max, s, s)`` certified by ``test``.
+
+    The bracket is ``[0, theta_unstable]`` (:func:`~repswitch.jacobian.complexgain.destabilising_rotation`
+    of the design of both axes: beyond it no certificate exists) and is narrowed by
+    :func:`repswitch.robustness.maps.search.bisection_leg` on the re-checked margin to ``tol_deg``
+    degrees; a test that is not certified (inconclusive included) counts as a failure.
+
+    Parameters
+    ----------
+    test : JacobianQuadraticTest
+        Common law, one design (the destabilising bound is that of the complex-gain loop).
+    s : float, > 0
+    tol_deg : float, > 0
+    """
+    start = time.perf_counter()
+    s = check_positive(s, "s")
+    tol = np.radians(check_positive(tol_deg, "tol_deg"))
+    bound = destabilising_rotation(test.design, s, test.gain_at).theta_unstable
+    history, best = [], {}
+
+    def check(theta, _, leg):
+        cert = test(RotationScaleSet(theta, s, s))
+        r = cert.result
+        margin = cert.rechecked_margin if cert.certified else min(r.checked_margin or -np.inf, 0.0)
+        history.append({"theta_deg": float(np.degrees(theta)), "verdict": cert.verdict, "margin": margin,
+                        "seconds": r.seconds})
+        if cert.certified and theta >= best.get("theta", -1.0):
+            best.update(theta=theta, cert=cert)
+        return cert.certified, margin
+
+    ok, m0 = check(0.0, 0.0, "rotation")
+    if not ok:
+        return RotationSearch(0.0, bound, s, None, history, time.perf_counter() - start)
+    theta = bisection_leg(check, lambda x: (x, x), tol, "rotation", bound, m0)
+    return RotationSearch(float(theta), bound, s, best.get("cert"), history, time.perf_counter() - start)

@@ -1,0 +1,94 @@
+"""The quadratic test over a set of Jacobian errors (:mod:`repswitch.jacobian.certificate`): a certificate
+is a Lyapunov function of the two-axis loop anywhere in the sector (checked on matrices built anew), a
+wrong affine form is caught by the independent re-check, nothing is certified beyond the destabilising
+rotation, the first-order search agrees with the interior point."""
+import numpy as np
+import pytest
+import scipy.linalg
+
+from repswitch.jacobian.certificate import JacobianQuadraticTest, certified_rotation
+from repswitch.jacobian.complexgain import destabilising_rotation
+from repswitch.jacobian.loop import CouplingModes, law_modes, two_axis_loop
+from repswitch.jacobian.uncertainty import RotationScaleSet, rotation
+from repswitch.robustness.certificate import CERTIFIED, INCONCLUSIVE, NOT_CERTIFIED
+
+FAST = {"tol": 1e-2, "max_iter": 40}
+
+
+def _p_norm(P, A):
+    """``||P^(1/2) A P^(-1/2)||_2``: below 1 iff ``P - A' P A > 0`` (for ``P > 0``)."""
+    w, V = np.linalg.eigh(P)
+    assert w.min() > 0
+    R = (V * np.sqrt(w)) @ V.T
+    return np.linalg.norm(R @ A @ np.linalg.inv(R), 2)
+
+
+def _sector_points(region, n, seed):
+    rng = np.random.default_rng(seed)
+    return [rotation(t, s) for t, s in zip(rng.uniform(-region.theta_max, region.theta_max, n),
+                                           rng.uniform(region.s_min, region.s_max, n))]
+
+
+def test_certificate_holds_inside_the_sector(design7):
+    region = RotationScaleSet(np.radians(3.0), 0.95, 1.05)
+    cert = JacobianQuadraticTest(design7, **FAST)(region)
+    assert cert.verdict == CERTIFIED and cert.rechecked_margin >= cert.result.margin
+    assert cert.vertices == region.polygon(1e-2).size == 5
+    for M in _sector_points(region, 6, 3):
+        for m in law_modes("common"):
+            assert _p_norm(cert.P, np.asarray(two_axis_loop(design7, M, m).A)) < 1.0
+    summary = cert.summary()
+    assert summary["certified"] and summary["theta_max_deg"] == pytest.approx(3.0)
+
+
+def test_a_wrong_affine_form_is_caught_by_the_recheck(design7):
+    test = JacobianQuadraticTest(design7, **FAST)
+    m = test.modes
+    test.modes = CouplingModes(m.A, tuple(0.6 * b for b in m.B), m.C, m.modes, m.gain_at)  # tests 0.6 M
+    cert = test(RotationScaleSet(np.radians(3.0)))
+    assert cert.result.certified                           # the backend certified the loop it was given
+    assert cert.rechecked_margin < 0 and cert.verdict == INCONCLUSIVE and not cert.certified
+
+
+def test_nothing_beyond_the_destabilising_rotation(design7):
+    bound = destabilising_rotation(design7)
+    cert = JacobianQuadraticTest(design7, **FAST)(RotationScaleSet(bound.theta_unstable + np.radians(0.2)))
+    assert cert.verdict == NOT_CERTIFIED and "unstable" in cert.result.message
+
+
+def test_bad_input_is_named(design7):
+    with pytest.raises(ValueError, match="method must be"):
+        JacobianQuadraticTest(design7, method="newton")
+    with pytest.raises(ValueError, match="region must be a RotationScaleSet"):
+        JacobianQuadraticTest(design7, **FAST)((0.0, 0.1))
+    with pytest.raises(ValueError, match="margin must be"):
+        JacobianQuadraticTest(design7, margin=0.0)
+
+
+@pytest.mark.slow
+def test_first_order_agrees_with_the_interior_point_at_n7(design7):
+    region = RotationScaleSet(np.radians(8.0))
+    exact = JacobianQuadraticTest(design7, method="lmi")(region)
+    fast = JacobianQuadraticTest(design7)(region)
+    assert exact.certified and fast.certified
+    assert fast.result.checked_margin <= exact.result.solver_margin + 1e-6   # no better than the optimum
+
+
+@pytest.mark.slow
+def test_a_law_per_axis_certificate_covers_the_common_law(design7):
+    region = RotationScaleSet(np.radians(6.0))
+    per_axis = JacobianQuadraticTest(design7, law="per-axis", tol=1e-2)(region)
+    assert per_axis.certified
+    for V in region.vertices(1e-2):
+        for m in law_modes("per-axis"):
+            assert _p_norm(per_axis.P, np.asarray(two_axis_loop(design7, V, m).A)) < 1.0
+
+
+@pytest.mark.slow
+def test_certified_rotation_lies_below_the_destabilising_one(design7):
+    search = certified_rotation(JacobianQuadraticTest(design7, tol=1e-2), tol_deg=0.5)
+    assert 0 < search.theta_max < search.theta_unstable
+    assert search.certificate.certified and search.certificate.region.theta_max == search.theta_max
+    failed = [h["theta_deg"] for h in search.history if h["verdict"] != CERTIFIED]
+    assert failed and min(failed) > np.degrees(search.theta_max)
+    assert min(failed) - np.degrees(search.theta_max) <= 0.5 + 1e-9 or min(failed) == np.degrees(search.theta_unstable)
