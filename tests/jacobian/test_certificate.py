@@ -4,7 +4,6 @@ wrong affine form is caught by the independent re-check, nothing is certified be
 rotation, the first-order search agrees with the interior point."""
 import numpy as np
 import pytest
-import scipy.linalg
 
 from repswitch.jacobian.certificate import JacobianQuadraticTest, certified_rotation
 from repswitch.jacobian.complexgain import destabilising_rotation

@@ -9,7 +9,9 @@ question                                                     where
 the two-axis loop of both switch modes, affine in ``M``      :mod:`.loop`
 the same loop run sample by sample                           :mod:`.simulate`
 identical axes and one switch: SISO loops with gains λ(M)    :mod:`.complexgain`
+which constant rotation destabilises a frozen mode?          :mod:`.complexgain`
 the set ``|theta| <= theta_max``, ``s in [s_min, s_max]``    :mod:`.uncertainty`
-is that set certified by (16)?  where is it destabilised?    :mod:`.certificate`
+is that set certified by (16)?  how far does it reach?       :mod:`.certificate`
+one constant ``M`` under the common law's dwell times        :mod:`.dwell`
 ===========================================================  ==========================================
 """

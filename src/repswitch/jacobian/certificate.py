@@ -92,7 +92,8 @@ class JacobianCertificate:
 
     def summary(self) -> dict:
         """JSON-friendly fields (no matrices)."""
-        return {**self.region.describe(), "excess": self.excess, "vertices": self.vertices, "law": self.law,
+        return {"theta_max_deg": float(np.degrees(self.region.theta_max)), "s_min": self.region.s_min,
+                "s_max": self.region.s_max, "excess": self.excess, "vertices": self.vertices, "law": self.law,
                 "gain_at": self.gain_at, "certified": self.certified, "verdict": self.verdict,
                 "rechecked_margin": self.rechecked_margin, "test": self.result.summary()}
 

@@ -103,9 +103,3 @@ class RotationScaleSet:
     def vertices(self, tol: float = 1e-3) -> list[np.ndarray]:
         """The polygon's vertices as matrices ``a I + b E`` (:func:`as_matrix`)."""
         return [as_matrix(v) for v in self.polygon(tol)]
-
-    def describe(self, tol: float = 1e-3) -> dict:
-        """JSON-friendly: the set (degrees), the polygon's size and its stated excess."""
-        K = self.pieces(tol)
-        return {"theta_max_deg": float(np.degrees(self.theta_max)), "s_min": self.s_min, "s_max": self.s_max,
-                "pieces": K, "vertices": int(self.polygon(tol).size), "excess": self.excess(K)}
