@@ -1,7 +1,7 @@
 """The quadratic test over a set of Jacobian errors (:mod:`repswitch.jacobian.certificate`): a certificate
 is a Lyapunov function of the two-axis loop anywhere in the sector (checked on matrices built anew), a
-wrong affine form is caught by the independent re-check, nothing is certified beyond the destabilising
-rotation, the first-order search agrees with the interior point."""
+wrong affine form is caught by the independent re-check, its average over rotations of both axes is a
+certificate too, nothing is certified beyond the destabilising rotation."""
 import numpy as np
 import pytest
 
@@ -9,7 +9,7 @@ from repswitch.jacobian.certificate import JacobianQuadraticTest, certified_rota
 from repswitch.jacobian.complexgain import destabilising_rotation
 from repswitch.jacobian.loop import CouplingModes, law_modes, two_axis_loop
 from repswitch.jacobian.uncertainty import RotationScaleSet, rotation
-from repswitch.robustness.certificate import CERTIFIED, INCONCLUSIVE, NOT_CERTIFIED
+from repswitch.robustness.certificate import CERTIFIED, INCONCLUSIVE, NOT_CERTIFIED, recheck
 
 FAST = {"tol": 1e-2, "max_iter": 40}
 
@@ -38,6 +38,15 @@ def test_certificate_holds_inside_the_sector(design7):
             assert _p_norm(cert.P, np.asarray(two_axis_loop(design7, M, m).A)) < 1.0
     summary = cert.summary()
     assert summary["certified"] and summary["theta_max_deg"] == pytest.approx(3.0)
+    # rotations of both axes' states commute with every a I + b E: the certificate averaged over them,
+    # [[X, -Y], [Y, X]] (a Hermitian X + jY on the complex-gain loop), is one too, with no smaller margin
+    n = cert.P.shape[0] // 2
+    P11, P12, P21, P22 = cert.P[:n, :n], cert.P[:n, n:], cert.P[n:, :n], cert.P[n:, n:]
+    X, Y = 0.5 * (P11 + P22), 0.5 * (P21 - P12)
+    averaged = np.block([[X, -Y], [Y, X]])
+    assert np.allclose(Y, -Y.T) and not np.allclose(averaged, cert.P)
+    conds = [(0, np.asarray(two_axis_loop(design7, V, m).A), 0) for V in region.vertices(1e-2) for m in law_modes("common")]
+    assert recheck([averaged], conds) >= recheck([cert.P], conds) - 1e-12 > 0
 
 
 def test_a_wrong_affine_form_is_caught_by_the_recheck(design7):
@@ -56,21 +65,10 @@ def test_nothing_beyond_the_destabilising_rotation(design7):
 
 
 def test_bad_input_is_named(design7):
-    with pytest.raises(ValueError, match="method must be"):
-        JacobianQuadraticTest(design7, method="newton")
     with pytest.raises(ValueError, match="region must be a RotationScaleSet"):
         JacobianQuadraticTest(design7, **FAST)((0.0, 0.1))
     with pytest.raises(ValueError, match="margin must be"):
         JacobianQuadraticTest(design7, margin=0.0)
-
-
-@pytest.mark.slow
-def test_first_order_agrees_with_the_interior_point_at_n7(design7):
-    region = RotationScaleSet(np.radians(8.0))
-    exact = JacobianQuadraticTest(design7, method="lmi")(region)
-    fast = JacobianQuadraticTest(design7)(region)
-    assert exact.certified and fast.certified
-    assert fast.result.checked_margin <= exact.result.solver_margin + 1e-6   # no better than the optimum
 
 
 @pytest.mark.slow

@@ -8,14 +8,22 @@ the loop is stable for any Jacobian error that varies in time within the set, un
 switching of the law's modes (common law: both axes open or both closed; a law per axis: the four
 combinations).
 
-The vertices enter the tests of :mod:`repswitch.robustness.quadratic` as the modes of an
-:class:`~repswitch.robustness.polytope.AffineModes` without uncertainty (one common ``P`` for all
-of them is exactly (16) over the polygon): the first-order test (default; ``2n x 2n`` matrices, the
-loop at ``N = 15`` has ``n = 80``) or the LMIs in cvxpy (the reference, at small ``N``).  Whatever
-the test says, a set is *certified* only if the certificate also passes an independent re-check:
-``eigvalsh`` of ``P`` and of ``P - A' P A`` at every vertex, with the mode matrices built anew
-by interconnection with ``M`` in the loop (:func:`~repswitch.jacobian.loop.two_axis_loop`), not from
+The vertices enter the first-order test of :mod:`repswitch.robustness.quadratic.firstorder` as the
+modes of an :class:`~repswitch.robustness.polytope.AffineModes` without uncertainty (one common ``P``
+for all of them is exactly (16) over the polygon), on the two-axis matrices (``80 x 80`` at
+``N = 15``: 3240 unknowns; the interior point of :mod:`repswitch.robustness.quadratic.lmi` needs
+minutes already at ``N = 7``, 1176 unknowns, and ends inaccurate).  Whatever the test says, a set is
+*certified* only if the certificate also passes an independent re-check: ``eigvalsh`` of ``P`` and
+of ``P - A' P A`` at every vertex, with the mode matrices built anew by interconnection with ``M``
+in the loop (:func:`~repswitch.jacobian.loop.two_axis_loop`), not from
 the affine form the test used.
+
+For one design on both axes and the common law, the vertices ``a I + b E`` commute with the
+rotations ``R(phi) ⊗ I`` of both axes' states, so a certificate averaged over them,
+``[[X, -Y], [Y, X]]`` with ``X`` the mean of the two diagonal blocks and ``Y`` skew, is one too with no
+smaller margin (the eigenvalues of each condition are those of ``P``'s, and ``lambda_min`` is
+concave): ``x' P x = xi^H (X + j Y) xi`` with ``xi = x_x + j x_y``, a Hermitian certificate of the
+complex-gain loop of :mod:`.complexgain`.
 
 :func:`certified_rotation` bisects the largest certified ``theta_max`` at a fixed scale below the
 destabilising rotation of the frozen spectra (:func:`~repswitch.jacobian.complexgain.destabilising_rotation`).
@@ -27,22 +35,18 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._validate import check_choice, check_positive
+from .._validate import check_positive
 from ..robustness.certificate import (CERTIFIED, DEFAULT_MARGIN, INCONCLUSIVE, LyapunovResult, check_margin,
                                       recheck)
 from ..robustness.maps.search import bisection_leg
 from ..robustness.polytope import AffineModes
 from ..robustness.quadratic.firstorder import FirstOrderTest
-from ..robustness.quadratic.lmi import LMITest
 from .complexgain import destabilising_rotation
 from .loop import coupling_modes, law_modes, two_axis_loop
 from .uncertainty import RotationScaleSet
 
-__all__ = ["METHODS", "JacobianCertificate", "JacobianQuadraticTest", "RotationSearch", "certified_rotation"]
-
-#: Backends of :class:`JacobianQuadraticTest`.
-METHODS = ("first-order", "lmi")
-
+__all__ = ["JacobianCertificate", "JacobianQuadraticTest", "loop_recheck", "RotationSearch",
+           "certified_rotation"]
 
 @dataclass
 class JacobianCertificate:
@@ -111,17 +115,15 @@ class JacobianQuadraticTest:
         Largest excess of the polygon over the set's hull (``||.||_2`` of ``M``).
     margin : float
         Normalised margin a certificate must reach (:func:`~repswitch.robustness.certificate.check_margin`).
-    method : {"first-order", "lmi"}
-        :class:`~repswitch.robustness.quadratic.firstorder.FirstOrderTest` or
-        :class:`~repswitch.robustness.quadratic.lmi.LMITest` (solver options as keywords).
+    **options
+        Passed to :class:`~repswitch.robustness.quadratic.firstorder.FirstOrderTest` (e.g. ``max_iter``).
     """
 
     def __init__(self, design, law: str = "common", gain_at: str = "input", tol: float = 1e-3,
-                 margin: float = DEFAULT_MARGIN, method: str = "first-order", **options):
+                 margin: float = DEFAULT_MARGIN, **options):
         self.design, self.law, self.gain_at = design, law, gain_at
         self.tol = check_positive(tol, "tol")
         self.margin = check_margin(margin)
-        self.method = check_choice(method, "method", METHODS)
         self.options = options
         self.modes = coupling_modes(design, law, gain_at)
 
@@ -135,19 +137,24 @@ class JacobianQuadraticTest:
             raise ValueError(f"region must be a RotationScaleSet, got {type(region).__name__}")
         vertices = region.vertices(self.tol)
         modes = AffineModes.certain(*self.vertex_matrices(region))
-        backend = FirstOrderTest if self.method == "first-order" else LMITest
-        test = backend(modes, margin=self.margin, **self.options)
+        test = FirstOrderTest(modes, margin=self.margin, **self.options)
         result = test(0.0, 0.0)
         cert = JacobianCertificate(region, self.law, self.gain_at, result, len(vertices),
                                    region.excess(region.pieces(self.tol)))
         if result.certified:
-            S = test.scaling
-            Sinv = np.linalg.inv(S)
-            fresh = [S @ np.asarray(two_axis_loop(self.design, V, m, self.gain_at).A) @ Sinv
-                     for V in vertices for m in law_modes(self.law)]
-            cert.rechecked_margin = recheck(result.P[:1], [(0, A, 0) for A in fresh])
-            cert.P = S.T @ result.P[0] @ S
+            cert.rechecked_margin = loop_recheck(self.design, vertices, self.law, self.gain_at, result.P[0],
+                                                 test.scaling)
+            cert.P = test.scaling.T @ result.P[0] @ test.scaling
         return cert
+
+
+def loop_recheck(design, vertices, law: str, gain_at: str, P: np.ndarray, S: np.ndarray) -> float:
+    """The independent re-check: the normalised margin (:func:`~repswitch.robustness.certificate.recheck`)
+    of ``P`` (in the coordinates ``z = S x``) on ``P - A' P A`` for every mode of ``law`` at every
+    vertex matrix, the loop built anew by :func:`~repswitch.jacobian.loop.two_axis_loop`."""
+    Sinv = np.linalg.inv(S)
+    fresh = [S @ np.asarray(two_axis_loop(design, V, m, gain_at).A) @ Sinv for V in vertices for m in law_modes(law)]
+    return recheck([P], [(0, A, 0) for A in fresh])
 
 
 @dataclass
