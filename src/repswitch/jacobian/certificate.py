@@ -1,7 +1,7 @@
 """Is a set of Jacobian errors certified by the quadratic test (16)?  How far does it reach for a rotation?
 
 The quadratic test asks for one ``P > 0`` with ``A' P A - P < 0`` for every mode matrix of the
-two-axis loop (:mod:`.loop`) at every vertex of the polygon of :mod:`.uncertainty`, the two-axis
+two-axis loop (:mod:`~repswitch.jacobian.loop`) at every vertex of the polygon of :mod:`~repswitch.jacobian.uncertainty`, the two-axis
 counterpart of (16).  The mode matrices are affine in ``M`` and the condition is convex in the
 matrix, so such a ``P`` is a common Lyapunov function of every ``A_k(M)``, ``M`` in the polygon:
 the loop is stable for any Jacobian error that varies in time within the set, under arbitrary
@@ -23,7 +23,7 @@ rotations ``R(phi) ⊗ I`` of both axes' states, so a certificate averaged over 
 ``[[X, -Y], [Y, X]]`` with ``X`` the mean of the two diagonal blocks and ``Y`` skew, is one too with no
 smaller margin (the eigenvalues of each condition are those of ``P``'s, and ``lambda_min`` is
 concave): ``x' P x = xi^H (X + j Y) xi`` with ``xi = x_x + j x_y``, a Hermitian certificate of the
-complex-gain loop of :mod:`.complexgain`.
+complex-gain loop of :mod:`~repswitch.jacobian.complexgain`.
 
 :func:`certified_rotation` bisects the largest certified ``theta_max`` at a fixed scale below the
 destabilising rotation of the frozen spectra (:func:`~repswitch.jacobian.complexgain.destabilising_rotation`).
@@ -63,7 +63,7 @@ class JacobianCertificate:
     vertices : int
         Vertices of the polygon (each with every mode of the law).
     excess : float
-        How far the polygon reaches beyond the set's hull (:meth:`RotationScaleSet.excess`).
+        How far the polygon reaches beyond the set's hull (:meth:`~repswitch.jacobian.uncertainty.RotationScaleSet.excess`).
     rechecked_margin : float or None
         The independent re-check's normalised margin (``None`` when there is no certificate).
     P : ndarray or None

@@ -1,6 +1,6 @@
 """Identical axis controllers and one common switch: the two-axis loop is two SISO loops with complex gains.
 
-With the same design on both axes, the two-axis loop of :mod:`.loop` (state ``[x_x; x_y]``) is
+With the same design on both axes, the two-axis loop of :mod:`~repswitch.jacobian.loop` (state ``[x_x; x_y]``) is
 ``A_i(M) = I ⊗ A_i(0) + (M - I) ⊗ A_id`` in each common mode ``i`` (``A_i(delta) = A_i(0) + delta
 A_id``: the SISO loop of Figs. 9-10 with the gain error of eq. (21), either realisation).  A
 triangularisation ``M = U T U^H`` (Schur) carries it by ``U ⊗ I`` into a block-triangular matrix
@@ -18,7 +18,7 @@ The similarity needs both: identical axis controllers (else ``A_i(0)`` differs p
 switch (a law per axis has the modes ``(1, 2)`` and ``(2, 1)``, not of the form ``I ⊗ X + M ⊗ Y``).
 Otherwise the two-axis matrices are analysed as they are (:func:`repswitch.jacobian.loop.coupling_modes`).
 And it is a statement about one ``M``: a set of ``M`` needs one certificate for the whole set
-(:mod:`.certificate`), since each ``M`` has its own eigenvectors.
+(:mod:`~repswitch.jacobian.certificate`), since each ``M`` has its own eigenvectors.
 """
 from __future__ import annotations
 

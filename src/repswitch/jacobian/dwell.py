@@ -1,6 +1,6 @@
 """Is the two-axis loop stable for one constant Jacobian error under the common law's dwell times?
 
-The quadratic test (:mod:`.certificate`) proves stability for every ``M`` of a set varying in time and
+The quadratic test (:mod:`~repswitch.jacobian.certificate`) proves stability for every ``M`` of a set varying in time and
 arbitrary switching.  A Jacobian error is a constant of the set-up, and the common law with
 ``hold="period"`` closes the switch of both axes for at least ``N`` samples
 (:mod:`repswitch.switching`): the two-axis modes at one constant ``M`` enter

@@ -12,7 +12,7 @@ Each axis runs the package's per-sample controller of the switching scheme (Fig.
   :meth:`~repswitch.schemes.SchemeController.act`).
 
 With ``R = 0`` (or ``R`` given as the ideal response ``Yth``) this is the two-axis state space of
-:mod:`.loop` sample for sample, in the modes the switch takes.
+:mod:`~repswitch.jacobian.loop` sample for sample, in the modes the switch takes.
 """
 from __future__ import annotations
 
