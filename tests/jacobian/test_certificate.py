@@ -5,7 +5,8 @@ certificate too, nothing is certified beyond the destabilising rotation."""
 import numpy as np
 import pytest
 
-from repswitch.jacobian.certificate import JacobianQuadraticTest, certified_rotation
+from repswitch.closedloop import spectral_radius
+from repswitch.jacobian.certificate import JacobianQuadraticTest, certified_rotation, frozen_rotation_bound
 from repswitch.jacobian.complexgain import destabilising_rotation
 from repswitch.jacobian.loop import CouplingModes, law_modes, two_axis_loop
 from repswitch.jacobian.uncertainty import RotationScaleSet, rotation
@@ -62,6 +63,19 @@ def test_nothing_beyond_the_destabilising_rotation(design7):
     bound = destabilising_rotation(design7)
     cert = JacobianQuadraticTest(design7, **FAST)(RotationScaleSet(bound.theta_unstable + np.radians(0.2)))
     assert cert.verdict == NOT_CERTIFIED and "unstable" in cert.result.message
+
+
+def test_frozen_bound_of_the_two_axis_matrices_is_the_complex_gain_one(design7):
+    from dataclasses import replace
+
+    fast = frozen_rotation_bound(JacobianQuadraticTest(design7))
+    as_is = frozen_rotation_bound(JacobianQuadraticTest((design7, replace(design7))))   # equal, not identical
+    assert as_is == pytest.approx(fast, abs=1e-8) and fast == destabilising_rotation(design7).theta_unstable
+    per_axis = JacobianQuadraticTest(design7, law="per-axis")
+    bound = frozen_rotation_bound(per_axis)
+    assert bound == pytest.approx(fast, abs=1e-9)                    # the mixed modes go later
+    radii = [spectral_radius(A) for A in per_axis.modes.at(rotation(bound))]
+    assert max(radii) == pytest.approx(1.0, abs=1e-8)
 
 
 def test_bad_input_is_named(design7):

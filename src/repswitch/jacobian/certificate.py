@@ -36,17 +36,19 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._validate import check_positive
+from ..closedloop import spectral_radius
+from ..robustness.bounds.spectral import first_crossing
 from ..robustness.certificate import (CERTIFIED, DEFAULT_MARGIN, INCONCLUSIVE, LyapunovResult, check_margin,
                                       recheck)
 from ..robustness.maps.search import bisection_leg
 from ..robustness.polytope import AffineModes
 from ..robustness.quadratic.firstorder import FirstOrderTest
-from .complexgain import destabilising_rotation
+from .complexgain import check_similar, destabilising_rotation
 from .loop import coupling_modes, law_modes, two_axis_loop
-from .uncertainty import RotationScaleSet
+from .uncertainty import MAX_THETA, RotationScaleSet, rotation
 
 __all__ = ["JacobianCertificate", "JacobianQuadraticTest", "loop_recheck", "RotationSearch",
-           "certified_rotation"]
+           "frozen_rotation_bound", "certified_rotation"]
 
 @dataclass
 class JacobianCertificate:
@@ -166,7 +168,7 @@ class RotationSearch:
     theta_max : float
         Largest certified ``theta_max`` found (rad; 0 if not even ``M = s I`` is certified).
     theta_unstable : float
-        The destabilising constant rotation of the frozen spectra (rad).
+        The destabilising constant rotation of the frozen spectra (rad, :func:`frozen_rotation_bound`).
     s : float
         The scale.
     certificate : JacobianCertificate or None
@@ -191,25 +193,45 @@ class RotationSearch:
                 "certificate": None if self.certificate is None else self.certificate.summary()}
 
 
+def frozen_rotation_bound(test: JacobianQuadraticTest, s: float = 1.0, step: float = np.radians(0.5),
+                          reach: float = MAX_THETA) -> float:
+    """The smallest constant rotation ``theta >= 0`` (rad) at which a mode of ``test``'s law has an
+    eigenvalue on the unit circle, ``M = s R(theta)``.
+
+    One design and the common law: the complex-gain loops
+    (:func:`~repswitch.jacobian.complexgain.destabilising_rotation`).  Otherwise (a law per axis,
+    different axes) the two-axis mode matrices as they are, scanned and refined by
+    :func:`repswitch.robustness.bounds.spectral.first_crossing`; ``inf`` if no mode is unstable up to
+    ``reach``.  Every mode may be held for ever under ``hold="period"``, so no certificate of the
+    law's switching reaches beyond it.
+    """
+    s = check_positive(s, "s")
+    try:
+        check_similar(test.design, test.law)
+    except ValueError:
+        return min(float(first_crossing(lambda t, k=k: spectral_radius(test.modes.at(rotation(t, s))[k]) - 1.0,
+                                        1.0, step, reach, 1e-10, 1)) for k in range(len(test.modes.modes)))
+    return destabilising_rotation(test.design, s, test.gain_at, step, reach).theta_unstable
+
+
 def certified_rotation(test: JacobianQuadraticTest, s: float = 1.0, tol_deg: float = 0.1) -> RotationSearch:
     """Bisect the largest ``theta_max`` of ``RotationScaleSet(theta_max, s, s)`` certified by ``test``.
 
-    The bracket is ``[0, theta_unstable]`` (:func:`~repswitch.jacobian.complexgain.destabilising_rotation`
-    of the design of both axes: beyond it no certificate exists) and is narrowed by
-    :func:`repswitch.robustness.maps.search.bisection_leg` on the re-checked margin to ``tol_deg``
-    degrees; a test that is not certified (inconclusive included) counts as a failure.
+    The bracket is ``[0, theta_unstable]`` (:func:`frozen_rotation_bound`: beyond it no certificate
+    exists) and is narrowed by :func:`repswitch.robustness.maps.search.bisection_leg` on the
+    re-checked margin to ``tol_deg`` degrees; a test that is not certified (inconclusive included)
+    counts as a failure.
 
     Parameters
     ----------
     test : JacobianQuadraticTest
-        Common law, one design (the destabilising bound is that of the complex-gain loop).
     s : float, > 0
     tol_deg : float, > 0
     """
     start = time.perf_counter()
     s = check_positive(s, "s")
     tol = np.radians(check_positive(tol_deg, "tol_deg"))
-    bound = destabilising_rotation(test.design, s, test.gain_at).theta_unstable
+    bound = frozen_rotation_bound(test, s)
     history, best = [], {}
 
     def check(theta, _, leg):
