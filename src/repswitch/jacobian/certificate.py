@@ -105,7 +105,7 @@ class JacobianCertificate:
 
 
 class JacobianQuadraticTest:
-    """The quadratic test (16) of the two-axis loop over sets ``RotationScaleSet``, compiled once per loop.
+    """The quadratic test (16) of the two-axis loop over sets ``RotationScaleSet``; the loop's affine form is built once.
 
     Parameters
     ----------
