@@ -29,7 +29,8 @@ from ._validate import check_choice, check_finite
 from .plants import DiscretePlant
 from .prc import RepetitiveController, direct_form_ss
 
-__all__ = ["check_controller", "controller_ss", "loop_poles", "check_stabilises", "loop_blocks", "switched_loop", "scheme_controller", "prc_loop", "mode_matrices",
+__all__ = ["check_controller", "controller_ss", "loop_poles", "check_stabilises", "loop_blocks", "switched_loop",
+           "scheme_controller", "prc_loop", "mode_matrices",
            "spectral_radius"]
 
 

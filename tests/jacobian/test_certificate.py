@@ -46,7 +46,8 @@ def test_certificate_holds_inside_the_sector(design7):
     X, Y = 0.5 * (P11 + P22), 0.5 * (P21 - P12)
     averaged = np.block([[X, -Y], [Y, X]])
     assert np.allclose(Y, -Y.T) and not np.allclose(averaged, cert.P)
-    conds = [(0, np.asarray(two_axis_loop(design7, V, m).A), 0) for V in region.vertices(1e-2) for m in law_modes("common")]
+    conds = [(0, np.asarray(two_axis_loop(design7, V, m).A), 0)
+             for V in region.vertices(1e-2) for m in law_modes("common")]
     assert recheck([averaged], conds) >= recheck([cert.P], conds) - 1e-12 > 0
 
 

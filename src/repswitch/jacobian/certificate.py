@@ -1,12 +1,12 @@
 """Is a set of Jacobian errors certified by the quadratic test (16)?  How far does it reach for a rotation?
 
 The quadratic test asks for one ``P > 0`` with ``A' P A - P < 0`` for every mode matrix of the
-two-axis loop (:mod:`~repswitch.jacobian.loop`) at every vertex of the polygon of :mod:`~repswitch.jacobian.uncertainty`, the two-axis
-counterpart of (16).  The mode matrices are affine in ``M`` and the condition is convex in the
-matrix, so such a ``P`` is a common Lyapunov function of every ``A_k(M)``, ``M`` in the polygon:
-the loop is stable for any Jacobian error that varies in time within the set, under arbitrary
-switching of the law's modes (common law: both axes open or both closed; a law per axis: the four
-combinations).
+two-axis loop (:mod:`~repswitch.jacobian.loop`) at every vertex of the polygon of
+:mod:`~repswitch.jacobian.uncertainty`, the two-axis counterpart of (16).  The mode matrices are
+affine in ``M`` and the condition is convex in the matrix, so such a ``P`` is a common Lyapunov
+function of every ``A_k(M)``, ``M`` in the polygon: the loop is stable for any Jacobian error that
+varies in time within the set, under arbitrary switching of the law's modes (common law: both axes
+open or both closed; a law per axis: the four combinations).
 
 The vertices enter the first-order test of :mod:`repswitch.robustness.quadratic.firstorder` as the
 modes of an :class:`~repswitch.robustness.polytope.AffineModes` without uncertainty (one common ``P``
@@ -65,7 +65,8 @@ class JacobianCertificate:
     vertices : int
         Vertices of the polygon (each with every mode of the law).
     excess : float
-        How far the polygon reaches beyond the set's hull (:meth:`~repswitch.jacobian.uncertainty.RotationScaleSet.excess`).
+        How far the polygon reaches beyond the set's hull
+        (:meth:`~repswitch.jacobian.uncertainty.RotationScaleSet.excess`).
     rechecked_margin : float or None
         The independent re-check's normalised margin (``None`` when there is no certificate).
     P : ndarray or None
@@ -105,7 +106,7 @@ class JacobianCertificate:
 
 
 class JacobianQuadraticTest:
-    """The quadratic test (16) of the two-axis loop over sets ``RotationScaleSet``; the loop's affine form is built once.
+    """The quadratic test (16) of the two-axis loop over ``RotationScaleSet`` s; the loop's affine form is built once.
 
     Parameters
     ----------

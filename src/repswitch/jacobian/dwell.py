@@ -1,7 +1,7 @@
 """Is the two-axis loop stable for one constant Jacobian error under the common law's dwell times?
 
-The quadratic test (:mod:`~repswitch.jacobian.certificate`) proves stability for every ``M`` of a set varying in time and
-arbitrary switching.  A Jacobian error is a constant of the set-up, and the common law with
+The quadratic test (:mod:`~repswitch.jacobian.certificate`) proves stability for every ``M`` of a
+set varying in time and arbitrary switching.  A Jacobian error is a constant of the set-up, and the common law with
 ``hold="period"`` closes the switch of both axes for at least ``N`` samples
 (:mod:`repswitch.switching`): the two-axis modes at one constant ``M`` enter
 :class:`~repswitch.robustness.dwell.lyapunov.FrozenDwellTest` (conditions (D1) on a graph of the
@@ -52,7 +52,8 @@ class FrozenJacobianDwell:
     @property
     def certified(self) -> bool:
         """The dwell test certified and the independent re-check confirms it (above the test's margin)."""
-        return self.result.certified and self.rechecked_margin is not None and self.rechecked_margin >= self.result.margin
+        return (self.result.certified and self.rechecked_margin is not None
+                and self.rechecked_margin >= self.result.margin)
 
     @property
     def verdict(self) -> str:

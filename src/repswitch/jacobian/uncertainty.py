@@ -1,4 +1,4 @@
-"""The set of Jacobian errors ``M = s R(theta)``, ``|theta| <= theta_max``, ``s in [s_min, s_max]``, and a polytope of it.
+"""The Jacobian errors ``M = s R(theta)``, ``|theta| <= theta_max``, ``s in [s_min, s_max]``, and a polygon of them.
 
 A rotation by ``theta`` and a scale ``s`` of the estimate give ``M = J Ĵ^-1 = s R(theta) = a I + b E``
 with ``E = [[0, -1], [1, 0]]`` and ``a + j b = s e^(j theta)``: the set is the annular sector
