@@ -104,3 +104,16 @@ def test_certified_rotation_lies_below_the_destabilising_one(design7):
     failed = [h["theta_deg"] for h in search.history if h["verdict"] != CERTIFIED]
     assert failed and min(failed) > np.degrees(search.theta_max)
     assert min(failed) - np.degrees(search.theta_max) <= 0.5 + 1e-9 or min(failed) == np.degrees(search.theta_unstable)
+
+
+@pytest.mark.slow
+def test_paper_design_certified_to_23_degrees_of_rotation(design15):
+    # N = 15, C = 4, s = 1, common law, error at the plant input: certified |theta| <= 23 deg against a
+    # destabilising constant rotation of 26.35 deg (the closed switch's frozen mode)
+    region = RotationScaleSet(np.radians(23.0))
+    cert = JacobianQuadraticTest(design15)(region)
+    assert cert.certified and cert.rechecked_margin > 0
+    for M in _sector_points(region, 4, 11):
+        for m in law_modes("common"):
+            assert _p_norm(cert.P, np.asarray(two_axis_loop(design15, M, m).A)) < 1.0
+    assert np.degrees(destabilising_rotation(design15).theta_unstable) == pytest.approx(26.349, abs=1e-3)
