@@ -20,7 +20,7 @@ from repswitch.predictive.closedloop import predictive_polytope
 from repswitch.predictive.controller import PredictiveController, simulate_predictive
 from repswitch.predictive.eventswitch import EventSwitch
 from repswitch.predictive.predictors import make_predictor
-from repswitch.robustness.bounds.spectral import _crossing, mode_interval, mode_intervals
+from repswitch.robustness.bounds.spectral import first_crossing, mode_interval, mode_intervals
 from repswitch.robustness.polytope import AffineModes, loop_polytope
 
 
@@ -53,7 +53,7 @@ def test_strided_bracket_is_the_first_unstable_grid_point(root, stride):
     the last point, none), the strided scan returns the root of the scan of every point."""
     f = lambda x: abs(x) - root  # noqa: E731
     for direction in (-1.0, 1.0):
-        assert _crossing(f, direction, 0.005, 1.5, 1e-9, stride) == _crossing(f, direction, 0.005, 1.5, 1e-9, 1)
+        assert first_crossing(f, direction, 0.005, 1.5, 1e-9, stride) == first_crossing(f, direction, 0.005, 1.5, 1e-9, 1)
 
 
 def test_each_point_is_computed_once():
@@ -63,7 +63,7 @@ def test_each_point_is_computed_once():
         calls.append(x)
         return abs(x) - 0.3
 
-    _crossing(f, 1.0, 0.005, 1.5, 1e-9, 8)
+    first_crossing(f, 1.0, 0.005, 1.5, 1e-9, 8)
     assert len(calls) == len(set(calls))
 
 

@@ -70,10 +70,6 @@ def first_crossing(f, direction, step, reach, xtol, stride):
     return direction * root
 
 
-#: The scan's earlier, private name.
-_crossing = first_crossing
-
-
 def mode_interval(modes: AffineModes, mode: int, step: float = 0.005, reach: float = 5.0,
                   xtol: float = 1e-9, stride: int = 8) -> tuple[float, float]:
     """Largest ``(delta_lo, delta_hi)`` around 0 on which mode ``mode`` is Schur stable.
