@@ -175,12 +175,12 @@ class CouplingModes:
 
     Attributes
     ----------
-    A : tuple of (n, n) arrays
-        The loops with the channel ``w = M z`` open (``M = 0``), one per mode.
-    B : tuple of (n, 2) arrays
-        From ``w`` into the state.
-    C : tuple of (2, n) arrays
-        From the state to ``z``.
+    A : tuple of ndarray
+        The ``(n, n)`` loops with the channel ``w = M z`` open (``M = 0``), one per mode.
+    B : tuple of ndarray
+        ``(n, 2)``: from ``w`` into the state.
+    C : tuple of ndarray
+        ``(2, n)``: from the state to ``z``.
     modes : tuple of (int, int)
         ``(mode of x, mode of y)`` of each matrix (:func:`law_modes`).
     gain_at : str
