@@ -104,8 +104,7 @@ def test_every_form_of_each_key(tmp_path):
         assert complex(pi.design.Cref(z)) == pytest.approx(1.5 + 0.5 / z)
     sigma = load_design(_write(tmp_path, PLANT + '[design]\nN = 50\n[law]\nhold = "level"\nsigma = 25.0\n'
                                                  'noise_std = 0\n')).record()["law"]
-    assert sigma == {"rule": "switching", "hold": "level", "gate": "action", "sigma": 25.0, "kappa": None,
-                     "max_closed": None}
+    assert sigma == {"rule": "switching", "hold": "level", "gate": "action", "sigma": 25.0}   # no null
     event = load_design(_write(tmp_path, PLANT + '[design]\nN = 50\n[law]\nhold = "event"\nmax_closed = 60\n'
                                                  'kappa = 5\nnoise_std = 0.5\n'))
     assert event.record()["law"]["max_closed"] == 60 and event.record()["law"]["kappa"] == 5.0

@@ -425,8 +425,8 @@ def design_record(design: ControllerDesign) -> dict:
         ``plant`` (``b``, ``a``, ``d``, ``Ts``), ``N``, ``period`` (s), ``Q`` (``kind``: ``"paper"``,
         ``"unit"`` or ``"taps"``, and ``taps``), ``C`` and ``Cref`` (a gain, or ``num`` and ``den`` in
         ascending powers of ``z^-1`` with ``den[0] = 1``), ``law`` (``rule`` ``"switching"``: ``hold``,
-        ``gate``, ``sigma``, ``kappa`` when ``sigma = kappa std(S)`` else ``None``, ``max_closed``
-        with ``hold = "event"``; ``rule`` ``"fixed"``: ``mode``, ``gate``), ``noise_std`` (px, the
+        ``gate``, ``sigma``, and ``kappa`` when ``sigma = kappa std(S)``, ``max_closed`` when
+        ``hold = "event"``: a key that does not apply is left out; ``rule`` ``"fixed"``: ``mode``, ``gate``), ``noise_std`` (px, the
         threshold's) and ``defaulted`` (the parameters left to the paper's values).
 
     Raises
@@ -467,6 +467,9 @@ def _law_record(design: ControllerDesign) -> dict:
         return {"rule": "fixed", "mode": law.mode, "gate": law.gate}
     default = design.switching is None or (design.noise_std > 0 and math.isclose(law.sigma, design.sigma,
                                                                                    rel_tol=1e-12))
-    return {"rule": "switching", "hold": law.hold, "gate": law.gate, "sigma": float(law.sigma),
-            "kappa": float(design.kappa) if default else None,
-            "max_closed": law.closing_limit(design.N) if law.hold == "event" else None}
+    out = {"rule": "switching", "hold": law.hold, "gate": law.gate, "sigma": float(law.sigma)}
+    if default:
+        out["kappa"] = float(design.kappa)
+    if law.hold == "event":
+        out["max_closed"] = law.closing_limit(design.N)
+    return out
