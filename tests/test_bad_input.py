@@ -41,7 +41,7 @@ TS = 0.04
 T30 = np.arange(0.0, 30.0, TS)
 T30_GAP = np.r_[T30[:300], T30[300:] + 20.0]
 NOISE_NAN = np.r_[np.zeros(250), np.nan, np.zeros(249)]
-# the graph: a self-loop per mode, no edge between them (misses every signal that switches)
+# a graph of a self-loop per mode, no edge between them (misses every signal that switches)
 LOOPS_ONLY = DwellGraph("gc", 1, ("open", "closed"), (Edge(0, ((0, 1),), 0), Edge(1, ((1, 1),), 1)), {})
 GROWING = AffineModes((0.81 * np.array([[1.0, 1.0], [0.0, 1.0]]), 0.81 * np.array([[1.0, 0.0], [1.0, 1.0]])),
                       (np.zeros((2, 2)), np.zeros((2, 2))))

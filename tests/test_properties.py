@@ -1,4 +1,4 @@
-"""Property-based tests (``hypothesis``) of issue 10: no false certificate, an exact block simulator.
+"""Property-based tests (``hypothesis``): no false certificate, an exact block simulator.
 
 The examples are derandomised (the ``ci`` profile of ``conftest.py``): a run is repeatable,
 and a failure prints the smallest example found.

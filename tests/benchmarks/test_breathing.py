@@ -22,7 +22,7 @@ def test_short_benchmark_run_prints_its_goals_as_one_json_line():
         assert key in line
     assert line["median_R"] < 0.3 and line["max_push_echo_px"] <= 5 and line["periodic_R"] <= 0.01
     paper = line["schemes"]["prc+c+switch"]
-    assert paper["median_R"] > 1.0 and paper["switch_closed_fraction"] > 0.5     # the measurement
+    assert paper["median_R"] > 1.0 and paper["switch_closed_fraction"] > 0.5     # the paper's law: worse than C alone, mostly closed
     assert line["schemes"]["c-alone"]["median_R"] == 1.0
 
 

@@ -2,8 +2,8 @@
 ``notebook``) with assertions on the numbers of their results JSON, and the book pages
 generated from those files.
 
-Every ``notebooks/NN_*.md`` present is executed (notebooks of other issues included); the
-numerical assertions below are for the notebooks of issue 3 and skip when one is absent.
+Every ``notebooks/NN_*.md`` present is executed (every chapter); the
+numerical assertions below are for the paper's chapters and skip when one is absent.
 """
 from __future__ import annotations
 

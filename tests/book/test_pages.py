@@ -1,4 +1,4 @@
-"""The book's generated pages (``repswitch.book.pages``) and the evidence behind each claim (issue 13).
+"""The book's generated pages (``repswitch.book.pages``) and the evidence behind each claim.
 
 * the reproduction report: a compact claims table (status, claim, paper, ours, shown in) with
   the detail of each claim folded below it, linked to the figure or cell that shows it;

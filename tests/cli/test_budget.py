@@ -1,4 +1,4 @@
-"""Issue 10, item 7: a robustness request is sized before any work (repswitch.cli.budget)."""
+"""A robustness request is sized before any work (repswitch.cli.budget)."""
 from __future__ import annotations
 
 from dataclasses import replace

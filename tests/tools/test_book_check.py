@@ -1,4 +1,4 @@
-"""The browser check of the built book (``tools/book_check.py``, issue 13).
+"""The browser check of the built book (``tools/book_check.py``).
 
 * Without a browser: the page list and the resolution of links and anchors.
 * In headless Chromium (skipped, with the reason, when Chromium, chromedriver or the Python

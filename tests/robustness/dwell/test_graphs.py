@@ -173,7 +173,7 @@ def _variant(graph, drop=None, replace=None):
 
 
 BROKEN = [
-    DwellGraph("gc", 1, ("open", "closed"), (Edge(0, ((0, 1),), 0), Edge(1, ((1, 1),), 1)), {}),   # the issue's
+    DwellGraph("gc", 1, ("open", "closed"), (Edge(0, ((0, 1),), 0), Edge(1, ((1, 1),), 1)), {}),   # no switch
     _variant(gc_graph(3), drop=1),                                   # open never leads to closed
     _variant(gc_graph(3), replace=(3, Edge(1, ((1, 4),), 0))),       # a closed run of exactly 3 is missed
     _variant(gc_graph(3), drop=0),                                   # no open run longer than one sample

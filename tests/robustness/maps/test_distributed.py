@@ -1,4 +1,4 @@
-"""The Fig. 8 map as tasks (repswitch.robustness.maps.distributed, issue 12 item 4): same rows as the serial
+"""The Fig. 8 map as tasks (repswitch.robustness.maps.distributed): same rows as the serial
 ``region.gain_map`` in this process and on a LocalCluster of 2 workers; the per-task cache resumes an
 interrupted map and recomputes a tampered file; a map of any design is the direct calls on its per-gain
 designs; the cache key changes with every module of the package."""
