@@ -41,7 +41,7 @@ def test_push_and_release_both_close_the_switch_and_leave_no_echo():
     assert np.any(np.abs(closings - 80.0) < 0.3) and np.any(np.abs(closings - 81.3) < 0.3)   # push and release
     echo = push_echo(res, ref, 80.0, 5.0)
     assert echo["push_peak_px"] > 20 and echo["echo_1_px"] <= 5 and echo["echo_2_px"] <= 5
-    periodic = synthetic_breathing(0.0, 110.0)                          # the paper's law: even on
+    periodic = synthetic_breathing(0.0, 110.0)                          # even on
     paper = push_echo(run("prc+c+switch", periodic + push_profile(t, 80.0, 1.0), 125),   # periodic motion the
                       run("prc+c+switch", periodic, 125), 80.0, 5.0)                   # paper's law repeats it
     assert max(paper["echo_1_px"], paper["echo_2_px"]) > 10
