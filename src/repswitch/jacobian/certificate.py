@@ -47,11 +47,34 @@ from .complexgain import check_similar, destabilising_rotation
 from .loop import coupling_modes, law_modes, two_axis_loop
 from .uncertainty import MAX_THETA, RotationScaleSet, rotation
 
-__all__ = ["JacobianCertificate", "JacobianQuadraticTest", "loop_recheck", "RotationSearch",
+__all__ = ["Rechecked", "JacobianCertificate", "JacobianQuadraticTest", "loop_recheck", "RotationSearch",
            "frozen_rotation_bound", "certified_rotation"]
 
+class Rechecked:
+    """The verdict of a certificate that an independent re-check must confirm.
+
+    For result objects with ``result`` (the backend's answer: ``certified``, ``margin`` and
+    ``verdict``) and ``rechecked_margin`` (the re-check's normalised margin, ``None`` without a
+    certificate): :class:`JacobianCertificate`, :class:`~repswitch.jacobian.dwell.FrozenJacobianDwell`.
+    """
+
+    @property
+    def certified(self) -> bool:
+        """The backend certified and the independent re-check confirms its margin."""
+        return (self.result.certified and self.rechecked_margin is not None
+                and self.rechecked_margin >= self.result.margin)
+
+    @property
+    def verdict(self) -> str:
+        """``"certified"``; the backend's verdict when it did not certify; ``"inconclusive"`` when the
+        independent re-check refutes the backend's certificate."""
+        if self.certified:
+            return CERTIFIED
+        return INCONCLUSIVE if self.result.certified else self.result.verdict
+
+
 @dataclass
-class JacobianCertificate:
+class JacobianCertificate(Rechecked):
     """The verdict of the quadratic test over a set of Jacobian errors.
 
     Attributes
@@ -82,20 +105,6 @@ class JacobianCertificate:
     excess: float
     rechecked_margin: float | None = None
     P: np.ndarray | None = field(default=None, repr=False)
-
-    @property
-    def certified(self) -> bool:
-        """The backend certified and the independent re-check confirms its margin."""
-        return (self.result.certified and self.rechecked_margin is not None
-                and self.rechecked_margin >= self.result.margin)
-
-    @property
-    def verdict(self) -> str:
-        """``"certified"``; the backend's verdict when it did not certify; ``"inconclusive"`` when the
-        independent re-check refutes the backend's certificate."""
-        if self.certified:
-            return CERTIFIED
-        return INCONCLUSIVE if self.result.certified else self.result.verdict
 
     def summary(self) -> dict:
         """JSON-friendly fields (no matrices)."""

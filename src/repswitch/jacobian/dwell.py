@@ -19,10 +19,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..robustness.certificate import CERTIFIED, INCONCLUSIVE, recheck
+from ..robustness.certificate import recheck
 from ..robustness.dwell.lyapunov import DwellResult, FrozenDwellTest, Powers
 from ..robustness.polytope import AffineModes
 from ..switching import SwitchingLaw
+from .certificate import Rechecked
 from .complexgain import check_similar
 from .loop import check_coupling, coupling_modes, law_modes, two_axis_loop
 
@@ -30,7 +31,7 @@ __all__ = ["FrozenJacobianDwell", "frozen_dwell"]
 
 
 @dataclass
-class FrozenJacobianDwell:
+class FrozenJacobianDwell(Rechecked):
     """A dwell certificate of the common law at one constant ``M``.
 
     Attributes
@@ -48,19 +49,6 @@ class FrozenJacobianDwell:
     dwell: int
     result: DwellResult
     rechecked_margin: float | None = None
-
-    @property
-    def certified(self) -> bool:
-        """The dwell test certified and the independent re-check confirms it (above the test's margin)."""
-        return (self.result.certified and self.rechecked_margin is not None
-                and self.rechecked_margin >= self.result.margin)
-
-    @property
-    def verdict(self) -> str:
-        """``"certified"``, the test's verdict, or ``"inconclusive"`` if the re-check refutes it."""
-        if self.certified:
-            return CERTIFIED
-        return INCONCLUSIVE if self.result.certified else self.result.verdict
 
 
 def frozen_dwell(design, M, gain_at: str = "input", **options) -> FrozenJacobianDwell:
