@@ -30,7 +30,12 @@ grep -q "file not found" err.txt
 $rs simulate --scheme switching --out sim.csv >/dev/null
 $rs replay --trace "$repo/data/open_loop_human.csv" --out rep.csv >/dev/null
 $rs replay --trace "$repo/data/extmarker_201205101522-LAC-1-N-138-6.csv" --scheme predictive --out ext.csv >/dev/null
-REPSWITCH_DATA="$repo/data" "$py" -c "from repswitch.io.recordings import recordings; assert len(recordings()) == 3"
+# REPSWITCH_DATA finds the shipped recordings: every ExtMarker file of data/ (its sidecar says so)
+REPSWITCH_DATA="$repo/data" "$py" -c "
+import pathlib, sys
+from repswitch.io.recordings import recordings
+found, shipped = [p.name for p in recordings()], sorted(p.name for p in pathlib.Path(sys.argv[1]).glob('extmarker_*.csv'))
+assert found == shipped and found, (found, shipped)" "$repo/data"
 $rs certify --N 7 --json cert.json >/dev/null
 $rs lmi-map --N 7 --gains 4 --json map.json >/dev/null
 $rs certify --design "$repo/examples/stage.toml" --json stage.json >/dev/null
