@@ -253,8 +253,7 @@ def _predictive_design(Ts, period, predictor, C, Cref, switching, noise_std):
     if N is not None and N < 1:
         raise ValueError(f"period must be >= Ts / 2 = {Ts / 2:g} s (N = round(period / Ts) >= 1 sample), got "
                          f"{period!r} s")
-    options = {"Ts": Ts} if predictor == "kalman" else {}
-    pred = make_predictor("rls+memory" if predictor is None else predictor, model.d, N=N, loop=(model, C), **options)
+    pred = make_predictor("rls+memory" if predictor is None else predictor, model.d, N=N, loop=(model, C))
     noise_std = 0.5 if noise_std is None else check_finite(noise_std, "noise_std")
     law = EventSwitch(noise_std=noise_std) if switching == "event" else None
     return PredictiveDesign(model, pred, C, 4.0 if Cref is None else Cref, law), N

@@ -339,3 +339,15 @@ def test_a_kalman_update_that_overflows_is_refused_and_leaves_the_filter_unchang
         np.testing.assert_array_equal(p.x, before[0])
         np.testing.assert_array_equal(p.P, before[1])
         assert p.omega == before[2] and np.array_equal(p.K, before[3])
+
+
+@pytest.mark.parametrize("Ts", [0.02, 0.04, 0.05])
+def test_a_predictor_of_a_loop_runs_at_the_loop_models_sampling_period(Ts):
+    from repswitch.predictive.predictors.rls import LAGS_S, lags_in_samples
+
+    model = endoscope_axis(Ts)
+    rls = make_predictor("rls", model.d, loop=(model, 4.0))
+    assert rls.Ts == Ts and rls.lags.tolist() == list(lags_in_samples(LAGS_S, Ts))   # lags in s -> samples at Ts
+    assert make_predictor("kalman", model.d, N=int(round(4.0 / Ts)), loop=(model, 4.0)).Ts == Ts
+    with pytest.raises(ValueError, match=re.escape(f"Ts = 0.5 s differs from the loop model's Ts = {Ts:g} s")):
+        make_predictor("rls+memory", model.d, N=int(round(4.0 / Ts)), loop=(model, 4.0), Ts=0.5)

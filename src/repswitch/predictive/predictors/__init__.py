@@ -17,6 +17,8 @@ that role explicit and offers predictors that learn online, all with one interfa
 * the combination of the period memory with a short-horizon correction is the RLS predictor
   given the period (``"rls+memory"``): the memory is one of its regressors, weighed online.
 """
+import math
+
 from ..._validate import check_choice
 from .base import LinearPredictor, Predictor, ZeroPredictor
 from .bound import FeedbackBound, sensitivity
@@ -36,12 +38,19 @@ def make_predictor(name: str, horizon: int, N: int | None = None, q=None, loop=N
     ``"rls"``, ``"rls+memory"`` (needs ``N``) or ``"kalman"``; ``options`` go to its constructor.
 
     ``loop=(model, C)``: the RLS fit is weighted by the loop's sensitivity and bounded by
-    :class:`FeedbackBound` (``delta`` in ``[-0.4, 0.4]``), the default of the predictive scheme.
+    :class:`FeedbackBound` (``delta`` in ``[-0.4, 0.4]``), the default of the predictive scheme; the
+    sampling period ``Ts`` of the RLS and Kalman predictors (their lags, memory and period range are
+    in seconds) is then the model's, and a different ``Ts`` is refused.
     """
     check_choice(name, "predictor", PREDICTORS)
-    if loop is not None and name in ("rls", "rls+memory"):
+    if loop is not None and name in ("rls", "rls+memory", "kalman"):
         model, C = loop
-        options = dict(dict(weight=sensitivity(model, C), bound=FeedbackBound(model, C)), **options)
+        if "Ts" in options and not math.isclose(options["Ts"], model.Ts, rel_tol=1e-9):
+            raise ValueError(f"predictor {name!r}: Ts = {options['Ts']!r} s differs from the loop model's "
+                             f"Ts = {model.Ts:g} s")
+        options = dict(options, Ts=model.Ts)
+        if name != "kalman":
+            options = dict(dict(weight=sensitivity(model, C), bound=FeedbackBound(model, C)), **options)
     try:
         return _make(name, horizon, N, q, options)
     except TypeError as exc:                    # an option the predictor does not have
