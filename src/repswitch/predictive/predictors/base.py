@@ -82,7 +82,7 @@ def fir_ss(taps):
 
 
 class Predictor:
-    """Base class: a causal ``h``-step-ahead predictor of the disturbance estimate, on increments.
+    """Base class: a causal ``h``-step-ahead predictor of the disturbance estimate, on its n-th differences.
 
     Subclasses implement :meth:`step`, :meth:`reset` and :meth:`frozen`.
 
