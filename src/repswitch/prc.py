@@ -143,14 +143,20 @@ class RepetitiveController:
         exactly when the model has integral effect and ``Q(1) = 1``.
         """
         b0 = self.model.b[0]
+        a, rep = self._cancelled_factors()
+        num = np.concatenate([np.zeros(self.learning_delay), np.convolve(a, self.q.causal_taps)]) / b0
+        den = np.convolve(rep, self.model.b / b0)
+        return num, den
+
+    def _cancelled_factors(self):
+        """``(A, 1 - Q_c z^-(N-m))``, each divided by ``1 - z^-1`` (exactly) when the model has
+        integral effect and ``Q(1) = 1``: the factor ``Cr`` shares between them."""
         rep = self.memory_polynomial()
         a = self.model.a
         if self.model.has_integral_effect() and abs(self.q.dc_gain - 1.0) <= 1e-12:
             a = divide_by_one_minus_z(a)
             rep = divide_by_one_minus_z(rep)
-        num = np.concatenate([np.zeros(self.learning_delay), np.convolve(a, self.q.causal_taps)]) / b0
-        den = np.convolve(rep, self.model.b / b0)
-        return num, den
+        return a, rep
 
     def memory_polynomial(self) -> np.ndarray:
         """Coefficients of ``1 - Q_c(z^-1) z^-(N-m)`` (``= 1 - Q z^-N`` made causal), ascending
@@ -199,11 +205,7 @@ class RepetitiveController:
         ``G`` and ``1 / M`` in series.
         """
         b0 = self.model.b[0]
-        rep = self.memory_polynomial()
-        a = self.model.a
-        if self.model.has_integral_effect() and abs(self.q.dc_gain - 1.0) <= 1e-12:
-            a = divide_by_one_minus_z(a)
-            rep = divide_by_one_minus_z(rep)
+        a, rep = self._cancelled_factors()
         return np.convolve(a, self.q.causal_taps) / b0, self.model.b / b0, rep
 
     def law(self, gate: str = "action"):
