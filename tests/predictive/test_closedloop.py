@@ -251,7 +251,10 @@ def test_on_every_plant_in_scope_the_simulated_loop_is_the_state_space_sample_fo
 def test_the_frozen_loop_of_every_plant_in_scope_is_certified(model, C, name, reach):
     from repswitch.robustness.quadratic.kyp import MultiplierTest
 
-    test = MultiplierTest(predictive_polytope(model, make_predictor(name, model.d, N=12, loop=(model, C)), C))
+    # RLS lags of 0.01-0.16 s: at Ts = 0.01 the default lags (to 5 s) make a 512-state loop whose
+    # certificate costs minutes; the structure certified (integrators, RLS and memory) is the same
+    short = {"lags": (0.01, 0.02, 0.04, 0.08, 0.16)} if "rls" in name else {}
+    test = MultiplierTest(predictive_polytope(model, make_predictor(name, model.d, N=12, loop=(model, C), **short), C))
     result = test(-reach, reach)
     assert result.certified
     P = 0.5 * (result.P[0] + result.P[0].T)                   # independent re-check: one P for both modes
