@@ -15,15 +15,36 @@ is it stable under the switching law's own signals?          :mod:`.dwell` (:cla
 the Fig. 8 map over gains, the region, the dwell bounds      :mod:`.maps` (``region.gain_map``)
 ===========================================================  ==========================================
 """
-from .certificate import CERTIFIED, DEFAULT_MARGIN, INCONCLUSIVE, NOT_CERTIFIED, LyapunovResult, recheck
-from .dwell.continuation import constant_interval
-from .dwell.lyapunov import FrozenDwellTest, TimeVaryingDwellTest
-from .maps.search import SearchResult, bisection_search, linear_search, search_interval
-from .polytope import AffineModes, loop_polytope
-from .quadratic.firstorder import FirstOrderTest
-from .quadratic.kyp import MultiplierTest
-from .quadratic.lmi import LMITest
+from __future__ import annotations
 
-__all__ = ["CERTIFIED", "INCONCLUSIVE", "NOT_CERTIFIED", "LyapunovResult", "recheck", "FirstOrderTest", "MultiplierTest",
-           "DEFAULT_MARGIN", "LMITest", "AffineModes", "loop_polytope", "SearchResult", "bisection_search",
-           "linear_search", "search_interval", "FrozenDwellTest", "TimeVaryingDwellTest", "constant_interval"]
+import importlib
+
+#: Where each name of ``__all__`` is defined.  They are imported on first use (PEP 562), so that
+#: importing :mod:`repswitch.design` (which needs :mod:`.polytope` only) does not load cvxpy.
+_EXPORTS = {
+    **dict.fromkeys(("CERTIFIED", "DEFAULT_MARGIN", "INCONCLUSIVE", "NOT_CERTIFIED", "LyapunovResult", "recheck"),
+                    "certificate"),
+    "constant_interval": "dwell.continuation",
+    "FrozenDwellTest": "dwell.lyapunov",
+    "TimeVaryingDwellTest": "dwell.lyapunov",
+    **dict.fromkeys(("SearchResult", "bisection_search", "linear_search", "search_interval"), "maps.search"),
+    "AffineModes": "polytope",
+    "loop_polytope": "polytope",
+    "FirstOrderTest": "quadratic.firstorder",
+    "MultiplierTest": "quadratic.kyp",
+    "LMITest": "quadratic.lmi",
+}
+
+__all__ = list(_EXPORTS)
+
+
+def __getattr__(name: str):
+    if name in _EXPORTS:
+        value = getattr(importlib.import_module(f"{__name__}.{_EXPORTS[name]}"), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_EXPORTS))
