@@ -228,7 +228,7 @@ def certified_rotation(test: JacobianQuadraticTest, s: float = 1.0, tol_deg: flo
     """Bisect the largest ``theta_max`` of ``RotationScaleSet(theta_max, s, s)`` certified by ``test``.
 
     The bracket is ``[0, theta_unstable]`` (:func:`frozen_rotation_bound`: beyond it no certificate
-    exists) and is narrowed by :func:`repswitch.robustness.maps.search.bisection_leg` on the
+    exists; at most :data:`~repswitch.jacobian.uncertainty.MAX_THETA`) and is narrowed by :func:`repswitch.robustness.maps.search.bisection_leg` on the
     re-checked margin to ``tol_deg`` degrees; a test that is not certified (inconclusive included)
     counts as a failure.
 
@@ -257,5 +257,5 @@ def certified_rotation(test: JacobianQuadraticTest, s: float = 1.0, tol_deg: flo
     ok, m0 = check(0.0, 0.0, "rotation")
     if not ok:
         return RotationSearch(0.0, bound, s, None, history, time.perf_counter() - start)
-    theta = bisection_leg(check, lambda x: (x, x), tol, "rotation", bound, m0)
+    theta = bisection_leg(check, lambda x: (x, x), tol, "rotation", min(bound, MAX_THETA), m0)
     return RotationSearch(float(theta), bound, s, best.get("cert"), history, time.perf_counter() - start)

@@ -24,7 +24,9 @@ the design of gain ``C`` is ``dataclasses.replace(design, C=C)`` of the map's de
 ``N`` and ``Q`` the simulator accepts.  The dwell-time bounds of :mod:`repswitch.robustness.maps.dwell` over a
 grid of gains and periods ``N`` (:func:`run_dwell_grid`) are tasks of the same kind,
 :class:`DwellTask`, one per gain and ``N`` and independent of each other (a row of :func:`~repswitch.robustness.maps.dwell.dwell_gain_row`), through the same cache; with a time
-``budget`` a row depends on the machine's speed, without one it does not.
+``budget`` a row depends on the machine's speed, without one it does not.  Any task whose row is
+independent of the others runs the same way (:func:`run_row_task`, :func:`run_row_tasks`): the
+rows of the two-axis rotation map, :class:`~repswitch.jacobian.maps.RotationTask`.
 
 The cache holds one small JSON file per task, named by the SHA-256 of everything that determines
 its result: the task (its design's model, ``N``, ``Q`` and ``C`` as a digest, ``gain_at`` and the
@@ -58,8 +60,8 @@ from .region import MapSettings, default_backend, make_test, search_limits
 from .search import LEGS, Recorder, SearchResult, walk_leg
 
 __all__ = ["PACKAGES", "WORKER_ENV", "INSTALL_HINT", "MapTask", "DwellTask", "MapRun", "source_digest",
-           "code_version", "design_digest", "task_key", "run_task", "run_map", "gain_map", "run_dwell_task",
-           "run_dwell_grid", "connect", "dask_distributed"]
+           "code_version", "design_digest", "task_key", "run_task", "run_map", "gain_map", "run_row_task",
+           "run_row_tasks", "run_dwell_grid", "connect", "dask_distributed"]
 
 #: Packages whose versions determine a task's result, with the package's source.
 PACKAGES = ("numpy", "scipy", "cvxpy", "clarabel", "scs", "control")
@@ -128,15 +130,23 @@ class MapTask:
 
 @dataclass(frozen=True)
 class DwellTask:
-    """One row of a dwell grid: the design of that gain and period and the row's settings."""
+    """One row of a dwell grid: the design of that gain and period and the row's settings (a row task,
+    :func:`run_row_task`)."""
 
     design: object
     settings: DwellSettings
+
+    #: The task's label in its cache key.
+    legs = ("dwell",)
 
     def describe(self) -> dict:
         """Everything that determines the row, as JSON (the design as :func:`design_digest`)."""
         return {"design": design_digest(self.design), "N": self.design.N, "C": float(self.design.C),
                 "kind": "dwell", "backend": "barrier", "method": "pieces", **asdict(self.settings)}
+
+    def row(self) -> dict:
+        """The row (:func:`~repswitch.robustness.maps.dwell.dwell_gain_row`)."""
+        return dwell_gain_row(self.design, self.settings)
 
 
 def _inputs(state) -> dict | None:
@@ -404,18 +414,47 @@ def gain_map(design, gains, settings: MapSettings = MapSettings(), gain_at: str 
     return run_map(design, gains, (gain_at,), settings, client=client, cache=cache, progress=progress).rows[gain_at]
 
 
-def run_dwell_task(task: DwellTask, cache=None) -> dict:
-    """One row of the dwell grid (:func:`~repswitch.robustness.maps.dwell.dwell_gain_row`), through the cache: ``{"row",
-    "task_seconds", "task"}`` with ``task`` as in :func:`run_task`."""
-    key = task_key(task, ["dwell"], None)
+def run_row_task(task, cache=None) -> dict:
+    """One row task, through the cache: ``{"row", "task_seconds", "task"}`` with ``task`` as in :func:`run_task`.
+
+    A row task is independent of every other: an object with ``describe()`` (everything that
+    determines its row, as JSON: the cache key with ``legs``, a tuple of labels) and ``row()`` (the
+    row, a JSON-friendly dict), e.g. :class:`DwellTask` or
+    :class:`~repswitch.jacobian.maps.RotationTask`.
+    """
+    key = task_key(task, list(task.legs), None)
     result, status = _load(cache, key)
     if result is None:
         start = time.perf_counter()
-        row = dwell_gain_row(task.design, task.settings)
+        row = task.row()
         result = {"row": row, "task_seconds": time.perf_counter() - start}
-        _store(cache, key, task, ["dwell"], result)
-    return dict(result, task={"legs": ["dwell"], "status": status, "computed": status != "hit",
+        _store(cache, key, task, list(task.legs), result)
+    return dict(result, task={"legs": list(task.legs), "status": status, "computed": status != "hit",
                               "seconds": result["task_seconds"]})
+
+
+def run_row_tasks(tasks, client=None, cache=None, progress: bool = True) -> list[dict]:
+    """Every row task of ``tasks`` (:func:`run_row_task`) in this process, in order, or on the Dask
+    ``client`` (the earlier tasks first); their results in the order of ``tasks``.  ``cache`` and
+    ``progress`` as :func:`run_map`."""
+    tasks = list(tasks)
+    if cache is not None:
+        Path(cache).mkdir(exist_ok=True)
+    with _progress_bar(len(tasks), progress) as bar:
+        if client is None:
+            results = []
+            for task in tasks:
+                results.append(run_row_task(task, cache))
+                bar.update()
+            return results
+        from distributed import as_completed
+
+        futures = [client.submit(run_row_task, task, cache, pure=False, priority=-i,
+                                 key=f"{'+'.join(task.legs)}-{i}-{uuid.uuid4().hex[:8]}")
+                   for i, task in enumerate(tasks)]
+        for _ in as_completed(futures):
+            bar.update()
+        return [f.result() for f in futures]
 
 
 def run_dwell_grid(design, Ns, gains, settings: DwellSettings = DwellSettings(), client=None, cache=None,
@@ -440,24 +479,8 @@ def run_dwell_grid(design, Ns, gains, settings: DwellSettings = DwellSettings(),
     if not Ns or not gains:
         raise ValueError("Ns and gains must each contain at least one value")
     tasks = [DwellTask(replace(design, N=N, C=C), settings) for N in sorted(Ns, reverse=True) for C in gains]
-    if cache is not None:
-        Path(cache).mkdir(exist_ok=True)
     start = time.perf_counter()
-    with _progress_bar(len(tasks), progress) as bar:
-        if client is None:
-            results = []
-            for task in tasks:
-                results.append(run_dwell_task(task, cache))
-                bar.update()
-        else:
-            from distributed import as_completed
-
-            futures = [client.submit(run_dwell_task, task, cache, pure=False, priority=-i,
-                                     key=f"dwell-N{task.design.N}-C{task.design.C:g}-{uuid.uuid4().hex[:8]}")
-                       for i, task in enumerate(tasks)]
-            for _ in as_completed(futures):
-                bar.update()
-            results = [f.result() for f in futures]
+    results = run_row_tasks(tasks, client, cache, progress)
     rows = {N: [] for N in Ns}
     report = []
     for i, (task, result) in enumerate(zip(tasks, results)):

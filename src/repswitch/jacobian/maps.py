@@ -1,0 +1,213 @@
+"""Per feedback gain: the certified rotation of the Jacobian estimate beside the destabilising one, both realisations.
+
+The two-axis counterpart of the Fig. 8 map (:mod:`repswitch.robustness.maps`): for every gain
+``C`` the design ``dataclasses.replace(design, C=C)`` on both axes, the plant ``M P̂`` with
+``M = s R(theta)`` (:mod:`~repswitch.jacobian.uncertainty`) and a switching law of
+:data:`~repswitch.jacobian.loop.LAWS`; one row per gain and realisation (``gain_at``):
+
+* ``theta_max_deg`` — the largest ``theta_max`` whose set ``{R(theta) : |theta| <= theta_max}``
+  (``s = 1``) is certified by the quadratic test (16) over its polygon
+  (:func:`~repswitch.jacobian.certificate.certified_rotation`, to ``tol_deg``): the loop is stable
+  for any rotation varying in time within it and any switching of the law's modes; every
+  certificate re-checked on mode matrices built anew
+  (:func:`~repswitch.jacobian.certificate.loop_recheck`), its margin in ``rechecked_margin``;
+* ``theta_unstable_deg`` — the smallest constant rotation at which a mode the law can hold for
+  ever has an eigenvalue on the unit circle
+  (:func:`~repswitch.jacobian.certificate.frozen_rotation_bound`), backed by that eigenvalue
+  (``unstable``: the mode, the eigenvalue and its modulus, of the two-axis matrix built anew by
+  :func:`~repswitch.jacobian.loop.two_axis_loop`): no certificate of the law's switching reaches it;
+* ``region`` — per scale ``s`` of the grid :attr:`RotationMapSettings.scales`, the same pair at
+  that scale: the certified region of the ``(theta, s)`` plane is, on each grid scale, the arc
+  ``|theta| <= theta_max(s)`` (every ``M = s R(theta(t))`` of that scale with a rotation varying
+  in time within it is certified); between the grid's scales nothing is claimed.  Beyond
+  ``theta_unstable(s)`` the loop with the constant ``s R(theta)`` has an unstable frozen mode.
+
+Each row is a task of :mod:`repswitch.robustness.maps.distributed` (:class:`RotationTask`,
+:func:`~repswitch.robustness.maps.distributed.run_row_task`): cached under a key over the design,
+the settings and the package's sources, run in this process or on a Dask cluster
+(:func:`rotation_map`).
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass, replace
+
+import numpy as np
+
+from .._validate import check_choice, check_int, check_positive
+from ..closedloop import spectral_radius
+from ..plants import GAIN_AT, check_gain_at
+from ..robustness.certificate import DEFAULT_MARGIN, check_margin
+from .certificate import JacobianQuadraticTest, certified_rotation
+from .loop import LAWS, law_modes, two_axis_loop
+from .uncertainty import rotation
+
+__all__ = ["RotationMapSettings", "frozen_witness", "rotation_row", "RotationTask", "rotation_map"]
+
+
+@dataclass(frozen=True)
+class RotationMapSettings:
+    """How the rows of :func:`rotation_map` are searched (everything of a row but the design and ``gain_at``).
+
+    Parameters
+    ----------
+    law : {"common", "per-axis"}
+        The switching law of the two-axis loop (:data:`~repswitch.jacobian.loop.LAWS`).
+    scales : tuple of float
+        The scales ``s > 0`` of the region (module docstring); ``s = 1`` is the row's own search.
+    tol : float
+        Largest excess of the polygon over the set's hull, ``||.||_2`` of ``M``
+        (:class:`~repswitch.jacobian.certificate.JacobianQuadraticTest`).
+    tol_deg : float
+        Resolution of the bisection on ``theta_max``, degrees.
+    margin : float
+        Normalised margin of a certificate.
+    rounds, max_iter : int
+        Smoothing levels and L-BFGS iterations per level of the first-order test
+        (:class:`~repswitch.robustness.quadratic.firstorder.FirstOrderTest`).
+    """
+
+    law: str = "common"
+    scales: tuple = (1.0,)
+    tol: float = 1e-2
+    tol_deg: float = 0.1
+    margin: float = DEFAULT_MARGIN
+    rounds: int = 7
+    max_iter: int = 200
+
+    def __post_init__(self):
+        check_choice(self.law, "law", LAWS)
+        scales = tuple(sorted({check_positive(s, "scales entry") for s in self.scales}))
+        if not scales:
+            raise ValueError("scales must contain at least one scale s > 0")
+        object.__setattr__(self, "scales", scales)
+        object.__setattr__(self, "tol", check_positive(self.tol, "tol"))
+        object.__setattr__(self, "tol_deg", check_positive(self.tol_deg, "tol_deg"))
+        object.__setattr__(self, "margin", check_margin(self.margin))
+        check_int(self.rounds, "rounds", minimum=1)
+        check_int(self.max_iter, "max_iter", minimum=1)
+
+
+def frozen_witness(design, theta: float, s: float = 1.0, law: str = "common", gain_at: str = "input") -> dict:
+    """The eigenvalue of largest modulus over the law's modes of the two-axis loop at ``M = s R(theta)``,
+    the matrices built anew by :func:`~repswitch.jacobian.loop.two_axis_loop`.
+
+    Returns
+    -------
+    dict
+        ``theta_deg``, ``s``, ``mode`` (``[mode of x, mode of y]``), ``eigenvalue`` (``[real, imag]``),
+        ``modulus``: at a destabilising rotation the modulus is 1 (to the accuracy of the bound).
+    """
+    M = rotation(theta, s)
+    best = None
+    for modes in law_modes(law):
+        lam = np.linalg.eigvals(np.asarray(two_axis_loop(design, M, modes, gain_at).A))
+        k = int(np.argmax(np.abs(lam)))
+        if best is None or abs(lam[k]) > abs(best[1]):
+            best = (modes, lam[k])
+    modes, lam = best
+    return {"theta_deg": float(np.degrees(theta)), "s": float(s), "mode": list(modes),
+            "eigenvalue": [float(lam.real), float(lam.imag)], "modulus": float(abs(lam))}
+
+
+def _scale_entry(test: JacobianQuadraticTest, design, s: float, settings: RotationMapSettings) -> dict:
+    """Certified and destabilising rotation at the scale ``s``, with the witness and the certificate's re-check."""
+    rho = max(spectral_radius(A) for A in test.modes.at(rotation(0.0, s)))
+    if rho >= 1.0:
+        return {"s": s, "theta_max_deg": 0.0, "theta_unstable_deg": 0.0, "unstable": None, "certificate": None,
+                "tests": 0, "note": f"the loop with M = {s:g} I (no rotation) is unstable (spectral radius {rho:.6f})"}
+    search = certified_rotation(test, s, settings.tol_deg)
+    cert = search.certificate
+    witness = (frozen_witness(design, search.theta_unstable, s, settings.law, test.gain_at)
+               if np.isfinite(search.theta_unstable) else None)
+    return {"s": s, "theta_max_deg": float(np.degrees(search.theta_max)),
+            "theta_unstable_deg": float(np.degrees(search.theta_unstable)), "unstable": witness,
+            "certificate": None if cert is None else {k: cert.summary()[k] for k in
+                                                      ("theta_max_deg", "vertices", "excess", "verdict",
+                                                       "rechecked_margin")},
+            "tests": len(search.history), "note": None}
+
+
+def rotation_row(design, gain_at: str = "input", settings: RotationMapSettings = RotationMapSettings()) -> dict:
+    """One row of the map (module docstring) for ``design`` (both axes) and the realisation ``gain_at``.
+
+    Returns
+    -------
+    dict
+        ``C``, ``N``, ``gain_at``, ``law``, ``theta_max_deg``, ``theta_unstable_deg``, ``unstable``,
+        ``certificate``, ``tests`` (those of ``s = 1``), ``region`` (one entry per scale of the grid:
+        ``s``, ``theta_max_deg``, ``theta_unstable_deg``, ``unstable``, ``certificate``, ``tests``,
+        ``note``), ``seconds``.
+    """
+    start = time.perf_counter()
+    check_gain_at(gain_at)
+    test = JacobianQuadraticTest(design, settings.law, gain_at, settings.tol, settings.margin,
+                                 rounds=settings.rounds, max_iter=settings.max_iter)
+    entries = {s: _scale_entry(test, design, s, settings) for s in sorted(set(settings.scales) | {1.0})}
+    one = entries[1.0]
+    return {"C": float(design.C), "N": int(design.N), "gain_at": gain_at, "law": settings.law,
+            **{k: one[k] for k in ("theta_max_deg", "theta_unstable_deg", "unstable", "certificate", "tests",
+                                   "note")},
+            "region": [entries[s] for s in settings.scales], "seconds": time.perf_counter() - start}
+
+
+@dataclass(frozen=True)
+class RotationTask:
+    """One row of the rotation map as a row task (:func:`~repswitch.robustness.maps.distributed.run_row_task`)."""
+
+    design: object
+    gain_at: str
+    settings: RotationMapSettings
+
+    #: The task's label in its cache key.
+    legs = ("jacobian-rotation",)
+
+    def describe(self) -> dict:
+        """Everything that determines the row, as JSON (the design as
+        :func:`~repswitch.robustness.maps.distributed.design_digest`)."""
+        from ..robustness.maps.distributed import design_digest
+
+        return {"design": design_digest(self.design), "N": self.design.N, "C": float(self.design.C),
+                "gain_at": self.gain_at, "kind": "jacobian-rotation", "backend": "first-order",
+                "method": "bisection", **asdict(self.settings)}
+
+    def row(self) -> dict:
+        """The row (:func:`rotation_row`)."""
+        return rotation_row(self.design, self.gain_at, self.settings)
+
+
+def rotation_map(design, gains, gain_ats=GAIN_AT, settings: RotationMapSettings = RotationMapSettings(),
+                 client=None, cache=None, progress: bool = True):
+    """The rows of every gain in ``gains`` and realisation in ``gain_ats``, as row tasks.
+
+    Parameters
+    ----------
+    design : ControllerDesign
+        The design of both axes; gain ``C`` is searched on ``dataclasses.replace(design, C=C)``.
+    gains : sequence of float
+    gain_ats : sequence of {"input", "output"}
+    settings : RotationMapSettings
+    client, cache, progress
+        As :func:`repswitch.robustness.maps.distributed.run_map` (a Dask client, a cache folder, a
+        progress bar).
+
+    Returns
+    -------
+    repswitch.robustness.maps.distributed.MapRun
+        ``rows`` is ``{gain_at: rows in the order of gains}``; ``tasks`` one per row.
+    """
+    from ..robustness.maps.distributed import MapRun, run_row_tasks
+
+    gains = [float(C) for C in gains]
+    gain_ats = [check_gain_at(g) for g in gain_ats]
+    if not gains or not gain_ats:
+        raise ValueError("gains and gain_ats must each contain at least one value")
+    tasks = [RotationTask(replace(design, C=C), g, settings) for g in gain_ats for C in gains]
+    start = time.perf_counter()
+    results = run_row_tasks(tasks, client, cache, progress)
+    rows = {g: [] for g in gain_ats}
+    report = []
+    for i, (task, result) in enumerate(zip(tasks, results)):
+        rows[task.gain_at].append(result["row"])
+        report.append(dict(result["task"], gain_at=task.gain_at, C=task.design.C, chain=i))
+    return MapRun(rows, report, time.perf_counter() - start)
