@@ -5,6 +5,11 @@
 per gain, the certified ``delta_min``, ``delta_max`` beside the destabilising ``unstable_min``,
 ``unstable_max`` found under the same constraint (:mod:`repswitch.robustness.maps.dwell`).
 
+``lmi-map --jacobian rotation`` maps the two image axes with a wrong Jacobian estimate ``M = s R(theta)``
+(:mod:`repswitch.jacobian.maps`): per gain and realisation, the rotation certified by (16) at ``s = 1``
+(``theta_max_deg``), the destabilising constant rotation (``theta_unstable_deg``, with the frozen
+eigenvalue on the unit circle) and the same pair at every scale of ``--scales`` (the region).
+
 ``lmi-map --workers K`` / ``--scheduler ADDRESS`` run the legs of the searches (with ``--test
 dwell``: the rows of the gains) as tasks on a local Dask cluster of ``K`` processes or on a cluster,
 ``--cache DIR`` keeps one file per finished task so that an interrupted map resumes
@@ -21,6 +26,7 @@ from pathlib import Path
 
 from .._validate import check_finite, check_int
 from ..io.output import check_output_path, dumps, write_json
+from ..jacobian.loop import LAWS
 from ..plants import GAIN_AT
 from .budget import ENDOSCOPE_OFFSET, MAX_SECONDS, check_budget, estimate, loop_state_offset
 from .design import add_design_option, check_period, checked_design, design_file, record
@@ -45,6 +51,22 @@ def _gains(text: str) -> list[float]:
         return [check_finite(g, "--gains entry") for g in gains]
     except ValueError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+#: largest scale accepted by ``lmi-map --scales``
+MAX_SCALE = 10.0
+
+
+def _scales(text: str) -> tuple[float, ...]:
+    """``--scales``: comma-separated numbers in ``(0, MAX_SCALE]`` (an ``argparse`` type)."""
+    try:
+        scales = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--scales must be a comma-separated list of numbers, got {text!r}") from None
+    if not scales or not all(math.isfinite(v) and 0.0 < v <= MAX_SCALE for v in scales):
+        raise argparse.ArgumentTypeError(f"--scales must list scales s in (0, {MAX_SCALE:g}] (the Jacobian error "
+                                         f"s R(theta)), got {text!r}")
+    return tuple(sorted(set(scales)))
 
 
 #: largest bisection resolution accepted by ``lmi-map --tol``: the search interval is (-1, 1)
@@ -125,6 +147,16 @@ DWELL_OPTIONS = {"--dwell": ("dwell", None), "--dwell-form": ("dwell_form", "aut
 #: certificates): attribute and default.
 NOT_DWELL_OPTIONS = {"--backend": ("backend", None), "--refute": ("refute", False),
                      "--method": ("method", "bisection"), "--step": ("step", 0.025)}
+#: The options of ``lmi-map --jacobian`` alone: attribute and default (given to the parser).
+JACOBIAN_OPTIONS = {"--law": ("law", "common"), "--scales": ("scales", (1.0,)), "--tol-deg": ("tol_deg", 0.1),
+                    "--polygon-tol": ("polygon_tol", 0.01)}
+#: The options of the scalar map that ``--jacobian`` does not use (its own bisection in degrees, the
+#: first-order test over the polygon): attribute and default.
+NOT_JACOBIAN_OPTIONS = {**NOT_DWELL_OPTIONS, "--test": ("test", "quadratic"), "--tol": ("tol", 0.001)}
+#: Largest ``--tol-deg`` (degrees) and ``--polygon-tol`` (``||.||_2`` of ``M``) accepted.
+MAX_TOL_DEG, MAX_POLYGON_TOL = 5.0, 0.1
+#: Tests of (16) counted per scale of a rotation row when the map is sized (a bisection to 0.1 deg).
+ROTATION_TESTS = 12
 #: The options of ``certify`` that only the first-order backend uses: attribute and default.
 FIRST_ORDER_OPTIONS = {"--rounds": ("rounds", 7), "--max-iter": ("max_iter", 200)}
 
@@ -136,6 +168,17 @@ def _given(args, options: dict) -> list[str]:
 
 def _check_flags(args) -> None:
     """``lmi-map``'s options that only one kind of map uses, refused with the other, before anything is sized."""
+    if args.jacobian is not None:
+        given = _given(args, {**NOT_JACOBIAN_OPTIONS, **DWELL_OPTIONS})
+        if given:
+            raise ValueError(f"{', '.join(given)} {'does' if len(given) == 1 else 'do'} not apply to --jacobian (the "
+                             f"rotation map bisects theta to --tol-deg with the first-order test of (16) over the "
+                             f"polygon of rotations); omit {', '.join(given)}")
+        return
+    given = _given(args, JACOBIAN_OPTIONS)
+    if given:
+        raise ValueError(f"{', '.join(given)} {'applies' if len(given) == 1 else 'apply'} only to --jacobian "
+                         f"rotation (the two-axis map); omit {', '.join(given)}")
     if args.test == "dwell":
         given = _given(args, NOT_DWELL_OPTIONS)
         if given:
@@ -172,10 +215,10 @@ def _progress(line: str) -> None:
 
 def _common(p, N: int, N_help: str) -> None:
     p.add_argument("--N", type=int, default=None, help=f"samples per period of the PRC (default {N}: {N_help})")
-    p.add_argument("--gain-at", choices=GAIN_AT, default="input",
+    p.add_argument("--gain-at", choices=GAIN_AT, default=None,
                    help="where 1 + delta enters the plant realisation (same transfer function): 'output' reproduces the "
                         "paper's Fig. 8 exactly (C = 4: [-0.325, 0.3]); default 'input', the realisation certified at "
-                        "the real N = 125 (notebooks 06 and 08)")
+                        "the real N = 125 (notebooks 06 and 08); with --jacobian: where M enters, default both")
     p.add_argument("--backend", choices=BACKENDS, default=None,
                    help="multiplier + KYP Riccati certificate (default for --test quadratic), first-order "
                         "Lyapunov search (default for --test switched), or interior point through cvxpy (small N)")
@@ -236,6 +279,22 @@ def register(sub) -> None:
                         f"{MAX_SECONDS:g} / (2 x the number of gains) per worker (default: no limit)")
     d.add_argument("--time-varying", action="store_true",
                    help="also certify an interval for a delta varying arbitrarily in it (tv_delta_min/max)")
+    j = p.add_argument_group("--jacobian rotation (repswitch.jacobian.maps)")
+    j.add_argument("--jacobian", choices=("rotation",), default=None,
+                   help="map the two image axes with the Jacobian error M = s R(theta) (the estimate turned by theta, "
+                        "scaled by 1/s) instead of a gain error delta: per gain and realisation theta_max_deg "
+                        "(certified by (16) at s = 1, theta varying in time), theta_unstable_deg (the destabilising "
+                        "constant rotation, with its frozen eigenvalue) and the region (the same at every --scales)")
+    j.add_argument("--law", choices=LAWS, default=JACOBIAN_OPTIONS["--law"][1],
+                   help="one switch for both axes (default) or a switch per axis (the emulated test bed)")
+    j.add_argument("--scales", type=_scales, default=JACOBIAN_OPTIONS["--scales"][1],
+                   help="comma-separated scales s > 0 of the region, each in (0, 10] (default 1: the region is the "
+                        "arc |theta| <= theta_max at s = 1)")
+    j.add_argument("--tol-deg", type=float, default=JACOBIAN_OPTIONS["--tol-deg"][1],
+                   help=f"resolution of the bisection on theta, degrees, in (0, {MAX_TOL_DEG:g}] (default 0.1)")
+    j.add_argument("--polygon-tol", type=float, default=JACOBIAN_OPTIONS["--polygon-tol"][1],
+                   help=f"largest distance ||.||_2 of the polygon of matrices M tested from the set of rotations, in "
+                        f"(0, {MAX_POLYGON_TOL:g}] (default 0.01; smaller: more vertices, slower, closer)")
     par = p.add_argument_group("tasks (repswitch.robustness.maps.distributed)")
     par.add_argument("--workers", type=int, default=1,
                      help=f"run the legs of the searches (--test dwell: the gains' rows) on a local Dask cluster "
@@ -391,6 +450,9 @@ def run_map(args) -> int:
     _check_resolution(args.step, "--step", "step of the linear search on delta in (-1, 1)")
     _check_parallel(args)
     _check_flags(args)
+    if args.jacobian is not None:
+        return run_jacobian_map(args, N, source)
+    args.gain_at = _gain_at(args)
     if args.test == "dwell":
         return run_dwell_map(args, N, source)
     args.margin = _check_margin(_margin(args))
@@ -420,6 +482,53 @@ def run_map(args) -> int:
     out["best"] = None if best is None else {k: best[k] for k in ("C", "delta_min", "delta_max")}
     write_json(args.json, out)                       # atomic; non-finite numbers as null
     print(dumps({"json": args.json, "best": out["best"], "seconds": out["seconds"]}))
+    return 0
+
+
+def _gain_at(args) -> str:
+    """``--gain-at``, default ``"input"`` (the maps of delta and ``certify``)."""
+    return "input" if args.gain_at is None else args.gain_at
+
+
+def run_jacobian_map(args, N: int, source) -> int:
+    """``lmi-map --jacobian rotation``: certified and destabilising rotations per gain (module docstring)."""
+    from ..jacobian.maps import RotationMapSettings, rotation_map
+
+    if not (math.isfinite(args.tol_deg) and 0.0 < args.tol_deg <= MAX_TOL_DEG):
+        raise ValueError(f"--tol-deg must be in (0, {MAX_TOL_DEG:g}] (resolution of the bisection on theta, degrees), "
+                         f"got {args.tol_deg!r}")
+    if not (math.isfinite(args.polygon_tol) and 0.0 < args.polygon_tol <= MAX_POLYGON_TOL):
+        raise ValueError(f"--polygon-tol must be in (0, {MAX_POLYGON_TOL:g}] (distance of the polygon of M from the "
+                         f"rotations, ||.||_2), got {args.polygon_tol!r}")
+    margin = _check_margin(_margin(args))
+    settings = RotationMapSettings(law=args.law, scales=args.scales, tol=args.polygon_tol, tol_deg=args.tol_deg,
+                                   margin=margin)
+    gain_ats = GAIN_AT if args.gain_at is None else (args.gain_at,)
+    design = _design(N, source)
+    for C in args.gains:                              # every gain's design, before the map is sized
+        _design(N, source, C, "--gains entry")
+    rows_count = len(args.gains) * len(gain_ats) * len(set(args.scales) | {1.0})
+    n = 2 * (2 * N + _offset(source))                 # the two axes' states
+    seconds = estimate(n, "first-order", "quadratic")[0] * ROTATION_TESTS * rows_count
+    limit = MAX_SECONDS * _workers(args)
+    if seconds > limit:
+        raise ValueError(f"--N {N}: the rotation map of {len(args.gains)} gain(s) x {len(gain_ats)} realisation(s) x "
+                         f"{len(set(args.scales) | {1.0})} scale(s) ({ROTATION_TESTS} tests of (16) each on the "
+                         f"{n} states of the two axes) would need about {seconds:.0f} s (measured costs, "
+                         f"repswitch.cli.budget); the limit is {limit:g} s on {_workers(args)} worker(s): fewer "
+                         "--gains or --scales, a smaller --N, or more --workers")
+    start = time.perf_counter()
+    run = _tasks(args, lambda distributed, client: rotation_map(design, args.gains, gain_ats, settings,
+                                                                client=client, cache=args.cache))
+    out = {"N": N, "map": "jacobian", "jacobian": "rotation", "law": args.law, "gain_at": list(gain_ats),
+           "scales": list(settings.scales), "tol_deg": args.tol_deg, "polygon_tol": args.polygon_tol, "margin": margin,
+           "backend": "first-order", "gains": run.rows, "seconds": time.perf_counter() - start,
+           "design": record(design, source)}
+    write_json(args.json, out)                       # atomic; non-finite numbers as null
+    print(dumps({"json": args.json, "seconds": out["seconds"],
+                 "theta_max_deg": {g: {r["C"]: r["theta_max_deg"] for r in rows} for g, rows in run.rows.items()},
+                 "theta_unstable_deg": {g: {r["C"]: r["theta_unstable_deg"] for r in rows}
+                                        for g, rows in run.rows.items()}}))
     return 0
 
 
@@ -475,6 +584,7 @@ def run_certify(args) -> int:
 
     N, source = _source(args, CERTIFY_N)
     check_output_path(args.json, "--json")           # before any computation
+    args.gain_at = _gain_at(args)
     args.margin = _check_margin(_margin(args))
     args.backend = _backend(args)
     C = 4.0 if args.C is None else check_finite(args.C, "--C")
