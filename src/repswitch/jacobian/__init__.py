@@ -13,5 +13,7 @@ which constant rotation destabilises a frozen mode?          :mod:`.complexgain`
 the set ``|theta| <= theta_max``, ``s in [s_min, s_max]``    :mod:`.uncertainty`
 is that set certified by (16)?  how far does it reach?       :mod:`.certificate`
 one constant ``M`` under the common law's dwell times        :mod:`.dwell`
+the largest such rotation, stored and re-checked             :mod:`.dwell`, :mod:`.stored`
+per gain: certified and destabilising rotation, the region   :mod:`.maps`
 ===========================================================  ==========================================
 """
