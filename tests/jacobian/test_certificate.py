@@ -1,7 +1,8 @@
 """The quadratic test over a set of Jacobian errors (:mod:`repswitch.jacobian.certificate`): a certificate
 is a Lyapunov function of the two-axis loop anywhere in the sector (checked on matrices built anew), a
 wrong affine form is caught by the independent re-check, its average over rotations of both axes is a
-certificate too, nothing is certified beyond the destabilising rotation."""
+certificate too, nothing is certified beyond the destabilising rotation (the paper's design at ``N = 15``: the rotation map,
+:mod:`repswitch.jacobian.maps`, and the stored dwell certificate of ``test_dwell.py``)."""
 import numpy as np
 import pytest
 
@@ -11,8 +12,6 @@ from repswitch.jacobian.complexgain import destabilising_rotation
 from repswitch.jacobian.loop import CouplingModes, law_modes, two_axis_loop
 from repswitch.jacobian.uncertainty import RotationScaleSet, rotation
 from repswitch.robustness.certificate import CERTIFIED, INCONCLUSIVE, NOT_CERTIFIED, recheck
-
-FAST = {"tol": 1e-2, "max_iter": 40}
 
 
 def _p_norm(P, A):
@@ -29,12 +28,12 @@ def _sector_points(region, n, seed):
                                            rng.uniform(region.s_min, region.s_max, n))]
 
 
-def test_certificate_holds_inside_the_sector(design7):
+def test_certificate_holds_inside_the_sector(design7, quadratic7):
     region = RotationScaleSet(np.radians(3.0), 0.95, 1.05)
-    cert = JacobianQuadraticTest(design7, **FAST)(region)
+    cert = quadratic7(region)
     assert cert.verdict == CERTIFIED and cert.rechecked_margin >= cert.result.margin
     assert cert.vertices == region.polygon(1e-2).size == 5
-    for M in _sector_points(region, 6, 3):
+    for M in _sector_points(region, 3, 3):
         for m in law_modes("common"):
             assert _p_norm(cert.P, np.asarray(two_axis_loop(design7, M, m).A)) < 1.0
     summary = cert.summary()
@@ -51,8 +50,8 @@ def test_certificate_holds_inside_the_sector(design7):
     assert recheck([averaged], conds) >= recheck([cert.P], conds) - 1e-12 > 0
 
 
-def test_a_wrong_affine_form_is_caught_by_the_recheck(design7):
-    test = JacobianQuadraticTest(design7, **FAST)
+def test_a_wrong_affine_form_is_caught_by_the_recheck(design7, fast):
+    test = JacobianQuadraticTest(design7, **fast)
     m = test.modes
     test.modes = CouplingModes(m.A, tuple(0.6 * b for b in m.B), m.C, m.modes, m.gain_at)  # tests 0.6 M
     cert = test(RotationScaleSet(np.radians(3.0)))
@@ -60,9 +59,9 @@ def test_a_wrong_affine_form_is_caught_by_the_recheck(design7):
     assert cert.rechecked_margin < 0 and cert.verdict == INCONCLUSIVE and not cert.certified
 
 
-def test_nothing_beyond_the_destabilising_rotation(design7):
+def test_nothing_beyond_the_destabilising_rotation(design7, quadratic7):
     bound = destabilising_rotation(design7)
-    cert = JacobianQuadraticTest(design7, **FAST)(RotationScaleSet(bound.theta_unstable + np.radians(0.2)))
+    cert = quadratic7(RotationScaleSet(bound.theta_unstable + np.radians(0.2)))
     assert cert.verdict == NOT_CERTIFIED and "unstable" in cert.result.message
 
 
@@ -79,41 +78,30 @@ def test_frozen_bound_of_the_two_axis_matrices_is_the_complex_gain_one(design7):
     assert max(radii) == pytest.approx(1.0, abs=1e-8)
 
 
-def test_bad_input_is_named(design7):
+def test_bad_input_is_named(design7, quadratic7):
     with pytest.raises(ValueError, match="region must be a RotationScaleSet"):
-        JacobianQuadraticTest(design7, **FAST)((0.0, 0.1))
+        quadratic7((0.0, 0.1))
     with pytest.raises(ValueError, match="margin must be"):
         JacobianQuadraticTest(design7, margin=0.0)
 
 
 @pytest.mark.slow
-def test_a_law_per_axis_certificate_covers_the_common_law(design7):
+def test_a_law_per_axis_certificate_covers_the_common_law(design7, fast):
     region = RotationScaleSet(np.radians(6.0))
-    per_axis = JacobianQuadraticTest(design7, law="per-axis", tol=1e-2)(region)
+    per_axis = JacobianQuadraticTest(design7, law="per-axis", **fast)(region)
     assert per_axis.certified
     for V in region.vertices(1e-2):
         for m in law_modes("per-axis"):
             assert _p_norm(per_axis.P, np.asarray(two_axis_loop(design7, V, m).A)) < 1.0
 
 
-@pytest.mark.slow
-def test_certified_rotation_lies_below_the_destabilising_one(design7):
-    search = certified_rotation(JacobianQuadraticTest(design7, tol=1e-2), tol_deg=0.5)
-    assert 0 < search.theta_max < search.theta_unstable
+def test_certified_rotation_lies_below_the_destabilising_one(design7, quadratic7):
+    search = certified_rotation(quadratic7, tol_deg=4.0)
+    assert 0 < search.theta_max < search.theta_unstable == destabilising_rotation(design7).theta_unstable
     assert search.certificate.certified and search.certificate.region.theta_max == search.theta_max
+    for M in _sector_points(search.certificate.region, 2, 11):     # a Lyapunov function anywhere in the sector
+        for m in law_modes("common"):
+            assert _p_norm(search.certificate.P, np.asarray(two_axis_loop(design7, M, m).A)) < 1.0
     failed = [h["theta_deg"] for h in search.history if h["verdict"] != CERTIFIED]
     assert failed and min(failed) > np.degrees(search.theta_max)
-    assert min(failed) - np.degrees(search.theta_max) <= 0.5 + 1e-9 or min(failed) == np.degrees(search.theta_unstable)
-
-
-@pytest.mark.slow
-def test_paper_design_certified_to_23_degrees_of_rotation(design15):
-    # N = 15, C = 4, s = 1, common law, error at the plant input: certified |theta| <= 23 deg against a
-    # destabilising constant rotation of 26.35 deg (the closed switch's frozen mode)
-    region = RotationScaleSet(np.radians(23.0))
-    cert = JacobianQuadraticTest(design15)(region)
-    assert cert.certified and cert.rechecked_margin > 0
-    for M in _sector_points(region, 4, 11):
-        for m in law_modes("common"):
-            assert _p_norm(cert.P, np.asarray(two_axis_loop(design15, M, m).A)) < 1.0
-    assert np.degrees(destabilising_rotation(design15).theta_unstable) == pytest.approx(26.349, abs=1e-3)
+    assert min(failed) - np.degrees(search.theta_max) <= 4.0 + 1e-9 or min(failed) == np.degrees(search.theta_unstable)

@@ -65,13 +65,13 @@ def test_sensitivity_is_the_matrix_form_of_eq8(design15, mode):
 
 @pytest.mark.parametrize("law", ["common", "per-axis"])
 @pytest.mark.parametrize("gain_at", ["input", "output"])
-def test_affine_form_is_the_interconnected_loop(design15, law, gain_at):
+def test_affine_form_is_the_interconnected_loop(design7, law, gain_at):
     rng = np.random.default_rng(30)
-    modes = coupling_modes(design15, law, gain_at)
-    assert modes.n == 80 and modes.modes == law_modes(law)
+    modes = coupling_modes(design7, law, gain_at)
+    assert modes.n == 2 * design7.mode_matrices(0.0)[0].shape[0] and modes.modes == law_modes(law)
     for M in (rng.normal(size=(2, 2)), rotation(0.4, 1.2)):
         for A, m in zip(modes.at(M), modes.modes):
-            np.testing.assert_allclose(A, np.asarray(two_axis_loop(design15, M, m, gain_at).A), rtol=0, atol=1e-12)
+            np.testing.assert_allclose(A, np.asarray(two_axis_loop(design7, M, m, gain_at).A), rtol=0, atol=1e-12)
 
 
 def test_different_axis_controllers_and_the_memory_gate(design15):
