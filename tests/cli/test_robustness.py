@@ -114,9 +114,23 @@ def test_lmi_map_jacobian_rotation_json(tmp_path, capsys):
     assert printed["theta_max_deg"]["output"]["4.0"] == row["theta_max_deg"]
     # the rows are cached tasks: a second run reads them back
     again = tmp_path / "again.json"
-    assert main(["lmi-map", "--jacobian", "rotation", "--N", "7", "--gains", "4", "--gain-at", "output",
-                 "--tol-deg", "5", "--scales", "1,1.6", "--cache", str(tmp_path / "cache"), "--json", str(again)]) == 0
+    assert main(["lmi-map", "--jacobian", "rotation", "--N", "7", "--gains", "4", "--gain-at", "output", "--tol-deg",
+                 "5", "--scales", "1,1.6", "--cache", str(tmp_path / "cache"), "--json", str(again)]) == 0
     assert json.loads(again.read_text())["gains"] == data["gains"]
+
+
+def test_lmi_map_jacobian_destabilising_only_has_no_certificates(tmp_path):
+    from repswitch.jacobian.complexgain import destabilising_rotation
+
+    out = tmp_path / "unstable.json"
+    assert main(["lmi-map", "--jacobian", "rotation", "--destabilising-only", "--N", "7", "--gains", "4",
+                 "--json", str(out)]) == 0
+    data = json.loads(out.read_text())
+    assert data["gain_at"] == ["input", "output"] and data["certified"] is False and data["backend"] is None
+    for g in ("input", "output"):
+        (row,) = data["gains"][g]
+        bound = destabilising_rotation(ControllerDesign.paper(7, 4.0), gain_at=g).theta_unstable_deg
+        assert row["theta_max_deg"] is None and row["theta_unstable_deg"] == pytest.approx(bound, abs=1e-9)
 
 
 @pytest.mark.parametrize("argv, word", [

@@ -1,8 +1,8 @@
 """The quadratic test over a set of Jacobian errors (:mod:`repswitch.jacobian.certificate`): a certificate
 is a Lyapunov function of the two-axis loop anywhere in the sector (checked on matrices built anew), a
 wrong affine form is caught by the independent re-check, its average over rotations of both axes is a
-certificate too, nothing is certified beyond the destabilising rotation (the paper's design at ``N = 15``: the rotation map,
-:mod:`repswitch.jacobian.maps`, and the stored dwell certificate of ``test_dwell.py``)."""
+certificate too, nothing is certified beyond the destabilising rotation (the paper's design at ``N = 15``:
+the stored dwell certificate of ``test_dwell.py``)."""
 import numpy as np
 import pytest
 

@@ -1,8 +1,8 @@
-"""The dwell certificates at one constant Jacobian error (:mod:`repswitch.jacobian.dwell`, :mod:`repswitch.jacobian.stored`):
-the stored certificate of the paper's design reaches within one degree of the destabilising rotation of the
-complex-gain oracle and re-checks on matrices built anew; a changed entry or another design fails; the search
-finds a rotation below that bound, its mirror image certified too; nothing at an unstable frozen mode; laws
-without a dwell time refused."""
+"""The dwell certificates at one constant Jacobian error (:mod:`repswitch.jacobian.dwell`,
+:mod:`repswitch.jacobian.stored`): the stored certificate of the paper's design reaches within one degree of
+the destabilising rotation of the complex-gain oracle and re-checks on matrices built anew; a changed entry or
+another design fails; the search finds a rotation below that bound, its mirror image certified too; nothing at
+an unstable frozen mode; laws without a dwell time refused."""
 from dataclasses import replace
 
 import numpy as np

@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from repswitch.jacobian.complexgain import ComplexGainLoop, destabilising_rotation
-from repswitch.jacobian.maps import RotationMapSettings, RotationTask, frozen_witness, rotation_map
+from repswitch.jacobian.maps import (RotationMapSettings, RotationTask, frozen_witness, recheck_unstable, rotation_map,
+                                    rotation_row)
 from repswitch.jacobian.uncertainty import RotationScaleSet
 from repswitch.robustness.certificate import recheck
 from repswitch.robustness.conditions import vertex_conditions
@@ -68,10 +69,23 @@ def test_without_rotation_the_certificate_is_a_siso_certificate_of_eq16(design7,
     assert recheck([cert.P[:n, :n]], conds) > 0 and recheck([cert.P[n:, n:]], conds) > 0
 
 
+def test_destabilising_rows_alone_and_their_recheck(cached, design7):
+    row = cached[1].rows["input"][0]
+    fast = rotation_row(design7, "input", RotationMapSettings(certify=False))
+    assert fast["theta_max_deg"] is None and fast["certificate"] is None and fast["tests"] == 0
+    assert fast["theta_unstable_deg"] == row["theta_unstable_deg"] and fast["unstable"] == row["unstable"]
+    (checked,) = recheck_unstable([fast], design7)
+    assert checked["ok"] and abs(checked["radius"] - 1.0) < 1e-8 and checked["radius_below"] < 1.0
+    moved = {**fast, "region": [{**fast["region"][0], "theta_unstable_deg": fast["theta_unstable_deg"] + 0.05}]}
+    assert not recheck_unstable([moved], design7)[0]["ok"]
+
+
 def test_bad_settings_are_named(design7):
     with pytest.raises(ValueError, match="scales entry must be > 0"):
         RotationMapSettings(scales=(1.0, -1.0))
     with pytest.raises(ValueError, match="law must be 'common' or 'per-axis'"):
         RotationMapSettings(law="both")
+    with pytest.raises(ValueError, match="certify must be True or False"):
+        RotationMapSettings(certify=1)
     with pytest.raises(ValueError, match="gains and gain_ats"):
         rotation_map(design7, [], progress=False)

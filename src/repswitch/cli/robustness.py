@@ -8,7 +8,9 @@ per gain, the certified ``delta_min``, ``delta_max`` beside the destabilising ``
 ``lmi-map --jacobian rotation`` maps the two image axes with a wrong Jacobian estimate ``M = s R(theta)``
 (:mod:`repswitch.jacobian.maps`): per gain and realisation, the rotation certified by (16) at ``s = 1``
 (``theta_max_deg``), the destabilising constant rotation (``theta_unstable_deg``, with the frozen
-eigenvalue on the unit circle) and the same pair at every scale of ``--scales`` (the region).
+eigenvalue on the unit circle) and the same pair at every scale of ``--scales`` (the region);
+``--destabilising-only`` leaves the certificates out (the first-order test of (16) on the two axes'
+520 states at ``N = 125`` takes hours).
 
 ``lmi-map --workers K`` / ``--scheduler ADDRESS`` run the legs of the searches (with ``--test
 dwell``: the rows of the gains) as tasks on a local Dask cluster of ``K`` processes or on a cluster,
@@ -149,7 +151,7 @@ NOT_DWELL_OPTIONS = {"--backend": ("backend", None), "--refute": ("refute", Fals
                      "--method": ("method", "bisection"), "--step": ("step", 0.025)}
 #: The options of ``lmi-map --jacobian`` alone: attribute and default (given to the parser).
 JACOBIAN_OPTIONS = {"--law": ("law", "common"), "--scales": ("scales", (1.0,)), "--tol-deg": ("tol_deg", 0.1),
-                    "--polygon-tol": ("polygon_tol", 0.01)}
+                    "--polygon-tol": ("polygon_tol", 0.01), "--destabilising-only": ("destabilising_only", False)}
 #: The options of the scalar map that ``--jacobian`` does not use (its own bisection in degrees, the
 #: first-order test over the polygon): attribute and default.
 NOT_JACOBIAN_OPTIONS = {**NOT_DWELL_OPTIONS, "--test": ("test", "quadratic"), "--tol": ("tol", 0.001)}
@@ -292,6 +294,10 @@ def register(sub) -> None:
                         "arc |theta| <= theta_max at s = 1)")
     j.add_argument("--tol-deg", type=float, default=JACOBIAN_OPTIONS["--tol-deg"][1],
                    help=f"resolution of the bisection on theta, degrees, in (0, {MAX_TOL_DEG:g}] (default 0.1)")
+    j.add_argument("--destabilising-only", action="store_true",
+                   help="the destabilising rotations and their frozen eigenvalues only, no certificate "
+                        "(theta_max_deg null): seconds per gain at any N, where the first-order test of (16) on "
+                        "the two axes takes hours (N = 125)")
     j.add_argument("--polygon-tol", type=float, default=JACOBIAN_OPTIONS["--polygon-tol"][1],
                    help=f"largest distance ||.||_2 of the polygon of matrices M tested from the set of rotations, in "
                         f"(0, {MAX_POLYGON_TOL:g}] (default 0.01; smaller: more vertices, slower, closer)")
@@ -502,7 +508,7 @@ def run_jacobian_map(args, N: int, source) -> int:
                          f"rotations, ||.||_2), got {args.polygon_tol!r}")
     margin = _check_margin(_margin(args))
     settings = RotationMapSettings(law=args.law, scales=args.scales, tol=args.polygon_tol, tol_deg=args.tol_deg,
-                                   margin=margin)
+                                   margin=margin, certify=not args.destabilising_only)
     gain_ats = GAIN_AT if args.gain_at is None else (args.gain_at,)
     design = _design(N, source)
     for C in args.gains:                              # every gain's design, before the map is sized
@@ -511,18 +517,18 @@ def run_jacobian_map(args, N: int, source) -> int:
     n = 2 * (2 * N + _offset(source))                 # the two axes' states
     seconds = estimate(n, "first-order", "quadratic")[0] * ROTATION_TESTS * rows_count
     limit = MAX_SECONDS * _workers(args)
-    if seconds > limit:
+    if seconds > limit and settings.certify:
         raise ValueError(f"--N {N}: the rotation map of {len(args.gains)} gain(s) x {len(gain_ats)} realisation(s) x "
                          f"{len(set(args.scales) | {1.0})} scale(s) ({ROTATION_TESTS} tests of (16) each on the "
                          f"{n} states of the two axes) would need about {seconds:.0f} s (measured costs, "
                          f"repswitch.cli.budget); the limit is {limit:g} s on {_workers(args)} worker(s): fewer "
-                         "--gains or --scales, a smaller --N, or more --workers")
+                         "--gains or --scales, a smaller --N, more --workers, or --destabilising-only")
     start = time.perf_counter()
     run = _tasks(args, lambda distributed, client: rotation_map(design, args.gains, gain_ats, settings,
                                                                 client=client, cache=args.cache))
     out = {"N": N, "map": "jacobian", "jacobian": "rotation", "law": args.law, "gain_at": list(gain_ats),
            "scales": list(settings.scales), "tol_deg": args.tol_deg, "polygon_tol": args.polygon_tol, "margin": margin,
-           "backend": "first-order", "gains": run.rows, "seconds": time.perf_counter() - start,
+           "backend": "first-order" if settings.certify else None, "certified": settings.certify, "gains": run.rows, "seconds": time.perf_counter() - start,
            "design": record(design, source)}
     write_json(args.json, out)                       # atomic; non-finite numbers as null
     print(dumps({"json": args.json, "seconds": out["seconds"],

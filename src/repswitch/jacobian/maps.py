@@ -38,11 +38,15 @@ from .._validate import check_choice, check_int, check_positive
 from ..closedloop import spectral_radius
 from ..plants import GAIN_AT, check_gain_at
 from ..robustness.certificate import DEFAULT_MARGIN, check_margin
-from .certificate import JacobianQuadraticTest, certified_rotation
+from .certificate import JacobianQuadraticTest, certified_rotation, frozen_rotation_bound
 from .loop import LAWS, law_modes, two_axis_loop
 from .uncertainty import rotation
 
-__all__ = ["RotationMapSettings", "frozen_witness", "rotation_row", "RotationTask", "rotation_map"]
+__all__ = ["RotationMapSettings", "frozen_witness", "rotation_row", "RotationTask", "rotation_map", "BOUND_TOL",
+           "recheck_unstable"]
+
+#: Largest ``|rho - 1|`` of the frozen spectral radius at a stored destabilising rotation (:func:`recheck_unstable`).
+BOUND_TOL = 1e-8
 
 
 @dataclass(frozen=True)
@@ -65,6 +69,10 @@ class RotationMapSettings:
     rounds, max_iter : int
         Smoothing levels and L-BFGS iterations per level of the first-order test
         (:class:`~repswitch.robustness.quadratic.firstorder.FirstOrderTest`).
+    certify : bool
+        Search the certified rotations; ``False``: the destabilising ones only (``theta_max_deg`` is
+        ``None``), seconds per row where the first-order test of (16) takes hours (the two axes at
+        ``N = 125``: 520 states).
     """
 
     law: str = "common"
@@ -74,6 +82,7 @@ class RotationMapSettings:
     margin: float = DEFAULT_MARGIN
     rounds: int = 7
     max_iter: int = 200
+    certify: bool = True
 
     def __post_init__(self):
         check_choice(self.law, "law", LAWS)
@@ -86,6 +95,8 @@ class RotationMapSettings:
         object.__setattr__(self, "margin", check_margin(self.margin))
         check_int(self.rounds, "rounds", minimum=1)
         check_int(self.max_iter, "max_iter", minimum=1)
+        if not isinstance(self.certify, bool):
+            raise ValueError(f"certify must be True or False, got {self.certify!r}")
 
 
 def frozen_witness(design, theta: float, s: float = 1.0, law: str = "common", gain_at: str = "input") -> dict:
@@ -116,16 +127,20 @@ def _scale_entry(test: JacobianQuadraticTest, design, s: float, settings: Rotati
     if rho >= 1.0:
         return {"s": s, "theta_max_deg": 0.0, "theta_unstable_deg": 0.0, "unstable": None, "certificate": None,
                 "tests": 0, "note": f"the loop with M = {s:g} I (no rotation) is unstable (spectral radius {rho:.6f})"}
-    search = certified_rotation(test, s, settings.tol_deg)
-    cert = search.certificate
-    witness = (frozen_witness(design, search.theta_unstable, s, settings.law, test.gain_at)
-               if np.isfinite(search.theta_unstable) else None)
-    return {"s": s, "theta_max_deg": float(np.degrees(search.theta_max)),
-            "theta_unstable_deg": float(np.degrees(search.theta_unstable)), "unstable": witness,
+    if settings.certify:
+        search = certified_rotation(test, s, settings.tol_deg)
+        theta_max, theta_unstable, cert, tests = search.theta_max, search.theta_unstable, search.certificate, \
+            len(search.history)
+    else:
+        theta_max, theta_unstable, cert, tests = None, frozen_rotation_bound(test, s), None, 0
+    witness = (frozen_witness(design, theta_unstable, s, settings.law, test.gain_at)
+               if np.isfinite(theta_unstable) else None)
+    return {"s": s, "theta_max_deg": None if theta_max is None else float(np.degrees(theta_max)),
+            "theta_unstable_deg": float(np.degrees(theta_unstable)), "unstable": witness,
             "certificate": None if cert is None else {k: cert.summary()[k] for k in
                                                       ("theta_max_deg", "vertices", "excess", "verdict",
                                                        "rechecked_margin")},
-            "tests": len(search.history), "note": None}
+            "tests": tests, "note": None}
 
 
 def rotation_row(design, gain_at: str = "input", settings: RotationMapSettings = RotationMapSettings()) -> dict:
@@ -211,3 +226,55 @@ def rotation_map(design, gains, gain_ats=GAIN_AT, settings: RotationMapSettings 
         rows[task.gain_at].append(result["row"])
         report.append(dict(result["task"], gain_at=task.gain_at, C=task.design.C, chain=i))
     return MapRun(rows, report, time.perf_counter() - start)
+
+
+def recheck_unstable(rows, design, below_deg: float = 0.01) -> list[dict]:
+    """Re-check the destabilising rotations of stored rows (of :func:`rotation_map`) by frozen spectra alone.
+
+    For every row and every entry of its region with a finite ``theta_unstable_deg``: the largest
+    spectral radius over the law's modes at ``M = s R(theta_unstable)`` must be 1 (within
+    :data:`BOUND_TOL`) and below 1 at ``below_deg`` degrees less.  Computed on the complex-gain loops
+    (:class:`~repswitch.jacobian.complexgain.ComplexGainLoop`, one design and the common law: ``n x n``
+    eigenvalue problems, independent of the two-axis matrices the rows were found on), else on the
+    two-axis mode matrices.
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        Rows of one law (each with ``C``, ``gain_at``, ``law``, ``region``).
+    design : ControllerDesign
+        The map's design (row ``C``'s loop is ``dataclasses.replace(design, C=C)``).
+    below_deg : float, > 0
+
+    Returns
+    -------
+    list of dict
+        Per entry ``C``, ``gain_at``, ``s``, ``theta_unstable_deg``, ``radius``, ``radius_below``, ``ok``.
+    """
+    from .complexgain import ComplexGainLoop, check_similar
+    from .loop import coupling_modes
+
+    below = np.radians(check_positive(below_deg, "below_deg"))
+    out = []
+    for row in rows:
+        d = replace(design, C=float(row["C"]))
+        try:
+            check_similar(d, row["law"])
+            loop = ComplexGainLoop(d, row["gain_at"])
+
+            def radius(theta, s, loop=loop):
+                return max(loop.radii(s * np.exp(1j * theta)))
+        except ValueError:
+            modes = coupling_modes(d, row["law"], row["gain_at"])
+
+            def radius(theta, s, modes=modes):
+                return max(spectral_radius(A) for A in modes.at(rotation(theta, s)))
+        for e in row["region"]:
+            if e["theta_unstable_deg"] is None or not np.isfinite(e["theta_unstable_deg"]) or e["note"]:
+                continue
+            t = np.radians(e["theta_unstable_deg"])
+            r, r_below = radius(t, e["s"]), radius(t - below, e["s"])
+            out.append({"C": float(row["C"]), "gain_at": row["gain_at"], "s": e["s"],
+                        "theta_unstable_deg": e["theta_unstable_deg"], "radius": float(r),
+                        "radius_below": float(r_below), "ok": bool(abs(r - 1.0) <= BOUND_TOL and r_below < 1.0)})
+    return out
