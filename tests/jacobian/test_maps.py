@@ -7,6 +7,7 @@ import pytest
 from repswitch.jacobian.complexgain import ComplexGainLoop, destabilising_rotation
 from repswitch.jacobian.maps import (RotationMapSettings, RotationTask, frozen_witness, recheck_unstable, rotation_map,
                                     rotation_row)
+from repswitch.io.traces import load_measurement
 from repswitch.jacobian.uncertainty import RotationScaleSet
 from repswitch.robustness.certificate import recheck
 from repswitch.robustness.conditions import vertex_conditions
@@ -78,6 +79,21 @@ def test_destabilising_rows_alone_and_their_recheck(cached, design7):
     assert checked["ok"] and abs(checked["radius"] - 1.0) < 1e-8 and checked["radius_below"] < 1.0
     moved = {**fast, "region": [{**fast["region"][0], "theta_unstable_deg": fast["theta_unstable_deg"] + 0.05}]}
     assert not recheck_unstable([moved], design7)[0]["ok"]
+
+
+def test_stored_n125_rows_recheck_on_the_complex_gain_loops():
+    from repswitch.design import ControllerDesign
+
+    v = load_measurement("jacobian_map_n125")["values"]
+    assert v["N"] == 125 and v["gain_at"] == ["input", "output"]
+    rows = [r for g in v["gain_at"] for r in v["rows"][g]]
+    assert [r["C"] for r in rows] == [float(C) for C in range(1, 11)] * 2
+    assert all(r["theta_max_deg"] is None and abs(r["unstable"]["modulus"] - 1.0) < 1e-8 for r in rows)
+    # the two realisations have one transfer matrix: the same frozen bound
+    for a, b in zip(v["rows"]["input"], v["rows"]["output"]):
+        assert a["theta_unstable_deg"] == pytest.approx(b["theta_unstable_deg"], abs=1e-8)
+    checked = recheck_unstable([r for r in rows if r["C"] == 4.0], ControllerDesign.paper(125, 4.0))
+    assert len(checked) == 2 and all(c["ok"] for c in checked)
 
 
 def test_bad_settings_are_named(design7):

@@ -26,6 +26,12 @@ Each row is a task of :mod:`repswitch.robustness.maps.distributed` (:class:`Rota
 :func:`~repswitch.robustness.maps.distributed.run_row_task`): cached under a key over the design,
 the settings and the package's sources, run in this process or on a Dask cluster
 (:func:`rotation_map`).
+
+The certificates are the first-order test's (:mod:`repswitch.robustness.quadratic.firstorder`, on
+the ``2 n`` states of the two axes): seconds per test at ``N = 7``, about half a minute at
+``N = 15``, beyond a quarter of an hour at ``N = 125`` (520 states), where
+``RotationMapSettings(certify=False)`` gives the destabilising rows alone in seconds;
+:func:`recheck_unstable` re-checks stored rows by frozen spectra.
 """
 from __future__ import annotations
 
