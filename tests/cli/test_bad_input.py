@@ -376,6 +376,8 @@ CLI = [
         (M("--test", "dwell", "--gains", "4", "--refute", "--step", "0.05"), ["--refute, --step do not apply"]),
         (M("--test", "dwell", "--gains", "4", "--backend", "kyp"), ["--backend does not apply to --test dwell"]),
         (M("--gains", "4", "--scales", "0.9,1.1"), ["--scales applies only to --jacobian rotation"]),
+        (M("--jacobian", "rotation", "--gains", "4", "--dwell-rotation", "--law", "per-axis"),
+         ["--dwell-rotation applies to --law common"]),
         (M("--gains", "4", "--law", "per-axis", "--tol-deg", "1"), ["--law, --tol-deg apply only to --jacobian"]),
         (M("--jacobian", "rotation", "--gains", "4", "--test", "switched"), ["--test does not apply to --jacobian"]),
         (M("--jacobian", "rotation", "--gains", "4", "--h-min", "0.01", "--backend", "kyp"),

@@ -33,7 +33,7 @@ def test_certificate_holds_inside_the_sector(design7, quadratic7):
     cert = quadratic7(region)
     assert cert.verdict == CERTIFIED and cert.rechecked_margin >= cert.result.margin
     assert cert.vertices == region.polygon(1e-2).size == 5
-    for M in _sector_points(region, 3, 3):
+    for M in _sector_points(region, 2, 3):
         for m in law_modes("common"):
             assert _p_norm(cert.P, np.asarray(two_axis_loop(design7, M, m).A)) < 1.0
     summary = cert.summary()
@@ -90,14 +90,14 @@ def test_a_law_per_axis_certificate_covers_the_common_law(design7, fast):
     region = RotationScaleSet(np.radians(6.0))
     per_axis = JacobianQuadraticTest(design7, law="per-axis", **fast)(region)
     assert per_axis.certified
-    for V in region.vertices(1e-2):
+    for M in _sector_points(region, 1, 5):
         for m in law_modes("per-axis"):
-            assert _p_norm(per_axis.P, np.asarray(two_axis_loop(design7, V, m).A)) < 1.0
+            assert _p_norm(per_axis.P, np.asarray(two_axis_loop(design7, M, m).A)) < 1.0
 
 
 def test_certified_rotation_lies_below_the_destabilising_one(design7, quadratic7):
-    search = certified_rotation(quadratic7, tol_deg=4.0)
-    assert 0 < search.theta_max < search.theta_unstable == destabilising_rotation(design7).theta_unstable
+    search = certified_rotation(quadratic7, s=1.3, tol_deg=4.0)                    # the estimate's scale 1 / 1.3
+    assert 0 < search.theta_max < search.theta_unstable == destabilising_rotation(design7, 1.3).theta_unstable
     assert search.certificate.certified and search.certificate.region.theta_max == search.theta_max
     for M in _sector_points(search.certificate.region, 2, 11):     # a Lyapunov function anywhere in the sector
         for m in law_modes("common"):

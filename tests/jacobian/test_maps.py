@@ -1,6 +1,7 @@
 """The rotation map (:mod:`repswitch.jacobian.maps`): per gain, the certified rotation lies below the destabilising
 one of the complex-gain oracle, whose frozen eigenvalue is on the unit circle; at ``theta = 0`` the two-axis
-certificate is a SISO certificate of (16); the rows are cached tasks read back exactly."""
+certificate is a SISO certificate of (16); a constant rotation with a dwell certificate lies below that bound; the rows
+are cached tasks read back exactly; the stored N = 125 rows re-check."""
 import numpy as np
 import pytest
 
@@ -81,6 +82,14 @@ def test_destabilising_rows_alone_and_their_recheck(cached, design7):
     assert not recheck_unstable([moved], design7)[0]["ok"]
 
 
+def test_constant_rotation_with_a_dwell_certificate_in_the_row(design7):
+    row = rotation_row(design7, "output", RotationMapSettings(certify=False, dwell=True, tol_deg=4.0))
+    bound = destabilising_rotation(design7, gain_at="output").theta_unstable_deg
+    assert row["theta_unstable_deg"] == pytest.approx(bound, abs=1e-9)
+    assert bound - 8.0 < row["theta_dwell_deg"] < bound
+    assert row["dwell_certificate"]["graph"] == "gc" and row["dwell_certificate"]["rechecked_margin"] > 0
+
+
 def test_stored_n125_rows_recheck_on_the_complex_gain_loops():
     from repswitch.design import ControllerDesign
 
@@ -103,5 +112,7 @@ def test_bad_settings_are_named(design7):
         RotationMapSettings(law="both")
     with pytest.raises(ValueError, match="certify must be True or False"):
         RotationMapSettings(certify=1)
+    with pytest.raises(ValueError, match="dwell applies to the common law"):
+        RotationMapSettings(law="per-axis", dwell=True)
     with pytest.raises(ValueError, match="gains and gain_ats"):
         rotation_map(design7, [], progress=False)

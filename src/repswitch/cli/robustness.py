@@ -10,7 +10,8 @@ per gain, the certified ``delta_min``, ``delta_max`` beside the destabilising ``
 (``theta_max_deg``), the destabilising constant rotation (``theta_unstable_deg``, with the frozen
 eigenvalue on the unit circle) and the same pair at every scale of ``--scales`` (the region);
 ``--destabilising-only`` leaves the certificates out (the first-order test of (16) on the two axes'
-520 states at ``N = 125`` takes hours).
+520 states at ``N = 125`` takes hours); ``--dwell-rotation`` adds the largest constant rotation with
+a dwell certificate of the common law (``theta_dwell_deg``).
 
 ``lmi-map --workers K`` / ``--scheduler ADDRESS`` run the legs of the searches (with ``--test
 dwell``: the rows of the gains) as tasks on a local Dask cluster of ``K`` processes or on a cluster,
@@ -151,7 +152,8 @@ NOT_DWELL_OPTIONS = {"--backend": ("backend", None), "--refute": ("refute", Fals
                      "--method": ("method", "bisection"), "--step": ("step", 0.025)}
 #: The options of ``lmi-map --jacobian`` alone: attribute and default (given to the parser).
 JACOBIAN_OPTIONS = {"--law": ("law", "common"), "--scales": ("scales", (1.0,)), "--tol-deg": ("tol_deg", 0.1),
-                    "--polygon-tol": ("polygon_tol", 0.01), "--destabilising-only": ("destabilising_only", False)}
+                    "--polygon-tol": ("polygon_tol", 0.01), "--destabilising-only": ("destabilising_only", False),
+                    "--dwell-rotation": ("dwell_rotation", False)}
 #: The options of the scalar map that ``--jacobian`` does not use (its own bisection in degrees, the
 #: first-order test over the polygon): attribute and default.
 NOT_JACOBIAN_OPTIONS = {**NOT_DWELL_OPTIONS, "--test": ("test", "quadratic"), "--tol": ("tol", 0.001)}
@@ -298,6 +300,9 @@ def register(sub) -> None:
                    help="the destabilising rotations and their frozen eigenvalues only, no certificate "
                         "(theta_max_deg null): seconds per gain at any N, where the first-order test of (16) on "
                         "the two axes takes hours (N = 125)")
+    j.add_argument("--dwell-rotation", action="store_true",
+                   help="also the largest constant rotation with a dwell certificate of the switching law's signals "
+                        "(theta_dwell_deg; --law common, hold='period'; about a minute per row at N = 15)")
     j.add_argument("--polygon-tol", type=float, default=JACOBIAN_OPTIONS["--polygon-tol"][1],
                    help=f"largest distance ||.||_2 of the polygon of matrices M tested from the set of rotations, in "
                         f"(0, {MAX_POLYGON_TOL:g}] (default 0.01; smaller: more vertices, slower, closer)")
@@ -507,10 +512,19 @@ def run_jacobian_map(args, N: int, source) -> int:
         raise ValueError(f"--polygon-tol must be in (0, {MAX_POLYGON_TOL:g}] (distance of the polygon of M from the "
                          f"rotations, ||.||_2), got {args.polygon_tol!r}")
     margin = _check_margin(_margin(args))
+    if args.dwell_rotation and args.law != "common":
+        raise ValueError(f"--dwell-rotation applies to --law common (one switch for both axes), got --law {args.law}")
     settings = RotationMapSettings(law=args.law, scales=args.scales, tol=args.polygon_tol, tol_deg=args.tol_deg,
-                                   margin=margin, certify=not args.destabilising_only)
+                                   margin=margin, certify=not args.destabilising_only, dwell=args.dwell_rotation)
     gain_ats = GAIN_AT if args.gain_at is None else (args.gain_at,)
     design = _design(N, source)
+    if args.dwell_rotation:
+        from ..jacobian.dwell import check_dwell_law
+
+        try:
+            check_dwell_law(design)
+        except ValueError as exc:
+            raise ValueError(f"--dwell-rotation: {exc}") from None
     for C in args.gains:                              # every gain's design, before the map is sized
         _design(N, source, C, "--gains entry")
     rows_count = len(args.gains) * len(gain_ats) * len(set(args.scales) | {1.0})
@@ -528,7 +542,8 @@ def run_jacobian_map(args, N: int, source) -> int:
                                                                 client=client, cache=args.cache))
     out = {"N": N, "map": "jacobian", "jacobian": "rotation", "law": args.law, "gain_at": list(gain_ats),
            "scales": list(settings.scales), "tol_deg": args.tol_deg, "polygon_tol": args.polygon_tol, "margin": margin,
-           "backend": "first-order" if settings.certify else None, "certified": settings.certify, "gains": run.rows, "seconds": time.perf_counter() - start,
+           "backend": "first-order" if settings.certify else None, "certified": settings.certify,
+           "dwell_rotation": settings.dwell, "gains": run.rows, "seconds": time.perf_counter() - start,
            "design": record(design, source)}
     write_json(args.json, out)                       # atomic; non-finite numbers as null
     print(dumps({"json": args.json, "seconds": out["seconds"],

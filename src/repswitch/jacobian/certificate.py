@@ -228,9 +228,9 @@ def certified_rotation(test: JacobianQuadraticTest, s: float = 1.0, tol_deg: flo
     """Bisect the largest ``theta_max`` of ``RotationScaleSet(theta_max, s, s)`` certified by ``test``.
 
     The bracket is ``[0, theta_unstable]`` (:func:`frozen_rotation_bound`: beyond it no certificate
-    exists; at most :data:`~repswitch.jacobian.uncertainty.MAX_THETA`) and is narrowed by :func:`repswitch.robustness.maps.search.bisection_leg` on the
-    re-checked margin to ``tol_deg`` degrees; a test that is not certified (inconclusive included)
-    counts as a failure.
+    exists; at most :data:`~repswitch.jacobian.uncertainty.MAX_THETA`) and is narrowed by
+    :func:`repswitch.robustness.maps.search.bisection_leg` on the re-checked margin to ``tol_deg``
+    degrees; a test that is not certified (inconclusive included) counts as a failure.
 
     Parameters
     ----------

@@ -16,8 +16,9 @@ word products formed from mode matrices built anew by interconnection with ``M``
 :func:`dwell_rotation` bisects the largest constant rotation ``s R(theta)`` with such a certificate
 below the destabilising one of the frozen spectra
 (:func:`~repswitch.jacobian.complexgain.destabilising_rotation`): both modes can be held for ever
-under the law, so nothing beyond that bound is certifiable.  Every ``theta`` below it is then
-covered by its own certificate only where one was found (a certificate is of one ``M``).
+under the law, so nothing beyond that bound is certifiable.  Its certificate proves the rotation
+it returns (and ``R(-theta)``), not the rotations below it: each ``M`` needs its own.
+:mod:`~repswitch.jacobian.stored` keeps it and re-checks it.
 """
 from __future__ import annotations
 
@@ -37,7 +38,7 @@ from .complexgain import check_similar, destabilising_rotation
 from .loop import check_coupling, coupling_modes, law_modes, two_axis_loop
 from .uncertainty import rotation
 
-__all__ = ["FrozenJacobianDwell", "frozen_dwell", "DwellRotation", "dwell_rotation"]
+__all__ = ["FrozenJacobianDwell", "check_dwell_law", "frozen_dwell", "DwellRotation", "dwell_rotation"]
 
 
 @dataclass
@@ -65,6 +66,17 @@ class FrozenJacobianDwell(Rechecked):
     scaling: np.ndarray | None = None
 
 
+def check_dwell_law(design):
+    """The one design of both axes (:func:`~repswitch.jacobian.complexgain.check_similar`); raise unless its
+    law has the dwell time of the dwell test (the paper's gate, ``hold="period"``)."""
+    design = check_similar(design)
+    law = design.law
+    if not (isinstance(law, SwitchingLaw) and law.hold == "period" and law.gate == "action"):
+        raise ValueError("the dwell test applies to the paper's gate with hold='period' (closed runs of at least N "
+                         f"samples), got the law {law!r}")
+    return design
+
+
 def frozen_dwell(design, M, gain_at: str = "input", **options) -> FrozenJacobianDwell:
     """The dwell certificate (D1) of the two-axis loop at the constant ``M`` under the common law.
 
@@ -78,11 +90,7 @@ def frozen_dwell(design, M, gain_at: str = "input", **options) -> FrozenJacobian
     **options
         Passed to :class:`~repswitch.robustness.dwell.lyapunov.FrozenDwellTest`.
     """
-    design = check_similar(design)
-    law = design.law
-    if not (isinstance(law, SwitchingLaw) and law.hold == "period" and law.gate == "action"):
-        raise ValueError("the dwell test applies to the paper's gate with hold='period' (closed runs of at least N "
-                         f"samples), got the law {law!r}")
+    design = check_dwell_law(design)
     M = check_coupling(M)
     modes = coupling_modes(design, "common", gain_at)
     test = FrozenDwellTest(AffineModes.certain(*modes.at(M)), design.N, **options)

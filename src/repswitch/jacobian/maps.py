@@ -16,6 +16,10 @@ The two-axis counterpart of the Fig. 8 map (:mod:`repswitch.robustness.maps`): f
   (:func:`~repswitch.jacobian.certificate.frozen_rotation_bound`), backed by that eigenvalue
   (``unstable``: the mode, the eigenvalue and its modulus, of the two-axis matrix built anew by
   :func:`~repswitch.jacobian.loop.two_axis_loop`): no certificate of the law's switching reaches it;
+* ``theta_dwell_deg`` — with :attr:`RotationMapSettings.dwell` (common law, ``hold="period"``): the
+  largest *constant* rotation found with a dwell certificate (D1) of the law's signals
+  (:func:`~repswitch.jacobian.dwell.dwell_rotation`, the gc graph; ``dwell_certificate``: its
+  re-checked margin), which a constant Jacobian error is; ``None`` otherwise;
 * ``region`` — per scale ``s`` of the grid :attr:`RotationMapSettings.scales`, the same pair at
   that scale: the certified region of the ``(theta, s)`` plane is, on each grid scale, the arc
   ``|theta| <= theta_max(s)`` (every ``M = s R(theta(t))`` of that scale with a rotation varying
@@ -45,6 +49,7 @@ from ..closedloop import spectral_radius
 from ..plants import GAIN_AT, check_gain_at
 from ..robustness.certificate import DEFAULT_MARGIN, check_margin
 from .certificate import JacobianQuadraticTest, certified_rotation, frozen_rotation_bound
+from .dwell import check_dwell_law, dwell_rotation
 from .loop import LAWS, law_modes, two_axis_loop
 from .uncertainty import rotation
 
@@ -79,6 +84,9 @@ class RotationMapSettings:
         Search the certified rotations; ``False``: the destabilising ones only (``theta_max_deg`` is
         ``None``), seconds per row where the first-order test of (16) takes hours (the two axes at
         ``N = 125``: 520 states).
+    dwell : bool
+        Also the largest constant rotation with a dwell certificate, to ``tol_deg``
+        (``theta_dwell_deg``; the common law only).
     """
 
     law: str = "common"
@@ -89,6 +97,7 @@ class RotationMapSettings:
     rounds: int = 7
     max_iter: int = 200
     certify: bool = True
+    dwell: bool = False
 
     def __post_init__(self):
         check_choice(self.law, "law", LAWS)
@@ -101,8 +110,12 @@ class RotationMapSettings:
         object.__setattr__(self, "margin", check_margin(self.margin))
         check_int(self.rounds, "rounds", minimum=1)
         check_int(self.max_iter, "max_iter", minimum=1)
-        if not isinstance(self.certify, bool):
-            raise ValueError(f"certify must be True or False, got {self.certify!r}")
+        for name in ("certify", "dwell"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
+        if self.dwell and self.law != "common":
+            raise ValueError("dwell applies to the common law (one switch, closed runs of at least N samples), got "
+                             f"law {self.law!r}")
 
 
 def frozen_witness(design, theta: float, s: float = 1.0, law: str = "common", gain_at: str = "input") -> dict:
@@ -132,7 +145,8 @@ def _scale_entry(test: JacobianQuadraticTest, design, s: float, settings: Rotati
     rho = max(spectral_radius(A) for A in test.modes.at(rotation(0.0, s)))
     if rho >= 1.0:
         return {"s": s, "theta_max_deg": 0.0, "theta_unstable_deg": 0.0, "unstable": None, "certificate": None,
-                "tests": 0, "note": f"the loop with M = {s:g} I (no rotation) is unstable (spectral radius {rho:.6f})"}
+                "tests": 0, "theta_dwell_deg": 0.0 if settings.dwell else None, "dwell_certificate": None,
+                "note": f"the loop with M = {s:g} I (no rotation) is unstable (spectral radius {rho:.6f})"}
     if settings.certify:
         search = certified_rotation(test, s, settings.tol_deg)
         theta_max, theta_unstable, cert, tests = search.theta_max, search.theta_unstable, search.certificate, \
@@ -141,12 +155,17 @@ def _scale_entry(test: JacobianQuadraticTest, design, s: float, settings: Rotati
         theta_max, theta_unstable, cert, tests = None, frozen_rotation_bound(test, s), None, 0
     witness = (frozen_witness(design, theta_unstable, s, settings.law, test.gain_at)
                if np.isfinite(theta_unstable) else None)
+    dwell = dwell_rotation(design, s, test.gain_at, settings.tol_deg, form="gc") if settings.dwell else None
     return {"s": s, "theta_max_deg": None if theta_max is None else float(np.degrees(theta_max)),
             "theta_unstable_deg": float(np.degrees(theta_unstable)), "unstable": witness,
             "certificate": None if cert is None else {k: cert.summary()[k] for k in
                                                       ("theta_max_deg", "vertices", "excess", "verdict",
                                                        "rechecked_margin")},
-            "tests": tests, "note": None}
+            "tests": tests, "theta_dwell_deg": None if dwell is None else float(np.degrees(dwell.theta)),
+            "dwell_certificate": None if dwell is None or dwell.certificate is None else
+            {"graph": dwell.certificate.result.graph.form, "rechecked_margin": dwell.certificate.rechecked_margin,
+             "tests": len(dwell.history)},
+            "note": None}
 
 
 def rotation_row(design, gain_at: str = "input", settings: RotationMapSettings = RotationMapSettings()) -> dict:
@@ -156,19 +175,20 @@ def rotation_row(design, gain_at: str = "input", settings: RotationMapSettings =
     -------
     dict
         ``C``, ``N``, ``gain_at``, ``law``, ``theta_max_deg``, ``theta_unstable_deg``, ``unstable``,
-        ``certificate``, ``tests`` (those of ``s = 1``), ``region`` (one entry per scale of the grid:
-        ``s``, ``theta_max_deg``, ``theta_unstable_deg``, ``unstable``, ``certificate``, ``tests``,
-        ``note``), ``seconds``.
+        ``certificate``, ``tests``, ``theta_dwell_deg``, ``dwell_certificate``, ``note`` (those of
+        ``s = 1``), ``region`` (one entry with these keys and ``s`` per scale of the grid), ``seconds``.
     """
     start = time.perf_counter()
     check_gain_at(gain_at)
+    if settings.dwell:
+        check_dwell_law(design)
     test = JacobianQuadraticTest(design, settings.law, gain_at, settings.tol, settings.margin,
                                  rounds=settings.rounds, max_iter=settings.max_iter)
     entries = {s: _scale_entry(test, design, s, settings) for s in sorted(set(settings.scales) | {1.0})}
     one = entries[1.0]
     return {"C": float(design.C), "N": int(design.N), "gain_at": gain_at, "law": settings.law,
             **{k: one[k] for k in ("theta_max_deg", "theta_unstable_deg", "unstable", "certificate", "tests",
-                                   "note")},
+                                   "theta_dwell_deg", "dwell_certificate", "note")},
             "region": [entries[s] for s in settings.scales], "seconds": time.perf_counter() - start}
 
 
