@@ -29,14 +29,14 @@ def test_rotation_gains_are_s_exp_pm_j_theta():
 
 
 @pytest.mark.parametrize("gain_at", ["input", "output"])
-def test_two_axis_spectrum_is_the_union_of_the_complex_gain_loops(design15, gain_at):
+def test_two_axis_spectrum_is_the_union_of_the_complex_gain_loops(design7, gain_at):
     rng = np.random.default_rng(12)
-    loop = ComplexGainLoop(design15, gain_at)
-    modes = coupling_modes(design15, "common", gain_at)
+    loop = ComplexGainLoop(design7, gain_at)
+    modes = coupling_modes(design7, "common", gain_at)
     for M in (rotation(np.radians(20.0), 1.1), rotation(np.radians(-35.0), 0.9), rng.normal(1.0, 0.3, (2, 2))):
         fast = loop.spectrum(M)
         for k, A in enumerate(modes.at(M)):
-            exact = np.linalg.eigvals(np.asarray(two_axis_loop(design15, M, modes.modes[k], gain_at).A))
+            exact = np.linalg.eigvals(np.asarray(two_axis_loop(design7, M, modes.modes[k], gain_at).A))
             assert _same_spectrum(exact, fast[k], 1e-9)
             assert abs(spectral_radius(A) - max(loop.radii(coupling_gains(M)[0])[k],
                                                 loop.radii(coupling_gains(M)[1])[k])) < 1e-9

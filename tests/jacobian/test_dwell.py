@@ -14,14 +14,14 @@ from repswitch.switching import SwitchingLaw
 
 
 def test_search_finds_a_rotation_below_the_destabilising_one(design7):
-    search = dwell_rotation(design7, tol_deg=4.0, form="gc")
-    bound = destabilising_rotation(design7)
-    assert search.theta_unstable == bound.theta_unstable
+    search = dwell_rotation(design7, s=1.2, tol_deg=4.0, form="gc")
+    bound = destabilising_rotation(design7, 1.2)
+    assert search.theta_unstable == bound.theta_unstable and search.s == 1.2
     assert bound.theta_unstable - np.radians(8.0) < search.theta < bound.theta_unstable
     cert = search.certificate
     assert cert.verdict == CERTIFIED and cert.rechecked_margin > 0 and cert.dwell == 7
-    assert np.allclose(cert.M, rotation(search.theta))
-    assert frozen_dwell(design7, rotation(-search.theta), form="gc").certified     # similar by diag(1, -1)
+    assert np.allclose(cert.M, rotation(search.theta, 1.2))
+    assert frozen_dwell(design7, rotation(-search.theta, 1.2), form="gc").certified     # similar by diag(1, -1)
 
 
 def test_unstable_frozen_mode_and_laws_without_dwell(design7):

@@ -7,7 +7,7 @@ import scipy.linalg
 
 from repswitch.closedloop import mode_matrices, switched_loop
 from repswitch.design import ControllerDesign
-from repswitch.jacobian.loop import coupling_channel, coupling_modes, law_modes, two_axis_loop
+from repswitch.jacobian.loop import connect_by_name, coupling_channel, coupling_modes, law_modes, two_axis_loop
 from repswitch.jacobian.uncertainty import rotation
 from repswitch.plants import DiscretePlant
 from repswitch.switching import SwitchingLaw
@@ -19,25 +19,26 @@ def test_identity_is_two_copies_of_the_siso_loop(design15, gain_at):
     for m in (1, 2):
         loop = two_axis_loop(design15, np.eye(2), (m, m), gain_at)
         A = np.asarray(loop.A)
-        np.testing.assert_array_equal(A, scipy.linalg.block_diag(siso[m - 1], siso[m - 1]))
+        # python-control's interconnect of the SISO loop and the closure by linear algebra: equal to rounding
+        np.testing.assert_allclose(A, scipy.linalg.block_diag(siso[m - 1], siso[m - 1]), rtol=0, atol=1e-14)
         ref = switched_loop(design15.prc, 4.0, 0.0, m, gain_at)
         n = ref.nstates
         # inputs [r_x, r_y, d_x, d_y], outputs [yd_x, yd_y, et_x, et_y]; the SISO loop's [r, d], [yd, et]
         for a in (0, 1):
             rows, cols = slice(a * n, (a + 1) * n), [a, 2 + a]
-            np.testing.assert_array_equal(np.asarray(loop.B)[rows][:, cols], np.asarray(ref.B))
-            np.testing.assert_array_equal(np.asarray(loop.C)[[a, 2 + a]][:, rows], np.asarray(ref.C))
-            np.testing.assert_array_equal(np.asarray(loop.D)[[a, 2 + a]][:, cols], np.asarray(ref.D))
+            for got, want in ((np.asarray(loop.B)[rows][:, cols], ref.B), (np.asarray(loop.C)[[a, 2 + a]][:, rows], ref.C),
+                              (np.asarray(loop.D)[[a, 2 + a]][:, cols], ref.D)):
+                np.testing.assert_allclose(got, np.asarray(want), rtol=0, atol=1e-14)
             assert not np.any(np.asarray(loop.B)[rows][:, [1 - a, 3 - a]])
 
 
 @pytest.mark.parametrize("gain_at", ["input", "output"])
-def test_diagonal_error_is_the_gain_error_loop_of_each_axis_in_each_mode(design15, gain_at):
+def test_diagonal_error_is_the_gain_error_loop_of_each_axis_in_each_mode(design7, gain_at):
     d1, d2 = 0.2, -0.15
     for modes in law_modes("per-axis"):
-        A = np.asarray(two_axis_loop(design15, np.diag([1 + d1, 1 + d2]), modes, gain_at).A)
-        ref = scipy.linalg.block_diag(mode_matrices(design15, d1, gain_at)[modes[0] - 1],
-                                      mode_matrices(design15, d2, gain_at)[modes[1] - 1])
+        A = np.asarray(two_axis_loop(design7, np.diag([1 + d1, 1 + d2]), modes, gain_at).A)
+        ref = scipy.linalg.block_diag(mode_matrices(design7, d1, gain_at)[modes[0] - 1],
+                                      mode_matrices(design7, d2, gain_at)[modes[1] - 1])
         np.testing.assert_allclose(A, ref, rtol=0, atol=1e-13)
 
 
@@ -79,11 +80,11 @@ def test_different_axis_controllers_and_the_memory_gate(design15):
 
     other = replace(design15, C=2.0)
     A = np.asarray(two_axis_loop((design15, other), np.eye(2), (1, 2)).A)
-    np.testing.assert_array_equal(A, scipy.linalg.block_diag(mode_matrices(design15, 0.0)[0],
-                                                             mode_matrices(other, 0.0)[1]))
+    np.testing.assert_allclose(A, scipy.linalg.block_diag(mode_matrices(design15, 0.0)[0],
+                                                          mode_matrices(other, 0.0)[1]), rtol=0, atol=1e-14)
     gated = replace(design15, switching=SwitchingLaw(1.0, "event", gate="memory"))
     A = np.asarray(two_axis_loop(gated, np.eye(2), (2, 2)).A)
-    np.testing.assert_array_equal(A, scipy.linalg.block_diag(*[mode_matrices(gated, 0.0)[1]] * 2))
+    np.testing.assert_allclose(A, scipy.linalg.block_diag(*[mode_matrices(gated, 0.0)[1]] * 2), rtol=0, atol=1e-14)
 
 
 def test_channel_has_no_feedthrough_and_bad_input_is_named(design15):
@@ -103,3 +104,19 @@ def test_channel_has_no_feedthrough_and_bad_input_is_named(design15):
         two_axis_loop((design15, ControllerDesign(DiscretePlant([0.04], [1.0, -1.0], 3, 0.04), 15)), np.eye(2), (1, 1))
     with pytest.raises(ValueError, match="design must be a ControllerDesign or a pair"):
         two_axis_loop("paper", np.eye(2), (1, 1))
+
+
+def test_connection_by_name_refuses_what_it_cannot_connect():
+    import control
+
+    gain = control.ss([], [], [], [[2.0]], 1.0, inputs=["a"], outputs=["b"])
+    again = control.ss([], [], [], [[1.0]], 1.0, inputs=["b"], outputs=["b"])
+    with pytest.raises(ValueError, match="'b' is the output of two blocks"):
+        connect_by_name([gain, again], ["a"], ["b"], 1.0)
+    with pytest.raises(ValueError, match="block input 'a' must be either"):
+        connect_by_name([gain], [], ["b"], 1.0)
+    with pytest.raises(ValueError, match=r"no block gives the output\(s\) \['c'\]"):
+        connect_by_name([gain], ["a"], ["c"], 1.0)
+    half = control.ss([], [], [], [[0.5]], 1.0, inputs=["b"], outputs=["a"])
+    with pytest.raises(ValueError, match="algebraic loop is singular"):          # a = b / 2, b = 2 a: any a
+        connect_by_name([gain, half], [], ["b"], 1.0)

@@ -23,6 +23,12 @@ The loop is an LFT in ``M``: with the mixing opened, ``w = M z`` (``z = u``, ``w
 inputs, for ``gain_at="input"``; ``z`` the plants' outputs, ``w`` what the loop measures, for
 ``"output"``) and no direct feedthrough from ``w`` to ``z`` (the plant is strictly proper), so every
 mode matrix is ``A + B M C`` exactly (:class:`CouplingModes`): affine in the entries of ``M``.
+
+Two constructions of the same matrices: :func:`coupling_channel` (hence :class:`CouplingModes`)
+connects the blocks by python-control's ``interconnect``; :func:`two_axis_loop` places ``M`` in the
+loop as a block and closes it by linear algebra on the signal names (:func:`connect_by_name`, exact
+and about ten times faster than ``interconnect``, which linearises the connected system
+numerically), the loop the certificates are re-checked on.
 """
 from __future__ import annotations
 
@@ -36,8 +42,8 @@ from ..design import ControllerDesign
 from ..plants import check_gain_at
 from ..testbed.experiment import AXES
 
-__all__ = ["LAWS", "check_coupling", "axis_designs", "law_modes", "two_axis_loop", "coupling_channel",
-           "CouplingModes", "coupling_modes"]
+__all__ = ["LAWS", "check_coupling", "axis_designs", "law_modes", "connect_by_name", "two_axis_loop",
+           "coupling_channel", "CouplingModes", "coupling_modes"]
 
 #: Switching laws of the two-axis loop (module docstring).
 LAWS = ("common", "per-axis")
@@ -123,6 +129,70 @@ _EXTERNAL_IN = [f"{s}_{a}" for s in ("r", "d") for a in AXES]
 _EXTERNAL_OUT = [f"{s}_{a}" for s in ("yd", "et") for a in AXES]
 
 
+def connect_by_name(blocks, inputs, outputs, dt, name: str | None = None):
+    """Linear blocks connected by signal name and closed by linear algebra.
+
+    A block input takes the block output of the same name, or the external input of that name;
+    with the blocks stacked (``x' = A_b x + B_b u_b``, ``y_b = C_b x + D_b u_b``), the connections
+    ``u_b = K y_b + G u`` give ``u_b = L (K C_b x + G u)``, ``L = (I - K D_b)^-1``, hence
+    ``A = A_b + B_b L K C_b``, ``B = B_b L G``, and the outputs picked from ``y_b``.  The same loop as
+    ``control.interconnect`` by names, without its numerical linearisation of the connected system.
+
+    Parameters
+    ----------
+    blocks : sequence of control.StateSpace
+        With labelled inputs and outputs; the state is theirs, stacked in order.
+    inputs, outputs : sequence of str
+        The external signals: inputs fed to every block input of that name, outputs of the block
+        outputs of that name.
+    dt : float
+        Sampling period.
+    name : str, optional
+
+    Raises
+    ------
+    ValueError
+        An output name given by two blocks, a block input neither connected nor external (or both),
+        an external output no block gives, a singular algebraic loop.
+    """
+    import control
+
+    mats = [tuple(np.asarray(m, dtype=float) for m in (b.A, b.B, b.C, b.D)) for b in blocks]
+    ns, nu, ny = [m[0].shape[0] for m in mats], [m[1].shape[1] for m in mats], [m[2].shape[0] for m in mats]
+    n, mu, my = sum(ns), sum(nu), sum(ny)
+    Ab, Bb, Cb, Db = np.zeros((n, n)), np.zeros((n, mu)), np.zeros((my, n)), np.zeros((my, mu))
+    x = u = y = 0
+    for (a, b, c, d), k, i, o in zip(mats, ns, nu, ny):
+        Ab[x:x + k, x:x + k], Bb[x:x + k, u:u + i], Cb[y:y + o, x:x + k], Db[y:y + o, u:u + i] = a, b, c, d
+        x, u, y = x + k, u + i, y + o
+    out_labels = [lab for blk in blocks for lab in blk.output_labels]
+    index = {}
+    for j, lab in enumerate(out_labels):
+        if lab in index:
+            raise ValueError(f"signal {lab!r} is the output of two blocks")
+        index[lab] = j
+    K, G = np.zeros((mu, my)), np.zeros((mu, len(inputs)))
+    for i, lab in enumerate(lab for blk in blocks for lab in blk.input_labels):
+        if (lab in index) == (lab in inputs):
+            raise ValueError(f"block input {lab!r} must be either a block output or an external input")
+        if lab in index:
+            K[i, index[lab]] = 1.0
+        else:
+            G[i, list(inputs).index(lab)] = 1.0
+    missing = [lab for lab in outputs if lab not in index]
+    if missing:
+        raise ValueError(f"no block gives the output(s) {missing}")
+    H = np.zeros((len(outputs), my))
+    for r, lab in enumerate(outputs):
+        H[r, index[lab]] = 1.0
+    loop = np.eye(mu) - K @ Db
+    if np.linalg.cond(loop) > 1e12:
+        raise ValueError("the blocks' algebraic loop is singular (I - K D not invertible)")
+    LK, LG = np.linalg.solve(loop, K @ Cb), np.linalg.solve(loop, G)
+    return control.ss(Ab + Bb @ LK, Bb @ LG, H @ (Cb + Db @ LK), H @ Db @ LG, dt, inputs=list(inputs),
+                      outputs=list(outputs), name=name)
+
+
 def two_axis_loop(design, M, modes, gain_at: str = "input"):
     """The two-axis loop with the Jacobian error ``M`` in the switch modes ``modes``.
 
@@ -148,8 +218,7 @@ def two_axis_loop(design, M, modes, gain_at: str = "input"):
     blocks, Ts, z, w = _blocks(design, modes, gain_at)
     mix = control.ss(np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((2, 0)), M, Ts,
                      inputs=[f"{z}_{a}" for a in AXES], outputs=[f"{w}_{a}" for a in AXES], name="M")
-    return control.interconnect(blocks + [mix], inputs=_EXTERNAL_IN, outputs=_EXTERNAL_OUT,
-                                name=f"modes{modes[0]}{modes[1]}", check_unused=False)
+    return connect_by_name(blocks + [mix], _EXTERNAL_IN, _EXTERNAL_OUT, Ts, name=f"modes{modes[0]}{modes[1]}")
 
 
 def coupling_channel(design, modes, gain_at: str = "input"):

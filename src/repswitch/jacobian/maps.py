@@ -144,7 +144,8 @@ def _scale_entry(test: JacobianQuadraticTest, design, s: float, settings: Rotati
     """Certified and destabilising rotation at the scale ``s``, with the witness and the certificate's re-check."""
     rho = max(spectral_radius(A) for A in test.modes.at(rotation(0.0, s)))
     if rho >= 1.0:
-        return {"s": s, "theta_max_deg": 0.0, "theta_unstable_deg": 0.0, "unstable": None, "certificate": None,
+        return {"s": s, "theta_max_deg": 0.0 if settings.certify else None, "theta_unstable_deg": 0.0,
+                "unstable": None, "certificate": None,
                 "tests": 0, "theta_dwell_deg": 0.0 if settings.dwell else None, "dwell_certificate": None,
                 "note": f"the loop with M = {s:g} I (no rotation) is unstable (spectral radius {rho:.6f})"}
     if settings.certify:
