@@ -32,8 +32,8 @@ the settings and the package's sources, run in this process or on a Dask cluster
 (:func:`rotation_map`).
 
 The certificates are the first-order test's (:mod:`repswitch.robustness.quadratic.firstorder`, on
-the ``2 n`` states of the two axes): seconds per test at ``N = 7``, about half a minute at
-``N = 15``, beyond a quarter of an hour at ``N = 125`` (520 states), where
+the ``2 n`` states of the two axes): about a second per test at ``N = 7``, 10 to 20 s at ``N = 15``
+(a row of 12 tests in two to five minutes), beyond a quarter of an hour at ``N = 125`` (520 states), where
 ``RotationMapSettings(certify=False)`` gives the destabilising rows alone in seconds;
 :func:`recheck_unstable` re-checks stored rows by frozen spectra.
 """
