@@ -26,8 +26,8 @@ def test_identity_is_two_copies_of_the_siso_loop(design15, gain_at):
         # inputs [r_x, r_y, d_x, d_y], outputs [yd_x, yd_y, et_x, et_y]; the SISO loop's [r, d], [yd, et]
         for a in (0, 1):
             rows, cols = slice(a * n, (a + 1) * n), [a, 2 + a]
-            for got, want in ((np.asarray(loop.B)[rows][:, cols], ref.B), (np.asarray(loop.C)[[a, 2 + a]][:, rows], ref.C),
-                              (np.asarray(loop.D)[[a, 2 + a]][:, cols], ref.D)):
+            B, C, D = np.asarray(loop.B), np.asarray(loop.C), np.asarray(loop.D)
+            for got, want in ((B[rows][:, cols], ref.B), (C[[a, 2 + a]][:, rows], ref.C), (D[[a, 2 + a]][:, cols], ref.D)):
                 np.testing.assert_allclose(got, np.asarray(want), rtol=0, atol=1e-14)
             assert not np.any(np.asarray(loop.B)[rows][:, [1 - a, 3 - a]])
 
