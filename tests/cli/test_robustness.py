@@ -99,8 +99,9 @@ def test_lmi_map_jacobian_rotation_json(tmp_path, capsys):
     from repswitch.jacobian.complexgain import destabilising_rotation
 
     out = tmp_path / "rotation.json"
-    assert main(["lmi-map", "--jacobian", "rotation", "--N", "7", "--gains", "4", "--gain-at", "output",
-                 "--tol-deg", "5", "--scales", "1,1.6", "--cache", str(tmp_path / "cache"), "--json", str(out)]) == 0
+    argv = ["lmi-map", "--jacobian", "rotation", "--N", "7", "--gains", "4", "--gain-at", "output", "--dwell-rotation",
+            "--tol-deg", "5", "--scales", "1,1.6", "--cache", str(tmp_path / "cache")]
+    assert main(argv + ["--json", str(out)]) == 0
     data = json.loads(out.read_text())
     assert data["jacobian"] == "rotation" and data["law"] == "common" and data["gain_at"] == ["output"]
     assert data["design"]["N"] == 7 and data["scales"] == [1.0, 1.6] and data["tol_deg"] == 5.0
@@ -108,14 +109,15 @@ def test_lmi_map_jacobian_rotation_json(tmp_path, capsys):
     bound = destabilising_rotation(ControllerDesign.paper(7, 4.0), gain_at="output").theta_unstable_deg
     assert row["C"] == 4.0 and row["theta_unstable_deg"] == pytest.approx(bound, abs=1e-9)
     assert 0 < row["theta_max_deg"] < bound and row["certificate"]["rechecked_margin"] > 0
+    # a constant rotation with a dwell certificate of the law's signals, below the bound
+    assert bound - 10.0 < row["theta_dwell_deg"] < bound and row["dwell_certificate"]["rechecked_margin"] > 0
     assert row["unstable"]["modulus"] == pytest.approx(1.0, abs=1e-8)
     assert [e["s"] for e in row["region"]] == [1.0, 1.6] and row["region"][1]["theta_max_deg"] == 0.0
     printed = json.loads(capsys.readouterr().out)
     assert printed["theta_max_deg"]["output"]["4.0"] == row["theta_max_deg"]
     # the rows are cached tasks: a second run reads them back
     again = tmp_path / "again.json"
-    assert main(["lmi-map", "--jacobian", "rotation", "--N", "7", "--gains", "4", "--gain-at", "output", "--tol-deg",
-                 "5", "--scales", "1,1.6", "--cache", str(tmp_path / "cache"), "--json", str(again)]) == 0
+    assert main(argv + ["--json", str(again)]) == 0
     assert json.loads(again.read_text())["gains"] == data["gains"]
 
 
@@ -127,10 +129,12 @@ def test_lmi_map_jacobian_destabilising_only_has_no_certificates(tmp_path):
                  "--json", str(out)]) == 0
     data = json.loads(out.read_text())
     assert data["gain_at"] == ["input", "output"] and data["certified"] is False and data["backend"] is None
+    assert data["dwell_rotation"] is False
     for g in ("input", "output"):
         (row,) = data["gains"][g]
         bound = destabilising_rotation(ControllerDesign.paper(7, 4.0), gain_at=g).theta_unstable_deg
         assert row["theta_max_deg"] is None and row["theta_unstable_deg"] == pytest.approx(bound, abs=1e-9)
+        assert row["theta_dwell_deg"] is None
 
 
 @pytest.mark.parametrize("argv, word", [
