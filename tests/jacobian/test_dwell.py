@@ -1,26 +1,27 @@
-"""The dwell certificate at one constant Jacobian error (:mod:`repswitch.jacobian.dwell`): a rotation
-one degree inside the destabilising one certified under the common law's dwell times, re-checked on the
-words of matrices built anew; nothing at an unstable frozen mode; laws without a dwell time refused."""
+"""The dwell certificates at one constant Jacobian error (:mod:`repswitch.jacobian.dwell`): the search finds a
+rotation below the destabilising one of the complex-gain oracle, its mirror image certified too; nothing at an
+unstable frozen mode; laws without a dwell time refused."""
 from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from repswitch.jacobian.complexgain import destabilising_rotation
-from repswitch.jacobian.dwell import frozen_dwell
+from repswitch.jacobian.dwell import dwell_rotation, frozen_dwell
 from repswitch.jacobian.uncertainty import rotation
 from repswitch.robustness.certificate import CERTIFIED, NOT_CERTIFIED
 from repswitch.switching import SwitchingLaw
 
 
-@pytest.mark.slow
-def test_a_constant_rotation_near_the_destabilising_one(design7):
-    bound = destabilising_rotation(design7)
-    theta = bound.theta_unstable - np.radians(1.0)
-    cert = frozen_dwell(design7, rotation(theta))
+def test_search_finds_a_rotation_below_the_destabilising_one(design7):
+    search = dwell_rotation(design7, s=1.2, tol_deg=4.0, form="gc")
+    bound = destabilising_rotation(design7, 1.2)
+    assert search.theta_unstable == bound.theta_unstable and search.s == 1.2
+    assert bound.theta_unstable - np.radians(8.0) < search.theta < bound.theta_unstable
+    cert = search.certificate
     assert cert.verdict == CERTIFIED and cert.rechecked_margin > 0 and cert.dwell == 7
-    mirrored = frozen_dwell(design7, rotation(-theta))             # similar by diag(1, -1)
-    assert mirrored.certified
+    assert np.allclose(cert.M, rotation(search.theta, 1.2))
+    assert frozen_dwell(design7, rotation(-search.theta, 1.2), form="gc").certified     # similar by diag(1, -1)
 
 
 def test_unstable_frozen_mode_and_laws_without_dwell(design7):
