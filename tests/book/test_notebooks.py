@@ -362,6 +362,39 @@ def test_05_switching_removes_the_repetition(executed):
 
 
 @pytest.mark.notebook
+def test_10_jacobian_dwell_certificate_within_a_degree_and_the_emulator_grows_at_the_frozen_rate(executed):
+    from repswitch.jacobian.complexgain import destabilising_rotation
+    from repswitch.jacobian.loop import two_axis_loop
+    from repswitch.jacobian.uncertainty import rotation
+    from repswitch.closedloop import spectral_radius
+
+    data = _results(executed, "10_jacobian_estimate")
+    r, p = data["results"], data["parameters"]
+    design = ControllerDesign.paper(p["N"], p["C"])
+    oracle = destabilising_rotation(design)                    # the complex-gain loop, not the two-axis matrices
+    for g in ("input", "output"):
+        assert r["destabilising_deg_n15"][g][str(p["C"])] == pytest.approx(oracle.theta_unstable_deg, abs=1e-6)
+        d = r["dwell"][g]
+        assert d["ok"] and d["theta_deg"] < d["theta_unstable_deg"] <= d["theta_deg"] + 1.0
+        assert d["margin"] >= d["floor"] > 0 and d["modulus"] == pytest.approx(1.0, abs=1e-8)
+    assert r["similarity_gap"] < 1e-9                          # two axes, one switch: the complex-gain loops' radii
+    assert r["destabilising_modulus_error_n15"] < 1e-8
+    assert all(row["ok"] for row in r["n125_recheck"]) and r["n125_recheck"]
+    assert r["destabilising_deg_n125"]["input"][str(p["C"])] < oracle.theta_unstable_deg   # the real N tolerates less
+    assert r["theta_open_deg"] == pytest.approx(float(np.degrees(oracle.theta[0])), abs=1e-9)
+    inside, beyond = r["emulator"]
+    for run in (inside, beyond):                               # the frozen eigenvalue, built anew here
+        A = np.asarray(two_axis_loop(design, rotation(np.radians(run["theta"])), (1, 1), "input").A)
+        assert run["radius"] == pytest.approx(spectral_radius(A), abs=1e-12)
+    assert inside["radius"] < 1.0 < beyond["radius"] and inside["measured"] <= 0.0
+    assert beyond["measured"] == pytest.approx(np.log(beyond["radius"]) / design.model.Ts, rel=0.05)
+    assert r["push_settled_px"] < r["push_peak_px"]
+    ext = {e["id"]: e for e in data["extensions"]}
+    assert ext["jacobian-dwell-n15"]["status"] == "✓" and ext["jacobian-emulator"]["status"] == "✓"
+    assert not data["claims"]
+
+
+@pytest.mark.notebook
 def test_11_stage_the_prc_carries_over_the_papers_law_does_not_the_memory_gate_does(executed):
     data = _results(executed, "11_your_own_plant")
     r, p = data["results"], data["parameters"]
