@@ -37,23 +37,30 @@ MODEL = endoscope_axis()
 
 
 class PlainRLS(RLSPredictor):
-    """The RLS predictor as first written: every product recomputed, ``lfilter`` and ``scale_of``."""
+    """The RLS predictor as first written: every product recomputed, ``lfilter``, the history shifted by
+    concatenation (the bound's projection is checked on its own, :func:`test_projection_is_the_constrained_optimum`)."""
 
     def change(self, v, learn):
-        w = v if learn else self._expected(self._v)
-        self._v[1:] = self._v[:-1]
-        self._v[0] = w
+        D = self.commit_delay
+        self._v = np.r_[v, self._v[:-1]]
+        if not learn:
+            self._v[D] = self._expected(self._v[D + 1:])
         self._measured = self._measured + 1 if learn else 0
         self._seen += 1
         h, L = self.horizon, self._L
+        if self._seen == 1:
+            self._used = []                             # the regressors each prediction was made with
         if self._seen > L + h:
-            pair = np.r_[self._W @ np.cumsum(self._v[h:h + L]), self._v[:h].sum()]
+            # the regressors of the prediction made h samples ago (an increment committed as an event
+            # sample since then does not change what that prediction was made from)
+            pair = np.r_[self._used[-h], self._v[:h].sum()]
             if self.weight is not None:
                 pair, self._zi = signal.lfilter(*self.weight, pair[:, None], axis=1, zi=self._zi)
                 pair = pair[:, 0]
             if learn and self.adapt and self._measured >= self.clean:
                 self._update(pair[:-1], float(pair[-1]))
-        return float(self.scale * (self.theta @ (self._W @ np.cumsum(self._v[:L]))))
+        self._used.append(self._W @ np.cumsum(self._v[:L]))
+        return float(self.theta_used @ self._used[-1])
 
     def _update(self, phi, target):
         Pphi = self.P @ phi
@@ -69,7 +76,9 @@ class PlainRLS(RLSPredictor):
         if norm > self.radius:
             self.theta = self.theta0 + dev * (self.radius / norm)
         if self.bound is not None:
-            self.scale = self.bound.scale_of(self._bound_T0, self._bound_R @ self.theta)
+            self.theta_used, self.scale = self._project(self.theta, self.P)
+        else:
+            self.theta_used = self.theta
         self.updates += 1
 
 
@@ -351,3 +360,75 @@ def test_a_predictor_of_a_loop_runs_at_the_loop_models_sampling_period(Ts):
     assert make_predictor("kalman", model.d, N=int(round(4.0 / Ts)), loop=(model, 4.0)).Ts == Ts
     with pytest.raises(ValueError, match=re.escape(f"Ts = 0.5 s differs from the loop model's Ts = {Ts:g} s")):
         make_predictor("rls+memory", model.d, N=int(round(4.0 / Ts)), loop=(model, 4.0), Ts=0.5)
+
+
+def test_projection_is_the_constrained_optimum():
+    """The bound's projection in the metric ``P^-1`` against scipy's SLSQP on the same quadratic program,
+    for learnt parameters far outside the strip: inside the strip on the grid, the same optimum, and
+    closer to the learnt parameters in that metric than the radial scaling."""
+    from scipy import optimize
+
+    pred = make_predictor("rls+memory", 4, N=60, loop=(MODEL, 4.0))
+    T0, R, bound = pred._bound_T0, pred._bound_R, pred.bound
+    rng = np.random.default_rng(3)
+    for _ in range(3):
+        theta = rng.normal(0.0, 1.0, pred.order)
+        M = rng.normal(size=(pred.order, pred.order))
+        P = M @ M.T + 0.1 * np.eye(pred.order)
+        assert bound.scale_of(T0, R @ theta) < 0.5                          # far outside
+        x, t = pred._project(theta, P)
+        re = T0 + R @ x
+        assert t > 1 - 1e-6 and bound.lower - 1e-12 <= re.min() and re.max() <= bound.upper + 1e-12
+        H = np.linalg.inv(P)
+        cost = lambda y: (y - theta) @ H @ (y - theta)                     # noqa: E731
+        ref = optimize.minimize(cost, np.zeros(pred.order), jac=lambda y: 2 * H @ (y - theta), method="SLSQP",
+                                constraints=[{"type": "ineq", "fun": lambda y: bound.upper - T0 - R @ y, "jac": lambda y: -R},
+                                             {"type": "ineq", "fun": lambda y: T0 + R @ y - bound.lower, "jac": lambda y: R}],
+                                options={"maxiter": 500, "ftol": 1e-14})
+        assert ref.success
+        np.testing.assert_allclose(cost(x), ref.fun, rtol=1e-5)
+        np.testing.assert_allclose(x, ref.x, atol=1e-3 * np.linalg.norm(ref.x))
+        radial = bound.scale_of(T0, R @ theta) * theta
+        assert cost(x) < cost(radial)
+
+
+def test_samples_are_committed_by_the_switch_state_d_samples_later():
+    """Without a period an event sample is committed as 0; which samples are is decided ``D`` samples after
+    their measurement, by the switch then: the committed history equals the measured increments with the
+    samples ``j`` whose ``learn[j + D]`` is False set to 0 (written out here), the ``D`` newest as measured."""
+    p = RLSPredictor(4, Ts=Ts)
+    D = p.commit_delay
+    assert D == round(0.4 / Ts) == 10
+    rng = np.random.default_rng(5)
+    v = rng.normal(size=120)
+    learn = np.ones(120, dtype=bool)
+    learn[[40, 41, 42, 43, 70, 100]] = False
+    for x, l in zip(v, learn):
+        p.step(float(x), bool(l))
+    k = v.size - 1
+    expect = [v[k - i] if i < D or learn[k - i + D] else 0.0 for i in range(k + 1)]
+    np.testing.assert_array_equal(p._v[:k + 1], expect)
+    assert RLSPredictor(4, Ts=0.1).commit_delay == 4                        # in seconds: 0.4 s at 10 Hz
+    with pytest.raises(ValueError, match="commit_delay must be >= 0 s"):
+        RLSPredictor(4, commit_delay=-0.1)
+
+
+@pytest.mark.parametrize("period", [None, 60])
+def test_frozen_modes_are_the_predictor_with_adaptation_off(period):
+    """The two frozen LTI modes (:meth:`RLSPredictor.frozen`), stepped on one shared state with the mode of
+    each sample, give the predictor's own outputs with its parameters frozen, for any switching sequence."""
+    p = make_predictor("rls+memory" if period else "rls", 4, N=period, loop=(MODEL, 4.0))
+    rng = np.random.default_rng(2)
+    for x in rng.normal(size=600):                                          # learn something
+        p.step(float(x))
+    p.adapt = False
+    modes = [p.frozen(False).state_space(), p.frozen(True).state_space()]
+    n = modes[0][0].shape[0] - 1                                           # [f[k-1], ..., f[k-n]; c[k-1]]
+    state = np.r_[p._v[:n], p._c_prev]
+    v = rng.normal(size=200)
+    learn = rng.random(200) > 0.3
+    for vk, lk in zip(v, learn):
+        A, B, C, Dm = modes[0 if lk else 1]
+        out = float(C[0] @ state + Dm[0, 0] * vk)
+        state = A @ state + B[:, 0] * vk
+        assert math.isclose(p.step(float(vk), bool(lk)), out, rel_tol=1e-9, abs_tol=1e-9)

@@ -705,7 +705,7 @@ def oracle_linear_R(d, N: int, seed: int = 0, Ts: float = 0.04, baseline: dict |
     S = sensitivity(model, 4.0)
     theta, *_ = np.linalg.lstsq(sps.lfilter(*S, X, axis=0), sps.lfilter(*S, Y), rcond=None)
     scale = pred.bound.scale_of(pred._bound_T0, pred._bound_R @ theta)
-    pred.theta, pred.scale, pred.adapt = theta, 1.0, False
+    pred.theta, pred.theta_used, pred.scale, pred.adapt = theta, theta, 1.0, False
     rms = {}
     if baseline is not None:
         if np.asarray(baseline["error"]).shape != d.shape:

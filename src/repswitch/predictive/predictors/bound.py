@@ -14,7 +14,11 @@ unit circle only where ``1 + delta T_F(e^jw) = 0``, i.e. where ``T_F`` is real a
 ``G -> T_F`` is affine, ``T_F = T_0 + T_1(G)``, with ``T_0`` the "hold" predictor ``F = 1``.
 :meth:`FeedbackBound.scale` returns the largest ``t`` in ``[0, 1]`` that keeps
 ``T_0 + t T_1(G)`` in the strip shrunk by ``1 - slack`` on a frequency grid: scaling the learnt
-``G`` by ``t`` is a projection onto a convex set along the segment to the hold predictor.  The
+``G`` by ``t`` is a projection onto a convex set along the segment to the hold predictor.
+:meth:`FeedbackBound.projector` projects instead in the metric of a least-squares fit,
+``argmin (x - theta)' P^-1 (x - theta)`` over the strip (the constrained optimum of the fit whose
+covariance is ``P``, which keeps the directions the data determine and gives up the others), and
+scales the result as above only to absorb the solver's tolerance.  The
 grid only shapes the predictor; a snapshot's stability (also under switching and a time-varying
 ``delta``) is certified exactly by the multiplier test of :mod:`repswitch.robustness.quadratic.kyp` on the
 frozen loop's state space.
@@ -137,6 +141,11 @@ class FeedbackBound:
         return _Scaler(self.upper - np.asarray(T0, dtype=float), self.lower - np.asarray(T0, dtype=float),
                        np.asarray(R, dtype=float))
 
+    def projector(self, T0, R) -> "_Projector":
+        """``(theta, P) -> x``: the parameters nearest ``theta`` in the metric ``P^-1`` with
+        ``lower <= T0 + R x <= upper`` on the grid, scaled by :meth:`scale_of` (see :class:`_Projector`)."""
+        return _Projector(self.scaler(T0, R))
+
     def real_part(self, taps) -> np.ndarray:
         """``Re T_F(e^jw)`` on the grid for the change predictor ``G = sum taps[i] z^-i``."""
         taps = np.asarray(taps, dtype=float)
@@ -197,3 +206,60 @@ class _Scaler:
         with np.errstate(divide="ignore"):
             t = np.maximum(self.up / r1, self.lo / r1)
         return np.minimum(1.0, t.min(axis=1))
+
+
+class _Projector:
+    """Projection of ``theta`` onto the strip polytope ``lo <= R x <= up`` (``lo = lower - T0``,
+    ``up = upper - T0``) in the metric ``P^-1``: ``min (x - theta)' P^-1 (x - theta)``.
+
+    Primal active set: starting from ``x = theta``, the most violated grid constraint is added to
+    the active set ``A x = b`` and ``x = theta - P A' lam`` solves the equality-constrained
+    problem (``A P A' lam = A theta - b``); a constraint whose multiplier turns negative is
+    dropped.  With ``P`` the covariance of a least-squares fit, ``x`` is the constrained optimum of
+    that fit (its cost is ``(x - theta)' P^-1 (x - theta)`` up to a constant).  At most
+    :attr:`MAX_ACTIVE` passes; whatever is left outside by the tolerance or the cap is absorbed by
+    the final scaling towards the hold predictor (:meth:`FeedbackBound.scale_of`), so the result
+    is always inside the strip on the grid.  Returns ``(x_scaled, t)``.
+    """
+
+    #: Passes of the active-set loop (each adds one constraint).
+    MAX_ACTIVE = 24
+    #: A violation below this fraction of the strip's width counts as satisfied (the scaling absorbs it).
+    TOLERANCE = 1e-9
+
+    __slots__ = ("scaler", "tol")
+
+    def __init__(self, scaler: _Scaler):
+        self.scaler = scaler
+        self.tol = self.TOLERANCE * float(np.min(scaler.up - scaler.lo))
+
+    def __call__(self, theta, P):
+        sc = self.scaler
+        t = sc(theta)
+        if t >= 1.0:
+            return theta, t
+        R, up, lo = sc.R, sc.up, sc.lo
+        x, rows, signs = theta, [], []
+        for _ in range(self.MAX_ACTIVE):
+            r = R @ x
+            over, under = r - up, lo - r
+            j_over, j_under = int(np.argmax(over)), int(np.argmax(under))
+            j, sign = (j_over, 1.0) if over[j_over] >= under[j_under] else (j_under, -1.0)
+            if max(over[j_over], under[j_under]) <= self.tol:
+                break
+            if j in rows:                               # no progress on an active constraint: stop
+                break
+            rows.append(j)
+            signs.append(sign)
+            while True:
+                A = np.asarray(signs)[:, None] * R[rows]
+                b = np.where(np.asarray(signs) > 0, up[rows], -lo[rows])
+                PA = P @ A.T
+                lam = np.linalg.lstsq(A @ PA, A @ theta - b, rcond=1e-12)[0]
+                if len(rows) == 1 or lam.min() >= 0.0:
+                    break
+                drop = int(np.argmin(lam))
+                del rows[drop], signs[drop]
+            x = theta - PA @ lam
+        t = sc(x)
+        return t * x, t

@@ -26,11 +26,16 @@ and every regressor are filtered by ``S`` before the update (a linear predictor'
 by an LTI ``S`` is the error of the filtered regression).  The prediction itself is unchanged.
 
 Bounded adaptation (what keeps the frozen loop certifiable and the adaptation from winding up):
-with a :class:`~repswitch.predictive.predictors.bound.FeedbackBound` the parameters used for prediction are the learnt ones
-scaled by the largest ``t <= 1`` that keeps ``Re T_F`` in the bound's strip on its grid
-(re-evaluated after every update, on at least 8 frequencies per tap), so every frozen snapshot
-in use is stable, up to the grid, for every constant gain error in the bound's interval (each
-one certified exactly on request: :func:`repswitch.predictive.closedloop.certified_interval`);
+with a :class:`~repswitch.predictive.predictors.bound.FeedbackBound` the parameters used for prediction,
+:attr:`RLSPredictor.theta_used`, are the learnt ones where they keep ``Re T_F`` in the bound's strip
+on its grid (on at least 8 frequencies per tap), and otherwise their projection onto the strip in
+the fit's own metric ``P^-1`` (:meth:`~repswitch.predictive.predictors.bound.FeedbackBound.projector`:
+the best parameters of the same weighted least-squares cost that satisfy the bound, rather than
+the learnt ones shrunk towards the hold predictor, which would give up the directions the data
+determine well together with those that break the bound), re-evaluated after every update; so
+every frozen snapshot in use is stable, up to the grid, for every constant gain error in the
+bound's interval (each one certified exactly on request:
+:func:`repswitch.predictive.closedloop.certified_interval`);
 ``theta`` is projected onto the ball ``||theta - theta0||_2 <= radius`` after every update, the
 covariance trace is capped (no blow-up when the data stop exciting), a pair whose regressor energy
 ``phi' P phi`` exceeds :data:`MAX_ENERGY` ``lam`` is not learnt from (a regressor far larger than those
@@ -41,12 +46,21 @@ from (``learn=True``: the switching law keeps non-periodic events out of what is
 Events.  Nor does an event enter the regressors: the history they are built from stores, for an
 event sample, the increment expected from the period memory, ``w = lam sum_j q_j w[k - N - j]``
 (0 without a period), not the measured one; so a push is neither extrapolated nor repeated
-when it leaves the longest lag or comes round again one period later (the one or two samples
-the switching law needs to see an event do enter: measured, they leave echoes of up to 5 px).  The
+when it leaves the longest lag or comes round again one period later.  A sample is committed to
+that history ``D`` samples after it is measured (``commit_delay``), by the switch state at that
+time (default :data:`COMMIT_DELAY_S`, the event law's shortest closing).  The law's statistic
+sums the last ``w`` increments (:class:`~repswitch.predictive.eventswitch.EventSwitch`, default
+``w = d = h``), so when it crosses its threshold the event may have begun ``w - 1`` samples
+earlier: those samples, which a commitment at once would store measured (a partial step, echoed
+at every lag and one period later), are replaced too, as is every sample committed while the
+switch is closed.  The ``D`` newest samples enter the regressors as measured: through an
+irregular breath the prediction follows what the breath does (its rise, its turn), and the part
+of it after the law's last crossing, committed once the switch has opened, stays in the history
+as breathing.  The
 level of the prediction, ``p = d̂[k] + c[k]``, still follows the
 measurement, so a push is cancelled ``h`` samples after it is seen.  The two frozen modes differ
-by what enters the history, ``w = v`` or ``w = lam Q z^-N w``: a rank-one change; ``lam < 1``
-keeps the event mode strictly stable.  Cost: ``O(n L)`` per sample (``L`` the longest lag).
+by what is committed, ``w[k-D] = v[k-D]`` or ``lam sum_j q_j w[k - D - N - j]``: a rank-one change;
+``lam < 1`` keeps the event mode strictly stable.  Cost: ``O(n L)`` per sample (``L`` the longest lag).
 """
 from __future__ import annotations
 
@@ -61,12 +75,17 @@ from ...filters import ZeroPhaseFIR, paper_q
 from .base import ChangePredictor, LinearPredictor
 from .bound import FeedbackBound
 
-__all__ = ["RLSPredictor", "RLSBatch", "LAGS_S", "MEMORY_S", "MAX_ENERGY", "lags_in_samples"]
+__all__ = ["RLSPredictor", "RLSBatch", "LAGS_S", "MEMORY_S", "COMMIT_DELAY_S", "MAX_ENERGY", "lags_in_samples"]
 
 #: Default lags of the regressors, s (from one sample at 25 Hz to one breath).
 LAGS_S = (0.04, 0.08, 0.16, 0.32, 0.64, 1.28, 2.56, 5.0)
 #: Default memory of the forgetting, s (``lam = 1 - Ts / memory``: 0.999 at 25 Hz).
 MEMORY_S = 40.0
+#: Default delay, s, between the measurement of an increment and its commitment to the long memory:
+#: the shortest closing of the event law (:class:`~repswitch.predictive.eventswitch.EventSwitch`, ``hold``
+#: = 10 samples at 25 Hz), so that the law has seen a whole closing's worth of samples after an
+#: increment before the predictor decides whether it was part of an event.
+COMMIT_DELAY_S = 0.4
 #: Largest regressor energy ``phi' P phi`` (in units of ``lam``) an update is made with: the update
 #: subtracts from ``P`` along ``phi`` a term of that size to leave about ``lam``, so beyond ``1 / eps``
 #: (here ``1e12``, a margin of 4000) its rounding would exceed what is left.
@@ -148,6 +167,10 @@ class RLSPredictor(ChangePredictor):
         A pair is learnt from only after ``clean`` consecutive learnt samples (default ``2 h``:
         the target window and the shortest regressors; the long regressors may still hold an
         old event, which the fit then sees only as one more slow change).
+    commit_delay : float
+        Time between the measurement of an increment and its commitment to the history by the
+        switch state then, s (>= 0, default :data:`COMMIT_DELAY_S`; module docstring);
+        ``D = round(commit_delay / Ts)`` samples.
     """
 
     needs_increments = True
@@ -156,7 +179,7 @@ class RLSPredictor(ChangePredictor):
                  memory: float = MEMORY_S, Ts: float = 0.04, p0: float = 1.0,
                  radius: float = 20.0, theta0=None, max_trace: float = 1e3, weight=None,
                  bound: FeedbackBound | None = None, event_decay: float = 0.8,
-                 clean: int | None = None):
+                 clean: int | None = None, commit_delay: float = COMMIT_DELAY_S):
         super().__init__(horizon)
         self.Ts = check_positive(Ts, "Ts")
         lags = lags_in_samples(lags, self.Ts)
@@ -193,9 +216,10 @@ class RLSPredictor(ChangePredictor):
         if bound is not None and not isinstance(bound, FeedbackBound):
             raise ValueError(f"bound must be a FeedbackBound, got {type(bound).__name__}")
         self.bound = bound
-        if bound is not None:                       # Re T_F = T0 + R (scale theta): checked after every update
+        if bound is not None:                       # Re T_F = T0 + R theta: checked after every update
             self._bound_T0, self._bound_R = bound.real_map(self._taps_matrix())
-            self._scale_of = bound.scaler(self._bound_T0, self._bound_R)
+            self._project = bound.projector(self._bound_T0, self._bound_R)
+            self._scale_of = self._project.scaler
         self._wb = self._wa = None
         if self.weight is not None and len(self.weight[1]) > 1:     # lfilter's IIR path, coefficients padded
             K = max(len(self.weight[0]), len(self.weight[1]))
@@ -208,6 +232,10 @@ class RLSPredictor(ChangePredictor):
         if self.period is not None:
             self._expect[self.period - self.q.m - 1:] = self.event_decay * self.q.taps
         self.clean = 2 * self.horizon if clean is None else check_int(clean, "clean", minimum=self.horizon)
+        commit_delay = check_finite(commit_delay, "commit_delay")
+        if commit_delay < 0:
+            raise ValueError(f"commit_delay must be >= 0 s, got {commit_delay:g}")
+        self.commit_delay = int(round(commit_delay / self.Ts))
         if theta0 is None:
             theta0 = np.zeros(self.order)
             if self.period is not None:
@@ -224,8 +252,9 @@ class RLSPredictor(ChangePredictor):
         self._seen = 0                      # samples since reset (no fit before the regressors are filled)
         self.theta = self.theta0.copy()
         self.P = self.p0 * np.eye(self.order)
-        self.scale = 1.0 if self.bound is None else self._scale_of(self.theta)
-        self._v = np.zeros(max(self._L + self.horizon, self._expect.size))   # stored increments w[k], w[k-1], ...
+        self._bounded()
+        # the history f[k], f[k-1], ...: measured increments for the D newest, committed ones w after
+        self._v = np.zeros(max(self._L + self.horizon, self.commit_delay + 1 + self._expect.size))
         if self.weight is not None:
             self._zi = np.zeros((self.order + 1, max(len(self.weight[0]), len(self.weight[1])) - 1))
         # the regressors W cumsum(w[k], ..., w[k-L+1]) of the last h samples (ring, slot k mod h): the
@@ -233,16 +262,24 @@ class RLSPredictor(ChangePredictor):
         self._phis = np.zeros((self.horizon, self.order))
         self.updates = 0
 
+    def _bounded(self):
+        """:attr:`theta_used` and :attr:`scale` for the current ``theta`` (module docstring)."""
+        if self.bound is None:
+            self.theta_used, self.scale = self.theta, 1.0
+        else:
+            self.theta_used, self.scale = self._project(self.theta, self.P)
+
     def _expected(self, hist):
-        """The stored value for an event sample, from the history ``hist = [w[k-1], w[k-2], ...]``."""
+        """The committed value of an event sample ``j``, from the history before it, ``hist = [w[j-1], w[j-2], ...]``."""
         n = self._expect.size
         return float(self._expect @ hist[:n]) if n else 0.0
 
     def change(self, v, learn):
-        hist = self._v
-        w = v if learn else self._expected(hist)
+        hist, D = self._v, self.commit_delay
         hist[1:] = hist[:-1]
-        hist[0] = w
+        hist[0] = v
+        if not learn:                               # v[k - D] is committed as an event sample
+            hist[D] = self._expected(hist[D + 1:])
         self._measured = self._measured + 1 if learn else 0
         self._seen += 1
         h, L = self.horizon, self._L
@@ -259,7 +296,7 @@ class RLSPredictor(ChangePredictor):
                 self._update(pair[:-1], float(pair[-1]))
         phi = self._W @ np.cumsum(hist[:L])
         self._phis[slot] = phi
-        return float(self.scale * (self.theta @ phi))
+        return float(self.theta_used @ phi)
 
     def _weigh(self, x):
         """One sample of ``scipy.signal.lfilter(*weight, x[:, None], axis=1, zi=self._zi)`` on every
@@ -295,8 +332,7 @@ class RLSPredictor(ChangePredictor):
         norm = math.sqrt(dev.dot(dev))                           # np.linalg.norm of a vector
         if norm > self.radius:
             self.theta = self.theta0 + dev * (self.radius / norm)
-        if self.bound is not None:
-            self.scale = self._scale_of(self.theta)
+        self._bounded()
         self.updates += 1
 
     def _taps_matrix(self) -> np.ndarray:
@@ -307,31 +343,39 @@ class RLSPredictor(ChangePredictor):
         return self._taps_matrix() @ theta
 
     def fir(self) -> np.ndarray:
-        """Taps of the frozen ``c = G(z^-1) v`` (as used): ``g_i = scale sum_{l >= i} (W' theta)_l``."""
-        return self.scale * self._taps(self.theta)
+        """Taps of the frozen ``c = G(z^-1) f`` on the history (as used): ``g_i = sum_{l >= i} (W' theta_used)_l``."""
+        return self._taps(self.theta_used)
 
     def frozen(self, event=False):
-        """State ``[w[k-1], ..., w[k-n]; c[k-1]]`` in both modes; ``w = v`` (learnt) or
-        ``w = lam Q z^-N w`` (event), ``c = G w``, ``p̃ = v + c - c[k-1]``."""
+        """State ``x = [f[k-1], ..., f[k-n]; c[k-1]]`` in both modes, ``f`` the history (module
+        docstring): ``f[k] = v``, and ``f[k-D]`` is ``v[k-D]`` (learnt) or ``lam Q z^-N`` of the
+        committed history (event); ``c = G f``, ``p̃ = v + c - c[k-1]``."""
         g = self.fir()
-        n = max(g.size - 1, self._expect.size)
-        a = np.zeros(n)                                          # w[k] = gv v + a . x (event)
-        gv = 1.0
+        D, ne = self.commit_delay, self._expect.size
+        n = max(g.size - 1, D + max(ne, 1))
+        # the history after the step, f[k-i] = M[i] . x + b[i] v (i = 0..n-1)
+        M = np.zeros((n, n))
+        b = np.zeros(n)
+        M[1:, :n - 1] = np.eye(n - 1)
+        b[0] = 1.0
         if event:
-            gv = 0.0
-            a[:self._expect.size] = self._expect
-        gx = np.zeros(n)
-        gx[:g.size - 1] = g[1:]                                   # c = g0 w[k] + gx . x
+            M[D] = 0.0
+            b[D] = 0.0
+            M[D, D:D + ne] = self._expect
+        taps = np.zeros(n)
+        taps[:min(g.size, n)] = g[:n]
+        gx, gv = taps @ M, taps @ b                               # c = gx . x + gv v
+        if g.size > n:                                            # f[k-n] = x[n-1]
+            gx[n - 1] += g[n]
         A = np.zeros((n + 1, n + 1))
-        A[0, :n] = a
-        A[1:n, :n - 1] = np.eye(n - 1)
-        A[n, :n] = g[0] * a + gx
+        A[:n, :n] = M
+        A[n, :n] = gx
         B = np.zeros((n + 1, 1))
-        B[0, 0] = gv
-        B[n, 0] = g[0] * gv
-        C = np.r_[g[0] * a + gx, -1.0].reshape(1, -1)
-        D = np.array([[1.0 + g[0] * gv]])
-        return LinearPredictor(self.horizon, A, B, C, D, name=f"RLS-AR (frozen{', event' if event else ''})")
+        B[:n, 0] = b
+        B[n, 0] = gv
+        C = np.r_[gx, -1.0].reshape(1, -1)
+        Dm = np.array([[1.0 + gv]])
+        return LinearPredictor(self.horizon, A, B, C, Dm, name=f"RLS-AR (frozen{', event' if event else ''})")
 
     def batch(self, size: int) -> "RLSBatch":
         """``size`` fresh runs of this predictor stepped together (:class:`RLSBatch`)."""
@@ -340,7 +384,8 @@ class RLSPredictor(ChangePredictor):
     def describe(self):
         return dict(super().describe(), Ts=self.Ts, lags=self.lags.tolist(), lags_s=(self.lags * self.Ts).tolist(),
                     period=self.period, memory_s=self.memory, lam=self.lam, p0=self.p0, radius=self.radius,
-                    max_trace=self.max_trace, clean=self.clean, event_decay=self.event_decay,
+                    max_trace=self.max_trace, clean=self.clean, commit_delay=self.commit_delay,
+                    event_decay=self.event_decay,
                     weight=None if self.weight is None else [w.tolist() for w in self.weight],
                     bound=None if self.bound is None else [self.bound.delta_min, self.bound.delta_max],
                     scale=self.scale)
@@ -367,8 +412,9 @@ class RLSBatch:
         self._seen = 0
         self.theta = np.tile(pred.theta0, (B, 1))
         self.P = np.tile(pred.p0 * np.eye(n), (B, 1, 1))
-        self.scale = (np.ones(B) if pred.bound is None else pred._scale_of.many(self.theta))
-        self._v = np.zeros((B, max(pred._L + pred.horizon, pred._expect.size)))
+        used, t = (pred.theta0, 1.0) if pred.bound is None else pred._project(pred.theta0, pred.p0 * np.eye(n))
+        self.theta_used, self.scale = np.tile(used, (B, 1)), np.full(B, t)       # RLSPredictor.reset's
+        self._v = np.zeros((B, pred._v.size))
         if pred.weight is not None:
             self._zi = np.zeros((B, n + 1, max(len(pred.weight[0]), len(pred.weight[1])) - 1))
         self._phis = np.zeros((pred.horizon, B, n))
@@ -394,15 +440,13 @@ class RLSBatch:
         p = self.p
         v = np.asarray(v, dtype=float)
         learn = np.asarray(learn, dtype=bool)
-        hist = self._v
-        if learn.all():
-            w = v
-        else:
-            n = p._expect.size
-            expected = (hist[:, None, :n] @ p._expect[:, None])[:, 0, 0] if n else np.zeros(self.size)
-            w = np.where(learn, v, expected)
+        hist, D = self._v, p.commit_delay
         hist[:, 1:] = hist[:, :-1]
-        hist[:, 0] = w
+        hist[:, 0] = v
+        if not learn.all():
+            n = p._expect.size
+            expected = (hist[:, None, D + 1:D + 1 + n] @ p._expect[:, None])[:, 0, 0] if n else np.zeros(self.size)
+            hist[:, D] = np.where(learn, hist[:, D], expected)
         self._measured = np.where(learn, self._measured + 1, 0)
         self._seen += 1
         h, L = p.horizon, p._L
@@ -418,7 +462,7 @@ class RLSBatch:
                 self._update(pair[:, :-1], pair[:, -1], upd)
         phi = (p._W @ np.cumsum(hist[:, :L], axis=1)[:, :, None])[:, :, 0]
         self._phis[slot] = phi
-        c = self.scale * (self.theta[:, None, :] @ phi[:, :, None])[:, 0, 0]
+        c = (self.theta_used[:, None, :] @ phi[:, :, None])[:, 0, 0]
         out = v + c - self._c_prev
         self._c_prev = c
         return out
@@ -449,12 +493,16 @@ class RLSBatch:
             theta = np.where(out[:, None], p.theta0 + dev * (p.radius / np.where(out, norm, 1.0))[:, None], theta)
         if upd.all():
             self.theta, self.P = theta, P
-            if p.bound is not None:
-                self.scale = p._scale_of.many(theta, self.rows)
         else:
             m = upd[:, None]
             self.theta = np.where(m, theta, self.theta)
             self.P = np.where(m[:, :, None], P, self.P)
-            if p.bound is not None:
-                self.scale = np.where(upd, p._scale_of.many(self.theta, self.rows & upd), self.scale)
+        if p.bound is None:
+            self.theta_used = self.theta
+        else:                                       # RLSPredictor._bounded, row by row where the bound acts
+            t = p._scale_of.many(self.theta, self.rows & upd)
+            used, scale = np.where(upd[:, None], self.theta, self.theta_used), np.where(upd, t, self.scale)
+            for i in np.flatnonzero(upd & (t < 1.0)):
+                used[i], scale[i] = p._project(self.theta[i], self.P[i])
+            self.theta_used, self.scale = used, scale
         self.updates = self.updates + upd
