@@ -76,7 +76,7 @@ class PlainRLS(RLSPredictor):
         if norm > self.radius:
             self.theta = self.theta0 + dev * (self.radius / norm)
         if self.bound is not None:
-            self.theta_used, self.scale = self._project(self.theta, self.P)
+            self.theta_used, self.scale, self._active = self._project(self.theta, self.P, self._active)
         else:
             self.theta_used = self.theta
         self.updates += 1
@@ -376,7 +376,7 @@ def test_projection_is_the_constrained_optimum():
         M = rng.normal(size=(pred.order, pred.order))
         P = M @ M.T + 0.1 * np.eye(pred.order)
         assert bound.scale_of(T0, R @ theta) < 0.5                          # far outside
-        x, t = pred._project(theta, P)
+        x, t, active = pred._project(theta, P)
         re = T0 + R @ x
         assert t > 1 - 1e-6 and bound.lower - 1e-12 <= re.min() and re.max() <= bound.upper + 1e-12
         H = np.linalg.inv(P)
@@ -390,6 +390,13 @@ def test_projection_is_the_constrained_optimum():
         np.testing.assert_allclose(x, ref.x, atol=1e-3 * np.linalg.norm(ref.x))
         radial = bound.scale_of(T0, R @ theta) * theta
         assert cost(x) < cost(radial)
+        # started from another active set (its own, another point's, a part of its own): the same optimum
+        other = pred._project(rng.normal(0.0, 1.0, pred.order), P)[2]
+        assert len(active) > 1 and other
+        for start in (active, other, active[::2]):
+            y, _, end = pred._project(theta, P, start)
+            np.testing.assert_allclose(y, x, atol=1e-9 * np.linalg.norm(x))
+            assert sorted(end) == sorted(active)
 
 
 def test_samples_are_committed_by_the_switch_state_d_samples_later():

@@ -142,8 +142,9 @@ class FeedbackBound:
                        np.asarray(R, dtype=float))
 
     def projector(self, T0, R) -> "_Projector":
-        """``(theta, P) -> x``: the parameters nearest ``theta`` in the metric ``P^-1`` with
-        ``lower <= T0 + R x <= upper`` on the grid, scaled by :meth:`scale_of` (see :class:`_Projector`)."""
+        """``(theta, P, active=()) -> (x, t, active)``: the parameters nearest ``theta`` in the metric
+        ``P^-1`` with ``lower <= T0 + R x <= upper`` on the grid, scaled by :meth:`scale_of`, and the
+        active set it ended with, to start the next projection from (see :class:`_Projector`)."""
         return _Projector(self.scaler(T0, R))
 
     def real_part(self, taps) -> np.ndarray:
@@ -212,14 +213,20 @@ class _Projector:
     """Projection of ``theta`` onto the strip polytope ``lo <= R x <= up`` (``lo = lower - T0``,
     ``up = upper - T0``) in the metric ``P^-1``: ``min (x - theta)' P^-1 (x - theta)``.
 
-    Primal active set: starting from ``x = theta``, the most violated grid constraint is added to
-    the active set ``A x = b`` and ``x = theta - P A' lam`` solves the equality-constrained
-    problem (``A P A' lam = A theta - b``); a constraint whose multiplier turns negative is
-    dropped.  With ``P`` the covariance of a least-squares fit, ``x`` is the constrained optimum of
-    that fit (its cost is ``(x - theta)' P^-1 (x - theta)`` up to a constant).  At most
-    :attr:`MAX_ACTIVE` passes; whatever is left outside by the tolerance or the cap is absorbed by
-    the final scaling towards the hold predictor (:meth:`FeedbackBound.scale_of`), so the result
-    is always inside the strip on the grid.  Returns ``(x_scaled, t)``.
+    Dual active set: starting from ``x = theta`` (or from the optimum on a given active set), the
+    most violated grid constraint is added to the active set ``A x = b`` and ``x = theta - P A' lam``
+    solves the equality-constrained problem (``A P A' lam = A theta - b``; with one constraint
+    ``a``, ``lam = (a theta - b) / (a P a')``); a constraint whose multiplier turns negative is
+    dropped.  A point of the strip whose active multipliers are all >= 0, where it ends, is the KKT
+    point of a strictly convex problem, so its unique optimum, whatever the active set it started from.  A
+    predictor re-projected after every update starts from the set the last projection ended with
+    (``active``), which is almost always the final one: one small solve and one check.  With ``P``
+    the covariance of a least-squares fit, ``x`` is the constrained optimum of that fit (its cost is
+    ``(x - theta)' P^-1 (x - theta)`` up to a constant).  At most :attr:`MAX_ACTIVE` passes;
+    whatever is left outside by the tolerance or the cap is absorbed by the final scaling towards
+    the hold predictor (:meth:`FeedbackBound.scale_of`), so the result is always inside the strip
+    on the grid.  Returns ``(x_scaled, t, active)``, ``active`` the final set as ``(row, sign)``
+    pairs (``()`` where ``theta`` is inside).
     """
 
     #: Passes of the active-set loop (each adds one constraint).
@@ -233,13 +240,34 @@ class _Projector:
         self.scaler = scaler
         self.tol = self.TOLERANCE * float(np.min(scaler.up - scaler.lo))
 
-    def __call__(self, theta, P):
+    def _solve(self, theta, P, rows, signs, keep: int):
+        """The optimum on the active set ``rows`` (constraints ``sign R[row] x <= b``), dropping the
+        constraint of the most negative multiplier while more than ``keep`` are left: ``(x, rows, signs)``."""
+        sc = self.scaler
+        while rows:
+            s = np.asarray(signs)
+            A = s[:, None] * sc.R[rows]
+            b = np.where(s > 0, sc.up[rows], -sc.lo[rows])
+            PA = P @ A.T
+            if len(rows) == 1:                          # closed form
+                lam = (A[0] @ theta - b) / (A[0] @ PA[:, 0])
+            else:
+                lam = np.linalg.lstsq(A @ PA, A @ theta - b, rcond=1e-12)[0]
+            if len(rows) <= keep or lam.min() >= 0.0:
+                return theta - PA @ lam, rows, signs
+            drop = int(np.argmin(lam))
+            rows, signs = rows[:drop] + rows[drop + 1:], signs[:drop] + signs[drop + 1:]
+        return theta, rows, signs
+
+    def __call__(self, theta, P, active=()):
         sc = self.scaler
         t = sc(theta)
         if t >= 1.0:
-            return theta, t
+            return theta, t, ()
         R, up, lo = sc.R, sc.up, sc.lo
-        x, rows, signs = theta, [], []
+        x, rows, signs = theta, [j for j, _ in active], [s for _, s in active]
+        if rows:
+            x, rows, signs = self._solve(theta, P, rows, signs, 0)
         for _ in range(self.MAX_ACTIVE):
             r = R @ x
             over, under = r - up, lo - r
@@ -249,17 +277,6 @@ class _Projector:
                 break
             if j in rows:                               # no progress on an active constraint: stop
                 break
-            rows.append(j)
-            signs.append(sign)
-            while True:
-                A = np.asarray(signs)[:, None] * R[rows]
-                b = np.where(np.asarray(signs) > 0, up[rows], -lo[rows])
-                PA = P @ A.T
-                lam = np.linalg.lstsq(A @ PA, A @ theta - b, rcond=1e-12)[0]
-                if len(rows) == 1 or lam.min() >= 0.0:
-                    break
-                drop = int(np.argmin(lam))
-                del rows[drop], signs[drop]
-            x = theta - PA @ lam
+            x, rows, signs = self._solve(theta, P, rows + [j], signs + [sign], 1)
         t = sc(x)
-        return t * x, t
+        return t * x, t, tuple(zip(rows, signs))

@@ -252,6 +252,7 @@ class RLSPredictor(ChangePredictor):
         self._seen = 0                      # samples since reset (no fit before the regressors are filled)
         self.theta = self.theta0.copy()
         self.P = self.p0 * np.eye(self.order)
+        self._active = ()                   # the projection's last active set, where the next one starts
         self._bounded()
         # the history f[k], f[k-1], ...: measured increments for the D newest, committed ones w after
         self._v = np.zeros(max(self._L + self.horizon, self.commit_delay + 1 + self._expect.size))
@@ -267,7 +268,7 @@ class RLSPredictor(ChangePredictor):
         if self.bound is None:
             self.theta_used, self.scale = self.theta, 1.0
         else:
-            self.theta_used, self.scale = self._project(self.theta, self.P)
+            self.theta_used, self.scale, self._active = self._project(self.theta, self.P, self._active)
 
     def _expected(self, hist):
         """The committed value of an event sample ``j``, from the history before it, ``hist = [w[j-1], w[j-2], ...]``."""
@@ -412,8 +413,9 @@ class RLSBatch:
         self._seen = 0
         self.theta = np.tile(pred.theta0, (B, 1))
         self.P = np.tile(pred.p0 * np.eye(n), (B, 1, 1))
-        used, t = (pred.theta0, 1.0) if pred.bound is None else pred._project(pred.theta0, pred.p0 * np.eye(n))
+        used, t, active = (pred.theta0, 1.0, ()) if pred.bound is None else pred._project(pred.theta0, pred.p0 * np.eye(n))
         self.theta_used, self.scale = np.tile(used, (B, 1)), np.full(B, t)       # RLSPredictor.reset's
+        self._active = [active] * B
         self._v = np.zeros((B, pred._v.size))
         if pred.weight is not None:
             self._zi = np.zeros((B, n + 1, max(len(pred.weight[0]), len(pred.weight[1])) - 1))
@@ -502,7 +504,10 @@ class RLSBatch:
         else:                                       # RLSPredictor._bounded, row by row where the bound acts
             t = p._scale_of.many(self.theta, self.rows & upd)
             used, scale = np.where(upd[:, None], self.theta, self.theta_used), np.where(upd, t, self.scale)
-            for i in np.flatnonzero(upd & (t < 1.0)):
-                used[i], scale[i] = p._project(self.theta[i], self.P[i])
+            for i in np.flatnonzero(upd):
+                if t[i] < 1.0:
+                    used[i], scale[i], self._active[i] = p._project(self.theta[i], self.P[i], self._active[i])
+                else:
+                    self._active[i] = ()
             self.theta_used, self.scale = used, scale
         self.updates = self.updates + upd
