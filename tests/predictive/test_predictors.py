@@ -42,8 +42,11 @@ class PlainRLS(RLSPredictor):
 
     def change(self, v, learn):
         D = self.commit_delay
+        if self._seen == 0:
+            self._learnt = []                           # the switch state of every sample
+        self._learnt.append(learn)
         self._v = np.r_[v, self._v[:-1]]
-        if not learn:
+        if not all(self._learnt[-(D + 1):]):            # closed at v[k - D] or since
             self._v[D] = self._expected(self._v[D + 1:])
         self._measured = self._measured + 1 if learn else 0
         self._seen += 1
@@ -399,10 +402,11 @@ def test_projection_is_the_constrained_optimum():
             assert sorted(end) == sorted(active)
 
 
-def test_samples_are_committed_by_the_switch_state_d_samples_later():
+def test_a_sample_is_committed_as_an_event_if_the_switch_closes_within_d_samples():
     """Without a period an event sample is committed as 0; which samples are is decided ``D`` samples after
-    their measurement, by the switch then: the committed history equals the measured increments with the
-    samples ``j`` whose ``learn[j + D]`` is False set to 0 (written out here), the ``D`` newest as measured."""
+    their measurement: the committed history equals the measured increments with the samples ``j`` for
+    which the switch was closed at any of ``j, ..., j + D`` set to 0 (written out here), the ``D`` newest
+    as measured."""
     p = RLSPredictor(4, Ts=Ts)
     D = p.commit_delay
     assert D == round(0.4 / Ts) == 10
@@ -413,7 +417,7 @@ def test_samples_are_committed_by_the_switch_state_d_samples_later():
     for x, l in zip(v, learn):
         p.step(float(x), bool(l))
     k = v.size - 1
-    expect = [v[k - i] if i < D or learn[k - i + D] else 0.0 for i in range(k + 1)]
+    expect = [v[k - i] if i < D or learn[k - i:k - i + D + 1].all() else 0.0 for i in range(k + 1)]
     np.testing.assert_array_equal(p._v[:k + 1], expect)
     assert RLSPredictor(4, Ts=0.1).commit_delay == 4                        # in seconds: 0.4 s at 10 Hz
     with pytest.raises(ValueError, match="commit_delay must be >= 0 s"):
@@ -423,7 +427,8 @@ def test_samples_are_committed_by_the_switch_state_d_samples_later():
 @pytest.mark.parametrize("period", [None, 60])
 def test_frozen_modes_are_the_predictor_with_adaptation_off(period):
     """The two frozen LTI modes (:meth:`RLSPredictor.frozen`), stepped on one shared state with the mode of
-    each sample, give the predictor's own outputs with its parameters frozen, for any switching sequence."""
+    each sample (the event mode where the switch was closed at any of the last ``D + 1`` samples), give the
+    predictor's own outputs with its parameters frozen, for any switching sequence."""
     p = make_predictor("rls+memory" if period else "rls", 4, N=period, loop=(MODEL, 4.0))
     rng = np.random.default_rng(2)
     for x in rng.normal(size=600):                                          # learn something
@@ -433,9 +438,10 @@ def test_frozen_modes_are_the_predictor_with_adaptation_off(period):
     n = modes[0][0].shape[0] - 1                                           # [f[k-1], ..., f[k-n]; c[k-1]]
     state = np.r_[p._v[:n], p._c_prev]
     v = rng.normal(size=200)
-    learn = rng.random(200) > 0.3
-    for vk, lk in zip(v, learn):
-        A, B, C, Dm = modes[0 if lk else 1]
+    learn = rng.random(200) > 0.05
+    learn[:p.commit_delay + 1] = True                                       # the predictor's past: all learnt
+    for k, (vk, lk) in enumerate(zip(v, learn)):
+        A, B, C, Dm = modes[0 if learn[max(0, k - p.commit_delay):k + 1].all() else 1]
         out = float(C[0] @ state + Dm[0, 0] * vk)
         state = A @ state + B[:, 0] * vk
         assert math.isclose(p.step(float(vk), bool(lk)), out, rel_tol=1e-9, abs_tol=1e-9)

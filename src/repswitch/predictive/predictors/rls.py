@@ -46,20 +46,21 @@ from (``learn=True``: the switching law keeps non-periodic events out of what is
 Events.  Nor does an event enter the regressors: the history they are built from stores, for an
 event sample, the increment expected from the period memory, ``w = lam sum_j q_j w[k - N - j]``
 (0 without a period), not the measured one; so a push is neither extrapolated nor repeated
-when it leaves the longest lag or comes round again one period later.  A sample is committed to
-that history ``D`` samples after it is measured (``commit_delay``), by the switch state at that
-time (default :data:`COMMIT_DELAY_S`, the event law's shortest closing).  The law's statistic
-sums the last ``w`` increments (:class:`~repswitch.predictive.eventswitch.EventSwitch`, default
-``w = d = h``), so when it crosses its threshold the event may have begun ``w - 1`` samples
-earlier: those samples, which a commitment at once would store measured (a partial step, echoed
-at every lag and one period later), are replaced too, as is every sample committed while the
-switch is closed.  The ``D`` newest samples enter the regressors as measured: through an
-irregular breath the prediction follows what the breath does (its rise, its turn), and the part
-of it after the law's last crossing, committed once the switch has opened, stays in the history
-as breathing.  The
+when it leaves the longest lag or comes round again one period later.  A sample ``v[j]`` is
+committed to that history ``D`` samples after it is measured (``commit_delay``, default
+:data:`COMMIT_DELAY_S`), as an event sample if the switch was closed at any of ``j, ..., j + D``.
+The law's statistic sums the last ``w`` increments (:class:`~repswitch.predictive.eventswitch.EventSwitch`,
+default ``w = d = h``), so when it crosses its threshold the event may have begun ``w - 1`` or
+more samples earlier (a push's slow start): those samples, which a commitment at once would store
+measured (a partial step, echoed at every lag and one period later), are replaced too, and so
+is every sample up to the switch's opening, its hold included (the tail of a push, below the
+threshold, is part of the event the law decided).  The ``D`` newest samples enter the regressors
+as measured: through an irregular breath the prediction follows what the breath does (its rise,
+its turn).  The
 level of the prediction, ``p = d̂[k] + c[k]``, still follows the
 measurement, so a push is cancelled ``h`` samples after it is seen.  The two frozen modes differ
-by what is committed, ``w[k-D] = v[k-D]`` or ``lam sum_j q_j w[k - D - N - j]``: a rank-one change;
+by what is committed, ``w[k-D] = v[k-D]`` or ``lam sum_j q_j w[k - D - N - j]`` (the event mode
+wherever the switch was closed in the last ``D + 1`` samples): a rank-one change;
 ``lam < 1`` keeps the event mode strictly stable.  Cost: ``O(n L)`` per sample (``L`` the longest lag).
 """
 from __future__ import annotations
@@ -82,9 +83,9 @@ LAGS_S = (0.04, 0.08, 0.16, 0.32, 0.64, 1.28, 2.56, 5.0)
 #: Default memory of the forgetting, s (``lam = 1 - Ts / memory``: 0.999 at 25 Hz).
 MEMORY_S = 40.0
 #: Default delay, s, between the measurement of an increment and its commitment to the long memory:
-#: the shortest closing of the event law (:class:`~repswitch.predictive.eventswitch.EventSwitch`, ``hold``
-#: = 10 samples at 25 Hz), so that the law has seen a whole closing's worth of samples after an
-#: increment before the predictor decides whether it was part of an event.
+#: the event law's hold (:class:`~repswitch.predictive.eventswitch.EventSwitch`, 10 samples at 25 Hz),
+#: longer than its detection latency (its window of 4 samples and a push's slow start), so that an
+#: event is detected before its first increment is committed.
 COMMIT_DELAY_S = 0.4
 #: Largest regressor energy ``phi' P phi`` (in units of ``lam``) an update is made with: the update
 #: subtracts from ``P`` along ``phi`` a term of that size to leave about ``lam``, so beyond ``1 / eps``
@@ -168,9 +169,9 @@ class RLSPredictor(ChangePredictor):
         the target window and the shortest regressors; the long regressors may still hold an
         old event, which the fit then sees only as one more slow change).
     commit_delay : float
-        Time between the measurement of an increment and its commitment to the history by the
-        switch state then, s (>= 0, default :data:`COMMIT_DELAY_S`; module docstring);
-        ``D = round(commit_delay / Ts)`` samples.
+        Time between the measurement of an increment and its commitment to the history, s (>= 0,
+        default :data:`COMMIT_DELAY_S`); ``D = round(commit_delay / Ts)`` samples; an event sample
+        if the switch was closed at any time in between (module docstring).
     """
 
     needs_increments = True
@@ -249,6 +250,7 @@ class RLSPredictor(ChangePredictor):
     def reset(self):
         super().reset()
         self._measured = 0                  # consecutive samples learnt from
+        self._since_closed = self.commit_delay + 1      # samples since the switch was last closed (learn=False)
         self._seen = 0                      # samples since reset (no fit before the regressors are filled)
         self.theta = self.theta0.copy()
         self.P = self.p0 * np.eye(self.order)
@@ -279,7 +281,8 @@ class RLSPredictor(ChangePredictor):
         hist, D = self._v, self.commit_delay
         hist[1:] = hist[:-1]
         hist[0] = v
-        if not learn:                               # v[k - D] is committed as an event sample
+        self._since_closed = self._since_closed + 1 if learn else 0
+        if self._since_closed <= D:                 # closed since v[k - D]: it is committed as an event sample
             hist[D] = self._expected(hist[D + 1:])
         self._measured = self._measured + 1 if learn else 0
         self._seen += 1
@@ -350,7 +353,8 @@ class RLSPredictor(ChangePredictor):
     def frozen(self, event=False):
         """State ``x = [f[k-1], ..., f[k-n]; c[k-1]]`` in both modes, ``f`` the history (module
         docstring): ``f[k] = v``, and ``f[k-D]`` is ``v[k-D]`` (learnt) or ``lam Q z^-N`` of the
-        committed history (event); ``c = G f``, ``p̃ = v + c - c[k-1]``."""
+        committed history (event: the switch closed at any of the last ``D + 1`` samples);
+        ``c = G f``, ``p̃ = v + c - c[k-1]``."""
         g = self.fir()
         D, ne = self.commit_delay, self._expect.size
         n = max(g.size - 1, D + max(ne, 1))
@@ -410,6 +414,7 @@ class RLSBatch:
         self.horizon = pred.horizon
         self._c_prev = np.zeros(B)
         self._measured = np.zeros(B, dtype=int)
+        self._since_closed = np.full(B, pred.commit_delay + 1)
         self._seen = 0
         self.theta = np.tile(pred.theta0, (B, 1))
         self.P = np.tile(pred.p0 * np.eye(n), (B, 1, 1))
@@ -445,10 +450,12 @@ class RLSBatch:
         hist, D = self._v, p.commit_delay
         hist[:, 1:] = hist[:, :-1]
         hist[:, 0] = v
-        if not learn.all():
+        self._since_closed = np.where(learn, self._since_closed + 1, 0)
+        event = self._since_closed <= D
+        if event.any():
             n = p._expect.size
             expected = (hist[:, None, D + 1:D + 1 + n] @ p._expect[:, None])[:, 0, 0] if n else np.zeros(self.size)
-            hist[:, D] = np.where(learn, hist[:, D], expected)
+            hist[:, D] = np.where(event, expected, hist[:, D])
         self._measured = np.where(learn, self._measured + 1, 0)
         self._seen += 1
         h, L = p.horizon, p._L
