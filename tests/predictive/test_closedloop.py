@@ -49,7 +49,16 @@ def _zero_signal_state(p):
     for name in ("_c_prev",):
         if hasattr(q, name):
             setattr(q, name, 0.0)
+    if hasattr(q, "_since_closed"):
+        q._since_closed = q.commit_delay + 1            # no event in its memory either
     return q
+
+
+def _modes(p, schedule):
+    """The frozen mode of each sample for the switch ``schedule``: the event mode where the switch was
+    closed at any of the last ``D + 1`` samples (``D`` the RLS predictor's commit delay, 0 for the others)."""
+    D = getattr(p, "commit_delay", 0)
+    return np.array([schedule[max(0, k - D):k + 1].any() for k in range(schedule.size)], dtype=int)
 
 
 @pytest.mark.parametrize("name", ["memory", "rls", "rls+memory", "kalman"])
@@ -63,8 +72,8 @@ def test_frozen_predictor_is_its_two_mode_lti_snapshot_in_shared_coordinates(tra
     f = frozen_modes(p)
     x = np.zeros(f[0].A.shape[0])
     lti = []
-    for xv, ev in zip(sig, schedule):
-        F = f[int(ev)]
+    for xv, ev in zip(sig, _modes(p, schedule)):
+        F = f[ev]
         lti.append(float(F.C[0] @ x + F.D[0, 0] * xv))
         x = F.A @ x + F.B[:, 0] * xv
     assert np.max(np.abs(ours)) > 0.1
@@ -96,8 +105,9 @@ def test_state_space_of_both_modes_matches_the_simulated_loop_under_switching(tr
     loops = [predictive_loop(MODEL, F, 4.0, 0.2) for F in f]
     x = np.zeros(loops[0].A.shape[0])
     y = []
+    modes = _modes(p, schedule)
     for k in range(n):
-        L = loops[int(schedule[k])]
+        L = loops[modes[k]]
         u = np.array([sim.yth[k], d[k]])
         y.append(float(np.asarray(L.C)[0] @ x + np.asarray(L.D)[0] @ u))
         x = np.asarray(L.A) @ x + np.asarray(L.B) @ u
@@ -237,8 +247,9 @@ def test_on_every_plant_in_scope_the_simulated_loop_is_the_state_space_sample_fo
     loops = [predictive_loop(model, F, C, 0.2) for F in frozen_modes(p)]
     x = np.zeros(loops[0].A.shape[0])
     y = []
+    modes = _modes(p, schedule)
     for k in range(n):
-        L = loops[int(schedule[k])]
+        L = loops[modes[k]]
         u = np.array([sim.yth[k], d[k]])                                      # R plays Yth (module docstring)
         y.append(float(np.asarray(L.C)[0] @ x + np.asarray(L.D)[0] @ u))
         x = np.asarray(L.A) @ x + np.asarray(L.B) @ u
