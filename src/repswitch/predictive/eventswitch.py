@@ -51,9 +51,10 @@ class EventSwitch:
     Parameters
     ----------
     kappa : float
-        Threshold in robust standard deviations of ``S_w`` (> 0, default 8: real breathing, with
+        Threshold in robust standard deviations of ``S_w`` (> 0, default 7: real breathing, with
         its sudden deep inspirations, stays below it but for a few % of the time, so the predictor
-        keeps learning from it; a 50 px push still crosses it within two samples).
+        keeps learning from it, while a 50 px push on real breathing crosses it; a push that stays
+        below it is learnt, and ``benchmarks/breathing.py`` measures its echo).
     window : int
         ``w``, samples summed by the statistic (>= 1, default 4 = the plant delay ``d``).
     hold : int
@@ -68,7 +69,7 @@ class EventSwitch:
         Longest closing, samples (>= hold + 1).
     """
 
-    kappa: float = 8.0
+    kappa: float = 7.0
     window: int = 4
     hold: int = 10
     scale_window: int = 375
