@@ -141,10 +141,10 @@ class FeedbackBound:
         return _Scaler(self.upper - np.asarray(T0, dtype=float), self.lower - np.asarray(T0, dtype=float),
                        np.asarray(R, dtype=float))
 
-    def projector(self, T0, R) -> "_Projector":
+    def projector(self, T0, R):
         """``(theta, P, active=()) -> (x, t, active)``: the parameters nearest ``theta`` in the metric
         ``P^-1`` with ``lower <= T0 + R x <= upper`` on the grid, scaled by :meth:`scale_of`, and the
-        active set it ended with, to start the next projection from (see :class:`_Projector`)."""
+        active set it ended with, to start the next projection from (a dual active-set method)."""
         return _Projector(self.scaler(T0, R))
 
     def real_part(self, taps) -> np.ndarray:

@@ -27,7 +27,7 @@ by an LTI ``S`` is the error of the filtered regression).  The prediction itself
 
 Bounded adaptation (what keeps the frozen loop certifiable and the adaptation from winding up):
 with a :class:`~repswitch.predictive.predictors.bound.FeedbackBound` the parameters used for prediction,
-:attr:`RLSPredictor.theta_used`, are the learnt ones where they keep ``Re T_F`` in the bound's strip
+``RLSPredictor.theta_used``, are the learnt ones where they keep ``Re T_F`` in the bound's strip
 on its grid (on at least 8 frequencies per tap), and otherwise their projection onto the strip in
 the fit's own metric ``P^-1`` (:meth:`~repswitch.predictive.predictors.bound.FeedbackBound.projector`:
 the best parameters of the same weighted least-squares cost that satisfy the bound, rather than
