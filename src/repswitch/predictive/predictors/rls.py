@@ -35,8 +35,9 @@ the learnt ones shrunk towards the hold predictor, which would give up the direc
 determine well together with those that break the bound), re-evaluated after every update; so
 every frozen snapshot in use is stable, up to the grid, for every constant gain error in the
 bound's interval (each one certified exactly on request:
-:func:`repswitch.predictive.closedloop.certified_interval`);
-``theta`` is projected onto the ball ``||theta - theta0||_2 <= radius`` after every update, the
+:func:`repswitch.predictive.closedloop.certified_interval`).
+
+Safeguards of the update: ``theta`` is projected onto the ball ``||theta - theta0||_2 <= radius`` after every update, the
 covariance trace is capped (no blow-up when the data stop exciting), a pair whose regressor energy
 ``phi' P phi`` exceeds :data:`MAX_ENERGY` ``lam`` is not learnt from (a regressor far larger than those
 learnt from: the update's rounding along ``phi`` would exceed its size there and leave ``P`` indefinite,
@@ -54,7 +55,9 @@ default ``w = d = h``), so when it crosses its threshold the event may have begu
 more samples earlier (a push's slow start): those samples, which a commitment at once would store
 measured (a partial step, echoed at every lag and one period later), are replaced too, and so
 is every sample up to the switch's opening, its hold included (the tail of a push, below the
-threshold, is part of the event the law decided).  The ``D`` newest samples enter the regressors
+threshold, is part of the event the law decided).
+
+The ``D`` newest samples enter the regressors
 as measured: through an irregular breath the prediction follows what the breath does (its rise,
 its turn).  The
 level of the prediction, ``p = d̂[k] + c[k]``, still follows the
