@@ -11,8 +11,9 @@ switch position are known before the block starts.  Within the block only the
     Uc  = C (Yth - Yd),      Ŷ = P̂ (Uc + uq),      E = Ŷ - Yd
 
 (``P = g z^-d B/A`` with ``g = 1 + delta``, ``C = Nc/Dc``, ``dn`` = disturbance +
-noise, ``up = Ur - s Url``, ``uq = -s Url``, ``uff`` the feedforward action in
-Fig. 3), run with :func:`scipy.signal.lfilter` carrying the filter states from block
+noise, ``up = Ur - s Url``, ``uq = -s Url`` (with a law of ``gate="memory"``: ``up = Ur - Ue``,
+``uq = -Ue``, the event memory of :class:`~repswitch.prc.GatedRepetitiveLaw`, whose lags are those
+of ``Url``), ``uff`` the feedforward action in Fig. 3), run with :func:`scipy.signal.lfilter` carrying the filter states from block
 to block.
 
 At the smallest periods a PRC path has no delay (``N = m + d``: ``Url[k]`` reads ``E[k]``;
@@ -120,14 +121,14 @@ def simulate_blocks(scheme: str, prc: RepetitiveController, plant: DiscretePlant
     hold = N if isinstance(law, SwitchingLaw) and law.hold == "period" else 0
     gated = getattr(law, "gate", "action") == "memory"
     event = isinstance(law, SwitchingLaw) and law.hold == "event"
-    limit = law.closing_limit(N) if event else 0
+    limit, reopen = (law.closing_limit(N), law.reopen_samples(N)) if event else (0, 0)
     ev = {"active": 0, "armed": np.zeros(runs, bool), "forced": np.zeros(runs, bool),
-          "closed_for": np.zeros(runs, int)}
+          "closed_for": np.zeros(runs, int), "quiet": np.zeros(runs, int)}
 
     pad = 2 * N + gnum.size + fir_up.size + 2           # zeros before k = 0: no index checks
     hist = lambda dtype=float: np.zeros((runs, pad + n), dtype=dtype)  # noqa: E731
-    ge, e_prc, ur_h, url_h, up_h = hist(), hist(), hist(), hist(), hist()
-    uc_h, cu_h = hist(), hist()                         # Uc and s Url: the model's input is Uc - s Url
+    ge, e_prc, ur_h, url_h, up_h, ref_h = hist(), hist(), hist(), hist(), hist(), hist()
+    uc_h, cu_h = hist(), hist()                         # Uc and s Url (or Ue): the model's input is Uc - cu_h
     trig = np.zeros((runs, pad + n + 1))
     over_h = hist(bool)
     out = {name: np.zeros((runs, n)) for name in ("y", "yhat", "e", "uc", "detector", "switch", "u")}
@@ -135,12 +136,14 @@ def simulate_blocks(scheme: str, prc: RepetitiveController, plant: DiscretePlant
     zi_m = np.zeros((runs, max(model.b.size, model.a.size) - 1))
     zi_c = np.zeros((runs, max(nc.size, dc.size) - 1))
     zi_g = np.zeros((runs, max(gnum.size, lden.size) - 1))
-    zi_gate = zi_g.copy()
+    *store_g, store_m = prc.gated_tf()
+    zi_gate = np.zeros((runs, max(store_g[0].size, store_g[1].size) - 1))
+    zi_store = np.zeros((runs, store_m.size - 1))
     esum = np.zeros((runs, pad + n + 1))                # esum[:, pad + j] = sum of e_prc before sample j
 
     def prc_part(k0, k1):
         """``Ur``, ``Url``, ``S`` and the switch on ``[k0, k1)``; reads ``E`` up to the lags of the PRC."""
-        nonlocal zi_gate
+        nonlocal zi_gate, zi_store
         p0, p1 = pad + k0, pad + k1
         s = esum[:, p0 - lo + 1: p1 - lo + 1] - esum[:, p0 - hi: p1 - hi]
         if isinstance(law, FixedMode):
@@ -153,7 +156,8 @@ def simulate_blocks(scheme: str, prc: RepetitiveController, plant: DiscretePlant
                 o = over[:, j]
                 armed = ev["armed"]
                 ev["forced"] |= armed & (ev["closed_for"] >= limit)
-                c = armed & ~ev["forced"] & o
+                ev["quiet"] = np.where(o, 0, ev["quiet"] + 1)
+                c = armed & ~ev["forced"] & (o | ((ev["closed_for"] > 0) & (ev["quiet"] <= reopen)))
                 ev["forced"] &= o | ~armed
                 ev["closed_for"] = np.where(c, ev["closed_for"] + 1, 0)
                 ev["armed"] = armed | ((ev["active"] > 2 * N) & ~o)
@@ -169,17 +173,18 @@ def simulate_blocks(scheme: str, prc: RepetitiveController, plant: DiscretePlant
                 closed = over
         else:
             closed = np.zeros((runs, k1 - k0), dtype=bool)
-        if gated:            # G on E read while open, 0 while closed; closed, Ur repeats Ur[k - N]
-            url, zi_gate = signal.lfilter(gnum, lden, e_prc[:, p0 - Ld: p1 - Ld] * ~closed, axis=1, zi=zi_gate)
-            blocked = np.zeros_like(url)
+        url = ge[:, p0 - Ld: p1 - Ld]
+        if gated:            # the event memory Ue = G X / M, sent to the model, not the plant
+            ed = e_prc[:, p0 - Ld: p1 - Ld]
+            x = closed * (ed - ref_h[:, p0 - N: p1 - N])
+            ref_h[:, p0:p1] = ed - x
+            ux, zi_gate = signal.lfilter(*store_g, x, axis=1, zi=zi_gate)
+            blocked, zi_store = signal.lfilter([1.0], store_m, ux, axis=1, zi=zi_store)
         else:
-            url = ge[:, p0 - Ld: p1 - Ld]
             blocked = closed * url
         ur = url.copy()
         for j, c in enumerate(q):
             ur += c * ur_h[:, p0 - (N - m) - j: p1 - (N - m) - j]
-        if gated:
-            ur = np.where(closed, ur_h[:, p0 - N: p1 - N], ur)
         up_h[:, p0:p1] = ur - blocked + uff[k0:k1]
         cu_h[:, p0:p1] = blocked
         ur_h[:, p0:p1] = ur

@@ -92,26 +92,37 @@ def check_stabilises(model: DiscretePlant, C, name: str, note: str = "") -> None
                          f"circle); {given}{note} gives the pole(s) {shown}")
 
 
+def _event_reference_ss(N: int, mode: int):
+    """``(A, B, C, D)`` of the event's reference (:class:`~repswitch.prc.GatedRepetitiveLaw`): state
+    ``Rd[k - 1] ... Rd[k - N]``, input ``Ed``, output ``X = s (Ed - Rd[k - N])`` with ``s = mode - 1``;
+    ``Rd = Ed`` open (a shift register), ``Rd[k] = Rd[k - N]`` closed (a repetition)."""
+    s = mode - 1.0
+    A = np.eye(N, k=-1)
+    A[0, -1] = s
+    B = np.zeros((N, 1))
+    B[0, 0] = 1.0 - s
+    C = np.zeros((1, N))
+    C[0, -1] = -s
+    return A, B, C, np.array([[s]])
+
+
 def _gated_prc_blocks(prc: RepetitiveController, mode: int):
-    """``Cr`` of the memory gate in series: delay ``z^-Ld``, switch, ``G``, memory ``1 / M``
-    (:meth:`~repswitch.prc.RepetitiveController.gated_tf`), its state the past ``Ur``; closed, the
-    switch gives ``G`` no input and the memory repeats ``Ur[k - N]``.  Input ``e``, output ``ur``."""
+    """The PRC and the event memory of the memory gate (:class:`~repswitch.prc.GatedRepetitiveLaw`):
+    the delay ``z^-Ld``; ``G`` and ``1 / M`` (:meth:`~repswitch.prc.RepetitiveController.gated_tf`) on
+    ``Ed`` (output ``ur``, the minimal ``Cr`` of (2)); the event's reference (output ``X``), a second
+    ``G`` and the event memory ``1 / M`` (output ``ue``).  Input ``e``."""
     import control
 
     gnum, gden, memory = prc.gated_tf()
     Ts = prc.Ts
     delay = np.zeros(prc.learning_delay + 1)
     delay[-1] = 1.0
-    if mode == 2 and memory.size > prc.N:
-        memory = np.zeros(memory.size)
-        memory[[0, prc.N]] = 1.0, -1.0
-    # (an integral model with Q = 1 has M = 1 + z^-1 + ... + z^-(N-1): without input it repeats the
-    # zero-mean Ur a plant with integral effect receives)
     return [control.ss(*direct_form_ss(delay, [1.0]), Ts, inputs="e", outputs="ed", name="delay"),
-            control.ss(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), [[2.0 - mode]], Ts,
-                       inputs="ed", outputs="eg", name="gate"),
-            control.ss(*direct_form_ss(gnum, gden), Ts, inputs="eg", outputs="url", name="G"),
-            control.ss(*direct_form_ss([1.0], memory), Ts, inputs="url", outputs="ur", name="memory")]
+            control.ss(*direct_form_ss(gnum, gden), Ts, inputs="ed", outputs="urg", name="G"),
+            control.ss(*direct_form_ss([1.0], memory), Ts, inputs="urg", outputs="ur", name="memory"),
+            control.ss(*_event_reference_ss(prc.N, mode), Ts, inputs="ed", outputs="x", name="reference"),
+            control.ss(*direct_form_ss(gnum, gden), Ts, inputs="x", outputs="ux", name="G_event"),
+            control.ss(*direct_form_ss([1.0], memory), Ts, inputs="ux", outputs="ue", name="event_memory")]
 
 
 def loop_blocks(prc: RepetitiveController, C, delta: float, mode: int, gain_at: str = "input",
@@ -143,8 +154,8 @@ def loop_blocks(prc: RepetitiveController, C, delta: float, mode: int, gain_at: 
     if gate == "memory":
         return [P, *_gated_prc_blocks(prc, mode), M, Cc,
                 sj(["yp", "d"], "yd", name="sum_yd"), sj(["ym", "-yd"], "e", name="sum_e"),
-                sj(["r", "-yd"], "ec", name="sum_ec"), sj(["uc", "ur"], "u", name="sum_u"),
-                sj(["uc"], "um", name="sum_um"), sj(["r", "-yd"], "et", name="sum_et")]
+                sj(["r", "-yd"], "ec", name="sum_ec"), sj(["uc", "ur", "-ue"], "u", name="sum_u"),
+                sj(["uc", "-ue"], "um", name="sum_um"), sj(["r", "-yd"], "et", name="sum_et")]
     url = ["-url"] if mode == 2 else []
     return [
         P, prc.to_ss("repetitive"), prc.to_ss("learning"), M, Cc,
@@ -176,11 +187,11 @@ def switched_loop(prc: RepetitiveController, C, delta: float, mode: int, gain_at
     gate : {"action", "memory"}
         What the closed switch acts on (:class:`~repswitch.switching.SwitchingLaw`).  ``"action"``:
         Figs. 9-10, state ``[Xp; Xr; Xl; Xp̂; Xc]``.  ``"memory"``: ``Cr`` realised as the delay
-        ``z^-Ld`` (state ``Xd``), the switch, ``G`` (``Xg``) and the memory ``1 / M`` (``Xm``) in
-        series, ``u = uc + ur`` and ``um = uc`` in both modes; state ``[Xp; Xd; Xg; Xm; Xp̂; Xc]``
-        (python-control's order of the blocks).  Mode 1 has the transfer functions of the paper's
-        mode 1; in mode 2 the memory repeats ``Ur[k - N]``, cut off from ``E`` (eigenvalues: the
-        ``N``-th roots of unity, on the unit circle).
+        ``z^-Ld`` (state ``Xd``), ``G`` (``Xg``) and the memory ``1 / M`` (``Xm``) in series; the event's
+        reference (``Xx``, the only block the switch changes), a second ``G`` (``Xge``) and the event
+        memory ``1 / M`` (``Xe``) on the delay's output; ``u = uc + ur - ue`` and ``um = uc - ue`` in both
+        modes; state ``[Xp; Xd; Xg; Xm; Xx; Xge; Xe; Xp̂; Xc]`` (python-control's order of the blocks).  Both modes have the roots of ``M`` on the unit circle as eigenvalues (the
+        section "Modes of the memory gate" of :mod:`repswitch.switching`).
     """
     import control
 
@@ -195,8 +206,8 @@ def scheme_controller(design, mode: int):
     rule: the feedforward loop ``Uref = Cref (R - Yth)``, ``Yth = P̂ Uref`` (Fig. 3), the feedback
     ``Uc = C (Yth - Yd)`` (Fig. 4), the model ``Ŷ = P̂ (Uc - s Url)``, the PRC on ``E = Ŷ - Yd``
     (eq. (2), realised as a shift register, :func:`~repswitch.prc.direct_form_ss`) and
-    ``U = Uc + Ur - s Url`` with ``s = mode - 1``; for a law with ``gate="memory"`` the PRC is the
-    series of :func:`switched_loop` and ``U = Uc + Ur``, ``Ŷ = P̂ Uc``.  The PRC acts from the first
+    ``U = Uc + Ur - s Url`` with ``s = mode - 1``; for a law with ``gate="memory"`` the PRC and the
+    event memory ``Ue`` are those of :func:`switched_loop`, ``U = Uc + Ur - Ue`` and ``Ŷ = P̂ (Uc - Ue)``.  The PRC acts from the first
     sample (activation at ``k = 0``).  Run the detector ``S`` (11) on the output ``E``
     (:func:`repswitch.switching.detector_filter`) to choose the mode.
 
@@ -226,7 +237,8 @@ def scheme_controller(design, mode: int):
               sj(["r", "-yth"], "eref", name="sum_eref"), sj(["yth", "-yd"], "ec", name="sum_ec"),
               sj(["ym", "-yd"], "e", name="sum_e")]
     if gate == "memory":
-        blocks += [*_gated_prc_blocks(prc, mode), sj(["uc", "ur"], "u", name="sum_u"), sj(["uc"], "um", name="sum_um")]
+        blocks += [*_gated_prc_blocks(prc, mode), sj(["uc", "ur", "-ue"], "u", name="sum_u"),
+                   sj(["uc", "-ue"], "um", name="sum_um")]
     else:
         url = ["-url"] if mode == 2 else []
         blocks += [prc.to_ss("repetitive"), prc.to_ss("learning"), sj(["uc", "ur"] + url, "u", name="sum_u"),

@@ -200,9 +200,9 @@ class RepetitiveController:
         ``Cr = z^-Ld G / M`` with ``G = num / den = A Q_c / B`` and ``M = memory = 1 - Q_c z^-(N-m)``
         (ascending powers of ``z^-1``, ``den`` and ``memory`` monic); one factor ``1 - z^-1`` is divided
         out of ``A`` and ``M`` as in :meth:`repetitive_tf` when the model has integral effect and
-        ``Q(1) = 1``.  :class:`GatedRepetitiveLaw` and the closed loops of the ``"memory"`` gate
-        (:func:`repswitch.closedloop.switched_loop`) realise ``Cr`` as the delay ``z^-Ld``, the switch,
-        ``G`` and ``1 / M`` in series.
+        ``Q(1) = 1``.  The closed loops of the ``"memory"`` gate (:func:`repswitch.closedloop.switched_loop`)
+        realise ``Cr`` as the delay ``z^-Ld``, ``G`` and ``1 / M`` in series, and the event memory of
+        :class:`GatedRepetitiveLaw` as the switch and a second ``1 / M`` on the output of ``G``.
         """
         b0 = self.model.b[0]
         a, rep = self._cancelled_factors()
@@ -210,7 +210,7 @@ class RepetitiveController:
 
     def law(self, gate: str = "action"):
         """A fresh per-sample law with zero memory: (10) (``gate="action"``, :class:`RepetitiveLaw`)
-        or the law whose switch keeps the learning out of the memory (``gate="memory"``,
+        or the law whose closed switch sends the learning to an event memory (``gate="memory"``,
         :class:`GatedRepetitiveLaw`)."""
         if gate == "memory":
             return GatedRepetitiveLaw(self)
@@ -240,33 +240,36 @@ class RepetitiveLaw:
 
 
 class GatedRepetitiveLaw:
-    """The law (10) with a switch between the period delay and the memory (``gate="memory"``).
+    """The law (10) with an event memory that the closed switch fills (``gate="memory"``).
 
-    Open, ``Ur = Q z^-N Ur + G z^-Ld E`` with ``G = A Q_c / B`` (:class:`RepetitiveLaw`'s ``Cr E``).
-    Closed (``s = 1``), ``Ur[k] = Ur[k - N]``: the PRC repeats last period's action, and the samples
-    of ``E`` read meanwhile enter neither the learning filter (its input is 0) nor the memory, so an
-    event detected while closed is never learnt, never replayed; the periodic residual is that of
-    the action repeated (with ``Q != 1`` the recursion ``Q z^-N Ur`` without learning would decay).
-    The learning filter keeps the full ``A`` (the integrator of an integral model is cancelled by the
-    memory's root at ``z = 1`` on every reachable state); :meth:`RepetitiveController.gated_tf` gives
-    the minimal split the closed loops use.
+    ``Ur = Q z^-N Ur + Url`` runs as in :class:`RepetitiveLaw` whatever the switch.  On the error the
+    learning reads, ``Ed = z^-Ld E``, a reference ``Rd`` repeats the last period while the switch is
+    closed (``Rd[k] = Rd[k - N]``) and follows ``Ed`` while it is open; the event is their difference
+    ``X = Ed - Rd = s (Ed - z^-N Rd)`` and the event memory repeats its learning,
+
+        Ue = G X / M,      G = A Q_c / B,  M = 1 - Q_c z^-(N-m)
+
+    (:meth:`RepetitiveController.gated_tf`: the factor ``1 - z^-1`` divided out of ``A`` and ``M`` for
+    an integral model with ``Q(1) = 1``), so that ``Ur - Ue = G Rd / M`` is the PRC's action on the
+    error with the closed samples replaced by the period before.  The plant gets ``Uc + Ur - Ue`` and
+    the model ``Uc - Ue`` (:class:`~repswitch.schemes.SchemeController`): what the PRC learnt of the
+    event goes to the model, period after period, and never to the plant.
     """
 
     def __init__(self, prc: RepetitiveController):
-        b0 = prc.model.b[0]
-        num, den = np.convolve(prc.model.a, prc.q.causal_taps) / b0, prc.model.b / b0
+        gnum, gden, memory = prc.gated_tf()
+        self._total = RepetitiveLaw(prc)
         self._delay = DifferenceEquation([(prc.learning_delay, 1.0)])
-        self._learning = DifferenceEquation(sparse_terms(num), sparse_terms(den[1:], offset=1))
-        rep = sparse_terms(-prc.q.causal_taps, offset=prc.N - prc.q.m)
-        self._repetition = DifferenceEquation([(0, 1.0)], rep)
-        self._last_period = DifferenceEquation([], [(prc.N, -1.0)])   # reads Ur[k - N] from its outputs
+        self._reference = DifferenceEquation([], [(prc.N, -1.0)])       # reads Rd[k - N] from its outputs
+        self._learning = DifferenceEquation(sparse_terms(gnum), sparse_terms(gden[1:], offset=1))
+        self._store = DifferenceEquation([(0, 1.0)], sparse_terms(memory[1:], offset=1))
 
     def step(self, e, closed=False):
-        """Return ``(ur, url)`` at sample ``k`` for ``e = E[k]`` and the switch position, and advance;
-        ``url`` is what enters the memory (0 while closed)."""
-        url = self._learning.step(self._delay.step(e) * (1 - closed))
-        open_ur = self._repetition.output(url)
-        ur = open_ur + closed * (self._last_period.output() - open_ur)
-        self._repetition.push(url, ur)
-        self._last_period.push(0.0, ur)
-        return ur, url
+        """Return ``(ur, url, ue)`` at sample ``k`` for ``e = E[k]`` and the switch position, and
+        advance: ``ur``, ``url`` of (10) and the event memory's output ``ue``."""
+        ur, url = self._total.step(e)
+        ed = self._delay.step(e)
+        x = closed * (ed - self._reference.output())
+        self._reference.push(0.0, ed - x)
+        ue = self._store.step(self._learning.step(x))
+        return ur, url, ue

@@ -12,7 +12,9 @@
   here ``Uref`` drives the reference model only and the plant tracks ``Yth`` through
   ``C`` (hence ``Yd = PC/(1+PC) Yth`` in (9));
 * ``"switching"`` (Fig. 6): as ``"feedback"``, and while the switch is closed
-  ``U = Uc + Ur - Url`` and ``Ŷ = P̂ (Uc - Url)``.
+  ``U = Uc + Ur - Url`` and ``Ŷ = P̂ (Uc - Url)``; with a law of ``gate="memory"``
+  ``U = Uc + Ur - Ue`` and ``Ŷ = P̂ (Uc - Ue)`` in both positions, ``Ue`` the event memory
+  (:class:`~repswitch.prc.GatedRepetitiveLaw`).
 
 In every scheme ``E`` is "model output minus measured output" and drives the PRC
 law (10) from the activation time on; ``Yd`` is the measured output (plant output
@@ -235,8 +237,7 @@ class SchemeController:
         law (10), the plant input; returns the values named by :attr:`SIGNALS`."""
         yth, yhat, e, e_prc, uref, uc, s = self._sample
         if self._gated:
-            ur, url = self._law.step(e_prc, closed)
-            blocked = 0.0
+            ur, url, blocked = self._law.step(e_prc, closed)
         else:
             ur, url = self._law.step(e_prc)
             blocked = closed * url
@@ -254,7 +255,8 @@ class SchemeController:
         if isinstance(self.switching, SwitchingLaw):
             out.update(sigma=self.switching.sigma, hold=self.switching.hold)
             if self.switching.hold == "event":
-                out.update(max_closed=self.switching.closing_limit(self.prc.N))
+                out.update(max_closed=self.switching.closing_limit(self.prc.N),
+                           reopen_delay=self.switching.reopen_samples(self.prc.N))
         elif self.switching is not None:
             out.update(fixed_mode=self.switching.mode)
         if self.switching is not None and self.switching.gate != "action":   # the paper's gate goes unsaid

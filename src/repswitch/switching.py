@@ -174,14 +174,18 @@ class SwitchingLaw:
         (:class:`~repswitch.prc.GatedRepetitiveLaw`); the model's input is ``Uc`` in both modes.
         See the section "The memory gate" of the module docstring.
     max_closed : int, optional
-        Longest closing of ``hold="event"`` (samples, ``>= 1``); default ``3 N``: a push held longer
-        is learnt as the new normal.
+        Longest closing of ``hold="event"`` (samples, ``>= 1``); default ``3 N``.
+    reopen_delay : int, optional
+        ``hold="event"``: samples the switch stays closed after the last sample with ``|S| > sigma``
+        (``>= 0``); default ``floor(N / 2)``, which bridges the change of sign of ``S`` within an
+        event for every push above the detection limit ``2 sigma / N`` (section "The memory gate").
     """
 
     sigma: float
     hold: str = "period"
     gate: str = "action"
     max_closed: int | None = None
+    reopen_delay: int | None = None
 
     def __post_init__(self):
         object.__setattr__(self, "sigma", check_positive(self.sigma, "sigma"))
@@ -189,16 +193,22 @@ class SwitchingLaw:
         check_choice(self.gate, "gate", GATES)
         if self.max_closed is not None:
             object.__setattr__(self, "max_closed", check_int(self.max_closed, "max_closed", minimum=1))
+        if self.reopen_delay is not None:
+            object.__setattr__(self, "reopen_delay", check_int(self.reopen_delay, "reopen_delay", minimum=0))
 
     def runner(self, N: int):
         """Per-sample state machine for a PRC of period ``N``: ``step(S[k], active) -> closed``."""
         if self.hold == "event":
-            return _EventHoldRunner(self.sigma, N, self.closing_limit(N))
+            return _EventHoldRunner(self.sigma, N, self.closing_limit(N), self.reopen_samples(N))
         return _SwitchRunner(self.sigma, N if self.hold == "period" else 0)
 
     def closing_limit(self, N: int) -> int:
         """``max_closed``, default ``3 N`` (``hold="event"``)."""
         return 3 * N if self.max_closed is None else self.max_closed
+
+    def reopen_samples(self, N: int) -> int:
+        """``reopen_delay``, default ``floor(N / 2)`` (``hold="event"``)."""
+        return N // 2 if self.reopen_delay is None else self.reopen_delay
 
 
 @dataclass(frozen=True)
@@ -257,14 +267,15 @@ class _SwitchRunner:
 
 
 class _EventHoldRunner:
-    """``hold="event"``: armed after ``2 N`` active samples at ``|S| <= sigma``; closed while over,
-    cut after ``max_closed`` samples and then open until ``|S| <= sigma``."""
+    """``hold="event"``: armed after ``2 N`` active samples at ``|S| <= sigma``; closed while over and
+    ``reopen`` samples after, cut after ``max_closed`` samples and then open until ``|S| <= sigma``."""
 
-    def __init__(self, sigma: float, N: int, max_closed: int):
-        self.sigma, self.N, self.max_closed = sigma, N, max_closed
+    def __init__(self, sigma: float, N: int, max_closed: int, reopen: int):
+        self.sigma, self.N, self.max_closed, self.reopen = sigma, N, max_closed, reopen
         self.n_active = 0
         self.armed = False
         self.closed_for = 0
+        self.quiet = 0
         self.forced = False
 
     def step(self, s, active=True):
@@ -275,10 +286,11 @@ class _EventHoldRunner:
             return False
         if self.closed_for >= self.max_closed:
             self.forced = True
+        self.quiet = 0 if over else self.quiet + 1
         if self.forced:
             self.forced = over
             closed = False
         else:
-            closed = over
+            closed = over or (self.closed_for > 0 and self.quiet <= self.reopen)
         self.closed_for = self.closed_for + 1 if closed else 0
         return closed
