@@ -1,7 +1,8 @@
 """The switching law's detector (:mod:`repswitch.switching`): its window's smallest admissible N
 (``2 d - 1``), and its noise level equal to the direct convolution of the window with the
-learning signal's impulse response, computed without an O(N^2) cost at long periods; the memory gate: a released push kept out of the
-PRC's memory, the block and sample simulators agreeing on it, and the modes it adds."""
+learning signal's impulse response, computed without an O(N^2) cost at long periods; the memory gate: a push,
+held or released, sent to the model and not to the plant (E = -(1 - Q z^-N) D whatever the switch), the block
+and sample simulators agreeing on it, and the modes it adds."""
 from dataclasses import replace
 
 import numpy as np
@@ -66,22 +67,41 @@ EVENT_LAW = SwitchingLaw(1.0, hold="event", gate="memory")
 
 
 @pytest.mark.parametrize("model", [STAGE, LAG, endoscope_axis(0.04)], ids=["stage", "lag", "endoscope"])
-def test_the_memory_gate_neither_repeats_nor_echoes_a_push(model):
-    for release in (0.5, 1.0):
-        ex_paper, _, _ = _push_excess(model, unit_q(), PAPER_LAW, release)
-        assert ex_paper.max() > 10.0                    # the paper's law replays the released push
-        ex, sw, sw0 = _push_excess(model, unit_q(), EVENT_LAW, release)
+@pytest.mark.parametrize("q", [unit_q(), paper_q()], ids=["unit", "paper"])
+def test_the_memory_gate_neither_repeats_nor_echoes_a_push(model, q):
+    from scipy.signal import lfilter
+
+    prc = RepetitiveController(model, 50, q)
+    for release in (None, 0.25, 1.0, 3.0):
+        ex, sw, sw0 = _push_excess(model, q, EVENT_LAW, release)
         assert np.abs(ex).max() <= 0.02 * PUSH          # the goal: <= 2 % of the push
-        # the analytic reason: the switch was closed over every sample of the push the PRC reads, it
-        # learnt none of them, so its action is the push-free run's
-        assert np.abs(sw.ur - sw0.ur).max() < 1e-9 * np.abs(sw0.ur).max()
-        ex_q, _, _ = _push_excess(model, paper_q(), EVENT_LAW, release)
-        assert np.abs(ex_q).max() <= 0.025 * PUSH       # Q's taps read 3 samples past the closed window
-    ex_held, _, sw0 = _push_excess(model, paper_q(), EVENT_LAW, None)
-    assert np.abs(ex_held).max() <= 0.02 * PUSH and sw0.switch.sum() == 0   # no closing without a push
-    _, _, paper0 = _push_excess(model, paper_q(), PAPER_LAW, None)
+        # E does not depend on the switch: E = -(1 - Q z^-N) D for the exact model
+        push = sw.d - sw0.d
+        e_push = -lfilter(prc.memory_polynomial(), [1.0], push)
+        assert np.abs((sw.e - sw0.e) - e_push).max() < 1e-8 * PUSH
+        # the plant's share of the PRC, Ur - Ue = U - Uc, is the push-free run's: the push went to the model
+        share, share0 = sw.u - sw.uc, sw0.u - sw0.uc
+        assert np.abs(share - share0).max() < 1e-6 * np.abs(share0).max()
+    ex_paper, _, _ = _push_excess(model, q, PAPER_LAW, 1.0)
+    assert ex_paper.max() > 5.0                         # the paper's law replays the released push
+    assert sw0.switch.sum() == 0                        # no closing without a push
+    _, _, paper0 = _push_excess(model, q, PAPER_LAW, None)
     tail = slice(-4 * 50, None)                         # the periodic residual is the paper law's
-    assert np.sqrt(np.mean(sw0.error[tail] ** 2)) == pytest.approx(np.sqrt(np.mean(paper0.error[tail] ** 2)), rel=1e-9)
+    assert np.abs(sw0.error[tail] - paper0.error[tail]).max() < 1e-9
+
+
+def test_event_hold_bridges_the_sign_change_of_s_and_is_cut_at_max_closed():
+    s = [0.0] * 5 + [5.0, 0.0, 0.0, 5.0, 0.0, 0.0, 0.0, 0.0] + [5.0] * 9 + [0.0]
+    law = SwitchingLaw(1.0, hold="event", max_closed=20, reopen_delay=2)
+    run = law.runner(2)
+    # armed at the 5th sample (> 2 N active, |S| <= 1); a gap of 2 below sigma is bridged, 3 reopen
+    assert [run.step(v) for v in s] == [False] * 5 + [True] * 6 + [False] * 2 + [True] * 10
+    run = replace(law, max_closed=6).runner(2)
+    # cut after 6 closed samples, then open while |S| > sigma
+    assert [run.step(v) for v in s] == [False] * 5 + [True] * 6 + [False] * 2 + [True] * 6 + [False] * 4
+    assert law.reopen_samples(50) == 2 and SwitchingLaw(1.0, "event").reopen_samples(51) == 25
+    with pytest.raises(ValueError, match="reopen_delay"):
+        SwitchingLaw(1.0, "event", reopen_delay=-1)
 
 
 @pytest.mark.parametrize("q", [unit_q(), paper_q()], ids=["unit", "paper"])
@@ -104,17 +124,28 @@ def test_memory_gate_block_and_sample_simulators_agree(q):
 
 def test_memory_gate_modes():
     from repswitch.closedloop import spectral_radius, switched_loop
+    from repswitch.robustness.shared import shared_subspace
 
-    for model, N, q in ((STAGE, 20, unit_q()), (endoscope_axis(), 15, paper_q())):
+    for model, N, q in ((STAGE, 20, unit_q()), (STAGE, 12, paper_q()), (endoscope_axis(), 15, paper_q())):
         prc = RepetitiveController(model, N, q)
         paper = [switched_loop(prc, 2.0, 0.1, m) for m in (1, 2)]
         gated = [switched_loop(prc, 2.0, 0.1, m, gate="memory") for m in (1, 2)]
         # mode 1: the paper's transfer functions (R, D -> Yd, E)
         for z in np.exp(1j * np.array([0.1, 0.7, 2.0])):
             assert np.allclose(gated[0](z), paper[0](z), rtol=1e-8, atol=1e-10)
-        assert spectral_radius(gated[0].A) == pytest.approx(spectral_radius(paper[0].A), rel=1e-9)
-        # mode 2: the memory repeats Ur[k - N]: the N-th roots of unity are eigenvalues
+        # and its eigenvalues on the circle are the roots of M on the circle (the event memory's)
+        memory = prc.gated_tf()[2]
+        roots = np.roots(memory)
+        on_circle = roots[np.abs(np.abs(roots) - 1) < 1e-9]
+        eig1 = np.linalg.eigvals(gated[0].A)
+        assert np.sum(np.abs(np.abs(eig1) - 1) < 1e-7) == on_circle.size
+        assert spectral_radius(gated[0].A) == pytest.approx(max(spectral_radius(paper[0].A),
+                                                                np.abs(roots).max()), rel=1e-9)
+        # mode 2: the reference repeats Rd[k - N]: the N-th roots of unity are eigenvalues
         eig2 = np.linalg.eigvals(gated[1].A)
-        roots = np.exp(2j * np.pi * np.arange(N) / N)
-        assert max(np.min(np.abs(eig2 - r)) for r in roots) < 1e-6
-        assert spectral_radius(paper[1].A) < 1.0 == pytest.approx(spectral_radius(gated[1].A), abs=1e-9)
+        unity = np.exp(2j * np.pi * np.arange(N) / N)
+        assert max(np.min(np.abs(eig2 - r)) for r in unity) < 1e-6
+        # the roots of M on the circle span a subspace both modes share and act on alike
+        shared = shared_subspace(gated[0].A, gated[1].A)
+        assert shared.V.shape[1] == on_circle.size and shared.residual < 1e-12
+        assert np.allclose(np.sort_complex(shared.eigenvalues), np.sort_complex(on_circle), atol=1e-7)

@@ -39,36 +39,70 @@ Dwell times (the switching signals each rule can produce, which the stability an
   followed by at least one open sample; open and closed runs have no lower bound.
 * :class:`FixedMode`: never switches (the stability of one mode: its spectral radius).
 
-The memory gate (``SwitchingLaw(gate="memory")``).  With an exact model the paper's law
-(``gate="action"``) has ``E = Ŷ - Yd = -P̂ Ur - D`` whatever ``C`` and the switch (the closed
-switch removes ``Url`` from the plant's input and the model's alike), so ``E = -(1 - Q z^-N) D``
-and ``Ur = -P̂^-1 Q z^-N D``: every event enters the PRC's memory, and the switch only keeps its
-learning ``Url`` from the plant while closed.  An event the memory keeps longer than the closed
-switch reaches the plant: a push of ``L < N`` samples released comes back one period after its
-release and is un-learnt one period later (the learnt action of a pulse is not an impulse, on any
-plant); on an integral plant the learnt action of a held step is an impulse, blocked, and its
-replay is cancelled by the un-learning.
+Why a push comes back (exact model ``P = P̂``).  Whatever ``C`` and the switch, the paper's law
+(``gate="action"``) has ``E = Ŷ - Yd = -P̂ Ur - D`` (the closed switch removes ``Url`` from the plant's
+input and the model's alike), so with the PRC (2)
 
-The memory gate places the switch between the period
-delay and the learning filter (:class:`~repswitch.prc.GatedRepetitiveLaw`): while closed the PRC
-repeats last period's action ``Ur[k - N]`` and learns nothing, so the samples of ``E`` read
-meanwhile never enter the memory; the plant gets ``Uc + Ur`` and the model ``Uc``.  It needs a
-closing that lasts as long as the event: ``hold="event"`` (closed while ``|S| > sigma``, armed once
-the PRC has learnt its start, at most ``max_closed`` samples).  Then a push released within
-``max_closed`` samples of its detection is never learnt; a push held longer is learnt from the cut
-on, as the new normal (on an integral plant, where ``C`` has already rejected it, that learning is
-an echo of the push).  ``benchmarks/push_echo.py`` measures the excess over ``C`` alone.
+    E = -(1 - Q z^-N) D,        Ur = Cr E = -P̂^-1 Q z^-N D:
 
-Modes of the memory gate (:func:`repswitch.closedloop.switched_loop` with ``gate="memory"``):
-mode 1 has the transfer functions of the paper's mode 1 (``Cr`` realised as the delay ``z^-Ld``,
-``G`` and ``1 / M`` in series, :meth:`~repswitch.prc.RepetitiveController.gated_tf`, instead of the
-minimal ``Cr`` and the unobservable ``L``); mode 2 is the loop of ``P`` and ``C`` with the model
-open and the memory repeating itself: it adds the ``N``-th roots of unity (the repetition
-``Ur[k] = Ur[k - N]``) and the poles of ``P̂``, and removes the dead-beat PRC loop ``1 + P̂ Cr`` of
-the paper's mode 2.  Mode 2 is therefore not Schur-stable (its repetition keeps its norm, it does
-not grow): the switched loop's stability rests on mode 1 and on the closed runs being bounded
-(``hold="event"``: at most ``max_closed`` samples, then open for at least one sample; open runs
-have no lower bound).
+the PRC's action is last period's disturbance inverted, an FIR of ``D``.  A push ``Dp`` therefore
+returns one period later as ``Ur = -P̂^-1 Q z^-N Dp``, whatever ``C`` has done meanwhile.  The switch
+of (11) blocks ``Url`` for ``N`` samples only, from the detection on.  On an integral plant the
+learnt action of a held step is an impulse (``A = 1 - z^-1`` differentiates it), blocked, and the model
+keeps the injected ``-Url`` in its integrator; a released push's learning, a pulse of the push's
+length, is not blocked.  On a stable plant (``A(1) != 0``) the learnt action of a held step is a step
+``-Dp / P̂(1)`` that outlasts the closing and the model forgets what it received.
+
+What a push should become.  A held push is the new normal: ``C`` rejects it (``Yd = S Dp``,
+``S = 1 / (1 + P C)``, the response of ``C`` alone), the PRC replays neither the push nor its release,
+and ``E`` returns to zero.  With ``Ur`` fixed by ``D`` alone, the only free choice is how ``Ur`` is
+shared between the plant and the model: send ``Ue = -P̂^-1 Q z^-N Dp`` (the event's share of ``Ur``) to
+the model and not to the plant, ``U = Uc + Ur - Ue`` and ``Ŷ = P̂ (Uc - Ue)``.  Then ``E`` is still
+``-(1 - Q z^-N) D``, and the plant receives ``Uc + Ur - Ue``, the action of ``D - Dp``: the push's
+effect is that of ``C`` alone, in every period, on stable and integral plants alike.
+
+The memory gate (``SwitchingLaw(gate="memory")``, :class:`~repswitch.prc.GatedRepetitiveLaw`) builds
+``Ue`` from what the switch marks as the event.  ``Ur`` runs (10) unchanged.  On the error the learning
+reads, ``Ed = z^-Ld E`` (``Ld = N - m - d``), a reference ``Rd`` repeats the last period while closed
+and follows ``Ed`` while open; the event ``X = Ed - Rd`` (0 while open; while closed, ``Ed`` minus the
+period before) is learnt into an event memory, ``Ue = G X / M`` with ``G = A Q_c / B`` and
+``M = 1 - Q_c z^-(N-m)`` (``Cr = z^-Ld G / M``).  When the closing covers every sample at which
+``Ed`` carries the event, ``X = z^-Ld (1 - Q z^-N) Dp`` and ``Ue = -P̂^-1 Q z^-N Dp`` exactly; the
+reference removes the periodic residual ``-(1 - Q) D`` of a ``Q != 1`` from ``X``, and ``G``'s
+recursion (``1 / B``) and ``Q``'s taps past the closing go to ``Ue`` as well.  A release is a second
+event of opposite sign, learnt into ``Ue`` too, which returns ``Ue`` to zero.
+
+The switch rule for the memory gate is ``hold="event"``: closed while ``|S| > sigma`` and
+``reopen_delay`` samples after, armed once the PRC has learnt its start, at most ``max_closed``
+samples.  ``S`` (11) sums ``E`` over the samples ``Url`` reads, ``±floor(N/2)`` around ``Ed``, so it is
+over ``sigma`` about ``floor(N/2) - 2 sigma / |Dp|`` samples before and after the event reaches
+``Ed``.  A push released exactly one period after it starts has ``E = -Dp`` then ``+Dp``: ``S`` changes
+sign inside the event and is below ``sigma`` for about ``sigma / |Dp|`` samples; the default
+``reopen_delay = floor(N / 2)`` bridges that for every push above the detection limit ``2 sigma / N``.
+Closing when ``E`` is periodic costs nothing (``X = 0`` but for noise), opening within an event lets
+its learning reach the plant: the delay errs on the long side.  ``benchmarks/push_echo.py`` measures
+the excess over ``C`` alone.
+
+Modes of the memory gate (:func:`repswitch.closedloop.switched_loop` with ``gate="memory"``, state
+``[Xp; Xd; Xg; Xm; Xx; Xge; Xe; Xp̂; Xc]``).  Only the reference block changes with the switch: open,
+a shift register of ``Ed`` with output 0; closed, a repetition ``Rd[k] = Rd[k - N]`` with output
+``Ed - Rd[k - N]``.  Mode 1 is the paper's mode 1 (same transfer functions from ``R, D`` to
+``Yd, E``; ``Cr`` realised as delay, ``G``, ``1 / M``) with two blocks added: the event memory ``1 / M``
+without input (eigenvalues: the roots of ``M``) and the reference's shift register (eigenvalues 0).
+In mode 2, in the coordinates ``Ur - Ue``, the plant's share ``G Rd / M`` has no input from ``E``;
+its eigenvalues are the ``N``-th roots of unity (the repetition of ``Rd``), those of ``1 / M`` and of
+``G``; the rest is the loop of ``P`` and ``C`` (``1 + P C``) and the PRC's loop on the model,
+``Ur = Cr E``, ``E = -P̂ Ur - ...``, whose characteristic polynomial ``M + Q_c z^-(N-m) = 1`` leaves
+only the cancelled poles and zeros of ``P̂``.  So both modes have unit-circle eigenvalues wherever
+``M`` has roots on the circle (``Q = 1``: the ``N``-th roots of unity, without ``1`` for an integral
+model; the paper's ``Q``: ``z = 1`` for a stable model, none for an integral one), and mode 2 in
+addition the ``N``-th roots of unity of the reference.  The roots of ``M`` are shared: on the
+subspace ``V`` of periodic states with ``E = 0`` (the event memory holding a pattern, the PRC holding
+its share) both modes act alike, since ``X = 0`` there.  Stability of the switched loop is therefore
+stability modulo ``V`` with the reference's repetition bounded by the closings, which
+:mod:`repswitch.robustness.shared` tests: ``V`` invariant under both modes, both acting on it as
+one map with unit-modulus semisimple eigenvalues, and the quotient modes stable under closed runs of
+at most ``max_closed`` samples, each followed by an open sample.
 """
 from __future__ import annotations
 
