@@ -66,9 +66,11 @@ def test_the_stage_loop_has_the_order_of_its_blocks():
     design = load_design(STAGE).design
     m, d, N, na = design.q.m, design.model.d, design.N, design.model.a.size - 1
     plant = max(na, d + design.model.b.size - 1)                       # P and P̂: 3 states each
-    # memory gate: delay z^-(N - m - d), G = A Q_c / B (order na + 2 m), memory 1 / (1 - Q z^-N) (N + m)
-    assert [A.shape[0] for A in design.mode_matrices(0.0)] == [2 * plant + (N - m - d) + (na + 2 * m) + (N + m)] * 2
-    assert design.mode_matrices(0.0)[0].shape[0] == 112
+    # memory gate: delay z^-(N - m - d), G = A Q_c / B (order na + 2 m), memory 1 / (1 - Q z^-N) (N + m),
+    # and the event's reference (N), a second G and the event memory
+    prc = 2 * (na + 2 * m) + 2 * (N + m)
+    assert [A.shape[0] for A in design.mode_matrices(0.0)] == [2 * plant + (N - m - d) + prc + N] * 2
+    assert design.mode_matrices(0.0)[0].shape[0] == 223
     # the paper's gate on the same design: the order 113 of the stage's loop (110 for the endoscope's)
     paper_gate = replace(design, switching=SwitchingLaw(design.law.sigma, "period", "action"))
     assert paper_gate.mode_matrices(0.0)[0].shape[0] == 113
