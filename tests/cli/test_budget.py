@@ -6,8 +6,8 @@ from dataclasses import replace
 import pytest
 
 from repswitch.design import ControllerDesign
-from repswitch.cli.budget import (COSTS, ENDOSCOPE_OFFSET, MAX_SECONDS, check_budget, endoscope_loop_states, estimate,
-                                  loop_state_offset, max_bytes)
+from repswitch.cli.budget import (COSTS, ENDOSCOPE_STATES, MAX_SECONDS, StateCount, check_budget, endoscope_loop_states,
+                                  estimate, loop_states, max_bytes)
 from repswitch.plants import DiscretePlant
 from repswitch.qdesign import hann_q
 from repswitch.robustness.polytope import loop_polytope
@@ -23,23 +23,32 @@ def test_state_count_is_that_of_the_loop_built(N, gain_at):
 STAGE = DiscretePlant(b=[0.02, 0.015], a=[1, -1.6, 0.64], d=2, Ts=0.01)
 
 
-@pytest.mark.parametrize("gate", ["action", "memory"])
+@pytest.mark.parametrize("gate, registers", [("action", 2), ("memory", 4)])
 @pytest.mark.parametrize("m", [0, 3])
-def test_another_designs_state_count_is_that_of_its_loop(gate, m):
+def test_another_designs_state_count_is_that_of_its_loop(gate, registers, m):
+    # counted at the shortest periods (3 and 4, or 5 and 6), checked on the loop built at N = 40; one state
+    # per sample in each register of N samples: the PRC's two (Figs. 9-10), plus the event's reference and
+    # memory with the memory gate
     design = ControllerDesign(STAGE, 40, hann_q(m), C=2.0, Cref=2.0)
     design = replace(design, switching=SwitchingLaw(design.sigma, "event", gate))
-    assert 2 * 40 + loop_state_offset(design) == loop_polytope(design).n
-    assert loop_state_offset(ControllerDesign.paper(40)) == ENDOSCOPE_OFFSET
+    states = loop_states(design)
+    assert states.per_sample == registers
+    assert states.at(40) == loop_polytope(design).n
+    assert loop_states(ControllerDesign.paper(40)) == ENDOSCOPE_STATES
 
 
 def test_the_refusal_names_the_largest_N_of_the_designs_loop():
     # 100 states more than the endoscope's loop at every N: 50 samples of N fewer than its largest, 504
+    wider = StateCount(2, ENDOSCOPE_STATES.offset + 100)
     with pytest.raises(ValueError) as info:
-        check_budget(2000, "kyp", max_memory=12e9, offset=ENDOSCOPE_OFFSET + 100)
+        check_budget(2000, "kyp", max_memory=12e9, states=wider)
     assert "on the loop's 4110 states" in str(info.value) and "--N <= 454 " in str(info.value)
-    check_budget(454, "kyp", max_memory=12e9, offset=ENDOSCOPE_OFFSET + 100)
+    check_budget(454, "kyp", max_memory=12e9, states=wider)
     with pytest.raises(ValueError):
-        check_budget(455, "kyp", max_memory=12e9, offset=ENDOSCOPE_OFFSET + 100)
+        check_budget(455, "kyp", max_memory=12e9, states=wider)
+    # four states per sample: the endoscope's largest loop, 2 x 504 + 10 = 1018 states, at N = (1018 - 10) / 4
+    with pytest.raises(ValueError, match="--N <= 252 "):
+        check_budget(2000, "kyp", max_memory=12e9, states=StateCount(4, 10))
 
 
 @pytest.mark.parametrize("backend", sorted(COSTS))

@@ -1,7 +1,7 @@
 """What one Lyapunov test costs, estimated before it is built, and the limits a request must keep.
 
 A test of the endoscope loop with a PRC of ``N`` samples works on ``n = 2 N + 10`` states
-(:func:`endoscope_loop_states`; the PRC's ring of ``N`` samples and the ``N + d`` samples of
+(:data:`ENDOSCOPE_STATES`; the PRC's ring of ``N`` samples and the ``N + d`` samples of
 the plant model's delay line, plus ``Q`` and ``C``).  Its cost grows as a power of ``n``, with
 an exponent that depends on the backend:
 
@@ -19,10 +19,12 @@ and building the loop itself takes 1.4 s at ``N = 125``, 13 s at ``N = 500`` and
 ``N = 2000``.  The switched test (two Lyapunov matrices, more vertex conditions) is counted
 :data:`SWITCHED_FACTOR` times the quadratic one.
 
-Another design (``--design FILE``) has ``n = 2 N + c`` states too, each sample of the period adding
-one state to the PRC's shift register and one to its learning filter; the constant ``c`` of the
-design's model, ``Q`` and ``C`` is counted on the design's loop at its shortest period
-(:func:`loop_state_offset`).
+Another design (``--design FILE``) has ``n = k N + c`` states (:class:`StateCount`): each sample of
+the period adds a state to every shift register of ``N`` samples in the loop, ``k = 2`` for the paper's
+law (Figs. 9-10) and ``k = 4`` for the memory gate (the PRC's delay and memory, the event's reference
+and the event memory, :func:`~repswitch.closedloop.switched_loop`); the constant ``c`` holds the
+design's model, ``Q`` and ``C``.  Both are counted on the design's own loop, built at its two shortest
+periods (:func:`loop_states`).
 
 The estimates are orders of magnitude, not promises: they are used to refuse, before any
 work, a request that would run for hours or exhaust the memory (:func:`check_budget`).
@@ -36,7 +38,7 @@ from .._validate import check_choice, check_int, check_positive
 from .design import shortest_period
 
 __all__ = ["Cost", "COSTS", "LOOP_BUILD", "SWITCHED_FACTOR", "MAX_SECONDS", "max_bytes",
-           "ENDOSCOPE_OFFSET", "endoscope_loop_states", "loop_state_offset", "estimate", "check_budget"]
+           "StateCount", "ENDOSCOPE_STATES", "endoscope_loop_states", "loop_states", "estimate", "check_budget"]
 
 
 @dataclass(frozen=True)
@@ -77,25 +79,39 @@ def max_bytes() -> float:
         return 8e9
 
 
-#: ``n - 2 N`` of the endoscope loop of the paper's design (``C = 4``, the paper's ``Q``).
-ENDOSCOPE_OFFSET = 10
+@dataclass(frozen=True)
+class StateCount:
+    """``n = per_sample N + offset``: the states of a loop with a PRC of ``N`` samples."""
+
+    per_sample: int
+    offset: int
+
+    def at(self, N: int) -> int:
+        """States at the period ``N``."""
+        return self.per_sample * check_int(N, "N", minimum=1) + self.offset
+
+
+#: The endoscope loop of the paper's design (``C = 4``, the paper's ``Q``, the law (11)).
+ENDOSCOPE_STATES = StateCount(2, 10)
 
 
 def endoscope_loop_states(N: int) -> int:
     """States of the endoscope loop with a PRC of ``N`` samples, both realisations of the gain
     error (:func:`~repswitch.robustness.polytope.loop_polytope` with its defaults)."""
-    return 2 * check_int(N, "N", minimum=1) + ENDOSCOPE_OFFSET
+    return ENDOSCOPE_STATES.at(N)
 
 
-def loop_state_offset(design) -> int:
-    """``n - 2 N`` of the loop of ``design`` (a :class:`~repswitch.design.ControllerDesign`): its loop's
-    states (:meth:`~repswitch.design.ControllerDesign.mode_matrices`) at the shortest period the design
-    allows, ``N0 = max(m + d, 2 d - 1)`` (:func:`~repswitch.cli.design.shortest_period`: the PRC and the
-    detector (11) causal), less ``2 N0``."""
+def loop_states(design) -> StateCount:
+    """The :class:`StateCount` of the loop of ``design`` (a :class:`~repswitch.design.ControllerDesign`),
+    read off the loop itself (:meth:`~repswitch.design.ControllerDesign.mode_matrices`) at the two shortest
+    periods the design allows, ``N0 = max(m + d, 2 d - 1)`` (:func:`~repswitch.cli.design.shortest_period`:
+    the PRC and the detector (11) causal) and ``N0 + 1``; the loops are built from shift registers, so the
+    count is affine in ``N`` from ``N0`` on."""
     from dataclasses import replace
 
     N0 = shortest_period(design.model, design.q)
-    return replace(design, N=N0).mode_matrices(0.0)[0].shape[0] - 2 * N0
+    n0, n1 = (replace(design, N=N).mode_matrices(0.0)[0].shape[0] for N in (N0, N0 + 1))
+    return StateCount(n1 - n0, n0 - (n1 - n0) * N0)
 
 
 def estimate(n: int, backend: str, kind: str = "quadratic", build: bool = True) -> tuple[float, float]:
@@ -112,16 +128,16 @@ def estimate(n: int, backend: str, kind: str = "quadratic", build: bool = True) 
     return seconds, nbytes
 
 
-def _largest_N(backend: str, kind: str, limit_s: float, limit_b: float, offset: int) -> int:
-    """Largest ``N`` whose estimate on ``2 N + offset`` states stays within both limits (at least 1)."""
+def _largest_N(backend: str, kind: str, limit_s: float, limit_b: float, states: StateCount) -> int:
+    """Largest ``N`` whose estimate on ``states.at(N)`` states stays within both limits (at least 1)."""
     lo, hi = 1, 1
-    while all(e <= lim for e, lim in zip(estimate(2 * hi + offset, backend, kind), (limit_s, limit_b))):
+    while all(e <= lim for e, lim in zip(estimate(states.at(hi), backend, kind), (limit_s, limit_b))):
         lo, hi = hi, 2 * hi
         if hi > 10 ** 7:
             return lo
     while hi - lo > 1:
         mid = (lo + hi) // 2
-        ok = all(e <= lim for e, lim in zip(estimate(2 * mid + offset, backend, kind), (limit_s, limit_b)))
+        ok = all(e <= lim for e, lim in zip(estimate(states.at(mid), backend, kind), (limit_s, limit_b)))
         lo, hi = (mid, hi) if ok else (lo, mid)
     return lo
 
@@ -137,9 +153,9 @@ def _human(seconds: float) -> str:
 
 def check_budget(N: int, backend: str, kind: str = "quadratic", tests: int = 1, name: str = "--N",
                  max_seconds: float = MAX_SECONDS, max_memory: float | None = None, fixed_seconds: float = 0.0,
-                 what: str | None = None, offset: int = ENDOSCOPE_OFFSET) -> tuple[float, float]:
-    """Refuse a request of ``tests`` tests of the loop of ``2 N + offset`` states (default: the
-    endoscope loop, :func:`endoscope_loop_states`; another design: :func:`loop_state_offset`) that is
+                 what: str | None = None, states: StateCount = ENDOSCOPE_STATES) -> tuple[float, float]:
+    """Refuse a request of ``tests`` tests of the loop of ``states.at(N)`` states (default: the
+    endoscope loop, :data:`ENDOSCOPE_STATES`; another design: :func:`loop_states`) that is
     estimated to run longer than ``max_seconds`` or to need more than ``max_memory`` bytes (default
     :func:`max_bytes`); return the estimate ``(seconds, bytes)`` otherwise.
 
@@ -157,11 +173,11 @@ def check_budget(N: int, backend: str, kind: str = "quadratic", tests: int = 1, 
     fixed = float(fixed_seconds)
     if not fixed >= 0:
         raise ValueError(f"fixed_seconds must be >= 0, got {fixed_seconds!r}")
-    n = 2 * check_int(N, "N", minimum=1) + check_int(offset, "offset")
+    n = states.at(N)
     seconds, nbytes = estimate(n, backend, kind)
     seconds = seconds * tests + fixed
     if seconds > limit_s or nbytes > limit_b:
-        largest = _largest_N(backend, kind, max(limit_s - fixed, 1e-9) / tests, limit_b, offset)
+        largest = _largest_N(backend, kind, max(limit_s - fixed, 1e-9) / tests, limit_b, states)
         if what is None:
             what = f"{tests} {kind} tests" if tests > 1 else f"the {kind} test"
         raise ValueError(f"{name} {N}: {what} with the {backend} backend on the loop's {n} states would need about "

@@ -22,7 +22,7 @@ from pathlib import Path
 from .._validate import check_finite, check_int
 from ..io.output import check_output_path, dumps, write_json
 from ..plants import GAIN_AT
-from .budget import ENDOSCOPE_OFFSET, MAX_SECONDS, check_budget, estimate, loop_state_offset
+from .budget import ENDOSCOPE_STATES, MAX_SECONDS, check_budget, estimate, loop_states
 from .design import add_design_option, check_period, checked_design, design_file, record
 from ..robustness.certificate import DEFAULT_MARGIN
 from ..robustness.conditions import KINDS
@@ -303,9 +303,9 @@ def _design(N: int, source, C=None, option: str = "--C"):
     return checked_design(make, model, {} if C is None else {"C": f"{option} {C:g}"})
 
 
-def _offset(source) -> int:
-    """``n - 2 N`` of the analysed loop (:func:`~repswitch.cli.budget.check_budget`)."""
-    return ENDOSCOPE_OFFSET if source is None else loop_state_offset(source.design)
+def _states(source):
+    """The :class:`~repswitch.cli.budget.StateCount` of the analysed loop (:func:`~repswitch.cli.budget.check_budget`)."""
+    return ENDOSCOPE_STATES if source is None else loop_states(source.design)
 
 
 def _backend(args) -> str:
@@ -329,7 +329,7 @@ def run_dwell_map(args, N: int, source) -> int:
     design = _design(N, source)
     for C in args.gains:                              # every gain's design, before the map is sized
         _design(N, source, C, "--gains entry")
-    _check_dwell_size(N, args, budget, _offset(source))
+    _check_dwell_size(N, args, budget, _states(source))
     start = time.perf_counter()
     if args.workers == 1 and args.scheduler is None and args.cache is None:
         rows = dwell_map(design, args.gains, settings, progress=_progress)
@@ -355,7 +355,7 @@ def run_dwell_map(args, N: int, source) -> int:
 DWELL_SOLVES_PER_SIDE = 20
 
 
-def _check_dwell_size(N: int, args, budget, offset: int) -> None:
+def _check_dwell_size(N: int, args, budget, states) -> None:
     """``lmi-map --test dwell`` sized before any work, as the quadratic map (:func:`~repswitch.cli.budget.check_budget`):
     per gain, the bisections of (16) from ``delta = 0`` in both realisations (``--dwell-start`` other than
     zero), then per side ``--budget`` seconds, or :data:`DWELL_SOLVES_PER_SIDE` frozen solves without one."""
@@ -365,7 +365,7 @@ def _check_dwell_size(N: int, args, budget, offset: int) -> None:
     workers = _workers(args)
     tests = max(1, (legs + frozen) * gains)
     if budget is not None:        # the tests of (16) fit: the time left for the pieces bounds --budget
-        spent = estimate(2 * N + offset, "kyp", "quadratic")[0] * tests
+        spent = estimate(states.at(N), "kyp", "quadratic")[0] * tests
         largest = (MAX_SECONDS * workers - spent) / (2 * gains)
         if largest > 0 and budget > largest:
             raise ValueError(f"--budget must be a number of seconds > 0 and at most {largest:.4g} at --N {N}: the "
@@ -376,7 +376,7 @@ def _check_dwell_size(N: int, args, budget, offset: int) -> None:
                  fixed_seconds=0.0 if budget is None else 2 * budget * gains,
                  what=f"the dwell map of {gains} gain(s) ({legs} tests of (16) and "
                       f"{'2 x --budget ' + format(budget, 'g') + ' s' if budget is not None else str(frozen) + ' frozen dwell solves'}"
-                      " per gain)", offset=offset)
+                      " per gain)", states=states)
 
 
 def run_map(args) -> int:
@@ -403,7 +403,7 @@ def run_map(args) -> int:
     # on K local workers the wall time is about 1/K of the serial one (a cluster: up to MAX_WORKERS)
     per_gain = int(1.0 / args.step) if args.method == "linear" else 20
     check_budget(N, args.backend, args.test, tests=per_gain * len(args.gains), max_seconds=MAX_SECONDS * _workers(args),
-                 offset=_offset(source))
+                 states=_states(source))
     start = time.perf_counter()
     if args.workers == 1 and args.scheduler is None and args.cache is None:
         rows = gain_map(design, args.gains, settings, args.gain_at, progress=_progress)
@@ -490,7 +490,7 @@ def run_certify(args) -> int:
                          f"first-order (its smoothing levels and iterations), got --backend {args.backend}")
     _check_refute(args)
     design = _design(N, source, None if source is not None else C)
-    seconds, nbytes = check_budget(N, args.backend, args.test, offset=_offset(source))   # before the loop is built
+    seconds, nbytes = check_budget(N, args.backend, args.test, states=_states(source))   # before the loop is built
     start = time.perf_counter()
     _progress(f"estimated {seconds:.0f} s and {nbytes / 1e9:.1f} GB for the {args.test} test with the {args.backend} "
               "backend (repswitch.cli.budget)")
