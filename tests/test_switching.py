@@ -141,11 +141,16 @@ def test_memory_gate_modes():
         assert np.sum(np.abs(np.abs(eig1) - 1) < 1e-7) == on_circle.size
         assert spectral_radius(gated[0].A) == pytest.approx(max(spectral_radius(paper[0].A),
                                                                 np.abs(roots).max()), rel=1e-9)
-        # mode 2: the reference repeats Rd[k - N]: the N-th roots of unity are eigenvalues
-        eig2 = np.linalg.eigvals(gated[1].A)
+        # mode 2: the N-th roots of unity (the reference repeats Rd[k - N]), the roots of M and of G's
+        # denominator (the zeros of the model); every other eigenvalue strictly inside the circle
+        rest = list(np.linalg.eigvals(gated[1].A))
         unity = np.exp(2j * np.pi * np.arange(N) / N)
-        assert max(np.min(np.abs(eig2 - r)) for r in unity) < 1e-6
-        # the roots of M on the circle span a subspace both modes share and act on alike
+        for r in [*unity, *roots, *np.roots(prc.gated_tf()[1])]:
+            i = int(np.argmin(np.abs(np.array(rest) - r)))
+            assert abs(rest.pop(i) - r) < 1e-6
+        assert np.abs(rest).max() < 0.9
+        # the roots of M on the circle span a subspace both modes share and act on alike, distinct
         shared = shared_subspace(gated[0].A, gated[1].A)
         assert shared.V.shape[1] == on_circle.size and shared.residual < 1e-12
         assert np.allclose(np.sort_complex(shared.eigenvalues), np.sort_complex(on_circle), atol=1e-7)
+        assert on_circle.size < 2 or shared.separation > 1e-3

@@ -86,23 +86,34 @@ the excess over ``C`` alone.
 Modes of the memory gate (:func:`repswitch.closedloop.switched_loop` with ``gate="memory"``, state
 ``[Xp; Xd; Xg; Xm; Xx; Xge; Xe; Xp̂; Xc]``).  Only the reference block changes with the switch: open,
 a shift register of ``Ed`` with output 0; closed, a repetition ``Rd[k] = Rd[k - N]`` with output
-``Ed - Rd[k - N]``.  Mode 1 is the paper's mode 1 (same transfer functions from ``R, D`` to
-``Yd, E``; ``Cr`` realised as delay, ``G``, ``1 / M``) with two blocks added: the event memory ``1 / M``
-without input (eigenvalues: the roots of ``M``) and the reference's shift register (eigenvalues 0).
-In mode 2, in the coordinates ``Ur - Ue``, the plant's share ``G Rd / M`` has no input from ``E``;
-its eigenvalues are the ``N``-th roots of unity (the repetition of ``Rd``), those of ``1 / M`` and of
-``G``; the rest is the loop of ``P`` and ``C`` (``1 + P C``) and the PRC's loop on the model,
-``Ur = Cr E``, ``E = -P̂ Ur - ...``, whose characteristic polynomial ``M + Q_c z^-(N-m) = 1`` leaves
-only the cancelled poles and zeros of ``P̂``.  So both modes have unit-circle eigenvalues wherever
-``M`` has roots on the circle (``Q = 1``: the ``N``-th roots of unity, without ``1`` for an integral
-model; the paper's ``Q``: ``z = 1`` for a stable model, none for an integral one), and mode 2 in
-addition the ``N``-th roots of unity of the reference.  The roots of ``M`` are shared: on the
-subspace ``V`` of periodic states with ``E = 0`` (the event memory holding a pattern, the PRC holding
-its share) both modes act alike, since ``X = 0`` there.  Stability of the switched loop is therefore
-stability modulo ``V`` with the reference's repetition bounded by the closings, which
-:mod:`repswitch.robustness.shared` tests: ``V`` invariant under both modes, both acting on it as
-one map with unit-modulus semisimple eigenvalues, and the quotient modes stable under closed runs of
-at most ``max_closed`` samples, each followed by an open sample.
+``Ed - Rd[k - N]``.
+
+* Mode 1 has the transfer functions of the paper's mode 1 from ``R, D`` to ``Yd, E`` (``Cr`` realised
+  as delay, ``G``, ``1 / M``) and adds two blocks: the event memory ``1 / M`` without input
+  (eigenvalues: the roots of ``M``) and the reference's shift register (eigenvalues 0).  Its spectral
+  radius is the larger of the paper's mode 1 and of the roots of ``M``.
+* Mode 2 removes the dead-beat PRC loop ``1 + P̂ Cr`` of the paper's mode 2 and adds the reference's
+  repetition: its eigenvalues are the ``N``-th roots of unity, the roots of ``M`` and of the denominator
+  of ``G`` (the zeros of ``P̂``), and others strictly inside the unit circle.  In the coordinates
+  ``Ur - Ue`` the plant's share ``G Rd / M`` has no input from ``E``; the rest is the loop of ``P`` and
+  ``C`` (``1 + P C``) and the PRC's loop on the model, whose characteristic polynomial
+  ``M + Q_c z^-(N-m) = 1`` leaves only the cancelled poles and zeros of ``P̂``.
+
+So both modes have unit-circle eigenvalues wherever ``M`` has roots on the circle (``Q = 1``: the
+``N``-th roots of unity, without ``1`` for an integral model; the paper's ``Q``: ``z = 1`` for a stable
+model, none for an integral one), and mode 2 in addition the ``N``-th roots of unity of the reference.
+Mode 2 is never Schur-stable, mode 1 is not when ``M`` has roots on the circle.  The quadratic test
+(16), the switched test and the dwell tests of :mod:`repswitch.robustness.dwell` prove asymptotic
+stability for sets of signals that contain mode 2 held for ever (the closed runs of ``hold="event"``
+have no lower bound: ``dwell = 1``, arbitrary switching) and cannot hold here.  What :func:`repswitch.robustness.shared.shared_subspace`
+checks on the modes: the unit-circle eigenspace ``V`` of mode 1 (periodic states with ``E = 0``, the
+event memory and the PRC holding a pattern; ``X = 0`` there) is invariant under mode 2 too, both modes
+act on ``V`` as the same map, and its eigenvalues, the roots of ``M`` on the circle, are distinct, so a
+state in ``V`` stays bounded whatever the switch.  Not certified: the stability of the quotient (the
+state modulo ``V``, whose mode 2 keeps the reference's ``N``-th roots of unity) under the switching
+signals of ``hold="event"`` (closed runs of at most ``max_closed`` samples, each followed by an open
+sample).  The memory gate's loop therefore has no stability certificate; its behaviour is measured by
+simulation (``benchmarks/push_echo.py``).
 """
 from __future__ import annotations
 
