@@ -35,12 +35,14 @@ def test_certify_runs_on_the_file_and_records_it(tmp_path, capsys):
     assert main(["certify", "--design", str(STAGE), "--json", str(out)]) == 0
     data = json.loads(out.read_text())
     assert data["design"] == _expected()
-    assert (data["N"], data["C"], data["order"]) == (50, 2.0, 112)
-    # the memory gate's closed mode repeats the memory: its eigenvalues include the 50th roots of unity
+    assert (data["N"], data["C"], data["order"]) == (50, 2.0, 223)
+    # the memory gate's modes: both keep the event memory 1 / M, whose root z = 1 (M(1) = 1 - Q(1) = 0 for
+    # the Hann Q of a stable model) is an eigenvalue, and the closed mode repeats the event's reference
+    # (the 50th roots of unity): the quadratic test (16) cannot hold
     assert data["certified"] is False and data["solver_status"] == "unstable_vertex"
-    assert data["vertex_spectral_radius"]["mode2_delta+0.3"] == pytest.approx(1.0, abs=1e-9)
-    assert data["vertex_spectral_radius"]["mode1_delta+0.3"] < 1.0
-    assert "closed-loop order 112" in capsys.readouterr().err
+    for mode in (1, 2):
+        assert data["vertex_spectral_radius"][f"mode{mode}_delta+0.3"] == pytest.approx(1.0, abs=1e-8)
+    assert "closed-loop order 223" in capsys.readouterr().err
 
 
 def test_without_a_design_file_the_json_records_the_endoscope(tmp_path):

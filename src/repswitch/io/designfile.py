@@ -38,7 +38,8 @@ Polynomials are arrays of numbers in ascending powers of ``z^-1``, as in :mod:`r
     kappa = 4.0                # threshold sigma = kappa std(S) in steady state (default 4), or instead:
     # sigma = 40.0             #   the threshold on |S| itself, px samples (not with kappa)
     noise_std = 1.0            # measurement noise, px, the threshold is designed for (default 1)
-    # max_closed = 150         # longest closing of hold = "event", samples (default 3 N)
+    # max_closed = 150         # hold = "event": longest closing, samples >= 1 (default 3 N)
+    # reopen_delay = 25        # hold = "event": samples closed after |S| <= sigma, >= 0 (default floor(N / 2))
 
     [scenario]                 # `repswitch simulate` only: fields of repswitch.scenarios.Scenario
     duration = 40.0            # s; also t_on (s), amplitude (px), shape_n, noise_std (px, added to Yd),
@@ -81,7 +82,7 @@ __all__ = ["DesignFile", "DesignFileError", "load_design", "design_record", "pla
 KEYS = {
     "plant": ("b", "a", "d", "Ts"),
     "design": ("N", "period", "q", "C", "Cref"),
-    "law": ("hold", "gate", "kappa", "sigma", "noise_std", "max_closed"),
+    "law": ("hold", "gate", "kappa", "sigma", "noise_std", "max_closed", "reopen_delay"),
     "scenario": ("duration", "t_on", "amplitude", "shape_n", "noise_std", "seed", "reference_steps",
                  "disturbance_steps"),
 }
@@ -253,17 +254,19 @@ def load_design(path) -> DesignFile:
     if sigma is None and noise_std == 0:
         f.fail("law.noise_std", "must be > 0 px when the threshold is kappa std(S) (it is designed for that noise); "
                                 "give law.sigma for a threshold of its own")
-    max_closed = None
-    if "max_closed" in law:
-        if hold != "event":
-            f.fail("law.max_closed", f"applies to hold = 'event' only (the longest closing), got hold = {hold!r}")
-        max_closed = f.integer(law, "law", "max_closed", minimum=1)
+    event = {}
+    for key, minimum, what in (("max_closed", 1, "the longest closing"),
+                               ("reopen_delay", 0, "the samples closed after |S| <= sigma")):
+        if key in law:
+            if hold != "event":
+                f.fail(f"law.{key}", f"applies to hold = 'event' only ({what}), got hold = {hold!r}")
+            event[key] = f.integer(law, "law", key, minimum=minimum)
 
     where = {"model": "plant", "N": "design.period" if "period" in spec else "design.N", "q": "design.q",
              "C": "design.C", "Cref": "design.Cref"}
     try:
         design = ControllerDesign(model, N, q, C=C, Cref=Cref, hold=hold, noise_std=noise_std, kappa=kappa)
-        law_ = SwitchingLaw(design.sigma if sigma is None else sigma, hold, gate, max_closed)
+        law_ = SwitchingLaw(design.sigma if sigma is None else sigma, hold, gate, **event)
         design = replace(design, switching=law_)
     except ValueError as exc:
         text = str(exc)
@@ -425,8 +428,8 @@ def design_record(design: ControllerDesign) -> dict:
         ``plant`` (``b``, ``a``, ``d``, ``Ts``), ``N``, ``period`` (s), ``Q`` (``kind``: ``"paper"``,
         ``"unit"`` or ``"taps"``, and ``taps``), ``C`` and ``Cref`` (a gain, or ``num`` and ``den`` in
         ascending powers of ``z^-1`` with ``den[0] = 1``), ``law`` (``rule`` ``"switching"``: ``hold``,
-        ``gate``, ``sigma``, and ``kappa`` when ``sigma = kappa std(S)``, ``max_closed`` when
-        ``hold = "event"``: a key that does not apply is left out; ``rule`` ``"fixed"``: ``mode``, ``gate``), ``noise_std`` (px, the
+        ``gate``, ``sigma``, and ``kappa`` when ``sigma = kappa std(S)``, ``max_closed`` and
+        ``reopen_delay`` when ``hold = "event"``: a key that does not apply is left out; ``rule`` ``"fixed"``: ``mode``, ``gate``), ``noise_std`` (px, the
         threshold's) and ``defaulted`` (the parameters left to the paper's values).
 
     Raises
@@ -471,5 +474,5 @@ def _law_record(design: ControllerDesign) -> dict:
     if default:
         out["kappa"] = float(design.kappa)
     if law.hold == "event":
-        out["max_closed"] = law.closing_limit(design.N)
+        out.update(max_closed=law.closing_limit(design.N), reopen_delay=law.reopen_samples(design.N))
     return out

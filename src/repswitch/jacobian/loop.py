@@ -9,8 +9,9 @@ outputs are (``gain_at="output"``: plant output ``M yp``).  The two realisations
 transfer matrix; ``M = (1 + delta) I`` gives the two realisations of eq. (21).
 
 State ``x = [x_x; x_y]``, each axis in the order of its SISO loop (``[Xp; Xr; Xl; Xp̂; Xc]`` for the
-paper's gate), inputs ``[r_x, r_y, d_x, d_y]``, outputs ``[yd_x, yd_y, et_x, et_y]`` (as Figs. 9-10
-per axis; ``R`` enters ``C`` directly).  ``M = I`` gives ``blockdiag(A_1, A_1)`` exactly.
+paper's gate, that of :func:`~repswitch.closedloop.switched_loop` for the memory gate), inputs
+``[r_x, r_y, d_x, d_y]``, outputs ``[yd_x, yd_y, et_x, et_y]`` (as Figs. 9-10 per axis; ``R`` enters
+``C`` directly).  ``M = I`` gives ``blockdiag(A_1, A_1)`` exactly.
 
 Switch modes (:data:`LAWS`):
 
