@@ -379,11 +379,15 @@ def test_11_stage_the_prc_carries_over_the_papers_law_does_not_the_memory_gate_d
     assert stage["on"] >= p["N"] - 2 > stage["covered"] and endo["covered"] >= endo["on"] - 1
     goal = 0.02 * p["push"]
     assert r["paper_law_worst_excess_px"] > 10 * goal and r["paper_law_held_push_pi_excess_px"] > goal
-    assert r["memory_gate_worst_excess_px"] <= goal
+    # the memory gate sends what the PRC learns of the push to the model, not the plant: with the exact model
+    # the plant's input is the push-free run's plus C's response, so the excess is rounding only
+    assert r["memory_gate_worst_excess_px"] <= 1e-9 * p["push"]
     res = list(r["periodic_residual_rms_px"].values())                  # the periodic residual unchanged
     assert max(res) == pytest.approx(min(res), rel=1e-9)
     radius = r["mode_spectral_radius"]
-    assert max(radius["paper"]) < 1 and radius["memory gate"][1] == pytest.approx(1.0, abs=1e-9)
+    # the memory gate: both modes keep the event memory 1 / M with its root z = 1 (M(1) = 1 - Q(1) = 0 on a
+    # stable plant), the closed one also the reference's N-th roots of unity
+    assert max(radius["paper"]) < 1 and radius["memory gate"] == pytest.approx([1.0, 1.0], abs=1e-9)
     for row in r["map"]:
         assert row["delta_min"] < 0 < row["delta_max"] <= row["spectral_max"] and row["spectral_min"] <= row["delta_min"]
     for mode in r["export_max_difference"].values():                     # python-control against the simulator
