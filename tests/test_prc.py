@@ -120,3 +120,32 @@ def test_stable_non_integral_model_and_dynamic_numerator():
     sc = Scenario("p", duration=30.0, t_on=2.0, period=2.0)
     res = simulate("prc", sc, ControllerDesign(prc.model, prc.N, prc.q, C=0.2, Cref=0.2))
     assert res.peak_error(25, 30) < 0.02 * res.peak_error(2, 4)
+
+
+@pytest.mark.parametrize("model", [DiscretePlant(b=[0.02, 0.015], a=[1, -1.6, 0.64], d=2, Ts=0.01), endoscope_axis()],
+                         ids=["stage", "endoscope"])
+def test_gated_law_keeps_an_events_learning_until_the_handover_and_forgets_any_other_closing(model):
+    N, handover = 12, 2
+    prc = RepetitiveController(model, N, paper_q())
+    gnum, gden, memory = prc.gated_tf()
+    n = 12 * N
+    e = np.random.default_rng(4).normal(size=n)
+    closed = np.zeros(n, bool)
+    closed[3 * N: 3 * N + 7] = True                     # a closing shorter than N: Rd[k - N] = Ed[k - N]
+    ed = np.r_[np.zeros(prc.learning_delay), e][:n]
+    x = closed * (ed - np.r_[np.zeros(N), ed][:n])
+    ue_ref = signal.lfilter([1.0], memory, signal.lfilter(gnum, gden, x))   # Ue = G X / M
+    plain = prc.law()
+    ur_ref, _ = np.array([plain.step(v) for v in e]).T
+    end = 3 * N + 7
+    for s_level, kept in ((5.0, True), (0.5, False)):
+        law = prc.law("memory", event_threshold=1.0, handover=handover)
+        ur, _, ue = np.array([law.step(v, c, s_level) for v, c in zip(e, closed)]).T
+        assert np.allclose(ur, ur_ref, atol=1e-12)       # (10) runs whatever the switch
+        assert np.allclose(ue[:end], ue_ref[:end], atol=1e-9)
+        if kept:        # an event (|S| > threshold): G X / M until handover periods after its closing
+            assert np.allclose(ue[end: end + handover * N], ue_ref[end: end + handover * N], atol=1e-9)
+            assert np.abs(ue_ref[end: end + handover * N]).max() > 0.1
+            assert np.abs(ue[end + handover * N + 1:]).max() == 0.0
+        else:           # any other closing: removed at its end, Ur - Ue is (10) again
+            assert np.abs(ue[end:]).max() == 0.0

@@ -90,6 +90,28 @@ def test_the_memory_gate_neither_repeats_nor_echoes_a_push(model, q):
     assert np.abs(sw0.error[tail] - paper0.error[tail]).max() < 1e-9
 
 
+@pytest.mark.parametrize("model", [STAGE, endoscope_axis(0.04)], ids=["stage", "endoscope"])
+def test_memory_gate_keeps_the_papers_residual_under_noise_and_model_error(model):
+    # 1 px noise, pushes released and held (to the end), delta in {0, +-0.3}: the RMS error over the last
+    # 10 periods within 10 % of the paper's law's; with the hand-over pushed beyond the run, the held push
+    # stays with C alone (on the stage, a stable plant, C = 2 leaves S(1) Dp = 7.3 px of it)
+    N = 20
+    T = N * model.Ts
+    sc = Scenario("noise", Ts=model.Ts, duration=40 * T, period=T, t_on=2 * T, amplitude=100.0, noise_std=1.0,
+                  seed=3, disturbance_steps=((10.3 * T, 20.0), (10.55 * T, -20.0), (15.3 * T, 20.0)))
+    des = ControllerDesign(model, N, paper_q(), C=2.0, Cref=2.0)
+    deltas = np.array([0.0, 0.3, -0.3])
+
+    def rms_end(law):
+        r = simulate("switching", sc, replace(des, switching=law), delta=deltas)
+        return np.sqrt(np.mean(r.error[:, -10 * N:] ** 2, axis=1))
+
+    paper = rms_end(SwitchingLaw(des.sigma))
+    assert np.all(rms_end(SwitchingLaw(des.sigma, "event", "memory")) <= 1.1 * paper)
+    if model is STAGE:
+        assert rms_end(SwitchingLaw(des.sigma, "event", "memory", handover=100))[0] > 1.5 * paper[0]
+
+
 def test_event_hold_bridges_the_sign_change_of_s_and_is_cut_at_max_closed():
     s = [0.0] * 5 + [5.0, 0.0, 0.0, 5.0, 0.0, 0.0, 0.0, 0.0] + [5.0] * 9 + [0.0]
     law = SwitchingLaw(1.0, hold="event", max_closed=20, reopen_delay=2)
@@ -99,9 +121,16 @@ def test_event_hold_bridges_the_sign_change_of_s_and_is_cut_at_max_closed():
     run = replace(law, max_closed=6).runner(2)
     # cut after 6 closed samples, then open while |S| > sigma
     assert [run.step(v) for v in s] == [False] * 5 + [True] * 6 + [False] * 2 + [True] * 6 + [False] * 4
+    # a closing that is no event (|S| never above event_level sigma = 3) is not bridged
+    low = [2.0 if v else 0.0 for v in s]
+    run = law.runner(2)
+    assert [run.step(v) for v in low] == [False] * 5 + [True, False, False, True] + [False] * 4 + [True] * 9 + [False]
     assert law.reopen_samples(50) == 2 and SwitchingLaw(1.0, "event").reopen_samples(51) == 25
     with pytest.raises(ValueError, match="reopen_delay"):
         SwitchingLaw(1.0, "event", reopen_delay=-1)
+    for bad in (dict(event_level=0.5), dict(handover=0)):
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            SwitchingLaw(1.0, "event", "memory", **bad)
 
 
 @pytest.mark.parametrize("q", [unit_q(), paper_q()], ids=["unit", "paper"])

@@ -122,8 +122,11 @@ def simulate_blocks(scheme: str, prc: RepetitiveController, plant: DiscretePlant
     gated = getattr(law, "gate", "action") == "memory"
     event = isinstance(law, SwitchingLaw) and law.hold == "event"
     limit, reopen = (law.closing_limit(N), law.reopen_samples(N)) if event else (0, 0)
+    level = getattr(law, "event_threshold", 0.0)        # |S| that makes a closing an event
     ev = {"active": 0, "armed": np.zeros(runs, bool), "forced": np.zeros(runs, bool),
-          "closed_for": np.zeros(runs, int), "quiet": np.zeros(runs, int)}
+          "closed_for": np.zeros(runs, int), "quiet": np.zeros(runs, int), "in_event": np.zeros(runs, bool)}
+    handover = law.handover * N if isinstance(law, SwitchingLaw) else -1    # FixedMode: never cleared
+    mem = {"closed_for": np.zeros(runs, int), "in_event": np.zeros(runs, bool), "since": np.full(runs, -1)}
 
     pad = 2 * N + gnum.size + fir_up.size + 2           # zeros before k = 0: no index checks
     hist = lambda dtype=float: np.zeros((runs, pad + n), dtype=dtype)  # noqa: E731
@@ -136,14 +139,14 @@ def simulate_blocks(scheme: str, prc: RepetitiveController, plant: DiscretePlant
     zi_m = np.zeros((runs, max(model.b.size, model.a.size) - 1))
     zi_c = np.zeros((runs, max(nc.size, dc.size) - 1))
     zi_g = np.zeros((runs, max(gnum.size, lden.size) - 1))
-    *store_g, store_m = prc.gated_tf()
-    zi_gate = np.zeros((runs, max(store_g[0].size, store_g[1].size) - 1))
-    zi_store = np.zeros((runs, store_m.size - 1))
+    g_num, g_den, g_mem = prc.gated_tf()
+    # the event memory Ue = G X / M and the current closing's share of it: input X, G X and Ue
+    ue_all, ue_part = (tuple(hist() for _ in range(3)) for _ in range(2)) if gated else ((), ())
+    reach = max(g_num.size, g_den.size, g_mem.size)      # the lags the event memory reads
     esum = np.zeros((runs, pad + n + 1))                # esum[:, pad + j] = sum of e_prc before sample j
 
     def prc_part(k0, k1):
         """``Ur``, ``Url``, ``S`` and the switch on ``[k0, k1)``; reads ``E`` up to the lags of the PRC."""
-        nonlocal zi_gate, zi_store
         p0, p1 = pad + k0, pad + k1
         s = esum[:, p0 - lo + 1: p1 - lo + 1] - esum[:, p0 - hi: p1 - hi]
         if isinstance(law, FixedMode):
@@ -157,7 +160,8 @@ def simulate_blocks(scheme: str, prc: RepetitiveController, plant: DiscretePlant
                 armed = ev["armed"]
                 ev["forced"] |= armed & (ev["closed_for"] >= limit)
                 ev["quiet"] = np.where(o, 0, ev["quiet"] + 1)
-                c = armed & ~ev["forced"] & (o | ((ev["closed_for"] > 0) & (ev["quiet"] <= reopen)))
+                c = armed & ~ev["forced"] & (o | (ev["in_event"] & (ev["closed_for"] > 0) & (ev["quiet"] <= reopen)))
+                ev["in_event"] = c & (ev["in_event"] | (np.abs(s[:, j]) > level))
                 ev["forced"] &= o | ~armed
                 ev["closed_for"] = np.where(c, ev["closed_for"] + 1, 0)
                 ev["armed"] = armed | ((ev["active"] > 2 * N) & ~o)
@@ -175,11 +179,10 @@ def simulate_blocks(scheme: str, prc: RepetitiveController, plant: DiscretePlant
             closed = np.zeros((runs, k1 - k0), dtype=bool)
         url = ge[:, p0 - Ld: p1 - Ld]
         if gated:            # the event memory Ue = G X / M, sent to the model, not the plant
-            ed = e_prc[:, p0 - Ld: p1 - Ld]
-            x = closed * (ed - ref_h[:, p0 - N: p1 - N])
-            ref_h[:, p0:p1] = ed - x
-            ux, zi_gate = signal.lfilter(*store_g, x, axis=1, zi=zi_gate)
-            blocked, zi_store = signal.lfilter([1.0], store_m, ux, axis=1, zi=zi_store)
+            blocked = np.empty((runs, k1 - k0))
+            for j in range(k1 - k0):
+                event_memory(pad + k0 + j, closed[:, j], s[:, j])
+                blocked[:, j] = ue_all[2][:, pad + k0 + j]
         else:
             blocked = closed * url
         ur = url.copy()
@@ -190,6 +193,34 @@ def simulate_blocks(scheme: str, prc: RepetitiveController, plant: DiscretePlant
         ur_h[:, p0:p1] = ur
         url_h[:, p0:p1] = url
         return s, closed
+
+    def event_memory(p, c, s_p):
+        """One sample of :class:`~repswitch.prc.GatedRepetitiveLaw` at history index ``p``, all runs."""
+        ended = (mem["closed_for"] > 0) & ~c
+        mem["since"][ended & mem["in_event"]] = 0
+        for r in np.nonzero(ended & ~mem["in_event"])[0]:      # not an event: as if left open
+            L = mem["closed_for"][r]
+            for whole, part in zip(ue_all, ue_part):
+                whole[r, p - L:p] -= part[r, p - L:p]
+            back = min(L, N)
+            ref_h[r, p - back:p] = e_prc[r, p - back - Ld:p - Ld]
+        for r in np.nonzero(ended)[0]:
+            for part in ue_part:
+                part[r, p - mem["closed_for"][r]:p] = 0.0
+        active = mem["since"] >= 0
+        for r in np.nonzero(active & (mem["since"] == handover))[0]:     # hand-over to the PRC
+            for whole, part in zip(ue_all, ue_part):
+                whole[r, p - reach:p] = part[r, p - reach:p]
+        mem["since"] = np.where(active & (mem["since"] == handover), -1, mem["since"] + active)
+        ed = e_prc[:, p - Ld]
+        x = c * (ed - ref_h[:, p - N])
+        ref_h[:, p] = ed - x
+        mem["in_event"] = c & (mem["in_event"] | (np.abs(s_p) > level))
+        mem["closed_for"] = np.where(c, mem["closed_for"] + 1, 0)
+        for xs, gs, us in (ue_all, ue_part):
+            xs[:, p] = x
+            gs[:, p] = xs[:, p - g_num.size + 1:p + 1] @ g_num[::-1] - gs[:, p - g_den.size + 1:p] @ g_den[:0:-1]
+            us[:, p] = gs[:, p] - us[:, p - g_mem.size + 1:p] @ g_mem[:0:-1]
 
     def fast_part(k0, k1):
         """``Yd``, ``Uc``, ``Ŷ``, ``E`` on ``[k0, k1)``; reads ``up`` and ``s Url`` at lags ``>= d``."""

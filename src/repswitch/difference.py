@@ -52,6 +52,18 @@ class DifferenceEquation:
         self._bufs = ([0.0] * self.size, [0.0] * self.size)
         self._k = 0
 
+    def clear(self):
+        """Zero the stored past at the current sample (a reset of the state; the time runs on)."""
+        self._bufs = ([0.0] * self.size, [0.0] * self.size)
+
+    def add_state(self, other: "DifferenceEquation", scale=1.0):
+        """Add ``scale`` times the stored past of ``other`` (the same lags, at the same sample):
+        the state of a linear block fed with the sum of both inputs."""
+        if other.size != self.size or other._k % self.size != self._k % self.size:
+            raise ValueError("add_state needs an equation of the same size at the same sample")
+        self._bufs = tuple([a + scale * b for a, b in zip(mine, theirs)]
+                           for mine, theirs in zip(self._bufs, other._bufs))
+
     def output(self, u=0.0):
         """``y[k]`` given the current input ``u[k]``."""
         k, n, bufs = self._k, self.size, self._bufs

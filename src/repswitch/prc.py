@@ -208,12 +208,13 @@ class RepetitiveController:
         a, rep = self._cancelled_factors()
         return np.convolve(a, self.q.causal_taps) / b0, self.model.b / b0, rep
 
-    def law(self, gate: str = "action"):
+    def law(self, gate: str = "action", event_threshold: float = 0.0, handover: int | None = None):
         """A fresh per-sample law with zero memory: (10) (``gate="action"``, :class:`RepetitiveLaw`)
         or the law whose closed switch sends the learning to an event memory (``gate="memory"``,
-        :class:`GatedRepetitiveLaw`)."""
+        :class:`GatedRepetitiveLaw` with ``event_threshold`` and ``handover``; by default every
+        closing is an event and the memory is never cleared)."""
         if gate == "memory":
-            return GatedRepetitiveLaw(self)
+            return GatedRepetitiveLaw(self, event_threshold, handover)
         if gate != "action":
             raise ValueError(f"gate must be 'action' or 'memory', got {gate!r}")
         return RepetitiveLaw(self)
@@ -254,22 +255,70 @@ class GatedRepetitiveLaw:
     error with the closed samples replaced by the period before.  The plant gets ``Uc + Ur - Ue`` and
     the model ``Uc - Ue`` (:class:`~repswitch.schemes.SchemeController`): what the PRC learnt of the
     event goes to the model, period after period, and never to the plant.
+
+    What a closing adds to ``Ue`` is kept only if the closing is an event: ``|S| > event_threshold``
+    (px samples) at one of its samples.  At the end of any other closing its share of ``Ue`` is removed and ``Rd``
+    over it set back to ``Ed``, as if the switch had stayed open (from then on ``Ur - Ue`` is the
+    PRC's action (10) again).  ``handover`` periods (``None``: never) after the end of the last
+    event's closing the event memory is cleared: an event held that long is the new normal, and the PRC's action reaches
+    the plant in full.  Both are resets of the memory's state at one sample, not filters.
     """
 
-    def __init__(self, prc: RepetitiveController):
+    def __init__(self, prc: RepetitiveController, event_threshold: float = 0.0, handover: int | None = None):
         gnum, gden, memory = prc.gated_tf()
+        self.N = prc.N
+        self.event_threshold = float(event_threshold)
+        self.handover = None if handover is None else check_int(handover, "handover", minimum=1) * prc.N
         self._total = RepetitiveLaw(prc)
         self._delay = DifferenceEquation([(prc.learning_delay, 1.0)])
-        self._reference = DifferenceEquation([], [(prc.N, -1.0)])       # reads Rd[k - N] from its outputs
-        self._learning = DifferenceEquation(sparse_terms(gnum), sparse_terms(gden[1:], offset=1))
-        self._store = DifferenceEquation([(0, 1.0)], sparse_terms(memory[1:], offset=1))
+        self._ed = [0.0] * prc.N                 # Ed and Rd of the last N samples, ring buffers
+        self._rd = [0.0] * prc.N
+        self._k = 0
 
-    def step(self, e, closed=False):
-        """Return ``(ur, url, ue)`` at sample ``k`` for ``e = E[k]`` and the switch position, and
-        advance: ``ur``, ``url`` of (10) and the event memory's output ``ue``."""
+        def memory_pair():
+            return (DifferenceEquation(sparse_terms(gnum), sparse_terms(gden[1:], offset=1)),
+                    DifferenceEquation([(0, 1.0)], sparse_terms(memory[1:], offset=1)))
+
+        self._all, self._closing = memory_pair(), memory_pair()    # Ue, and the current closing's share
+        self._closed_for = 0
+        self._in_event = False
+        self._since_event = None                 # samples since the last event's closing ended
+
+    def _end_closing(self):
+        if self._in_event:
+            self._since_event = 0
+        else:                                    # not an event: as if the switch had stayed open
+            for mine, part in zip(self._all, self._closing):
+                mine.add_state(part, -1.0)
+            for j in range(1, min(self._closed_for, self.N) + 1):
+                i = (self._k - j) % self.N
+                self._rd[i] = self._ed[i]
+        for part in self._closing:
+            part.clear()
+        self._closed_for, self._in_event = 0, False
+
+    def step(self, e, closed=False, s=0.0):
+        """Return ``(ur, url, ue)`` at sample ``k`` for ``e = E[k]``, the switch position and the
+        detector's ``S[k]`` (11), and advance: ``ur``, ``url`` of (10) and the event memory's ``ue``."""
         ur, url = self._total.step(e)
         ed = self._delay.step(e)
-        x = closed * (ed - self._reference.output())
-        self._reference.push(0.0, ed - x)
-        ue = self._store.step(self._learning.step(x))
+        if self._closed_for and not closed:
+            self._end_closing()
+        if self._since_event is not None and self.handover is not None:
+            if self._since_event == self.handover:          # the event memory's hand-over to the PRC
+                for mine, part in zip(self._all, self._closing):
+                    mine.clear()
+                    mine.add_state(part)
+                self._since_event = None
+            else:
+                self._since_event += 1
+        i = self._k % self.N
+        x = closed * (ed - self._rd[i])
+        self._ed[i], self._rd[i] = ed, ed - x
+        if closed:
+            self._closed_for += 1
+            self._in_event = self._in_event or abs(s) > self.event_threshold
+        ue = self._all[1].step(self._all[0].step(x))
+        self._closing[1].step(self._closing[0].step(x))
+        self._k += 1
         return ur, url, ue

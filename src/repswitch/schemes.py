@@ -188,7 +188,8 @@ class SchemeController:
         self.C, self.Cref = design.C, design.Cref
         prc, Ts = design.prc, design.Ts
         self._gated = getattr(self.switching, "gate", "action") == "memory"
-        self._law = prc.law("memory" if self._gated else "action")
+        self._law = (prc.law("memory", getattr(self.switching, "event_threshold", 0.0),
+                             getattr(self.switching, "handover", None)) if self._gated else prc.law())
         self._detector = detector_filter(prc.N, prc.model.d)
         self._switch = self.switching.runner(prc.N) if self.switching is not None else None
         self._ref = scheme != "prc"
@@ -237,7 +238,7 @@ class SchemeController:
         law (10), the plant input; returns the values named by :attr:`SIGNALS`."""
         yth, yhat, e, e_prc, uref, uc, s = self._sample
         if self._gated:
-            ur, url, blocked = self._law.step(e_prc, closed)
+            ur, url, blocked = self._law.step(e_prc, closed, s)
         else:
             ur, url = self._law.step(e_prc)
             blocked = closed * url
@@ -257,6 +258,10 @@ class SchemeController:
             if self.switching.hold == "event":
                 out.update(max_closed=self.switching.closing_limit(self.prc.N),
                            reopen_delay=self.switching.reopen_samples(self.prc.N))
+            if self.switching.hold == "event" or self._gated:
+                out.update(event_level=self.switching.event_level)
+            if self._gated:
+                out.update(handover=self.switching.handover)
         elif self.switching is not None:
             out.update(fixed_mode=self.switching.mode)
         if self.switching is not None and self.switching.gate != "action":   # the paper's gate goes unsaid

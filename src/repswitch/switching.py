@@ -59,7 +59,8 @@ and ``E`` returns to zero.  With ``Ur`` fixed by ``D`` alone, the only free choi
 shared between the plant and the model: send ``Ue = -P̂^-1 Q z^-N Dp`` (the event's share of ``Ur``) to
 the model and not to the plant, ``U = Uc + Ur - Ue`` and ``Ŷ = P̂ (Uc - Ue)``.  Then ``E`` is still
 ``-(1 - Q z^-N) D``, and the plant receives ``Uc + Ur - Ue``, the action of ``D - Dp``: the push's
-effect is that of ``C`` alone, in every period, on stable and integral plants alike.
+effect is that of ``C`` alone, in every period (until the hand-over below), on stable and integral
+plants alike.
 
 The memory gate (``SwitchingLaw(gate="memory")``, :class:`~repswitch.prc.GatedRepetitiveLaw`) builds
 ``Ue`` from what the switch marks as the event.  ``Ur`` runs (10) unchanged.  On the error the learning
@@ -72,8 +73,30 @@ reference removes the periodic residual ``-(1 - Q) D`` of a ``Q != 1`` from ``X`
 recursion (``1 / B``) and ``Q``'s taps past the closing go to ``Ue`` as well.  A release is a second
 event of opposite sign, learnt into ``Ue`` too, which returns ``Ue`` to zero.
 
-The switch rule for the memory gate is ``hold="event"``: closed while ``|S| > sigma`` and
-``reopen_delay`` samples after, armed once the PRC has learnt its start, at most ``max_closed``
+What ``Ue`` keeps.  ``E`` does not see ``Ue`` (exact model), so nothing corrects what ``Ue`` learns:
+while closed ``X`` also carries the noise of ``Ed`` and of the repeated ``Rd``, and ``1 / M`` keeps
+it (for ever at the roots of ``M`` on the unit circle, ``z = 1`` for a stable model with ``Q(1) = 1``).
+Two resets of the event memory bound what it keeps:
+
+* a closing is an event once ``|S| > event_level sigma`` at one of its samples (default
+  ``3 sigma``: ``12 std(S)`` at the design's noise level, ``4 std(S)`` at three times it).  At the end
+  of a closing that is no event, its share of ``Ue`` is removed and ``Rd`` over it set back to ``Ed``:
+  from then on the plant gets (10) as if the switch had stayed open, and false closings leave no trace;
+* ``handover`` periods (default 5) after the end of the last event's closing, ``Ue`` is cleared and the
+  PRC's action reaches the plant in full: a push held that long is the new normal, learnt by the PRC
+  as by the paper's law (on a stable plant ``C`` alone would leave ``S(1) Dp`` of it for ever; with a
+  gain error the event's learning ``Ue`` also reaches ``E`` through ``delta P̂ Ue``, and the jump of the
+  hand-over is a new, smaller event).  A push released after the hand-over is itself an event: ``C``
+  alone rejects its release until the next hand-over.
+
+With 1 px of noise (the design's) and ``delta`` in ``{0, +-0.3}`` the periodic residual is within 10 % of
+the paper's law's on the stage and the endoscope (tested); with a threshold designed for 1 px and 3 px
+of noise the switch closes 20-50 % of the time and the residual is 5-55 % above that of a gate that
+only freezes ``Ur`` while closed (the closed samples learn the repeated ``Rd``, whose noise the plant
+then receives for the rest of the closing).
+
+The switch rule for the memory gate is ``hold="event"``: closed while ``|S| > sigma`` and, in an
+event, ``reopen_delay`` samples after, armed once the PRC has learnt its start, at most ``max_closed``
 samples.  ``S`` (11) sums ``E`` over the samples ``Url`` reads, ``±floor(N/2)`` around ``Ed``, so it is
 over ``sigma`` about ``floor(N/2) - 2 sigma / |Dp|`` samples before and after the event reaches
 ``Ed``.  A push released exactly one period after it starts has ``E = -Dp`` then ``+Dp``: ``S`` changes
@@ -98,6 +121,10 @@ a shift register of ``Ed`` with output 0; closed, a repetition ``Rd[k] = Rd[k - 
   ``Ur - Ue`` the plant's share ``G Rd / M`` has no input from ``E``; the rest is the loop of ``P`` and
   ``C`` (``1 + P C``) and the PRC's loop on the model, whose characteristic polynomial
   ``M + Q_c z^-(N-m) = 1`` leaves only the cancelled poles and zeros of ``P̂``.
+
+The two resets of the event memory (a closing that is no event, the hand-over) are jumps of the
+state ``[Xge; Xe]`` (and of ``Xx``) at one sample, not modes: between them the loop is one of the two
+modes below.
 
 So both modes have unit-circle eigenvalues wherever ``M`` has roots on the circle (``Q = 1``: the
 ``N``-th roots of unity, without ``1`` for an integral model; the paper's ``Q``: ``z = 1`` for a stable
@@ -214,16 +241,25 @@ class SwitchingLaw:
         ``|S| <= sigma`` after ``2 N`` samples of PRC activity (the PRC's own start is not an event).
     gate : {"action", "memory"}
         ``"action"`` (Fig. 6, the paper's): the closed switch subtracts ``Url`` from the plant's
-        input and the model's, the PRC's memory keeps it.  ``"memory"``: the closed switch keeps
-        the samples of ``E`` being learnt out of the learning filter and the memory
-        (:class:`~repswitch.prc.GatedRepetitiveLaw`); the model's input is ``Uc`` in both modes.
+        input and the model's, the PRC's memory keeps it.  ``"memory"``: what the PRC learns while
+        the switch is closed goes to an event memory ``Ue`` that drives the model and not the plant
+        (:class:`~repswitch.prc.GatedRepetitiveLaw`): plant ``Uc + Ur - Ue``, model ``Uc - Ue``.
         See the section "The memory gate" of the module docstring.
     max_closed : int, optional
         Longest closing of ``hold="event"`` (samples, ``>= 1``); default ``3 N``.
     reopen_delay : int, optional
         ``hold="event"``: samples the switch stays closed after the last sample with ``|S| > sigma``
-        (``>= 0``); default ``floor(N / 2)``, which bridges the change of sign of ``S`` within an
-        event for every push above the detection limit ``2 sigma / N`` (section "The memory gate").
+        when the closing is an event (``|S| > event_level sigma`` in it; ``>= 0``); default
+        ``floor(N / 2)``, which bridges the change of sign of ``S`` within an event for every push
+        above the detection limit ``2 sigma / N`` (section "The memory gate").
+    event_level : float, default 3
+        A closing is an event once ``|S| > event_level sigma`` in it (``>= 1``): the memory gate keeps
+        what it learnt of an event and forgets what it learnt of any other closing.  With the default
+        ``sigma`` (``kappa = 4``) that is ``12 std(S)`` at the design's noise, ``4 std(S)`` at three times it.
+    handover : int, default 5
+        ``gate="memory"``: periods (``>= 1``) after the end of the last event's closing at which the event
+        memory is cleared and the PRC's action reaches the plant in full (an event held that long is the
+        new normal).
     """
 
     sigma: float
@@ -231,6 +267,8 @@ class SwitchingLaw:
     gate: str = "action"
     max_closed: int | None = None
     reopen_delay: int | None = None
+    event_level: float = 3.0
+    handover: int = 5
 
     def __post_init__(self):
         object.__setattr__(self, "sigma", check_positive(self.sigma, "sigma"))
@@ -240,11 +278,17 @@ class SwitchingLaw:
             object.__setattr__(self, "max_closed", check_int(self.max_closed, "max_closed", minimum=1))
         if self.reopen_delay is not None:
             object.__setattr__(self, "reopen_delay", check_int(self.reopen_delay, "reopen_delay", minimum=0))
+        level = check_positive(self.event_level, "event_level")
+        if level < 1.0:
+            raise ValueError(f"event_level must be >= 1 (a multiple of sigma), got {level!r}")
+        object.__setattr__(self, "event_level", level)
+        object.__setattr__(self, "handover", check_int(self.handover, "handover", minimum=1))
 
     def runner(self, N: int):
         """Per-sample state machine for a PRC of period ``N``: ``step(S[k], active) -> closed``."""
         if self.hold == "event":
-            return _EventHoldRunner(self.sigma, N, self.closing_limit(N), self.reopen_samples(N))
+            return _EventHoldRunner(self.sigma, N, self.closing_limit(N), self.reopen_samples(N),
+                                    self.event_threshold)
         return _SwitchRunner(self.sigma, N if self.hold == "period" else 0)
 
     def closing_limit(self, N: int) -> int:
@@ -254,6 +298,11 @@ class SwitchingLaw:
     def reopen_samples(self, N: int) -> int:
         """``reopen_delay``, default ``floor(N / 2)`` (``hold="event"``)."""
         return N // 2 if self.reopen_delay is None else self.reopen_delay
+
+    @property
+    def event_threshold(self) -> float:
+        """``event_level sigma``: the level of ``|S|`` that makes a closing an event (px samples)."""
+        return self.event_level * self.sigma
 
 
 @dataclass(frozen=True)
@@ -312,16 +361,18 @@ class _SwitchRunner:
 
 
 class _EventHoldRunner:
-    """``hold="event"``: armed after ``2 N`` active samples at ``|S| <= sigma``; closed while over and
-    ``reopen`` samples after, cut after ``max_closed`` samples and then open until ``|S| <= sigma``."""
+    """``hold="event"``: armed after ``2 N`` active samples at ``|S| <= sigma``; closed while over and,
+    in an event (``|S| > event`` in the closing), ``reopen`` samples after; cut after ``max_closed``
+    samples and then open until ``|S| <= sigma``."""
 
-    def __init__(self, sigma: float, N: int, max_closed: int, reopen: int):
-        self.sigma, self.N, self.max_closed, self.reopen = sigma, N, max_closed, reopen
+    def __init__(self, sigma: float, N: int, max_closed: int, reopen: int, event: float):
+        self.sigma, self.N, self.max_closed, self.reopen, self.event = sigma, N, max_closed, reopen, event
         self.n_active = 0
         self.armed = False
         self.closed_for = 0
         self.quiet = 0
         self.forced = False
+        self.in_event = False
 
     def step(self, s, active=True):
         self.n_active += bool(active)
@@ -336,6 +387,7 @@ class _EventHoldRunner:
             self.forced = over
             closed = False
         else:
-            closed = over or (self.closed_for > 0 and self.quiet <= self.reopen)
+            closed = over or (self.in_event and self.closed_for > 0 and self.quiet <= self.reopen)
+        self.in_event = closed and (self.in_event or abs(s) > self.event)
         self.closed_for = self.closed_for + 1 if closed else 0
         return closed

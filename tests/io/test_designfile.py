@@ -59,6 +59,7 @@ def test_the_stage_file_round_trips_to_its_values():
     memory[0], memory[N - m:] = 1.0, -taps
     assert law["sigma"] == pytest.approx(4.0 * 1.0 * np.linalg.norm(np.convolve(window, memory)), rel=1e-12)
     assert (law["max_closed"], law["reopen_delay"]) == (3 * 50, 50 // 2) and rec["noise_std"] == 1.0
+    assert (law["event_level"], law["handover"]) == (3.0, 5)
     assert loaded.design.law == SwitchingLaw(law["sigma"], "event", "memory")
 
 
@@ -108,8 +109,12 @@ def test_every_form_of_each_key(tmp_path):
                                                  'noise_std = 0\n')).record()["law"]
     assert sigma == {"rule": "switching", "hold": "level", "gate": "action", "sigma": 25.0}   # no null
     event = load_design(_write(tmp_path, PLANT + '[design]\nN = 50\n[law]\nhold = "event"\nmax_closed = 60\n'
-                                                 'reopen_delay = 0\nkappa = 5\nnoise_std = 0.5\n'))
+                                                 'reopen_delay = 0\nkappa = 5\nnoise_std = 0.5\nevent_level = 2\n'))
     assert (event.design.law.max_closed, event.design.law.reopen_delay) == (60, 0)
+    assert event.design.law.event_level == 2.0 and event.record()["law"]["event_level"] == 2.0
+    assert "handover" not in event.record()["law"]                  # gate = "action": no event memory
+    gated = load_design(_write(tmp_path, PLANT + DESIGN + LAW + "handover = 8\n"))
+    assert gated.design.law.handover == 8 and gated.record()["law"]["handover"] == 8
     assert event.record()["law"]["max_closed"] == 60 and event.record()["law"]["reopen_delay"] == 0
     assert event.record()["law"]["kappa"] == 5.0
     assert event.design.law.sigma == pytest.approx(replace(event.design, switching=None).sigma)
@@ -199,8 +204,12 @@ LAW = '[law]\nhold = "event"\ngate = "memory"\n'
     (PLANT + DESIGN + '[law]\nhold = "period"\nreopen_delay = 5\n', "law.reopen_delay", "hold = 'event' only"),
     (PLANT + DESIGN + LAW + "reopen_delay = -1\n", "law.reopen_delay", "integer >= 0, got -1"),
     (PLANT + DESIGN + LAW + "reopen_delay = 2.5\n", "law.reopen_delay", "integer >= 0, got 2.5 (a number)"),
+    (PLANT + DESIGN + "[law]\nevent_level = 2\n", "law.event_level", "hold = 'event' or gate = 'memory' only"),
+    (PLANT + DESIGN + LAW + "event_level = 0.5\n", "law.event_level", ">= 1"),
+    (PLANT + DESIGN + '[law]\nhold = "event"\nhandover = 3\n', "law.handover", "gate = 'memory' only"),
+    (PLANT + DESIGN + LAW + "handover = 0\n", "law.handover", ">= 1"),
     (PLANT + DESIGN + "[law]\nthreshold = 3\n", "law.threshold",
-     "hold, gate, kappa, sigma, noise_std, max_closed, reopen_delay"),
+     "hold, gate, kappa, sigma, noise_std, max_closed, reopen_delay, event_level, handover"),
     (PLANT + DESIGN + "law = 3\n", "design.law", "unknown key"),
     (PLANT + DESIGN + "[scenario]\nduration = 0\n", "scenario.duration", "> 0"),
     (PLANT + DESIGN + "[scenario]\ndisturbance_steps = [[1, 2, 3]]\n", "scenario.disturbance_steps", "pairs"),

@@ -39,7 +39,9 @@ Polynomials are arrays of numbers in ascending powers of ``z^-1``, as in :mod:`r
     # sigma = 40.0             #   the threshold on |S| itself, px samples (not with kappa)
     noise_std = 1.0            # measurement noise, px, the threshold is designed for (default 1)
     # max_closed = 150         # hold = "event": longest closing, samples >= 1 (default 3 N)
-    # reopen_delay = 25        # hold = "event": samples closed after |S| <= sigma, >= 0 (default floor(N / 2))
+    # reopen_delay = 25        # hold = "event": samples closed after |S| <= sigma in an event, >= 0 (default floor(N / 2))
+    # event_level = 3.0        # hold = "event" or gate = "memory": a closing is an event once |S| > event_level sigma, >= 1 (default 3)
+    # handover = 5             # gate = "memory": periods after an event at which the event memory is cleared, >= 1 (default 5)
 
     [scenario]                 # `repswitch simulate` only: fields of repswitch.scenarios.Scenario
     duration = 40.0            # s; also t_on (s), amplitude (px), shape_n, noise_std (px, added to Yd),
@@ -82,7 +84,7 @@ __all__ = ["DesignFile", "DesignFileError", "load_design", "design_record", "pla
 KEYS = {
     "plant": ("b", "a", "d", "Ts"),
     "design": ("N", "period", "q", "C", "Cref"),
-    "law": ("hold", "gate", "kappa", "sigma", "noise_std", "max_closed", "reopen_delay"),
+    "law": ("hold", "gate", "kappa", "sigma", "noise_std", "max_closed", "reopen_delay", "event_level", "handover"),
     "scenario": ("duration", "t_on", "amplitude", "shape_n", "noise_std", "seed", "reference_steps",
                  "disturbance_steps"),
 }
@@ -261,6 +263,16 @@ def load_design(path) -> DesignFile:
             if hold != "event":
                 f.fail(f"law.{key}", f"applies to hold = 'event' only ({what}), got hold = {hold!r}")
             event[key] = f.integer(law, "law", key, minimum=minimum)
+    if "event_level" in law:
+        if hold != "event" and gate != "memory":
+            f.fail("law.event_level", f"applies to hold = 'event' or gate = 'memory' only (the level of |S| that makes "
+                                      f"a closing an event), got hold = {hold!r}, gate = {gate!r}")
+        event["event_level"] = f.number(law, "law", "event_level", lower=1.0, strict=False)
+    if "handover" in law:
+        if gate != "memory":
+            f.fail("law.handover", f"applies to gate = 'memory' only (the periods the event memory keeps an event), "
+                                   f"got gate = {gate!r}")
+        event["handover"] = f.integer(law, "law", "handover", minimum=1)
 
     where = {"model": "plant", "N": "design.period" if "period" in spec else "design.N", "q": "design.q",
              "C": "design.C", "Cref": "design.Cref"}
@@ -429,7 +441,8 @@ def design_record(design: ControllerDesign) -> dict:
         ``"unit"`` or ``"taps"``, and ``taps``), ``C`` and ``Cref`` (a gain, or ``num`` and ``den`` in
         ascending powers of ``z^-1`` with ``den[0] = 1``), ``law`` (``rule`` ``"switching"``: ``hold``,
         ``gate``, ``sigma``, and ``kappa`` when ``sigma = kappa std(S)``, ``max_closed`` and
-        ``reopen_delay`` when ``hold = "event"``: a key that does not apply is left out; ``rule`` ``"fixed"``: ``mode``, ``gate``), ``noise_std`` (px, the
+        ``reopen_delay`` when ``hold = "event"``, ``event_level`` when ``hold = "event"`` or
+        ``gate = "memory"``, ``handover`` when ``gate = "memory"``: a key that does not apply is left out; ``rule`` ``"fixed"``: ``mode``, ``gate``), ``noise_std`` (px, the
         threshold's) and ``defaulted`` (the parameters left to the paper's values).
 
     Raises
@@ -475,4 +488,8 @@ def _law_record(design: ControllerDesign) -> dict:
         out["kappa"] = float(design.kappa)
     if law.hold == "event":
         out.update(max_closed=law.closing_limit(design.N), reopen_delay=law.reopen_samples(design.N))
+    if law.hold == "event" or law.gate == "memory":
+        out["event_level"] = float(law.event_level)
+    if law.gate == "memory":
+        out["handover"] = int(law.handover)
     return out
