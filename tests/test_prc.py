@@ -133,12 +133,13 @@ def test_gated_law_keeps_an_events_learning_until_the_handover_and_forgets_any_o
     closed = np.zeros(n, bool)
     closed[3 * N: 3 * N + 7] = True                     # a closing shorter than N: Rd[k - N] = Ed[k - N]
     ed = np.r_[np.zeros(prc.learning_delay), e][:n]
-    x = closed * (ed - np.r_[np.zeros(N), ed][:n])
-    ue_ref = signal.lfilter([1.0], memory, signal.lfilter(gnum, gden, x))   # Ue = G X / M
     plain = prc.law()
     ur_ref, _ = np.array([plain.step(v) for v in e]).T
     end = 3 * N + 7
     for s_level, kept in ((5.0, True), (0.5, False)):
+        # an event from its first sample: X = Ed - Rd; no event: X = Ed (Ur - Ue repeats itself)
+        x = closed * (ed - np.r_[np.zeros(N), ed][:n]) if kept else closed * ed
+        ue_ref = signal.lfilter([1.0], memory, signal.lfilter(gnum, gden, x))   # Ue = G X / M
         law = prc.law("memory", event_threshold=1.0, handover=handover)
         ur, _, ue = np.array([law.step(v, c, s_level) for v, c in zip(e, closed)]).T
         assert np.allclose(ur, ur_ref, atol=1e-12)       # (10) runs whatever the switch

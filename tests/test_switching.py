@@ -79,9 +79,16 @@ def test_the_memory_gate_neither_repeats_nor_echoes_a_push(model, q):
         push = sw.d - sw0.d
         e_push = -lfilter(prc.memory_polynomial(), [1.0], push)
         assert np.abs((sw.e - sw0.e) - e_push).max() < 1e-8 * PUSH
-        # the plant's share of the PRC, Ur - Ue = U - Uc, is the push-free run's: the push went to the model
+        # the plant's share of the PRC, Ur - Ue = U - Uc, is the push-free run's (the push went to the
+        # model) but at the closed samples before the closing is an event (|S| > event_level sigma),
+        # where it repeats itself
         share, share0 = sw.u - sw.uc, sw0.u - sw0.uc
-        assert np.abs(share - share0).max() < 1e-6 * np.abs(share0).max()
+        frozen, in_event = np.zeros(share.size, bool), False
+        for k, (c, s) in enumerate(zip(sw.switch, np.abs(sw.detector))):
+            in_event = bool(c) and (in_event or s > 3.0 * sw.settings["sigma"])
+            frozen[k] = bool(c) and not in_event
+        assert np.abs(share - share0)[~frozen].max() < 1e-6 * np.abs(share0).max()
+        assert 0 < frozen.sum() < 0.2 * sw.switch.sum()
     ex_paper, _, _ = _push_excess(model, q, PAPER_LAW, 1.0)
     assert ex_paper.max() > 5.0                         # the paper's law replays the released push
     assert sw0.switch.sum() == 0                        # no closing without a push

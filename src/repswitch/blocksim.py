@@ -140,8 +140,9 @@ def simulate_blocks(scheme: str, prc: RepetitiveController, plant: DiscretePlant
     zi_c = np.zeros((runs, max(nc.size, dc.size) - 1))
     zi_g = np.zeros((runs, max(gnum.size, lden.size) - 1))
     g_num, g_den, g_mem = prc.gated_tf()
-    # the event memory Ue = G X / M and the current closing's share of it: input X, G X and Ue
-    ue_all, ue_part = (tuple(hist() for _ in range(3)) for _ in range(2)) if gated else ((), ())
+    # the event memory Ue = G X / M, the current closing's share of it and the share of Rd in that before
+    # the closing is an event: each as its input, G times it and 1 / M times that
+    ue_all, ue_part, ue_frozen = (tuple(hist() for _ in range(3)) for _ in range(3)) if gated else ((), (), ())
     reach = max(g_num.size, g_den.size, g_mem.size)      # the lags the event memory reads
     esum = np.zeros((runs, pad + n + 1))                # esum[:, pad + j] = sum of e_prc before sample j
 
@@ -205,20 +206,27 @@ def simulate_blocks(scheme: str, prc: RepetitiveController, plant: DiscretePlant
             back = min(L, N)
             ref_h[r, p - back:p] = e_prc[r, p - back - Ld:p - Ld]
         for r in np.nonzero(ended)[0]:
-            for part in ue_part:
+            for part in (*ue_part, *ue_frozen):
                 part[r, p - mem["closed_for"][r]:p] = 0.0
         active = mem["since"] >= 0
         for r in np.nonzero(active & (mem["since"] == handover))[0]:     # hand-over to the PRC
             for whole, part in zip(ue_all, ue_part):
                 whole[r, p - reach:p] = part[r, p - reach:p]
         mem["since"] = np.where(active & (mem["since"] == handover), -1, mem["since"] + active)
-        ed = e_prc[:, p - Ld]
-        x = c * (ed - ref_h[:, p - N])
-        ref_h[:, p] = ed - x
-        mem["in_event"] = c & (mem["in_event"] | (np.abs(s_p) > level))
         mem["closed_for"] = np.where(c, mem["closed_for"] + 1, 0)
-        for xs, gs, us in (ue_all, ue_part):
-            xs[:, p] = x
+        for r in np.nonzero(c & ~mem["in_event"] & (np.abs(s_p) > level))[0]:   # an event from now on:
+            back = mem["closed_for"][r] - 1                                     # Ue as if X had been Ed - Rd
+            for memory in (ue_all, ue_part):
+                for whole, frozen in zip(memory, ue_frozen):
+                    whole[r, p - back:p] -= frozen[r, p - back:p]
+            for frozen in ue_frozen:
+                frozen[r, p - back:p] = 0.0
+        mem["in_event"] = c & (mem["in_event"] | (np.abs(s_p) > level))
+        ed, rd = e_prc[:, p - Ld], ref_h[:, p - N]
+        x = c * np.where(mem["in_event"], ed - rd, ed)                 # no event yet: Ur - Ue frozen
+        ref_h[:, p] = np.where(c, rd, ed)
+        for (xs, gs, us), inp in zip((ue_all, ue_part, ue_frozen), (x, x, c * ~mem["in_event"] * rd)):
+            xs[:, p] = inp
             gs[:, p] = xs[:, p - g_num.size + 1:p + 1] @ g_num[::-1] - gs[:, p - g_den.size + 1:p] @ g_den[:0:-1]
             us[:, p] = gs[:, p] - us[:, p - g_mem.size + 1:p] @ g_mem[:0:-1]
 

@@ -257,11 +257,14 @@ class GatedRepetitiveLaw:
     event goes to the model, period after period, and never to the plant.
 
     What a closing adds to ``Ue`` is kept only if the closing is an event: ``|S| > event_threshold``
-    (px samples) at one of its samples.  At the end of any other closing its share of ``Ue`` is removed and ``Rd``
+    (px samples) at one of its samples.  Until then ``X = s Ed`` (the plant's share ``Ur - Ue`` learns
+    nothing: it repeats itself through ``1 / M``); at the sample the closing becomes an event, the
+    share of ``Rd`` is taken out of ``Ue`` so that it holds ``G X / M`` with ``X = Ed - Rd`` over the
+    whole closing.  At the end of a closing that is no event its share of ``Ue`` is removed and ``Rd``
     over it set back to ``Ed``, as if the switch had stayed open (from then on ``Ur - Ue`` is the
     PRC's action (10) again).  ``handover`` periods (``None``: never) after the end of the last
     event's closing the event memory is cleared: an event held that long is the new normal, and the PRC's action reaches
-    the plant in full.  Both are resets of the memory's state at one sample, not filters.
+    the plant in full.  These are resets of the memory's state at one sample, not filters.
     """
 
     def __init__(self, prc: RepetitiveController, event_threshold: float = 0.0, handover: int | None = None):
@@ -279,7 +282,8 @@ class GatedRepetitiveLaw:
             return (DifferenceEquation(sparse_terms(gnum), sparse_terms(gden[1:], offset=1)),
                     DifferenceEquation([(0, 1.0)], sparse_terms(memory[1:], offset=1)))
 
-        self._all, self._closing = memory_pair(), memory_pair()    # Ue, and the current closing's share
+        # Ue, the current closing's share of it, and the share of Rd in it before the closing is an event
+        self._all, self._closing, self._frozen = memory_pair(), memory_pair(), memory_pair()
         self._closed_for = 0
         self._in_event = False
         self._since_event = None                 # samples since the last event's closing ended
@@ -293,7 +297,7 @@ class GatedRepetitiveLaw:
             for j in range(1, min(self._closed_for, self.N) + 1):
                 i = (self._k - j) % self.N
                 self._rd[i] = self._ed[i]
-        for part in self._closing:
+        for part in (*self._closing, *self._frozen):
             part.clear()
         self._closed_for, self._in_event = 0, False
 
@@ -313,12 +317,20 @@ class GatedRepetitiveLaw:
             else:
                 self._since_event += 1
         i = self._k % self.N
-        x = closed * (ed - self._rd[i])
-        self._ed[i], self._rd[i] = ed, ed - x
+        rd = self._rd[i]                          # Rd[k - N]
         if closed:
             self._closed_for += 1
-            self._in_event = self._in_event or abs(s) > self.event_threshold
+            if not self._in_event and abs(s) > self.event_threshold:     # an event from now on:
+                for memory in (self._all, self._closing):                # Ue as if X had been Ed - Rd
+                    for mine, part in zip(memory, self._frozen):
+                        mine.add_state(part, -1.0)
+                for part in self._frozen:
+                    part.clear()
+                self._in_event = True
+        x = closed * (ed - rd) if self._in_event else closed * ed        # no event yet: Ur - Ue frozen
+        self._ed[i], self._rd[i] = ed, rd if closed else ed
         ue = self._all[1].step(self._all[0].step(x))
         self._closing[1].step(self._closing[0].step(x))
+        self._frozen[1].step(self._frozen[0].step(closed * (not self._in_event) * rd))
         self._k += 1
         return ur, url, ue

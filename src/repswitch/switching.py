@@ -79,21 +79,25 @@ it (for ever at the roots of ``M`` on the unit circle, ``z = 1`` for a stable mo
 Two resets of the event memory bound what it keeps:
 
 * a closing is an event once ``|S| > event_level sigma`` at one of its samples (default
-  ``3 sigma``: ``12 std(S)`` at the design's noise level, ``4 std(S)`` at three times it).  At the end
-  of a closing that is no event, its share of ``Ue`` is removed and ``Rd`` over it set back to ``Ed``:
-  from then on the plant gets (10) as if the switch had stayed open, and false closings leave no trace;
+  ``3 sigma``: ``12 std(S)`` at the design's noise level, ``4 std(S)`` at three times it).  Before that
+  the closed samples' whole ``Ed`` goes to ``Ue`` (the plant's share ``Ur - Ue`` learns nothing and
+  repeats itself); when the closing becomes an event, ``Ue`` is set to what ``X = Ed - Rd`` over the
+  closing would have given.  At the end of a closing that is no event, its share of ``Ue`` is removed
+  and ``Rd`` over it set back to ``Ed``: from then on the plant gets (10) as if the switch had stayed
+  open, and false closings leave no trace;
 * ``handover`` periods (default 5) after the end of the last event's closing, ``Ue`` is cleared and the
   PRC's action reaches the plant in full: a push held that long is the new normal, learnt by the PRC
   as by the paper's law (on a stable plant ``C`` alone would leave ``S(1) Dp`` of it for ever; with a
-  gain error the event's learning ``Ue`` also reaches ``E`` through ``delta P̂ Ue``, and the jump of the
-  hand-over is a new, smaller event).  A push released after the hand-over is itself an event: ``C``
+  gain error ``Ue`` also reaches ``E``, through ``delta P̂ Ue``, and the hand-over's change of ``E`` can
+  itself be an event).  A push released after the hand-over is itself an event: ``C``
   alone rejects its release until the next hand-over.
 
-With 1 px of noise (the design's) and ``delta`` in ``{0, +-0.3}`` the periodic residual is within 10 % of
-the paper's law's on the stage and the endoscope (tested); with a threshold designed for 1 px and 3 px
-of noise the switch closes 20-50 % of the time and the residual is 5-55 % above that of a gate that
-only freezes ``Ur`` while closed (the closed samples learn the repeated ``Rd``, whose noise the plant
-then receives for the rest of the closing).
+Measured with a breathing of 100 px, pushes of 20 px (released and held), ``C = 2``, the paper's ``Q``
+and ``N = 50``: with 1 px of noise (the design's) and ``delta`` in ``{0, +-0.3}`` the periodic residual
+is within 10 % of the paper's law's on the stage and the endoscope (tested at ``N = 20``); with a
+threshold designed for 1 px and 3 px of noise the switch closes 20-40 % of the time and the residual is within 1 % of, or below, that of
+a gate that only freezes ``Ur`` while closed, but with ``delta = -0.3`` 9 % (stage) and 48 %
+(endoscope) above it.
 
 The switch rule for the memory gate is ``hold="event"``: closed while ``|S| > sigma`` and, in an
 event, ``reopen_delay`` samples after, armed once the PRC has learnt its start, at most ``max_closed``
