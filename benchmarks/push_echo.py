@@ -14,7 +14,7 @@ Plants: the stage ``z^-2 (0.02 + 0.015 z^-1) / (1 - 1.6 z^-1 + 0.64 z^-2)``, a f
 ``z^-1 0.1 / (1 - 0.9 z^-1)`` (both ``Ts = 0.01`` s) and the endoscope axis at ``Ts = 0.04`` s.  The
 laws: the paper's (``hold="period"``, ``gate="action"``) and the memory gate with the event hold
 (``hold="event"``, ``gate="memory"``, ``max_closed = 3 N``, ``reopen_delay = floor(N / 2)``,
-``event_level = 3``, ``handover = 5`` periods: the event memory of :class:`repswitch.prc.GatedRepetitiveLaw`).  The last line is one JSON object: excess
+``event_level = 5``, ``handover = 5`` periods: the event memory of :class:`repswitch.prc.GatedRepetitiveLaw`).  The last line is one JSON object: excess
 per law, plant, Q and push.
 """
 from __future__ import annotations

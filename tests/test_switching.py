@@ -85,7 +85,7 @@ def test_the_memory_gate_neither_repeats_nor_echoes_a_push(model, q):
         share, share0 = sw.u - sw.uc, sw0.u - sw0.uc
         frozen, in_event = np.zeros(share.size, bool), False
         for k, (c, s) in enumerate(zip(sw.switch, np.abs(sw.detector))):
-            in_event = bool(c) and (in_event or s > 3.0 * sw.settings["sigma"])
+            in_event = bool(c) and (in_event or s > sw.settings["event_level"] * sw.settings["sigma"])
             frozen[k] = bool(c) and not in_event
         assert np.abs(share - share0)[~frozen].max() < 1e-6 * np.abs(share0).max()
         assert 0 < frozen.sum() < 0.2 * sw.switch.sum()
@@ -121,7 +121,7 @@ def test_memory_gate_keeps_the_papers_residual_under_noise_and_model_error(model
 
 def test_event_hold_bridges_the_sign_change_of_s_and_is_cut_at_max_closed():
     s = [0.0] * 5 + [5.0, 0.0, 0.0, 5.0, 0.0, 0.0, 0.0, 0.0] + [5.0] * 9 + [0.0]
-    law = SwitchingLaw(1.0, hold="event", max_closed=20, reopen_delay=2)
+    law = SwitchingLaw(1.0, hold="event", max_closed=20, reopen_delay=2, event_level=3.0)
     run = law.runner(2)
     # armed at the 5th sample (> 2 N active, |S| <= 1); a gap of 2 below sigma is bridged, 3 reopen
     assert [run.step(v) for v in s] == [False] * 5 + [True] * 6 + [False] * 2 + [True] * 10

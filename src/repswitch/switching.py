@@ -79,8 +79,9 @@ it (for ever at the roots of ``M`` on the unit circle, ``z = 1`` for a stable mo
 Two resets of the event memory bound what it keeps:
 
 * a closing is an event once ``|S| > event_level sigma`` at one of its samples (default
-  ``3 sigma``: ``12 std(S)`` at the design's noise level, ``4 std(S)`` at three times it).  Before that
-  the closed samples' whole ``Ed`` goes to ``Ue`` (the plant's share ``Ur - Ue`` learns nothing and
+  ``5 sigma``: ``20 std(S)`` at the design's noise level, ``6.7 std(S)`` at three times it; a held push
+  of at least ``5 sigma / (2 floor(N/2) + 1)`` px, or a push of 20 px over at least ``sigma / 4``
+  samples; a smaller push is a closing that is no event).  Before that the closed samples' whole ``Ed`` goes to ``Ue`` (the plant's share ``Ur - Ue`` learns nothing and
   repeats itself); when the closing becomes an event, ``Ue`` is set to what ``X = Ed - Rd`` over the
   closing would have given.  At the end of a closing that is no event, its share of ``Ue`` is removed
   and ``Rd`` over it set back to ``Ed``: from then on the plant gets (10) as if the switch had stayed
@@ -95,9 +96,9 @@ Two resets of the event memory bound what it keeps:
 Measured with a breathing of 100 px, pushes of 20 px (released and held), ``C = 2``, the paper's ``Q``
 and ``N = 50``: with 1 px of noise (the design's) and ``delta`` in ``{0, +-0.3}`` the periodic residual
 is within 10 % of the paper's law's on the stage and the endoscope (tested at ``N = 20``); with a
-threshold designed for 1 px and 3 px of noise the switch closes 20-40 % of the time and the residual is within 1 % of, or below, that of
-a gate that only freezes ``Ur`` while closed, but with ``delta = -0.3`` 9 % (stage) and 48 %
-(endoscope) above it.
+threshold designed for 1 px and 3 px of noise the switch closes 18-38 % of the time and the residual is below that of a gate that only
+freezes ``Ur`` while closed but on the endoscope with ``delta = 0`` (0.3 % above) and ``delta = -0.3``
+(3 % above).
 
 The switch rule for the memory gate is ``hold="event"``: closed while ``|S| > sigma`` and, in an
 event, ``reopen_delay`` samples after, armed once the PRC has learnt its start, at most ``max_closed``
@@ -256,10 +257,10 @@ class SwitchingLaw:
         when the closing is an event (``|S| > event_level sigma`` in it; ``>= 0``); default
         ``floor(N / 2)``, which bridges the change of sign of ``S`` within an event for every push
         above the detection limit ``2 sigma / N`` (section "The memory gate").
-    event_level : float, default 3
+    event_level : float, default 5
         A closing is an event once ``|S| > event_level sigma`` in it (``>= 1``): the memory gate keeps
         what it learnt of an event and forgets what it learnt of any other closing.  With the default
-        ``sigma`` (``kappa = 4``) that is ``12 std(S)`` at the design's noise, ``4 std(S)`` at three times it.
+        ``sigma`` (``kappa = 4``) that is ``20 std(S)`` at the design's noise, ``6.7 std(S)`` at three times it.
     handover : int, default 5
         ``gate="memory"``: periods (``>= 1``) after the end of the last event's closing at which the event
         memory is cleared and the PRC's action reaches the plant in full (an event held that long is the
@@ -271,7 +272,7 @@ class SwitchingLaw:
     gate: str = "action"
     max_closed: int | None = None
     reopen_delay: int | None = None
-    event_level: float = 3.0
+    event_level: float = 5.0
     handover: int = 5
 
     def __post_init__(self):

@@ -381,7 +381,7 @@ def test_11_stage_the_prc_carries_over_the_papers_law_does_not_the_memory_gate_d
     assert r["paper_law_worst_excess_px"] > 10 * goal and r["paper_law_held_push_pi_excess_px"] > goal
     # the memory gate sends what the PRC learns of the push to the model, not the plant: with the exact model
     # the plant's input is the push-free run's plus C's response but at the closed samples before the closing
-    # is an event (|S| > 3 sigma), where the plant's share of the PRC repeats itself
+    # is an event (|S| > 5 sigma), where the plant's share of the PRC repeats itself
     assert r["memory_gate_worst_excess_px"] <= goal
     res = list(r["periodic_residual_rms_px"].values())                  # the periodic residual unchanged
     assert max(res) == pytest.approx(min(res), rel=1e-9)

@@ -59,7 +59,7 @@ def test_the_stage_file_round_trips_to_its_values():
     memory[0], memory[N - m:] = 1.0, -taps
     assert law["sigma"] == pytest.approx(4.0 * 1.0 * np.linalg.norm(np.convolve(window, memory)), rel=1e-12)
     assert (law["max_closed"], law["reopen_delay"]) == (3 * 50, 50 // 2) and rec["noise_std"] == 1.0
-    assert (law["event_level"], law["handover"]) == (3.0, 5)
+    assert (law["event_level"], law["handover"]) == (5.0, 5)
     assert loaded.design.law == SwitchingLaw(law["sigma"], "event", "memory")
 
 

@@ -40,7 +40,7 @@ Polynomials are arrays of numbers in ascending powers of ``z^-1``, as in :mod:`r
     noise_std = 1.0            # measurement noise, px, the threshold is designed for (default 1)
     # max_closed = 150         # hold = "event": longest closing, samples >= 1 (default 3 N)
     # reopen_delay = 25        # hold = "event": samples closed after |S| <= sigma in an event, >= 0 (default floor(N / 2))
-    # event_level = 3.0        # hold = "event" or gate = "memory": a closing is an event once |S| > event_level sigma, >= 1 (default 3)
+    # event_level = 5.0        # hold = "event" or gate = "memory": a closing is an event once |S| > event_level sigma, >= 1 (default 5)
     # handover = 5             # gate = "memory": periods after an event at which the event memory is cleared, >= 1 (default 5)
 
     [scenario]                 # `repswitch simulate` only: fields of repswitch.scenarios.Scenario
