@@ -11,8 +11,9 @@ switch position are known before the block starts.  Within the block only the
     Uc  = C (Yth - Yd),      Ŷ = P̂ (Uc + uq),      E = Ŷ - Yd
 
 (``P = g z^-d B/A`` with ``g = 1 + delta``, ``C = Nc/Dc``, ``dn`` = disturbance +
-noise, ``up = Ur - s Url``, ``uq = -s Url``, ``uff`` the feedforward action in
-Fig. 3), run with :func:`scipy.signal.lfilter` carrying the filter states from block
+noise, ``up = Ur - s Url``, ``uq = -s Url`` (with a law of ``gate="memory"``: ``up = Ur - Ue``,
+``uq = -Ue``, the event memory of :class:`~repswitch.prc.GatedRepetitiveLaw`, whose lags are those
+of ``Url``), ``uff`` the feedforward action in Fig. 3), run with :func:`scipy.signal.lfilter` carrying the filter states from block
 to block.
 
 At the smallest periods a PRC path has no delay (``N = m + d``: ``Url[k]`` reads ``E[k]``;
@@ -120,14 +121,17 @@ def simulate_blocks(scheme: str, prc: RepetitiveController, plant: DiscretePlant
     hold = N if isinstance(law, SwitchingLaw) and law.hold == "period" else 0
     gated = getattr(law, "gate", "action") == "memory"
     event = isinstance(law, SwitchingLaw) and law.hold == "event"
-    limit = law.closing_limit(N) if event else 0
+    limit, reopen = (law.closing_limit(N), law.reopen_samples(N)) if event else (0, 0)
+    level = getattr(law, "event_threshold", 0.0)        # |S| that makes a closing an event
     ev = {"active": 0, "armed": np.zeros(runs, bool), "forced": np.zeros(runs, bool),
-          "closed_for": np.zeros(runs, int)}
+          "closed_for": np.zeros(runs, int), "quiet": np.zeros(runs, int), "in_event": np.zeros(runs, bool)}
+    handover = law.handover * N if isinstance(law, SwitchingLaw) else -1    # FixedMode: never cleared
+    mem = {"closed_for": np.zeros(runs, int), "in_event": np.zeros(runs, bool), "since": np.full(runs, -1)}
 
     pad = 2 * N + gnum.size + fir_up.size + 2           # zeros before k = 0: no index checks
     hist = lambda dtype=float: np.zeros((runs, pad + n), dtype=dtype)  # noqa: E731
-    ge, e_prc, ur_h, url_h, up_h = hist(), hist(), hist(), hist(), hist()
-    uc_h, cu_h = hist(), hist()                         # Uc and s Url: the model's input is Uc - s Url
+    ge, e_prc, ur_h, url_h, up_h, ref_h = hist(), hist(), hist(), hist(), hist(), hist()
+    uc_h, cu_h = hist(), hist()                         # Uc and s Url (or Ue): the model's input is Uc - cu_h
     trig = np.zeros((runs, pad + n + 1))
     over_h = hist(bool)
     out = {name: np.zeros((runs, n)) for name in ("y", "yhat", "e", "uc", "detector", "switch", "u")}
@@ -135,12 +139,15 @@ def simulate_blocks(scheme: str, prc: RepetitiveController, plant: DiscretePlant
     zi_m = np.zeros((runs, max(model.b.size, model.a.size) - 1))
     zi_c = np.zeros((runs, max(nc.size, dc.size) - 1))
     zi_g = np.zeros((runs, max(gnum.size, lden.size) - 1))
-    zi_gate = zi_g.copy()
+    g_num, g_den, g_mem = prc.gated_tf()
+    # the event memory Ue = G X / M, the current closing's share of it and the share of Rd in that before
+    # the closing is an event: each as its input, G times it and 1 / M times that
+    ue_all, ue_part, ue_frozen = (tuple(hist() for _ in range(3)) for _ in range(3)) if gated else ((), (), ())
+    reach = max(g_num.size, g_den.size, g_mem.size)      # the lags the event memory reads
     esum = np.zeros((runs, pad + n + 1))                # esum[:, pad + j] = sum of e_prc before sample j
 
     def prc_part(k0, k1):
         """``Ur``, ``Url``, ``S`` and the switch on ``[k0, k1)``; reads ``E`` up to the lags of the PRC."""
-        nonlocal zi_gate
         p0, p1 = pad + k0, pad + k1
         s = esum[:, p0 - lo + 1: p1 - lo + 1] - esum[:, p0 - hi: p1 - hi]
         if isinstance(law, FixedMode):
@@ -153,7 +160,9 @@ def simulate_blocks(scheme: str, prc: RepetitiveController, plant: DiscretePlant
                 o = over[:, j]
                 armed = ev["armed"]
                 ev["forced"] |= armed & (ev["closed_for"] >= limit)
-                c = armed & ~ev["forced"] & o
+                ev["quiet"] = np.where(o, 0, ev["quiet"] + 1)
+                c = armed & ~ev["forced"] & (o | (ev["in_event"] & (ev["closed_for"] > 0) & (ev["quiet"] <= reopen)))
+                ev["in_event"] = c & (ev["in_event"] | (np.abs(s[:, j]) > level))
                 ev["forced"] &= o | ~armed
                 ev["closed_for"] = np.where(c, ev["closed_for"] + 1, 0)
                 ev["armed"] = armed | ((ev["active"] > 2 * N) & ~o)
@@ -169,22 +178,57 @@ def simulate_blocks(scheme: str, prc: RepetitiveController, plant: DiscretePlant
                 closed = over
         else:
             closed = np.zeros((runs, k1 - k0), dtype=bool)
-        if gated:            # G on E read while open, 0 while closed; closed, Ur repeats Ur[k - N]
-            url, zi_gate = signal.lfilter(gnum, lden, e_prc[:, p0 - Ld: p1 - Ld] * ~closed, axis=1, zi=zi_gate)
-            blocked = np.zeros_like(url)
+        url = ge[:, p0 - Ld: p1 - Ld]
+        if gated:            # the event memory Ue = G X / M, sent to the model, not the plant
+            blocked = np.empty((runs, k1 - k0))
+            for j in range(k1 - k0):
+                event_memory(pad + k0 + j, closed[:, j], s[:, j])
+                blocked[:, j] = ue_all[2][:, pad + k0 + j]
         else:
-            url = ge[:, p0 - Ld: p1 - Ld]
             blocked = closed * url
         ur = url.copy()
         for j, c in enumerate(q):
             ur += c * ur_h[:, p0 - (N - m) - j: p1 - (N - m) - j]
-        if gated:
-            ur = np.where(closed, ur_h[:, p0 - N: p1 - N], ur)
         up_h[:, p0:p1] = ur - blocked + uff[k0:k1]
         cu_h[:, p0:p1] = blocked
         ur_h[:, p0:p1] = ur
         url_h[:, p0:p1] = url
         return s, closed
+
+    def event_memory(p, c, s_p):
+        """One sample of :class:`~repswitch.prc.GatedRepetitiveLaw` at history index ``p``, all runs."""
+        ended = (mem["closed_for"] > 0) & ~c
+        mem["since"][ended & mem["in_event"]] = 0
+        for r in np.nonzero(ended & ~mem["in_event"])[0]:      # not an event: as if left open
+            L = mem["closed_for"][r]
+            for whole, part in zip(ue_all, ue_part):
+                whole[r, p - L:p] -= part[r, p - L:p]
+            back = min(L, N)
+            ref_h[r, p - back:p] = e_prc[r, p - back - Ld:p - Ld]
+        for r in np.nonzero(ended)[0]:
+            for part in (*ue_part, *ue_frozen):
+                part[r, p - mem["closed_for"][r]:p] = 0.0
+        active = mem["since"] >= 0
+        for r in np.nonzero(active & (mem["since"] == handover))[0]:     # hand-over to the PRC
+            for whole, part in zip(ue_all, ue_part):
+                whole[r, p - reach:p] = part[r, p - reach:p]
+        mem["since"] = np.where(active & (mem["since"] == handover), -1, mem["since"] + active)
+        mem["closed_for"] = np.where(c, mem["closed_for"] + 1, 0)
+        for r in np.nonzero(c & ~mem["in_event"] & (np.abs(s_p) > level))[0]:   # an event from now on:
+            back = mem["closed_for"][r] - 1                                     # Ue as if X had been Ed - Rd
+            for memory in (ue_all, ue_part):
+                for whole, frozen in zip(memory, ue_frozen):
+                    whole[r, p - back:p] -= frozen[r, p - back:p]
+            for frozen in ue_frozen:
+                frozen[r, p - back:p] = 0.0
+        mem["in_event"] = c & (mem["in_event"] | (np.abs(s_p) > level))
+        ed, rd = e_prc[:, p - Ld], ref_h[:, p - N]
+        x = c * np.where(mem["in_event"], ed - rd, ed)                 # no event yet: Ur - Ue frozen
+        ref_h[:, p] = np.where(c, rd, ed)
+        for (xs, gs, us), inp in zip((ue_all, ue_part, ue_frozen), (x, x, c * ~mem["in_event"] * rd)):
+            xs[:, p] = inp
+            gs[:, p] = xs[:, p - g_num.size + 1:p + 1] @ g_num[::-1] - gs[:, p - g_den.size + 1:p] @ g_den[:0:-1]
+            us[:, p] = gs[:, p] - us[:, p - g_mem.size + 1:p] @ g_mem[:0:-1]
 
     def fast_part(k0, k1):
         """``Yd``, ``Uc``, ``Ŷ``, ``E`` on ``[k0, k1)``; reads ``up`` and ``s Url`` at lags ``>= d``."""

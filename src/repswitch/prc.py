@@ -200,20 +200,21 @@ class RepetitiveController:
         ``Cr = z^-Ld G / M`` with ``G = num / den = A Q_c / B`` and ``M = memory = 1 - Q_c z^-(N-m)``
         (ascending powers of ``z^-1``, ``den`` and ``memory`` monic); one factor ``1 - z^-1`` is divided
         out of ``A`` and ``M`` as in :meth:`repetitive_tf` when the model has integral effect and
-        ``Q(1) = 1``.  :class:`GatedRepetitiveLaw` and the closed loops of the ``"memory"`` gate
-        (:func:`repswitch.closedloop.switched_loop`) realise ``Cr`` as the delay ``z^-Ld``, the switch,
-        ``G`` and ``1 / M`` in series.
+        ``Q(1) = 1``.  The closed loops of the ``"memory"`` gate (:func:`repswitch.closedloop.switched_loop`)
+        realise ``Cr`` as the delay ``z^-Ld``, ``G`` and ``1 / M`` in series, and the event memory of
+        :class:`GatedRepetitiveLaw` as the switch and a second ``1 / M`` on the output of ``G``.
         """
         b0 = self.model.b[0]
         a, rep = self._cancelled_factors()
         return np.convolve(a, self.q.causal_taps) / b0, self.model.b / b0, rep
 
-    def law(self, gate: str = "action"):
+    def law(self, gate: str = "action", event_threshold: float = 0.0, handover: int | None = None):
         """A fresh per-sample law with zero memory: (10) (``gate="action"``, :class:`RepetitiveLaw`)
-        or the law whose switch keeps the learning out of the memory (``gate="memory"``,
-        :class:`GatedRepetitiveLaw`)."""
+        or the law whose closed switch sends the learning to an event memory (``gate="memory"``,
+        :class:`GatedRepetitiveLaw` with ``event_threshold`` and ``handover``; by default every
+        closing is an event and the memory is never cleared)."""
         if gate == "memory":
-            return GatedRepetitiveLaw(self)
+            return GatedRepetitiveLaw(self, event_threshold, handover)
         if gate != "action":
             raise ValueError(f"gate must be 'action' or 'memory', got {gate!r}")
         return RepetitiveLaw(self)
@@ -240,33 +241,96 @@ class RepetitiveLaw:
 
 
 class GatedRepetitiveLaw:
-    """The law (10) with a switch between the period delay and the memory (``gate="memory"``).
+    """The law (10) with an event memory that the closed switch fills (``gate="memory"``).
 
-    Open, ``Ur = Q z^-N Ur + G z^-Ld E`` with ``G = A Q_c / B`` (:class:`RepetitiveLaw`'s ``Cr E``).
-    Closed (``s = 1``), ``Ur[k] = Ur[k - N]``: the PRC repeats last period's action, and the samples
-    of ``E`` read meanwhile enter neither the learning filter (its input is 0) nor the memory, so an
-    event detected while closed is never learnt, never replayed; the periodic residual is that of
-    the action repeated (with ``Q != 1`` the recursion ``Q z^-N Ur`` without learning would decay).
-    The learning filter keeps the full ``A`` (the integrator of an integral model is cancelled by the
-    memory's root at ``z = 1`` on every reachable state); :meth:`RepetitiveController.gated_tf` gives
-    the minimal split the closed loops use.
+    ``Ur = Q z^-N Ur + Url`` runs as in :class:`RepetitiveLaw` whatever the switch.  On the error the
+    learning reads, ``Ed = z^-Ld E``, a reference ``Rd`` repeats the last period while the switch is
+    closed (``Rd[k] = Rd[k - N]``) and follows ``Ed`` while it is open; the event is their difference
+    ``X = Ed - Rd = s (Ed - z^-N Rd)`` and the event memory repeats its learning,
+
+        Ue = G X / M,      G = A Q_c / B,  M = 1 - Q_c z^-(N-m)
+
+    (:meth:`RepetitiveController.gated_tf`: the factor ``1 - z^-1`` divided out of ``A`` and ``M`` for
+    an integral model with ``Q(1) = 1``), so that ``Ur - Ue = G Rd / M`` is the PRC's action on the
+    error with the closed samples replaced by the period before.  The plant gets ``Uc + Ur - Ue`` and
+    the model ``Uc - Ue`` (:class:`~repswitch.schemes.SchemeController`): what the PRC learnt of the
+    event goes to the model, period after period, and never to the plant.
+
+    What a closing adds to ``Ue`` is kept only if the closing is an event: ``|S| > event_threshold``
+    (px samples) at one of its samples.  Until then ``X = s Ed`` (the plant's share ``Ur - Ue`` learns
+    nothing: it repeats itself through ``1 / M``); at the sample the closing becomes an event, the
+    share of ``Rd`` is taken out of ``Ue`` so that it holds ``G X / M`` with ``X = Ed - Rd`` over the
+    whole closing.  At the end of a closing that is no event its share of ``Ue`` is removed and ``Rd``
+    over it set back to ``Ed``, as if the switch had stayed open (from then on ``Ur - Ue`` is the
+    PRC's action (10) again).  ``handover`` periods (``None``: never) after the end of the last
+    event's closing the event memory is cleared: an event held that long is the new normal, and the PRC's action reaches
+    the plant in full.  These are resets of the memory's state at one sample, not filters.
     """
 
-    def __init__(self, prc: RepetitiveController):
-        b0 = prc.model.b[0]
-        num, den = np.convolve(prc.model.a, prc.q.causal_taps) / b0, prc.model.b / b0
+    def __init__(self, prc: RepetitiveController, event_threshold: float = 0.0, handover: int | None = None):
+        gnum, gden, memory = prc.gated_tf()
+        self.N = prc.N
+        self.event_threshold = float(event_threshold)
+        self.handover = None if handover is None else check_int(handover, "handover", minimum=1) * prc.N
+        self._total = RepetitiveLaw(prc)
         self._delay = DifferenceEquation([(prc.learning_delay, 1.0)])
-        self._learning = DifferenceEquation(sparse_terms(num), sparse_terms(den[1:], offset=1))
-        rep = sparse_terms(-prc.q.causal_taps, offset=prc.N - prc.q.m)
-        self._repetition = DifferenceEquation([(0, 1.0)], rep)
-        self._last_period = DifferenceEquation([], [(prc.N, -1.0)])   # reads Ur[k - N] from its outputs
+        self._ed = [0.0] * prc.N                 # Ed and Rd of the last N samples, ring buffers
+        self._rd = [0.0] * prc.N
+        self._k = 0
 
-    def step(self, e, closed=False):
-        """Return ``(ur, url)`` at sample ``k`` for ``e = E[k]`` and the switch position, and advance;
-        ``url`` is what enters the memory (0 while closed)."""
-        url = self._learning.step(self._delay.step(e) * (1 - closed))
-        open_ur = self._repetition.output(url)
-        ur = open_ur + closed * (self._last_period.output() - open_ur)
-        self._repetition.push(url, ur)
-        self._last_period.push(0.0, ur)
-        return ur, url
+        def memory_pair():
+            return (DifferenceEquation(sparse_terms(gnum), sparse_terms(gden[1:], offset=1)),
+                    DifferenceEquation([(0, 1.0)], sparse_terms(memory[1:], offset=1)))
+
+        # Ue, the current closing's share of it, and the share of Rd in it before the closing is an event
+        self._all, self._closing, self._frozen = memory_pair(), memory_pair(), memory_pair()
+        self._closed_for = 0
+        self._in_event = False
+        self._since_event = None                 # samples since the last event's closing ended
+
+    def _end_closing(self):
+        if self._in_event:
+            self._since_event = 0
+        else:                                    # not an event: as if the switch had stayed open
+            for mine, part in zip(self._all, self._closing):
+                mine.add_state(part, -1.0)
+            for j in range(1, min(self._closed_for, self.N) + 1):
+                i = (self._k - j) % self.N
+                self._rd[i] = self._ed[i]
+        for part in (*self._closing, *self._frozen):
+            part.clear()
+        self._closed_for, self._in_event = 0, False
+
+    def step(self, e, closed=False, s=0.0):
+        """Return ``(ur, url, ue)`` at sample ``k`` for ``e = E[k]``, the switch position and the
+        detector's ``S[k]`` (11), and advance: ``ur``, ``url`` of (10) and the event memory's ``ue``."""
+        ur, url = self._total.step(e)
+        ed = self._delay.step(e)
+        if self._closed_for and not closed:
+            self._end_closing()
+        if self._since_event is not None and self.handover is not None:
+            if self._since_event == self.handover:          # the event memory's hand-over to the PRC
+                for mine, part in zip(self._all, self._closing):
+                    mine.clear()
+                    mine.add_state(part)
+                self._since_event = None
+            else:
+                self._since_event += 1
+        i = self._k % self.N
+        rd = self._rd[i]                          # Rd[k - N]
+        if closed:
+            self._closed_for += 1
+            if not self._in_event and abs(s) > self.event_threshold:     # an event from now on:
+                for memory in (self._all, self._closing):                # Ue as if X had been Ed - Rd
+                    for mine, part in zip(memory, self._frozen):
+                        mine.add_state(part, -1.0)
+                for part in self._frozen:
+                    part.clear()
+                self._in_event = True
+        x = closed * (ed - rd) if self._in_event else closed * ed        # no event yet: Ur - Ue frozen
+        self._ed[i], self._rd[i] = ed, rd if closed else ed
+        ue = self._all[1].step(self._all[0].step(x))
+        self._closing[1].step(self._closing[0].step(x))
+        self._frozen[1].step(self._frozen[0].step(closed * (not self._in_event) * rd))
+        self._k += 1
+        return ur, url, ue

@@ -39,36 +39,113 @@ Dwell times (the switching signals each rule can produce, which the stability an
   followed by at least one open sample; open and closed runs have no lower bound.
 * :class:`FixedMode`: never switches (the stability of one mode: its spectral radius).
 
-The memory gate (``SwitchingLaw(gate="memory")``).  With an exact model the paper's law
-(``gate="action"``) has ``E = Ŷ - Yd = -P̂ Ur - D`` whatever ``C`` and the switch (the closed
-switch removes ``Url`` from the plant's input and the model's alike), so ``E = -(1 - Q z^-N) D``
-and ``Ur = -P̂^-1 Q z^-N D``: every event enters the PRC's memory, and the switch only keeps its
-learning ``Url`` from the plant while closed.  An event the memory keeps longer than the closed
-switch reaches the plant: a push of ``L < N`` samples released comes back one period after its
-release and is un-learnt one period later (the learnt action of a pulse is not an impulse, on any
-plant); on an integral plant the learnt action of a held step is an impulse, blocked, and its
-replay is cancelled by the un-learning.
+Why a push comes back (exact model ``P = P̂``).  Whatever ``C`` and the switch, the paper's law
+(``gate="action"``) has ``E = Ŷ - Yd = -P̂ Ur - D`` (the closed switch removes ``Url`` from the plant's
+input and the model's alike), so with the PRC (2)
 
-The memory gate places the switch between the period
-delay and the learning filter (:class:`~repswitch.prc.GatedRepetitiveLaw`): while closed the PRC
-repeats last period's action ``Ur[k - N]`` and learns nothing, so the samples of ``E`` read
-meanwhile never enter the memory; the plant gets ``Uc + Ur`` and the model ``Uc``.  It needs a
-closing that lasts as long as the event: ``hold="event"`` (closed while ``|S| > sigma``, armed once
-the PRC has learnt its start, at most ``max_closed`` samples).  Then a push released within
-``max_closed`` samples of its detection is never learnt; a push held longer is learnt from the cut
-on, as the new normal (on an integral plant, where ``C`` has already rejected it, that learning is
-an echo of the push).  ``benchmarks/push_echo.py`` measures the excess over ``C`` alone.
+    E = -(1 - Q z^-N) D,        Ur = Cr E = -P̂^-1 Q z^-N D:
 
-Modes of the memory gate (:func:`repswitch.closedloop.switched_loop` with ``gate="memory"``):
-mode 1 has the transfer functions of the paper's mode 1 (``Cr`` realised as the delay ``z^-Ld``,
-``G`` and ``1 / M`` in series, :meth:`~repswitch.prc.RepetitiveController.gated_tf`, instead of the
-minimal ``Cr`` and the unobservable ``L``); mode 2 is the loop of ``P`` and ``C`` with the model
-open and the memory repeating itself: it adds the ``N``-th roots of unity (the repetition
-``Ur[k] = Ur[k - N]``) and the poles of ``P̂``, and removes the dead-beat PRC loop ``1 + P̂ Cr`` of
-the paper's mode 2.  Mode 2 is therefore not Schur-stable (its repetition keeps its norm, it does
-not grow): the switched loop's stability rests on mode 1 and on the closed runs being bounded
-(``hold="event"``: at most ``max_closed`` samples, then open for at least one sample; open runs
-have no lower bound).
+the PRC's action is last period's disturbance inverted, an FIR of ``D``.  A push ``Dp`` therefore
+returns one period later as ``Ur = -P̂^-1 Q z^-N Dp``, whatever ``C`` has done meanwhile.  The switch
+of (11) blocks ``Url`` for ``N`` samples only, from the detection on.  On an integral plant the
+learnt action of a held step is an impulse (``A = 1 - z^-1`` differentiates it), blocked, and the model
+keeps the injected ``-Url`` in its integrator; a released push's learning, a pulse of the push's
+length, is not blocked.  On a stable plant (``A(1) != 0``) the learnt action of a held step is a step
+``-Dp / P̂(1)`` that outlasts the closing and the model forgets what it received.
+
+What a push should become.  A held push is the new normal: ``C`` rejects it (``Yd = S Dp``,
+``S = 1 / (1 + P C)``, the response of ``C`` alone), the PRC replays neither the push nor its release,
+and ``E`` returns to zero.  With ``Ur`` fixed by ``D`` alone, the only free choice is how ``Ur`` is
+shared between the plant and the model: send ``Ue = -P̂^-1 Q z^-N Dp`` (the event's share of ``Ur``) to
+the model and not to the plant, ``U = Uc + Ur - Ue`` and ``Ŷ = P̂ (Uc - Ue)``.  Then ``E`` is still
+``-(1 - Q z^-N) D``, and the plant receives ``Uc + Ur - Ue``, the action of ``D - Dp``: the push's
+effect is that of ``C`` alone, in every period (until the hand-over below), on stable and integral
+plants alike.
+
+The memory gate (``SwitchingLaw(gate="memory")``, :class:`~repswitch.prc.GatedRepetitiveLaw`) builds
+``Ue`` from what the switch marks as the event.  ``Ur`` runs (10) unchanged.  On the error the learning
+reads, ``Ed = z^-Ld E`` (``Ld = N - m - d``), a reference ``Rd`` repeats the last period while closed
+and follows ``Ed`` while open; the event ``X = Ed - Rd`` (0 while open; while closed, ``Ed`` minus the
+period before) is learnt into an event memory, ``Ue = G X / M`` with ``G = A Q_c / B`` and
+``M = 1 - Q_c z^-(N-m)`` (``Cr = z^-Ld G / M``).  When the closing covers every sample at which
+``Ed`` carries the event, ``X = z^-Ld (1 - Q z^-N) Dp`` and ``Ue = -P̂^-1 Q z^-N Dp`` exactly; the
+reference removes the periodic residual ``-(1 - Q) D`` of a ``Q != 1`` from ``X``, and ``G``'s
+recursion (``1 / B``) and ``Q``'s taps past the closing go to ``Ue`` as well.  A release is a second
+event of opposite sign, learnt into ``Ue`` too, which returns ``Ue`` to zero.
+
+What ``Ue`` keeps.  ``E`` does not see ``Ue`` (exact model), so nothing corrects what ``Ue`` learns:
+while closed ``X`` also carries the noise of ``Ed`` and of the repeated ``Rd``, and ``1 / M`` keeps
+it (for ever at the roots of ``M`` on the unit circle, ``z = 1`` for a stable model with ``Q(1) = 1``).
+Two resets of the event memory bound what it keeps:
+
+* a closing is an event once ``|S| > event_level sigma`` at one of its samples (default
+  ``5 sigma``: ``20 std(S)`` at the design's noise level, ``6.7 std(S)`` at three times it; a held push
+  of at least ``5 sigma / (2 floor(N/2) + 1)`` px, or a push of 20 px over at least ``sigma / 4``
+  samples; a smaller push is a closing that is no event).  Before that the closed samples' whole ``Ed`` goes to ``Ue`` (the plant's share ``Ur - Ue`` learns nothing and
+  repeats itself); when the closing becomes an event, ``Ue`` is set to what ``X = Ed - Rd`` over the
+  closing would have given.  At the end of a closing that is no event, its share of ``Ue`` is removed
+  and ``Rd`` over it set back to ``Ed``: from then on the plant gets (10) as if the switch had stayed
+  open, and false closings leave no trace;
+* ``handover`` periods (default 5) after the end of the last event's closing, ``Ue`` is cleared and the
+  PRC's action reaches the plant in full: a push held that long is the new normal, learnt by the PRC
+  as by the paper's law (on a stable plant ``C`` alone would leave ``S(1) Dp`` of it for ever; with a
+  gain error ``Ue`` also reaches ``E``, through ``delta P̂ Ue``, and the hand-over's change of ``E`` can
+  itself be an event).  A push released after the hand-over is itself an event: ``C``
+  alone rejects its release until the next hand-over.
+
+Measured with a breathing of 100 px, pushes of 20 px (released and held), ``C = 2``, the paper's ``Q``
+and ``N = 50``: with 1 px of noise (the design's) and ``delta`` in ``{0, +-0.3}`` the periodic residual
+is within 10 % of the paper's law's on the stage and the endoscope (tested at ``N = 20``); with a
+threshold designed for 1 px and 3 px of noise the switch closes 18-38 % of the time and the residual is below that of a gate that only
+freezes ``Ur`` while closed but on the endoscope with ``delta = 0`` (0.3 % above) and ``delta = -0.3``
+(3 % above).
+
+The switch rule for the memory gate is ``hold="event"``: closed while ``|S| > sigma`` and, in an
+event, ``reopen_delay`` samples after, armed once the PRC has learnt its start, at most ``max_closed``
+samples.  ``S`` (11) sums ``E`` over the samples ``Url`` reads, ``±floor(N/2)`` around ``Ed``, so it is
+over ``sigma`` about ``floor(N/2) - 2 sigma / |Dp|`` samples before and after the event reaches
+``Ed``.  A push released exactly one period after it starts has ``E = -Dp`` then ``+Dp``: ``S`` changes
+sign inside the event and is below ``sigma`` for about ``sigma / |Dp|`` samples; the default
+``reopen_delay = floor(N / 2)`` bridges that for every push above the detection limit ``2 sigma / N``.
+Closing when ``E`` is periodic costs nothing (``X = 0`` but for noise), opening within an event lets
+its learning reach the plant: the delay errs on the long side.  ``benchmarks/push_echo.py`` measures
+the excess over ``C`` alone.
+
+Modes of the memory gate (:func:`repswitch.closedloop.switched_loop` with ``gate="memory"``, state
+``[Xp; Xd; Xg; Xm; Xx; Xge; Xe; Xp̂; Xc]``).  Only the reference block changes with the switch: open,
+a shift register of ``Ed`` with output 0; closed, a repetition ``Rd[k] = Rd[k - N]`` with output
+``Ed - Rd[k - N]``.
+
+* Mode 1 has the transfer functions of the paper's mode 1 from ``R, D`` to ``Yd, E`` (``Cr`` realised
+  as delay, ``G``, ``1 / M``) and adds two blocks: the event memory ``1 / M`` without input
+  (eigenvalues: the roots of ``M``) and the reference's shift register (eigenvalues 0).  Its spectral
+  radius is the larger of the paper's mode 1 and of the roots of ``M``.
+* Mode 2 removes the dead-beat PRC loop ``1 + P̂ Cr`` of the paper's mode 2 and adds the reference's
+  repetition: its eigenvalues are the ``N``-th roots of unity, the roots of ``M`` and of the denominator
+  of ``G`` (the zeros of ``P̂``), and others strictly inside the unit circle.  In the coordinates
+  ``Ur - Ue`` the plant's share ``G Rd / M`` has no input from ``E``; the rest is the loop of ``P`` and
+  ``C`` (``1 + P C``) and the PRC's loop on the model, whose characteristic polynomial
+  ``M + Q_c z^-(N-m) = 1`` leaves only the cancelled poles and zeros of ``P̂``.
+
+The two resets of the event memory (a closing that is no event, the hand-over) are jumps of the
+state ``[Xge; Xe]`` (and of ``Xx``) at one sample, not modes: between them the loop is one of the two
+modes below.
+
+So both modes have unit-circle eigenvalues wherever ``M`` has roots on the circle (``Q = 1``: the
+``N``-th roots of unity, without ``1`` for an integral model; the paper's ``Q``: ``z = 1`` for a stable
+model, none for an integral one), and mode 2 in addition the ``N``-th roots of unity of the reference.
+Mode 2 is never Schur-stable, mode 1 is not when ``M`` has roots on the circle.  The quadratic test
+(16), the switched test and the dwell tests of :mod:`repswitch.robustness.dwell` prove asymptotic
+stability for sets of signals that contain mode 2 held for ever (the closed runs of ``hold="event"``
+have no lower bound: ``dwell = 1``, arbitrary switching) and cannot hold here.  What :func:`repswitch.robustness.shared.shared_subspace`
+checks on the modes: the unit-circle eigenspace ``V`` of mode 1 (periodic states with ``E = 0``, the
+event memory and the PRC holding a pattern; ``X = 0`` there) is invariant under mode 2 too, both modes
+act on ``V`` as the same map, and its eigenvalues, the roots of ``M`` on the circle, are distinct, so a
+state in ``V`` stays bounded whatever the switch.  Not certified: the stability of the quotient (the
+state modulo ``V``, whose mode 2 keeps the reference's ``N``-th roots of unity) under the switching
+signals of ``hold="event"`` (closed runs of at most ``max_closed`` samples, each followed by an open
+sample).  The memory gate's loop therefore has no stability certificate; its behaviour is measured by
+simulation (``benchmarks/push_echo.py``).
 """
 from __future__ import annotations
 
@@ -169,19 +246,34 @@ class SwitchingLaw:
         ``|S| <= sigma`` after ``2 N`` samples of PRC activity (the PRC's own start is not an event).
     gate : {"action", "memory"}
         ``"action"`` (Fig. 6, the paper's): the closed switch subtracts ``Url`` from the plant's
-        input and the model's, the PRC's memory keeps it.  ``"memory"``: the closed switch keeps
-        the samples of ``E`` being learnt out of the learning filter and the memory
-        (:class:`~repswitch.prc.GatedRepetitiveLaw`); the model's input is ``Uc`` in both modes.
+        input and the model's, the PRC's memory keeps it.  ``"memory"``: what the PRC learns while
+        the switch is closed goes to an event memory ``Ue`` that drives the model and not the plant
+        (:class:`~repswitch.prc.GatedRepetitiveLaw`): plant ``Uc + Ur - Ue``, model ``Uc - Ue``.
         See the section "The memory gate" of the module docstring.
     max_closed : int, optional
-        Longest closing of ``hold="event"`` (samples, ``>= 1``); default ``3 N``: a push held longer
-        is learnt as the new normal.
+        Longest closing of ``hold="event"`` (samples, ``>= 1``); default ``3 N``.
+    reopen_delay : int, optional
+        ``hold="event"``: samples the switch stays closed after the last sample with ``|S| > sigma``
+        when the closing is an event (``|S| > event_level sigma`` in it; ``>= 0``); default
+        ``floor(N / 2)``, which bridges the change of sign of ``S`` within an event for every push
+        above the detection limit ``2 sigma / N`` (section "The memory gate").
+    event_level : float, default 5
+        A closing is an event once ``|S| > event_level sigma`` in it (``>= 1``): the memory gate keeps
+        what it learnt of an event and forgets what it learnt of any other closing.  With the default
+        ``sigma`` (``kappa = 4``) that is ``20 std(S)`` at the design's noise, ``6.7 std(S)`` at three times it.
+    handover : int, default 5
+        ``gate="memory"``: periods (``>= 1``) after the end of the last event's closing at which the event
+        memory is cleared and the PRC's action reaches the plant in full (an event held that long is the
+        new normal).
     """
 
     sigma: float
     hold: str = "period"
     gate: str = "action"
     max_closed: int | None = None
+    reopen_delay: int | None = None
+    event_level: float = 5.0
+    handover: int = 5
 
     def __post_init__(self):
         object.__setattr__(self, "sigma", check_positive(self.sigma, "sigma"))
@@ -189,16 +281,33 @@ class SwitchingLaw:
         check_choice(self.gate, "gate", GATES)
         if self.max_closed is not None:
             object.__setattr__(self, "max_closed", check_int(self.max_closed, "max_closed", minimum=1))
+        if self.reopen_delay is not None:
+            object.__setattr__(self, "reopen_delay", check_int(self.reopen_delay, "reopen_delay", minimum=0))
+        level = check_positive(self.event_level, "event_level")
+        if level < 1.0:
+            raise ValueError(f"event_level must be >= 1 (a multiple of sigma), got {level!r}")
+        object.__setattr__(self, "event_level", level)
+        object.__setattr__(self, "handover", check_int(self.handover, "handover", minimum=1))
 
     def runner(self, N: int):
         """Per-sample state machine for a PRC of period ``N``: ``step(S[k], active) -> closed``."""
         if self.hold == "event":
-            return _EventHoldRunner(self.sigma, N, self.closing_limit(N))
+            return _EventHoldRunner(self.sigma, N, self.closing_limit(N), self.reopen_samples(N),
+                                    self.event_threshold)
         return _SwitchRunner(self.sigma, N if self.hold == "period" else 0)
 
     def closing_limit(self, N: int) -> int:
         """``max_closed``, default ``3 N`` (``hold="event"``)."""
         return 3 * N if self.max_closed is None else self.max_closed
+
+    def reopen_samples(self, N: int) -> int:
+        """``reopen_delay``, default ``floor(N / 2)`` (``hold="event"``)."""
+        return N // 2 if self.reopen_delay is None else self.reopen_delay
+
+    @property
+    def event_threshold(self) -> float:
+        """``event_level sigma``: the level of ``|S|`` that makes a closing an event (px samples)."""
+        return self.event_level * self.sigma
 
 
 @dataclass(frozen=True)
@@ -257,15 +366,18 @@ class _SwitchRunner:
 
 
 class _EventHoldRunner:
-    """``hold="event"``: armed after ``2 N`` active samples at ``|S| <= sigma``; closed while over,
-    cut after ``max_closed`` samples and then open until ``|S| <= sigma``."""
+    """``hold="event"``: armed after ``2 N`` active samples at ``|S| <= sigma``; closed while over and,
+    in an event (``|S| > event`` in the closing), ``reopen`` samples after; cut after ``max_closed``
+    samples and then open until ``|S| <= sigma``."""
 
-    def __init__(self, sigma: float, N: int, max_closed: int):
-        self.sigma, self.N, self.max_closed = sigma, N, max_closed
+    def __init__(self, sigma: float, N: int, max_closed: int, reopen: int, event: float):
+        self.sigma, self.N, self.max_closed, self.reopen, self.event = sigma, N, max_closed, reopen, event
         self.n_active = 0
         self.armed = False
         self.closed_for = 0
+        self.quiet = 0
         self.forced = False
+        self.in_event = False
 
     def step(self, s, active=True):
         self.n_active += bool(active)
@@ -275,10 +387,12 @@ class _EventHoldRunner:
             return False
         if self.closed_for >= self.max_closed:
             self.forced = True
+        self.quiet = 0 if over else self.quiet + 1
         if self.forced:
             self.forced = over
             closed = False
         else:
-            closed = over
+            closed = over or (self.in_event and self.closed_for > 0 and self.quiet <= self.reopen)
+        self.in_event = closed and (self.in_event or abs(s) > self.event)
         self.closed_for = self.closed_for + 1 if closed else 0
         return closed
