@@ -10,7 +10,9 @@ The nominal loop (``delta = 0``) is stable; as a *real* ``delta`` grows from 0, 
 unit circle only where ``1 + delta T_F(e^jw) = 0``, i.e. where ``T_F`` is real and equal to
 ``-1 / delta``.  So if ``-1 / delta_max < Re T_F(e^jw) < 1 / |delta_min|`` at every frequency
 (a vertical strip, a convex set) the frozen loop is stable for every constant
-``delta in [delta_min, delta_max]``.  For a change predictor ``F = 1 + (1 - z^-1) G`` the map
+``delta in [delta_min, delta_max]``.
+
+For a change predictor ``F = 1 + (1 - z^-1) G`` the map
 ``G -> T_F`` is affine, ``T_F = T_0 + T_1(G)``, with ``T_0`` the "hold" predictor ``F = 1``.
 :meth:`FeedbackBound.scale` returns the largest ``t`` in ``[0, 1]`` that keeps
 ``T_0 + t T_1(G)`` in the strip shrunk by ``1 - slack`` on a frequency grid: scaling the learnt
