@@ -528,7 +528,7 @@ def run_jacobian_map(args, N: int, source) -> int:
     for C in args.gains:                              # every gain's design, before the map is sized
         _design(N, source, C, "--gains entry")
     rows_count = len(args.gains) * len(gain_ats) * len(set(args.scales) | {1.0})
-    n = 2 * (2 * N + _offset(source))                 # the two axes' states
+    n = 2 * _states(source).at(N)                     # the two axes' states
     seconds = estimate(n, "first-order", "quadratic")[0] * ROTATION_TESTS * rows_count
     limit = MAX_SECONDS * _workers(args)
     if seconds > limit and settings.certify:

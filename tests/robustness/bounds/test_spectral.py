@@ -33,7 +33,7 @@ def test_strided_scan_is_the_scan_of_every_point_on_the_paper_loop(C, gain_at):
 
 
 def test_strided_scan_is_the_scan_of_every_point_on_a_frozen_predictive_loop():
-    """An adapted RLS + memory predictor frozen in its loop; its regressors' lags end at 1.28 s (57 states:
+    """An adapted RLS + memory predictor frozen in its loop; its regressors' lags end at 1.28 s (67 states:
     the default lags, up to 5 s, make 138, and the reference scan of every point costs ~10 s there)."""
     model = endoscope_axis()
     pred = make_predictor("rls+memory", model.d, N=40, loop=(model, 4.0), lags=(0.04, 0.08, 0.16, 0.32, 0.64, 1.28))
@@ -42,7 +42,7 @@ def test_strided_scan_is_the_scan_of_every_point_on_a_frozen_predictive_loop():
     simulate_predictive(PredictiveController(model, pred, switching=EventSwitch()), np.zeros_like(d), d,
                         noise=np.random.default_rng(0).normal(0, 0.5, d.size), pixel_size=1.0)
     modes = predictive_polytope(model, pred, 4.0)
-    assert modes.n == 57
+    assert modes.n == 67
     assert mode_intervals(modes, reach=1.5) == mode_intervals(modes, reach=1.5, stride=1)
 
 
