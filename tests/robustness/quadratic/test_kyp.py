@@ -700,14 +700,15 @@ def _count_riccati_solves(monkeypatch):
     return calls
 
 
-@pytest.mark.slow
-def test_largest_strictness_certifies_at_n125_with_one_riccati_solve(monkeypatch):
-    # N = 125, C = 2, delta at the input, just below the map's upper bound: the first decade of eta
-    # cannot be solved (the Popov function of the multiplier of largest gamma has a positive
-    # eigenvalue on the grid, so it is not tried), and the multiplier of largest strictness gives
-    # a certificate at its first eta (the decades of eta took a dozen solves here)
+def test_largest_strictness_certifies_a_loop_of_110_states_with_one_riccati_solve(monkeypatch):
+    # N = 50, C = 2, delta at the input (110 states: at least STRICT_EARLY_STATES, so the programme
+    # of largest strictness runs right after the first attempt, as at N = 125), the interval of the
+    # N = 125 row's upper bound: the first decade of eta cannot be solved (the Popov function of the
+    # multiplier of largest gamma has a positive eigenvalue on the grid, so it is not tried), and
+    # the multiplier of largest strictness gives a certificate at its first eta
     interval = (-0.58, 0.0051)
-    test = MultiplierTest(loop_polytope(ControllerDesign.paper(125, 2.0), gain_at="input"))
+    test = MultiplierTest(loop_polytope(ControllerDesign.paper(50, 2.0), gain_at="input"))
+    assert test.lft.A.shape[0] == 110 >= kyp.STRICT_EARLY_STATES
     calls = _count_riccati_solves(monkeypatch)
     r = test(*interval)
     assert r.certified and r.signed_margin > 0.02 and kyp.STRICT_MULTIPLIER in r.message
