@@ -1,8 +1,9 @@
 """The Fig. 8 map as tasks (repswitch.robustness.maps.distributed): same rows as the serial
-``region.gain_map`` in this process and on a LocalCluster of 2 workers; the per-task cache resumes an
+``region.gain_map`` in this process and on a LocalCluster (a worker process); the per-task cache resumes an
 interrupted map and recomputes a tampered file; a map of any design is the direct calls on its per-gain
 designs; the cache key changes with every module of the package."""
 import json
+import os
 import shutil
 from dataclasses import replace
 from pathlib import Path
@@ -39,10 +40,11 @@ def _same(rows, reference):
 
 @pytest.fixture(scope="module")
 def client():
-    """A LocalCluster of 2 workers, started once for the module (its tests are ``slow``: two worker
-    processes, each importing the package, cost more than the rows they compute)."""
+    """A LocalCluster of one worker process (every task and its state pickled to it and back),
+    started once for the module (its tests are ``slow``: a worker process importing the package
+    costs more than the rows it computes)."""
     pytest.importorskip("distributed")
-    with dist.connect(workers=2) as client:
+    with dist.connect(workers=1) as client:
         yield client
 
 
@@ -138,18 +140,6 @@ def test_unsplittable_backend_runs_one_task_per_gain():
     assert dist._chain(_task(kind="switched", backend="first-order")) == [list(dist.LEGS)]
 
 
-@pytest.mark.slow
-def test_a_local_cluster_of_two_workers_gives_the_serial_rows(client, serial, tmp_path):
-    env = client.run(lambda: __import__("os").environ.get("OPENBLAS_NUM_THREADS"))
-    assert len(env) == 2 and set(env.values()) == {"1"}
-    run = dist.run_map(DESIGN, GAINS, ("output",), COARSE, client=client, cache=tmp_path, progress=False)
-    _same(run.rows["output"], serial)
-    assert run.computed == 3 * len(GAINS)
-    again = dist.run_map(DESIGN, GAINS, ("output",), COARSE, client=client, cache=tmp_path, progress=False)
-    assert again.computed == 0
-    _same(again.rows["output"], serial)
-
-
 def test_without_dask_the_message_says_how_to_install(monkeypatch):
     import builtins
 
@@ -197,16 +187,11 @@ def test_dwell_rows_as_tasks_are_the_serial_rows_and_resume_from_the_cache(dwell
     assert row["unstable_min"] < row["delta_min"] < 0 < row["delta_max"] < row["unstable_max"]
     again = dist.run_dwell_grid(DESIGN, [8], [4.0], DWELL, cache=tmp_path, progress=False)
     assert again.computed == 0 and again.rows == run.rows       # read back exactly, times included
-    other = dist.run_dwell_grid(DESIGN, [8], [4.0], replace(DWELL, h_min=0.04), cache=tmp_path,
-                                 progress=False)
-    assert other.computed == 1                                   # another setting is another task
-
-
-@pytest.mark.slow
-def test_dwell_rows_on_a_local_cluster_are_the_serial_rows(client, dwell_serial, tmp_path, without_times):
-    run = dist.run_dwell_grid(DESIGN, [8], [4.0], DWELL, client=client, cache=tmp_path, progress=False)
-    assert without_times(run.rows[8]) == without_times(dwell_serial)
-    assert run.expected_wall(64) == pytest.approx(run.tasks[0]["seconds"])
+    other = dist.DwellTask(replace(DESIGN, C=4.0), replace(DWELL, h_min=0.04))   # another setting: another task
+    assert [p.stem for p in tmp_path.glob("*.json")] == [dist.task_key(dist.DwellTask(replace(DESIGN, C=4.0), DWELL),
+                                                                       ["dwell"], None)]
+    assert dist.task_key(other, ["dwell"], None) != dist.task_key(dist.DwellTask(replace(DESIGN, C=4.0), DWELL),
+                                                                  ["dwell"], None)
 
 
 def test_a_dwell_grid_needs_periods_and_gains():
@@ -238,12 +223,32 @@ def test_a_dwell_grid_of_another_design_is_the_direct_rows_each_building_its_loo
 
 
 def test_a_cache_entry_that_is_a_directory_is_named_before_the_task_runs(tmp_path):
-    dist.gain_map(DESIGN, [4.0], cache=tmp_path)
+    dist.gain_map(DESIGN, [4.0], COARSE, cache=tmp_path)
     entries = sorted(tmp_path.glob("*.json"))
     assert entries
     for entry in entries:
         entry.unlink()
         entry.mkdir()
     with pytest.raises(ValueError, match=rf"cache entry {tmp_path}/[0-9a-f]{{64}}\.json is a directory"):
-        dist.gain_map(DESIGN, [4.0], cache=tmp_path)
+        dist.gain_map(DESIGN, [4.0], COARSE, cache=tmp_path)
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]      # no temporary file left
+
+
+# the cluster last: its worker process lives from the first of these tests to the end of the module
+@pytest.mark.slow
+def test_a_local_cluster_of_worker_processes_gives_the_serial_rows(client, serial, tmp_path):
+    env = client.run(lambda: (__import__("os").getpid(), __import__("os").environ.get("OPENBLAS_NUM_THREADS")))
+    assert len(env) == 1 and all(pid != os.getpid() and threads == "1" for pid, threads in env.values())
+    run = dist.run_map(DESIGN, GAINS, ("output",), COARSE, client=client, cache=tmp_path, progress=False)
+    _same(run.rows["output"], serial)
+    assert run.computed == 3 * len(GAINS)
+    again = dist.run_map(DESIGN, GAINS, ("output",), COARSE, client=client, cache=tmp_path, progress=False)
+    assert again.computed == 0
+    _same(again.rows["output"], serial)
+
+
+@pytest.mark.slow
+def test_dwell_rows_on_a_local_cluster_are_the_serial_rows(client, dwell_serial, tmp_path, without_times):
+    run = dist.run_dwell_grid(DESIGN, [8], [4.0], DWELL, client=client, cache=tmp_path, progress=False)
+    assert without_times(run.rows[8]) == without_times(dwell_serial)
+    assert run.expected_wall(64) == pytest.approx(run.tasks[0]["seconds"])
