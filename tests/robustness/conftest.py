@@ -1,6 +1,6 @@
 """Fixtures of the robustness tests: the ``N = 15``, ``C = 4`` loops, the independent references
 that rebuild and re-check the conditions of a certificate, a fake test of a known certified region,
-and one dwell map with a path phase."""
+the quadratic sides of the ``N = 8`` dwell rows, and one dwell map with a path phase."""
 import numpy as np
 import pytest
 
@@ -76,6 +76,15 @@ def region_test():
     :class:`~repswitch.robustness.certificate.LyapunovResult`) certifying exactly the intervals with
     ``lo >= lo_limit``, ``hi <= hi_limit`` and ``hi - lo <= width``, its margin the smallest slack."""
     return _region_test
+
+
+@pytest.fixture(scope="session")
+def sides8():
+    """:func:`~repswitch.robustness.maps.dwell.quadratic_sides` of ``N = 8``, ``C = 4`` at ``tol = 0.01``
+    without a record hook, as the dwell rows of ``N = 8`` start from it (read by the tests, never changed)."""
+    from repswitch.robustness.maps.dwell import quadratic_sides
+
+    return quadratic_sides(ControllerDesign.paper(8, 4.0), tol=0.01)
 
 
 @pytest.fixture(scope="session")
