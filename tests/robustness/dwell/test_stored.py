@@ -187,11 +187,11 @@ def _numbers(row):
     return row
 
 
-def test_record_hook_of_the_quadratic_sides():
+def test_record_hook_of_the_quadratic_sides(sides8):
     design = ControllerDesign.paper(8, 4.0)
     events = []
     told = quadratic_sides(design, tol=0.01, record=events.append)
-    plain = quadratic_sides(design, tol=0.01)
+    plain = sides8                                   # the same sides computed without the hook
     assert _numbers({k: v for k, v in told.items() if k != "certificates"}) == \
         _numbers({k: v for k, v in plain.items() if k != "certificates"})
     assert sorted(e["side"] for e in events) == ["max", "min"] and all(e["kind"] == "quadratic" for e in events)
