@@ -74,14 +74,14 @@ def _as_json(row):
 
 @ROWS8
 @pytest.mark.slow
-def test_dwell_row_starts_its_pieces_at_the_quadratic_sides(quadratic8):
+def test_dwell_row_starts_its_pieces_at_the_quadratic_sides(quadratic8, sides8):
     """start="quadratic": the row records the quadratic sides and certifies at least them (the
     default "pieces" adds pieces of (16) first: test_dwell_row_runs_the_pieces_first_by_default); start="zero" starts at
     the nominal loop; another start is refused."""
     row = quadratic8
     q = row["quadratic"]
-    again = quadratic_sides(ControllerDesign.paper(8, 4.0), tol=0.01)
-    assert set(again.pop("certificates")) == {"min", "max"}      # matrices: seeds, not in the row
+    again = {k: v for k, v in sides8.items() if k != "certificates"}
+    assert set(sides8["certificates"]) == {"min", "max"}        # matrices: seeds, not in the row
     assert row["start"] == "quadratic" and q == again | {"seconds": q["seconds"]}
     assert (row["certified_min"], row["certified_max"]) == (q["delta_min"], q["delta_max"])
     assert row["delta_min"] <= q["delta_min"] < 0 < q["delta_max"] <= row["delta_max"]
