@@ -28,7 +28,13 @@ STORED = pytest.mark.xdist_group("stored-certificates")
 
 
 @pytest.fixture(scope="module")
-def stored():
+def data_before():
+    """The files of ``data/`` (modification time and SHA-256) before the module loads and re-checks."""
+    return _snapshot(data_dir())
+
+
+@pytest.fixture(scope="module")
+def stored(data_before):
     return load_certificates(NAME)
 
 
@@ -129,11 +135,10 @@ def _snapshot(folder):
             for p in sorted(folder.iterdir()) if p.is_file()}
 
 
-def test_loading_and_rechecking_never_write_into_data():
-    folder = data_dir()
-    before = _snapshot(folder)
-    recheck_certificates(load_certificates(NAME), DESIGN)
-    assert _snapshot(folder) == before
+@STORED
+def test_loading_and_rechecking_never_write_into_data(data_before, stored, check):
+    assert check.certified
+    assert _snapshot(data_dir()) == data_before
 
 
 @STORED
