@@ -28,7 +28,13 @@ STORED = pytest.mark.xdist_group("stored-certificates")
 
 
 @pytest.fixture(scope="module")
-def stored():
+def data_before():
+    """The files of ``data/`` (modification time and SHA-256) before the module loads and re-checks."""
+    return _snapshot(data_dir())
+
+
+@pytest.fixture(scope="module")
+def stored(data_before):
     return load_certificates(NAME)
 
 
@@ -129,11 +135,10 @@ def _snapshot(folder):
             for p in sorted(folder.iterdir()) if p.is_file()}
 
 
-def test_loading_and_rechecking_never_write_into_data():
-    folder = data_dir()
-    before = _snapshot(folder)
-    recheck_certificates(load_certificates(NAME), DESIGN)
-    assert _snapshot(folder) == before
+@STORED
+def test_loading_and_rechecking_never_write_into_data(data_before, stored, check):
+    assert check.certified
+    assert _snapshot(data_dir()) == data_before
 
 
 @STORED
@@ -187,11 +192,11 @@ def _numbers(row):
     return row
 
 
-def test_record_hook_of_the_quadratic_sides():
+def test_record_hook_of_the_quadratic_sides(sides8):
     design = ControllerDesign.paper(8, 4.0)
     events = []
     told = quadratic_sides(design, tol=0.01, record=events.append)
-    plain = quadratic_sides(design, tol=0.01)
+    plain = sides8                                   # the same sides computed without the hook
     assert _numbers({k: v for k, v in told.items() if k != "certificates"}) == \
         _numbers({k: v for k, v in plain.items() if k != "certificates"})
     assert sorted(e["side"] for e in events) == ["max", "min"] and all(e["kind"] == "quadratic" for e in events)
