@@ -137,7 +137,9 @@ model, none for an integral one), and mode 2 in addition the ``N``-th roots of u
 Mode 2 is never Schur-stable, mode 1 is not when ``M`` has roots on the circle.  The quadratic test
 (16), the switched test and the dwell tests of :mod:`repswitch.robustness.dwell` prove asymptotic
 stability for sets of signals that contain mode 2 held for ever (the closed runs of ``hold="event"``
-have no lower bound: ``dwell = 1``, arbitrary switching) and cannot hold here.  What :func:`repswitch.robustness.shared.shared_subspace`
+have no lower bound: ``dwell = 1``, arbitrary switching) and cannot hold here.
+
+What :func:`repswitch.robustness.shared.shared_subspace`
 checks on the modes: the unit-circle eigenspace ``V`` of mode 1 (periodic states with ``E = 0``, the
 event memory and the PRC holding a pattern; ``X = 0`` there) is invariant under mode 2 too, both modes
 act on ``V`` as the same map, and its eigenvalues, the roots of ``M`` on the circle, are distinct, so a
