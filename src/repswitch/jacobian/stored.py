@@ -29,13 +29,12 @@ from pathlib import Path
 import numpy as np
 
 from ..io.output import atomic_open, write_json
-from ..io.paths import data_dir
-from ..io.traces import file_sha256, load_measurement
+from ..io.traces import file_sha256
 from ..robustness.certificate import MIN_MARGIN, recheck
 from ..robustness.dwell.extended import GAIN, extended_margin
 from ..robustness.dwell.graphs import FORMS, default_graphs
 from ..robustness.dwell.lyapunov import DWELL_MARGIN, Powers, rounding_floor
-from ..robustness.dwell.stored import design_record
+from ..robustness.dwell.stored import design_record, load_matrices
 from .dwell import DwellRotation
 from .loop import law_modes, two_axis_loop
 from .maps import frozen_witness
@@ -130,20 +129,7 @@ def load_rotation_certificates(name: str, directory=None) -> dict:
     ValueError
         A missing file, a sha256 that differs from the sidecar's (or the ``MANIFEST``'s), a missing array.
     """
-    doc = load_measurement(name, directory)
-    v = doc["values"]
-    npz = (data_dir() if directory is None else Path(directory)) / v["matrices"]["file"]
-    if not npz.is_file():
-        raise ValueError(f"certificate matrices not found: {npz}")
-    actual = file_sha256(npz)
-    if actual != v["matrices"]["sha256"]:
-        raise ValueError(f"{npz}: sha256 {actual} differs from the one of {name}.json, {v['matrices']['sha256']} "
-                         "(modified or corrupted; regenerate it)")
-    with np.load(npz, allow_pickle=False) as f:
-        arrays = {k: f[k] for k in f.files}
-    missing = [k for k in v["matrices"]["arrays"] if k not in arrays]
-    if missing:
-        raise ValueError(f"{npz}: missing array(s) {missing}")
+    v, arrays = load_matrices(name, directory)
     rows = [{**r, "P": arrays[f"P_{r['gain_at']}"], "S": arrays[f"S_{r['gain_at']}"]} for r in v["rows"]]
     return {**v, "rows": rows}
 

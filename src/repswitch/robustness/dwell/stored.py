@@ -52,7 +52,7 @@ from .lyapunov import DwellResult, FrozenDwellTest, TimeVaryingDwellTest, roundi
 from .path import cover_segment
 
 __all__ = ["SIDES", "SEGMENT_MIN", "StoredCertificates", "CertificateCheck", "design_record", "search_certificates",
-           "save_certificates", "load_certificates", "recheck_certificates"]
+           "save_certificates", "load_matrices", "load_certificates", "recheck_certificates"]
 
 #: The two sides of a row, ``"min"`` (``delta < 0``) and ``"max"`` (``delta > 0``), and their signs.
 SIDES = {"min": -1.0, "max": 1.0}
@@ -292,19 +292,18 @@ def save_certificates(stored: StoredCertificates, path, measured: dict, regenera
     return npz, sidecar
 
 
-def load_certificates(name: str, directory=None) -> StoredCertificates:
-    """The certificates ``NAME.json`` + ``NAME.npz`` of ``directory`` (default: the data folder), read only.
-
-    The sidecar is a measurement (:func:`~repswitch.io.traces.load_measurement`, checked against the
-    ``MANIFEST``); the ``.npz`` must have the sha256 the sidecar gives.
+def load_matrices(name: str, directory=None) -> tuple[dict, dict]:
+    """``(values, arrays)`` of stored certificates: the sidecar ``NAME.json`` of ``directory`` (default:
+    the data folder; a measurement, :func:`~repswitch.io.traces.load_measurement`, checked against the
+    ``MANIFEST``) and the arrays of the ``.npz`` it names, which must have the sha256 it gives and hold
+    every array it lists.
 
     Raises
     ------
     ValueError
         A missing file, a sha256 that differs, a missing array.
     """
-    doc = load_measurement(name, directory)
-    v = doc["values"]
+    v = load_measurement(name, directory)["values"]
     npz = (data_dir() if directory is None else Path(directory)) / v["matrices"]["file"]
     if not npz.is_file():
         raise ValueError(f"certificate matrices not found: {npz}")
@@ -317,6 +316,21 @@ def load_certificates(name: str, directory=None) -> StoredCertificates:
     missing = [k for k in v["matrices"]["arrays"] if k not in arrays]
     if missing:
         raise ValueError(f"{npz}: missing array(s) {missing}")
+    return v, arrays
+
+
+def load_certificates(name: str, directory=None) -> StoredCertificates:
+    """The certificates ``NAME.json`` + ``NAME.npz`` of ``directory`` (default: the data folder), read only.
+
+    The sidecar is a measurement (:func:`~repswitch.io.traces.load_measurement`, checked against the
+    ``MANIFEST``); the ``.npz`` must have the sha256 the sidecar gives.
+
+    Raises
+    ------
+    ValueError
+        A missing file, a sha256 that differs, a missing array.
+    """
+    v, arrays = load_matrices(name, directory)
     quadratic, pieces, path = {}, {}, {}
     for key in SIDES:
         q = v["quadratic"][key]
