@@ -3,7 +3,7 @@ bad sample, as the plants' coefficients are checked."""
 import numpy as np
 import pytest
 
-from repswitch._validate import check_signal
+from repswitch._validate import check_array, check_signal
 from repswitch.plants import DiscretePlant
 
 
@@ -52,3 +52,20 @@ def test_check_int_takes_integral_numbers_and_refuses_bools():
     for bad in (True, np.bool_(True), 1.5, float("inf"), float("nan"), "3", None):
         with pytest.raises(ValueError, match="k must be an integer"):
             check_int(bad, "k")
+
+
+@pytest.mark.parametrize("x, message", [
+    ([[True, False], [False, True]], "M must be a finite real 2x2 matrix of real numbers, got booleans"),
+    ([[1j, 0], [0, 1]], "got complex values"),
+    ([[1, 2], [3]], "got a ragged sequence"),
+    (np.ones((3, 3)), r"M must be a finite real 2x2 matrix, got shape \(3, 3\)"),
+    ([[1.0, 0.0], [np.inf, 1.0]], r"1 non-finite value\(s\), the first at index \(1, 0\)"),
+])
+def test_an_array_of_any_shape_is_refused_as_the_signals_are(x, message):
+    with pytest.raises(ValueError, match=message):
+        check_array(x, "M", "a finite real 2x2 matrix", lambda shape: shape == (2, 2), "a finite real 2x2 matrix")
+
+
+def test_an_array_of_integers_is_a_float_array():
+    out = check_array([[1, 2], [3, 4]], "M", "a finite real 2x2 matrix", lambda shape: shape == (2, 2), "2x2")
+    assert out.dtype == float and out.tolist() == [[1.0, 2.0], [3.0, 4.0]]

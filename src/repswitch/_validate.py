@@ -4,7 +4,7 @@ from __future__ import annotations
 import math
 import numbers
 
-__all__ = ["check_finite", "check_positive", "check_int", "check_choice", "check_same_ts", "check_signal"]
+__all__ = ["check_finite", "check_positive", "check_int", "check_choice", "check_same_ts", "check_array", "check_signal"]
 
 
 def check_finite(value, name: str) -> float:
@@ -63,40 +63,49 @@ def check_same_ts(rel_tol: float = 1e-12, **periods) -> float:
     return ref
 
 
-def check_signal(x, name: str, min_length: int = 1):
-    """Return ``x`` as a float ndarray; raise unless it is a real, finite 1-D array of at least
-    ``min_length`` samples (a sampled signal, a record, a coefficient sequence).
+def check_array(x, name: str, what: str, shape_ok, shape_text: str):
+    """Return ``x`` as a float ndarray; raise unless it is a real, finite array whose shape passes
+    ``shape_ok(shape)``.
 
     Checked before any conversion, each refusal naming ``name``: a ragged nested sequence, ``None``,
     text, booleans and complex numbers are refused (not cut to their real part, nor counted as 0/1);
-    integers and floats of any width are accepted.
+    integers and floats of any width are accepted.  ``what`` names the array expected ("a finite
+    1-D array"), ``shape_text`` its shape in the refusal of another shape.
     """
     import numpy as np  # here, not at the top: the book's tooling uses the other checks without numpy
 
-    what = f"{name} must be a finite 1-D array of real numbers"
+    real = f"{name} must be {what} of real numbers"
     try:
         arr = np.asarray(x)
     except (TypeError, ValueError):  # a ragged nested sequence
-        raise ValueError(f"{what}, got a ragged sequence (rows of different lengths)") from None
+        raise ValueError(f"{real}, got a ragged sequence (rows of different lengths)") from None
     kind = arr.dtype.kind
     if kind == "O" and arr.size and all(isinstance(v, numbers.Real) and not isinstance(v, (bool, np.bool_))
                                         for v in arr.flat):
         kind = "f"              # Python numbers of mixed types (Fraction, Decimal, ...)
     if kind == "c":
-        raise ValueError(f"{what}, got complex values")
+        raise ValueError(f"{real}, got complex values")
     if kind == "b":
-        raise ValueError(f"{what}, got booleans")
+        raise ValueError(f"{real}, got booleans")
     if kind not in "iuf":
-        raise ValueError(f"{what}, got {x!r}" if arr.ndim == 0 else f"{what}, got elements of type {arr.dtype}")
+        raise ValueError(f"{real}, got {x!r}" if arr.ndim == 0 else f"{real}, got elements of type {arr.dtype}")
     try:
         arr = arr.astype(float, copy=False)
     except OverflowError:   # an integer beyond the float range
-        raise ValueError(f"{name} must be a finite 1-D array (no NaN or infinity), got a value beyond the float "
-                         "range") from None
-    if arr.ndim != 1 or arr.size < min_length:
-        raise ValueError(f"{name} must be a finite 1-D array of at least {min_length} sample(s), got shape {arr.shape}")
+        raise ValueError(f"{name} must be {what} (no NaN or infinity), got a value beyond the float range") from None
+    if not shape_ok(arr.shape):
+        raise ValueError(f"{name} must be {shape_text}, got shape {arr.shape}")
     bad = ~np.isfinite(arr)
     if bad.any():
-        raise ValueError(f"{name} must be a finite 1-D array (no NaN or infinity), got {int(bad.sum())} non-finite "
-                         f"value(s), the first at index {int(np.argmax(bad))}")
+        first = np.argwhere(bad)[0]
+        where = int(first[0]) if arr.ndim == 1 else tuple(int(i) for i in first)
+        raise ValueError(f"{name} must be {what} (no NaN or infinity), got {int(bad.sum())} non-finite "
+                         f"value(s), the first at index {where}")
     return arr
+
+
+def check_signal(x, name: str, min_length: int = 1):
+    """Return ``x`` as a float ndarray; raise unless it is a real, finite 1-D array of at least
+    ``min_length`` samples (a sampled signal, a record, a coefficient sequence), as :func:`check_array`."""
+    return check_array(x, name, "a finite 1-D array", lambda shape: len(shape) == 1 and shape[0] >= min_length,
+                       f"a finite 1-D array of at least {min_length} sample(s)")

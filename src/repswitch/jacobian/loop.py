@@ -37,7 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validate import check_choice, check_same_ts
+from .._validate import check_array, check_choice, check_same_ts
 from ..closedloop import loop_blocks
 from ..design import ControllerDesign
 from ..plants import check_gain_at
@@ -52,15 +52,7 @@ LAWS = ("common", "per-axis")
 
 def check_coupling(M, name: str = "M") -> np.ndarray:
     """``M`` as a finite real 2 x 2 float array (the gain matrix ``J Ĵ^-1`` of eq. (12))."""
-    if np.iscomplexobj(M):
-        raise ValueError(f"{name} must be a real 2x2 matrix, got complex entries")
-    try:
-        M = np.array(M, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a real 2x2 matrix, got {M!r}") from None
-    if M.shape != (2, 2) or not np.all(np.isfinite(M)):
-        raise ValueError(f"{name} must be a finite real 2x2 matrix, got {M.tolist()!r}")
-    return M
+    return check_array(M, name, "a finite real 2x2 matrix", lambda shape: shape == (2, 2), "a finite real 2x2 matrix")
 
 
 def axis_designs(design) -> tuple[ControllerDesign, ControllerDesign]:

@@ -18,25 +18,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._validate import check_choice, check_int
+from .._validate import check_array, check_choice, check_int
 from ..schemes import SchemeController, plant_difference
 from ..testbed.experiment import AXES
 from .loop import LAWS, axis_designs, check_coupling
 
 __all__ = ["simulate_two_axis"]
 
-
-def _two_columns(x, name: str) -> np.ndarray:
-    if np.iscomplexobj(x):
-        raise ValueError(f"{name} must be a real array of shape (n, 2), got complex values")
-    try:
-        x = np.array(x, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a real array of shape (n, 2) (one column per axis x, y)") from None
-    if x.ndim != 2 or x.shape[1] != 2 or x.shape[0] < 1 or not np.all(np.isfinite(x)):
-        raise ValueError(f"{name} must be a finite array of shape (n, 2) (one column per axis x, y), got shape "
-                         f"{x.shape}")
-    return x
+#: The signals ``r`` and ``d`` of :func:`simulate_two_axis`.
+TWO_COLUMNS = "a finite array of shape (n, 2) (one column per axis x, y)"
 
 
 def simulate_two_axis(design, M, r, d, law: str = "common", k_on: int = 0) -> dict:
@@ -64,7 +54,8 @@ def simulate_two_axis(design, M, r, d, law: str = "common", k_on: int = 0) -> di
     designs = axis_designs(design)
     M = check_coupling(M)
     check_choice(law, "law", LAWS)
-    r, d = _two_columns(r, "r"), _two_columns(d, "d")
+    r, d = (check_array(x, n, TWO_COLUMNS, lambda shape: len(shape) == 2 and shape[0] >= 1 and shape[1] == 2,
+                         TWO_COLUMNS) for x, n in ((r, "r"), (d, "d")))
     if r.shape != d.shape:
         raise ValueError(f"r and d must have the same shape, got {r.shape} and {d.shape}")
     k_on = check_int(k_on, "k_on", minimum=0)
