@@ -107,3 +107,19 @@ def test_bad_input_names_the_problem():
         metrics.push_overshoot(t, t, 1.0, 0.0)
     with pytest.raises(ValueError, match="y1 must differ"):
         metrics.rise_time(t, t, 1.0, 2.0, 2.0)
+
+
+@pytest.mark.parametrize("a", [0.06, -0.2])
+def test_envelope_growth_of_an_exponential_is_its_rate(a):
+    t = np.arange(0.0, 60.0, 0.04)
+    e = np.exp(a * t) * (1.5 + np.cos(2 * np.pi * t / 0.6))      # an oscillation inside the envelope
+    assert metrics.envelope_growth(t, np.exp(a * t), 30.0, 5.0) == pytest.approx(a, rel=1e-9)
+    assert metrics.envelope_growth(t, e, 30.0, 6.0) == pytest.approx(a, rel=1e-3)
+
+
+def test_envelope_growth_needs_two_windows_of_nonzero_error():
+    t = np.arange(0.0, 10.0, 0.1)
+    with pytest.raises(ValueError, match="at least two windows"):
+        metrics.envelope_growth(t, np.ones_like(t), 4.0, 5.0)
+    with pytest.raises(ValueError, match="nonzero"):
+        metrics.envelope_growth(t, np.zeros_like(t), 0.0, 5.0)

@@ -88,6 +88,19 @@ def period_rms(t, error, t0: float, period: float) -> np.ndarray:
     return np.array([rms(t, error, a, b) for a, b in _periods(t, t0, period)])
 
 
+def envelope_growth(t, error, t0: float, window: float) -> float:
+    """Growth rate (1/s) of the envelope of ``error`` after ``t0``: the least-squares slope of
+    ``ln max |error|`` over the full windows of ``window`` s (:func:`period_peaks`) against their
+    midpoints.  For ``error = e^(a t)`` it is ``a``; a loop whose frozen eigenvalue ``lambda``
+    dominates grows at ``ln |lambda| / Ts``."""
+    peaks = period_peaks(t, error, t0, window)
+    if peaks.size < 2 or not np.all(peaks > 0):
+        raise ValueError(f"the envelope needs at least two windows of {window} s after t0 = {t0} s with a nonzero "
+                         f"error, got {peaks.size} with peaks {peaks.tolist()}")
+    mid = t0 + window * (np.arange(peaks.size) + 0.5)
+    return float(np.polyfit(mid, np.log(peaks), 1)[0])
+
+
 def residual_rms(t, error, t0: float, t1: float) -> float:
     """Steady-state residual: RMS of the error over ``[t0, t1)``, a window without events."""
     return rms(t, error, t0, t1)
