@@ -8,6 +8,7 @@ the ``2 x 2`` vertices.
 """
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -72,6 +73,15 @@ class AffineModes:
     def n_modes(self) -> int:
         """Number of switch modes."""
         return len(self.A0)
+
+    @property
+    def sha256(self) -> str:
+        """SHA-256 of the float64 bytes of every ``A0[i]`` and ``Ad[i]`` (C order): the identity of
+        the system, equal for a system built again bit for bit (same code, same platform)."""
+        digest = hashlib.sha256(np.int64(self.n).tobytes() + np.int64(self.n_modes).tobytes())
+        for a in self.A0 + self.Ad:
+            digest.update(np.ascontiguousarray(a, dtype="<f8").tobytes())
+        return digest.hexdigest()
 
     def at(self, delta: float) -> list[np.ndarray]:
         """``[A_1(delta), A_2(delta), ...]``."""

@@ -40,7 +40,7 @@ from ..testbed.motion import HumanBreathing
 __all__ = ["SCHEMES", "LABELS", "PUSHES", "NOISE_STD", "PIXEL_SIZE", "T_SCORE", "T_ON", "build_controller",
            "synthetic_breathing", "BELT", "NEEDS_PERIOD", "push_profile", "run", "score", "push_echo", "signals", "study", "GOALS",
            "goals_met", "oracle_linear_R", "run_batch", "BATCHED", "stored_run", "delta_sweep", "frozen_certificate",
-           "frozen_certificates"]
+           "frozen_certificates", "CERTIFICATE_TOL"]
 
 #: Scheme names, in the order they are reported.
 SCHEMES = ("c-alone", "prc+c", "prc+c+switch", "predictive-rls", "predictive-rls-noswitch", "predictive-kalman",
@@ -600,20 +600,35 @@ def delta_sweep(d, N: int, schemes, deltas, out: dict | None = None, name: str |
             for scheme in schemes}
 
 
-def frozen_certificate(name: str, d, period: float, C: float = 4.0, Ts: float = 0.04) -> dict:
+#: Resolution of the bisection of :func:`frozen_certificate` on each side of the certified interval.
+CERTIFICATE_TOL = 0.001
+
+
+def frozen_certificate(name: str, d, period: float, C: float = 4.0, Ts: float = 0.04, stored: dict | None = None) -> dict:
     """The frozen-loop certificate of the ``rls+memory`` predictor trained on the recording ``d``.
 
     The predictor (period ``round(period / Ts)`` samples) runs once over ``d`` in the scheme with the
     event law from ``k = 0`` (0.5 px noise, seed 0, 1 px quantisation) and is frozen with what it
     learnt; its loop (:func:`repswitch.predictive.closedloop.predictive_polytope`) is then certified by the
-    multiplier test (:func:`repswitch.predictive.closedloop.certified_interval`) inside the per-mode
-    spectral-radius intervals (``mode_intervals(modes, reach=1.5)``).  Returns the notebook's row:
-    ``recording``, ``scale``, ``delta_min``, ``delta_max``, both modes' stable intervals, ``solves``
-    and ``seconds`` (the certification alone).
+    multiplier test (:func:`repswitch.predictive.closedloop.certified_interval`, bisection to
+    :data:`CERTIFICATE_TOL`) inside the per-mode spectral-radius intervals (``mode_intervals(modes,
+    reach=1.5)``).
+
+    ``stored``: a row of an earlier search, ``delta_min``, ``delta_max`` and ``loop_sha256`` (the
+    :attr:`~repswitch.robustness.polytope.AffineModes.sha256` of the loop it was found for).  If the
+    loop trained here is that loop, bit for bit, the stored interval is certified again by one
+    multiplier test (its certificate re-checked by ``eigvalsh`` like every other) instead of being
+    searched: the interval is the same, only its maximality is not searched again.  Otherwise (another
+    loop, or a certificate that fails) the interval is searched.
+
+    Returns the notebook's row: ``recording``, ``scale``, ``delta_min``, ``delta_max``, both modes'
+    stable intervals, ``loop_sha256``, ``certificate`` (``"stored interval"`` or ``"searched"``),
+    ``solves`` and ``seconds`` (the certification alone).
     """
     from ..predictive.controller import simulate_predictive
     from ..predictive.closedloop import certified_interval, predictive_polytope
     from ..robustness.bounds.spectral import mode_intervals
+    from ..robustness.quadratic.kyp import MultiplierTest
 
     model = endoscope_axis(Ts)
     d = np.asarray(d, dtype=float)
@@ -623,24 +638,45 @@ def frozen_certificate(name: str, d, period: float, C: float = 4.0, Ts: float = 
     t0 = time.perf_counter()
     modes = predictive_polytope(model, pred, C)
     intervals = mode_intervals(modes, reach=1.5)
-    res = certified_interval(model, pred, C, modes=modes, intervals=intervals)
+    found = None
+    if stored is not None and stored.get("loop_sha256") == modes.sha256:
+        lo, hi = float(stored["delta_min"]), float(stored["delta_max"])
+        if MultiplierTest(modes)(lo, hi).certified:
+            found = (lo, hi, 1, "stored interval")
+    if found is None:
+        res = certified_interval(model, pred, C, tol=CERTIFICATE_TOL, modes=modes, intervals=intervals)
+        found = (res.delta_min, res.delta_max, res.solves, "searched")
     (lo1, hi1), (lo2, hi2) = intervals
-    return dict(recording=name, scale=pred.scale, delta_min=res.delta_min, delta_max=res.delta_max,
+    return dict(recording=name, scale=pred.scale, delta_min=found[0], delta_max=found[1],
                 open_mode_stable=f"[{lo1:.3f}, {hi1:.3f}]", event_mode_stable=f"[{lo2:.3f}, {hi2:.3f}]",
-                solves=res.solves, seconds=time.perf_counter() - t0)
+                loop_sha256=modes.sha256, certificate=found[3], solves=found[2], seconds=time.perf_counter() - t0)
 
 
 def _certificate_task(args):
     return frozen_certificate(*args)
 
 
-def frozen_certificates(sigs: dict, names, workers: int = 2, C: float = 4.0, Ts: float = 0.04) -> list[dict]:
-    """:func:`frozen_certificate` of every recording in ``names`` (in that order), ``workers`` at a time."""
+def frozen_certificates(sigs: dict, names, workers: int = 2, C: float = 4.0, Ts: float = 0.04,
+                        stored: dict | None = None) -> list[dict]:
+    """:func:`frozen_certificate` of every recording in ``names`` (in that order), ``workers`` at a time.
+
+    ``stored``: the ``values`` of a stored search (``data/frozen_certificates_rls_memory.json``,
+    written by ``benchmarks/frozen_certificates.py``): ``C``, ``Ts``, ``tol`` and ``rows``, one per
+    recording name; a recording without a row is searched.  A stored search of another ``C``,
+    ``Ts`` or tolerance is refused.
+    """
     workers = check_int(workers, "workers", minimum=1)
-    tasks = [(n, sigs[n]["d"], sigs[n]["period"], C, Ts) for n in names]
+    rows = {}
+    if stored is not None:
+        for key, value in (("C", C), ("Ts", Ts), ("tol", CERTIFICATE_TOL)):
+            if key not in stored or not np.isclose(float(stored[key]), float(value), rtol=0.0, atol=1e-12):
+                raise ValueError(f"stored: the stored certificates are for {key} = {stored.get(key)!r}, "
+                                 f"these for {key} = {value!r}")
+        rows = stored.get("rows", {})
+    tasks = [(n, sigs[n]["d"], sigs[n]["period"], C, Ts, rows.get(n)) for n in names]
     order = sorted(range(len(tasks)), key=lambda i: -tasks[i][2])    # the longest period (largest loop) first
-    rows = dict(zip(order, _pool_map(_certificate_task, [tasks[i] for i in order], workers)))
-    return [rows[i] for i in range(len(tasks))]
+    done = dict(zip(order, _pool_map(_certificate_task, [tasks[i] for i in order], workers)))
+    return [done[i] for i in range(len(tasks))]
 
 
 def goals_met(summary: dict) -> list[str]:

@@ -20,7 +20,11 @@ from ..._validate import check_finite, check_int
 from ...filters import ZeroPhaseFIR, paper_q
 from .base import LinearPredictor, Predictor, check_increment, fir_ss
 
-__all__ = ["PeriodMemory"]
+__all__ = ["PeriodMemory", "EVENT_DECAY"]
+
+#: ``lam``, the default scale of the expectation stored for an event sample (module docstring): one
+#: period after a push the memory under-predicts by at most ``1 - lam`` of the push's window.
+EVENT_DECAY = 0.8
 
 
 class PeriodMemory(Predictor):
@@ -34,10 +38,11 @@ class PeriodMemory(Predictor):
         ``h``, samples ahead (the plant delay ``d``).
     q : ZeroPhaseFIR, default the paper's ``Q``
     event_decay : float
-        ``lam`` in ``[0, 1]``, the scale of the expectation stored for an event sample.
+        ``lam`` in ``[0, 1]``, the scale of the expectation stored for an event sample (default
+        :data:`EVENT_DECAY`).
     """
 
-    def __init__(self, N: int, horizon: int, q: ZeroPhaseFIR | None = None, event_decay: float = 0.8):
+    def __init__(self, N: int, horizon: int, q: ZeroPhaseFIR | None = None, event_decay: float = EVENT_DECAY):
         super().__init__(horizon)
         self.event_decay = check_finite(event_decay, "event_decay")
         if not 0.0 <= self.event_decay <= 1.0:

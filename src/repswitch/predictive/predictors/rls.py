@@ -78,6 +78,7 @@ from ..._validate import check_finite, check_int, check_positive
 from ...filters import ZeroPhaseFIR, paper_q
 from .base import ChangePredictor, LinearPredictor
 from .bound import FeedbackBound
+from .memory import EVENT_DECAY
 
 __all__ = ["RLSPredictor", "RLSBatch", "LAGS_S", "MEMORY_S", "COMMIT_DELAY_S", "MAX_ENERGY", "lags_in_samples"]
 
@@ -182,7 +183,7 @@ class RLSPredictor(ChangePredictor):
     def __init__(self, horizon: int, lags=LAGS_S, period: int | None = None, q=None,
                  memory: float = MEMORY_S, Ts: float = 0.04, p0: float = 1.0,
                  radius: float = 20.0, theta0=None, max_trace: float = 1e3, weight=None,
-                 bound: FeedbackBound | None = None, event_decay: float = 0.8,
+                 bound: FeedbackBound | None = None, event_decay: float = EVENT_DECAY,
                  clean: int | None = None, commit_delay: float = COMMIT_DELAY_S):
         super().__init__(horizon)
         self.Ts = check_positive(Ts, "Ts")
