@@ -19,6 +19,7 @@ from repswitch.design import ControllerDesign
 from repswitch.book import runner as nbrun
 from repswitch.book.pages import SLOTS, report_markdown, write_pages
 from repswitch.book.results import STATUSES, claim, load_results
+from repswitch.io.traces import load_measurement
 
 NOTEBOOKS = Path(__file__).resolve().parents[2] / "notebooks"
 
@@ -326,6 +327,10 @@ def test_09_predictive_scheme_beats_c_alone_on_real_breathing_and_is_certified(e
     assert s["prc+c+switch"]["switch_closed_fraction"] > 0.5
     cert = r["certificates"][0]
     assert cert["delta_min"] <= -0.325 and cert["delta_max"] >= 0.3
+    # the interval of data/frozen_certificates_rls_memory.json, certified again on the loop trained anew
+    stored = load_measurement("frozen_certificates_rls_memory")["values"]["rows"][cert["recording"]]
+    assert cert["certificate"] == "stored interval" and cert["loop_sha256"] == stored["loop_sha256"]
+    assert (cert["delta_min"], cert["delta_max"]) == (stored["delta_min"], stored["delta_max"])
     assert not data["claims"] and {e["id"] for e in data["extensions"]} >= {"real-median-R", "frozen-certificate"}
 
 
