@@ -54,10 +54,13 @@ STUDY_GROUP = pytest.mark.xdist_group("small-study")
 
 @pytest.fixture(scope="module")
 def small_study():
+    """A study of the schemes its tests read (the paper's two, C alone, one batched predictive scheme) at
+    the gain errors they read, on two signals of 110 s (long enough for a push at 90 s), in two workers."""
     d = synthetic_breathing(0.1, 110.0)
     sigs = {"s10": {"d": d, "period": 5.0, "kind": "recording"},
             "s0": {"d": synthetic_breathing(0.0, 110.0), "period": 5.0, "kind": "synthetic", "spread": 0.0}}
-    return sigs, study(sigs, deltas=(-0.3, 0.0, 0.3), workers=2, keep_runs=True)
+    schemes = ("c-alone", "prc+c", "prc+c+switch", "predictive-rls+memory")
+    return sigs, study(sigs, schemes=schemes, deltas=(-0.3, 0.0), workers=2, keep_runs=True)
 
 
 @STUDY_GROUP
