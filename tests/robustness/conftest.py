@@ -1,6 +1,7 @@
 """Fixtures of the robustness tests: the ``N = 15``, ``C = 4`` loops, the independent references
 that rebuild and re-check the conditions of a certificate, a fake test of a known certified region,
-the quadratic sides of the ``N = 8`` dwell rows, and one dwell map with a path phase."""
+the quadratic sides of the ``N = 8`` dwell rows, one coarse ``N = 8`` dwell row and one dwell map with a
+path phase."""
 import numpy as np
 import pytest
 
@@ -85,6 +86,21 @@ def sides8():
     from repswitch.robustness.maps.dwell import quadratic_sides
 
     return quadratic_sides(ControllerDesign.paper(8, 4.0), tol=0.01)
+
+
+#: N = 8, C = 4, the Geromel-Colaneri graph and coarse pieces: a small, fast dwell row
+COARSE8 = {"form": "gc", "h_min": 0.05, "tol": 0.01}
+
+
+@pytest.fixture(scope="session")
+def dwell_row8():
+    """:func:`~repswitch.robustness.maps.dwell.dwell_gain_row` of ``N = 8``, ``C = 4`` with the settings
+    ``COARSE8`` and the default start, ``"pieces"`` (read by the tests, never changed).  Its tests
+    (maps/test_dwell.py, maps/test_distributed.py) share the ``xdist_group`` "dwell-rows-n8", so that it
+    is computed once a run."""
+    from repswitch.robustness.maps.dwell import DwellSettings, dwell_gain_row
+
+    return dwell_gain_row(ControllerDesign.paper(8, 4.0), DwellSettings(**COARSE8))
 
 
 @pytest.fixture(scope="session")

@@ -17,11 +17,12 @@ from repswitch.design import ControllerDesign
 from repswitch.filters import unit_q
 from repswitch.plants import DiscretePlant
 from repswitch.robustness.maps import distributed as dist
-from repswitch.robustness.maps.dwell import DwellSettings, dwell_gain_row, dwell_map
+from repswitch.robustness.maps.dwell import DwellSettings, dwell_gain_row
 from repswitch.robustness.maps.region import MapSettings, gain_map
 
-#: every test of the module runs on one xdist worker, so the module's one LocalCluster is started once
-pytestmark = pytest.mark.xdist_group("distributed")
+#: every test of the module runs on one xdist worker, so the module's one LocalCluster is started once (with the
+#: tests of maps/test_dwell.py that read the session fixture dwell_row8, tests/robustness/conftest.py)
+pytestmark = pytest.mark.xdist_group("dwell-rows-n8")
 
 N, GAINS = 8, (4.0, 8.0)
 DESIGN = ControllerDesign.paper(N)
@@ -167,21 +168,17 @@ def test_a_test_state_is_checked_and_restored():
     assert test.state() == {"last_eta": 1e-6, "warm": True}
 
 
-# the dwell-time rows as tasks: a small, fast configuration (Geromel-Colaneri graph, coarse pieces)
+# the dwell-time rows as tasks: a small, fast configuration (Geromel-Colaneri graph, coarse pieces), that of the
+# session fixture dwell_row8 (tests/robustness/conftest.py), the serial row of N = 8, C = 4
 DWELL = DwellSettings(form="gc", h_min=0.05, tol=0.01)
 
 
-@pytest.fixture(scope="module")
-def dwell_serial():
-    return dwell_map(ControllerDesign.paper(8), [4.0], DWELL)
-
-
 @pytest.mark.slow
-def test_dwell_rows_as_tasks_are_the_serial_rows_and_resume_from_the_cache(dwell_serial, tmp_path,
+def test_dwell_rows_as_tasks_are_the_serial_rows_and_resume_from_the_cache(dwell_row8, tmp_path,
                                                                           without_times):
     run = dist.run_dwell_grid(DESIGN, [8], [4.0], DWELL, cache=tmp_path, progress=False)
     assert list(run.rows) == [8] and run.computed == 1
-    assert without_times(run.rows[8]) == without_times(dwell_serial)
+    assert without_times(run.rows[8]) == without_times([dwell_row8])
     row = run.rows[8][0]
     assert row["certified_nominal"]
     assert row["unstable_min"] < row["delta_min"] < 0 < row["delta_max"] < row["unstable_max"]
@@ -210,13 +207,13 @@ def test_a_dwell_grid_of_another_design_is_the_direct_rows_each_building_its_loo
         return closedloop.mode_matrices(design, delta, gain_at)
 
     monkeypatch.setattr(design_module, "mode_matrices", counted)
-    run = dist.run_dwell_grid(OTHER, [8, 9], [4.0], DWELL, progress=False)
+    run = dist.run_dwell_grid(OTHER, [5, 6], [4.0], DWELL, progress=False)   # short periods: small loops
     # per row, the loops of the polytope of each realisation (delta = 0, 1, -0.5), each built once
-    assert sorted(builds) == sorted((n, 4.0, d, g) for n in (8, 9) for g in ("input", "output")
+    assert sorted(builds) == sorted((n, 4.0, d, g) for n in (5, 6) for g in ("input", "output")
                                     for d in (0.0, 1.0, -0.5))
-    direct = dwell_gain_row(replace(OTHER, N=9, C=4.0), DWELL)        # the row after another one
-    assert without_times(run.rows[9]) == without_times([direct])
-    for n in (8, 9):
+    direct = dwell_gain_row(replace(OTHER, N=6, C=4.0), DWELL)        # the row after another one
+    assert without_times(run.rows[6]) == without_times([direct])
+    for n in (5, 6):
         row = run.rows[n][0]
         assert row["certified_nominal"] and row["dwell"] == n
         assert row["unstable_min"] < row["delta_min"] < 0 < row["delta_max"] < row["unstable_max"]
@@ -248,7 +245,7 @@ def test_a_local_cluster_of_worker_processes_gives_the_serial_rows(client, seria
 
 
 @pytest.mark.slow
-def test_dwell_rows_on_a_local_cluster_are_the_serial_rows(client, dwell_serial, tmp_path, without_times):
+def test_dwell_rows_on_a_local_cluster_are_the_serial_rows(client, dwell_row8, tmp_path, without_times):
     run = dist.run_dwell_grid(DESIGN, [8], [4.0], DWELL, client=client, cache=tmp_path, progress=False)
-    assert without_times(run.rows[8]) == without_times(dwell_serial)
+    assert without_times(run.rows[8]) == without_times([dwell_row8])
     assert run.expected_wall(64) == pytest.approx(run.tasks[0]["seconds"])

@@ -44,21 +44,17 @@ def test_quadratic_sides_are_certified_by_16_and_refuted_just_beyond(eig_margin)
     assert max(a for a, _ in spectral) < q["delta_min"] and q["delta_max"] < min(b for _, b in spectral)
 
 
-#: N = 8, C = 4, the Geromel-Colaneri graph and coarse pieces: a small, fast row
+#: N = 8, C = 4, the Geromel-Colaneri graph and coarse pieces: a small, fast row (those of the session
+#: fixture dwell_row8, tests/robustness/conftest.py: the row of the default start, "pieces")
 COARSE = dict(form="gc", h_min=0.05, tol=0.01)
 COARSE_ARGS = ["lmi-map", "--test", "dwell", "--N", "8", "--gains", "4", "--dwell-form", "gc", "--h-min", "0.05",
                "--tol", "0.01"]
 
-# the tests of the module fixtures below share one pytest-xdist worker (--dist loadgroup): each row once a run
+# the tests of the module fixtures below and of the session fixture dwell_row8 (tests/robustness/conftest.py, also
+# read by maps/test_distributed.py) share one pytest-xdist worker (--dist loadgroup): each row once a run
 ROWS8 = pytest.mark.xdist_group("dwell-rows-n8")
 # the tests of the session fixture path_map8 (tests/robustness/conftest.py) share one with dwell/test_stored.py
 PATH_MAP8 = pytest.mark.xdist_group("dwell-path-n8")
-
-
-@pytest.fixture(scope="module")
-def pieces8():
-    """:func:`dwell_gain_row` of ``COARSE`` with the default start, ``"pieces"``."""
-    return dwell_gain_row(ControllerDesign.paper(8, 4.0), DwellSettings(**COARSE))
 
 
 @pytest.fixture(scope="module")
@@ -94,10 +90,10 @@ def test_dwell_row_starts_its_pieces_at_the_quadratic_sides(quadratic8, sides8):
 
 @ROWS8
 @pytest.mark.slow
-def test_dwell_row_runs_the_pieces_first_by_default(pieces8, quadratic8):
+def test_dwell_row_runs_the_pieces_first_by_default(dwell_row8, quadratic8):
     """start="pieces" (the default): a phase "quadratic" before the graph phases, which start at its bound;
     start="quadratic" has none and certifies no more on the lower side."""
-    row, plain = pieces8, quadratic8
+    row, plain = dwell_row8, quadratic8
     first = row["phases_min"][0]
     assert DwellSettings().start == "pieces"
     assert row["start"] == "pieces" and first["graph"] == "quadratic" and first["pieces"] > 0
@@ -108,12 +104,12 @@ def test_dwell_row_runs_the_pieces_first_by_default(pieces8, quadratic8):
 
 
 @ROWS8
-def test_lmi_map_dwell_json(tmp_path, pieces8, without_times):
+def test_lmi_map_dwell_json(tmp_path, dwell_row8, without_times):
     out = tmp_path / "dwell.json"
     assert main(COARSE_ARGS + ["--json", str(out)]) == 0
     data = json.loads(out.read_text())
     assert data["test"] == "dwell" and data["dwell"] == 8 and data["case"] == "constant delta"
-    assert data["start"] == "pieces" and without_times(data["gains"]) == without_times([_as_json(pieces8)])
+    assert data["start"] == "pieces" and without_times(data["gains"]) == without_times([_as_json(dwell_row8)])
     g = data["gains"][0]
     assert {"delta_min", "delta_max", "unstable_min", "unstable_max"} <= set(g)
     assert g["unstable_min"] < g["delta_min"] < 0 < g["delta_max"] < g["unstable_max"]
@@ -132,7 +128,7 @@ def test_lmi_map_dwell_json(tmp_path, pieces8, without_times):
 
 @ROWS8
 @pytest.mark.parametrize("interior", [[], pytest.param(["--dwell-interior"], marks=pytest.mark.slow)])
-def test_lmi_map_dwell_as_cached_tasks_gives_the_serial_rows(tmp_path, without_times, pieces8, interior):
+def test_lmi_map_dwell_as_cached_tasks_gives_the_serial_rows(tmp_path, without_times, dwell_row8, interior):
     """The row as a cached task is the serial row (:func:`dwell_gain_row`, the module fixture without
     ``--dwell-interior``, else the serial command), and is read back from the cache."""
     common = COARSE_ARGS + interior
@@ -143,7 +139,7 @@ def test_lmi_map_dwell_as_cached_tasks_gives_the_serial_rows(tmp_path, without_t
         assert main(common + ["--json", str(tmp_path / "serial.json")]) == 0
         serial = json.loads((tmp_path / "serial.json").read_text())
     else:
-        serial = {"interior": False, "path": None, "gains": [_as_json(pieces8)]}
+        serial = {"interior": False, "path": None, "gains": [_as_json(dwell_row8)]}
     runs = [json.loads((tmp_path / name).read_text()) for name in ("tasks.json", "again.json")] + [serial]
     rows = [without_times(run["gains"]) for run in runs]
     assert rows[0] == rows[1] == rows[2]
@@ -246,10 +242,10 @@ def test_a_path_of_another_graph_starts_from_the_last_gc_certificate(monkeypatch
 
 @ROWS8
 @pytest.mark.slow
-def test_certified_nominal_only_with_a_certificate_at_zero(tmp_path, capsys, pieces8):
+def test_certified_nominal_only_with_a_certificate_at_zero(tmp_path, capsys, dwell_row8):
     """``--gains 1e-12``: the loop is marginal at ``delta = 0`` (an integrator the gain hardly closes), no test
     certifies it, and the row says so (the quadratic map says the same for that gain); ``C = 4`` is certified."""
-    assert pieces8["certified_nominal"] is True and pieces8["quadratic"]["nominal"] is True
+    assert dwell_row8["certified_nominal"] is True and dwell_row8["quadratic"]["nominal"] is True
     out = tmp_path / "d.json"
     assert main(["lmi-map", "--test", "dwell", "--N", "8", "--gains", "1e-12", "--budget", "1", "--h-min", "0.05",
                  "--tol", "0.01", "--dwell-form", "gc", "--json", str(out)]) == 0
