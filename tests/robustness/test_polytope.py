@@ -30,3 +30,16 @@ def test_loop_polytope_bad_arguments(kwargs, word):
     args = {"N": 15, "C": 4.0} | kwargs
     with pytest.raises(ValueError, match=word):
         loop_polytope(ControllerDesign.paper(args.pop("N"), args.pop("C")), **args)
+
+
+def test_sha256_identifies_the_system_bit_for_bit(input15):
+    """A system built again has the same digest; one ulp in one entry, or the roles of ``A0`` and
+    ``Ad`` exchanged, give another."""
+    from repswitch.robustness.polytope import AffineModes
+
+    again = ControllerDesign.paper(15, 4.0).polytope("input")
+    assert again.sha256 == input15.sha256 and len(input15.sha256) == 64
+    A0 = [a.copy() for a in input15.A0]
+    A0[1][3, 7] = np.nextafter(A0[1][3, 7], np.inf)
+    assert AffineModes(tuple(A0), input15.Ad).sha256 != input15.sha256
+    assert AffineModes(input15.Ad, input15.A0).sha256 != input15.sha256

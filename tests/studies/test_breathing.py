@@ -180,3 +180,32 @@ def test_a_record_too_short_for_a_case_is_a_row_with_its_reason_and_no_scheme_is
     alone = study({"short": sigs["short"]}, schemes=("c-alone", "predictive-rls"), deltas=(0.0,), pushes={},
                   workers=1)
     assert alone["best"] is None and alone["summary"]["predictive-rls"]["not_run"] == 1
+
+
+@pytest.mark.slow
+def test_a_stored_interval_is_certified_again_by_one_test_and_a_wrong_one_is_searched():
+    """``frozen_certificate(stored=row)``: on the same frozen loop (its digest) the stored interval
+    is certified again by one multiplier test; an interval wider than the certified one is not
+    taken, the interval is searched and is the search's."""
+    from repswitch.studies.breathing import frozen_certificate, synthetic_breathing
+
+    d = synthetic_breathing(0.05, 40.0, 0.04, 1, period=1.2)
+    searched = frozen_certificate("synthetic", d, 1.2)
+    assert searched["certificate"] == "searched" and searched["solves"] > 5
+    assert searched["delta_min"] < -0.1 and searched["delta_max"] > 0.1
+    again = frozen_certificate("synthetic", d, 1.2, stored=searched)
+    assert again["certificate"] == "stored interval" and again["solves"] == 1
+    assert (again["delta_min"], again["delta_max"], again["loop_sha256"]) == \
+        (searched["delta_min"], searched["delta_max"], searched["loop_sha256"])
+    wider = frozen_certificate("synthetic", d, 1.2, stored=dict(searched, delta_max=searched["delta_max"] + 0.05))
+    assert wider["certificate"] == "searched"
+    assert (wider["delta_min"], wider["delta_max"]) == (searched["delta_min"], searched["delta_max"])
+
+
+@pytest.mark.parametrize("key, value", [("C", 5.0), ("Ts", 0.02), ("tol", 0.01)])
+def test_stored_certificates_of_another_design_are_refused_by_name(key, value):
+    from repswitch.studies.breathing import CERTIFICATE_TOL, frozen_certificates
+
+    stored = dict({"C": 4.0, "Ts": 0.04, "tol": CERTIFICATE_TOL, "rows": {}}, **{key: value})
+    with pytest.raises(ValueError, match=f"stored: .*{key} = "):
+        frozen_certificates({}, [], stored=stored)
