@@ -2,6 +2,7 @@
 the per-sample reference (``method="sample"``) to 1e-9 for every admissible N, every scheme,
 random gain errors, controllers, switch laws and plants."""
 import numpy as np
+import pytest
 
 from repswitch.design import ControllerDesign
 from repswitch.filters import paper_q
@@ -20,6 +21,7 @@ def _signals(rng, N, n):
     return r, d + rng.normal(0, rng.uniform(0, 1), n)
 
 
+@pytest.mark.slow
 def test_block_simulator_equals_the_per_sample_reference_for_every_admissible_n():
     import control
 

@@ -311,6 +311,7 @@ def test_bad_design_is_a_one_line_value_error_naming_the_parameter(call, words):
 
 # ------------------------------------------------------------------ the model reaches the Fig. 8 map
 @pytest.mark.parametrize("gain_at", ["input", "output"])
+@pytest.mark.slow
 def test_gain_map_of_a_design_is_the_direct_search_of_each_gain(gain_at):
     design = ControllerDesign(OTHER_MODEL, 7, q=unit_q(), C=1.0)
     settings = MapSettings(tol=0.01)

@@ -63,6 +63,7 @@ def test_a_marginal_or_unstable_pair_is_never_certified(seed, n, margin, gap, wh
 @given(seed=seeds, n=st.integers(2, 4), margin=st.floats(min_value=MIN_MARGIN, max_value=1e-4),
        rho=st.floats(min_value=0.3, max_value=0.99), spread=st.floats(min_value=0.0, max_value=0.05),
        which=st.sampled_from(BACKENDS))
+@pytest.mark.slow
 def test_a_stable_pair_is_certified_and_its_certificate_checks_out(seed, n, margin, rho, spread, which):
     """``A_i(delta) = (rho + delta spread) Q_i`` with ``Q_i`` orthogonal: ``P = I`` works on
     ``delta in [-1, 1]``; a returned certificate is re-verified here by eigenvalues."""
@@ -89,6 +90,7 @@ def test_a_stable_pair_is_certified_and_its_certificate_checks_out(seed, n, marg
 
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(N=st.integers(7, 15), C=st.floats(min_value=1.0, max_value=8.0), which=st.sampled_from(["low", "high"]))
+@pytest.mark.slow
 def test_the_loop_at_either_spectral_limit_is_never_certified_by_the_kyp_test(N, C, which):
     modes = loop_polytope(ControllerDesign.paper(N, C))
     lo, hi = search_limits(modes)
@@ -125,6 +127,7 @@ def runs(draw):
 
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(run=runs())
+@pytest.mark.slow
 def test_block_simulator_equals_the_per_sample_reference(run):
     design, scheme, r, d, kw = run
     a = simulate_signals(scheme, design, r, d, method="block", **kw)

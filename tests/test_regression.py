@@ -49,6 +49,7 @@ def test_the_simulator_on_fig5(scheme):
 
 
 @pytest.mark.parametrize("gain_at", ["input", "output"])
+@pytest.mark.slow
 def test_the_closed_loops_and_the_quadratic_interval(gain_at):
     design = ControllerDesign.paper(15, 4.0)
     assert digest(*mode_matrices(design, 0.3, gain_at)) == PINS[f"mode matrices N=15 C=4 delta=0.3 {gain_at}"]

@@ -153,6 +153,7 @@ def test_block_simulator_equals_the_per_sample_controller(N, scheme):
             assert np.max(np.abs(getattr(a, col) - getattr(b, col))) < 1e-9, col
 
 
+@pytest.mark.slow
 def test_python_dash_m_runs_the_cli(tmp_path):
     import subprocess
     import sys

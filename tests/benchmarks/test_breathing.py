@@ -47,6 +47,7 @@ def test_short_benchmark_run_prints_its_goals_as_one_json_line(capsys):
     assert line["schemes"]["c-alone"]["median_R"] == 1.0
 
 
+@pytest.mark.slow
 def test_the_benchmark_on_a_users_recordings_runs_those_only_and_lists_every_run(tmp_path, capsys):
     mine = tmp_path / "my_recording.csv"              # a user's copy, outside data/
     shutil.copy(data_dir() / "extmarker_201205101522-UCC-1-N-138-6.csv", mine)
@@ -61,6 +62,7 @@ def test_the_benchmark_on_a_users_recordings_runs_those_only_and_lists_every_run
     assert best == [line["median_R"]] and 0 < best[0] < 1
 
 
+@pytest.mark.slow
 def test_the_benchmark_on_a_recording_too_short_to_score_says_so_and_exits_2(tmp_path):
     lines = (data_dir() / "extmarker_201205101522-LAC-1-N-138-6.csv").read_text(encoding="utf-8").splitlines()
     short = tmp_path / "short.csv"                    # 60 s at 10 Hz: nothing is scored before 60 s

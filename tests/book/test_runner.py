@@ -74,6 +74,7 @@ def test_a_parameters_cell_that_is_not_python_is_one_line(folder, capsys):
     assert nbrun.check_notebook(md)[0].startswith("98_tiny.md: the parameters cell is not valid Python")
 
 
+@pytest.mark.slow
 def test_a_failed_run_removes_only_its_own_stale_results(folder):
     out = folder / "out"
     assert nbrun.execute(folder / "nb" / "98_tiny.md", out)["ok"]

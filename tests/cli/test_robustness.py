@@ -7,6 +7,7 @@ from repswitch.design import ControllerDesign
 from repswitch.cli import main
 
 
+@pytest.mark.slow
 def test_lmi_map_json(tmp_path, capsys):
     out = tmp_path / "map.json"
     assert main(["lmi-map", "--N", "7", "--gains", "4,6", "--method", "linear", "--test", "quadratic",
@@ -34,6 +35,7 @@ def test_certify_json(tmp_path):
     assert data["backend"] == "kyp" and data["solver"].startswith("kyp/")  # the default for (16)
 
 
+@pytest.mark.slow
 def test_lmi_map_screened_finds_the_bisections_bounds(tmp_path):
     rows = {}
     for method in ("bisection", "screened"):
@@ -46,6 +48,7 @@ def test_lmi_map_screened_finds_the_bisections_bounds(tmp_path):
         assert abs(a["delta_min"] - b["delta_min"]) <= 0.005 and abs(a["delta_max"] - b["delta_max"]) <= 0.005
 
 
+@pytest.mark.slow
 def test_lmi_map_refute_decides_each_bound_to_the_tolerance(tmp_path):
     # N = 15, delta at the output (Fig. 8): each certified bound, moved out by 0.001 (or, where the
     # dual certificate is too weak that close to the boundary, by 0.002), is refuted

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
+import pytest
 
 import matplotlib
 
@@ -36,6 +37,7 @@ def test_junction_ports_are_on_the_circle():
     plt.close(d.fig)
 
 
+@pytest.mark.slow
 def test_svgs_are_written_once_and_identical_on_a_rebuild(tmp_path):
     paths = diagrams.write_svgs(tmp_path)
     assert [p.name for p in paths] == ["fig1.svg", "fig3.svg", "fig4.svg", "fig6.svg", "fig7.svg"]

@@ -115,6 +115,7 @@ def test_state_space_of_both_modes_matches_the_simulated_loop_under_switching(tr
     np.testing.assert_allclose(sim.y, y, rtol=0, atol=1e-8)
 
 
+@pytest.mark.slow
 def test_frozen_predictive_loop_is_certified_on_the_papers_interval():
     from repswitch.robustness.quadratic.kyp import MultiplierTest
 
@@ -188,6 +189,7 @@ def _characteristic(model, F, C, delta):
 
 @pytest.mark.parametrize("model, C, name", IN_SCOPE, ids=IDS)
 @pytest.mark.parametrize("delta", [0.0, 0.3, -0.3])
+@pytest.mark.slow
 def test_the_frozen_loop_of_every_plant_in_scope_is_the_python_control_loop(model, C, name, delta):
     f1, _ = frozen_modes(make_predictor(name, model.d, N=12, loop=(model, C)))
     ours = predictive_loop(model, f1, C, delta)

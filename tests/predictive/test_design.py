@@ -42,6 +42,7 @@ def test_the_simulated_controller_is_the_one_built_from_the_same_parts():
 
 
 @pytest.mark.parametrize("gain_at", ["input", "output"])
+@pytest.mark.slow
 def test_the_analysed_loop_is_the_trained_predictor_frozen(gain_at):
     design = PredictiveDesign(MODEL, make_predictor("rls+memory", 4, N=60, loop=(MODEL, 4.0)), switching=EventSwitch())
     before = design.polytope(gain_at)
@@ -68,6 +69,7 @@ def test_bad_designs_are_refused_naming_the_parameter():
         loop_polytope(PredictiveDesign(MODEL, pred), "middle")
 
 
+@pytest.mark.slow
 def test_a_stable_plant_and_a_double_integrator_are_designs_the_lmi_tests_analyse():
     import control
 

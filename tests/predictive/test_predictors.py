@@ -164,6 +164,7 @@ def test_kalman_fast_path_is_the_plain_algorithm(breathing_increments):
 
 
 @pytest.mark.parametrize("kind", ["rls", "rls+memory", "kalman"])
+@pytest.mark.slow
 def test_predictor_batch_is_each_run_alone(kind, breathing_increments):
     v, learn = breathing_increments(n=1500, runs=4, seed=1)
     make = (lambda: make_predictor("kalman", 4, N=129, Ts=0.04)) if kind == "kalman" else (lambda: _rls(kind))
@@ -222,6 +223,7 @@ def test_bound_admits_the_prc_and_keeps_every_snapshot_stable_in_its_interval(tr
         assert spectral_radius(modes.at(delta)[0]) < 1.0
 
 
+@pytest.mark.slow
 def test_the_bound_holds_at_every_sample_on_a_fine_grid_and_for_long_memories():
     bound = FeedbackBound(MODEL, 4.0)
     _, d = load_breathing(recordings()[0])

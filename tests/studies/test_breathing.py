@@ -26,6 +26,7 @@ MODEL = endoscope_axis()
 
 
 @pytest.mark.parametrize("scheme", BATCHED)
+@pytest.mark.slow
 def test_run_batch_is_each_run_alone(scheme):
     d = synthetic_breathing(0.1, 70.0)
     t = np.arange(d.size) * 0.04
@@ -64,6 +65,7 @@ def small_study():
 
 
 @STUDY_GROUP
+@pytest.mark.slow
 def test_study_rows_and_stored_runs_are_the_runs_themselves(small_study):
     sigs, out = small_study
     for scheme in ("c-alone", "prc+c+switch", "predictive-rls+memory"):
@@ -79,6 +81,7 @@ def test_study_rows_and_stored_runs_are_the_runs_themselves(small_study):
 
 
 @STUDY_GROUP
+@pytest.mark.slow
 def test_delta_sweep_is_the_ratio_of_two_runs(small_study):
     sigs, out = small_study
     d, deltas = sigs["s10"]["d"], [-0.3, 0.0, 0.45]
@@ -90,6 +93,7 @@ def test_delta_sweep_is_the_ratio_of_two_runs(small_study):
     assert delta_sweep(d, 125, ("prc+c",), deltas, workers=1)["prc+c"] == sweep["prc+c"]
 
 
+@pytest.mark.slow
 def test_delta_sweep_batches_and_reports_divergence_as_inf():
     d = synthetic_breathing(0.1, 80.0)
     deltas = [-0.5, 0.35, 0.7, 1.2]
@@ -141,6 +145,7 @@ def test_bad_arguments_of_build_controller_are_named():
         build_controller("c-alone", 125, noise_std=-1.0)                # checked even where it is not used
 
 
+@pytest.mark.slow
 def test_a_signal_without_period_or_outside_a_range_is_a_row_with_its_reason_not_an_error():
     d = synthetic_breathing(0.1, 70.0)
     sigs = {"ok": {"d": d, "period": 5.0, "kind": "recording", "marker": "LAC"},
@@ -164,6 +169,7 @@ def test_a_signal_without_period_or_outside_a_range_is_a_row_with_its_reason_not
         run("prc+c", d, None)
 
 
+@pytest.mark.slow
 def test_a_record_too_short_for_a_case_is_a_row_with_its_reason_and_no_scheme_is_best_when_none_ran():
     # scored from T_SCORE = 60 s; a push at t_push = 90 s needs three periods (5 s) after it: 105 s
     sigs = {"short": {"d": synthetic_breathing(0.0, 59.0), "period": 5.0, "kind": "recording", "marker": "LAC"},

@@ -179,6 +179,7 @@ def _kinds(rec):
     return {kind for kind, _ in rec["problems"]}
 
 
+@pytest.mark.slow
 def test_a_clean_page_passes_and_is_screenshot(checked):
     result, pages, screens = checked
     assert pages["clean.html"]["problems"] == []
@@ -222,6 +223,7 @@ def test_a_page_title_with_raw_tex_fails(checked):
     assert "\\delta" in problems[0][1]
 
 
+@pytest.mark.slow
 def test_the_landing_page_summary_must_be_above_the_fold_and_match_the_report(checked):
     _, pages, _ = checked
     landing = "\n".join(m for _, m in pages["landing.html"]["problems"])

@@ -42,6 +42,7 @@ def admissible(sequence, dwell):
     return all(length >= dwell for m, length in runs[1:-1] if m == 1)
 
 
+@pytest.mark.slow
 def test_destabilising_signal_of_the_law_by_simulation(output15):
     w = dwell_worst_sequence(output15, 0.48, 15)
     assert w.destabilising and admissible(w.sequence, 15)
@@ -51,6 +52,7 @@ def test_destabilising_signal_of_the_law_by_simulation(output15):
     assert FrozenDwellTest(output15, 15, form="gc")(0.48).verdict != CERTIFIED   # and no certificate there
 
 
+@pytest.mark.slow
 def test_falsification_bounds_n15(output15):
     hi = dwell_falsification_bound(output15, 15, 1, tol=0.002, start=0.4)
     lo = dwell_falsification_bound(output15, 15, -1, tol=0.002, start=0.9)

@@ -29,6 +29,7 @@ def test_a_warm_start_that_is_a_certificate_is_never_lost(output15, eig_margin, 
     assert eig_margin(full.P, conds) >= start
 
 
+@pytest.mark.slow
 def test_block_jacobi_preconditioner_certifies_near_the_gc_boundary(input15, eig_margin, rebuilt_conditions):
     # -0.9355 lies 1e-4 inside the interior-point limit of the gc graph (-0.9356): certified by the
     # preconditioned barrier from scratch (re-checked on conditions rebuilt here), not by the plain
@@ -43,6 +44,7 @@ def test_block_jacobi_preconditioner_certifies_near_the_gc_boundary(input15, eig
     assert with_.margin > 1e-7 and without.margin < 0
 
 
+@pytest.mark.slow
 def test_a_continuation_starts_the_barrier_just_below_the_last_margin(input15):
     # the certificate of -0.92 violates the gc conditions of -0.921 (margin about -5e-5): started just
     # below that margin (warm) the solve certifies -0.921 in a few Newton steps, from one unit below

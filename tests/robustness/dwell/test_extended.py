@@ -130,6 +130,7 @@ def test_extended_words_equal_the_double_words():
 
 
 @needs_long
+@pytest.mark.slow
 def test_a_frozen_test_decides_within_doubles_floor_by_the_extended_check(monkeypatch):
     """The double floor raised above every margin (as at N = 125): the frozen test then accepts a
     gc certificate on the extended check alone, and still refuses what is not one."""

@@ -44,6 +44,7 @@ def check(stored):
 
 
 @STORED
+@pytest.mark.slow
 def test_stored_certificates_recheck_to_the_rows_bounds(stored, check):
     assert check.certified
     # the bounds notebook 06 reports (the search's row at N = 15, C = 4)
@@ -80,6 +81,7 @@ def test_time_varying_certificate_matches_a_fresh_solve(check):
 
 @STORED
 @pytest.mark.parametrize("where", ["path", "piece", "time_varying"])
+@pytest.mark.slow
 def test_one_changed_entry_is_refused(stored, check, where):
     bad = copy.deepcopy(stored)
     if where == "path":       # the last frozen certificate of the lower side, its open node
@@ -192,6 +194,7 @@ def _numbers(row):
     return row
 
 
+@pytest.mark.slow
 def test_record_hook_of_the_quadratic_sides(sides8):
     design = ControllerDesign.paper(8, 4.0)
     events = []

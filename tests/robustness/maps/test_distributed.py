@@ -54,6 +54,7 @@ def serial():
     return gain_map(DESIGN, GAINS, COARSE, gain_at="output")
 
 
+@pytest.mark.slow
 def test_in_process_tasks_give_the_serial_rows(serial, tmp_path):
     run = dist.run_map(DESIGN, GAINS, ("output",), COARSE, cache=tmp_path, progress=False)
     _same(run.rows["output"], serial)
@@ -61,6 +62,7 @@ def test_in_process_tasks_give_the_serial_rows(serial, tmp_path):
     assert len(list(tmp_path.glob("*.json"))) == 3 * len(GAINS)
 
 
+@pytest.mark.slow
 def test_cache_resumes_and_recomputes_a_tampered_file(serial, tmp_path):
     part = dist.run_map(DESIGN, GAINS[:1], ("output",), COARSE, cache=tmp_path, progress=False)  # an "interrupted" map
     assert part.computed == 3
@@ -81,6 +83,7 @@ def test_cache_resumes_and_recomputes_a_tampered_file(serial, tmp_path):
     assert dist.run_map(DESIGN, GAINS, ("output",), COARSE, cache=tmp_path, progress=False).computed == 0
 
 
+@pytest.mark.slow
 def test_screened_tasks_give_the_serial_screened_rows_and_the_bisections_bounds(serial, tmp_path):
     screened = replace(COARSE, method="screened")
     rows = gain_map(DESIGN, GAINS, screened, gain_at="output")

@@ -104,6 +104,7 @@ def test_dwell_row_runs_the_pieces_first_by_default(dwell_row8, quadratic8):
 
 
 @ROWS8
+@pytest.mark.slow
 def test_lmi_map_dwell_json(tmp_path, dwell_row8, without_times):
     out = tmp_path / "dwell.json"
     assert main(COARSE_ARGS + ["--json", str(out)]) == 0
@@ -127,7 +128,8 @@ def test_lmi_map_dwell_json(tmp_path, dwell_row8, without_times):
 
 
 @ROWS8
-@pytest.mark.parametrize("interior", [[], pytest.param(["--dwell-interior"], marks=pytest.mark.slow)])
+@pytest.mark.slow
+@pytest.mark.parametrize("interior", [[], ["--dwell-interior"]])
 def test_lmi_map_dwell_as_cached_tasks_gives_the_serial_rows(tmp_path, without_times, dwell_row8, interior):
     """The row as a cached task is the serial row (:func:`dwell_gain_row`, the module fixture without
     ``--dwell-interior``, else the serial command), and is read back from the cache."""

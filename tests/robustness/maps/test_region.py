@@ -116,6 +116,7 @@ def test_search_limits_are_the_intersection(input15):
     assert lo == pytest.approx(max(a for a, _ in intervals)) and hi == pytest.approx(min(b for _, b in intervals))
 
 
+@pytest.mark.slow
 def test_maps_sharing_designs_give_the_rows_of_new_designs_and_keep_one_design_per_gain():
     """``gain_map(designs=...)``: the second map (the other realisation) reuses the designs the first made
     (one per gain, with that gain and the base design's N and Q); its rows equal those of maps on new designs."""

@@ -1,5 +1,7 @@
 """The first-order test (:class:`repswitch.robustness.quadratic.firstorder.FirstOrderTest`): the paper's
 Fig. 8 interval certified at ``N = 15``, and agreement with the interior point at ``N = 7``."""
+import pytest
+
 from repswitch.design import ControllerDesign
 from repswitch.robustness import FirstOrderTest, LMITest, loop_polytope
 from repswitch.robustness.certificate import CERTIFIED, NOT_CERTIFIED
@@ -12,6 +14,7 @@ def test_paper_interval_is_certified_at_n15_by_both_methods(input15):
     assert fast.checked_margin > 1e-4
 
 
+@pytest.mark.slow
 def test_first_order_agrees_with_interior_point_at_n7():
     modes = loop_polytope(ControllerDesign.paper(7, 4.0))
     exact, fast = LMITest(modes), FirstOrderTest(modes)

@@ -270,6 +270,7 @@ def test_agreement_with_stored_lmi_optimum(which, interval, t_star, in_test, out
 
 
 @pytest.mark.filterwarnings("ignore:Solution may be inaccurate")
+@pytest.mark.slow
 def test_live_agreement_with_interior_point_lmi_at_n7():
     # N = 7 (order 24): Clarabel ~1.3 s per interval (plus ~3 s to compile).  The input realisation (the
     # output one at N = 7 is rejected by loop_lft, see test_lft_of_the_n7_output_loop).
@@ -700,6 +701,7 @@ def _count_riccati_solves(monkeypatch):
     return calls
 
 
+@pytest.mark.slow
 def test_largest_strictness_certifies_a_loop_of_110_states_with_one_riccati_solve(monkeypatch):
     # N = 50, C = 2, delta at the input (110 states: at least STRICT_EARLY_STATES, so the programme
     # of largest strictness runs right after the first attempt, as at N = 125), the interval of the

@@ -33,6 +33,7 @@ def _lmi_margin(mats):
     return float(t.value)
 
 
+@pytest.mark.slow
 def test_refutations_agree_with_the_lmis_in_p_on_random_loops():
     rng = np.random.default_rng(7)
     decided = {True: 0, False: 0}
