@@ -9,9 +9,11 @@ per gain, the certified ``delta_min``, ``delta_max`` beside the destabilising ``
 (:mod:`repswitch.jacobian.maps`): per gain and realisation, the rotation certified by (16) at ``s = 1``
 (``theta_max_deg``), the destabilising constant rotation (``theta_unstable_deg``, with the frozen
 eigenvalue on the unit circle) and the same pair at every scale of ``--scales`` (the region);
-``--destabilising-only`` leaves the certificates out (the first-order test of (16) on the two axes'
-520 states at ``N = 125`` takes hours); ``--dwell-rotation`` adds the largest constant rotation with
-a dwell certificate of the common law (``theta_dwell_deg``).
+``--rotation-test`` chooses the test of (16) over the polygon of rotations (default: the multiplier
+test of the complex-gain channel under ``--law common``, seconds per test at ``N = 125``; the
+first-order test on the two axes' states under ``--law per-axis``, hours at ``N = 125``);
+``--destabilising-only`` leaves the certificates out; ``--dwell-rotation`` adds the largest constant
+rotation with a dwell certificate of the common law (``theta_dwell_deg``).
 
 ``lmi-map --workers K`` / ``--scheduler ADDRESS`` run the legs of the searches (with ``--test
 dwell``: the rows of the gains) as tasks on a local Dask cluster of ``K`` processes or on a cluster,
@@ -29,9 +31,10 @@ from pathlib import Path
 
 from .._validate import check_finite, check_int
 from ..io.output import check_output_path, dumps, write_json
+from ..jacobian.certificate import TESTS as ROTATION_TESTS_OF
 from ..jacobian.loop import LAWS
 from ..plants import GAIN_AT
-from .budget import ENDOSCOPE_STATES, MAX_SECONDS, check_budget, estimate, loop_states
+from .budget import ENDOSCOPE_STATES, MAX_SECONDS, Cost, check_budget, estimate, loop_states
 from .design import add_design_option, check_period, checked_design, design_file, record
 from ..robustness.certificate import DEFAULT_MARGIN
 from ..robustness.conditions import KINDS
@@ -153,7 +156,7 @@ NOT_DWELL_OPTIONS = {"--backend": ("backend", None), "--refute": ("refute", Fals
 #: The options of ``lmi-map --jacobian`` alone: attribute and default (given to the parser).
 JACOBIAN_OPTIONS = {"--law": ("law", "common"), "--scales": ("scales", (1.0,)), "--tol-deg": ("tol_deg", 0.1),
                     "--polygon-tol": ("polygon_tol", 0.01), "--destabilising-only": ("destabilising_only", False),
-                    "--dwell-rotation": ("dwell_rotation", False)}
+                    "--dwell-rotation": ("dwell_rotation", False), "--rotation-test": ("rotation_test", None)}
 #: The options of the scalar map that ``--jacobian`` does not use (its own bisection in degrees, the
 #: first-order test over the polygon): attribute and default.
 NOT_JACOBIAN_OPTIONS = {**NOT_DWELL_OPTIONS, "--test": ("test", "quadratic"), "--tol": ("tol", 0.001)}
@@ -161,6 +164,10 @@ NOT_JACOBIAN_OPTIONS = {**NOT_DWELL_OPTIONS, "--test": ("test", "quadratic"), "-
 MAX_TOL_DEG, MAX_POLYGON_TOL = 5.0, 0.1
 #: Tests of (16) counted per scale of a rotation row when the map is sized (a bisection to 0.1 deg).
 ROTATION_TESTS = 12
+#: One multiplier test of the complex-gain channel (:mod:`repswitch.jacobian.kyp`) on the SISO loop's
+#: ``n`` states, with the re-check on the two axes' ``2 n``: measured 5 s at ``n = 260`` (``N = 125``,
+#: 2 shared cores), 0.12 s at ``n = 40``; time ``n^2`` between them, ``n^3`` counted beyond.
+MULTIPLIER_ROTATION_TEST = Cost(260, 6.0, 3.0, 0.4e9, 1.0)
 #: The options of ``certify`` that only the first-order backend uses: attribute and default.
 FIRST_ORDER_OPTIONS = {"--rounds": ("rounds", 7), "--max-iter": ("max_iter", 200)}
 
@@ -176,7 +183,7 @@ def _check_flags(args) -> None:
         given = _given(args, {**NOT_JACOBIAN_OPTIONS, **DWELL_OPTIONS})
         if given:
             raise ValueError(f"{', '.join(given)} {'does' if len(given) == 1 else 'do'} not apply to --jacobian (the "
-                             f"rotation map bisects theta to --tol-deg with the first-order test of (16) over the "
+                             f"rotation map bisects theta to --tol-deg with the --rotation-test of (16) over the "
                              f"polygon of rotations); omit {', '.join(given)}")
         return
     given = _given(args, JACOBIAN_OPTIONS)
@@ -303,6 +310,10 @@ def register(sub) -> None:
     j.add_argument("--dwell-rotation", action="store_true",
                    help="also the largest constant rotation with a dwell certificate of the switching law's signals "
                         "(theta_dwell_deg; --law common, hold='period'; about a minute per row at N = 15)")
+    j.add_argument("--rotation-test", choices=ROTATION_TESTS_OF, default=JACOBIAN_OPTIONS["--rotation-test"][1],
+                   help="the test of (16) over the polygon of rotations: 'multiplier' (the complex-gain channel, "
+                        "--law common only; default there) or 'first-order' (the two axes' states; default with "
+                        "--law per-axis, hours at N = 125); both re-checked on the two-axis matrices built anew")
     j.add_argument("--polygon-tol", type=float, default=JACOBIAN_OPTIONS["--polygon-tol"][1],
                    help=f"largest distance ||.||_2 of the polygon of matrices M tested from the set of rotations, in "
                         f"(0, {MAX_POLYGON_TOL:g}] (default 0.01; smaller: more vertices, slower, closer)")
@@ -514,8 +525,12 @@ def run_jacobian_map(args, N: int, source) -> int:
     margin = _check_margin(_margin(args))
     if args.dwell_rotation and args.law != "common":
         raise ValueError(f"--dwell-rotation applies to --law common (one switch for both axes), got --law {args.law}")
+    if args.rotation_test == "multiplier" and args.law != "common":
+        raise ValueError(f"--rotation-test multiplier applies to --law common (the complex-gain loops), got --law "
+                         f"{args.law}; use --rotation-test first-order")
     settings = RotationMapSettings(law=args.law, scales=args.scales, tol=args.polygon_tol, tol_deg=args.tol_deg,
-                                   margin=margin, certify=not args.destabilising_only, dwell=args.dwell_rotation)
+                                   margin=margin, certify=not args.destabilising_only, dwell=args.dwell_rotation,
+                                   test=args.rotation_test)
     gain_ats = GAIN_AT if args.gain_at is None else (args.gain_at,)
     design = _design(N, source)
     if args.dwell_rotation:
@@ -529,12 +544,14 @@ def run_jacobian_map(args, N: int, source) -> int:
         _design(N, source, C, "--gains entry")
     rows_count = len(args.gains) * len(gain_ats) * len(set(args.scales) | {1.0})
     n = 2 * _states(source).at(N)                     # the two axes' states
-    seconds = estimate(n, "first-order", "quadratic")[0] * ROTATION_TESTS * rows_count
+    per_test = (MULTIPLIER_ROTATION_TEST.at(n // 2)[0] if settings.test == "multiplier"
+                else estimate(n, "first-order", "quadratic")[0])
+    seconds = per_test * ROTATION_TESTS * rows_count
     limit = MAX_SECONDS * _workers(args)
     if seconds > limit and settings.certify:
         raise ValueError(f"--N {N}: the rotation map of {len(args.gains)} gain(s) x {len(gain_ats)} realisation(s) x "
-                         f"{len(set(args.scales) | {1.0})} scale(s) ({ROTATION_TESTS} tests of (16) each on the "
-                         f"{n} states of the two axes) would need about {seconds:.0f} s (measured costs, "
+                         f"{len(set(args.scales) | {1.0})} scale(s) ({ROTATION_TESTS} tests of (16) each, "
+                         f"{settings.test} test, on the {n} states of the two axes) would need about {seconds:.0f} s (measured costs, "
                          f"repswitch.cli.budget); the limit is {limit:g} s on {_workers(args)} worker(s): fewer "
                          "--gains or --scales, a smaller --N, more --workers, or --destabilising-only")
     start = time.perf_counter()
@@ -542,7 +559,7 @@ def run_jacobian_map(args, N: int, source) -> int:
                                                                 client=client, cache=args.cache))
     out = {"N": N, "map": "jacobian", "jacobian": "rotation", "law": args.law, "gain_at": list(gain_ats),
            "scales": list(settings.scales), "tol_deg": args.tol_deg, "polygon_tol": args.polygon_tol, "margin": margin,
-           "backend": "first-order" if settings.certify else None, "certified": settings.certify,
+           "backend": settings.test if settings.certify else None, "certified": settings.certify,
            "dwell_rotation": settings.dwell, "gains": run.rows, "seconds": time.perf_counter() - start,
            "design": record(design, source)}
     write_json(args.json, out)                       # atomic; non-finite numbers as null

@@ -35,7 +35,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._validate import check_positive
+from .._validate import check_choice, check_positive
 from ..closedloop import spectral_radius
 from ..robustness.bounds.spectral import first_crossing
 from ..robustness.certificate import (CERTIFIED, DEFAULT_MARGIN, INCONCLUSIVE, LyapunovResult, check_margin,
@@ -44,11 +44,16 @@ from ..robustness.maps.search import bisection_leg
 from ..robustness.polytope import AffineModes
 from ..robustness.quadratic.firstorder import FirstOrderTest
 from .complexgain import check_similar, destabilising_rotation
+from .kyp import ComplexGainMultiplierTest
 from .loop import coupling_modes, law_modes, two_axis_loop
 from .uncertainty import MAX_THETA, RotationScaleSet, rotation
 
-__all__ = ["Rechecked", "JacobianCertificate", "JacobianQuadraticTest", "loop_recheck", "RotationSearch",
+__all__ = ["TESTS", "Rechecked", "JacobianCertificate", "JacobianQuadraticTest", "loop_recheck", "RotationSearch",
            "frozen_rotation_bound", "certified_rotation"]
+
+#: Backends of :class:`JacobianQuadraticTest`.
+TESTS = ("first-order", "multiplier")
+
 
 class Rechecked:
     """The verdict of a certificate that an independent re-check must confirm.
@@ -127,16 +132,32 @@ class JacobianQuadraticTest:
         Largest excess of the polygon over the set's hull (``||.||_2`` of ``M``).
     margin : float
         Normalised margin a certificate must reach (:func:`~repswitch.robustness.certificate.check_margin`).
+    test : {"first-order", "multiplier"}
+        The backend (:data:`TESTS`): the first-order test of (16) on the ``2 n`` two-axis states
+        (:class:`~repswitch.robustness.quadratic.firstorder.FirstOrderTest`; any law and designs), or
+        the multiplier test of the complex-gain channel
+        (:class:`~repswitch.jacobian.kyp.ComplexGainMultiplierTest`: one design and the common law
+        only, any other is refused with a ``ValueError``; sufficient only, 10 unknowns whatever
+        ``N``).  Either certificate passes :func:`loop_recheck` before it certifies.
     **options
-        Passed to :class:`~repswitch.robustness.quadratic.firstorder.FirstOrderTest` (e.g. ``max_iter``).
+        Passed to the backend (first-order: e.g. ``max_iter``; multiplier: ``points``, ``solver``).
     """
 
     def __init__(self, design, law: str = "common", gain_at: str = "input", tol: float = 1e-3,
-                 margin: float = DEFAULT_MARGIN, **options):
+                 margin: float = DEFAULT_MARGIN, test: str = "first-order", **options):
         self.design, self.law, self.gain_at = design, law, gain_at
         self.tol = check_positive(tol, "tol")
         self.margin = check_margin(margin)
+        self.test = check_choice(test, "test", TESTS)
         self.options = options
+        self.multiplier = None
+        if self.test == "multiplier":
+            try:
+                one = check_similar(design, law)
+            except ValueError as exc:
+                raise ValueError(f"test 'multiplier' needs the complex-gain loop: {exc}; or use test 'first-order'") \
+                    from None
+            self.multiplier = ComplexGainMultiplierTest(one, gain_at, self.margin, **options)
         self.modes = coupling_modes(design, law, gain_at)
 
     def vertex_matrices(self, region: RotationScaleSet) -> list[np.ndarray]:
@@ -148,6 +169,8 @@ class JacobianQuadraticTest:
         if not isinstance(region, RotationScaleSet):
             raise ValueError(f"region must be a RotationScaleSet, got {type(region).__name__}")
         vertices = region.vertices(self.tol)
+        if self.multiplier is not None:
+            return self._multiplier_certificate(region, vertices)
         modes = AffineModes.certain(*self.vertex_matrices(region))
         test = FirstOrderTest(modes, margin=self.margin, **self.options)
         result = test(0.0, 0.0)
@@ -157,6 +180,19 @@ class JacobianQuadraticTest:
             cert.rechecked_margin = loop_recheck(self.design, vertices, self.law, self.gain_at, result.P[0],
                                                  test.scaling)
             cert.P = test.scaling.T @ result.P[0] @ test.scaling
+        return cert
+
+    def _multiplier_certificate(self, region: RotationScaleSet, vertices) -> JacobianCertificate:
+        """The complex-gain multiplier test on the polygon's gain errors ``g_k - 1``; its ``P`` (SISO)
+        re-checked as ``I_2 ⊗ P`` on the two-axis matrices (:mod:`~repswitch.jacobian.kyp`)."""
+        result = self.multiplier.polygon(region.polygon(self.tol) - 1.0)
+        cert = JacobianCertificate(region, self.law, self.gain_at, result, len(vertices),
+                                   region.excess(region.pieces(self.tol)))
+        if result.certified:
+            S = np.kron(np.eye(2), self.multiplier.scaling)
+            P = np.kron(np.eye(2), result.P[0])
+            cert.rechecked_margin = loop_recheck(self.design, vertices, self.law, self.gain_at, P, S)
+            cert.P = S.T @ P @ S
         return cert
 
 
@@ -229,8 +265,10 @@ def certified_rotation(test: JacobianQuadraticTest, s: float = 1.0, tol_deg: flo
 
     The bracket is ``[0, theta_unstable]`` (:func:`frozen_rotation_bound`: beyond it no certificate
     exists; at most :data:`~repswitch.jacobian.uncertainty.MAX_THETA`) and is narrowed by
-    :func:`repswitch.robustness.maps.search.bisection_leg` on the re-checked margin to ``tol_deg``
-    degrees; a test that is not certified (inconclusive included) counts as a failure.
+    :func:`repswitch.robustness.maps.search.bisection_leg` to ``tol_deg`` degrees, its secant steps on
+    the re-checked margin (the multiplier test: on its frequency margin ``gamma``, continuous in
+    ``theta`` and of either sign); a test that is not certified (inconclusive included) counts as a
+    failure.  ``history``'s ``margin`` is the re-checked one (``<= 0`` for a failure).
 
     Parameters
     ----------
@@ -252,7 +290,7 @@ def certified_rotation(test: JacobianQuadraticTest, s: float = 1.0, tol_deg: flo
                         "seconds": r.seconds})
         if cert.certified and theta >= best.get("theta", -1.0):
             best.update(theta=theta, cert=cert)
-        return cert.certified, margin
+        return cert.certified, margin if r.signed_margin is None else r.signed_margin
 
     ok, m0 = check(0.0, 0.0, "rotation")
     if not ok:

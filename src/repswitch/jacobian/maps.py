@@ -31,11 +31,16 @@ Each row is a task of :mod:`repswitch.robustness.maps.distributed` (:class:`Rota
 the settings and the package's sources, run in this process or on a Dask cluster
 (:func:`rotation_map`).
 
-The certificates are the first-order test's (:mod:`repswitch.robustness.quadratic.firstorder`, on
-the ``2 n`` states of the two axes): about a second per test at ``N = 7``, 10 to 20 s at ``N = 15``
-(a row of 12 tests in two to five minutes), beyond a quarter of an hour at ``N = 125`` (520 states), where
-``RotationMapSettings(certify=False)`` gives the destabilising rows alone in seconds;
-:func:`recheck_unstable` re-checks stored rows by frozen spectra.
+The certificates come from one of two tests of (16) over the polygon (:attr:`RotationMapSettings.test`,
+the row's ``test``): under the common law the multiplier test of the complex-gain channel
+(:mod:`~repswitch.jacobian.kyp`; 0.1 s a test at ``N = 7`` and ``N = 15``, about 5 s at ``N = 125``,
+certified ``theta_max`` within the bisection's resolution of the first-order test's at ``N = 7``,
+at most slightly smaller), under a law per axis the first-order test on the ``2 n`` states of the
+two axes (:mod:`repswitch.robustness.quadratic.firstorder`; about 4 s a test at ``N = 7``, 10 to 20
+s at ``N = 15``, beyond a quarter of an hour at ``N = 125``, 520 states).
+``RotationMapSettings(certify=False)`` gives the destabilising rows alone, in seconds;
+:func:`recheck_unstable` re-checks stored rows by frozen spectra, and
+:mod:`~repswitch.jacobian.stored` stored certified rows by their certificates.
 """
 from __future__ import annotations
 
@@ -48,7 +53,7 @@ from .._validate import check_choice, check_int, check_positive
 from ..closedloop import spectral_radius
 from ..plants import GAIN_AT, check_gain_at
 from ..robustness.certificate import DEFAULT_MARGIN, check_margin
-from .certificate import JacobianQuadraticTest, certified_rotation, frozen_rotation_bound
+from .certificate import TESTS, JacobianQuadraticTest, certified_rotation, frozen_rotation_bound
 from .dwell import check_dwell_law, dwell_rotation
 from .loop import LAWS, law_modes, two_axis_loop
 from .uncertainty import rotation
@@ -80,6 +85,10 @@ class RotationMapSettings:
     rounds, max_iter : int
         Smoothing levels and L-BFGS iterations per level of the first-order test
         (:class:`~repswitch.robustness.quadratic.firstorder.FirstOrderTest`).
+    test : {"multiplier", "first-order"} or None
+        The test of (16) (:data:`~repswitch.jacobian.certificate.TESTS`); ``None`` (default): the
+        multiplier test under the common law (where it applies; the faster by two orders of
+        magnitude), the first-order test under a law per axis.  Stored as the test chosen.
     certify : bool
         Search the certified rotations; ``False``: the destabilising ones only (``theta_max_deg`` is
         ``None``), seconds per row where the first-order test of (16) takes hours (the two axes at
@@ -98,9 +107,16 @@ class RotationMapSettings:
     max_iter: int = 200
     certify: bool = True
     dwell: bool = False
+    test: str | None = None
 
     def __post_init__(self):
         check_choice(self.law, "law", LAWS)
+        if self.test is None:
+            object.__setattr__(self, "test", "multiplier" if self.law == "common" else "first-order")
+        check_choice(self.test, "test", TESTS)
+        if self.test == "multiplier" and self.law != "common":
+            raise ValueError(f"test 'multiplier' applies to the common law (the complex-gain loops), got law "
+                             f"{self.law!r}; use test 'first-order'")
         scales = tuple(sorted({check_positive(s, "scales entry") for s in self.scales}))
         if not scales:
             raise ValueError("scales must contain at least one scale s > 0")
@@ -175,19 +191,22 @@ def rotation_row(design, gain_at: str = "input", settings: RotationMapSettings =
     Returns
     -------
     dict
-        ``C``, ``N``, ``gain_at``, ``law``, ``theta_max_deg``, ``theta_unstable_deg``, ``unstable``,
-        ``certificate``, ``tests``, ``theta_dwell_deg``, ``dwell_certificate``, ``note`` (those of
-        ``s = 1``), ``region`` (one entry with these keys and ``s`` per scale of the grid), ``seconds``.
+        ``C``, ``N``, ``gain_at``, ``law``, ``test`` (the test of (16), ``None`` without certificates),
+        ``theta_max_deg``, ``theta_unstable_deg``, ``unstable``, ``certificate``, ``tests``,
+        ``theta_dwell_deg``, ``dwell_certificate``, ``note`` (those of ``s = 1``), ``region``
+        (one entry with these keys and ``s`` per scale of the grid), ``seconds``.
     """
     start = time.perf_counter()
     check_gain_at(gain_at)
     if settings.dwell:
         check_dwell_law(design)
-    test = JacobianQuadraticTest(design, settings.law, gain_at, settings.tol, settings.margin,
-                                 rounds=settings.rounds, max_iter=settings.max_iter)
+    options = {"rounds": settings.rounds, "max_iter": settings.max_iter} if settings.test == "first-order" else {}
+    test = JacobianQuadraticTest(design, settings.law, gain_at, settings.tol, settings.margin, settings.test,
+                                 **options)
     entries = {s: _scale_entry(test, design, s, settings) for s in sorted(set(settings.scales) | {1.0})}
     one = entries[1.0]
     return {"C": float(design.C), "N": int(design.N), "gain_at": gain_at, "law": settings.law,
+            "test": settings.test if settings.certify else None,
             **{k: one[k] for k in ("theta_max_deg", "theta_unstable_deg", "unstable", "certificate", "tests",
                                    "theta_dwell_deg", "dwell_certificate", "note")},
             "region": [entries[s] for s in settings.scales], "seconds": time.perf_counter() - start}
@@ -210,7 +229,7 @@ class RotationTask:
         from ..robustness.maps.distributed import design_digest
 
         return {"design": design_digest(self.design), "N": self.design.N, "C": float(self.design.C),
-                "gain_at": self.gain_at, "kind": "jacobian-rotation", "backend": "first-order",
+                "gain_at": self.gain_at, "kind": "jacobian-rotation",
                 "method": "bisection", **asdict(self.settings)}
 
     def row(self) -> dict:
