@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -45,7 +46,8 @@ from ..robustness.polytope import AffineModes
 from ..robustness.quadratic.firstorder import FirstOrderTest
 from .complexgain import check_similar, destabilising_rotation
 from .kyp import ComplexGainMultiplierTest
-from .loop import coupling_modes, law_modes, two_axis_loop
+from ..plants import check_gain_at
+from .loop import CouplingModes, axis_designs, coupling_modes, law_modes, two_axis_loop
 from .uncertainty import MAX_THETA, RotationScaleSet, rotation
 
 __all__ = ["TESTS", "Rechecked", "JacobianCertificate", "JacobianQuadraticTest", "loop_recheck", "RotationSearch",
@@ -145,6 +147,7 @@ class JacobianQuadraticTest:
 
     def __init__(self, design, law: str = "common", gain_at: str = "input", tol: float = 1e-3,
                  margin: float = DEFAULT_MARGIN, test: str = "first-order", **options):
+        axis_designs(design), law_modes(law), check_gain_at(gain_at)     # refused here, before any matrix is built
         self.design, self.law, self.gain_at = design, law, gain_at
         self.tol = check_positive(tol, "tol")
         self.margin = check_margin(margin)
@@ -158,7 +161,12 @@ class JacobianQuadraticTest:
                 raise ValueError(f"test 'multiplier' needs the complex-gain loop: {exc}; or use test 'first-order'") \
                     from None
             self.multiplier = ComplexGainMultiplierTest(one, gain_at, self.margin, **options)
-        self.modes = coupling_modes(design, law, gain_at)
+
+    @cached_property
+    def modes(self) -> CouplingModes:
+        """The law's two-axis mode matrices ``A + B M C`` (:func:`~repswitch.jacobian.loop.coupling_modes`), built
+        when first used (the first-order test's vertices; the multiplier test needs them not)."""
+        return coupling_modes(self.design, self.law, self.gain_at)
 
     def vertex_matrices(self, region: RotationScaleSet) -> list[np.ndarray]:
         """Every mode matrix at every vertex of the polygon (the affine form ``A + B M C``)."""

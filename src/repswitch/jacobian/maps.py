@@ -158,7 +158,7 @@ def frozen_witness(design, theta: float, s: float = 1.0, law: str = "common", ga
 
 def _scale_entry(test: JacobianQuadraticTest, design, s: float, settings: RotationMapSettings) -> dict:
     """Certified and destabilising rotation at the scale ``s``, with the witness and the certificate's re-check."""
-    rho = max(spectral_radius(A) for A in test.modes.at(rotation(0.0, s)))
+    rho = frozen_witness(design, 0.0, s, settings.law, test.gain_at)["modulus"]
     if rho >= 1.0:
         return {"s": s, "theta_max_deg": 0.0 if settings.certify else None, "theta_unstable_deg": 0.0,
                 "unstable": None, "certificate": None,
