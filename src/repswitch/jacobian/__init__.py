@@ -12,8 +12,10 @@ identical axes and one switch: SISO loops with gains λ(M)    :mod:`.complexgain
 which constant rotation destabilises a frozen mode?          :mod:`.complexgain`
 the set ``|theta| <= theta_max``, ``s in [s_min, s_max]``    :mod:`.uncertainty`
 is that set certified by (16)?  how far does it reach?       :mod:`.certificate`
+the same by a multiplier of the complex-gain channel (KYP)   :mod:`.kyp`
 one constant ``M`` under the common law's dwell times        :mod:`.dwell`
 the largest such rotation, stored and re-checked             :mod:`.dwell`, :mod:`.stored`
+a certified rotation map, stored and re-checked              :mod:`.maps`, :mod:`.stored`
 per gain: certified and destabilising rotation, the region   :mod:`.maps`
 ===========================================================  ==========================================
 """

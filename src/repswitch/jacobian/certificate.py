@@ -8,11 +8,15 @@ function of every ``A_k(M)``, ``M`` in the polygon: the loop is stable for any J
 varies in time within the set, under arbitrary switching of the law's modes (common law: both axes
 open or both closed; a law per axis: the four combinations).
 
-The vertices enter the first-order test of :mod:`repswitch.robustness.quadratic.firstorder` as the
-modes of an :class:`~repswitch.robustness.polytope.AffineModes` without uncertainty (one common ``P``
-for all of them is exactly (16) over the polygon), on the two-axis matrices (``80 x 80`` at
-``N = 15``: 3240 unknowns; the interior point of :mod:`repswitch.robustness.quadratic.lmi` needs
-minutes already at ``N = 7``, 1176 unknowns, and ends inaccurate).  Whatever the test says, a set is
+Two backends (:data:`TESTS`).  ``"first-order"``: the vertices enter the first-order test of
+:mod:`repswitch.robustness.quadratic.firstorder` as the modes of an
+:class:`~repswitch.robustness.polytope.AffineModes` without uncertainty (one common ``P`` for all
+of them is exactly (16) over the polygon), on the two-axis matrices (``80 x 80`` at ``N = 15``:
+3240 unknowns; the interior point of :mod:`repswitch.robustness.quadratic.lmi` needs minutes
+already at ``N = 7``, 1176 unknowns, and ends inaccurate); any law and axis designs.
+``"multiplier"``: one design and the common law only, the multiplier test of the complex-gain
+channel (:mod:`~repswitch.jacobian.kyp`), sufficient only, with 10 unknowns whatever ``N`` and the
+certificate ``I_2 ⊗ P``.  Whatever the test says, a set is
 *certified* only if the certificate also passes an independent re-check: ``eigvalsh`` of ``P`` and
 of ``P - A' P A`` at every vertex, with the mode matrices built anew by interconnection with ``M``
 in the loop (:func:`~repswitch.jacobian.loop.two_axis_loop`), not from
@@ -23,7 +27,8 @@ rotations ``R(phi) ⊗ I`` of both axes' states, so a certificate averaged over 
 ``[[X, -Y], [Y, X]]`` with ``X`` the mean of the two diagonal blocks and ``Y`` skew, is one too with no
 smaller margin (the eigenvalues of each condition are those of ``P``'s, and ``lambda_min`` is
 concave): ``x' P x = xi^H (X + j Y) xi`` with ``xi = x_x + j x_y``, a Hermitian certificate of the
-complex-gain loop of :mod:`~repswitch.jacobian.complexgain`.
+complex-gain loop of :mod:`~repswitch.jacobian.complexgain`; and since the polygon is its own complex
+conjugate, ``I_2 ⊗ X`` (``Y = 0``) is one too (:mod:`~repswitch.jacobian.kyp`).
 
 :func:`certified_rotation` bisects the largest certified ``theta_max`` at a fixed scale below the
 destabilising rotation of the frozen spectra (:func:`~repswitch.jacobian.complexgain.destabilising_rotation`).

@@ -85,7 +85,7 @@ def hermitian_margin(P: np.ndarray, matrices) -> float:
 
     The Hermitian counterpart of :func:`~repswitch.robustness.certificate.recheck` (one ``P``): for
     complex ``A`` the margin of the realified conditions on the two-axis states (module
-    docstring), at a quarter of their cost.
+    docstring), without forming them.
 
     Parameters
     ----------
@@ -155,13 +155,14 @@ class ComplexGainMultiplierTest(MultiplierTest):
         super()._build(G, F)
 
     def _constraints(self, pi, a, b, c):
-        """The class of :meth:`MultiplierTest._constraints` with condition 1 of the module docstring at
-        the polygon's vertices (the columns of the vertex parameter) instead of an interval's ends."""
+        """The class of :meth:`MultiplierTest._constraints` on the interval ``[min Re delta_k, max Re
+        delta_k]`` (implied: its ends are midpoints of conjugate vertices, inside the polygon) with
+        condition 1 of the module docstring at the polygon's vertices (the columns of the vertex
+        parameter)."""
         k = self._k
-        cons = [cp.SOC(a + b, cp.vstack([2 * cp.real(c), 2 * cp.imag(c), a - b]), axis=0),
-                pi[k[2, 2]] <= 0, pi[k[3, 3]] <= 0, pi[k[2, 2]] + pi[k[3, 3]] == -1, cp.norm(pi) <= PI_BOUND]
         P = lambda i, j: pi[k[i, j]]  # noqa: E731
         u, v, q = self._vertex[0], self._vertex[1], self._vertex[2]
+        cons = super()._constraints(pi, a, b, c)
         for s in (0.0, 1.0):
             f00 = P(0, 0) + 2 * P(0, 2) * u + P(2, 2) * q
             f11 = (P(1, 1) + 2 * s * P(1, 3) + s * s * P(3, 3)) * np.ones(self._capacity)
@@ -178,7 +179,7 @@ class ComplexGainMultiplierTest(MultiplierTest):
             self._build(*self._response)
         d = np.concatenate([d, np.full(self._capacity - len(d), d[0])])
         self._vertex.value = np.vstack([d.real, d.imag, np.abs(d) ** 2])
-        return super()._multiplier(float(d.real.min()), float(d.real.max()))  # the interval's parameters unused
+        return super()._multiplier(float(d.real.min()), float(d.real.max()))
 
     def _solve(self, Pi, eta, conditions):
         """The Riccati solution of :meth:`MultiplierTest._solve`, its margin on the Hermitian
