@@ -113,3 +113,21 @@ def test_only_a_certified_multiplier_map_of_the_common_law_is_stored(map7, desig
         with pytest.raises(ValueError, match="out must be a certified rotation map of the common law"):
             save_rotation_map(bad, design7, tmp_path / "bad", {}, {})
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.slow
+def test_the_stored_n125_map_rechecks_and_keeps_the_destabilising_rows():
+    """Every certified row of the stored N = 125 map (20 rows, about a minute): its certificate on the two-axis
+    matrices built anew, its destabilising rotation that of the stored destabilising-only map."""
+    from repswitch.design import ControllerDesign
+    from repswitch.io.traces import load_measurement
+
+    stored = load_rotation_map("jacobian_rotation_n125")
+    assert stored["N"] == 125 and stored["test"] == "multiplier" and stored["gain_at"] == ["input", "output"]
+    check = recheck_rotation_map(stored, ControllerDesign.paper(125, 4.0))
+    assert check.certified and len(check.rows) == 20
+    unstable = load_measurement("jacobian_map_n125")["values"]["rows"]
+    for r in check.rows:
+        (old,) = [u for u in unstable[r["gain_at"]] if u["C"] == r["C"]]
+        assert r["theta_unstable_deg"] == pytest.approx(old["theta_unstable_deg"], abs=1e-9)
+        assert 0 < r["theta_deg"] < r["theta_unstable_deg"] and r["margin"] >= r["floor"]
