@@ -1,4 +1,4 @@
-"""The quadratic test (16) over a polygon of Jacobian errors by a multiplier and the KYP lemma: the complex-gain channel.
+"""The quadratic test (16) over a polygon of Jacobian errors by a multiplier and the KYP lemma, complex-gain channel.
 
 One design on both axes and the common law: the two-axis loop of eq. (12) with ``M = a I + b E``
 is the SISO loop of Figs. 9-10 with the complex gain ``g = a + j b``

@@ -264,14 +264,14 @@ def save_rotation_map(out: dict, design, path, measured: dict, regenerate: dict)
     npz, sidecar = base.with_suffix(".npz"), base.with_suffix(".json")
     with atomic_open(npz, "wb") as f:
         np.savez_compressed(f, **arrays)
-    doc = {"description": (f"The two-axis rotation map at N = {record['N']} with certificates (repswitch.jacobian.maps, "
-                           "lmi-map --jacobian rotation): per gain and realisation (M = R(theta) at the plant input, "
-                           "at its output), common switching law, s = 1, the largest theta_max certified by the "
-                           "quadratic test (16) over the polygon of the arc |theta| <= theta_max (the multiplier test "
-                           "of the complex-gain channel, repswitch.jacobian.kyp; every certificate re-checked on the "
-                           "two-axis matrices built anew) beside the destabilising constant rotation and its frozen "
-                           f"eigenvalue; the certificates in {npz.name}, re-checked by "
-                           "repswitch.jacobian.stored.recheck_rotation_map"),
+    doc = {"description": (f"The two-axis rotation map at N = {record['N']} with certificates "
+                           "(repswitch.jacobian.maps, lmi-map --jacobian rotation): per gain and realisation "
+                           "(M = R(theta) at the plant input, at its output), common switching law, s = 1, the "
+                           "largest theta_max certified by the quadratic test (16) over the polygon of the arc "
+                           "|theta| <= theta_max (the multiplier test of the complex-gain channel, "
+                           "repswitch.jacobian.kyp; every certificate re-checked on the two-axis matrices built "
+                           "anew) beside the destabilising constant rotation and its frozen eigenvalue; the "
+                           f"certificates in {npz.name}, re-checked by repswitch.jacobian.stored.recheck_rotation_map"),
            "measured": measured, "regenerate": regenerate,
            "units": {"theta_max_deg": "deg", "theta_unstable_deg": "deg", "s": "1 (scale of M)", "seconds": "s"},
            "values": {"design": record, "N": record["N"], "law": "common", "test": "multiplier",
