@@ -394,8 +394,19 @@ def test_10_jacobian_dwell_certificate_within_a_degree_and_the_emulator_grows_at
     assert inside["radius"] < 1.0 < beyond["radius"] and inside["measured"] <= 0.0
     assert beyond["measured"] == pytest.approx(np.log(beyond["radius"]) / design.model.Ts, rel=0.05)
     assert r["push_settled_px"] < r["push_peak_px"]
+    # (16) over the polygon of each arc: certified below the oracle's destabilising rotation of its scale
+    for g in ("input", "output"):
+        q = r["certified_n15"][g][str(p["C"])]
+        assert q["certificate"]["verdict"] == "certified" and 0 < q["theta_max_deg"] < oracle.theta_unstable_deg
+        assert [pt["s"] for pt in r["region_n15"][g]] == p["region_scales"]
+        for pt in r["region_n15"][g]:
+            bound = destabilising_rotation(design, s=pt["s"]).theta_unstable_deg
+            assert pt["theta_unstable_deg"] == pytest.approx(bound, abs=1e-6)
+            assert pt["certificate"]["verdict"] == "certified" and 0 < pt["theta_max_deg"] < bound
+    assert r["certified_n125_recheck"] and all(row["ok"] for row in r["certified_n125_recheck"])
     ext = {e["id"]: e for e in data["extensions"]}
     assert ext["jacobian-dwell-n15"]["status"] == "✓" and ext["jacobian-emulator"]["status"] == "✓"
+    assert ext["jacobian-region-n15"]["status"] == "✓" and ext["jacobian-quadratic-n15"]["status"] == "✓"
     assert not data["claims"]
 
 
