@@ -134,11 +134,15 @@ def test_only_the_complex_gain_loop_is_accepted(design7):
 
 @pytest.mark.slow
 def test_the_first_order_test_certifies_the_same_rotation(design7):
-    """Both bisections to 0.1 deg: the multiplier test is sufficient only, its rotation within the
-    resolution of the first-order test's (measured 0.04 deg smaller at the input, 0.006 at the output)."""
+    """The multiplier test's bisection to 0.1 deg against the first-order test (16) on the two-axis
+    matrices: the first-order test certifies the arc of the multiplier's ``theta_max`` and not the one
+    0.1 deg beyond, so the two largest rotations agree to the resolution (the multiplier test is
+    sufficient only; measured 0.04 deg smaller at the input, 0.006 at the output)."""
     for g in ("input", "output"):
         kyp = certified_rotation(JacobianQuadraticTest(design7, "common", g, 1e-2, test="multiplier"), tol_deg=0.1)
-        first = certified_rotation(JacobianQuadraticTest(design7, "common", g, 1e-2), tol_deg=0.1)
-        assert kyp.certificate.certified and first.certificate.certified
-        assert abs(np.degrees(kyp.theta_max - first.theta_max)) <= 0.1 + 1e-9
-        assert kyp.theta_max < kyp.theta_unstable == first.theta_unstable
+        first = JacobianQuadraticTest(design7, "common", g, 1e-2)
+        assert kyp.certificate.certified and 0 < kyp.theta_max < kyp.theta_unstable
+        assert first(RotationScaleSet(kyp.theta_max)).certified
+        assert not first(RotationScaleSet(kyp.theta_max + np.radians(0.1))).certified
+
+
