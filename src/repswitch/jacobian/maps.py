@@ -31,7 +31,7 @@ Each row is a task of :mod:`repswitch.robustness.maps.distributed` (:class:`Rota
 the settings and the package's sources, run in this process or on a Dask cluster
 (:func:`rotation_map`).
 
-The certificates come from one of two tests of (16) over the polygon (:attr:`RotationMapSettings.test`,
+The certificates come from one of two tests of (16) over the polygon (``RotationMapSettings.test``,
 the row's ``test``): under the common law the multiplier test of the complex-gain channel
 (:mod:`~repswitch.jacobian.kyp`; 0.1 s a test at ``N = 7`` and ``N = 15``, about 5 s at ``N = 125``,
 certified ``theta_max`` within the bisection's resolution of the first-order test's at ``N = 7``,
