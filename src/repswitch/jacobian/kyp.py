@@ -8,8 +8,9 @@ eq. (21) (``M = I``, ``delta = 0``: the decoupled axes of eq. (13)).  This reali
 ``X + j Y -> [[X, -Y], [Y, X]]`` respects products and maps the conjugate transpose to the
 transpose; a Hermitian ``P = P_r + j P_i`` gives the real symmetric ``[[P_r, -P_i], [P_i,
 P_r]]`` with ``x' [[P_r, -P_i], [P_i, P_r]] x = xi^H P xi``, ``xi = x_x + j x_y``, and the
-eigenvalues of the realification of a Hermitian matrix are its own, each twice.  So (16) on
-the two-axis matrices at the vertices of the polygon of
+eigenvalues of the realification of a Hermitian matrix are its own, each twice.
+
+So (16) on the two-axis matrices at the vertices of the polygon of
 :class:`~repswitch.jacobian.uncertainty.RotationScaleSet` is, for such a ``P``,
 ``P > 0`` and ``P - A_i(delta_k)^H P A_i(delta_k) > 0`` for both modes and every vertex
 ``delta_k = g_k - 1``, with the same normalised margin.
