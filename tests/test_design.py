@@ -149,6 +149,7 @@ def test_the_memo_is_bounded_least_recently_used_first_out(builds):
     assert len(builds) == MEMO_SIZE + 2
 
 
+@pytest.mark.slow
 def test_one_design_builds_each_polytope_once(builds):
     design = ControllerDesign.paper(7)
     tests = quadratic_tests(design)

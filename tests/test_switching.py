@@ -26,6 +26,7 @@ def test_detector_window_states_its_smallest_n():
         simulate_signals("prc", ControllerDesign(endoscope_axis(), 6, q=unit_q()), np.zeros(50), np.zeros(50))
 
 
+@pytest.mark.slow
 def test_detector_noise_level_is_the_direct_convolution_and_scales_to_long_periods():
     for N in (7, 15, 125):
         prc = RepetitiveController(endoscope_axis(), N, paper_q())

@@ -30,6 +30,7 @@ def _refused(argv, capsys):
     return err
 
 
+@pytest.mark.slow
 def test_certify_runs_on_the_file_and_records_it(tmp_path, capsys):
     out = tmp_path / "cert.json"
     assert main(["certify", "--design", str(STAGE), "--json", str(out)]) == 0

@@ -12,6 +12,7 @@ from repswitch.jacobian.certificate import JacobianQuadraticTest, certified_rota
 from repswitch.jacobian.complexgain import destabilising_rotation
 
 
+@pytest.mark.slow
 def test_the_default_rotation_test_is_the_multiplier_one(tmp_path, capsys):
     out = tmp_path / "rotation.json"
     assert main(["lmi-map", "--jacobian", "rotation", "--N", "7", "--gains", "4", "--gain-at", "input",

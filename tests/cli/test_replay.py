@@ -90,6 +90,7 @@ def test_replay_warns_when_the_period_is_weak(csvs, capsys):
     assert json.loads(out)["period_lag_correlation"] < WEAK_CORRELATION
 
 
+@pytest.mark.slow
 def test_replay_runs_the_predictive_scheme_on_a_recording_with_period_auto(tmp_path, capsys):
     import json
 
@@ -109,6 +110,7 @@ def test_replay_runs_the_predictive_scheme_on_a_recording_with_period_auto(tmp_p
     assert "--period must be a number of seconds > 0 or 'auto'" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_a_predictor_that_needs_no_period_runs_on_a_recording_without_one(tmp_path, capsys):
     rec = str(data_dir() / "extmarker_201205101519-UCC-1-T-222-6.csv")    # no usable period in its first 30 s
     out = tmp_path / "rls.csv"

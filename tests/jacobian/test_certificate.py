@@ -95,6 +95,7 @@ def test_a_law_per_axis_certificate_covers_the_common_law(design7, fast):
             assert _p_norm(per_axis.P, np.asarray(two_axis_loop(design7, M, m).A)) < 1.0
 
 
+@pytest.mark.slow
 def test_certified_rotation_lies_below_the_destabilising_one(design7, quadratic7):
     search = certified_rotation(quadratic7, s=1.3, tol_deg=4.0)                    # the estimate's scale 1 / 1.3
     assert 0 < search.theta_max < search.theta_unstable == destabilising_rotation(design7, 1.3).theta_unstable

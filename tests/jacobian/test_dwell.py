@@ -13,6 +13,7 @@ from repswitch.robustness.certificate import CERTIFIED, NOT_CERTIFIED
 from repswitch.switching import SwitchingLaw
 
 
+@pytest.mark.slow
 def test_search_finds_a_rotation_below_the_destabilising_one(design7):
     search = dwell_rotation(design7, s=1.2, tol_deg=4.0, form="gc")
     bound = destabilising_rotation(design7, 1.2)

@@ -43,6 +43,7 @@ def test_certified_rotation_lies_below_the_complex_gain_oracle(cached, design7):
     assert np.min(np.abs(spectrum[w["mode"][0] - 1] - lam)) < 1e-9
 
 
+@pytest.mark.slow
 def test_rows_are_cached_tasks_read_back_exactly(cached, design7):
     cache, run = cached
     assert run.computed == 1 and len(list(cache.glob("*.json"))) == 1
@@ -82,6 +83,7 @@ def test_destabilising_rows_alone_and_their_recheck(cached, design7):
     assert not recheck_unstable([moved], design7)[0]["ok"]
 
 
+@pytest.mark.slow
 def test_constant_rotation_with_a_dwell_certificate_in_the_row(design7):
     row = rotation_row(design7, "output", RotationMapSettings(certify=False, dwell=True, tol_deg=4.0))
     bound = destabilising_rotation(design7, gain_at="output").theta_unstable_deg
@@ -90,6 +92,7 @@ def test_constant_rotation_with_a_dwell_certificate_in_the_row(design7):
     assert row["dwell_certificate"]["graph"] == "gc" and row["dwell_certificate"]["rechecked_margin"] > 0
 
 
+@pytest.mark.slow
 def test_stored_n125_rows_recheck_on_the_complex_gain_loops():
     from repswitch.design import ControllerDesign
 

@@ -62,6 +62,7 @@ def map7(tmp_path_factory, design7):
     return folder, out
 
 
+@pytest.mark.slow
 def test_a_stored_map_rechecks_on_matrices_built_anew(map7, design7):
     folder, out = map7
     stored = load_rotation_map("map7", folder)

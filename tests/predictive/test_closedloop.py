@@ -227,6 +227,7 @@ def _trained_on(model, C, name, n=1500):
 
 
 @pytest.mark.parametrize("model, C, name", IN_SCOPE[:3], ids=IDS[:3])
+@pytest.mark.slow
 def test_on_every_plant_in_scope_the_simulated_loop_is_the_state_space_sample_for_sample(model, C, name):
     p = _trained_on(model, C, name)
     n = 1200

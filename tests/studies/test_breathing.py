@@ -112,6 +112,7 @@ def test_delta_sweep_batches_and_reports_divergence_as_inf():
 
 
 @STUDY_GROUP
+@pytest.mark.slow
 def test_oracle_with_the_study_baseline_is_the_oracle(small_study):
     sigs, out = small_study
     d = sigs["s10"]["d"]

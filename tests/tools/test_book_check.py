@@ -190,6 +190,7 @@ def test_a_clean_page_passes_and_is_screenshot(checked):
     assert (result["passed"], result["failed"]) == (3, 3)           # clean, index, report | bad, landing, tex-title
 
 
+@pytest.mark.slow
 def test_every_kind_of_problem_on_a_page_is_found(checked):
     _, pages, _ = checked
     bad = pages["bad.html"]

@@ -187,6 +187,7 @@ def test_bad_input_names_the_parameter(kwargs, match):
         quadratic_pieces(**args)
 
 
+@pytest.mark.slow
 def test_a_path_of_frozen_certificates_reaches_its_limit_contiguously():
     """N = 8, C = 4, input, gc: from -0.90 (certified) to the limit -0.91 by intervals of at most
     0.0025 between warm-started frozen certificates, each proved with a positive bound, inside the

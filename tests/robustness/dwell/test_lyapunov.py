@@ -102,6 +102,7 @@ def test_a_certificate_of_16_seeds_every_graph(output15, eig_margin, rebuilt_con
     assert eig_margin(res.P, rebuilt_conditions(gc_graph(15), test.modes, 0.3)) >= res.margin
 
 
+@pytest.mark.slow
 def test_time_varying_dwell_certifies_the_quadratic_interval(eig_margin):
     """A delta varying in [-0.325, 0.3] (a polytope of (16), N = 8) under the dwell: clock-dependent certificate."""
     tv = TimeVaryingDwellTest(loop_polytope(ControllerDesign.paper(8, 4.0), gain_at="output"), 8)

@@ -59,6 +59,7 @@ def test_stored_certificates_recheck_to_the_rows_bounds(stored, check):
 
 
 @STORED
+@pytest.mark.slow
 def test_quadratic_side_margin_against_numpy(stored, check):
     # P - A' P A > 0 at both vertices of [-0.6325, 0] for both modes, formed here with numpy alone
     q = stored.quadratic["min"]

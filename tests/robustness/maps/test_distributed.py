@@ -222,6 +222,7 @@ def test_a_dwell_grid_of_another_design_is_the_direct_rows_each_building_its_loo
         assert row["unstable_min"] < row["delta_min"] < 0 < row["delta_max"] < row["unstable_max"]
 
 
+@pytest.mark.slow
 def test_a_cache_entry_that_is_a_directory_is_named_before_the_task_runs(tmp_path):
     dist.gain_map(DESIGN, [4.0], COARSE, cache=tmp_path)
     entries = sorted(tmp_path.glob("*.json"))

@@ -490,6 +490,7 @@ def bisection(out_test, output15):
     return search_interval(out_test, "bisection", tol=0.001, limits=search_limits(output15))
 
 
+@pytest.mark.slow
 def test_linear_search_gives_the_paper_interval(out_test, output15):
     res = search_interval(out_test, "linear", step=0.025, limits=search_limits(output15))
     assert res.certified_nominal
