@@ -83,6 +83,21 @@ def _copy_data(folder):
     return folder
 
 
+@pytest.fixture
+def data_stamps():
+    """A function giving ``{name: (size, mtime_ns, inode)}`` of every file of the checkout's ``data/``:
+    a write, a replacement, an addition or a removal changes it (a check per test without hashing
+    the folder's 10 MB each time)."""
+    from repswitch.io.paths import data_dir
+
+    root = data_dir()
+
+    def stamps():
+        return {str(p.relative_to(root)): (st.st_size, st.st_mtime_ns, st.st_ino)
+                for p in sorted(root.rglob("*")) if p.is_file() for st in (p.stat(),)}
+    return stamps
+
+
 def _change_one_digit(path):
     """Change the last digit of the second column on line 101 of the CSV ``path`` (a tampered trace)."""
     lines = path.read_text().splitlines(keepends=True)

@@ -393,8 +393,8 @@ CLI = [
 
 
 @pytest.mark.parametrize("cls, argv, words", CLI, ids=[f"{c}#{i}" for i, (c, _, _) in enumerate(CLI)])
-def test_command_line_bad_input_is_one_line_exit_2_and_writes_nothing(work, capsys, cls, argv, words):
-    before, data_before = _snapshot(work), _snapshot(DATA)
+def test_command_line_bad_input_is_one_line_exit_2_and_writes_nothing(work, capsys, data_stamps, cls, argv, words):
+    before, data_before = _snapshot(work), data_stamps()
     argv = [a.replace("{dir}", str(work)) for a in argv]
     with pytest.raises(SystemExit) as exc:          # any other exception is a traceback: a failure
         main(argv)
@@ -407,7 +407,7 @@ def test_command_line_bad_input_is_one_line_exit_2_and_writes_nothing(work, caps
     assert line.startswith(f"repswitch {argv[0]}: error: "), line
     for word in words:
         assert word in line, (word, line)
-    assert _snapshot(work) == before and _snapshot(DATA) == data_before
+    assert _snapshot(work) == before and data_stamps() == data_before
 
 
 def test_the_table_covers_the_classes():
@@ -504,16 +504,16 @@ def test_workers_without_dask_say_how_to_install(monkeypatch, work, capsys):
 
 # ----------------------------------------------------------------- the output policy
 @pytest.mark.parametrize("env", ["other", "missing", "parent"])
-def test_repswitch_data_never_switches_off_the_protection_of_data(work, capsys, monkeypatch, env):
+def test_repswitch_data_never_switches_off_the_protection_of_data(work, capsys, monkeypatch, data_stamps, env):
     """``REPSWITCH_DATA`` pointing at another folder, a missing one or a parent of everything: the
     checkout's ``data/`` is still refused, and a parent folder does not make every output refused."""
     target = {"other": work / "sub", "missing": work / "nowhere", "parent": Path("/")}[env]
     monkeypatch.setenv("REPSWITCH_DATA", str(target))
-    data_before = _snapshot(DATA)
+    data_before = data_stamps()
     with pytest.raises(SystemExit) as exc:
         main(["replay", "--trace", str(work / f"{TRACE}.csv"), "--out", str(DATA / "open_loop_device.csv")])
     assert exc.value.code == 2 and "data directory" in capsys.readouterr().err
-    assert _snapshot(DATA) == data_before
+    assert data_stamps() == data_before
     assert main(["replay", "--trace", str(work / f"{TRACE}.csv"), "--out", str(work / "ok.csv")]) == 0
     assert (work / "ok.csv").is_file()
 

@@ -151,18 +151,19 @@ IO = [
 
 
 @pytest.mark.parametrize("cls, prepare, call, words", IO, ids=[f"{c}#{i}" for i, (c, _, _, _) in enumerate(IO)])
-def test_file_bad_input_is_a_one_line_value_error_and_writes_nothing(copy_data, tmp_path, cls, prepare, call, words):
+def test_file_bad_input_is_a_one_line_value_error_and_writes_nothing(copy_data, tmp_path, data_stamps, cls, prepare,
+                                                                  call, words):
     d = copy_data(tmp_path)
     if prepare is not None:
         prepare(d)
-    before, data_before = _snapshot(d), _snapshot(DATA)
+    before, data_before = _snapshot(d), data_stamps()
     with pytest.raises(ValueError) as exc:
         call(d)
     message = str(exc.value)
     assert "\n" not in message.strip(), message
     for word in words:
         assert word in message, (word, message)
-    assert _snapshot(d) == before and _snapshot(DATA) == data_before
+    assert _snapshot(d) == before and data_stamps() == data_before
 
 
 def test_the_table_covers_the_classes():
