@@ -67,6 +67,7 @@ PAPER_LAW = SwitchingLaw(1.0)
 EVENT_LAW = SwitchingLaw(1.0, hold="event", gate="memory")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("model", [STAGE, LAG, endoscope_axis(0.04)], ids=["stage", "lag", "endoscope"])
 @pytest.mark.parametrize("q", [unit_q(), paper_q()], ids=["unit", "paper"])
 def test_the_memory_gate_neither_repeats_nor_echoes_a_push(model, q):

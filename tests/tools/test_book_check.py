@@ -217,6 +217,7 @@ def test_every_kind_of_problem_on_a_page_is_found(checked):
     assert "not documented: code.xref" in messages and "repswitch.nowhere()" in messages
 
 
+@pytest.mark.slow
 def test_a_page_title_with_raw_tex_fails(checked):
     _, pages, _ = checked
     problems = pages["tex-title.html"]["problems"]
