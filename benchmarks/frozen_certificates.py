@@ -83,7 +83,8 @@ def main(argv=None) -> dict:
     path = out.with_suffix(".json")
     write_text(path, json.dumps(measurement, indent=1, sort_keys=True) + "\n")
     write_manifest(path.parent, [path.name])
-    assert load_measurement(out.name, out.parent)["values"] == json.loads(json.dumps(measurement["values"]))
+    if load_measurement(out.name, out.parent)["values"] != json.loads(json.dumps(measurement["values"])):
+        sys.exit(f"{path}: the file read back differs from what was written")
     result = {"intervals": {r["recording"]: [r["delta_min"], r["delta_max"]] for r in rows},
               "search_s": round(search_s, 1), "recheck_s": round(recheck_s, 1)}
     print(json.dumps(result))
