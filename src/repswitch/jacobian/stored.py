@@ -45,13 +45,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..io.output import atomic_open, write_json
-from ..io.traces import file_sha256
 from ..robustness.certificate import MIN_MARGIN, recheck
 from ..robustness.dwell.extended import GAIN, extended_margin
 from ..robustness.dwell.graphs import FORMS, default_graphs
 from ..robustness.dwell.lyapunov import DWELL_MARGIN, Powers, rounding_floor
-from ..robustness.dwell.stored import design_record, load_matrices
+from ..robustness.dwell.stored import design_record, load_matrices, save_matrices
 from .certificate import JacobianQuadraticTest, loop_recheck
 from .dwell import DwellRotation
 from .loop import law_modes, two_axis_loop
@@ -123,19 +121,14 @@ def save_rotation_certificates(searches, design, path, measured: dict, regenerat
                      "theta_unstable_deg": float(np.degrees(search.theta_unstable)),
                      "unstable": frozen_witness(design, search.theta_unstable, search.s, "common", g),
                      "tests": len(search.history)})
-    npz, sidecar = base.with_suffix(".npz"), base.with_suffix(".json")
-    with atomic_open(npz, "wb") as f:
-        np.savez_compressed(f, **arrays)
     doc = {"description": (f"Dwell certificates (D1) of the two-axis loop at N = {record['N']}, C = {record['C']:g} "
                            "under the common switching law for the largest constant rotation s R(theta) of the "
                            "Jacobian estimate found, per realisation, beside the destabilising rotation and its "
-                           f"frozen eigenvalue: the matrices in {npz.name}, re-checked by "
+                           f"frozen eigenvalue: the matrices in {base.with_suffix('.npz').name}, re-checked by "
                            "repswitch.jacobian.stored.recheck_rotation_certificates"),
            "measured": measured, "regenerate": regenerate,
-           "values": {"design": record, "law": "common", "rows": rows,
-                      "matrices": {"file": npz.name, "sha256": file_sha256(npz), "arrays": sorted(arrays)}}}
-    write_json(sidecar, doc)
-    return npz, sidecar
+           "values": {"design": record, "law": "common", "rows": rows}}
+    return save_matrices(base, arrays, doc)
 
 
 def load_rotation_certificates(name: str, directory=None) -> dict:
@@ -261,9 +254,6 @@ def save_rotation_map(out: dict, design, path, measured: dict, regenerate: dict)
                 row["stored"] = {"array": name, "sha256": _digest(tri), "rechecked_margin": cert.rechecked_margin,
                                  "vertices": cert.vertices}
             rows[g].append(row)
-    npz, sidecar = base.with_suffix(".npz"), base.with_suffix(".json")
-    with atomic_open(npz, "wb") as f:
-        np.savez_compressed(f, **arrays)
     doc = {"description": (f"The two-axis rotation map at N = {record['N']} with certificates "
                            "(repswitch.jacobian.maps, lmi-map --jacobian rotation): per gain and realisation "
                            "(M = R(theta) at the plant input, at its output), common switching law, s = 1, the "
@@ -271,15 +261,14 @@ def save_rotation_map(out: dict, design, path, measured: dict, regenerate: dict)
                            "|theta| <= theta_max (the multiplier test of the complex-gain channel, "
                            "repswitch.jacobian.kyp; every certificate re-checked on the two-axis matrices built "
                            "anew) beside the destabilising constant rotation and its frozen eigenvalue; the "
-                           f"certificates in {npz.name}, re-checked by repswitch.jacobian.stored.recheck_rotation_map"),
+                           f"certificates in {base.with_suffix('.npz').name}, re-checked by "
+                           "repswitch.jacobian.stored.recheck_rotation_map"),
            "measured": measured, "regenerate": regenerate,
            "units": {"theta_max_deg": "deg", "theta_unstable_deg": "deg", "s": "1 (scale of M)", "seconds": "s"},
            "values": {"design": record, "N": record["N"], "law": "common", "test": "multiplier",
                       "polygon_tol": out["polygon_tol"], "tol_deg": out["tol_deg"], "margin": out["margin"],
-                      "gain_at": out["gain_at"], "scales": out["scales"], "rows": rows, "seconds": out["seconds"],
-                      "matrices": {"file": npz.name, "sha256": file_sha256(npz), "arrays": sorted(arrays)}}}
-    write_json(sidecar, doc)
-    return npz, sidecar
+                      "gain_at": out["gain_at"], "scales": out["scales"], "rows": rows, "seconds": out["seconds"]}}
+    return save_matrices(base, arrays, doc)
 
 
 def load_rotation_map(name: str, directory=None) -> dict:

@@ -52,7 +52,7 @@ from .lyapunov import DwellResult, FrozenDwellTest, TimeVaryingDwellTest, roundi
 from .path import cover_segment
 
 __all__ = ["SIDES", "SEGMENT_MIN", "StoredCertificates", "CertificateCheck", "design_record", "search_certificates",
-           "save_certificates", "load_matrices", "load_certificates", "recheck_certificates"]
+           "save_certificates", "save_matrices", "load_matrices", "load_certificates", "recheck_certificates"]
 
 #: The two sides of a row, ``"min"`` (``delta < 0``) and ``"max"`` (``delta > 0``), and their signs.
 SIDES = {"min": -1.0, "max": 1.0}
@@ -277,17 +277,24 @@ def save_certificates(stored: StoredCertificates, path, measured: dict, regenera
     meta["time_varying"] = None if tv is None else {"delta_min": tv["delta_min"], "delta_max": tv["delta_max"]}
     if tv is not None:
         arrays["time_varying"] = tv["P"]
-    npz, sidecar = base.with_suffix(".npz"), base.with_suffix(".json")
-    with atomic_open(npz, "wb") as f:
-        np.savez_compressed(f, **arrays)
     doc = {"description": (f"Dwell-time certificates of the row of repswitch.robustness.maps.dwell.dwell_gain_row at "
                            f"N = {stored.design['N']}, C = {stored.design['C']:g} (the switching law's signals, a "
                            "constant gain error) and the clock-dependent certificate of a time-varying delta: the "
-                           f"matrices in {npz.name}, re-checked by repswitch.robustness.dwell.stored."
+                           f"matrices in {base.with_suffix('.npz').name}, re-checked by repswitch.robustness.dwell.stored."
                            "recheck_certificates"),
            "measured": measured, "regenerate": regenerate,
-           "values": {"design": stored.design, "settings": stored.settings, "row": stored.row, **meta,
-                      "matrices": {"file": npz.name, "sha256": file_sha256(npz), "arrays": sorted(arrays)}}}
+           "values": {"design": stored.design, "settings": stored.settings, "row": stored.row, **meta}}
+    return save_matrices(base, arrays, doc)
+
+
+def save_matrices(base: Path, arrays: dict, doc: dict) -> tuple[Path, Path]:
+    """Write ``arrays`` as ``BASE.npz`` (compressed, no pickles) and the measurement ``doc`` as its sidecar
+    ``BASE.json``, with ``doc["values"]["matrices"]`` the ``.npz``'s file name, sha256 and array names:
+    what :func:`load_matrices` reads back.  Both written atomically; returns their paths."""
+    npz, sidecar = base.with_suffix(".npz"), base.with_suffix(".json")
+    with atomic_open(npz, "wb") as f:
+        np.savez_compressed(f, **arrays)
+    doc["values"]["matrices"] = {"file": npz.name, "sha256": file_sha256(npz), "arrays": sorted(arrays)}
     write_json(sidecar, doc)
     return npz, sidecar
 
