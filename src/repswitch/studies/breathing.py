@@ -639,7 +639,8 @@ def frozen_certificate(name: str, d, period: float, C: float = 4.0, Ts: float = 
     modes = predictive_polytope(model, pred, C)
     intervals = mode_intervals(modes, reach=1.5)
     found = None
-    if stored is not None and stored.get("loop_sha256") == modes.sha256:
+    digest = modes.sha256
+    if stored is not None and stored.get("loop_sha256") == digest:
         lo, hi = float(stored["delta_min"]), float(stored["delta_max"])
         if MultiplierTest(modes)(lo, hi).certified:
             found = (lo, hi, 1, "stored interval")
@@ -649,7 +650,7 @@ def frozen_certificate(name: str, d, period: float, C: float = 4.0, Ts: float = 
     (lo1, hi1), (lo2, hi2) = intervals
     return dict(recording=name, scale=pred.scale, delta_min=found[0], delta_max=found[1],
                 open_mode_stable=f"[{lo1:.3f}, {hi1:.3f}]", event_mode_stable=f"[{lo2:.3f}, {hi2:.3f}]",
-                loop_sha256=modes.sha256, certificate=found[3], solves=found[2], seconds=time.perf_counter() - t0)
+                loop_sha256=digest, certificate=found[3], solves=found[2], seconds=time.perf_counter() - t0)
 
 
 def _certificate_task(args):
