@@ -1,6 +1,7 @@
 """Stored dwell certificates (robustness.dwell.stored): re-checked; refused when tampered or for another design."""
 import copy
 import hashlib
+import itertools
 import json
 import shutil
 
@@ -16,7 +17,8 @@ from repswitch.plants import endoscope_axis
 from repswitch.robustness.certificate import prepared_modes
 from repswitch.robustness.dwell.lyapunov import TimeVaryingDwellTest
 from repswitch.robustness.dwell.stored import (
-    design_record, load_certificates, recheck_certificates, save_certificates, search_certificates)
+    design_record, load_certificates, recheck_certificates, save_certificates, search_certificates,
+    stored_destabilising, stored_switched)
 from repswitch.robustness.maps.dwell import DwellSettings, dwell_gain_row, quadratic_sides, quadratic_tests
 
 NAME = "dwell_certificates_n15_c4"
@@ -241,3 +243,97 @@ def test_record_hook_leaves_the_row_unchanged_and_is_told_of_its_certificates(pa
             assert near <= reached
             reached = max(reached, far)
         assert side * reached == told[f"delta_{key}"]
+
+
+# ----------------------------------------------------------------- the bounds of arbitrary switching
+@STORED
+@pytest.mark.slow
+def test_the_stored_switched_function_holds_on_its_interval_against_numpy(stored, check):
+    # Daafouz et al., Theorem 2: P_i - A_i' P_j A_i > 0 for every pair of modes, at both vertices, formed with numpy
+    sw = stored.switched
+    assert (sw["delta_min"], sw["delta_max"]) == (-0.375, 0.375)      # notebook 06: linear search, step 0.025
+    modes = prepared_modes(DESIGN.polytope(sw["gain_at"]), True)[0]
+    Ps = [0.5 * (P + P.T) for P in sw["P"]]
+    scale = np.mean([np.trace(P) / P.shape[0] for P in Ps])
+    worst = min(np.linalg.eigvalsh(Ps[i] - A.T @ Ps[j] @ A)[0] / scale
+                for d in (sw["delta_min"], sw["delta_max"]) for i in (0, 1)
+                for A in [modes.A0[i] + d * modes.Ad[i]] for j in (0, 1))
+    assert worst > sw["margin"] and check.switched.certified
+    assert check.switched.checked_margin == pytest.approx(worst, rel=0.5)   # the same conditions, its own normalisation
+
+
+@STORED
+@pytest.mark.slow
+def test_the_stored_destabilising_sequences_grow_when_multiplied_out(stored, check):
+    d = stored.destabilising
+    modes = DESIGN.polytope(d["gain_at"])
+    for key, side in (("min", -1.0), ("max", 1.0)):
+        w = d[key]
+        A = modes.at(w["delta"])
+        runs = [(m, sum(1 for _ in g)) for m, g in itertools.groupby(w["sequence"])]
+        M = np.eye(modes.n)
+        for m, k in runs:
+            M = np.linalg.matrix_power(A[m], k) @ M
+        growth = max(abs(np.linalg.eigvals(M))) ** (1.0 / len(w["sequence"]))
+        assert growth > 1.0 and np.sign(w["delta"]) == side
+        assert check.destabilising[key].growth == pytest.approx(growth, rel=1e-9)
+        assert check.destabilising[key].growth == pytest.approx(w["growth"], rel=1e-12)
+
+
+@STORED
+@pytest.mark.slow
+@pytest.mark.parametrize("change", ["matrix", "sequence", "off-grid"])
+def test_a_changed_switched_certificate_or_sequence_is_refused(stored, change):
+    bad = copy.deepcopy(stored)
+    if change == "matrix":
+        bad.switched["P"] = bad.switched["P"].copy()
+        bad.switched["P"][1, 0, 0] *= -1.0
+    elif change == "sequence":
+        bad.destabilising["max"]["sequence"] = [1]             # the closed mode alone is stable at 0.44
+    else:
+        bad.destabilising["min"]["delta"] = -1.005             # not on the grid k 0.01 of the scan
+    out = recheck_certificates(bad, DESIGN)
+    assert not out.certified
+    if change == "matrix":
+        assert not out.switched.certified
+    else:
+        key = "max" if change == "sequence" else "min"
+        assert not out.destabilising[key].destabilising
+
+
+@STORED
+@pytest.mark.slow
+def test_stored_switched_and_destabilising_are_used_only_at_their_settings(stored, check):
+    sw = {"gain_at": "input", "step": 0.025, "margin": 1e-6}
+    assert stored_switched(stored, check, sw) == {"delta_min": -0.375, "delta_max": 0.375}
+    assert stored_switched(stored, check, dict(sw, step=0.05)) is None
+    assert stored_switched(stored, check, dict(sw, gain_at="output")) is None
+    fs = {"gain_at": "input", "step": 0.01, "reach": 1.2, "max_length": 6, "max_dwell": 20}
+    found = stored_destabilising(stored, check, fs)
+    assert [w.delta for w in found] == [-1.01, 0.44]
+    assert stored_destabilising(stored, check, dict(fs, max_dwell=10)) is None
+    with pytest.raises(ValueError, match=r"settings must be a dict with the keys \['gain_at', 'step', 'margin'\]"):
+        stored_switched(stored, check, {"step": 0.025})
+    with pytest.raises(ValueError, match="settings\\['gain_at'\\]"):
+        stored_destabilising(stored, check, dict(fs, gain_at="middle"))
+
+
+@STORED
+def test_the_bounds_of_arbitrary_switching_round_trip(stored, tmp_path):
+    npz, sidecar = save_certificates(stored, tmp_path / "c", {"commit": None}, "none")
+    write_manifest(tmp_path, [npz.name, sidecar.name])
+    back = load_certificates("c", tmp_path)
+    assert np.array_equal(back.switched["P"], stored.switched["P"])
+    assert {k: v for k, v in back.switched.items() if k != "P"} == {k: v for k, v in stored.switched.items() if k != "P"}
+    assert back.destabilising == stored.destabilising
+
+
+@pytest.mark.parametrize("given, message", [
+    (dict(switched={"step": 0.025}), r"switched must be a dict with the keys \['gain_at', 'step', 'margin'\]"),
+    (dict(falsify={"gain_at": "left", "step": 0.01, "reach": 1.2, "max_length": 6, "max_dwell": 20}),
+     r"falsify\['gain_at'\] must be 'input' or 'output', got 'left'"),
+])
+def test_search_refuses_bad_arbitrary_switching_settings_before_searching(given, message):
+    settings = DwellSettings(gain_at="input", form="gc", path="gc")
+    with pytest.raises(ValueError, match=message):
+        search_certificates(ControllerDesign.paper(7, 4.0), settings, **given)

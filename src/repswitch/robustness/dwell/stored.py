@@ -10,8 +10,10 @@ constant gain error ``delta``) is proved by a chain of certificates on each side
   (:func:`~repswitch.robustness.dwell.continuation.path_interval`), each ``[delta_a, delta_b]`` proved from
   the node matrices at its two ends.
 
-With the clock-dependent certificate of a time-varying ``delta`` (:class:`~repswitch.robustness.dwell.lyapunov.TimeVaryingDwellTest`)
-they are what a search of many seconds produces and what :func:`recheck_certificates` verifies in
+With the clock-dependent certificate of a time-varying ``delta`` (:class:`~repswitch.robustness.dwell.lyapunov.TimeVaryingDwellTest`),
+and optionally the bounds of *arbitrary* switching at the same design (the switched Lyapunov
+function on the interval of its linear search, the first destabilising switching sequences of
+:func:`~repswitch.robustness.bounds.falsify.falsification_interval`), they are what a search of many seconds produces and what :func:`recheck_certificates` verifies in
 a few: :func:`search_certificates` runs the search and keeps every matrix the row's bounds rest
 on, :func:`save_certificates` writes them as ``NAME.npz`` (the matrices) beside ``NAME.json``
 (a measurement of :func:`~repswitch.io.traces.load_measurement`: the design, the settings, the
@@ -24,8 +26,9 @@ every condition is formed again from them and checked by ``eigvalsh``
 (:func:`~repswitch.robustness.certificate.recheck`, above the rounding floor
 :func:`~repswitch.robustness.dwell.lyapunov.rounding_floor`; a frozen margin within that floor
 with the conditions formed in ``longdouble``, :func:`~repswitch.robustness.dwell.extended.extended_margin`),
-each interpolation interval by :func:`~repswitch.robustness.dwell.path.cover_segment`, and the
-intervals must join without a gap from 0 to the row's bounds.  A changed matrix entry fails the
+each interpolation interval by :func:`~repswitch.robustness.dwell.path.cover_segment`, each
+destabilising sequence by the spectral radius of its product, and the intervals must join without
+a gap from 0 to the row's bounds.  A changed matrix entry fails the
 conditions; a design other than the stored one (plant, ``N``, ``Q`` or ``C``, :func:`design_record`)
 is refused.
 """
@@ -44,21 +47,29 @@ from ...io.output import atomic_open, write_json
 from ...io.traces import file_sha256, load_measurement
 from ...plants import GAIN_AT
 from ..certificate import CERTIFIED, DEFAULT_MARGIN, MIN_MARGIN, NOT_CERTIFIED, prepared_modes, recheck
+from ..bounds.falsify import Destabiliser, falsification_interval
 from ..conditions import vertex_conditions
 from ..maps.dwell import DwellSettings, dwell_gain_row
+from ..maps.region import search_limits
+from ..maps.search import search_interval
 from .extended import GAIN, extended_margin
 from .graphs import default_graphs
 from .lyapunov import DwellResult, FrozenDwellTest, TimeVaryingDwellTest, rounding_floor
 from .path import cover_segment
 
-__all__ = ["SIDES", "SEGMENT_MIN", "StoredCertificates", "CertificateCheck", "design_record", "search_certificates",
-           "save_certificates", "save_matrices", "load_matrices", "load_certificates", "recheck_certificates"]
+__all__ = ["SIDES", "SEGMENT_MIN", "SWITCHED_KEYS", "FALSIFY_KEYS", "StoredCertificates", "CertificateCheck",
+           "design_record", "search_certificates", "save_certificates", "save_matrices", "load_matrices",
+           "load_certificates", "recheck_certificates", "stored_switched", "stored_destabilising"]
 
 #: The two sides of a row, ``"min"`` (``delta < 0``) and ``"max"`` (``delta > 0``), and their signs.
 SIDES = {"min": -1.0, "max": 1.0}
 #: Smallest half-width of a segment of :func:`~repswitch.robustness.dwell.path.cover_segment` (that of
 #: :func:`~repswitch.robustness.dwell.continuation.path_interval`'s search).
 SEGMENT_MIN = 1e-6
+#: The settings of the stored switched Lyapunov function (``switched`` of :func:`search_certificates`).
+SWITCHED_KEYS = ("gain_at", "step", "margin")
+#: The settings of the stored destabilising sequences (``falsify`` of :func:`search_certificates`).
+FALSIFY_KEYS = ("gain_at", "step", "reach", "max_length", "max_dwell")
 
 
 @dataclass
@@ -90,6 +101,16 @@ class StoredCertificates:
     time_varying : dict or None
         ``{"delta_min", "delta_max", "P"}``: the clock-dependent certificate, ``P`` of shape
         ``(dwell + 1, n, n)`` (test coordinates of ``tv_gain_at``).
+    switched : dict or None
+        ``{"gain_at", "step", "margin", "delta_min", "delta_max", "P"}``: the switched Lyapunov
+        function of arbitrary switching (Daafouz et al., Theorem 2; the clock-dependent test with a
+        dwell of one sample: nodes ``P_open``, ``P_closed``, ``P`` of shape ``(2, n, n)``) on the
+        interval found by the linear search from 0 in steps of ``step``
+        (:func:`~repswitch.robustness.maps.search.search_interval`).
+    destabilising : dict or None
+        ``{"gain_at", "step", "reach", "max_length", "max_dwell", "min", "max"}``: the settings of
+        :func:`~repswitch.robustness.bounds.falsify.falsification_interval` and, per side, ``None``
+        or the first destabilising sequence found, ``{"delta", "growth", "sequence"}``.
     """
 
     design: dict
@@ -99,6 +120,8 @@ class StoredCertificates:
     pieces: dict
     path: dict
     time_varying: dict | None = None
+    switched: dict | None = None
+    destabilising: dict | None = None
 
 
 @dataclass
@@ -118,6 +141,12 @@ class CertificateCheck:
         ``floor`` (the margin it must reach), ``ok``, ``segments`` (intervals only), ``check``.
     time_varying : DwellResult or None
         The re-checked clock-dependent certificate (``checked_margin``, ``verdict``).
+    switched : DwellResult or None
+        The re-checked switched Lyapunov function of arbitrary switching.
+    destabilising : dict
+        Per side of a stored sequence, its :class:`~repswitch.robustness.bounds.falsify.Destabiliser`
+        with the growth ``rho(product)^(1/L)`` computed again from the mode matrices (``None``
+        where none was stored).
     seconds : float
     """
 
@@ -126,6 +155,8 @@ class CertificateCheck:
     delta_max: float
     checks: list = field(default_factory=list, repr=False)
     time_varying: DwellResult | None = None
+    switched: DwellResult | None = None
+    destabilising: dict = field(default_factory=dict)
     seconds: float = 0.0
 
     def summary(self) -> dict:
@@ -138,9 +169,12 @@ class CertificateCheck:
                 out[f"{kind}_{side}"] = {"count": len(rows), "ok": all(c["ok"] for c in rows),
                                          "smallest_margin": min((c["margin"] for c in rows), default=None),
                                          "segments": sum(c.get("segments", 0) for c in rows)}
-        if self.time_varying is not None:
-            out["time_varying"] = {"verdict": self.time_varying.verdict,
-                                   "margin": self.time_varying.checked_margin}
+        for name in ("time_varying", "switched"):
+            r = getattr(self, name)
+            if r is not None:
+                out[name] = {"verdict": r.verdict, "margin": r.checked_margin}
+        for key, w in self.destabilising.items():
+            out[f"destabilising_{key}"] = None if w is None else {"delta": w.delta, "growth": w.growth}
         return out
 
 
@@ -194,7 +228,7 @@ def design_record(design) -> dict:
 
 
 def search_certificates(design, settings: DwellSettings, tv_interval=None, tv_gain_at: str = "output",
-                        progress=None) -> StoredCertificates:
+                        switched: dict | None = None, falsify: dict | None = None, progress=None) -> StoredCertificates:
     """Run :func:`~repswitch.robustness.maps.dwell.dwell_gain_row` and keep the certificates of its row.
 
     The row is the search's own: the certificates are those its ``record`` hook is told of (the
@@ -203,8 +237,12 @@ def search_certificates(design, settings: DwellSettings, tv_interval=None, tv_ga
     path replaces that graph's pieces, so each side is (16), its pieces, then the path: nothing is
     certified by a certificate that is not kept).  ``tv_interval``: also the clock-dependent
     certificate of :class:`~repswitch.robustness.dwell.lyapunov.TimeVaryingDwellTest` on it (loop
-    of ``tv_gain_at``).  Every certificate is re-checked (:func:`recheck_certificates`) before it
-    is returned.
+    of ``tv_gain_at``).  ``switched``: also the switched Lyapunov function of arbitrary switching
+    (:class:`~repswitch.robustness.dwell.lyapunov.TimeVaryingDwellTest` with a dwell of one sample)
+    on the interval of its linear search, and ``falsify``: the first destabilising sequences of
+    arbitrary switching (:func:`~repswitch.robustness.bounds.falsify.falsification_interval`), both
+    on the loop of their ``gain_at``.  Every certificate is re-checked
+    (:func:`recheck_certificates`) before it is returned.
 
     Parameters
     ----------
@@ -214,6 +252,11 @@ def search_certificates(design, settings: DwellSettings, tv_interval=None, tv_ga
         The row's settings (:class:`~repswitch.robustness.maps.dwell.DwellSettings`).
     tv_interval : (float, float), optional
     tv_gain_at : {"input", "output"}
+    switched : dict, optional
+        The keys :data:`SWITCHED_KEYS`: ``gain_at``, the linear search's ``step`` and the LMI ``margin``.
+    falsify : dict, optional
+        The keys :data:`FALSIFY_KEYS`: ``gain_at`` and the arguments ``step``, ``reach``,
+        ``max_length``, ``max_dwell`` of ``falsification_interval``.
     progress : callable, optional
         Called with one line of text per step.
 
@@ -228,6 +271,8 @@ def search_certificates(design, settings: DwellSettings, tv_interval=None, tv_ga
     if settings.path is None or settings.form != settings.path:
         raise ValueError(f"form and path must be the same graph form (the path replaces its pieces), got "
                          f"{settings.form!r}, {settings.path!r}")
+    sw = None if switched is None else _settings(switched, SWITCHED_KEYS, "switched")
+    unstable = None if falsify is None else _settings(falsify, FALSIFY_KEYS, "falsify")
     settings = replace(settings, dwell=design.N if settings.dwell is None else settings.dwell)
     rec = _Recorder()
     row = dwell_gain_row(design, settings, progress, record=rec)
@@ -241,14 +286,37 @@ def search_certificates(design, settings: DwellSettings, tv_interval=None, tv_ga
         r = TimeVaryingDwellTest(design.polytope(tv_gain_at), settings.dwell)(lo, hi)
         if r.certified:
             tv = {"delta_min": lo, "delta_max": hi, "P": np.array(r.P)}
+    if sw is not None:
+        test = TimeVaryingDwellTest(design.polytope(sw["gain_at"]), 1, margin=float(sw["margin"]))
+        found = search_interval(test, "linear", step=float(sw["step"]), limits=search_limits(test.modes))
+        r = test(found.delta_min, found.delta_max)
+        if found.certified_nominal and r.certified:
+            sw.update(delta_min=found.delta_min, delta_max=found.delta_max, P=np.array(r.P))
+        else:
+            sw = None
+    if unstable is not None:
+        found = falsification_interval(design.polytope(unstable["gain_at"]), step=float(unstable["step"]),
+                                       reach=float(unstable["reach"]), max_length=int(unstable["max_length"]),
+                                       max_dwell=int(unstable["max_dwell"]))
+        for key, w in zip(SIDES, found):
+            unstable[key] = None if w is None else {"delta": float(w.delta), "growth": float(w.growth),
+                                                    "sequence": [int(m) for m in w.sequence]}
     stored = StoredCertificates(record, {**asdict(settings), "quadratic_margin": DEFAULT_MARGIN,
                                          "tv_gain_at": tv_gain_at},
-                                row, quadratic, rec.pieces, chains, tv)
+                                row, quadratic, rec.pieces, chains, tv, sw, unstable)
     check = recheck_certificates(stored, design)
     if not check.certified:
         bad = next(c for c in check.checks if not c["ok"])
         raise RuntimeError(f"a recorded certificate does not re-check: {bad}")
     return stored
+
+
+def _settings(given: dict, keys: tuple, name: str) -> dict:
+    """``given`` with exactly the keys ``keys`` and a ``gain_at`` of :data:`~repswitch.plants.GAIN_AT`, as a new dict."""
+    if not isinstance(given, dict) or set(given) != set(keys):
+        raise ValueError(f"{name} must be a dict with the keys {list(keys)}, got {given!r}")
+    check_choice(given["gain_at"], f"{name}['gain_at']", GAIN_AT)
+    return dict(given)
 
 
 def save_certificates(stored: StoredCertificates, path, measured: dict, regenerate: str) -> tuple[Path, Path]:
@@ -277,9 +345,15 @@ def save_certificates(stored: StoredCertificates, path, measured: dict, regenera
     meta["time_varying"] = None if tv is None else {"delta_min": tv["delta_min"], "delta_max": tv["delta_max"]}
     if tv is not None:
         arrays["time_varying"] = tv["P"]
+    sw = stored.switched
+    meta["switched"] = None if sw is None else {k: v for k, v in sw.items() if k != "P"}
+    if sw is not None:
+        arrays["switched"] = sw["P"]
+    meta["destabilising"] = stored.destabilising
     doc = {"description": (f"Dwell-time certificates of the row of repswitch.robustness.maps.dwell.dwell_gain_row at "
                            f"N = {stored.design['N']}, C = {stored.design['C']:g} (the switching law's signals, a "
-                           "constant gain error) and the clock-dependent certificate of a time-varying delta: the "
+                           "constant gain error), the clock-dependent certificate of a time-varying delta and the bounds "
+                           "of arbitrary switching: the "
                            f"matrices in {base.with_suffix('.npz').name}, re-checked by repswitch.robustness.dwell.stored."
                            "recheck_certificates"),
            "measured": measured, "regenerate": regenerate,
@@ -348,7 +422,10 @@ def load_certificates(name: str, directory=None) -> StoredCertificates:
                                             "P": arrays[f"path_{key}"]}
     tv = v["time_varying"]
     tv = None if tv is None else {**tv, "P": arrays["time_varying"]}
-    return StoredCertificates(v["design"], v["settings"], v["row"], quadratic, pieces, path, tv)
+    sw = v.get("switched")
+    sw = None if sw is None else {**sw, "P": arrays["switched"]}
+    return StoredCertificates(v["design"], v["settings"], v["row"], quadratic, pieces, path, tv, sw,
+                              v.get("destabilising"))
 
 
 def _quadratic_check(loops, side, kind, g, lo, hi, P, margin):
@@ -376,8 +453,8 @@ def recheck_certificates(stored: StoredCertificates, design) -> CertificateCheck
 
     The conditions are rebuilt from the mode matrices of ``design.polytope(gain_at)`` (module
     docstring); each side's bound is where its chain of checked intervals from 0 ends,
-    ``certified`` only if both reach the stored row's bounds and the time-varying certificate
-    (if any) holds.
+    ``certified`` only if both reach the stored row's bounds, the time-varying certificate and the
+    switched Lyapunov function (if any) hold and every stored destabilising sequence grows.
 
     Parameters
     ----------
@@ -446,20 +523,79 @@ def recheck_certificates(stored: StoredCertificates, design) -> CertificateCheck
                                "segments": segments, "check": "cover_segment, interpolated frozen certificates"})
                 extend(min(a, b), max(a, b), ok)
         bounds[key] = side * reached
-    tv = None
-    if stored.time_varying is not None:
-        t = stored.time_varying
-        test = TimeVaryingDwellTest(design.polytope(s["tv_gain_at"]), dwell, margin=s["margin"])
-        Ps = list(t["P"])
-        conds = test.conditions(t["delta_min"], t["delta_max"]) if len(Ps) == test.graph.K else []
-        m = recheck(Ps, conds) if conds else -np.inf
-        floor = max(test.margin, MIN_MARGIN, rounding_floor(Ps, conds)) if conds else np.inf
-        tv = DwellResult(CERTIFIED if m >= floor else NOT_CERTIFIED, test.margin, None, m, test.solver + "/stored",
-                         "stored", Ps, 0.0, (t["delta_min"], t["delta_max"]),
-                         f"stored clock-dependent certificate re-checked by eigvalsh: margin {m:.3g}, "
-                         f"floor {floor:.2g}",
-                         signed_margin=m, graph=test.graph)
+    t, sw = stored.time_varying, stored.switched
+    tv = None if t is None else _clock_check(design.polytope(s["tv_gain_at"]), dwell, s["margin"], t)
+    sw = None if sw is None else _clock_check(design.polytope(sw["gain_at"]), 1, float(sw["margin"]), sw)
+    unstable = {} if stored.destabilising is None else _destabilising_check(design, stored.destabilising)
     row = stored.row
     certified = (bounds["min"] <= row["delta_min"] and bounds["max"] >= row["delta_max"]
-                 and (tv is None or tv.certified))
-    return CertificateCheck(bool(certified), bounds["min"], bounds["max"], checks, tv, time.perf_counter() - start)
+                 and (tv is None or tv.certified) and (sw is None or sw.certified)
+                 and all(w is None or w.destabilising for w in unstable.values()))
+    return CertificateCheck(bool(certified), bounds["min"], bounds["max"], checks, tv, sw, unstable,
+                            time.perf_counter() - start)
+
+
+def _clock_check(modes, dwell: int, margin: float, stored: dict) -> DwellResult:
+    """The stored clock-dependent certificate ``stored`` (``delta_min``, ``delta_max``, ``P``) of
+    :class:`~repswitch.robustness.dwell.lyapunov.TimeVaryingDwellTest` with ``dwell`` on ``modes``,
+    its conditions formed again and checked by ``eigvalsh`` above the rounding floor."""
+    test = TimeVaryingDwellTest(modes, dwell, margin=margin)
+    Ps = list(stored["P"])
+    conds = test.conditions(stored["delta_min"], stored["delta_max"]) if len(Ps) == test.graph.K else []
+    m = recheck(Ps, conds) if conds else -np.inf
+    floor = max(test.margin, MIN_MARGIN, rounding_floor(Ps, conds)) if conds else np.inf
+    return DwellResult(CERTIFIED if m >= floor else NOT_CERTIFIED, test.margin, None, m, test.solver + "/stored",
+                       "stored", Ps, 0.0, (stored["delta_min"], stored["delta_max"]),
+                       f"stored clock-dependent certificate (dwell {dwell}) re-checked by eigvalsh: margin {m:.3g}, "
+                       f"floor {floor:.2g}", signed_margin=m, graph=test.graph)
+
+
+def _destabilising_check(design, stored: dict) -> dict:
+    """Per side, the stored destabilising sequence as a :class:`~repswitch.robustness.bounds.falsify.Destabiliser`
+    whose growth ``rho(A_{s_L} ... A_{s_1})^(1/L)`` is computed again from the mode matrices of
+    ``design.polytope(gain_at)`` at its ``delta`` (``None`` where none was stored); a ``delta`` off
+    the grid ``k step`` of the search, or a mode index out of range, gets growth ``-inf``."""
+    modes = design.polytope(stored["gain_at"])
+    step, out = float(stored["step"]), {}
+    for key in SIDES:
+        w = stored.get(key)
+        if w is None:
+            out[key] = None
+            continue
+        delta, sequence = float(w["delta"]), tuple(int(m) for m in w["sequence"])
+        growth = -np.inf
+        k = round(delta / step)
+        if sequence and abs(delta - k * step) <= 1e-12 and all(0 <= m < modes.n_modes for m in sequence):
+            A, M = modes.at(delta), np.eye(modes.n)
+            for m in sequence:
+                M = A[m] @ M
+            growth = float(max(abs(np.linalg.eigvals(M)))) ** (1.0 / len(sequence))
+        out[key] = Destabiliser(delta, growth, sequence)
+    return out
+
+
+def stored_switched(stored: StoredCertificates, check: CertificateCheck, settings: dict) -> dict | None:
+    """The interval of the stored switched Lyapunov function, ``{"delta_min", "delta_max"}``, if it was
+    searched with ``settings`` (the keys :data:`SWITCHED_KEYS`) and ``check`` (the
+    :func:`recheck_certificates` of ``stored``) certifies it; ``None`` otherwise (search it)."""
+    sw = stored.switched
+    if sw is None or check.switched is None or not check.switched.certified:
+        return None
+    if {k: sw[k] for k in SWITCHED_KEYS} != _settings(settings, SWITCHED_KEYS, "settings"):
+        return None
+    return {"delta_min": float(sw["delta_min"]), "delta_max": float(sw["delta_max"])}
+
+
+def stored_destabilising(stored: StoredCertificates, check: CertificateCheck, settings: dict) -> tuple | None:
+    """The stored first destabilising sequences of arbitrary switching, ``(lower, upper)`` as
+    re-checked by ``check`` (each a :class:`~repswitch.robustness.bounds.falsify.Destabiliser` or
+    ``None``, as :func:`~repswitch.robustness.bounds.falsify.falsification_interval` returns), if
+    they were searched with ``settings`` (the keys :data:`FALSIFY_KEYS`) and each grows; ``None``
+    otherwise (search them)."""
+    d = stored.destabilising
+    if d is None or {k: d[k] for k in FALSIFY_KEYS} != _settings(settings, FALSIFY_KEYS, "settings"):
+        return None
+    found = tuple(check.destabilising.get(key) for key in SIDES)
+    if any(w is not None and not w.destabilising for w in found):
+        return None
+    return found
