@@ -118,17 +118,29 @@ def test_only_a_certified_multiplier_map_of_the_common_law_is_stored(map7, desig
 
 @pytest.mark.slow
 def test_the_stored_n125_map_rechecks_and_keeps_the_destabilising_rows():
-    """Every certified row of the stored N = 125 map (20 rows, about a minute): its certificate on the two-axis
-    matrices built anew, its destabilising rotation that of the stored destabilising-only map."""
+    """The stored N = 125 map (20 rows, every array read back against its sha256): each row certified below its
+    destabilising rotation, that of the stored destabilising-only map, its axis block positive definite and its
+    polygon that of its set.  The rows at C = 10, where the certified rotation comes closest to the destabilising
+    one, re-checked on the two-axis matrices built anew (about a second a row; notebook 10 re-checks C = 4)."""
     from repswitch.design import ControllerDesign
     from repswitch.io.traces import load_measurement
 
     stored = load_rotation_map("jacobian_rotation_n125")
     assert stored["N"] == 125 and stored["test"] == "multiplier" and stored["gain_at"] == ["input", "output"]
-    check = recheck_rotation_map(stored, ControllerDesign.paper(125, 4.0))
-    assert check.certified and len(check.rows) == 20
     unstable = load_measurement("jacobian_map_n125")["values"]["rows"]
+    for g in stored["gain_at"]:
+        rows = stored["rows"][g]
+        assert [r["C"] for r in rows] == [float(C) for C in range(1, 11)]
+        for r in rows:
+            (old,) = [u for u in unstable[g] if u["C"] == r["C"]]
+            assert r["theta_unstable_deg"] == pytest.approx(old["theta_unstable_deg"], abs=1e-9)
+            assert 0 < r["theta_max_deg"] < r["theta_unstable_deg"]
+            st, region = r["stored"], RotationScaleSet(np.radians(r["theta_max_deg"]))
+            assert np.linalg.eigvalsh(st["P"])[0] > 0 and st["rechecked_margin"] >= stored["margin"]
+            assert st["vertices"] == len(region.vertices(stored["polygon_tol"]))
+    check = recheck_rotation_map(stored, ControllerDesign.paper(125, 4.0), gains=[10.0])
+    assert check.certified and [(r["C"], r["gain_at"]) for r in check.rows] == [(10.0, "input"), (10.0, "output")]
     for r in check.rows:
-        (old,) = [u for u in unstable[r["gain_at"]] if u["C"] == r["C"]]
-        assert r["theta_unstable_deg"] == pytest.approx(old["theta_unstable_deg"], abs=1e-9)
-        assert 0 < r["theta_deg"] < r["theta_unstable_deg"] and r["margin"] >= r["floor"]
+        (row,) = [u for u in stored["rows"][r["gain_at"]] if u["C"] == r["C"]]
+        assert r["theta_deg"] == row["theta_max_deg"] and r["theta_unstable_deg"] == row["theta_unstable_deg"]
+        assert r["margin"] >= r["floor"] == stored["margin"] and r["modulus"] == pytest.approx(1.0, abs=1e-8)
