@@ -137,12 +137,13 @@ def test_the_first_order_test_certifies_the_same_rotation(design7):
     """The multiplier test's bisection to 0.1 deg against the first-order test (16) on the two-axis
     matrices: the first-order test certifies the arc of the multiplier's ``theta_max`` and not the one
     0.1 deg beyond, so the two largest rotations agree to the resolution (the multiplier test is
-    sufficient only; measured 0.04 deg smaller at the input, 0.006 at the output)."""
+    sufficient only; measured 0.04 deg smaller at the input, 0.006 at the output).  Both on the polygon of
+    one piece (excess up to 0.1, three vertices): the rotation the tests reach is set at the arc's ends,
+    vertices of every polygon (the multiplier's ``theta_max`` is that of the polygon of excess 1e-2)."""
     for g in ("input", "output"):
-        kyp = certified_rotation(JacobianQuadraticTest(design7, "common", g, 1e-2, test="multiplier"), tol_deg=0.1)
-        first = JacobianQuadraticTest(design7, "common", g, 1e-2)
+        kyp = certified_rotation(JacobianQuadraticTest(design7, "common", g, 0.1, test="multiplier"), tol_deg=0.1)
+        first = JacobianQuadraticTest(design7, "common", g, 0.1)
         assert kyp.certificate.certified and 0 < kyp.theta_max < kyp.theta_unstable
+        assert kyp.certificate.vertices == 3
         assert first(RotationScaleSet(kyp.theta_max)).certified
         assert not first(RotationScaleSet(kyp.theta_max + np.radians(0.1))).certified
-
-
