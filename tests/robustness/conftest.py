@@ -1,7 +1,7 @@
-"""Fixtures of the robustness tests: the ``N = 15``, ``C = 4`` loops, the independent references
-that rebuild and re-check the conditions of a certificate, a fake test of a known certified region,
-the quadratic sides of the ``N = 8`` dwell rows, one coarse ``N = 8`` dwell row and one dwell map with a
-path phase."""
+"""Fixtures of the robustness tests: the ``N = 15``, ``C = 4`` loops, the real design's ``N = 125`` loop and its
+multiplier test, the independent references that rebuild and re-check the conditions of a certificate, a fake
+test of a known certified region, the quadratic sides of the ``N = 8`` dwell rows, one coarse ``N = 8`` dwell row
+and one dwell map with a path phase."""
 import numpy as np
 import pytest
 
@@ -20,6 +20,24 @@ def output15():
 def input15():
     """``N = 15``, ``C = 4``, the gain error at the plant input."""
     return loop_polytope(ControllerDesign.paper(15, 4.0), gain_at="input")
+
+
+@pytest.fixture(scope="session")
+def output125():
+    """``N = 125``, ``C = 4``, the gain error at the plant output: the real design's loop (260 states).  Its tests
+    (quadratic/test_kyp.py, refute/test_multiplier.py) share the ``xdist_group`` "loops-n125", so that it and
+    ``out125_test`` are built once a run."""
+    return loop_polytope(ControllerDesign.paper(125, 4.0), gain_at="output")
+
+
+@pytest.fixture(scope="session")
+def out125_test(output125):
+    """:class:`~repswitch.robustness.quadratic.kyp.MultiplierTest` of ``output125`` (its frequency response, a
+    second to build): the stored ``N = 125`` row is certified again with it, the refutations read its LFT and
+    frequency grid."""
+    from repswitch.robustness.quadratic.kyp import MultiplierTest
+
+    return MultiplierTest(output125)
 
 
 @pytest.fixture(scope="session")

@@ -751,31 +751,37 @@ def test_the_screen_counts_an_inaccurate_answer_as_the_full_test_does(fresh_out,
 
 N125_MAP = load_measurement("lmi_map_n125")["values"]["rows"]
 
+#: With the refutation of refute/test_multiplier.py, on the session's N = 125 loop (tests/robustness/conftest.py).
+N125 = pytest.mark.xdist_group("loops-n125")
 
+
+@N125
 @pytest.mark.slow
-def test_the_stored_n125_map_is_a_map_of_certified_intervals():
+def test_the_stored_n125_map_is_a_map_of_certified_intervals(output125):
     """data/lmi_map_n125.json: 10 gains in both realisations, each interval containing 0 inside the
-    per-mode spectral bounds (recomputed here at C = 4); with delta at the output the widest is at the
-    paper's gain C = 4 (as Fig. 8 at N = 15) and narrower than the paper's interval at N = 15."""
+    per-mode spectral bounds (recomputed here at C = 4, delta at the output: the realisations have one
+    transfer function, their mode matrices are similar, so the bounds are those of both rows); with delta at
+    the output the widest is at the paper's gain C = 4 (as Fig. 8 at N = 15) and narrower than the paper's
+    interval at N = 15."""
     width = lambda r: r["delta_max"] - r["delta_min"]  # noqa: E731
+    lo, hi = search_limits(output125)
     for gain_at, rows in N125_MAP.items():
         assert [r["C"] for r in rows] == [float(C) for C in range(1, 11)]
         r = rows[3]  # the spectral bounds at C = 4, from scratch
-        lo, hi = search_limits(loop_polytope(ControllerDesign.paper(125, r["C"]), gain_at=gain_at))
         assert (lo, hi) == pytest.approx((r["spectral_min"], r["spectral_max"]), abs=1e-9)
         assert all(r["spectral_min"] < r["delta_min"] < 0 < r["delta_max"] < r["spectral_max"] for r in rows)
     best = max(N125_MAP["output"], key=width)
     assert best["C"] == 4.0 and width(best) < PAPER[1] - PAPER[0]
 
 
+@N125
 @pytest.mark.slow
-def test_a_stored_n125_row_is_certified_again_and_is_the_boundary():
+def test_a_stored_n125_row_is_certified_again_and_is_the_boundary(out125_test):
     """The stored row at C = 4, delta at the output, certified again from scratch (certificate
     re-checked here by eigvalsh on the four vertex LMIs); 0.01 beyond its upper end is not certified."""
     row = next(r for r in N125_MAP["output"] if r["C"] == 4.0)
-    test = MultiplierTest(loop_polytope(ControllerDesign.paper(125, 4.0), gain_at="output"))
     interval = (row["delta_min"], row["delta_max"])
-    r = test(*interval)
+    r = out125_test(*interval)
     assert r.certified
-    assert normalised_margin(r.P[0], test.modes.vertices(*interval)) >= test.margin
-    assert not test(row["delta_min"], row["delta_max"] + 0.01).certified
+    assert normalised_margin(r.P[0], out125_test.modes.vertices(*interval)) >= out125_test.margin
+    assert not out125_test(row["delta_min"], row["delta_max"] + 0.01).certified

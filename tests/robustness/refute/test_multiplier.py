@@ -128,12 +128,12 @@ def test_vertex_order_is_the_checkers():
     assert [np.diag(D).tolist() for D in vertex_deltas(-0.3, 0.2)] == [[-0.3, 0], [-0.3, 1], [0.2, 0], [0.2, 1]]
 
 
+@pytest.mark.xdist_group("loops-n125")          # with the stored N = 125 map's tests of quadratic/test_kyp.py
 @pytest.mark.slow
-def test_the_real_design_with_delta_at_the_output_is_refuted_and_at_the_input_is_not():
+def test_the_real_design_with_delta_at_the_output_is_refuted_and_at_the_input_is_not(out125_test):
     # N = 125, C = 4, the paper's interval: (16) has a certificate with delta at the plant input
     # (notebook 08) and none with delta at the output: refuted by a few frequencies
-    out = MultiplierTest(loop_polytope(ControllerDesign.paper(125, 4.0), gain_at="output"))
-    cand, check = refute_quadratic(out, -0.325, 0.3)
+    cand, check = refute_quadratic(out125_test, -0.325, 0.3)
     assert check.refutes and check.h > 100 * check.threshold and check.frequencies <= 20
     inp = MultiplierTest(loop_polytope(ControllerDesign.paper(125, 4.0), gain_at="input"))
     cand, check = refute_quadratic(inp, -0.325, 0.3)
