@@ -64,11 +64,14 @@ def test_lmi_map_refute_decides_each_bound_to_the_tolerance(tmp_path):
 
 @pytest.mark.slow
 def test_backend_follows_the_test_kind(tmp_path):
+    # C = 8: its spectral bound 0.18 ends the upper legs before the first-order test fails there (each failure is
+    # the test's whole budget), so one failure, on the lower leg
     out = tmp_path / "map.json"
-    assert main(["lmi-map", "--N", "7", "--gains", "4", "--method", "linear", "--test", "switched",
+    assert main(["lmi-map", "--N", "7", "--gains", "8", "--method", "linear", "--test", "switched",
                  "--step", "0.1", "--json", str(out)]) == 0
     data = json.loads(out.read_text())
-    assert data["backend"] == "first-order" and data["gains"][0]["delta_max"] > 0
+    (row,) = data["gains"]
+    assert data["backend"] == "first-order" and row["delta_min"] < 0 < row["delta_max"] < row["spectral_max"]
 
 
 def test_certify_refutes_beyond_the_spectral_limit(tmp_path):
