@@ -4,7 +4,6 @@ this process (its pool of workers forked from it); the script as a process of it
 import importlib.util
 import json
 import os
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -49,8 +48,10 @@ def test_short_benchmark_run_prints_its_goals_as_one_json_line(capsys):
 
 @pytest.mark.slow
 def test_the_benchmark_on_a_users_recordings_runs_those_only_and_lists_every_run(tmp_path, capsys):
-    mine = tmp_path / "my_recording.csv"              # a user's copy, outside data/
-    shutil.copy(data_dir() / "extmarker_201205101522-UCC-1-N-138-6.csv", mine)
+    # a user's copy, outside data/, of the first 120 s (10 Hz): a push at 90 s and three periods of 6.7 s after it
+    lines = (data_dir() / "extmarker_201205101522-UCC-1-N-138-6.csv").read_text(encoding="utf-8").splitlines()
+    mine = tmp_path / "my_recording.csv"
+    mine.write_text("\n".join(lines[:1201]) + "\n", encoding="utf-8")
     line = _last_line(capsys, benchmark.main(["--recordings", str(mine), "--workers", "1"]))
     assert line["signals"] == ["my_recording"]
     assert {r["signal"] for r in line["runs"]} == {"my_recording"}
