@@ -30,7 +30,8 @@ KEYS = ("median_R", "worst_R", "median_R_LAC", "belt_R", "median_R_gain_error", 
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--workers", type=int, default=2, help="processes (default 2)")
-    ap.add_argument("--quick", action="store_true", help="one recording, two synthetic spreads, 110 s")
+    ap.add_argument("--quick", action="store_true",
+                    help="one recording and the exactly periodic synthetic signal (110 s)")
     ap.add_argument("--recordings", nargs="+", metavar="FILE", default=None,
                     help="ExtMarker CSV files to study instead of those of data/ (no synthetic signals unless "
                          "--synthetic)")
@@ -48,8 +49,8 @@ def main(argv=None) -> dict:
         synthetic = {} if args.synthetic else {"spreads": (), "belt": False}
         sigs = signals([Path(f) for f in args.recordings], **synthetic)
     elif args.quick:
-        sigs = signals([p for p in recordings() if "-LAC-1-N-138-6" in p.name], spreads=(0.0, 0.1),
-                       duration=110.0, belt=False)
+        sigs = signals([p for p in recordings() if "-LAC-1-N-138-6" in p.name], spreads=(0.0,), duration=110.0,
+                       belt=False)
     else:
         sigs = signals()
     out = study(sigs, workers=args.workers)
