@@ -156,16 +156,16 @@ def test_interior_point_is_given_up_after_consecutive_failures(input15, monkeypa
 @pytest.mark.slow
 def test_cycle_boundary_certificate_beyond_the_gc_and_runs_graphs(input8, eig_margin, rebuilt_conditions):
     """At delta = -0.93 (N = 8, C = 4, input) the gc graph certifies nothing; one matrix that
-    decreases over each whole cycle does (a cycles graph smaller than the default: 383 edges)."""
+    decreases over each whole cycle does (a cycles graph much smaller than the default: 161 edges)."""
     delta = -0.93
     assert not FrozenDwellTest(input8, 8, form="gc")(delta).certified
-    test = FrozenDwellTest(input8, 8, graphs=(cycles_graph(8, am=16, bm=16, co=6, cc=6, f=3),))
+    test = FrozenDwellTest(input8, 8, graphs=(cycles_graph(8, am=10, bm=10, co=4, cc=4, f=2),))
     g = test.graphs[0]
     early = solve_lazy(g.edges, Powers(test.modes.at(delta)).word, g.K, test.modes.n, 1e-9,
                        deadline=time.perf_counter())   # a deadline already passed: one round, undecided
     assert early.status == "time_limit" and early.rounds == 1 and early.margin < 1e-9
     r = test(delta)
-    assert r.verdict == CERTIFIED and r.graph.form == "cycles" and len(r.graph.edges) == 383
+    assert r.verdict == CERTIFIED and r.graph.form == "cycles" and len(r.graph.edges) == 161
     assert eig_margin(r.P, rebuilt_conditions(r.graph, test.modes, delta)) >= max(r.margin, 1e-5)
     # continuation: the next frozen solve starts from this certificate and its active edges
     assert len(test.active["cycles"]) < 60

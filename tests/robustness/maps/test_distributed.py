@@ -176,19 +176,26 @@ def test_a_test_state_is_checked_and_restored():
 DWELL = DwellSettings(form="gc", h_min=0.05, tol=0.01)
 
 
+@pytest.fixture(scope="module")
+def dwell_tasks8(tmp_path_factory):
+    """The dwell row of ``N = 8``, ``C = 4`` (``DWELL``) as a task in this process, cached: the run and its cache."""
+    cache = tmp_path_factory.mktemp("dwell-tasks8")
+    return dist.run_dwell_grid(DESIGN, [8], [4.0], DWELL, cache=cache, progress=False), cache
+
+
 @pytest.mark.slow
-def test_dwell_rows_as_tasks_are_the_serial_rows_and_resume_from_the_cache(dwell_row8, tmp_path,
-                                                                          without_times):
-    run = dist.run_dwell_grid(DESIGN, [8], [4.0], DWELL, cache=tmp_path, progress=False)
+def test_dwell_rows_as_tasks_are_the_serial_rows_and_resume_from_the_cache(dwell_row8, dwell_tasks8, without_times):
+    run, cache = dwell_tasks8
     assert list(run.rows) == [8] and run.computed == 1
     assert without_times(run.rows[8]) == without_times([dwell_row8])
     row = run.rows[8][0]
     assert row["certified_nominal"]
     assert row["unstable_min"] < row["delta_min"] < 0 < row["delta_max"] < row["unstable_max"]
-    again = dist.run_dwell_grid(DESIGN, [8], [4.0], DWELL, cache=tmp_path, progress=False)
+    again = dist.run_dwell_grid(DESIGN, [8], [4.0], DWELL, cache=cache, progress=False)
     assert again.computed == 0 and again.rows == run.rows       # read back exactly, times included
+    assert run.expected_wall(64) == pytest.approx(run.tasks[0]["seconds"])
     other = dist.DwellTask(replace(DESIGN, C=4.0), replace(DWELL, h_min=0.04))   # another setting: another task
-    assert [p.stem for p in tmp_path.glob("*.json")] == [dist.task_key(dist.DwellTask(replace(DESIGN, C=4.0), DWELL),
+    assert [p.stem for p in cache.glob("*.json")] == [dist.task_key(dist.DwellTask(replace(DESIGN, C=4.0), DWELL),
                                                                        ["dwell"], None)]
     assert dist.task_key(other, ["dwell"], None) != dist.task_key(dist.DwellTask(replace(DESIGN, C=4.0), DWELL),
                                                                   ["dwell"], None)
@@ -249,7 +256,12 @@ def test_a_local_cluster_of_worker_processes_gives_the_serial_rows(client, seria
 
 
 @pytest.mark.slow
-def test_dwell_rows_on_a_local_cluster_are_the_serial_rows(client, dwell_row8, tmp_path, without_times):
-    run = dist.run_dwell_grid(DESIGN, [8], [4.0], DWELL, client=client, cache=tmp_path, progress=False)
+def test_dwell_rows_on_a_local_cluster_are_the_serial_rows(client, dwell_row8, dwell_tasks8, tmp_path, without_times):
+    """The row task sent to the worker process and its row sent back (the worker reads it from a copy of the
+    cache of ``dwell_tasks8``: the worker computing tasks is test_a_local_cluster_of_worker_processes_gives_the_serial_rows)."""
+    computed, cache = dwell_tasks8
+    shutil.copytree(cache, tmp_path / "cache")
+    run = dist.run_dwell_grid(DESIGN, [8], [4.0], DWELL, client=client, cache=tmp_path / "cache", progress=False)
+    assert [t["status"] for t in run.tasks] == ["hit"] and run.rows == computed.rows
     assert without_times(run.rows[8]) == without_times([dwell_row8])
     assert run.expected_wall(64) == pytest.approx(run.tasks[0]["seconds"])

@@ -73,7 +73,7 @@ def _as_json(row):
 def test_dwell_row_starts_its_pieces_at_the_quadratic_sides(quadratic8, sides8):
     """start="quadratic": the row records the quadratic sides and certifies at least them (the
     default "pieces" adds pieces of (16) first: test_dwell_row_runs_the_pieces_first_by_default); start="zero" starts at
-    the nominal loop; another start is refused."""
+    the nominal loop (of the smallest loop, N = 7); another start is refused."""
     row = quadratic8
     q = row["quadratic"]
     again = {k: v for k, v in sides8.items() if k != "certificates"}
@@ -81,7 +81,7 @@ def test_dwell_row_starts_its_pieces_at_the_quadratic_sides(quadratic8, sides8):
     assert row["start"] == "quadratic" and q == again | {"seconds": q["seconds"]}
     assert (row["certified_min"], row["certified_max"]) == (q["delta_min"], q["delta_max"])
     assert row["delta_min"] <= q["delta_min"] < 0 < q["delta_max"] <= row["delta_max"]
-    zero = dwell_gain_row(ControllerDesign.paper(8, 4.0), DwellSettings(start="zero", **COARSE))
+    zero = dwell_gain_row(ControllerDesign.paper(7, 4.0), DwellSettings(start="zero", **COARSE))
     assert zero["quadratic"] is None and (zero["certified_min"], zero["certified_max"]) == (0.0, 0.0)
     assert zero["start"] == "zero"
     with pytest.raises(ValueError, match="start must be one of"):
@@ -103,12 +103,29 @@ def test_dwell_row_runs_the_pieces_first_by_default(dwell_row8, quadratic8):
     assert row["delta_min"] < plain["delta_min"] - 0.05
 
 
+def _cached_runs(folder, interior):
+    """The JSON of ``COARSE_ARGS`` (and ``interior``) with ``--cache folder/cache``: the row computed as a
+    cached task, then the same command again, the row read back from the cache."""
+    runs = []
+    for name in ("tasks.json", "again.json"):
+        assert main(COARSE_ARGS + interior + ["--cache", str(folder / "cache"), "--json", str(folder / name)]) == 0
+        assert len(list((folder / "cache").glob("*.json"))) == 1
+        runs.append(json.loads((folder / name).read_text()))
+    return runs
+
+
+@pytest.fixture(scope="module")
+def tasks8(tmp_path_factory):
+    """:func:`_cached_runs` of ``COARSE_ARGS`` without ``--dwell-interior`` (read by the tests, never changed)."""
+    return _cached_runs(tmp_path_factory.mktemp("tasks8"), [])
+
+
 @ROWS8
 @pytest.mark.slow
-def test_lmi_map_dwell_json(tmp_path, dwell_row8, without_times):
-    out = tmp_path / "dwell.json"
-    assert main(COARSE_ARGS + ["--json", str(out)]) == 0
-    data = json.loads(out.read_text())
+def test_lmi_map_dwell_json(tasks8, dwell_row8, without_times):
+    """The JSON of the command (that of the cached task of ``tasks8``; the serial command writes the same
+    fields, test_lmi_map_dwell_as_cached_tasks_gives_the_serial_rows)."""
+    data = tasks8[0]
     assert data["test"] == "dwell" and data["dwell"] == 8 and data["case"] == "constant delta"
     assert data["start"] == "pieces" and without_times(data["gains"]) == without_times([_as_json(dwell_row8)])
     g = data["gains"][0]
@@ -130,19 +147,20 @@ def test_lmi_map_dwell_json(tmp_path, dwell_row8, without_times):
 @ROWS8
 @pytest.mark.slow
 @pytest.mark.parametrize("interior", [[], ["--dwell-interior"]])
-def test_lmi_map_dwell_as_cached_tasks_gives_the_serial_rows(tmp_path, without_times, dwell_row8, interior):
-    """The row as a cached task is the serial row (:func:`dwell_gain_row`, the module fixture without
-    ``--dwell-interior``, else the serial command), and is read back from the cache."""
-    common = COARSE_ARGS + interior
-    assert main(common + ["--cache", str(tmp_path / "cache"), "--json", str(tmp_path / "tasks.json")]) == 0
-    assert len(list((tmp_path / "cache").glob("*.json"))) == 1
-    assert main(common + ["--cache", str(tmp_path / "cache"), "--json", str(tmp_path / "again.json")]) == 0
+def test_lmi_map_dwell_as_cached_tasks_gives_the_serial_rows(tmp_path, without_times, dwell_row8, tasks8, interior):
+    """The row as a cached task is the serial row (:func:`dwell_gain_row`, the session fixture without
+    ``--dwell-interior``, else the serial command, whose JSON has the fields of the cached task's), and
+    is read back from the cache."""
     if interior:
-        assert main(common + ["--json", str(tmp_path / "serial.json")]) == 0
+        cached = _cached_runs(tmp_path, interior)
+        assert main(COARSE_ARGS + interior + ["--json", str(tmp_path / "serial.json")]) == 0
         serial = json.loads((tmp_path / "serial.json").read_text())
+        fields = lambda run: {k: v for k, v in run.items() if k not in ("gains", "best", "seconds")}  # noqa: E731
+        assert fields(serial) == fields(cached[0]) and serial["best"] == cached[0]["best"]
     else:
+        cached = tasks8
         serial = {"interior": False, "path": None, "gains": [_as_json(dwell_row8)]}
-    runs = [json.loads((tmp_path / name).read_text()) for name in ("tasks.json", "again.json")] + [serial]
+    runs = cached + [serial]
     rows = [without_times(run["gains"]) for run in runs]
     assert rows[0] == rows[1] == rows[2]
     assert runs[0]["gains"] == runs[1]["gains"]                  # read back exactly, times included
@@ -245,11 +263,12 @@ def test_a_path_of_another_graph_starts_from_the_last_gc_certificate(monkeypatch
 @ROWS8
 @pytest.mark.slow
 def test_certified_nominal_only_with_a_certificate_at_zero(tmp_path, capsys, dwell_row8):
-    """``--gains 1e-12``: the loop is marginal at ``delta = 0`` (an integrator the gain hardly closes), no test
-    certifies it, and the row says so (the quadratic map says the same for that gain); ``C = 4`` is certified."""
+    """``--gains 1e-12`` (at ``N = 7``, the smallest loop): the loop is marginal at ``delta = 0`` (an integrator
+    the gain hardly closes), no test certifies it, and the row says so (the quadratic map says the same for that
+    gain); ``C = 4`` is certified."""
     assert dwell_row8["certified_nominal"] is True and dwell_row8["quadratic"]["nominal"] is True
     out = tmp_path / "d.json"
-    assert main(["lmi-map", "--test", "dwell", "--N", "8", "--gains", "1e-12", "--budget", "1", "--h-min", "0.05",
+    assert main(["lmi-map", "--test", "dwell", "--N", "7", "--gains", "1e-12", "--budget", "1", "--h-min", "0.05",
                  "--tol", "0.01", "--dwell-form", "gc", "--json", str(out)]) == 0
     data = json.loads(out.read_text())
     tiny = data["gains"][0]
