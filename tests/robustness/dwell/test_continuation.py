@@ -85,12 +85,12 @@ PIECES = pytest.mark.xdist_group("pieces-n15")
 
 @pytest.fixture(scope="module")
 def lower15():
-    """N = 15, C = 4, lower side: the interval of (16) from 0, then pieces to h_min = 1e-3."""
+    """N = 15, C = 4, lower side: the interval of (16) from 0, then pieces to h_min = 4e-3."""
     design = ControllerDesign.paper(15, 4.0)
     tests = quadratic_tests(design)
     sides = quadratic_sides(design, tests=tests)
     start = -sides["delta_min"]
-    return tests, start, quadratic_pieces(tests, -1, start, 1.0, h_min=1e-3), 15
+    return tests, start, quadratic_pieces(tests, -1, start, 1.0, h_min=4e-3), 15
 
 
 @pytest.fixture(scope="module")
@@ -118,7 +118,7 @@ def vertex_margin(P, modes, lo, hi):
 @PIECES
 @pytest.mark.slow
 def test_pieces_extend_the_quadratic_interval_and_tile_it(lower15):
-    """At N = 15 the pieces carry the lower side from -0.6325 (one P) beyond -0.9 at h_min 1e-3,
+    """At N = 15 the pieces carry the lower side from -0.6325 (one P) beyond -0.9 at h_min 4e-3,
     contiguously, inside the destabilising cycle of the law at -0.967."""
     _, start, r, _ = lower15
     assert start == pytest.approx(0.6325, abs=1e-3)

@@ -240,21 +240,23 @@ def test_a_path_of_another_graph_starts_from_the_last_gc_certificate(monkeypatch
     """path="runs" after the gc pieces: each side's path phase runs the runs graph from where the gc
     pieces stop, started from the gc phase's last certificate as runs nodes (a gc certificate is a
     runs certificate: re-checked on the runs conditions rebuilt at that bound), and its bound is
-    the side's.  The walk itself is replaced by a stub that records its arguments."""
+    the side's.  The walk itself is replaced by a stub that records its arguments and certifies nine tenths of
+    the way to the limit (the falsification scan of the row starts there)."""
     calls = []
 
     def path_interval(test, side, limit, certified, budget=None, progress=None, seed=None, record=None):
-        calls.append((test, side, certified, seed))
-        end = side * (certified + 1e-3)
+        calls.append((test, side, certified, limit, seed))
+        end = side * (certified + 0.9 * (limit - certified))
         return PathCover(end, end, [(side * certified, end)], 1, 0.0, "stub", 2, [1e-3])
 
     monkeypatch.setattr(maps_dwell, "path_interval", path_interval)
     row = dwell_row(ControllerDesign.paper(8, 4.0), DwellSettings(path="runs", **COARSE))
-    for (test, side, certified, seed), key in zip(calls, ("max", "min")):
+    for (test, side, certified, limit, seed), key in zip(calls, ("max", "min")):
         gc, path = row[f"phases_{key}"]
         assert (gc["graph"], path["graph"], path["kind"]) == ("gc", "runs", "path") and path["stop"] == "stub"
         assert test.graphs[0].form == "runs" and side == (1.0 if key == "max" else -1.0)
-        assert certified == pytest.approx(abs(gc["bound"])) and row[f"delta_{key}"] == side * (certified + 1e-3)
+        assert certified == pytest.approx(abs(gc["bound"]))
+        assert row[f"delta_{key}"] == side * (certified + 0.9 * (limit - certified))
         assert len(seed) == 4 and all(np.array_equal(P, seed[0]) for P in seed[:3])   # P_o, P_o, P_o, P_c
         assert eig_margin(seed, rebuilt_conditions(test.graphs[0], test.modes, gc["bound"])) > 0
     assert len(calls) == 2
