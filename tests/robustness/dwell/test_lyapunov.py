@@ -67,14 +67,17 @@ def test_frozen_certificate_n15_rechecked_by_the_first_graph(output15, eig_margi
 
 
 @pytest.mark.slow
-def test_beyond_the_quadratic_interval_needs_the_runs_graph(output15, eig_margin, rebuilt_conditions):
-    """delta = 0.45 is outside (16)'s interval [-0.325, 0.3] and the switched one [-0.425, 0.35]."""
-    small = runs_graph(15, am=3, bm=2, co=6, cc=2, f=2)          # 52 edges instead of 173: a faster test
-    test = FrozenDwellTest(output15, 15, graphs=[gc_graph(15), small])
-    r = test(0.45)
+def test_beyond_the_quadratic_interval_needs_the_runs_graph(input8, eig_margin, rebuilt_conditions):
+    """N = 8, C = 4: delta = 0.46 is beyond what (16) certifies from 0 (about 0.415) and beyond the
+    reach of the gc graph (about 0.453), inside the spectral bound 0.482: the runs graph certifies it."""
+    delta = 0.46
+    assert not MultiplierTest(input8)(0.0, delta).certified
+    small = runs_graph(8, am=3, bm=2, co=6, cc=2, f=2)            # 52 edges: a faster test than the default's
+    test = FrozenDwellTest(input8, 8, graphs=[gc_graph(8), small])
+    r = test(delta)
     assert r.verdict == CERTIFIED and r.graph is small
-    assert eig_margin(r.P, rebuilt_conditions(small, test.modes, 0.45)) >= r.margin
-    assert FrozenDwellTest(output15, 15, form="gc")(0.45).verdict != CERTIFIED   # gc alone falls short
+    assert eig_margin(r.P, rebuilt_conditions(small, test.modes, delta)) >= r.margin
+    assert FrozenDwellTest(input8, 8, form="gc")(delta).verdict != CERTIFIED   # gc alone falls short
 
 
 def test_unstable_mode_is_never_certified(output15):

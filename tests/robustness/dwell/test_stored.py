@@ -81,25 +81,34 @@ def test_time_varying_certificate_matches_a_fresh_solve(check):
 
 
 @STORED
-@pytest.mark.parametrize("where", ["path", "piece", "time_varying"])
+@pytest.mark.parametrize("where", ["sides", "time_varying"])
 @pytest.mark.slow
 def test_one_changed_entry_is_refused(stored, check, where):
+    """A changed entry is refused, and its side's chain stops where the changed certificate begins: the
+    outermost piece of (16) of the lower side and the last frozen certificate of the upper side's path (one
+    entry in each side, changed together: the sides are checked apart), or the time-varying certificate."""
     bad = copy.deepcopy(stored)
-    if where == "path":       # the last frozen certificate of the lower side, its open node
-        P = bad.path["min"]["P"]
-        P[-1, 0, 3, 5] += 0.05 * np.trace(P[-1, 0]) / P.shape[-1]
-    elif where == "piece":    # the outermost piece of (16)
-        P = bad.pieces["min"][-1]["P"]
+    if where == "sides":
+        P = bad.pieces["min"][-1]["P"]          # the outermost piece of (16) of the lower side
         P[0, 0] -= 0.5 * np.trace(P) / P.shape[0]
+        P = bad.path["max"]["P"]                # the last frozen certificate of the upper side, its open node
+        P[-1, 0, 3, 5] += 0.05 * np.trace(P[-1, 0]) / P.shape[-1]
     else:
         P = bad.time_varying["P"]
         P[3, 2, 7] += 0.05 * np.trace(P[3]) / P.shape[-1]
     out = recheck_certificates(bad, DESIGN)
     assert not out.certified
-    assert any(not c["ok"] for c in out.checks) or not out.time_varying.certified
-    if where != "time_varying":   # the lower side's chain stops before the changed certificate
-        assert out.delta_min > check.delta_min
-        assert out.delta_max == check.delta_max
+    refused = [(c["side"], c["kind"], c["delta_min"], c["delta_max"]) for c in out.checks if not c["ok"]]
+    if where == "sides":
+        piece, deltas = stored.pieces["min"][-1], stored.path["max"]["deltas"]
+        assert refused == [("min", "piece", piece["delta_min"], piece["delta_max"]),
+                           ("max", "frozen", deltas[-1], deltas[-1]), ("max", "interval", deltas[-2], deltas[-1])]
+        assert out.delta_min == stored.pieces["min"][-2]["delta_min"] > check.delta_min
+        assert out.delta_max == deltas[-2] < check.delta_max
+        assert out.time_varying.certified
+    else:
+        assert refused == [] and not out.time_varying.certified
+        assert (out.delta_min, out.delta_max) == (check.delta_min, check.delta_max)
 
 
 @STORED
