@@ -1,7 +1,7 @@
 """Fixtures of the robustness tests: the ``N = 15``, ``C = 4`` loops, the independent references
 that rebuild and re-check the conditions of a certificate, a fake test of a known certified region,
-the quadratic sides of the ``N = 8`` dwell rows, one coarse ``N = 8`` dwell row and one dwell map with a
-path phase."""
+the quadratic sides of the ``N = 8`` dwell rows, one coarse ``N = 8`` dwell row (serial and as a cached task)
+and one dwell map with a path phase."""
 import numpy as np
 import pytest
 
@@ -101,6 +101,21 @@ def dwell_row8():
     from repswitch.robustness.maps.dwell import DwellSettings, dwell_gain_row
 
     return dwell_gain_row(ControllerDesign.paper(8, 4.0), DwellSettings(**COARSE8))
+
+
+@pytest.fixture(scope="session")
+def dwell_tasks8(tmp_path_factory):
+    """The row of ``dwell_row8`` as a cached task of :func:`~repswitch.robustness.maps.distributed.run_dwell_grid` in
+    this process, with the dwell given (``dwell=8``, as ``repswitch lmi-map --test dwell --N 8`` sets it): the
+    run and its cache folder (read by the tests, never changed: a test that writes copies it).  Its tests
+    (maps/test_distributed.py, maps/test_dwell.py) share the ``xdist_group`` "dwell-rows-n8"."""
+    from repswitch.robustness.maps import distributed as dist
+    from repswitch.robustness.maps.dwell import DwellSettings
+
+    cache = tmp_path_factory.mktemp("dwell-tasks8")
+    run = dist.run_dwell_grid(ControllerDesign.paper(8), [8], [4.0], DwellSettings(dwell=8, **COARSE8), cache=cache,
+                              progress=False)
+    return run, cache
 
 
 @pytest.fixture(scope="session")

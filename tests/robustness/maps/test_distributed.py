@@ -98,10 +98,13 @@ def test_screened_tasks_give_the_serial_screened_rows_and_the_bisections_bounds(
 
 @pytest.mark.slow
 def test_a_map_of_another_design_is_the_direct_calls(tmp_path):
+    """Both realisations, one gain (other than the design's: the row is that of the gain's design; maps of
+    several gains as tasks: test_in_process_tasks_give_the_serial_rows)."""
     settings = MapSettings(tol=0.01)
-    run = dist.run_map(OTHER, [2.0, 4.0], ("input", "output"), settings, cache=tmp_path, progress=False)
+    assert OTHER.C != 2.0
+    run = dist.run_map(OTHER, [2.0], ("input", "output"), settings, cache=tmp_path, progress=False)
     for gain_at in ("input", "output"):
-        direct = [gain_map(replace(OTHER, C=C), [C], settings, gain_at)[0] for C in (2.0, 4.0)]
+        direct = [gain_map(replace(OTHER, C=2.0), [2.0], settings, gain_at)[0]]
         _same(run.rows[gain_at], direct)
         assert all(r["certified_nominal"] and r["delta_min"] < 0 < r["delta_max"] for r in direct)
     assert run.rows["input"] != run.rows["output"]
@@ -172,15 +175,10 @@ def test_a_test_state_is_checked_and_restored():
 
 
 # the dwell-time rows as tasks: a small, fast configuration (Geromel-Colaneri graph, coarse pieces), that of the
-# session fixture dwell_row8 (tests/robustness/conftest.py), the serial row of N = 8, C = 4
+# session fixtures dwell_row8, the serial row of N = 8, C = 4, and dwell_tasks8, the same row as a cached task
+# (tests/robustness/conftest.py, with the dwell given: DWELL8)
 DWELL = DwellSettings(form="gc", h_min=0.05, tol=0.01)
-
-
-@pytest.fixture(scope="module")
-def dwell_tasks8(tmp_path_factory):
-    """The dwell row of ``N = 8``, ``C = 4`` (``DWELL``) as a task in this process, cached: the run and its cache."""
-    cache = tmp_path_factory.mktemp("dwell-tasks8")
-    return dist.run_dwell_grid(DESIGN, [8], [4.0], DWELL, cache=cache, progress=False), cache
+DWELL8 = replace(DWELL, dwell=N)
 
 
 @pytest.mark.slow
@@ -191,14 +189,13 @@ def test_dwell_rows_as_tasks_are_the_serial_rows_and_resume_from_the_cache(dwell
     row = run.rows[8][0]
     assert row["certified_nominal"]
     assert row["unstable_min"] < row["delta_min"] < 0 < row["delta_max"] < row["unstable_max"]
-    again = dist.run_dwell_grid(DESIGN, [8], [4.0], DWELL, cache=cache, progress=False)
+    again = dist.run_dwell_grid(DESIGN, [8], [4.0], DWELL8, cache=cache, progress=False)
     assert again.computed == 0 and again.rows == run.rows       # read back exactly, times included
     assert run.expected_wall(64) == pytest.approx(run.tasks[0]["seconds"])
-    other = dist.DwellTask(replace(DESIGN, C=4.0), replace(DWELL, h_min=0.04))   # another setting: another task
-    assert [p.stem for p in cache.glob("*.json")] == [dist.task_key(dist.DwellTask(replace(DESIGN, C=4.0), DWELL),
-                                                                       ["dwell"], None)]
-    assert dist.task_key(other, ["dwell"], None) != dist.task_key(dist.DwellTask(replace(DESIGN, C=4.0), DWELL),
-                                                                  ["dwell"], None)
+    key = dist.task_key(dist.DwellTask(replace(DESIGN, C=4.0), DWELL8), ["dwell"], None)
+    assert [p.stem for p in cache.glob("*.json")] == [key]
+    for other in (replace(DWELL8, h_min=0.04), DWELL):   # another setting, or the dwell left to N: another task
+        assert dist.task_key(dist.DwellTask(replace(DESIGN, C=4.0), other), ["dwell"], None) != key
 
 
 def test_a_dwell_grid_needs_periods_and_gains():
@@ -261,7 +258,7 @@ def test_dwell_rows_on_a_local_cluster_are_the_serial_rows(client, dwell_row8, d
     cache of ``dwell_tasks8``: the worker computing tasks is test_a_local_cluster_of_worker_processes_gives_the_serial_rows)."""
     computed, cache = dwell_tasks8
     shutil.copytree(cache, tmp_path / "cache")
-    run = dist.run_dwell_grid(DESIGN, [8], [4.0], DWELL, client=client, cache=tmp_path / "cache", progress=False)
+    run = dist.run_dwell_grid(DESIGN, [8], [4.0], DWELL8, client=client, cache=tmp_path / "cache", progress=False)
     assert [t["status"] for t in run.tasks] == ["hit"] and run.rows == computed.rows
     assert without_times(run.rows[8]) == without_times([dwell_row8])
     assert run.expected_wall(64) == pytest.approx(run.tasks[0]["seconds"])

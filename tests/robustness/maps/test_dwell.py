@@ -5,6 +5,7 @@ beyond; the stored rows bracketed by destabilising signals rebuilt with ``matrix
 tasks against the serial run.
 """
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -104,8 +105,8 @@ def test_dwell_row_runs_the_pieces_first_by_default(dwell_row8, quadratic8):
 
 
 def _cached_runs(folder, interior):
-    """The JSON of ``COARSE_ARGS`` (and ``interior``) with ``--cache folder/cache``: the row computed as a
-    cached task, then the same command again, the row read back from the cache."""
+    """The JSON of ``COARSE_ARGS`` (and ``interior``) with ``--cache folder/cache``, run twice: the second
+    run reads the row back from the cache."""
     runs = []
     for name in ("tasks.json", "again.json"):
         assert main(COARSE_ARGS + interior + ["--cache", str(folder / "cache"), "--json", str(folder / name)]) == 0
@@ -115,9 +116,16 @@ def _cached_runs(folder, interior):
 
 
 @pytest.fixture(scope="module")
-def tasks8(tmp_path_factory):
-    """:func:`_cached_runs` of ``COARSE_ARGS`` without ``--dwell-interior`` (read by the tests, never changed)."""
-    return _cached_runs(tmp_path_factory.mktemp("tasks8"), [])
+def tasks8(tmp_path_factory, dwell_tasks8):
+    """:func:`_cached_runs` of ``COARSE_ARGS`` without ``--dwell-interior`` on a copy of the cache of the session
+    fixture ``dwell_tasks8``: the command's task is the one computed there, read back from it (the command
+    computing a task: test_lmi_map_dwell_as_cached_tasks_gives_the_serial_rows with ``--dwell-interior``)."""
+    run, cache = dwell_tasks8
+    folder = tmp_path_factory.mktemp("tasks8")
+    shutil.copytree(cache, folder / "cache")
+    runs = _cached_runs(folder, [])
+    assert runs[0]["gains"] == _as_json(run.rows[8])       # the cached row, times included
+    return runs
 
 
 @ROWS8
