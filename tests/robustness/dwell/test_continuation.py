@@ -204,10 +204,10 @@ def test_a_path_of_frozen_certificates_reaches_its_limit_contiguously():
 
 @pytest.mark.slow
 def test_a_path_of_frozen_certificates_stops_where_the_frozen_test_does_n8():
-    """N = 8, C = 4, input, gc, from -0.90: the path stops where no frozen gc certificate is found,
-    short of the law's destabilising cycle (60, 71) at -0.96."""
+    """N = 8, C = 4, input, gc, from -0.90 by steps of 0.002 down to 5e-4: the path stops where no frozen
+    gc certificate is found, short of the law's destabilising cycle (60, 71) at -0.96."""
     modes = loop_polytope(ControllerDesign.paper(8, 4.0), gain_at="input")
-    r = path_interval(FrozenDwellTest(modes, 8, form="gc"), -1, 1.0, 0.90, step=0.002)
+    r = path_interval(FrozenDwellTest(modes, 8, form="gc"), -1, 1.0, 0.90, step=0.002, step_min=5e-4)
     assert -0.96 < r.bound <= -0.919 and r.pieces[0][0] == pytest.approx(-0.90)
     assert all(0 < a - b <= 0.002 + 1e-12 for a, b in r.pieces)   # contiguous, outward
     assert all(p[1] == pytest.approx(q[0]) for p, q in zip(r.pieces, r.pieces[1:]))

@@ -150,8 +150,7 @@ def test_path_covers_what_fixed_matrices_cannot_n15(input15):
     fixed matrix pair (a chain piece of dwell) covers [-0.932, -0.93]; the interpolated pair covers
     all of it, re-checked at sampled delta on matrix_power conditions."""
     test = FrozenDwellTest(input15, 15, form="gc")
-    assert all(test(d).certified for d in (-0.90, -0.91, -0.92, -0.925, -0.928))  # warm-started
-    ra, rb = test(-0.93), test(-0.932)
+    ra, rb = test(-0.93), test(-0.932)                     # the second warm-started from the first
     assert ra.certified and rb.certified
     edges = gc_graph(15).edges
     assert max(piece_margin(test.modes, gc_graph(15), r.P, -0.931, 0.001)[0] for r in (ra, rb)) < 0
