@@ -255,7 +255,8 @@ def test_a_local_cluster_of_worker_processes_gives_the_serial_rows(client, seria
 @pytest.mark.slow
 def test_dwell_rows_on_a_local_cluster_are_the_serial_rows(client, dwell_row8, dwell_tasks8, tmp_path, without_times):
     """The row task sent to the worker process and its row sent back (the worker reads it from a copy of the
-    cache of ``dwell_tasks8``: the worker computing tasks is test_a_local_cluster_of_worker_processes_gives_the_serial_rows)."""
+    cache of ``dwell_tasks8``; a worker computing tasks:
+    test_a_local_cluster_of_worker_processes_gives_the_serial_rows)."""
     computed, cache = dwell_tasks8
     shutil.copytree(cache, tmp_path / "cache")
     run = dist.run_dwell_grid(DESIGN, [8], [4.0], DWELL8, client=client, cache=tmp_path / "cache", progress=False)

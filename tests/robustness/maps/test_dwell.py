@@ -74,7 +74,7 @@ def _as_json(row):
 def test_dwell_row_starts_its_pieces_at_the_quadratic_sides(quadratic8, sides8):
     """start="quadratic": the row records the quadratic sides and certifies at least them (the
     default "pieces" adds pieces of (16) first: test_dwell_row_runs_the_pieces_first_by_default); start="zero" starts at
-    the nominal loop (of the smallest loop, N = 7); another start is refused."""
+    the nominal loop (here that of N = 7, the smallest loop); another start is refused."""
     row = quadratic8
     q = row["quadratic"]
     again = {k: v for k, v in sides8.items() if k != "certificates"}
