@@ -139,7 +139,7 @@ def dwell_tasks8(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def path_map8(tmp_path_factory):
-    """The JSON of ``repswitch lmi-map --test dwell`` at N = 8, C = 8 (gc graph, pieces of (16) to
+    """The JSON of ``repswitch lmi-map --test dwell`` at N = 8, C = 8.5 (gc graph, pieces of (16) to
     ``--h-min 1e-3``, ``--tol 0.01``, then ``--dwell-path gc``): one row (``gains[0]``) whose sides end
     in a path phase of interpolated gc certificates.  Its tests (maps/test_dwell.py,
     dwell/test_stored.py) share the ``xdist_group`` "dwell-path-n8", so that it is computed once a run."""
@@ -148,6 +148,6 @@ def path_map8(tmp_path_factory):
     from repswitch.cli import main
 
     out = tmp_path_factory.mktemp("path-map8") / "path.json"
-    assert main(["lmi-map", "--test", "dwell", "--N", "8", "--gains", "8", "--dwell-form", "gc", "--h-min", "1e-3",
+    assert main(["lmi-map", "--test", "dwell", "--N", "8", "--gains", "8.5", "--dwell-form", "gc", "--h-min", "1e-3",
                  "--tol", "0.01", "--dwell-path", "gc", "--json", str(out)]) == 0
     return json.loads(out.read_text())

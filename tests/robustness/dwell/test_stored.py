@@ -228,9 +228,9 @@ def test_record_hook_of_the_quadratic_sides(sides8):
 @pytest.mark.xdist_group("dwell-path-n8")   # with the other test of the session fixture path_map8
 @pytest.mark.slow
 def test_record_hook_leaves_the_row_unchanged_and_is_told_of_its_certificates(path_map8):
-    """The row of ``path_map8`` (N = 8, C = 8, gc graph and gc path, computed by ``lmi-map`` without a
+    """The row of ``path_map8`` (N = 8, C = 8.5, gc graph and gc path, computed by ``lmi-map`` without a
     hook) computed again with ``record``: the same row, and the events chain from 0 to its bounds."""
-    design = ControllerDesign.paper(8, 8.0)
+    design = ControllerDesign.paper(8, 8.5)
     settings = DwellSettings(form="gc", path="gc", h_min=1e-3, tol=0.01)
     events = []
     told = dwell_gain_row(design, settings, record=events.append)

@@ -224,15 +224,15 @@ def test_the_stored_dwell_rows_are_bracketed_by_signals_that_grow():
 @PATH_MAP8
 @pytest.mark.slow
 def test_the_path_phase_extends_the_chain_pieces_for_a_constant_delta(path_map8):
-    """N = 8, C = 8, gc, h_min 1e-3 (the session fixture ``path_map8``): the path phase of the gc graph
+    """N = 8, C = 8.5, gc, h_min 1e-3 (the session fixture ``path_map8``): the path phase of the gc graph
     (interpolated frozen certificates, constant delta) replaces its chain pieces and continues both
     sides from the pieces of (16) to where the frozen gc test stops, short of the law's destabilising cycles."""
     with pytest.raises(ValueError, match="path must be None or one of"):
         DwellSettings(form="gc", path="auto")
     data = path_map8
     row = data["gains"][0]
-    assert data["path"] == "gc" and row["path"] == "gc" and row["C"] == 8.0
-    modes = loop_polytope(ControllerDesign.paper(8, 8.0), gain_at="input")
+    assert data["path"] == "gc" and row["path"] == "gc" and row["C"] == 8.5
+    modes = loop_polytope(ControllerDesign.paper(8, 8.5), gain_at="input")
     for side, sign in (("min", -1), ("max", 1)):
         *before, path = row[f"phases_{side}"]
         assert [ph["graph"] for ph in before] == ["quadratic"]
