@@ -10,12 +10,14 @@ constant gain error ``delta``) is proved by a chain of certificates on each side
   (:func:`~repswitch.robustness.dwell.continuation.path_interval`), each ``[delta_a, delta_b]`` proved from
   the node matrices at its two ends.
 
-With the clock-dependent certificate of a time-varying ``delta`` (:class:`~repswitch.robustness.dwell.lyapunov.TimeVaryingDwellTest`),
-and optionally the bounds of *arbitrary* switching at the same design (the switched Lyapunov
-function on the interval of its linear search, the first destabilising switching sequences of
-:func:`~repswitch.robustness.bounds.falsify.falsification_interval`), they are what a search of many seconds produces and what :func:`recheck_certificates` verifies in
-a few: :func:`search_certificates` runs the search and keeps every matrix the row's bounds rest
-on, :func:`save_certificates` writes them as ``NAME.npz`` (the matrices) beside ``NAME.json``
+With the clock-dependent certificate of a time-varying ``delta``
+(:class:`~repswitch.robustness.dwell.lyapunov.TimeVaryingDwellTest`), and optionally the bounds
+of *arbitrary* switching at the same design (the switched Lyapunov function on the interval of
+its linear search, the first destabilising switching sequences of
+:func:`~repswitch.robustness.bounds.falsify.falsification_interval`), they are what a search of
+many seconds produces and what :func:`recheck_certificates` verifies in a few:
+:func:`search_certificates` runs the search and keeps every matrix the row's bounds rest on,
+:func:`save_certificates` writes them as ``NAME.npz`` (the matrices) beside ``NAME.json``
 (a measurement of :func:`~repswitch.io.traces.load_measurement`: the design, the settings, the
 row, the intervals, the code version and the sha256 of the ``.npz``), :func:`load_certificates`
 reads them back (read only).
@@ -312,7 +314,8 @@ def search_certificates(design, settings: DwellSettings, tv_interval=None, tv_ga
 
 
 def _settings(given: dict, keys: tuple, name: str) -> dict:
-    """``given`` with exactly the keys ``keys`` and a ``gain_at`` of :data:`~repswitch.plants.GAIN_AT`, as a new dict."""
+    """``given`` as a new dict, with exactly the keys ``keys`` and a ``gain_at`` of
+    :data:`~repswitch.plants.GAIN_AT`."""
     if not isinstance(given, dict) or set(given) != set(keys):
         raise ValueError(f"{name} must be a dict with the keys {list(keys)}, got {given!r}")
     check_choice(given["gain_at"], f"{name}['gain_at']", GAIN_AT)
@@ -352,10 +355,9 @@ def save_certificates(stored: StoredCertificates, path, measured: dict, regenera
     meta["destabilising"] = stored.destabilising
     doc = {"description": (f"Dwell-time certificates of the row of repswitch.robustness.maps.dwell.dwell_gain_row at "
                            f"N = {stored.design['N']}, C = {stored.design['C']:g} (the switching law's signals, a "
-                           "constant gain error), the clock-dependent certificate of a time-varying delta and the bounds "
-                           "of arbitrary switching: the "
-                           f"matrices in {base.with_suffix('.npz').name}, re-checked by repswitch.robustness.dwell.stored."
-                           "recheck_certificates"),
+                           "constant gain error), the clock-dependent certificate of a time-varying delta and the "
+                           f"bounds of arbitrary switching: the matrices in {base.with_suffix('.npz').name}, "
+                           "re-checked by repswitch.robustness.dwell.stored.recheck_certificates"),
            "measured": measured, "regenerate": regenerate,
            "values": {"design": stored.design, "settings": stored.settings, "row": stored.row, **meta}}
     return save_matrices(base, arrays, doc)
