@@ -346,3 +346,23 @@ def test_search_refuses_bad_arbitrary_switching_settings_before_searching(given,
     settings = DwellSettings(gain_at="input", form="gc", path="gc")
     with pytest.raises(ValueError, match=message):
         search_certificates(ControllerDesign.paper(7, 4.0), settings, **given)
+
+
+@STORED
+@pytest.mark.slow
+def test_the_rows_destabilising_signals_of_the_law_grow_when_multiplied_out(stored, check):
+    modes = DESIGN.polytope(stored.settings["gain_at"])
+    for key in ("min", "max"):
+        w = stored.row[f"unstable_{key}_signal"]
+        A1, A2 = modes.at(w["delta"])
+        M = (A2 if w["closed"] else A1) if w["kind"] == "frozen mode" else \
+            np.linalg.matrix_power(A2, w["closed"]) @ np.linalg.matrix_power(A1, w["open"])
+        assert check.signals[key] == max(abs(np.linalg.eigvals(M))) > 1.0
+    bad = copy.deepcopy(stored)
+    w = bad.row["unstable_max_signal"]
+    if w["kind"] == "frozen mode":
+        w["delta"] = 0.0                                        # the nominal modes are stable
+    else:
+        w["closed"] = stored.settings["dwell"] - 1              # a closed run the law cannot make
+    out = recheck_certificates(bad, DESIGN)
+    assert not out.certified and not out.signals["max"] > 1.0 and out.signals["min"] == check.signals["min"]

@@ -29,8 +29,8 @@ every condition is formed again from them and checked by ``eigvalsh``
 :func:`~repswitch.robustness.dwell.lyapunov.rounding_floor`; a frozen margin within that floor
 with the conditions formed in ``longdouble``, :func:`~repswitch.robustness.dwell.extended.extended_margin`),
 each interpolation interval by :func:`~repswitch.robustness.dwell.path.cover_segment`, each
-destabilising sequence by the spectral radius of its product, and the intervals must join without
-a gap from 0 to the row's bounds.  A changed matrix entry fails the
+destabilising signal of the row and sequence of arbitrary switching by the spectral radius of its
+product, and the intervals must join without a gap from 0 to the row's bounds.  A changed matrix entry fails the
 conditions; a design other than the stored one (plant, ``N``, ``Q`` or ``C``, :func:`design_record`)
 is refused.
 """
@@ -43,6 +43,7 @@ from pathlib import Path
 import numpy as np
 
 from ..._validate import check_choice
+from ...closedloop import spectral_radius
 from ...design import ControllerDesign
 from ...io.paths import data_dir
 from ...io.output import atomic_open, write_json
@@ -145,6 +146,11 @@ class CertificateCheck:
         The re-checked clock-dependent certificate (``checked_margin``, ``verdict``).
     switched : DwellResult or None
         The re-checked switched Lyapunov function of arbitrary switching.
+    signals : dict
+        Per side, the spectral radius of the product of the row's destabilising signal of the law
+        (``unstable_SIDE_signal``: a frozen mode, or the cycle ``A_2^b A_1^a`` with ``a >= 1`` open
+        and ``b >= dwell`` closed samples), computed again from the mode matrices at its ``delta``;
+        ``-inf`` for a signal the law cannot produce, ``None`` where the row has none.
     destabilising : dict
         Per side of a stored sequence, its :class:`~repswitch.robustness.bounds.falsify.Destabiliser`
         with the growth ``rho(product)^(1/L)`` computed again from the mode matrices (``None``
@@ -158,6 +164,7 @@ class CertificateCheck:
     checks: list = field(default_factory=list, repr=False)
     time_varying: DwellResult | None = None
     switched: DwellResult | None = None
+    signals: dict = field(default_factory=dict)
     destabilising: dict = field(default_factory=dict)
     seconds: float = 0.0
 
@@ -175,6 +182,8 @@ class CertificateCheck:
             r = getattr(self, name)
             if r is not None:
                 out[name] = {"verdict": r.verdict, "margin": r.checked_margin}
+        for key, rho in self.signals.items():
+            out[f"signal_{key}"] = rho
         for key, w in self.destabilising.items():
             out[f"destabilising_{key}"] = None if w is None else {"delta": w.delta, "growth": w.growth}
         return out
@@ -530,11 +539,30 @@ def recheck_certificates(stored: StoredCertificates, design) -> CertificateCheck
     sw = None if sw is None else _clock_check(design.polytope(sw["gain_at"]), 1, float(sw["margin"]), sw)
     unstable = {} if stored.destabilising is None else _destabilising_check(design, stored.destabilising)
     row = stored.row
+    signals = {key: _signal_radius(design.polytope(gain_at), dwell, row.get(f"unstable_{key}_signal"))
+               for key in SIDES}
     certified = (bounds["min"] <= row["delta_min"] and bounds["max"] >= row["delta_max"]
                  and (tv is None or tv.certified) and (sw is None or sw.certified)
+                 and all(rho is None or rho > 1.0 for rho in signals.values())
                  and all(w is None or w.destabilising for w in unstable.values()))
-    return CertificateCheck(bool(certified), bounds["min"], bounds["max"], checks, tv, sw, unstable,
+    return CertificateCheck(bool(certified), bounds["min"], bounds["max"], checks, tv, sw, signals, unstable,
                             time.perf_counter() - start)
+
+
+def _signal_radius(modes, dwell: int, w: dict | None) -> float | None:
+    """Spectral radius of the product of the law's destabilising signal ``w`` (``kind``, ``open``,
+    ``closed``, ``delta`` of a row of :func:`~repswitch.robustness.maps.dwell.dwell_gain_row`) from
+    ``modes`` at its ``delta``: a frozen mode (``closed`` true: the closed one), or the cycle
+    ``A_2^closed A_1^open``, which the law can produce only with ``open >= 1`` and ``closed >= dwell``
+    (``-inf`` otherwise); ``None`` for no signal."""
+    if w is None:
+        return None
+    A1, A2 = modes.at(w["delta"])
+    if w["kind"] == "frozen mode":
+        return spectral_radius(A2 if w["closed"] else A1)
+    if not (w["open"] >= 1 and w["closed"] >= dwell):
+        return -np.inf
+    return spectral_radius(np.linalg.matrix_power(A2, w["closed"]) @ np.linalg.matrix_power(A1, w["open"]))
 
 
 def _clock_check(modes, dwell: int, margin: float, stored: dict) -> DwellResult:
@@ -571,7 +599,7 @@ def _destabilising_check(design, stored: dict) -> dict:
             A, M = modes.at(delta), np.eye(modes.n)
             for m in sequence:
                 M = A[m] @ M
-            growth = float(max(abs(np.linalg.eigvals(M)))) ** (1.0 / len(sequence))
+            growth = spectral_radius(M) ** (1.0 / len(sequence))
         out[key] = Destabiliser(delta, growth, sequence)
     return out
 
