@@ -7,6 +7,9 @@ STAMP  := $(VENV)/.installed
 # closed loops up to 10x slower (measured); override with `make ... OPENBLAS_NUM_THREADS=2`.
 OPENBLAS_NUM_THREADS ?= 1
 export OPENBLAS_NUM_THREADS
+# Python's default of caching compiled modules in __pycache__ (git-ignored), which every later
+# process (pytest worker, notebook kernel, subprocess) reuses, even where the shell turns it off.
+unexport PYTHONDONTWRITEBYTECODE
 
 .PHONY: venv reproduce book-html book-check browser install-check mathjax test test-fast bench data clean
 

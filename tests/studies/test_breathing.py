@@ -11,6 +11,8 @@ floating-point numbers.
 """
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
@@ -190,23 +192,35 @@ def test_a_record_too_short_for_a_case_is_a_row_with_its_reason_and_no_scheme_is
 
 
 @pytest.mark.slow
-def test_a_stored_interval_is_certified_again_by_one_test_and_a_wrong_one_is_searched():
+def test_a_stored_interval_is_certified_again_by_one_test_and_a_wrong_one_is_searched(monkeypatch):
     """``frozen_certificate(stored=row)``: on the same frozen loop (its digest) the stored interval
     is certified again by one multiplier test; an interval wider than the certified one is not
-    taken, the interval is searched and is the search's."""
-    from repswitch.studies.breathing import frozen_certificate, synthetic_breathing
+    taken, and the interval is searched (the search, run once above, is seen to be called on the
+    same loop and limits, and its result is the row's)."""
+    import repswitch.predictive.closedloop as closedloop
+    from repswitch.studies.breathing import CERTIFICATE_TOL, frozen_certificate, synthetic_breathing
 
-    d = synthetic_breathing(0.05, 40.0, 0.04, 1, period=1.2)
-    searched = frozen_certificate("synthetic", d, 1.2)
+    d = synthetic_breathing(0.05, 20.0, 0.04, 1, period=0.6)
+    searched = frozen_certificate("synthetic", d, 0.6)
     assert searched["certificate"] == "searched" and searched["solves"] > 5
     assert searched["delta_min"] < -0.1 and searched["delta_max"] > 0.1
-    again = frozen_certificate("synthetic", d, 1.2, stored=searched)
+    again = frozen_certificate("synthetic", d, 0.6, stored=searched)
     assert again["certificate"] == "stored interval" and again["solves"] == 1
     assert (again["delta_min"], again["delta_max"], again["loop_sha256"]) == \
         (searched["delta_min"], searched["delta_max"], searched["loop_sha256"])
-    wider = frozen_certificate("synthetic", d, 1.2, stored=dict(searched, delta_max=searched["delta_max"] + 0.05))
-    assert wider["certificate"] == "searched"
-    assert (wider["delta_min"], wider["delta_max"]) == (searched["delta_min"], searched["delta_max"])
+    calls = []
+
+    def search(model, pred, C, *, tol, modes, intervals):      # stands for the search run once above
+        calls.append((modes.sha256, tol, intervals))
+        return SimpleNamespace(delta_min=-0.123, delta_max=0.234, solves=7)
+
+    monkeypatch.setattr(closedloop, "certified_interval", search)
+    wider = frozen_certificate("synthetic", d, 0.6, stored=dict(searched, delta_max=searched["delta_max"] + 0.05))
+    assert [c[:2] for c in calls] == [(searched["loop_sha256"], CERTIFICATE_TOL)]
+    (lo1, hi1), (lo2, hi2) = calls[0][2]
+    stable = ("open_mode_stable", "event_mode_stable")
+    assert [wider[k] for k in stable] == [again[k] for k in stable] == [f"[{lo1:.3f}, {hi1:.3f}]", f"[{lo2:.3f}, {hi2:.3f}]"]
+    assert [wider[k] for k in ("certificate", "delta_min", "delta_max", "solves")] == ["searched", -0.123, 0.234, 7]
 
 
 @pytest.mark.parametrize("key, value", [("C", 5.0), ("Ts", 0.02), ("tol", 0.01)])
