@@ -261,9 +261,10 @@ class _Projector:
             rows, signs = rows[:drop] + rows[drop + 1:], signs[:drop] + signs[drop + 1:]
         return theta, rows, signs
 
-    def __call__(self, theta, P, active=()):
+    def __call__(self, theta, P, active=(), t=None):
+        """``t``: ``scaler(theta)`` if already computed (a batch's :meth:`_Scaler.many`), the same number."""
         sc = self.scaler
-        t = sc(theta)
+        t = sc(theta) if t is None else t
         if t >= 1.0:
             return theta, t, ()
         R, up, lo = sc.R, sc.up, sc.lo

@@ -517,7 +517,7 @@ class RLSBatch:
             used, scale = np.where(upd[:, None], self.theta, self.theta_used), np.where(upd, t, self.scale)
             for i in np.flatnonzero(upd):
                 if t[i] < 1.0:
-                    used[i], scale[i], self._active[i] = p._project(self.theta[i], self.P[i], self._active[i])
+                    used[i], scale[i], self._active[i] = p._project(self.theta[i], self.P[i], self._active[i], t[i])
                 else:
                     self._active[i] = ()
             self.theta_used, self.scale = used, scale
