@@ -180,7 +180,10 @@ class _Scaler:
         self.inside = bool(np.all(up > 0) and np.all(lo < 0))
 
     def __call__(self, theta) -> float:
-        r1 = self.R @ theta
+        return self.of_image(self.R @ theta)
+
+    def of_image(self, r1) -> float:
+        """:meth:`__call__` of the parameters whose image ``R @ theta`` is ``r1``."""
         if not np.isfinite(r1).all():
             raise ValueError("the predictor's parameters must be finite")
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -271,6 +274,7 @@ class _Projector:
         x, rows, signs = theta, [j for j, _ in active], [s for _, s in active]
         if rows:
             x, rows, signs = self._solve(theta, P, rows, signs, 0)
+        r = None                                        # R @ x, while x is the last point checked
         for _ in range(self.MAX_ACTIVE):
             r = R @ x
             over, under = r - up, lo - r
@@ -281,5 +285,6 @@ class _Projector:
             if j in rows:                               # no progress on an active constraint: stop
                 break
             x, rows, signs = self._solve(theta, P, rows + [j], signs + [sign], 1)
-        t = sc(x)
+            r = None
+        t = sc(x) if r is None else sc.of_image(r)
         return t * x, t, tuple(zip(rows, signs))
