@@ -19,6 +19,7 @@ from repswitch.plants import DiscretePlant
 from repswitch.robustness.maps import distributed as dist
 from repswitch.robustness.maps.dwell import DwellSettings, dwell_gain_row
 from repswitch.robustness.maps.region import MapSettings, gain_map
+from repswitch.switching import SwitchingLaw
 
 #: every test of the module runs on one xdist worker, so the module's one LocalCluster is started once (with the
 #: tests of maps/test_dwell.py that read the session fixture dwell_row8, tests/robustness/conftest.py)
@@ -119,7 +120,8 @@ def test_the_key_names_everything_that_determines_a_task():
     assert dist.task_key(_task(ControllerDesign.paper(N)), ["diagonal"], None) == key   # another, equal design
     for change in (_task(replace(DESIGN, N=N + 1)), _task(replace(DESIGN, C=4.5)), _task(replace(DESIGN, q=unit_q())),
                    _task(replace(DESIGN, model=OTHER.model)), _task(gain_at="output"), _task(margin=1e-7),
-                   _task(tol=0.002), _task(backend="cvxpy"), _task(options={"points": 100})):
+                   _task(tol=0.002), _task(backend="cvxpy"), _task(options={"points": 100}),
+                   _task(replace(DESIGN, switching=SwitchingLaw(DESIGN.sigma, gate="memory")))):
         assert dist.task_key(change, ["diagonal"], None) != key, change
     assert dist.task_key(_task(), ["lower"], None) != key
     assert set(dist.code_version()) >= {"repswitch", "source_sha256", "numpy", "scipy", "cvxpy", "clarabel", "scs",

@@ -49,7 +49,6 @@ import sys
 import time
 import uuid
 from dataclasses import asdict, dataclass, replace
-from functools import lru_cache
 from pathlib import Path
 
 from ... import __version__
@@ -90,10 +89,10 @@ def source_digest(root) -> str:
     return digest.hexdigest()
 
 
-@lru_cache(maxsize=1)
 def code_version() -> dict:
     """Version of the code that computes a task: repswitch's version, the :func:`source_digest` of the
-    installed package (every module) and the versions of :data:`PACKAGES` (computed where the task runs)."""
+    installed package (every module, read at each call: about 20 ms) and the versions of
+    :data:`PACKAGES` (computed where the task runs)."""
     package = Path(importlib.util.find_spec("repswitch").origin).parent
     return {"repswitch": __version__, "source_sha256": source_digest(package),
             **{p: importlib.metadata.version(p) for p in PACKAGES}}
@@ -106,8 +105,10 @@ def _canonical(obj) -> str:
 
 def design_digest(design) -> str:
     """SHA-256 of what a design's loop is built from (:func:`repswitch.closedloop.mode_matrices`): its
-    model, ``N``, ``Q`` and feedback controller ``C``, pickled."""
-    return hashlib.sha256(pickle.dumps((design.model, design.N, design.q, design.C), protocol=4)).hexdigest()
+    model, ``N``, ``Q``, feedback controller ``C`` and what its law's closed switch acts on (the
+    ``gate``, which changes the loop's realisation), pickled."""
+    return hashlib.sha256(pickle.dumps((design.model, design.N, design.q, design.C, design.law.gate),
+                                       protocol=4)).hexdigest()
 
 
 @dataclass(frozen=True)
