@@ -104,18 +104,18 @@ def test_bad_arguments_name_the_parameter(kwargs, match):
         check_budget(**kwargs)
 
 
-def test_cli_certify_refuses_a_loop_beyond_the_limits_before_building_it(tmp_path, capsys):
-    import time
-
+def test_cli_certify_refuses_a_loop_beyond_the_limits_before_building_it(tmp_path, capsys, monkeypatch):
     from repswitch.cli import main
+    from repswitch.design import ControllerDesign
 
-    start = time.perf_counter()
+    built = []
+    monkeypatch.setattr(ControllerDesign, "mode_matrices", lambda self, *a, **k: built.append(a))
     with pytest.raises(SystemExit) as exc:
         main(["certify", "--N", "2000", "--json", str(tmp_path / "c.json")])
     err = capsys.readouterr().err.strip().splitlines()
     assert exc.value.code == 2 and err[-1].startswith("repswitch certify: error: --N 2000: the quadratic test")
     assert "--N <= " in err[-1] and not (tmp_path / "c.json").exists()
-    assert time.perf_counter() - start < 60                   # refused up front (the build alone is 5 min)
+    assert built == []                                        # refused up front: no loop built (5 min at N = 2000)
 
 
 def test_cli_lmi_map_counts_its_tests(tmp_path, capsys):

@@ -278,6 +278,8 @@ def test_certified_nominal_only_with_a_certificate_at_zero(tmp_path, capsys, dwe
     gain); ``C = 4`` is certified."""
     assert dwell_row8["certified_nominal"] is True and dwell_row8["quadratic"]["nominal"] is True
     out = tmp_path / "d.json"
+    # --budget only cuts the phases short (the row's content then depends on the machine's speed); what is
+    # asserted does not: no phase certifies a loop that is marginal at delta = 0, however long it searches
     assert main(["lmi-map", "--test", "dwell", "--N", "7", "--gains", "1e-12", "--budget", "1", "--h-min", "0.05",
                  "--tol", "0.01", "--dwell-form", "gc", "--json", str(out)]) == 0
     data = json.loads(out.read_text())
