@@ -49,7 +49,7 @@ from ..robustness.certificate import MIN_MARGIN, recheck
 from ..robustness.dwell.extended import GAIN, extended_margin
 from ..robustness.dwell.graphs import FORMS, default_graphs
 from ..robustness.dwell.lyapunov import DWELL_MARGIN, Powers, rounding_floor
-from ..robustness.dwell.stored import design_record, load_matrices, save_matrices
+from ..robustness.dwell.stored import certificate_design, check_certificate_design, load_matrices, save_matrices
 from .certificate import JacobianQuadraticTest, loop_recheck
 from .dwell import DwellRotation
 from .loop import law_modes, two_axis_loop
@@ -93,7 +93,7 @@ def save_rotation_certificates(searches, design, path, measured: dict, regenerat
     searches : sequence of DwellRotation
         One per realisation (:func:`~repswitch.jacobian.dwell.dwell_rotation`), each with a certificate.
     design : ControllerDesign
-        The design they are of (:func:`~repswitch.robustness.dwell.stored.design_record`).
+        The design they are of (:func:`~repswitch.robustness.dwell.stored.certificate_design`).
     path : str or Path
         File name without suffix.
     measured, regenerate
@@ -107,7 +107,7 @@ def save_rotation_certificates(searches, design, path, measured: dict, regenerat
     base = Path(path)
     if base.suffix:
         raise ValueError(f"path must be a file name without suffix, got {str(base)!r}")
-    record = design_record(design)
+    record = certificate_design(design)
     arrays, rows = {}, []
     for search in searches:
         if not isinstance(search, DwellRotation) or search.certificate is None or not search.certificate.certified:
@@ -189,11 +189,7 @@ def recheck_rotation_certificates(stored: dict, design) -> RotationCertificateCh
         ``design`` is not the stored design (naming what differs).
     """
     start = time.perf_counter()
-    have, d = design_record(design), stored["design"]
-    differ = [k for k in ("plant", "N", "Q", "C") if have[k] != d[k]]
-    if differ:
-        raise ValueError("design must be the one the certificates were stored for; it differs in "
-                         + ", ".join(f"{k} ({have[k]!r}, stored {d[k]!r})" for k in differ))
+    check_certificate_design(design, stored["design"])
     rows = [_recheck_row(design, r) for r in stored["rows"]]
     return RotationCertificateCheck(bool(rows) and all(r["ok"] for r in rows), rows, time.perf_counter() - start)
 
@@ -229,7 +225,7 @@ def save_rotation_map(out: dict, design, path, measured: dict, regenerate: dict)
     base = Path(path)
     if base.suffix:
         raise ValueError(f"path must be a file name without suffix, got {str(base)!r}")
-    record = design_record(design)
+    record = certificate_design(design)
     if (out.get("law") != "common" or out.get("backend") != "multiplier" or out.get("N") != record["N"]
             or out.get("scales") != [1.0]):
         raise ValueError(f"out must be a certified rotation map of the common law by the multiplier test at N = "
@@ -330,11 +326,7 @@ def recheck_rotation_map(stored: dict, design, gains=None) -> RotationCertificat
         ``design`` is not the map's (naming what differs); a gain the map has no certified row of.
     """
     start = time.perf_counter()
-    have, d = design_record(design), stored["design"]
-    differ = [k for k in ("plant", "N", "Q") if have[k] != d[k]]
-    if differ:
-        raise ValueError("design must be the one the map was stored for; it differs in "
-                         + ", ".join(f"{k} ({have[k]!r}, stored {d[k]!r})" for k in differ))
+    check_certificate_design(design, stored["design"], ("plant", "N", "Q", "gate"), "the map was stored for")
     rows = [r for rs in stored["rows"].values() for r in rs if r.get("stored")]
     if gains is not None:
         wanted = {float(C) for C in gains}

@@ -17,9 +17,10 @@ from repswitch.plants import endoscope_axis
 from repswitch.robustness.certificate import prepared_modes
 from repswitch.robustness.dwell.lyapunov import TimeVaryingDwellTest
 from repswitch.robustness.dwell.stored import (
-    design_record, load_certificates, recheck_certificates, save_certificates, search_certificates,
+    certificate_design, load_certificates, recheck_certificates, save_certificates, search_certificates,
     stored_destabilising, stored_switched)
 from repswitch.robustness.maps.dwell import DwellSettings, dwell_gain_row, quadratic_sides, quadratic_tests
+from repswitch.switching import SwitchingLaw
 
 NAME = "dwell_certificates_n15_c4"
 DESIGN = ControllerDesign.paper(15, 4.0)
@@ -129,6 +130,7 @@ def test_certificates_of_one_design_do_not_certify_another(stored, check):
     (ControllerDesign.paper(16, 4.0), "N"),
     (ControllerDesign.paper(15, 4.0, q=ZeroPhaseFIR([0.25, 0.5, 0.25])), "Q"),
     (ControllerDesign(endoscope_axis(0.02), 15), "plant"),
+    (ControllerDesign.paper(15, 4.0, switching=SwitchingLaw(0.5, gate="memory")), "gate"),
 ])
 @STORED
 def test_another_design_is_refused(stored, design, what):
@@ -138,7 +140,7 @@ def test_another_design_is_refused(stored, design, what):
 
 @STORED
 def test_stored_design_is_the_papers(stored):
-    assert stored.design == design_record(DESIGN)
+    assert dict(stored.design, gate="action") == certificate_design(DESIGN)
     assert stored.design["plant"] == {"b": [0.04], "a": [1.0, -1.0], "d": 4, "Ts": 0.04, "gain": 1.0}
     assert (stored.design["N"], stored.design["C"]) == (15, 4.0)
     assert stored.settings["dwell"] == 15 and stored.settings["gain_at"] == "input"

@@ -31,8 +31,8 @@ with the conditions formed in ``longdouble``, :func:`~repswitch.robustness.dwell
 each interpolation interval by :func:`~repswitch.robustness.dwell.path.cover_segment`, each
 destabilising signal of the row and sequence of arbitrary switching by the spectral radius of its
 product, and the intervals must join without a gap from 0 to the row's bounds.  A changed matrix entry fails the
-conditions; a design other than the stored one (plant, ``N``, ``Q`` or ``C``, :func:`design_record`)
-is refused.
+conditions; a design other than the stored one (plant, ``N``, ``Q``, ``C`` or the law's ``gate``,
+:func:`certificate_design`) is refused.
 """
 from __future__ import annotations
 
@@ -61,8 +61,8 @@ from .lyapunov import DwellResult, FrozenDwellTest, TimeVaryingDwellTest, roundi
 from .path import cover_segment
 
 __all__ = ["SIDES", "SEGMENT_MIN", "SWITCHED_KEYS", "FALSIFY_KEYS", "StoredCertificates", "CertificateCheck",
-           "design_record", "search_certificates", "save_certificates", "save_matrices", "load_matrices",
-           "load_certificates", "recheck_certificates", "stored_switched", "stored_destabilising"]
+           "certificate_design", "check_certificate_design", "search_certificates", "save_certificates",
+           "save_matrices", "load_matrices", "load_certificates", "recheck_certificates", "stored_switched", "stored_destabilising"]
 
 #: The two sides of a row, ``"min"`` (``delta < 0``) and ``"max"`` (``delta > 0``), and their signs.
 SIDES = {"min": -1.0, "max": 1.0}
@@ -82,8 +82,8 @@ class StoredCertificates:
     Attributes
     ----------
     design : dict
-        The design of :func:`design_record`: ``plant`` (``b``, ``a``, ``d``, ``Ts``, ``gain``), ``N``,
-        ``Q`` (taps), ``C``.
+        The design of :func:`certificate_design`: ``plant`` (``b``, ``a``, ``d``, ``Ts``, ``gain``), ``N``,
+        ``Q`` (taps), ``C`` and ``gate`` (absent: ``"action"``).
     settings : dict
         The fields of the row's :class:`~repswitch.robustness.maps.dwell.DwellSettings` (``dwell``
         resolved; ``gain_at`` the realisation of the dwell certificates, ``margin`` that of the
@@ -219,9 +219,11 @@ class _Recorder:
         return {"graph": graph, "deltas": np.array(ends), "P": np.array([[np.array(P) for P in Ps] for Ps in nodes])}
 
 
-def design_record(design) -> dict:
-    """What the stored certificates are of: the design's plant (``b``, ``a``, ``d``, ``Ts``, ``gain``),
-    ``N``, the taps of ``Q`` and the gain ``C`` (a float), as JSON values.
+def certificate_design(design) -> dict:
+    """What stored certificates are of: the design's plant (``b``, ``a``, ``d``, ``Ts``, ``gain``),
+    ``N``, the taps of ``Q``, the gain ``C`` (a float) and its law's ``gate`` (what the closed switch
+    acts on, which changes the loop), as JSON values.  Not the design file's record
+    (:func:`repswitch.io.designfile.design_record`): only what the loop is built from.
 
     Raises
     ------
@@ -235,7 +237,26 @@ def design_record(design) -> dict:
     m = design.model
     return {"plant": {"b": [float(v) for v in m.b], "a": [float(v) for v in m.a], "d": int(m.d), "Ts": float(m.Ts),
                       "gain": float(m.gain)},
-            "N": int(design.N), "Q": [float(v) for v in design.q.taps], "C": float(design.C)}
+            "N": int(design.N), "Q": [float(v) for v in design.q.taps], "C": float(design.C),
+            "gate": design.law.gate}
+
+
+def check_certificate_design(design, record: dict, keys=("plant", "N", "Q", "C", "gate"),
+                             what: str = "the certificates were stored for") -> None:
+    """Refuse ``design`` unless its :func:`certificate_design` is ``record`` in ``keys``.
+
+    A ``record`` without ``gate`` is of the paper's loop (``"action"``).
+
+    Raises
+    ------
+    ValueError
+        Naming each key that differs, with both values.
+    """
+    have, stored = certificate_design(design), dict({"gate": "action"}, **record)
+    differ = [k for k in keys if have[k] != stored[k]]
+    if differ:
+        raise ValueError(f"design must be the one {what}; it differs in "
+                         + ", ".join(f"{k} ({have[k]!r}, stored {stored[k]!r})" for k in differ))
 
 
 def search_certificates(design, settings: DwellSettings, tv_interval=None, tv_gain_at: str = "output",
@@ -258,7 +279,7 @@ def search_certificates(design, settings: DwellSettings, tv_interval=None, tv_ga
     Parameters
     ----------
     design : ControllerDesign
-        The design of the row (a real gain ``C``, :func:`design_record`).
+        The design of the row (a real gain ``C``, :func:`certificate_design`).
     settings : DwellSettings
         The row's settings (:class:`~repswitch.robustness.maps.dwell.DwellSettings`).
     tv_interval : (float, float), optional
@@ -275,7 +296,7 @@ def search_certificates(design, settings: DwellSettings, tv_interval=None, tv_ga
     -------
     StoredCertificates
     """
-    record = design_record(design)
+    record = certificate_design(design)
     if not isinstance(settings, DwellSettings):
         raise ValueError(f"settings must be a DwellSettings, got {type(settings).__name__}")
     check_choice(tv_gain_at, "tv_gain_at", GAIN_AT)
@@ -471,7 +492,8 @@ def recheck_certificates(stored: StoredCertificates, design) -> CertificateCheck
     ----------
     stored : StoredCertificates
     design : ControllerDesign
-        Its plant, ``N``, ``Q`` and ``C`` must be the stored ones (:func:`design_record`).
+        Its plant, ``N``, ``Q``, ``C`` and law's ``gate`` must be the stored ones
+        (:func:`check_certificate_design`).
 
     Raises
     ------
@@ -484,11 +506,7 @@ def recheck_certificates(stored: StoredCertificates, design) -> CertificateCheck
     """
     start = time.perf_counter()
     d, s = stored.design, stored.settings
-    have = design_record(design)
-    differ = [k for k in ("plant", "N", "Q", "C") if have[k] != d[k]]
-    if differ:
-        raise ValueError("design must be the one the certificates were stored for; it differs in "
-                         + ", ".join(f"{k} ({have[k]!r}, stored {d[k]!r})" for k in differ))
+    check_certificate_design(design, d)
     dwell, gain_at = s["dwell"], s["gain_at"]
     loops = {g: prepared_modes(design.polytope(g), True)[0] for g in GAIN_AT}
     checks, bounds = [], {}
