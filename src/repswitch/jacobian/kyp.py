@@ -72,6 +72,7 @@ import numpy as np
 from ..closedloop import spectral_radius
 from ..robustness.certificate import (CERTIFIED, DEFAULT_MARGIN, INCONCLUSIVE, NOT_CERTIFIED, SPECTRAL_TOL,
                                       LyapunovResult, mean_eigenvalue)
+from ..robustness.linalg import sym
 from ..robustness.quadratic.kyp import PI_BOUND, MultiplierTest
 from .complexgain import check_similar
 
@@ -101,13 +102,13 @@ def hermitian_margin(P: np.ndarray, matrices) -> float:
         mean eigenvalue ``<= 0``.
     """
     P = np.asarray(P)
-    P = 0.5 * (P + P.conj().T)
+    P = sym(P)
     if not np.all(np.isfinite(P)) or not mean_eigenvalue([P]).real > 0:
         return -np.inf
     worst = np.linalg.eigvalsh(P)[0]
     for A in matrices:
         F = P - A.conj().T @ P @ A
-        worst = min(worst, np.linalg.eigvalsh(0.5 * (F + F.conj().T))[0])
+        worst = min(worst, np.linalg.eigvalsh(sym(F))[0])
     return float(worst / mean_eigenvalue([P]).real)
 
 

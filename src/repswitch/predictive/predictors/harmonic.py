@@ -28,6 +28,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..._validate import check_int, check_positive
+from ...robustness.linalg import sym
 from .base import LinearPredictor, Predictor, check_increment
 
 __all__ = ["HarmonicKalman", "HarmonicKalmanBatch"]
@@ -177,7 +178,7 @@ class HarmonicKalman(Predictor):
             K = gain[:n]
         else:
             x = xp
-        return self._commit(v, float(self._model_at(omega)[4] @ x), x, 0.5 * (P + P.T), omega, K)
+        return self._commit(v, float(self._model_at(omega)[4] @ x), x, sym(P), omega, K)
 
     def _commit(self, v, out, x, P=None, omega=None, K=None):
         """Take the updated state ``x`` (and ``P``, ``omega``, ``K`` of the adaptive filter) and return
@@ -276,7 +277,7 @@ class HarmonicKalmanBatch:
         state = np.concatenate([xp, self.omega[:, None]], axis=1) + gain * innov[:, None]
         Pl = P - gain[:, :, None] * PH[:, None, :]
         m = learn[:, None, None]
-        self.P = np.where(m, 0.5 * (Pl + Pl.transpose(0, 2, 1)), 0.5 * (P + P.transpose(0, 2, 1)))
+        self.P = np.where(m, sym(Pl), sym(P))
         self.x = np.where(learn[:, None], state[:, :n], xp)
         lo, hi = p.omega_range
         self.omega = np.where(learn, np.minimum(np.maximum(state[:, n], lo), hi), self.omega)

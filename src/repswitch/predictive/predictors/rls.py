@@ -76,6 +76,7 @@ from scipy import signal
 
 from ..._validate import check_finite, check_int, check_positive
 from ...filters import ZeroPhaseFIR, paper_q
+from ...robustness.linalg import sym
 from .base import ChangePredictor, LinearPredictor
 from .bound import FeedbackBound
 from .memory import EVENT_DECAY
@@ -331,7 +332,7 @@ class RLSPredictor(ChangePredictor):
         gain = Pphi / (self.lam + q)
         self.theta = self.theta + gain * (target - self.theta @ phi)
         P = (self.P - gain[:, None] * Pphi) / self.lam          # np.outer(gain, Pphi), as a broadcast
-        P = 0.5 * (P + P.T)
+        P = sym(P)
         tr = P.trace()
         if tr > self.max_trace:
             P *= self.max_trace / tr
@@ -494,7 +495,7 @@ class RLSBatch:
         gain = Pphi / (p.lam + q)[:, None]
         theta = self.theta + gain * (target - (self.theta[:, None, :] @ phi[:, :, None])[:, 0, 0])[:, None]
         P = (self.P - gain[:, :, None] * Pphi[:, None, :]) / p.lam
-        P = 0.5 * (P + P.transpose(0, 2, 1))
+        P = sym(P)
         tr = P.trace(axis1=1, axis2=2)
         big = tr > p.max_trace
         if big.any():

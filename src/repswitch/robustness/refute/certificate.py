@@ -246,7 +246,7 @@ def check_multiplier_refutation(lft, refutation) -> MultiplierCheck:
     if not (np.all(np.isfinite(w)) and np.all(np.isfinite(H)) and np.all(np.isfinite(V))):
         raise ValueError("refutation must hold finite frequencies and weights")
     eps = np.finfo(float).eps
-    H = 0.5 * (H + np.conj(np.swapaxes(H, 1, 2)))
+    H = sym(H)
     V = sym(V)
     scale = float(np.trace(H, axis1=1, axis2=2).real.sum() + np.trace(V, axis1=1, axis2=2).sum())
     if not scale > 0:
