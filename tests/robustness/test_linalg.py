@@ -14,7 +14,7 @@ def test_sym_is_the_symmetric_part_of_a_matrix_and_of_each_matrix_of_a_stack():
     assert np.array_equal(sym(X), (X + X.T) / 2) and np.array_equal(sym(X), sym(X).T)
     stack = RNG.normal(size=(3, 4, 4))
     assert np.array_equal(sym(stack), np.array([(M + M.T) / 2 for M in stack]))
-    assert np.array_equal(sym(X) + (X - X.T) / 2, X)                   # symmetric + skew = X
+    assert np.allclose(sym(X) + (X - X.T) / 2, X, rtol=0, atol=1e-15)  # symmetric + skew = X
 
 
 def test_sym_of_a_complex_matrix_is_its_hermitian_part():
