@@ -1,7 +1,9 @@
 """Is the loop stable under the switching law's own signals?  Dwell-time certificates (beyond §III-B).
 
 The switching law closes the switch for at least ``N`` samples, so it cannot switch arbitrarily;
-graph Lyapunov functions on products of mode powers certify exactly its signals.
+graph Lyapunov functions on products of mode powers certify exactly its signals.  Entry points:
+:class:`FrozenDwellTest` for one constant ``delta`` and, for a whole row (how far each side is
+certified, beside its destabilising bound), :func:`repswitch.robustness.maps.dwell.dwell_gain_row`.
 
 * :mod:`.graphs` — which signals a certificate covers: the graphs (Geromel-Colaneri, runs,
   cycles, clock) and their conditions (D1);
