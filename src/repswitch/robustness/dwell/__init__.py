@@ -2,7 +2,7 @@
 
 The switching law closes the switch for at least ``N`` samples, so it cannot switch arbitrarily;
 graph Lyapunov functions on products of mode powers certify exactly its signals.  Entry points:
-:class:`~repswitch.robustness.dwell.lyapunov.FrozenDwellTest` for one constant ``delta`` and, for a whole row (how far each side is
+:class:`FrozenDwellTest` for one constant ``delta`` and, for a whole row (how far each side is
 certified, beside its destabilising bound), :func:`repswitch.robustness.maps.dwell.dwell_gain_row`.
 
 * :mod:`.graphs` — which signals a certificate covers: the graphs (Geromel-Colaneri, runs,
