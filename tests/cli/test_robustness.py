@@ -1,18 +1,27 @@
-"""``repswitch lmi-map`` and ``repswitch certify`` at a small N (fast)."""
+"""``repswitch lmi-map`` and ``repswitch certify`` (:mod:`repswitch.cli.robustness`) at a small N: the maps'
+JSON, the certificate, the Jacobian rotation map (the multiplier test of the complex-gain channel by default
+under the common law, its rows those of the Python API) and the options that do not apply, refused in one
+line (exit 2, nothing written)."""
 import json
 
+import numpy as np
 import pytest
 
-from repswitch.design import ControllerDesign
 from repswitch.cli import main
+from repswitch.design import ControllerDesign
+from repswitch.jacobian.certificate import JacobianQuadraticTest, certified_rotation
+from repswitch.jacobian.complexgain import destabilising_rotation
+
+
+def _lmi_map(path, *argv) -> dict:
+    """``repswitch lmi-map ARGV --json PATH`` (exit 0), its JSON read back."""
+    assert main(["lmi-map", *argv, "--json", str(path)]) == 0
+    return json.loads(path.read_text())
 
 
 @pytest.mark.slow
 def test_lmi_map_json(tmp_path, capsys):
-    out = tmp_path / "map.json"
-    assert main(["lmi-map", "--N", "7", "--gains", "4,6", "--method", "linear", "--test", "quadratic",
-                 "--json", str(out)]) == 0
-    data = json.loads(out.read_text())
+    data = _lmi_map(tmp_path / "map.json", "--N", "7", "--gains", "4,6", "--method", "linear", "--test", "quadratic")
     assert [g["C"] for g in data["gains"]] == [4.0, 6.0]
     for g in data["gains"]:
         assert {"C", "delta_min", "delta_max", "solves", "seconds"} <= set(g)
@@ -39,9 +48,7 @@ def test_certify_json(tmp_path):
 def test_lmi_map_screened_finds_the_bisections_bounds(tmp_path):
     rows = {}
     for method in ("bisection", "screened"):
-        out = tmp_path / f"{method}.json"
-        assert main(["lmi-map", "--N", "7", "--gains", "4,6", "--method", method, "--json", str(out)]) == 0
-        rows[method] = json.loads(out.read_text())["gains"]
+        rows[method] = _lmi_map(tmp_path / f"{method}.json", "--N", "7", "--gains", "4,6", "--method", method)["gains"]
     # the diagonal's end to within the tolerance 0.001; the later legs start from it, and where the
     # region's boundary is steep (C = 6) that moves their ends by a few tolerances
     for a, b in zip(rows["bisection"], rows["screened"]):
@@ -52,10 +59,8 @@ def test_lmi_map_screened_finds_the_bisections_bounds(tmp_path):
 def test_lmi_map_refute_decides_each_bound_to_the_tolerance(tmp_path):
     # N = 15, delta at the output (Fig. 8): each certified bound, moved out by 0.001 (or, where the
     # dual certificate is too weak that close to the boundary, by 0.002), is refuted
-    out = tmp_path / "map.json"
-    assert main(["lmi-map", "--N", "15", "--gains", "4,8", "--gain-at", "output", "--method", "screened",
-                 "--refute", "--json", str(out)]) == 0
-    for g in json.loads(out.read_text())["gains"]:
+    for g in _lmi_map(tmp_path / "map.json", "--N", "15", "--gains", "4,8", "--gain-at", "output", "--method",
+                      "screened", "--refute")["gains"]:
         assert g["delta_min"] - g["refuted_min"] in (pytest.approx(0.001), pytest.approx(0.002))
         assert g["refuted_max"] - g["delta_max"] in (pytest.approx(0.001), pytest.approx(0.002))
         for how in g["refutations"].values():
@@ -66,10 +71,8 @@ def test_lmi_map_refute_decides_each_bound_to_the_tolerance(tmp_path):
 def test_backend_follows_the_test_kind(tmp_path):
     # C = 8: its spectral bound 0.18 ends the upper legs before the first-order test fails there (each failure is
     # the test's whole budget), so one failure, on the lower leg
-    out = tmp_path / "map.json"
-    assert main(["lmi-map", "--N", "7", "--gains", "8", "--method", "linear", "--test", "switched",
-                 "--step", "0.1", "--json", str(out)]) == 0
-    data = json.loads(out.read_text())
+    data = _lmi_map(tmp_path / "map.json", "--N", "7", "--gains", "8", "--method", "linear", "--test", "switched",
+                    "--step", "0.1")
     (row,) = data["gains"]
     assert data["backend"] == "first-order" and row["delta_min"] < 0 < row["delta_max"] < row["spectral_max"]
 
@@ -102,13 +105,9 @@ def test_certify_refute_writes_a_checked_refutation(tmp_path):
 
 @pytest.mark.slow
 def test_lmi_map_jacobian_rotation_json(tmp_path, capsys):
-    from repswitch.jacobian.complexgain import destabilising_rotation
-
-    out = tmp_path / "rotation.json"
-    argv = ["lmi-map", "--jacobian", "rotation", "--N", "7", "--gains", "4", "--gain-at", "output", "--dwell-rotation",
+    argv = ["--jacobian", "rotation", "--N", "7", "--gains", "4", "--gain-at", "output", "--dwell-rotation",
             "--tol-deg", "5", "--scales", "1,1.6", "--cache", str(tmp_path / "cache")]
-    assert main(argv + ["--json", str(out)]) == 0
-    data = json.loads(out.read_text())
+    data = _lmi_map(tmp_path / "rotation.json", *argv)
     assert data["jacobian"] == "rotation" and data["law"] == "common" and data["gain_at"] == ["output"]
     assert data["design"]["N"] == 7 and data["scales"] == [1.0, 1.6] and data["tol_deg"] == 5.0
     (row,) = data["gains"]["output"]
@@ -122,18 +121,14 @@ def test_lmi_map_jacobian_rotation_json(tmp_path, capsys):
     printed = json.loads(capsys.readouterr().out)
     assert printed["theta_max_deg"]["output"]["4.0"] == row["theta_max_deg"]
     # the rows are cached tasks: a second run reads them back
-    again = tmp_path / "again.json"
-    assert main(argv + ["--json", str(again)]) == 0
-    assert json.loads(again.read_text())["gains"] == data["gains"]
+    assert _lmi_map(tmp_path / "again.json", *argv)["gains"] == data["gains"]
 
 
 def test_lmi_map_jacobian_destabilising_only_has_no_certificates(tmp_path):
     from repswitch.jacobian.complexgain import destabilising_rotation
 
-    out = tmp_path / "unstable.json"
-    assert main(["lmi-map", "--jacobian", "rotation", "--destabilising-only", "--N", "7", "--gains", "4",
-                 "--json", str(out)]) == 0
-    data = json.loads(out.read_text())
+    data = _lmi_map(tmp_path / "unstable.json", "--jacobian", "rotation", "--destabilising-only", "--N", "7",
+                    "--gains", "4")
     assert data["gain_at"] == ["input", "output"] and data["certified"] is False and data["backend"] is None
     assert data["dwell_rotation"] is False
     for g in ("input", "output"):
@@ -150,7 +145,8 @@ def test_lmi_map_jacobian_destabilising_only_has_no_certificates(tmp_path):
     (["lmi-map", "--N", "7", "--gains", "4,x"], "--gains"),
     (["lmi-map", "--N", "7", "--gains", "4", "--test", "switched", "--backend", "kyp"], "quadratic"),
     (["certify", "--N", "7", "--backend", "cvxpy", "--refute"], "--refute needs --backend kyp"),
-    (["lmi-map", "--N", "7", "--gains", "4", "--method", "screened", "--backend", "cvxpy"], "needs a test with a screen"),
+    (["lmi-map", "--N", "7", "--gains", "4", "--method", "screened", "--backend", "cvxpy"],
+     "needs a test with a screen"),
     (["lmi-map", "--N", "7", "--gains", "4", "--test", "switched", "--refute"], "--refute needs"),
 ])
 def test_bad_input_is_a_clean_error(tmp_path, capsys, argv, word):
@@ -158,3 +154,34 @@ def test_bad_input_is_a_clean_error(tmp_path, capsys, argv, word):
         main(argv + ["--json", str(tmp_path / "x.json")])
     assert exc.value.code == 2
     assert word in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_the_default_rotation_test_is_the_multiplier_one(tmp_path, capsys):
+    data = _lmi_map(tmp_path / "rotation.json", "--jacobian", "rotation", "--N", "7", "--gains", "4", "--gain-at",
+                    "input")
+    assert data["backend"] == "multiplier" and data["certified"] is True
+    (row,) = data["gains"]["input"]
+    assert row["test"] == "multiplier" and row["certificate"]["verdict"] == "certified"
+    design = ControllerDesign.paper(7, 4.0)
+    search = certified_rotation(JacobianQuadraticTest(design, "common", "input", 0.01, test="multiplier"), 1.0, 0.1)
+    assert row["theta_max_deg"] == pytest.approx(np.degrees(search.theta_max), abs=1e-12)
+    bound = destabilising_rotation(design, gain_at="input").theta_unstable_deg
+    assert bound - 5.0 < row["theta_max_deg"] < bound == pytest.approx(row["theta_unstable_deg"], abs=1e-9)
+    assert row["certificate"]["rechecked_margin"] >= data["margin"]
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["--jacobian", "rotation", "--law", "per-axis", "--rotation-test", "multiplier"],
+     ["--rotation-test multiplier applies to --law common", "--rotation-test first-order"]),
+    (["--rotation-test", "first-order"], ["--rotation-test applies only to --jacobian rotation"]),
+    (["--jacobian", "rotation", "--rotation-test", "kyp"], ["--rotation-test", "invalid choice"]),
+])
+def test_a_rotation_test_that_does_not_apply_is_refused(tmp_path, capsys, argv, words):
+    out = tmp_path / "m.json"
+    with pytest.raises(SystemExit) as exc:
+        main(["lmi-map", "--N", "7", "--gains", "4", *argv, "--json", str(out)])
+    _, err = capsys.readouterr()
+    assert exc.value.code == 2 and "Traceback" not in err
+    assert all(w in err for w in words), err
+    assert list(tmp_path.iterdir()) == []
