@@ -71,7 +71,7 @@ import numpy as np
 
 from ..closedloop import spectral_radius
 from ..robustness.certificate import (CERTIFIED, DEFAULT_MARGIN, INCONCLUSIVE, NOT_CERTIFIED, SPECTRAL_TOL,
-                                      LyapunovResult, mean_eigenvalue)
+                                      LyapunovResult, mean_eigenvalue, normalised_margin)
 from ..robustness.linalg import sym
 from ..robustness.quadratic.kyp import PI_BOUND, MultiplierTest
 from .complexgain import check_similar
@@ -85,7 +85,7 @@ CAPACITY = 16
 def hermitian_margin(P: np.ndarray, matrices) -> float:
     """The normalised margin of ``P > 0`` and ``P - A^H P A > 0`` for every ``A`` of ``matrices``, by ``eigvalsh``.
 
-    The Hermitian counterpart of :func:`~repswitch.robustness.certificate.recheck` (one ``P``): for
+    :func:`~repswitch.robustness.certificate.normalised_margin` of the Hermitian conditions (one ``P``): for
     complex ``A`` the margin of the realified conditions on the two-axis states (module
     docstring), without forming them.
 
@@ -101,15 +101,10 @@ def hermitian_margin(P: np.ndarray, matrices) -> float:
         Smallest eigenvalue over the mean eigenvalue of ``P``; ``-inf`` for non-finite input or a
         mean eigenvalue ``<= 0``.
     """
-    P = np.asarray(P)
-    P = sym(P)
-    if not np.all(np.isfinite(P)) or not mean_eigenvalue([P]).real > 0:
+    P = sym(np.asarray(P))
+    if not np.all(np.isfinite(P)) or not mean_eigenvalue([P]) > 0:
         return -np.inf
-    worst = np.linalg.eigvalsh(P)[0]
-    for A in matrices:
-        F = P - A.conj().T @ P @ A
-        worst = min(worst, np.linalg.eigvalsh(sym(F))[0])
-    return float(worst / mean_eigenvalue([P]).real)
+    return normalised_margin([P], (P - A.conj().T @ P @ A for A in matrices))
 
 
 def check_deltas(deltas) -> np.ndarray:

@@ -169,12 +169,13 @@ def mean_eigenvalue(Ps) -> float:
     Parameters
     ----------
     Ps : non-empty sequence of (n, n) arrays
+        Real symmetric, or complex Hermitian (whose trace is real: its real part is taken).
 
     Returns
     -------
     float
     """
-    return sum(np.trace(P) for P in Ps) / (len(Ps) * Ps[0].shape[0])
+    return float(np.real(sum(np.trace(P) for P in Ps))) / (len(Ps) * Ps[0].shape[0])
 
 
 def normalised_margin(Ps, matrices) -> float:
@@ -182,7 +183,7 @@ def normalised_margin(Ps, matrices) -> float:
 
     Parameters
     ----------
-    Ps : sequence of (n, n) symmetric arrays
+    Ps : sequence of (n, n) symmetric (or Hermitian) arrays
         Node matrices ``P_k`` (each must be positive definite).
     matrices : iterable of (n, n) arrays
         The other matrices that must be positive definite (e.g. ``P_i - A' P_j A``), symmetrised here.
