@@ -20,8 +20,10 @@ SVG files (the book's page of the schemes does so when it is built).
 """
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
+from ..io.output import atomic_open
 from .style import TEXT
 
 __all__ = ["Diagram", "prc_loop", "feedforward_scheme", "feedback_scheme", "switching_scheme",
@@ -323,14 +325,13 @@ def write_svgs(directory) -> list[Path]:
     paths = []
     for paper, draw in DIAGRAMS.items():
         path = directory / f"fig{paper.split()[-1]}.svg"
-        tmp = path.with_suffix(".svg.tmp")
+        svg = io.BytesIO()
         with plt.rc_context({"svg.hashsalt": "repswitch"}):      # the same file on every build
             diagram = draw()
-            diagram.fig.savefig(tmp, format="svg", metadata={"Date": None})
+            diagram.fig.savefig(svg, format="svg", metadata={"Date": None})
         plt.close(diagram.fig)
-        if path.exists() and path.read_bytes() == tmp.read_bytes():
-            tmp.unlink()                                           # unchanged: Sphinx copies nothing
-        else:
-            tmp.replace(path)
+        if not (path.exists() and path.read_bytes() == svg.getvalue()):   # unchanged: Sphinx copies nothing
+            with atomic_open(path, "wb") as fh:
+                fh.write(svg.getvalue())
         paths.append(path)
     return paths
