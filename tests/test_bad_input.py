@@ -20,6 +20,7 @@ from repswitch.filters import ZeroPhaseFIR, paper_q, unit_q
 from repswitch.signals import MAX_FACTOR, resample_linear, resample_polyphase
 from repswitch.plants import DiscretePlant, endoscope_axis
 from repswitch.prc import RepetitiveController
+from repswitch.predictive.design import PredictiveDesign
 from repswitch.predictive.eventswitch import EventSwitch
 from repswitch.predictive.predictors import make_predictor
 from repswitch.predictive.predictors import HarmonicKalman
@@ -38,6 +39,7 @@ from repswitch.switching import SwitchingLaw
 AXIS = endoscope_axis()
 DESIGN = ControllerDesign(AXIS, 15, q=paper_q())
 TS = 0.04
+PD = PredictiveDesign.for_recording
 T30 = np.arange(0.0, 30.0, TS)
 T30_GAP = np.r_[T30[:300], T30[300:] + 20.0]
 NOISE_NAN = np.r_[np.zeros(250), np.nan, np.zeros(249)]
@@ -118,13 +120,16 @@ API = [
                                                reference=np.full(3000, np.inf)), ["reference", "non-finite"]),
     ("python: library signals", lambda: replay(D3000, TS, "switching", ControllerDesign.for_recording(5.0, TS),
                                                t_on=1e3), ["t_on must be in [0, 119.96] s"]),
-    ("python: library signals", lambda: replay_predictive(np.zeros(0), TS, 5.0), ["d", "at least"]),
-    ("python: library signals", lambda: replay_predictive(np.zeros(10), TS, 5.0), ["d must cover", "two periods"]),
-    ("python: library signals", lambda: replay_predictive(np.zeros(10), TS, None, predictor="rls"), ["t_on"]),
-    ("python: library signals", lambda: replay_predictive(D3000 + 0j, TS, 5.0), ["d", "complex"]),
-    ("python: library signals", lambda: replay_predictive(D3000, TS, 1e-9, predictor="rls"),
+    ("python: library signals", lambda: replay_predictive(np.zeros(0), TS, PD(5.0, TS)), ["d", "at least"]),
+    ("python: library signals", lambda: replay_predictive(D3000, TS, ControllerDesign.for_recording(5.0, TS)),
+     ["design must be a PredictiveDesign", "ControllerDesign"]),
+    ("python: library signals", lambda: replay_predictive(np.zeros(10), TS, PD(5.0, TS)),
+     ["d must cover", "two periods"]),
+    ("python: library signals", lambda: replay_predictive(np.zeros(10), TS, PD(None, TS, "rls")), ["t_on"]),
+    ("python: library signals", lambda: replay_predictive(D3000 + 0j, TS, PD(5.0, TS)), ["d", "complex"]),
+    ("python: library signals", lambda: PD(1e-9, TS, "rls"),
      ["period must be >= Ts / 2", "N = round(period / Ts) >= 1"]),
-    ("python: library signals", lambda: replay_predictive(np.r_[D3000, np.nan], TS, 5.0), ["d", "non-finite"]),
+    ("python: library signals", lambda: replay_predictive(np.r_[D3000, np.nan], TS, PD(5.0, TS)), ["d", "non-finite"]),
     ("python: dwell graph", lambda: FrozenDwellTest(GROWING, 1, graphs=[LOOPS_ONLY]),
      ["does not cover", "(open 1, closed 1)"]),
     ("python: dwell graph", lambda: check_graph(DwellGraph("gc", 3, ("open", "closed"),
@@ -140,13 +145,13 @@ API = [
         (lambda: resample_linear(T30, BOOL30, TS), ["x", "booleans"]),
         (lambda: resample_polyphase(T30, BOOL30, TS), ["x", "booleans"]),
         (lambda: replay(BOOL30, TS, "switching", R5), ["d", "booleans"]),
-        (lambda: replay_predictive(BOOL30, TS, 5.0), ["d", "booleans"]),
+        (lambda: replay_predictive(BOOL30, TS, PD(5.0, TS)), ["d", "booleans"]),
         (lambda: estimate_period(BOOL30, TS), ["x", "booleans"]),
         (lambda: resample_linear(T30[:2], RAGGED, TS), ["x", "ragged"]),
         (lambda: resample_polyphase(T30[:2], RAGGED, TS), ["x", "ragged"]),
         (lambda: estimate_period(RAGGED, TS), ["x", "ragged"]),
         (lambda: replay(RAGGED, TS, "switching", R5), ["d", "ragged"]),
-        (lambda: replay_predictive(RAGGED, TS, 5.0), ["d", "ragged"]),
+        (lambda: replay_predictive(RAGGED, TS, PD(5.0, TS)), ["d", "ragged"]),
         (lambda: simulate_signals("prc", DESIGN, np.zeros(100), np.zeros(100), noise=RAGGED), ["noise", "ragged"]),
         (lambda: simulate_signals("prc", DESIGN, [None] * 100, np.zeros(100)), ["r", "object"]),
         (lambda: resample_linear(np.array([]), np.array([]), TS), ["x", "at least 1"]),

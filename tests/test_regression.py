@@ -19,6 +19,7 @@ from repswitch.closedloop import mode_matrices
 from repswitch.design import ControllerDesign
 from repswitch.io.paths import data_dir
 from repswitch.io.recordings import load_breathing
+from repswitch.predictive.design import PredictiveDesign
 from repswitch.replay import replay, replay_predictive
 from repswitch.robustness.dwell.lyapunov import FrozenDwellTest
 from repswitch.robustness.maps.search import bisection_search
@@ -70,5 +71,5 @@ def test_the_replays(breathing):
     d = breathing[1][:2500]
     res = replay(d, 0.04, "switching", ControllerDesign.for_recording(4.0, 0.04), t_on=10.0)
     assert digest(res.y, res.u, res.switch) == PINS["replay LAC-1-N-138 switching period=4 s"]
-    res = replay_predictive(d, 0.04, 4.0, t_on=10.0)
+    res = replay_predictive(d, 0.04, PredictiveDesign.for_recording(4.0, 0.04), t_on=10.0)
     assert digest(res.y, res.u, res.switch) == PINS["replay_predictive LAC-1-N-138 period=4 s"]

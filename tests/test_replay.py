@@ -14,6 +14,7 @@ import pytest
 
 from repswitch.design import ControllerDesign
 from repswitch.plants import endoscope_axis
+from repswitch.predictive.controller import simulate_predictive
 from repswitch.predictive.design import PredictiveDesign
 from repswitch.predictive.eventswitch import EventSwitch
 from repswitch.predictive.predictors import make_predictor
@@ -92,20 +93,22 @@ def test_replay_with_the_estimated_period_cancels_a_clean_motion():
 
 
 def test_replay_predictive_runs_the_design_it_is_given():
-    # the loose arguments build a PredictiveDesign; giving that design runs the same loop, bit for bit
+    # PredictiveDesign.for_recording is the design built from its parts; replaying either runs the same loop,
+    # bit for bit, as the design's own controller in simulate_predictive
     Ts, period = 0.04, 4.0
     t = np.arange(0.0, 30.0, Ts)
     d = 20.0 * np.sin(2 * np.pi * t / period) + 3.0 * np.sin(4 * np.pi * t / period + 0.4)
-    loose = replay_predictive(d, Ts, period, predictor="rls+memory", C=3.0, noise_std=0.7)
+    made = replay_predictive(d, Ts, PredictiveDesign.for_recording(period, Ts, "rls+memory", C=3.0, noise_std=0.7))
     model = endoscope_axis(Ts)
     design = PredictiveDesign(model, make_predictor("rls+memory", model.d, N=100, loop=(model, 3.0)), 3.0, 4.0,
                               EventSwitch(noise_std=0.7))
     given = replay_predictive(d, Ts, design)
+    direct = simulate_predictive(design.controller(), np.zeros_like(d), d, k_on=int(round(5.0 / Ts)), Ts=Ts)
     for name in ("y", "u", "switch"):
-        assert np.array_equal(getattr(loose, name), getattr(given, name)), name
-    assert np.std(loose.y[-int(2 * period / Ts):]) < 0.2 * np.std(d)   # and it compensates the motion
-    with pytest.raises(ValueError, match="C, noise_std must not be given with a PredictiveDesign"):
-        replay_predictive(d, Ts, design, C=3.0, noise_std=0.7)
+        assert np.array_equal(getattr(made, name), getattr(given, name)), name
+        assert np.array_equal(getattr(given, name), getattr(direct, name)), name
+    assert made.settings["N"] == design.predictor.period_samples == 100
+    assert np.std(made.y[-int(2 * period / Ts):]) < 0.2 * np.std(d)   # and it compensates the motion
     with pytest.raises(ValueError, match="mismatched sampling periods"):
         replay_predictive(d, 0.02, design)
 

@@ -35,10 +35,15 @@ from .prc import RepetitiveController
 from .robustness.polytope import AffineModes, loop_polytope
 from .switching import DEFAULT_KAPPA, DEFAULT_NOISE_STD, FixedMode, SwitchingLaw, check_hold, default_sigma
 
-__all__ = ["AnalysedDesign", "ControllerDesign", "MEMO_SIZE", "DEFAULT_GAIN"]
+__all__ = ["AnalysedDesign", "ControllerDesign", "MEMO_SIZE", "DEFAULT_GAIN", "MAX_PERIOD_SAMPLES"]
 
 #: ``C`` and ``Cref`` of a design that leaves them out: the paper's gains for the endoscope axis (§III).
 DEFAULT_GAIN = 4.0
+
+#: Longest period of a design made for a recording (:meth:`ControllerDesign.for_recording`,
+#: :meth:`repswitch.predictive.design.PredictiveDesign.for_recording`), in loop periods: a memory of
+#: that many samples.
+MAX_PERIOD_SAMPLES = 1e8
 
 #: Loops a :class:`ControllerDesign` keeps (:meth:`ControllerDesign.mode_matrices`); a loop at
 #: ``N = 125`` is 2 x 0.5 MB.
@@ -167,8 +172,9 @@ class ControllerDesign(AnalysedDesign):
         ``Ts`` (s), the paper's ``Q`` and ``N = round(period / Ts)`` for the motion's ``period`` (s)."""
         period = check_positive(period, "period")
         Ts = check_positive(Ts, "Ts")
-        if not period / Ts < 1e8:   # N samples of memory
-            raise ValueError(f"period must be below 1e8 loop periods Ts = {Ts:g} s, got {period!r} s")
+        if not period / Ts < MAX_PERIOD_SAMPLES:
+            raise ValueError(f"period must be below {MAX_PERIOD_SAMPLES:g} loop periods Ts = {Ts:g} s, "
+                             f"got {period!r} s")
         return cls(endoscope_axis(Ts), int(round(period / Ts)), **fields)
 
     # ----------------------------------------------------------------- the law

@@ -9,13 +9,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._validate import check_choice, check_finite, check_int, check_positive, check_same_ts, check_signal
+from ._validate import check_finite, check_int, check_positive, check_same_ts, check_signal
 from .design import ControllerDesign
-from .plants import endoscope_axis
 from .schemes import SimulationResult, simulate_signals
 
 __all__ = ["lag_correlation", "estimate_period", "MIN_CORRELATION", "MIN_PROMINENCE", "WEAK_CORRELATION", "replay",
-           "replay_predictive", "rms_before_after", "MAX_PERIOD_SAMPLES"]
+           "replay_predictive", "rms_before_after"]
 
 
 #: A lag correlation peak is taken as a periodicity when it reaches :data:`MIN_CORRELATION` and
@@ -186,77 +185,39 @@ def replay(d, Ts: float, scheme: str, design: ControllerDesign, *, t_on: float |
     return res
 
 
-def replay_predictive(d, Ts: float, period=None, *, predictor: str | None = None, t_on: float | None = None,
-                      delta: float = 0.0, C=None, Cref=None, switching: str | None = None,
-                      noise_std: float | None = None, reference=None):
+def replay_predictive(d, Ts: float, design, *, t_on: float | None = None, delta: float = 0.0, reference=None):
     """Close the loop of the predictive scheme (:mod:`repswitch.predictive.controller`) on the motion ``d``.
 
     Parameters
     ----------
     d : 1-D array
-        Output disturbance (px) at the loop rate.
+        Output disturbance (px) at the loop rate; it must cover two periods of the predictor's period
+        memory, if it has one.
     Ts : float
         Loop sampling period, s.
-    period : float, PredictiveDesign or None
-        Period for the predictors that use one (``"memory"``, ``"rls+memory"``), s: the design is
-        the endoscope axis at ``Ts`` with ``predictor`` (default ``"rls+memory"``), ``C``, ``Cref``
-        (default 4), ``switching`` and ``noise_std``; or the design itself
-        (:class:`~repswitch.predictive.design.PredictiveDesign`, model sampled at ``Ts``; those five
-        must then not be given), whose controller is what runs.
-    predictor : str
-        One of :data:`repswitch.predictive.predictors.PREDICTORS`.
+    design : PredictiveDesign
+        The design run (:class:`~repswitch.predictive.design.PredictiveDesign`), its model sampled at
+        ``Ts``; its controller is what runs.  For a recorded motion of period ``period`` (s):
+        :meth:`PredictiveDesign.for_recording(period, Ts, ...)
+        <repswitch.predictive.design.PredictiveDesign.for_recording>` (endoscope axis at ``Ts``, the
+        predictor fitted to the loop, the event law).
     t_on : float, optional
         Activation of the predictor, s (default 5 s).
-    delta, C, Cref, reference
+    delta, reference
         As for :func:`replay`.
-    switching : {"event", "none"}
-        The event law of :mod:`repswitch.predictive.eventswitch` (threshold floor from ``noise_std`` px,
-        default 0.5), or none (default ``"event"``).
     """
     from .predictive.controller import simulate_predictive
     from .predictive.design import PredictiveDesign
 
-    Ts = check_positive(Ts, "Ts")
-    loose = {"predictor": predictor, "C": C, "Cref": Cref, "switching": switching, "noise_std": noise_std}
-    if isinstance(period, PredictiveDesign):
-        given = [name for name, value in loose.items() if value is not None]
-        if given:
-            raise ValueError(f"{', '.join(given)} must not be given with a PredictiveDesign, whose fields they are")
-        design, N = period, None
-    else:
-        design, N = _predictive_design(Ts, period, **loose)
-    Ts = check_same_ts(Ts=Ts, model=design.model.Ts)
+    if not isinstance(design, PredictiveDesign):
+        raise ValueError(f"design must be a PredictiveDesign, got {type(design).__name__}")
+    Ts = check_same_ts(Ts=check_positive(Ts, "Ts"), model=design.model.Ts)
+    N = design.predictor.period_samples
     d, r = _record(d, reference, 2 * N if N else 2, f"two periods ({2 * N} samples)" if N else "2 samples")
     k_on = _activation(5.0 if t_on is None else t_on, Ts, d.size)
     res = simulate_predictive(design.controller(), r, d, delta=check_finite(delta, "delta"), k_on=k_on, Ts=Ts)
     res.settings.update(t_on=k_on * Ts, N=N)
     return res
-
-
-#: Longest period accepted by :func:`replay_predictive`, in loop periods (a memory of that many samples).
-MAX_PERIOD_SAMPLES = 1e8
-
-
-def _predictive_design(Ts, period, predictor, C, Cref, switching, noise_std):
-    """The design of :func:`replay_predictive` from its loose arguments (``None``: the default), and ``N``."""
-    from .predictive.eventswitch import EventSwitch
-    from .predictive.predictors import make_predictor
-    from .predictive.design import PredictiveDesign
-
-    switching = "event" if switching is None else switching
-    check_choice(switching, "switching", ("event", "none"))
-    C = 4.0 if C is None else C
-    model = endoscope_axis(Ts)
-    if period is not None and not check_positive(period, "period") / Ts < MAX_PERIOD_SAMPLES:
-        raise ValueError(f"period must be below {MAX_PERIOD_SAMPLES:g} loop periods Ts = {Ts:g} s, got {period!r} s")
-    N = None if period is None else int(round(period / Ts))
-    if N is not None and N < 1:
-        raise ValueError(f"period must be >= Ts / 2 = {Ts / 2:g} s (N = round(period / Ts) >= 1 sample), got "
-                         f"{period!r} s")
-    pred = make_predictor("rls+memory" if predictor is None else predictor, model.d, N=N, loop=(model, C))
-    noise_std = 0.5 if noise_std is None else check_finite(noise_std, "noise_std")
-    law = EventSwitch(noise_std=noise_std) if switching == "event" else None
-    return PredictiveDesign(model, pred, C, 4.0 if Cref is None else Cref, law), N
 
 
 def _record(d, reference, min_length: int, what: str):

@@ -129,8 +129,9 @@ def test_a_predictor_that_needs_no_period_runs_on_a_recording_without_one(tmp_pa
 def test_the_predictive_csv_holds_no_nan_and_reads_back_as_the_run(work, scheme):
     """The threshold ``sigma`` is undefined while no law runs: an empty field, read back as NaN; every other
     field is the run's number (the output policy of repswitch.io.output)."""
-    from repswitch.replay import replay_predictive
     from repswitch.io.traces import load_trace
+    from repswitch.predictive.design import PredictiveDesign
+    from repswitch.replay import replay_predictive
     from repswitch.signals import resample_linear
 
     out = work / "p.csv"
@@ -142,11 +143,11 @@ def test_the_predictive_csv_holds_no_nan_and_reads_back_as_the_run(work, scheme)
     d = resample_linear(trace.t, trace["y_y"], TS)[1]
     alone = scheme[1] == "c-alone"
     par = trace.metadata["emulator"]["parameters"]       # the sidecar's noise: detection and quantisation
-    ref = replay_predictive(d, TS, trace.metadata["period_s"], predictor="none" if alone else
-                            (scheme[3] if len(scheme) > 2 else "rls+memory"), delta=0.0,
-                            noise_std=float(np.hypot(par["detection_noise_std_px"],
-                                                     par["pixel_size_px"] / np.sqrt(12.0))),
-                            switching="none" if alone else "event")
+    design = PredictiveDesign.for_recording(
+        trace.metadata["period_s"], TS, "none" if alone else (scheme[3] if len(scheme) > 2 else "rls+memory"),
+        noise_std=float(np.hypot(par["detection_noise_std_px"], par["pixel_size_px"] / np.sqrt(12.0))),
+        switching="none" if alone else "event")
+    ref = replay_predictive(d, TS, design, delta=0.0)
     undefined = np.isnan(ref.sigma)
     assert undefined.any() and np.array_equal(np.isnan(table["sigma"]), undefined)
     assert np.array_equal(table["sigma"][~undefined], ref.sigma[~undefined])

@@ -21,6 +21,7 @@ from ..design import ControllerDesign
 from ..filters import paper_q
 from ..plants import endoscope_axis
 from ..io.output import check_finite_columns, check_output_dir, check_output_path, dumps
+from ..predictive.design import PredictiveDesign
 from ..predictive.predictors import PREDICTORS
 from ..replay import WEAK_CORRELATION, estimate_period, replay, replay_predictive, rms_before_after
 from ..signals import resample_linear
@@ -332,14 +333,16 @@ def run_replay(args) -> int:
     _check_record(d, period, args.Ts, scheme, "none" if scheme == "c-alone" else args.predictor, args.t_on,
                   period_from, designed=source is not None)
     period_text = "none" if period is None else f"{period:g} s"
+    N = None if period is None else int(round(period / args.Ts))      # the period in loop samples
     try:
         with np.errstate(over="ignore", invalid="ignore"):   # a diverged loop is reported below, once
             if scheme in ("predictive", "c-alone"):
-                res = replay_predictive(d, args.Ts, period, predictor="none" if scheme == "c-alone" else args.predictor,
-                                        t_on=args.t_on, delta=args.delta, noise_std=noise_std,
-                                        switching="none" if scheme == "c-alone" else "event")
-                design_entry = {"plant": plant_record(endoscope_axis(args.Ts)), "N": res.settings["N"],
-                                "period": period, "predictive": res.settings}
+                predictive = PredictiveDesign.for_recording(
+                    period, args.Ts, predictor="none" if scheme == "c-alone" else args.predictor, noise_std=noise_std,
+                    switching="none" if scheme == "c-alone" else "event")
+                res = replay_predictive(d, args.Ts, predictive, t_on=args.t_on, delta=args.delta)
+                design_entry = {"plant": plant_record(endoscope_axis(args.Ts)), "N": N, "period": period,
+                                "predictive": res.settings}
             else:
                 if source is None:
                     design = ControllerDesign.for_recording(period, args.Ts, noise_std=noise_std)
@@ -356,8 +359,8 @@ def run_replay(args) -> int:
     before, after = rms_before_after(res, t0)          # checked before anything is written
     summary = dumps({"out": args.out, "scheme": args.scheme, "period_s": period, "period_source": period_source,
                      "period_lag_correlation": None if period_corr is None else round(period_corr, 3),
-                     "N": res.settings["N"], "samples": int(d.size), "rms_window_s": [round(t0, 6),
-                                                                                       round(float(res.t[-1]), 6)],
+                     "N": N if scheme in ("predictive", "c-alone") else res.settings["N"],
+                     "samples": int(d.size), "rms_window_s": [round(t0, 6), round(float(res.t[-1]), 6)],
                      "rms_before_px": round(before, 4), "rms_after_px": round(after, 4),
                      "reduction_factor": round(before / after, 3) if after > 0 else None,
                      "design": design_entry})

@@ -15,10 +15,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._validate import check_choice, check_finite, check_positive
 from ..closedloop import check_controller
-from ..design import AnalysedDesign
+from ..design import DEFAULT_GAIN, MAX_PERIOD_SAMPLES, AnalysedDesign
 from .eventswitch import EventSwitch
-from ..plants import DiscretePlant
+from ..plants import DiscretePlant, endoscope_axis
 from .predictors import Predictor
 from .controller import PredictiveController, check_predictive_parts
 from ..switching import FixedMode
@@ -60,6 +61,42 @@ class PredictiveDesign(AnalysedDesign):
         check_predictive_parts(self.model, self.predictor, self.switching)
         object.__setattr__(self, "C", check_controller(self.C, self.model.Ts, "C"))
         object.__setattr__(self, "Cref", check_controller(self.Cref, self.model.Ts, "Cref"))
+
+    @classmethod
+    def for_recording(cls, period: float | None, Ts: float, predictor: str = "rls+memory", C=DEFAULT_GAIN,
+                      Cref=DEFAULT_GAIN, switching: str = "event", noise_std: float = 0.5) -> "PredictiveDesign":
+        """The design a recorded motion is replayed with (:func:`repswitch.replay.replay_predictive`).
+
+        Parameters
+        ----------
+        period : float or None
+            The motion's period, s: ``N = round(period / Ts)`` samples for the predictors that use one
+            (``"memory"``, ``"rls+memory"``); ``None`` for the others.
+        Ts : float
+            Loop sampling period, s: the model is the endoscope axis sampled at ``Ts``.
+        predictor : str
+            One of :data:`repswitch.predictive.predictors.PREDICTORS`, fitted to the loop ``(P̂, C)``
+            (:func:`~repswitch.predictive.predictors.make_predictor`).
+        C, Cref : float or discrete SISO LTI
+            Feedback and feedforward controllers (default 4).
+        switching : {"event", "none"}
+            The event law of :mod:`repswitch.predictive.eventswitch` with its threshold floor from
+            ``noise_std`` px, or none.
+        """
+        from .predictors import make_predictor
+
+        check_choice(switching, "switching", ("event", "none"))
+        Ts = check_positive(Ts, "Ts")
+        model = endoscope_axis(Ts)
+        if period is not None and not check_positive(period, "period") / Ts < MAX_PERIOD_SAMPLES:
+            raise ValueError(f"period must be below {MAX_PERIOD_SAMPLES:g} loop periods Ts = {Ts:g} s, "
+                             f"got {period!r} s")
+        N = None if period is None else int(round(period / Ts))
+        if N is not None and N < 1:
+            raise ValueError(f"period must be >= Ts / 2 = {Ts / 2:g} s (N = round(period / Ts) >= 1 sample), got "
+                             f"{period!r} s")
+        law = EventSwitch(noise_std=check_finite(noise_std, "noise_std")) if switching == "event" else None
+        return cls(model, make_predictor(predictor, model.d, N=N, loop=(model, C)), C, Cref, law)
 
     def controller(self, reset_predictor: bool = True) -> PredictiveController:
         """The controller the simulator runs (:class:`~repswitch.predictive.controller.PredictiveController`);

@@ -97,6 +97,11 @@ class Predictor:
     #: scheme would give it ``d̂`` itself (:func:`repswitch.predictive.controller.check_predictive_parts`).
     needs_increments = False
 
+    @property
+    def period_samples(self) -> int | None:
+        """``N``, the period of the predictor's period memory in samples (``z^-N``); ``None`` without one."""
+        return None
+
     def __init__(self, horizon: int):
         self.horizon = check_horizon(horizon)
         #: False freezes the parameters (the predictor then runs as its :meth:`frozen` snapshot).

@@ -42,6 +42,11 @@ class PeriodMemory(Predictor):
         :data:`EVENT_DECAY`).
     """
 
+    @property
+    def period_samples(self) -> int:
+        """``N``: the period memory is this predictor."""
+        return self.N
+
     def __init__(self, N: int, horizon: int, q: ZeroPhaseFIR | None = None, event_decay: float = EVENT_DECAY):
         super().__init__(horizon)
         self.event_decay = check_finite(event_decay, "event_decay")

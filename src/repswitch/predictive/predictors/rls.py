@@ -181,6 +181,11 @@ class RLSPredictor(ChangePredictor):
 
     needs_increments = True
 
+    @property
+    def period_samples(self) -> int | None:
+        """``period``, the period of the period-memory regressor (``None`` without it)."""
+        return self.period
+
     def __init__(self, horizon: int, lags=LAGS_S, period: int | None = None, q=None,
                  memory: float = MEMORY_S, Ts: float = 0.04, p0: float = 1.0,
                  radius: float = 20.0, theta0=None, max_trace: float = 1e3, weight=None,
