@@ -30,7 +30,7 @@ from repswitch.predictive.eventswitch import EventSwitch  # noqa: E402
 from repswitch.plants import endoscope_axis  # noqa: E402
 from repswitch.predictive.predictors import make_predictor  # noqa: E402
 from repswitch.predictive.controller import PredictiveController, simulate_predictive  # noqa: E402
-from repswitch.predictive.closedloop import predictive_polytope  # noqa: E402
+from repswitch.predictive.design import PredictiveDesign  # noqa: E402
 from repswitch.robustness.bounds.spectral import mode_intervals  # noqa: E402
 
 
@@ -43,7 +43,7 @@ def frozen_loops(paths, Ts: float = 0.04, C: float = 4.0) -> dict:
         pred = make_predictor("rls+memory", model.d, N=int(round(s["period"] / Ts)), loop=(model, C))
         simulate_predictive(PredictiveController(model, pred, switching=EventSwitch()), np.zeros_like(d), d,
                             noise=np.random.default_rng(0).normal(0, NOISE_STD, d.size), pixel_size=PIXEL_SIZE)
-        out[name] = predictive_polytope(model, pred, C)
+        out[name] = PredictiveDesign(model, pred, C).polytope()
     return out
 
 

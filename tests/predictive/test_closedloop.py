@@ -21,7 +21,8 @@ from repswitch.prc import RepetitiveController, direct_form_ss
 from repswitch.schemes import lti_zinv
 from repswitch.predictive.predictors import PeriodMemory, make_predictor
 from repswitch.predictive.controller import PredictiveController, simulate_predictive
-from repswitch.predictive.closedloop import frozen_modes, predictive_loop, predictive_polytope
+from repswitch.predictive.closedloop import frozen_modes, predictive_loop
+from repswitch.predictive.design import PredictiveDesign
 
 Ts = 0.04
 MODEL = endoscope_axis()
@@ -123,7 +124,7 @@ def test_frozen_predictive_loop_is_certified_on_the_papers_interval():
     pred = make_predictor("rls+memory", 4, N=60, loop=(MODEL, 4.0))
     simulate_predictive(PredictiveController(MODEL, pred, switching=EventSwitch()), np.zeros(1500), d[:1500],
                         noise=np.random.default_rng(0).normal(0, 0.5, 1500), pixel_size=1.0)
-    modes = predictive_polytope(MODEL, pred, 4.0)
+    modes = PredictiveDesign(MODEL, pred, 4.0).polytope()
     test = MultiplierTest(modes)
     result = test(-0.325, 0.3)
     assert result.certified
@@ -134,9 +135,9 @@ def test_frozen_predictive_loop_is_certified_on_the_papers_interval():
         assert np.linalg.eigvalsh(P - A.T @ P @ A).min() > 0
 
 
-def test_predictive_polytope_is_the_affine_fit_of_the_frozen_loops():
+def test_the_designs_polytope_is_the_affine_fit_of_the_frozen_loops():
     pred = make_predictor("rls+memory", MODEL.d, N=25, loop=(MODEL, 4.0))
-    modes = predictive_polytope(MODEL, pred, 4.0)
+    modes = PredictiveDesign(MODEL, pred, 4.0).polytope()
     for f, a0, a_half in zip(frozen_modes(pred), modes.A0, modes.at(0.3)):
         assert np.array_equal(a0, np.asarray(predictive_loop(MODEL, f, 4.0, 0.0).A))
         np.testing.assert_allclose(a_half, np.asarray(predictive_loop(MODEL, f, 4.0, 0.3).A), rtol=0, atol=1e-12)
@@ -268,7 +269,8 @@ def test_the_frozen_loop_of_every_plant_in_scope_is_certified(model, C, name, re
     # RLS lags of 0.01-0.16 s: at Ts = 0.01 the default lags (to 5 s) make a 512-state loop whose
     # certificate costs minutes; the structure certified (integrators, RLS and memory) is the same
     short = {"lags": (0.01, 0.02, 0.04, 0.08, 0.16)} if "rls" in name else {}
-    test = MultiplierTest(predictive_polytope(model, make_predictor(name, model.d, N=12, loop=(model, C), **short), C))
+    predictor = make_predictor(name, model.d, N=12, loop=(model, C), **short)
+    test = MultiplierTest(PredictiveDesign(model, predictor, C).polytope())
     result = test(-reach, reach)
     assert result.certified
     P = 0.5 * (result.P[0] + result.P[0].T)                   # independent re-check: one P for both modes

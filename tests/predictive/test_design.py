@@ -12,8 +12,8 @@ from repswitch.plants import endoscope_axis
 from repswitch.predictive.predictors import RLSPredictor, make_predictor
 from repswitch.predictive.controller import PredictiveController, simulate_predictive
 from repswitch.predictive.design import PredictiveDesign
-from repswitch.predictive.closedloop import predictive_polytope
-from repswitch.robustness.polytope import loop_polytope
+from repswitch.predictive.closedloop import frozen_modes, predictive_loop
+from repswitch.robustness.polytope import affine_modes, loop_polytope
 from repswitch.switching import SwitchingLaw
 
 MODEL = endoscope_axis()
@@ -23,6 +23,12 @@ def _trained(design, n=800):
     _, d = load_breathing(data_dir() / "extmarker_201205101522-LAC-1-N-138-6.csv")
     return simulate_predictive(design.controller(), np.zeros(n), d[:n],
                                noise=np.random.default_rng(0).normal(0, 0.5, n), pixel_size=1.0)
+
+
+def _frozen_loops(model, predictor, C, gain_at="input"):
+    """The affine fit of the loops with ``predictor`` frozen, built from its parts (not from a design)."""
+    f1, f2 = frozen_modes(predictor)
+    return affine_modes(lambda delta: tuple(np.asarray(predictive_loop(model, f, C, delta, gain_at).A) for f in (f1, f2)))
 
 
 def _equal_modes(a, b):
@@ -48,7 +54,7 @@ def test_the_analysed_loop_is_the_trained_predictor_frozen(gain_at):
     before = design.polytope(gain_at)
     _trained(design)                                     # the run adapts the design's predictor
     after = design.polytope(gain_at)
-    assert _equal_modes(after, predictive_polytope(MODEL, design.predictor, 4.0, gain_at))
+    assert _equal_modes(after, _frozen_loops(MODEL, design.predictor, 4.0, gain_at))
     assert _equal_modes(after, loop_polytope(design, gain_at=gain_at))
     assert not _equal_modes(before, after)               # what was learnt is what is analysed
 
@@ -74,7 +80,6 @@ def test_a_stable_plant_and_a_double_integrator_are_designs_the_lmi_tests_analys
     import control
 
     from repswitch.plants import DiscretePlant
-    from repswitch.predictive.closedloop import frozen_modes, predictive_loop
 
     cases = [(DiscretePlant([0.02, 0.015], [1.0, -1.6, 0.64], 2, 0.01), 2.0, "memory"),
              (DiscretePlant([0.006, 0.004], [1.0, -2.0, 1.0], 2, 0.01), control.tf([20.0, -18.0], [1.0, -0.2], 0.01),
@@ -86,5 +91,5 @@ def test_a_stable_plant_and_a_double_integrator_are_designs_the_lmi_tests_analys
         f1, f2 = frozen_modes(design.predictor)
         assert np.array_equal(A1, np.asarray(predictive_loop(model, f1, design.C, 0.1).A))
         assert np.array_equal(A2, np.asarray(predictive_loop(model, f2, design.C, 0.1).A))
-        assert _equal_modes(loop_polytope(design), predictive_polytope(model, design.predictor, design.C))
+        assert _equal_modes(loop_polytope(design), _frozen_loops(model, design.predictor, design.C))
         assert max(np.max(np.abs(np.linalg.eigvals(A))) for A in (A1, A2)) < 1.0

@@ -25,7 +25,7 @@ from scipy import signal
 from repswitch.closedloop import spectral_radius
 from repswitch.io.recordings import load_breathing, recordings
 from repswitch.plants import endoscope_axis
-from repswitch.predictive.closedloop import predictive_polytope
+from repswitch.predictive.design import PredictiveDesign
 from repswitch.predictive.controller import PredictiveController
 from repswitch.predictive.eventswitch import EventSwitch
 from repswitch.predictive.predictors import FeedbackBound, HarmonicKalman, RLSPredictor, make_predictor, sensitivity
@@ -218,7 +218,7 @@ def test_bound_admits_the_prc_and_keeps_every_snapshot_stable_in_its_interval(tr
     p = RLSPredictor(4, period=125)
     assert bound.scale(p._taps(p.theta0)) == 1.0                          # theta0 is the PRC
     p, _ = trained("rls")
-    modes = predictive_polytope(MODEL, p, 4.0)
+    modes = PredictiveDesign(MODEL, p, 4.0).polytope()
     for delta in (-0.37, 0.37):                                           # inside [-0.4, 0.4] (1 - slack)
         assert spectral_radius(modes.at(delta)[0]) < 1.0
 
@@ -240,7 +240,7 @@ def test_the_bound_holds_at_every_sample_on_a_fine_grid_and_for_long_memories():
                 T0, R = FeedbackBound(MODEL, 4.0, points=fine.size).real_map(g[:, None])
                 worst.append((T0 + R[:, 0]).min() * 0.4 > -1 and (T0 + R[:, 0]).max() * 0.4 < 1)
         assert all(worst)
-        modes = predictive_polytope(MODEL, p, 4.0)
+        modes = PredictiveDesign(MODEL, p, 4.0).polytope()
         assert max(spectral_radius(a) for a in (modes.at(-0.4)[0], modes.at(0.4)[0])) < 1.0
 
 

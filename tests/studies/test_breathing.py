@@ -210,7 +210,7 @@ def test_a_stored_interval_is_certified_again_by_one_test_and_a_wrong_one_is_sea
         (searched["delta_min"], searched["delta_max"], searched["loop_sha256"])
     calls = []
 
-    def search(model, pred, C, *, tol, modes, intervals):      # stands for the search run once above
+    def search(design, *, tol, modes, intervals):      # stands for the search run once above
         calls.append((modes.sha256, tol, intervals))
         return SimpleNamespace(delta_min=-0.123, delta_max=0.234, solves=7)
 

@@ -23,7 +23,9 @@ Inputs ``[R, D]``, outputs ``[Yd, E]`` with ``E = R - Yd``; as in Figs. 9-10 the
 ``C`` directly (``R`` plays ``Yth``).  The gain error enters one channel and the two modes differ
 by one rank-one term (the predictors realise both modes in the same coordinates), so the
 multiplier test of :mod:`repswitch.robustness.quadratic.kyp` applies unchanged; with the period memory
-(``F_1 = Q z^-(N-d)``) mode 1 has the transfer function of the paper's Fig. 9 loop.
+(``F_1 = Q z^-(N-d)``) mode 1 has the transfer function of the paper's Fig. 9 loop.  Both modes, affine
+in ``delta``, are the polytope of a :class:`~repswitch.predictive.design.PredictiveDesign`
+(``design.polytope(gain_at)``, from its :meth:`~repswitch.predictive.design.PredictiveDesign.mode_matrices`).
 """
 from __future__ import annotations
 
@@ -36,9 +38,8 @@ from ..plants import DiscretePlant
 from ..prc import direct_form_ss
 from .predictors import LinearPredictor, Predictor
 from .controller import check_predictive_model, difference_polynomial
-from ..robustness.polytope import AffineModes, affine_modes
 
-__all__ = ["frozen_modes", "predictive_loop", "predictive_polytope", "certified_interval"]
+__all__ = ["frozen_modes", "predictive_loop", "certified_interval"]
 
 
 def frozen_modes(predictor: Predictor) -> tuple[LinearPredictor, LinearPredictor]:
@@ -98,20 +99,8 @@ def predictive_loop(model: DiscretePlant, frozen: LinearPredictor, C, delta: flo
                                 check_unused=False)
 
 
-def predictive_polytope(model: DiscretePlant, predictor: Predictor, C, gain_at: str = "input") -> AffineModes:
-    """Both frozen modes as an :class:`~repswitch.robustness.polytope.AffineModes` in ``delta``.
-
-    The state matrices of :func:`predictive_loop` with ``F_1`` and ``F_2`` (:func:`frozen_modes`)
-    are affine in the gain error ``delta`` of eq. (21): :func:`~repswitch.robustness.polytope.affine_modes`
-    builds them from ``delta = 0`` and ``delta = 1`` and checks affinity at ``delta = -0.5``.
-    """
-    f1, f2 = frozen_modes(predictor)
-    return affine_modes(lambda delta: tuple(np.asarray(predictive_loop(model, f, C, delta, gain_at).A)
-                                            for f in (f1, f2)))
-
-
-def certified_interval(model: DiscretePlant, predictor: Predictor, C, method: str = "bisection",
-                       gain_at: str = "input", tol: float = 0.001, progress=None, modes=None, intervals=None):
+def certified_interval(design, method: str = "bisection", gain_at: str = "input", tol: float = 0.001, progress=None,
+                       modes=None, intervals=None):
     """Largest ``[delta_min, delta_max]`` on which the frozen loop is certified quadratically stable.
 
     The quadratic test (16) of the paper on both switch modes of the frozen predictive loop, by the
@@ -120,14 +109,25 @@ def certified_interval(model: DiscretePlant, predictor: Predictor, C, method: st
     inside the per-mode spectral-radius limits.  Covers a gain error that may even vary in time
     within the interval and any switching between the two modes, *with the predictor's
     parameters frozen*; the adaptation itself is not covered.  Returns the
-    :class:`~repswitch.robustness.maps.search.SearchResult`.  ``modes`` (:func:`predictive_polytope`) and
-    ``intervals`` (:func:`repswitch.robustness.bounds.spectral.mode_intervals`, ``reach=1.5``) may be passed
-    when already computed.
+    :class:`~repswitch.robustness.maps.search.SearchResult`.
+
+    Parameters
+    ----------
+    design : PredictiveDesign
+        The design (:class:`~repswitch.predictive.design.PredictiveDesign`), its predictor frozen as it is
+        now: the loop is ``design.polytope(gain_at)``.
+    method, tol, progress
+        As for :func:`~repswitch.robustness.maps.search.search_interval`.
+    gain_at : {"input", "output"}
+        Where ``1 + delta`` enters the plant realisation.
+    modes, intervals
+        ``design.polytope(gain_at)`` and its per-mode spectral intervals
+        (:func:`repswitch.robustness.bounds.spectral.mode_intervals`, ``reach=1.5``), if already computed.
     """
     from ..robustness.quadratic.kyp import MultiplierTest
     from ..robustness.maps.region import search_limits
     from ..robustness.maps.search import search_interval
 
-    modes = predictive_polytope(model, predictor, C, gain_at) if modes is None else modes
+    modes = design.polytope(gain_at) if modes is None else modes
     return search_interval(MultiplierTest(modes), method=method, tol=tol, limits=search_limits(modes, intervals),
                            progress=progress)

@@ -609,8 +609,8 @@ def frozen_certificate(name: str, d, period: float, C: float = 4.0, Ts: float = 
 
     The predictor (period ``round(period / Ts)`` samples) runs once over ``d`` in the scheme with the
     event law from ``k = 0`` (0.5 px noise, seed 0, 1 px quantisation) and is frozen with what it
-    learnt; its loop (:func:`repswitch.predictive.closedloop.predictive_polytope`) is then certified by the
-    multiplier test (:func:`repswitch.predictive.closedloop.certified_interval`, bisection to
+    learnt; its loop (the polytope of its :class:`~repswitch.predictive.design.PredictiveDesign`) is then
+    certified by the multiplier test (:func:`repswitch.predictive.closedloop.certified_interval`, bisection to
     :data:`CERTIFICATE_TOL`) inside the per-mode spectral-radius intervals (``mode_intervals(modes,
     reach=1.5)``).
 
@@ -625,18 +625,20 @@ def frozen_certificate(name: str, d, period: float, C: float = 4.0, Ts: float = 
     stable intervals, ``loop_sha256``, ``certificate`` (``"stored interval"`` or ``"searched"``),
     ``solves`` and ``seconds`` (the certification alone).
     """
+    from ..predictive.closedloop import certified_interval
     from ..predictive.controller import simulate_predictive
-    from ..predictive.closedloop import certified_interval, predictive_polytope
+    from ..predictive.design import PredictiveDesign
     from ..robustness.bounds.spectral import mode_intervals
     from ..robustness.quadratic.kyp import MultiplierTest
 
     model = endoscope_axis(Ts)
     d = np.asarray(d, dtype=float)
-    pred = make_predictor("rls+memory", model.d, N=int(round(period / Ts)), loop=(model, C))
-    simulate_predictive(PredictiveController(model, pred, switching=EventSwitch()), np.zeros_like(d), d,
+    predictor = make_predictor("rls+memory", model.d, N=int(round(period / Ts)), loop=(model, C))
+    design = PredictiveDesign(model, predictor, C, switching=EventSwitch())
+    simulate_predictive(design.controller(), np.zeros_like(d), d,
                         noise=np.random.default_rng(0).normal(0, NOISE_STD, d.size), pixel_size=PIXEL_SIZE)
     t0 = time.perf_counter()
-    modes = predictive_polytope(model, pred, C)
+    modes = design.polytope("input")
     intervals = mode_intervals(modes, reach=1.5)
     found = None
     digest = modes.sha256
@@ -645,10 +647,10 @@ def frozen_certificate(name: str, d, period: float, C: float = 4.0, Ts: float = 
         if MultiplierTest(modes)(lo, hi).certified:
             found = (lo, hi, 1, "stored interval")
     if found is None:
-        res = certified_interval(model, pred, C, tol=CERTIFICATE_TOL, modes=modes, intervals=intervals)
+        res = certified_interval(design, tol=CERTIFICATE_TOL, modes=modes, intervals=intervals)
         found = (res.delta_min, res.delta_max, res.solves, "searched")
     (lo1, hi1), (lo2, hi2) = intervals
-    return dict(recording=name, scale=pred.scale, delta_min=found[0], delta_max=found[1],
+    return dict(recording=name, scale=design.predictor.scale, delta_min=found[0], delta_max=found[1],
                 open_mode_stable=f"[{lo1:.3f}, {hi1:.3f}]", event_mode_stable=f"[{lo2:.3f}, {hi2:.3f}]",
                 loop_sha256=digest, certificate=found[3], solves=found[2], seconds=time.perf_counter() - t0)
 

@@ -16,7 +16,7 @@ import pytest
 from repswitch.closedloop import mode_matrices, spectral_radius
 from repswitch.design import ControllerDesign
 from repswitch.plants import endoscope_axis
-from repswitch.predictive.closedloop import predictive_polytope
+from repswitch.predictive.design import PredictiveDesign
 from repswitch.predictive.controller import PredictiveController, simulate_predictive
 from repswitch.predictive.eventswitch import EventSwitch
 from repswitch.predictive.predictors import make_predictor
@@ -41,7 +41,7 @@ def test_strided_scan_is_the_scan_of_every_point_on_a_frozen_predictive_loop():
     d = 50.0 * np.sin(2 * np.pi * t / (40 * model.Ts)) + 5.0 * np.sin(2 * np.pi * 0.37 * t)
     simulate_predictive(PredictiveController(model, pred, switching=EventSwitch()), np.zeros_like(d), d,
                         noise=np.random.default_rng(0).normal(0, 0.5, d.size), pixel_size=1.0)
-    modes = predictive_polytope(model, pred, 4.0)
+    modes = PredictiveDesign(model, pred, 4.0).polytope()
     assert modes.n == 67
     assert mode_intervals(modes, reach=1.5) == mode_intervals(modes, reach=1.5, stride=1)
 
