@@ -8,7 +8,7 @@ import pytest
 
 from repswitch.io.paths import data_dir
 from repswitch.io.recordings import (MAX_DISPLACEMENT_PX, MIN_MOTION_PX, cycle_lengths, import_recording,
-                                    load_breathing, load_extmarker, main_direction, pixel_scale, recording_sidecar,
+                                    is_extmarker, load_breathing, load_extmarker, main_direction, pixel_scale, recording_sidecar,
                                     recordings, to_pixels)
 from repswitch.signals import resample_polyphase, robust_peak_to_peak
 
@@ -295,6 +295,22 @@ def test_recordings_are_the_csv_files_with_an_extmarker_sidecar(tmp_path):
     assert load_extmarker(tmp_path / "a.csv").metadata == {"format": "extmarker"}
     with pytest.raises(ValueError, match="data_dir must be a directory"):
         recordings(tmp_path / "nowhere")
+
+
+
+def test_an_extmarker_file_is_known_by_its_sidecar_or_else_its_header(tmp_path):
+    _write(tmp_path / "plain.csv", _rows())                                        # no sidecar: the header
+    assert is_extmarker(tmp_path / "plain.csv")
+    (tmp_path / "bom.csv").write_bytes(b"\xef\xbb\xbf" + (tmp_path / "plain.csv").read_bytes())
+    assert is_extmarker(tmp_path / "bom.csv")
+    (tmp_path / "motion.csv").write_text("t,x\n0,1\n")
+    assert not is_extmarker(tmp_path / "motion.csv")
+    (tmp_path / "motion.json").write_text(json.dumps({"format": "extmarker"}))    # the sidecar decides
+    assert is_extmarker(tmp_path / "motion.csv")
+    (tmp_path / "plain.json").write_text(json.dumps({"units": {"t": "s"}}))
+    assert not is_extmarker(tmp_path / "plain.csv")
+    (tmp_path / "plain.json").write_text("{not json")                              # unreadable: not one
+    assert not is_extmarker(tmp_path / "plain.csv")
 
 
 # -- resampling and scaling -----------------------------------------------------------------------

@@ -28,8 +28,8 @@ from ..signals import resample_linear
 from ..schemes import CSV_COLUMNS, SCHEME_ALIASES, SCHEMES
 from ..switching import DEFAULT_NOISE_STD
 from ..io.paths import checkout_data_dir
-from ..io.recordings import MAX_DISPLACEMENT_PX, MIN_MOTION_PX
-from ..io.traces import MAX_NOISE_PX, find_sidecar, load_motion, load_trace, read_json_object
+from ..io.recordings import MAX_DISPLACEMENT_PX, MIN_MOTION_PX, is_extmarker
+from ..io.traces import MAX_NOISE_PX, find_sidecar, load_motion, load_trace
 from .design import add_design_option, design_file, record
 from ..io.designfile import plant_record
 
@@ -104,25 +104,11 @@ def _sidecar_noise(meta) -> float | None:
     return math.hypot(par["detection_noise_std_px"], par.get("pixel_size_px", 0.0) / math.sqrt(12.0))  # no overflow
 
 
-def _is_extmarker(path: Path) -> bool:
-    """Whether ``path`` is an ExtMarker recording: its sidecar says so, else its first line is the header."""
-    side = find_sidecar(path)
-    if side is not None:
-        try:
-            meta = read_json_object(side)
-        except ValueError:   # load_trace reports the sidecar, naming the file and the key
-            return False
-        return meta.get("format") == "extmarker"
-    with open(path, "rb") as fh:
-        first = fh.readline().removeprefix(b"\xef\xbb\xbf")
-    return first.replace(b'"', b"").strip().startswith(b"Frame;Timestamp;")
-
-
 def _motion(args):
     """``(displacement px on the loop grid, period s or None, noise px or None, the option that sizes it)``
     from the trace file (``--peak-to-peak`` for an ExtMarker recording, ``--scale`` otherwise)."""
     path = Path(args.trace)
-    if _is_extmarker(path):
+    if is_extmarker(path):
         from ..io.recordings import load_breathing
 
         _, d = load_breathing(path, Ts=args.Ts, axis=args.axis, peak_to_peak=args.peak_to_peak)   # resampled

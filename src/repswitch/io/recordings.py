@@ -45,9 +45,9 @@ from numpy.lib.stride_tricks import sliding_window_view
 from .._validate import check_choice, check_positive, check_signal
 from ..signals import MAX_GAP, PERCENTILES, binary_size, resample_polyphase, robust_peak_to_peak
 from . import paths
-from .traces import check_listed, read_json_object
+from .traces import check_listed, find_sidecar, read_json_object
 
-__all__ = ["BreathingRecording", "load_extmarker", "pixel_scale", "to_pixels", "main_direction", "load_breathing",
+__all__ = ["BreathingRecording", "is_extmarker", "load_extmarker", "pixel_scale", "to_pixels", "main_direction", "load_breathing",
            "recording_sidecar", "import_recording", "EXTMARKER_SOURCE", "MARKERS", "recordings", "cycle_lengths",
            "HEADER", "AXES", "MIN_MOTION_PX", "MAX_DISPLACEMENT_PX"]
 
@@ -211,6 +211,23 @@ def _repair_time(path: Path, frame: np.ndarray, t_ms: np.ndarray) -> tuple[np.nd
         raise ValueError(f"{_where(path, i)}: gap of {dt[i] / 1e3:g} s after t = {t_ms[i] / 1e3:g} s, more than "
                          f"{MAX_GAP:g} median spacings ({spacing / 1e3:g} s); the recording has a hole")
     return t_ms / 1e3, tuple(int(i) for i in rows)
+
+
+def is_extmarker(path) -> bool:
+    """Whether ``path`` is an ExtMarker recording: its sidecar says so (``"format": "extmarker"``), else its
+    first line is the header :data:`HEADER` (``"Frame";"Timestamp";...``, quotes and a UTF-8 BOM allowed).
+    An unreadable sidecar is not one (:func:`repswitch.io.traces.load_trace` then reports it)."""
+    path = Path(path)
+    side = find_sidecar(path)
+    if side is not None:
+        try:
+            meta = read_json_object(side)
+        except ValueError:
+            return False
+        return meta.get("format") == "extmarker"
+    with open(path, "rb") as fh:
+        first = fh.readline().removeprefix(b"\xef\xbb\xbf")
+    return first.replace(b'"', b"").strip().startswith(";".join(HEADER[:2]).encode() + b";")
 
 
 def load_extmarker(path) -> BreathingRecording:
