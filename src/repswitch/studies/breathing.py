@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import functools
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -40,7 +41,7 @@ from ..testbed.motion import HumanBreathing
 __all__ = ["SCHEMES", "LABELS", "PUSHES", "NOISE_STD", "PIXEL_SIZE", "T_SCORE", "T_ON", "build_controller",
            "synthetic_breathing", "BELT", "NEEDS_PERIOD", "push_profile", "run", "score", "push_echo", "signals", "study", "GOALS",
            "goals_met", "oracle_linear_R", "run_batch", "BATCHED", "stored_run", "delta_sweep", "frozen_certificate",
-           "frozen_certificates", "CERTIFICATE_TOL"]
+           "frozen_certificates", "CERTIFICATE_TOL", "RunTask"]
 
 #: Scheme names, in the order they are reported.
 SCHEMES = ("c-alone", "prc+c", "prc+c+switch", "predictive-rls", "predictive-rls-noswitch", "predictive-kalman",
@@ -324,28 +325,55 @@ def _N(period, Ts: float):
     return None if period is None else int(round(period / Ts))
 
 
-def _task(args):
-    scheme, name, d, period, delta, case, hold, t_push, seed, noise_std, pixel_size, Ts = args
-    if case not in ("none", "exact"):
-        d = d + push_profile(np.arange(d.size) * Ts, t_push, hold)
+@dataclass(frozen=True, eq=False)
+class RunTask:
+    """One run of :func:`study`: ``scheme`` on the signal ``signal`` (its samples ``d`` and ``period``, s or
+    ``None``) at the gain error ``delta``, in the case ``case`` (``"none"``, a push of :data:`PUSHES`
+    with its ``hold`` at ``t_push`` s, or ``"exact"``: the periodic signal without measurement noise),
+    with the measurement's ``seed``, ``noise_std`` and ``pixel_size`` (px), at the loop period ``Ts``."""
+
+    scheme: str
+    signal: str
+    d: np.ndarray
+    period: float | None
+    delta: float
+    case: str
+    hold: float | None
+    t_push: float
+    seed: int
+    noise_std: float
+    pixel_size: float
+    Ts: float
+
+    @property
+    def key(self) -> tuple:
+        """``(scheme, signal, delta, case)``: the run's row in the study."""
+        return self.scheme, self.signal, self.delta, self.case
+
+    def disturbance(self) -> np.ndarray:
+        """``d``, with the push of the case added."""
+        if self.case in ("none", "exact"):
+            return self.d
+        return self.d + push_profile(np.arange(self.d.size) * self.Ts, self.t_push, self.hold)
+
+
+def _task(task: RunTask):
     try:
-        res = run(scheme, d, _N(period, Ts), delta=delta, seed=seed, noise_std=noise_std,
-                  pixel_size=pixel_size, Ts=Ts)
+        res = run(task.scheme, task.disturbance(), _N(task.period, task.Ts), delta=task.delta, seed=task.seed,
+                  noise_std=task.noise_std, pixel_size=task.pixel_size, Ts=task.Ts)
     except ValueError as exc:                       # a run that diverges is a row with its reason
         res = exc
-    return (scheme, name, delta, case), res
+    return task.key, res
 
 
 def _batch_task(args):
-    """Runs of one scheme with one period ``N`` on signals of one length, stepped together (:func:`run_batch`):
-    ``[((scheme, name, delta, case), res), ...]``."""
-    scheme, N, cases, Ts = args
-    t = np.arange(cases[0][1].size) * Ts
-    D = np.array([d if case in ("none", "exact") else d + push_profile(t, t_push, hold)
-                  for _, d, _, case, hold, t_push, _, _, _ in cases])
-    res = run_batch(scheme, D, N, delta=[c[2] for c in cases], seed=[c[6] for c in cases],
-                    noise_std=[c[7] for c in cases], pixel_size=[c[8] for c in cases], Ts=Ts, errors="return")
-    return [((scheme, c[0], c[2], c[3]), r) for c, r in zip(cases, res)]
+    """Runs (:class:`RunTask`) of one scheme with one period ``N`` on signals of one length, stepped together
+    (:func:`run_batch`): ``[(key, res), ...]``."""
+    scheme, N, tasks, Ts = args
+    res = run_batch(scheme, np.array([t.disturbance() for t in tasks]), N, delta=[t.delta for t in tasks],
+                    seed=[t.seed for t in tasks], noise_std=[t.noise_std for t in tasks],
+                    pixel_size=[t.pixel_size for t in tasks], Ts=Ts, errors="return")
+    return [(t.key, r) for t, r in zip(tasks, res)]
 
 
 def _uses_period(scheme: str) -> bool:
@@ -424,36 +452,36 @@ def study(sigs: dict, schemes=SCHEMES, deltas=(-0.3, 0.0, 0.3), pushes=PUSHES, t
     for scheme in schemes:
         for name, s in sigs.items():
             reason = _cannot_run(scheme, s, Ts)
-            base = (scheme, name, s["d"], s["period"])
-            todo = [base + (float(dl), "none", None, t_push, seed, NOISE_STD, PIXEL_SIZE, Ts)
+            base = dict(scheme=scheme, signal=name, d=s["d"], period=s["period"], t_push=t_push, seed=seed, Ts=Ts)
+            todo = [RunTask(**base, delta=float(dl), case="none", hold=None, noise_std=NOISE_STD, pixel_size=PIXEL_SIZE)
                     for dl in (deltas if name in grid else (0.0,))]
             if name in grid:
-                todo += [base + (0.0, case, hold, t_push, seed, NOISE_STD, PIXEL_SIZE, Ts)
+                todo += [RunTask(**base, delta=0.0, case=case, hold=hold, noise_std=NOISE_STD, pixel_size=PIXEL_SIZE)
                          for case, hold in pushes.items()]
             if s.get("spread") == 0.0:
-                todo.append(base + (0.0, "exact", None, t_push, seed, 0.0, 0.0, Ts))
+                todo.append(RunTask(**base, delta=0.0, case="exact", hold=None, noise_std=0.0, pixel_size=0.0))
             for t in todo:
-                why = reason or _too_short(s["d"].size * Ts, t[5], t_push, s.get("echo_period", s["period"]), pushes)
+                why = reason or _too_short(s["d"].size * Ts, t.case, t_push, s.get("echo_period", s["period"]), pushes)
                 if why is None:
                     tasks.append(t)
                 else:
-                    reasons[(scheme, name, t[4], t[5])] = why
+                    reasons[t.key] = why
     # the runs of a scheme of BATCHED on signals of one length are stepped together (run_batch: the same numbers);
     # their controller's time per sample is measured on a run of its own (100 s)
     jobs, cost = [], []
     groups = {}
     for t in tasks:
-        if t[0] in BATCHED:                         # one batch per scheme, period and length of the signals
-            N = _N(t[3], Ts) if _uses_period(t[0]) else None
-            groups.setdefault((t[0], N, t[2].size), []).append(t)
+        if t.scheme in BATCHED:                     # one batch per scheme, period and length of the signals
+            N = _N(t.period, Ts) if _uses_period(t.scheme) else None
+            groups.setdefault((t.scheme, N, t.d.size), []).append(t)
         else:
             jobs.append(("task", t))
-            cost.append(_cost(t[0]) * t[2].size)
+            cost.append(_cost(t.scheme) * t.d.size)
     for (scheme, N, n), ts in groups.items():
-        jobs.append(("batch", (scheme, N, [(t[1], t[2]) + t[4:11] for t in ts], Ts)))
+        jobs.append(("batch", (scheme, N, ts, Ts)))
         cost.append(_cost(scheme) * n * (0.5 + 0.5 * len(ts)))
-    for scheme in dict.fromkeys(t[0] for t in tasks if t[0] in BATCHED):
-        first = sigs[next(t[1] for t in tasks if t[0] == scheme)]
+    for scheme in dict.fromkeys(t.scheme for t in tasks if t.scheme in BATCHED):
+        first = sigs[next(t.signal for t in tasks if t.scheme == scheme)]
         n_time = min(first["d"].size, int(round(100.0 / Ts)))
         jobs.append(("timing", (scheme, first["d"], first["period"], n_time, Ts)))
         cost.append(_cost(scheme) * n_time)
@@ -462,14 +490,13 @@ def study(sigs: dict, schemes=SCHEMES, deltas=(-0.3, 0.0, 0.3), pushes=PUSHES, t
     timing = {k: v for k, v in done.items() if isinstance(k, str)}
     results = {}
     for t in tasks:                                                     # the order of the tasks
-        key = (t[0], t[1], t[4], t[5])
-        res = done[key]
+        res = done[t.key]
         if isinstance(res, ValueError):
-            reasons[key] = f"the run failed: {res}"
+            reasons[t.key] = f"the run failed: {res}"
             continue
-        if t[0] in timing:
-            res = dict(res, seconds_per_sample=timing[t[0]])
-        results[key] = res
+        if t.scheme in timing:
+            res = dict(res, seconds_per_sample=timing[t.scheme])
+        results[t.key] = res
     rows = []
     for scheme in schemes:
         for name, s in sigs.items():
