@@ -328,7 +328,7 @@ def run_replay(args) -> int:
                     switching="none" if scheme == "c-alone" else "event")
                 res = replay_predictive(d, args.Ts, predictive, t_on=args.t_on, delta=args.delta)
                 design_entry = {"plant": plant_record(endoscope_axis(args.Ts)), "N": N, "period": period,
-                                "predictive": res.settings}
+                                "predictive": dict(res.settings, N=N)}    # N: the period given, in samples
             else:
                 if source is None:
                     design = ControllerDesign.for_recording(period, args.Ts, noise_std=noise_std)
