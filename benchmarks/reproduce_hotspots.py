@@ -29,7 +29,7 @@ from repswitch.design import ControllerDesign  # noqa: E402
 from repswitch.predictive.eventswitch import EventSwitch  # noqa: E402
 from repswitch.plants import endoscope_axis  # noqa: E402
 from repswitch.predictive.predictors import make_predictor  # noqa: E402
-from repswitch.predictive.controller import PredictiveController, simulate_predictive  # noqa: E402
+from repswitch.predictive.controller import simulate_predictive  # noqa: E402
 from repswitch.predictive.design import PredictiveDesign  # noqa: E402
 from repswitch.robustness.bounds.spectral import mode_intervals  # noqa: E402
 
@@ -41,9 +41,10 @@ def frozen_loops(paths, Ts: float = 0.04, C: float = 4.0) -> dict:
     for name, s in signals(paths, spreads=(), Ts=Ts).items():
         d = s["d"]
         pred = make_predictor("rls+memory", model.d, N=int(round(s["period"] / Ts)), loop=(model, C))
-        simulate_predictive(PredictiveController(model, pred, switching=EventSwitch()), np.zeros_like(d), d,
+        design = PredictiveDesign(model, pred, C, switching=EventSwitch())
+        simulate_predictive(design.controller(), np.zeros_like(d), d,
                             noise=np.random.default_rng(0).normal(0, NOISE_STD, d.size), pixel_size=PIXEL_SIZE)
-        out[name] = PredictiveDesign(model, pred, C).polytope()
+        out[name] = design.polytope()
     return out
 
 

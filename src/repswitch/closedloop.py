@@ -228,7 +228,7 @@ def scheme_controller(design, mode: int):
     if mode not in (1, 2):
         raise ValueError(f"mode must be 1 (switch open) or 2 (switch closed), got {mode!r}")
     prc, Ts = design.prc, design.Ts
-    gate = getattr(design.law, "gate", "action")
+    gate = design.law.gate
     sj = control.summing_junction
     blocks = [_plant_ss(prc.model, "P_ref", "uref", "yth", "input"),
               controller_ss(design.Cref, Ts, "eref", "uref", "Cref"),
@@ -276,7 +276,7 @@ def mode_matrices(design, delta: float, gain_at: str = "input") -> tuple[np.ndar
     gain_at : {"input", "output"}
         Where ``1 + delta`` enters the plant realisation (same transfer function).
     """
-    gate = getattr(design.law, "gate", "action")
+    gate = design.law.gate
     return tuple(np.asarray(switched_loop(design.prc, design.C, delta, m, gain_at, gate).A) for m in (1, 2))
 
 

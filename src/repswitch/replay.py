@@ -205,6 +205,12 @@ def replay_predictive(d, Ts: float, design, *, t_on: float | None = None, delta:
         Activation of the predictor, s (default 5 s).
     delta, reference
         As for :func:`replay`.
+
+    Raises
+    ------
+    ValueError
+        ``design`` is not a :class:`~repswitch.predictive.design.PredictiveDesign` or is sampled at another
+        ``Ts``; ``d`` too short, not finite or not 1-D; ``t_on`` outside the record.
     """
     from .predictive.controller import simulate_predictive
     from .predictive.design import PredictiveDesign

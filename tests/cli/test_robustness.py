@@ -125,8 +125,6 @@ def test_lmi_map_jacobian_rotation_json(tmp_path, capsys):
 
 
 def test_lmi_map_jacobian_destabilising_only_has_no_certificates(tmp_path):
-    from repswitch.jacobian.complexgain import destabilising_rotation
-
     data = _lmi_map(tmp_path / "unstable.json", "--jacobian", "rotation", "--destabilising-only", "--N", "7",
                     "--gains", "4")
     assert data["gain_at"] == ["input", "output"] and data["certified"] is False and data["backend"] is None

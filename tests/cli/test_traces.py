@@ -103,6 +103,8 @@ def test_replay_runs_the_predictive_scheme_on_a_recording_with_period_auto(tmp_p
                      "--out", str(tmp_path / f"{scheme}.csv")]) == 0
         out[scheme] = json.loads(capsys.readouterr().out)
     assert out["predictive"]["N"] == out["prc+c"]["N"] and 150 <= out["predictive"]["N"] <= 190   # ~6.7 s breaths
+    # C alone has no period memory: its record still gives the period it was given, in samples
+    assert out["c-alone"]["N"] == out["c-alone"]["design"]["predictive"]["N"] == out["prc+c"]["N"]
     assert out["predictive"]["rms_after_px"] < 0.4 * out["c-alone"]["rms_after_px"]
     assert out["prc+c"]["rms_after_px"] > 0.8 * out["c-alone"]["rms_after_px"]          # the paper's PRC + C: no gain
     with pytest.raises(SystemExit):

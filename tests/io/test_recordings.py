@@ -8,8 +8,8 @@ import pytest
 
 from repswitch.io.paths import data_dir
 from repswitch.io.recordings import (MAX_DISPLACEMENT_PX, MIN_MOTION_PX, cycle_lengths, import_recording,
-                                    is_extmarker, load_breathing, load_extmarker, main_direction, pixel_scale, recording_sidecar,
-                                    recordings, to_pixels)
+                                    is_extmarker, load_breathing, load_extmarker, main_direction, pixel_scale,
+                                    recording_sidecar, recordings, to_pixels)
 from repswitch.signals import resample_polyphase, robust_peak_to_peak
 
 DATA = data_dir()
@@ -295,7 +295,6 @@ def test_recordings_are_the_csv_files_with_an_extmarker_sidecar(tmp_path):
     assert load_extmarker(tmp_path / "a.csv").metadata == {"format": "extmarker"}
     with pytest.raises(ValueError, match="data_dir must be a directory"):
         recordings(tmp_path / "nowhere")
-
 
 
 def test_an_extmarker_file_is_known_by_its_sidecar_or_else_its_header(tmp_path):

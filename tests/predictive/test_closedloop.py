@@ -277,3 +277,12 @@ def test_the_frozen_loop_of_every_plant_in_scope_is_certified(model, C, name, re
     assert np.linalg.eigvalsh(P).min() > 0
     for A in test.modes.vertices(-reach, reach):
         assert np.linalg.eigvalsh(P - A.T @ P @ A).min() > 0
+
+
+def test_certified_interval_refuses_what_is_not_a_predictive_design():
+    from repswitch.design import ControllerDesign
+    from repswitch.predictive.closedloop import certified_interval
+
+    for design in (ControllerDesign.paper(15), MODEL):
+        with pytest.raises(ValueError, match=f"design must be a PredictiveDesign .*got {type(design).__name__}"):
+            certified_interval(design)

@@ -28,7 +28,8 @@ def _trained(design, n=800):
 def _frozen_loops(model, predictor, C, gain_at="input"):
     """The affine fit of the loops with ``predictor`` frozen, built from its parts (not from a design)."""
     f1, f2 = frozen_modes(predictor)
-    return affine_modes(lambda delta: tuple(np.asarray(predictive_loop(model, f, C, delta, gain_at).A) for f in (f1, f2)))
+    return affine_modes(lambda delta: tuple(np.asarray(predictive_loop(model, f, C, delta, gain_at).A)
+                                            for f in (f1, f2)))
 
 
 def _equal_modes(a, b):

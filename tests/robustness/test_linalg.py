@@ -23,6 +23,14 @@ def test_sym_of_a_complex_matrix_is_its_hermitian_part():
     assert np.array_equal(S, np.array([(M + M.conj().T) / 2 for M in H]))
     assert np.array_equal(S, np.conj(np.swapaxes(S, 1, 2)))            # Hermitian: real eigenvalues
     assert np.allclose(np.linalg.eigvals(S[0]).imag, 0.0, atol=1e-12)
+    assert np.array_equal(sym(H[0]), S[0]) and np.array_equal(sym(H[0]).imag.diagonal(), np.zeros(3))
+
+
+def test_sym_of_a_cvxpy_expression_is_its_symmetric_part():
+    import cvxpy as cp
+
+    X = cp.Parameter((3, 3), value=RNG.normal(size=(3, 3)))
+    assert np.allclose(sym(X).value, (X.value + X.value.T) / 2, rtol=0, atol=1e-15)
 
 
 @pytest.mark.parametrize("rank", [0, 1, 2])

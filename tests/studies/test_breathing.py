@@ -219,7 +219,8 @@ def test_a_stored_interval_is_certified_again_by_one_test_and_a_wrong_one_is_sea
     assert [c[:2] for c in calls] == [(searched["loop_sha256"], CERTIFICATE_TOL)]
     (lo1, hi1), (lo2, hi2) = calls[0][2]
     stable = ("open_mode_stable", "event_mode_stable")
-    assert [wider[k] for k in stable] == [again[k] for k in stable] == [f"[{lo1:.3f}, {hi1:.3f}]", f"[{lo2:.3f}, {hi2:.3f}]"]
+    assert [wider[k] for k in stable] == [again[k] for k in stable] \
+        == [f"[{lo1:.3f}, {hi1:.3f}]", f"[{lo2:.3f}, {hi2:.3f}]"]
     assert [wider[k] for k in ("certificate", "delta_min", "delta_max", "solves")] == ["searched", -0.123, 0.234, 7]
 
 
@@ -230,3 +231,20 @@ def test_stored_certificates_of_another_design_are_refused_by_name(key, value):
     stored = dict({"C": 4.0, "Ts": 0.04, "tol": CERTIFICATE_TOL, "rows": {}}, **{key: value})
     with pytest.raises(ValueError, match=f"stored: .*{key} = "):
         frozen_certificates({}, [], stored=stored)
+
+
+def test_a_run_task_adds_its_push_to_the_signal_and_is_keyed_by_its_row():
+    from repswitch.studies.breathing import PUSH_AMPLITUDE, RunTask
+
+    Ts, d = 0.04, np.sin(np.arange(500) * 0.04)
+    base = dict(scheme="c-alone", signal="s", d=d, period=None, delta=0.0, t_push=10.0, seed=0, noise_std=0.5,
+                pixel_size=1.0, Ts=Ts)
+    for case in ("none", "exact"):
+        assert RunTask(**base, case=case, hold=None).disturbance() is d
+    pushed = RunTask(**base, case="push-1s", hold=1.0)
+    t = np.arange(d.size) * Ts
+    assert np.array_equal(pushed.disturbance(), d + push_profile(t, 10.0, 1.0))
+    added = pushed.disturbance() - d
+    assert np.all(added[t < 10.0] == 0.0) and added.max() == pytest.approx(PUSH_AMPLITUDE)
+    assert abs(added[-1]) < 1e-9                                                      # released after 1 s
+    assert pushed.key == ("c-alone", "s", 0.0, "push-1s")

@@ -47,7 +47,8 @@ from ..signals import MAX_GAP, PERCENTILES, binary_size, resample_polyphase, rob
 from . import paths
 from .traces import check_listed, find_sidecar, read_json_object
 
-__all__ = ["BreathingRecording", "is_extmarker", "load_extmarker", "pixel_scale", "to_pixels", "main_direction", "load_breathing",
+__all__ = ["BreathingRecording", "is_extmarker", "load_extmarker", "pixel_scale", "to_pixels", "main_direction",
+           "load_breathing",
            "recording_sidecar", "import_recording", "EXTMARKER_SOURCE", "MARKERS", "recordings", "cycle_lengths",
            "HEADER", "AXES", "MIN_MOTION_PX", "MAX_DISPLACEMENT_PX"]
 
@@ -216,7 +217,24 @@ def _repair_time(path: Path, frame: np.ndarray, t_ms: np.ndarray) -> tuple[np.nd
 def is_extmarker(path) -> bool:
     """Whether ``path`` is an ExtMarker recording: its sidecar says so (``"format": "extmarker"``), else its
     first line is the header :data:`HEADER` (``"Frame";"Timestamp";...``, quotes and a UTF-8 BOM allowed).
-    An unreadable sidecar is not one (:func:`repswitch.io.traces.load_trace` then reports it)."""
+
+    Parameters
+    ----------
+    path : str or Path
+        A CSV file.
+
+    Returns
+    -------
+    bool
+        ``False`` also for an unreadable sidecar (:func:`repswitch.io.traces.load_trace` then reports it).
+
+    Raises
+    ------
+    ValueError
+        The sidecar is not a file (:func:`repswitch.io.traces.find_sidecar`).
+    OSError
+        ``path`` cannot be read.
+    """
     path = Path(path)
     side = find_sidecar(path)
     if side is not None:

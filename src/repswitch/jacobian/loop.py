@@ -89,7 +89,7 @@ def _axis_blocks(design: ControllerDesign, mode: int, axis: str, plant_rename: d
     renamed by ``plant_rename`` so that a mixing block can couple the axes."""
     import control
 
-    gate = getattr(design.law, "gate", "action")
+    gate = design.law.gate
     out = []
     for block in loop_blocks(design.prc, design.C, 0.0, mode, "input", gate):
         rename = plant_rename if block.name == "P" else {}

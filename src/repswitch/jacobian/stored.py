@@ -181,7 +181,8 @@ def recheck_rotation_certificates(stored: dict, design) -> RotationCertificateCh
     stored : dict
         :func:`load_rotation_certificates`'s.
     design : ControllerDesign
-        Its plant, ``N``, ``Q`` and ``C`` must be the stored ones.
+        Its plant, ``N``, ``Q``, ``C`` and law's ``gate`` must be the stored ones
+        (:func:`~repswitch.robustness.dwell.stored.check_certificate_design`).
 
     Raises
     ------
@@ -311,7 +312,7 @@ def recheck_rotation_map(stored: dict, design, gains=None) -> RotationCertificat
     stored : dict
         :func:`load_rotation_map`'s.
     design : ControllerDesign
-        The map's design (its plant, ``N`` and ``Q`` the stored ones; ``C`` per row).
+        The map's design (its plant, ``N``, ``Q`` and law's ``gate`` the stored ones; ``C`` per row).
     gains : sequence of float, optional
 
     Returns

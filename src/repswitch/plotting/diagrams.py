@@ -316,7 +316,8 @@ def write_svgs(directory) -> list[Path]:
     Returns
     -------
     list of Path
-        The files written, in the order of :data:`DIAGRAMS`.
+        Every diagram's file, in the order of :data:`DIAGRAMS` (a file whose content is unchanged is
+        left as it is).
     """
     import matplotlib.pyplot as plt
 

@@ -123,11 +123,19 @@ def certified_interval(design, method: str = "bisection", gain_at: str = "input"
     modes, intervals
         ``design.polytope(gain_at)`` and its per-mode spectral intervals
         (:func:`repswitch.robustness.bounds.spectral.mode_intervals`, ``reach=1.5``), if already computed.
+
+    Raises
+    ------
+    ValueError
+        ``design`` is not a predictive design (a design with a ``predictor`` and ``polytope``).
     """
     from ..robustness.quadratic.kyp import MultiplierTest
     from ..robustness.maps.region import search_limits
     from ..robustness.maps.search import search_interval
 
+    if not (isinstance(getattr(design, "predictor", None), Predictor) and callable(getattr(design, "polytope", None))):
+        raise ValueError(f"design must be a PredictiveDesign (repswitch.predictive.design), "
+                         f"got {type(design).__name__}")
     modes = design.polytope(gain_at) if modes is None else modes
     return search_interval(MultiplierTest(modes), method=method, tol=tol, limits=search_limits(modes, intervals),
                            progress=progress)

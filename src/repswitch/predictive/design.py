@@ -80,8 +80,19 @@ class PredictiveDesign(AnalysedDesign):
         C, Cref : float or discrete SISO LTI
             Feedback and feedforward controllers (default 4).
         switching : {"event", "none"}
-            The event law of :mod:`repswitch.predictive.eventswitch` with its threshold floor from
-            ``noise_std`` px, or none.
+            The event law of :mod:`repswitch.predictive.eventswitch`, or none.
+        noise_std : float
+            Measurement noise, px: the event law's threshold floor (default 0.5, the test bed's).
+
+        Returns
+        -------
+        PredictiveDesign
+
+        Raises
+        ------
+        ValueError
+            A ``period`` that is not positive, below ``Ts / 2`` or above :data:`~repswitch.design.MAX_PERIOD_SAMPLES`
+            loop periods; a predictor that needs a period without one; any other argument out of its range.
         """
         from .predictors import make_predictor
 
@@ -95,7 +106,8 @@ class PredictiveDesign(AnalysedDesign):
         if N is not None and N < 1:
             raise ValueError(f"period must be >= Ts / 2 = {Ts / 2:g} s (N = round(period / Ts) >= 1 sample), got "
                              f"{period!r} s")
-        law = EventSwitch(noise_std=check_finite(noise_std, "noise_std")) if switching == "event" else None
+        noise_std = check_finite(noise_std, "noise_std")
+        law = EventSwitch(noise_std=noise_std) if switching == "event" else None
         return cls(model, make_predictor(predictor, model.d, N=N, loop=(model, C)), C, Cref, law)
 
     def controller(self, reset_predictor: bool = True) -> PredictiveController:

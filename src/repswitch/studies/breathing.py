@@ -327,10 +327,31 @@ def _N(period, Ts: float):
 
 @dataclass(frozen=True, eq=False)
 class RunTask:
-    """One run of :func:`study`: ``scheme`` on the signal ``signal`` (its samples ``d`` and ``period``, s or
-    ``None``) at the gain error ``delta``, in the case ``case`` (``"none"``, a push of :data:`PUSHES`
-    with its ``hold`` at ``t_push`` s, or ``"exact"``: the periodic signal without measurement noise),
-    with the measurement's ``seed``, ``noise_std`` and ``pixel_size`` (px), at the loop period ``Ts``."""
+    """One run of :func:`study` (a process of its pool runs it, or a batch of its scheme).
+
+    Attributes
+    ----------
+    scheme, signal : str
+        The scheme (:data:`SCHEMES`) and the name of the signal.
+    d : ndarray
+        The signal's samples, px.
+    period : float or None
+        The period given to the period memories, s.
+    delta : float
+        Gain error, eq. (21).
+    case : str
+        ``"none"``, a push of :data:`PUSHES`, or ``"exact"`` (the periodic signal without measurement noise).
+    hold : float or None
+        The push's hold, s (:func:`push_profile`; ``None``: held).
+    t_push : float
+        Start of the push, s.
+    seed : int
+        Seed of the measurement noise.
+    noise_std, pixel_size : float
+        The measurement's noise and quantisation, px.
+    Ts : float
+        Loop period, s.
+    """
 
     scheme: str
     signal: str

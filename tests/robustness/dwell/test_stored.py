@@ -140,7 +140,9 @@ def test_another_design_is_refused(stored, design, what):
 
 @STORED
 def test_stored_design_is_the_papers(stored):
-    assert dict(stored.design, gate="action") == certificate_design(DESIGN)
+    record = certificate_design(DESIGN)
+    assert stored.design.get("gate", "action") == record.pop("gate") == "action"      # absent: the paper's loop
+    assert {k: v for k, v in stored.design.items() if k != "gate"} == record
     assert stored.design["plant"] == {"b": [0.04], "a": [1.0, -1.0], "d": 4, "Ts": 0.04, "gain": 1.0}
     assert (stored.design["N"], stored.design["C"]) == (15, 4.0)
     assert stored.settings["dwell"] == 15 and stored.settings["gain_at"] == "input"

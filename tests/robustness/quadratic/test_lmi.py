@@ -22,6 +22,16 @@ def test_scalar_modes_are_certified_iff_every_vertex_is_inside_the_unit_circle(k
     assert result.certified == certified and result.verdict == ("certified" if certified else "not certified")
 
 
+@pytest.mark.parametrize("kind", ["quadratic", "switched"])
+def test_two_nilpotent_modes_whose_product_grows_are_not_certified_by_the_solver(kind):
+    # each mode alone is stable (both eigenvalues 0), but A_1 A_2 = diag(1.44, 0): alternating switching grows,
+    # so no Lyapunov function of either kind exists, and the solver (not the spectral pre-check) says so
+    A1, A2 = np.array([[0.0, 1.2], [0.0, 0.0]]), np.array([[0.0, 0.0], [1.2, 0.0]])
+    assert max(abs(np.linalg.eigvals(A1 @ A2))) == pytest.approx(1.44)
+    result = LMITest(AffineModes((A1, A2), (np.zeros((2, 2)), np.zeros((2, 2)))), kind)(-0.1, 0.1)
+    assert not result.certified and result.solver_margin is not None and result.solver_margin < 0
+
+
 def _rotation(theta):
     return np.array([[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]])
 

@@ -265,7 +265,8 @@ class _Projector:
         return theta, rows, signs
 
     def __call__(self, theta, P, active=(), t=None):
-        """``t``: ``scaler(theta)`` if already computed (a batch's :meth:`_Scaler.many`), the same number."""
+        """``(x, t, active)`` of the class docstring for ``theta`` and the covariance ``P``, starting from the
+        active set ``active``; ``t``: ``scaler(theta)`` if already computed (a batch's :meth:`_Scaler.many`)."""
         sc = self.scaler
         t = sc(theta) if t is None else t
         if t >= 1.0:

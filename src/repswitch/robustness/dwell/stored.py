@@ -62,7 +62,8 @@ from .path import cover_segment
 
 __all__ = ["SIDES", "SEGMENT_MIN", "SWITCHED_KEYS", "FALSIFY_KEYS", "StoredCertificates", "CertificateCheck",
            "certificate_design", "check_certificate_design", "search_certificates", "save_certificates",
-           "save_matrices", "load_matrices", "load_certificates", "recheck_certificates", "stored_switched", "stored_destabilising"]
+           "save_matrices", "load_matrices", "load_certificates", "recheck_certificates", "stored_switched",
+           "stored_destabilising"]
 
 #: The two sides of a row, ``"min"`` (``delta < 0``) and ``"max"`` (``delta > 0``), and their signs.
 SIDES = {"min": -1.0, "max": 1.0}
@@ -225,6 +226,15 @@ def certificate_design(design) -> dict:
     acts on, which changes the loop), as JSON values.  Not the design file's record
     (:func:`repswitch.io.designfile.design_record`): only what the loop is built from.
 
+    Parameters
+    ----------
+    design : ControllerDesign
+
+    Returns
+    -------
+    dict
+        ``plant``, ``N``, ``Q``, ``C``, ``gate``.
+
     Raises
     ------
     ValueError
@@ -245,7 +255,15 @@ def check_certificate_design(design, record: dict, keys=("plant", "N", "Q", "C",
                              what: str = "the certificates were stored for") -> None:
     """Refuse ``design`` unless its :func:`certificate_design` is ``record`` in ``keys``.
 
-    A ``record`` without ``gate`` is of the paper's loop (``"action"``).
+    Parameters
+    ----------
+    design : ControllerDesign
+    record : dict
+        A stored :func:`certificate_design`; one without ``gate`` is of the paper's loop (``"action"``).
+    keys : sequence of str
+        The keys compared (a map over gains leaves out ``C``).
+    what : str
+        What was stored for the design, for the message.
 
     Raises
     ------
