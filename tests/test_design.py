@@ -280,6 +280,8 @@ BAD = [
     (lambda: ControllerDesign(AXIS, 15, noise_std=0.0).sigma, ["noise_std must be > 0"]),
     (lambda: ControllerDesign.for_recording(0.0, 0.04), ["period must be > 0"]),
     (lambda: ControllerDesign.for_recording(5.0, -0.04), ["Ts must be > 0"]),
+    (lambda: ControllerDesign.for_recording(0.01, 0.04), ["period must be >= Ts / 2 = 0.02 s", "got 0.01 s"]),
+    (lambda: ControllerDesign.for_recording(1e7, 0.04), ["period must be below 1e+08 loop periods"]),
     (lambda: DESIGN.mode_matrices(0.3, "middle"), ["gain_at must be 'input' or 'output'"]),
     (lambda: DESIGN.mode_matrices(float("nan")), ["delta must be finite"]),
     (lambda: loop_polytope(15), ["design must be a design with mode_matrices", "int"]),

@@ -35,7 +35,7 @@ from .prc import RepetitiveController
 from .robustness.polytope import AffineModes, loop_polytope
 from .switching import DEFAULT_KAPPA, DEFAULT_NOISE_STD, FixedMode, SwitchingLaw, check_hold, default_sigma
 
-__all__ = ["AnalysedDesign", "ControllerDesign", "MEMO_SIZE", "DEFAULT_GAIN", "MAX_PERIOD_SAMPLES"]
+__all__ = ["AnalysedDesign", "ControllerDesign", "MEMO_SIZE", "DEFAULT_GAIN", "MAX_PERIOD_SAMPLES", "period_samples"]
 
 #: ``C`` and ``Cref`` of a design that leaves them out: the paper's gains for the endoscope axis (§III).
 DEFAULT_GAIN = 4.0
@@ -48,6 +48,27 @@ MAX_PERIOD_SAMPLES = 1e8
 #: Loops a :class:`ControllerDesign` keeps (:meth:`ControllerDesign.mode_matrices`); a loop at
 #: ``N = 125`` is 2 x 0.5 MB.
 MEMO_SIZE = 16
+
+
+def period_samples(period: float, Ts: float) -> int:
+    """``N = round(period / Ts)``: a motion's period (s) in loop periods ``Ts`` (s), for a design made for a
+    recording.
+
+    Raises
+    ------
+    ValueError
+        ``period`` or ``Ts`` not positive, ``period`` below ``Ts / 2`` (``N = 0``) or above
+        :data:`MAX_PERIOD_SAMPLES` loop periods.
+    """
+    period, Ts = check_positive(period, "period"), check_positive(Ts, "Ts")
+    if not period / Ts < MAX_PERIOD_SAMPLES:
+        raise ValueError(f"period must be below {MAX_PERIOD_SAMPLES:g} loop periods Ts = {Ts:g} s, "
+                         f"got {period!r} s")
+    N = int(round(period / Ts))
+    if N < 1:
+        raise ValueError(f"period must be >= Ts / 2 = {Ts / 2:g} s (N = round(period / Ts) >= 1 sample), "
+                         f"got {period!r} s")
+    return N
 
 
 class AnalysedDesign:
@@ -170,12 +191,8 @@ class ControllerDesign(AnalysedDesign):
     def for_recording(cls, period: float, Ts: float, **fields) -> "ControllerDesign":
         """The design a recorded motion is replayed with: the endoscope axis sampled at the loop period
         ``Ts`` (s), the paper's ``Q`` and ``N = round(period / Ts)`` for the motion's ``period`` (s)."""
-        period = check_positive(period, "period")
-        Ts = check_positive(Ts, "Ts")
-        if not period / Ts < MAX_PERIOD_SAMPLES:
-            raise ValueError(f"period must be below {MAX_PERIOD_SAMPLES:g} loop periods Ts = {Ts:g} s, "
-                             f"got {period!r} s")
-        return cls(endoscope_axis(Ts), int(round(period / Ts)), **fields)
+        N = period_samples(period, Ts)
+        return cls(endoscope_axis(Ts), N, **fields)
 
     # ----------------------------------------------------------------- the law
     @property

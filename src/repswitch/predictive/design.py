@@ -17,7 +17,7 @@ import numpy as np
 
 from .._validate import check_choice, check_finite, check_positive
 from ..closedloop import check_controller
-from ..design import DEFAULT_GAIN, MAX_PERIOD_SAMPLES, AnalysedDesign
+from ..design import DEFAULT_GAIN, AnalysedDesign, period_samples
 from .eventswitch import EventSwitch
 from ..plants import DiscretePlant, endoscope_axis
 from .predictors import Predictor
@@ -91,21 +91,15 @@ class PredictiveDesign(AnalysedDesign):
         Raises
         ------
         ValueError
-            A ``period`` that is not positive, below ``Ts / 2`` or above :data:`~repswitch.design.MAX_PERIOD_SAMPLES`
-            loop periods; a predictor that needs a period without one; any other argument out of its range.
+            A ``period`` out of range (:func:`~repswitch.design.period_samples`); a predictor that needs a
+            period without one; any other argument out of its range.
         """
         from .predictors import make_predictor
 
         check_choice(switching, "switching", ("event", "none"))
         Ts = check_positive(Ts, "Ts")
         model = endoscope_axis(Ts)
-        if period is not None and not check_positive(period, "period") / Ts < MAX_PERIOD_SAMPLES:
-            raise ValueError(f"period must be below {MAX_PERIOD_SAMPLES:g} loop periods Ts = {Ts:g} s, "
-                             f"got {period!r} s")
-        N = None if period is None else int(round(period / Ts))
-        if N is not None and N < 1:
-            raise ValueError(f"period must be >= Ts / 2 = {Ts / 2:g} s (N = round(period / Ts) >= 1 sample), got "
-                             f"{period!r} s")
+        N = None if period is None else period_samples(period, Ts)
         noise_std = check_finite(noise_std, "noise_std")
         law = EventSwitch(noise_std=noise_std) if switching == "event" else None
         return cls(model, make_predictor(predictor, model.d, N=N, loop=(model, C)), C, Cref, law)
