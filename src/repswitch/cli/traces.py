@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from .._validate import check_finite, check_positive
-from ..design import ControllerDesign
+from ..design import ControllerDesign, period_samples
 from ..filters import paper_q
 from ..plants import endoscope_axis
 from ..io.output import check_finite_columns, check_output_dir, check_output_path, dumps
@@ -319,8 +319,8 @@ def run_replay(args) -> int:
     _check_record(d, period, args.Ts, scheme, "none" if scheme == "c-alone" else args.predictor, args.t_on,
                   period_from, designed=source is not None)
     period_text = "none" if period is None else f"{period:g} s"
-    N = None if period is None else int(round(period / args.Ts))      # the period in loop samples
     try:
+        N = None if period is None else period_samples(period, args.Ts)      # the period in loop samples
         with np.errstate(over="ignore", invalid="ignore"):   # a diverged loop is reported below, once
             if scheme in ("predictive", "c-alone"):
                 predictive = PredictiveDesign.for_recording(
