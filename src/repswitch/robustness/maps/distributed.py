@@ -247,7 +247,7 @@ def run_task(task: MapTask, legs, state, cache=None) -> dict:
     legs = list(legs)
     if state is not None and state["stop"] is not None:  # nothing left to search on this gain
         return dict(state, task={"legs": legs, "status": "skipped", "computed": False, "seconds": 0.0})
-    key = task_key(task, legs, state)
+    key = None if cache is None else task_key(task, legs, state)       # the source is read for a cache only
     result, status = _load(cache, key)
     if result is None:
         start = time.perf_counter()
@@ -423,7 +423,7 @@ def run_row_task(task, cache=None) -> dict:
     row, a JSON-friendly dict), e.g. :class:`DwellTask` or
     :class:`~repswitch.jacobian.maps.RotationTask`.
     """
-    key = task_key(task, list(task.legs), None)
+    key = None if cache is None else task_key(task, list(task.legs), None)
     result, status = _load(cache, key)
     if result is None:
         start = time.perf_counter()
